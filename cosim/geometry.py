@@ -1,0 +1,38 @@
+"""Footprints and clearances between the ego and the other road users (shapely 2, vectorised)."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+_CORNERS = np.array([[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5], [0.5, 0.5]])
+
+
+def rectangles(cx, cy, heading, length, width) -> np.ndarray:
+    """Oriented rectangles as an array of shapely Polygons (one per entry) [m]."""
+    cx, cy, heading, length, width = (np.atleast_1d(np.asarray(a, dtype=float))
+                                      for a in (cx, cy, heading, length, width))
+    c, s = np.cos(heading), np.sin(heading)
+    lx = _CORNERS[None, :, 0] * length[:, None]
+    ly = _CORNERS[None, :, 1] * width[:, None]
+    px = cx[:, None] + lx * c[:, None] - ly * s[:, None]
+    py = cy[:, None] + lx * s[:, None] + ly * c[:, None]
+    return shapely.polygons(np.stack([px, py], axis=-1))
+
+
+def static_geometries(statics) -> np.ndarray:
+    """Shapely geometries of static objects: discs for bollards, polygons for the rest."""
+    out = []
+    for o in statics:
+        if o.shape:
+            out.append(shapely.Polygon(o.shape))
+        else:
+            out.append(shapely.Point(o.x, o.y).buffer(max(o.radius, 0.05), quad_segs=4))
+    return np.array(out, dtype=object)
+
+
+def clearances(ego_poly, geoms: np.ndarray) -> np.ndarray:
+    """Distance between the ego footprint and each geometry [m]; 0 where they overlap."""
+    if geoms.size == 0:
+        return np.empty(0)
+    return shapely.distance(geoms, ego_poly)

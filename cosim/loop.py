@@ -1,0 +1,372 @@
+"""The co-simulation cycle (ARCHITECTURE.md, "One cycle of data"), in lockstep.
+
+Every SUMO step (0.05 s), for each ego:
+
+1. read the world (`WorldSnapshot`, ground truth at time t);
+2. every planner period (0.1 s): send a `PlanRequest` through the ego's `PlannerLink`, validate
+   the answer, fall back when there is none or it is invalid (follow the last valid trajectory
+   shifted in time while it lasts, else stop at 2.4 m/s^2);
+3. the tracking controller turns the trajectory into acceleration and steering;
+4. record the ego's row at time t (state, errors, clearances);
+5. the plant integrates the commands over the step, and the world places the ego (moveToXY);
+6. SUMO steps.
+
+A run is a pure function of (scenario, seed, planner settings): no wall clock enters the
+simulation (lockstep), and every random draw comes from the run's seeded numpy Generator.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from hdmap.network import RoadNetwork
+from hdmap.polyline import project_on_polyline
+from hdmap.refpath import ReferencePath
+from planners.registry import make_planner
+from v2x.plan import EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
+
+from .control import TrackingController, TrackingErrors, wrap_angle
+from .geometry import clearances, rectangles, static_geometries
+from .links import InProcessLink, PlannerLink
+from .plant import KinematicPlant, PlantState
+from .recorder import Recorder
+from .scenario import EgoSpec, Scenario
+from .validation import braking_trajectory, trajectory_problem
+from .world import SumoWorld, WorldSnapshot
+
+WINDOW_BEHIND = 10.0
+"""Reference window behind the ego in a PlanRequest [m]."""
+WINDOW_AHEAD_TIME = 8.0
+"""Reference window ahead of the ego: this many seconds at the target speed ... [s]."""
+WINDOW_AHEAD_MIN = 60.0
+"""... but at least this far [m]."""
+WINDOW_DS = 1.0
+"""Sample spacing of the reference window [m]."""
+PERCEPTION_RANGE = 120.0
+"""Objects within this distance of the ego go into its PlanRequest [m]."""
+TRAFFIC_LOG_PERIOD = 0.5
+"""Sampling period of the other road users' tracks in traffic.parquet [s]."""
+
+
+@dataclass
+class Event:
+    """Something that happened to an ego (recorded in events.json, counted in metrics.json)."""
+
+    t: float
+    ego: str
+    kind: str
+    detail: str = ""
+
+
+@dataclass
+class EgoAgent:
+    """One ego vehicle: its plan, plant, controller and planner link."""
+
+    spec: EgoSpec
+    ref: ReferencePath
+    link: PlannerLink
+    controller: TrackingController
+    plant: KinematicPlant | None = None
+    trajectory: Trajectory | None = None
+    last_valid: Trajectory | None = None
+    on_fallback: bool = False
+    seq: int = 0
+    status: str = "waiting"
+    """"waiting" to depart, "active", or "done" (reached its goal)."""
+    s: float = 0.0
+    t_depart: float | None = None
+    t_goal: float | None = None
+    prev_accel: float = 0.0
+    errors: TrackingErrors | None = None
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    log: "object"
+    """pandas DataFrame, one row per ego per step (recorder.LOG_COLUMNS)."""
+    traffic: "object"
+    """pandas DataFrame of every road user's track, thinned to TRAFFIC_LOG_PERIOD."""
+    events: list[Event]
+    egos: dict[str, EgoAgent]
+    statics: tuple
+    background_collisions: int
+    """SUMO collisions between non-ego road users."""
+    t_end: float
+    network: RoadNetwork
+
+
+LinkFactory = Callable[[EgoSpec], PlannerLink]
+
+
+def in_process_links(spec: EgoSpec) -> PlannerLink:
+    """Default: each ego's planner runs inside the co-simulator's process."""
+    return InProcessLink(make_planner(spec.planner))
+
+
+@dataclass
+class CoSimulation:
+    """One run of a scenario.
+
+    :param scenario: the loaded scenario (with CLI overrides applied)
+    :param link_factory: makes each ego's planner link
+    :param rng: the run's random generator (sensor noise, channel); seeded from the scenario
+    :param gui: run sumo-gui
+    :param sumo_log: file for SUMO's messages
+    """
+
+    scenario: Scenario
+    link_factory: LinkFactory = in_process_links
+    rng: np.random.Generator | None = None
+    gui: bool = False
+    sumo_log: object = None
+    events: list[Event] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.rng is None:
+            self.rng = np.random.default_rng(self.scenario.info.seed)
+        self.network = RoadNetwork.from_file(self.scenario.net_file)
+        self.egos: dict[str, EgoAgent] = {}
+        for spec in self.scenario.egos:
+            ref = self.network.reference_path(spec.route)
+            if spec.depart_pos >= ref.length:
+                from .errors import ScenarioError
+
+                raise ScenarioError(f"ego '{spec.id}': depart_pos {spec.depart_pos} m is beyond "
+                                    f"its route's length {ref.length:.1f} m")
+            self.egos[spec.id] = EgoAgent(
+                spec=spec, ref=ref, link=None,  # links are made in run(), after validation
+                controller=TrackingController(self.scenario.vehicle, self.scenario.control))
+
+    # -- the run ----------------------------------------------------------------------------
+    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+        scen, sim = self.scenario, self.scenario.sim
+        dt = sim.step_length
+        rec = Recorder()
+        self._overlaps: set[tuple[str, str]] = set()
+        self._sumo_hits: set[tuple[str, str]] = set()
+        background = 0
+        n_steps = int(math.floor(scen.info.duration / dt + 1e-9))
+        traffic_every = max(int(round(TRAFFIC_LOG_PERIOD / dt)), 1)
+        try:
+            for agent in self.egos.values():
+                agent.link = self.link_factory(agent.spec)
+            with SumoWorld(scen.net_file, scen.route_files, scen.additional_files,
+                           step_length=dt, seed=scen.info.seed, gui=self.gui,
+                           log_file=self.sumo_log, friction=scen.info.friction) as world:
+                static_geoms = static_geometries(world.snapshot().statics)
+                statics = world.snapshot().statics
+                t = 0.0
+                for k in range(n_steps + 1):
+                    t = round(k * dt, 9)
+                    snap = world.snapshot()
+                    background += self._count_collisions(snap)
+                    if k % traffic_every == 0 and snap.actors.ids:
+                        a = snap.actors
+                        rec.traffic(t, a.ids, a.cls, a.x, a.y, a.speed)
+                    for agent in self.egos.values():
+                        if agent.status == "waiting" and t >= agent.spec.depart - 1e-9:
+                            self._depart(world, agent, t)
+                    active = [a for a in self.egos.values() if a.status == "active"]
+                    if sim.end_when_egos_done and all(a.status == "done" for a in self.egos.values()):
+                        break
+                    if k == n_steps:
+                        break
+                    for agent in active:
+                        self._cycle(world, agent, snap, static_geoms, rec, k, t, dt)
+                    world.step()
+                    if progress is not None:
+                        progress(world.time)
+        finally:
+            for agent in self.egos.values():
+                if agent.link is not None:
+                    agent.link.close()
+        return RunResult(scenario=scen, log=rec.log_frame(), traffic=rec.traffic_frame(),
+                         events=self.events, egos=self.egos, statics=statics,
+                         background_collisions=background, t_end=t, network=self.network)
+
+    # -- pieces of a cycle ------------------------------------------------------------------
+    def _depart(self, world: SumoWorld, agent: EgoAgent, t: float) -> None:
+        spec, ref = agent.spec, agent.ref
+        s0 = spec.depart_pos
+        (x,), (y,) = ref.position(np.array([s0]))
+        (psi,) = ref.heading(np.array([s0]))
+        agent.plant = KinematicPlant(self.scenario.vehicle,
+                                     PlantState(x=float(x), y=float(y), psi=float(psi),
+                                                v=spec.depart_speed),
+                                     substeps=self.scenario.sim.plant_substeps,
+                                     friction=self.scenario.info.friction)
+        agent.s = s0
+        world.add_ego(spec.id, spec.route, self.scenario.vehicle, depart_pos=s0,
+                      speed=spec.depart_speed)
+        fx, fy = agent.plant.front_bumper()
+        world.move_ego(spec.id, fx, fy, agent.plant.state.psi, agent.plant.state.v)
+        agent.status = "active"
+        agent.t_depart = t
+        self.events.append(Event(t, spec.id, "depart"))
+
+    def _count_collisions(self, snap: WorldSnapshot) -> int:
+        """Record SUMO collisions involving egos (once per pair and episode); count the rest."""
+        others = 0
+        now = set()
+        for c in snap.collisions:
+            pair = (c.collider, c.victim)
+            if c.collider in self.egos or c.victim in self.egos:
+                now.add(pair)
+                if pair not in self._sumo_hits:
+                    ego = c.collider if c.collider in self.egos else c.victim
+                    other = c.victim if ego == c.collider else c.collider
+                    self.events.append(Event(snap.t, ego, "collision-sumo", f"{other} ({c.kind})"))
+            else:
+                others += 1
+        self._sumo_hits = now
+        return others
+
+    def _track_s(self, agent: EgoAgent, x: float, y: float) -> tuple[float, float]:
+        """Arc length and lateral offset of (x, y) near the ego's last s (robust on loops)."""
+        ref = agent.ref
+        ss = np.arange(max(agent.s - 5.0, 0.0), min(agent.s + 30.0, ref.length) + 0.25, 0.5)
+        ss[-1] = min(ss[-1], ref.length)
+        xs, ys = ref.position(ss)
+        (s,), (d,) = project_on_polyline(np.asarray(xs), np.asarray(ys), ss, [x], [y])
+        return float(s), float(d)
+
+    def _request(self, agent: EgoAgent, snap: WorldSnapshot, t: float) -> PlanRequest:
+        p, st, spec, ref = self.scenario.vehicle, agent.plant.state, agent.spec, agent.ref
+        ahead = max(WINDOW_AHEAD_TIME * spec.target_speed, WINDOW_AHEAD_MIN)
+        s0 = max(agent.s - WINDOW_BEHIND, 0.0)
+        s1 = min(agent.s + ahead, ref.length)
+        if s1 - s0 < 2.0 * WINDOW_DS:
+            s0 = max(s1 - 2.0 * WINDOW_DS, 0.0)
+        w = ref.sample(s0, s1, WINDOW_DS)
+        window = ReferenceWindow(s=w["s"], x=w["x"], y=w["y"], heading=w["heading"],
+                                 curvature=w["curvature"], b_left=w["b_left"],
+                                 b_right=w["b_right"], speed_limit=w["speed_limit"],
+                                 route_length=ref.length)
+        a = snap.actors
+        objects = []
+        if a.ids:
+            near = np.flatnonzero(np.hypot(a.x - st.x, a.y - st.y) < PERCEPTION_RANGE)
+            for i in near:
+                oid = a.ids[i]
+                if oid == spec.id:
+                    continue
+                objects.append(ObjectState(id=oid, cls=a.cls[i], x=float(a.x[i]), y=float(a.y[i]),
+                                           heading=float(a.heading[i]), speed=float(a.speed[i]),
+                                           accel=float(a.accel[i]), length=float(a.length[i]),
+                                           width=float(a.width[i])))
+        for o in snap.statics:
+            if math.hypot(o.x - st.x, o.y - st.y) < PERCEPTION_RANGE:
+                if o.shape:
+                    xs, ys = zip(*o.shape)
+                    length, width = max(xs) - min(xs), max(ys) - min(ys)
+                else:
+                    length = width = 2.0 * o.radius
+                objects.append(ObjectState(id=o.id, cls=ObjectClass.STATIC, x=o.x, y=o.y,
+                                           heading=0.0, speed=0.0, accel=0.0, length=length,
+                                           width=width))
+        ego = EgoState(x=st.x, y=st.y, heading=st.psi, speed=st.v, accel=st.a, steer=st.delta,
+                       length=p.length, width=p.width, wheelbase=p.wheelbase, rear_to_cog=p.l_r,
+                       cog_to_front=p.cog_to_front)
+        req = PlanRequest(run="local", ego_id=spec.id, seq=agent.seq, t=t, ego=ego,
+                          target_speed=spec.target_speed, reference=window,
+                          objects=tuple(objects), friction=self.scenario.info.friction)
+        agent.seq += 1
+        return req
+
+    def _plan(self, agent: EgoAgent, snap: WorldSnapshot, t: float) -> None:
+        req = self._request(agent, snap, t)
+        traj = agent.link.request(req)
+        problem = "no trajectory: " + (agent.link.last_error or "planner gave none") if traj is None \
+            else trajectory_problem(traj, req)
+        if problem is None:
+            agent.trajectory = agent.last_valid = traj
+            agent.on_fallback = False
+            return
+        self.events.append(Event(t, agent.spec.id, "invalid-trajectory", problem))
+        horizon = t + self.scenario.sim.planner_period
+        if agent.last_valid is not None and agent.last_valid.t[-1] >= horizon and \
+                agent.trajectory is agent.last_valid:
+            agent.trajectory = agent.last_valid.shifted(t)
+            agent.last_valid = agent.trajectory
+            agent.on_fallback = True
+            self.events.append(Event(t, agent.spec.id, "fallback-last-valid"))
+            return
+        if not (agent.on_fallback and agent.trajectory is not None
+                and agent.trajectory.planner_id == "fallback-stop"):
+            agent.trajectory = braking_trajectory(req)
+            self.events.append(Event(t, agent.spec.id, "fallback-stop"))
+        agent.on_fallback = True
+
+    def _cycle(self, world: SumoWorld, agent: EgoAgent, snap: WorldSnapshot, static_geoms,
+               rec: Recorder, k: int, t: float, dt: float) -> None:
+        spec, plant = agent.spec, agent.plant
+        st = plant.state
+        agent.s, d = self._track_s(agent, st.x, st.y)
+        front_s = agent.s + plant.params.cog_to_front
+        if front_s >= agent.ref.length - self.scenario.sim.goal_tolerance or \
+                spec.id in world.arrived_egos:
+            agent.status = "done"
+            agent.t_goal = t
+            world.remove_ego(spec.id)
+            self.events.append(Event(t, spec.id, "goal"))
+            return
+        if k % self.scenario.sim.steps_per_plan == 0 or agent.trajectory is None:
+            self._plan(agent, snap, t)
+        accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
+        agent.errors = err
+        # clearances at time t
+        a = snap.actors
+        cx, cy = plant.footprint_centre()
+        ego_poly = rectangles(cx, cy, st.psi, plant.params.length, plant.params.width)[0]
+        d_near, nearest, d_vru = math.inf, "", math.inf
+        if a.ids:
+            mask = np.array([i != spec.id for i in a.ids])
+            polys = rectangles(a.x[mask], a.y[mask], a.heading[mask], a.length[mask], a.width[mask])
+            dist = clearances(ego_poly, polys)
+            ids = [i for i in a.ids if i != spec.id]
+            if dist.size:
+                j = int(np.argmin(dist))
+                d_near, nearest = float(dist[j]), ids[j]
+                vru = a.is_vru[mask]
+                if vru.any():
+                    d_vru = float(dist[vru].min())
+                self._check_overlaps(spec.id, ids, dist, t)
+        if static_geoms.size:
+            dist_s = clearances(ego_poly, static_geoms)
+            j = int(np.argmin(dist_s))
+            if dist_s[j] < d_near:
+                d_near, nearest = float(dist_s[j]), snap.statics[j].id
+            self._check_overlaps(spec.id, [o.id for o in snap.statics], dist_s, t, static=True)
+        fx, fy = plant.front_bumper()
+        sumo_front = snap.ego_front.get(spec.id)
+        offset = math.hypot(sumo_front[0] - fx, sumo_front[1] - fy) if sumo_front else math.nan
+        (href,) = agent.ref.heading(np.array([agent.s]))
+        jerk = (st.a - agent.prev_accel) / dt if k > 0 else 0.0
+        agent.prev_accel = st.a
+        rec.ego_row(t=t, ego=spec.id, x=st.x, y=st.y, heading=st.psi, speed=st.v, a_lon=st.a,
+                    a_lat=plant.lateral_accel, jerk=jerk, yaw_rate=plant.yaw_rate, steer=st.delta,
+                    s=agent.s, e_lat=d, e_ang=wrap_angle(st.psi - float(href)),
+                    e_lat_traj=err.e_lat, e_ang_traj=err.e_ang, v_ref=err.v_ref,
+                    d_nearest=d_near, nearest=nearest, d_vru=d_vru, sumo_offset=offset,
+                    planner=agent.trajectory.planner_id, solve_time=agent.trajectory.solve_time,
+                    fallback=agent.on_fallback)
+        plant.step(accel, steer, dt)
+        fx, fy = plant.front_bumper()
+        world.move_ego(spec.id, fx, fy, plant.state.psi, plant.state.v)
+
+    def _check_overlaps(self, ego: str, ids, dist: np.ndarray, t: float, static: bool = False) -> None:
+        """A geometric collision event when the ego's footprint starts to overlap something."""
+        for i in np.flatnonzero(dist <= 0.0):
+            pair = (ego, ids[i])
+            if pair not in self._overlaps:
+                self._overlaps.add(pair)
+                kind = "static obstacle" if static else "road user"
+                self.events.append(Event(t, ego, "collision-overlap", f"{ids[i]} ({kind})"))
+        for pair in [p for p in self._overlaps if p[0] == ego]:
+            if pair[1] in ids and dist[ids.index(pair[1])] > 0.0:
+                self._overlaps.discard(pair)

@@ -1,0 +1,117 @@
+"""Run metrics (metrics.json): the seed's Table 2 quantities that a run can measure, safety
+figures and planner health, per ego and for the run as a whole."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+import pandas as pd
+
+METRIC_UNITS = {
+    "a_lat_max": "m/s^2", "a_lat_avg": "m/s^2", "jerk_max": "m/s^3",
+    "e_lat_avg": "m", "e_lat_max": "m", "e_ang_avg": "rad", "e_ang_max": "rad",
+    "e_lat_traj_avg": "m", "e_lat_traj_max": "m", "e_ang_traj_avg": "rad", "e_ang_traj_max": "rad",
+    "min_dist": "m", "min_dist_vru": "m", "time_to_goal": "s", "distance": "m",
+    "speed_avg": "m/s", "solve_time_avg": "s", "solve_time_max": "s",
+}
+"""Unit of each per-ego metric (dimensionless counts are not listed)."""
+
+COLLISION_KINDS = ("collision-sumo", "collision-overlap")
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:
+    v = np.abs(col.to_numpy(dtype=float))
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None, None
+    return float(v.mean()), float(v.max())
+
+
+def ego_metrics(log: pd.DataFrame, ego, events, dt: float) -> dict:
+    """Metrics of one ego from its rows of the run log and its events."""
+    rows = log[log["ego"] == ego.spec.id]
+    counts = Counter(e.kind for e in events if e.ego == ego.spec.id)
+    m: dict = {}
+    m["a_lat_avg"], m["a_lat_max"] = _abs_stats(rows["a_lat"])
+    _, m["jerk_max"] = _abs_stats(rows["jerk"])
+    m["e_lat_avg"], m["e_lat_max"] = _abs_stats(rows["e_lat"])
+    m["e_ang_avg"], m["e_ang_max"] = _abs_stats(rows["e_ang"])
+    m["e_lat_traj_avg"], m["e_lat_traj_max"] = _abs_stats(rows["e_lat_traj"])
+    m["e_ang_traj_avg"], m["e_ang_traj_max"] = _abs_stats(rows["e_ang_traj"])
+    m["min_dist"] = _finite_or_none(rows["d_nearest"].min()) if len(rows) else None
+    m["min_dist_vru"] = _finite_or_none(rows["d_vru"].min()) if len(rows) else None
+    m["collisions"] = sum(counts[k] for k in COLLISION_KINDS)
+    m["collisions_sumo"] = counts["collision-sumo"]
+    m["collisions_overlap"] = counts["collision-overlap"]
+    m["reached_goal"] = ego.t_goal is not None
+    m["time_to_goal"] = (ego.t_goal - ego.t_depart) if ego.t_goal is not None else None
+    m["distance"] = float(rows["speed"].sum() * dt) if len(rows) else 0.0
+    m["speed_avg"] = float(rows["speed"].mean()) if len(rows) else None
+    m["invalid_trajectories"] = counts["invalid-trajectory"]
+    m["fallback_stops"] = counts["fallback-stop"]
+    m["fallback_steps"] = int(rows["fallback"].sum()) if len(rows) else 0
+    m["solve_time_avg"] = float(rows["solve_time"].mean()) if len(rows) else None
+    m["solve_time_max"] = float(rows["solve_time"].max()) if len(rows) else None
+    m["sumo_offset_max"] = _finite_or_none(rows["sumo_offset"].max()) if len(rows) else None
+    m["planner"] = ego.spec.planner
+    return m
+
+
+def run_metrics(result) -> dict:
+    """metrics.json of a run: {"run": {...}, "egos": {id: {...}}, "units": {...}}."""
+    dt = result.scenario.sim.step_length
+    egos = {eid: ego_metrics(result.log, ego, result.events, dt) for eid, ego in result.egos.items()}
+
+    def agg(key, fn):
+        vals = [m[key] for m in egos.values() if m[key] is not None]
+        return fn(vals) if vals else None
+
+    run = {
+        "scenario": result.scenario.name,
+        "seed": result.scenario.info.seed,
+        "sim_time": result.t_end,
+        "egos": len(egos),
+        "collisions": sum(m["collisions"] for m in egos.values()),
+        "background_collisions": result.background_collisions,
+        "all_reached_goal": all(m["reached_goal"] for m in egos.values()),
+        "a_lat_max": agg("a_lat_max", max),
+        "jerk_max": agg("jerk_max", max),
+        "e_lat_max": agg("e_lat_max", max),
+        "min_dist": agg("min_dist", min),
+        "min_dist_vru": agg("min_dist_vru", min),
+        "invalid_trajectories": sum(m["invalid_trajectories"] for m in egos.values()),
+        "fallback_stops": sum(m["fallback_stops"] for m in egos.values()),
+    }
+    return {"run": run, "egos": egos, "units": METRIC_UNITS}
+
+
+def summary_table(metrics: dict) -> str:
+    """A fixed-width table of the key per-ego metrics, for the terminal."""
+    cols = [("ego", "ego", "{}"), ("goal", "reached_goal", "{}"), ("t_goal s", "time_to_goal", "{:.1f}"),
+            ("a_lat_max", "a_lat_max", "{:.2f}"), ("jerk_max", "jerk_max", "{:.1f}"),
+            ("e_lat_max m", "e_lat_max", "{:.2f}"), ("min_dist m", "min_dist", "{:.2f}"),
+            ("min_vru m", "min_dist_vru", "{:.2f}"), ("collisions", "collisions", "{}"),
+            ("fallbacks", "fallback_stops", "{}")]
+    rows = []
+    for eid, m in metrics["egos"].items():
+        row = []
+        for _, key, fmt in cols:
+            v = eid if key == "ego" else m[key]
+            row.append("-" if v is None else (("yes" if v else "no") if isinstance(v, bool) else fmt.format(v)))
+        rows.append(row)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, (h, _, _) in enumerate(cols)]
+    line = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))
+    out = [line([h for h, _, _ in cols]), line(["-" * w for w in widths])]
+    out += [line(r) for r in rows]
+    run = metrics["run"]
+    out.append("")
+    out.append(f"simulated {run['sim_time']:.1f} s; collisions {run['collisions']} "
+               f"(background {run['background_collisions']}); invalid trajectories "
+               f"{run['invalid_trajectories']}")
+    return "\n".join(out)

@@ -1,0 +1,358 @@
+"""`SumoWorld`: the one object that holds libsumo (or TraCI, for sumo-gui).
+
+Nothing else in the project calls SUMO. The world starts a simulation in a context manager, adds
+and moves the ego vehicles (`moveToXY` with keepRoute=2 every step, so SUMO traffic reacts to
+them), and turns each step into a `WorldSnapshot` of ground truth in SI units.
+
+libsumo runs one simulation per process and is not thread-safe: a process has one `SumoWorld` at
+a time (the constructor refuses a second one).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from planners.models import VehicleParams
+from v2x.plan import ObjectClass
+
+from .errors import DisplayError, SimulationError
+
+_VARS = None  # filled lazily with the libsumo constants
+
+
+def nav_to_math(angle_deg: float) -> float:
+    """SUMO's navigational angle (deg, 0 = north, clockwise) to a math yaw (rad, 0 = east, ccw)."""
+    return math.radians(90.0 - angle_deg)
+
+
+def math_to_nav(psi: float) -> float:
+    """Math yaw (rad) to SUMO's navigational angle (deg)."""
+    return (90.0 - math.degrees(psi)) % 360.0
+
+
+@dataclass(frozen=True, eq=False)
+class ActorArrays:
+    """Moving road users at one instant, one entry per actor (footprint centres)."""
+
+    ids: tuple[str, ...]
+    cls: tuple[ObjectClass, ...]
+    x: np.ndarray
+    """Footprint centre x [m]."""
+    y: np.ndarray
+    """[m]."""
+    heading: np.ndarray
+    """[rad]."""
+    speed: np.ndarray
+    """[m/s]."""
+    accel: np.ndarray
+    """[m/s^2]."""
+    length: np.ndarray
+    """[m]."""
+    width: np.ndarray
+    """[m]."""
+    is_vru: np.ndarray
+    """bool per actor."""
+
+
+@dataclass(frozen=True, eq=False)
+class StaticObject:
+    """A static obstacle in the world: a bollard (disc) or an occluder (polygon)."""
+
+    id: str
+    kind: str
+    """SUMO POI / polygon type, e.g. "bollard", "occluder"."""
+    x: float
+    """Centre [m]."""
+    y: float
+    """[m]."""
+    radius: float
+    """Disc radius [m] (bollards); 0 for polygons."""
+    shape: tuple[tuple[float, float], ...] = ()
+    """Outline of a polygon object [m]."""
+    height: float = 1.0
+    """[m]."""
+
+
+@dataclass(frozen=True, eq=False)
+class Collision:
+    """A collision SUMO reported (junctions included)."""
+
+    t: float
+    collider: str
+    victim: str
+    kind: str
+    """SUMO's collision type, e.g. "collision", "frontal", "sharedLane"."""
+
+
+@dataclass(frozen=True, eq=False)
+class WorldSnapshot:
+    """Ground truth at simulation time t."""
+
+    t: float
+    actors: ActorArrays
+    """Every vehicle and person in the network (egos included)."""
+    statics: tuple[StaticObject, ...]
+    collisions: tuple[Collision, ...]
+    """Collisions SUMO reported in the step that ended at t."""
+    ego_front: dict[str, tuple[float, float]]
+    """SUMO's own front-bumper position of each ego [m] (what moveToXY placed)."""
+
+
+def _sumo_binary(gui: bool) -> str:
+    import sumo
+
+    name = "sumo-gui" if gui else "sumo"
+    path = Path(sumo.SUMO_HOME) / "bin" / name
+    if path.is_file():
+        return str(path)
+    found = shutil.which(name)
+    if not found:
+        raise SimulationError(f"cannot find the '{name}' binary (install eclipse-sumo)")
+    return found
+
+
+class SumoWorld:
+    """The SUMO simulation of one run.
+
+    :param net: SUMO network file
+    :param routes: route files (traffic, persons)
+    :param additional: additional files (POIs, polygons)
+    :param step_length: SUMO step [s]
+    :param seed: SUMO --seed
+    :param gui: run sumo-gui through TraCI (needs a display)
+    :param log_file: where SUMO writes its messages (warnings, collisions)
+    """
+
+    _active = False
+
+    def __init__(self, net: Path, routes: Sequence[Path] = (), additional: Sequence[Path] = (),
+                 step_length: float = 0.05, seed: int = 42, gui: bool = False,
+                 log_file: Path | None = None, friction: float = 1.0) -> None:
+        self.net = Path(net)
+        self.routes = tuple(Path(r) for r in routes)
+        self.additional = tuple(Path(a) for a in additional)
+        self.step_length = step_length
+        self.seed = seed
+        self.gui = gui
+        self.log_file = log_file
+        self.friction = friction
+        self._sumo = None
+        self._egos: dict[str, VehicleParams] = {}
+        self._dims: dict[str, tuple[float, float, ObjectClass]] = {}
+        self._statics: tuple[StaticObject, ...] = ()
+        self._collisions: tuple[Collision, ...] = ()
+        self.arrived_egos: set[str] = set()
+        """Egos SUMO removed because they reached the end of their SUMO route."""
+        self._live: set[str] = set()
+
+    # -- life cycle -------------------------------------------------------------------------
+    def command_line(self) -> list[str]:
+        cmd = [_sumo_binary(self.gui), "-n", str(self.net),
+               "--step-length", repr(self.step_length), "--seed", str(self.seed),
+               "--collision.check-junctions", "true", "--collision.action", "warn",
+               "--no-step-log", "true", "--duration-log.disable", "true",
+               "--device.rerouting.threads", "0", "--threads", "1"]
+        if self.routes:
+            cmd += ["-r", ",".join(str(r) for r in self.routes)]
+        if self.additional:
+            cmd += ["-a", ",".join(str(a) for a in self.additional)]
+        if self.log_file is not None:
+            cmd += ["--log", str(self.log_file), "--no-warnings", "false"]
+        if self.gui:
+            cmd += ["--start", "true", "--quit-on-end", "true"]
+        return cmd
+
+    def __enter__(self) -> "SumoWorld":
+        if SumoWorld._active:
+            raise SimulationError("a SumoWorld is already running in this process (libsumo allows one)")
+        if self.gui:
+            if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+                raise DisplayError("--gui needs a display, but DISPLAY is not set "
+                                   "(run without --gui, or under xvfb-run)")
+            import traci as module
+        else:
+            import libsumo as module
+        global _VARS
+        c = module.constants
+        _VARS = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
+        if not self.net.is_file():
+            raise SimulationError(f"net file '{self.net}' does not exist")
+        try:
+            module.start(self.command_line())
+        except Exception as exc:  # libsumo raises its own TraCIException / FatalTraCIError
+            raise SimulationError(f"SUMO did not start on {self.net.name}: {_one_line(exc)}") from None
+        self._sumo = module
+        SumoWorld._active = True
+        self._statics = self._read_statics()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._sumo is not None:
+            try:
+                self._sumo.close()
+            except Exception:
+                pass
+            self._sumo = None
+            SumoWorld._active = False
+
+    @property
+    def sumo(self):
+        if self._sumo is None:
+            raise SimulationError("the SumoWorld is not running (use it as a context manager)")
+        return self._sumo
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return self.sumo.simulation.getTime()
+
+    # -- egos -------------------------------------------------------------------------------
+    def add_ego(self, ego_id: str, edges: Sequence[str], params: VehicleParams,
+                lane: int | None = None, depart_pos: float = 0.0, speed: float = 0.0) -> None:
+        """Insert an externally controlled ego on a route of `edges`."""
+        s = self.sumo
+        type_id = f"ego_type_{ego_id}"
+        try:
+            s.vehicletype.copy("DEFAULT_VEHTYPE", type_id)
+            s.vehicletype.setLength(type_id, params.length)
+            s.vehicletype.setWidth(type_id, params.width)
+            s.vehicletype.setMinGap(type_id, 0.5)
+            s.vehicletype.setMaxSpeed(type_id, 70.0)
+            s.vehicletype.setAccel(type_id, params.max_accel)
+            s.vehicletype.setDecel(type_id, params.max_decel)
+            s.vehicletype.setColor(type_id, (255, 40, 40, 255))
+            s.route.add(f"ego_route_{ego_id}", list(edges))
+            s.vehicle.add(ego_id, f"ego_route_{ego_id}", typeID=type_id, depart="now",
+                          departLane="first" if lane is None else str(lane), departPos=f"{depart_pos:.3f}",
+                          departSpeed=f"{speed:.3f}")
+            s.vehicle.setSpeedMode(ego_id, 0)
+            s.vehicle.setLaneChangeMode(ego_id, 0)
+        except Exception as exc:
+            raise SimulationError(f"cannot add ego '{ego_id}': {_one_line(exc)}") from None
+        self._egos[ego_id] = params
+        self._dims[ego_id] = (params.length, params.width, ObjectClass.VEHICLE)
+
+    def move_ego(self, ego_id: str, front_x: float, front_y: float, psi: float, speed: float) -> None:
+        """Place the ego's front bumper at (front_x, front_y) [m] with yaw psi [rad]."""
+        if ego_id not in self._egos:
+            return  # SUMO already let it arrive
+        s = self.sumo
+        s.vehicle.moveToXY(ego_id, "", 0, front_x, front_y, math_to_nav(psi), 2)
+        s.vehicle.setSpeed(ego_id, max(speed, 0.0))
+
+    def remove_ego(self, ego_id: str) -> None:
+        """Take an ego out of the simulation (it reached its goal)."""
+        if ego_id in self._egos:
+            try:
+                self.sumo.vehicle.remove(ego_id)
+            except Exception:
+                pass  # already gone
+            del self._egos[ego_id]
+
+    # -- stepping ---------------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance SUMO by one step; subscribe to every road user that departed in it."""
+        s = self.sumo
+        try:
+            s.simulationStep()
+        except Exception as exc:
+            # An ego that SUMO let arrive within the step (its front passed its route's end)
+            # makes libsumo complain about the pending moveToXY of an unknown vehicle.
+            gone = set(self._egos) - set(s.vehicle.getIDList())
+            if not gone or not any(g in str(exc) for g in gone):
+                raise SimulationError(f"SUMO failed at t={self.time:.2f} s: {_one_line(exc)}") from None
+            for g in gone:
+                del self._egos[g]
+                self.arrived_egos.add(g)
+        t = s.simulation.getTime()
+        for vid in s.simulation.getDepartedIDList():
+            s.vehicle.subscribe(vid, _VARS)
+            self._live.add(vid)
+            if vid not in self._dims:
+                vclass = s.vehicle.getVehicleClass(vid)
+                cls = ObjectClass.CYCLIST if vclass in ("bicycle", "moped") else ObjectClass.VEHICLE
+                self._dims[vid] = (s.vehicle.getLength(vid), s.vehicle.getWidth(vid), cls)
+        for pid in s.simulation.getDepartedPersonIDList():
+            s.person.subscribe(pid, _VARS[:3])  # persons have no acceleration variable
+            self._live.add(pid)
+            self._dims[pid] = (s.person.getLength(pid), s.person.getWidth(pid), ObjectClass.PEDESTRIAN)
+        for pid in s.simulation.getArrivedPersonIDList():
+            self._live.discard(pid)
+        for vid in s.simulation.getArrivedIDList():
+            self._live.discard(vid)
+            if vid in self._egos:  # SUMO let the ego leave at its route's end
+                del self._egos[vid]
+                self.arrived_egos.add(vid)
+        cols = []
+        for c in s.simulation.getCollisions():
+            cols.append(Collision(t=t, collider=c.collider, victim=c.victim, kind=c.type))
+        self._collisions = tuple(cols)
+
+    def snapshot(self) -> WorldSnapshot:
+        """Ground truth now: every vehicle and person, static objects, this step's collisions."""
+        s = self.sumo
+        pos_k, ang_k, spd_k, acc_k = _VARS
+        ids, cls, rows = [], [], []
+        front: dict[str, tuple[float, float]] = {}
+        for results in (s.vehicle.getAllSubscriptionResults(), s.person.getAllSubscriptionResults()):
+            for oid, r in results.items():
+                if oid not in self._live:
+                    continue  # libsumo keeps results of an earlier simulation in this process
+                length, width, c = self._dims[oid]
+                fx, fy = r[pos_k]
+                psi = nav_to_math(r[ang_k])
+                if oid in self._egos:
+                    front[oid] = (fx, fy)
+                if c is ObjectClass.PEDESTRIAN:  # a person's position is its centre
+                    cx, cy = fx, fy
+                else:  # a vehicle's position is its front-bumper centre
+                    cx = fx - 0.5 * length * math.cos(psi)
+                    cy = fy - 0.5 * length * math.sin(psi)
+                ids.append(oid)
+                cls.append(c)
+                rows.append((cx, cy, psi, r[spd_k], r.get(acc_k, 0.0), length, width))
+        arr = np.array(rows, dtype=float).reshape(-1, 7)
+        actors = ActorArrays(ids=tuple(ids), cls=tuple(cls), x=arr[:, 0], y=arr[:, 1],
+                             heading=arr[:, 2], speed=arr[:, 3], accel=arr[:, 4],
+                             length=arr[:, 5], width=arr[:, 6],
+                             is_vru=np.array([c.is_vru for c in cls], dtype=bool))
+        return WorldSnapshot(t=s.simulation.getTime(), actors=actors, statics=self._statics,
+                             collisions=self._collisions, ego_front=front)
+
+    def pending(self) -> int:
+        """Vehicles and persons still running or waiting to be inserted."""
+        return self.sumo.simulation.getMinExpectedNumber()
+
+    def _read_statics(self) -> tuple[StaticObject, ...]:
+        s = self.sumo
+        out = []
+        for pid in s.poi.getIDList():
+            x, y = s.poi.getPosition(pid)
+            kind = s.poi.getType(pid)
+            radius = float(s.poi.getParameter(pid, "radius") or 0.15)
+            height = float(s.poi.getParameter(pid, "height") or 1.0)
+            out.append(StaticObject(id=pid, kind=kind, x=x, y=y, radius=radius, height=height))
+        for qid in s.polygon.getIDList():
+            shape = tuple((float(px), float(py)) for px, py in s.polygon.getShape(qid))
+            if len(shape) < 3:
+                continue
+            xs, ys = zip(*shape)
+            height = float(s.polygon.getParameter(qid, "height") or 1.0)
+            out.append(StaticObject(id=qid, kind=s.polygon.getType(qid), x=sum(xs) / len(xs),
+                                    y=sum(ys) / len(ys), radius=0.0, shape=shape, height=height))
+        return tuple(sorted(out, key=lambda o: o.id))
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__

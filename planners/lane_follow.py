@@ -1,0 +1,211 @@
+"""`lane-follow`: the built-in baseline planner every scenario runs with.
+
+It follows the request's reference path at the target speed and
+
+- slows for curvature ahead (lateral acceleration at most `a_lat_comfort`), and to the lane's
+  speed limit;
+- follows the nearest road user (or static obstacle) that is, or within the prediction horizon
+  will be, inside the ego's lane band ahead, with the Intelligent Driver Model (Treiber et al.
+  2000). Predictions are constant-velocity; an object that crosses the band (a pedestrian on a
+  crossing, a car entering a roundabout) counts from where it enters, with its speed along the
+  path, if the ego would arrive there while the object is still inside.
+
+Re-planning starts from the previous trajectory's state at the request time while the ego tracks
+it closely (trajectory stitching): re-anchoring every 0.1 s at the measured state would swallow
+the tracking error and leave the PID controllers nothing to correct. When the ego is off by more
+than `stitch_distance`, the trajectory starts at the ego's actual state and blends back onto the
+reference with a smoothstep over `max(rejoin_time * v, rejoin_min)` metres. Either way the first
+sample lies within 0.3 m of the ego.
+No optimisation, no swerving: it brakes for what blocks its lane, and that is all it does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from hdmap.polyline import project_on_polyline
+from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
+
+from .base import Planner
+
+
+@dataclass(frozen=True)
+class LaneFollowSettings:
+    horizon: float = 6.0
+    """Trajectory length in time [s]."""
+    dt: float = 0.1
+    """Sample spacing [s]."""
+    a_lat_comfort: float = 2.0
+    """Lateral acceleration the speed profile keeps to in curves [m/s^2]."""
+    curve_preview: float = 2.5
+    """Curvature is looked at over the next `curve_preview * v + 5` metres [s]."""
+    idm_accel: float = 1.5
+    """IDM maximum acceleration a [m/s^2]."""
+    idm_decel: float = 2.5
+    """IDM comfortable deceleration b [m/s^2]."""
+    max_decel: float = 7.0
+    """Hardest braking the profile asks for [m/s^2]."""
+    time_gap: float = 1.2
+    """IDM desired time gap T [s]."""
+    min_gap: float = 2.0
+    """IDM standstill gap s0 [m]."""
+    lateral_margin: float = 0.3
+    """Extra lateral clearance when deciding whether an object is in the ego's band [m]."""
+    prediction_horizon: float = 4.0
+    """How far ahead objects are predicted [s]."""
+    rejoin_time: float = 1.5
+    """Time to blend back onto the reference [s]."""
+    rejoin_min: float = 4.0
+    """Shortest blend distance [m]."""
+    stitch_distance: float = 0.3
+    """Re-plan from the previous trajectory while the ego is this close to it [m] ..."""
+    stitch_speed: float = 1.0
+    """... and its speed this close to the planned one [m/s]."""
+
+
+class LaneFollowPlanner(Planner):
+    """Reference-path follower with curve speed and IDM car following."""
+
+    name = "lane-follow"
+
+    def __init__(self, settings: LaneFollowSettings | None = None) -> None:
+        self.settings = settings or LaneFollowSettings()
+        self._previous: Trajectory | None = None
+
+    def plan(self, request: PlanRequest) -> Trajectory:
+        t0 = time.perf_counter()
+        cfg = self.settings
+        ref = request.reference
+        ego = request.ego
+        x0, y0, v0 = self._start(request)
+        (s_ego,), (d_ego,) = project_on_polyline(ref.x, ref.y, ref.s, [x0], [y0])
+        s_ego, d_ego = float(s_ego), float(d_ego)
+        leaders = self._leaders(request, s_ego)
+        n = int(round(cfg.horizon / cfg.dt)) + 1
+        ts = request.t + cfg.dt * np.arange(n)
+        s = np.empty(n)
+        v = np.empty(n)
+        a = np.empty(n)
+        s[0], v[0] = s_ego, max(v0, 0.0)
+        for k in range(n):
+            a[k] = self._accel(request, s[k], v[k], k * cfg.dt, leaders)
+            if k + 1 < n:
+                v_next = max(v[k] + a[k] * cfg.dt, 0.0)
+                s[k + 1] = s[k] + 0.5 * (v[k] + v_next) * cfg.dt
+                v[k + 1] = v_next
+        # Past the window's end (the route's end) the path goes on straight.
+        beyond = np.maximum(s - ref.s[-1], 0.0)
+        heading_ref = np.interp(s, ref.s, ref.heading)
+        x_ref = np.interp(s, ref.s, ref.x) + beyond * np.cos(heading_ref)
+        y_ref = np.interp(s, ref.s, ref.y) + beyond * np.sin(heading_ref)
+        kappa = np.where(beyond > 0.0, 0.0, np.interp(s, ref.s, ref.curvature))
+        blend = max(cfg.rejoin_time * v[0], cfg.rejoin_min)
+        u = np.clip((s - s_ego) / blend, 0.0, 1.0)
+        d = d_ego * (1.0 - u * u * (3.0 - 2.0 * u))
+        dd_ds = -d_ego * 6.0 * u * (1.0 - u) / blend
+        nx, ny = -np.sin(heading_ref), np.cos(heading_ref)
+        x = x_ref + d * nx
+        y = y_ref + d * ny
+        heading = heading_ref + np.arctan(dd_ds)
+        # curvature of the blended path: the reference's plus the offset's second derivative
+        kappa = kappa + (-d_ego * 6.0 * (1.0 - 2.0 * u) / blend ** 2) * ((u > 0.0) & (u < 1.0))
+        traj = Trajectory(t=ts, x=x, y=y, heading=heading, speed=v, accel=a, curvature=kappa,
+                          planner_id=self.name, solve_time=time.perf_counter() - t0,
+                          status=TrajectoryStatus.OK, ego_id=request.ego_id, seq=request.seq)
+        self._previous = traj
+        return traj
+
+    def reset(self) -> None:
+        self._previous = None
+
+    def _start(self, request: PlanRequest) -> tuple[float, float, float]:
+        """Where the new trajectory starts: on the previous one at the request time if the ego
+        is still within `stitch_distance` and `stitch_speed` of it (so that re-planning does not
+        swallow the tracking error the controller is correcting), else at the ego."""
+        cfg, ego, prev = self.settings, request.ego, self._previous
+        if prev is not None and prev.t[0] <= request.t <= prev.t[-1]:
+            px = float(np.interp(request.t, prev.t, prev.x))
+            py = float(np.interp(request.t, prev.t, prev.y))
+            pv = float(np.interp(request.t, prev.t, prev.speed))
+            if (math.hypot(px - ego.x, py - ego.y) <= cfg.stitch_distance
+                    and abs(pv - ego.speed) <= cfg.stitch_speed):
+                return px, py, pv
+        return ego.x, ego.y, ego.speed
+
+    # -- speed profile ------------------------------------------------------------------------
+    def _v_desired(self, request: PlanRequest, s: float, v: float) -> float:
+        cfg, ref = self.settings, request.reference
+        look = cfg.curve_preview * v + 5.0
+        i0, i1 = np.searchsorted(ref.s, [s, s + look])
+        seg = slice(max(i0 - 1, 0), max(i1 + 1, i0 + 1))
+        kmax = float(np.max(np.abs(ref.curvature[seg]))) if ref.curvature[seg].size else 0.0
+        v_curve = math.sqrt(cfg.a_lat_comfort / kmax) if kmax > 1e-6 else math.inf
+        limit = float(np.interp(s, ref.s, ref.speed_limit))
+        return max(min(request.target_speed, limit, v_curve), 0.5)
+
+    def _accel(self, request: PlanRequest, s: float, v: float, tau: float, leaders) -> float:
+        cfg = self.settings
+        v0 = self._v_desired(request, s, v)
+        acc = cfg.idm_accel * (1.0 - (v / v0) ** 4)
+        root = 2.0 * math.sqrt(cfg.idm_accel * cfg.idm_decel)
+        for s_lead, v_lead in leaders:
+            gap = s_lead + v_lead * tau - s
+            star = cfg.min_gap + max(v * cfg.time_gap + v * (v - v_lead) / root, 0.0)
+            if gap <= 0.1:
+                return -cfg.max_decel
+            acc = min(acc, cfg.idm_accel * (1.0 - (v / v0) ** 4 - (star / gap) ** 2))
+        return max(acc, -cfg.max_decel)
+
+    def _leaders(self, request: PlanRequest, s_ego: float) -> list[tuple[float, float]]:
+        """(s of the obstacle's rear along the path [m], its speed along the path [m/s])."""
+        cfg, ref, ego = self.settings, request.reference, request.ego
+        if not request.objects:
+            return []
+        taus = np.arange(0.0, cfg.prediction_horizon + 1e-9, 0.25)
+        objs = request.objects
+        ox = np.array([o.x for o in objs])
+        oy = np.array([o.y for o in objs])
+        oh = np.array([o.heading for o in objs])
+        ov = np.array([o.speed for o in objs])
+        half_len = np.array([0.5 * o.length for o in objs])
+        half_w = np.array([0.5 * o.width for o in objs])
+        px = ox[:, None] + ov[:, None] * np.cos(oh)[:, None] * taus[None, :]
+        py = oy[:, None] + ov[:, None] * np.sin(oh)[:, None] * taus[None, :]
+        sp, dp = project_on_polyline(ref.x, ref.y, ref.s, px.ravel(), py.ravel())
+        sp = sp.reshape(px.shape)
+        dp = dp.reshape(px.shape)
+        # Off the window's ends a projection clamps to the end vertex: not in the band.
+        inside_window = (sp > ref.s[0] + 1e-6) & (sp < ref.s[-1] - 1e-6)
+        band = 0.5 * ego.width + half_w[:, None] + cfg.lateral_margin
+        in_band = (np.abs(dp) < band) & inside_window
+        conflict = in_band & (sp > s_ego)
+        ch, sh = math.cos(ego.heading), math.sin(ego.heading)
+        behind_same_way = (((ox - ego.x) * ch + (oy - ego.y) * sh < 0.0)
+                           & (np.cos(oh - ego.heading) > 0.5))
+        v_arr = max(ego.speed, 1.0)
+        out = []
+        for j in range(len(objs)):
+            ks = np.flatnonzero(conflict[j])
+            if ks.size == 0:
+                continue
+            k = ks[0]
+            if k > 0 and behind_same_way[j]:
+                continue  # behind the ego and going its way: a follower or an overtaker
+            # Gaps are from the ego's front bumper to the object's rear.
+            s_in = float(sp[j, k]) - float(half_len[j]) - ego.cog_to_front
+            psi_path = float(np.interp(sp[j, k], ref.s, ref.heading))
+            v_along = max(0.0, float(ov[j] * math.cos(oh[j] - psi_path)))
+            if k > 0:
+                t_in, t_out = taus[k], taus[ks[-1]]
+                t_arrive = max(s_in - s_ego, 0.0) / v_arr
+                still_in = ks[-1] == taus.size - 1 or t_out + 1.0 > t_arrive
+                if t_in > t_arrive + 1.5 or not still_in:
+                    continue
+                # it enters later: at tau = 0 its rear is where it will be minus what it covers
+                s_in -= v_along * t_in
+            out.append((s_in, v_along))
+        return out

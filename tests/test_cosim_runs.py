@@ -1,0 +1,104 @@
+"""Real libsumo runs of every scenario: loads, determinism, ego placement, tracking, fallback."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.links import PlannerLink
+from cosim.loop import CoSimulation
+from cosim.recorder import NONDETERMINISTIC_COLUMNS
+from cosim.scenario import custom_scenario, load_scenario
+from planners.lane_follow import LaneFollowPlanner
+from sumo_nets import scenario_names
+
+
+def run(scen, **kw):
+    return CoSimulation(scen, **kw).run()
+
+
+@pytest.fixture(scope="module")
+def results():
+    """Each scenario run for 30 s of simulated time, once per test module."""
+    out = {}
+    for name in scenario_names():
+        scen = load_scenario(name).with_overrides(duration=30.0)
+        scen = dataclasses.replace(scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False))
+        out[name] = run(scen)
+    return out
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_scenario_runs_30_s(results, name):
+    res = results[name]
+    assert res.t_end == pytest.approx(30.0)
+    assert len(res.log) > 0
+    for eid in res.egos:
+        rows = res.log[res.log.ego == eid]
+        assert len(rows) > 0, f"{eid} never drove"
+        assert np.isfinite(rows[["x", "y", "speed"]].to_numpy()).all()
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_sumo_places_the_ego_where_the_plant_is(results, name):
+    off = results[name].log["sumo_offset"].dropna()
+    assert len(off) > 0
+    assert off.max() < 0.1
+
+
+def test_same_seed_same_log():
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=20.0)
+    a = run(scen).log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
+    b = run(scen).log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_different_seed_changes_the_traffic():
+    scen = load_scenario("urban-vru").with_overrides(duration=20.0)
+    a = run(scen.with_overrides(seed=1)).traffic
+    b = run(scen.with_overrides(seed=2)).traffic
+    assert not a.equals(b)
+
+
+def test_tracking_within_0_3_m_of_a_straight_reference_at_8_3():
+    base = load_scenario("wet-evasion")
+    scen = custom_scenario(base.net_file, base.egos[0].route, duration=40.0, target_speed=8.3)
+    res = run(scen)
+    rows = res.log[res.log.t > 1.0]
+    assert rows["speed"].iloc[-1] == pytest.approx(8.3, abs=0.2)
+    assert rows["e_lat"].abs().max() < 0.3
+
+
+class NonFinite(PlannerLink):
+    """A planner whose trajectories turn non-finite after 3 s."""
+
+    def __init__(self):
+        self.inner = LaneFollowPlanner()
+
+    def request(self, req):
+        traj = self.inner.plan(req)
+        if req.t < 3.0:
+            return traj
+        x = traj.x.copy()
+        x[5] = math.nan
+        return dataclasses.replace(traj, x=x)
+
+
+def test_non_finite_trajectory_brakes_to_a_stop_and_is_counted():
+    from cosim.metrics import run_metrics
+
+    base = load_scenario("wet-evasion")
+    scen = custom_scenario(base.net_file, base.egos[0].route, duration=15.0, target_speed=8.3)
+    res = run(scen, link_factory=lambda spec: NonFinite())
+    kinds = [e.kind for e in res.events]
+    assert "invalid-trajectory" in kinds and "fallback-stop" in kinds
+    rows = res.log
+    assert rows["speed"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
+    late = rows[rows.t > 3.2]
+    assert late["a_lon"].min() >= -2.4 - 1e-6 - 0.5  # a gentle stop, PID-tracked
+    m = run_metrics(res)
+    assert m["egos"]["EGO"]["invalid_trajectories"] > 0
+    assert m["egos"]["EGO"]["fallback_stops"] == 1
+    assert m["egos"]["EGO"]["collisions"] == 0

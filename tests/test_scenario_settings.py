@@ -1,0 +1,92 @@
+"""Loading scenario.toml: strict keys, clear one-line errors naming file and key."""
+
+import pytest
+
+from cosim.errors import ScenarioError
+from cosim.scenario import load_scenario, load_scenario_file
+from sumo_nets import scenario_names
+
+GOOD = """
+[scenario]
+description = "test"
+net = "x.net.xml"
+duration = 10.0
+
+[[ego]]
+id = "EGO"
+route = ["a", "b"]
+"""
+
+
+@pytest.fixture
+def folder(tmp_path):
+    (tmp_path / "x.net.xml").write_text("<net/>")
+    return tmp_path
+
+
+def write(folder, text):
+    p = folder / "scenario.toml"
+    p.write_text(text)
+    return p
+
+
+def test_good_file_loads_with_defaults(folder):
+    scen = load_scenario_file(write(folder, GOOD))
+    assert scen.egos[0].route == ("a", "b")
+    assert scen.sim.step_length == 0.05
+    assert scen.control.speed_kp == 1.0 and scen.control.lat_kd == 0.5
+    assert scen.net_file == folder / "x.net.xml"
+
+
+def test_unknown_key_names_file_key_and_allowed_keys(folder):
+    path = write(folder, GOOD.replace('duration = 10.0', 'duration = 10.0\nspeeed = 3'))
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario_file(path)
+    msg = str(exc.value)
+    assert str(path) in msg and "'speeed'" in msg and "allowed keys" in msg and "duration" in msg
+    assert "\n" not in msg
+
+
+def test_unknown_table(folder):
+    with pytest.raises(ScenarioError, match="unknown table 'plant'"):
+        load_scenario_file(write(folder, GOOD + "\n[plant]\nx = 1\n"))
+
+
+def test_wrong_type(folder):
+    with pytest.raises(ScenarioError, match="'duration' must be a number"):
+        load_scenario_file(write(folder, GOOD.replace("10.0", '"ten"')))
+
+
+def test_malformed_toml(folder):
+    with pytest.raises(ScenarioError, match="malformed TOML"):
+        load_scenario_file(write(folder, GOOD + "\n[[ego\n"))
+
+
+def test_missing_net_file(folder):
+    with pytest.raises(ScenarioError, match="'y.net.xml' does not exist"):
+        load_scenario_file(write(folder, GOOD.replace("x.net.xml", "y.net.xml")))
+
+
+def test_duplicate_ego(folder):
+    with pytest.raises(ScenarioError, match="used twice"):
+        load_scenario_file(write(folder, GOOD + '\n[[ego]]\nid = "EGO"\nroute = ["a"]\n'))
+
+
+def test_bad_role_and_bad_planner_period(folder):
+    with pytest.raises(ScenarioError, match="'role' must be one of"):
+        load_scenario_file(write(folder, GOOD + 'role = "boss"\n'))
+    with pytest.raises(ScenarioError, match="whole multiple"):
+        load_scenario_file(write(folder, GOOD + "\n[sim]\nplanner_period = 0.07\n"))
+
+
+def test_unknown_scenario_lists_the_valid_ones():
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario("no-such-scenario")
+    for name in scenario_names():
+        assert name in str(exc.value)
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_every_builtin_scenario_loads(name):
+    scen = load_scenario(name)
+    assert scen.egos and scen.info.description
