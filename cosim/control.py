@@ -41,6 +41,8 @@ class PidGains:
     """Derivative gain [s]."""
     i_limit: float = 1.0
     """Bound of the integral term's contribution (anti-windup), in output units."""
+    d_filter: float = 0.0
+    """Time constant of the first-order low-pass on the derivative [s]; 0 = unfiltered."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,14 @@ class ControlSettings:
     """Lateral PID derivative gain [rad s/m] (seed: 0.5)."""
     control_point: float = 2.5
     """Distance of the lateral control point ahead of the rear axle [m] (seed: 2.5)."""
+    accel_feedforward: bool = True
+    """Add the trajectory's planned acceleration to the speed PID's output. The seed's loop is
+    PID only; without the feed-forward the PID lags every planned braking by the time it
+    takes the speed error to build up."""
+    derivative_filter: float = 0.2
+    """Low-pass time constant of both derivative terms [s]. The seed gives none; unfiltered,
+    Kd / dt at 20 Hz (10 rad/m laterally) turns centimetre re-planning steps into steering
+    chatter at the rate limit and the speed loop into a period-2 oscillation."""
 
 
 class Pid:
@@ -78,11 +88,21 @@ class Pid:
 
     def reset(self) -> None:
         self._integral = 0.0
+        self._deriv = 0.0
         self._last: float | None = None
 
-    def __call__(self, error: float, dt: float) -> float:
+    def __call__(self, error: float, dt: float, previous: float | None = None) -> float:
+        """Output for `error` after `dt` [s]; `previous`, if given, is the error one step ago
+        measured against the same set-point as `error` (no derivative kick when the set-point
+        is replaced)."""
         g = self.gains
-        deriv = 0.0 if self._last is None else (error - self._last) / dt
+        last = self._last if previous is None else previous
+        raw = 0.0 if last is None else (error - last) / dt
+        if self._last is None or g.d_filter <= 0.0:
+            self._deriv = raw
+        else:
+            self._deriv += (raw - self._deriv) * dt / (g.d_filter + dt)
+        deriv = self._deriv
         self._last = error
         integral = self._integral
         if g.ki > 0.0:
@@ -117,37 +137,62 @@ class TrackingController:
     def __init__(self, params: VehicleParams, settings: ControlSettings) -> None:
         self.params = params
         self.settings = settings
-        self.speed_pid = Pid(PidGains(settings.speed_kp, settings.speed_ki, settings.speed_kd), limit=1.0)
+        self.speed_pid = Pid(PidGains(settings.speed_kp, settings.speed_ki, settings.speed_kd,
+                                      d_filter=settings.derivative_filter), limit=1.0)
         self.lat_pid = Pid(PidGains(settings.lat_kp, settings.lat_ki, settings.lat_kd,
-                                    i_limit=params.max_steer), limit=params.max_steer)
+                                    i_limit=params.max_steer, d_filter=settings.derivative_filter),
+                           limit=params.max_steer)
+        self.reset()
 
     def reset(self) -> None:
         self.speed_pid.reset()
         self.lat_pid.reset()
+        self._prev: tuple[float, PlantState] | None = None
+        self._prev_traj: Trajectory | None = None
+
+    def _errors(self, traj: Trajectory, state: PlantState, t: float) -> tuple[float, float, float]:
+        """(speed error [m/s], lateral error of the control point [m], heading error [rad])."""
+        p, c = self.params, self.settings
+        v_ref = float(np.interp(t, traj.t, traj.speed))
+        ahead = c.control_point - p.l_r
+        cx, cy = state.x + ahead * math.cos(state.psi), state.y + ahead * math.sin(state.psi)
+        i, frac, _ = closest_on_polyline(traj.x, traj.y, cx, cy)
+        if traj.heading.size > 1:
+            h0, h1 = traj.heading[i], traj.heading[i + 1]
+            href = h0 + frac * wrap_angle(h1 - h0)
+            j = min(i + 1, traj.x.size - 1)
+            px = traj.x[i] + frac * (traj.x[j] - traj.x[i])
+            py = traj.y[i] + frac * (traj.y[j] - traj.y[i])
+        else:
+            href, px, py = traj.heading[0], traj.x[0], traj.y[0]
+        # Lateral error along the trajectory's normal at the closest point: well defined past
+        # the trajectory's end and on the zero-length segments of a standing trajectory.
+        e_lat = -(cx - px) * math.sin(href) + (cy - py) * math.cos(href)
+        return v_ref, e_lat, wrap_angle(state.psi - href)
 
     def command(self, traj: Trajectory, state: PlantState, t: float, dt: float):
         """Commands for the next step.
 
+        The derivative terms compare this step's errors with the previous step's state
+        measured against the same trajectory, so a re-planned trajectory does not kick them.
+
         :returns: (acceleration [m/s^2], road-wheel angle [rad], TrackingErrors)
         """
-        p, c = self.params, self.settings
-        v_ref = float(np.interp(t, traj.t, traj.speed))
+        p = self.params
+        v_ref, e_lat, e_ang = self._errors(traj, state, t)
+        prev_speed_err = prev_lat_err = None
+        if self._prev is not None and traj is not self._prev_traj:
+            pv_ref, prev_lat_err, _ = self._errors(traj, self._prev[1], self._prev[0])
+            prev_speed_err = pv_ref - self._prev[1].v
+        self._prev, self._prev_traj = (t, state), traj
         if v_ref <= STANDSTILL_SPEED and state.v <= HOLD_SPEED:
             # standstill: hold the brake instead of letting the PID creep around zero
             self.speed_pid.reset()
             accel = -min(p.max_decel, HOLD_DECEL)
         else:
-            u = self.speed_pid(v_ref - state.v, dt)
+            u = self.speed_pid(v_ref - state.v, dt, prev_speed_err)
             accel = u * p.max_accel if u >= 0.0 else u * p.max_decel
-        cos_p, sin_p = math.cos(state.psi), math.sin(state.psi)
-        ahead = c.control_point - p.l_r
-        cx, cy = state.x + ahead * cos_p, state.y + ahead * sin_p
-        i, frac, e_lat = closest_on_polyline(traj.x, traj.y, cx, cy)
-        if traj.heading.size > 1:
-            h0, h1 = traj.heading[i], traj.heading[i + 1]
-            href = h0 + frac * wrap_angle(h1 - h0)
-        else:
-            href = traj.heading[0]
-        e_ang = wrap_angle(state.psi - href)
-        steer = -self.lat_pid(e_lat, dt)
+            if self.settings.accel_feedforward:
+                accel += float(np.interp(t, traj.t, traj.accel))
+        steer = -self.lat_pid(e_lat, dt, prev_lat_err)
         return accel, steer, TrackingErrors(e_lat=e_lat, e_ang=e_ang, v_ref=v_ref)

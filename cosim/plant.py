@@ -1,7 +1,8 @@
 """Ego plant: the kinematic single-track model (D4.2 eq. 3.9) integrated with RK4 sub-steps.
 
 The plant takes the tracking controller's commands (acceleration, road-wheel angle), applies the
-actuator limits (steering angle and rate, throttle and brake, friction mu g on braking), and
+actuator limits (steering angle and rate, throttle and brake, friction mu g on braking) and a
+first-order acceleration response (`VehicleParams.accel_lag`), and
 integrates the model over one simulation step. Everything is float arithmetic: at 20 Hz and a few
 egos, Python floats beat numpy and CasADi calls for a 4-state model.
 """
@@ -66,6 +67,8 @@ class KinematicPlant:
         max_dd = p.max_steer_rate * dt
         delta = min(max(steer_cmd, st.delta - max_dd, -p.max_steer), st.delta + max_dd, p.max_steer)
         a = min(max(accel_cmd, -self.max_decel), p.max_accel)
+        if p.accel_lag > 0.0:  # first-order actuator response, exact over the step
+            a = st.a + (a - st.a) * (1.0 - math.exp(-dt / p.accel_lag))
         if st.v <= 0.0 and a < 0.0:
             a = 0.0
         # Do not integrate through zero speed: shorten the acceleration to stop exactly.

@@ -98,8 +98,9 @@ class SimSettings:
     """RK4 sub-steps of the ego plant per SUMO step."""
     end_when_egos_done: bool = True
     """End the run once every ego has reached the end of its route."""
-    goal_tolerance: float = 2.0
-    """An ego has reached its goal within this distance of its route's end [m]."""
+    goal_tolerance: float = 5.0
+    """An ego has reached its goal when its front bumper is within this distance of its
+    route's end [m] (SUMO lets a vehicle arrive a little before the lane's geometric end)."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.step_length <= 1.0:

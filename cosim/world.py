@@ -254,6 +254,7 @@ class SumoWorld:
         """Take an ego out of the simulation (it reached its goal)."""
         if ego_id in self._egos:
             try:
+                self.sumo.vehicle.unsubscribe(ego_id)
                 self.sumo.vehicle.remove(ego_id)
             except Exception:
                 pass  # already gone
@@ -268,8 +269,8 @@ class SumoWorld:
         except Exception as exc:
             # An ego that SUMO let arrive within the step (its front passed its route's end)
             # makes libsumo complain about the pending moveToXY of an unknown vehicle.
-            gone = set(self._egos) - set(s.vehicle.getIDList())
-            if not gone or not any(g in str(exc) for g in gone):
+            gone = [e for e in self._egos if f"'{e}'" in str(exc) and "not known" in str(exc)]
+            if not gone:
                 raise SimulationError(f"SUMO failed at t={self.time:.2f} s: {_one_line(exc)}") from None
             for g in gone:
                 del self._egos[g]

@@ -263,7 +263,7 @@ class RoadNetwork:
         :param radius: search radius [m], >= 0 (0: the lanes under the point)
         """
         if not radius >= 0:
-            raise PathError(f"radius must be a non-negative length [m], got {radius}")
+            raise ValueError(f"radius must be a non-negative length [m], got {radius}")
         pt = Point(float(x), float(y))
         idx = self._tree.query(pt, predicate="dwithin", distance=float(radius))
         if idx.size == 0:
@@ -288,10 +288,10 @@ class RoadNetwork:
         scalar = np.ndim(x) == 0 and np.ndim(y) == 0
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         if getattr(sumolib.net, "HAVE_PYPROJ", False):
-            lon, lat = self._net.convertXY2LonLat(xa, ya)
+            lon, lat = self._net.convertXY2LonLat(np.array(xa), np.array(ya))  # it shifts in place
             lon, lat = np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
         else:
-            proj = self._net._location["projParameter"]
+            proj = str(getattr(self._net, "_location", {}).get("projParameter", ""))
             if not _UTM_RE.search(proj):
                 raise MapError(f"network {self._source} uses projection '{proj}', which needs "
                                "pyproj (not installed)")

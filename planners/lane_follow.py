@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hdmap.polyline import project_on_polyline
+from hdmap.polyline import closest_on_polyline, project_on_polyline
 from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from .base import Planner
@@ -127,13 +127,16 @@ class LaneFollowPlanner(Planner):
         is still within `stitch_distance` and `stitch_speed` of it (so that re-planning does not
         swallow the tracking error the controller is correcting), else at the ego."""
         cfg, ego, prev = self.settings, request.ego, self._previous
-        if prev is not None and prev.t[0] <= request.t <= prev.t[-1]:
-            px = float(np.interp(request.t, prev.t, prev.x))
-            py = float(np.interp(request.t, prev.t, prev.y))
+        if prev is not None and prev.t[0] <= request.t <= prev.t[-1] and np.ptp(prev.x) + np.ptp(prev.y) > 0.5:
+            # spatially: the point of the previous path abeam the ego (a speed-tracking
+            # controller lags or leads in time; only the lateral deviation matters here)
+            i, u, lateral = closest_on_polyline(prev.x, prev.y, ego.x, ego.y)
             pv = float(np.interp(request.t, prev.t, prev.speed))
-            if (math.hypot(px - ego.x, py - ego.y) <= cfg.stitch_distance
-                    and abs(pv - ego.speed) <= cfg.stitch_speed):
-                return px, py, pv
+            if (abs(lateral) <= cfg.stitch_distance and abs(pv - ego.speed) <= cfg.stitch_speed
+                    and 0 < i + u < prev.x.size - 1):
+                j = min(i + 1, prev.x.size - 1)
+                return (float(prev.x[i] + u * (prev.x[j] - prev.x[i])),
+                        float(prev.y[i] + u * (prev.y[j] - prev.y[i])), pv)
         return ego.x, ego.y, ego.speed
 
     # -- speed profile ------------------------------------------------------------------------

@@ -47,6 +47,8 @@ class VehicleParams:
     """Acceleration at full throttle [m/s^2]."""
     max_decel: float = 8.0
     """Deceleration at full brake on a dry road [m/s^2] (limited further by mu g)."""
+    accel_lag: float = 0.15
+    """Time constant of the first-order powertrain/brake response [s]; 0 = instantaneous."""
 
     @property
     def wheelbase(self) -> float:

@@ -36,14 +36,16 @@ def _netconvert() -> str:
     return str(Path(sumo.SUMO_HOME) / "bin" / "netconvert")
 
 
-def build_net(folder: Path, name: str, nodes: str, edges: str) -> Path:
-    """Write plain-XML nodes and edges and run netconvert on them; returns the .net.xml."""
+def build_net(folder: Path, name: str, nodes: str, edges: str, *options: str) -> Path:
+    """Write plain-XML nodes and edges and run netconvert on them (with extra ``options``);
+    returns the .net.xml."""
     folder.mkdir(parents=True, exist_ok=True)
     nod, edg, net = (folder / f"{name}.{ext}.xml" for ext in ("nod", "edg", "net"))
     nod.write_text(f"<nodes>\n{nodes}\n</nodes>\n")
     edg.write_text(f"<edges>\n{edges}\n</edges>\n")
     done = subprocess.run(
-        [_netconvert(), "-n", str(nod), "-e", str(edg), "-o", str(net), "--no-warnings"],
+        [_netconvert(), "-n", str(nod), "-e", str(edg), "-o", str(net), "--no-warnings",
+         *options],
         capture_output=True, text=True, check=False,
     )
     assert done.returncode == 0, done.stderr
@@ -88,6 +90,13 @@ CROSS_EDGES = "\n".join(
                     ("N", "J", 1), ("J", "N", 1), ("S", "J", 1), ("J", "S", 1)]
 )
 
+WALK_NODES = ('<node id="A" x="0" y="0"/><node id="B" x="100" y="0" type="priority"/>'
+              '<node id="C" x="200" y="0"/><node id="D" x="100" y="100"/>')
+WALK_EDGES = "\n".join(
+    f'<edge id="{e}" from="{e[0]}" to="{e[1]}" numLanes="1" sidewalkWidth="2.0"/>'
+    for e in ("AB", "BC", "BD")
+)
+
 GEO_NODES = (
     '<location netOffset="-500000.00,-4982950.40" convBoundary="0.00,0.00,100.00,0.00" '
     'origBoundary="9,45,9.001,45.001" '
@@ -105,6 +114,8 @@ def nets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out["open"] = build_net(root, "open", ROAD_NODES, road_edges(False))
     out["closed"] = build_net(root, "closed", ROAD_NODES, road_edges(True))
     out["cross"] = build_net(root, "cross", CROSS_NODES, CROSS_EDGES)
+    out["walk"] = build_net(root, "walk", WALK_NODES, WALK_EDGES, "--crossings.guess", "true",
+                            "--walkingareas", "true")
     out["geo"] = build_net(root, "geo", GEO_NODES,
                            '<edge id="e" from="A" to="B" numLanes="1"/>')
     return out
@@ -356,6 +367,25 @@ def test_lanes_near_finds_junction_internal_lanes(cross_net: RoadNetwork) -> Non
     mid = lane.centerline.interpolate(0.5, normalized=True)
     ids = [ln.id for ln in cross_net.lanes_near(mid.x, mid.y, 0.0)]
     assert ":J_16_0" in ids and cross_net.lanes[":J_16_0"].internal
+
+
+def test_sidewalks_crossings_and_walking_areas(nets: dict[str, Path]) -> None:
+    net = RoadNetwork.from_file(nets["walk"])
+    functions = {ln.function for ln in net.lanes.values()}
+    assert {"normal", "internal", "crossing", "walkingarea"} <= functions
+    for lane in net.lanes.values():
+        if lane.function in ("crossing", "walkingarea"):
+            assert lane.internal and lane.allowed == {"pedestrian"} and lane.polygon.area > 1.0
+    # the car path keeps off the sidewalk (lane 0), whose corridor is not the car's
+    path = net.reference_path(["AB", "BC"])
+    assert [sp.lane_id for sp in path.spans if not sp.lane_id.startswith(":")] == ["AB_1", "BC_1"]
+    b_left, b_right = path.bounds(50.0)
+    assert float(b_left) == pytest.approx(1.6) and float(b_right) == pytest.approx(1.6)
+    sidewalk = net.lanes["AB_0"]
+    mid = sidewalk.centerline.interpolate(0.5, normalized=True)
+    assert net.lanes_near(mid.x, mid.y, 0.0)[0].id == "AB_0"
+    # pedestrians get their own path on the sidewalk
+    assert net.reference_path(["AB"], vclass="pedestrian").spans[0].lane_id == "AB_0"
 
 
 # ---------------------------------------------------------------------- geo-projection

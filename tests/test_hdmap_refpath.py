@@ -166,6 +166,20 @@ def test_queries_clip_s_to_the_path() -> None:
     assert x == pytest.approx([0.0, 10.0]) and y == pytest.approx([0.0, 0.0])
 
 
+def test_project_beyond_the_ends_clips_s() -> None:
+    path = ReferencePath.from_points([0.0, 10.0], [0.0, 0.0])
+    s, d = path.project([15.0, -4.0], [1.0, -2.0])
+    assert s == pytest.approx([10.0, 0.0]) and d == pytest.approx([1.0, -2.0])
+
+
+def test_sample_past_the_end_stops_at_the_end() -> None:
+    out = SINE.sample(SINE.length - 1.0, SINE.length + 5.0, 0.5)
+    assert out["s"][-1] == pytest.approx(SINE.length) and out["s"].size == 3
+    assert SINE.sample(SINE.length + 3.0, SINE.length + 9.0, 0.5)["s"].size == 1
+    with pytest.raises(PathError):
+        SINE.sample(10.0, 5.0, 0.5)
+
+
 def test_sample_matches_the_single_queries() -> None:
     out = SINE.sample(10.0, 30.0, 0.5)
     assert set(out) == {"s", "x", "y", "heading", "curvature", "b_left", "b_right",

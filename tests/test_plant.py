@@ -9,7 +9,7 @@ from hypothesis import given, settings, strategies as st
 from cosim.plant import KinematicPlant, PlantState
 from planners.models import VehicleParams, kinematic_casadi, kinematic_rhs, slip_angle, turn_radius
 
-P = VehicleParams()
+P = VehicleParams(accel_lag=0.0)  # closed forms assume an instantaneous actuator
 
 
 def drive(plant, accel, steer, seconds, dt=0.05):
@@ -39,6 +39,14 @@ def test_braking_stops_without_reversing():
     s = drive(plant, -5.0, 0.0, 4.0)
     assert s.v == 0.0
     assert s.x == pytest.approx(10.0 ** 2 / (2 * 5.0), rel=1e-6)
+
+
+def test_actuator_lag_is_first_order():
+    p = VehicleParams(accel_lag=0.2)
+    plant = KinematicPlant(p, PlantState(x=0.0, y=0.0, psi=0.0, v=5.0))
+    for _ in range(4):  # 0.2 s
+        plant.step(-2.0, 0.0, 0.05)
+    assert plant.state.a == pytest.approx(-2.0 * (1.0 - math.exp(-1.0)), rel=1e-9)
 
 
 def test_friction_limits_braking():
