@@ -96,8 +96,12 @@ def test_non_finite_trajectory_brakes_to_a_stop_and_is_counted():
     assert "invalid-trajectory" in kinds and "fallback-stop" in kinds
     rows = res.log
     assert rows["speed"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
-    late = rows[rows.t > 3.2]
-    assert late["a_lon"].min() >= -2.4 - 1e-6 - 0.5  # a gentle stop, PID-tracked
+    # the stop follows the 2.4 m/s^2 fallback profile (tracked by the PID, so not exactly)
+    first = next(e for e in res.events if e.kind == "fallback-stop")
+    v0 = float(rows.loc[rows.t >= first.t, "speed"].iloc[0])
+    t_stop = float(rows.loc[(rows.t > first.t) & (rows.speed <= 1e-6), "t"].iloc[0]) - first.t
+    assert t_stop == pytest.approx(v0 / 2.4, abs=0.6)
+    assert rows.loc[rows.t > first.t, "a_lon"].min() > -3.5
     m = run_metrics(res)
     assert m["egos"]["EGO"]["invalid_trajectories"] > 0
     assert m["egos"]["EGO"]["fallback_stops"] == 1
