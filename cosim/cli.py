@@ -66,17 +66,21 @@ def _cmd_run(args) -> int:
         if args.scenario is None:
             raise ScenarioError("give a SCENARIO (see `cosim scenarios`) or --net with --route")
         scen = load_scenario(args.scenario).with_overrides(duration=args.duration, seed=args.seed)
-    bar = tqdm(total=round(scen.info.duration, 2), unit="sim s", desc=scen.name,
-               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
-                          "[{elapsed}<{remaining}, {rate_fmt}]", disable=args.quiet)
+    bars: list = []
 
     def progress(t: float) -> None:
-        bar.update(round(t, 2) - bar.n)
+        # made on the first tick, once SUMO runs, so that a failed start prints only its error
+        if not bars:
+            bars.append(tqdm(total=round(scen.info.duration, 2), unit="sim s", desc=scen.name,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} "
+                                        "sim s [{elapsed}<{remaining}]", disable=args.quiet))
+        bars[0].update(round(t, 2) - bars[0].n)
 
     try:
         run_dir, _, metrics = run_scenario(scen, Path(args.out), gui=args.gui, progress=progress)
     finally:
-        bar.close()
+        if bars:
+            bars[0].close()
     print(summary_table(metrics))
     print(f"run directory: {run_dir}")
     return 0

@@ -21,6 +21,7 @@ No optimisation, no swerving: it brakes for what blocks its lane, and that is al
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from dataclasses import dataclass
@@ -67,6 +68,18 @@ class LaneFollowSettings:
     """... and its speed this close to the planned one [m/s]."""
 
 
+def _interp1(x: float, xs: list[float], ys: list[float]) -> float:
+    """np.interp for one float on Python lists (a numpy call costs more than the arithmetic)."""
+    i = bisect.bisect_right(xs, x)
+    if i <= 0:
+        return ys[0]
+    if i >= len(xs):
+        return ys[-1]
+    x0, x1 = xs[i - 1], xs[i]
+    w = (x - x0) / (x1 - x0) if x1 > x0 else 0.0
+    return ys[i - 1] + w * (ys[i] - ys[i - 1])
+
+
 class LaneFollowPlanner(Planner):
     """Reference-path follower with curve speed and IDM car following."""
 
@@ -91,8 +104,10 @@ class LaneFollowPlanner(Planner):
         v = np.empty(n)
         a = np.empty(n)
         s[0], v[0] = s_ego, max(v0, 0.0)
+        v_des = self._v_desired_profile(request)
+        ws = ref.s.tolist()
         for k in range(n):
-            a[k] = self._accel(request, s[k], v[k], k * cfg.dt, leaders)
+            a[k] = self._accel(_interp1(s[k], ws, v_des), s[k], v[k], k * cfg.dt, leaders)
             if k + 1 < n:
                 v_next = max(v[k] + a[k] * cfg.dt, 0.0)
                 s[k + 1] = s[k] + 0.5 * (v[k] + v_next) * cfg.dt
@@ -140,26 +155,34 @@ class LaneFollowPlanner(Planner):
         return ego.x, ego.y, ego.speed
 
     # -- speed profile ------------------------------------------------------------------------
-    def _v_desired(self, request: PlanRequest, s: float, v: float) -> float:
+    def _v_desired_profile(self, request: PlanRequest) -> list[float]:
+        """Desired speed at each reference sample [m/s]: target, speed limit, and the curve
+        speed sqrt(a_lat_comfort / max|kappa|) over the preview ahead of the sample."""
         cfg, ref = self.settings, request.reference
-        look = cfg.curve_preview * v + 5.0
-        i0, i1 = np.searchsorted(ref.s, [s, s + look])
-        seg = slice(max(i0 - 1, 0), max(i1 + 1, i0 + 1))
-        kmax = float(np.max(np.abs(ref.curvature[seg]))) if ref.curvature[seg].size else 0.0
-        v_curve = math.sqrt(cfg.a_lat_comfort / kmax) if kmax > 1e-6 else math.inf
-        limit = float(np.interp(s, ref.s, ref.speed_limit))
-        return max(min(request.target_speed, limit, v_curve), 0.5)
+        look = cfg.curve_preview * request.target_speed + 5.0
+        ds = float(np.median(np.diff(ref.s))) if ref.s.size > 1 else 1.0
+        k_abs = np.abs(ref.curvature)
+        k_ahead = k_abs.copy()
+        for shift in range(1, max(int(math.ceil(look / max(ds, 1e-3))), 1) + 1):
+            if shift >= k_abs.size:
+                break
+            np.maximum(k_ahead[:-shift], k_abs[shift:], out=k_ahead[:-shift])
+        with np.errstate(divide="ignore"):
+            v_curve = np.where(k_ahead > 1e-6, np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-12)),
+                               np.inf)
+        v = np.minimum(np.minimum(v_curve, ref.speed_limit), request.target_speed)
+        return np.maximum(v, 0.5).tolist()
 
-    def _accel(self, request: PlanRequest, s: float, v: float, tau: float, leaders) -> float:
+    def _accel(self, v0: float, s: float, v: float, tau: float, leaders) -> float:
+        """IDM acceleration at (s [m], v [m/s]) with desired speed v0, `tau` [s] into the plan."""
         cfg = self.settings
-        v0 = self._v_desired(request, s, v)
         acc = cfg.idm_accel * (1.0 - (v / v0) ** 4)
         root = 2.0 * math.sqrt(cfg.idm_accel * cfg.idm_decel)
         for s_lead, v_lead in leaders:
             gap = s_lead + v_lead * tau - s
-            star = cfg.min_gap + max(v * cfg.time_gap + v * (v - v_lead) / root, 0.0)
             if gap <= 0.1:
                 return -cfg.max_decel
+            star = cfg.min_gap + max(v * cfg.time_gap + v * (v - v_lead) / root, 0.0)
             acc = min(acc, cfg.idm_accel * (1.0 - (v / v0) ** 4 - (star / gap) ** 2))
         return max(acc, -cfg.max_decel)
 
