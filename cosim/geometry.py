@@ -36,3 +36,23 @@ def clearances(ego_poly, geoms: np.ndarray) -> np.ndarray:
     if geoms.size == 0:
         return np.empty(0)
     return shapely.distance(geoms, ego_poly)
+
+
+def candidate_mask(ex: float, ey: float, ego_radius: float, xs: np.ndarray, ys: np.ndarray,
+                   radii: np.ndarray) -> np.ndarray:
+    """Objects whose exact clearance can matter for the minimum, from bounding circles.
+
+    The clearance to an object lies in [centre distance - both radii, centre distance]; only
+    objects whose lower bound is below the smallest upper bound can be the nearest, and only
+    objects whose lower bound is <= 0 can overlap.
+    """
+    if xs.size == 0:
+        return np.zeros(0, dtype=bool)
+    centre = np.hypot(xs - ex, ys - ey)
+    lower = centre - ego_radius - radii
+    return lower <= max(float(centre.min()), 0.0)
+
+
+def bounding_radius(length, width):
+    """Radius of the circle around a length x width rectangle's centre [m]."""
+    return 0.5 * np.hypot(length, width)

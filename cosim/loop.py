@@ -30,7 +30,7 @@ from planners.registry import make_planner
 from v2x.plan import EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
 
 from .control import TrackingController, TrackingErrors, wrap_angle
-from .geometry import clearances, rectangles, static_geometries
+from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
 from .links import InProcessLink, PlannerLink
 from .plant import KinematicPlant, PlantState
 from .recorder import Recorder
@@ -48,6 +48,8 @@ WINDOW_DS = 1.0
 """Sample spacing of the reference window [m]."""
 PERCEPTION_RANGE = 120.0
 """Objects within this distance of the ego go into its PlanRequest [m]."""
+TRACK_DS = 0.5
+"""Sample spacing of the reference polyline the ego's arc length is tracked on [m]."""
 TRAFFIC_LOG_PERIOD = 0.5
 """Sampling period of the other road users' tracks in traffic.parquet [s]."""
 
@@ -82,6 +84,8 @@ class EgoAgent:
     t_goal: float | None = None
     prev_accel: float = 0.0
     errors: TrackingErrors | None = None
+    dense: tuple = ()
+    """(s, x, y) of the reference sampled every TRACK_DS metres, for tracking the ego's s."""
 
 
 @dataclass
@@ -138,16 +142,19 @@ class CoSimulation:
 
                 raise ScenarioError(f"ego '{spec.id}': depart_pos {spec.depart_pos} m is beyond "
                                     f"its route's length {ref.length:.1f} m")
+            ss = np.append(np.arange(0.0, ref.length, TRACK_DS), ref.length)
+            xs, ys = ref.position(ss)
             self.egos[spec.id] = EgoAgent(
                 spec=spec, ref=ref, link=None,  # links are made in run(), after validation
-                controller=TrackingController(self.scenario.vehicle, self.scenario.control))
+                controller=TrackingController(self.scenario.vehicle, self.scenario.control),
+                dense=(ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)))
 
     # -- the run ----------------------------------------------------------------------------
     def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
         scen, sim = self.scenario, self.scenario.sim
         dt = sim.step_length
         rec = Recorder()
-        self._overlaps: set[tuple[str, str]] = set()
+        self._overlaps: set[tuple[str, str, bool]] = set()
         self._sumo_hits: set[tuple[str, str]] = set()
         background = 0
         n_steps = int(math.floor(scen.info.duration / dt + 1e-9))
@@ -158,8 +165,12 @@ class CoSimulation:
             with SumoWorld(scen.net_file, scen.route_files, scen.additional_files,
                            step_length=dt, seed=scen.info.seed, gui=self.gui,
                            log_file=self.sumo_log, friction=scen.info.friction) as world:
-                static_geoms = static_geometries(world.snapshot().statics)
                 statics = world.snapshot().statics
+                static_geoms = static_geometries(statics)
+                self._static_xy = (np.array([o.x for o in statics]), np.array([o.y for o in statics]))
+                self._static_r = np.array([
+                    max(math.hypot(px - o.x, py - o.y) for px, py in o.shape) if o.shape else o.radius
+                    for o in statics])
                 t = 0.0
                 for k in range(n_steps + 1):
                     t = round(k * dt, 9)
@@ -228,11 +239,10 @@ class CoSimulation:
 
     def _track_s(self, agent: EgoAgent, x: float, y: float) -> tuple[float, float]:
         """Arc length and lateral offset of (x, y) near the ego's last s (robust on loops)."""
-        ref = agent.ref
-        ss = np.arange(max(agent.s - 5.0, 0.0), min(agent.s + 30.0, ref.length) + 0.25, 0.5)
-        ss[-1] = min(ss[-1], ref.length)
-        xs, ys = ref.position(ss)
-        (s,), (d,) = project_on_polyline(np.asarray(xs), np.asarray(ys), ss, [x], [y])
+        ss, xs, ys = agent.dense
+        i0 = max(int((agent.s - 5.0) / TRACK_DS), 0)
+        i1 = min(int((agent.s + 30.0) / TRACK_DS) + 2, ss.size)
+        (s,), (d,) = project_on_polyline(xs[i0:i1], ys[i0:i1], ss[i0:i1], [x], [y])
         return float(s), float(d)
 
     def _request(self, agent: EgoAgent, snap: WorldSnapshot, t: float) -> PlanRequest:
@@ -324,24 +334,32 @@ class CoSimulation:
         cx, cy = plant.footprint_centre()
         ego_poly = rectangles(cx, cy, st.psi, plant.params.length, plant.params.width)[0]
         d_near, nearest, d_vru = math.inf, "", math.inf
+        r_ego = float(bounding_radius(plant.params.length, plant.params.width))
         if a.ids:
-            mask = np.array([i != spec.id for i in a.ids])
-            polys = rectangles(a.x[mask], a.y[mask], a.heading[mask], a.length[mask], a.width[mask])
-            dist = clearances(ego_poly, polys)
-            ids = [i for i in a.ids if i != spec.id]
-            if dist.size:
+            others = np.array([i != spec.id for i in a.ids])
+            r_all = bounding_radius(a.length, a.width)
+            for vru_only in (False, True):
+                sel = others & a.is_vru if vru_only else others
+                if not sel.any():
+                    continue
+                idx = np.flatnonzero(sel)
+                near = idx[candidate_mask(cx, cy, r_ego, a.x[idx], a.y[idx], r_all[idx])]
+                dist = clearances(ego_poly, rectangles(a.x[near], a.y[near], a.heading[near],
+                                                       a.length[near], a.width[near]))
                 j = int(np.argmin(dist))
-                d_near, nearest = float(dist[j]), ids[j]
-                vru = a.is_vru[mask]
-                if vru.any():
-                    d_vru = float(dist[vru].min())
-                self._check_overlaps(spec.id, ids, dist, t)
+                if vru_only:
+                    d_vru = float(dist[j])
+                else:
+                    d_near, nearest = float(dist[j]), a.ids[near[j]]
+                    self._check_overlaps(spec.id, [a.ids[i] for i in near], dist, t)
         if static_geoms.size:
-            dist_s = clearances(ego_poly, static_geoms)
+            near = np.flatnonzero(candidate_mask(cx, cy, r_ego, self._static_xy[0], self._static_xy[1],
+                                                 self._static_r))
+            dist_s = clearances(ego_poly, static_geoms[near])
             j = int(np.argmin(dist_s))
             if dist_s[j] < d_near:
-                d_near, nearest = float(dist_s[j]), snap.statics[j].id
-            self._check_overlaps(spec.id, [o.id for o in snap.statics], dist_s, t, static=True)
+                d_near, nearest = float(dist_s[j]), snap.statics[near[j]].id
+            self._check_overlaps(spec.id, [snap.statics[i].id for i in near], dist_s, t, static=True)
         fx, fy = plant.front_bumper()
         sumo_front = snap.ego_front.get(spec.id)
         offset = math.hypot(sumo_front[0] - fx, sumo_front[1] - fy) if sumo_front else math.nan
@@ -360,13 +378,15 @@ class CoSimulation:
         world.move_ego(spec.id, fx, fy, plant.state.psi, plant.state.v)
 
     def _check_overlaps(self, ego: str, ids, dist: np.ndarray, t: float, static: bool = False) -> None:
-        """A geometric collision event when the ego's footprint starts to overlap something."""
-        for i in np.flatnonzero(dist <= 0.0):
-            pair = (ego, ids[i])
-            if pair not in self._overlaps:
-                self._overlaps.add(pair)
-                kind = "static obstacle" if static else "road user"
-                self.events.append(Event(t, ego, "collision-overlap", f"{ids[i]} ({kind})"))
-        for pair in [p for p in self._overlaps if p[0] == ego]:
-            if pair[1] in ids and dist[ids.index(pair[1])] > 0.0:
-                self._overlaps.discard(pair)
+        """A geometric collision event when the ego's footprint starts to overlap something.
+
+        `ids` must include every object that can overlap the ego now (the candidates of
+        `geometry.candidate_mask`); an episode ends when the object no longer overlaps.
+        """
+        kind = "static obstacle" if static else "road user"
+        now = {ids[i] for i in np.flatnonzero(dist <= 0.0)}
+        for other in now:
+            if (ego, other, static) not in self._overlaps:
+                self.events.append(Event(t, ego, "collision-overlap", f"{other} ({kind})"))
+        self._overlaps = {p for p in self._overlaps if p[0] != ego or p[2] != static}
+        self._overlaps |= {(ego, other, static) for other in now}
