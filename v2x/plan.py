@@ -12,8 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .messages import Delivery
 
 WIRE_VERSION = 1
 """Version of the PlanRequest / Trajectory wire format."""
@@ -151,6 +155,8 @@ class PlanRequest:
     """Version of the HD map the reference was taken from."""
     friction: float = 1.0
     """Believed tyre-road friction coefficient [-]."""
+    v2x: "tuple[Delivery, ...]" = ()
+    """V2X messages this ego received through the channel since its previous request."""
     version: int = WIRE_VERSION
 
 
