@@ -11,6 +11,8 @@ from pathlib import Path
 from hdmap.errors import MapError
 from planners.registry import UnknownPlannerError
 
+from v2x.transport import TransportError
+
 from .errors import CosimError, ScenarioError
 
 EXIT_ERROR = 2
@@ -65,7 +67,12 @@ def _cmd_run(args) -> int:
     else:
         if args.scenario is None:
             raise ScenarioError("give a SCENARIO (see `cosim scenarios`) or --net with --route")
-        scen = load_scenario(args.scenario).with_overrides(duration=args.duration, seed=args.seed)
+        scen = load_scenario(args.scenario)
+    scen = scen.with_overrides(
+        duration=args.duration if args.net is None else None, seed=args.seed if args.net is None else None,
+        v2x_loss=args.v2x_loss,
+        v2x_latency=None if args.v2x_latency_ms is None else args.v2x_latency_ms / 1e3,
+        v2x=False if args.no_v2x else None)
     bars: list = []
 
     def progress(t: float) -> None:
@@ -76,13 +83,65 @@ def _cmd_run(args) -> int:
                                         "sim s [{elapsed}<{remaining}]", disable=args.quiet))
         bars[0].update(round(t, 2) - bars[0].n)
 
+    planners = "in-process" if args.in_process else ("attach" if args.attach else "process")
     try:
-        run_dir, _, metrics = run_scenario(scen, Path(args.out), gui=args.gui, progress=progress)
+        run_dir, _, metrics = run_scenario(
+            scen, Path(args.out), gui=args.gui, planners=planners,
+            zenoh_settings=_zenoh_settings(args), codec=args.codec, deadline=args.deadline,
+            sync=args.sync, run_id=args.run_id, progress=progress)
     finally:
         if bars:
             bars[0].close()
     print(summary_table(metrics))
     print(f"run directory: {run_dir}")
+    return 0
+
+
+def _zenoh_settings(args):
+    from v2x.transport import ZenohSettings
+
+    return ZenohSettings(mode=args.mode, listen=tuple(args.listen or ()),
+                         connect=tuple(args.connect or ()),
+                         multicast_scouting=args.multicast_scouting)
+
+
+def _add_zenoh_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("Zenoh network (default: peer on loopback, no router, no multicast)")
+    g.add_argument("--mode", choices=("peer", "client"), default="peer", help="Zenoh mode (default: peer)")
+    g.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help="endpoint to connect to, e.g. tcp/10.0.0.5:7447 (repeatable)")
+    g.add_argument("--listen", action="append", metavar="ENDPOINT",
+                   help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)")
+    g.add_argument("--multicast-scouting", action="store_true", help="discover peers by UDP multicast")
+
+
+def _cmd_planner_serve(args) -> int:
+    import logging
+    import signal
+
+    from planners.registry import make_planner
+    from planners.server import PlannerServer
+    from v2x.transport import Keys, open_session
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    planner = make_planner(args.planner)
+    keys = Keys(args.run)
+    session = open_session(_zenoh_settings(args))
+    try:
+        with PlannerServer(session, keys, args.ego, planner, codec=args.codec) as server:
+            signal.signal(signal.SIGTERM, lambda *_: server.stop())
+            print(f"serving planner '{args.planner}' for ego '{args.ego}' on {keys.request(args.ego)}",
+                  flush=True)
+            try:
+                server.serve(parent_pid=args.parent_pid)
+            except KeyboardInterrupt:
+                pass
+            s = server.stats
+            print(f"answered {s.answered} of {s.requests} requests; dropped {s.dropped_malformed} "
+                  f"malformed, rejected {s.rejected_version} of unknown version, skipped "
+                  f"{s.skipped_stale} stale, planner errors {s.planner_errors}", flush=True)
+    finally:
+        session.close()
     return 0
 
 
@@ -119,7 +178,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target-speed", type=float, default=8.3, metavar="M/S",
                    help="with --net: the ego's cruise speed [m/s] (default: 8.3)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    g = p.add_argument_group("V2X")
+    g.add_argument("--v2x-loss", type=float, metavar="P",
+                   help="message loss probability [0..1] (default: the scenario's)")
+    g.add_argument("--v2x-latency-ms", type=float, metavar="MS",
+                   help="mean one-way V2X latency [ms] (default: the scenario's)")
+    g.add_argument("--no-v2x", action="store_true", help="run without V2X services")
+    g = p.add_argument_group("planners")
+    g.add_argument("--in-process", action="store_true",
+                   help="call the planners inside the co-simulator (default: one process per ego over Zenoh)")
+    g.add_argument("--attach", action="store_true",
+                   help="wait for planners started elsewhere with `cosim planner serve` instead of starting them")
+    g.add_argument("--run-id", metavar="ID",
+                   help="run id in the key expressions (default: the run directory's name)")
+    g.add_argument("--codec", choices=("msgpack", "json"), default="msgpack", help="wire codec (default: msgpack)")
+    g.add_argument("--deadline", type=float, default=1.0, metavar="S",
+                   help="lockstep: wall-clock wait for each trajectory [s] (default: 1.0)")
+    g.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep",
+                   help="lockstep: wait for every trajectory (reproducible); realtime: paced to the "
+                        "wall clock, a trajectory late for its 0.1 s cycle is a miss")
+    _add_zenoh_options(p)
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("planner", help="planner processes")
+    pl = p.add_subparsers(dest="planner_command", required=True, metavar="PLANNER_COMMAND")
+    q = pl.add_parser("serve", help="serve a planner for one ego over Zenoh",
+                      description="Serve a registered planner for one ego: subscribe to its "
+                                  "PlanRequests, answer with Trajectories, hold its liveliness token.")
+    q.add_argument("--planner", required=True, metavar="NAME", help="registered planner name")
+    q.add_argument("--ego", required=True, metavar="ID", help="ego vehicle id")
+    q.add_argument("--run", required=True, metavar="ID", help="run id of the co-simulation to serve")
+    q.add_argument("--codec", choices=("msgpack", "json"), default="msgpack", help="wire codec (default: msgpack)")
+    q.add_argument("--parent-pid", type=int, metavar="PID", help="exit when this process is gone")
+    _add_zenoh_options(q)
+    q.set_defaults(func=_cmd_planner_serve)
 
     p = sub.add_parser("nets", help="SUMO network sources")
     nets = p.add_subparsers(dest="nets_command", required=True, metavar="NETS_COMMAND")
@@ -133,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (CosimError, MapError, UnknownPlannerError) as exc:
+    except (CosimError, MapError, UnknownPlannerError, TransportError) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:

@@ -18,6 +18,7 @@ simulation (lockstep), and every random draw comes from the run's seeded numpy G
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -27,6 +28,7 @@ from hdmap.network import RoadNetwork
 from hdmap.polyline import project_on_polyline
 from hdmap.refpath import ReferencePath
 from planners.registry import make_planner
+from v2x.cam_service import StationState
 from v2x.plan import EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
 
 from .control import TrackingController, TrackingErrors, wrap_angle
@@ -35,6 +37,7 @@ from .links import InProcessLink, PlannerLink
 from .plant import KinematicPlant, PlantState
 from .recorder import Recorder
 from .scenario import EgoSpec, Scenario
+from .v2x_layer import V2xLayer
 from .validation import braking_trajectory, trajectory_problem
 from .world import SumoWorld, WorldSnapshot
 
@@ -102,6 +105,10 @@ class RunResult:
     """SUMO collisions between non-ego road users."""
     t_end: float
     network: RoadNetwork
+    v2x: dict = field(default_factory=dict)
+    """V2X summary (messages sent, delivered, received per ego, measured loss)."""
+    links: dict = field(default_factory=dict)
+    """Per ego: the planner link's counters (deadline misses, planner down, dropped), if any."""
 
 
 LinkFactory = Callable[[EgoSpec], PlannerLink]
@@ -128,12 +135,21 @@ class CoSimulation:
     rng: np.random.Generator | None = None
     gui: bool = False
     sumo_log: object = None
+    sync: str = "lockstep"
+    """"lockstep": as fast as the planners answer; "realtime": paced to the wall clock."""
+    run_id: str = "local"
+    """Run id in PlanRequests and key expressions."""
+    v2x_publish: Callable | None = None
+    """publish(kind, station, message): puts each V2X message on Zenoh (None: not published)."""
     events: list[Event] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.rng is None:
             self.rng = np.random.default_rng(self.scenario.info.seed)
         self.network = RoadNetwork.from_file(self.scenario.net_file)
+        seed = self.scenario.info.seed
+        self.v2x = V2xLayer(self.scenario, self.network, np.random.default_rng([seed, 1]),
+                            publish=self.v2x_publish)
         self.egos: dict[str, EgoAgent] = {}
         for spec in self.scenario.egos:
             ref = self.network.reference_path(spec.route)
@@ -172,6 +188,7 @@ class CoSimulation:
                     max(math.hypot(px - o.x, py - o.y) for px, py in o.shape) if o.shape else o.radius
                     for o in statics])
                 t = 0.0
+                wall0 = time.perf_counter()
                 for k in range(n_steps + 1):
                     t = round(k * dt, 9)
                     snap = world.snapshot()
@@ -183,6 +200,8 @@ class CoSimulation:
                         if agent.status == "waiting" and t >= agent.spec.depart - 1e-9:
                             self._depart(world, agent, t)
                     active = [a for a in self.egos.values() if a.status == "active"]
+                    self.v2x.step(t, snap, {a.spec.id: self._station_state(a, t) for a in active},
+                                  world.connected)
                     if sim.end_when_egos_done and all(a.status == "done" for a in self.egos.values()):
                         break
                     if k == n_steps:
@@ -190,15 +209,22 @@ class CoSimulation:
                     for agent in active:
                         self._cycle(world, agent, snap, static_geoms, rec, k, t, dt)
                     world.step()
+                    if self.sync == "realtime":
+                        lag = wall0 + world.time - time.perf_counter()
+                        if lag > 0.0:
+                            time.sleep(lag)
                     if progress is not None:
                         progress(world.time)
         finally:
             for agent in self.egos.values():
                 if agent.link is not None:
                     agent.link.close()
+        links = {eid: dict(a.link.stats.__dict__) for eid, a in self.egos.items()
+                 if a.link is not None and hasattr(a.link, "stats")}
         return RunResult(scenario=scen, log=rec.log_frame(), traffic=rec.traffic_frame(),
                          events=self.events, egos=self.egos, statics=statics,
-                         background_collisions=background, t_end=t, network=self.network)
+                         background_collisions=background, t_end=t, network=self.network,
+                         v2x=self.v2x.summary(), links=links)
 
     # -- pieces of a cycle ------------------------------------------------------------------
     def _depart(self, world: SumoWorld, agent: EgoAgent, t: float) -> None:
@@ -219,6 +245,14 @@ class CoSimulation:
         agent.status = "active"
         agent.t_depart = t
         self.events.append(Event(t, spec.id, "depart"))
+
+    def _station_state(self, agent: EgoAgent, t: float) -> StationState:
+        st, plant = agent.plant.state, agent.plant
+        lat, lon = self.v2x.project(st.x, st.y)
+        return StationState(t=t, x=st.x, y=st.y, latitude=lat, longitude=lon, heading=st.psi,
+                            speed=st.v, accel=st.a, yaw_rate=plant.yaw_rate,
+                            curvature=plant.yaw_rate / st.v if st.v > 0.1 else 0.0,
+                            length=plant.params.length, width=plant.params.width)
 
     def _count_collisions(self, snap: WorldSnapshot) -> int:
         """Record SUMO collisions involving egos (once per pair and episode); count the rest."""
@@ -282,9 +316,10 @@ class CoSimulation:
         ego = EgoState(x=st.x, y=st.y, heading=st.psi, speed=st.v, accel=st.a, steer=st.delta,
                        length=p.length, width=p.width, wheelbase=p.wheelbase, rear_to_cog=p.l_r,
                        cog_to_front=p.cog_to_front)
-        req = PlanRequest(run="local", ego_id=spec.id, seq=agent.seq, t=t, ego=ego,
+        req = PlanRequest(run=self.run_id, ego_id=spec.id, seq=agent.seq, t=t, ego=ego,
                           target_speed=spec.target_speed, reference=window,
-                          objects=tuple(objects), friction=self.scenario.info.friction)
+                          objects=tuple(objects), friction=self.scenario.info.friction,
+                          v2x=self.v2x.collect(spec.id, t))
         agent.seq += 1
         return req
 

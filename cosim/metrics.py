@@ -88,6 +88,8 @@ def run_metrics(result) -> dict:
         "invalid_trajectories": sum(m["invalid_trajectories"] for m in egos.values()),
         "fallback_stops": sum(m["fallback_stops"] for m in egos.values()),
     }
+    run["v2x"] = result.v2x
+    run["planner_links"] = result.links
     return {"run": run, "egos": egos, "units": METRIC_UNITS}
 
 

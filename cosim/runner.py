@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import platform
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Literal
+
+from v2x.transport import ZenohSettings
 
 from .loop import CoSimulation, LinkFactory, RunResult, in_process_links
 from .metrics import run_metrics
 from .plots import plot_run
 from .recorder import LOG_COLUMNS
+from .remote_planners import remote_planners
+from .zenoh_link import V2xPublisher
 from .rundir import run_directory, write_json
 from .scenario import Scenario
 from .settings_io import to_plain
@@ -27,25 +32,47 @@ def _versions() -> dict:
             "casadi": casadi.__version__}
 
 
+PlannerMode = Literal["process", "in-process", "attach"]
+
+
 def run_scenario(scenario: Scenario, out: Path, *, gui: bool = False,
-                 link_factory: LinkFactory = in_process_links,
+                 planners: PlannerMode = "process", zenoh_settings: ZenohSettings | None = None,
+                 codec: str = "msgpack", deadline: float = 1.0, sync: str = "lockstep",
+                 run_id: str | None = None,
                  progress: Callable[[float], None] | None = None) -> tuple[Path, RunResult, dict]:
     """Run `scenario` and write `out/<scenario>-<timestamp>/`.
 
+    :param planners: "process" (one `cosim planner serve` process per ego over loopback Zenoh),
+        "in-process" (planners called directly), or "attach" (wait for planners started elsewhere)
+    :param deadline: wall-clock wait for each trajectory in lockstep mode [s]
+    :param sync: "lockstep" (wait for each trajectory up to the deadline) or "realtime" (paced
+        to the wall clock; a trajectory late for its planner period is a miss)
     :returns: (run directory, the result, the metrics)
     """
     with run_directory(out, scenario.name) as holder:
-        scratch = holder[0]
-        sim = CoSimulation(scenario, link_factory=link_factory, gui=gui,
-                           sumo_log=scratch / "sumo.log")
-        result = sim.run(progress=progress)
+        scratch, final = holder
+        run = run_id or final.name
+        with ExitStack() as stack:
+            link_factory, publish = in_process_links, None
+            if planners != "in-process":
+                wait = deadline if sync == "lockstep" else scenario.sim.planner_period
+                link_factory, session, keys, _ = stack.enter_context(remote_planners(
+                    scenario, run, scratch, zenoh_settings=zenoh_settings,
+                    attach=planners == "attach", codec=codec, deadline=wait))
+                publish = V2xPublisher(session, keys, codec)
+                stack.callback(publish.close)
+            sim = CoSimulation(scenario, link_factory=link_factory, gui=gui,
+                               sumo_log=scratch / "sumo.log", sync=sync, run_id=run,
+                               v2x_publish=publish)
+            result = sim.run(progress=progress)
         result.log.to_parquet(scratch / "log.parquet", index=False)
         result.traffic.to_parquet(scratch / "traffic.parquet", index=False)
         metrics = run_metrics(result)
         write_json(scratch / "metrics.json", metrics)
         write_json(scratch / "events.json", [e.__dict__ for e in result.events])
         write_json(scratch / "settings.json", {
-            "scenario": to_plain(scenario), "gui": gui, "versions": _versions(),
+            "scenario": to_plain(scenario), "gui": gui, "planners": planners, "codec": codec,
+            "deadline": deadline, "sync": sync, "run_id": run, "versions": _versions(),
             "log_columns": dict(LOG_COLUMNS)})
         plot_run(result, scratch / "plot.png")
     return holder[0], result, metrics

@@ -115,6 +115,72 @@ class SimSettings:
 
 
 @dataclass(frozen=True)
+class V2xSettings:
+    """The `[v2x]` table: which services run and the channel between stations."""
+
+    enabled: bool = True
+    """Run the V2X services (CAM, CPM, DENM) and deliver their messages to the egos."""
+    cam: bool = True
+    """Egos and connected SUMO vehicles (vType param v2x=true) send CAMs."""
+    cpm: bool = True
+    """Egos and roadside units send CPMs of what their sensors perceive."""
+    range: float = 300.0
+    """Communication range [m]."""
+    loss: float = 0.0
+    """Message loss probability at zero distance [-]."""
+    loss_at_range: float | None = None
+    """Loss probability at `range` [-], linear in between (default: the same as `loss`)."""
+    latency: float = 0.005
+    """Mean one-way latency [s]."""
+    latency_jitter: float = 0.002
+    """Standard deviation of the latency [s]."""
+    sensor_range: float = 80.0
+    """Range of each ego's perception sensor [m]."""
+    sensor_fov: float = 2.0944
+    """Opening angle of each ego's perception sensor [rad] (default 120 deg, facing forward)."""
+    sensor_noise: float = 0.2
+    """Position noise of the perception sensors, 1 sigma per axis [m]."""
+    origin_latitude: float = 40.4168
+    """Latitude of the net's origin when the net has no geo projection [deg]."""
+    origin_longitude: float = -3.7038
+    """Longitude of the net's origin when the net has no geo projection [deg]."""
+
+
+@dataclass(frozen=True)
+class RsuSpec:
+    """One `[[rsu]]` table: a roadside unit with a perception sensor and optional DENM event."""
+
+    id: int
+    """Station id (ItsPduHeader.stationID)."""
+    x: float
+    """Position [m]."""
+    y: float
+    """[m]."""
+    heading: float = 0.0
+    """Sensor boresight [rad]."""
+    sensor_range: float = 0.0
+    """Perception range [m]; 0 = no sensor."""
+    sensor_fov: float = 6.283185307179586
+    """Opening angle [rad]."""
+    denm_cause: int = 0
+    """DENM cause code to announce (3 = roadworks); 0 = none."""
+    denm_time: float = 0.0
+    """When the DENM is triggered [s]."""
+    denm_x: float = 0.0
+    """Event position [m]."""
+    denm_y: float = 0.0
+    """[m]."""
+    closed_lanes: tuple[str, ...] = ()
+    """SUMO lane ids the event closes."""
+    event_extent: float = 0.0
+    """Length of the event zone along the road [m]."""
+    relevance_distance: float = 500.0
+    """[m]."""
+    validity_duration: float = 600.0
+    """[s]."""
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A loaded scenario; paths are absolute."""
 
@@ -125,6 +191,8 @@ class Scenario:
     sim: SimSettings = field(default_factory=SimSettings)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     control: ControlSettings = field(default_factory=ControlSettings)
+    v2x: V2xSettings = field(default_factory=V2xSettings)
+    rsus: tuple[RsuSpec, ...] = ()
 
     @property
     def net_file(self) -> Path:
@@ -138,17 +206,30 @@ class Scenario:
     def additional_files(self) -> tuple[Path, ...]:
         return tuple(self.folder / a for a in self.info.additional)
 
-    def with_overrides(self, *, duration: float | None = None, seed: int | None = None) -> "Scenario":
+    def with_overrides(self, *, duration: float | None = None, seed: int | None = None,
+                       v2x_loss: float | None = None, v2x_latency: float | None = None,
+                       v2x: bool | None = None) -> "Scenario":
         """A copy with the run-time overrides the CLI takes."""
-        info = self.info
+        info, vx = self.info, self.v2x
         if duration is not None:
             info = dataclasses.replace(info, duration=duration)
         if seed is not None:
             info = dataclasses.replace(info, seed=seed)
-        return dataclasses.replace(self, info=info)
+        if v2x_loss is not None:
+            if not 0.0 <= v2x_loss <= 1.0:
+                raise ScenarioError(f"--v2x-loss must be in [0, 1], got {v2x_loss}")
+            vx = dataclasses.replace(vx, loss=v2x_loss, loss_at_range=None)
+        if v2x_latency is not None:
+            if v2x_latency < 0.0:
+                raise ScenarioError(f"--v2x-latency-ms must be >= 0, got {v2x_latency * 1e3:g}")
+            vx = dataclasses.replace(vx, latency=v2x_latency,
+                                     latency_jitter=min(vx.latency_jitter, v2x_latency))
+        if v2x is not None:
+            vx = dataclasses.replace(vx, enabled=v2x)
+        return dataclasses.replace(self, info=info, v2x=vx)
 
 
-_TABLES = ("scenario", "ego", "sim", "vehicle", "control")
+_TABLES = ("scenario", "ego", "sim", "vehicle", "control", "v2x", "rsu")
 
 
 def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
@@ -170,8 +251,13 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
     sim = from_table(SimSettings, data.get("sim", {}), f"{where} [sim]")
     vehicle = from_table(VehicleParams, data.get("vehicle", {}), f"{where} [vehicle]")
     control = from_table(ControlSettings, data.get("control", {}), f"{where} [control]")
+    v2x = from_table(V2xSettings, data.get("v2x", {}), f"{where} [v2x]")
+    rsu_tables = data.get("rsu", [])
+    if not isinstance(rsu_tables, list):
+        raise ScenarioError(f"{where}: 'rsu' must be an array of tables ([[rsu]])")
+    rsus = tuple(from_table(RsuSpec, r, f"{where} [[rsu]] #{i + 1}") for i, r in enumerate(rsu_tables))
     scen = Scenario(name=name, folder=folder, info=info, egos=egos, sim=sim, vehicle=vehicle,
-                    control=control)
+                    control=control, v2x=v2x, rsus=rsus)
     for path in (scen.net_file, *scen.route_files, *scen.additional_files):
         if not path.is_file():
             raise ScenarioError(f"{where}: file '{path.name}' does not exist in {folder}")

@@ -8,6 +8,7 @@ keys; values of the wrong type are rejected the same way. Nothing here probes di
 from __future__ import annotations
 
 import dataclasses
+import types
 import typing
 from pathlib import Path
 from typing import Any, TypeVar
@@ -19,6 +20,10 @@ T = TypeVar("T")
 
 def _convert(value: Any, hint: Any, where: str) -> Any:
     origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) == 1:  # Optional[X]: a value given in the file is an X
+            return _convert(value, args[0], where)
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{where} must be a number, got {value!r}")

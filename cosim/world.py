@@ -151,6 +151,8 @@ class SumoWorld:
         self.arrived_egos: set[str] = set()
         """Egos SUMO removed because they reached the end of their SUMO route."""
         self._live: set[str] = set()
+        self.connected: dict[str, bool] = {}
+        """SUMO vehicle id -> whether its vType declares it connected (param v2x = "true")."""
 
     # -- life cycle -------------------------------------------------------------------------
     def command_line(self) -> list[str]:
@@ -279,6 +281,9 @@ class SumoWorld:
         for vid in s.simulation.getDepartedIDList():
             s.vehicle.subscribe(vid, _VARS)
             self._live.add(vid)
+            if vid not in self._egos:
+                flag = s.vehicletype.getParameter(s.vehicle.getTypeID(vid), "v2x")
+                self.connected[vid] = flag.strip().lower() == "true"
             if vid not in self._dims:
                 vclass = s.vehicle.getVehicleClass(vid)
                 cls = ObjectClass.CYCLIST if vclass in ("bicycle", "moped") else ObjectClass.VEHICLE

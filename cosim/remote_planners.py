@@ -1,0 +1,132 @@
+"""Planners as separate processes, reached over Zenoh.
+
+`remote_planners(...)` opens the co-simulator's Zenoh session, starts one
+`cosim planner serve` process per ego (or, with `attach=True`, waits for planners started
+elsewhere), waits for their liveliness tokens, and yields the link factory the loop uses. On the
+way out -- normal end, an exception, Ctrl-C -- every process it started is stopped (SIGTERM,
+then SIGKILL after a grace period) and reaped: no orphans. Each planner process also watches the
+co-simulator's pid and exits by itself if the co-simulator dies without cleaning up.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from v2x.transport import Keys, LivelinessMonitor, ZenohSettings, free_tcp_endpoint, open_session
+
+from .errors import CosimError
+from .scenario import EgoSpec, Scenario
+from .zenoh_link import ZenohPlannerLink
+
+
+class PlannerStartError(CosimError):
+    """A planner process did not come up (no liveliness token in time, or it exited)."""
+
+
+@dataclass
+class PlannerProcesses:
+    """The planner processes of a run."""
+
+    procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+    logs: dict[str, Path] = field(default_factory=dict)
+
+    def start(self, ego: EgoSpec, run: str, endpoint: str, codec: str, log_dir: Path) -> None:
+        log_path = log_dir / f"planner-{ego.id}.log"
+        cmd = [sys.executable, "-m", "cosim.cli", "planner", "serve", "--planner", ego.planner,
+               "--ego", ego.id, "--run", run, "--connect", endpoint, "--codec", codec,
+               "--parent-pid", str(os.getpid())]
+        with open(log_path, "wb") as out:
+            self.procs[ego.id] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out,
+                                                  stderr=subprocess.STDOUT)
+        self.logs[ego.id] = log_path
+
+    def exited(self) -> dict[str, int]:
+        return {e: p.returncode for e, p in self.procs.items() if p.poll() is not None}
+
+    def stop(self, grace: float = 3.0) -> None:
+        for p in self.procs.values():
+            if p.poll() is None:
+                try:
+                    p.send_signal(signal.SIGCONT)  # a stopped process cannot act on SIGTERM
+                    p.terminate()
+                except ProcessLookupError:
+                    pass
+        end = time.monotonic() + grace
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=max(end - time.monotonic(), 0.01))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+@contextmanager
+def remote_planners(scenario: Scenario, run: str, log_dir: Path, *,
+                    zenoh_settings: ZenohSettings | None = None, attach: bool = False,
+                    codec: str = "msgpack", deadline: float = 1.0, startup_timeout: float = 60.0):
+    """Yield `(link_factory, session, keys, processes)` for a run whose planners live in other
+    processes."""
+    keys = Keys(run)
+    settings = zenoh_settings or ZenohSettings()
+    endpoint = None
+    if not attach and not settings.listen:
+        endpoint = free_tcp_endpoint()
+        settings = ZenohSettings(mode=settings.mode, listen=(endpoint,), connect=settings.connect,
+                                 multicast_scouting=settings.multicast_scouting)
+    elif settings.listen:
+        endpoint = settings.listen[0].replace("0.0.0.0", "127.0.0.1")
+    session = open_session(settings)
+    procs = PlannerProcesses()
+    monitor = None
+    try:
+        monitor = LivelinessMonitor(session, keys)
+        if not attach:
+            for ego in scenario.egos:
+                procs.start(ego, run, endpoint, codec, log_dir)
+        missing = _wait(monitor, procs, [e.id for e in scenario.egos], startup_timeout)
+        if missing:
+            how = "started elsewhere with `cosim planner serve`" if attach else "started"
+            raise PlannerStartError(
+                f"no planner for ego(s) {', '.join(sorted(missing))} came up within "
+                f"{startup_timeout:g} s (planners {how}, run id '{run}', key "
+                f"{keys.planner('<ego>')}){_log_hint(procs, missing)}")
+
+        def factory(spec: EgoSpec):
+            return ZenohPlannerLink(session, keys, spec.id, monitor, deadline=deadline, codec=codec)
+
+        yield factory, session, keys, procs
+    finally:
+        procs.stop()
+        if monitor is not None:
+            monitor.close()
+        session.close()
+
+
+def _wait(monitor: LivelinessMonitor, procs: PlannerProcesses, egos, timeout: float) -> set[str]:
+    end = time.monotonic() + timeout
+    missing = set(egos)
+    while missing and time.monotonic() < end:
+        missing = monitor.wait_for(egos, timeout=min(0.2, max(end - time.monotonic(), 0.0)))
+        dead = set(procs.exited()) & missing
+        if dead:
+            return missing
+    return missing
+
+
+def _log_hint(procs: PlannerProcesses, missing) -> str:
+    for ego in sorted(missing):
+        path = procs.logs.get(ego)
+        code = procs.exited().get(ego)
+        if path is not None and path.is_file():
+            lines = [l for l in path.read_text(errors="replace").splitlines() if l.strip()]
+            last = lines[-1] if lines else "no output"
+            state = f"exited with code {code}" if code is not None else "still running"
+            return f"; planner of {ego} {state}: {last}"
+    return ""

@@ -1,0 +1,121 @@
+"""The co-simulator's side of a planner that runs in another process, over Zenoh.
+
+`request` publishes the PlanRequest and waits for the Trajectory of the same sequence number,
+up to a wall-clock deadline. Stale answers (an older sequence number) and payloads that do not
+decode are dropped and counted. No answer in time, or a planner whose liveliness token is gone,
+gives None: the loop falls back (last valid trajectory, then a stop).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from dataclasses import dataclass
+
+from v2x.codec import CodecError, WireVersionError, decode, encode
+from v2x.plan import PlanRequest, Trajectory
+from v2x.transport import ENCODINGS, Keys, LivelinessMonitor
+
+from .links import PlannerLink
+
+log = logging.getLogger("cosim.zenoh_link")
+
+
+@dataclass
+class LinkStats:
+    requests: int = 0
+    answered: int = 0
+    deadline_misses: int = 0
+    planner_down: int = 0
+    dropped_malformed: int = 0
+    rejected_version: int = 0
+    stale_answers: int = 0
+
+
+class ZenohPlannerLink(PlannerLink):
+    """One ego's planner over Zenoh.
+
+    :param session: the co-simulator's Zenoh session
+    :param keys: the run's keys
+    :param ego_id: the ego
+    :param monitor: liveliness of the planners
+    :param deadline: how long to wait for each trajectory [s, wall clock]
+    :param codec: "msgpack" or "json"
+    """
+
+    def __init__(self, session, keys: Keys, ego_id: str, monitor: LivelinessMonitor,
+                 deadline: float = 1.0, codec: str = "msgpack") -> None:
+        self.keys, self.ego_id, self.monitor = keys, ego_id, monitor
+        self.deadline, self.codec = deadline, codec
+        self.stats = LinkStats()
+        self._answers: queue.Queue = queue.Queue()
+        self._pub = session.declare_publisher(keys.request(ego_id))
+        self._sub = session.declare_subscriber(keys.trajectory(ego_id),
+                                               lambda s: self._answers.put(s.payload.to_bytes()))
+
+    def request(self, req: PlanRequest) -> Trajectory | None:
+        self.stats.requests += 1
+        if not self.monitor.alive(self.ego_id):
+            self.stats.planner_down += 1
+            self.last_error = "planner down (liveliness token lost)"
+            return None
+        self._pub.put(encode(req, self.codec), encoding=ENCODINGS[self.codec])
+        end = time.monotonic() + self.deadline
+        while True:
+            left = end - time.monotonic()
+            if left <= 0.0:
+                self.stats.deadline_misses += 1
+                self.last_error = f"deadline of {self.deadline:g} s missed"
+                return None
+            try:
+                payload = self._answers.get(timeout=left)
+            except queue.Empty:
+                continue
+            try:
+                traj = decode(payload, self.codec, expect=Trajectory)
+            except WireVersionError as exc:
+                self.stats.rejected_version += 1
+                log.warning("rejected a Trajectory of wire version %s", exc.version)
+                continue
+            except CodecError as exc:
+                self.stats.dropped_malformed += 1
+                log.warning("dropped a malformed Trajectory for %s: %s", self.ego_id, exc)
+                continue
+            if traj.seq < req.seq:
+                self.stats.stale_answers += 1
+                continue
+            if traj.seq == req.seq:
+                self.stats.answered += 1
+                return traj
+
+    def close(self) -> None:
+        for ent in (self._sub, self._pub):
+            try:
+                ent.undeclare()
+            except Exception:
+                pass
+
+
+class V2xPublisher:
+    """Puts every V2X message the run generates on `events/RUN/v2x/{cam,cpm,denm}/STATION`."""
+
+    def __init__(self, session, keys: Keys, codec: str = "msgpack") -> None:
+        self.session, self.keys, self.codec = session, keys, codec
+        self._pubs: dict[str, object] = {}
+        self.published = 0
+
+    def __call__(self, kind: str, station: int, message) -> None:
+        key = self.keys.v2x(kind, station)
+        pub = self._pubs.get(key)
+        if pub is None:
+            pub = self._pubs[key] = self.session.declare_publisher(key)
+        pub.put(encode(message, self.codec), encoding=ENCODINGS[self.codec])
+        self.published += 1
+
+    def close(self) -> None:
+        for pub in self._pubs.values():
+            try:
+                pub.undeclare()
+            except Exception:
+                pass

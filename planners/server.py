@@ -1,0 +1,153 @@
+"""Serve any `Planner` over Zenoh for one ego.
+
+The server declares the ego's liveliness token, subscribes to its PlanRequests and answers each
+with a Trajectory on the ego's trajectory key. Zenoh callbacks run on Zenoh's receive threads,
+so the callback only queues the payload; planning happens on the serving thread, newest request
+first (a request that waited while a newer one arrived is answered no more: the co-simulator has
+moved on). A malformed, truncated or oversized payload is dropped and counted; a payload of an
+unknown wire version is rejected with a log line naming the version; a planner exception is
+answered with a FAILED trajectory so the co-simulator falls back at once instead of at its deadline.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import queue
+import threading
+import time
+from dataclasses import dataclass, replace
+
+from v2x.codec import CodecError, WireVersionError, decode, encode
+from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
+from v2x.transport import ENCODINGS, Keys
+
+from .base import Planner
+
+log = logging.getLogger("planners.server")
+
+
+@dataclass
+class ServerStats:
+    requests: int = 0
+    answered: int = 0
+    dropped_malformed: int = 0
+    rejected_version: int = 0
+    skipped_stale: int = 0
+    planner_errors: int = 0
+
+
+def failed_trajectory(req: PlanRequest, planner_id: str) -> Trajectory:
+    """A FAILED answer: two samples at the ego, so it is well-formed but never followed."""
+    e = req.ego
+    return Trajectory(t=[req.t, req.t + 0.1], x=[e.x, e.x], y=[e.y, e.y],
+                      heading=[e.heading, e.heading], speed=[e.speed, e.speed], accel=[0.0, 0.0],
+                      curvature=[0.0, 0.0], planner_id=planner_id, status=TrajectoryStatus.FAILED,
+                      ego_id=req.ego_id, seq=req.seq)
+
+
+class PlannerServer:
+    """Answers the PlanRequests of one ego with `planner` (use as a context manager).
+
+    :param session: an open Zenoh session
+    :param keys: the run's key expressions
+    :param ego_id: the ego this planner drives
+    :param planner: the planner
+    :param codec: "msgpack" or "json" (answers use the codec of each request)
+    """
+
+    def __init__(self, session, keys: Keys, ego_id: str, planner: Planner,
+                 codec: str = "msgpack") -> None:
+        self.session, self.keys, self.ego_id, self.planner = session, keys, ego_id, planner
+        self.codec = codec
+        self.stats = ServerStats()
+        self._inbox: queue.Queue = queue.Queue()
+        self._stop = threading.Event()
+        self._pub = session.declare_publisher(keys.trajectory(ego_id))
+        self._sub = session.declare_subscriber(keys.request(ego_id), self._on_request)
+        self._token = session.liveliness().declare_token(keys.planner(ego_id))
+
+    def _on_request(self, sample) -> None:
+        enc = str(sample.encoding)
+        codec = "json" if "json" in enc else "msgpack"
+        self._inbox.put((sample.payload.to_bytes(), codec))
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def serve(self, parent_pid: int | None = None, poll: float = 0.2) -> None:
+        """Serve until `stop()` is called, or until process `parent_pid` is gone."""
+        while not self._stop.is_set():
+            try:
+                items = [self._inbox.get(timeout=poll)]
+            except queue.Empty:
+                if parent_pid is not None and not _pid_alive(parent_pid):
+                    log.info("parent %d is gone; stopping", parent_pid)
+                    return
+                continue
+            while True:  # everything that queued up meanwhile
+                try:
+                    items.append(self._inbox.get_nowait())
+                except queue.Empty:
+                    break
+            requests = [r for r in (self._decode(*i) for i in items) if r is not None]
+            if requests:
+                newest = max(requests, key=lambda r: r[0].seq)
+                self.stats.skipped_stale += len(requests) - 1
+                self.answer(*newest)
+
+    def handle(self, payload: bytes, codec: str) -> Trajectory | None:
+        """Decode one request payload, plan, publish the answer."""
+        got = self._decode(payload, codec)
+        return None if got is None else self.answer(*got)
+
+    def _decode(self, payload: bytes, codec: str) -> tuple[PlanRequest, str] | None:
+        self.stats.requests += 1
+        try:
+            return decode(payload, codec, expect=PlanRequest), codec
+        except WireVersionError as exc:
+            self.stats.rejected_version += 1
+            log.warning("rejected a PlanRequest of wire version %s", exc.version)
+        except CodecError as exc:
+            self.stats.dropped_malformed += 1
+            log.warning("dropped a malformed PlanRequest: %s", exc)
+        return None
+
+    def answer(self, req: PlanRequest, codec: str) -> Trajectory:
+        """Plan for `req` and publish the trajectory."""
+        t0 = time.perf_counter()
+        try:
+            traj = self.planner.plan(req)
+        except Exception as exc:
+            self.stats.planner_errors += 1
+            log.error("planner %s failed on request %d: %s", self.planner.name, req.seq, exc)
+            traj = failed_trajectory(req, self.planner.name)
+        solve = time.perf_counter() - t0
+        if traj.seq != req.seq or traj.ego_id != req.ego_id or not traj.solve_time:
+            traj = replace(traj, seq=req.seq, ego_id=req.ego_id, solve_time=traj.solve_time or solve)
+        self._pub.put(encode(traj, codec), encoding=ENCODINGS[codec])
+        self.stats.answered += 1
+        return traj
+
+    def close(self) -> None:
+        for ent in (self._token, self._sub, self._pub):
+            try:
+                ent.undeclare()
+            except Exception:
+                pass
+
+    def __enter__(self) -> "PlannerServer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -1,0 +1,165 @@
+"""Planners over real Zenoh sessions on 127.0.0.1 (free ports, multicast scouting off)."""
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.loop import CoSimulation
+from cosim.recorder import NONDETERMINISTIC_COLUMNS
+from cosim.remote_planners import PlannerStartError, remote_planners
+from cosim.scenario import custom_scenario, load_scenario
+from cosim.zenoh_link import ZenohPlannerLink
+from planners.lane_follow import LaneFollowPlanner
+from planners.server import PlannerServer
+from v2x.codec import encode
+from v2x.plan import PlanRequest, Trajectory
+from v2x.transport import (Keys, LivelinessMonitor, TransportError, ZenohSettings, free_tcp_endpoint,
+                           open_session)
+
+from test_lane_follow import request as make_request
+
+
+@pytest.fixture
+def pair():
+    """Two peer sessions: the co-simulator's (listening) and a planner's (connecting)."""
+    ep = free_tcp_endpoint()
+    a = open_session(ZenohSettings(listen=(ep,)))
+    b = open_session(ZenohSettings(connect=(ep,)))
+    yield a, b
+    b.close()
+    a.close()
+
+
+@pytest.fixture
+def served(pair):
+    cosim_session, planner_session = pair
+    keys = Keys("test")
+    server = PlannerServer(planner_session, keys, "EGO", LaneFollowPlanner())
+    thread = threading.Thread(target=server.serve, daemon=True)
+    thread.start()
+    monitor = LivelinessMonitor(cosim_session, keys)
+    assert not monitor.wait_for(["EGO"], timeout=5.0)
+    link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=2.0)
+    yield server, link, monitor, cosim_session, keys
+    server.stop()
+    thread.join(timeout=2.0)
+    link.close()
+    monitor.close()
+    server.close()
+
+
+def test_request_trajectory_round_trip(served):
+    server, link, *_ = served
+    for seq in range(5):
+        req = make_request()
+        req = PlanRequest(**{**req.__dict__, "seq": seq})
+        traj = link.request(req)
+        assert isinstance(traj, Trajectory) and traj.seq == seq
+        local = LaneFollowPlanner().plan(req)
+        assert np.array_equal(traj.x, local.x) and np.array_equal(traj.speed, local.speed)
+    assert link.stats.answered == 5 and link.stats.deadline_misses == 0
+    assert server.stats.answered == 5 and server.stats.dropped_malformed == 0
+
+
+def test_garbage_and_unknown_versions_are_dropped_and_counted(served):
+    server, link, monitor, session, keys = served
+    pub = session.declare_publisher(keys.request("EGO"))
+    pub.put(b"\x00\x01garbage")
+    pub.put(b"")
+    pub.put(encode(make_request())[:-7])  # truncated
+    deadline = time.monotonic() + 3.0
+    while server.stats.dropped_malformed < 3 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert server.stats.dropped_malformed == 3
+    assert server.stats.answered == 0
+    # still serving
+    assert link.request(make_request()) is not None
+    pub.undeclare()
+
+
+def test_liveliness_sees_a_planner_go(pair):
+    a, b = pair
+    keys = Keys("live")
+    mon = LivelinessMonitor(a, keys)
+    token = b.liveliness().declare_token(keys.planner("P1"))
+    assert not mon.wait_for(["P1"], timeout=3.0)
+    token.undeclare()
+    end = time.monotonic() + 3.0
+    while mon.alive("P1") and time.monotonic() < end:
+        time.sleep(0.01)
+    assert not mon.alive("P1")
+    mon.close()
+
+
+def test_bad_endpoint_and_run_id():
+    with pytest.raises(TransportError, match="malformed Zenoh endpoint"):
+        ZenohSettings(connect=("localhost:7447",))
+    with pytest.raises(TransportError, match="key-expression chunk"):
+        Keys("a/b")
+
+
+def straight_scenario(duration=10.0):
+    base = load_scenario("wet-evasion")
+    return custom_scenario(base.net_file, base.egos[0].route, duration=duration, target_speed=8.3)
+
+
+def test_process_planners_give_the_same_log_as_in_process(tmp_path):
+    scen = straight_scenario(8.0)
+    local = CoSimulation(scen).run().log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
+    with remote_planners(scen, "same-log", tmp_path) as (factory, *_):
+        remote = CoSimulation(scen, link_factory=factory, run_id="same-log").run()
+    remote_log = remote.log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
+    pd.testing.assert_frame_equal(local, remote_log, check_exact=True)
+    assert not [e for e in remote.events if e.kind == "invalid-trajectory"]
+
+
+def run_with_signal(tmp_path, sig, at, deadline, duration=12.0):
+    scen = straight_scenario(duration)
+    with remote_planners(scen, f"sig{sig}", tmp_path, deadline=deadline) as (factory, _, _, procs):
+        proc = procs.procs["EGO"]
+        sent = []
+
+        def progress(t):
+            if t >= at and not sent:
+                os.kill(proc.pid, sig)
+                sent.append(t)
+
+        result = CoSimulation(scen, link_factory=factory, run_id=f"sig{sig}").run(progress=progress)
+    assert proc.poll() is not None  # stopped and reaped
+    return result
+
+
+def test_sigkill_planner_is_detected_and_the_ego_stops(tmp_path):
+    # the last valid trajectory (6 s) is followed, then a 2.4 m/s^2 stop (3.5 s from 8.3 m/s)
+    res = run_with_signal(tmp_path, signal.SIGKILL, at=4.0, deadline=1.0, duration=15.0)
+    assert any(e.kind == "fallback-last-valid" for e in res.events)
+    problems = [e.detail for e in res.events if e.kind == "invalid-trajectory"]
+    assert any("planner down" in p for p in problems)
+    assert any(e.kind == "fallback-stop" for e in res.events)
+    assert res.log["speed"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
+    assert not [e for e in res.events if e.kind.startswith("collision")]
+
+
+def test_sigstop_planner_trips_the_deadline(tmp_path):
+    t0 = time.monotonic()
+    res = run_with_signal(tmp_path, signal.SIGSTOP, at=4.0, deadline=0.1, duration=15.0)
+    problems = [e.detail for e in res.events if e.kind == "invalid-trajectory"]
+    # a stopped process keeps its socket open: the deadline catches it at once, liveliness only
+    # when the link lease (~10 s) expires
+    assert problems and "deadline" in problems[0]
+    assert all("deadline" in p or "planner down" in p for p in problems)
+    assert any(e.kind == "fallback-stop" for e in res.events)
+    assert res.log["speed"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
+    assert time.monotonic() - t0 < 60.0
+
+
+def test_a_planner_that_never_comes_up_is_reported(tmp_path):
+    scen = straight_scenario(2.0)
+    with pytest.raises(PlannerStartError, match="EGO"):
+        with remote_planners(scen, "nobody", tmp_path, attach=True, startup_timeout=0.5):
+            pass
