@@ -145,6 +145,15 @@ def _cmd_planner_serve(args) -> int:
     return 0
 
 
+def _cmd_schema(args) -> int:
+    import json
+
+    from v2x.codec import json_schema
+
+    print(json.dumps(json_schema(args.kind), indent=2, sort_keys=True))
+    return 0
+
+
 def _cmd_nets_rebuild(args) -> int:
     from .nets import rebuild_nets
 
@@ -212,6 +221,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--parent-pid", type=int, metavar="PID", help="exit when this process is gone")
     _add_zenoh_options(q)
     q.set_defaults(func=_cmd_planner_serve)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of a wire type (JSON codec)")
+    p.add_argument("kind", choices=("plan_request", "trajectory"), help="wire type")
+    p.set_defaults(func=_cmd_schema)
 
     p = sub.add_parser("nets", help="SUMO network sources")
     nets = p.add_subparsers(dest="nets_command", required=True, metavar="NETS_COMMAND")

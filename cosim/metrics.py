@@ -19,6 +19,8 @@ METRIC_UNITS = {
 """Unit of each per-ego metric (dimensionless counts are not listed)."""
 
 COLLISION_KINDS = ("collision-sumo", "collision-overlap")
+JERK_MIN_SPEED = 0.5
+"""jerk_max counts steps whose speed and previous speed are above this [m/s]."""
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -39,7 +41,11 @@ def ego_metrics(log: pd.DataFrame, ego, events, dt: float) -> dict:
     counts = Counter(e.kind for e in events if e.ego == ego.spec.id)
     m: dict = {}
     m["a_lat_avg"], m["a_lat_max"] = _abs_stats(rows["a_lat"])
-    _, m["jerk_max"] = _abs_stats(rows["jerk"])
+    # while moving: the step in which a car comes to rest ends its braking at once (a jerk
+    # spike of a_brake / dt that says nothing about comfort)
+    moving = rows["speed"].to_numpy() > JERK_MIN_SPEED
+    moving = moving & np.concatenate(([False], moving[:-1])) if moving.size else moving
+    _, m["jerk_max"] = _abs_stats(rows["jerk"][moving])
     m["e_lat_avg"], m["e_lat_max"] = _abs_stats(rows["e_lat"])
     m["e_ang_avg"], m["e_ang_max"] = _abs_stats(rows["e_ang"])
     m["e_lat_traj_avg"], m["e_lat_traj_max"] = _abs_stats(rows["e_lat_traj"])
