@@ -1,0 +1,134 @@
+"""PlanRequest -> Trajectory round trip over Zenoh, and the cost of V2X in a run.
+
+1. Two peer sessions on loopback (a free port, multicast scouting off); a `PlannerServer` with a
+   trivial planner (answers a fixed 2-sample trajectory) in a thread of this process, the
+   co-simulator's `ZenohPlannerLink` in another: p50 / p99 / max of the round trip over N
+   requests (the real PlanRequest of a scenario, about 13 kB with msgpack). Targets: p50 <= 0.5 ms.
+2. A separate-process planner (`cosim planner serve` with lane-follow) for comparison.
+3. roundabout-platoon, in-process lane-follow planners, with V2X on and off: wall-time ratio
+   (target <= 1.3x).
+
+    python benchmarks/bench_transport.py [--requests 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cosim.loop import CoSimulation
+from cosim.remote_planners import remote_planners
+from cosim.scenario import load_scenario
+from cosim.zenoh_link import ZenohPlannerLink
+from planners.base import Planner
+from planners.server import PlannerServer
+from v2x.plan import Trajectory
+from v2x.transport import Keys, LivelinessMonitor, ZenohSettings, free_tcp_endpoint, open_session
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from test_lane_follow import obstacle, request  # noqa: E402
+
+
+class Trivial(Planner):
+    name = "trivial"
+
+    def plan(self, req):
+        e = req.ego
+        return Trajectory(t=[req.t, req.t + 1.0], x=[e.x, e.x + 8.0], y=[e.y, e.y],
+                          heading=[0.0, 0.0], speed=[8.0, 8.0], accel=[0.0, 0.0],
+                          curvature=[0.0, 0.0], planner_id=self.name, ego_id=req.ego_id, seq=req.seq)
+
+
+def percentiles(samples):
+    a = np.sort(np.asarray(samples)) * 1e3
+    return a[len(a) // 2], a[int(len(a) * 0.99)], a[-1]
+
+
+def round_trip(n: int, codec: str) -> tuple:
+    ep = free_tcp_endpoint()
+    a = open_session(ZenohSettings(listen=(ep,)))
+    b = open_session(ZenohSettings(connect=(ep,)))
+    keys = Keys("bench")
+    server = PlannerServer(b, keys, "EGO", Trivial(), codec=codec)
+    th = threading.Thread(target=server.serve, daemon=True)
+    th.start()
+    mon = LivelinessMonitor(a, keys)
+    mon.wait_for(["EGO"], 5.0)
+    link = ZenohPlannerLink(a, keys, "EGO", mon, deadline=1.0, codec=codec)
+    base = request(objects=[obstacle(10.0 + i, oid=f"o{i}") for i in range(20)])
+    lat = []
+    for seq in range(n + 50):
+        req = dataclasses.replace(base, seq=seq)
+        t0 = time.perf_counter()
+        traj = link.request(req)
+        dt = time.perf_counter() - t0
+        assert traj is not None and traj.seq == seq
+        if seq >= 50:
+            lat.append(dt)
+    server.stop()
+    th.join(2.0)
+    for x in (link, mon, server):
+        x.close()
+    b.close()
+    a.close()
+    from v2x.codec import encode
+
+    return percentiles(lat), len(encode(base, codec))
+
+
+def process_planner(n: int) -> tuple:
+    scen = load_scenario("urban-vru")
+    with tempfile.TemporaryDirectory() as tmp:
+        with remote_planners(scen, "bench-proc", Path(tmp)) as (factory, *_):
+            link = factory(scen.egos[0])
+            base = request()
+            lat = []
+            for seq in range(n + 50):
+                t0 = time.perf_counter()
+                traj = link.request(dataclasses.replace(base, ego_id="EGO", seq=seq))
+                dt = time.perf_counter() - t0
+                assert traj is not None
+                if seq >= 50:
+                    lat.append(dt)
+            link.close()
+    return percentiles(lat)
+
+
+def v2x_ratio(repeat: int = 3) -> tuple[float, float]:
+    def wall(on: bool) -> float:
+        scen = load_scenario("roundabout-platoon").with_overrides(duration=60.0, v2x=on)
+        scen = dataclasses.replace(scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False))
+        t0 = time.perf_counter()
+        CoSimulation(scen).run()
+        return time.perf_counter() - t0
+
+    off = min(wall(False) for _ in range(repeat))
+    on = min(wall(True) for _ in range(repeat))
+    return off, on
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--requests", type=int, default=2000)
+    args = ap.parse_args()
+    for codec in ("msgpack", "json"):
+        (p50, p99, mx), size = round_trip(args.requests, codec)
+        print(f"round trip, trivial planner in a thread, {codec:7s} ({size} B request): "
+              f"p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {mx:.3f} ms  over {args.requests}  (target p50 <= 0.5 ms)")
+    p50, p99, mx = process_planner(min(args.requests, 500))
+    print(f"round trip, lane-follow in its own process, msgpack: p50 {p50:.3f} ms  p99 {p99:.3f} ms  "
+          f"max {mx:.3f} ms  over {min(args.requests, 500)}")
+    off, on = v2x_ratio()
+    print(f"roundabout-platoon 60 s, in-process planners: V2X off {off:.2f} s, on {on:.2f} s wall; "
+          f"ratio {on / off:.2f}x  (target <= 1.3x)")
+
+
+if __name__ == "__main__":
+    main()
