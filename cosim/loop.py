@@ -32,7 +32,7 @@ from v2x.cam_service import StationState
 from v2x.plan import EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
 
 from .control import TrackingController, TrackingErrors, wrap_angle
-from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
+from .clearance import ClearanceMonitor
 from .links import InProcessLink, PlannerLink
 from .plant import KinematicPlant, PlantState
 from .recorder import Recorder
@@ -170,7 +170,6 @@ class CoSimulation:
         scen, sim = self.scenario, self.scenario.sim
         dt = sim.step_length
         rec = Recorder()
-        self._overlaps: set[tuple[str, str, bool]] = set()
         self._sumo_hits: set[tuple[str, str]] = set()
         background = 0
         n_steps = int(math.floor(scen.info.duration / dt + 1e-9))
@@ -182,11 +181,7 @@ class CoSimulation:
                            step_length=dt, seed=scen.info.seed, gui=self.gui,
                            log_file=self.sumo_log, friction=scen.info.friction) as world:
                 statics = world.snapshot().statics
-                static_geoms = static_geometries(statics)
-                self._static_xy = (np.array([o.x for o in statics]), np.array([o.y for o in statics]))
-                self._static_r = np.array([
-                    max(math.hypot(px - o.x, py - o.y) for px, py in o.shape) if o.shape else o.radius
-                    for o in statics])
+                self._clearance = ClearanceMonitor(statics)
                 t = 0.0
                 wall0 = time.perf_counter()
                 for k in range(n_steps + 1):
@@ -207,7 +202,7 @@ class CoSimulation:
                     if k == n_steps:
                         break
                     for agent in active:
-                        self._cycle(world, agent, snap, static_geoms, rec, k, t, dt)
+                        self._cycle(world, agent, snap, rec, k, t, dt)
                     world.step()
                     if self.sync == "realtime":
                         lag = wall0 + world.time - time.perf_counter()
@@ -347,8 +342,8 @@ class CoSimulation:
             self.events.append(Event(t, agent.spec.id, "fallback-stop"))
         agent.on_fallback = True
 
-    def _cycle(self, world: SumoWorld, agent: EgoAgent, snap: WorldSnapshot, static_geoms,
-               rec: Recorder, k: int, t: float, dt: float) -> None:
+    def _cycle(self, world: SumoWorld, agent: EgoAgent, snap: WorldSnapshot, rec: Recorder,
+               k: int, t: float, dt: float) -> None:
         spec, plant = agent.spec, agent.plant
         st = plant.state
         agent.s, d = self._track_s(agent, st.x, st.y)
@@ -365,36 +360,11 @@ class CoSimulation:
         accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
         agent.errors = err
         # clearances at time t
-        a = snap.actors
         cx, cy = plant.footprint_centre()
-        ego_poly = rectangles(cx, cy, st.psi, plant.params.length, plant.params.width)[0]
-        d_near, nearest, d_vru = math.inf, "", math.inf
-        r_ego = float(bounding_radius(plant.params.length, plant.params.width))
-        if a.ids:
-            others = np.array([i != spec.id for i in a.ids])
-            r_all = bounding_radius(a.length, a.width)
-            for vru_only in (False, True):
-                sel = others & a.is_vru if vru_only else others
-                if not sel.any():
-                    continue
-                idx = np.flatnonzero(sel)
-                near = idx[candidate_mask(cx, cy, r_ego, a.x[idx], a.y[idx], r_all[idx])]
-                dist = clearances(ego_poly, rectangles(a.x[near], a.y[near], a.heading[near],
-                                                       a.length[near], a.width[near]))
-                j = int(np.argmin(dist))
-                if vru_only:
-                    d_vru = float(dist[j])
-                else:
-                    d_near, nearest = float(dist[j]), a.ids[near[j]]
-                    self._check_overlaps(spec.id, [a.ids[i] for i in near], dist, t)
-        if static_geoms.size:
-            near = np.flatnonzero(candidate_mask(cx, cy, r_ego, self._static_xy[0], self._static_xy[1],
-                                                 self._static_r))
-            dist_s = clearances(ego_poly, static_geoms[near])
-            j = int(np.argmin(dist_s))
-            if dist_s[j] < d_near:
-                d_near, nearest = float(dist_s[j]), snap.statics[near[j]].id
-            self._check_overlaps(spec.id, [snap.statics[i].id for i in near], dist_s, t, static=True)
+        clear = self._clearance.measure(spec.id, cx, cy, st.psi, plant.params.length,
+                                        plant.params.width, snap)
+        for other, kind in clear.new_overlaps:
+            self.events.append(Event(t, spec.id, "collision-overlap", f"{other} ({kind})"))
         fx, fy = plant.front_bumper()
         sumo_front = snap.ego_front.get(spec.id)
         offset = math.hypot(sumo_front[0] - fx, sumo_front[1] - fy) if sumo_front else math.nan
@@ -405,23 +375,9 @@ class CoSimulation:
                     a_lat=plant.lateral_accel, jerk=jerk, yaw_rate=plant.yaw_rate, steer=st.delta,
                     s=agent.s, e_lat=d, e_ang=wrap_angle(st.psi - float(href)),
                     e_lat_traj=err.e_lat, e_ang_traj=err.e_ang, v_ref=err.v_ref,
-                    d_nearest=d_near, nearest=nearest, d_vru=d_vru, sumo_offset=offset,
+                    d_nearest=clear.nearest, nearest=clear.nearest_id, d_vru=clear.vru, sumo_offset=offset,
                     planner=agent.trajectory.planner_id, solve_time=agent.trajectory.solve_time,
                     fallback=agent.on_fallback)
         plant.step(accel, steer, dt)
         fx, fy = plant.front_bumper()
         world.move_ego(spec.id, fx, fy, plant.state.psi, plant.state.v)
-
-    def _check_overlaps(self, ego: str, ids, dist: np.ndarray, t: float, static: bool = False) -> None:
-        """A geometric collision event when the ego's footprint starts to overlap something.
-
-        `ids` must include every object that can overlap the ego now (the candidates of
-        `geometry.candidate_mask`); an episode ends when the object no longer overlaps.
-        """
-        kind = "static obstacle" if static else "road user"
-        now = {ids[i] for i in np.flatnonzero(dist <= 0.0)}
-        for other in now:
-            if (ego, other, static) not in self._overlaps:
-                self.events.append(Event(t, ego, "collision-overlap", f"{other} ({kind})"))
-        self._overlaps = {p for p in self._overlaps if p[0] != ego or p[2] != static}
-        self._overlaps |= {(ego, other, static) for other in now}

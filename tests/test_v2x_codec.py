@@ -207,7 +207,8 @@ def angle_diff(a, b):
 
 # -- ETSI elements ------------------------------------------------------------------------------
 
-QUANTITIES = [q for q in vars(etsi).values() if isinstance(q, (etsi.Quantity, etsi.HeadingQuantity))]
+QUANTITIES = [q for q in vars(etsi).values()
+              if isinstance(q, (etsi.Quantity, etsi.HeadingQuantity))]
 
 
 @pytest.mark.parametrize("q", QUANTITIES, ids=lambda q: q.name)

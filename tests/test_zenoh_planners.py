@@ -163,3 +163,78 @@ def test_a_planner_that_never_comes_up_is_reported(tmp_path):
     with pytest.raises(PlannerStartError, match="EGO"):
         with remote_planners(scen, "nobody", tmp_path, attach=True, startup_timeout=0.5):
             pass
+
+
+class Slow(LaneFollowPlanner):
+    def plan(self, req):
+        time.sleep(0.25)
+        return super().plan(req)
+
+
+def test_a_late_answer_is_a_deadline_miss_and_a_stale_one_is_ignored(pair):
+    cosim_session, planner_session = pair
+    keys = Keys("slow")
+    server = PlannerServer(planner_session, keys, "EGO", Slow())
+    thread = threading.Thread(target=server.serve, daemon=True)
+    thread.start()
+    monitor = LivelinessMonitor(cosim_session, keys)
+    assert not monitor.wait_for(["EGO"], timeout=5.0)
+    link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=0.1)
+    req0 = make_request()
+    assert link.request(req0) is None and "deadline" in link.last_error
+    time.sleep(0.4)  # the late answer to seq 0 arrives meanwhile
+    link.deadline = 2.0
+    req1 = PlanRequest(**{**req0.__dict__, "seq": 1})
+    traj = link.request(req1)
+    assert traj is not None and traj.seq == 1
+    assert link.stats.deadline_misses == 1 and link.stats.stale_answers == 1
+    server.stop()
+    thread.join(2.0)
+    for x in (link, monitor, server):
+        x.close()
+
+
+def test_unknown_wire_version_is_rejected_with_a_log_line(served, caplog):
+    server, link, monitor, session, keys = served
+    from v2x.transport import ENCODINGS
+
+    payload = encode(make_request(), "json").replace(b'"version":1', b'"version":99', 1)
+    pub = session.declare_publisher(keys.request("EGO"))
+    with caplog.at_level("WARNING", logger="planners.server"):
+        pub.put(payload, encoding=ENCODINGS["json"])
+        end = time.monotonic() + 3.0
+        while server.stats.rejected_version < 1 and time.monotonic() < end:
+            time.sleep(0.01)
+    assert server.stats.rejected_version == 1 and server.stats.answered == 0
+    assert any("version 99" in r.getMessage() for r in caplog.records)
+    pub.undeclare()
+
+
+def test_attach_waits_for_a_planner_started_elsewhere(tmp_path):
+    import subprocess
+    import sys
+
+    scen = straight_scenario(4.0)
+    ep = free_tcp_endpoint()
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "planner", "serve", "--planner",
+                             "lane-follow", "--ego", "EGO", "--run", "attached", "--connect", ep],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        with remote_planners(scen, "attached", tmp_path, attach=True,
+                             zenoh_settings=ZenohSettings(listen=(ep,)), startup_timeout=30.0) as (factory, *_):
+            res = CoSimulation(scen, link_factory=factory, run_id="attached").run()
+        assert not [e for e in res.events if e.kind == "invalid-trajectory"]
+        assert res.links["EGO"]["answered"] == res.links["EGO"]["requests"] > 30
+    finally:
+        proc.terminate()
+        proc.wait(5)
+
+
+def test_realtime_mode_is_paced_to_the_wall_clock(tmp_path):
+    scen = straight_scenario(3.0)
+    with remote_planners(scen, "rt", tmp_path, deadline=scen.sim.planner_period) as (factory, *_):
+        t0 = time.perf_counter()
+        res = CoSimulation(scen, link_factory=factory, run_id="rt", sync="realtime").run()
+        wall = time.perf_counter() - t0
+    assert wall == pytest.approx(3.0, abs=0.5)
+    assert res.links["EGO"]["deadline_misses"] == 0

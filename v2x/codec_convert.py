@@ -120,19 +120,20 @@ def _constructor(cls: type) -> Callable[..., Any]:
     """``cls(**fields)``, fast: for a frozen dataclass whose ``__init__`` only assigns its fields,
     the instance dict is filled directly, as `pickle` and `copy` do (a CAM's dataclass
     ``__init__`` alone takes 2.5 us, a third of a CAM's encode + decode). Every field must be
-    given. A class with ``__post_init__`` or slots, or that is no dataclass, gets ``cls`` itself.
+    given. A class with ``__post_init__``, slots or ``init=False`` fields, or that is no
+    dataclass, gets ``cls`` itself (the tests check that both build the same objects).
     """
     if (not dataclasses.is_dataclass(cls) or hasattr(cls, "__post_init__")
-            or "__slots__" in cls.__dict__):
+            or "__slots__" in cls.__dict__ or not all(f.init for f in dataclasses.fields(cls))):
         return cls
-    new, names = object.__new__, frozenset(f.name for f in dataclasses.fields(cls))
+    new, names = object.__new__, [f.name for f in dataclasses.fields(cls)]
 
     def build(**fields: Any) -> Any:
         obj = new(cls)
         obj.__dict__.update(fields)
         return obj
 
-    build.__doc__ = f"{cls.__name__}(**fields) without its __init__; fields: {sorted(names)}"
+    build.__doc__ = f"{cls.__name__}({', '.join(names)}) without its __init__."
     return build
 
 
@@ -155,8 +156,9 @@ def _check_int(x: Any, what: str) -> int:
     return x
 
 
-_Cam, _CamLowFrequency, _PathPoint, _Cpm, _SensorInfo, _PerceivedObject, _Denm, _Delivery = map(
-    _constructor, (Cam, CamLowFrequency, PathPoint, Cpm, SensorInfo, PerceivedObject, Denm, Delivery))
+_Cam, _CamLowFrequency, _PathPoint = map(_constructor, (Cam, CamLowFrequency, PathPoint))
+_Cpm, _SensorInfo, _PerceivedObject = map(_constructor, (Cpm, SensorInfo, PerceivedObject))
+_Denm, _Delivery = map(_constructor, (Denm, Delivery))
 _EgoState, _ObjectState, _PlanRequest = map(_constructor, (EgoState, ObjectState, PlanRequest))
 
 

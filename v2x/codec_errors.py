@@ -1,4 +1,4 @@
-"""The codec's exceptions (re-exported by `v2x.codec`; kept apart so the codec's parts share them)."""
+"""The codec's exceptions (re-exported by `v2x.codec`; apart, so that all its parts share them)."""
 
 from __future__ import annotations
 

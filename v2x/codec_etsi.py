@@ -58,7 +58,8 @@ class Quantity:
         below = lo if below is None else below
         above = hi if above is None else above
         self.name, self.unit, self.scale = name, unit, scale
-        self.lo, self.hi, self.below, self.above, self.unavailable = lo, hi, below, above, unavailable
+        self.lo, self.hi, self.below, self.above = lo, hi, below, above
+        self.unavailable = unavailable
         lo_open, hi_open = lo - 0.5, hi + 0.5
 
         def encode(x: float) -> int:
@@ -306,9 +307,3 @@ def check_enum(x: object, enum: type[E], what: str) -> E:
     except ValueError:
         raise CodecError(f"{what} = {x!r} is not a {enum.__name__}") from None
 
-
-def check_finite(x: float, what: str) -> float:
-    """`x`, or CodecError when it is NaN (for elements whose NaN has no code)."""
-    if x != x:
-        raise CodecError(f"{what} is NaN, which its element cannot carry")
-    return x

@@ -298,7 +298,8 @@ TEMPLATES: tuple[type[Struct], ...] = (
 """Every template, by name in a family."""
 
 
-def build_family(name: str, *, array_like: bool, leaves: dict[type, object]) -> types.SimpleNamespace:
+def build_family(name: str, *, array_like: bool,
+                 leaves: dict[type, object]) -> types.SimpleNamespace:
     """Concrete Struct types for every template.
 
     :param name: the family's name (for the types' module-qualified names)
@@ -329,7 +330,8 @@ def build_family(name: str, *, array_like: bool, leaves: dict[type, object]) -> 
                 if f.default is not msgspec.NODEFAULT:
                     fields.append((f.name, rewrite(f.type), f.default))
                 elif f.default_factory is not msgspec.NODEFAULT:
-                    fields.append((f.name, rewrite(f.type), msgspec.field(default_factory=f.default_factory)))
+                    fields.append((f.name, rewrite(f.type),
+                                   msgspec.field(default_factory=f.default_factory)))
                 else:
                     fields.append((f.name, rewrite(f.type)))
             cfg = tmpl.__struct_config__
