@@ -19,7 +19,6 @@ import argparse
 import math
 import statistics
 import time
-from typing import Callable
 
 import numpy as np
 

@@ -220,6 +220,14 @@ def test_every_code_of_an_element_survives_decode_then_encode(q, data):
     assert (math.isnan(si) and n == q.unavailable) or q.encode(si) == n
 
 
+@pytest.mark.parametrize("q", [q for q in QUANTITIES if isinstance(q, etsi.Quantity)],
+                         ids=lambda q: q.name)
+def test_range_limits_and_outofrange_codes_survive_decode_then_encode(q):
+    for n in {q.lo, q.hi, q.below, q.above, q.lo + 1, q.hi - 1}:
+        assert q.encode(q.decode(n)) == n
+    assert q.encode(-math.inf) == q.below and q.encode(math.inf) == q.above
+
+
 @pytest.mark.parametrize("q", [q for q in QUANTITIES if q.unavailable is not None],
                          ids=lambda q: q.name)
 def test_nan_is_unavailable(q):

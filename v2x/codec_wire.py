@@ -31,7 +31,7 @@ import msgspec
 from msgspec import Meta, Struct
 
 from . import codec_etsi as etsi
-from .messages import (CauseCode, DriveDirection, PlatoonRole, SensorType, StationType)
+from .messages import CauseCode, DriveDirection, PlatoonRole, SensorType, StationType
 from .plan import ObjectClass, TrajectoryStatus
 
 
