@@ -43,15 +43,32 @@ def bare_sumo(scen, duration: float) -> float:
         libsumo.close()
 
 
-def cosim(scen, duration: float) -> float:
+def cosim(scen, duration: float, processes: bool = False, v2x: bool = True) -> float:
+    """Wall time of the co-simulation loop (planner start-up excluded)."""
     import dataclasses
+    import tempfile
+    from pathlib import Path
 
-    scen = dataclasses.replace(scen.with_overrides(duration=duration),
+    from cosim.remote_planners import remote_planners
+
+    scen = dataclasses.replace(scen.with_overrides(duration=duration, v2x=v2x),
                                sim=dataclasses.replace(scen.sim, end_when_egos_done=False))
-    sim = CoSimulation(scen)
-    t0 = time.perf_counter()
-    sim.run()
-    return time.perf_counter() - t0
+    if not processes:
+        sim = CoSimulation(scen)
+        t0 = time.perf_counter()
+        sim.run()
+        return time.perf_counter() - t0
+    from cosim.zenoh_link import V2xPublisher
+
+    with tempfile.TemporaryDirectory() as tmp:
+        with remote_planners(scen, "bench", Path(tmp)) as (factory, session, keys, _):
+            pub = V2xPublisher(session, keys)
+            sim = CoSimulation(scen, link_factory=factory, run_id="bench", v2x_publish=pub)
+            t0 = time.perf_counter()
+            sim.run()
+            wall = time.perf_counter() - t0
+            pub.close()
+    return wall
 
 
 def main() -> None:
@@ -61,11 +78,18 @@ def main() -> None:
     args = ap.parse_args()
     scen = load_scenario("roundabout-platoon")
     bare = min(bare_sumo(scen, args.duration) for _ in range(args.repeat))
-    co = min(cosim(scen, args.duration) for _ in range(args.repeat))
-    print(f"scenario roundabout-platoon, {args.duration:.0f} s simulated, best of {args.repeat}")
-    print(f"bare libsumo : {args.duration / bare:8.1f} sim s / wall s  ({bare * 1e3 / (args.duration / 0.05):.3f} ms/step)")
-    print(f"co-simulation: {args.duration / co:8.1f} sim s / wall s  ({co * 1e3 / (args.duration / 0.05):.3f} ms/step)")
-    print(f"ratio (co-simulation wall time / bare SUMO wall time): {co / bare:.2f}x  (target <= 1.5x)")
+    steps = args.duration / 0.05
+    print(f"scenario roundabout-platoon (3 lane-follow egos), {args.duration:.0f} s simulated, "
+          f"best of {args.repeat}")
+    print(f"bare libsumo                      : {args.duration / bare:8.1f} sim s / wall s  "
+          f"({bare * 1e3 / steps:.3f} ms/step)")
+    rows = [("co-simulation, in-process, V2X off", dict(processes=False, v2x=False)),
+            ("co-simulation, in-process, V2X on ", dict(processes=False, v2x=True)),
+            ("co-simulation, planner processes  ", dict(processes=True, v2x=True))]
+    for label, kw in rows:
+        co = min(cosim(scen, args.duration, **kw) for _ in range(args.repeat))
+        print(f"{label}: {args.duration / co:8.1f} sim s / wall s  ({co * 1e3 / steps:.3f} ms/step)  "
+              f"ratio to bare SUMO {co / bare:.1f}x  (target <= 1.5x)")
 
 
 if __name__ == "__main__":

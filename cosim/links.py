@@ -13,26 +13,43 @@ from v2x.plan import PlanRequest, Trajectory
 
 
 class PlannerLink(ABC):
-    """The co-simulator's side of one ego's planner."""
+    """The co-simulator's side of one ego's planner.
+
+    A request goes in two halves, `submit` then `result`, so that the loop can send every
+    ego's request before waiting for any answer: planners in separate processes then plan at
+    the same time. `request` does both.
+    """
 
     last_error: str = ""
     """Why the last request got no trajectory."""
 
     @abstractmethod
+    def submit(self, req: PlanRequest) -> None:
+        """Send a request without waiting."""
+
+    @abstractmethod
+    def result(self, req: PlanRequest) -> Trajectory | None:
+        """Wait for the answer to the submitted `req` (None if there is none in time)."""
+
     def request(self, req: PlanRequest) -> Trajectory | None:
-        """Send a request and wait for its trajectory (None if there is none)."""
+        """Send a request and wait for its trajectory."""
+        self.submit(req)
+        return self.result(req)
 
     def close(self) -> None:
         """Release the link (stop a process, close a session)."""
 
 
 class InProcessLink(PlannerLink):
-    """Calls a `Planner` object in the co-simulator's own process."""
+    """Calls a `Planner` object in the co-simulator's own process (at `result`)."""
 
     def __init__(self, planner: Planner) -> None:
         self.planner = planner
 
-    def request(self, req: PlanRequest) -> Trajectory | None:
+    def submit(self, req: PlanRequest) -> None:
+        pass
+
+    def result(self, req: PlanRequest) -> Trajectory | None:
         try:
             return self.planner.plan(req)
         except Exception as exc:  # a planner bug must not take the simulation down

@@ -83,6 +83,9 @@ class EgoAgent:
     status: str = "waiting"
     """"waiting" to depart, "active", or "done" (reached its goal)."""
     s: float = 0.0
+    """Arc length of the ego along its reference path [m]."""
+    d: float = 0.0
+    """Lateral offset of the ego from its reference path [m]."""
     t_depart: float | None = None
     t_goal: float | None = None
     prev_accel: float = 0.0
@@ -201,6 +204,16 @@ class CoSimulation:
                         break
                     if k == n_steps:
                         break
+                    active = [a for a in active if not self._arrived(world, a, t)]
+                    # every due request goes out before any answer is awaited: planners in
+                    # separate processes plan at the same time
+                    due = [a for a in active
+                           if k % sim.steps_per_plan == 0 or a.trajectory is None]
+                    requests = {a.spec.id: self._request(a, snap, t) for a in due}
+                    for a in due:
+                        a.link.submit(requests[a.spec.id])
+                    for a in due:
+                        self._plan(a, requests[a.spec.id], t)
                     for agent in active:
                         self._cycle(world, agent, snap, rec, k, t, dt)
                     world.step()
@@ -318,9 +331,9 @@ class CoSimulation:
         agent.seq += 1
         return req
 
-    def _plan(self, agent: EgoAgent, snap: WorldSnapshot, t: float) -> None:
-        req = self._request(agent, snap, t)
-        traj = agent.link.request(req)
+    def _plan(self, agent: EgoAgent, req: PlanRequest, t: float) -> None:
+        """Take the planner's answer to `req`, or fall back."""
+        traj = agent.link.result(req)
         problem = "no trajectory: " + (agent.link.last_error or "planner gave none") if traj is None \
             else trajectory_problem(traj, req)
         if problem is None:
@@ -342,21 +355,24 @@ class CoSimulation:
             self.events.append(Event(t, agent.spec.id, "fallback-stop"))
         agent.on_fallback = True
 
+    def _arrived(self, world: SumoWorld, agent: EgoAgent, t: float) -> bool:
+        """Track the ego's arc length; True (and the ego leaves) once it reached its goal."""
+        st, params = agent.plant.state, agent.plant.params
+        agent.s, agent.d = self._track_s(agent, st.x, st.y)
+        if agent.s + params.cog_to_front < agent.ref.length - self.scenario.sim.goal_tolerance \
+                and agent.spec.id not in world.arrived_egos:
+            return False
+        agent.status = "done"
+        agent.t_goal = t
+        world.remove_ego(agent.spec.id)
+        self.events.append(Event(t, agent.spec.id, "goal"))
+        return True
+
     def _cycle(self, world: SumoWorld, agent: EgoAgent, snap: WorldSnapshot, rec: Recorder,
                k: int, t: float, dt: float) -> None:
         spec, plant = agent.spec, agent.plant
         st = plant.state
-        agent.s, d = self._track_s(agent, st.x, st.y)
-        front_s = agent.s + plant.params.cog_to_front
-        if front_s >= agent.ref.length - self.scenario.sim.goal_tolerance or \
-                spec.id in world.arrived_egos:
-            agent.status = "done"
-            agent.t_goal = t
-            world.remove_ego(spec.id)
-            self.events.append(Event(t, spec.id, "goal"))
-            return
-        if k % self.scenario.sim.steps_per_plan == 0 or agent.trajectory is None:
-            self._plan(agent, snap, t)
+        d = agent.d
         accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
         agent.errors = err
         # clearances at time t

@@ -50,18 +50,27 @@ class ZenohPlannerLink(PlannerLink):
         self.deadline, self.codec = deadline, codec
         self.stats = LinkStats()
         self._answers: queue.Queue = queue.Queue()
+        self._submitted: tuple[int, float] = (-1, 0.0)
         self._pub = session.declare_publisher(keys.request(ego_id))
         self._sub = session.declare_subscriber(keys.trajectory(ego_id),
                                                lambda s: self._answers.put(s.payload.to_bytes()))
 
-    def request(self, req: PlanRequest) -> Trajectory | None:
+    def submit(self, req: PlanRequest) -> None:
         self.stats.requests += 1
+        self._submitted = (req.seq, time.monotonic())
+        if not self.monitor.alive(self.ego_id):
+            return
+        self._pub.put(encode(req, self.codec), encoding=ENCODINGS[self.codec])
+
+    def result(self, req: PlanRequest) -> Trajectory | None:
         if not self.monitor.alive(self.ego_id):
             self.stats.planner_down += 1
             self.last_error = "planner down (liveliness token lost)"
             return None
-        self._pub.put(encode(req, self.codec), encoding=ENCODINGS[self.codec])
-        end = time.monotonic() + self.deadline
+        seq, sent = self._submitted
+        if seq != req.seq:
+            raise RuntimeError(f"result({req.seq}) without submit (last submitted {seq})")
+        end = sent + self.deadline
         while True:
             left = end - time.monotonic()
             if left <= 0.0:

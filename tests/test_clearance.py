@@ -61,7 +61,10 @@ class Blind(PlannerLink):
     def __init__(self):
         self.inner = LaneFollowPlanner()
 
-    def request(self, req):
+    def submit(self, req):
+        pass
+
+    def result(self, req):
         return self.inner.plan(dataclasses.replace(req, objects=()))
 
 

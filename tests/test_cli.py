@@ -105,3 +105,22 @@ def test_custom_net_with_its_own_traffic(tmp_path, capsys):
     (run_dir,) = list(tmp_path.iterdir())
     traffic = pd.read_parquet(run_dir / "traffic.parquet")
     assert (traffic["id"] != "EGO").any()
+
+
+def test_v2x_overrides_reach_the_run(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "run", "roundabout-platoon", "--duration", "20", "--in-process",
+                             "--v2x-loss", "0.5", "--v2x-latency-ms", "50", "--out", str(tmp_path), "--quiet")
+    assert code == 0, err
+    (run_dir,) = list(tmp_path.iterdir())
+    settings = json.loads((run_dir / "settings.json").read_text())
+    assert settings["scenario"]["v2x"]["loss"] == 0.5
+    assert settings["scenario"]["v2x"]["latency"] == pytest.approx(0.05)
+    assert settings["planners"] == "in-process"
+    v2x = json.loads((run_dir / "metrics.json").read_text())["run"]["v2x"]
+    assert v2x["loss_measured"] == pytest.approx(0.5, abs=0.08)
+
+
+def test_bad_v2x_loss_is_a_one_line_error(tmp_path, capsys):
+    line = one_line_error(*run_cli(capsys, "run", "roundabout-platoon", "--v2x-loss", "1.5",
+                                   "--out", str(tmp_path))[::2])
+    assert "--v2x-loss" in line

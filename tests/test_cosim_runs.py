@@ -77,7 +77,10 @@ class NonFinite(PlannerLink):
     def __init__(self):
         self.inner = LaneFollowPlanner()
 
-    def request(self, req):
+    def submit(self, req):
+        pass
+
+    def result(self, req):
         traj = self.inner.plan(req)
         if req.t < 3.0:
             return traj
