@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+import pandas as pd
 
 from hdmap.network import RoadNetwork
 from hdmap.polyline import project_on_polyline
@@ -35,6 +36,7 @@ from .control import TrackingController, TrackingErrors, wrap_angle
 from .clearance import ClearanceMonitor
 from .links import InProcessLink, PlannerLink
 from .plant import KinematicPlant, PlantState
+from .platoon import PlatoonMonitor
 from .recorder import Recorder
 from .scenario import EgoSpec, Scenario
 from .v2x_layer import V2xLayer
@@ -91,6 +93,8 @@ class EgoAgent:
     prev_accel: float = 0.0
     errors: TrackingErrors | None = None
     dense: tuple = ()
+    route: tuple[str, ...] | None = None
+    """The ego's current route (edge ids); it may change at run time."""
     """(s, x, y) of the reference sampled every TRACK_DS metres, for tracking the ego's s."""
 
 
@@ -112,6 +116,10 @@ class RunResult:
     """V2X summary (messages sent, delivered, received per ego, measured loss)."""
     links: dict = field(default_factory=dict)
     """Per ego: the planner link's counters (deadline misses, planner down, dropped), if any."""
+    platoon: dict | None = None
+    """Platoon metrics (gap errors, split, reconnection), for scenarios with a [platoon]."""
+    platoon_log: "object" = None
+    """pandas DataFrame: per step and follower, gap, desired gap, gap error, intruder."""
 
 
 LinkFactory = Callable[[EgoSpec], PlannerLink]
@@ -150,6 +158,7 @@ class CoSimulation:
         if self.rng is None:
             self.rng = np.random.default_rng(self.scenario.info.seed)
         self.network = RoadNetwork.from_file(self.scenario.net_file)
+        self.platoon = None
         seed = self.scenario.info.seed
         self.v2x = V2xLayer(self.scenario, self.network, np.random.default_rng([seed, 1]),
                             publish=self.v2x_publish)
@@ -166,7 +175,10 @@ class CoSimulation:
             self.egos[spec.id] = EgoAgent(
                 spec=spec, ref=ref, link=None,  # links are made in run(), after validation
                 controller=TrackingController(self.scenario.vehicle, self.scenario.control),
-                dense=(ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)))
+                dense=(ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)),
+                route=spec.route)
+        if self.scenario.platoon is not None:
+            self.platoon = PlatoonMonitor(self.scenario.platoon, self)
 
     # -- the run ----------------------------------------------------------------------------
     def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -205,6 +217,8 @@ class CoSimulation:
                     if k == n_steps:
                         break
                     active = [a for a in active if not self._arrived(world, a, t)]
+                    if self.platoon is not None:
+                        self.platoon.step(t, snap)
                     # every due request goes out before any answer is awaited: planners in
                     # separate processes plan at the same time
                     due = [a for a in active
@@ -232,7 +246,9 @@ class CoSimulation:
         return RunResult(scenario=scen, log=rec.log_frame(), traffic=rec.traffic_frame(),
                          events=self.events, egos=self.egos, statics=statics,
                          background_collisions=background, t_end=t, network=self.network,
-                         v2x=self.v2x.summary(), links=links)
+                         v2x=self.v2x.summary(), links=links,
+                         platoon=self.platoon.metrics() if self.platoon else None,
+                         platoon_log=pd.DataFrame(self.platoon.rows) if self.platoon else None)
 
     # -- pieces of a cycle ------------------------------------------------------------------
     def _depart(self, world: SumoWorld, agent: EgoAgent, t: float) -> None:
@@ -354,6 +370,16 @@ class CoSimulation:
             agent.trajectory = braking_trajectory(req)
             self.events.append(Event(t, agent.spec.id, "fallback-stop"))
         agent.on_fallback = True
+
+    def reroute(self, ego: str, edges: tuple[str, ...], t: float) -> None:
+        """Give an ego a new route at run time (its driven part must be the same)."""
+        agent = self.egos[ego]
+        ref = self.network.reference_path(edges)
+        ss = np.append(np.arange(0.0, ref.length, TRACK_DS), ref.length)
+        xs, ys = ref.position(ss)
+        agent.ref, agent.route = ref, tuple(edges)
+        agent.dense = (ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float))
+        self.events.append(Event(t, ego, "reroute", " ".join(edges)))
 
     def _arrived(self, world: SumoWorld, agent: EgoAgent, t: float) -> bool:
         """Track the ego's arc length; True (and the ego leaves) once it reached its goal."""

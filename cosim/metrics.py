@@ -96,6 +96,8 @@ def run_metrics(result) -> dict:
     }
     run["v2x"] = result.v2x
     run["planner_links"] = result.links
+    if result.platoon is not None:
+        run["platoon"] = result.platoon
     return {"run": run, "egos": egos, "units": METRIC_UNITS}
 
 

@@ -67,6 +67,8 @@ def run_scenario(scenario: Scenario, out: Path, *, gui: bool = False,
             result = sim.run(progress=progress)
         result.log.to_parquet(scratch / "log.parquet", index=False)
         result.traffic.to_parquet(scratch / "traffic.parquet", index=False)
+        if result.platoon_log is not None:
+            result.platoon_log.to_parquet(scratch / "platoon.parquet", index=False)
         metrics = run_metrics(result)
         write_json(scratch / "metrics.json", metrics)
         write_json(scratch / "events.json", [e.__dict__ for e in result.events])

@@ -25,6 +25,7 @@ from sumo_nets import scenario_dir, scenario_names
 
 from .control import ControlSettings
 from .errors import ScenarioError
+from .platoon import PlatoonSpec
 from .settings_io import from_table
 
 Role = Literal["platoon-leader", "platoon-follower", "none"]
@@ -193,6 +194,7 @@ class Scenario:
     control: ControlSettings = field(default_factory=ControlSettings)
     v2x: V2xSettings = field(default_factory=V2xSettings)
     rsus: tuple[RsuSpec, ...] = ()
+    platoon: PlatoonSpec | None = None
 
     @property
     def net_file(self) -> Path:
@@ -229,7 +231,7 @@ class Scenario:
         return dataclasses.replace(self, info=info, v2x=vx)
 
 
-_TABLES = ("scenario", "ego", "sim", "vehicle", "control", "v2x", "rsu")
+_TABLES = ("scenario", "ego", "sim", "vehicle", "control", "v2x", "rsu", "platoon")
 
 
 def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
@@ -256,8 +258,15 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
     if not isinstance(rsu_tables, list):
         raise ScenarioError(f"{where}: 'rsu' must be an array of tables ([[rsu]])")
     rsus = tuple(from_table(RsuSpec, r, f"{where} [[rsu]] #{i + 1}") for i, r in enumerate(rsu_tables))
+    platoon = (from_table(PlatoonSpec, data["platoon"], f"{where} [platoon]")
+               if "platoon" in data else None)
+    if platoon is not None:
+        unknown_members = [m for m in platoon.members if m not in ids]
+        if unknown_members:
+            raise ScenarioError(f"{where} [platoon]: member '{unknown_members[0]}' is not an ego; "
+                                f"egos: {', '.join(ids)}")
     scen = Scenario(name=name, folder=folder, info=info, egos=egos, sim=sim, vehicle=vehicle,
-                    control=control, v2x=v2x, rsus=rsus)
+                    control=control, v2x=v2x, rsus=rsus, platoon=platoon)
     for path in (scen.net_file, *scen.route_files, *scen.additional_files):
         if not path.is_file():
             raise ScenarioError(f"{where}: file '{path.name}' does not exist in {folder}")

@@ -211,6 +211,22 @@ class RoadNetwork:
             xmin, ymin, xmax, ymax = (float(v) for v in shapely.total_bounds(self._tree.geometries))
         self._bounds = (xmin, ymin, xmax, ymax)
 
+    def roundabouts(self) -> list[list[str]]:
+        """Each roundabout of the net as its ring edge ids in driving order."""
+        rings = []
+        for rb in self._net.getRoundabouts():
+            edges = set(rb.getEdges())
+            start = sorted(edges)[0]
+            order, cur = [start], start
+            while True:
+                nxt = [e.getID() for e in self._net.getEdge(cur).getOutgoing() if e.getID() in edges]
+                if not nxt or nxt[0] == start or nxt[0] in order:
+                    break
+                order.append(nxt[0])
+                cur = nxt[0]
+            rings.append(order)
+        return rings
+
     @classmethod
     def from_file(cls, path: str | Path) -> "RoadNetwork":
         """Read a SUMO ``.net.xml`` (or ``.net.xml.gz``).

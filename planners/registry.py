@@ -6,6 +6,7 @@ from typing import Callable
 
 from .base import Planner
 from .lane_follow import LaneFollowPlanner
+from .platoon import PlatoonFollowerPlanner, PlatoonLeaderPlanner
 
 
 class UnknownPlannerError(KeyError):
@@ -17,6 +18,8 @@ class UnknownPlannerError(KeyError):
 
 _REGISTRY: dict[str, Callable[[], Planner]] = {
     "lane-follow": LaneFollowPlanner,
+    "platoon-leader": PlatoonLeaderPlanner,
+    "platoon-follower": PlatoonFollowerPlanner,
 }
 
 

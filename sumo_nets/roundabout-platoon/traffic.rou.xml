@@ -30,12 +30,14 @@
           departLane="best" departSpeed="max"/>
     <vehicle id="CV2" type="connected" route="E_to_N" depart="2.00" departSpeed="max"/>
     <vehicle id="CV1" type="connected" route="N_to_W" depart="4.00" departSpeed="max"/>
-    <!-- The outside vehicle that cuts into the platoon: it reaches the south entry just as P1
-         passes and (jmTimegapMinor 0, impatience 1) takes the 2.6 s gap in front of P2. -->
-    <vehicle id="V1" type="unconnected" route="S_to_E" depart="5.00" departPos="10" departSpeed="max"/>
     <vehicle id="CV3" type="connected" route="E_to_W" depart="8.00" departSpeed="max"/>
     <flow id="bg_EN" type="background" route="E_to_N" begin="10" end="180" period="30"
           departLane="best" departSpeed="max"/>
+    <!-- The outside vehicle that cuts into the platoon: it reaches the south entry just as P1
+         passes there (after P1 has yielded at the west entry) and (jmTimegapMinor 0,
+         impatience 1) takes the gap in front of P2. Timed against the platoon-leader /
+         platoon-follower egos of scenario.toml. -->
+    <vehicle id="V1" type="unconnected" route="S_to_E" depart="16.00" departPos="10" departSpeed="max"/>
     <flow id="bg_EW" type="background" route="E_to_W" begin="25" end="180" period="40"
           departLane="best" departSpeed="max"/>
 </routes>

@@ -1,0 +1,114 @@
+"""The guide as an arc-length-parameterised polyline: projection, points, tangents, bounds.
+
+Built once per `generate` call (the guide changes every request), so it is written for few numpy
+calls rather than for generality. The polyline is extended by straight pieces before its first
+and beyond its last point (along the chord of its first / last `END_FIT` metres), so that a
+follower slightly behind the guide's start, or a look-ahead past its end, still has a guide.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hdmap.polyline import closest_on_polyline, project_on_polyline
+
+from .base import Guide
+
+END_FIT = 2.0
+"""The straight extensions continue the chord over this much guide at each end [m]."""
+EXTENSION = 60.0
+"""Length of the straight extension added at each end [m]."""
+DUPLICATE = 1e-6
+"""Guide points closer than this to their predecessor are dropped [m]."""
+
+
+class GuideFrame:
+    """Arc length `s` [m] along the (extended) guide; s = 0 at the guide's first point."""
+
+    __slots__ = ("x", "y", "s", "b_left", "b_right", "s_end", "has_bounds")
+
+    def __init__(self, guide: Guide) -> None:
+        x, y = guide.x, guide.y
+        dx, dy = np.diff(x), np.diff(y)
+        seg = np.hypot(dx, dy)
+        keep = np.concatenate(([True], seg > DUPLICATE))
+        bl = guide.b_left
+        br = guide.b_right
+        if not keep.all():
+            x, y = x[keep], y[keep]
+            bl = None if bl is None else bl[keep]
+            br = None if br is None else br[keep]
+            if x.size < 2:
+                raise ValueError("the guide has fewer than 2 distinct points")
+            dx, dy = np.diff(x), np.diff(y)
+            seg = np.hypot(dx, dy)
+        s = np.empty(x.size + 2)
+        s[0] = -EXTENSION
+        s[1] = 0.0
+        np.cumsum(seg, out=s[2:-1])
+        s_end = float(s[-2])
+        s[-1] = s_end + EXTENSION
+        # end directions: chord over the first / last END_FIT metres (at least one segment)
+        i0 = min(int(np.searchsorted(s[1:-1], END_FIT)), x.size - 1) or 1
+        i1 = max(int(np.searchsorted(s[1:-1], s_end - END_FIT)) - 1, 0)
+        if i1 >= x.size - 1:
+            i1 = x.size - 2
+        ux, uy = x[i0] - x[0], y[i0] - y[0]
+        n0 = math.hypot(ux, uy)
+        vx, vy = x[-1] - x[i1], y[-1] - y[i1]
+        n1 = math.hypot(vx, vy)
+        xe = np.empty(x.size + 2)
+        ye = np.empty(x.size + 2)
+        xe[1:-1] = x
+        ye[1:-1] = y
+        xe[0] = x[0] - EXTENSION * ux / n0
+        ye[0] = y[0] - EXTENSION * uy / n0
+        xe[-1] = x[-1] + EXTENSION * vx / n1
+        ye[-1] = y[-1] + EXTENSION * vy / n1
+        self.x, self.y, self.s, self.s_end = xe, ye, s, s_end
+        self.has_bounds = bl is not None or br is not None
+        self.b_left = None if bl is None else np.concatenate(([bl[0]], bl, [bl[-1]]))
+        self.b_right = None if br is None else np.concatenate(([br[0]], br, [br[-1]]))
+
+    # -- queries ------------------------------------------------------------------------------
+    def project_point(self, px: float, py: float) -> tuple[float, float]:
+        """(s [m], signed lateral offset [m], positive left) of the closest guide point."""
+        i, u, lateral = closest_on_polyline(self.x, self.y, px, py)
+        return float(self.s[i] + u * (self.s[i + 1] - self.s[i])), lateral
+
+    def project(self, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised `project_point`: (s [m], lateral offset [m]) per point."""
+        return project_on_polyline(self.x, self.y, self.s, px, py)
+
+    def point(self, s):
+        """Guide point(s) at arc length `s` [m]: (x, y)."""
+        return np.interp(s, self.s, self.x), np.interp(s, self.s, self.y)
+
+    def tangent(self, s, half_window: float = 1.0):
+        """Unit tangent(s) (tx, ty) at `s`: chord from s - half_window to s + half_window [m]."""
+        s = np.asarray(s, dtype=float)
+        lo = s - half_window
+        hi = s + half_window
+        tx = np.interp(hi, self.s, self.x) - np.interp(lo, self.s, self.x)
+        ty = np.interp(hi, self.s, self.y) - np.interp(lo, self.s, self.y)
+        n = np.maximum(np.hypot(tx, ty), 1e-12)
+        return tx / n, ty / n
+
+    def bounds(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(b_left, b_right) [m] at `s`; +inf where the guide has no bounds."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        bl = np.full(s.shape, np.inf) if self.b_left is None else np.interp(s, self.s, self.b_left)
+        br = np.full(s.shape, np.inf) if self.b_right is None else np.interp(s, self.s, self.b_right)
+        return bl, br
+
+    def lateral_offsets(self, path: np.ndarray) -> np.ndarray:
+        """Signed lateral offset [m] of each path point from the guide."""
+        return self.project(path[:, 0], path[:, 1])[1]
+
+
+def path_length(path: np.ndarray) -> float:
+    """Polyline length of an (M, 2) path [m]."""
+    d = np.diff(path, axis=0)
+    return float(np.sum(np.hypot(d[:, 0], d[:, 1])))

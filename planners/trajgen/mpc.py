@@ -1,0 +1,264 @@
+"""`mpc-q<Q>-r<R>`: trajectories from a kinematic Ackermann MPC (D4.2 section 3.2.3, eqs. 3.9,
+3.10), at the fixed speed set-point, over a horizon covering the path length.
+
+Problem. States X = (x, y, psi) of the reference point [m, m, rad], input the road-wheel angle
+delta [rad], speed v fixed [m/s] (eq. 3.9 through `planners.models.kinematic_casadi` with a = 0).
+The horizon is split into N stages of equal length ds = length / N [m], i.e. dt = ds / v [s].
+
+    minimise    sum_{k=1..N} Q e_k^2 + sum_{k=0..N-1} R (delta_k - delta_{k-1})^2         (3.10)
+    subject to  X_{k+1} = RK4(X_k, delta_k; v, dt),      X_0 = the follower's state
+                |delta_k| <= max_steer,   |delta_k - delta_{k-1}| <= max_steer_rate dt
+                -b_right_k + margin <= e_k <= b_left_k - margin   (road borders)
+
+e_k = n_k . (p_k - g_k) [m] is the lateral distance of the stage's position p_k to the guide:
+g_k, n_k are a guide point and its unit normal, found before the solve by projecting the initial
+guess's position onto the guide (first-order exact; the guess is the previous solution shifted
+by the follower's progress, or the guide itself on a cold start). delta_{-1} is the steering
+that drives the follower's current curvature a_lat / v^2 (so the first step's change is
+penalised too). Q [1/m^2] and R [1/rad^2] are per stage (ds = 2 m with the default N = 20): the
+ratio Q/R sets how hard lateral error is traded against steering changes.
+
+A follower already outside the corridor has its bounds widened linearly back to the corridor
+over `recover_distance`, as in `bezier-opt`.
+
+Transcription: multiple shooting, CasADi SX, variables in stage order (delta_0, X_1, delta_1,
+X_2, ..., delta_{N-1}, X_N), built once per generator with (X_0, v, dt, delta_{-1}, Q, R, foot
+points, normals) as parameters. Solver: nlpsol ipopt (exact Hessian, warm-started primal) or
+sqpmethod with a QP solver (`qpsol`), from :class:`MpcSettings`.
+
+The returned path is the solution integrated in closed form between the stages (constant delta:
+circular arcs), `substeps` points per stage.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from hdmap.polyline import closest_on_polyline
+
+from ..models import VehicleParams, kinematic_casadi
+from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
+from .guide import GuideFrame
+
+
+@dataclass(frozen=True)
+class MpcSettings:
+    """Settings of the kinematic MPC trajectory generator."""
+
+    q: float = 1.0
+    """Weight Q of the squared lateral error [1/m^2], per stage."""
+    r: float = 1.0
+    """Weight R of the squared steering change [1/rad^2], per stage."""
+    n_stages: int = 20
+    """Stages N over the path length (ds = length / N)."""
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    """Wheelbase, l_r and steering limits."""
+    margin: float = 0.0
+    """Shrinks the corridor on both sides [m]."""
+    recover_distance: float = 10.0
+    """A follower outside the corridor is allowed back in linearly over this distance [m]."""
+    min_speed: float = 1.0
+    """Below this speed the stage time uses it [m/s] (the path geometry does not depend on v)."""
+    solver: Literal["ipopt", "sqpmethod"] = "ipopt"
+    """NLP solver."""
+    qpsol: Literal["qrqp", "osqp"] = "qrqp"
+    """QP solver of sqpmethod (hpipm cannot take the steering-rate rows, which couple the
+    inputs of consecutive stages)."""
+    max_iter: int = 50
+    """Iteration limit per solve."""
+    tol: float = 1e-6
+    """ipopt `tol` / sqpmethod `tol_du`."""
+    warm_start: bool = True
+    """Start from the previous solution shifted by the follower's progress."""
+    substeps: int = 4
+    """Output points per stage."""
+    tangent_window: float = 1.0
+    """Guide tangents are chords over +- this arc length [m]."""
+
+
+class KinematicMpc(Generator):
+    """Path predicted by a kinematic MPC tracking the guide at the fixed speed."""
+
+    def __init__(self, name: str = "mpc-q1-r1", settings: MpcSettings | None = None) -> None:
+        self.name = name
+        self.settings = settings or MpcSettings()
+        self._solver = self._build()
+        self._warm: dict | None = None
+        self.last_info = GenerationInfo()
+
+    # -- transcription ---------------------------------------------------------------------------
+    def _build(self):
+        import casadi as ca
+
+        cfg = self.settings
+        veh = cfg.vehicle
+        n = cfg.n_stages
+        f4 = kinematic_casadi(veh)
+        xs = ca.SX.sym("x", 3)
+        us = ca.SX.sym("delta")
+        vs = ca.SX.sym("v")
+        dts = ca.SX.sym("dt")
+
+        def rhs(x, d):
+            return f4(ca.vertcat(x, vs), ca.vertcat(0, d))[:3]
+
+        k1 = rhs(xs, us)
+        k2 = rhs(xs + 0.5 * dts * k1, us)
+        k3 = rhs(xs + 0.5 * dts * k2, us)
+        k4 = rhs(xs + dts * k3, us)
+        step = ca.Function("rk4", [xs, us, vs, dts],
+                           [xs + dts / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
+
+        x0 = ca.SX.sym("x0", 3)
+        v = ca.SX.sym("v")
+        dt = ca.SX.sym("dt")
+        d_prev = ca.SX.sym("delta_prev")
+        q = ca.SX.sym("q")
+        r = ca.SX.sym("r")
+        foot = ca.SX.sym("foot", 2, n)
+        normal = ca.SX.sym("normal", 2, n)
+        w, g, cost = [], [], 0
+        x_k, d_km1 = x0, d_prev
+        for k in range(n):
+            d_k = ca.SX.sym(f"delta_{k}")
+            x_n = ca.SX.sym(f"X_{k + 1}", 3)
+            w += [d_k, x_n]
+            e = ca.dot(normal[:, k], x_n[:2] - foot[:, k])
+            g += [x_n - step(x_k, d_k, v, dt), d_k - d_km1, e]
+            cost += q * e ** 2 + r * (d_k - d_km1) ** 2
+            x_k, d_km1 = x_n, d_k
+        params = ca.vertcat(x0, v, dt, d_prev, q, r, ca.vec(foot), ca.vec(normal))
+        nlp = {"x": ca.vertcat(*w), "p": params, "f": cost, "g": ca.vertcat(*g)}
+        if cfg.solver == "ipopt":
+            opts = {"print_time": False,
+                    "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
+                              "tol": cfg.tol, "acceptable_tol": 1e-4, "acceptable_iter": 3}}
+            if cfg.warm_start:
+                opts["ipopt"].update({"mu_init": 1e-3})
+            return ca.nlpsol("mpc", "ipopt", nlp, opts)
+        qp_opts = {"error_on_fail": False}
+        if cfg.qpsol == "osqp":
+            qp_opts.update({"osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8,
+                                     "max_iter": 4000, "polish": True}})
+        elif cfg.qpsol == "qrqp":
+            qp_opts.update({"print_iter": False, "print_header": False, "print_info": False})
+        opts = {"print_time": False, "print_header": False, "print_iteration": False,
+                "print_status": False, "max_iter": cfg.max_iter, "tol_du": cfg.tol,
+                "tol_pr": 1e-6, "qpsol": cfg.qpsol, "qpsol_options": qp_opts,
+                "error_on_fail": False}
+        return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
+
+    # -- per call -----------------------------------------------------------------------------------
+    def _guess(self, state: FollowerState, frame: GuideFrame, s0: float, ds: float,
+               d_prev: float) -> tuple[np.ndarray, np.ndarray]:
+        """Initial guess: (delta (N,), X (N, 3)) -- the previous solution shifted, or the guide."""
+        cfg = self.settings
+        n = cfg.n_stages
+        warm = self._warm if cfg.warm_start else None
+        if warm is not None and abs(warm["ds"] - ds) < 1e-9:
+            xp = warm["X"]                                        # (N + 1, 3)
+            i, u, lateral = closest_on_polyline(xp[:, 0], xp[:, 1], state.x, state.y)
+            if abs(lateral) < 2.0:
+                shift = i + u
+                ext = np.vstack((xp, 2 * xp[-1] - xp[-2]))
+                grid = np.arange(1, n + 1) + shift
+                X = np.column_stack([np.interp(grid, np.arange(n + 2), ext[:, j]) for j in range(3)])
+                delta = np.interp(np.arange(n) + shift, np.arange(n), warm["delta"])
+                X[:, 2] += 2 * math.pi * round((state.heading - xp[0, 2]) / (2 * math.pi))
+                return delta, X
+        s = s0 + ds * np.arange(1, n + 1)
+        gx, gy = frame.point(s)
+        tx, ty = frame.tangent(s, cfg.tangent_window)
+        psi = np.unwrap(np.concatenate(([state.heading], np.arctan2(ty, tx))))
+        psi += 2 * math.pi * np.round((state.heading - psi[0]) / (2 * math.pi))
+        delta = steer_for_curvature(np.diff(psi) / ds, cfg.vehicle)
+        delta[0] = d_prev
+        return delta, np.column_stack((gx, gy, psi[1:]))
+
+    def generate(self, state: FollowerState, guide: Guide,
+                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+        cfg = self.settings
+        veh = cfg.vehicle
+        n = cfg.n_stages
+        frame = GuideFrame(guide)
+        s0, d0 = frame.project_point(state.x, state.y)
+        ds = length / n
+        v = max(abs(state.speed), cfg.min_speed)
+        dt = ds / v
+        kappa0 = state.a_lat / v ** 2 if abs(state.speed) >= cfg.min_speed else 0.0
+        d_prev = float(steer_for_curvature(kappa0, veh))
+        delta0, X0 = self._guess(state, frame, s0, ds, d_prev)
+        s_k, _ = frame.project(X0[:, 0], X0[:, 1])
+        gx, gy = frame.point(s_k)
+        tx, ty = frame.tangent(s_k, cfg.tangent_window)
+        bl, br = frame.bounds(s_k)
+        lo = -br + cfg.margin
+        hi = bl - cfg.margin
+        if frame.has_bounds:
+            fade = d0 * np.clip(1.0 - (s_k - s0) / cfg.recover_distance, 0.0, 1.0)
+            lo, hi = np.minimum(lo, fade), np.maximum(hi, fade)
+        lo = np.where(np.isfinite(lo), lo, -1e20)
+        hi = np.where(np.isfinite(hi), hi, 1e20)
+        rate = veh.max_steer_rate * dt
+        # stage-ordered bounds: variables (delta_k, X_k+1), constraints (dyn 3, rate 1, e 1)
+        lbx = np.tile([-veh.max_steer, -np.inf, -np.inf, -np.inf], n)
+        ubx = np.tile([veh.max_steer, np.inf, np.inf, np.inf], n)
+        lbg = np.column_stack((np.zeros((n, 3)), np.full(n, -rate), lo)).ravel()
+        ubg = np.column_stack((np.zeros((n, 3)), np.full(n, rate), hi)).ravel()
+        x_init = np.column_stack((delta0, X0)).ravel()
+        params = np.concatenate(([state.x, state.y, state.heading, v, dt, d_prev, cfg.q, cfg.r],
+                                 np.column_stack((gx, gy)).ravel(),
+                                 np.column_stack((-ty, tx)).ravel()))
+        sol = self._solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        stats = self._solver.stats()
+        z = np.asarray(sol["x"]).reshape(n, 4)
+        ok = bool(stats.get("success", False)) and np.all(np.isfinite(z))
+        status = str(stats.get("return_status", ""))
+        iters = int(stats.get("iter_count", 0))
+        delta = z[:, 0]
+        X = np.vstack(([state.x, state.y, state.heading], z[:, 1:]))
+        if not ok:
+            # keep going with what the solver has if it is usable, otherwise the initial guess
+            self._warm = None
+            if not np.all(np.isfinite(z)):
+                delta, X = delta0, np.vstack(([state.x, state.y, state.heading], X0))
+            self.last_info = GenerationInfo("fallback", f"{cfg.solver}: {status}; "
+                                            "unconverged prediction returned", iters)
+        else:
+            self._warm = {"X": X, "delta": delta, "ds": ds}
+            e = np.asarray(sol["g"]).reshape(n, 5)[:, 4]
+            self.last_info = GenerationInfo("ok", status, iters, float(sol["f"]),
+                                            {"e_rms": float(np.sqrt(np.mean(e ** 2))),
+                                             "delta": delta.copy()})
+        return densify(X, delta, v, dt, veh, cfg.substeps)
+
+    def reset(self) -> None:
+        self._warm = None
+
+
+def steer_for_curvature(kappa, veh: VehicleParams):
+    """Road-wheel angle [rad] at which the reference point drives a path of curvature `kappa`
+    [1/m] (eq. 3.9: kappa = cos(beta) tan(delta) / L, tan(beta) = l_r tan(delta) / L, so
+    tan(delta) = kappa L / sqrt(1 - (kappa l_r)^2)), clipped to the steering limit."""
+    k = np.clip(kappa, -0.99 / veh.l_r, 0.99 / veh.l_r)
+    delta = np.arctan(k * veh.wheelbase / np.sqrt(1.0 - (k * veh.l_r) ** 2))
+    return np.clip(delta, -veh.max_steer, veh.max_steer)
+
+
+def densify(X: np.ndarray, delta: np.ndarray, v: float, dt: float, veh: VehicleParams,
+            substeps: int) -> np.ndarray:
+    """Positions [m] along the kinematic model's exact motion from each stage state X_k
+    (x, y, psi) under constant delta_k for dt [s], `substeps` per stage, then X_N."""
+    beta = np.arctan(veh.l_r * np.tan(delta) / veh.wheelbase)          # (N,)
+    omega = v * np.cos(beta) * np.tan(delta) / veh.wheelbase             # yaw rate [rad/s]
+    tau = dt * np.arange(substeps) / substeps                             # (S,)
+    half = 0.5 * omega[:, None] * tau[None, :]
+    chord = v * tau[None, :] * np.sinc(half / math.pi)
+    direction = X[:-1, 2:3] + beta[:, None] + half
+    px = X[:-1, 0:1] + chord * np.cos(direction)
+    py = X[:-1, 1:2] + chord * np.sin(direction)
+    return np.vstack((np.column_stack((px.ravel(), py.ravel())), X[-1:, :2]))
