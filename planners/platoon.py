@@ -51,6 +51,8 @@ class PlatoonSettings:
     """Minimum distance between breadcrumbs [m]."""
     breadcrumbs_behind: float = 15.0
     """Breadcrumbs kept behind the follower [m]."""
+    search_ahead: float = 40.0
+    """The follower is looked for this far beyond the kept breadcrumbs behind it [m]."""
     extrapolate: float = 45.0
     """Length of the arc beyond the leader's newest position [m]."""
     member_match: float = 2.5
@@ -126,7 +128,12 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
         pts = np.array(self._crumbs)
         seg = np.hypot(*np.diff(pts, axis=0).T)
         s = np.concatenate(([0.0], np.cumsum(seg)))
-        (s_ego,), _ = project_on_polyline(pts[:, 0], pts[:, 1], s, [req.ego.x], [req.ego.y])
+        # The follower sits near the start of the buffer (it is pruned to `breadcrumbs_behind`
+        # behind it): project onto that stretch only, since on a loop the leader's later
+        # breadcrumbs pass the same place again.
+        near = int(np.searchsorted(s, cfg.breadcrumbs_behind + cfg.search_ahead)) + 1
+        (s_ego,), _ = project_on_polyline(pts[:near, 0], pts[:near, 1], s[:near],
+                                          [req.ego.x], [req.ego.y])
         keep = s >= s_ego - cfg.breadcrumbs_behind
         first = max(int(np.argmax(keep)) - 1, 0)
         self._crumbs = self._crumbs[first:]
@@ -191,7 +198,9 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
 
     def _find_predecessor(self, req: PlanRequest, guide: ReferenceWindow):
         """(s of its rear along the guide at the request time [m], speed [m/s], accel [m/s^2])."""
-        (s_ego,), _ = project_on_polyline(guide.x, guide.y, guide.s, [req.ego.x], [req.ego.y])
+        near = int(np.searchsorted(guide.s, self.platoon.breadcrumbs_behind + self.platoon.search_ahead)) + 1
+        (s_ego,), _ = project_on_polyline(guide.x[:near], guide.y[:near], guide.s[:near],
+                                          [req.ego.x], [req.ego.y])
         best = None
         for m in self._members.values():
             age = max(req.t - m.t, 0.0)
@@ -224,9 +233,10 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
 class PlatoonLeaderPlanner(LaneFollowPlanner):
     """`platoon-leader`: lane-follow that waits for its platoon.
 
-    From its followers' CAMs it knows how far behind the nearest one is; while that gap exceeds
-    the desired one (r + h v) by more than `slack`, it lowers its own cruise speed (at most to
-    `min_factor` of the target), so that a platoon split by an outside car can close up again.
+    From its followers' CAMs it knows how far behind each one is; while the i-th nearest is more
+    than `slack` further back than i desired gaps (r + h v) and car lengths, it lowers its own
+    cruise speed (at most to `min_factor` of the target), so that a platoon split by an outside
+    car can close up again.
     """
 
     name = "platoon-leader"
@@ -264,10 +274,13 @@ class PlatoonLeaderPlanner(LaneFollowPlanner):
             dist = math.hypot(m.x + m.speed * math.cos(m.heading) * age - e.x,
                               m.y + m.speed * math.sin(m.heading) * age - e.y)
             behind = math.cos(math.atan2(m.y - e.y, m.x - e.x) - e.heading) < 0.3
-            if behind and dist < 80.0:
+            if behind and dist < 120.0:
                 gaps.append(dist - 0.5 * (e.length + m.length))
         if gaps:
-            excess = min(gaps) - (cfg.standstill + cfg.time_gap * e.speed) - self.slack
+            # the i-th follower behind should be i desired gaps (and i car lengths) back
+            spacing = cfg.standstill + cfg.time_gap * e.speed + e.length
+            excess = max(g + 0.5 * e.length - (i + 1) * spacing + e.length
+                         for i, g in enumerate(sorted(gaps))) - self.slack
             if excess > 0.0:
                 factor = max(self.min_factor, 1.0 - self.gain * excess)
         req = dataclasses.replace(request, target_speed=request.target_speed * factor)

@@ -36,6 +36,14 @@ def test_followers_close_the_gap_after_the_extra_loop(run):
     assert m["run"]["platoon"]["gap_error_max"] > 10.0  # the split really opened a gap
 
 
+def test_the_platoon_reconnects_and_crosses_together(run):
+    res, m = run
+    p = m["run"]["platoon"]
+    assert p["reconnected"] and p["crossed_together"]
+    assert 0.0 < p["time_to_reconnect"] < 90.0
+    assert any(e.kind == "platoon-reconnected" for e in res.events)
+
+
 def test_everyone_arrives_without_collisions(run):
     res, m = run
     assert m["run"]["collisions"] == 0

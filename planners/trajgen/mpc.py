@@ -23,8 +23,12 @@ over `recover_distance`, as in `bezier-opt`.
 
 Transcription: multiple shooting, CasADi SX, variables in stage order (delta_0, X_1, delta_1,
 X_2, ..., delta_{N-1}, X_N), built once per generator with (X_0, v, dt, delta_{-1}, Q, R, foot
-points, normals) as parameters. Solver: nlpsol ipopt (exact Hessian, warm-started primal) or
-sqpmethod with a QP solver (`qpsol`), from :class:`MpcSettings`.
+points, normals) as parameters. Solver (from :class:`MpcSettings`): sqpmethod with qrqp and the
+exact Hessian (default; 2-3 iterations, about 1 ms warm-started on the roundabout), or ipopt
+(about 2.6 ms; osqp as sqpmethod's QP solver, 1.2 ms); all agree to 1e-8 m. Warm start: the
+previous solution's primal, shifted by the follower's progress along it (no dual warm start).
+If the solver fails, its steering sequence (or the guess's) is rolled out through the model and
+`last_info.status` is "fallback".
 
 The returned path is the solution integrated in closed form between the stages (constant delta:
 circular arcs), `substeps` points per stage.
@@ -63,8 +67,9 @@ class MpcSettings:
     """A follower outside the corridor is allowed back in linearly over this distance [m]."""
     min_speed: float = 1.0
     """Below this speed the stage time uses it [m/s] (the path geometry does not depend on v)."""
-    solver: Literal["ipopt", "sqpmethod"] = "ipopt"
-    """NLP solver."""
+    solver: Literal["ipopt", "sqpmethod"] = "sqpmethod"
+    """NLP solver: sqpmethod (exact Hessian, 2-3 iterations warm, about 1 ms) or ipopt (4
+    iterations, about 2.6 ms); both reach the same solution."""
     qpsol: Literal["qrqp", "osqp"] = "qrqp"
     """QP solver of sqpmethod (hpipm cannot take the steering-rate rows, which couple the
     inputs of consecutive stages)."""
@@ -155,7 +160,8 @@ class KinematicMpc(Generator):
     # -- per call -----------------------------------------------------------------------------------
     def _guess(self, state: FollowerState, frame: GuideFrame, s0: float, ds: float,
                d_prev: float) -> tuple[np.ndarray, np.ndarray]:
-        """Initial guess: (delta (N,), X (N, 3)) -- the previous solution shifted, or the guide."""
+        """Initial guess: (delta (N,), X (N, 3)) -- the previous solution shifted, or the guide.
+        Headings are the follower's course there (close enough to the yaw for a guess)."""
         cfg = self.settings
         n = cfg.n_stages
         warm = self._warm if cfg.warm_start else None
@@ -191,6 +197,8 @@ class KinematicMpc(Generator):
         dt = ds / v
         kappa0 = state.a_lat / v ** 2 if abs(state.speed) >= cfg.min_speed else 0.0
         d_prev = float(steer_for_curvature(kappa0, veh))
+        # the follower's heading is its course; the model's psi is the yaw = course - beta
+        psi0 = state.heading - math.atan(veh.l_r * math.tan(d_prev) / veh.wheelbase)
         delta0, X0 = self._guess(state, frame, s0, ds, d_prev)
         s_k, _ = frame.project(X0[:, 0], X0[:, 1])
         gx, gy = frame.point(s_k)
@@ -210,7 +218,7 @@ class KinematicMpc(Generator):
         lbg = np.column_stack((np.zeros((n, 3)), np.full(n, -rate), lo)).ravel()
         ubg = np.column_stack((np.zeros((n, 3)), np.full(n, rate), hi)).ravel()
         x_init = np.column_stack((delta0, X0)).ravel()
-        params = np.concatenate(([state.x, state.y, state.heading, v, dt, d_prev, cfg.q, cfg.r],
+        params = np.concatenate(([state.x, state.y, psi0, v, dt, d_prev, cfg.q, cfg.r],
                                  np.column_stack((gx, gy)).ravel(),
                                  np.column_stack((-ty, tx)).ravel()))
         sol = self._solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
@@ -220,14 +228,16 @@ class KinematicMpc(Generator):
         status = str(stats.get("return_status", ""))
         iters = int(stats.get("iter_count", 0))
         delta = z[:, 0]
-        X = np.vstack(([state.x, state.y, state.heading], z[:, 1:]))
+        X = np.vstack(([state.x, state.y, psi0], z[:, 1:]))
         if not ok:
-            # keep going with what the solver has if it is usable, otherwise the initial guess
+            # the solver's steering if usable (else the guess), driven through the model
             self._warm = None
-            if not np.all(np.isfinite(z)):
-                delta, X = delta0, np.vstack(([state.x, state.y, state.heading], X0))
-            self.last_info = GenerationInfo("fallback", f"{cfg.solver}: {status}; "
-                                            "unconverged prediction returned", iters)
+            if not np.all(np.isfinite(delta)):
+                delta = delta0
+            delta = np.clip(delta, -veh.max_steer, veh.max_steer)
+            X = rollout((state.x, state.y, psi0), delta, v, dt, veh)
+            self.last_info = GenerationInfo("fallback", f"{cfg.solver}: {status}; the "
+                                            "unconverged steering rolled out", iters)
         else:
             self._warm = {"X": X, "delta": delta, "ds": ds}
             e = np.asarray(sol["g"]).reshape(n, 5)[:, 4]
@@ -249,15 +259,35 @@ def steer_for_curvature(kappa, veh: VehicleParams):
     return np.clip(delta, -veh.max_steer, veh.max_steer)
 
 
+def _arc_steps(delta, v, dt, veh, tau):
+    """Slip angle, yaw rate and chord length/turn of constant-delta motion for times tau."""
+    beta = np.arctan(veh.l_r * np.tan(delta) / veh.wheelbase)
+    omega = v * np.cos(beta) * np.tan(delta) / veh.wheelbase             # yaw rate [rad/s]
+    half = 0.5 * np.multiply.outer(omega, tau)
+    chord = v * tau * np.sinc(half / math.pi)
+    return beta, omega, half, chord
+
+
+def rollout(x0, delta: np.ndarray, v: float, dt: float, veh: VehicleParams) -> np.ndarray:
+    """Stage states (N + 1, 3) of the kinematic model from x0 = (x, y, psi) under `delta`
+    (held for dt [s] each), integrated exactly."""
+    beta, omega, half, chord = _arc_steps(np.asarray(delta, dtype=float), v, dt, veh,
+                                          np.array([dt]))
+    X = np.empty((len(delta) + 1, 3))
+    X[0] = x0
+    for k in range(len(delta)):
+        direction = X[k, 2] + beta[k] + half[k, 0]
+        X[k + 1] = (X[k, 0] + chord[k, 0] * math.cos(direction),
+                    X[k, 1] + chord[k, 0] * math.sin(direction), X[k, 2] + omega[k] * dt)
+    return X
+
+
 def densify(X: np.ndarray, delta: np.ndarray, v: float, dt: float, veh: VehicleParams,
             substeps: int) -> np.ndarray:
     """Positions [m] along the kinematic model's exact motion from each stage state X_k
     (x, y, psi) under constant delta_k for dt [s], `substeps` per stage, then X_N."""
-    beta = np.arctan(veh.l_r * np.tan(delta) / veh.wheelbase)          # (N,)
-    omega = v * np.cos(beta) * np.tan(delta) / veh.wheelbase             # yaw rate [rad/s]
     tau = dt * np.arange(substeps) / substeps                             # (S,)
-    half = 0.5 * omega[:, None] * tau[None, :]
-    chord = v * tau[None, :] * np.sinc(half / math.pi)
+    beta, _, half, chord = _arc_steps(delta, v, dt, veh, tau)             # (N,), (N, S)
     direction = X[:-1, 2:3] + beta[:, None] + half
     px = X[:-1, 0:1] + chord * np.cos(direction)
     py = X[:-1, 1:2] + chord * np.sin(direction)
