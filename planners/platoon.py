@@ -73,41 +73,35 @@ class _Member:
     role: PlatoonRole
 
 
-class PlatoonFollowerPlanner(LaneFollowPlanner):
-    """Follows the platoon leader's breadcrumbs, keeps a constant time gap to its predecessor."""
+class Breadcrumbs:
+    """The leader's breadcrumb path and the platoon members' last CAMs, as a follower knows them."""
 
-    name = "platoon-follower"
-
-    def __init__(self, settings: PlatoonSettings | None = None,
-                 lane_settings: LaneFollowSettings | None = None) -> None:
-        super().__init__(lane_settings)
-        self.platoon = settings or PlatoonSettings()
-        self.reset()
-
-    def reset(self) -> None:
-        super().reset()
+    def __init__(self, settings: PlatoonSettings | None = None) -> None:
+        self.settings = settings or PlatoonSettings()
         self._crumbs: list[tuple[float, float]] = []
-        self._members: dict[int, _Member] = {}
-        self._leader: int | None = None
-        self._predecessor: tuple[float, float, float] | None = None
+        self.members: dict[int, _Member] = {}
+        """Station id -> the member's last CAM state."""
+        self.leader: int | None = None
+        """Station id of the platoon leader (from its CAM's platoon role)."""
 
     # -- V2X --------------------------------------------------------------------------------
-    def _ingest(self, req: PlanRequest) -> None:
+    def ingest(self, req: PlanRequest) -> None:
+        """Take the CAMs of platoon members from the request's V2X deliveries."""
         for d in req.v2x:
             cam = d.message
             if not isinstance(cam, Cam):
                 continue
             lf = cam.low_frequency
-            role = self._members[cam.station_id].role if cam.station_id in self._members else PlatoonRole.NONE
+            role = self.members[cam.station_id].role if cam.station_id in self.members else PlatoonRole.NONE
             if lf is not None:
                 role = lf.platoon_role
             if role is PlatoonRole.NONE:
                 continue
-            self._members[cam.station_id] = _Member(
+            self.members[cam.station_id] = _Member(
                 cam.station_id, cam.generation_time, cam.x, cam.y, cam.heading, cam.speed,
                 cam.longitudinal_acceleration, cam.curvature, cam.length, role)
             if role is PlatoonRole.LEADER:
-                self._leader = cam.station_id
+                self.leader = cam.station_id
                 if not self._crumbs and lf is not None:
                     for p in reversed(lf.path_history):  # oldest first
                         self._add_crumb(cam.x + p.dx, cam.y + p.dy)
@@ -116,15 +110,16 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
     def _add_crumb(self, x: float, y: float) -> None:
         if self._crumbs:
             px, py = self._crumbs[-1]
-            if math.hypot(x - px, y - py) < self.platoon.breadcrumb_spacing:
+            if math.hypot(x - px, y - py) < self.settings.breadcrumb_spacing:
                 return
         self._crumbs.append((x, y))
 
     # -- guide path -------------------------------------------------------------------------
-    def _guide(self, req: PlanRequest) -> ReferenceWindow | None:
-        if self._leader is None or len(self._crumbs) < 2:
+    def window(self, req: PlanRequest) -> ReferenceWindow | None:
+        """The breadcrumb path around the ego as a reference window (None: no leader yet)."""
+        if self.leader is None or len(self._crumbs) < 2:
             return None
-        cfg = self.platoon
+        cfg = self.settings
         pts = np.array(self._crumbs)
         seg = np.hypot(*np.diff(pts, axis=0).T)
         s = np.concatenate(([0.0], np.cumsum(seg)))
@@ -138,7 +133,7 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
         first = max(int(np.argmax(keep)) - 1, 0)
         self._crumbs = self._crumbs[first:]
         pts, s = pts[first:], s[first:] - s[first]
-        lead = self._members[self._leader]
+        lead = self.members[self.leader]
         # beyond the leader: an arc with its heading and curvature
         ds = 1.0
         u = np.arange(ds, cfg.extrapolate + ds / 2, ds)
@@ -176,14 +171,31 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
                                b_right=np.full(n, float(np.median(ref.b_right))),
                                speed_limit=np.full(n, limit * cfg.catch_up))
 
+
+class PlatoonFollowerPlanner(LaneFollowPlanner):
+    """Follows the platoon leader's breadcrumbs, keeps a constant time gap to its predecessor."""
+
+    name = "platoon-follower"
+
+    def __init__(self, settings: PlatoonSettings | None = None,
+                 lane_settings: LaneFollowSettings | None = None) -> None:
+        super().__init__(lane_settings)
+        self.platoon = settings or PlatoonSettings()
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self.crumbs = Breadcrumbs(self.platoon)
+        self._predecessor: tuple[float, float, float] | None = None
+
     # -- planning ---------------------------------------------------------------------------
     def plan(self, request: PlanRequest) -> Trajectory:
-        self._ingest(request)
-        guide = self._guide(request)
+        self.crumbs.ingest(request)
+        guide = self.crumbs.window(request)
         self._predecessor = None
         if guide is None:
             return dataclasses.replace(super().plan(request), planner_id=self.name)
-        members = [m for m in self._members.values()]
+        members = list(self.crumbs.members.values())
         objects = tuple(o for o in request.objects
                         if not any(math.hypot(o.x - m.x - m.speed * math.cos(m.heading) * (request.t - m.t),
                                               o.y - m.y - m.speed * math.sin(m.heading) * (request.t - m.t))
@@ -202,7 +214,7 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
         (s_ego,), _ = project_on_polyline(guide.x[:near], guide.y[:near], guide.s[:near],
                                           [req.ego.x], [req.ego.y])
         best = None
-        for m in self._members.values():
+        for m in self.crumbs.members.values():
             age = max(req.t - m.t, 0.0)
             mx = m.x + m.speed * math.cos(m.heading) * age
             my = m.y + m.speed * math.sin(m.heading) * age

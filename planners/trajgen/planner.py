@@ -67,10 +67,10 @@ def path_heading_curvature(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
             return s, np.zeros(1), np.zeros(1)
         h = math.atan2(d[0, 1], d[0, 0])
         return s, np.full(2, h), np.zeros(2)
-    dx = np.gradient(path[:, 0], s)
-    dy = np.gradient(path[:, 1], s)
+    dx = np.gradient(path[:, 0], s, edge_order=2)
+    dy = np.gradient(path[:, 1], s, edge_order=2)
     heading = np.unwrap(np.arctan2(dy, dx))
-    return s, heading, np.gradient(heading, s)
+    return s, heading, np.gradient(heading, s, edge_order=2)
 
 
 class GeneratorPlanner(Planner):
