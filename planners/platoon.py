@@ -2,10 +2,11 @@
 
 Geometry: the leader's breadcrumb path. Every CAM from the station whose low-frequency
 container says `platoon_role = leader` adds its reference position (and, when the buffer is
-empty, its path history) to a breadcrumb buffer; the follower drives along those breadcrumbs, and
-beyond the leader's newest position along an arc with the leader's CAM heading and curvature. No
-static route is used while breadcrumbs exist (the request's reference window is the fallback
-before the first leader CAM arrives).
+empty, its path history) to a breadcrumb buffer; the follower drives along those breadcrumbs.
+Past the leader's newest position (where no breadcrumb exists yet) the path continues on the
+follower's map route from the leader's place on it, or, when the leader is not on that route,
+along an arc with the leader's CAM heading and curvature. Before the first leader CAM the
+request's reference window is used.
 
 Speed: a constant-time-gap law to the predecessor -- the nearest platoon member ahead along the
 breadcrumbs, from its CAM (position, speed, longitudinal acceleration, extrapolated to the
@@ -115,6 +116,27 @@ class Breadcrumbs:
         self._crumbs.append((x, y))
 
     # -- guide path -------------------------------------------------------------------------
+    def _beyond_leader(self, req: PlanRequest, lead: "_Member") -> tuple[np.ndarray, np.ndarray]:
+        """Where the path goes past the leader's newest position: the follower's own map route
+        from the leader's place on it when the leader is on it (both share the road there), else
+        an arc with the leader's CAM heading and curvature."""
+        cfg, ref = self.settings, req.reference
+        age = max(req.t - lead.t, 0.0)
+        lx = lead.x + lead.speed * math.cos(lead.heading) * age
+        ly = lead.y + lead.speed * math.sin(lead.heading) * age
+        if ref.s.size >= 2:
+            (s_l,), (d_l,) = project_on_polyline(ref.x, ref.y, ref.s, [lx], [ly])
+            ahead = ref.s > s_l + 1.0
+            if abs(d_l) < 2.0 and ahead.sum() >= 3 and s_l > ref.s[0] + 1e-6:
+                return ref.x[ahead], ref.y[ahead]
+        u = np.arange(1.0, cfg.extrapolate + 0.5, 1.0)
+        kappa = float(np.clip(lead.curvature, -0.2, 0.2))
+        heading = lead.heading + kappa * u
+        if abs(kappa) > 1e-6:
+            return (lead.x + (np.sin(heading) - math.sin(lead.heading)) / kappa,
+                    lead.y - (np.cos(heading) - math.cos(lead.heading)) / kappa)
+        return lead.x + u * math.cos(lead.heading), lead.y + u * math.sin(lead.heading)
+
     def window(self, req: PlanRequest) -> ReferenceWindow | None:
         """The breadcrumb path around the ego as a reference window (None: no leader yet)."""
         if self.leader is None or len(self._crumbs) < 2:
@@ -134,17 +156,7 @@ class Breadcrumbs:
         self._crumbs = self._crumbs[first:]
         pts, s = pts[first:], s[first:] - s[first]
         lead = self.members[self.leader]
-        # beyond the leader: an arc with its heading and curvature
-        ds = 1.0
-        u = np.arange(ds, cfg.extrapolate + ds / 2, ds)
-        kappa = float(np.clip(lead.curvature, -0.2, 0.2))
-        heading = lead.heading + kappa * u
-        if abs(kappa) > 1e-6:
-            ax = lead.x + (np.sin(heading) - math.sin(lead.heading)) / kappa
-            ay = lead.y - (np.cos(heading) - math.cos(lead.heading)) / kappa
-        else:
-            ax = lead.x + u * math.cos(lead.heading)
-            ay = lead.y + u * math.sin(lead.heading)
+        ax, ay = self._beyond_leader(req, lead)
         allp = np.vstack([pts, np.column_stack([ax, ay])])
         seg = np.hypot(*np.diff(allp, axis=0).T)
         good = np.concatenate(([True], seg > 1e-3))

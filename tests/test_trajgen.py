@@ -424,3 +424,29 @@ def test_catalog_has_every_variant():
     assert len([n for n in names if n.startswith("mpc-")]) >= 3
     for name in names:
         assert make_generator(name).name == name
+
+
+def test_corridor_widens_for_a_follower_outside_it():
+    from planners.trajgen.guide import corridor
+    s = np.arange(0.0, 60.0)
+    guide = Guide(s, np.zeros_like(s), b_left=np.full(s.size, 1.0), b_right=np.full(s.size, 3.0))
+    frame = GuideFrame(guide)
+    probe = np.array([10.0, 15.0, 30.0, 50.0])
+    lo, hi = corridor(frame, probe, 10.0, 1.5, 0.0, 20.0)      # 0.5 m beyond the left edge
+    assert hi == pytest.approx([1.5, 1.0 + 0.5 * (1 - (3 * 0.25 ** 2 - 2 * 0.25 ** 3)), 1.0, 1.0])
+    assert lo == pytest.approx(np.full(4, -3.0))
+    lo, hi = corridor(frame, probe, 10.0, -3.4, 0.2, 20.0)     # 0.6 m beyond the right edge - margin
+    assert lo[0] == pytest.approx(-3.4) and lo[-1] == pytest.approx(-2.8)
+    assert hi == pytest.approx(np.full(4, 0.8))
+
+
+@pytest.mark.parametrize("name", ["bezier-opt", "mpc-q1-r1"])
+def test_optimisers_bring_a_follower_outside_the_road_back(name):
+    s = np.arange(0.0, 70.0)
+    guide = Guide(s, np.zeros_like(s), np.full(s.size, 1.6), np.full(s.size, 1.6))
+    gen = make_generator(name)
+    path = gen.generate(FollowerState(10.0, 2.2, 0.0, V, 0.0), guide)
+    assert gen.last_info.status == "ok", gen.last_info
+    lateral = GuideFrame(guide).lateral_offsets(path)
+    far = np.hypot(path[:, 0] - 10.0, path[:, 1] - 2.2) > 20.0
+    assert np.all(lateral[far] <= 1.6 + 1e-3)

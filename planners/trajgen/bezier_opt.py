@@ -27,8 +27,9 @@ ipopt with exact Hessian, warm-started with the previous primal-dual solution (w
 frames, so it carries over as the follower moves): 3 iterations and about 2 ms a call on the
 roundabout (16 iterations, 6-13 ms cold). sqpmethod (qrqp; exact Hessian with every convexify
 strategy, or limited-memory) was measured and rejected: it stopped at J L^3 = 80-130 where
-ipopt reaches 3e-5, or failed on the search direction. If ipopt fails, the path is the
-equidistant Bezier and `last_info.status` is "fallback".
+ipopt reaches 3e-5, or failed on the search direction. If the warm-started solve fails, a cold
+start is tried; if that fails too, the path is the equidistant Bezier and `last_info.status` is
+"fallback" (the planner marks the trajectory DEGRADED).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ import numpy as np
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
 from .bezier import (SPEED_RULE, BezierBasis, EquidistantSettings, bernstein, end_geometry,
                      equidistant_points, gauss_legendre_01, spacing)
-from .guide import GuideFrame
+from .guide import GuideFrame, corridor
 
 N_VARS = 6
 """Decision variables: a1, a2, b2, a3, b3, a4."""
@@ -59,9 +60,9 @@ class BezierOptSettings:
     margin: float = 0.0
     """Shrinks the corridor on both sides [m] (0: the reference point may reach the edge, as the
     seed's constraint reads; half the vehicle width keeps the body inside)."""
-    recover_distance: float = 10.0
-    """A follower already outside the corridor is allowed back in linearly over this arc
-    length [m] (the bounds are widened to contain its offset, shrinking to zero)."""
+    recover_distance: float = 20.0
+    """A follower already outside the corridor is allowed back in over this arc length [m]
+    (the bounds are widened to contain its offset, the widening fading by a smoothstep)."""
     max_iter: int = 60
     """Iteration limit per solve."""
     tol: float = 1e-6
@@ -177,36 +178,31 @@ class CurvatureOptimalBezier(Generator):
         gx, gy = frame.point(s_c)
         nx, ny = frame.tangent(s_c, cfg.tangent_window)
         nx, ny = -ny, nx
-        bl, br = frame.bounds(s_c)
-        lbg = -br + cfg.margin
-        ubg = bl - cfg.margin
-        if frame.has_bounds:
-            _, d0 = frame.project_point(state.x, state.y)
-            fade = d0 * np.clip(1.0 - (s_c - s0) / cfg.recover_distance, 0.0, 1.0)
-            lbg = np.minimum(lbg, fade)
-            ubg = np.maximum(ubg, fade)
-        lbg = np.where(np.isfinite(lbg), lbg, -1e20)
-        ubg = np.where(np.isfinite(ubg), ubg, 1e20)
+        _, d0 = frame.project_point(state.x, state.y)
+        lbg, ubg = corridor(frame, s_c, s0, d0, cfg.margin, cfg.recover_distance)
         params = np.concatenate((p0, h0, p5, h5, np.column_stack((gx, gy)).ravel(),
                                  np.column_stack((nx, ny)).ravel(), [length]))
-        args = {"x0": w0, "p": params, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-        if warm is not None:
-            args["lam_x0"] = warm["lam_x"]
-            args["lam_g0"] = warm["lam_g"]
-        sol = self._solver(**args)
-        stats = self._solver.stats()
-        w = np.asarray(sol["x"]).ravel()
-        ok = bool(stats.get("success", False)) and np.all(np.isfinite(w))
-        status = str(stats.get("return_status", ""))
-        iters = int(stats.get("iter_count", 0))
-        if ok:
-            self._warm = {"x": w, "lam_x": np.asarray(sol["lam_x"]).ravel(),
-                          "lam_g": np.asarray(sol["lam_g"]).ravel()}
-            self.last_info = GenerationInfo("ok", status, iters, float(sol["f"]))
-            return self.points_from(w, p0, h0, p5, h5)
+        args = {"p": params, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        attempts = [("warm", {"x0": w0, "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"]})] \
+            if warm is not None else []
+        attempts.append(("cold", {"x0": np.clip(cold, lbx, ubx)}))
+        notes, iters = [], 0
+        for label, start in attempts:
+            sol = self._solver(**args, **start)
+            stats = self._solver.stats()
+            w = np.asarray(sol["x"]).ravel()
+            status = str(stats.get("return_status", ""))
+            iters += int(stats.get("iter_count", 0))
+            if bool(stats.get("success", False)) and np.all(np.isfinite(w)):
+                self._warm = {"x": w, "lam_x": np.asarray(sol["lam_x"]).ravel(),
+                              "lam_g": np.asarray(sol["lam_g"]).ravel()}
+                message = "; ".join(notes + [status])
+                self.last_info = GenerationInfo("ok", message, iters, float(sol["f"]))
+                return self.points_from(w, p0, h0, p5, h5)
+            notes.append(f"{label} start: {status}")
         self._warm = None
-        self.last_info = GenerationInfo("fallback", f"ipopt: {status}; equidistant Bezier "
-                                        f"(d_s = {d_s:.2f} m) instead", iters)
+        self.last_info = GenerationInfo("fallback", f"ipopt: {'; '.join(notes)}; equidistant "
+                                        f"Bezier (d_s = {d_s:.2f} m) instead", iters)
         return equidistant_points(state, p5, h5, d_s)
 
     def generate(self, state: FollowerState, guide: Guide,

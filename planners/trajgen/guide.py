@@ -112,3 +112,22 @@ def path_length(path: np.ndarray) -> float:
     """Polyline length of an (M, 2) path [m]."""
     d = np.diff(path, axis=0)
     return float(np.sum(np.hypot(d[:, 0], d[:, 1])))
+
+
+def corridor(frame: GuideFrame, s: np.ndarray, s0: float, d0: float, margin: float,
+             recover_distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds (lower, upper) [m] on the lateral offset at arc lengths `s`: [-b_right + margin,
+    b_left - margin], widened where needed to contain the follower's offset `d0` at `s0`, the
+    widening fading with a smoothstep over `recover_distance` [m] (zero slope at the follower,
+    so that a follower outside the corridor and parallel to it can get back in). Infinite bounds
+    come back as -+1e20 (the NLP solvers' infinity)."""
+    bl, br = frame.bounds(s)
+    lo = -br + margin
+    hi = bl - margin
+    if frame.has_bounds:
+        u = np.clip((s - s0) / recover_distance, 0.0, 1.0)
+        keep = 1.0 - u * u * (3.0 - 2.0 * u)
+        bl0, br0 = frame.bounds([s0])
+        lo = lo - max((-br0[0] + margin) - d0, 0.0) * keep
+        hi = hi + max(d0 - (bl0[0] - margin), 0.0) * keep
+    return np.where(np.isfinite(lo), lo, -1e20), np.where(np.isfinite(hi), hi, 1e20)

@@ -18,8 +18,8 @@ that drives the follower's current curvature a_lat / v^2 (so the first step's ch
 penalised too). Q [1/m^2] and R [1/rad^2] are per stage (ds = 2 m with the default N = 20): the
 ratio Q/R sets how hard lateral error is traded against steering changes.
 
-A follower already outside the corridor has its bounds widened linearly back to the corridor
-over `recover_distance`, as in `bezier-opt`.
+A follower already outside the corridor has its bounds widened to contain it, the widening
+fading over `recover_distance` (`guide.corridor`), as in `bezier-opt`.
 
 Transcription: multiple shooting, CasADi SX, variables in stage order (delta_0, X_1, delta_1,
 X_2, ..., delta_{N-1}, X_N), built once per generator with (X_0, v, dt, delta_{-1}, Q, R, foot
@@ -46,7 +46,7 @@ from hdmap.polyline import closest_on_polyline
 
 from ..models import VehicleParams, kinematic_casadi
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
-from .guide import GuideFrame
+from .guide import GuideFrame, corridor
 
 
 @dataclass(frozen=True)
@@ -63,8 +63,8 @@ class MpcSettings:
     """Wheelbase, l_r and steering limits."""
     margin: float = 0.0
     """Shrinks the corridor on both sides [m]."""
-    recover_distance: float = 10.0
-    """A follower outside the corridor is allowed back in linearly over this distance [m]."""
+    recover_distance: float = 20.0
+    """A follower outside the corridor is allowed back in over this distance [m] (smoothstep)."""
     min_speed: float = 1.0
     """Below this speed the stage time uses it [m/s] (the path geometry does not depend on v)."""
     solver: Literal["ipopt", "sqpmethod"] = "sqpmethod"
@@ -203,14 +203,7 @@ class KinematicMpc(Generator):
         s_k, _ = frame.project(X0[:, 0], X0[:, 1])
         gx, gy = frame.point(s_k)
         tx, ty = frame.tangent(s_k, cfg.tangent_window)
-        bl, br = frame.bounds(s_k)
-        lo = -br + cfg.margin
-        hi = bl - cfg.margin
-        if frame.has_bounds:
-            fade = d0 * np.clip(1.0 - (s_k - s0) / cfg.recover_distance, 0.0, 1.0)
-            lo, hi = np.minimum(lo, fade), np.maximum(hi, fade)
-        lo = np.where(np.isfinite(lo), lo, -1e20)
-        hi = np.where(np.isfinite(hi), hi, 1e20)
+        lo, hi = corridor(frame, s_k, s0, d0, cfg.margin, cfg.recover_distance)
         rate = veh.max_steer_rate * dt
         # stage-ordered bounds: variables (delta_k, X_k+1), constraints (dyn 3, rate 1, e 1)
         lbx = np.tile([-veh.max_steer, -np.inf, -np.inf, -np.inf], n)
