@@ -124,7 +124,16 @@ def _cmd_planner_serve(args) -> int:
     from v2x.transport import Keys, open_session
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    planner = make_planner(args.planner)
+    options = {}
+    for item in args.option or ():
+        key, sep, value = item.partition("=")
+        try:
+            options[key.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise ScenarioError(f"--option takes KEY=NUMBER, got '{item}'")
+    planner = make_planner(args.planner, options)
     keys = Keys(args.run)
     session = open_session(_zenoh_settings(args))
     try:
@@ -142,6 +151,14 @@ def _cmd_planner_serve(args) -> int:
                   f"{s.skipped_stale} stale, planner errors {s.planner_errors}", flush=True)
     finally:
         session.close()
+    return 0
+
+
+def _cmd_planners(args) -> int:
+    from planners.registry import planner_names, planner_options
+
+    for name in planner_names():
+        print(f"{name}: {', '.join(planner_options(name))}")
     return 0
 
 
@@ -254,6 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--run", required=True, metavar="ID", help="run id of the co-simulation to serve")
     q.add_argument("--codec", choices=("msgpack", "json"), default="msgpack", help="wire codec (default: msgpack)")
     q.add_argument("--parent-pid", type=int, metavar="PID", help="exit when this process is gone")
+    q.add_argument("--option", action="append", metavar="KEY=NUMBER",
+                   help="a planner setting, e.g. time_gap=2.0 (repeatable; see `cosim planners`)")
     _add_zenoh_options(q)
     q.set_defaults(func=_cmd_planner_serve)
 
@@ -270,6 +289,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--write-golden", metavar="CSV", help="write the table as a golden file")
     q.add_argument("--quiet", action="store_true", help="no progress bar")
     q.set_defaults(func=_cmd_bench_trajectories)
+
+    p = sub.add_parser("planners", help="list the registered planners and their options")
+    p.set_defaults(func=_cmd_planners)
 
     p = sub.add_parser("schema", help="print the JSON Schema of a wire type (JSON codec)")
     p.add_argument("kind", choices=("plan_request", "trajectory"), help="wire type")

@@ -127,7 +127,7 @@ LinkFactory = Callable[[EgoSpec], PlannerLink]
 
 def in_process_links(spec: EgoSpec) -> PlannerLink:
     """Default: each ego's planner runs inside the co-simulator's process."""
-    return InProcessLink(make_planner(spec.planner))
+    return InProcessLink(make_planner(spec.planner, spec.planner_options))
 
 
 @dataclass

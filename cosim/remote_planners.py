@@ -42,6 +42,8 @@ class PlannerProcesses:
         cmd = [sys.executable, "-m", "cosim.cli", "planner", "serve", "--planner", ego.planner,
                "--ego", ego.id, "--run", run, "--connect", endpoint, "--codec", codec,
                "--parent-pid", str(os.getpid())]
+        for key, value in sorted(ego.planner_options.items()):
+            cmd += ["--option", f"{key}={value!r}"]
         with open(log_path, "wb") as out:
             self.procs[ego.id] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out,
                                                   stderr=subprocess.STDOUT)

@@ -76,6 +76,8 @@ class EgoSpec:
     """Desired cruise speed [m/s]."""
     planner: str = "lane-follow"
     """Planner registry name."""
+    planner_options: dict[str, float] = field(default_factory=dict)
+    """Settings handed to the planner, e.g. {time_gap = 2.0} (see `cosim planner options`)."""
     role: Role = "none"
 
     def __post_init__(self) -> None:
@@ -265,6 +267,18 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
         if unknown_members:
             raise ScenarioError(f"{where} [platoon]: member '{unknown_members[0]}' is not an ego; "
                                 f"egos: {', '.join(ids)}")
+    if platoon is not None:  # the platoon's gap law goes to its members' planners
+        shared = {"time_gap": platoon.time_gap, "standstill": platoon.standstill}
+        egos = tuple(dataclasses.replace(e, planner_options={**shared, **e.planner_options})
+                     if e.id in platoon.members and e.planner.startswith("platoon-") else e
+                     for e in egos)
+    from planners.registry import UnknownPlannerError, check_planner_options
+
+    for e in egos:
+        try:
+            check_planner_options(e.planner, e.planner_options)
+        except UnknownPlannerError as exc:
+            raise ScenarioError(f"{where} [[ego]] '{e.id}': {exc}") from None
     scen = Scenario(name=name, folder=folder, info=info, egos=egos, sim=sim, vehicle=vehicle,
                     control=control, v2x=v2x, rsus=rsus, platoon=platoon)
     for path in (scen.net_file, *scen.route_files, *scen.additional_files):

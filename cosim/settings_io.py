@@ -50,6 +50,11 @@ def _convert(value: Any, hint: Any, where: str) -> Any:
         if value not in allowed:
             raise ScenarioError(f"{where} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
         return value
+    if origin is dict:
+        kt, vt = typing.get_args(hint)
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where} must be a table, got {value!r}")
+        return {_convert(k, kt, f"{where} key"): _convert(v, vt, f"{where}.{k}") for k, v in value.items()}
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             raise ScenarioError(f"{where} must be a table, got {value!r}")

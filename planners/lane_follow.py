@@ -50,7 +50,7 @@ class LaneFollowSettings:
     """IDM comfortable deceleration b [m/s^2]."""
     max_decel: float = 7.0
     """Hardest braking the profile asks for [m/s^2]."""
-    time_gap: float = 1.2
+    idm_time_gap: float = 1.2
     """IDM desired time gap T [s]."""
     min_gap: float = 2.0
     """IDM standstill gap s0 [m]."""
@@ -182,7 +182,7 @@ class LaneFollowPlanner(Planner):
             gap = s_lead + v_lead * tau - s
             if gap <= 0.1:
                 return -cfg.max_decel
-            star = cfg.min_gap + max(v * cfg.time_gap + v * (v - v_lead) / root, 0.0)
+            star = cfg.min_gap + max(v * cfg.idm_time_gap + v * (v - v_lead) / root, 0.0)
             acc = min(acc, cfg.idm_accel * (1.0 - (v / v0) ** 4 - (star / gap) ** 2))
         return max(acc, -cfg.max_decel)
 

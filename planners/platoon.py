@@ -36,8 +36,8 @@ from .lane_follow import LaneFollowPlanner, LaneFollowSettings
 
 @dataclass(frozen=True)
 class PlatoonSettings:
-    time_gap: float = 2.0
-    """Desired time gap h to the predecessor [s]."""
+    time_gap: float = 1.0
+    """Desired time gap h to the predecessor [s] (the scenario's [platoon] sets it)."""
     standstill: float = 4.0
     """Desired gap at standstill r [m]."""
     k_gap: float = 0.25

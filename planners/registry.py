@@ -1,25 +1,55 @@
-"""Planner registry: name -> factory. `cosim run` and `cosim planner serve` look planners up here."""
+"""Planner registry: name -> factory. `cosim run` and `cosim planner serve` look planners up here.
+
+A planner takes options (numbers) that set fields of its settings dataclasses, e.g.
+`time_gap = 2.0` for the platoon planners; unknown options are rejected by name.
+"""
 
 from __future__ import annotations
 
-from typing import Callable
+import dataclasses
+from typing import Callable, Mapping
 
 from .base import Planner
-from .lane_follow import LaneFollowPlanner
-from .platoon import PlatoonFollowerPlanner, PlatoonLeaderPlanner
+from .lane_follow import LaneFollowPlanner, LaneFollowSettings
+from .platoon import PlatoonFollowerPlanner, PlatoonLeaderPlanner, PlatoonSettings
 
 
 class UnknownPlannerError(KeyError):
-    """No planner is registered under that name."""
+    """No planner is registered under that name, or it has no such option."""
 
     def __str__(self) -> str:
         return self.args[0]
 
 
-_REGISTRY: dict[str, Callable[[], Planner]] = {
-    "lane-follow": LaneFollowPlanner,
-    "platoon-leader": PlatoonLeaderPlanner,
-    "platoon-follower": PlatoonFollowerPlanner,
+def _split(options: Mapping[str, float], *classes):
+    """Options spread over settings dataclasses: one instance of each."""
+    out = []
+    left = dict(options)
+    for cls in classes:
+        names = {f.name for f in dataclasses.fields(cls)}
+        mine = {k: float(v) for k, v in left.items() if k in names}
+        out.append(cls(**mine))
+        for k in mine:
+            del left[k]
+    return out, left
+
+
+def _lane_follow(options):
+    (lane,), left = _split(options, LaneFollowSettings)
+    return LaneFollowPlanner(lane), left
+
+
+def _platoon(cls):
+    def make(options):
+        (platoon, lane), left = _split(options, PlatoonSettings, LaneFollowSettings)
+        return cls(platoon, lane), left
+    return make
+
+
+_REGISTRY: dict[str, tuple[Callable, tuple[type, ...]]] = {
+    "lane-follow": (_lane_follow, (LaneFollowSettings,)),
+    "platoon-leader": (_platoon(PlatoonLeaderPlanner), (PlatoonSettings, LaneFollowSettings)),
+    "platoon-follower": (_platoon(PlatoonFollowerPlanner), (PlatoonSettings, LaneFollowSettings)),
 }
 
 
@@ -27,11 +57,32 @@ def planner_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def make_planner(name: str) -> Planner:
-    """A new planner instance registered under `name`."""
+def planner_options(name: str) -> list[str]:
+    """The option names planner `name` takes."""
+    _, classes = _entry(name)
+    return sorted(f.name for c in classes for f in dataclasses.fields(c))
+
+
+def _entry(name: str):
     try:
-        factory = _REGISTRY[name]
+        return _REGISTRY[name]
     except KeyError:
         raise UnknownPlannerError(
             f"unknown planner '{name}'; valid planners: {', '.join(planner_names())}") from None
-    return factory()
+
+
+def check_planner_options(name: str, options: Mapping[str, float]) -> None:
+    """Raise UnknownPlannerError for an unknown planner or option."""
+    allowed = planner_options(name)
+    bad = [k for k in options if k not in allowed]
+    if bad:
+        raise UnknownPlannerError(f"planner '{name}' has no option '{bad[0]}'; "
+                                  f"options: {', '.join(allowed)}")
+
+
+def make_planner(name: str, options: Mapping[str, float] | None = None) -> Planner:
+    """A new planner registered under `name`, with `options` applied to its settings."""
+    factory, _ = _entry(name)
+    check_planner_options(name, options or {})
+    planner, _ = factory(options or {})
+    return planner

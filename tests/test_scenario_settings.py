@@ -90,3 +90,20 @@ def test_unknown_scenario_lists_the_valid_ones():
 def test_every_builtin_scenario_loads(name):
     scen = load_scenario(name)
     assert scen.egos and scen.info.description
+
+
+def test_planner_options_reach_the_planner_and_unknown_ones_fail(folder):
+    from planners.registry import make_planner
+
+    scen = load_scenario_file(write(folder, GOOD + 'planner_options = {min_gap = 3.5}\n'))
+    assert scen.egos[0].planner_options == {"min_gap": 3.5}
+    assert make_planner("lane-follow", scen.egos[0].planner_options).settings.min_gap == 3.5
+    with pytest.raises(ScenarioError, match="has no option 'gap'"):
+        load_scenario_file(write(folder, GOOD + 'planner_options = {gap = 3.5}\n'))
+
+
+def test_the_platoon_gap_law_goes_to_its_members_planners():
+    scen = load_scenario("roundabout-platoon")
+    for ego in scen.egos:
+        assert ego.planner_options["time_gap"] == scen.platoon.time_gap
+        assert ego.planner_options["standstill"] == scen.platoon.standstill

@@ -1,17 +1,29 @@
 """`GeneratorPlanner`: any EXP2 trajectory generator as a `Planner`.
 
 Each request: the guide (default: the request's reference window with its corridor bounds), the
-follower state from the ego (course = yaw + slip angle of the reference point; lateral
-acceleration from the reference curvature at the ego, or from the previous trajectory), the
-generator's 40 m path, and a constant-speed time parameterisation of it (dt 0.1 s, accel 0)
-covering at least the path's length and 1 s; past the path's end the trajectory goes straight
-on. Heading and curvature are those of the path (finite differences along its arc length).
-The path starts at the ego, so the first sample is the ego's position (no stitching: every
-generator of the benchmark re-plans from the measured state, as the seed's did).
+follower state, the generator's 40 m path from it, and a constant-speed time parameterisation of
+the path (dt 0.1 s, accel 0) covering at least the path's length and 1 s; past the path's end
+the trajectory goes straight on. Heading and curvature are those of the path (second-order
+finite differences along its arc length).
+
+The follower's position and course are the ego's (course = yaw + slip angle of the reference
+point), except while the ego tracks the previous trajectory closely: then they are that
+trajectory's point abeam the ego and its heading there (trajectory stitching, as in
+`lane-follow`; `TimingSettings.stitch_distance`, 0 disables it). Its lateral acceleration is
+v^2 kappa with kappa from `TimingSettings.a_lat_source` (default: the reference curvature at
+the ego). The first sample is therefore
+the ego's position or within `stitch_distance` (0.3 m) of it. Why stitch: re-anchored at the
+measured ego every 0.1 s, a path hides the tracking error from the seed's PID lateral control
+(its control point lies on the new path's first metre), and paths that start straight (the
+equidistant Bezier's curvature is zero at P0) then never turn the car: measured in closed loop
+on the kinematic plant with the seed's PID on the 22 m roundabout at 8.3 m/s, bezier-eq-v
+drifted 12 m out of the roundabout within 10 s and `raw` (a kink at every re-plan when the ego
+is off the breadcrumbs) oscillated out of the road.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -38,10 +50,20 @@ class TimingSettings:
     """Longest trajectory in samples (at very low speed the path would take minutes)."""
     length: float = TRAJECTORY_LENGTH
     """Path length asked of the generator [m]."""
-    a_lat_source: Literal["reference", "previous"] = "reference"
-    """Lateral acceleration of the follower: v^2 times the reference curvature at the ego, or
-    v^2 times the curvature of the previous trajectory where the ego is (the reference on the
-    first call)."""
+    a_lat_source: Literal["reference", "previous", "steer"] = "reference"
+    """Lateral acceleration of the follower, v^2 kappa, with kappa: the reference curvature at
+    the ego; the previous trajectory's curvature where the ego is (the reference's on the first
+    call; beware: the equidistant Bezier's is 0 at its start, so eq. 3.5 would feed back to
+    d_s = d_fix); or the curvature the ego's steering angle drives (eq. 3.9)."""
+    stitch_distance: float = 0.3
+    """Re-plan from the previous trajectory while the ego is this close to it [m] (0: always
+    from the ego)."""
+    stitch_speed: float = 1.0
+    """... and its speed this close to the planned one [m/s]."""
+    replan_period: float = 0.0
+    """Generate a new path only this often [s] while the ego tracks the current one (within
+    `stitch_distance`); in between, answer with the current trajectory from the request time
+    on. 0: a new path every request (the seed's dynamic generation)."""
 
 
 def reference_guide(request: PlanRequest) -> Guide:
@@ -73,6 +95,13 @@ def path_heading_curvature(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     return s, heading, np.gradient(heading, s, edge_order=2)
 
 
+def _on(xs, ys, values, px, py) -> tuple[float, float]:
+    """(lateral offset [m], `values` interpolated) at the polyline point closest to (px, py)."""
+    i, u, lateral = closest_on_polyline(xs, ys, px, py)
+    j = min(i + 1, len(xs) - 1)
+    return lateral, float(values[i] + u * (values[j] - values[i]))
+
+
 class GeneratorPlanner(Planner):
     """A trajectory generator run at a constant speed set-point."""
 
@@ -87,30 +116,54 @@ class GeneratorPlanner(Planner):
         self.guide_fn = guide_fn or reference_guide
         self.timing = timing or TimingSettings()
         self._previous: Trajectory | None = None
+        self._generated_at = -math.inf
 
     def reset(self) -> None:
         self.generator.reset()
         self._previous = None
+        self._generated_at = -math.inf
 
     def follower_state(self, request: PlanRequest) -> FollowerState:
-        """The ego as the generators see it: course and lateral acceleration."""
-        ego, ref = request.ego, request.reference
+        """The follower as the generator sees it (see the module docstring)."""
+        ego = request.ego
         beta = math.atan(ego.rear_to_cog * math.tan(ego.steer) / ego.wheelbase) \
             if ego.wheelbase > 0 else 0.0
-        kappa = None
-        prev = self._previous
-        if self.timing.a_lat_source == "previous" and prev is not None and prev.t.size > 1:
-            i, u, _ = closest_on_polyline(prev.x, prev.y, ego.x, ego.y)
-            j = min(i + 1, prev.t.size - 1)
-            kappa = float(prev.curvature[i] + u * (prev.curvature[j] - prev.curvature[i]))
-        if kappa is None:
-            i, u, _ = closest_on_polyline(ref.x, ref.y, ego.x, ego.y)
-            j = min(i + 1, ref.s.size - 1)
-            kappa = float(ref.curvature[i] + u * (ref.curvature[j] - ref.curvature[i]))
-        return FollowerState(x=ego.x, y=ego.y, heading=ego.heading + beta, speed=ego.speed,
-                             a_lat=ego.speed ** 2 * kappa)
+        pose = self._stitched(request) or (ego.x, ego.y, ego.heading + beta)
+        return FollowerState(x=pose[0], y=pose[1], heading=pose[2], speed=ego.speed,
+                             a_lat=ego.speed ** 2 * self._curvature(request, beta))
+
+    def _curvature(self, request: PlanRequest, beta: float) -> float:
+        """Path curvature of the follower [1/m] for its lateral acceleration."""
+        ego, ref, prev = request.ego, request.reference, self._previous
+        source = self.timing.a_lat_source
+        if source == "steer":
+            return math.cos(beta) * math.tan(ego.steer) / ego.wheelbase
+        if source == "previous" and prev is not None and prev.t.size > 1:
+            return _on(prev.x, prev.y, prev.curvature, ego.x, ego.y)[1]
+        return _on(ref.x, ref.y, ref.curvature, ego.x, ego.y)[1]
+
+    def _stitched(self, request: PlanRequest) -> tuple[float, float, float] | None:
+        """(x, y, course) of the previous trajectory's point abeam the ego, if the ego tracks
+        it closely."""
+        cfg, ego, prev = self.timing, request.ego, self._previous
+        if (cfg.stitch_distance <= 0.0 or prev is None or prev.t.size < 2
+                or not prev.t[0] <= request.t <= prev.t[-1]):
+            return None
+        i, u, lateral = closest_on_polyline(prev.x, prev.y, ego.x, ego.y)
+        if abs(lateral) > cfg.stitch_distance or not 0 < i + u < prev.t.size - 1:
+            return None
+        if abs(float(np.interp(request.t, prev.t, prev.speed)) - ego.speed) > cfg.stitch_speed:
+            return None
+        j = i + 1
+        h0, h1 = prev.heading[i], prev.heading[j]
+        return (float(prev.x[i] + u * (prev.x[j] - prev.x[i])),
+                float(prev.y[i] + u * (prev.y[j] - prev.y[i])),
+                float(h0 + u * math.remainder(h1 - h0, 2 * math.pi)))
 
     def plan(self, request: PlanRequest) -> Trajectory:
+        held = self._held(request)
+        if held is not None:
+            return held
         state = self.follower_state(request)
         guide = self.guide_fn(request)
         t0 = time.perf_counter()
@@ -121,7 +174,23 @@ class GeneratorPlanner(Planner):
         speed = request.target_speed if self.speed is None else self.speed
         traj = self.time_parameterise(path, speed, request, solve_time, status)
         self._previous = traj
+        self._generated_at = request.t
         return traj
+
+    def _held(self, request: PlanRequest) -> Trajectory | None:
+        """The current trajectory from the request time on, if it is not yet due for renewal."""
+        cfg, prev = self.timing, self._previous
+        if cfg.replan_period <= 0.0 or prev is None:
+            return None
+        if request.t - self._generated_at >= cfg.replan_period - 1e-9 \
+                or request.t + 1.0 > prev.t[-1]:
+            return None
+        if self._stitched(request) is None:
+            return None
+        t0 = time.perf_counter()
+        out = prev.shifted(request.t)
+        return dataclasses.replace(out, seq=request.seq, ego_id=request.ego_id,
+                                   solve_time=time.perf_counter() - t0)
 
     def time_parameterise(self, path: np.ndarray, speed: float, request: PlanRequest,
                           solve_time: float = 0.0,
