@@ -3,7 +3,8 @@
 For every generator in `planners.trajgen.GENERATORS`: `--calls` warm-started calls on the 22 m
 roundabout, the follower moving along it at 8.3 m/s (0.1 s between calls) with a +-0.1 m lateral
 wobble, each call with a fresh reference window (10 m behind to 66 m ahead, 1 m samples,
-1.6 m to each edge) as a PlanRequest would bring. Times the generator (`generate`, what
+1.6 m to each edge) as a PlanRequest would bring, stitching off (each call starts from the
+ego itself, so the wobble reaches the generator). Times the generator (`generate`, what
 `Trajectory.solve_time` reports) and the whole `GeneratorPlanner.plan` (plus the follower state
 and the time parameterisation). Targets: equidistant Bezier <= 0.1 ms, splines <= 1 ms,
 curvature-optimised Bezier and MPC <= 10 ms median. Usage:
@@ -20,7 +21,7 @@ import time
 import numpy as np
 
 from planners.models import VehicleParams
-from planners.trajgen import GENERATORS, GeneratorPlanner, make_generator
+from planners.trajgen import GENERATORS, GeneratorPlanner, TimingSettings, make_generator
 from v2x.plan import EgoState, PlanRequest, ReferenceWindow
 
 TARGET_MS = {"bezier-eq-": 0.1, "spline-": 1.0, "bezier-opt": 10.0, "mpc-": 10.0}
@@ -60,7 +61,8 @@ def requests(calls: int, radius: float, speed: float, dt: float = 0.1):
 
 def bench(name: str, reqs) -> dict:
     t0 = time.perf_counter()
-    planner = GeneratorPlanner(make_generator(name))
+    # no stitching: every call starts from the wobbling ego (the harder case for warm starts)
+    planner = GeneratorPlanner(make_generator(name), timing=TimingSettings(stitch_distance=0.0))
     build = time.perf_counter() - t0
     solve, total, degraded = [], [], 0
     for req in reqs:

@@ -450,3 +450,90 @@ def test_optimisers_bring_a_follower_outside_the_road_back(name):
     lateral = GuideFrame(guide).lateral_offsets(path)
     far = np.hypot(path[:, 0] - 10.0, path[:, 1] - 2.2) > 20.0
     assert np.all(lateral[far] <= 1.6 + 1e-3)
+
+
+# -- stitching, holding, closed loop --------------------------------------------------------------
+def later_request(req, dt, dy=0.0, **ego_changes):
+    """`req` dt seconds later, the ego moved along +x at V (and dy sideways)."""
+    e = req.ego
+    moved = EgoState(**{**e.__dict__, "x": e.x + V * dt, "y": e.y + dy, **ego_changes})
+    return PlanRequest(run=req.run, ego_id=req.ego_id, seq=req.seq + 1, t=req.t + dt, ego=moved,
+                       target_speed=req.target_speed, reference=req.reference)
+
+
+def test_planner_stitches_onto_its_previous_trajectory():
+    planner = make_generator_planner("bezier-eq-v")
+    first = request(0.0, 0.3)
+    traj = planner.plan(first)
+    nxt = later_request(first, 0.1, dy=-0.1)          # 0.1 m off the plan: stitched
+    state = planner.follower_state(nxt)
+    y_plan = float(np.interp(nxt.ego.x, traj.x, traj.y))
+    assert (state.x, state.y) == pytest.approx((nxt.ego.x, y_plan), abs=0.02)
+    traj2 = planner.plan(nxt)
+    assert trajectory_problem(traj2, nxt) is None
+    assert math.hypot(traj2.x[0] - nxt.ego.x, traj2.y[0] - nxt.ego.y) <= 0.3
+    far = later_request(first, 0.1, dy=0.6)           # too far off: from the ego itself
+    assert (planner.follower_state(far).x, planner.follower_state(far).y) == \
+        pytest.approx((far.ego.x, far.ego.y))
+    off = GeneratorPlanner(make_generator("bezier-eq-v"), timing=TimingSettings(stitch_distance=0))
+    off.plan(first)
+    assert off.follower_state(nxt).y == pytest.approx(nxt.ego.y)
+
+
+def test_planner_holds_its_trajectory_for_the_replan_period():
+    planner = GeneratorPlanner(make_generator("bezier-opt"),
+                               timing=TimingSettings(replan_period=1.0))
+    first = request(1 / R_ROUNDABOUT)
+    traj = planner.plan(first)
+    (x1,), (y1,) = arc_xy(np.array([V * 0.5]), R_ROUNDABOUT)
+    half = PlanRequest(run="t", ego_id="EGO", seq=4, t=10.5, target_speed=V,
+                       reference=first.reference,
+                       ego=EgoState(**{**first.ego.__dict__, "x": x1, "y": y1,
+                                       "heading": V * 0.5 / R_ROUNDABOUT}))
+    held = planner.plan(half)
+    assert held.seq == 4 and held.t[0] == pytest.approx(10.5)
+    assert held.x[1:] == pytest.approx(traj.x[traj.t > 10.5])
+    assert trajectory_problem(held, half) is None
+    late = PlanRequest(run="t", ego_id="EGO", seq=5, t=11.0, target_speed=V,
+                       reference=first.reference, ego=half.ego)
+    assert planner.plan(late).t.size > held.t.size - 5      # renewed: a fresh 40 m
+
+
+@pytest.mark.parametrize("name", ["raw", "spline-5-s0.05", "mpc-q1-r1"])
+def test_closed_loop_on_the_roundabout(name):
+    """Kinematic plant + the seed's PID tracking, re-planning at 10 Hz: 40 m straight into the
+    22 m roundabout at 8.3 m/s, starting 0.3 m off; the ego keeps to the centreline."""
+    from cosim.control import ControlSettings, TrackingController
+    from cosim.plant import KinematicPlant, PlantState
+    from hdmap.polyline import project_on_polyline
+
+    s = np.arange(0.0, 200.0, 1.0)
+    ax, ay = arc_xy(np.maximum(s - 40.0, 0.0), R_ROUNDABOUT)
+    x, y = np.where(s < 40.0, s, 40.0 + ax), np.where(s < 40.0, 0.0, ay)
+    kappa = np.where(s < 40.0, 0.0, 1.0 / R_ROUNDABOUT)
+    heading = np.where(s < 40.0, 0.0, (s - 40.0) / R_ROUNDABOUT)
+    planner = make_generator_planner(name)
+    plant = KinematicPlant(P, PlantState(x=0.0, y=0.3, psi=0.0, v=V))
+    control = TrackingController(P, ControlSettings())
+    errors = []
+    for k in range(240):                                   # 12 s
+        t = 0.05 * k
+        st_ = plant.state
+        (s_ego,), (d,) = project_on_polyline(x, y, s, [st_.x], [st_.y])
+        if k % 2 == 0:
+            i0, i1 = max(int(s_ego) - 10, 0), min(int(s_ego) + 67, s.size)
+            win = ReferenceWindow(s=s[i0:i1], x=x[i0:i1], y=y[i0:i1], heading=heading[i0:i1],
+                                  curvature=kappa[i0:i1], b_left=np.full(i1 - i0, 1.6),
+                                  b_right=np.full(i1 - i0, 1.6), speed_limit=np.full(i1 - i0, 14.))
+            e = EgoState(x=st_.x, y=st_.y, heading=st_.psi, speed=st_.v, accel=st_.a,
+                         steer=st_.delta, length=P.length, width=P.width, wheelbase=P.wheelbase,
+                         rear_to_cog=P.l_r, cog_to_front=P.cog_to_front)
+            req = PlanRequest(run="t", ego_id="EGO", seq=k // 2, t=t, ego=e, target_speed=V,
+                              reference=win)
+            traj = planner.plan(req)
+            assert trajectory_problem(traj, req) is None
+            assert traj.status is TrajectoryStatus.OK
+        accel, steer, _ = control.command(traj, plant.state, t, 0.05)
+        plant.step(accel, steer, 0.05)
+        errors.append(d)
+    assert np.abs(errors[60:]).max() < 0.3                 # after 3 s

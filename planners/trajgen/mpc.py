@@ -26,9 +26,11 @@ X_2, ..., delta_{N-1}, X_N), built once per generator with (X_0, v, dt, delta_{-
 points, normals) as parameters. Solver (from :class:`MpcSettings`): sqpmethod with qrqp and the
 exact Hessian (default; 2-3 iterations, about 1 ms warm-started on the roundabout), or ipopt
 (about 2.6 ms; osqp as sqpmethod's QP solver, 1.2 ms); all agree to 1e-8 m. Warm start: the
-previous solution's primal, shifted by the follower's progress along it (no dual warm start).
-If the solver fails, its steering sequence (or the guess's) is rolled out through the model and
-`last_info.status` is "fallback".
+previous solution's primal, shifted by the follower's progress along it (no dual warm start);
+if the warm-started solve fails, a cold start from the guide is tried (measured in closed loop:
+sqpmethod occasionally stops warm-started with Search_Direction_Becomes_Too_Small where the
+cold start converges). If both fail, the solver's steering sequence is rolled out through the
+model and `last_info.status` is "fallback".
 
 The returned path is the solution integrated in closed form between the stages (constant delta:
 circular arcs), `substeps` points per stage.
@@ -159,12 +161,11 @@ class KinematicMpc(Generator):
 
     # -- per call -----------------------------------------------------------------------------------
     def _guess(self, state: FollowerState, frame: GuideFrame, s0: float, ds: float,
-               d_prev: float) -> tuple[np.ndarray, np.ndarray]:
+               d_prev: float, warm: dict | None) -> tuple[np.ndarray, np.ndarray]:
         """Initial guess: (delta (N,), X (N, 3)) -- the previous solution shifted, or the guide.
         Headings are the follower's course there (close enough to the yaw for a guess)."""
         cfg = self.settings
         n = cfg.n_stages
-        warm = self._warm if cfg.warm_start else None
         if warm is not None and abs(warm["ds"] - ds) < 1e-9:
             xp = warm["X"]                                        # (N + 1, 3)
             i, u, lateral = closest_on_polyline(xp[:, 0], xp[:, 1], state.x, state.y)
@@ -199,44 +200,49 @@ class KinematicMpc(Generator):
         d_prev = float(steer_for_curvature(kappa0, veh))
         # the follower's heading is its course; the model's psi is the yaw = course - beta
         psi0 = state.heading - math.atan(veh.l_r * math.tan(d_prev) / veh.wheelbase)
-        delta0, X0 = self._guess(state, frame, s0, ds, d_prev)
-        s_k, _ = frame.project(X0[:, 0], X0[:, 1])
-        gx, gy = frame.point(s_k)
-        tx, ty = frame.tangent(s_k, cfg.tangent_window)
-        lo, hi = corridor(frame, s_k, s0, d0, cfg.margin, cfg.recover_distance)
         rate = veh.max_steer_rate * dt
-        # stage-ordered bounds: variables (delta_k, X_k+1), constraints (dyn 3, rate 1, e 1)
         lbx = np.tile([-veh.max_steer, -np.inf, -np.inf, -np.inf], n)
         ubx = np.tile([veh.max_steer, np.inf, np.inf, np.inf], n)
-        lbg = np.column_stack((np.zeros((n, 3)), np.full(n, -rate), lo)).ravel()
-        ubg = np.column_stack((np.zeros((n, 3)), np.full(n, rate), hi)).ravel()
-        x_init = np.column_stack((delta0, X0)).ravel()
-        params = np.concatenate(([state.x, state.y, psi0, v, dt, d_prev, cfg.q, cfg.r],
-                                 np.column_stack((gx, gy)).ravel(),
-                                 np.column_stack((-ty, tx)).ravel()))
-        sol = self._solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        stats = self._solver.stats()
-        z = np.asarray(sol["x"]).reshape(n, 4)
-        ok = bool(stats.get("success", False)) and np.all(np.isfinite(z))
-        status = str(stats.get("return_status", ""))
-        iters = int(stats.get("iter_count", 0))
-        delta = z[:, 0]
-        X = np.vstack(([state.x, state.y, psi0], z[:, 1:]))
-        if not ok:
-            # the solver's steering if usable (else the guess), driven through the model
-            self._warm = None
-            if not np.all(np.isfinite(delta)):
-                delta = delta0
-            delta = np.clip(delta, -veh.max_steer, veh.max_steer)
-            X = rollout((state.x, state.y, psi0), delta, v, dt, veh)
-            self.last_info = GenerationInfo("fallback", f"{cfg.solver}: {status}; the "
-                                            "unconverged steering rolled out", iters)
-        else:
-            self._warm = {"X": X, "delta": delta, "ds": ds}
-            e = np.asarray(sol["g"]).reshape(n, 5)[:, 4]
-            self.last_info = GenerationInfo("ok", status, iters, float(sol["f"]),
-                                            {"e_rms": float(np.sqrt(np.mean(e ** 2))),
-                                             "delta": delta.copy()})
+        warm = self._warm if cfg.warm_start else None
+        starts = ([("warm", warm)] if warm is not None else []) + [("cold", None)]
+        notes, iters = [], 0
+        for label, start in starts:
+            delta0, X0 = self._guess(state, frame, s0, ds, d_prev, start)
+            # foot points, normals and corridor at the guess's stage positions
+            s_k, _ = frame.project(X0[:, 0], X0[:, 1])
+            gx, gy = frame.point(s_k)
+            tx, ty = frame.tangent(s_k, cfg.tangent_window)
+            lo, hi = corridor(frame, s_k, s0, d0, cfg.margin, cfg.recover_distance)
+            # stage-ordered: variables (delta_k, X_k+1), constraints (dyn 3, rate 1, e 1)
+            lbg = np.column_stack((np.zeros((n, 3)), np.full(n, -rate), lo)).ravel()
+            ubg = np.column_stack((np.zeros((n, 3)), np.full(n, rate), hi)).ravel()
+            params = np.concatenate(([state.x, state.y, psi0, v, dt, d_prev, cfg.q, cfg.r],
+                                     np.column_stack((gx, gy)).ravel(),
+                                     np.column_stack((-ty, tx)).ravel()))
+            sol = self._solver(x0=np.column_stack((delta0, X0)).ravel(), p=params,
+                               lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = self._solver.stats()
+            z = np.asarray(sol["x"]).reshape(n, 4)
+            status = str(stats.get("return_status", ""))
+            iters += int(stats.get("iter_count", 0))
+            if bool(stats.get("success", False)) and np.all(np.isfinite(z)):
+                delta = z[:, 0]
+                X = np.vstack(([state.x, state.y, psi0], z[:, 1:]))
+                self._warm = {"X": X, "delta": delta, "ds": ds}
+                e = np.asarray(sol["g"]).reshape(n, 5)[:, 4]
+                self.last_info = GenerationInfo("ok", "; ".join(notes + [status]), iters,
+                                                float(sol["f"]),
+                                                {"e_rms": float(np.sqrt(np.mean(e ** 2))),
+                                                 "delta": delta.copy()})
+                return densify(X, delta, v, dt, veh, cfg.substeps)
+            notes.append(f"{label} start: {status}")
+        # the solver's steering if usable (else the guess's), driven through the model
+        self._warm = None
+        delta = z[:, 0] if np.all(np.isfinite(z[:, 0])) else delta0
+        delta = np.clip(delta, -veh.max_steer, veh.max_steer)
+        X = rollout((state.x, state.y, psi0), delta, v, dt, veh)
+        self.last_info = GenerationInfo("fallback", f"{cfg.solver}: {'; '.join(notes)}; the "
+                                        "unconverged steering rolled out", iters)
         return densify(X, delta, v, dt, veh, cfg.substeps)
 
     def reset(self) -> None:

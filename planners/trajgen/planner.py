@@ -11,14 +11,25 @@ point), except while the ego tracks the previous trajectory closely: then they a
 trajectory's point abeam the ego and its heading there (trajectory stitching, as in
 `lane-follow`; `TimingSettings.stitch_distance`, 0 disables it). Its lateral acceleration is
 v^2 kappa with kappa from `TimingSettings.a_lat_source` (default: the reference curvature at
-the ego). The first sample is therefore
-the ego's position or within `stitch_distance` (0.3 m) of it. Why stitch: re-anchored at the
-measured ego every 0.1 s, a path hides the tracking error from the seed's PID lateral control
-(its control point lies on the new path's first metre), and paths that start straight (the
-equidistant Bezier's curvature is zero at P0) then never turn the car: measured in closed loop
-on the kinematic plant with the seed's PID on the 22 m roundabout at 8.3 m/s, bezier-eq-v
-drifted 12 m out of the roundabout within 10 s and `raw` (a kink at every re-plan when the ego
-is off the breadcrumbs) oscillated out of the road.
+the ego). The first sample is therefore the ego's position or within `stitch_distance` (0.3 m)
+of it.
+
+Why stitch, and what re-planning at 10 Hz does to the methods. Measured in closed loop (the
+kinematic plant and the seed's PIDs, 10 Hz re-planning, 40 m straight into the 22 m roundabout
+at 8.3 m/s, starting 0.3 m off, 30 s; mean |distance to centreline| after 3 s):
+
+- without stitching a new path hides the tracking error from the PID (its control point lies on
+  the new path's first metre): `raw` oscillates out of the road (4.5 m; a kink at every
+  re-plan); with stitching raw, splines and MPC keep to 0.03-0.25 m;
+- the equidistant Beziers start with zero curvature (P0, P1, P2 collinear) and the car only ever
+  drives the first 0.8 m of each path, so they leave the roundabout outwards with or without
+  stitching (10-21 m); `bezier-opt` settles 1.3 m outside (its correction towards the guide lies
+  far ahead). Holding each path for 1 s (`replan_period = 1.0`) brings bezier-eq-v to 0.47 m,
+  bezier-eq-va to 0.97 m, bezier-opt to 0.24 m (bezier-eq-a: 1.6 m; eq. 3.5 gives d_s = d_fix on
+  the straight, so it cuts into the roundabout).
+
+Defaults: stitching on, a new path every request (`replan_period = 0`, the seed's "dynamic
+trajectory generation").
 """
 
 from __future__ import annotations
