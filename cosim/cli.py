@@ -158,7 +158,7 @@ def _cmd_planners(args) -> int:
     from planners.registry import planner_names, planner_options
 
     for name in planner_names():
-        print(f"{name}: {', '.join(planner_options(name))}")
+        print(f"{name}: {', '.join(planner_options(name)) or '(no options)'}")
     return 0
 
 

@@ -53,6 +53,26 @@ _REGISTRY: dict[str, tuple[Callable, tuple[type, ...]]] = {
 }
 
 
+def _generator(name):
+    def make(options):
+        from .trajgen.catalog import make_generator_planner
+
+        return make_generator_planner(name), options
+    return make
+
+
+def _register_generators() -> None:
+    """Every EXP2 trajectory generator (planners.trajgen) as a planner that follows its
+    request's reference window at the target speed."""
+    from .trajgen.catalog import generator_names
+
+    for name in generator_names():
+        _REGISTRY.setdefault(name, (_generator(name), ()))
+
+
+_register_generators()
+
+
 def planner_names() -> list[str]:
     return sorted(_REGISTRY)
 

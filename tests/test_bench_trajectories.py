@@ -58,3 +58,10 @@ def test_unknown_generator_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "unknown generator 'nope'" in err and "bezier-opt" in err
     assert not any(tmp_path.iterdir())
+
+
+def test_smoothing_splines_stay_in_the_lane_on_breadcrumbs():
+    """Re-planned every 0.1 s on the leader's breadcrumbs, a spline that starts along the road
+    keeps the follower in its lane (without the start tangent it oscillated off the road)."""
+    table, _ = run_benchmark(["spline-3-s0.05"], duration=30.0)
+    assert table.loc["spline-3-s0.05", "e_lat_max_cent"] < 1.0

@@ -40,6 +40,9 @@ class SplineSettings:
     start_gap: float = 2.0
     """Guide points closer than this ahead of the follower's projection are not fitted [m]
     (an offset follower would otherwise be pulled onto the guide within a metre)."""
+    heading_lead: float = 0.5
+    """A second fitted point this far ahead of the follower, parallel to the guide, fixes the
+    start tangent [m] (at most half of `start_gap`)."""
     tail: float = 5.0
     """Guide fitted this far beyond the path's end [m] (keeps the end away from the spline's
     free boundary)."""
@@ -81,11 +84,18 @@ class SmoothingSpline(Generator):
         else:
             gx, gy = frame.x[1:-1][inside], frame.y[1:-1][inside]
         m = u.size
-        w = np.ones(m + 1)
-        w[0] = 1.0 / cfg.follower_sigma
-        tck, _ = splprep([np.concatenate(([state.x], gx)), np.concatenate(([state.y], gy))],
-                         u=np.concatenate(([s0], u)), w=w, k=cfg.degree, s=m * cfg.sigma ** 2,
-                         quiet=1)
+        # the follower's point, and one `heading_lead` further parallel to the guide: the path
+        # leaves the follower along the road (without it the start direction is whatever the
+        # fit gives, and re-planning every 0.1 s hands the steering PID a new one each cycle:
+        # on breadcrumb guides the loop oscillated off the road)
+        d = min(cfg.heading_lead, 0.5 * cfg.start_gap)
+        tx, ty = frame.tangent(s0)
+        hx, hy = state.x + d * float(tx), state.y + d * float(ty)
+        w = np.ones(m + 2)
+        w[:2] = 1.0 / cfg.follower_sigma
+        tck, _ = splprep([np.concatenate(([state.x, hx], gx)), np.concatenate(([state.y, hy], gy))],
+                         u=np.concatenate(([s0, s0 + d], u)), w=w, k=cfg.degree,
+                         s=m * cfg.sigma ** 2, quiet=1)
         px, py = splev(s0 + length * self._unit, tck)
         path = np.column_stack((px, py))
         path[0] = (state.x, state.y)
