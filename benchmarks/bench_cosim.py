@@ -4,7 +4,7 @@ Runs `roundabout-platoon` twice in this process, each for the same simulated tim
 
 1. bare libsumo stepping the scenario's network and routes, the egos inserted as ordinary SUMO
    vehicles on their routes (same traffic, no external control, no snapshots);
-2. the co-simulation with lane-follow egos (plant, PID, planner, recorder, clearances), without
+2. the co-simulation with the scenario's planners (plant, PID, planner, V2X, recorder, clearances), without
    writing the run directory.
 
 Prints simulated seconds per wall second for both and their ratio. Usage:
@@ -79,7 +79,7 @@ def main() -> None:
     scen = load_scenario("roundabout-platoon")
     bare = min(bare_sumo(scen, args.duration) for _ in range(args.repeat))
     steps = args.duration / 0.05
-    print(f"scenario roundabout-platoon (3 lane-follow egos), {args.duration:.0f} s simulated, "
+    print(f"scenario roundabout-platoon (3 egos, the scenario's planners), {args.duration:.0f} s simulated, "
           f"best of {args.repeat}")
     print(f"bare libsumo                      : {args.duration / bare:8.1f} sim s / wall s  "
           f"({bare * 1e3 / steps:.3f} ms/step)")

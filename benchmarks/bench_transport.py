@@ -83,6 +83,33 @@ def round_trip(n: int, codec: str) -> tuple:
     return percentiles(lat), len(encode(base, codec))
 
 
+def bare_echo(n: int, size: int) -> tuple:
+    """Baseline in the same run: the same payload size echoed by a bare Zenoh subscriber in a
+    thread (no codec, no planner, no validation)."""
+    import queue
+
+    ep = free_tcp_endpoint()
+    a = open_session(ZenohSettings(listen=(ep,)))
+    b = open_session(ZenohSettings(connect=(ep,)))
+    back = b.declare_publisher("bench/echo/back")
+    b.declare_subscriber("bench/echo/out", lambda s: back.put(s.payload.to_bytes()))
+    answers: queue.Queue = queue.Queue()
+    a.declare_subscriber("bench/echo/back", lambda s: answers.put(s.payload.to_bytes()))
+    out = a.declare_publisher("bench/echo/out")
+    time.sleep(0.3)
+    payload = bytes(size)
+    lat = []
+    for i in range(n + 50):
+        t0 = time.perf_counter()
+        out.put(payload)
+        answers.get(timeout=2.0)
+        if i >= 50:
+            lat.append(time.perf_counter() - t0)
+    b.close()
+    a.close()
+    return percentiles(lat)
+
+
 def process_planner(n: int) -> tuple:
     scen = load_scenario("urban-vru")
     with tempfile.TemporaryDirectory() as tmp:
@@ -120,8 +147,11 @@ def main() -> None:
     args = ap.parse_args()
     for codec in ("msgpack", "json"):
         (p50, p99, mx), size = round_trip(args.requests, codec)
+        b50, b99, _ = bare_echo(args.requests, size)
         print(f"round trip, trivial planner in a thread, {codec:7s} ({size} B request): "
               f"p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {mx:.3f} ms  over {args.requests}  (target p50 <= 0.5 ms)")
+        print(f"    baseline in the same run, bare Zenoh echo of {size} B: p50 {b50:.3f} ms  "
+              f"p99 {b99:.3f} ms; PlanRequest/Trajectory overhead x{p50 / b50:.2f} at p50")
     p50, p99, mx = process_planner(min(args.requests, 500))
     print(f"round trip, lane-follow in its own process, msgpack: p50 {p50:.3f} ms  p99 {p99:.3f} ms  "
           f"max {mx:.3f} ms  over {min(args.requests, 500)}")

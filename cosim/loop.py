@@ -125,6 +125,13 @@ class RunResult:
 LinkFactory = Callable[[EgoSpec], PlannerLink]
 
 
+def _dense(ref: ReferencePath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(s, x, y) of a reference path every TRACK_DS metres."""
+    ss = np.append(np.arange(0.0, ref.length, TRACK_DS), ref.length)
+    xs, ys = ref.position(ss)
+    return ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+
+
 def in_process_links(spec: EgoSpec) -> PlannerLink:
     """Default: each ego's planner runs inside the co-simulator's process."""
     return InProcessLink(make_planner(spec.planner, spec.planner_options))
@@ -170,13 +177,10 @@ class CoSimulation:
 
                 raise ScenarioError(f"ego '{spec.id}': depart_pos {spec.depart_pos} m is beyond "
                                     f"its route's length {ref.length:.1f} m")
-            ss = np.append(np.arange(0.0, ref.length, TRACK_DS), ref.length)
-            xs, ys = ref.position(ss)
             self.egos[spec.id] = EgoAgent(
                 spec=spec, ref=ref, link=None,  # links are made in run(), after validation
                 controller=TrackingController(self.scenario.vehicle, self.scenario.control),
-                dense=(ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)),
-                route=spec.route)
+                dense=_dense(ref), route=spec.route)
         if self.scenario.platoon is not None:
             self.platoon = PlatoonMonitor(self.scenario.platoon, self)
 
@@ -375,10 +379,7 @@ class CoSimulation:
         """Give an ego a new route at run time (its driven part must be the same)."""
         agent = self.egos[ego]
         ref = self.network.reference_path(edges)
-        ss = np.append(np.arange(0.0, ref.length, TRACK_DS), ref.length)
-        xs, ys = ref.position(ss)
-        agent.ref, agent.route = ref, tuple(edges)
-        agent.dense = (ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float))
+        agent.ref, agent.route, agent.dense = ref, tuple(edges), _dense(ref)
         self.events.append(Event(t, ego, "reroute", " ".join(edges)))
 
     def _arrived(self, world: SumoWorld, agent: EgoAgent, t: float) -> bool:
