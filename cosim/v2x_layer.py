@@ -25,6 +25,7 @@ import numpy as np
 from hdmap.errors import MapError
 from v2x.cam_service import CamService, StationState
 from v2x.channel import Channel, ChannelSettings, Mailbox
+from v2x.codec import quantize
 from v2x.cpm_service import CpmService
 from v2x.denm_service import DenmService
 from v2x.messages import (Cam, CauseCode, Cpm, Delivery, Denm, PlatoonRole, SensorType,
@@ -214,6 +215,9 @@ class V2xLayer:
                                      sensors=self.perception[ego].sensor_infos(st.x, st.y, st.heading))
 
     def _send(self, msg, sender: int, xy, ego_xy: dict, exclude, t: float) -> None:
+        # what goes on the air is the encoded message: receivers get it at ETSI resolution,
+        # whether their planner runs in this process or behind Zenoh (same log either way)
+        msg = quantize(msg)
         kind = _kind(msg)
         self.stats.sent[kind] += 1
         if self.publish is not None:

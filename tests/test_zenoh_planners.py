@@ -44,7 +44,8 @@ def served(pair):
     thread.start()
     monitor = LivelinessMonitor(cosim_session, keys)
     assert not monitor.wait_for(["EGO"], timeout=5.0)
-    link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=2.0)
+    # generous: these tests check what arrives, not how fast (a loaded CI machine is slow)
+    link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=10.0)
     yield server, link, monitor, cosim_session, keys
     server.stop()
     thread.join(timeout=2.0)
@@ -238,3 +239,13 @@ def test_realtime_mode_is_paced_to_the_wall_clock(tmp_path):
         wall = time.perf_counter() - t0
     assert wall == pytest.approx(3.0, abs=0.5)
     assert res.links["EGO"]["deadline_misses"] == 0
+
+
+def test_v2x_consuming_planners_give_the_same_log_across_the_transport(tmp_path):
+    """The platoon followers plan on received CAMs: in-process or behind Zenoh, the same log."""
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=20.0)
+    local = CoSimulation(scen).run().log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
+    with remote_planners(scen, "platoon-same", tmp_path) as (factory, *_):
+        remote = CoSimulation(scen, link_factory=factory, run_id="platoon-same").run()
+    pd.testing.assert_frame_equal(local, remote.log.drop(columns=list(NONDETERMINISTIC_COLUMNS)),
+                                  check_exact=True)
