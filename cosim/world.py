@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -148,6 +149,7 @@ class SumoWorld:
         self._dims: dict[str, tuple[float, float, ObjectClass]] = {}
         self._statics: tuple[StaticObject, ...] = ()
         self._collisions: tuple[Collision, ...] = ()
+        self._quiet = _Quiet(False)
         self.arrived_egos: set[str] = set()
         """Egos SUMO removed because they reached the end of their SUMO route."""
         self._live: set[str] = set()
@@ -186,8 +188,10 @@ class SumoWorld:
         _VARS = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
         if not self.net.is_file():
             raise SimulationError(f"net file '{self.net}' does not exist")
+        self._quiet = _Quiet(self.log_file is not None and not self.gui)
         try:
-            module.start(self.command_line())
+            with self._quiet:
+                module.start(self.command_line())
         except Exception as exc:  # libsumo raises its own TraCIException / FatalTraCIError
             raise SimulationError(f"SUMO did not start on {self.net.name}: {_one_line(exc)}") from None
         self._sumo = module
@@ -201,11 +205,13 @@ class SumoWorld:
     def close(self) -> None:
         if self._sumo is not None:
             try:
-                self._sumo.close()
+                with self._quiet:
+                    self._sumo.close()
             except Exception:
                 pass
             self._sumo = None
             SumoWorld._active = False
+            self._quiet.close()
 
     @property
     def sumo(self):
@@ -267,7 +273,8 @@ class SumoWorld:
         """Advance SUMO by one step; subscribe to every road user that departed in it."""
         s = self.sumo
         try:
-            s.simulationStep()
+            with self._quiet:
+                s.simulationStep()
         except Exception as exc:
             # An ego that SUMO let arrive within the step (its front passed its route's end)
             # makes libsumo complain about the pending moveToXY of an unknown vehicle.
@@ -357,6 +364,39 @@ class SumoWorld:
             out.append(StaticObject(id=qid, kind=s.polygon.getType(qid), x=sum(xs) / len(xs),
                                     y=sum(ys) / len(ys), radius=0.0, shape=shape, height=height))
         return tuple(sorted(out, key=lambda o: o.id))
+
+
+class _Quiet:
+    """Sends SUMO's console output (fd 1 and 2) to /dev/null while it runs a call, when its
+    messages also go to a log file; Python's own output and the progress bar are untouched.
+
+    SUMO writes every warning both to its --log file and to the console; on the console they
+    would tear through the progress bar and the summary.
+    """
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self._null = os.open(os.devnull, os.O_WRONLY) if enabled else -1
+
+    def __enter__(self):
+        if self.enabled:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            self._saved = (os.dup(1), os.dup(2))
+            os.dup2(self._null, 1)
+            os.dup2(self._null, 2)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.enabled:
+            for fd, saved in zip((1, 2), self._saved):
+                os.dup2(saved, fd)
+                os.close(saved)
+
+    def close(self) -> None:
+        if self._null >= 0:
+            os.close(self._null)
+            self._null = -1
 
 
 def _one_line(exc: BaseException) -> str:

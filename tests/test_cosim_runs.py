@@ -109,3 +109,19 @@ def test_non_finite_trajectory_brakes_to_a_stop_and_is_counted():
     assert m["egos"]["EGO"]["invalid_trajectories"] > 0
     assert m["egos"]["EGO"]["fallback_stops"] == 1
     assert m["egos"]["EGO"]["collisions"] == 0
+
+
+def test_sumo_messages_go_to_the_log_not_the_terminal(tmp_path, capfd):
+    from cosim.world import SumoWorld
+    from planners.models import VehicleParams
+
+    scen = load_scenario("wet-evasion")
+    log = tmp_path / "sumo.log"
+    with SumoWorld(scen.net_file, log_file=log) as world:
+        world.add_ego("EGO", scen.egos[0].route, VehicleParams())
+        world.step()
+        world.move_ego("EGO", 9999.0, 0.0, 0.0, 5.0)  # a teleport SUMO warns about
+        world.step()
+    out, err = capfd.readouterr()
+    assert "Warning" not in out + err
+    assert "Warning" in log.read_text()
