@@ -32,7 +32,7 @@ from planners.registry import make_planner
 from v2x.cam_service import StationState
 from v2x.plan import EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
 
-from .control import TrackingController, TrackingErrors, wrap_angle
+from .control import TrackingController, wrap_angle
 from .clearance import ClearanceMonitor
 from .links import InProcessLink, PlannerLink
 from .plant import KinematicPlant, PlantState
@@ -91,7 +91,6 @@ class EgoAgent:
     t_depart: float | None = None
     t_goal: float | None = None
     prev_accel: float = 0.0
-    errors: TrackingErrors | None = None
     dense: tuple = ()
     route: tuple[str, ...] | None = None
     """The ego's current route (edge ids); it may change at run time."""
@@ -401,7 +400,6 @@ class CoSimulation:
         st = plant.state
         d = agent.d
         accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
-        agent.errors = err
         # clearances at time t
         cx, cy = plant.footprint_centre()
         clear = self._clearance.measure(spec.id, cx, cy, st.psi, plant.params.length,

@@ -342,10 +342,6 @@ class SumoWorld:
         return WorldSnapshot(t=s.simulation.getTime(), actors=actors, statics=self._statics,
                              collisions=self._collisions, ego_front=front)
 
-    def pending(self) -> int:
-        """Vehicles and persons still running or waiting to be inserted."""
-        return self.sumo.simulation.getMinExpectedNumber()
-
     def _read_statics(self) -> tuple[StaticObject, ...]:
         s = self.sumo
         out = []
