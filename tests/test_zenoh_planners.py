@@ -1,5 +1,6 @@
 """Planners over real Zenoh sessions on 127.0.0.1 (free ports, multicast scouting off)."""
 
+import contextlib
 import os
 import signal
 import threading
@@ -35,23 +36,33 @@ def pair():
     a.close()
 
 
-@pytest.fixture
-def served(pair):
+@contextlib.contextmanager
+def serving(pair, run: str, planner, deadline: float):
+    """A PlannerServer for ego EGO on the planner session (in a thread), and the co-simulator's
+    link to it once its liveliness token is seen."""
     cosim_session, planner_session = pair
-    keys = Keys("test")
-    server = PlannerServer(planner_session, keys, "EGO", LaneFollowPlanner())
+    keys = Keys(run)
+    server = PlannerServer(planner_session, keys, "EGO", planner)
     thread = threading.Thread(target=server.serve, daemon=True)
     thread.start()
     monitor = LivelinessMonitor(cosim_session, keys)
-    assert not monitor.wait_for(["EGO"], timeout=5.0)
+    try:
+        assert not monitor.wait_for(["EGO"], timeout=5.0)
+        link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=deadline)
+        yield server, link, monitor, cosim_session, keys
+        link.close()
+    finally:
+        server.stop()
+        thread.join(timeout=2.0)
+        monitor.close()
+        server.close()
+
+
+@pytest.fixture
+def served(pair):
     # generous: these tests check what arrives, not how fast (a loaded CI machine is slow)
-    link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=10.0)
-    yield server, link, monitor, cosim_session, keys
-    server.stop()
-    thread.join(timeout=2.0)
-    link.close()
-    monitor.close()
-    server.close()
+    with serving(pair, "test", LaneFollowPlanner(), deadline=10.0) as parts:
+        yield parts
 
 
 def test_request_trajectory_round_trip(served):
@@ -173,26 +184,15 @@ class Slow(LaneFollowPlanner):
 
 
 def test_a_late_answer_is_a_deadline_miss_and_a_stale_one_is_ignored(pair):
-    cosim_session, planner_session = pair
-    keys = Keys("slow")
-    server = PlannerServer(planner_session, keys, "EGO", Slow())
-    thread = threading.Thread(target=server.serve, daemon=True)
-    thread.start()
-    monitor = LivelinessMonitor(cosim_session, keys)
-    assert not monitor.wait_for(["EGO"], timeout=5.0)
-    link = ZenohPlannerLink(cosim_session, keys, "EGO", monitor, deadline=0.1)
-    req0 = make_request()
-    assert link.request(req0) is None and "deadline" in link.last_error
-    time.sleep(0.4)  # the late answer to seq 0 arrives meanwhile
-    link.deadline = 2.0
-    req1 = PlanRequest(**{**req0.__dict__, "seq": 1})
-    traj = link.request(req1)
-    assert traj is not None and traj.seq == 1
-    assert link.stats.deadline_misses == 1 and link.stats.stale_answers == 1
-    server.stop()
-    thread.join(2.0)
-    for x in (link, monitor, server):
-        x.close()
+    with serving(pair, "slow", Slow(), deadline=0.1) as (server, link, *_):
+        req0 = make_request()
+        assert link.request(req0) is None and "deadline" in link.last_error
+        time.sleep(0.4)  # the late answer to seq 0 arrives meanwhile
+        link.deadline = 2.0
+        req1 = PlanRequest(**{**req0.__dict__, "seq": 1})
+        traj = link.request(req1)
+        assert traj is not None and traj.seq == 1
+        assert link.stats.deadline_misses == 1 and link.stats.stale_answers == 1
 
 
 def test_unknown_wire_version_is_rejected_with_a_log_line(served, caplog):
