@@ -192,6 +192,9 @@ def _whittaker(pts: NDArray[np.float64], lam: float) -> NDArray[np.float64]:
     ``lam = (l / h)^4`` at wavelengths well above ``h``: the discrete form of a cubic smoothing
     spline with penalty ``l^4 / h * integral(z''^2)``.
     """
+    # A degenerate (near-zero-length) stretch gives h -> 0 and lam -> inf; past ~1e12 the
+    # smoother is a straight-line fit anyway, so cap it to stay finite.
+    lam = min(lam, 1e12)
     n = pts.shape[0]
     ab = np.empty((3, n))
     ab[2] = 6.0

@@ -125,8 +125,9 @@ class PlannerServer:
         solve = time.perf_counter() - t0
         if traj.seq != req.seq or traj.ego_id != req.ego_id or not traj.solve_time:
             traj = replace(traj, seq=req.seq, ego_id=req.ego_id, solve_time=traj.solve_time or solve)
-        self._pub.put(encode(traj, codec), encoding=ENCODINGS[codec])
-        self.stats.answered += 1
+        payload = encode(traj, codec)
+        self.stats.answered += 1  # counted before it leaves: the answer can beat the counter
+        self._pub.put(payload, encoding=ENCODINGS[codec])
         return traj
 
     def close(self) -> None:

@@ -134,9 +134,14 @@ def test_curvature_and_its_rate_against_finite_differences_of_the_curve(pts, t):
     kappa_fd = (d1[0] * d2[1] - d1[1] * d2[0]) / np.hypot(*d1) ** 3
     kappa = bezier_curvature(pts, [t])[0]
     assert kappa == pytest.approx(kappa_fd, rel=1e-3, abs=1e-5)
-    k = bezier_curvature(pts, ts)
-    ds = np.hypot(*(b[2] - b[0]))
-    rate_fd = (k[2] - k[0]) / ds
+    def rate(step):  # central difference of kappa over the arc length between t +- step
+        tt = np.array([t - step, t + step])
+        k, bb = bezier_curvature(pts, tt), bezier(pts, tt)
+        return (k[1] - k[0]) / np.hypot(*(bb[1] - bb[0]))
+
+    # Richardson extrapolation cancels the O(h^2) truncation error, which near a sharp bend
+    # (|dkappa/ds| in the thousands) is otherwise larger than the tolerance
+    rate_fd = (4.0 * rate(h / 2) - rate(h)) / 3.0
     assert bezier_curvature_rate(pts, [t])[0] == pytest.approx(rate_fd, rel=1e-3, abs=1e-6)
 
 
