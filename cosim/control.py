@@ -29,6 +29,11 @@ HOLD_SPEED = 0.5
 """Below this speed a standstill set-point holds the brake [m/s] ..."""
 HOLD_DECEL = 2.0
 """... at this deceleration [m/s^2] (the plant stops exactly at zero, never reverses)."""
+HOLD_PREVIEW = 0.5
+"""The brake is held only while the trajectory stays at standstill this far ahead [s]. A plan
+that pulls away from a stop starts at zero speed and reaches a few centimetres per second only
+after a few tenths of a second; judged at the current instant alone, every re-plan would read
+"stand still" and the car would never leave (a re-plan comes every 0.1 s)."""
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,15 @@ class Pid:
         return min(max(out, -self.limit), self.limit)
 
 
+def _stays_stopped(traj: Trajectory, t: float) -> bool:
+    """The trajectory's speed stays at or below STANDSTILL_SPEED from t to t + HOLD_PREVIEW."""
+    if float(np.interp(t, traj.t, traj.speed)) > STANDSTILL_SPEED:
+        return False
+    ahead = (traj.t > t) & (traj.t <= t + HOLD_PREVIEW)
+    end = float(np.interp(t + HOLD_PREVIEW, traj.t, traj.speed))
+    return end <= STANDSTILL_SPEED and not bool(np.any(traj.speed[ahead] > STANDSTILL_SPEED))
+
+
 def wrap_angle(a: float) -> float:
     """Angle wrapped to [-pi, pi) [rad]."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -185,7 +199,7 @@ class TrackingController:
             pv_ref, prev_lat_err, _ = self._errors(traj, self._prev[1], self._prev[0])
             prev_speed_err = pv_ref - self._prev[1].v
         self._prev, self._prev_traj = (t, state), traj
-        if v_ref <= STANDSTILL_SPEED and state.v <= HOLD_SPEED:
+        if state.v <= HOLD_SPEED and _stays_stopped(traj, t):
             # standstill: hold the brake instead of letting the PID creep around zero
             self.speed_pid.reset()
             accel = -min(p.max_decel, HOLD_DECEL)

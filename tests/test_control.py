@@ -80,3 +80,44 @@ def test_lateral_error_sign():
     _, steer, err = ctl.command(traj, PlantState(x=0.0, y=0.5, psi=0.0, v=8.3), 0.0, 0.05)
     assert err.e_lat == pytest.approx(0.5)
     assert steer < 0.0  # left of the path: steer right
+
+
+def pull_away(t0, state, jerk=2.0, n=71):
+    """A jerk-limited plan from the measured state: v(tau) = v0 + a0 tau + jerk tau^2 / 2 (from
+    a stop: zero speed and acceleration at t0)."""
+    tau = 0.1 * np.arange(n)
+    a0 = max(state.a, 0.0)
+    v = state.v + a0 * tau + jerk * tau ** 2 / 2.0
+    x = state.x + state.v * tau + a0 * tau ** 2 / 2.0 + jerk * tau ** 3 / 6.0
+    return Trajectory(t=t0 + tau, x=x, y=np.zeros(n), heading=np.zeros(n),
+                      speed=v, accel=a0 + jerk * tau, curvature=np.zeros(n))
+
+
+def test_replanned_pull_away_from_standstill_leaves():
+    """Every re-plan (0.1 s) starts from the measured speed and acceleration, as an MPC's does;
+    from a stop both are zero: the controller must not read the first instant's zero speed as
+    "stand still", or no plan ever gets the car moving."""
+    plant = KinematicPlant(P, PlantState(x=0.0, y=0.0, psi=0.0, v=0.0))
+    ctl = TrackingController(P, ControlSettings())
+    t, dt = 0.0, 0.05
+    for k in range(int(3.0 / dt)):
+        if k % 2 == 0:
+            traj = pull_away(t, plant.state)
+        accel, steer, _ = ctl.command(traj, plant.state, t, dt)
+        plant.step(accel, steer, dt)
+        t += dt
+    assert plant.state.v > 0.5
+
+
+def test_a_standstill_plan_holds_the_brake():
+    n = 71
+    traj = Trajectory(t=0.1 * np.arange(n), x=np.zeros(n), y=np.zeros(n), heading=np.zeros(n),
+                      speed=np.zeros(n), accel=np.zeros(n), curvature=np.zeros(n))
+    plant = KinematicPlant(P, PlantState(x=0.0, y=0.0, psi=0.0, v=0.3))
+    ctl = TrackingController(P, ControlSettings())
+    accel, _, _ = ctl.command(traj, plant.state, 0.0, 0.05)
+    assert accel < 0.0
+    for k in range(40):
+        accel, steer, _ = ctl.command(traj, plant.state, 0.05 * k, 0.05)
+        plant.step(accel, steer, 0.05)
+    assert plant.state.v == 0.0 and abs(plant.state.x) < 0.1
