@@ -207,6 +207,9 @@ class TrackingController:
             u = self.speed_pid(v_ref - state.v, dt, prev_speed_err)
             accel = u * p.max_accel if u >= 0.0 else u * p.max_decel
             if self.settings.accel_feedforward:
-                accel += float(np.interp(t, traj.t, traj.accel))
+                # the acceleration the plan holds over the coming step (its middle): at t
+                # alone, a jerk-limited plan that starts from the measured acceleration, as an
+                # MPC's does, would only ever be followed at a fraction of its jerk
+                accel += float(np.interp(t + 0.5 * dt, traj.t, traj.accel))
         steer = -self.lat_pid(e_lat, dt, prev_lat_err)
         return accel, steer, TrackingErrors(e_lat=e_lat, e_ang=e_ang, v_ref=v_ref)
