@@ -25,12 +25,13 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from hdmap.crossings import route_crossings
 from hdmap.network import RoadNetwork
 from hdmap.polyline import project_on_polyline
 from hdmap.refpath import ReferencePath
 from planners.registry import make_planner
 from v2x.cam_service import StationState
-from v2x.plan import EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
+from v2x.plan import Crossing, EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
 
 from .control import TrackingController, wrap_angle
 from .control_feedthrough import FeedThroughController, make_controller
@@ -96,6 +97,8 @@ class EgoAgent:
     prev_accel: float = 0.0
     dense: tuple = ()
     route: tuple[str, ...] | None = None
+    crossings: tuple = ()
+    """The pedestrian crossings on the route (`v2x.plan.Crossing`), in route order."""
     """The ego's current route (edge ids); it may change at run time."""
     """(s, x, y) of the reference sampled every TRACK_DS metres, for tracking the ego's s."""
 
@@ -134,6 +137,15 @@ def _dense(ref: ReferencePath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ss = np.append(np.arange(0.0, ref.length, TRACK_DS), ref.length)
     xs, ys = ref.position(ss)
     return ss, np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+
+
+def _crossings(network: RoadNetwork, ref: ReferencePath) -> tuple[Crossing, ...]:
+    """The route's pedestrian crossings as wire `Crossing`s."""
+    out = []
+    for c in route_crossings(network, ref):
+        x, y = c.outline()
+        out.append(Crossing(s_in=c.s_in, s_out=c.s_out, x=x, y=y))
+    return tuple(out)
 
 
 def in_process_links(spec: EgoSpec) -> PlannerLink:
@@ -195,7 +207,7 @@ class CoSimulation:
                 spec=spec, ref=ref, link=None,  # links are made in run(), after validation
                 controller=make_controller(self.scenario.plant, self.scenario.vehicle,
                                            self.scenario.control),
-                dense=_dense(ref), route=spec.route)
+                dense=_dense(ref), route=spec.route, crossings=_crossings(self.network, ref))
         if self.scenario.platoon is not None:
             self.platoon = PlatoonMonitor(self.scenario.platoon, self)
 
@@ -351,7 +363,9 @@ class CoSimulation:
         window = ReferenceWindow(s=w["s"], x=w["x"], y=w["y"], heading=w["heading"],
                                  curvature=w["curvature"], b_left=b_left,
                                  b_right=b_right, speed_limit=w["speed_limit"],
-                                 route_length=ref.length)
+                                 route_length=ref.length,
+                                 crossings=[c for c in agent.crossings
+                                            if c.s_out >= w["s"][0] and c.s_in <= w["s"][-1]])
         a = snap.actors
         objects = []
         if a.ids:
@@ -414,6 +428,7 @@ class CoSimulation:
         agent = self.egos[ego]
         ref = self.network.reference_path(edges)
         agent.ref, agent.route, agent.dense = ref, tuple(edges), _dense(ref)
+        agent.crossings = _crossings(self.network, ref)
         self.events.append(Event(t, ego, "reroute", " ".join(edges)))
 
     def _arrived(self, world: SumoWorld, agent: EgoAgent, t: float) -> bool:

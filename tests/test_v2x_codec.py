@@ -16,7 +16,7 @@ from v2x.codec import (CODECS, MAX_PAYLOAD, CodecError, WireVersionError, decode
 from v2x.messages import (Cam, CamLowFrequency, CauseCode, Cpm, Delivery, Denm, DriveDirection,
                           PathPoint, PerceivedObject, PlatoonRole, SensorInfo, SensorType,
                           StationType, Termination)
-from v2x.plan import (WIRE_VERSION, EgoState, ObjectClass, ObjectState, PlanRequest,
+from v2x.plan import (WIRE_VERSION, Crossing, EgoState, ObjectClass, ObjectState, PlanRequest,
                       ReferenceWindow, Trajectory, TrajectoryStatus)
 
 codecs = pytest.mark.parametrize("codec", CODECS)
@@ -134,7 +134,16 @@ def f64_arrays(n):
 def reference_windows(draw, max_samples=100):
     n = draw(st.integers(2, max_samples))
     names = ("s", "x", "y", "heading", "curvature", "b_left", "b_right", "speed_limit")
-    return ReferenceWindow(**{k: draw(f64_arrays(n)) for k in names}, route_length=draw(f64))
+    crossings = draw(st.lists(crossings_st(), max_size=2))
+    return ReferenceWindow(**{k: draw(f64_arrays(n)) for k in names}, route_length=draw(f64),
+                           crossings=crossings)
+
+
+@st.composite
+def crossings_st(draw):
+    n = draw(st.integers(3, 8))
+    a, b = sorted(draw(st.tuples(f64, f64)))
+    return Crossing(s_in=a, s_out=b, x=draw(f64_arrays(n)), y=draw(f64_arrays(n)))
 
 
 ego_states = st.builds(EgoState, **{f.name: f64 for f in dataclasses.fields(EgoState)})
@@ -178,6 +187,11 @@ def assert_same_request(a: PlanRequest, b: PlanRequest):
     for name in ("s", "x", "y", "heading", "curvature", "b_left", "b_right", "speed_limit"):
         assert_frozen_array_equal(getattr(a.reference, name), getattr(b.reference, name))
     assert a.reference.route_length == b.reference.route_length
+    assert len(a.reference.crossings) == len(b.reference.crossings)
+    for ca, cb in zip(a.reference.crossings, b.reference.crossings):
+        assert (ca.s_in, ca.s_out) == (cb.s_in, cb.s_out)
+        assert_frozen_array_equal(ca.x, cb.x)
+        assert_frozen_array_equal(ca.y, cb.y)
 
 
 def assert_same_trajectory(a: Trajectory, b: Trajectory):
@@ -503,6 +517,41 @@ def test_msgpack_arrays_are_raw_little_endian_float64():
     # [type, version, run, ego_id, seq, t, ego, target_speed, reference, ...]
     reference = w[8]
     assert reference[1] == np.arange(5, dtype="<f8").tobytes()  # reference.x
+
+
+@codecs
+def test_a_request_without_crossings_still_decodes(codec):
+    """`reference.crossings` is optional on the wire: a payload of a sender that predates it
+    (its reference without the trailing field) decodes with none."""
+    req = small_request()
+    if codec == "json":
+        d = json.loads(encode(req, "json"))
+        del d["reference"]["crossings"]
+        data = json.dumps(d).encode()
+    else:
+        w = msgspec.msgpack.decode(encode(req))
+        assert w[8][-1] == []
+        w[8] = w[8][:-1]
+        data = msgspec.msgpack.encode(w)
+    assert decode(data, codec, expect=PlanRequest).reference.crossings == ()
+
+
+def test_crossings_travel_in_route_order():
+    zebra = Crossing(s_in=12.0, s_out=15.2, x=[10.0, 14.0, 14.0, 10.0], y=[-2.0, -2.0, 2.0, 2.0])
+    req = small_request()
+    req = dataclasses.replace(req, reference=dataclasses.replace(req.reference,
+                                                                 crossings=[zebra, zebra]))
+    for codec in ("msgpack", "json"):
+        back = decode(encode(req, codec), codec, expect=PlanRequest).reference.crossings
+        assert len(back) == 2 and back[0].s_in == 12.0 and back[1].s_out == 15.2
+        assert np.array_equal(back[0].x, zebra.x) and np.array_equal(back[0].y, zebra.y)
+
+
+def test_a_crossing_needs_an_outline_and_ordered_ends():
+    with pytest.raises(ValueError, match="3 or more"):
+        Crossing(s_in=0.0, s_out=1.0, x=[0.0, 1.0], y=[0.0, 1.0])
+    with pytest.raises(ValueError, match="before s_in"):
+        Crossing(s_in=2.0, s_out=1.0, x=[0.0, 1.0, 1.0], y=[0.0, 0.0, 1.0])
 
 
 def test_trajectory_json_from_another_language_uses_defaults():

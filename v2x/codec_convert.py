@@ -36,7 +36,7 @@ from .codec_errors import CodecError, WireVersionError
 from .messages import (Cam, CamLowFrequency, CauseCode, Cpm, Delivery, Denm, DriveDirection,
                        PathPoint, PerceivedObject, PlatoonRole, SensorInfo, SensorType,
                        StationType, Termination)
-from .plan import (WIRE_VERSION, EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow,
+from .plan import (WIRE_VERSION, Crossing, EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow,
                    Trajectory, TrajectoryStatus)
 
 _check_ident = etsi.check_ident
@@ -453,7 +453,9 @@ def plan_request_to_wire(r: PlanRequest, W: Any, L: Leaves) -> Any:
                      f(e.cog_to_front), f(e.yaw_rate), f(e.lateral_speed))
     reference = W.ReferenceWindow(a(ref.s), a(ref.x), a(ref.y), a(ref.heading), a(ref.curvature),
                                   a(ref.b_left), a(ref.b_right), a(ref.speed_limit),
-                                  f(ref.route_length))
+                                  f(ref.route_length),
+                                  [W.Crossing(f(c.s_in), f(c.s_out), a(c.x), a(c.y))
+                                   for c in ref.crossings])
     objects = [W.ObjectState(_check_str(o.id, "ObjectState.id"),
                              _check_enum(o.cls, ObjectClass, "ObjectState.cls"),
                              f(o.x), f(o.y), f(o.heading), f(o.speed), f(o.accel), f(o.length),
@@ -481,8 +483,10 @@ def plan_request_from_wire(w: Any, L: Leaves) -> PlanRequest:
         reference = ReferenceWindow(
             s=ua(ref.s), x=ua(ref.x), y=ua(ref.y), heading=ua(ref.heading),
             curvature=ua(ref.curvature), b_left=ua(ref.b_left), b_right=ua(ref.b_right),
-            speed_limit=ua(ref.speed_limit), route_length=uf(ref.route_length))
-    except ValueError as exc:  # sample counts that differ, fewer than 2 samples
+            speed_limit=ua(ref.speed_limit), route_length=uf(ref.route_length),
+            crossings=tuple(Crossing(s_in=uf(c.s_in), s_out=uf(c.s_out), x=ua(c.x), y=ua(c.y))
+                            for c in ref.crossings))
+    except ValueError as exc:  # sample counts that differ, fewer than 2 samples, bad outlines
         raise CodecError(str(exc)) from None
     objects = tuple(_ObjectState(id=o.id, cls=o.cls, x=uf(o.x), y=uf(o.y), heading=uf(o.heading),
                                 speed=uf(o.speed), accel=uf(o.accel), length=uf(o.length),

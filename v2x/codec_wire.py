@@ -243,6 +243,13 @@ class ObjectState(Struct):
     pos_var: F64
 
 
+class Crossing(Struct):
+    s_in: F64
+    s_out: F64
+    x: F64Array
+    y: F64Array
+
+
 class ReferenceWindow(Struct):
     s: F64Array
     x: F64Array
@@ -253,6 +260,7 @@ class ReferenceWindow(Struct):
     b_right: F64Array
     speed_limit: F64Array
     route_length: F64
+    crossings: list[Crossing] = []
 
 
 class Delivery(Struct):
@@ -296,7 +304,7 @@ class Trajectory(Struct, tag="trajectory", tag_field="type"):
 
 TEMPLATES: tuple[type[Struct], ...] = (
     PathPoint, CamLowFrequency, Cam, SensorInfo, PerceivedObject, Cpm, Denm,
-    EgoState, ObjectState, ReferenceWindow, Delivery, PlanRequest, Trajectory)
+    EgoState, ObjectState, Crossing, ReferenceWindow, Delivery, PlanRequest, Trajectory)
 """Every template, by name in a family."""
 
 

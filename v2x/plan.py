@@ -102,6 +102,30 @@ class ObjectState:
 
 
 @dataclass(frozen=True, eq=False)
+class Crossing:
+    """A pedestrian crossing (a zebra: pedestrians have priority) that the route passes over."""
+
+    s_in: float
+    """Arc length along the route where the route's centreline enters the crossing [m]."""
+    s_out: float
+    """... and where it leaves it [m]."""
+    x: np.ndarray
+    """Outline of the crossing's surface, x of its vertices (not repeating the first) [m]."""
+    y: np.ndarray
+    """... y [m]."""
+
+    def __post_init__(self) -> None:
+        x, y = _frozen_array(self.x, "x"), _frozen_array(self.y, "y")
+        if x.size != y.size or x.size < 3:
+            raise ValueError(f"Crossing outline needs 3 or more (x, y) vertices, got {x.size} x "
+                             f"and {y.size} y")
+        if not self.s_out >= self.s_in:
+            raise ValueError(f"Crossing s_out {self.s_out} is before s_in {self.s_in}")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "y", y)
+
+
+@dataclass(frozen=True, eq=False)
 class ReferenceWindow:
     """A stretch of the ego's reference path (route centreline) around the ego.
 
@@ -126,6 +150,9 @@ class ReferenceWindow:
     """[m/s]."""
     route_length: float = float("inf")
     """Length of the whole route [m]; the goal lies at s = route_length."""
+    crossings: tuple[Crossing, ...] = ()
+    """Pedestrian crossings the route passes over that overlap this window, in route order
+    (optional: a co-simulator without the map's crossings sends none)."""
 
     def __post_init__(self) -> None:
         n = None
@@ -138,6 +165,7 @@ class ReferenceWindow:
             object.__setattr__(self, name, arr)
         if n is None or n < 2:
             raise ValueError("ReferenceWindow needs at least 2 samples")
+        object.__setattr__(self, "crossings", tuple(self.crossings))
 
 
 @dataclass(frozen=True, eq=False)
