@@ -13,7 +13,9 @@ radius starts at what the current state satisfies and grows back at `radius_reco
 problem stays feasible and the plan regains the margin instead of the planner failing.
 
 Obstacle selection: the `n_obstacles` predictions closest to the nominal motion (the warm start),
-within `relevance_distance` of the ego. Vehicles driving against the path's direction in the
+within `relevance_distance` of the ego and not behind its rear bumper (a cyclist catching up
+behind a car waiting at the zebra is predicted into its back, which no plan of the car can
+avoid: keeping the distance is the follower's job, as on the road). Vehicles driving against the path's direction in the
 other half of the road are left to the road boundaries (a single disc per obstacle would block
 the neighbouring lane for a long car).
 """
@@ -33,6 +35,7 @@ from .chance import erfinv_factor
 from .problem import Layout
 from .settings import CaMpcSettings, CaMpcWeights
 from .spline import SplineWindow, fit_window
+from .zebra import ZebraStop, zebra_stop
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,10 @@ class Cycle:
     """Lateral offset of the ego from the reference [m]."""
     s_max: float = float("inf")
     """Largest progress the plan may reach: the stop point at the route's end, or as far as a
-    stop at 4 m/s^2 takes the car if that is beyond it [m]."""
+    stop at 4 m/s^2 takes the car if that is beyond it; before a zebra the car yields at, its
+    stop point (or as far as a stop at 5 m/s^2 takes the car) [m]."""
+    zebra: "ZebraStop | None" = None
+    """The zebra stop of this cycle, if any."""
 
 
 def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
@@ -103,6 +109,10 @@ def prepare(request: PlanRequest, cfg: CaMpcSettings, weights: CaMpcWeights, lay
     (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
     s0, d0 = float(s0), float(d0)
     v_ref = reference_velocity(request, cfg)
+    rule = cfg.zebra_rule
+    zebra = zebra_stop(request, predictions, rule, s0) if rule is not None else None
+    if zebra is not None:  # stop before the crossing, as for the route's end
+        v_ref = np.minimum(v_ref, np.sqrt(2.0 * cfg.a_stop * np.maximum(zebra.s_cog - ref.s, 0.0)))
     reach = max(float(np.max(v_ref)), ego.speed, 1.0) * cfg.horizon * 1.15 + 5.0
     half_w = 0.5 * ego.width + cfg.road_margin
     # a car already outside its corridor gets it widened to contain it
@@ -124,13 +134,16 @@ def prepare(request: PlanRequest, cfg: CaMpcSettings, weights: CaMpcWeights, lay
         r_full = pr.radius + discs.radius + cfg.obstacle_margin
         obstacles[:, j, 2] = np.minimum(r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau)
         obstacles[:, j, 3:6] = pr.sigma
+    s_max = max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1)
+    if zebra is not None:  # never beyond the stop line, unless braking at 5 m/s^2 would be
+        s_max = min(s_max, max(zebra.s_cog, s0 + x_init[3] ** 2 / 10.0 + 0.1))
     params = layout.pack(window, ego.rear_to_cog, ego.wheelbase, half_w, discs.offsets, weights,
                          obstacles, layout.empty_homotopy())
     return Cycle(t=request.t, x_init=x_init, window=window, discs=discs,
                  predictions=tuple(chosen), obstacles=obstacles, params=params,
                  l_r=ego.rear_to_cog, wheelbase=ego.wheelbase, s_ref=ref.s, x_ref=ref.x,
                  y_ref=ref.y, heading_ref=ref.heading, v_ref=v_ref, d0=d0,
-                 s_max=max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1))
+                 s_max=s_max, zebra=zebra)
 
 
 def _radius_now(x_init: np.ndarray, discs: VehicleDiscs, pr: Prediction, kfac: float) -> float:
@@ -147,6 +160,7 @@ def _radius_now(x_init: np.ndarray, discs: VehicleDiscs, pr: Prediction, kfac: f
 def select_obstacles(request: PlanRequest, predictions: list[Prediction],
                      nominal_xy: np.ndarray | None, cfg: CaMpcSettings, s0: float) -> list[Prediction]:
     ref, ego = request.reference, request.ego
+    s_rear = s0 - (ego.length - ego.cog_to_front)
     scored = []
     for pr in predictions:
         if math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) > cfg.relevance_distance:
@@ -158,8 +172,8 @@ def select_obstacles(request: PlanRequest, predictions: list[Prediction],
             moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
             if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
                 continue  # oncoming, in the other half of the road
-        if so < s0 - 15.0:
-            continue  # well behind
+        if so < s_rear:
+            continue  # behind the rear bumper: the follower keeps its distance, not the ego
         if nominal_xy is not None:
             dist = float(np.min(np.hypot(pr.mu[:, 0] - nominal_xy[:, 0], pr.mu[:, 1] - nominal_xy[:, 1])))
         else:

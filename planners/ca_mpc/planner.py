@@ -56,12 +56,33 @@ def trajectory_from(plan: LocalPlan, cycle: Cycle, cfg: CaMpcSettings, request: 
                       status=status, ego_id=request.ego_id, seq=request.seq)
 
 
-def yield_guess(cycle: Cycle, layout):
-    """Braking at 3 m/s^2 to a stop, on the current lateral offset."""
-    cfg = layout.cfg
+YIELD_DECELS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
+"""Decelerations a yielding guess tries, gentlest first [m/s^2]."""
+
+
+def yield_guess(cycle: Cycle, solver: LocalSolver) -> np.ndarray:
+    """Braking to a stop on the current lateral offset, as gently as the predictions allow: the
+    gentlest of `YIELD_DECELS` whose stop lies before the cycle's stop line (`s_max`) and keeps
+    every collision and road row of this cycle within the largest slack (the hardest if none
+    does).
+
+    A few SQP iterations stay near their guess: from a fixed hard stop the car would brake hard
+    tens of metres before a pedestrian on the zebra and creep up to it, where a driver brakes
+    gently to stop just before the crossing."""
+    lay = solver.layout
+    cfg = lay.cfg
     n = cfg.horizon_steps
-    v = braking_speeds(cycle.x_init[3], n, cfg.dt, 3.0, 0.0)
-    return profile_guess(cycle, layout, v, np.full(n + 1, cycle.d0))
+    d = np.full(n + 1, cycle.d0)
+    v0, s0 = cycle.x_init[3], cycle.x_init[6]
+    for decel in YIELD_DECELS:
+        if s0 + v0 * v0 / (2.0 * decel) > cycle.s_max:
+            continue  # beyond a stop line
+        w = profile_guess(cycle, lay, braking_speeds(v0, n, cfg.dt, decel, 0.0), d)
+        if solver.row_violation(w, cycle.params) <= cfg.slack_max:
+            break
+    else:
+        w = profile_guess(cycle, lay, braking_speeds(v0, n, cfg.dt, YIELD_DECELS[-1], 0.0), d)
+    return w
 
 
 def emergency_trajectory(cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest, name: str,
@@ -129,7 +150,7 @@ class CaMpcPlanner(Planner):
         solve_time = plan.result.solve_time
         if not plan.feasible:  # a yielding guess: the warm start may sit on the wrong side
             self.stats.statuses["retry:" + plan.result.status] += 1
-            plan = self.local.solve(cyc, cyc.params, yield_guess(cyc, self.solver.layout))
+            plan = self.local.solve(cyc, cyc.params, yield_guess(cyc, self.solver))
             solve_time += plan.result.solve_time
         self.stats.statuses[plan.result.status] += 1
         self.stats.solve_times.append(solve_time)

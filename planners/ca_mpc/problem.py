@@ -310,7 +310,7 @@ class LocalSolver:
             # a few SQP iterations leave dynamics defects, and the softened rows are priced,
             # not fatal: judge what the car would do, the inputs rolled out from x_init,
             # on the collision, road and half-space rows after the slack, in metres
-            viol = self.rollout_violation(w, p, x_init) if finite else float("inf")
+            viol = self.rollout_violation(w, p, x_init, s_max) if finite else float("inf")
             ok = finite and viol <= self.cfg.feas_tol
         elif not ok and status in ("Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
                                    "Maximum_Iterations_Reached", "acceptable"):
@@ -332,15 +332,25 @@ class LocalSolver:
             xs[k + 1] = np.asarray(self._step(xs[k], us[k], p)).ravel()
         return self.layout.join(xs, us)
 
-    def rollout_violation(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> float:
+    def rollout_violation(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray,
+                          s_max: float = np.inf) -> float:
         """Largest violation of the inequality rows (collision discs, road bounds, homotopy
-        half-spaces, each with its stage's slack, which the bounds keep in [0, d_max]) along
-        the rolled-out inputs [m]; inf when the rollout is not finite."""
+        half-spaces, each with its stage's slack, which the bounds keep in [0, d_max]) and of
+        the progress bound `s_max` (a stop line) along the rolled-out inputs [m]; inf when the
+        rollout is not finite."""
         us = self.layout.split(w)[1]
         us = np.clip(us, self.lbx[model.NX:model.NX + model.NU], self.ubx[model.NX:model.NX + model.NU])
         xs = self.layout.split(w)[0]
         wr = self.rollout(self.layout.join(xs, us), p, x_init)
-        g = np.asarray(self._rows(wr, p)).ravel()
+        s_roll = self.layout.split(wr)[0][:, model.NX - 1]
+        if not np.all(np.isfinite(s_roll)):
+            return float("inf")
+        return max(self.row_violation(wr, p), float(np.max(s_roll)) - s_max, 0.0)
+
+    def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:
+        """Largest violation of the inequality rows at the variable vector `w` as it is (its
+        slacks included) [m]; inf when not finite."""
+        g = np.asarray(self._rows(w, p)).ravel()
         if not np.all(np.isfinite(g)):
             return float("inf")
         ineq = ~self.equality

@@ -122,9 +122,12 @@ class CaMpcSettings:
     stop or hurry, so passing behind it needs more room than passing beside it ..."""
     sigma_along_max: float = 1.0
     """... up to this standard deviation [m]."""
-    sigma_max: float = 0.8
-    """... up to this standard deviation per axis [m] (a back-off of 1.3 m at epsilon = 0.05;
-    more would close the street to a pedestrian on the kerb seven seconds out)."""
+    sigma_max: float = 0.5
+    """... up to this standard deviation per axis [m] (a back-off of 0.82 m at epsilon = 0.05).
+    A walker on the pavement beside the lane, 2.9 m from its centre, then leaves a car in its
+    lane's centre alone; at 0.8 m (1.3 m back-off) the constraint reached into the lane seven
+    seconds out, and a car waiting at the zebra edged towards the opposite lane whenever
+    someone walked along the pavement towards it."""
     sigma_pos_min: float = 0.1
     """Smallest position standard deviation of a received object [m]."""
     track_timeout: float = 1.0
@@ -144,6 +147,15 @@ class CaMpcSettings:
     slack) is violated by more than this [m] and no dynamics defect exceeds it (m, rad, m/s)."""
     jit: bool = False
     """Compile the problem's functions to C (minutes of build time)."""
+    zebra_yield: bool = True
+    """Stop before a zebra crossing of the route while a pedestrian is on it or about to step
+    onto it (`zebra`; needs the request's `reference.crossings`)."""
+    zebra_margin: float = 1.0
+    """... with the front bumper this far before the crossing's near edge [m] ..."""
+    zebra_approach: float = 2.0
+    """... counting a pedestrian this close to the crossing, standing or walking towards it [m] ..."""
+    zebra_decel_max: float = 4.0
+    """... where braking at no more than this still makes the stop [m/s^2]."""
     emergency_decel: float = 5.0
     """When no local planner has a solution: brake along the path at this deceleration [m/s^2]
     (a DEGRADED trajectory from the planner itself, not the co-simulator's fallback)."""
@@ -166,6 +178,17 @@ class CaMpcSettings:
     def horizon(self) -> float:
         """T = N dt [s]."""
         return self.horizon_steps * self.dt
+
+    @property
+    def zebra_rule(self):
+        """The `zebra.ZebraRule` of these settings, or None when the planner does not yield at
+        crossings by rule."""
+        from .zebra import ZebraRule
+
+        if not self.zebra_yield:
+            return None
+        return ZebraRule(margin=self.zebra_margin, approach=self.zebra_approach,
+                         decel_max=self.zebra_decel_max)
 
 
 @dataclass(frozen=True)

@@ -57,7 +57,7 @@ def run_job(slots: dict, solver: LocalSolver, job: Job) -> LocalPlan:
     plan = lp.solve(job.cycle, job.params, job.guess)
     if not plan.feasible and job.retry:
         first = plan.result.solve_time
-        plan = lp.solve(job.cycle, job.params, yield_guess(job.cycle, solver.layout))
+        plan = lp.solve(job.cycle, job.params, yield_guess(job.cycle, solver))
         plan.result.solve_time += first
     return plan
 
@@ -267,8 +267,10 @@ class TMpcPlanner(Planner):
         executed = self._executed(cyc)
         if executed is not None and cyc.predictions:
             extra = (from_states(cyc, executed[:, :2], executed[:, 3], cyc.discs.radius),)
+        # with no obstacle in the problem: one "free" path, so that guided planners still run
+        # when there is no unguided one
         paths = guidance_paths(cyc, cfg, self.tmpc, cyc.discs.radius, half_w, self.chosen_label,
-                               extra) if cyc.predictions else []
+                               extra)
         assign = self._assign(paths)
         jobs = []
         fresh = []

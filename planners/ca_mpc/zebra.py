@@ -1,0 +1,116 @@
+"""Yielding at zebra crossings: where the plan must stop for pedestrians on or about to step onto
+a crossing of the route (`v2x.plan.Crossing`, sent in the request's reference window).
+
+Pedestrians have priority on a zebra. Obstacle avoidance alone does not give way there: a
+constant-velocity prediction of a walker on the kerb, about to turn onto the crossing, runs
+along the kerb, and once the walker has turned the car is too close to stop comfortably; a car
+that stops only as far back as the chance constraints demand stands with its bumper on the
+stripes. So, as a driver does, the planner stops its front bumper `margin` before the crossing's
+near edge while a pedestrian (from the V2X deliveries, as every obstacle) is
+
+- on the crossing's surface (within `on_tolerance` of it), unless it has passed the car's path
+  and walks away from it, or
+- within `approach` of the surface, standing (waiting to cross) or walking towards it.
+
+The stop applies only where the car can still make it braking at no more than `decel_max`; a
+car already on the stripes, or too close to stop, drives on, protected by the chance
+constraints. Only the first crossing ahead with a pedestrian to yield to counts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import Point, Polygon
+
+from hdmap.polyline import project_on_polyline
+from v2x.plan import Crossing, ObjectClass, PlanRequest
+
+from .predict import Prediction
+
+
+@dataclass(frozen=True)
+class ZebraRule:
+    """When and where the car yields at a crossing."""
+
+    margin: float = 1.0
+    """The front bumper stops this far before the crossing's near edge [m]."""
+    approach: float = 2.0
+    """A pedestrian this close to the crossing's surface, standing or walking towards it, is
+    about to cross [m]."""
+    on_tolerance: float = 0.3
+    """A pedestrian this close to the surface counts as on it [m]."""
+    toward_speed: float = 0.3
+    """Walking towards the crossing: a velocity component towards it above this [m/s]; slower
+    than this in total is standing [m/s]."""
+    clear_offset: float = 1.0
+    """A pedestrian on the crossing who walks away from the car's path and is this far beyond
+    its half width from the path has passed it [m]."""
+    decel_max: float = 4.0
+    """The stop applies where braking at this deceleration still makes it [m/s^2]."""
+
+
+@dataclass(frozen=True)
+class ZebraStop:
+    """The stop a cycle plans for."""
+
+    s_cog: float
+    """Largest arc length of the car's reference point (its centre of gravity) [m]."""
+    crossing: Crossing
+    who: tuple
+    """Keys of the tracks the car yields to."""
+
+
+def zebra_stop(request: PlanRequest, predictions: list[Prediction], rule: ZebraRule,
+               s0: float) -> ZebraStop | None:
+    """The stop of this cycle, or None (no crossing ahead with a pedestrian to yield to, or too
+    late to stop before it). `s0`: the car's arc length on the reference [m]."""
+    ref, ego = request.reference, request.ego
+    walkers = [p for p in predictions if p.track.cls is ObjectClass.PEDESTRIAN]
+    if not ref.crossings or not walkers:
+        return None
+    s_front = s0 + ego.cog_to_front
+    v = max(ego.speed, 0.0)
+    for c in ref.crossings:
+        if s_front > c.s_in + rule.on_tolerance:
+            continue  # on it or past it
+        s_cog = c.s_in - rule.margin - ego.cog_to_front
+        room = s_cog - s0
+        if room < 0.0 or v * v > 2.0 * rule.decel_max * room:
+            continue  # too late to stop before it: drive on (over it)
+        who = _yield_to(c, walkers, ref, ego.width, rule)
+        if who:
+            return ZebraStop(s_cog=s_cog, crossing=c, who=who)
+    return None
+
+
+def _yield_to(c: Crossing, walkers: list[Prediction], ref, ego_width: float,
+              rule: ZebraRule) -> tuple:
+    poly = Polygon(np.column_stack([c.x, c.y]))
+    out = []
+    for p in walkers:
+        px, py = float(p.mu[0, 0]), float(p.mu[0, 1])
+        vx, vy = p.track.vx, p.track.vy
+        speed = math.hypot(vx, vy)
+        pt = Point(px, py)
+        dist = poly.distance(pt)
+        if dist <= rule.on_tolerance:
+            (_, ), (d, ) = project_on_polyline(ref.x, ref.y, ref.s, [px], [py])
+            heading = float(np.interp(c.s_in, ref.s, ref.heading))
+            v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
+            passed = abs(d) > 0.5 * ego_width + rule.clear_offset and d * v_lat > 0.0 \
+                and abs(v_lat) > rule.toward_speed
+            if not passed:
+                out.append(p.track.key)
+        elif dist <= rule.approach:
+            if speed < rule.toward_speed:
+                out.append(p.track.key)  # waiting at the kerb
+                continue
+            near = poly.exterior.interpolate(poly.exterior.project(pt))
+            nx, ny = near.x - px, near.y - py
+            norm = math.hypot(nx, ny)
+            if norm > 0.0 and (vx * nx + vy * ny) / norm > rule.toward_speed:
+                out.append(p.track.key)
+    return tuple(sorted(out))
