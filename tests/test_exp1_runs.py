@@ -1,5 +1,6 @@
 """EXP1 in SUMO: the ca-mpc planner over seeded urban-vru variants around the zebra (short runs,
-in-process planner, one solver for every variant), and the EXP1 metrics of a run."""
+in-process planner, one solver for every variant), the EXP1 metrics of a run, and the whole
+60 s urban-vru scenario as `cosim run urban-vru` runs it."""
 
 from __future__ import annotations
 
@@ -8,10 +9,14 @@ import pytest
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
+from cosim.scenario import load_scenario
 from cosim.urban_variants import ZEBRA_S, urban_variants
 from planners.registry import make_planner
 
 N_VARIANTS = 20
+DRIVE_TIME = 6.0
+"""Seconds of driving per variant: the ego departs 2-4.5 s before the zebra and meets the
+pedestrians on or at it."""
 
 
 class _SharedLink(InProcessLink):
@@ -23,7 +28,7 @@ class _SharedLink(InProcessLink):
 def variant_runs():
     planner = make_planner("ca-mpc")
     out = []
-    for scen in urban_variants(N_VARIANTS, seed=0, drive_time=3.5):
+    for scen in urban_variants(N_VARIANTS, seed=0, drive_time=DRIVE_TIME):
         planner.reset()
         res = CoSimulation(scen, link_factory=lambda spec: _SharedLink(planner)).run()
         out.append((scen, res, run_metrics(res)))
@@ -35,15 +40,19 @@ def test_no_collision_and_the_ego_yields_at_the_zebra(variant_runs):
     or at the zebra and, where they are in its way, waits or passes behind them (it never
     drives through the zebra at its departure speed while slowed by nobody)."""
     yielded = 0
+    front = load_scenario("urban-vru").vehicle.cog_to_front
     for scen, res, m in variant_runs:
         e = m["run"]["exp1"]["EGO"]
         assert e["collisions"] == 0, scen.egos[0]
-        assert e["min_dist_vru"] is not None and e["min_dist_vru"] > 0.2, scen.egos[0]
+        assert e["min_dist_vru"] is not None and e["min_dist_vru"] > 0.3, scen.egos[0]
         log = res.log
         v0 = scen.egos[0].depart_speed
         near = log[(log.s > ZEBRA_S - 25.0) & (log.s < ZEBRA_S)]
         if len(near) and near.speed.min() < 0.6 * v0:
             yielded += 1
+        # where it stood, it stood before the stripes, never on them
+        stood = log[(log.speed < 0.05) & (log.s + front > ZEBRA_S - 15.0)]
+        assert (stood.s + front <= ZEBRA_S + 0.05).all(), scen.egos[0]
     assert yielded >= N_VARIANTS // 2  # the pedestrians are timed to be on the zebra
 
 
@@ -58,3 +67,25 @@ def test_exp1_metrics_are_in_metrics_json(variant_runs):
     assert 0.0 <= e["solved_in_period"] <= 1.0
     assert sum(e["solver_status"].values()) >= e["cycles"]
     assert e["a_lat_max"] < 3.0 and e["boundary_excess_max"] < 0.2
+
+
+def test_the_whole_urban_vru_run_yields_at_the_zebra_and_reaches_its_goal():
+    """`cosim run urban-vru` as it is (60 s, ca-mpc, predictions from V2X only), in process:
+    the ego yields to the pedestrians of the zebra, passes it once it is clear and reaches the
+    end of its route, with no collision and no fallback of the co-simulator."""
+    scen = load_scenario("urban-vru")
+    assert scen.egos[0].planner == "ca-mpc" and scen.v2x.self_perception
+    planner = make_planner("ca-mpc")
+    res = CoSimulation(scen, link_factory=lambda spec: _SharedLink(planner)).run()
+    m = run_metrics(res)
+    e = m["run"]["exp1"]["EGO"]
+    assert e["collisions"] == 0 and e["min_dist_vru"] > 0.15
+    assert e["time_to_pass"] is not None
+    assert res.egos["EGO"].t_goal is not None  # it reached the end of its route
+    assert not any(ev.kind.startswith("fallback") for ev in res.events)
+    log = res.log
+    front = scen.vehicle.cog_to_front
+    stood = log[(log.speed < 0.05) & (log.s + front > ZEBRA_S - 15.0) & (log.s < ZEBRA_S)]
+    assert len(stood) > 0  # it waited at the zebra ...
+    assert (stood.s + front <= ZEBRA_S + 0.05).all()  # ... before the stripes
+    assert e["solved_in_period"] > 0.95
