@@ -80,7 +80,7 @@ class Cycle:
     s_max: float = float("inf")
     """Largest progress the plan may reach: the stop point at the route's end, or as far as a
     stop at 4 m/s^2 takes the car if that is beyond it; before a zebra the car yields at, its
-    stop point (or as far as a stop at 5 m/s^2 takes the car) [m]."""
+    stop point (or as far as a jerk-limited stop at 4 m/s^2 takes the car) [m]."""
     zebra: "ZebraStop | None" = None
     """The zebra stop of this cycle, if any."""
 
@@ -135,8 +135,9 @@ def prepare(request: PlanRequest, cfg: CaMpcSettings, weights: CaMpcWeights, lay
         obstacles[:, j, 2] = np.minimum(r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau)
         obstacles[:, j, 3:6] = pr.sigma
     s_max = max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1)
-    if zebra is not None:  # never beyond the stop line, unless braking at 5 m/s^2 would be
-        s_max = min(s_max, max(zebra.s_cog, s0 + x_init[3] ** 2 / 10.0 + 0.1))
+    if zebra is not None:  # never beyond the stop line, unless a stop at 4 m/s^2 after 0.25 s
+        v = x_init[3]          # of jerk build-up (jerk_max 4 m/s^3) would be
+        s_max = min(s_max, max(zebra.s_cog, s0 + v * v / 8.0 + 0.25 * v + 0.1))
     params = layout.pack(window, ego.rear_to_cog, ego.wheelbase, half_w, discs.offsets, weights,
                          obstacles, layout.empty_homotopy())
     return Cycle(t=request.t, x_init=x_init, window=window, discs=discs,

@@ -85,6 +85,16 @@ def yield_guess(cycle: Cycle, solver: LocalSolver) -> np.ndarray:
     return w
 
 
+def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
+    """The yielding guess when the warm start (or the cold start) runs over this cycle's stop
+    line (a zebra stop that has just appeared), which a few SQP iterations do not repair; None:
+    the warm start."""
+    w0, _, _ = local.guess(cycle)
+    if local.layout.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
+        return None
+    return yield_guess(cycle, local.solver)
+
+
 def emergency_trajectory(cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest, name: str,
                          solve_time: float) -> Trajectory:
     """Brake at `emergency_decel` along the reference from the ego's offset (steering held
@@ -146,7 +156,7 @@ class CaMpcPlanner(Planner):
     def plan(self, request: PlanRequest) -> Trajectory:
         t0 = time.perf_counter()
         cyc = self.cycle(request, self.local)
-        plan = self.local.solve(cyc, cyc.params)
+        plan = self.local.solve(cyc, cyc.params, stop_line_guess(self.local, cyc))
         solve_time = plan.result.solve_time
         if not plan.feasible:  # a yielding guess: the warm start may sit on the wrong side
             self.stats.statuses["retry:" + plan.result.status] += 1
