@@ -86,9 +86,11 @@ def yield_guess(cycle: Cycle, solver: LocalSolver) -> np.ndarray:
 
 
 def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
-    """The yielding guess when the warm start (or the cold start) runs over this cycle's stop
-    line (a zebra stop that has just appeared), which a few SQP iterations do not repair; None:
-    the warm start."""
+    """The yielding guess when the warm start (or the cold start) runs over the stop line of
+    a zebra the car yields at (a stop that has just appeared), which a few SQP iterations do
+    not repair; None: the warm start."""
+    if cycle.zebra is None:
+        return None  # the route's end: the warm start is fine (the stop is planned from afar)
     w0, _, _ = local.guess(cycle)
     if local.layout.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
         return None
