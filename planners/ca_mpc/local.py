@@ -18,6 +18,7 @@ import numpy as np
 from . import model
 from .cycle import Cycle
 from .problem import Layout, LocalSolver, SolveResult
+from .rollout import sample_rollout
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,8 +125,8 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
     curvature, steer (arrays)."""
     sub = max(int(round(dt / output_dt)), 1)
     w = cycle.window
-    states = model.rollout(plan.states[0], plan.inputs[:, :2], dt, sub, cycle.l_r, cycle.wheelbase,
-                           w.knots, w.coeffs)
+    states = sample_rollout(plan.states[0], plan.inputs[:, :2], dt, sub, cycle.l_r, cycle.wheelbase,
+                            w.knots, w.coeffs)
     beta = np.arctan(cycle.l_r / cycle.wheelbase * np.tan(states[:, 5]))
     return {"t": plan.t + (dt / sub) * np.arange(states.shape[0]),
             "x": states[:, 0], "y": states[:, 1], "heading": states[:, 2],

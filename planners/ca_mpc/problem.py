@@ -39,6 +39,7 @@ import casadi as ca
 import numpy as np
 
 from . import model, spline
+from .rollout import StageRollout
 from .chance import erfinv_factor
 from .settings import WEIGHT_NAMES, CaMpcSettings
 
@@ -222,6 +223,7 @@ class LocalSolver:
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
+        self._rollout = StageRollout(self._step, n)
         opts = self._solver_options(equality)
         plugin = {"ipopt": "ipopt", "fatrop": "fatrop", "sqp-hpipm": "sqpmethod"}[cfg.solver]
         self.solver = ca.nlpsol("ca_mpc_" + cfg.solver.replace("-", "_"), plugin, self._nlp, opts)
@@ -325,12 +327,8 @@ class LocalSolver:
     def rollout(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> np.ndarray:
         """The variable vector with its states replaced by the inputs of `w` rolled out from
         `x_init` through the problem's own stage dynamics (no defects)."""
-        xs, us = self.layout.split(w)
-        xs = xs.copy()
-        xs[0] = x_init
-        for k in range(us.shape[0]):
-            xs[k + 1] = np.asarray(self._step(xs[k], us[k], p)).ravel()
-        return self.layout.join(xs, us)
+        us = self.layout.split(w)[1]
+        return self.layout.join(self._rollout(x_init, us, p), us)
 
     def rollout_violation(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> float:
         """Largest violation of the inequality rows (collision discs, road bounds, homotopy
@@ -338,8 +336,7 @@ class LocalSolver:
         the rolled-out inputs [m]; inf when the rollout is not finite."""
         us = self.layout.split(w)[1]
         us = np.clip(us, self.lbx[model.NX:model.NX + model.NU], self.ubx[model.NX:model.NX + model.NU])
-        xs = self.layout.split(w)[0]
-        wr = self.rollout(self.layout.join(xs, us), p, x_init)
+        wr = self.layout.join(self._rollout(x_init, us, p), us)
         g = np.asarray(self._rows(wr, p)).ravel()
         if not np.all(np.isfinite(g)):
             return float("inf")
