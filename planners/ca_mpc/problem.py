@@ -223,7 +223,7 @@ class LocalSolver:
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
-        self._rollout = StageRollout(self._step, n)
+        self._rollout = StageRollout(self._step, n, self._rows)
         opts = self._solver_options(equality)
         plugin = {"ipopt": "ipopt", "fatrop": "fatrop", "sqp-hpipm": "sqpmethod"}[cfg.solver]
         self.solver = ca.nlpsol("ca_mpc_" + cfg.solver.replace("-", "_"), plugin, self._nlp, opts)
@@ -336,8 +336,7 @@ class LocalSolver:
         the rolled-out inputs [m]; inf when the rollout is not finite."""
         us = self.layout.split(w)[1]
         us = np.clip(us, self.lbx[model.NX:model.NX + model.NU], self.ubx[model.NX:model.NX + model.NU])
-        wr = self.layout.join(self._rollout(x_init, us, p), us)
-        g = np.asarray(self._rows(wr, p)).ravel()
+        g = self._rollout.rows(x_init, us, p)
         if not np.all(np.isfinite(g)):
             return float("inf")
         ineq = ~self.equality
