@@ -80,3 +80,21 @@ def test_stage_rollout_is_the_stage_function_stage_after_stage(solver, seed):
     got, got_us = solver.layout.split(solver.rollout(w, cyc.params, cyc.x_init))
     assert np.allclose(got, np.array(xs), rtol=1e-12, atol=1e-9)
     assert np.array_equal(got_us, us)
+
+
+@settings(max_examples=30, deadline=None)
+@given(radius=st.sampled_from([None, 25.0, 60.0]), s=st.floats(-10.0, 100.0),
+       extend=st.sampled_from(["hold", "linear"]))
+def test_selected_segment_spline_is_the_per_segment_one(radius, s, extend):
+    """The CasADi spline (segment selected first, one polynomial) gives the float values of
+    every channel and derivative, before the first knot, inside and past the last one."""
+    import casadi as ca
+
+    w = WINDOWS[radius]
+    sym = ca.SX.sym("s")
+    for name in spline.CHANNELS:
+        exprs = spline.evaluate_many(list(w.knots), [list(r) for r in w.coeffs[name]], sym,
+                                     (0, 1, 2), extend, ca)
+        got = np.asarray(ca.Function("f", [sym], [ca.vertcat(*exprs)])(s)).ravel()
+        ref = [float(spline.evaluate(w.knots, w.coeffs[name], s, d, extend)) for d in (0, 1, 2)]
+        assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)

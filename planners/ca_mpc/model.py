@@ -34,12 +34,8 @@ INPUT_NAMES = ("jerk", "omega", "slack")
 
 def path_frame(knots, coeffs: dict, s, x, y, lib=np):
     """(x_p, y_p, psi_p, kappa_p, e_c) of the window's path at s for a point (x, y)."""
-    xp = spline.evaluate(knots, coeffs["x"], s, 0, "linear", lib)
-    yp = spline.evaluate(knots, coeffs["y"], s, 0, "linear", lib)
-    dx = spline.evaluate(knots, coeffs["x"], s, 1, "linear", lib)
-    dy = spline.evaluate(knots, coeffs["y"], s, 1, "linear", lib)
-    ddx = spline.evaluate(knots, coeffs["x"], s, 2, "linear", lib)
-    ddy = spline.evaluate(knots, coeffs["y"], s, 2, "linear", lib)
+    xp, dx, ddx = spline.evaluate_many(knots, coeffs["x"], s, (0, 1, 2), "linear", lib)
+    yp, dy, ddy = spline.evaluate_many(knots, coeffs["y"], s, (0, 1, 2), "linear", lib)
     speed = lib.sqrt(dx * dx + dy * dy + 1e-12)
     psi_p = lib.arctan2(dy, dx) if lib is np else lib.atan2(dy, dx)
     kappa = (dx * ddy - dy * ddx) / speed ** 3

@@ -195,13 +195,15 @@ class LocalSolver:
             b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
             b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
             rows = [b_l - half_w - e_c + d, e_c + b_r - half_w + d]
+            cos_psi, sin_psi = ca.cos(psi), ca.sin(psi)  # once per stage, not per disc and obstacle
+            centres = [(px + offsets[q] * cos_psi, py + offsets[q] * sin_psi) for q in range(nd)]
             for j in range(m):
                 col = k * m + j
                 mx, my, r = obs[0, col], obs[1, col], obs[2, col]
                 sxx, sxy, syy = obs[3, col], obs[4, col], obs[5, col]
                 for q in range(nd):
-                    qx = px + offsets[q] * ca.cos(psi) - mx
-                    qy = py + offsets[q] * ca.sin(psi) - my
+                    qx = centres[q][0] - mx
+                    qy = centres[q][1] - my
                     dist = ca.sqrt(qx * qx + qy * qy + 1e-6)
                     ax, ay = qx / dist, qy / dist
                     quad = ax * ax * sxx + 2.0 * ax * ay * sxy + ay * ay * syy

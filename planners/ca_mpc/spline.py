@@ -83,20 +83,42 @@ def evaluate(knots, coeffs, s, derivative: int = 0, extend: str = "hold", lib=np
     :param extend: past the last knot, "hold" the end value or continue "linear"ly
     :param lib: numpy (floats) or casadi (symbols)
     """
+    if lib is not np:
+        return evaluate_many(knots, coeffs, s, (derivative,), extend, lib)[0]
     n = len(coeffs)
     f = (_poly, _dpoly, _ddpoly)[derivative]
-    if lib is np:
-        where = lambda cond, a, b: np.where(cond, a, b)
-    else:
-        where = lambda cond, a, b: lib.if_else(cond, a, b)
     out = f(coeffs[0], s - knots[0])
     for i in range(1, n):
-        out = where(s >= knots[i], f(coeffs[i], s - knots[i]), out)
+        out = np.where(s >= knots[i], f(coeffs[i], s - knots[i]), out)
+    return np.where(s >= knots[n], _tail(knots, coeffs, s, derivative, extend), out)
+
+
+def _tail(knots, coeffs, s, derivative: int, extend: str):
+    n = len(coeffs)
     k_end = knots[n]
     h = knots[n] - knots[n - 1]
     last = coeffs[n - 1]
     if extend == "linear":
-        tail = (_poly(last, h) + _dpoly(last, h) * (s - k_end), _dpoly(last, h), 0.0)[derivative]
-    else:
-        tail = (_poly(last, h), 0.0, 0.0)[derivative]
-    return where(s >= k_end, tail, out)
+        return (_poly(last, h) + _dpoly(last, h) * (s - k_end), _dpoly(last, h), 0.0)[derivative]
+    return (_poly(last, h), 0.0, 0.0)[derivative]
+
+
+def evaluate_many(knots, coeffs, s, derivatives=(0, 1, 2), extend: str = "hold", lib=np):
+    """`evaluate` for several derivatives at once. With CasADi symbols the segment's knot and
+    coefficients are selected first (a chain of if_else on parameters, flat in s) and one
+    polynomial is evaluated, shared by the derivatives: the same values as evaluating every
+    segment's polynomial and selecting among them, with a fraction of the expression graph
+    (and of its derivatives, which the solver evaluates every iteration)."""
+    if lib is np:
+        return tuple(evaluate(knots, coeffs, s, d, extend, np) for d in derivatives)
+    n = len(coeffs)
+    c = list(coeffs[0])
+    k = knots[0]
+    for i in range(1, n):
+        cond = s >= knots[i]
+        c = [lib.if_else(cond, coeffs[i][q], c[q]) for q in range(4)]
+        k = lib.if_else(cond, knots[i], k)
+    u = s - k
+    beyond = s >= knots[n]
+    return tuple(lib.if_else(beyond, _tail(knots, coeffs, s, d, extend), (_poly, _dpoly, _ddpoly)[d](c, u))
+                 for d in derivatives)
