@@ -86,7 +86,8 @@ class Layout:
         self.n_weights = len(WEIGHT_NAMES)
         self.n_obs = (n + 1) * m * OBS_FIELDS
         self.n_hom = (n + 1) * m * HOM_FIELDS
-        self.np = self.n_spline + self.n_vehicle + self.n_weights + self.n_obs + self.n_hom
+        self.n_common = self.n_spline + self.n_vehicle + self.n_weights
+        self.np = self.n_common + self.n_obs + self.n_hom
         self.nw = (n + 1) * model.NX + n * model.NU
 
     def pack(self, window: spline.SplineWindow, l_r: float, wheelbase: float, half_width: float,
@@ -98,6 +99,14 @@ class Layout:
         if p.size != self.np:
             raise ValueError(f"parameter vector has {p.size} entries, the problem {self.np}")
         return p
+
+    def stage_params(self, p):
+        """(p_c, obs, hom) of a parameter vector (symbols or numbers): the parameters every
+        stage shares, and per stage k column k of obs (6 n_obs) and hom (3 n_obs)."""
+        n, m = self.cfg.horizon_steps, self.cfg.n_obstacles
+        c, o = self.n_common, self.n_common + self.n_obs
+        return (p[:c], ca.reshape(p[c:o], OBS_FIELDS * m, n + 1),
+                ca.reshape(p[o:o + self.n_hom], HOM_FIELDS * m, n + 1))
 
     def empty_obstacles(self) -> np.ndarray:
         o = np.zeros((self.cfg.horizon_steps + 1, self.cfg.n_obstacles, OBS_FIELDS))
@@ -132,57 +141,99 @@ class LocalSolver:
         self._build()
         self.build_time = time.perf_counter() - t0
 
-    def _build(self) -> None:
+    def _stage_functions(self) -> tuple[ca.Function, ca.Function]:
+        """(stage, terminal): stage (x_k, u_k, p_c, obs_k, hom_k) -> (stage cost, F(x_k, u_k),
+        path rows of stage k) and terminal (x_N, p_c) -> terminal cost; p_c the parameters
+        every stage shares (spline window, vehicle, weights), obs_k / hom_k stage k's
+        obstacle and half-space columns. The NLP is these functions inlined stage by stage."""
         cfg, lay = self.cfg, self.layout
-        n, m, nd = cfg.horizon_steps, cfg.n_obstacles, cfg.n_discs
+        m, nd = cfg.n_obstacles, cfg.n_discs
         nx, nu = model.NX, model.NU
-        P = ca.SX.sym("p", lay.np)
+        pc = ca.SX.sym("pc", lay.n_common)
         i = 0
         nk = cfg.n_segments + 1
-        knots = [P[i + j] for j in range(nk)]
+        knots = [pc[i + j] for j in range(nk)]
         i += nk
         coeffs = {}
         for c in spline.CHANNELS:
-            coeffs[c] = [[P[i + 4 * r + q] for q in range(4)] for r in range(cfg.n_segments)]
+            coeffs[c] = [[pc[i + 4 * r + q] for q in range(4)] for r in range(cfg.n_segments)]
             i += 4 * cfg.n_segments
-        l_r, wheelbase, half_w = P[i], P[i + 1], P[i + 2]
+        l_r, wheelbase, half_w = pc[i], pc[i + 1], pc[i + 2]
         i += 3
-        offsets = [P[i + j] for j in range(nd)]
+        offsets = [pc[i + j] for j in range(nd)]
         i += nd
-        W = {name: P[i + j] for j, name in enumerate(WEIGHT_NAMES)}
+        W = {name: pc[i + j] for j, name in enumerate(WEIGHT_NAMES)}
         i += len(WEIGHT_NAMES)
-        obs = ca.reshape(P[i:i + lay.n_obs], OBS_FIELDS, (n + 1) * m)  # column k m + j: stage k, slot j
-        i += lay.n_obs
-        hom = ca.reshape(P[i:i + lay.n_hom], HOM_FIELDS, (n + 1) * m)
-        i += lay.n_hom
-        if i != lay.np:
-            raise RuntimeError(f"parameter layout mismatch: {i} != {lay.np}")
+        if i != lay.n_common:
+            raise RuntimeError(f"parameter layout mismatch: {i} != {lay.n_common}")
+        ob_in = ca.SX.sym("obs", OBS_FIELDS * m)
+        hm_in = ca.SX.sym("hom", HOM_FIELDS * m)
+        obs = ca.reshape(ob_in, OBS_FIELDS, m)  # column j: slot j
+        hom = ca.reshape(hm_in, HOM_FIELDS, m)
+        kfac = erfinv_factor(cfg.epsilon)
+
+        xk, uk = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+        px, py, psi, v, a, delta, s = (xk[q] for q in range(nx))
+        jerk, omega, d = uk[0], uk[1], uk[2]
+        xp, yp, psi_p, kappa, e_c = model.path_frame(knots, coeffs, s, px, py, ca)
+        beta = ca.atan(l_r / wheelbase * ca.tan(delta))
+        s_dot = v * ca.cos(psi + beta - psi_p) / ca.fmax(1.0 - kappa * e_c, 0.2)
+        v_ref = spline.evaluate(knots, coeffs["v_ref"], s, 0, "hold", ca)
+        cost = W["q_s"] * pseudo_huber(s_dot - v_ref, cfg.huber_speed)
+        cost += W["q_c"] * pseudo_huber(e_c, cfg.huber_contour)
+        for j in range(m):
+            dx, dy = px - obs[0, j], py - obs[1, j]
+            cost += W["q_r"] / (dx * dx + dy * dy + cfg.gamma)
+        cost += W["q_a"] * a ** 2 + W["q_omega"] * omega ** 2 + W["q_j"] * jerk ** 2
+        cost += W["q_slack"] * d
+        nxt = ca.vertcat(*model.vehicle_step([xk[q] for q in range(nx - 1)], [jerk, omega],
+                                             cfg.dt, l_r, wheelbase, ca), s + cfg.dt * s_dot)
+        # path constraints (x_k, u_k only)
+        b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
+        b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
+        rows = [b_l - half_w - e_c + d, e_c + b_r - half_w + d]
+        cos_psi, sin_psi = ca.cos(psi), ca.sin(psi)  # once per stage, not per disc and obstacle
+        centres = [(px + offsets[q] * cos_psi, py + offsets[q] * sin_psi) for q in range(nd)]
+        for j in range(m):
+            mx, my, r = obs[0, j], obs[1, j], obs[2, j]
+            sxx, sxy, syy = obs[3, j], obs[4, j], obs[5, j]
+            for q in range(nd):
+                qx = centres[q][0] - mx
+                qy = centres[q][1] - my
+                dist2 = qx * qx + qy * qy + 1e-6
+                dist = ca.sqrt(dist2)
+                # a' Sigma a with a = q / dist, as one quotient (a smaller derivative graph)
+                quad = (qx * qx * sxx + 2.0 * qx * qy * sxy + qy * qy * syy) / dist2
+                rows.append(dist - r - kfac * ca.sqrt(2.0 * quad + 1e-8) + d)
+        for j in range(m):
+            rows.append(hom[0, j] * px + hom[1, j] * py - hom[2, j] + d)
+        stage = ca.Function("ca_mpc_stage", [xk, uk, pc, ob_in, hm_in], [cost, nxt, ca.vertcat(*rows)],
+                            ["x", "u", "pc", "obs", "hom"], ["cost", "next", "rows"])
+        xn = ca.SX.sym("xN", nx)
+        _, _, psi_p, _, e_c = model.path_frame(knots, coeffs, xn[6], xn[0], xn[1], ca)
+        term = W["q_c_terminal"] * e_c ** 2 + W["q_heading_terminal"] * 2.0 * (1.0 - ca.cos(xn[2] - psi_p))
+        terminal = ca.Function("ca_mpc_terminal", [xn, pc], [term], ["x", "pc"], ["cost"])
+        return stage, terminal
+
+    def _build(self) -> None:
+        cfg, lay = self.cfg, self.layout
+        n, m = cfg.horizon_steps, cfg.n_obstacles
+        nx, nu = model.NX, model.NU
+        stage, terminal = self._stage_functions()
+        self.stage, self.terminal = stage, terminal
+        P = ca.SX.sym("p", lay.np)
+        pc, obs, hom = lay.stage_params(P)
 
         X = [ca.SX.sym(f"x{k}", nx) for k in range(n + 1)]
         U = [ca.SX.sym(f"u{k}", nu) for k in range(n)]
         w, g, lbg, ubg, equality = [], [], [], [], []
-        kfac = erfinv_factor(cfg.epsilon)
         cost = 0
         for k in range(n):
             xk, uk = X[k], U[k]
             w += [xk, uk]
-            px, py, psi, v, a, delta, s = (xk[q] for q in range(nx))
-            jerk, omega, d = uk[0], uk[1], uk[2]
-            xp, yp, psi_p, kappa, e_c = model.path_frame(knots, coeffs, s, px, py, ca)
-            beta = ca.atan(l_r / wheelbase * ca.tan(delta))
-            s_dot = v * ca.cos(psi + beta - psi_p) / ca.fmax(1.0 - kappa * e_c, 0.2)
-            v_ref = spline.evaluate(knots, coeffs["v_ref"], s, 0, "hold", ca)
-            cost += W["q_s"] * pseudo_huber(s_dot - v_ref, cfg.huber_speed)
-            cost += W["q_c"] * pseudo_huber(e_c, cfg.huber_contour)
-            for j in range(m):
-                col = k * m + j
-                dx, dy = px - obs[0, col], py - obs[1, col]
-                cost += W["q_r"] / (dx * dx + dy * dy + cfg.gamma)
-            cost += W["q_a"] * a ** 2 + W["q_omega"] * omega ** 2 + W["q_j"] * jerk ** 2
-            cost += W["q_slack"] * d
+            cost_k, nxt, rows = stage(xk, uk, pc, obs[:, k], hom[:, k])
+            cost += cost_k
             # dynamics of stage k
-            nxt = ca.vertcat(*model.vehicle_step([xk[q] for q in range(nx - 1)], [jerk, omega],
-                                                 cfg.dt, l_r, wheelbase, ca), s + cfg.dt * s_dot)
             g.append(X[k + 1] - nxt)
             if k == 0:
                 self._step = ca.Function("ca_mpc_step", [xk, uk, P], [nxt])
@@ -192,33 +243,12 @@ class LocalSolver:
             if k == 0:
                 continue
             # path constraints of stage k (x_k, u_k only)
-            b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
-            b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
-            rows = [b_l - half_w - e_c + d, e_c + b_r - half_w + d]
-            cos_psi, sin_psi = ca.cos(psi), ca.sin(psi)  # once per stage, not per disc and obstacle
-            centres = [(px + offsets[q] * cos_psi, py + offsets[q] * sin_psi) for q in range(nd)]
-            for j in range(m):
-                col = k * m + j
-                mx, my, r = obs[0, col], obs[1, col], obs[2, col]
-                sxx, sxy, syy = obs[3, col], obs[4, col], obs[5, col]
-                for q in range(nd):
-                    qx = centres[q][0] - mx
-                    qy = centres[q][1] - my
-                    dist = ca.sqrt(qx * qx + qy * qy + 1e-6)
-                    ax, ay = qx / dist, qy / dist
-                    quad = ax * ax * sxx + 2.0 * ax * ay * sxy + ay * ay * syy
-                    rows.append(dist - r - kfac * ca.sqrt(2.0 * quad + 1e-8) + d)
-            for j in range(m):
-                col = k * m + j
-                rows.append(hom[0, col] * px + hom[1, col] * py - hom[2, col] + d)
-            g.append(ca.vertcat(*rows))
-            lbg += [0.0] * len(rows)
-            ubg += [ca.inf] * len(rows)
-            equality += [False] * len(rows)
+            g.append(rows)
+            lbg += [0.0] * rows.numel()
+            ubg += [ca.inf] * rows.numel()
+            equality += [False] * rows.numel()
         w.append(X[n])
-        px, py, psi = X[n][0], X[n][1], X[n][2]
-        _, _, psi_p, _, e_c = model.path_frame(knots, coeffs, X[n][6], px, py, ca)
-        cost += W["q_c_terminal"] * e_c ** 2 + W["q_heading_terminal"] * 2.0 * (1.0 - ca.cos(psi - psi_p))
+        cost += terminal(X[n], pc)
 
         self.equality = np.array(equality, dtype=bool)
         self.lbg = np.array(lbg)
