@@ -40,6 +40,7 @@ import numpy as np
 
 from . import model, spline
 from .rollout import StageRollout
+from .stagewise import StageDerivatives
 from .chance import erfinv_factor
 from .settings import WEIGHT_NAMES, CaMpcSettings
 
@@ -257,6 +258,13 @@ class LocalSolver:
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
         self._rollout = StageRollout(self._step, n, self._rows)
         opts = self._solver_options(equality)
+        self.compiled = False
+        """The derivatives come from compiled stage functions (`stagewise`)."""
+        if cfg.solver == "sqp-hpipm" and not cfg.jit:
+            der = StageDerivatives(stage, terminal, lay, compile=cfg.codegen)
+            self.compiled = der.compiled
+            if der.compiled:  # else CasADi's own, which the virtual machine runs as fast
+                opts.update({"hess_lag": der.hess_lag, "jac_fg": der.jac_fg})
         plugin = {"ipopt": "ipopt", "fatrop": "fatrop", "sqp-hpipm": "sqpmethod"}[cfg.solver]
         self.solver = ca.nlpsol("ca_mpc_" + cfg.solver.replace("-", "_"), plugin, self._nlp, opts)
         # bounds

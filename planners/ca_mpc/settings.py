@@ -144,6 +144,11 @@ class CaMpcSettings:
     slack) is violated by more than this [m] and no dynamics defect exceeds it (m, rad, m/s)."""
     jit: bool = False
     """Compile the problem's functions to C (minutes of build time)."""
+    codegen: bool = True
+    """sqp-hpipm: the Hessian of the Lagrangian and the constraint Jacobian assembled from one
+    stage function compiled to C (`stagewise`; seconds on a machine's first build, then cached
+    on disk); false, or without a C compiler: CasADi's own of the whole NLP, in its virtual
+    machine. The same numbers either way (up to rounding)."""
     emergency_decel: float = 5.0
     """When no local planner has a solution: brake along the path at this deceleration [m/s^2]
     (a DEGRADED trajectory from the planner itself, not the co-simulator's fallback)."""

@@ -1,0 +1,176 @@
+"""The local planner's Hessian of the Lagrangian from one stage function, compiled to C once.
+
+CasADi's own `nlp_hess_l` of the stage-ordered NLP is one straight-line SX function of the
+whole horizon (170 k instructions); its C code (15 MB) takes gcc minutes and gigabytes, and the
+SX virtual machine spends a quarter of a solve in it. The Lagrangian is a sum over stages,
+
+    L = sum_k [ lam_f l_k(x_k, u_k) - lam_dyn,k' F(x_k, u_k) + lam_path,k' h_k(x_k, u_k) ]
+        + lam_f l_N(x_N)            (+ terms linear in x_{k+1}),
+
+so its Hessian is block diagonal with one block per stage: the Hessian of one stage function
+(`LocalSolver.stage`, the same expressions the NLP inlines) evaluated for every stage with its
+own variables, obstacle columns and multipliers, and the terminal block. That stage Hessian is
+small (1/35 of the code), so it compiles in seconds; `hess_lag` maps it over the horizon and
+places the blocks. Stage 0 has no path rows in the NLP: its path multipliers are zero.
+
+Compiled code is cached on disk (`cache_dir()`), keyed by a hash of the generated C source and
+the compiler command, so only the first build on a machine pays the compiler. Without a C
+compiler (or when compiling fails) the same functions run in CasADi's virtual machine: the
+same numbers up to rounding, only slower.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import casadi as ca
+
+CFLAGS = ("-O2", "-fPIC", "-shared")
+"""Compiler flags of the stage functions."""
+
+
+def cache_dir() -> Path:
+    """Where compiled stage functions are kept: $COSIM_CACHE_DIR, else $XDG_CACHE_HOME/cosim,
+    else ~/.cache/cosim (a `casadi` folder in it)."""
+    root = os.environ.get("COSIM_CACHE_DIR")
+    if root:
+        return Path(root) / "casadi"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "cosim" / "casadi"
+
+
+def compiler() -> str | None:
+    """The C compiler to use ($CC, else cc / gcc / clang on the PATH), None if there is none."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def compiled(f: ca.Function) -> tuple[ca.Function, bool]:
+    """`f` as a function loaded from compiled C (built or taken from the cache), and whether
+    it is; `f` itself when there is no compiler or the build fails."""
+    cc = compiler()
+    if cc is None:
+        return f, False
+    name = f.name()
+    with tempfile.TemporaryDirectory(prefix="cosim-cg-") as tmp:
+        src = Path(tmp) / f"{name}.c"
+        gen = ca.CodeGenerator(src.name, {"with_header": False})
+        gen.add(f)
+        gen.generate(tmp + os.sep)
+        code = src.read_bytes()
+        key = hashlib.sha256(code + " ".join((cc,) + CFLAGS).encode() + ca.__version__.encode()).hexdigest()[:20]
+        lib = cache_dir() / f"{name}_{key}.so"
+        try:
+            lib.parent.mkdir(parents=True, exist_ok=True)
+            with _locked(lib.with_name(lib.name + ".lock")):  # T-MPC's workers: one compiles
+                if not lib.is_file():
+                    out = Path(tmp) / "out.so"
+                    subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
+                                   capture_output=True, timeout=600)
+                    part = lib.with_name(lib.name + f".{os.getpid()}.part")
+                    shutil.copyfile(out, part)
+                    os.replace(part, lib)  # atomic: nobody loads half a library
+        except (OSError, subprocess.SubprocessError):
+            return f, False
+    try:
+        return ca.external(name, str(lib)), True
+    except RuntimeError:
+        return f, False
+
+
+@contextmanager
+def _locked(path: Path):
+    """An exclusive lock on `path` (POSIX; elsewhere none)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: at worst two processes compile the same file
+        yield
+        return
+    with open(path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+class StageDerivatives:
+    """sqpmethod's `hess_lag` (x, p, lam_f, lam_g) -> Hessian of the Lagrangian (block
+    diagonal) and `jac_fg` (x, p) -> (f, grad f, g, jac g), assembled from per-stage functions
+    (compiled when possible) of `stage` and `terminal` (see `LocalSolver._stage_functions`)."""
+
+    def __init__(self, stage: ca.Function, terminal: ca.Function, layout, compile: bool = True) -> None:
+        from . import model
+
+        n = layout.cfg.horizon_steps
+        nx, nu = model.NX, model.NU
+        nz = nx + nu
+        x, u = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+        pc = ca.SX.sym("pc", stage.size1_in(2))
+        ob, hm = ca.SX.sym("obs", stage.size1_in(3)), ca.SX.sym("hom", stage.size1_in(4))
+        nr = stage.size1_out(2)
+        lam_f, lam_dyn, lam_rows = ca.SX.sym("lam_f"), ca.SX.sym("lam_dyn", nx), ca.SX.sym("lam_rows", nr)
+        cost, nxt, rows = stage(x, u, pc, ob, hm)
+        z = ca.vertcat(x, u)
+        lag = lam_f * cost - ca.dot(lam_dyn, nxt) + ca.dot(lam_rows, rows)
+        fns = {
+            "hess": ca.Function("ca_mpc_stage_hess", [x, u, pc, ob, hm, lam_f, lam_dyn, lam_rows],
+                                [ca.hessian(lag, z)[0]]),
+            "jac": ca.Function("ca_mpc_stage_jac", [x, u, pc, ob, hm],
+                               [cost, ca.gradient(cost, z), nxt, ca.jacobian(nxt, z), rows,
+                                ca.jacobian(rows, z)]),
+        }
+        xn = ca.SX.sym("xN", nx)
+        term = terminal(xn, pc)
+        fns["term_hess"] = ca.Function("ca_mpc_terminal_hess", [xn, pc, lam_f],
+                                       [ca.hessian(lam_f * term, xn)[0]])
+        fns["term_jac"] = ca.Function("ca_mpc_terminal_jac", [xn, pc], [term, ca.gradient(term, xn)])
+
+        nw = (n + 1) * nx + n * nu
+        ng = n * nx + (n - 1) * nr
+        W, P = ca.MX.sym("x", nw), ca.MX.sym("p", layout.np)
+        zs = ca.reshape(W[:n * nz], nz, n)
+        xN = W[n * nz:]
+        pcs, obs, hom = layout.stage_params(P)
+        stage_args = (zs[:nx, :], zs[nx:, :], pcs, obs[:, :n], hom[:, :n])
+
+        # Hessian: one block per stage, then the terminal one
+        LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+        later = ca.reshape(LG[nx:], nx + nr, n - 1)  # stage k >= 1: dynamics rows, then path rows
+        lam_d = ca.horzcat(LG[:nx], later[:nx, :])
+        lam_r = ca.horzcat(ca.MX.zeros(nr, 1), later[nx:, :])
+        blocks = fns["hess"].map(n)(*stage_args, LF, lam_d, lam_r)
+        hess = ca.diagcat(*ca.horzsplit(blocks, nz), fns["term_hess"](xN, pcs, LF))
+        self.hess_lag = ca.Function("ca_mpc_hess_lag", [W, P, LF, LG], [hess],
+                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+
+        # f, its gradient, g = (x_1 - F_0, x_2 - F_1, h_1, ...), its Jacobian
+        c, gc, nx_, jn, rw, jr = fns["jac"].map(n)(*stage_args)
+        tc, tg = fns["term_jac"](xN, pcs)
+        f = ca.sum2(c) + tc
+        grad = ca.vertcat(ca.vec(gc), tg)
+        jn_b, jr_b = ca.horzsplit(jn, nz), ca.horzsplit(jr, nz)
+        g_parts, jac_rows = [], []
+        eye = ca.MX(ca.DM.eye(nx))
+        for k in range(n):
+            g_parts.append(W[(k + 1) * nz:(k + 1) * nz + nx] - nx_[:, k])
+            left, right = ca.MX(nx, k * nz), ca.MX(nx, nw - (k + 1) * nz - nx)
+            jac_rows.append(ca.horzcat(left, -jn_b[k], eye, right))
+            if k == 0:
+                continue
+            g_parts.append(rw[:, k])
+            jac_rows.append(ca.horzcat(ca.MX(nr, k * nz), jr_b[k], ca.MX(nr, nw - (k + 1) * nz)))
+        self.jac_fg = ca.Function("ca_mpc_jac_fg", [W, P], [f, grad, ca.vertcat(*g_parts), ca.vertcat(*jac_rows)],
+                                  ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+        self.compiled = False
+        if compile:  # the assembly with the stage functions inside, as one C file each
+            (self.hess_lag, ok_h), (self.jac_fg, ok_j) = compiled(self.hess_lag), compiled(self.jac_fg)
+            self.compiled = ok_h and ok_j
