@@ -99,13 +99,22 @@ def road_bounds(cycle: Cycle) -> tuple[float, float]:
             float(np.min(np.interp(ahead, cycle.s_ref, _bound(cycle, "b_right")))))
 
 
-def classify(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions) -> tuple[str, ...]:
+def obstacles_frenet(cycle: Cycle, predictions) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(s, d) of each prediction's means on the reference (what `classify` needs of them)."""
+    return [_frenet(cycle, pr.mu[:, 0], pr.mu[:, 1]) for pr in predictions]
+
+
+def classify(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions, frenet=None,
+             bounds=None) -> tuple[str, ...]:
     """The homotopy class of the space-time path (s, d) per obstacle ("clear" for an obstacle
-    that stays off the corridor over the horizon: no manoeuvre is about it)."""
+    that stays off the corridor over the horizon: no manoeuvre is about it). `frenet`
+    (`obstacles_frenet`) and `bounds` (`road_bounds`) of this cycle, when given, are not
+    computed again (the candidates of one cycle share them)."""
     out = []
-    b_l, b_r = road_bounds(cycle)
-    for pr in predictions:
-        so, do = _frenet(cycle, pr.mu[:, 0], pr.mu[:, 1])
+    b_l, b_r = road_bounds(cycle) if bounds is None else bounds
+    if frenet is None:
+        frenet = obstacles_frenet(cycle, predictions)
+    for pr, (so, do) in zip(predictions, frenet):
         on_road = (do < b_l + pr.radius) & (do > -b_r - pr.radius) & (so > s[0] - 5.0)
         if not np.any(on_road):
             out.append("clear")
@@ -133,6 +142,7 @@ def candidates(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius
     s0, d0, v0 = cycle.x_init[6], cycle.d0, cycle.x_init[3]
     b_l, b_r = road_bounds(cycle)
     offsets = sorted({min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets})
+    frenet = obstacles_frenet(cycle, cycle.predictions)
     out = []
     for f in tcfg.speed_factors:
         v = np.empty(n + 1)
@@ -155,7 +165,7 @@ def candidates(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius
                     break
             v_ref = np.interp(s, cycle.s_ref, cycle.v_ref)
             cost = float(np.mean((v - v_ref) ** 2) + 0.5 * np.mean(d ** 2))
-            sig = classify(cycle, s, d, cycle.predictions)
+            sig = classify(cycle, s, d, cycle.predictions, frenet, (b_l, b_r))
             out.append(GuidancePath(signature=sig, s=s.copy(), d=d, speed=v.copy(), xy=xy,
                                     cost=cost, collision_free=free,
                                     label=signature_label(sig, cycle.predictions)))

@@ -10,6 +10,11 @@ of lowest cost is executed (none feasible: emergency braking, as in `ca-mpc`); t
 manoeuvres. With `workers = 0` the same local planners are solved one after another in this
 process (one solver, separate warm starts): the choice is the same, which a test checks.
 
+Order of work in a cycle: the unguided local planner needs no guidance, so it is sent to its
+worker before the guidance is computed, and solves while this process searches the guidance
+paths; the guided ones follow (`WorkerPool.submit`, then `collect`). The cycle's "solve" time
+(`stats.solve_times`) runs from the first dispatch to the last answer.
+
 Slots. Local planner i keeps the guidance class it had last cycle when that class is offered
 again (so its warm start belongs to the same manoeuvre); new classes take the free slots and
 start from their guidance path (its speeds and lateral offsets) instead of a warm start.
@@ -103,22 +108,34 @@ class WorkerPool:
             self.conns.append(a)
             self.procs.append(p)
         self.build_times = [c.recv()[1] for c in self.conns]
+        self._pending: list[list[list[Job]]] = [[] for _ in self.conns]
         self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
 
-    def solve(self, jobs: list[Job]) -> list[LocalPlan]:
+    def submit(self, jobs: list[Job]) -> None:
+        """Send jobs to their workers without waiting (answers in `collect`)."""
         n = len(self.conns)
         per = [[] for _ in range(n)]
         for job in jobs:
             per[job.slot % n].append(job)
-        for conn, js in zip(self.conns, per):
+        for i, js in enumerate(per):
             if js:
-                conn.send(("solve", js))
+                self.conns[i].send(("solve", js))
+                self._pending[i].append(js)
+
+    def collect(self) -> dict[int, LocalPlan]:
+        """Slot -> plan of every submitted job (a worker answers its messages in order)."""
         results: dict[int, LocalPlan] = {}
-        for conn, js in zip(self.conns, per):
-            if js:
+        for conn, pending in zip(self.conns, self._pending):
+            while pending:
+                js = pending.pop(0)
                 _, plans = conn.recv()
                 for job, plan in zip(js, plans):
                     results[job.slot] = plan
+        return results
+
+    def solve(self, jobs: list[Job]) -> list[LocalPlan]:
+        self.submit(jobs)
+        results = self.collect()
         return [results[j.slot] for j in jobs]
 
     def reset(self, slots) -> None:
@@ -150,6 +167,14 @@ class SequentialPool:
     def __init__(self, cfg: CaMpcSettings) -> None:
         self.solver = LocalSolver(cfg)
         self.slots: dict[int, LocalPlanner] = {}
+        self._pending: list[Job] = []
+
+    def submit(self, jobs: list[Job]) -> None:
+        self._pending += jobs
+
+    def collect(self) -> dict[int, LocalPlan]:
+        jobs, self._pending = self._pending, []
+        return {job.slot: run_job(self.slots, self.solver, job) for job in jobs}
 
     def solve(self, jobs: list[Job]) -> list[LocalPlan]:
         return [run_job(self.slots, self.solver, job) for job in jobs]
@@ -258,10 +283,10 @@ class TMpcPlanner(Planner):
             out[free.pop(0)] = g
         return out
 
-    def plan(self, request: PlanRequest) -> Trajectory:
-        t0 = time.perf_counter()
+    def _guided_jobs(self, cyc: Cycle, request: PlanRequest, early: Job | None):
+        """(jobs of every slot in slot order, guidance paths, slot -> path) (`early`: the
+        unguided job, already submitted)."""
         cfg, lay = self.settings, self.layout
-        cyc = self._cycle(request)
         half_w = 0.5 * request.ego.width + cfg.road_margin
         extra = ()
         executed = self._executed(cyc)
@@ -271,24 +296,36 @@ class TMpcPlanner(Planner):
                                extra) if cyc.predictions else []
         assign = self._assign(paths)
         jobs = []
-        fresh = []
         for slot in sorted(assign):
             g = assign[slot]
-            label = UNGUIDED if g is None else g.label
             if g is None:
-                params = cyc.params
-                guess = None
-            else:
-                params = lay.pack(cyc.window, cyc.l_r, cyc.wheelbase, half_w, cyc.discs.offsets,
-                                  self.weights, cyc.obstacles, homotopy_params(g, cyc.predictions, lay))
-                same = self.slot_label.get(slot) == label and slot in self.slot_plan \
-                    and self.slot_plan[slot].feasible
-                guess = None if same else profile_guess(cyc, lay, g.speed, g.d)
-                if not same:
-                    fresh.append(slot)
-            jobs.append(Job(slot=slot, cycle=cyc, params=params, guess=guess, retry=g is None))
+                jobs.append(early)
+                continue
+            params = lay.pack(cyc.window, cyc.l_r, cyc.wheelbase, half_w, cyc.discs.offsets,
+                              self.weights, cyc.obstacles, homotopy_params(g, cyc.predictions, lay))
+            same = self.slot_label.get(slot) == g.label and slot in self.slot_plan \
+                and self.slot_plan[slot].feasible
+            guess = None if same else profile_guess(cyc, lay, g.speed, g.d)
+            jobs.append(Job(slot=slot, cycle=cyc, params=params, guess=guess, retry=False))
+        return jobs, paths, assign
+
+    def plan(self, request: PlanRequest) -> Trajectory:
+        t0 = time.perf_counter()
+        cfg = self.settings
+        cyc = self._cycle(request)
         t_solve = time.perf_counter()
-        plans = self.pool.solve(jobs)
+        early = None
+        if self.tmpc.unguided:  # needs no guidance: its worker solves while the guidance runs
+            early = Job(slot=self.tmpc.n_guided, cycle=cyc, params=cyc.params, guess=None, retry=True)
+            self.pool.submit([early])
+        try:
+            jobs, paths, assign = self._guided_jobs(cyc, request, early)
+        except BaseException:
+            self.pool.collect()  # the unguided answer, so the next cycle does not read it
+            raise
+        self.pool.submit([j for j in jobs if j is not early])
+        results = self.pool.collect()
+        plans = [results[j.slot] for j in jobs]
         solve_wall = time.perf_counter() - t_solve
         self.slot_label = {}
         self.slot_plan = {}
