@@ -2,7 +2,10 @@
 
 1. Solver candidates (`CaMpcSettings.solver`): ipopt (exact Hessian), fatrop (structure
    detection), sqpmethod + hpipm as real-time iterations; `--jit` adds ipopt with the problem's
-   functions compiled to C (minutes of build). Per candidate: median / p95 / p99 / max of the
+   functions compiled to C (minutes of build). sqp-hpipm's Hessian and Jacobian come from the
+   compiled stage functions (`codegen`, the default); a `+vm` suffix (`sqp-hpipm:2+vm`) runs
+   the same solver with CasADi's own derivatives in its virtual machine, the baseline of the
+   printed speed-up. Per candidate: median / p95 / p99 / max of the
    solver time per cycle (a retry from the yielding guess included), its statuses, collisions
    and failed cycles over the variants.
 2. One local planner (the default solver): median / p99 / max. Targets: median <= 10 ms,
@@ -13,12 +16,13 @@
 
 Usage:
 
-    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers ipopt,fatrop,sqp-hpipm] [--jit] [--no-tmpc]
+    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers ipopt,fatrop,sqp-hpipm:2,sqp-hpipm:2+vm] [--jit] [--no-tmpc]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -77,16 +81,18 @@ def main() -> None:
     cands = [(s, False) for s in args.solvers.split(",") if s] + ([("ipopt", True)] if args.jit else [])
     default = CaMpcSettings()
     default_name = default.solver + (f":{default.sqp_iters}" if default.solver == "sqp-hpipm" else "")
-    print(f"closed loop: {args.variants} urban-vru variants x {args.drive_time:g} s "
-          f"(measured on a shared machine: expect others' load in the figures)")
+    print(f"closed loop: {args.variants} urban-vru variants x {args.drive_time:g} s, load average "
+          f"{os.getloadavg()[0]:.1f} at the start (on a shared machine expect others' load in the figures)")
     print(f"{'solver':<16}{'build s':>9}{'median ms':>11}{'p95 ms':>9}{'p99 ms':>9}{'max ms':>9}"
           f"{'cycles':>8}{'collisions':>11}{'failed':>8}  statuses")
     single = None
+    medians = {}
     for solver, jit in cands:
         t0 = time.perf_counter()
-        base, _, iters = solver.partition(":")  # sqp-hpipm:N = N SQP iterations per cycle
+        spec, vm, _ = solver.partition("+vm")
+        base, _, iters = spec.partition(":")  # sqp-hpipm:N = N SQP iterations per cycle
         extra = {"sqp_iters": int(iters)} if iters else {}
-        planner = CaMpcPlanner(CaMpcSettings(solver=base, jit=jit, **extra))
+        planner = CaMpcPlanner(CaMpcSettings(solver=base, jit=jit, codegen=not vm, **extra))
         build = time.perf_counter() - t0
         solve, walls, coll, failed = closed_loop(planner, scenarios)
         med, p95, p99, mx = stats_ms(solve)
@@ -94,8 +100,14 @@ def main() -> None:
         st = dict(planner.stats.statuses.most_common(5))
         print(f"{name:<16}{build:>9.1f}{med:>11.1f}{p95:>9.1f}{p99:>9.1f}{mx:>9.1f}{solve.size:>8}"
               f"{coll:>11}{failed:>8}  {st}")
+        medians[solver] = (med, p99)
         if solver in (default_name, default.solver) and single is None and not jit:
             single = (med, p99, mx, stats_ms(walls))
+    for solver in list(medians):
+        if solver.endswith("+vm") and solver[:-3] in medians:
+            (m1, q1), (m0, q0) = medians[solver[:-3]], medians[solver]
+            print(f"{solver[:-3]}: compiled stage derivatives vs the virtual machine, same run: "
+                  f"median {m0 / m1:.2f}x, p99 {q0 / q1:.2f}x faster")
     if single is not None:
         med, p99, mx, (wmed, _, wp99, wmx) = single
         print(f"\none local planner ({CaMpcSettings().solver}): solver median {med:.1f} ms, "

@@ -90,8 +90,12 @@ def test_compiled_code_is_cached_by_its_source(tmp_path, monkeypatch):
     assert ok2 and libs[0].stat().st_mtime_ns == stamp
     assert np.allclose(np.asarray(g([0.1, -2.0, 3.0])).ravel(), np.asarray(f([0.1, -2.0, 3.0])).ravel(), rtol=1e-14)
     h = ca.Function("cache_probe", [x], [ca.cos(x)])  # other code, same name: another file
-    stagewise.compiled(h)
+    h2, _ = stagewise.compiled(h)
     assert len(list((tmp_path / "casadi").glob("cache_probe_*.so"))) == 2
+    # both loaded in one process, each computes its own function
+    pt = [0.1, -2.0, 3.0]
+    assert np.allclose(np.asarray(h2(pt)).ravel(), np.cos(pt), rtol=1e-14)
+    assert np.allclose(np.asarray(g(pt)).ravel(), np.asarray(f(pt)).ravel(), rtol=1e-14)
 
 
 def test_a_failing_compiler_falls_back_to_the_virtual_machine(tmp_path, monkeypatch):
