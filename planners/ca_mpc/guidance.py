@@ -150,7 +150,7 @@ def candidates(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius
         v[0], s[0] = v0, s0
         for k in range(n):
             vt = f * float(np.interp(s[k], cycle.s_ref, cycle.v_ref))
-            a = np.clip((vt - v[k]) / 1.0, -DECEL, ACCEL)
+            a = min(max((vt - v[k]) / 1.0, -DECEL), ACCEL)  # a scalar: np.clip costs 10x more
             v[k + 1] = max(v[k] + a * dt, 0.0)
             s[k + 1] = s[k] + 0.5 * (v[k] + v[k + 1]) * dt
         for off in offsets:
