@@ -4,7 +4,9 @@ stage-ordered NLP with parameters, and its solver.
 Variables in stage order w = (x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N), x_0 fixed by its
 bounds; one `model.step` per stage (multiple shooting: RK4 for the bicycle, Euler for s). Constraint rows in stage
 order: stage k's dynamics x_{k+1} - F(x_k, u_k), then stage k's path constraints (k >= 1, on x_k
-and u_k only): this is the layout fatrop's and hpipm's structure detection needs.
+and u_k only): this is the layout fatrop's and hpipm's structure detection needs. Every stage
+is one stage function (`LocalSolver.stage`, plus `terminal`) inlined; sqp-hpipm's Hessian and
+Jacobian are assembled from compiled derivatives of it (`stagewise`, setting `codegen`).
 
 Stage cost (k = 0 .. N-1), eqs. 2.3-2.6:
 
