@@ -98,3 +98,22 @@ def test_selected_segment_spline_is_the_per_segment_one(radius, s, extend):
         got = np.asarray(ca.Function("f", [sym], [ca.vertcat(*exprs)])(s)).ravel()
         ref = [float(spline.evaluate(w.knots, w.coeffs[name], s, d, extend)) for d in (0, 1, 2)]
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), scale=st.sampled_from([1.0, 1e200]))
+def test_compiled_rollout_rows_are_the_nlps_rows_at_the_rollout(solver, seed, scale):
+    """The stage-wise (compiled) rows along a rollout are the NLP's constraint rows at
+    join(rollout, inputs), non-finite where those are (an overflowing rollout)."""
+    rng = np.random.default_rng(seed)
+    req = request(0.0, ego_state(0.0, 0.3, 0.0, 8.0), arc_reference(40.0), 8.0)
+    cyc = prepare(req, solver.cfg, CaMpcWeights(), solver.layout, [], None)
+    n = solver.cfg.horizon_steps
+    us = np.column_stack([rng.normal(0, 1.0, n) * scale, rng.normal(0, 0.1, n), rng.uniform(0, 0.1, n)])
+    got = solver._rollout.rows(cyc.x_init, us, cyc.params)
+    w = solver.rollout(solver.layout.join(np.zeros((n + 1, model.NX)), us), cyc.params, cyc.x_init)
+    ref = np.asarray(solver._rows(w, cyc.params)).ravel()
+    assert solver._rollout.compiled == solver.compiled
+    fin = np.isfinite(ref)
+    assert np.array_equal(np.isfinite(got), fin)
+    assert np.allclose(got[fin], ref[fin], rtol=1e-12, atol=1e-9)

@@ -258,7 +258,7 @@ class LocalSolver:
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
-        self._rollout = StageRollout(self._step, n, self._rows)
+        self._rollout = StageRollout(self._step, n, self._rows, stage, lay, compile=cfg.codegen)
         opts = self._solver_options(equality)
         self.compiled = False
         """The derivatives come from compiled stage functions (`stagewise`)."""

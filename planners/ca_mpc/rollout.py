@@ -26,7 +26,8 @@ class StageRollout:
     `mapaccum` of it costs four times more per call); with `rows` (w, p) -> g, also the
     constraint rows along the rollout in one call."""
 
-    def __init__(self, step: ca.Function, n: int, rows: ca.Function | None = None) -> None:
+    def __init__(self, step: ca.Function, n: int, rows: ca.Function | None = None,
+                 stage: ca.Function | None = None, layout=None, compile: bool = False) -> None:
         self.n = n
         x0 = ca.SX.sym("x0", step.size1_in(0))
         us = ca.SX.sym("us", step.size1_in(1), n)
@@ -40,6 +41,22 @@ class StageRollout:
         if rows is not None:
             w = ca.vertcat(*[ca.vertcat(xs[k], us[:, k]) for k in range(n)], xs[n])
             self._rows = ca.Function("ca_mpc_rollout_rows", [x0, us, p], [rows(w, p)])
+        self._fast = None
+        """With `stage` (`LocalSolver.stage`) and `compile`: the states and path rows along the
+        rollout from the stage function, compiled (`stagewise.compiled`); `rows` puts them
+        in the NLP's row order."""
+        if stage is not None and compile:
+            from .stagewise import compiled
+
+            fast, ok = compiled(_rollout_rows(stage, layout))
+            if ok:
+                self._fast = fast
+                nx, nr = stage.size1_out(1), stage.size1_out(2)
+                self._eq = np.array([True] * nx + ([True] * nx + [False] * nr) * (n - 1))
+
+    @property
+    def compiled(self) -> bool:
+        return self._fast is not None
 
     def __call__(self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray) -> np.ndarray:
         """States (n+1, 7) of the inputs `us` (n, 3) from `x_init`."""
@@ -49,7 +66,30 @@ class StageRollout:
     def rows(self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The constraint rows at the rollout of `us` from `x_init` (the variable vector
         `join(rollout, us)`)."""
-        return np.asarray(self._rows(x_init, us.T, p)).ravel()
+        if self._fast is None:
+            return np.asarray(self._rows(x_init, us.T, p)).ravel()
+        states, path = (np.asarray(v) for v in self._fast(x_init, us.T, p))
+        g = np.empty(self._eq.size)
+        g[self._eq] = (states - states).T.ravel()  # x_{k+1} - F(x_k, u_k) at the rollout: 0, or nan
+        g[~self._eq] = path.T.ravel()
+        return g
+
+
+def _rollout_rows(stage: ca.Function, layout) -> ca.Function:
+    """(x_init, us (3 x n), p) -> (states x_1 .. x_n (7 x n), path rows of stages 1 .. n-1
+    (one column each)): the stage function called stage after stage."""
+    n = layout.cfg.horizon_steps
+    x0 = ca.MX.sym("x0", stage.size1_in(0))
+    us = ca.MX.sym("us", stage.size1_in(1), n)
+    p = ca.MX.sym("p", layout.np)
+    pc, obs, hom = layout.stage_params(p)
+    xs, path = [x0], []
+    for k in range(n):
+        _, nxt, rows = stage(xs[-1], us[:, k], pc, obs[:, k], hom[:, k])
+        if k > 0:
+            path.append(rows)
+        xs.append(nxt)
+    return ca.Function("ca_mpc_rollout_rows", [x0, us, p], [ca.horzcat(*xs[1:]), ca.horzcat(*path)])
 
 
 @lru_cache(maxsize=16)
