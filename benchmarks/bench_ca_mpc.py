@@ -37,25 +37,30 @@ from planners.ca_mpc.tmpc import TMpcPlanner
 
 
 class _Timed(InProcessLink):
-    def __init__(self, planner, walls):
+    """Wall clock and this process's CPU time of every plan() (the CPU time does not count
+    the time the process waits for a core: other load shows in the wall clock only)."""
+
+    def __init__(self, planner, walls, cpus):
         super().__init__(planner)
-        self.walls = walls
+        self.walls, self.cpus = walls, cpus
 
     def result(self, req):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = super().result(req)
         self.walls.append(time.perf_counter() - t0)
+        self.cpus.append(time.process_time() - c0)
         return out
 
     def close(self):
         pass
 
 
-def closed_loop(planner, scenarios):
+def closed_loop(planner, scenarios, cpus=None):
     walls, collisions, failed = [], 0, 0
+    cpus = [] if cpus is None else cpus
     for scen in scenarios:
         planner.reset()
-        res = CoSimulation(scen, link_factory=lambda spec: _Timed(planner, walls)).run()
+        res = CoSimulation(scen, link_factory=lambda spec: _Timed(planner, walls, cpus)).run()
         e = run_metrics(res)["run"]["exp1"]["EGO"]
         collisions += e["collisions"]
         failed += e["failed_cycles"]
@@ -94,7 +99,8 @@ def main() -> None:
         extra = {"sqp_iters": int(iters)} if iters else {}
         planner = CaMpcPlanner(CaMpcSettings(solver=base, jit=jit, codegen=not vm, **extra))
         build = time.perf_counter() - t0
-        solve, walls, coll, failed = closed_loop(planner, scenarios)
+        cpus = []
+        solve, walls, coll, failed = closed_loop(planner, scenarios, cpus)
         med, p95, p99, mx = stats_ms(solve)
         name = solver + (" +jit" if jit else "")
         st = dict(planner.stats.statuses.most_common(5))
@@ -102,18 +108,19 @@ def main() -> None:
               f"{coll:>11}{failed:>8}  {st}")
         medians[solver] = (med, p99)
         if solver in (default_name, default.solver) and single is None and not jit:
-            single = (med, p99, mx, stats_ms(walls))
+            single = (med, p99, mx, stats_ms(walls), stats_ms(cpus))
     for solver in list(medians):
         if solver.endswith("+vm") and solver[:-3] in medians:
             (m1, q1), (m0, q0) = medians[solver[:-3]], medians[solver]
             print(f"{solver[:-3]}: compiled stage derivatives vs the virtual machine, same run: "
                   f"median {m0 / m1:.2f}x, p99 {q0 / q1:.2f}x faster")
     if single is not None:
-        med, p99, mx, (wmed, _, wp99, wmx) = single
+        med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single
         print(f"\none local planner ({CaMpcSettings().solver}): solver median {med:.1f} ms, "
               f"p99 {p99:.1f} ms, max {mx:.1f} ms (targets 10 / 30 ms: "
               f"{'met' if med <= 10 and p99 <= 30 else 'missed'}); whole plan() median {wmed:.1f} ms, "
-              f"p99 {wp99:.1f} ms, max {wmx:.1f} ms")
+              f"p99 {wp99:.1f} ms, max {wmx:.1f} ms; plan() CPU time (without waits for a core) "
+              f"median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms")
     if not args.no_tmpc:
         t0 = time.perf_counter()
         tm = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=-1))
