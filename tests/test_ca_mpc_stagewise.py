@@ -1,5 +1,5 @@
-"""The stage-wise derivatives of the EXP1 problem (`planners/ca_mpc/stagewise.py`) are CasADi's
-own of the whole NLP (same sparsity, same values), compiled or not; compiled code is cached on
+"""The stage-wise NLP and derivatives of the EXP1 problem (`planners/ca_mpc/stagewise.py`) are
+the whole NLP's and CasADi's own of it (same sparsity, same values), compiled or not; compiled code is cached on
 disk by its source's hash; without a working compiler the solver falls back to the virtual
 machine and solves the same."""
 
@@ -67,6 +67,9 @@ def test_stagewise_derivatives_are_the_nlps_own(problem, seed):
         h = der.hess_lag(w, p, lam_f, lam_g)
         assert der.hess_lag.sparsity_out(0) == own["hess"].sparsity_out(0)
         assert np.allclose(ca.densify(h).full(), ca.densify(ref_h).full(), rtol=1e-9, atol=1e-9)
+        f, g = der.fg(w, p)
+        assert float(f) == pytest.approx(float(ref_j[0]), rel=1e-12)
+        assert np.allclose(np.asarray(g).ravel(), np.asarray(ref_j[2]).ravel(), rtol=1e-12, atol=1e-12)
         got = der.jac_fg(w, p)
         for i in range(4):
             assert der.jac_fg.sparsity_out(i) == own["jac"].sparsity_out(i)

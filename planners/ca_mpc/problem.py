@@ -261,14 +261,16 @@ class LocalSolver:
         self._rollout = StageRollout(self._step, n, self._rows, stage, lay, compile=cfg.codegen)
         opts = self._solver_options(equality)
         self.compiled = False
-        """The derivatives come from compiled stage functions (`stagewise`)."""
+        """The NLP and its derivatives come from compiled stage functions (`stagewise`)."""
+        nlp = self._nlp
         if cfg.solver == "sqp-hpipm" and not cfg.jit:
             der = StageDerivatives(stage, terminal, lay, compile=cfg.codegen)
             self.compiled = der.compiled
             if der.compiled:  # else CasADi's own, which the virtual machine runs as fast
                 opts.update({"hess_lag": der.hess_lag, "jac_fg": der.jac_fg})
+                nlp = der.fg
         plugin = {"ipopt": "ipopt", "fatrop": "fatrop", "sqp-hpipm": "sqpmethod"}[cfg.solver]
-        self.solver = ca.nlpsol("ca_mpc_" + cfg.solver.replace("-", "_"), plugin, self._nlp, opts)
+        self.solver = ca.nlpsol("ca_mpc_" + cfg.solver.replace("-", "_"), plugin, nlp, opts)
         # bounds
         lbx_s = [-np.inf, -np.inf, -np.inf, 0.0, cfg.a_min, -cfg.steer_max, -np.inf]
         ubx_s = [np.inf, np.inf, np.inf, cfg.v_max, cfg.a_max, cfg.steer_max, np.inf]

@@ -53,9 +53,11 @@ def compiler() -> str | None:
     return None
 
 
-def compiled(f: ca.Function) -> tuple[ca.Function, bool]:
+def compiled(f: ca.Function, reverse: bool = False) -> tuple[ca.Function, bool]:
     """`f` as a function loaded from compiled C (built or taken from the cache), and whether
-    it is; `f` itself when there is no compiler or the build fails."""
+    it is; `f` itself when there is no compiler or the build fails. `reverse`: the library
+    also holds f's reverse derivative (`adj1_<name>`, found by `casadi.external`), for a
+    function CasADi must differentiate (an NLP's objective and constraints)."""
     cc = compiler()
     if cc is None:
         return f, False
@@ -64,6 +66,8 @@ def compiled(f: ca.Function) -> tuple[ca.Function, bool]:
         src = Path(tmp) / f"{name}.c"
         gen = ca.CodeGenerator(src.name, {"with_header": False})
         gen.add(f)
+        if reverse:
+            gen.add(f.reverse(1))
         gen.generate(tmp + os.sep)
         code = src.read_bytes()
         key = hashlib.sha256(code + " ".join((cc,) + CFLAGS).encode() + ca.__version__.encode()).hexdigest()[:20]
@@ -104,8 +108,9 @@ def _locked(path: Path):
 
 class StageDerivatives:
     """sqpmethod's `hess_lag` (x, p, lam_f, lam_g) -> Hessian of the Lagrangian (block
-    diagonal) and `jac_fg` (x, p) -> (f, grad f, g, jac g), assembled from per-stage functions
-    (compiled when possible) of `stage` and `terminal` (see `LocalSolver._stage_functions`)."""
+    diagonal), `jac_fg` (x, p) -> (f, grad f, g, jac g) and the NLP `fg` (x, p) -> (f, g),
+    assembled from `stage` and `terminal` (see `LocalSolver._stage_functions`) over the
+    horizon; compiled when possible (all three, or none)."""
 
     def __init__(self, stage: ca.Function, terminal: ca.Function, layout, compile: bool = True) -> None:
         from . import model
@@ -170,7 +175,20 @@ class StageDerivatives:
             jac_rows.append(ca.horzcat(ca.MX(nr, k * nz), jr_b[k], ca.MX(nr, nw - (k + 1) * nz)))
         self.jac_fg = ca.Function("ca_mpc_jac_fg", [W, P], [f, grad, ca.vertcat(*g_parts), ca.vertcat(*jac_rows)],
                                   ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+        # the NLP itself (f, g) for sqpmethod's own evaluations (line search), from the stage
+        # function itself (CasADi differentiates it once, for the multipliers)
+        c0, nxt0, rw0 = stage.map(n)(*stage_args)
+        g0 = []
+        for k in range(n):
+            g0.append(W[(k + 1) * nz:(k + 1) * nz + nx] - nxt0[:, k])
+            if k > 0:
+                g0.append(rw0[:, k])
+        self.fg = ca.Function("ca_mpc_fg", [W, P], [ca.sum2(c0) + terminal(xN, pcs), ca.vertcat(*g0)],
+                              ["x", "p"], ["f", "g"])
         self.compiled = False
         if compile:  # the assembly with the stage functions inside, as one C file each
-            (self.hess_lag, ok_h), (self.jac_fg, ok_j) = compiled(self.hess_lag), compiled(self.jac_fg)
-            self.compiled = ok_h and ok_j
+            (hess, ok_h), (jac, ok_j) = compiled(self.hess_lag), compiled(self.jac_fg)
+            fg, ok_f = compiled(self.fg, reverse=True)
+            self.compiled = ok_h and ok_j and ok_f
+            if self.compiled:
+                self.hess_lag, self.jac_fg, self.fg = hess, jac, fg
