@@ -10,6 +10,9 @@
    and failed cycles over the variants.
 2. One local planner (the default solver): median / p99 / max. Targets: median <= 10 ms,
    p99 <= 30 ms.
+   `--replay N` re-solves that planner's recorded problems N times each, alternating the
+   compiled and the virtual-machine derivatives, and keeps the fastest: the cost of a solve
+   without the machine's other load, and the ratio of the two measured side by side.
 3. T-MPC: the full cycle with 4 guided + 1 unguided local planners in 5 worker processes
    (`plan` wall time, guidance included) and the parallel solve alone: p99. Target: p99 <= 100 ms
    (t_loop). Printed with its ratio to one local planner measured in the same run.
@@ -32,6 +35,7 @@ from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
 from cosim.urban_variants import urban_variants
 from planners.ca_mpc.planner import CaMpcPlanner
+from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
 
@@ -67,6 +71,43 @@ def closed_loop(planner, scenarios, cpus=None):
     return np.array(planner.stats.solve_times), np.array(walls), collisions, failed
 
 
+class _Recorder:
+    """Stands in for a local planner's solver: records every problem it is given."""
+
+    def __init__(self, solver):
+        self.inner, self.layout, self.cfg, self.problems = solver, solver.layout, solver.cfg, []
+
+    def solve(self, *args):
+        res = self.inner.solve(*args)
+        self.problems.append((args, res.success, args[3] is None))
+        return res
+
+
+def replay(solvers: dict, problems, repeats: int) -> dict:
+    """Every recorded problem solved `repeats` times by each solver, interleaved, the fastest
+    wall clock of `LocalSolver.solve` (rollout check included) kept: name -> (per solve, per
+    cycle) [s], a failed warm-started solve and its retry making one cycle."""
+    best = {name: [] for name in solvers}
+    for args, _, _ in problems:
+        times = {name: np.inf for name in solvers}
+        for _ in range(repeats):
+            for name, s in solvers.items():
+                t0 = time.perf_counter()
+                s.solve(*args)
+                times[name] = min(times[name], time.perf_counter() - t0)
+        for name in solvers:
+            best[name].append(times[name])
+    out = {}
+    for name, t in best.items():
+        cycles, i = [], 0
+        while i < len(t):
+            retry = not problems[i][1] and i + 1 < len(t) and problems[i + 1][2]
+            cycles.append(t[i] + t[i + 1] if retry else t[i])
+            i += 2 if retry else 1
+        out[name] = (np.array(t), np.array(cycles))
+    return out
+
+
 def stats_ms(a):
     a = np.asarray(a) * 1e3
     return np.median(a), np.percentile(a, 95), np.percentile(a, 99), a.max()
@@ -80,6 +121,9 @@ def main() -> None:
                     help="comma-separated; sqp-hpipm:N runs N SQP iterations per cycle")
     ap.add_argument("--jit", action="store_true")
     ap.add_argument("--no-tmpc", action="store_true")
+    ap.add_argument("--replay", type=int, default=3,
+                    help="re-solve the default planner's problems N times each with the compiled and "
+                         "the virtual-machine derivatives, fastest kept (0: skip)")
     args = ap.parse_args()
     scenarios = urban_variants(args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc",
                                options={})
@@ -99,6 +143,7 @@ def main() -> None:
         extra = {"sqp_iters": int(iters)} if iters else {}
         planner = CaMpcPlanner(CaMpcSettings(solver=base, jit=jit, codegen=not vm, **extra))
         build = time.perf_counter() - t0
+        recorder = planner.local.solver = _Recorder(planner.solver)
         cpus = []
         solve, walls, coll, failed = closed_loop(planner, scenarios, cpus)
         med, p95, p99, mx = stats_ms(solve)
@@ -109,6 +154,7 @@ def main() -> None:
         medians[solver] = (med, p99)
         if solver in (default_name, default.solver) and single is None and not jit:
             single = (med, p99, mx, stats_ms(walls), stats_ms(cpus))
+            problems, default_solver = recorder.problems, planner.solver
     for solver in list(medians):
         if solver.endswith("+vm") and solver[:-3] in medians:
             (m1, q1), (m0, q0) = medians[solver[:-3]], medians[solver]
@@ -121,6 +167,19 @@ def main() -> None:
               f"{'met' if med <= 10 and p99 <= 30 else 'missed'}); whole plan() median {wmed:.1f} ms, "
               f"p99 {wp99:.1f} ms, max {wmx:.1f} ms; plan() CPU time (without waits for a core) "
               f"median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms")
+    if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
+        vm = LocalSolver(CaMpcSettings(codegen=False))
+        rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
+        print(f"\nreplay of its {len(problems)} problems, best of {args.replay} each, interleaved "
+              f"(what a solve costs without the machine's other load; rollout check included):")
+        for name, (per, cyc) in rep.items():
+            a, b = stats_ms(per), stats_ms(cyc)
+            print(f"  {name:<9} per solve median {a[0]:.1f} p99 {a[2]:.1f} max {a[3]:.1f} ms; "
+                  f"per cycle median {b[0]:.1f} p99 {b[2]:.1f} max {b[3]:.1f} ms")
+        (pc, cc), (pv, cv) = rep["compiled"], rep["vm"]
+        print(f"  compiled vs vm: median {np.median(pv) / np.median(pc):.2f}x, per-cycle p99 "
+              f"{np.percentile(cv, 99) / np.percentile(cc, 99):.2f}x faster"
+              + ("" if default_solver.compiled else " (no C compiler here: both are the VM)"))
     if not args.no_tmpc:
         t0 = time.perf_counter()
         tm = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=-1))
