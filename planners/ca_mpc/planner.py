@@ -91,9 +91,19 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
     not repair; None: the warm start."""
     if cycle.zebra is None:
         return None  # the route's end: the warm start is fine (the stop is planned from afar)
+    lay = local.layout
     w0, _, _ = local.guess(cycle)
-    if local.layout.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
+    if lay.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
         return None
+    # braking evenly to stop right at the line, if that keeps the cycle's rows
+    cfg = lay.cfg
+    v0, room = cycle.x_init[3], cycle.s_max - cycle.x_init[6] - 0.3
+    if v0 > 0.1 and room > 0.5:
+        n = cfg.horizon_steps
+        w = profile_guess(cycle, lay, braking_speeds(v0, n, cfg.dt, v0 * v0 / (2.0 * room), 0.0),
+                          np.full(n + 1, cycle.d0))
+        if local.solver.row_violation(w, cycle.params) <= cfg.slack_max:
+            return w
     return yield_guess(cycle, local.solver)
 
 

@@ -147,6 +147,11 @@ class CaMpcSettings:
     slack) is violated by more than this [m] and no dynamics defect exceeds it (m, rad, m/s)."""
     jit: bool = False
     """Compile the problem's functions to C (minutes of build time)."""
+    codegen: bool = True
+    """sqp-hpipm: the Hessian of the Lagrangian and the constraint Jacobian assembled from one
+    stage function compiled to C (`stagewise`; seconds on a machine's first build, then cached
+    on disk); false, or without a C compiler: CasADi's own of the whole NLP, in its virtual
+    machine. The same numbers either way (up to rounding)."""
     zebra_yield: bool = True
     """Stop before a zebra crossing of the route while a pedestrian is on it or about to step
     onto it (`zebra`; needs the request's `reference.crossings`)."""

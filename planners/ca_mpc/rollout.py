@@ -1,0 +1,132 @@
+"""Rollouts of the local planner's model as one CasADi call each, instead of a Python loop over
+stages (the loops cost more per cycle than the solver).
+
+- `StageRollout`: the problem's own stage dynamics (`LocalSolver`'s step, RK4 for the bicycle
+  and Euler for s) over the horizon: the states a solution's inputs give from the measured
+  state, and the constraint rows there (the sqp-hpipm feasibility check).
+- `sample_rollout`: `model.rollout` (the solution sampled every dt / substeps for the returned
+  trajectory) with the same `model.step` built once as a CasADi SX function per (segments,
+  samples). Same expressions as the float code, so the same numbers up to
+  rounding (a test compares them).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import model
+
+
+class StageRollout:
+    """x_{k+1} = step(x_k, u_k, p) for k = 0 .. n-1 in one call; `step` a Function
+    (x (7), u (3), p) -> x_next (7), inlined stage after stage into one SX function (a
+    `mapaccum` of it costs four times more per call); with `rows` (w, p) -> g, also the
+    constraint rows along the rollout in one call."""
+
+    def __init__(self, step: ca.Function, n: int, rows: ca.Function | None = None,
+                 stage: ca.Function | None = None, layout=None, compile: bool = False) -> None:
+        self.n = n
+        x0 = ca.SX.sym("x0", step.size1_in(0))
+        us = ca.SX.sym("us", step.size1_in(1), n)
+        p = ca.SX.sym("p", step.size1_in(2))
+        xs = [x0]
+        for k in range(n):
+            xs.append(step(xs[-1], us[:, k], p))
+        states = ca.horzcat(*xs[1:])
+        self._roll = ca.Function("ca_mpc_stage_rollout", [x0, us, p], [states])
+        self._rows = None
+        if rows is not None:
+            w = ca.vertcat(*[ca.vertcat(xs[k], us[:, k]) for k in range(n)], xs[n])
+            self._rows = ca.Function("ca_mpc_rollout_rows", [x0, us, p], [rows(w, p)])
+        self._fast = None
+        """With `stage` (`LocalSolver.stage`) and `compile`: the states and path rows along the
+        rollout from the stage function, compiled (`stagewise.compiled`); `rows` puts them
+        in the NLP's row order."""
+        if stage is not None and compile:
+            from .stagewise import compiled
+
+            fast, ok = compiled(_rollout_rows(stage, layout))
+            if ok:
+                self._fast = fast
+                nx, nr = stage.size1_out(1), stage.size1_out(2)
+                self._eq = np.array([True] * nx + ([True] * nx + [False] * nr) * (n - 1))
+
+    @property
+    def compiled(self) -> bool:
+        return self._fast is not None
+
+    def __call__(self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """States (n+1, 7) of the inputs `us` (n, 3) from `x_init`."""
+        xs = np.asarray(self._roll(x_init, us.T, p))
+        return np.vstack([np.asarray(x_init, dtype=float).reshape(1, -1), xs.T])
+
+    def rows(self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The constraint rows at the rollout of `us` from `x_init` (the variable vector
+        `join(rollout, us)`)."""
+        if self._fast is None:
+            return np.asarray(self._rows(x_init, us.T, p)).ravel()
+        states, path = (np.asarray(v) for v in self._fast(x_init, us.T, p))
+        g = np.empty(self._eq.size)
+        g[self._eq] = (states - states).T.ravel()  # x_{k+1} - F(x_k, u_k) at the rollout: 0, or nan
+        g[~self._eq] = path.T.ravel()
+        return g
+
+
+def _rollout_rows(stage: ca.Function, layout) -> ca.Function:
+    """(x_init, us (3 x n), p) -> (states x_1 .. x_n (7 x n), path rows of stages 1 .. n-1
+    (one column each)): the stage function called stage after stage."""
+    n = layout.cfg.horizon_steps
+    x0 = ca.MX.sym("x0", stage.size1_in(0))
+    us = ca.MX.sym("us", stage.size1_in(1), n)
+    p = ca.MX.sym("p", layout.np)
+    pc, obs, hom = layout.stage_params(p)
+    xs, path = [x0], []
+    for k in range(n):
+        _, nxt, rows = stage(xs[-1], us[:, k], pc, obs[:, k], hom[:, k])
+        if k > 0:
+            path.append(rows)
+        xs.append(nxt)
+    return ca.Function("ca_mpc_rollout_rows", [x0, us, p], [ca.horzcat(*xs[1:]), ca.horzcat(*path)])
+
+
+@lru_cache(maxsize=16)
+def _sampler(n_segments: int, n_samples: int) -> ca.Function:
+    z = ca.SX.sym("z", model.NX)
+    u = ca.SX.sym("u", 2)
+    h, l_r, wheelbase = ca.SX.sym("h"), ca.SX.sym("l_r"), ca.SX.sym("wheelbase")
+    knots = ca.SX.sym("knots", n_segments + 1)
+    cx = ca.SX.sym("cx", 4 * n_segments)
+    cy = ca.SX.sym("cy", 4 * n_segments)
+    coeffs = {name: [[c[4 * r + q] for q in range(4)] for r in range(n_segments)]
+              for name, c in (("x", cx), ("y", cy))}
+    nxt = model.step([z[i] for i in range(model.NX)], [u[0], u[1]], h, l_r, wheelbase,
+                     [knots[i] for i in range(n_segments + 1)], coeffs, ca)
+    f = ca.Function("ca_mpc_sample_step", [z, u, h, l_r, wheelbase, knots, cx, cy], [ca.vertcat(*nxt)])
+    us = ca.SX.sym("us", 2, n_samples)
+    zs = [z]
+    for k in range(n_samples):
+        zs.append(f(zs[-1], us[:, k], h, l_r, wheelbase, knots, cx, cy))
+    return ca.Function("ca_mpc_sample_rollout", [z, us, h, l_r, wheelbase, knots, cx, cy],
+                       [ca.horzcat(*zs[1:])])
+
+
+def sample_rollout(x0, inputs, dt: float, substeps: int, l_r: float, wheelbase: float, knots,
+                   coeffs) -> np.ndarray:
+    """`model.rollout` in one call: states at every dt / substeps of the inputs (N, >= 2) held
+    per stage, (N substeps + 1, 7)."""
+    inputs = np.asarray(inputs, dtype=float)[:, :2]
+    knots = np.asarray(knots, dtype=float)
+    n_seg = knots.size - 1
+    n_samples = inputs.shape[0] * substeps
+    x0 = np.asarray(x0, dtype=float)
+    if n_samples == 0:
+        return x0.reshape(1, -1).copy()
+    f = _sampler(n_seg, n_samples)
+    us = np.repeat(inputs, substeps, axis=0).T
+    out = np.asarray(f(x0, us, dt / substeps, l_r, wheelbase, knots,
+                       np.asarray(coeffs["x"], dtype=float).ravel(),
+                       np.asarray(coeffs["y"], dtype=float).ravel()))
+    return np.vstack([x0.reshape(1, -1), out.T])
