@@ -53,6 +53,8 @@ class _Timed(InProcessLink):
         out = super().result(req)
         self.walls.append(time.perf_counter() - t0)
         self.cpus.append(time.process_time() - c0)
+        if out is None:  # the planner raised: its "fast" cycles would be no figures at all
+            raise RuntimeError(f"the planner failed at t = {req.t:.1f} s: {self.last_error}")
         return out
 
     def close(self):
@@ -81,6 +83,9 @@ class _Recorder:
         res = self.inner.solve(*args)
         self.problems.append((args, res.success, args[3] is None))
         return res
+
+    def __getattr__(self, name):  # everything else (row checks, rollouts) is the solver's
+        return getattr(self.inner, name)
 
 
 def replay(solvers: dict, problems, repeats: int) -> dict:
