@@ -15,9 +15,12 @@ problem stays feasible and the plan regains the margin instead of the planner fa
 Obstacle selection: the `n_obstacles` predictions closest to the nominal motion (the warm start),
 within `relevance_distance` of the ego and not behind its rear bumper (a cyclist catching up
 behind a car waiting at the zebra is predicted into its back, which no plan of the car can
-avoid: keeping the distance is the follower's job, as on the road). Vehicles driving against the path's direction in the
-other half of the road are left to the road boundaries (a single disc per obstacle would block
-the neighbouring lane for a long car).
+avoid: keeping the distance is the follower's job, as on the road). Vehicles driving against
+the path's direction in the other half of the road are left to the road boundaries (a single
+disc per obstacle would block the neighbouring lane for a long car).
+
+Zebra crossings (`zebra`): where the car yields at one, the reference velocity stops its front
+bumper before the stripes and `s_max` bounds its progress there.
 """
 
 from __future__ import annotations
