@@ -60,11 +60,11 @@ YIELD_DECELS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 """Decelerations a yielding guess tries, gentlest first [m/s^2]."""
 
 
-def yield_guess(cycle: Cycle, solver: LocalSolver) -> np.ndarray:
+def yield_guess(cycle: Cycle, solver: LocalSolver, first: tuple = ()) -> np.ndarray:
     """Braking to a stop on the current lateral offset, as gently as the predictions allow: the
-    gentlest of `YIELD_DECELS` whose stop lies before the cycle's stop line (`s_max`) and keeps
-    every collision and road row of this cycle within the largest slack (the hardest if none
-    does).
+    first of the decelerations `first`, then of `YIELD_DECELS` (gentlest first), whose stop
+    lies before the cycle's stop line (`s_max`) and keeps every collision and road row of this
+    cycle within the largest slack (the hardest if none does).
 
     A few SQP iterations stay near their guess: from a fixed hard stop the car would brake hard
     tens of metres before a pedestrian on the zebra and creep up to it, where a driver brakes
@@ -74,7 +74,7 @@ def yield_guess(cycle: Cycle, solver: LocalSolver) -> np.ndarray:
     n = cfg.horizon_steps
     d = np.full(n + 1, cycle.d0)
     v0, s0 = cycle.x_init[3], cycle.x_init[6]
-    for decel in YIELD_DECELS:
+    for decel in tuple(first) + YIELD_DECELS:
         if s0 + v0 * v0 / (2.0 * decel) > cycle.s_max:
             continue  # beyond a stop line
         w = profile_guess(cycle, lay, braking_speeds(v0, n, cfg.dt, decel, 0.0), d)
@@ -95,16 +95,10 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
     w0, _, _ = local.guess(cycle)
     if lay.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
         return None
-    # braking evenly to stop right at the line, if that keeps the cycle's rows
-    cfg = lay.cfg
+    # first: braking evenly to stop right at the line
     v0, room = cycle.x_init[3], cycle.s_max - cycle.x_init[6] - 0.3
-    if v0 > 0.1 and room > 0.5:
-        n = cfg.horizon_steps
-        w = profile_guess(cycle, lay, braking_speeds(v0, n, cfg.dt, v0 * v0 / (2.0 * room), 0.0),
-                          np.full(n + 1, cycle.d0))
-        if local.solver.row_violation(w, cycle.params) <= cfg.slack_max:
-            return w
-    return yield_guess(cycle, local.solver)
+    even = (v0 * v0 / (2.0 * room),) if v0 > 0.1 and room > 0.5 else ()
+    return yield_guess(cycle, local.solver, even)
 
 
 def emergency_trajectory(cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest, name: str,
