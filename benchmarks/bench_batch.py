@@ -32,14 +32,19 @@ from cosim.batch.execute import DaskCluster, LocalPool
 from cosim.batch.run import BatchConfig, run_batch
 
 
-def timed(executor, cfg: BatchConfig, out: Path, name: str,
-          warm: bool = True) -> tuple[float, pd.DataFrame]:
+def timed(
+    executor, cfg: BatchConfig, out: Path, name: str, warm: bool = True
+) -> tuple[float, pd.DataFrame]:
     if warm:
-        run_batch(BatchConfig(cfg.scenario, 2, out / f"{name}-warm", seed=cfg.seed + 1,
-                              duration=1.0), executor)
+        run_batch(
+            BatchConfig(cfg.scenario, 2, out / f"{name}-warm", seed=cfg.seed + 1, duration=1.0),
+            executor,
+        )
     t0 = time.perf_counter()
-    result = run_batch(BatchConfig(cfg.scenario, cfg.variants, out / name, seed=cfg.seed,
-                                   duration=cfg.duration), executor)
+    result = run_batch(
+        BatchConfig(cfg.scenario, cfg.variants, out / name, seed=cfg.seed, duration=cfg.duration),
+        executor,
+    )
     wall = time.perf_counter() - t0
     assert (result.table["status"] == "ok").all(), result.table["error"].tolist()
     return wall, result.table
@@ -69,7 +74,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds per configuration")
     args = ap.parse_args()
-    cfg = BatchConfig(args.scenario, args.variants, Path("."), seed=args.seed, duration=args.duration)
+    cfg = BatchConfig(
+        args.scenario, args.variants, Path("."), seed=args.seed, duration=args.duration
+    )
     out = Path(tempfile.mkdtemp(prefix="bench-batch-"))
     load0 = os.getloadavg()[0]
     walls: dict[str, list[float]] = {"local1": [], "local2": [], "dask": []}
@@ -77,8 +84,13 @@ def main() -> None:
     try:
         from distributed import LocalCluster
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address=None) as cluster:
+        with LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster:
             dask_ex = DaskCluster(cluster.scheduler_address)
             executors = {"local1": LocalPool(1), "local2": LocalPool(2), "dask": dask_ex}
             try:
@@ -98,23 +110,38 @@ def main() -> None:
     n = args.variants
     best = {k: min(v) for k, v in walls.items()}
     med = {k: statistics.median(v) for k, v in walls.items()}
-    print(f"load average (1 min) at the start {load0:.2f}, at the end {os.getloadavg()[0]:.2f} "
-          f"on {os.cpu_count()} cores")
+    print(
+        f"load average (1 min) at the start {load0:.2f}, at the end {os.getloadavg()[0]:.2f} "
+        f"on {os.cpu_count()} cores"
+    )
     sim = tables[0]["sim_time"].iloc[0]
-    print(f"batch: {n} variants of {args.scenario}, {sim:g} s simulated each, in-process planners; "
-          f"tables identical across all executors; best (median) of {args.repeat} rounds")
-    for k, label in (("local1", "local pool, 1 job "), ("local2", "local pool, 2 jobs"),
-                     ("dask", "Dask, 2 workers x 1 thread")):
-        print(f"{label}: {best[k]:6.2f} s ({med[k]:.2f} s)  {best[k] / n:.3f} s per run, "
-              f"{n / best[k]:.2f} runs/s")
-    print(f"throughput 2 jobs / 1 job: {best['local1'] / best['local2']:.2f}x "
-          f"(median {med['local1'] / med['local2']:.2f}x; target >= 1.8x)")
+    print(
+        f"batch: {n} variants of {args.scenario}, {sim:g} s simulated each, in-process planners; "
+        f"tables identical across all executors; best (median) of {args.repeat} rounds"
+    )
+    for k, label in (
+        ("local1", "local pool, 1 job "),
+        ("local2", "local pool, 2 jobs"),
+        ("dask", "Dask, 2 workers x 1 thread"),
+    ):
+        print(
+            f"{label}: {best[k]:6.2f} s ({med[k]:.2f} s)  {best[k] / n:.3f} s per run, "
+            f"{n / best[k]:.2f} runs/s"
+        )
+    print(
+        f"throughput 2 jobs / 1 job: {best['local1'] / best['local2']:.2f}x "
+        f"(median {med['local1'] / med['local2']:.2f}x; target >= 1.8x)"
+    )
     over, over_m = (best["dask"] - best["local2"]) / n, (med["dask"] - med["local2"]) / n
-    print(f"Dask overhead per run vs the 2-job pool: {over * 1e3:+.0f} ms = "
-          f"{over / (best['local2'] / n) * 100:+.1f} % (median {over_m * 1e3:+.0f} ms = "
-          f"{over_m / (med['local2'] / n) * 100:+.1f} %; target <= 5 %)")
-    print(f"local pool, 2 jobs, a fresh interpreter per run: {we:6.2f} s ({we / n:.2f} s per run; "
-          f"the warm zygote saves {(we - best['local2']) / n:.2f} s per run)")
+    print(
+        f"Dask overhead per run vs the 2-job pool: {over * 1e3:+.0f} ms = "
+        f"{over / (best['local2'] / n) * 100:+.1f} % (median {over_m * 1e3:+.0f} ms = "
+        f"{over_m / (med['local2'] / n) * 100:+.1f} %; target <= 5 %)"
+    )
+    print(
+        f"local pool, 2 jobs, a fresh interpreter per run: {we:6.2f} s ({we / n:.2f} s per run; "
+        f"the warm zygote saves {(we - best['local2']) / n:.2f} s per run)"
+    )
 
 
 if __name__ == "__main__":

@@ -122,23 +122,39 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", type=int, default=3)
     ap.add_argument("--drive-time", type=float, default=6.0)
-    ap.add_argument("--solvers", default="ipopt,fatrop,sqp-hpipm:1,sqp-hpipm:3",
-                    help="comma-separated; sqp-hpipm:N runs N SQP iterations per cycle")
+    ap.add_argument(
+        "--solvers",
+        default="ipopt,fatrop,sqp-hpipm:1,sqp-hpipm:3",
+        help="comma-separated; sqp-hpipm:N runs N SQP iterations per cycle",
+    )
     ap.add_argument("--jit", action="store_true")
     ap.add_argument("--no-tmpc", action="store_true")
-    ap.add_argument("--replay", type=int, default=3,
-                    help="re-solve the default planner's problems N times each with the compiled and "
-                         "the virtual-machine derivatives, fastest kept (0: skip)")
+    ap.add_argument(
+        "--replay",
+        type=int,
+        default=3,
+        help="re-solve the default planner's problems N times each with the compiled and "
+        "the virtual-machine derivatives, fastest kept (0: skip)",
+    )
     args = ap.parse_args()
-    scenarios = urban_variants(args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc",
-                               options={})
-    cands = [(s, False) for s in args.solvers.split(",") if s] + ([("ipopt", True)] if args.jit else [])
+    scenarios = urban_variants(
+        args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc", options={}
+    )
+    cands = [(s, False) for s in args.solvers.split(",") if s] + (
+        [("ipopt", True)] if args.jit else []
+    )
     default = CaMpcSettings()
-    default_name = default.solver + (f":{default.sqp_iters}" if default.solver == "sqp-hpipm" else "")
-    print(f"closed loop: {args.variants} urban-vru variants x {args.drive_time:g} s, load average "
-          f"{os.getloadavg()[0]:.1f} at the start (on a shared machine expect others' load in the figures)")
-    print(f"{'solver':<16}{'build s':>9}{'median ms':>11}{'p95 ms':>9}{'p99 ms':>9}{'max ms':>9}"
-          f"{'cycles':>8}{'collisions':>11}{'failed':>8}  statuses")
+    default_name = default.solver + (
+        f":{default.sqp_iters}" if default.solver == "sqp-hpipm" else ""
+    )
+    print(
+        f"closed loop: {args.variants} urban-vru variants x {args.drive_time:g} s, load average "
+        f"{os.getloadavg()[0]:.1f} at the start (on a shared machine expect others' load in the figures)"
+    )
+    print(
+        f"{'solver':<16}{'build s':>9}{'median ms':>11}{'p95 ms':>9}{'p99 ms':>9}{'max ms':>9}"
+        f"{'cycles':>8}{'collisions':>11}{'failed':>8}  statuses"
+    )
     single = None
     medians = {}
     for solver, jit in cands:
@@ -154,8 +170,10 @@ def main() -> None:
         med, p95, p99, mx = stats_ms(solve)
         name = solver + (" +jit" if jit else "")
         st = dict(planner.stats.statuses.most_common(5))
-        print(f"{name:<16}{build:>9.1f}{med:>11.1f}{p95:>9.1f}{p99:>9.1f}{mx:>9.1f}{solve.size:>8}"
-              f"{coll:>11}{failed:>8}  {st}")
+        print(
+            f"{name:<16}{build:>9.1f}{med:>11.1f}{p95:>9.1f}{p99:>9.1f}{mx:>9.1f}{solve.size:>8}"
+            f"{coll:>11}{failed:>8}  {st}"
+        )
         medians[solver] = (med, p99)
         if solver in (default_name, default.solver) and single is None and not jit:
             single = (med, p99, mx, stats_ms(walls), stats_ms(cpus))
@@ -163,28 +181,38 @@ def main() -> None:
     for solver in list(medians):
         if solver.endswith("+vm") and solver[:-3] in medians:
             (m1, q1), (m0, q0) = medians[solver[:-3]], medians[solver]
-            print(f"{solver[:-3]}: compiled stage derivatives vs the virtual machine, same run: "
-                  f"median {m0 / m1:.2f}x, p99 {q0 / q1:.2f}x faster")
+            print(
+                f"{solver[:-3]}: compiled stage derivatives vs the virtual machine, same run: "
+                f"median {m0 / m1:.2f}x, p99 {q0 / q1:.2f}x faster"
+            )
     if single is not None:
         med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single
-        print(f"\none local planner ({CaMpcSettings().solver}): solver median {med:.1f} ms, "
-              f"p99 {p99:.1f} ms, max {mx:.1f} ms (targets 10 / 30 ms: "
-              f"{'met' if med <= 10 and p99 <= 30 else 'missed'}); whole plan() median {wmed:.1f} ms, "
-              f"p99 {wp99:.1f} ms, max {wmx:.1f} ms; plan() CPU time (without waits for a core) "
-              f"median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms")
+        print(
+            f"\none local planner ({CaMpcSettings().solver}): solver median {med:.1f} ms, "
+            f"p99 {p99:.1f} ms, max {mx:.1f} ms (targets 10 / 30 ms: "
+            f"{'met' if med <= 10 and p99 <= 30 else 'missed'}); whole plan() median {wmed:.1f} ms, "
+            f"p99 {wp99:.1f} ms, max {wmx:.1f} ms; plan() CPU time (without waits for a core) "
+            f"median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms"
+        )
     if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
         vm = LocalSolver(CaMpcSettings(codegen=False))
         rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
-        print(f"\nreplay of its {len(problems)} problems, best of {args.replay} each, interleaved "
-              f"(what a solve costs without the machine's other load; rollout check included):")
+        print(
+            f"\nreplay of its {len(problems)} problems, best of {args.replay} each, interleaved "
+            f"(what a solve costs without the machine's other load; rollout check included):"
+        )
         for name, (per, cyc) in rep.items():
             a, b = stats_ms(per), stats_ms(cyc)
-            print(f"  {name:<9} per solve median {a[0]:.1f} p99 {a[2]:.1f} max {a[3]:.1f} ms; "
-                  f"per cycle median {b[0]:.1f} p99 {b[2]:.1f} max {b[3]:.1f} ms")
+            print(
+                f"  {name:<9} per solve median {a[0]:.1f} p99 {a[2]:.1f} max {a[3]:.1f} ms; "
+                f"per cycle median {b[0]:.1f} p99 {b[2]:.1f} max {b[3]:.1f} ms"
+            )
         (pc, cc), (pv, cv) = rep["compiled"], rep["vm"]
-        print(f"  compiled vs vm: median {np.median(pv) / np.median(pc):.2f}x, per-cycle p99 "
-              f"{np.percentile(cv, 99) / np.percentile(cc, 99):.2f}x faster"
-              + ("" if default_solver.compiled else " (no C compiler here: both are the VM)"))
+        print(
+            f"  compiled vs vm: median {np.median(pv) / np.median(pc):.2f}x, per-cycle p99 "
+            f"{np.percentile(cv, 99) / np.percentile(cc, 99):.2f}x faster"
+            + ("" if default_solver.compiled else " (no C compiler here: both are the VM)")
+        )
     if not args.no_tmpc:
         t0 = time.perf_counter()
         tm = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=-1))
@@ -196,11 +224,13 @@ def main() -> None:
         _, _, sp99, smx = stats_ms(solve)
         wmed, _, wp99, wmx = stats_ms(walls)
         ratio = f", {wp99 / single[1]:.1f}x one planner's p99" if single else ""
-        print(f"\nT-MPC 4 + 1 in {len(tm.pool.procs)} processes (start {build:.1f} s): cycle median "
-              f"{wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms (target p99 <= 100 ms: "
-              f"{'met' if wp99 <= 100 else 'missed'}{ratio}); parallel solve p99 {sp99:.1f} ms; "
-              f"collisions {coll}, failed cycles {failed}; classes executed "
-              f"{dict(tm.stats.chosen.most_common(3))}")
+        print(
+            f"\nT-MPC 4 + 1 in {len(tm.pool.procs)} processes (start {build:.1f} s): cycle median "
+            f"{wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms (target p99 <= 100 ms: "
+            f"{'met' if wp99 <= 100 else 'missed'}{ratio}); parallel solve p99 {sp99:.1f} ms; "
+            f"collisions {coll}, failed cycles {failed}; classes executed "
+            f"{dict(tm.stats.chosen.most_common(3))}"
+        )
 
 
 if __name__ == "__main__":

@@ -29,18 +29,32 @@ from cosim.world import SumoWorld
 
 def bare_sumo(scen, duration: float, floor: bool = False) -> float:
     """Wall time of stepping SUMO; with `floor`, plus the reads and ego moves a co-sim needs."""
-    world = SumoWorld(scen.net_file, scen.route_files, scen.additional_files,
-                      step_length=scen.sim.step_length, seed=scen.info.seed)
+    world = SumoWorld(
+        scen.net_file,
+        scen.route_files,
+        scen.additional_files,
+        step_length=scen.sim.step_length,
+        seed=scen.info.seed,
+    )
     cmd = world.command_line()
     libsumo.start(cmd)
     try:
         for ego in scen.egos:
             libsumo.route.add(f"r_{ego.id}", list(ego.route))
-            libsumo.vehicle.add(ego.id, f"r_{ego.id}", depart=str(ego.depart),
-                                departPos=str(ego.depart_pos), departSpeed=str(ego.depart_speed))
+            libsumo.vehicle.add(
+                ego.id,
+                f"r_{ego.id}",
+                depart=str(ego.depart),
+                departPos=str(ego.depart_pos),
+                departSpeed=str(ego.depart_speed),
+            )
         steps = int(round(duration / scen.sim.step_length))
         egos = [e.id for e in scen.egos]
-        pos, ang, spd = libsumo.constants.VAR_POSITION, libsumo.constants.VAR_ANGLE, libsumo.constants.VAR_SPEED
+        pos, ang, spd = (
+            libsumo.constants.VAR_POSITION,
+            libsumo.constants.VAR_ANGLE,
+            libsumo.constants.VAR_SPEED,
+        )
         acc = libsumo.constants.VAR_ACCELERATION
         t0 = time.perf_counter()
         for _ in range(steps):
@@ -65,8 +79,10 @@ def lane_follow(scen):
     """The scenario with every ego on the plain lane-follow planner and no platoon roles."""
     import dataclasses
 
-    egos = tuple(dataclasses.replace(e, planner="lane-follow", planner_options={}, role="none")
-                 for e in scen.egos)
+    egos = tuple(
+        dataclasses.replace(e, planner="lane-follow", planner_options={}, role="none")
+        for e in scen.egos
+    )
     return dataclasses.replace(scen, egos=egos, platoon=None)
 
 
@@ -78,8 +94,10 @@ def cosim(scen, duration: float, processes: bool = False, v2x: bool = True) -> f
 
     from cosim.remote_planners import remote_planners
 
-    scen = dataclasses.replace(scen.with_overrides(duration=duration, v2x=v2x),
-                               sim=dataclasses.replace(scen.sim, end_when_egos_done=False))
+    scen = dataclasses.replace(
+        scen.with_overrides(duration=duration, v2x=v2x),
+        sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
+    )
     if not processes:
         sim = CoSimulation(scen)
         t0 = time.perf_counter()
@@ -107,20 +125,34 @@ def main() -> None:
     bare = min(bare_sumo(scen, args.duration) for _ in range(args.repeat))
     floor = min(bare_sumo(scen, args.duration, floor=True) for _ in range(args.repeat))
     steps = args.duration / scen.sim.step_length
-    print(f"scenario roundabout-platoon ({len(scen.egos)} egos), {args.duration:.0f} s simulated, "
-          f"best of {args.repeat}")
+    print(
+        f"scenario roundabout-platoon ({len(scen.egos)} egos), {args.duration:.0f} s simulated, "
+        f"best of {args.repeat}"
+    )
 
     def line(label: str, wall: float) -> None:
-        print(f"{label:<46}: {args.duration / wall:8.1f} sim s / wall s  ({wall * 1e3 / steps:.4f} ms/step)"
-              f"  ratio to bare SUMO {wall / bare:6.2f}x  (target <= 1.5x)")
+        print(
+            f"{label:<46}: {args.duration / wall:8.1f} sim s / wall s  ({wall * 1e3 / steps:.4f} ms/step)"
+            f"  ratio to bare SUMO {wall / bare:6.2f}x  (target <= 1.5x)"
+        )
 
     line("bare libsumo (baseline)", bare)
     line("floor: + read all, moveToXY/setSpeed egos", floor)
-    rows = [("lane-follow egos, in-process, V2X off", lane_follow(scen), dict(processes=False, v2x=False)),
-            ("lane-follow egos, in-process, V2X on", lane_follow(scen), dict(processes=False, v2x=True)),
-            ("lane-follow egos, planner processes", lane_follow(scen), dict(processes=True, v2x=True)),
-            ("platoon planners, in-process, V2X on", scen, dict(processes=False, v2x=True)),
-            ("platoon planners, planner processes", scen, dict(processes=True, v2x=True))]
+    rows = [
+        (
+            "lane-follow egos, in-process, V2X off",
+            lane_follow(scen),
+            dict(processes=False, v2x=False),
+        ),
+        (
+            "lane-follow egos, in-process, V2X on",
+            lane_follow(scen),
+            dict(processes=False, v2x=True),
+        ),
+        ("lane-follow egos, planner processes", lane_follow(scen), dict(processes=True, v2x=True)),
+        ("platoon planners, in-process, V2X on", scen, dict(processes=False, v2x=True)),
+        ("platoon planners, planner processes", scen, dict(processes=True, v2x=True)),
+    ]
     for label, sc, kw in rows:
         line(label, min(cosim(sc, args.duration, **kw) for _ in range(args.repeat)))
 

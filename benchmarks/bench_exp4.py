@@ -33,8 +33,9 @@ def bench_perception(frames: int, occlusion: bool = True) -> None:
     by = np.concatenate((np.full(xs.size, 1.8), np.full(xs.size, -1.8)))
     cs = CameraSettings() if occlusion else CameraSettings(min_visible=0.0)
     cam = BollardCamera(cs, bx, by, 0.15, 1.0)
-    road = ReferencePath.from_points(np.array([-100.0, 700.0]), np.zeros(2), b_left=3.5,
-                                     b_right=3.5, smoothing=0.0, ds=1.0)
+    road = ReferencePath.from_points(
+        np.array([-100.0, 700.0]), np.zeros(2), b_left=3.5, b_right=3.5, smoothing=0.0, ds=1.0
+    )
     gnss = Gnss(GnssSettings(), rng)
     pipe = BollardPipeline(cs.model(), road)
     t_cam, t_pipe, n_box, n_view = [], [], [], []
@@ -42,7 +43,7 @@ def bench_perception(frames: int, occlusion: bool = True) -> None:
         t = 0.1 * k
         x = 13.89 * t
         c0 = time.perf_counter()
-        ahead = (bx > x + 6.0) & (bx <= x + 51.0)       # 30 in view, the rest culled
+        ahead = (bx > x + 6.0) & (bx <= x + 51.0)  # 30 in view, the rest culled
         cam.bx, cam.by = bx[ahead], by[ahead]
         cam.radius = np.full(cam.bx.size, 0.15)
         cam.height = np.full(cam.bx.size, 1.0)
@@ -56,10 +57,14 @@ def bench_perception(frames: int, occlusion: bool = True) -> None:
         n_view.append(int(ahead.sum()))
     tp = np.array(t_pipe[10:]) * 1e3
     tc = np.array(t_cam[10:]) * 1e3
-    print(f"perception ({'with' if occlusion else 'without'} occlusion): {frames} frames, bollards in view {np.mean(n_view):.1f} (min {min(n_view)}), "
-          f"boxes per frame {np.mean(n_box):.1f}, tracks at the end {len(pipe.tracker)}")
-    print(f"  pipeline per frame: median {np.median(tp):.2f} ms, p95 {np.percentile(tp, 95):.2f} ms, "
-          f"max {tp.max():.2f} ms  (target <= 5 ms: {'met' if np.median(tp) <= 5.0 else 'NOT met'})")
+    print(
+        f"perception ({'with' if occlusion else 'without'} occlusion): {frames} frames, bollards in view {np.mean(n_view):.1f} (min {min(n_view)}), "
+        f"boxes per frame {np.mean(n_box):.1f}, tracks at the end {len(pipe.tracker)}"
+    )
+    print(
+        f"  pipeline per frame: median {np.median(tp):.2f} ms, p95 {np.percentile(tp, 95):.2f} ms, "
+        f"max {tp.max():.2f} ms  (target <= 5 ms: {'met' if np.median(tp) <= 5.0 else 'NOT met'})"
+    )
     print(f"  simulated camera per frame (not part of the pipeline): median {np.median(tc):.2f} ms")
 
 
@@ -88,13 +93,17 @@ def bench_mpc(duration: float) -> None:
             degraded += traj.status.value != "ok"
         out[name] = np.array(times[1:]) * 1e3
         t = out[name]
-        print(f"{name:>14}: {len(requests)} requests (map versions up to "
-              f"{max(r.map_version for r in requests)}), solve median {np.median(t):.2f} ms, "
-              f"p95 {np.percentile(t, 95):.2f} ms, max {t.max():.2f} ms, not ok {degraded}")
+        print(
+            f"{name:>14}: {len(requests)} requests (map versions up to "
+            f"{max(r.map_version for r in requests)}), solve median {np.median(t):.2f} ms, "
+            f"p95 {np.percentile(t, 95):.2f} ms, max {t.max():.2f} ms, not ok {degraded}"
+        )
     ratio = np.median(out["roadworks-mpc"]) / np.median(out["mpc-q1-r10"])
     med = np.median(out["roadworks-mpc"])
-    print(f"  roadworks-mpc / EXP2 mpc-q1-r10 median: {ratio:.2f}  (target <= 10 ms: "
-          f"{'met' if med <= 10.0 else 'NOT met'})")
+    print(
+        f"  roadworks-mpc / EXP2 mpc-q1-r10 median: {ratio:.2f}  (target <= 10 ms: "
+        f"{'met' if med <= 10.0 else 'NOT met'})"
+    )
 
 
 def main() -> None:

@@ -81,12 +81,27 @@ def closed_loop(name: str, variants, base, t_so, x_cross) -> dict:
     s = planner.inner.settings
     per_iter = {k[7:]: planner.t_nlp[k] * 1e3 / max(it.sum(), 1) for k in sorted(planner.t_nlp)}
     st = planner.inner.stats
-    cap = s.max_iter if planner.inner.solver_settings.plugin == "ipopt" else \
-        planner.inner.solver_settings.sqp_iterations or s.max_iter
-    return {"name": name, "calls": t.size, "fallbacks": st["fallbacks"], "failures": st["failures"], "median": float(np.median(t)),
-            "p99": float(np.percentile(t, 99)), "max": float(t.max()), "iters": float(it.mean()),
-            "capped": float(np.mean(it >= cap)), "collisions": collisions,
-            "min_vru": min_vru, "per_iter": per_iter, "N": s.steps, "dt": s.dt}
+    cap = (
+        s.max_iter
+        if planner.inner.solver_settings.plugin == "ipopt"
+        else planner.inner.solver_settings.sqp_iterations or s.max_iter
+    )
+    return {
+        "name": name,
+        "calls": t.size,
+        "fallbacks": st["fallbacks"],
+        "failures": st["failures"],
+        "median": float(np.median(t)),
+        "p99": float(np.percentile(t, 99)),
+        "max": float(t.max()),
+        "iters": float(it.mean()),
+        "capped": float(np.mean(it >= cap)),
+        "collisions": collisions,
+        "min_vru": min_vru,
+        "per_iter": per_iter,
+        "N": s.steps,
+        "dt": s.dt,
+    }
 
 
 def model_costs(planner: MpccPlanner, calls: int = 5000) -> dict:
@@ -95,11 +110,15 @@ def model_costs(planner: MpccPlanner, calls: int = 5000) -> dict:
     u = np.array([0.1, 500.0])
     F = m.step(s.substeps)
     xs, us = ca.SX.sym("x", 9), ca.SX.sym("u", 2)
-    jac = ca.Function("stage_jacobian", [xs, us], [ca.jacobian(F(xs, us, 0.5, s.dt), ca.vertcat(xs, us))])
+    jac = ca.Function(
+        "stage_jacobian", [xs, us], [ca.jacobian(F(xs, us, 0.5, s.dt), ca.vertcat(xs, us))]
+    )
     out = {}
-    for name, fn, args in (("f (blend, eq. 5.5)", m.f, (x, u, 0.5)),
-                           (f"RK4 stage ({s.substeps} sub-steps)", F, (x, u, 0.5, s.dt)),
-                           ("RK4 stage Jacobian", jac, (x, u))):
+    for name, fn, args in (
+        ("f (blend, eq. 5.5)", m.f, (x, u, 0.5)),
+        (f"RK4 stage ({s.substeps} sub-steps)", F, (x, u, 0.5, s.dt)),
+        ("RK4 stage Jacobian", jac, (x, u)),
+    ):
         fn(*args)
         t0 = time.perf_counter()
         for _ in range(calls):
@@ -120,24 +139,34 @@ def main() -> None:
     names = args.only or list(CANDIDATES)
     rows = [closed_loop(n, variants, base, t_so, x_cross) for n in names]
     r0 = rows[0]
-    print(f"EXP8 MPCC, closed loop over {args.variants} wet-evasion variants: N = {r0['N']}, "
-          f"dt = {r0['dt']} s, horizon {r0['N'] * r0['dt']:.1f} s, warm-started")
-    print(f"{'solver':>18} {'calls':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} "
-          f"{'iter/call':>9} {'capped':>7} {'fallbacks':>9} {'failed':>6} {'collisions':>10} "
-          f"{'min VRU m':>9}")
+    print(
+        f"EXP8 MPCC, closed loop over {args.variants} wet-evasion variants: N = {r0['N']}, "
+        f"dt = {r0['dt']} s, horizon {r0['N'] * r0['dt']:.1f} s, warm-started"
+    )
+    print(
+        f"{'solver':>18} {'calls':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} "
+        f"{'iter/call':>9} {'capped':>7} {'fallbacks':>9} {'failed':>6} {'collisions':>10} "
+        f"{'min VRU m':>9}"
+    )
     for r in rows:
-        print(f"{r['name']:>18} {r['calls']:>6} {r['median']:>10.1f} {r['p99']:>8.1f} "
-              f"{r['max']:>8.1f} {r['iters']:>9.1f} {r['capped']:>7.0%} {r['fallbacks']:>9} "
-              f"{r['failures']:>6} {r['collisions']:>10} {r['min_vru']:>9.2f}")
+        print(
+            f"{r['name']:>18} {r['calls']:>6} {r['median']:>10.1f} {r['p99']:>8.1f} "
+            f"{r['max']:>8.1f} {r['iters']:>9.1f} {r['capped']:>7.0%} {r['fallbacks']:>9} "
+            f"{r['failures']:>6} {r['collisions']:>10} {r['min_vru']:>9.2f}"
+        )
     base_row = next((r for r in rows if r["name"] == "ipopt-gn"), None)
     if base_row is not None:
         for r in rows:
             print(f"median {r['name']} / ipopt-gn: {r['median'] / base_row['median']:.2f}")
-    print(f"target (median <= 10 ms, p99 <= 30 ms) with {r0['name']}:",
-          "met" if r0["median"] <= 10 and r0["p99"] <= 30 else "missed")
+    print(
+        f"target (median <= 10 ms, p99 <= 30 ms) with {r0['name']}:",
+        "met" if r0["median"] <= 10 and r0["p99"] <= 30 else "missed",
+    )
     for r in rows:
-        print(f"NLP function time per solver iteration [ms], {r['name']}: " +
-              ", ".join(f"{k} {v:.2f}" for k, v in r["per_iter"].items()))
+        print(
+            f"NLP function time per solver iteration [ms], {r['name']}: "
+            + ", ".join(f"{k} {v:.2f}" for k, v in r["per_iter"].items())
+        )
     print("model evaluation per call (CasADi, float arguments):")
     for k, us in model_costs(MpccPlanner()).items():
         print(f"  {k:28s} {us:8.1f} us")

@@ -44,18 +44,44 @@ def requests(calls: int, radius: float, speed: float, dt: float = 0.1):
         s = np.arange(s_ego - 10.0, s_ego + 66.5, 1.0)
         x, y = radius * np.sin(s / radius), radius - radius * np.cos(s / radius)
         n = s.size
-        ref = ReferenceWindow(s=s, x=x, y=y, heading=s / radius, curvature=np.full(n, 1 / radius),
-                              b_left=np.full(n, 1.6), b_right=np.full(n, 1.6),
-                              speed_limit=np.full(n, 13.9))
+        ref = ReferenceWindow(
+            s=s,
+            x=x,
+            y=y,
+            heading=s / radius,
+            curvature=np.full(n, 1 / radius),
+            b_left=np.full(n, 1.6),
+            b_right=np.full(n, 1.6),
+            speed_limit=np.full(n, 13.9),
+        )
         h = s_ego / radius
         wobble = 0.1 * math.sin(k / 5.0)
         ex = radius * math.sin(h) - wobble * math.sin(h)
         ey = radius - radius * math.cos(h) + wobble * math.cos(h)
-        ego = EgoState(x=ex, y=ey, heading=h, speed=speed, accel=0.0, steer=0.0, length=p.length,
-                       width=p.width, wheelbase=p.wheelbase, rear_to_cog=p.l_r,
-                       cog_to_front=p.cog_to_front)
-        out.append(PlanRequest(run="bench", ego_id="follower", seq=k, t=dt * k, ego=ego,
-                               target_speed=speed, reference=ref))
+        ego = EgoState(
+            x=ex,
+            y=ey,
+            heading=h,
+            speed=speed,
+            accel=0.0,
+            steer=0.0,
+            length=p.length,
+            width=p.width,
+            wheelbase=p.wheelbase,
+            rear_to_cog=p.l_r,
+            cog_to_front=p.cog_to_front,
+        )
+        out.append(
+            PlanRequest(
+                run="bench",
+                ego_id="follower",
+                seq=k,
+                t=dt * k,
+                ego=ego,
+                target_speed=speed,
+                reference=ref,
+            )
+        )
     return out
 
 
@@ -73,17 +99,28 @@ def bench(name: str, reqs) -> dict:
         degraded += traj.status.value != "ok"
     solve = np.array(solve) * 1e3
     warm = solve[1:]
-    return {"name": name, "build": build * 1e3, "cold": solve[0], "median": np.median(warm),
-            "p95": np.percentile(warm, 95), "max": warm.max(), "plan": np.median(total[1:]) * 1e3,
-            "degraded": degraded}
+    return {
+        "name": name,
+        "build": build * 1e3,
+        "cold": solve[0],
+        "median": np.median(warm),
+        "p95": np.percentile(warm, 95),
+        "max": warm.max(),
+        "plan": np.median(total[1:]) * 1e3,
+        "degraded": degraded,
+    }
 
 
 def main(calls: int = 200, radius: float = 22.0, speed: float = 8.3) -> None:
     reqs = requests(calls, radius, speed)
-    print(f"{calls} calls, R = {radius:g} m, v = {speed:g} m/s; times in ms; median/p95/max over "
-          f"the warm-started calls 2..{calls}")
-    header = (f"{'generator':16s} {'target':>7s} {'median':>8s} {'p95':>8s} {'max':>8s} "
-              f"{'cold':>8s} {'plan()':>8s} {'build':>8s} {'degr.':>5s}  ok")
+    print(
+        f"{calls} calls, R = {radius:g} m, v = {speed:g} m/s; times in ms; median/p95/max over "
+        f"the warm-started calls 2..{calls}"
+    )
+    header = (
+        f"{'generator':16s} {'target':>7s} {'median':>8s} {'p95':>8s} {'max':>8s} "
+        f"{'cold':>8s} {'plan()':>8s} {'build':>8s} {'degr.':>5s}  ok"
+    )
     print(header)
     print("-" * len(header))
     for name in GENERATORS:
@@ -91,8 +128,10 @@ def main(calls: int = 200, radius: float = 22.0, speed: float = 8.3) -> None:
         target = target_for(name)
         verdict = "-" if target is None else ("yes" if r["median"] <= target else "NO")
         tgt = "-" if target is None else f"{target:g}"
-        print(f"{name:16s} {tgt:>7s} {r['median']:8.3f} {r['p95']:8.3f} {r['max']:8.3f} "
-              f"{r['cold']:8.3f} {r['plan']:8.3f} {r['build']:8.1f} {r['degraded']:5d}  {verdict}")
+        print(
+            f"{name:16s} {tgt:>7s} {r['median']:8.3f} {r['p95']:8.3f} {r['max']:8.3f} "
+            f"{r['cold']:8.3f} {r['plan']:8.3f} {r['build']:8.1f} {r['degraded']:5d}  {verdict}"
+        )
 
 
 if __name__ == "__main__":

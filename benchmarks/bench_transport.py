@@ -41,9 +41,18 @@ class Trivial(Planner):
 
     def plan(self, req):
         e = req.ego
-        return Trajectory(t=[req.t, req.t + 1.0], x=[e.x, e.x + 8.0], y=[e.y, e.y],
-                          heading=[0.0, 0.0], speed=[8.0, 8.0], accel=[0.0, 0.0],
-                          curvature=[0.0, 0.0], planner_id=self.name, ego_id=req.ego_id, seq=req.seq)
+        return Trajectory(
+            t=[req.t, req.t + 1.0],
+            x=[e.x, e.x + 8.0],
+            y=[e.y, e.y],
+            heading=[0.0, 0.0],
+            speed=[8.0, 8.0],
+            accel=[0.0, 0.0],
+            curvature=[0.0, 0.0],
+            planner_id=self.name,
+            ego_id=req.ego_id,
+            seq=req.seq,
+        )
 
 
 def percentiles(samples):
@@ -131,7 +140,9 @@ def process_planner(n: int) -> tuple:
 def v2x_ratio(repeat: int = 3) -> tuple[float, float]:
     def wall(on: bool) -> float:
         scen = load_scenario("roundabout-platoon").with_overrides(duration=60.0, v2x=on)
-        scen = dataclasses.replace(scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False))
+        scen = dataclasses.replace(
+            scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False)
+        )
         t0 = time.perf_counter()
         CoSimulation(scen).run()
         return time.perf_counter() - t0
@@ -148,16 +159,24 @@ def main() -> None:
     for codec in ("msgpack", "json"):
         (p50, p99, mx), size = round_trip(args.requests, codec)
         b50, b99, _ = bare_echo(args.requests, size)
-        print(f"round trip, trivial planner in a thread, {codec:7s} ({size} B request): "
-              f"p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {mx:.3f} ms  over {args.requests}  (target p50 <= 0.5 ms)")
-        print(f"    baseline in the same run, bare Zenoh echo of {size} B: p50 {b50:.3f} ms  "
-              f"p99 {b99:.3f} ms; PlanRequest/Trajectory overhead x{p50 / b50:.2f} at p50")
+        print(
+            f"round trip, trivial planner in a thread, {codec:7s} ({size} B request): "
+            f"p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {mx:.3f} ms  over {args.requests}  (target p50 <= 0.5 ms)"
+        )
+        print(
+            f"    baseline in the same run, bare Zenoh echo of {size} B: p50 {b50:.3f} ms  "
+            f"p99 {b99:.3f} ms; PlanRequest/Trajectory overhead x{p50 / b50:.2f} at p50"
+        )
     p50, p99, mx = process_planner(min(args.requests, 500))
-    print(f"round trip, lane-follow in its own process, msgpack: p50 {p50:.3f} ms  p99 {p99:.3f} ms  "
-          f"max {mx:.3f} ms  over {min(args.requests, 500)}")
+    print(
+        f"round trip, lane-follow in its own process, msgpack: p50 {p50:.3f} ms  p99 {p99:.3f} ms  "
+        f"max {mx:.3f} ms  over {min(args.requests, 500)}"
+    )
     off, on = v2x_ratio()
-    print(f"roundabout-platoon 60 s, in-process planners: V2X off {off:.2f} s, on {on:.2f} s wall; "
-          f"ratio {on / off:.2f}x  (target <= 1.3x)")
+    print(
+        f"roundabout-platoon 60 s, in-process planners: V2X off {off:.2f} s, on {on:.2f} s wall; "
+        f"ratio {on / off:.2f}x  (target <= 1.3x)"
+    )
 
 
 if __name__ == "__main__":

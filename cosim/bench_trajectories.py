@@ -23,7 +23,6 @@ Table 2, per generator (readings of the seed where it is terse, all over the fol
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -46,10 +45,26 @@ SPEED = 8.3
 """The seed's fixed speed set-point [m/s]."""
 DISCOMFORT = 3.1
 """Lateral acceleration the seed cites as the start of 'very uncomfortable' [m/s^2]."""
-TABLE_COLUMNS = ("a_lat_max", "a_lat_avg", "e_lat_avg", "e_ang_avg", "e_lat_avg_cent",
-                 "e_ang_avg_cent", "e_lat_max", "e_ang_max", "e_lat_max_cent", "e_ang_max_cent",
-                 "e_avg", "e_max", "k_norm_max", "k_norm_avg", "ek_norm_max", "ek_norm_avg",
-                 "t_avg", "t_max")
+TABLE_COLUMNS = (
+    "a_lat_max",
+    "a_lat_avg",
+    "e_lat_avg",
+    "e_ang_avg",
+    "e_lat_avg_cent",
+    "e_ang_avg_cent",
+    "e_lat_max",
+    "e_ang_max",
+    "e_lat_max_cent",
+    "e_ang_max_cent",
+    "e_avg",
+    "e_max",
+    "k_norm_max",
+    "k_norm_avg",
+    "ek_norm_max",
+    "ek_norm_avg",
+    "t_avg",
+    "t_max",
+)
 """Table 2's rows, here columns, in the seed's order."""
 TIMING_COLUMNS = ("t_avg", "t_max")
 
@@ -58,8 +73,10 @@ def bench_scenario(duration: float = 60.0) -> Scenario:
     """roundabout-platoon with the leader and one follower, no other traffic."""
     base = load_scenario("roundabout-platoon")
     p1, p2 = base.egos[0], base.egos[1]
-    egos = (dataclasses.replace(p1, planner="bench-leader", target_speed=SPEED, depart_speed=SPEED),
-            dataclasses.replace(p2, planner="bench-follower", target_speed=SPEED, depart_speed=SPEED))
+    egos = (
+        dataclasses.replace(p1, planner="bench-leader", target_speed=SPEED, depart_speed=SPEED),
+        dataclasses.replace(p2, planner="bench-follower", target_speed=SPEED, depart_speed=SPEED),
+    )
     info = dataclasses.replace(base.info, routes=(), duration=duration)
     return dataclasses.replace(base, info=info, egos=egos, platoon=None, rsus=())
 
@@ -92,10 +109,13 @@ def breadcrumb_guide() -> Callable[[PlanRequest], Guide]:
 def run_generator(name: str, scenario: Scenario):
     """One benchmark run: (RunResult, the follower's trajectories)."""
     leader = LaneFollowPlanner(LaneFollowSettings(a_lat_comfort=100.0))
-    follower = _Recorder(GeneratorPlanner(make_generator(name), speed=SPEED,
-                                          guide_fn=breadcrumb_guide()))
-    links = {scenario.egos[0].id: InProcessLink(leader),
-             scenario.egos[1].id: InProcessLink(follower)}
+    follower = _Recorder(
+        GeneratorPlanner(make_generator(name), speed=SPEED, guide_fn=breadcrumb_guide())
+    )
+    links = {
+        scenario.egos[0].id: InProcessLink(leader),
+        scenario.egos[1].id: InProcessLink(follower),
+    }
     res = CoSimulation(scenario, link_factory=lambda spec: links[spec.id]).run()
     return res, follower.trajectories
 
@@ -139,8 +159,11 @@ def table_row(res, trajectories: Sequence[Trajectory], follower: str) -> dict:
     return {k: row[k] for k in TABLE_COLUMNS}
 
 
-def run_benchmark(names: Sequence[str] | None = None, duration: float = 60.0,
-                  progress: Callable[[str], None] | None = None):
+def run_benchmark(
+    names: Sequence[str] | None = None,
+    duration: float = 60.0,
+    progress: Callable[[str], None] | None = None,
+):
     """Run every generator; return (table DataFrame indexed by generator, per-run data)."""
     scen = bench_scenario(duration)
     rows, runs = {}, {}
@@ -168,7 +191,9 @@ def markdown(table: pd.DataFrame) -> str:
     lines = [head, sep]
     for name, r in table.iterrows():
         cells = [f"{r[c]:.4f}" if c not in TIMING_COLUMNS else f"{r[c] * 1e3:.2f} ms" for c in cols]
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {'yes' if r['below_discomfort'] else 'no'} |")
+        lines.append(
+            f"| {name} | " + " | ".join(cells) + f" | {'yes' if r['below_discomfort'] else 'no'} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -194,8 +219,11 @@ def plots(table: pd.DataFrame, runs: dict, out: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(8, 8), dpi=120)
     net = next(iter(runs.values()))[0].network
-    polys = [np.asarray(l.polygon.exterior.coords) for l in net.lanes.values()
-             if not l.allowed <= {"pedestrian"}]
+    polys = [
+        np.asarray(l.polygon.exterior.coords)
+        for l in net.lanes.values()
+        if not l.allowed <= {"pedestrian"}
+    ]
     ax.add_collection(PolyCollection(polys, facecolors="#dddddd", edgecolors="none"))
     for name, (_, trajs) in runs.items():
         for tr in trajs[::20]:
@@ -217,8 +245,9 @@ def write_outputs(table: pd.DataFrame, runs: dict, out: Path) -> None:
     plots(table, runs, out)
 
 
-def compare_to_golden(table: pd.DataFrame, golden: pd.DataFrame, rtol: float = 1e-3,
-                      atol: float = 1e-3) -> list[str]:
+def compare_to_golden(
+    table: pd.DataFrame, golden: pd.DataFrame, rtol: float = 1e-3, atol: float = 1e-3
+) -> list[str]:
     """Differences beyond tolerance, timing columns excluded (wall clock)."""
     problems = []
     cols = [c for c in TABLE_COLUMNS if c not in TIMING_COLUMNS]

@@ -83,9 +83,15 @@ class Detections:
 class BollardCamera:
     """The detector: ground truth in, noisy boxes out."""
 
-    def __init__(self, settings: CameraSettings, bx: np.ndarray, by: np.ndarray,
-                 radius: np.ndarray, height: np.ndarray,
-                 road_band: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        settings: CameraSettings,
+        bx: np.ndarray,
+        by: np.ndarray,
+        radius: np.ndarray,
+        height: np.ndarray,
+        road_band: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         """:param bx, by, radius, height: the bollards [m]
         :param road_band: (x, y) points of the road's surface from which false positives are
             drawn (None: anywhere on the ground in view)"""
@@ -101,10 +107,16 @@ class BollardCamera:
         c = cam.centre(*pose)
         dist = np.hypot(self.bx - c[0], self.by - c[1])
         near = np.flatnonzero(dist <= cfg.max_range)
-        boxes, front = cam.boxes(self.bx[near], self.by[near], self.radius[near],
-                                 self.height[near], pose)
-        keep = front & (boxes[:, 2] > 0) & (boxes[:, 0] < cam.width) & (boxes[:, 3] > 0) \
+        boxes, front = cam.boxes(
+            self.bx[near], self.by[near], self.radius[near], self.height[near], pose
+        )
+        keep = (
+            front
+            & (boxes[:, 2] > 0)
+            & (boxes[:, 0] < cam.width)
+            & (boxes[:, 3] > 0)
             & (boxes[:, 1] < cam.height)
+        )
         near, boxes = near[keep], boxes[keep]
         boxes = _clip(boxes, cam)
         tall = (boxes[:, 3] - boxes[:, 1]) >= cfg.min_box_height
@@ -114,16 +126,25 @@ class BollardCamera:
         visible = in_view[vis]
         boxes = boxes[vis]
         detected = rng.random(visible.size) >= cfg.miss_rate
-        noise = rng.normal(0.0, cfg.pixel_noise, (visible.size, 4)) if cfg.pixel_noise > 0 \
+        noise = (
+            rng.normal(0.0, cfg.pixel_noise, (visible.size, 4))
+            if cfg.pixel_noise > 0
             else np.zeros((visible.size, 4))
+        )
         out = boxes[detected] + noise[detected]
         truth = visible[detected]
         fp = self._false_positives(pose, rng)
         if fp.size:
             out = np.vstack((out, fp))
             truth = np.concatenate((truth, np.full(fp.shape[0], -1)))
-        out = np.column_stack((np.minimum(out[:, 0], out[:, 2]), np.minimum(out[:, 1], out[:, 3]),
-                               np.maximum(out[:, 0], out[:, 2]), np.maximum(out[:, 1], out[:, 3])))
+        out = np.column_stack(
+            (
+                np.minimum(out[:, 0], out[:, 2]),
+                np.minimum(out[:, 1], out[:, 3]),
+                np.maximum(out[:, 0], out[:, 2]),
+                np.maximum(out[:, 1], out[:, 3]),
+            )
+        )
         return Detections(boxes=out, truth=truth, in_view=in_view, visible=visible)
 
     def _false_positives(self, pose, rng: np.random.Generator) -> np.ndarray:
@@ -139,7 +160,9 @@ class BollardCamera:
         if self.road_band is not None:
             # snap to the nearest road point: clutter lies on the road, not in the fields
             rx, ry = self.road_band
-            j = np.argmin((rx[None, :] - gx[:, None]) ** 2 + (ry[None, :] - gy[:, None]) ** 2, axis=1)
+            j = np.argmin(
+                (rx[None, :] - gx[:, None]) ** 2 + (ry[None, :] - gy[:, None]) ** 2, axis=1
+            )
             # ... anywhere on it, not on the sample grid (a grid point hit twice would repeat)
             gx = rx[j] + rng.uniform(-1.0, 1.0, k)
             gy = ry[j] + rng.uniform(-0.25, 0.25, k)
@@ -188,8 +211,14 @@ def _unoccluded(boxes: np.ndarray, depth: np.ndarray, min_visible: float) -> np.
     return vis
 
 
-def road_band_points(xs: np.ndarray, ys: np.ndarray, heading: np.ndarray, left: np.ndarray,
-                     right: np.ndarray, step: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+def road_band_points(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    heading: np.ndarray,
+    left: np.ndarray,
+    right: np.ndarray,
+    step: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray]:
     """Points covering the carriageway around a sampled centreline (for false positives)."""
     px, py = [], []
     for off in np.arange(-float(np.max(right)), float(np.max(left)) + 1e-9, step):

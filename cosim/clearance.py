@@ -36,12 +36,24 @@ class ClearanceMonitor:
         self.statics = statics
         self._geoms = static_geometries(statics)
         self._xy = (np.array([o.x for o in statics]), np.array([o.y for o in statics]))
-        self._radius = np.array([max(math.hypot(px - o.x, py - o.y) for px, py in o.shape)
-                                 if o.shape else o.radius for o in statics])
+        self._radius = np.array(
+            [
+                max(math.hypot(px - o.x, py - o.y) for px, py in o.shape) if o.shape else o.radius
+                for o in statics
+            ]
+        )
         self._overlaps: set[tuple[str, str, bool]] = set()
 
-    def measure(self, ego: str, cx: float, cy: float, heading: float, length: float,
-                width: float, snap: WorldSnapshot) -> Clearance:
+    def measure(
+        self,
+        ego: str,
+        cx: float,
+        cy: float,
+        heading: float,
+        length: float,
+        width: float,
+        snap: WorldSnapshot,
+    ) -> Clearance:
         """Clearances of the ego footprint (centre [m], heading [rad], size [m]) in `snap`."""
         poly = rectangles(cx, cy, heading, length, width)[0]
         r_ego = float(bounding_radius(length, width))
@@ -57,8 +69,12 @@ class ClearanceMonitor:
                     continue
                 idx = np.flatnonzero(sel)
                 near = idx[candidate_mask(cx, cy, r_ego, a.x[idx], a.y[idx], r_all[idx])]
-                dist = clearances(poly, rectangles(a.x[near], a.y[near], a.heading[near],
-                                                   a.length[near], a.width[near]))
+                dist = clearances(
+                    poly,
+                    rectangles(
+                        a.x[near], a.y[near], a.heading[near], a.length[near], a.width[near]
+                    ),
+                )
                 j = int(np.argmin(dist))
                 if vru_only:
                     vru = float(dist[j])
@@ -66,14 +82,17 @@ class ClearanceMonitor:
                     nearest, nearest_id = float(dist[j]), a.ids[near[j]]
                     started += self._episodes(ego, [a.ids[i] for i in near], dist, static=False)
         if self._geoms.size:
-            near = np.flatnonzero(candidate_mask(cx, cy, r_ego, self._xy[0], self._xy[1], self._radius))
+            near = np.flatnonzero(
+                candidate_mask(cx, cy, r_ego, self._xy[0], self._xy[1], self._radius)
+            )
             dist = clearances(poly, self._geoms[near])
             j = int(np.argmin(dist))
             if dist[j] < nearest:
                 nearest, nearest_id = float(dist[j]), self.statics[near[j]].id
             started += self._episodes(ego, [self.statics[i].id for i in near], dist, static=True)
-        return Clearance(nearest=nearest, nearest_id=nearest_id, vru=vru,
-                         new_overlaps=tuple(started))
+        return Clearance(
+            nearest=nearest, nearest_id=nearest_id, vru=vru, new_overlaps=tuple(started)
+        )
 
     def _episodes(self, ego: str, ids, dist: np.ndarray, static: bool) -> list[tuple[str, str]]:
         """Overlaps that started now. `ids` must hold every object that can overlap the ego

@@ -10,7 +10,6 @@ from pathlib import Path
 
 from hdmap.errors import MapError
 from planners.registry import UnknownPlannerError
-
 from v2x.transport import TransportError
 
 from . import cli_batch
@@ -57,43 +56,67 @@ def _route_edges(text: str) -> tuple[str, ...]:
 def _cmd_run(args) -> int:
     from tqdm import tqdm
 
+    from .cli_roadworks import run_overrides
     from .metrics import summary_table
     from .runner import run_scenario
-    from .cli_roadworks import run_overrides
     from .scenario import custom_scenario, load_scenario
 
     if args.net is not None:
         if args.route is None:
             raise ScenarioError("--net needs --route EDGE,EDGE,... (or a route file)")
-        scen = custom_scenario(Path(args.net), _route_edges(args.route), tuple(args.traffic or ()),
-                               duration=args.duration or 60.0, seed=args.seed or 42,
-                               target_speed=args.target_speed)
+        scen = custom_scenario(
+            Path(args.net),
+            _route_edges(args.route),
+            tuple(args.traffic or ()),
+            duration=args.duration or 60.0,
+            seed=args.seed or 42,
+            target_speed=args.target_speed,
+        )
     else:
         if args.scenario is None:
             raise ScenarioError("give a SCENARIO (see `cosim scenarios`) or --net with --route")
         scen = load_scenario(args.scenario)
     scen = scen.with_overrides(
-        duration=args.duration if args.net is None else None, seed=args.seed if args.net is None else None,
+        duration=args.duration if args.net is None else None,
+        seed=args.seed if args.net is None else None,
         v2x_loss=args.v2x_loss,
         v2x_latency=None if args.v2x_latency_ms is None else args.v2x_latency_ms / 1e3,
-        v2x=False if args.no_v2x else None, **run_overrides(args))
+        v2x=False if args.no_v2x else None,
+        **run_overrides(args),
+    )
     bars: list = []
 
     def progress(t: float) -> None:
         # made on the first tick, once SUMO runs, so that a failed start prints only its error
         if not bars:
-            bars.append(tqdm(total=round(scen.info.duration, 2), unit="sim s", desc=scen.name,
-                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} "
-                                        "sim s [{elapsed}<{remaining}]", disable=args.quiet))
+            bars.append(
+                tqdm(
+                    total=round(scen.info.duration, 2),
+                    unit="sim s",
+                    desc=scen.name,
+                    bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} "
+                    "sim s [{elapsed}<{remaining}]",
+                    disable=args.quiet,
+                )
+            )
         bars[0].update(round(t, 2) - bars[0].n)
 
     planners = "in-process" if args.in_process else ("attach" if args.attach else "process")
     try:
         run_dir, _, metrics = run_scenario(
-            scen, Path(args.out), gui=args.gui, planners=planners,
-            zenoh_settings=_zenoh_settings(args), codec=args.codec, deadline=args.deadline,
-            sync=args.sync, run_id=args.run_id, progress=progress, v2x_codec=args.v2x_codec,
-            pcap=None if args.pcap is None else Path(args.pcap))
+            scen,
+            Path(args.out),
+            gui=args.gui,
+            planners=planners,
+            zenoh_settings=_zenoh_settings(args),
+            codec=args.codec,
+            deadline=args.deadline,
+            sync=args.sync,
+            run_id=args.run_id,
+            progress=progress,
+            v2x_codec=args.v2x_codec,
+            pcap=None if args.pcap is None else Path(args.pcap),
+        )
     finally:
         if bars:
             bars[0].close()
@@ -107,19 +130,34 @@ def _cmd_run(args) -> int:
 def _zenoh_settings(args):
     from v2x.transport import ZenohSettings
 
-    return ZenohSettings(mode=args.mode, listen=tuple(args.listen or ()),
-                         connect=tuple(args.connect or ()),
-                         multicast_scouting=args.multicast_scouting)
+    return ZenohSettings(
+        mode=args.mode,
+        listen=tuple(args.listen or ()),
+        connect=tuple(args.connect or ()),
+        multicast_scouting=args.multicast_scouting,
+    )
 
 
 def _add_zenoh_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("Zenoh network (default: peer on loopback, no router, no multicast)")
-    g.add_argument("--mode", choices=("peer", "client"), default="peer", help="Zenoh mode (default: peer)")
-    g.add_argument("--connect", action="append", metavar="ENDPOINT",
-                   help="endpoint to connect to, e.g. tcp/10.0.0.5:7447 (repeatable)")
-    g.add_argument("--listen", action="append", metavar="ENDPOINT",
-                   help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)")
-    g.add_argument("--multicast-scouting", action="store_true", help="discover peers by UDP multicast")
+    g.add_argument(
+        "--mode", choices=("peer", "client"), default="peer", help="Zenoh mode (default: peer)"
+    )
+    g.add_argument(
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
+        help="endpoint to connect to, e.g. tcp/10.0.0.5:7447 (repeatable)",
+    )
+    g.add_argument(
+        "--listen",
+        action="append",
+        metavar="ENDPOINT",
+        help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+    )
+    g.add_argument(
+        "--multicast-scouting", action="store_true", help="discover peers by UDP multicast"
+    )
 
 
 def _cmd_planner_serve(args) -> int:
@@ -144,21 +182,29 @@ def _cmd_planner_serve(args) -> int:
     keys = Keys(args.run)
     session = open_session(_zenoh_settings(args))
     try:
-        with PlannerServer(session, keys, args.ego, planner, codec=args.codec,
-                           v2x_codec=args.v2x_codec) as server:
+        with PlannerServer(
+            session, keys, args.ego, planner, codec=args.codec, v2x_codec=args.v2x_codec
+        ) as server:
             signal.signal(signal.SIGTERM, lambda *_: server.stop())
-            print(f"serving planner '{args.planner}' for ego '{args.ego}' on {keys.request(args.ego)}",
-                  flush=True)
+            print(
+                f"serving planner '{args.planner}' for ego '{args.ego}' on {keys.request(args.ego)}",
+                flush=True,
+            )
             try:
                 server.serve(parent_pid=args.parent_pid)
             except KeyboardInterrupt:
                 pass
             s = server.stats
-            print(f"answered {s.answered} of {s.requests} requests; dropped {s.dropped_malformed} "
-                  f"malformed, rejected {s.rejected_version} of unknown version, skipped "
-                  f"{s.skipped_stale} stale, planner errors {s.planner_errors}", flush=True)
+            print(
+                f"answered {s.answered} of {s.requests} requests; dropped {s.dropped_malformed} "
+                f"malformed, rejected {s.rejected_version} of unknown version, skipped "
+                f"{s.skipped_stale} stale, planner errors {s.planner_errors}",
+                flush=True,
+            )
             if server.v2x is not None:
-                counts = ", ".join(f"{n} {k.upper()}" for k, n in sorted(server.v2x.received.items()))
+                counts = ", ".join(
+                    f"{n} {k.upper()}" for k, n in sorted(server.v2x.received.items())
+                )
                 print(f"V2X ({args.v2x_codec}): received {counts or 'nothing'}", flush=True)
     finally:
         session.close()
@@ -191,15 +237,21 @@ def _cmd_bench_trajectories(args) -> int:
     from .bench_trajectories import compare_to_golden, markdown, run_benchmark, write_outputs
     from .rundir import run_directory
 
-    names = [n.strip() for n in args.generators.split(",")] if args.generators else generator_names()
+    names = (
+        [n.strip() for n in args.generators.split(",")] if args.generators else generator_names()
+    )
     unknown = [n for n in names if n not in generator_names()]
     if unknown:
-        raise ScenarioError(f"unknown generator '{unknown[0]}'; valid generators: "
-                            f"{', '.join(generator_names())}")
+        raise ScenarioError(
+            f"unknown generator '{unknown[0]}'; valid generators: {', '.join(generator_names())}"
+        )
     with run_directory(Path(args.out), "bench-trajectories") as holder:
         bar = tqdm(total=len(names), unit="generator", disable=args.quiet)
-        table, runs = run_benchmark(names, duration=args.duration,
-                                    progress=lambda n: (bar.set_postfix_str(n), bar.update(1)))
+        table, runs = run_benchmark(
+            names,
+            duration=args.duration,
+            progress=lambda n: (bar.set_postfix_str(n), bar.update(1)),
+        )
         bar.close()
         write_outputs(table, runs, holder[0])
     print(markdown(table))
@@ -210,8 +262,10 @@ def _cmd_bench_trajectories(args) -> int:
     if args.golden:
         problems = compare_to_golden(table, pd.read_csv(args.golden, index_col=0))
         if problems:
-            print(f"cosim: error: {len(problems)} differences to {args.golden}: {problems[0]}",
-                  file=sys.stderr)
+            print(
+                f"cosim: error: {len(problems)} differences to {args.golden}: {problems[0]}",
+                file=sys.stderr,
+            )
             return 1
         print(f"matches the golden table {args.golden}")
     return 0
@@ -229,86 +283,179 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_roadworks import add_run_options as add_roadworks_options
 
     parser = argparse.ArgumentParser(
-        prog="cosim", description="SUMO co-simulation for automated-vehicle motion planning "
-                                  "(EVENTS D4.2 experiments).")
+        prog="cosim",
+        description="SUMO co-simulation for automated-vehicle motion planning "
+        "(EVENTS D4.2 experiments).",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)
 
-    p = sub.add_parser("run", help="run a scenario and write a run directory",
-                       description="Run a scenario to its end (or --duration) and write "
-                                   "OUT/<scenario>-<timestamp>/ with log.parquet, metrics.json, "
-                                   "plot.png and settings.json.")
-    p.add_argument("scenario", nargs="?", metavar="SCENARIO",
-                   help="built-in scenario name (see `cosim scenarios`) or a folder with a scenario.toml")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
-    p.add_argument("--seed", type=int, metavar="N", help="SUMO and random seed (default: the scenario's)")
-    p.add_argument("--out", default="runs", metavar="DIR", help="parent of the run directory (default: runs)")
+    p = sub.add_parser(
+        "run",
+        help="run a scenario and write a run directory",
+        description="Run a scenario to its end (or --duration) and write "
+        "OUT/<scenario>-<timestamp>/ with log.parquet, metrics.json, "
+        "plot.png and settings.json.",
+    )
+    p.add_argument(
+        "scenario",
+        nargs="?",
+        metavar="SCENARIO",
+        help="built-in scenario name (see `cosim scenarios`) or a folder with a scenario.toml",
+    )
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)"
+    )
+    p.add_argument(
+        "--seed", type=int, metavar="N", help="SUMO and random seed (default: the scenario's)"
+    )
+    p.add_argument(
+        "--out", default="runs", metavar="DIR", help="parent of the run directory (default: runs)"
+    )
     p.add_argument("--gui", action="store_true", help="show the run in sumo-gui (needs a display)")
-    p.add_argument("--net", metavar="PATH", help="run one ego on your own SUMO network instead of a scenario")
-    p.add_argument("--route", metavar="EDGES", help="with --net: the ego's route as EDGE,EDGE,... or a route file")
-    p.add_argument("--traffic", action="append", metavar="FILE",
-                   help="with --net: a SUMO route file with the network's own traffic (repeatable)")
-    p.add_argument("--target-speed", type=float, default=8.3, metavar="M/S",
-                   help="with --net: the ego's cruise speed [m/s] (default: 8.3)")
+    p.add_argument(
+        "--net", metavar="PATH", help="run one ego on your own SUMO network instead of a scenario"
+    )
+    p.add_argument(
+        "--route",
+        metavar="EDGES",
+        help="with --net: the ego's route as EDGE,EDGE,... or a route file",
+    )
+    p.add_argument(
+        "--traffic",
+        action="append",
+        metavar="FILE",
+        help="with --net: a SUMO route file with the network's own traffic (repeatable)",
+    )
+    p.add_argument(
+        "--target-speed",
+        type=float,
+        default=8.3,
+        metavar="M/S",
+        help="with --net: the ego's cruise speed [m/s] (default: 8.3)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("V2X")
-    g.add_argument("--v2x-loss", type=float, metavar="P",
-                   help="message loss probability [0..1] (default: the scenario's)")
-    g.add_argument("--v2x-latency-ms", type=float, metavar="MS",
-                   help="mean one-way V2X latency [ms] (default: the scenario's)")
+    g.add_argument(
+        "--v2x-loss",
+        type=float,
+        metavar="P",
+        help="message loss probability [0..1] (default: the scenario's)",
+    )
+    g.add_argument(
+        "--v2x-latency-ms",
+        type=float,
+        metavar="MS",
+        help="mean one-way V2X latency [ms] (default: the scenario's)",
+    )
     g.add_argument("--no-v2x", action="store_true", help="run without V2X services")
-    g.add_argument("--v2x-codec", choices=V2X_CODEC_CHOICES, metavar="CODEC",
-                   help="codec of the V2X messages on Zenoh: etsi-uper (ETSI CAM/DENM/CPM in "
-                        "UPER), msgpack or json (default: the --codec of the planner wire)")
-    g.add_argument("--pcap", metavar="FILE",
-                   help="write every V2X message as ITS-G5 frames (GeoNetworking + BTP-B + "
-                        "UPER) with simulation timestamps to a pcap that Wireshark decodes")
+    g.add_argument(
+        "--v2x-codec",
+        choices=V2X_CODEC_CHOICES,
+        metavar="CODEC",
+        help="codec of the V2X messages on Zenoh: etsi-uper (ETSI CAM/DENM/CPM in "
+        "UPER), msgpack or json (default: the --codec of the planner wire)",
+    )
+    g.add_argument(
+        "--pcap",
+        metavar="FILE",
+        help="write every V2X message as ITS-G5 frames (GeoNetworking + BTP-B + "
+        "UPER) with simulation timestamps to a pcap that Wireshark decodes",
+    )
     add_roadworks_options(p)
     g = p.add_argument_group("planners")
-    g.add_argument("--in-process", action="store_true",
-                   help="call the planners inside the co-simulator (default: one process per ego over Zenoh)")
-    g.add_argument("--attach", action="store_true",
-                   help="wait for planners started elsewhere with `cosim planner serve` instead of starting them")
-    g.add_argument("--run-id", metavar="ID",
-                   help="run id in the key expressions (default: the run directory's name)")
-    g.add_argument("--codec", choices=("msgpack", "json"), default="msgpack", help="wire codec (default: msgpack)")
-    g.add_argument("--deadline", type=float, default=1.0, metavar="S",
-                   help="lockstep: wall-clock wait for each trajectory [s] (default: 1.0)")
-    g.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep",
-                   help="lockstep: wait for every trajectory (reproducible); realtime: paced to the "
-                        "wall clock, a trajectory late for its 0.1 s cycle is a miss")
+    g.add_argument(
+        "--in-process",
+        action="store_true",
+        help="call the planners inside the co-simulator (default: one process per ego over Zenoh)",
+    )
+    g.add_argument(
+        "--attach",
+        action="store_true",
+        help="wait for planners started elsewhere with `cosim planner serve` instead of starting them",
+    )
+    g.add_argument(
+        "--run-id",
+        metavar="ID",
+        help="run id in the key expressions (default: the run directory's name)",
+    )
+    g.add_argument(
+        "--codec",
+        choices=("msgpack", "json"),
+        default="msgpack",
+        help="wire codec (default: msgpack)",
+    )
+    g.add_argument(
+        "--deadline",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="lockstep: wall-clock wait for each trajectory [s] (default: 1.0)",
+    )
+    g.add_argument(
+        "--sync",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: wait for every trajectory (reproducible); realtime: paced to the "
+        "wall clock, a trajectory late for its 0.1 s cycle is a miss",
+    )
     _add_zenoh_options(p)
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("planner", help="planner processes")
     pl = p.add_subparsers(dest="planner_command", required=True, metavar="PLANNER_COMMAND")
-    q = pl.add_parser("serve", help="serve a planner for one ego over Zenoh",
-                      description="Serve a registered planner for one ego: subscribe to its "
-                                  "PlanRequests, answer with Trajectories, hold its liveliness token.")
+    q = pl.add_parser(
+        "serve",
+        help="serve a planner for one ego over Zenoh",
+        description="Serve a registered planner for one ego: subscribe to its "
+        "PlanRequests, answer with Trajectories, hold its liveliness token.",
+    )
     q.add_argument("--planner", required=True, metavar="NAME", help="registered planner name")
     q.add_argument("--ego", required=True, metavar="ID", help="ego vehicle id")
-    q.add_argument("--run", required=True, metavar="ID", help="run id of the co-simulation to serve")
-    q.add_argument("--codec", choices=("msgpack", "json"), default="msgpack", help="wire codec (default: msgpack)")
+    q.add_argument(
+        "--run", required=True, metavar="ID", help="run id of the co-simulation to serve"
+    )
+    q.add_argument(
+        "--codec",
+        choices=("msgpack", "json"),
+        default="msgpack",
+        help="wire codec (default: msgpack)",
+    )
     q.add_argument("--parent-pid", type=int, metavar="PID", help="exit when this process is gone")
-    q.add_argument("--v2x-codec", choices=V2X_CODEC_CHOICES, metavar="CODEC",
-                   help="also listen to the run's V2X messages (events/RUN/v2x/**), expecting "
-                        "etsi-uper, msgpack or json; the count is printed at exit")
-    q.add_argument("--option", action="append", metavar="KEY=VALUE",
-                   help="a planner setting, e.g. time_gap=2.0 (repeatable; see `cosim planners`)")
+    q.add_argument(
+        "--v2x-codec",
+        choices=V2X_CODEC_CHOICES,
+        metavar="CODEC",
+        help="also listen to the run's V2X messages (events/RUN/v2x/**), expecting "
+        "etsi-uper, msgpack or json; the count is printed at exit",
+    )
+    q.add_argument(
+        "--option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a planner setting, e.g. time_gap=2.0 (repeatable; see `cosim planners`)",
+    )
     _add_zenoh_options(q)
     q.set_defaults(func=_cmd_planner_serve)
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench_command", required=True, metavar="BENCH_COMMAND")
-    q = bench.add_parser("trajectories", help="EXP2 trajectory-generator benchmark (D4.2 Table 2)",
-                         description="Run the follower behind the leader in the roundabout with each "
-                                     "trajectory generator at 8.3 m/s and write D4.2's Table 2 "
-                                     "(CSV, markdown, plots).")
-    q.add_argument("--duration", type=float, default=60.0, metavar="S", help="simulated time per generator [s]")
+    q = bench.add_parser(
+        "trajectories",
+        help="EXP2 trajectory-generator benchmark (D4.2 Table 2)",
+        description="Run the follower behind the leader in the roundabout with each "
+        "trajectory generator at 8.3 m/s and write D4.2's Table 2 "
+        "(CSV, markdown, plots).",
+    )
+    q.add_argument(
+        "--duration", type=float, default=60.0, metavar="S", help="simulated time per generator [s]"
+    )
     q.add_argument("--generators", metavar="A,B,...", help="generators to run (default: all)")
     q.add_argument("--out", default="runs", metavar="DIR", help="parent of the output directory")
-    q.add_argument("--golden", metavar="CSV", help="compare with a golden table (exit 1 on a difference)")
+    q.add_argument(
+        "--golden", metavar="CSV", help="compare with a golden table (exit 1 on a difference)"
+    )
     q.add_argument("--write-golden", metavar="CSV", help="write the table as a golden file")
     q.add_argument("--quiet", action="store_true", help="no progress bar")
     q.set_defaults(func=_cmd_bench_trajectories)
@@ -327,7 +474,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("nets", help="SUMO network sources")
     nets = p.add_subparsers(dest="nets_command", required=True, metavar="NETS_COMMAND")
     q = nets.add_parser("rebuild", help="regenerate the scenario nets with netconvert")
-    q.add_argument("names", nargs="*", metavar="SCENARIO", help="scenarios to rebuild (default: all)")
+    q.add_argument(
+        "names", nargs="*", metavar="SCENARIO", help="scenarios to rebuild (default: all)"
+    )
     q.set_defaults(func=_cmd_nets_rebuild)
     cli_batch.add_parser(sub)
     return parser

@@ -56,29 +56,49 @@ def cmd_batch(args) -> int:
         raise BatchError(f"--duration must be > 0 s, got {args.duration:g}")
     thresholds = load_thresholds(Path(args.baseline)) if args.baseline else None
     out = Path(args.out) if args.out else _default_out(args.scenario, args.seed)
-    cfg = BatchConfig(scenario=args.scenario, variants=args.variants, out=out, seed=args.seed,
-                      duration=args.duration, planner=args.planner,
-                      planner_options=_options(args.planner_option),
-                      planners="process" if args.planner_processes else "in-process",
-                      keep_runs=args.keep_runs, resume=args.resume, retry_failed=args.retry_failed,
-                      timeout=args.run_timeout or 600.0)
+    cfg = BatchConfig(
+        scenario=args.scenario,
+        variants=args.variants,
+        out=out,
+        seed=args.seed,
+        duration=args.duration,
+        planner=args.planner,
+        planner_options=_options(args.planner_option),
+        planners="process" if args.planner_processes else "in-process",
+        keep_runs=args.keep_runs,
+        resume=args.resume,
+        retry_failed=args.retry_failed,
+        timeout=args.run_timeout or 600.0,
+    )
     if args.dry_run:
         return _dry_run(cfg)
     if thresholds is not None:  # a baseline of another seed or space: refused before running
         scen, variants, _ = plan_batch(cfg)
         check_baseline(thresholds, scen.name, {v.index: v.params for v in variants})
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    executor = (DaskCluster(args.dask_scheduler, timeout=args.dask_timeout)
-                if args.dask_scheduler else LocalPool(jobs))
+    executor = (
+        DaskCluster(args.dask_scheduler, timeout=args.dask_timeout)
+        if args.dask_scheduler
+        else LocalPool(jobs)
+    )
     bars: list = []
 
     def progress(finished: int, failed: int, remaining: int) -> None:
         if not bars:
-            bars.append(tqdm(total=finished + remaining, initial=finished, unit="run",
-                             desc=f"batch {out.name}", disable=args.quiet, dynamic_ncols=True))
+            bars.append(
+                tqdm(
+                    total=finished + remaining,
+                    initial=finished,
+                    unit="run",
+                    desc=f"batch {out.name}",
+                    disable=args.quiet,
+                    dynamic_ncols=True,
+                )
+            )
         bar = bars[0]
-        bar.set_postfix_str(f"finished {finished}, failed {failed}, remaining {remaining}",
-                            refresh=False)
+        bar.set_postfix_str(
+            f"finished {finished}, failed {failed}, remaining {remaining}", refresh=False
+        )
         bar.update(finished - bar.n)
 
     try:
@@ -98,25 +118,45 @@ def cmd_batch(args) -> int:
     if thresholds is not None:
         checks = compare(table, thresholds, params)
         checks.to_csv(directory / "regression.csv", index=False)
-    write_junit(table, checks, params, directory / "junit.xml", suite=str(table["scenario"].iloc[0]),
-                timings=_timings(directory))
-    report = write_report(table, checks, params, directory, fmt=args.report,
-                          title=f"cosim batch: {table['scenario'].iloc[0]}",
-                          baseline=None if thresholds is None else thresholds.baseline,
-                          header={"scenario": table["scenario"].iloc[0], "seed": args.seed,
-                                  "executor": executor.description,
-                                  "baseline": thresholds.source if thresholds else "none"})
+    write_junit(
+        table,
+        checks,
+        params,
+        directory / "junit.xml",
+        suite=str(table["scenario"].iloc[0]),
+        timings=_timings(directory),
+    )
+    report = write_report(
+        table,
+        checks,
+        params,
+        directory,
+        fmt=args.report,
+        title=f"cosim batch: {table['scenario'].iloc[0]}",
+        baseline=None if thresholds is None else thresholds.baseline,
+        header={
+            "scenario": table["scenario"].iloc[0],
+            "seed": args.seed,
+            "executor": executor.description,
+            "baseline": thresholds.source if thresholds else "none",
+        },
+    )
     n_fail_variants = 0 if checks is None else int(failures(checks)["variant"].nunique())
-    print(f"{len(table)} variants ({result.ran} run now): {len(table) - result.failed} ok, "
-          f"{result.failed} failed runs" + ("" if checks is None else
-                                            f", {n_fail_variants} with regressions"))
+    print(
+        f"{len(table)} variants ({result.ran} run now): {len(table) - result.failed} ok, "
+        f"{result.failed} failed runs"
+        + ("" if checks is None else f", {n_fail_variants} with regressions")
+    )
     print(f"table: {directory / 'results.parquet'} (and .csv)")
     print(f"report: {report}; JUnit: {directory / 'junit.xml'}")
     if result.failed or n_fail_variants:
         if n_fail_variants:
             first = failures(checks).iloc[0]
-            print(f"cosim: regression: variant {int(first['variant'])} {first['metric']} "
-                  f"{first['rule']}: {first['message']}", file=sys.stderr)
+            print(
+                f"cosim: regression: variant {int(first['variant'])} {first['metric']} "
+                f"{first['rule']}: {first['message']}",
+                file=sys.stderr,
+            )
         return EXIT_REGRESSION
     return 0
 
@@ -130,8 +170,10 @@ def _dry_run(cfg) -> int:
     scen, variants, _ = plan_batch(cfg)
     df = pd.DataFrame([{"variant": v.index, **v.params} for v in variants])
     print(df.to_csv(index=False), end="")
-    print(f"{len(variants)} variants of {scen.name} (seed {cfg.seed}); nothing was run",
-          file=sys.stderr)
+    print(
+        f"{len(variants)} variants of {scen.name} (seed {cfg.seed}); nothing was run",
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -152,48 +194,100 @@ def _timings(directory: Path):
 def add_parser(sub) -> None:
     """Add `cosim batch` to the CLI's sub-parsers."""
     p = sub.add_parser(
-        "batch", help="run N traffic variants of a scenario as a regression suite",
+        "batch",
+        help="run N traffic variants of a scenario as a regression suite",
         description="Draw N variants from the scenario's [variants] table (scenario.toml), run "
-                    "each as its own simulation in its own process, collect the metrics into "
-                    "OUT/results.parquet and .csv with the variant parameters as columns, and "
-                    "check them against a baseline (OUT/regression.csv, OUT/junit.xml, "
-                    "OUT/report.md). Exit 1 on a regression or a failed run.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("scenario", metavar="SCENARIO",
-                   help="built-in scenario name (see `cosim scenarios`) or a folder with a scenario.toml")
+        "each as its own simulation in its own process, collect the metrics into "
+        "OUT/results.parquet and .csv with the variant parameters as columns, and "
+        "check them against a baseline (OUT/regression.csv, OUT/junit.xml, "
+        "OUT/report.md). Exit 1 on a regression or a failed run.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="built-in scenario name (see `cosim scenarios`) or a folder with a scenario.toml",
+    )
     p.add_argument("--variants", type=int, required=True, metavar="N", help="number of variants")
-    p.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="seed of the variant draws (variant i is the same in any batch size)")
-    p.add_argument("--duration", type=float, metavar="S",
-                   help="simulated time per run [s] (default: the scenario's)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the variant draws (variant i is the same in any batch size)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulated time per run [s] (default: the scenario's)",
+    )
     p.add_argument("--out", metavar="DIR", help="batch directory (default: runs/batch-SCENARIO-sS)")
-    p.add_argument("--resume", action="store_true",
-                   help="complete the batch in --out: run only the variants it has no result for")
-    p.add_argument("--retry-failed", action="store_true",
-                   help="with --resume: run the variants that failed again")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="complete the batch in --out: run only the variants it has no result for",
+    )
+    p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="with --resume: run the variants that failed again",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--dry-run", action="store_true",
-                   help="check everything and print the variants (CSV) without running them")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check everything and print the variants (CSV) without running them",
+    )
     g = p.add_argument_group("planners")
     g.add_argument("--planner", metavar="NAME", help="planner for every ego (see `cosim planners`)")
-    g.add_argument("--planner-option", action="append", metavar="KEY=NUMBER",
-                   help="planner setting for every ego whose planner has it (repeatable)")
-    g.add_argument("--planner-processes", action="store_true",
-                   help="one planner process per ego over Zenoh, as `cosim run` (default: "
-                        "planners inside each simulation's process)")
+    g.add_argument(
+        "--planner-option",
+        action="append",
+        metavar="KEY=NUMBER",
+        help="planner setting for every ego whose planner has it (repeatable)",
+    )
+    g.add_argument(
+        "--planner-processes",
+        action="store_true",
+        help="one planner process per ego over Zenoh, as `cosim run` (default: "
+        "planners inside each simulation's process)",
+    )
     g = p.add_argument_group("execution")
-    g.add_argument("--jobs", type=int, metavar="K",
-                   help="simulations at a time on this machine (default: the number of cores)")
-    g.add_argument("--dask-scheduler", metavar="tcp://HOST:PORT",
-                   help="run the variants on a Dask distributed cluster instead")
-    g.add_argument("--dask-timeout", type=float, default=10.0, metavar="S",
-                   help="how long to try to reach the scheduler [s]")
-    g.add_argument("--run-timeout", type=float, metavar="S",
-                   help="wall-clock limit per run [s] (default: 600); a run over it is an error row")
-    g.add_argument("--keep-runs", action="store_true",
-                   help="keep each variant's run directory (log, plot, ...) under OUT/runs/")
+    g.add_argument(
+        "--jobs",
+        type=int,
+        metavar="K",
+        help="simulations at a time on this machine (default: the number of cores)",
+    )
+    g.add_argument(
+        "--dask-scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run the variants on a Dask distributed cluster instead",
+    )
+    g.add_argument(
+        "--dask-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="how long to try to reach the scheduler [s]",
+    )
+    g.add_argument(
+        "--run-timeout",
+        type=float,
+        metavar="S",
+        help="wall-clock limit per run [s] (default: 600); a run over it is an error row",
+    )
+    g.add_argument(
+        "--keep-runs",
+        action="store_true",
+        help="keep each variant's run directory (log, plot, ...) under OUT/runs/",
+    )
     g = p.add_argument_group("regression")
-    g.add_argument("--baseline", metavar="FILE",
-                   help="a previous batch's results.parquet/.csv, or a thresholds .toml")
+    g.add_argument(
+        "--baseline",
+        metavar="FILE",
+        help="a previous batch's results.parquet/.csv, or a thresholds .toml",
+    )
     g.add_argument("--report", choices=("md", "html"), default="md", help="report format")
     p.set_defaults(func=cmd_batch)

@@ -7,13 +7,21 @@ import argparse
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("EXP4 roadworks (scenarios with a [roadworks] table)")
-    g.add_argument("--no-perception", action="store_true",
-                   help="switch the camera + GPS bollard perception off (map updates from DENMs only)")
-    g.add_argument("--no-denm-map", action="store_true",
-                   help="do not update the map from roadworks DENMs (camera only)")
+    g.add_argument(
+        "--no-perception",
+        action="store_true",
+        help="switch the camera + GPS bollard perception off (map updates from DENMs only)",
+    )
+    g.add_argument(
+        "--no-denm-map",
+        action="store_true",
+        help="do not update the map from roadworks DENMs (camera only)",
+    )
 
 
 def run_overrides(args) -> dict:
     """Keyword overrides for `Scenario.with_overrides`."""
-    return {"perception": False if args.no_perception else None,
-            "denm_map": False if args.no_denm_map else None}
+    return {
+        "perception": False if args.no_perception else None,
+        "denm_map": False if args.no_denm_map else None,
+    }

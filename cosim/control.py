@@ -22,7 +22,6 @@ from v2x.plan import Trajectory
 
 from .plant import PlantState
 
-
 STANDSTILL_SPEED = 0.01
 """A speed set-point at or below this means "stand still" [m/s]."""
 HOLD_SPEED = 0.5
@@ -151,11 +150,25 @@ class TrackingController:
     def __init__(self, params: VehicleParams, settings: ControlSettings) -> None:
         self.params = params
         self.settings = settings
-        self.speed_pid = Pid(PidGains(settings.speed_kp, settings.speed_ki, settings.speed_kd,
-                                      d_filter=settings.derivative_filter), limit=1.0)
-        self.lat_pid = Pid(PidGains(settings.lat_kp, settings.lat_ki, settings.lat_kd,
-                                    i_limit=params.max_steer, d_filter=settings.derivative_filter),
-                           limit=params.max_steer)
+        self.speed_pid = Pid(
+            PidGains(
+                settings.speed_kp,
+                settings.speed_ki,
+                settings.speed_kd,
+                d_filter=settings.derivative_filter,
+            ),
+            limit=1.0,
+        )
+        self.lat_pid = Pid(
+            PidGains(
+                settings.lat_kp,
+                settings.lat_ki,
+                settings.lat_kd,
+                i_limit=params.max_steer,
+                d_filter=settings.derivative_filter,
+            ),
+            limit=params.max_steer,
+        )
         self.reset()
 
     def reset(self) -> None:

@@ -31,8 +31,9 @@ class FeedThroughController:
     :param model: the plant's single-track model (its mass and drag turn F_x into acceleration)
     """
 
-    def __init__(self, params: VehicleParams, settings: ControlSettings,
-                 model: SingleTrackModel) -> None:
+    def __init__(
+        self, params: VehicleParams, settings: ControlSettings, model: SingleTrackModel
+    ) -> None:
         self.pid = TrackingController(params, settings)
         self.model = model
 

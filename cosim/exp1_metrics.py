@@ -66,7 +66,9 @@ def ego_exp1_metrics(result, ego_id: str) -> dict:
     jerk_lat = np.concatenate(([0.0], np.diff(a_lat) / dt))
     m["a_lon_max"] = float(np.max(np.abs(a_lon)))
     m["a_lat_max"] = float(np.max(np.abs(a_lat)))
-    m["jerk_lon_max"] = float(np.max(np.abs(rows["jerk"].to_numpy(float)[moving]))) if moving.any() else 0.0
+    m["jerk_lon_max"] = (
+        float(np.max(np.abs(rows["jerk"].to_numpy(float)[moving]))) if moving.any() else 0.0
+    )
     m["jerk_lat_max"] = float(np.max(np.abs(jerk_lat[moving]))) if moving.any() else 0.0
     b_l, b_r = agent.ref.bounds(np.clip(s, 0.0, agent.ref.length))
     e_lat = rows["e_lat"].to_numpy(float)
@@ -86,8 +88,11 @@ def ego_exp1_metrics(result, ego_id: str) -> dict:
     m["solver_status"] = dict(sorted(stats.statuses.items())) if stats is not None else None
     if stats is not None and getattr(stats, "chosen", None):
         m["homotopy_chosen"] = dict(sorted(stats.chosen.items()))
-    m["failed_cycles"] = sum(1 for e in result.events if e.ego == ego_id
-                             and e.kind == "invalid-trajectory" and "failure" in e.detail)
+    m["failed_cycles"] = sum(
+        1
+        for e in result.events
+        if e.ego == ego_id and e.kind == "invalid-trajectory" and "failure" in e.detail
+    )
     return m
 
 

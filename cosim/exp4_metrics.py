@@ -73,7 +73,7 @@ def boundary_error(road, update: MapUpdate | None, true_s, true_d, margin: float
     if update is None or true_s.size < 2:
         return None, None
     grid = np.arange(true_s[0], true_s[-1] + 1e-9, ds)
-    best = np.full(grid.size, -np.inf)          # the most restrictive right boundary
+    best = np.full(grid.size, -np.inf)  # the most restrictive right boundary
     for s, d, side in _boundaries_sd(road, update):
         if side != "right":
             continue
@@ -117,8 +117,12 @@ def _violations(road, rows, veh: VehicleParams, history: list[MapUpdate], true_s
                 dep = np.where(reach, (b - dd) if side == "right" else (dd - b), 0.0)
                 depth_m[sel] = np.maximum(depth_m[sel], dep.max(axis=1))
     tol = VIOLATION_TOLERANCE
-    return (int(np.sum(depth_m > tol)), float(max(depth_m.max(), 0.0)),
-            int(np.sum(closure > tol)), float(max(closure.max(), 0.0)))
+    return (
+        int(np.sum(depth_m > tol)),
+        float(max(depth_m.max(), 0.0)),
+        int(np.sum(closure > tol)),
+        float(max(closure.max(), 0.0)),
+    )
 
 
 def _min_clearance(rows, veh: VehicleParams, bollards) -> float | None:
@@ -130,8 +134,13 @@ def _min_clearance(rows, veh: VehicleParams, bollards) -> float | None:
 
     x, y, psi = rows["x"].to_numpy(), rows["y"].to_numpy(), rows["heading"].to_numpy()
     d = veh.cog_to_centre
-    polys = rectangles(x + d * np.cos(psi), y + d * np.sin(psi), psi, np.full(x.size, veh.length),
-                       np.full(x.size, veh.width))
+    polys = rectangles(
+        x + d * np.cos(psi),
+        y + d * np.sin(psi),
+        psi,
+        np.full(x.size, veh.length),
+        np.full(x.size, veh.width),
+    )
     pts = shapely.points([o.x for o in bollards], [o.y for o in bollards])
     r = np.array([o.radius for o in bollards])
     dist = shapely.distance(polys[:, None], pts[None, :]) - r[None, :]
@@ -166,8 +175,11 @@ def ego_roadworks_metrics(result, ego: str, stack) -> dict:
     road = stack.road
     rows = result.log[result.log["ego"] == ego]
     margin = scen.roadworks.pipeline.boundary.margin
-    true_s, true_d, _ = _true_row(road, stack.bollards, margin) if stack.bollards else \
-        (np.zeros(0), np.zeros(0), margin)
+    true_s, true_d, _ = (
+        _true_row(road, stack.bollards, margin)
+        if stack.bollards
+        else (np.zeros(0), np.zeros(0), margin)
+    )
     m: dict = {}
     frames = stack.frames
     tp = sum(f.true_positives for f in frames)
@@ -183,29 +195,37 @@ def ego_roadworks_metrics(result, ego: str, stack) -> dict:
     m["track_precision"] = matched / confirmed if confirmed else None
     m["track_recall"] = matched / len(stack.ever_visible) if stack.ever_visible else None
     m["position_error_mean"], m["position_error_max"] = _stats(errs)
-    m["position_error_rms"] = float(np.sqrt(np.mean(errs ** 2))) if errs.size else None
+    m["position_error_rms"] = float(np.sqrt(np.mean(errs**2))) if errs.size else None
     pe = np.asarray(stack.point_errors)
     m["detection_error_mean"] = float(pe.mean()) if pe.size else None
     m["detection_error_p95"] = float(np.percentile(pe, 95)) if pe.size else None
     cam = [u for u in stack.map.history if u.source == "camera"]
     den = [u for u in stack.map.history if u.source == "denm"]
     m["boundary_error_mean"], m["boundary_error_max"] = boundary_error(
-        road, cam[-1] if cam else None, true_s, true_d, margin)
+        road, cam[-1] if cam else None, true_s, true_d, margin
+    )
     m["denm_boundary_error_mean"], m["denm_boundary_error_max"] = boundary_error(
-        road, den[-1] if den else None, true_s, true_d, margin)
+        road, den[-1] if den else None, true_s, true_d, margin
+    )
     m["min_clearance_bollards"] = _min_clearance(rows, veh, stack.bollards)
-    (m["boundary_violations"], m["boundary_violation_max"], m["closure_violations"],
-     m["closure_violation_max"]) = _violations(road, rows, veh, stack.map.history, true_s,
-                                               true_d)
+    (
+        m["boundary_violations"],
+        m["boundary_violation_max"],
+        m["closure_violations"],
+        m["closure_violation_max"],
+    ) = _violations(road, rows, veh, stack.map.history, true_s, true_d)
     _, m["a_lat_max"] = _stats(np.abs(rows["a_lat"].to_numpy())) if len(rows) else (None, None)
     dt = scen.sim.step_length
     alat = rows["a_lat"].to_numpy()
     m["lat_jerk_max"] = float(np.max(np.abs(np.diff(alat)) / dt)) if alat.size > 1 else None
-    _, m["jerk_max"] = _stats(np.abs(rows["jerk"].to_numpy()[1:])) if len(rows) > 1 else (None, None)
+    _, m["jerk_max"] = (
+        _stats(np.abs(rows["jerk"].to_numpy()[1:])) if len(rows) > 1 else (None, None)
+    )
     m["first_sight"] = stack.first_detection
     m["first_camera_update"] = cam[0].t if cam else None
-    m["map_update_latency"] = (cam[0].t - stack.first_detection) \
-        if cam and stack.first_detection is not None else None
+    m["map_update_latency"] = (
+        (cam[0].t - stack.first_detection) if cam and stack.first_detection is not None else None
+    )
     m["denm_received"] = stack.denm_received
     m["first_denm_update"] = den[0].t if den else None
     ct = np.array([f.compute_time for f in frames])
@@ -220,8 +240,9 @@ def ego_roadworks_metrics(result, ego: str, stack) -> dict:
 
 def roadworks_metrics(result) -> dict:
     """{ego: metrics} of every ego with a roadworks stack."""
-    return {ego: ego_roadworks_metrics(result, ego, stack)
-            for ego, stack in result.roadworks.items()}
+    return {
+        ego: ego_roadworks_metrics(result, ego, stack) for ego, stack in result.roadworks.items()
+    }
 
 
 def roadworks_summary(metrics: dict) -> str:
@@ -229,12 +250,14 @@ def roadworks_summary(metrics: dict) -> str:
     out = []
     fmt = lambda v, f="{:.2f}": "-" if v is None else f.format(v)
     for ego, m in metrics.items():
-        out.append(f"EXP4 {ego}: map versions {m['map_versions']} (camera {m['camera_updates']}, "
-                   f"DENM {m['denm_updates']}); detection P/R {fmt(m['detection_precision'])}/"
-                   f"{fmt(m['detection_recall'])}; track error {fmt(m['position_error_mean'])} m; "
-                   f"boundary error mean/max {fmt(m['boundary_error_mean'])}/"
-                   f"{fmt(m['boundary_error_max'])} m; min clearance to bollards "
-                   f"{fmt(m['min_clearance_bollards'])} m; boundary violations "
-                   f"{m['boundary_violations']}; closure violations {m['closure_violations']}; "
-                   f"map-update latency {fmt(m['map_update_latency'])} s")
+        out.append(
+            f"EXP4 {ego}: map versions {m['map_versions']} (camera {m['camera_updates']}, "
+            f"DENM {m['denm_updates']}); detection P/R {fmt(m['detection_precision'])}/"
+            f"{fmt(m['detection_recall'])}; track error {fmt(m['position_error_mean'])} m; "
+            f"boundary error mean/max {fmt(m['boundary_error_mean'])}/"
+            f"{fmt(m['boundary_error_max'])} m; min clearance to bollards "
+            f"{fmt(m['min_clearance_bollards'])} m; boundary violations "
+            f"{m['boundary_violations']}; closure violations {m['closure_violations']}; "
+            f"map-update latency {fmt(m['map_update_latency'])} s"
+        )
     return "\n".join(out)

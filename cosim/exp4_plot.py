@@ -15,8 +15,9 @@ import numpy as np  # noqa: E402
 def plot_roadworks(result, path: Path) -> None:
     """Write the close-up of the works for every ego with a roadworks stack to `path`."""
     stacks = result.roadworks
-    fig, axes = plt.subplots(len(stacks), 1, figsize=(12, 3.2 * len(stacks)), dpi=120,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(stacks), 1, figsize=(12, 3.2 * len(stacks)), dpi=120, squeeze=False
+    )
     for ax, (eid, stack) in zip(axes[:, 0], stacks.items()):
         bx = np.array([o.x for o in stack.bollards])
         by = np.array([o.y for o in stack.bollards])
@@ -27,9 +28,15 @@ def plot_roadworks(result, path: Path) -> None:
             ax.plot(p[:, 0], p[:, 1], "x", color="k", ms=4, label="confirmed tracks")
         for source, colour in (("denm", "#1f77b4"), ("camera", "#d62728")):
             upd = stack.map.latest.get(source)
-            for b in (upd.boundaries if upd is not None else ()):
-                ax.plot(b.x, b.y, "-", color=colour, lw=1.2,
-                        label=f"map v{upd.version} boundary ({source})")
+            for b in upd.boundaries if upd is not None else ():
+                ax.plot(
+                    b.x,
+                    b.y,
+                    "-",
+                    color=colour,
+                    lw=1.2,
+                    label=f"map v{upd.version} boundary ({source})",
+                )
         g = result.log[result.log["ego"] == eid]
         ax.plot(g["x"], g["y"], "-", color="#2ca02c", lw=1.5, label=f"{eid} path")
         x0 = (bx.min() - 60.0) if bx.size else float(g["x"].min())
@@ -40,9 +47,11 @@ def plot_roadworks(result, path: Path) -> None:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         m = stack.map
-        ax.set_title(f"{result.scenario.name}, {eid}: {m.version} map versions "
-                     f"(perception {'on' if stack.settings.perception else 'off'}, "
-                     f"DENM {'on' if stack.settings.denm else 'off'})")
+        ax.set_title(
+            f"{result.scenario.name}, {eid}: {m.version} map versions "
+            f"(perception {'on' if stack.settings.perception else 'off'}, "
+            f"DENM {'on' if stack.settings.denm else 'off'})"
+        )
         ax.legend(loc="upper left", fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(path)

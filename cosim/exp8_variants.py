@@ -12,7 +12,6 @@ beyond the crossing line.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,7 +38,7 @@ class Exp8Variant:
 
     def stopping_distance(self, friction: float) -> float:
         """v^2 / (2 mu g): braking distance at the friction limit [m]."""
-        return self.speed ** 2 / (2.0 * friction * G)
+        return self.speed**2 / (2.0 * friction * G)
 
     def braking_cannot_stop(self, friction: float) -> bool:
         return self.stopping_distance(friction) > self.gap
@@ -50,9 +49,14 @@ def step_out(scenario: Scenario, person: str = "PED", horizon: float = 40.0) -> 
     of the scenario without egos."""
     from .world import SumoWorld
 
-    with SumoWorld(scenario.net_file, scenario.route_files, scenario.additional_files,
-                   step_length=scenario.sim.step_length, seed=scenario.info.seed,
-                   friction=scenario.info.friction) as world:
+    with SumoWorld(
+        scenario.net_file,
+        scenario.route_files,
+        scenario.additional_files,
+        step_length=scenario.sim.step_length,
+        seed=scenario.info.seed,
+        friction=scenario.info.friction,
+    ) as world:
         while world.time <= horizon:
             snap = world.snapshot()
             a = snap.actors
@@ -64,9 +68,13 @@ def step_out(scenario: Scenario, person: str = "PED", horizon: float = 40.0) -> 
     raise ScenarioError(f"'{person}' never steps onto the road within {horizon:g} s")
 
 
-def seeded_variants(n: int, rng: np.random.Generator, friction: float = 0.5,
-                    speed: tuple[float, float] = (14.0, 17.0),
-                    gap_share: tuple[float, float] = (0.75, 0.95)) -> list[Exp8Variant]:
+def seeded_variants(
+    n: int,
+    rng: np.random.Generator,
+    friction: float = 0.5,
+    speed: tuple[float, float] = (14.0, 17.0),
+    gap_share: tuple[float, float] = (0.75, 0.95),
+) -> list[Exp8Variant]:
     """n variants: speed uniform in `speed` [m/s], gap a uniform share of the stopping
     distance at `friction` (below 1, so braking alone cannot stop)."""
     if not gap_share[1] < 1.0:
@@ -75,12 +83,18 @@ def seeded_variants(n: int, rng: np.random.Generator, friction: float = 0.5,
     for _ in range(n):
         v = float(rng.uniform(*speed))
         share = float(rng.uniform(*gap_share))
-        out.append(Exp8Variant(speed=v, gap=share * v ** 2 / (2.0 * friction * G)))
+        out.append(Exp8Variant(speed=v, gap=share * v**2 / (2.0 * friction * G)))
     return out
 
 
-def variant_scenario(base: Scenario, variant: Exp8Variant, t_step_out: float, x_cross: float,
-                     lead_time: float = 2.5, after: float = 4.0) -> Scenario:
+def variant_scenario(
+    base: Scenario,
+    variant: Exp8Variant,
+    t_step_out: float,
+    x_cross: float,
+    lead_time: float = 2.5,
+    after: float = 4.0,
+) -> Scenario:
     """`base` (wet-evasion) with its ego set up for `variant`; the run ends `after` seconds
     past the step-out."""
     if len(base.egos) != 1:
@@ -93,9 +107,13 @@ def variant_scenario(base: Scenario, variant: Exp8Variant, t_step_out: float, x_
     pos = x_cross - variant.gap - variant.speed * lead_time - front
     if pos < 0.0:
         raise ScenarioError(f"variant {variant} starts before the route")
-    ego = dataclasses.replace(ego, depart=round(depart / base.sim.step_length) * base.sim.step_length,
-                              depart_pos=pos, depart_speed=variant.speed,
-                              target_speed=variant.speed)
+    ego = dataclasses.replace(
+        ego,
+        depart=round(depart / base.sim.step_length) * base.sim.step_length,
+        depart_pos=pos,
+        depart_speed=variant.speed,
+        target_speed=variant.speed,
+    )
     info = dataclasses.replace(base.info, duration=t_step_out + after)
     plant = dataclasses.replace(base.plant, planner_friction=variant.planner_friction)
     return dataclasses.replace(base, egos=(ego,), info=info, plant=plant)

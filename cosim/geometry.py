@@ -10,8 +10,9 @@ _CORNERS = np.array([[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5], [0.5, 0
 
 def rectangles(cx, cy, heading, length, width) -> np.ndarray:
     """Oriented rectangles as an array of shapely Polygons (one per entry) [m]."""
-    cx, cy, heading, length, width = (np.atleast_1d(np.asarray(a, dtype=float))
-                                      for a in (cx, cy, heading, length, width))
+    cx, cy, heading, length, width = (
+        np.atleast_1d(np.asarray(a, dtype=float)) for a in (cx, cy, heading, length, width)
+    )
     c, s = np.cos(heading), np.sin(heading)
     lx = _CORNERS[None, :, 0] * length[:, None]
     ly = _CORNERS[None, :, 1] * width[:, None]
@@ -38,8 +39,9 @@ def clearances(ego_poly, geoms: np.ndarray) -> np.ndarray:
     return shapely.distance(geoms, ego_poly)
 
 
-def candidate_mask(ex: float, ey: float, ego_radius: float, xs: np.ndarray, ys: np.ndarray,
-                   radii: np.ndarray) -> np.ndarray:
+def candidate_mask(
+    ex: float, ey: float, ego_radius: float, xs: np.ndarray, ys: np.ndarray, radii: np.ndarray
+) -> np.ndarray:
     """Objects whose exact clearance can matter for the minimum, from bounding circles.
 
     The clearance to an object lies in [centre distance - both radii, centre distance]; only

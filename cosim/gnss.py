@@ -39,7 +39,9 @@ class Gnss:
     def __init__(self, settings: GnssSettings, rng: np.random.Generator) -> None:
         self.settings = settings
         self.rng = rng
-        self.bias = rng.normal(0.0, settings.bias_sigma, 2) if settings.bias_sigma > 0 else np.zeros(2)
+        self.bias = (
+            rng.normal(0.0, settings.bias_sigma, 2) if settings.bias_sigma > 0 else np.zeros(2)
+        )
         self._t: float | None = None
 
     def measure(self, t: float, x: float, y: float, psi: float) -> tuple[float, float, float]:
@@ -47,7 +49,9 @@ class Gnss:
         cfg, rng = self.settings, self.rng
         if self._t is not None and t > self._t and cfg.bias_sigma > 0:
             phi = math.exp(-(t - self._t) / cfg.bias_tau)
-            self.bias = phi * self.bias + rng.normal(0.0, cfg.bias_sigma * math.sqrt(1 - phi * phi), 2)
+            self.bias = phi * self.bias + rng.normal(
+                0.0, cfg.bias_sigma * math.sqrt(1 - phi * phi), 2
+            )
         self._t = t
         n = rng.normal(0.0, 1.0, 3) * (cfg.sigma, cfg.sigma, cfg.heading_sigma)
         return x + self.bias[0] + n[0], y + self.bias[1] + n[1], psi + n[2]

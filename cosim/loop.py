@@ -31,11 +31,19 @@ from hdmap.polyline import project_on_polyline
 from hdmap.refpath import ReferencePath
 from planners.registry import make_planner
 from v2x.cam_service import StationState
-from v2x.plan import Crossing, EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow, Trajectory
+from v2x.plan import (
+    Crossing,
+    EgoState,
+    ObjectClass,
+    ObjectState,
+    PlanRequest,
+    ReferenceWindow,
+    Trajectory,
+)
 
+from .clearance import ClearanceMonitor
 from .control import TrackingController, wrap_angle
 from .control_feedthrough import FeedThroughController, make_controller
-from .clearance import ClearanceMonitor
 from .links import InProcessLink, PlannerLink
 from .plant import KinematicPlant, PlantState
 from .plant_dynamic import DynamicPlant, make_plant
@@ -187,8 +195,13 @@ class CoSimulation:
         self.network = RoadNetwork.from_file(self.scenario.net_file)
         self.platoon = None
         seed = self.scenario.info.seed
-        self.v2x = V2xLayer(self.scenario, self.network, np.random.default_rng([seed, 1]),
-                            publish=self.v2x_publish, tap=self.v2x_tap)
+        self.v2x = V2xLayer(
+            self.scenario,
+            self.network,
+            np.random.default_rng([seed, 1]),
+            publish=self.v2x_publish,
+            tap=self.v2x_tap,
+        )
         self.egos: dict[str, EgoAgent] = {}
         rw = self.scenario.roadworks
         for spec in self.scenario.egos:
@@ -201,13 +214,21 @@ class CoSimulation:
             if spec.depart_pos >= ref.length:
                 from .errors import ScenarioError
 
-                raise ScenarioError(f"ego '{spec.id}': depart_pos {spec.depart_pos} m is beyond "
-                                    f"its route's length {ref.length:.1f} m")
+                raise ScenarioError(
+                    f"ego '{spec.id}': depart_pos {spec.depart_pos} m is beyond "
+                    f"its route's length {ref.length:.1f} m"
+                )
             self.egos[spec.id] = EgoAgent(
-                spec=spec, ref=ref, link=None,  # links are made in run(), after validation
-                controller=make_controller(self.scenario.plant, self.scenario.vehicle,
-                                           self.scenario.control),
-                dense=_dense(ref), route=spec.route, crossings=_crossings(self.network, ref))
+                spec=spec,
+                ref=ref,
+                link=None,  # links are made in run(), after validation
+                controller=make_controller(
+                    self.scenario.plant, self.scenario.vehicle, self.scenario.control
+                ),
+                dense=_dense(ref),
+                route=spec.route,
+                crossings=_crossings(self.network, ref),
+            )
         if self.scenario.platoon is not None:
             self.platoon = PlatoonMonitor(self.scenario.platoon, self)
 
@@ -223,9 +244,16 @@ class CoSimulation:
         try:
             for agent in self.egos.values():
                 agent.link = self.link_factory(agent.spec)
-            with SumoWorld(scen.net_file, scen.route_files, scen.additional_files,
-                           step_length=dt, seed=scen.info.seed, gui=self.gui,
-                           log_file=self.sumo_log, friction=scen.info.friction) as world:
+            with SumoWorld(
+                scen.net_file,
+                scen.route_files,
+                scen.additional_files,
+                step_length=dt,
+                seed=scen.info.seed,
+                gui=self.gui,
+                log_file=self.sumo_log,
+                friction=scen.info.friction,
+            ) as world:
                 statics = world.snapshot().statics
                 self._clearance = ClearanceMonitor(statics)
                 self._roadworks = self._roadworks_stacks(statics)
@@ -242,9 +270,15 @@ class CoSimulation:
                         if agent.status == "waiting" and t >= agent.spec.depart - 1e-9:
                             self._depart(world, agent, t)
                     active = [a for a in self.egos.values() if a.status == "active"]
-                    self.v2x.step(t, snap, {a.spec.id: self._station_state(a, t) for a in active},
-                                  world.connected)
-                    if sim.end_when_egos_done and all(a.status == "done" for a in self.egos.values()):
+                    self.v2x.step(
+                        t,
+                        snap,
+                        {a.spec.id: self._station_state(a, t) for a in active},
+                        world.connected,
+                    )
+                    if sim.end_when_egos_done and all(
+                        a.status == "done" for a in self.egos.values()
+                    ):
                         break
                     if k == n_steps:
                         break
@@ -253,8 +287,7 @@ class CoSimulation:
                         self.platoon.step(t, snap)
                     # every due request goes out before any answer is awaited: planners in
                     # separate processes plan at the same time
-                    due = [a for a in active
-                           if k % sim.steps_per_plan == 0 or a.trajectory is None]
+                    due = [a for a in active if k % sim.steps_per_plan == 0 or a.trajectory is None]
                     requests = {a.spec.id: self._request(a, snap, t) for a in due}
                     for a in due:
                         a.link.submit(requests[a.spec.id])
@@ -273,15 +306,27 @@ class CoSimulation:
             for agent in self.egos.values():
                 if agent.link is not None:
                     agent.link.close()
-        links = {eid: dict(a.link.stats.__dict__) for eid, a in self.egos.items()
-                 if a.link is not None and hasattr(a.link, "stats")}
-        return RunResult(scenario=scen, log=rec.log_frame(), traffic=rec.traffic_frame(),
-                         events=self.events, egos=self.egos, statics=statics,
-                         background_collisions=background, t_end=t, network=self.network,
-                         v2x=self.v2x.summary(), links=links,
-                         platoon=self.platoon.metrics() if self.platoon else None,
-                         platoon_log=pd.DataFrame(self.platoon.rows) if self.platoon else None,
-                         roadworks=getattr(self, "_roadworks", {}))
+        links = {
+            eid: dict(a.link.stats.__dict__)
+            for eid, a in self.egos.items()
+            if a.link is not None and hasattr(a.link, "stats")
+        }
+        return RunResult(
+            scenario=scen,
+            log=rec.log_frame(),
+            traffic=rec.traffic_frame(),
+            events=self.events,
+            egos=self.egos,
+            statics=statics,
+            background_collisions=background,
+            t_end=t,
+            network=self.network,
+            v2x=self.v2x.summary(),
+            links=links,
+            platoon=self.platoon.metrics() if self.platoon else None,
+            platoon_log=pd.DataFrame(self.platoon.rows) if self.platoon else None,
+            roadworks=getattr(self, "_roadworks", {}),
+        )
 
     def _roadworks_stacks(self, statics) -> dict[str, RoadworksStack]:
         """The EXP4 stack of every ego the scenario's [roadworks] table names."""
@@ -289,9 +334,19 @@ class CoSimulation:
         if rw is None:
             return {}
         seed = self.scenario.info.seed
-        return {eid: RoadworksStack(rw, eid, a.ref, self.network, statics,
-                                    np.random.default_rng([seed, 4, i]), self.map_publish)
-                for i, (eid, a) in enumerate(self.egos.items()) if rw.applies_to(eid)}
+        return {
+            eid: RoadworksStack(
+                rw,
+                eid,
+                a.ref,
+                self.network,
+                statics,
+                np.random.default_rng([seed, 4, i]),
+                self.map_publish,
+            )
+            for i, (eid, a) in enumerate(self.egos.items())
+            if rw.applies_to(eid)
+        }
 
     # -- pieces of a cycle ------------------------------------------------------------------
     def _depart(self, world: SumoWorld, agent: EgoAgent, t: float) -> None:
@@ -299,14 +354,17 @@ class CoSimulation:
         s0 = spec.depart_pos
         (x,), (y,) = ref.position(np.array([s0]))
         (psi,) = ref.heading(np.array([s0]))
-        agent.plant = make_plant(self.scenario.plant, self.scenario.vehicle,
-                                 PlantState(x=float(x), y=float(y), psi=float(psi),
-                                            v=spec.depart_speed),
-                                 substeps=self.scenario.sim.plant_substeps,
-                                 friction=self.scenario.info.friction)
+        agent.plant = make_plant(
+            self.scenario.plant,
+            self.scenario.vehicle,
+            PlantState(x=float(x), y=float(y), psi=float(psi), v=spec.depart_speed),
+            substeps=self.scenario.sim.plant_substeps,
+            friction=self.scenario.info.friction,
+        )
         agent.s = s0
-        world.add_ego(spec.id, spec.route, self.scenario.vehicle, depart_pos=s0,
-                      speed=spec.depart_speed)
+        world.add_ego(
+            spec.id, spec.route, self.scenario.vehicle, depart_pos=s0, speed=spec.depart_speed
+        )
         fx, fy = agent.plant.front_bumper()
         world.move_ego(spec.id, fx, fy, agent.plant.state.psi, agent.plant.state.v)
         agent.status = "active"
@@ -316,10 +374,20 @@ class CoSimulation:
     def _station_state(self, agent: EgoAgent, t: float) -> StationState:
         st, plant = agent.plant.state, agent.plant
         lat, lon = self.v2x.project(st.x, st.y)
-        return StationState(t=t, x=st.x, y=st.y, latitude=lat, longitude=lon, heading=st.psi,
-                            speed=st.v, accel=st.a, yaw_rate=plant.yaw_rate,
-                            curvature=plant.yaw_rate / st.v if st.v > 0.1 else 0.0,
-                            length=plant.params.length, width=plant.params.width)
+        return StationState(
+            t=t,
+            x=st.x,
+            y=st.y,
+            latitude=lat,
+            longitude=lon,
+            heading=st.psi,
+            speed=st.v,
+            accel=st.a,
+            yaw_rate=plant.yaw_rate,
+            curvature=plant.yaw_rate / st.v if st.v > 0.1 else 0.0,
+            length=plant.params.length,
+            width=plant.params.width,
+        )
 
     def _count_collisions(self, snap: WorldSnapshot) -> int:
         """Record SUMO collisions involving egos (once per pair and episode); count the rest."""
@@ -360,12 +428,18 @@ class CoSimulation:
         if stack is not None:  # EXP4: this request's corridor from the current map version
             stack.before_request(t, (st.x, st.y, st.psi), deliveries)
             (b_left, b_right), map_version = stack.corridor(w), stack.version
-        window = ReferenceWindow(s=w["s"], x=w["x"], y=w["y"], heading=w["heading"],
-                                 curvature=w["curvature"], b_left=b_left,
-                                 b_right=b_right, speed_limit=w["speed_limit"],
-                                 route_length=ref.length,
-                                 crossings=[c for c in agent.crossings
-                                            if c.s_out >= w["s"][0] and c.s_in <= w["s"][-1]])
+        window = ReferenceWindow(
+            s=w["s"],
+            x=w["x"],
+            y=w["y"],
+            heading=w["heading"],
+            curvature=w["curvature"],
+            b_left=b_left,
+            b_right=b_right,
+            speed_limit=w["speed_limit"],
+            route_length=ref.length,
+            crossings=[c for c in agent.crossings if c.s_out >= w["s"][0] and c.s_in <= w["s"][-1]],
+        )
         a = snap.actors
         objects = []
         if a.ids:
@@ -374,10 +448,19 @@ class CoSimulation:
                 oid = a.ids[i]
                 if oid == spec.id:
                     continue
-                objects.append(ObjectState(id=oid, cls=a.cls[i], x=float(a.x[i]), y=float(a.y[i]),
-                                           heading=float(a.heading[i]), speed=float(a.speed[i]),
-                                           accel=float(a.accel[i]), length=float(a.length[i]),
-                                           width=float(a.width[i])))
+                objects.append(
+                    ObjectState(
+                        id=oid,
+                        cls=a.cls[i],
+                        x=float(a.x[i]),
+                        y=float(a.y[i]),
+                        heading=float(a.heading[i]),
+                        speed=float(a.speed[i]),
+                        accel=float(a.accel[i]),
+                        length=float(a.length[i]),
+                        width=float(a.width[i]),
+                    )
+                )
         for o in snap.statics:
             if math.hypot(o.x - st.x, o.y - st.y) < PERCEPTION_RANGE:
                 if o.shape:
@@ -385,40 +468,79 @@ class CoSimulation:
                     length, width = max(xs) - min(xs), max(ys) - min(ys)
                 else:
                     length = width = 2.0 * o.radius
-                objects.append(ObjectState(id=o.id, cls=ObjectClass.STATIC, x=o.x, y=o.y,
-                                           heading=0.0, speed=0.0, accel=0.0, length=length,
-                                           width=width))
-        ego = EgoState(x=st.x, y=st.y, heading=st.psi, speed=st.v, accel=st.a, steer=st.delta,
-                       length=p.length, width=p.width, wheelbase=p.wheelbase, rear_to_cog=p.l_r,
-                       cog_to_front=p.cog_to_front, yaw_rate=agent.plant.yaw_rate,
-                       lateral_speed=agent.plant.lateral_speed)
-        req = PlanRequest(run=self.run_id, ego_id=spec.id, seq=agent.seq, t=t, ego=ego,
-                          target_speed=spec.target_speed, reference=window,
-                          objects=tuple(objects), friction=self.scenario.planner_friction,
-                          v2x=deliveries, map_version=map_version)
+                objects.append(
+                    ObjectState(
+                        id=o.id,
+                        cls=ObjectClass.STATIC,
+                        x=o.x,
+                        y=o.y,
+                        heading=0.0,
+                        speed=0.0,
+                        accel=0.0,
+                        length=length,
+                        width=width,
+                    )
+                )
+        ego = EgoState(
+            x=st.x,
+            y=st.y,
+            heading=st.psi,
+            speed=st.v,
+            accel=st.a,
+            steer=st.delta,
+            length=p.length,
+            width=p.width,
+            wheelbase=p.wheelbase,
+            rear_to_cog=p.l_r,
+            cog_to_front=p.cog_to_front,
+            yaw_rate=agent.plant.yaw_rate,
+            lateral_speed=agent.plant.lateral_speed,
+        )
+        req = PlanRequest(
+            run=self.run_id,
+            ego_id=spec.id,
+            seq=agent.seq,
+            t=t,
+            ego=ego,
+            target_speed=spec.target_speed,
+            reference=window,
+            objects=tuple(objects),
+            friction=self.scenario.planner_friction,
+            v2x=deliveries,
+            map_version=map_version,
+        )
         agent.seq += 1
         return req
 
     def _plan(self, agent: EgoAgent, req: PlanRequest, t: float) -> None:
         """Take the planner's answer to `req`, or fall back."""
         traj = agent.link.result(req)
-        problem = "no trajectory: " + (agent.link.last_error or "planner gave none") if traj is None \
+        problem = (
+            "no trajectory: " + (agent.link.last_error or "planner gave none")
+            if traj is None
             else trajectory_problem(traj, req)
+        )
         if problem is None:
             agent.trajectory = agent.last_valid = traj
             agent.on_fallback = False
             return
         self.events.append(Event(t, agent.spec.id, "invalid-trajectory", problem))
         horizon = t + self.scenario.sim.planner_period
-        if agent.last_valid is not None and agent.last_valid.t[-1] >= horizon and \
-                agent.trajectory is agent.last_valid:
+        if (
+            agent.last_valid is not None
+            and agent.last_valid.t[-1] >= horizon
+            and agent.trajectory is agent.last_valid
+        ):
             agent.trajectory = agent.last_valid.shifted(t)
             agent.last_valid = agent.trajectory
             agent.on_fallback = True
             self.events.append(Event(t, agent.spec.id, "fallback-last-valid"))
             return
-        if not (agent.on_fallback and agent.trajectory is not None
-                and agent.trajectory.planner_id == "fallback-stop"):
+        if not (
+            agent.on_fallback
+            and agent.trajectory is not None
+            and agent.trajectory.planner_id == "fallback-stop"
+        ):
             agent.trajectory = braking_trajectory(req)
             self.events.append(Event(t, agent.spec.id, "fallback-stop"))
         agent.on_fallback = True
@@ -435,8 +557,10 @@ class CoSimulation:
         """Track the ego's arc length; True (and the ego leaves) once it reached its goal."""
         st, params = agent.plant.state, agent.plant.params
         agent.s, agent.d = self._track_s(agent, st.x, st.y)
-        if agent.s + params.cog_to_front < agent.ref.length - self.scenario.sim.goal_tolerance \
-                and agent.spec.id not in world.arrived_egos:
+        if (
+            agent.s + params.cog_to_front < agent.ref.length - self.scenario.sim.goal_tolerance
+            and agent.spec.id not in world.arrived_egos
+        ):
             return False
         agent.status = "done"
         agent.t_goal = t
@@ -444,16 +568,25 @@ class CoSimulation:
         self.events.append(Event(t, agent.spec.id, "goal"))
         return True
 
-    def _cycle(self, world: SumoWorld, agent: EgoAgent, snap: WorldSnapshot, rec: Recorder,
-               k: int, t: float, dt: float) -> None:
+    def _cycle(
+        self,
+        world: SumoWorld,
+        agent: EgoAgent,
+        snap: WorldSnapshot,
+        rec: Recorder,
+        k: int,
+        t: float,
+        dt: float,
+    ) -> None:
         spec, plant = agent.spec, agent.plant
         st = plant.state
         d = agent.d
         accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
         # clearances at time t
         cx, cy = plant.footprint_centre()
-        clear = self._clearance.measure(spec.id, cx, cy, st.psi, plant.params.length,
-                                        plant.params.width, snap)
+        clear = self._clearance.measure(
+            spec.id, cx, cy, st.psi, plant.params.length, plant.params.width, snap
+        )
         for other, kind in clear.new_overlaps:
             self.events.append(Event(t, spec.id, "collision-overlap", f"{other} ({kind})"))
         fx, fy = plant.front_bumper()
@@ -462,13 +595,33 @@ class CoSimulation:
         (href,) = agent.ref.heading(np.array([agent.s]))
         jerk = (st.a - agent.prev_accel) / dt if k > 0 else 0.0
         agent.prev_accel = st.a
-        rec.ego_row(t=t, ego=spec.id, x=st.x, y=st.y, heading=st.psi, speed=st.v, a_lon=st.a,
-                    a_lat=plant.lateral_accel, jerk=jerk, yaw_rate=plant.yaw_rate, steer=st.delta,
-                    beta=plant.beta, s=agent.s, e_lat=d, e_ang=wrap_angle(st.psi - float(href)),
-                    e_lat_traj=err.e_lat, e_ang_traj=err.e_ang, v_ref=err.v_ref,
-                    d_nearest=clear.nearest, nearest=clear.nearest_id, d_vru=clear.vru, sumo_offset=offset,
-                    planner=agent.trajectory.planner_id, solve_time=agent.trajectory.solve_time,
-                    fallback=agent.on_fallback)
+        rec.ego_row(
+            t=t,
+            ego=spec.id,
+            x=st.x,
+            y=st.y,
+            heading=st.psi,
+            speed=st.v,
+            a_lon=st.a,
+            a_lat=plant.lateral_accel,
+            jerk=jerk,
+            yaw_rate=plant.yaw_rate,
+            steer=st.delta,
+            beta=plant.beta,
+            s=agent.s,
+            e_lat=d,
+            e_ang=wrap_angle(st.psi - float(href)),
+            e_lat_traj=err.e_lat,
+            e_ang_traj=err.e_ang,
+            v_ref=err.v_ref,
+            d_nearest=clear.nearest,
+            nearest=clear.nearest_id,
+            d_vru=clear.vru,
+            sumo_offset=offset,
+            planner=agent.trajectory.planner_id,
+            solve_time=agent.trajectory.solve_time,
+            fallback=agent.on_fallback,
+        )
         plant.step(accel, steer, dt)
         fx, fy = plant.front_bumper()
         world.move_ego(spec.id, fx, fy, plant.state.psi, plant.state.v)

@@ -10,11 +10,24 @@ import numpy as np
 import pandas as pd
 
 METRIC_UNITS = {
-    "a_lat_max": "m/s^2", "a_lat_avg": "m/s^2", "jerk_max": "m/s^3",
-    "e_lat_avg": "m", "e_lat_max": "m", "e_ang_avg": "rad", "e_ang_max": "rad",
-    "e_lat_traj_avg": "m", "e_lat_traj_max": "m", "e_ang_traj_avg": "rad", "e_ang_traj_max": "rad",
-    "min_dist": "m", "min_dist_vru": "m", "time_to_goal": "s", "distance": "m",
-    "speed_avg": "m/s", "solve_time_avg": "s", "solve_time_max": "s",
+    "a_lat_max": "m/s^2",
+    "a_lat_avg": "m/s^2",
+    "jerk_max": "m/s^3",
+    "e_lat_avg": "m",
+    "e_lat_max": "m",
+    "e_ang_avg": "rad",
+    "e_ang_max": "rad",
+    "e_lat_traj_avg": "m",
+    "e_lat_traj_max": "m",
+    "e_ang_traj_avg": "rad",
+    "e_ang_traj_max": "rad",
+    "min_dist": "m",
+    "min_dist_vru": "m",
+    "time_to_goal": "s",
+    "distance": "m",
+    "speed_avg": "m/s",
+    "solve_time_avg": "s",
+    "solve_time_max": "s",
 }
 """Unit of each per-ego metric (dimensionless counts are not listed)."""
 
@@ -72,7 +85,9 @@ def ego_metrics(log: pd.DataFrame, ego, events, dt: float) -> dict:
 def run_metrics(result) -> dict:
     """metrics.json of a run: {"run": {...}, "egos": {id: {...}}, "units": {...}}."""
     dt = result.scenario.sim.step_length
-    egos = {eid: ego_metrics(result.log, ego, result.events, dt) for eid, ego in result.egos.items()}
+    egos = {
+        eid: ego_metrics(result.log, ego, result.events, dt) for eid, ego in result.egos.items()
+    }
 
     def agg(key, fn):
         vals = [m[key] for m in egos.values() if m[key] is not None]
@@ -115,17 +130,28 @@ def run_metrics(result) -> dict:
 
 def summary_table(metrics: dict) -> str:
     """A fixed-width table of the key per-ego metrics, for the terminal."""
-    cols = [("ego", "ego", "{}"), ("goal", "reached_goal", "{}"), ("t_goal s", "time_to_goal", "{:.1f}"),
-            ("a_lat_max", "a_lat_max", "{:.2f}"), ("jerk_max", "jerk_max", "{:.1f}"),
-            ("e_lat_max m", "e_lat_max", "{:.2f}"), ("min_dist m", "min_dist", "{:.2f}"),
-            ("min_vru m", "min_dist_vru", "{:.2f}"), ("collisions", "collisions", "{}"),
-            ("fallbacks", "fallback_stops", "{}")]
+    cols = [
+        ("ego", "ego", "{}"),
+        ("goal", "reached_goal", "{}"),
+        ("t_goal s", "time_to_goal", "{:.1f}"),
+        ("a_lat_max", "a_lat_max", "{:.2f}"),
+        ("jerk_max", "jerk_max", "{:.1f}"),
+        ("e_lat_max m", "e_lat_max", "{:.2f}"),
+        ("min_dist m", "min_dist", "{:.2f}"),
+        ("min_vru m", "min_dist_vru", "{:.2f}"),
+        ("collisions", "collisions", "{}"),
+        ("fallbacks", "fallback_stops", "{}"),
+    ]
     rows = []
     for eid, m in metrics["egos"].items():
         row = []
         for _, key, fmt in cols:
             v = eid if key == "ego" else m[key]
-            row.append("-" if v is None else (("yes" if v else "no") if isinstance(v, bool) else fmt.format(v)))
+            row.append(
+                "-"
+                if v is None
+                else (("yes" if v else "no") if isinstance(v, bool) else fmt.format(v))
+            )
         rows.append(row)
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, (h, _, _) in enumerate(cols)]
     line = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))
@@ -133,9 +159,11 @@ def summary_table(metrics: dict) -> str:
     out += [line(r) for r in rows]
     run = metrics["run"]
     out.append("")
-    out.append(f"simulated {run['sim_time']:.1f} s; collisions {run['collisions']} "
-               f"(background {run['background_collisions']}); invalid trajectories "
-               f"{run['invalid_trajectories']}")
+    out.append(
+        f"simulated {run['sim_time']:.1f} s; collisions {run['collisions']} "
+        f"(background {run['background_collisions']}); invalid trajectories "
+        f"{run['invalid_trajectories']}"
+    )
     if run.get("roadworks"):
         from .exp4_metrics import roadworks_summary
 

@@ -9,8 +9,6 @@ left that surface [m]; 0 when it never did.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 import shapely
@@ -24,8 +22,13 @@ DEPARTURE_TOLERANCE = 0.05
 
 def carriageway(network):
     """The union of every passenger-car lane's surface (shapely geometry)."""
-    return unary_union([ln.polygon for ln in network.lanes.values()
-                        if ln.allows("passenger") and ln.function in ("normal", "internal")])
+    return unary_union(
+        [
+            ln.polygon
+            for ln in network.lanes.values()
+            if ln.allows("passenger") and ln.function in ("normal", "internal")
+        ]
+    )
 
 
 def _corners(rows: pd.DataFrame, params) -> np.ndarray:
@@ -87,9 +90,17 @@ def exp8_ego_metrics(rows: pd.DataFrame, base: dict, friction: float, params, ro
     return out
 
 
-EXP8_UNITS = {"a_lat_max": "m/s^2", "a_lat_max_over_mu_g": "-", "sideslip_max": "rad",
-              "yaw_rate_max": "rad/s", "road_departure_max": "m", "solve_time_median": "s",
-              "solve_time_p99": "s", "solve_time_max": "s", "min_dist_vru": "m"}
+EXP8_UNITS = {
+    "a_lat_max": "m/s^2",
+    "a_lat_max_over_mu_g": "-",
+    "sideslip_max": "rad",
+    "yaw_rate_max": "rad/s",
+    "road_departure_max": "m",
+    "solve_time_median": "s",
+    "solve_time_p99": "s",
+    "solve_time_max": "s",
+    "min_dist_vru": "m",
+}
 
 
 def exp8_metrics(result, egos: dict) -> dict:
@@ -97,6 +108,9 @@ def exp8_metrics(result, egos: dict) -> dict:
     road = carriageway(result.network)
     friction = result.scenario.info.friction
     params = result.scenario.vehicle
-    return {eid: exp8_ego_metrics(result.log[result.log["ego"] == eid], egos[eid], friction,
-                                  params, road)
-            for eid in egos}
+    return {
+        eid: exp8_ego_metrics(
+            result.log[result.log["ego"] == eid], egos[eid], friction, params, road
+        )
+        for eid in egos
+    }

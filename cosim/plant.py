@@ -45,8 +45,9 @@ class KinematicPlant:
     :param friction: tyre-road friction coefficient mu [-]; braking is limited to mu g
     """
 
-    def __init__(self, params: VehicleParams, state: PlantState, substeps: int = 4,
-                 friction: float = 1.0) -> None:
+    def __init__(
+        self, params: VehicleParams, state: PlantState, substeps: int = 4, friction: float = 1.0
+    ) -> None:
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.params = params

@@ -70,9 +70,15 @@ class DynamicPlant:
     :param max_jerk: force-rate limit per unit mass [m/s^3]
     """
 
-    def __init__(self, params: VehicleParams, state: PlantState, substeps: int = 4,
-                 friction: float = 1.0, model: SingleTrackModel | None = None,
-                 max_jerk: float = 25.0) -> None:
+    def __init__(
+        self,
+        params: VehicleParams,
+        state: PlantState,
+        substeps: int = 4,
+        friction: float = 1.0,
+        model: SingleTrackModel | None = None,
+        max_jerk: float = 25.0,
+    ) -> None:
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.params = params
@@ -135,17 +141,29 @@ class DynamicPlant:
         self.beta = float(out[9]) if x[3] > 0.1 else 0.0
         v = math.hypot(x[3], x[4])
         a = (float(x[8]) - self.drag(float(x[3]))) / self.model.params.m
-        self.state = PlantState(x=float(x[0]), y=float(x[1]), psi=float(x[2]), v=v,
-                                delta=float(x[7]), a=a if v > 0.0 else 0.0)
+        self.state = PlantState(
+            x=float(x[0]),
+            y=float(x[1]),
+            psi=float(x[2]),
+            v=v,
+            delta=float(x[7]),
+            a=a if v > 0.0 else 0.0,
+        )
 
     front_bumper = KinematicPlant.front_bumper
     footprint_centre = KinematicPlant.footprint_centre
 
 
-def make_plant(settings: PlantSettings, params: VehicleParams, state: PlantState,
-               substeps: int, friction: float):
+def make_plant(
+    settings: PlantSettings,
+    params: VehicleParams,
+    state: PlantState,
+    substeps: int,
+    friction: float,
+):
     """The plant `settings.model` names."""
     if settings.model == "dynamic":
-        return DynamicPlant(params, state, substeps=substeps, friction=friction,
-                            max_jerk=settings.max_jerk)
+        return DynamicPlant(
+            params, state, substeps=substeps, friction=friction, max_jerk=settings.max_jerk
+        )
     return KinematicPlant(params, state, substeps=substeps, friction=friction)

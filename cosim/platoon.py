@@ -76,7 +76,7 @@ class PlatoonMonitor:
             k = ring.index(route[j])
             loop = [ring[(k + 1 + i) % len(ring)] for i in range(len(ring))]
             loops = loop * self.spec.reconnect_loops
-            return tuple(route[:j + 1]) + tuple(loops) + tuple(route[j + 1:]), route[j]
+            return tuple(route[: j + 1]) + tuple(loops) + tuple(route[j + 1 :]), route[j]
         return None
 
     def _s_of_edge_end(self, ref, edge: str, near_s: float) -> float:
@@ -123,18 +123,29 @@ class PlatoonMonitor:
             between = [oid for oid, so in intruders if fol.s < so < pred.s]
             split_now |= bool(between)
             errors.append(gap - desired)
-            self.rows.append({"t": t, "follower": fol.spec.id, "predecessor": pred.spec.id,
-                              "gap": gap, "desired_gap": desired, "gap_error": gap - desired,
-                              "intruder": between[0] if between else ""})
+            self.rows.append(
+                {
+                    "t": t,
+                    "follower": fol.spec.id,
+                    "predecessor": pred.spec.id,
+                    "gap": gap,
+                    "desired_gap": desired,
+                    "gap_error": gap - desired,
+                    "intruder": between[0] if between else "",
+                }
+            )
         if split_now and self.t_split is None:
             self.t_split = t
-            self.sim.events.append(_event(t, lead.spec.id, "platoon-split",
-                                          ", ".join(o for o, _ in intruders)))
+            self.sim.events.append(
+                _event(t, lead.spec.id, "platoon-split", ", ".join(o for o, _ in intruders))
+            )
             self._reconnect_loop(t, lead)
         if self.t_split is not None and self.t_reconnect is None:
             ok = not split_now and all(abs(e) <= self.spec.reconnect_tolerance for e in errors)
             if ok:
-                self._connected_since = t if self._connected_since is None else self._connected_since
+                self._connected_since = (
+                    t if self._connected_since is None else self._connected_since
+                )
                 if t - self._connected_since >= self.spec.reconnect_hold - 1e-9:
                     self.t_reconnect = self._connected_since
                     self.sim.events.append(_event(t, lead.spec.id, "platoon-reconnected"))
@@ -176,10 +187,12 @@ class PlatoonMonitor:
             "t_split": self.t_split,
             "t_reconnect": self.t_reconnect,
             "time_to_reconnect": (self.t_reconnect - self.t_split)
-            if self.t_split is not None and self.t_reconnect is not None else None,
+            if self.t_split is not None and self.t_reconnect is not None
+            else None,
             "reconnected": reconnected,
             "rerouted": self.rerouted,
-            "crossed_together": reconnected and not self._intruded_at_exit
+            "crossed_together": reconnected
+            and not self._intruded_at_exit
             and len(self._exits) == len(self.spec.members),
         }
 

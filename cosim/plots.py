@@ -24,37 +24,56 @@ def plot_run(result, path: Path) -> None:
         coords = np.asarray(lane.polygon.exterior.coords)
         (walk if lane.allowed <= {"pedestrian"} else road).append(coords)
     ax.add_collection(PolyCollection(walk, facecolors="#eeeeee", edgecolors="none", zorder=0))
-    ax.add_collection(PolyCollection(road, facecolors="#cfcfcf", edgecolors="#b0b0b0",
-                                     linewidths=0.3, zorder=1))
+    ax.add_collection(
+        PolyCollection(road, facecolors="#cfcfcf", edgecolors="#b0b0b0", linewidths=0.3, zorder=1)
+    )
     ego_ids = set(result.egos)
     if len(traffic):
         for cls, colour in _CLASS_COLOURS.items():
             seg = []
-            for oid, g in traffic[(traffic["cls"] == cls) & ~traffic["id"].isin(ego_ids)].groupby("id"):
+            for _, g in traffic[(traffic["cls"] == cls) & ~traffic["id"].isin(ego_ids)].groupby(
+                "id"
+            ):
                 if len(g) > 1:
                     seg.append(g[["x", "y"]].to_numpy())
             if seg:
-                ax.add_collection(LineCollection(seg, colors=colour, linewidths=0.7, alpha=0.6,
-                                                 zorder=2, label=f"{cls} tracks"))
+                ax.add_collection(
+                    LineCollection(
+                        seg,
+                        colors=colour,
+                        linewidths=0.7,
+                        alpha=0.6,
+                        zorder=2,
+                        label=f"{cls} tracks",
+                    )
+                )
     for o in result.statics:
         if o.shape:
             xs, ys = zip(*o.shape)
             ax.fill(xs, ys, color="#7f7f7f", zorder=3)
         else:
             ax.plot(o.x, o.y, "o", color="#ff8c00", ms=3, zorder=3)
-    for eid, stack in getattr(result, "roadworks", {}).items():   # EXP4: final map boundaries
+    for eid, stack in getattr(result, "roadworks", {}).items():  # EXP4: final map boundaries
         for source, colour in (("denm", "#1f77b4"), ("camera", "#d62728")):
             upd = stack.map.latest.get(source)
-            for b in (upd.boundaries if upd is not None else ()):
-                ax.plot(b.x, b.y, "-", color=colour, lw=1.0, zorder=3,
-                        label=f"{eid}: map v{upd.version} boundary ({source})")
+            for b in upd.boundaries if upd is not None else ():
+                ax.plot(
+                    b.x,
+                    b.y,
+                    "-",
+                    color=colour,
+                    lw=1.0,
+                    zorder=3,
+                    label=f"{eid}: map v{upd.version} boundary ({source})",
+                )
     sc = None
     vmax = max(float(log["speed"].max()) if len(log) else 1.0, 1.0)
     for eid in ego_ids:
         g = log[log["ego"] == eid]
         if len(g):
-            sc = ax.scatter(g["x"], g["y"], c=g["speed"], s=3, cmap="viridis", vmin=0.0,
-                            vmax=vmax, zorder=4)
+            sc = ax.scatter(
+                g["x"], g["y"], c=g["speed"], s=3, cmap="viridis", vmin=0.0, vmax=vmax, zorder=4
+            )
             ax.annotate(eid, (g["x"].iloc[0], g["y"].iloc[0]), fontsize=8, zorder=5)
     if sc is not None:
         fig.colorbar(sc, ax=ax, label="ego speed [m/s]", shrink=0.8)
@@ -64,7 +83,9 @@ def plot_run(result, path: Path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{result.scenario.name}: ego paths coloured by speed, seed {result.scenario.info.seed}")
+    ax.set_title(
+        f"{result.scenario.name}: ego paths coloured by speed, seed {result.scenario.info.seed}"
+    )
     handles, labels = ax.get_legend_handles_labels()
     if handles:
         ax.legend(loc="upper right", fontsize=8)

@@ -44,8 +44,9 @@ class Recorder:
     """Accumulates rows column-wise and turns them into DataFrames at the end."""
 
     _log: dict[str, list] = field(default_factory=lambda: {c: [] for c, _ in LOG_COLUMNS})
-    _traffic: dict[str, list] = field(default_factory=lambda: {c: [] for c in
-                                                               ("t", "id", "cls", "x", "y", "speed")})
+    _traffic: dict[str, list] = field(
+        default_factory=lambda: {c: [] for c in ("t", "id", "cls", "x", "y", "speed")}
+    )
 
     def ego_row(self, **values) -> None:
         for c, _ in LOG_COLUMNS:

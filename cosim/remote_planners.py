@@ -37,19 +37,46 @@ class PlannerProcesses:
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     logs: dict[str, Path] = field(default_factory=dict)
 
-    def start(self, ego: EgoSpec, run: str, endpoint: str, codec: str, log_dir: Path,
-              v2x_codec: str | None = None) -> None:
+    def start(
+        self,
+        ego: EgoSpec,
+        run: str,
+        endpoint: str,
+        codec: str,
+        log_dir: Path,
+        v2x_codec: str | None = None,
+    ) -> None:
         log_path = log_dir / f"planner-{ego.id}.log"
-        cmd = [sys.executable, "-m", "cosim.cli", "planner", "serve", "--planner", ego.planner,
-               "--ego", ego.id, "--run", run, "--connect", endpoint, "--codec", codec,
-               "--parent-pid", str(os.getpid())]
+        cmd = [
+            sys.executable,
+            "-m",
+            "cosim.cli",
+            "planner",
+            "serve",
+            "--planner",
+            ego.planner,
+            "--ego",
+            ego.id,
+            "--run",
+            run,
+            "--connect",
+            endpoint,
+            "--codec",
+            codec,
+            "--parent-pid",
+            str(os.getpid()),
+        ]
         if v2x_codec is not None:
             cmd += ["--v2x-codec", v2x_codec]
         for key, value in sorted(ego.planner_options.items()):
-            cmd += ["--option", f"{key}={value!r}" if not isinstance(value, str) else f"{key}={value}"]
+            cmd += [
+                "--option",
+                f"{key}={value!r}" if not isinstance(value, str) else f"{key}={value}",
+            ]
         with open(log_path, "wb") as out:
-            self.procs[ego.id] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out,
-                                                  stderr=subprocess.STDOUT)
+            self.procs[ego.id] = subprocess.Popen(
+                cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT
+            )
         self.logs[ego.id] = log_path
 
     def exited(self) -> dict[str, int]:
@@ -73,10 +100,18 @@ class PlannerProcesses:
 
 
 @contextmanager
-def remote_planners(scenario: Scenario, run: str, log_dir: Path, *,
-                    zenoh_settings: ZenohSettings | None = None, attach: bool = False,
-                    codec: str = "msgpack", deadline: float = 1.0, startup_timeout: float = 60.0,
-                    v2x_codec: str | None = None):
+def remote_planners(
+    scenario: Scenario,
+    run: str,
+    log_dir: Path,
+    *,
+    zenoh_settings: ZenohSettings | None = None,
+    attach: bool = False,
+    codec: str = "msgpack",
+    deadline: float = 1.0,
+    startup_timeout: float = 60.0,
+    v2x_codec: str | None = None,
+):
     """Yield `(link_factory, session, keys, processes)` for a run whose planners live in other
     processes. With `v2x_codec`, each planner process also listens to the run's V2X keys in that
     codec (`cosim planner serve --v2x-codec`)."""
@@ -85,8 +120,12 @@ def remote_planners(scenario: Scenario, run: str, log_dir: Path, *,
     endpoint = None
     if not attach and not settings.listen:
         endpoint = free_tcp_endpoint()
-        settings = ZenohSettings(mode=settings.mode, listen=(endpoint,), connect=settings.connect,
-                                 multicast_scouting=settings.multicast_scouting)
+        settings = ZenohSettings(
+            mode=settings.mode,
+            listen=(endpoint,),
+            connect=settings.connect,
+            multicast_scouting=settings.multicast_scouting,
+        )
     elif settings.listen:
         endpoint = settings.listen[0].replace("0.0.0.0", "127.0.0.1")
     session = open_session(settings)
@@ -103,7 +142,8 @@ def remote_planners(scenario: Scenario, run: str, log_dir: Path, *,
             raise PlannerStartError(
                 f"no planner for ego(s) {', '.join(sorted(missing))} came up within "
                 f"{startup_timeout:g} s (planners {how}, run id '{run}', key "
-                f"{keys.planner('<ego>')}){_log_hint(procs, missing)}")
+                f"{keys.planner('<ego>')}){_log_hint(procs, missing)}"
+            )
 
         def factory(spec: EgoSpec):
             return ZenohPlannerLink(session, keys, spec.id, monitor, deadline=deadline, codec=codec)

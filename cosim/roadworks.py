@@ -86,8 +86,9 @@ class FrameRecord:
     """Wall clock of the perception pipeline for the frame [s]."""
 
 
-def denm_boundary(road: ReferencePath, network: RoadNetwork, denm: Denm,
-                  taper: float) -> LaneBoundary | None:
+def denm_boundary(
+    road: ReferencePath, network: RoadNetwork, denm: Denm, taper: float
+) -> LaneBoundary | None:
     """The boundary a roadworks DENM implies in the road frame: the open-side edge of its
     closed lanes from the event position over the event zone, with tapers (None if the DENM
     closes no lane the network knows, or the lanes are not beside the road frame)."""
@@ -104,13 +105,14 @@ def denm_boundary(road: ReferencePath, network: RoadNetwork, denm: Denm,
         inner, outer = max(inner, c + 0.5 * lane.width), min(outer, c - 0.5 * lane.width)
     closed = {l.id for l in lanes}
     edge_lanes = network.edge_lanes(lanes[0].edge_id)
-    open_left = any(l.index > max(c.index for c in lanes) and l.id not in closed
-                    for l in edge_lanes)
+    open_left = any(
+        l.index > max(c.index for c in lanes) and l.id not in closed for l in edge_lanes
+    )
     grid = np.array([float(s0), s1])
-    if open_left:   # the drivable road lies left of the closed lanes' left edge
+    if open_left:  # the drivable road lies left of the closed lanes' left edge
         s, d = closure_profile(grid, np.array([inner, inner]), outer, outer, taper, taper)
         side = "right"
-    else:           # the closed lanes are the leftmost: their right edge bounds from the left
+    else:  # the closed lanes are the leftmost: their right edge bounds from the left
         s, d = closure_profile(grid, np.array([outer, outer]), inner, inner, taper, taper)
         side = "left"
     x, y = road.to_xy(s, d)
@@ -120,9 +122,16 @@ def denm_boundary(road: ReferencePath, network: RoadNetwork, denm: Denm,
 class RoadworksStack:
     """One ego's camera, GPS, pipeline and map."""
 
-    def __init__(self, settings: RoadworksSettings, ego: str, road: ReferencePath,
-                 network: RoadNetwork, statics, rng: np.random.Generator,
-                 publish: Callable[[MapUpdate], None] | None = None) -> None:
+    def __init__(
+        self,
+        settings: RoadworksSettings,
+        ego: str,
+        road: ReferencePath,
+        network: RoadNetwork,
+        statics,
+        rng: np.random.Generator,
+        publish: Callable[[MapUpdate], None] | None = None,
+    ) -> None:
         self.settings, self.ego, self.road, self.network = settings, ego, road, network
         self.rng = rng
         self.publish = publish
@@ -157,8 +166,12 @@ class RoadworksStack:
         if self.settings.denm:
             for d in deliveries:
                 m = d.message
-                if (isinstance(m, Denm) and m.cause == CauseCode.ROADWORKS
-                        and m.termination == Termination.NONE and m.closed_lanes):
+                if (
+                    isinstance(m, Denm)
+                    and m.cause == CauseCode.ROADWORKS
+                    and m.termination == Termination.NONE
+                    and m.closed_lanes
+                ):
                     key = (m.originating_station, m.sequence_number, m.reference_time)
                     if key in self._denm_seen:
                         continue
@@ -168,9 +181,16 @@ class RoadworksStack:
                         continue
                     if self.denm_received is None:
                         self.denm_received = d.t_received
-                    self._apply(MapUpdate(version=self.map.next_version(), source="denm", t=t,
-                                          boundaries=(b,), closed_lanes=m.closed_lanes,
-                                          t_first_sight=d.t_received))
+                    self._apply(
+                        MapUpdate(
+                            version=self.map.next_version(),
+                            source="denm",
+                            t=t,
+                            boundaries=(b,),
+                            closed_lanes=m.closed_lanes,
+                            t_first_sight=d.t_received,
+                        )
+                    )
         if self.settings.perception and frame_due(t, self.settings.camera.frame_period):
             self._frame(t, pose)
 
@@ -186,18 +206,28 @@ class RoadworksStack:
             # 3-D error of single detections (for the metrics; the pipeline does not keep
             # which box made which point): the true positives back-projected as it does
             cam = self.pipeline.camera
-            pts = cam.locate(det.boxes[det.truth >= 0], self.settings.pipeline.boundary.bollard_radius,
-                             self.settings.pipeline.bollard_height, gps)
+            pts = cam.locate(
+                det.boxes[det.truth >= 0],
+                self.settings.pipeline.boundary.bollard_radius,
+                self.settings.pipeline.bollard_height,
+                gps,
+            )
             idx = det.truth[det.truth >= 0]
             bx = np.array([self.bollards[i].x for i in idx])
             by = np.array([self.bollards[i].y for i in idx])
             err = np.hypot(pts[:, 0] - bx, pts[:, 1] - by)
             self.point_errors.extend(err[np.isfinite(err)].tolist())
-        self.frames.append(FrameRecord(t=t, in_view=int(det.in_view.size),
-                                       visible=int(det.visible.size),
-                                       detections=int(det.boxes.shape[0]), true_positives=tp,
-                                       false_positives=int(det.boxes.shape[0]) - tp,
-                                       compute_time=res.compute_time))
+        self.frames.append(
+            FrameRecord(
+                t=t,
+                in_view=int(det.in_view.size),
+                visible=int(det.visible.size),
+                detections=int(det.boxes.shape[0]),
+                true_positives=tp,
+                false_positives=int(det.boxes.shape[0]) - tp,
+                compute_time=res.compute_time,
+            )
+        )
         if res.update is not None:
             self._apply(res.update)
 

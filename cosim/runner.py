@@ -10,41 +10,52 @@ from typing import Callable, Literal
 from v2x.transport import ZenohSettings
 from v2x.v2x_codec import check_codec
 
-from .loop import CoSimulation, LinkFactory, RunResult, in_process_links
+from .loop import CoSimulation, RunResult, in_process_links
 from .map_publisher import MapUpdatePublisher
 from .metrics import run_metrics
 from .plots import plot_run
 from .recorder import LOG_COLUMNS
 from .remote_planners import remote_planners
-from .v2x_capture import V2xCapture
-from .zenoh_link import V2xPublisher
 from .rundir import run_directory, write_json
 from .scenario import Scenario
 from .settings_io import to_plain
+from .v2x_capture import V2xCapture
+from .zenoh_link import V2xPublisher
 
 
 def _versions() -> dict:
     import casadi
     import numpy
     import shapely
-
     import sumo
 
-    return {"python": platform.python_version(), "sumo": getattr(sumo, "__version__", "?"),
-            "numpy": numpy.__version__, "shapely": shapely.__version__,
-            "casadi": casadi.__version__}
+    return {
+        "python": platform.python_version(),
+        "sumo": getattr(sumo, "__version__", "?"),
+        "numpy": numpy.__version__,
+        "shapely": shapely.__version__,
+        "casadi": casadi.__version__,
+    }
 
 
 PlannerMode = Literal["process", "in-process", "attach"]
 
 
-def run_scenario(scenario: Scenario, out: Path, *, gui: bool = False,
-                 planners: PlannerMode = "process", zenoh_settings: ZenohSettings | None = None,
-                 codec: str = "msgpack", deadline: float = 1.0, sync: str = "lockstep",
-                 run_id: str | None = None,
-                 progress: Callable[[float], None] | None = None,
-                 v2x_codec: str | None = None,
-                 pcap: Path | None = None) -> tuple[Path, RunResult, dict]:
+def run_scenario(
+    scenario: Scenario,
+    out: Path,
+    *,
+    gui: bool = False,
+    planners: PlannerMode = "process",
+    zenoh_settings: ZenohSettings | None = None,
+    codec: str = "msgpack",
+    deadline: float = 1.0,
+    sync: str = "lockstep",
+    run_id: str | None = None,
+    progress: Callable[[float], None] | None = None,
+    v2x_codec: str | None = None,
+    pcap: Path | None = None,
+) -> tuple[Path, RunResult, dict]:
     """Run `scenario` and write `out/<scenario>-<timestamp>/`.
 
     :param planners: "process" (one `cosim planner serve` process per ego over loopback Zenoh),
@@ -70,10 +81,18 @@ def run_scenario(scenario: Scenario, out: Path, *, gui: bool = False,
             link_factory, publish, map_publish = in_process_links, None, None
             if planners != "in-process":
                 wait = deadline if sync == "lockstep" else scenario.sim.planner_period
-                link_factory, session, keys, _ = stack.enter_context(remote_planners(
-                    scenario, run, scratch, zenoh_settings=zenoh_settings,
-                    attach=planners == "attach", codec=codec, deadline=wait,
-                    v2x_codec=listen_v2x))
+                link_factory, session, keys, _ = stack.enter_context(
+                    remote_planners(
+                        scenario,
+                        run,
+                        scratch,
+                        zenoh_settings=zenoh_settings,
+                        attach=planners == "attach",
+                        codec=codec,
+                        deadline=wait,
+                        v2x_codec=listen_v2x,
+                    )
+                )
                 publish = V2xPublisher(session, keys, v2x_codec)
                 stack.callback(publish.close)
                 if scenario.roadworks is not None:
@@ -81,9 +100,17 @@ def run_scenario(scenario: Scenario, out: Path, *, gui: bool = False,
                     stack.callback(map_publish.close)
             if pcap is not None:
                 capture = stack.enter_context(V2xCapture(pcap))
-            sim = CoSimulation(scenario, link_factory=link_factory, gui=gui,
-                               sumo_log=scratch / "sumo.log", sync=sync, run_id=run,
-                               v2x_publish=publish, v2x_tap=capture, map_publish=map_publish)
+            sim = CoSimulation(
+                scenario,
+                link_factory=link_factory,
+                gui=gui,
+                sumo_log=scratch / "sumo.log",
+                sync=sync,
+                run_id=run,
+                v2x_publish=publish,
+                v2x_tap=capture,
+                map_publish=map_publish,
+            )
 
             def lane_count(edge: str) -> int:
                 return len(sim.network.edge_lanes(edge))
@@ -108,14 +135,30 @@ def run_scenario(scenario: Scenario, out: Path, *, gui: bool = False,
         if result.roadworks:
             from .exp4_plot import plot_roadworks
 
-            write_json(scratch / "map_updates.json",
-                       [{"ego": ego, **u.to_dict()} for ego, st in result.roadworks.items()
-                        for u in st.map.history])
+            write_json(
+                scratch / "map_updates.json",
+                [
+                    {"ego": ego, **u.to_dict()}
+                    for ego, st in result.roadworks.items()
+                    for u in st.map.history
+                ],
+            )
             plot_roadworks(result, scratch / "roadworks.png")
-        write_json(scratch / "settings.json", {
-            "scenario": to_plain(scenario), "gui": gui, "planners": planners, "codec": codec,
-            "v2x_codec": v2x_codec, "pcap": None if pcap is None else str(pcap),
-            "deadline": deadline, "sync": sync, "run_id": run, "versions": _versions(),
-            "log_columns": dict(LOG_COLUMNS)})
+        write_json(
+            scratch / "settings.json",
+            {
+                "scenario": to_plain(scenario),
+                "gui": gui,
+                "planners": planners,
+                "codec": codec,
+                "v2x_codec": v2x_codec,
+                "pcap": None if pcap is None else str(pcap),
+                "deadline": deadline,
+                "sync": sync,
+                "run_id": run,
+                "versions": _versions(),
+                "log_columns": dict(LOG_COLUMNS),
+            },
+        )
         plot_run(result, scratch / "plot.png")
     return holder[0], result, metrics

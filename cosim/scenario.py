@@ -25,8 +25,8 @@ from typing import Literal
 from planners.models import VehicleParams
 from sumo_nets import scenario_dir, scenario_names
 
-from .control import ControlSettings
 from .batch.space import VariantSpace, parse_variant_space
+from .control import ControlSettings
 from .errors import ScenarioError
 from .plant_dynamic import PlantSettings
 from .platoon import PlatoonSpec
@@ -230,10 +230,17 @@ class Scenario:
     def additional_files(self) -> tuple[Path, ...]:
         return tuple(self.folder / a for a in self.info.additional)
 
-    def with_overrides(self, *, duration: float | None = None, seed: int | None = None,
-                       v2x_loss: float | None = None, v2x_latency: float | None = None,
-                       v2x: bool | None = None, perception: bool | None = None,
-                       denm_map: bool | None = None) -> "Scenario":
+    def with_overrides(
+        self,
+        *,
+        duration: float | None = None,
+        seed: int | None = None,
+        v2x_loss: float | None = None,
+        v2x_latency: float | None = None,
+        v2x: bool | None = None,
+        perception: bool | None = None,
+        denm_map: bool | None = None,
+    ) -> "Scenario":
         """A copy with the run-time overrides the CLI takes."""
         info, vx = self.info, self.v2x
         if duration is not None:
@@ -247,14 +254,17 @@ class Scenario:
         if v2x_latency is not None:
             if v2x_latency < 0.0:
                 raise ScenarioError(f"--v2x-latency-ms must be >= 0, got {v2x_latency * 1e3:g}")
-            vx = dataclasses.replace(vx, latency=v2x_latency,
-                                     latency_jitter=min(vx.latency_jitter, v2x_latency))
+            vx = dataclasses.replace(
+                vx, latency=v2x_latency, latency_jitter=min(vx.latency_jitter, v2x_latency)
+            )
         if v2x is not None:
             vx = dataclasses.replace(vx, enabled=v2x)
         rw = self.roadworks
         if (perception is not None or denm_map is not None) and rw is None:
-            raise ScenarioError(f"scenario '{self.name}' has no [roadworks] table: "
-                                "--no-perception / --no-denm-map do not apply")
+            raise ScenarioError(
+                f"scenario '{self.name}' has no [roadworks] table: "
+                "--no-perception / --no-denm-map do not apply"
+            )
         if perception is not None:
             rw = dataclasses.replace(rw, perception=perception)
         if denm_map is not None:
@@ -262,8 +272,19 @@ class Scenario:
         return dataclasses.replace(self, info=info, v2x=vx, roadworks=rw)
 
 
-_TABLES = ("scenario", "ego", "sim", "vehicle", "control", "v2x", "rsu", "platoon", "roadworks",
-           "plant", "variants")
+_TABLES = (
+    "scenario",
+    "ego",
+    "sim",
+    "vehicle",
+    "control",
+    "v2x",
+    "rsu",
+    "platoon",
+    "roadworks",
+    "plant",
+    "variants",
+)
 
 
 def _ego_table(cls, data: dict, table: str, attr: str, what: str, ids, where: str):
@@ -273,8 +294,9 @@ def _ego_table(cls, data: dict, table: str, attr: str, what: str, ids, where: st
     obj = from_table(cls, data[table], f"{where} [{table}]")
     bad = [e for e in getattr(obj, attr) if e not in ids]
     if bad:
-        raise ScenarioError(f"{where} [{table}]: {what} '{bad[0]}' is not an ego; "
-                            f"egos: {', '.join(ids)}")
+        raise ScenarioError(
+            f"{where} [{table}]: {what} '{bad[0]}' is not an ego; egos: {', '.join(ids)}"
+        )
     return obj
 
 
@@ -282,14 +304,18 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
     """Build a Scenario from the parsed TOML `data`; `where` names the file in errors."""
     unknown = [k for k in data if k not in _TABLES]
     if unknown:
-        raise ScenarioError(f"{where}: unknown table '{unknown[0]}'; allowed tables: {', '.join(_TABLES)}")
+        raise ScenarioError(
+            f"{where}: unknown table '{unknown[0]}'; allowed tables: {', '.join(_TABLES)}"
+        )
     if "scenario" not in data:
         raise ScenarioError(f"{where}: missing table [scenario]")
     info = from_table(ScenarioInfo, data["scenario"], f"{where} [scenario]")
     ego_tables = data.get("ego", [])
     if not isinstance(ego_tables, list) or not ego_tables:
         raise ScenarioError(f"{where}: needs at least one [[ego]] table")
-    egos = tuple(from_table(EgoSpec, t, f"{where} [[ego]] #{i + 1}") for i, t in enumerate(ego_tables))
+    egos = tuple(
+        from_table(EgoSpec, t, f"{where} [[ego]] #{i + 1}") for i, t in enumerate(ego_tables)
+    )
     ids = [e.id for e in egos]
     dupes = sorted({i for i in ids if ids.count(i) > 1})
     if dupes:
@@ -302,14 +328,19 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
     rsu_tables = data.get("rsu", [])
     if not isinstance(rsu_tables, list):
         raise ScenarioError(f"{where}: 'rsu' must be an array of tables ([[rsu]])")
-    rsus = tuple(from_table(RsuSpec, r, f"{where} [[rsu]] #{i + 1}") for i, r in enumerate(rsu_tables))
+    rsus = tuple(
+        from_table(RsuSpec, r, f"{where} [[rsu]] #{i + 1}") for i, r in enumerate(rsu_tables)
+    )
     platoon = _ego_table(PlatoonSpec, data, "platoon", "members", "member", ids, where)
     roadworks = _ego_table(RoadworksSettings, data, "roadworks", "egos", "ego", ids, where)
     if platoon is not None:  # the platoon's gap law goes to its members' planners
         shared = {"time_gap": platoon.time_gap, "standstill": platoon.standstill}
-        egos = tuple(dataclasses.replace(e, planner_options={**shared, **e.planner_options})
-                     if e.id in platoon.members and e.planner.startswith("platoon-") else e
-                     for e in egos)
+        egos = tuple(
+            dataclasses.replace(e, planner_options={**shared, **e.planner_options})
+            if e.id in platoon.members and e.planner.startswith("platoon-")
+            else e
+            for e in egos
+        )
     from planners.registry import UnknownPlannerError, check_planner_options
 
     for e in egos:
@@ -318,9 +349,21 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
         except UnknownPlannerError as exc:
             raise ScenarioError(f"{where} [[ego]] '{e.id}': {exc}") from None
     variants = parse_variant_space(data.get("variants", {}), where)
-    scen = Scenario(name=name, folder=folder, info=info, egos=egos, sim=sim, vehicle=vehicle,
-                    control=control, v2x=v2x, rsus=rsus, platoon=platoon, roadworks=roadworks,
-                    plant=plant, variants=variants)
+    scen = Scenario(
+        name=name,
+        folder=folder,
+        info=info,
+        egos=egos,
+        sim=sim,
+        vehicle=vehicle,
+        control=control,
+        v2x=v2x,
+        rsus=rsus,
+        platoon=platoon,
+        roadworks=roadworks,
+        plant=plant,
+        variants=variants,
+    )
     for path in (scen.net_file, *scen.route_files, *scen.additional_files):
         if not path.is_file():
             raise ScenarioError(f"{where}: file '{path.name}' does not exist in {folder}")
@@ -352,9 +395,15 @@ def load_scenario(name: str) -> Scenario:
     raise ScenarioError(f"unknown scenario '{name}'; valid scenarios: {', '.join(names)}")
 
 
-def custom_scenario(net: Path, route: tuple[str, ...], traffic: tuple[Path, ...] = (),
-                    duration: float = 60.0, seed: int = 42, target_speed: float = 8.3,
-                    planner: str = "lane-follow") -> Scenario:
+def custom_scenario(
+    net: Path,
+    route: tuple[str, ...],
+    traffic: tuple[Path, ...] = (),
+    duration: float = 60.0,
+    seed: int = 42,
+    target_speed: float = 8.3,
+    planner: str = "lane-follow",
+) -> Scenario:
     """A one-ego scenario on a user's own network, with the network's own traffic files."""
     net = Path(net).resolve()
     if not net.is_file():
@@ -362,9 +411,14 @@ def custom_scenario(net: Path, route: tuple[str, ...], traffic: tuple[Path, ...]
     for t in traffic:
         if not Path(t).is_file():
             raise ScenarioError(f"route file '{t}' does not exist")
-    info = ScenarioInfo(description=f"user network {net.name}", net=str(net),
-                        routes=tuple(str(Path(t).resolve()) for t in traffic),
-                        duration=duration, seed=seed)
-    ego = EgoSpec(id="EGO", route=tuple(route), target_speed=target_speed,
-                  depart_speed=0.0, planner=planner)
+    info = ScenarioInfo(
+        description=f"user network {net.name}",
+        net=str(net),
+        routes=tuple(str(Path(t).resolve()) for t in traffic),
+        duration=duration,
+        seed=seed,
+    )
+    ego = EgoSpec(
+        id="EGO", route=tuple(route), target_speed=target_speed, depart_speed=0.0, planner=planner
+    )
     return Scenario(name=net.name.split(".")[0], folder=net.parent, info=info, egos=(ego,))

@@ -84,22 +84,32 @@ class SensorSpec:
             raise ValueError(f"p_detect must be in [0, 1], got {self.p_detect}")
 
 
-def sensor_pose(spec: SensorSpec, carrier_x: float, carrier_y: float,
-                carrier_heading: float) -> tuple[float, float, float]:
+def sensor_pose(
+    spec: SensorSpec, carrier_x: float, carrier_y: float, carrier_heading: float
+) -> tuple[float, float, float]:
     """The sensor's position [m] and boresight [rad] in the net frame."""
     c, s = math.cos(carrier_heading), math.sin(carrier_heading)
-    return (carrier_x + c * spec.mount_x - s * spec.mount_y,
-            carrier_y + s * spec.mount_x + c * spec.mount_y,
-            carrier_heading + spec.mount_yaw)
+    return (
+        carrier_x + c * spec.mount_x - s * spec.mount_y,
+        carrier_y + s * spec.mount_x + c * spec.mount_y,
+        carrier_heading + spec.mount_yaw,
+    )
 
 
-def sensor_info(spec: SensorSpec, carrier_x: float, carrier_y: float,
-                carrier_heading: float) -> SensorInfo:
+def sensor_info(
+    spec: SensorSpec, carrier_x: float, carrier_y: float, carrier_heading: float
+) -> SensorInfo:
     """The CPM SensorInformation of a sensor on a carrier at this pose ([m], [rad])."""
     x, y, h = sensor_pose(spec, carrier_x, carrier_y, carrier_heading)
-    return SensorInfo(sensor_id=spec.sensor_id, sensor_type=spec.sensor_type, x=x, y=y,
-                      range=spec.range, heading=(h + math.pi) % (2.0 * math.pi) - math.pi,
-                      fov=spec.fov)
+    return SensorInfo(
+        sensor_id=spec.sensor_id,
+        sensor_type=spec.sensor_type,
+        x=x,
+        y=y,
+        range=spec.range,
+        heading=(h + math.pi) % (2.0 * math.pi) - math.pi,
+        fov=spec.fov,
+    )
 
 
 class OccluderIndex:
@@ -141,10 +151,17 @@ class ObjectIds:
         return oid
 
 
-def perceive(spec: SensorSpec, carrier_x: float, carrier_y: float, carrier_heading: float,
-             snapshot: WorldSnapshot, rng: np.random.Generator,
-             exclude: frozenset[str] | set[str] = frozenset(),
-             occluders: OccluderIndex | None = None, ids: ObjectIds | None = None) -> list[Detection]:
+def perceive(
+    spec: SensorSpec,
+    carrier_x: float,
+    carrier_y: float,
+    carrier_heading: float,
+    snapshot: WorldSnapshot,
+    rng: np.random.Generator,
+    exclude: frozenset[str] | set[str] = frozenset(),
+    occluders: OccluderIndex | None = None,
+    ids: ObjectIds | None = None,
+) -> list[Detection]:
     """The detections of one sensor on a carrier at a pose ([m], [rad]) in a snapshot.
 
     :param exclude: SUMO ids never reported (the carrier itself, typically)
@@ -160,7 +177,9 @@ def perceive(spec: SensorSpec, carrier_x: float, carrier_y: float, carrier_headi
     n_act = len(a.ids)
     bollards = [o for o in snapshot.statics if o.kind == "bollard" and o.id not in exclude]
 
-    keys: list[tuple[str, str]] = [("actor", i) for i in a.ids] + [("static", b.id) for b in bollards]
+    keys: list[tuple[str, str]] = [("actor", i) for i in a.ids] + [
+        ("static", b.id) for b in bollards
+    ]
     tx = np.concatenate([a.x, [b.x for b in bollards]])
     ty = np.concatenate([a.y, [b.y for b in bollards]])
     keep = np.ones(tx.size, dtype=bool)
@@ -190,7 +209,7 @@ def perceive(spec: SensorSpec, carrier_x: float, carrier_y: float, carrier_headi
     k = detected.size
     pos_noise = rng.normal(0.0, spec.noise_std, size=(k, 2))
     vel_noise = rng.normal(0.0, spec.velocity_noise_std, size=(k, 2))
-    var = spec.noise_std ** 2
+    var = spec.noise_std**2
     out = []
     for j, idx in enumerate(detected):
         if idx < n_act:
@@ -203,16 +222,29 @@ def perceive(spec: SensorSpec, carrier_x: float, carrier_y: float, carrier_headi
             c, s = 1.0, 0.0
             length = width = 2.0 * b.radius
             cls = ObjectClass.STATIC
-        out.append(Detection(
-            object_id=ids.get(keys[idx]), t=snapshot.t,
-            x=float(tx[idx] + pos_noise[j, 0]), y=float(ty[idx] + pos_noise[j, 1]),
-            vx=v * c + float(vel_noise[j, 0]), vy=v * s + float(vel_noise[j, 1]),
-            ax=acc * c, ay=acc * s, heading=h, length=length, width=width, cls=cls,
-            pos_cov=(var, var, 0.0)))
+        out.append(
+            Detection(
+                object_id=ids.get(keys[idx]),
+                t=snapshot.t,
+                x=float(tx[idx] + pos_noise[j, 0]),
+                y=float(ty[idx] + pos_noise[j, 1]),
+                vx=v * c + float(vel_noise[j, 0]),
+                vy=v * s + float(vel_noise[j, 1]),
+                ax=acc * c,
+                ay=acc * s,
+                heading=h,
+                length=length,
+                width=width,
+                cls=cls,
+                pos_cov=(var, var, 0.0),
+            )
+        )
     return out
 
 
-def _visibility_points(a, bollards: Sequence[StaticObject], cand: np.ndarray, n_act: int) -> np.ndarray:
+def _visibility_points(
+    a, bollards: Sequence[StaticObject], cand: np.ndarray, n_act: int
+) -> np.ndarray:
     """Centre and corner (rim) points of each candidate, shape (m, 5, 2) [m]."""
     m = cand.size
     pts = np.empty((m, _N_POINTS, 2))
@@ -234,8 +266,9 @@ def _visibility_points(a, bollards: Sequence[StaticObject], cand: np.ndarray, n_
     return pts
 
 
-def _blocked_by_actors(a, rays: np.ndarray, ray_target: np.ndarray, sx: float, sy: float,
-                       max_range: float, exclude) -> np.ndarray:
+def _blocked_by_actors(
+    a, rays: np.ndarray, ray_target: np.ndarray, sx: float, sy: float, max_range: float, exclude
+) -> np.ndarray:
     """Whether each ray crosses the footprint of an actor other than its target."""
     out = np.zeros(len(rays), dtype=bool)
     if len(a.ids) == 0:
@@ -275,14 +308,21 @@ class Perception:
         self._statics: tuple[StaticObject, ...] | None = None
         self._occluders: OccluderIndex | None = None
 
-    def sensor_infos(self, carrier_x: float, carrier_y: float,
-                     carrier_heading: float) -> tuple[SensorInfo, ...]:
+    def sensor_infos(
+        self, carrier_x: float, carrier_y: float, carrier_heading: float
+    ) -> tuple[SensorInfo, ...]:
         """The CPM sensor information container at this carrier pose ([m], [rad])."""
         return tuple(sensor_info(s, carrier_x, carrier_y, carrier_heading) for s in self.specs)
 
-    def perceive(self, carrier_x: float, carrier_y: float, carrier_heading: float,
-                 snapshot: WorldSnapshot, rng: np.random.Generator,
-                 exclude: frozenset[str] | set[str] = frozenset()) -> list[Detection]:
+    def perceive(
+        self,
+        carrier_x: float,
+        carrier_y: float,
+        carrier_heading: float,
+        snapshot: WorldSnapshot,
+        rng: np.random.Generator,
+        exclude: frozenset[str] | set[str] = frozenset(),
+    ) -> list[Detection]:
         """One detection per object any sensor detects now; when several do, the one with the
         smallest position variance (the first sensor on a tie). Ordered by object id."""
         if self._statics is not snapshot.statics:
@@ -290,8 +330,17 @@ class Perception:
             self._occluders = OccluderIndex(snapshot.statics)
         best: dict[int, Detection] = {}
         for spec in self.specs:
-            for d in perceive(spec, carrier_x, carrier_y, carrier_heading, snapshot, rng,
-                              exclude, self._occluders, self.ids):
+            for d in perceive(
+                spec,
+                carrier_x,
+                carrier_y,
+                carrier_heading,
+                snapshot,
+                rng,
+                exclude,
+                self._occluders,
+                self.ids,
+            ):
                 prev = best.get(d.object_id)
                 if prev is None or d.pos_cov[0] + d.pos_cov[1] < prev.pos_cov[0] + prev.pos_cov[1]:
                     best[d.object_id] = d

@@ -50,13 +50,18 @@ def _convert(value: Any, hint: Any, where: str) -> Any:
     if origin is typing.Literal:
         allowed = typing.get_args(hint)
         if value not in allowed:
-            raise ScenarioError(f"{where} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+            raise ScenarioError(
+                f"{where} must be one of {', '.join(map(repr, allowed))}, got {value!r}"
+            )
         return value
     if origin is dict:
         kt, vt = typing.get_args(hint)
         if not isinstance(value, dict):
             raise ScenarioError(f"{where} must be a table, got {value!r}")
-        return {_convert(k, kt, f"{where} key"): _convert(v, vt, f"{where}.{k}") for k, v in value.items()}
+        return {
+            _convert(k, kt, f"{where} key"): _convert(v, vt, f"{where}.{k}")
+            for k, v in value.items()
+        }
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             raise ScenarioError(f"{where} must be a table, got {value!r}")
@@ -73,13 +78,18 @@ def from_table(cls: type[T], table: dict[str, Any], where: str, **extra: Any) ->
     names = [f.name for f in dataclasses.fields(cls) if f.init and f.name not in extra]
     unknown = [k for k in table if k not in names]
     if unknown:
-        raise ScenarioError(f"{where}: unknown key '{unknown[0]}'; allowed keys: {', '.join(names)}")
+        raise ScenarioError(
+            f"{where}: unknown key '{unknown[0]}'; allowed keys: {', '.join(names)}"
+        )
     kwargs = dict(extra)
     for f in dataclasses.fields(cls):
         if f.name in table:
             kwargs[f.name] = _convert(table[f.name], hints[f.name], f"{where}: '{f.name}'")
-        elif (f.name not in extra and f.default is dataclasses.MISSING
-              and f.default_factory is dataclasses.MISSING):
+        elif (
+            f.name not in extra
+            and f.default is dataclasses.MISSING
+            and f.default_factory is dataclasses.MISSING
+        ):
             raise ScenarioError(f"{where}: missing key '{f.name}'")
     try:
         return cls(**kwargs)

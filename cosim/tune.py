@@ -59,9 +59,12 @@ def variant_score(metrics: dict, drive_time: float, v0: float) -> float:
     e = metrics["run"]["exp1"]["EGO"]
     ego = metrics["egos"]["EGO"]
     clearance = e.get("min_dist_vru")
-    safety = 100.0 * e["collisions"] + (10.0 * max(0.0, 1.0 - clearance) if clearance is not None else 0.0)
-    comfort = (e.get("a_lon_max", 0.0) + e.get("a_lat_max", 0.0)) / 3.0 \
-        + (e.get("jerk_lon_max", 0.0) + e.get("jerk_lat_max", 0.0)) / 20.0
+    safety = 100.0 * e["collisions"] + (
+        10.0 * max(0.0, 1.0 - clearance) if clearance is not None else 0.0
+    )
+    comfort = (e.get("a_lon_max", 0.0) + e.get("a_lat_max", 0.0)) / 3.0 + (
+        e.get("jerk_lon_max", 0.0) + e.get("jerk_lat_max", 0.0)
+    ) / 20.0
     lost = max(drive_time - ego["distance"] / max(v0, 0.1), 0.0)
     return safety + comfort + lost
 
@@ -76,9 +79,15 @@ def evaluate(planner: CaMpcPlanner, weights: CaMpcWeights, scenarios, drive_time
     return float(np.mean(scores))
 
 
-def tune_ca_mpc(out: Path, trials: int = 20, variants: int = 4, seed: int = 0,
-                drive_time: float = 5.0, settings: CaMpcSettings | None = None,
-                progress: Callable[[int, float], None] | None = None) -> TuneResult:
+def tune_ca_mpc(
+    out: Path,
+    trials: int = 20,
+    variants: int = 4,
+    seed: int = 0,
+    drive_time: float = 5.0,
+    settings: CaMpcSettings | None = None,
+    progress: Callable[[int, float], None] | None = None,
+) -> TuneResult:
     """Run the study and write the best weights to `out` (a TOML weights file)."""
     if trials < 1 or variants < 1:
         raise TuneError(f"--trials and --variants must be >= 1, got {trials} and {variants}")
@@ -90,7 +99,9 @@ def tune_ca_mpc(out: Path, trials: int = 20, variants: int = 4, seed: int = 0,
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    scenarios = urban_variants(variants, seed=seed, drive_time=drive_time, planner="ca-mpc", options={})
+    scenarios = urban_variants(
+        variants, seed=seed, drive_time=drive_time, planner="ca-mpc", options={}
+    )
     planner = CaMpcPlanner(settings or CaMpcSettings())
     base = CaMpcWeights()
     history = []
@@ -108,14 +119,16 @@ def tune_ca_mpc(out: Path, trials: int = 20, variants: int = 4, seed: int = 0,
             progress(trial.number, value)
         return value
 
-    study = optuna.create_study(direction="minimize",
-                                sampler=optuna.samplers.TPESampler(seed=seed))
+    study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=seed))
     study.enqueue_trial({name: getattr(base, name) for name in TUNED})  # Table 1 first
     study.optimize(objective, n_trials=trials)
     best = dataclasses.replace(base, **study.best_params)
-    text = weights_toml(best, f"cosim tune ca-mpc: {trials} trials on {variants} urban-vru variants "
-                              f"(seed {seed}, {drive_time:g} s each); objective {study.best_value:.4f} "
-                              f"(Table 1: {history[0][1]:.4f})")
+    text = weights_toml(
+        best,
+        f"cosim tune ca-mpc: {trials} trials on {variants} urban-vru variants "
+        f"(seed {seed}, {drive_time:g} s each); objective {study.best_value:.4f} "
+        f"(Table 1: {history[0][1]:.4f})",
+    )
     tmp = out.with_name(f".{out.name}.partial")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp.write_text(text, encoding="utf-8")

@@ -54,25 +54,41 @@ class V2xCapture:
         self.encode_errors = 0
         """Messages left out because UPER cannot carry them."""
 
-    def __call__(self, t: float, kind: str, station: int, msg: Cam | Cpm | Denm,
-                 latitude: float, longitude: float) -> None:
+    def __call__(
+        self,
+        t: float,
+        kind: str,
+        station: int,
+        msg: Cam | Cpm | Denm,
+        latitude: float,
+        longitude: float,
+    ) -> None:
         try:
             payload = codec_uper.encode(msg, lane_count=self.lane_count)
         except CodecError as exc:
             self.encode_errors += 1
-            log.warning("a %s of station %s left out of the capture: %s", kind.upper(), station, exc)
+            log.warning(
+                "a %s of station %s left out of the capture: %s", kind.upper(), station, exc
+            )
             return
         speed = msg.speed if isinstance(msg, Cam) else 0.0
         heading = msg.heading if isinstance(msg, (Cam, Cpm)) else 0.0
         sender = geonet.PositionVector(
-            station_id=station, station_type=msg.station_type, t=t, latitude=latitude,
-            longitude=longitude, speed=speed, heading=heading,
-            mobile=int(msg.station_type) != 15)
+            station_id=station,
+            station_type=msg.station_type,
+            t=t,
+            latitude=latitude,
+            longitude=longitude,
+            speed=speed,
+            heading=heading,
+            mobile=int(msg.station_type) != 15,
+        )
         if isinstance(msg, Denm):
             sn = self._gbc_sequence.get(station, 0)
             self._gbc_sequence[station] = (sn + 1) & 0xFFFF
-            packet = geonet.gbc_packet(kind, payload, sender, sn, msg.latitude, msg.longitude,
-                                       msg.relevance_distance)
+            packet = geonet.gbc_packet(
+                kind, payload, sender, sn, msg.latitude, msg.longitude, msg.relevance_distance
+            )
         else:
             packet = geonet.shb_packet(kind, payload, sender)
         self._writer.write(t, geonet.ethernet_frame(station, packet))

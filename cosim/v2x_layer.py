@@ -28,8 +28,7 @@ from v2x.channel import Channel, ChannelSettings, Mailbox
 from v2x.codec import quantize
 from v2x.cpm_service import CpmService
 from v2x.denm_service import DenmService
-from v2x.messages import (Cam, CauseCode, Cpm, Delivery, Denm, PlatoonRole, SensorType,
-                          StationType)
+from v2x.messages import Cam, CauseCode, Cpm, Delivery, PlatoonRole, SensorType, StationType
 
 from .scenario import Scenario
 from .sensors import Perception, SensorSpec, sensor_info
@@ -40,8 +39,11 @@ EARTH_RADIUS = 6_371_008.8
 EGO_STATION_BASE = 1
 VEHICLE_STATION_BASE = 100
 
-_ROLE = {"platoon-leader": PlatoonRole.LEADER, "platoon-follower": PlatoonRole.FOLLOWER,
-         "none": PlatoonRole.NONE}
+_ROLE = {
+    "platoon-leader": PlatoonRole.LEADER,
+    "platoon-follower": PlatoonRole.FOLLOWER,
+    "none": PlatoonRole.NONE,
+}
 
 
 @dataclass
@@ -91,14 +93,22 @@ class V2xLayer:
         as it is sent, with the sender's position (e.g. `cosim.v2x_capture.V2xCapture`), or None
     """
 
-    def __init__(self, scenario: Scenario, network, rng: np.random.Generator,
-                 publish=None, tap=None) -> None:
+    def __init__(
+        self, scenario: Scenario, network, rng: np.random.Generator, publish=None, tap=None
+    ) -> None:
         self.settings = scenario.v2x
         s = self.settings
         self.rng = rng
-        self.channel = Channel(ChannelSettings(range=s.range, loss=s.loss,
-                                               loss_at_range=s.loss_at_range, latency=s.latency,
-                                               latency_jitter=s.latency_jitter), rng)
+        self.channel = Channel(
+            ChannelSettings(
+                range=s.range,
+                loss=s.loss,
+                loss_at_range=s.loss_at_range,
+                latency=s.latency,
+                latency_jitter=s.latency_jitter,
+            ),
+            rng,
+        )
         self.project = Projection(network, s.origin_latitude, s.origin_longitude)
         self.publish = publish
         self.tap = tap
@@ -109,12 +119,23 @@ class V2xLayer:
         self.stats.received = {e: Counter() for e in self.egos}
         self.cams: dict[str, CamService] = {}
         for e in scenario.egos:
-            self.cams[e.id] = CamService(self.ego_station[e.id], StationType.PASSENGER_CAR,
-                                         platoon_role=_ROLE.get(e.role, PlatoonRole.NONE))
+            self.cams[e.id] = CamService(
+                self.ego_station[e.id],
+                StationType.PASSENGER_CAR,
+                platoon_role=_ROLE.get(e.role, PlatoonRole.NONE),
+            )
         self._vehicle_station: dict[str, int] = {}
-        self.sensor = SensorSpec(sensor_id=1, sensor_type=SensorType.FUSION, range=s.sensor_range,
-                                 fov=s.sensor_fov, mount_x=2.0, mount_y=0.0, mount_yaw=0.0,
-                                 noise_std=s.sensor_noise, velocity_noise_std=0.1 * s.sensor_noise)
+        self.sensor = SensorSpec(
+            sensor_id=1,
+            sensor_type=SensorType.FUSION,
+            range=s.sensor_range,
+            fov=s.sensor_fov,
+            mount_x=2.0,
+            mount_y=0.0,
+            mount_yaw=0.0,
+            noise_std=s.sensor_noise,
+            velocity_noise_std=0.1 * s.sensor_noise,
+        )
         self.perception: dict[str, Perception] = {e: Perception((self.sensor,)) for e in self.egos}
         self.cpms: dict[str, CpmService] = {}
         self.rsus = scenario.rsus
@@ -125,19 +146,33 @@ class V2xLayer:
         self._denm_done: set[int] = set()
         for r in scenario.rsus:
             if r.sensor_range > 0.0:
-                spec = SensorSpec(sensor_id=1, sensor_type=SensorType.LIDAR, range=r.sensor_range,
-                                  fov=r.sensor_fov, mount_x=0.0, mount_y=0.0, mount_yaw=0.0,
-                                  noise_std=s.sensor_noise, velocity_noise_std=0.1 * s.sensor_noise)
+                spec = SensorSpec(
+                    sensor_id=1,
+                    sensor_type=SensorType.LIDAR,
+                    range=r.sensor_range,
+                    fov=r.sensor_fov,
+                    mount_x=0.0,
+                    mount_y=0.0,
+                    mount_yaw=0.0,
+                    noise_std=s.sensor_noise,
+                    velocity_noise_std=0.1 * s.sensor_noise,
+                )
                 self.rsu_sensor[r.id] = spec
                 self.rsu_perception[r.id] = Perception((spec,))
-                self.rsu_cpm[r.id] = CpmService(r.id, StationType.ROAD_SIDE_UNIT,
-                                                (sensor_info(spec, r.x, r.y, r.heading),))
+                self.rsu_cpm[r.id] = CpmService(
+                    r.id, StationType.ROAD_SIDE_UNIT, (sensor_info(spec, r.x, r.y, r.heading),)
+                )
             if r.denm_cause:
                 self.denm[r.id] = DenmService(r.id)
 
     # -- one step ---------------------------------------------------------------------------
-    def step(self, t: float, snap: WorldSnapshot, ego_states: dict[str, StationState],
-             connected: dict[str, bool]) -> None:
+    def step(
+        self,
+        t: float,
+        snap: WorldSnapshot,
+        ego_states: dict[str, StationState],
+        connected: dict[str, bool],
+    ) -> None:
         """Run every station's services at time t; send what is due.
 
         :param ego_states: the active egos' own states (from their plants)
@@ -158,9 +193,14 @@ class V2xLayer:
                 if cpm is not None:
                     self._send(cpm, self.ego_station[e], (st.x, st.y), ego_xy, exclude=e, t=t)
                     if self.settings.self_perception:  # on board: no channel
-                        self.mailboxes[e].post(Delivery(message=quantize(cpm),
-                                                        sender=self.ego_station[e], t_sent=t,
-                                                        t_received=t))
+                        self.mailboxes[e].post(
+                            Delivery(
+                                message=quantize(cpm),
+                                sender=self.ego_station[e],
+                                t_sent=t,
+                                t_received=t,
+                            )
+                        )
             for r in self.rsus:
                 if r.id in self.rsu_cpm:
                     dets = self.rsu_perception[r.id].perceive(r.x, r.y, r.heading, snap, self.rng)
@@ -176,10 +216,20 @@ class V2xLayer:
             if r.id not in self._denm_done and t >= r.denm_time - 1e-9:
                 self._denm_done.add(r.id)
                 lat, lon = self.project(r.denm_x, r.denm_y)
-                out.append(svc.trigger(t, r.denm_x, r.denm_y, lat, lon, CauseCode(r.denm_cause),
-                                       relevance_distance=r.relevance_distance,
-                                       validity_duration=r.validity_duration,
-                                       closed_lanes=r.closed_lanes, event_extent=r.event_extent))
+                out.append(
+                    svc.trigger(
+                        t,
+                        r.denm_x,
+                        r.denm_y,
+                        lat,
+                        lon,
+                        CauseCode(r.denm_cause),
+                        relevance_distance=r.relevance_distance,
+                        validity_duration=r.validity_duration,
+                        closed_lanes=r.closed_lanes,
+                        event_extent=r.event_extent,
+                    )
+                )
             else:
                 out.extend(svc.update(t))
             for d in out:
@@ -205,21 +255,40 @@ class V2xLayer:
                 self.cams[oid] = CamService(sid, StationType.PASSENGER_CAR)
             x, y = float(a.x[i]), float(a.y[i])
             lat, lon = self.project(x, y)
-            st = StationState(t=t, x=x, y=y, latitude=lat, longitude=lon,
-                              heading=float(a.heading[i]), speed=float(a.speed[i]),
-                              accel=float(a.accel[i]), length=float(a.length[i]),
-                              width=float(a.width[i]))
+            st = StationState(
+                t=t,
+                x=x,
+                y=y,
+                latitude=lat,
+                longitude=lon,
+                heading=float(a.heading[i]),
+                speed=float(a.speed[i]),
+                accel=float(a.accel[i]),
+                length=float(a.length[i]),
+                width=float(a.width[i]),
+            )
             cam = self.cams[oid].update(st)
             if cam is not None:
                 self._send(cam, sid, (x, y), ego_xy, exclude=None, t=t)
 
     def _ego_cpm(self, ego: str, st: StationState, snap: WorldSnapshot) -> Cpm | None:
         if ego not in self.cpms:
-            self.cpms[ego] = CpmService(self.ego_station[ego], StationType.PASSENGER_CAR,
-                                        (sensor_info(self.sensor, st.x, st.y, st.heading),))
+            self.cpms[ego] = CpmService(
+                self.ego_station[ego],
+                StationType.PASSENGER_CAR,
+                (sensor_info(self.sensor, st.x, st.y, st.heading),),
+            )
         dets = self.perception[ego].perceive(st.x, st.y, st.heading, snap, self.rng, exclude={ego})
-        return self.cpms[ego].update(st.t, st.x, st.y, st.latitude, st.longitude, st.heading, dets,
-                                     sensors=self.perception[ego].sensor_infos(st.x, st.y, st.heading))
+        return self.cpms[ego].update(
+            st.t,
+            st.x,
+            st.y,
+            st.latitude,
+            st.longitude,
+            st.heading,
+            dets,
+            sensors=self.perception[ego].sensor_infos(st.x, st.y, st.heading),
+        )
 
     def _send(self, msg, sender: int, xy, ego_xy: dict, exclude, t: float) -> None:
         # what goes on the air is the encoded message: receivers get it at ETSI resolution,
@@ -241,16 +310,21 @@ class V2xLayer:
         for e, t_arr in zip(receivers, arrivals):
             if np.isfinite(t_arr):
                 self.stats.delivered += 1
-                self.mailboxes[e].post(Delivery(message=msg, sender=sender, t_sent=t,
-                                                t_received=float(t_arr)))
+                self.mailboxes[e].post(
+                    Delivery(message=msg, sender=sender, t_sent=t, t_received=float(t_arr))
+                )
 
     def summary(self) -> dict:
         """V2X figures for metrics.json."""
         s = self.stats
-        return {"enabled": self.settings.enabled,
-                "sent": dict(s.sent), "pairs_in_range": s.attempts, "delivered": s.delivered,
-                "loss_measured": (1.0 - s.delivered / s.attempts) if s.attempts else None,
-                "received": {e: dict(c) for e, c in s.received.items()}}
+        return {
+            "enabled": self.settings.enabled,
+            "sent": dict(s.sent),
+            "pairs_in_range": s.attempts,
+            "delivered": s.delivered,
+            "loss_measured": (1.0 - s.delivered / s.attempts) if s.attempts else None,
+            "received": {e: dict(c) for e, c in s.received.items()},
+        }
 
 
 def _on_grid(t: float, period: float) -> bool:

@@ -41,8 +41,9 @@ def trajectory_problem(traj: Trajectory, request: PlanRequest) -> str | None:
     return None
 
 
-def braking_trajectory(request: PlanRequest, decel: float = FALLBACK_DECEL,
-                       dt: float = 0.1) -> Trajectory:
+def braking_trajectory(
+    request: PlanRequest, decel: float = FALLBACK_DECEL, dt: float = 0.1
+) -> Trajectory:
     """Stop at `decel` along the reference path from the ego's position."""
     ref, ego = request.reference, request.ego
     v0 = max(ego.speed, 0.0)
@@ -50,13 +51,23 @@ def braking_trajectory(request: PlanRequest, decel: float = FALLBACK_DECEL,
     n = max(int(math.ceil(max(t_stop, MIN_DURATION) / dt)) + 1, 11)
     tau = dt * np.arange(n)
     v = np.maximum(v0 - decel * tau, 0.0)
-    dist = np.where(tau < t_stop, v0 * tau - 0.5 * decel * tau ** 2, 0.5 * v0 * t_stop)
+    dist = np.where(tau < t_stop, v0 * tau - 0.5 * decel * tau**2, 0.5 * v0 * t_stop)
     (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
     s = s0 + dist
     heading = np.interp(s, ref.s, ref.heading)
     x = np.interp(s, ref.s, ref.x) - d0 * np.sin(heading)
     y = np.interp(s, ref.s, ref.y) + d0 * np.cos(heading)
     a = np.where(v > 0.0, -decel, 0.0)
-    return Trajectory(t=request.t + tau, x=x, y=y, heading=heading, speed=v, accel=a,
-                      curvature=np.interp(s, ref.s, ref.curvature), planner_id="fallback-stop",
-                      status=TrajectoryStatus.DEGRADED, ego_id=request.ego_id, seq=request.seq)
+    return Trajectory(
+        t=request.t + tau,
+        x=x,
+        y=y,
+        heading=heading,
+        speed=v,
+        accel=a,
+        curvature=np.interp(s, ref.s, ref.curvature),
+        planner_id="fallback-stop",
+        status=TrajectoryStatus.DEGRADED,
+        ego_id=request.ego_id,
+        seq=request.seq,
+    )

@@ -133,9 +133,17 @@ class SumoWorld:
 
     _active = False
 
-    def __init__(self, net: Path, routes: Sequence[Path] = (), additional: Sequence[Path] = (),
-                 step_length: float = 0.05, seed: int = 42, gui: bool = False,
-                 log_file: Path | None = None, friction: float = 1.0) -> None:
+    def __init__(
+        self,
+        net: Path,
+        routes: Sequence[Path] = (),
+        additional: Sequence[Path] = (),
+        step_length: float = 0.05,
+        seed: int = 42,
+        gui: bool = False,
+        log_file: Path | None = None,
+        friction: float = 1.0,
+    ) -> None:
         self.net = Path(net)
         self.routes = tuple(Path(r) for r in routes)
         self.additional = tuple(Path(a) for a in additional)
@@ -158,11 +166,27 @@ class SumoWorld:
 
     # -- life cycle -------------------------------------------------------------------------
     def command_line(self) -> list[str]:
-        cmd = [_sumo_binary(self.gui), "-n", str(self.net),
-               "--step-length", repr(self.step_length), "--seed", str(self.seed),
-               "--collision.check-junctions", "true", "--collision.action", "warn",
-               "--no-step-log", "true", "--duration-log.disable", "true",
-               "--device.rerouting.threads", "0", "--threads", "1"]
+        cmd = [
+            _sumo_binary(self.gui),
+            "-n",
+            str(self.net),
+            "--step-length",
+            repr(self.step_length),
+            "--seed",
+            str(self.seed),
+            "--collision.check-junctions",
+            "true",
+            "--collision.action",
+            "warn",
+            "--no-step-log",
+            "true",
+            "--duration-log.disable",
+            "true",
+            "--device.rerouting.threads",
+            "0",
+            "--threads",
+            "1",
+        ]
         if self.routes:
             cmd += ["-r", ",".join(str(r) for r in self.routes)]
         if self.additional:
@@ -175,11 +199,15 @@ class SumoWorld:
 
     def __enter__(self) -> "SumoWorld":
         if SumoWorld._active:
-            raise SimulationError("a SumoWorld is already running in this process (libsumo allows one)")
+            raise SimulationError(
+                "a SumoWorld is already running in this process (libsumo allows one)"
+            )
         if self.gui:
             if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-                raise DisplayError("--gui needs a display, but DISPLAY is not set "
-                                   "(run without --gui, or under xvfb-run)")
+                raise DisplayError(
+                    "--gui needs a display, but DISPLAY is not set "
+                    "(run without --gui, or under xvfb-run)"
+                )
             import traci as module
         else:
             import libsumo as module
@@ -193,7 +221,9 @@ class SumoWorld:
             with self._quiet:
                 module.start(self.command_line())
         except Exception as exc:  # libsumo raises its own TraCIException / FatalTraCIError
-            raise SimulationError(f"SUMO did not start on {self.net.name}: {_one_line(exc)}") from None
+            raise SimulationError(
+                f"SUMO did not start on {self.net.name}: {_one_line(exc)}"
+            ) from None
         self._sumo = module
         SumoWorld._active = True
         self._statics = self._read_statics()
@@ -225,8 +255,15 @@ class SumoWorld:
         return self.sumo.simulation.getTime()
 
     # -- egos -------------------------------------------------------------------------------
-    def add_ego(self, ego_id: str, edges: Sequence[str], params: VehicleParams,
-                lane: int | None = None, depart_pos: float = 0.0, speed: float = 0.0) -> None:
+    def add_ego(
+        self,
+        ego_id: str,
+        edges: Sequence[str],
+        params: VehicleParams,
+        lane: int | None = None,
+        depart_pos: float = 0.0,
+        speed: float = 0.0,
+    ) -> None:
         """Insert an externally controlled ego on a route of `edges`."""
         s = self.sumo
         type_id = f"ego_type_{ego_id}"
@@ -240,9 +277,15 @@ class SumoWorld:
             s.vehicletype.setDecel(type_id, params.max_decel)
             s.vehicletype.setColor(type_id, (255, 40, 40, 255))
             s.route.add(f"ego_route_{ego_id}", list(edges))
-            s.vehicle.add(ego_id, f"ego_route_{ego_id}", typeID=type_id, depart="now",
-                          departLane="first" if lane is None else str(lane), departPos=f"{depart_pos:.3f}",
-                          departSpeed=f"{speed:.3f}")
+            s.vehicle.add(
+                ego_id,
+                f"ego_route_{ego_id}",
+                typeID=type_id,
+                depart="now",
+                departLane="first" if lane is None else str(lane),
+                departPos=f"{depart_pos:.3f}",
+                departSpeed=f"{speed:.3f}",
+            )
             s.vehicle.setSpeedMode(ego_id, 0)
             s.vehicle.setLaneChangeMode(ego_id, 0)
         except Exception as exc:
@@ -250,7 +293,9 @@ class SumoWorld:
         self._egos[ego_id] = params
         self._dims[ego_id] = (params.length, params.width, ObjectClass.VEHICLE)
 
-    def move_ego(self, ego_id: str, front_x: float, front_y: float, psi: float, speed: float) -> None:
+    def move_ego(
+        self, ego_id: str, front_x: float, front_y: float, psi: float, speed: float
+    ) -> None:
         """Place the ego's front bumper at (front_x, front_y) [m] with yaw psi [rad]."""
         if ego_id not in self._egos:
             return  # SUMO already let it arrive
@@ -280,7 +325,9 @@ class SumoWorld:
             # makes libsumo complain about the pending moveToXY of an unknown vehicle.
             gone = [e for e in self._egos if f"'{e}'" in str(exc) and "not known" in str(exc)]
             if not gone:
-                raise SimulationError(f"SUMO failed at t={self.time:.2f} s: {_one_line(exc)}") from None
+                raise SimulationError(
+                    f"SUMO failed at t={self.time:.2f} s: {_one_line(exc)}"
+                ) from None
             for g in gone:
                 del self._egos[g]
                 self.arrived_egos.add(g)
@@ -298,7 +345,11 @@ class SumoWorld:
         for pid in s.simulation.getDepartedPersonIDList():
             s.person.subscribe(pid, _VARS[:3])  # persons have no acceleration variable
             self._live.add(pid)
-            self._dims[pid] = (s.person.getLength(pid), s.person.getWidth(pid), ObjectClass.PEDESTRIAN)
+            self._dims[pid] = (
+                s.person.getLength(pid),
+                s.person.getWidth(pid),
+                ObjectClass.PEDESTRIAN,
+            )
         for pid in s.simulation.getArrivedPersonIDList():
             self._live.discard(pid)
         for vid in s.simulation.getArrivedIDList():
@@ -317,7 +368,10 @@ class SumoWorld:
         pos_k, ang_k, spd_k, acc_k = _VARS
         ids, cls, rows = [], [], []
         front: dict[str, tuple[float, float]] = {}
-        for results in (s.vehicle.getAllSubscriptionResults(), s.person.getAllSubscriptionResults()):
+        for results in (
+            s.vehicle.getAllSubscriptionResults(),
+            s.person.getAllSubscriptionResults(),
+        ):
             for oid, r in results.items():
                 if oid not in self._live:
                     continue  # libsumo keeps results of an earlier simulation in this process
@@ -335,12 +389,25 @@ class SumoWorld:
                 cls.append(c)
                 rows.append((cx, cy, psi, r[spd_k], r.get(acc_k, 0.0), length, width))
         arr = np.array(rows, dtype=float).reshape(-1, 7)
-        actors = ActorArrays(ids=tuple(ids), cls=tuple(cls), x=arr[:, 0], y=arr[:, 1],
-                             heading=arr[:, 2], speed=arr[:, 3], accel=arr[:, 4],
-                             length=arr[:, 5], width=arr[:, 6],
-                             is_vru=np.array([c.is_vru for c in cls], dtype=bool))
-        return WorldSnapshot(t=s.simulation.getTime(), actors=actors, statics=self._statics,
-                             collisions=self._collisions, ego_front=front)
+        actors = ActorArrays(
+            ids=tuple(ids),
+            cls=tuple(cls),
+            x=arr[:, 0],
+            y=arr[:, 1],
+            heading=arr[:, 2],
+            speed=arr[:, 3],
+            accel=arr[:, 4],
+            length=arr[:, 5],
+            width=arr[:, 6],
+            is_vru=np.array([c.is_vru for c in cls], dtype=bool),
+        )
+        return WorldSnapshot(
+            t=s.simulation.getTime(),
+            actors=actors,
+            statics=self._statics,
+            collisions=self._collisions,
+            ego_front=front,
+        )
 
     def _read_statics(self) -> tuple[StaticObject, ...]:
         s = self.sumo
@@ -357,8 +424,17 @@ class SumoWorld:
                 continue
             xs, ys = zip(*shape)
             height = float(s.polygon.getParameter(qid, "height") or 1.0)
-            out.append(StaticObject(id=qid, kind=s.polygon.getType(qid), x=sum(xs) / len(xs),
-                                    y=sum(ys) / len(ys), radius=0.0, shape=shape, height=height))
+            out.append(
+                StaticObject(
+                    id=qid,
+                    kind=s.polygon.getType(qid),
+                    x=sum(xs) / len(xs),
+                    y=sum(ys) / len(ys),
+                    radius=0.0,
+                    shape=shape,
+                    height=height,
+                )
+            )
         return tuple(sorted(out, key=lambda o: o.id))
 
 

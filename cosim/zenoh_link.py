@@ -13,10 +13,10 @@ import queue
 import time
 from dataclasses import dataclass
 
+from v2x import codec_uper
 from v2x.codec import CodecError, WireVersionError, decode, encode
 from v2x.plan import PlanRequest, Trajectory
 from v2x.transport import ENCODINGS, Keys, LivelinessMonitor
-from v2x import codec_uper
 from v2x.v2x_codec import check_codec, encode_message
 
 from .links import PlannerLink
@@ -46,16 +46,24 @@ class ZenohPlannerLink(PlannerLink):
     :param codec: "msgpack" or "json"
     """
 
-    def __init__(self, session, keys: Keys, ego_id: str, monitor: LivelinessMonitor,
-                 deadline: float = 1.0, codec: str = "msgpack") -> None:
+    def __init__(
+        self,
+        session,
+        keys: Keys,
+        ego_id: str,
+        monitor: LivelinessMonitor,
+        deadline: float = 1.0,
+        codec: str = "msgpack",
+    ) -> None:
         self.keys, self.ego_id, self.monitor = keys, ego_id, monitor
         self.deadline, self.codec = deadline, codec
         self.stats = LinkStats()
         self._answers: queue.Queue = queue.Queue()
         self._submitted: tuple[int, float] = (-1, 0.0)
         self._pub = session.declare_publisher(keys.request(ego_id))
-        self._sub = session.declare_subscriber(keys.trajectory(ego_id),
-                                               lambda s: self._answers.put(s.payload.to_bytes()))
+        self._sub = session.declare_subscriber(
+            keys.trajectory(ego_id), lambda s: self._answers.put(s.payload.to_bytes())
+        )
 
     def submit(self, req: PlanRequest) -> None:
         self.stats.requests += 1

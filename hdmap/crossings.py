@@ -36,8 +36,9 @@ class RouteCrossing:
         return xy[:, 0], xy[:, 1]
 
 
-def route_crossings(network: RoadNetwork, path: ReferencePath,
-                    ds: float = 0.25) -> tuple[RouteCrossing, ...]:
+def route_crossings(
+    network: RoadNetwork, path: ReferencePath, ds: float = 0.25
+) -> tuple[RouteCrossing, ...]:
     """The crossings whose surface the path's centreline (sampled every `ds` metres) passes
     over, in route order (a route over the same crossing twice lists it twice).
 
@@ -63,8 +64,7 @@ def route_crossings(network: RoadNetwork, path: ReferencePath,
         for run in runs:
             s_in = _edge(line, lane.polygon, s, max(run[0] - 1, 0), run[0])
             s_out = _edge(line, lane.polygon, s, min(run[-1] + 1, s.size - 1), run[-1])
-            out.append(RouteCrossing(lane_id=lane.id, s_in=s_in, s_out=s_out,
-                                     polygon=lane.polygon))
+            out.append(RouteCrossing(lane_id=lane.id, s_in=s_in, s_out=s_out, polygon=lane.polygon))
     return tuple(sorted(out, key=lambda c: (c.s_in, c.lane_id)))
 
 

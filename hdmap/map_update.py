@@ -68,8 +68,9 @@ class LaneBoundary:
             raise MapUpdateError(f"LaneBoundary.side must be 'left' or 'right', got {self.side!r}")
         x, y = _ro(self.x, "x"), _ro(self.y, "y")
         if x.size != y.size or x.size < 2:
-            raise MapUpdateError(f"LaneBoundary needs x and y of equal length >= 2, got "
-                                 f"{x.size} and {y.size}")
+            raise MapUpdateError(
+                f"LaneBoundary needs x and y of equal length >= 2, got {x.size} and {y.size}"
+            )
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
 
@@ -93,7 +94,9 @@ class MapUpdate:
 
     def __post_init__(self) -> None:
         if self.source not in ("camera", "denm"):
-            raise MapUpdateError(f"MapUpdate.source must be 'camera' or 'denm', got {self.source!r}")
+            raise MapUpdateError(
+                f"MapUpdate.source must be 'camera' or 'denm', got {self.source!r}"
+            )
         if self.version < 1:
             raise MapUpdateError(f"MapUpdate.version must be >= 1, got {self.version}")
         object.__setattr__(self, "boundaries", tuple(self.boundaries))
@@ -101,23 +104,33 @@ class MapUpdate:
 
     # -- wire -----------------------------------------------------------------------------
     def to_dict(self) -> dict:
-        return {"version": self.wire_version, "map_version": self.version, "source": self.source,
-                "t": self.t, "t_first_sight": self.t_first_sight,
-                "closed_lanes": list(self.closed_lanes),
-                "boundaries": [{"side": b.side, "x": b.x.tolist(), "y": b.y.tolist()}
-                               for b in self.boundaries]}
+        return {
+            "version": self.wire_version,
+            "map_version": self.version,
+            "source": self.source,
+            "t": self.t,
+            "t_first_sight": self.t_first_sight,
+            "closed_lanes": list(self.closed_lanes),
+            "boundaries": [
+                {"side": b.side, "x": b.x.tolist(), "y": b.y.tolist()} for b in self.boundaries
+            ],
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> "MapUpdate":
         try:
             if d["version"] != MAP_WIRE_VERSION:
-                raise MapUpdateError(f"map update wire version {d['version']} is not "
-                                     f"{MAP_WIRE_VERSION}")
-            return cls(version=int(d["map_version"]), source=d["source"], t=float(d["t"]),
-                       t_first_sight=None if d["t_first_sight"] is None else float(d["t_first_sight"]),
-                       closed_lanes=tuple(d["closed_lanes"]),
-                       boundaries=tuple(LaneBoundary(b["side"], b["x"], b["y"])
-                                        for b in d["boundaries"]))
+                raise MapUpdateError(
+                    f"map update wire version {d['version']} is not {MAP_WIRE_VERSION}"
+                )
+            return cls(
+                version=int(d["map_version"]),
+                source=d["source"],
+                t=float(d["t"]),
+                t_first_sight=None if d["t_first_sight"] is None else float(d["t_first_sight"]),
+                closed_lanes=tuple(d["closed_lanes"]),
+                boundaries=tuple(LaneBoundary(b["side"], b["x"], b["y"]) for b in d["boundaries"]),
+            )
         except (KeyError, TypeError) as exc:
             raise MapUpdateError(f"malformed map update: missing or bad field {exc}") from None
 
@@ -144,8 +157,9 @@ class MapUpdate:
         return cls.from_dict(d)
 
 
-def boundary_offsets(xs: np.ndarray, ys: np.ndarray, ss: np.ndarray,
-                     boundary: LaneBoundary) -> np.ndarray:
+def boundary_offsets(
+    xs: np.ndarray, ys: np.ndarray, ss: np.ndarray, boundary: LaneBoundary
+) -> np.ndarray:
     """Signed lateral offset [m] (positive left) of `boundary` at each vertex of the reference
     polyline (xs, ys) with arc lengths `ss`; NaN where the boundary does not reach.
 
@@ -181,8 +195,9 @@ class MapState:
 
     def apply(self, update: MapUpdate) -> None:
         if update.version <= self.version:
-            raise MapUpdateError(f"map update version {update.version} is not newer than "
-                                 f"{self.version}")
+            raise MapUpdateError(
+                f"map update version {update.version} is not newer than {self.version}"
+            )
         self.version = update.version
         self.latest[update.source] = update
         self.history.append(update)
@@ -190,8 +205,14 @@ class MapState:
     def next_version(self) -> int:
         return self.version + 1
 
-    def corridor(self, xs: np.ndarray, ys: np.ndarray, ss: np.ndarray, b_left: np.ndarray,
-                 b_right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def corridor(
+        self,
+        xs: np.ndarray,
+        ys: np.ndarray,
+        ss: np.ndarray,
+        b_left: np.ndarray,
+        b_right: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Corridor bounds (b_left, b_right) [m] at the reference samples under this map: the
         prior bounds, tightened by every boundary that reaches the sample."""
         bl = np.array(b_left, dtype=float, copy=True)
@@ -207,9 +228,15 @@ class MapState:
         return bl, br
 
 
-def closure_profile(s_row: np.ndarray, d_row: np.ndarray, d_outer_start: float,
-                    d_outer_end: float, taper_in: float, taper_out: float | None,
-                    ds: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def closure_profile(
+    s_row: np.ndarray,
+    d_row: np.ndarray,
+    d_outer_start: float,
+    d_outer_end: float,
+    taper_in: float,
+    taper_out: float | None,
+    ds: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Lateral profile (s, d) [m] of a right-side closure boundary in a road frame: from the
     road's outer edge `d_outer_start` at s_row[0] - taper_in, linearly in to the row's first
     point, along the row (s_row, d_row, increasing s), and out again to `d_outer_end` over

@@ -127,8 +127,9 @@ def _cumlen(xy: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))))
 
 
-def _interp_polyline(xy: NDArray[np.float64], cum: NDArray[np.float64],
-                     stations: NDArray[np.float64]) -> NDArray[np.float64]:
+def _interp_polyline(
+    xy: NDArray[np.float64], cum: NDArray[np.float64], stations: NDArray[np.float64]
+) -> NDArray[np.float64]:
     return np.column_stack((np.interp(stations, cum, xy[:, 0]), np.interp(stations, cum, xy[:, 1])))
 
 
@@ -144,7 +145,9 @@ def _smoothstep(u: NDArray[np.float64]) -> NDArray[np.float64]:
 _UTM_RE = re.compile(r"\+proj=utm\b")
 
 
-def _utm_inverse(proj: str, x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+def _utm_inverse(
+    proj: str, x: NDArray[np.float64], y: NDArray[np.float64]
+) -> tuple[NDArray, NDArray]:
     """Longitude, latitude [deg] of UTM coordinates [m] (WGS84 / GRS80), Krueger's n^3 series
     (about 1 mm within 3000 km of the central meridian). Used when pyproj is missing."""
     zone_m = re.search(r"\+zone=(\d+)", proj)
@@ -158,12 +161,16 @@ def _utm_inverse(proj: str, x: NDArray[np.float64], y: NDArray[np.float64]) -> t
     k0, e0, n0 = 0.9996, 500000.0, 10000000.0 if south else 0.0
     n = f / (2.0 - f)
     big_a = a / (1.0 + n) * (1.0 + n**2 / 4.0 + n**4 / 64.0)
-    beta = (n / 2.0 - 2.0 * n**2 / 3.0 + 37.0 * n**3 / 96.0,
-            n**2 / 48.0 + n**3 / 15.0,
-            17.0 * n**3 / 480.0)
-    delta = (2.0 * n - 2.0 * n**2 / 3.0 - 2.0 * n**3,
-             7.0 * n**2 / 3.0 - 8.0 * n**3 / 5.0,
-             56.0 * n**3 / 15.0)
+    beta = (
+        n / 2.0 - 2.0 * n**2 / 3.0 + 37.0 * n**3 / 96.0,
+        n**2 / 48.0 + n**3 / 15.0,
+        17.0 * n**3 / 480.0,
+    )
+    delta = (
+        2.0 * n - 2.0 * n**2 / 3.0 - 2.0 * n**3,
+        7.0 * n**2 / 3.0 - 8.0 * n**3 / 5.0,
+        56.0 * n**3 / 15.0,
+    )
     xi = (y - n0) / (k0 * big_a)
     eta = (x - e0) / (k0 * big_a)
     xi_p, eta_p = xi.copy(), eta.copy()
@@ -219,7 +226,9 @@ class RoadNetwork:
             start = sorted(edges)[0]
             order, cur = [start], start
             while True:
-                nxt = [e.getID() for e in self._net.getEdge(cur).getOutgoing() if e.getID() in edges]
+                nxt = [
+                    e.getID() for e in self._net.getEdge(cur).getOutgoing() if e.getID() in edges
+                ]
                 if not nxt or nxt[0] == start or nxt[0] in order:
                     break
                 order.append(nxt[0])
@@ -309,8 +318,10 @@ class RoadNetwork:
         else:
             proj = str(getattr(self._net, "_location", {}).get("projParameter", ""))
             if not _UTM_RE.search(proj):
-                raise MapError(f"network {self._source} uses projection '{proj}', which needs "
-                               "pyproj (not installed)")
+                raise MapError(
+                    f"network {self._source} uses projection '{proj}', which needs "
+                    "pyproj (not installed)"
+                )
             x_off, y_off = self._net.getLocationOffset()
             lon, lat = _utm_inverse(proj, xa - x_off, ya - y_off)
         if scalar:
@@ -346,8 +357,9 @@ class RoadNetwork:
         if not (math.isfinite(ds) and ds > 0):
             raise PathError(f"ds must be a positive length [m], got {ds}")
         if not (math.isfinite(lane_change_length) and lane_change_length >= 0):
-            raise PathError(f"lane_change_length must be a non-negative length [m], got "
-                            f"{lane_change_length}")
+            raise PathError(
+                f"lane_change_length must be a non-negative length [m], got {lane_change_length}"
+            )
         sumo_edges = []
         for e in route:
             if not self._net.hasEdge(e):
@@ -357,12 +369,18 @@ class RoadNetwork:
             sumo_edges.append(self._net.getEdge(e))
         conns = []
         for a, b in zip(sumo_edges, sumo_edges[1:]):
-            usable = [c for c in a.getOutgoing().get(b, ())
-                      if c.allows(vclass) and c.getFromLane().allows(vclass)
-                      and c.getToLane().allows(vclass)]
+            usable = [
+                c
+                for c in a.getOutgoing().get(b, ())
+                if c.allows(vclass)
+                and c.getFromLane().allows(vclass)
+                and c.getToLane().allows(vclass)
+            ]
             if not usable:
-                raise RouteError(f"edge '{a.getID()}' has no connection to edge '{b.getID()}' "
-                                 f"for vClass '{vclass}'")
+                raise RouteError(
+                    f"edge '{a.getID()}' has no connection to edge '{b.getID()}' "
+                    f"for vClass '{vclass}'"
+                )
             conns.append(usable)
 
         first = [ln for ln in sumo_edges[0].getLanes() if ln.allows(vclass)]
@@ -376,9 +394,11 @@ class RoadNetwork:
                 break
             conn = _choose_connection(conns[i], cur, vclass)
             if conn is None:
-                raise RouteError(f"edge '{edge.getID()}' has no connection to edge "
-                                 f"'{sumo_edges[i + 1].getID()}' for vClass '{vclass}' that can "
-                                 f"be reached from lane '{cur.getID()}'")
+                raise RouteError(
+                    f"edge '{edge.getID()}' has no connection to edge "
+                    f"'{sumo_edges[i + 1].getID()}' for vClass '{vclass}' that can "
+                    f"be reached from lane '{cur.getID()}'"
+                )
             target = conn.getFromLane()
             if target is cur:
                 builder.add_lane(cur)
@@ -418,8 +438,11 @@ def _choose_connection(candidates: Sequence[Any], cur: Any, vclass: str) -> Any 
         end = c.getFromLane().getShape()[-1]
         start = c.getToLane().getShape()[0]
         gap = math.hypot(end[0] - start[0], end[1] - start[1])
-        return (abs(c.getFromLane().getIndex() - cur.getIndex()), round(gap, 3),
-                c.getToLane().getIndex())
+        return (
+            abs(c.getFromLane().getIndex() - cur.getIndex()),
+            round(gap, 3),
+            c.getToLane().getIndex(),
+        )
 
     return min(reachable, key=key)
 
@@ -456,8 +479,15 @@ class _PathBuilder:
         right = off[c] - (off[lo] - 0.5 * widths[lo])
         return float(left), float(right)
 
-    def _append(self, xy: NDArray[np.float64], bl: ArrayLike, br: ArrayLike, v: ArrayLike,
-                lane_ids: Sequence[str], edge_ids: Sequence[str]) -> None:
+    def _append(
+        self,
+        xy: NDArray[np.float64],
+        bl: ArrayLike,
+        br: ArrayLike,
+        v: ArrayLike,
+        lane_ids: Sequence[str],
+        edge_ids: Sequence[str],
+    ) -> None:
         n = xy.shape[0]
         self._xy.append(xy)
         self._bl.append(np.broadcast_to(np.asarray(bl, dtype=float), (n,)))
@@ -471,15 +501,17 @@ class _PathBuilder:
         xy = np.asarray(lane.getShape(), dtype=float)[:, :2]
         left, right = self._corridor(lane)
         n = xy.shape[0]
-        self._append(xy, left, right, lane.getSpeed(), [lane.getID()] * n,
-                     [lane.getEdge().getID()] * n)
+        self._append(
+            xy, left, right, lane.getSpeed(), [lane.getID()] * n, [lane.getEdge().getID()] * n
+        )
 
     def add_internal(self, lane: Any) -> None:
         xy = np.asarray(lane.getShape(), dtype=float)[:, :2]
         half = 0.5 * lane.getWidth()
         n = xy.shape[0]
-        self._append(xy, half, half, lane.getSpeed(), [lane.getID()] * n,
-                     [lane.getEdge().getID()] * n)
+        self._append(
+            xy, half, half, lane.getSpeed(), [lane.getID()] * n, [lane.getEdge().getID()] * n
+        )
 
     def add_lane_change(self, cur: Any, tgt: Any) -> None:
         """Follow ``cur``, then blend onto ``tgt`` over the end of the edge (smoothstep)."""
@@ -506,13 +538,22 @@ class _PathBuilder:
         on_tgt = w_all >= 0.5
         speed = np.where(on_tgt, tgt.getSpeed(), cur.getSpeed())
         lane_ids = [tgt.getID() if t else cur.getID() for t in on_tgt]
-        self._append(xy, left - shift, right + shift, speed, lane_ids,
-                     [cur.getEdge().getID()] * xy.shape[0])
+        self._append(
+            xy, left - shift, right + shift, speed, lane_ids, [cur.getEdge().getID()] * xy.shape[0]
+        )
 
     def build(self, route: tuple[str, ...], smoothing: float) -> ReferencePath:
         xy = np.concatenate(self._xy)
         return ReferencePath._fit(
-            xy[:, 0], xy[:, 1], np.concatenate(self._bl), np.concatenate(self._br),
-            np.concatenate(self._v), self._lane_ids, self._edge_ids,
-            np.concatenate(self._pieces), route, smoothing, self._ds,
+            xy[:, 0],
+            xy[:, 1],
+            np.concatenate(self._bl),
+            np.concatenate(self._br),
+            np.concatenate(self._v),
+            self._lane_ids,
+            self._edge_ids,
+            np.concatenate(self._pieces),
+            route,
+            smoothing,
+            self._ds,
         )

@@ -25,8 +25,9 @@ def closest_on_polyline(xs: np.ndarray, ys: np.ndarray, px: float, py: float):
     return i, float(u[i]), math.copysign(math.sqrt(float(d2[i])), cross)
 
 
-def project_on_polyline(xs: np.ndarray, ys: np.ndarray, ss: np.ndarray,
-                        px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def project_on_polyline(
+    xs: np.ndarray, ys: np.ndarray, ss: np.ndarray, px: np.ndarray, py: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Project many points onto a polyline whose vertices have arc lengths `ss`.
 
     :returns: (s [m], signed lateral offset d [m], positive left), one per point

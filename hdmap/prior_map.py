@@ -23,8 +23,13 @@ from .network import RoadNetwork
 from .refpath import DEFAULT_SMOOTHING, ReferencePath
 
 
-def lane_keeping_path(network: RoadNetwork, edges: Sequence[str], lane_index: int = 0,
-                      ds: float = 0.5, smoothing: float = DEFAULT_SMOOTHING) -> ReferencePath:
+def lane_keeping_path(
+    network: RoadNetwork,
+    edges: Sequence[str],
+    lane_index: int = 0,
+    ds: float = 0.5,
+    smoothing: float = DEFAULT_SMOOTHING,
+) -> ReferencePath:
     """Reference path along lane `lane_index` (0 = rightmost; clipped to each edge's lanes) of
     every edge of `edges`, with bounds to the outer edges of the carriageway [m].
 
@@ -44,7 +49,7 @@ def lane_keeping_path(network: RoadNetwork, edges: Sequence[str], lane_index: in
         lane = lanes[i]
         widths = np.array([ln.width for ln in lanes])
         right = float(widths[:i].sum() + 0.5 * widths[i])
-        left = float(widths[i + 1:].sum() + 0.5 * widths[i])
+        left = float(widths[i + 1 :].sum() + 0.5 * widths[i])
         pts = np.asarray(lane.centerline.coords, dtype=float)
         if xs and np.hypot(pts[0, 0] - xs[-1], pts[0, 1] - ys[-1]) < 1e-3:
             pts = pts[1:]
@@ -56,7 +61,15 @@ def lane_keeping_path(network: RoadNetwork, edges: Sequence[str], lane_index: in
             vmax.append(lane.speed)
             plane.append(lane.id)
             pedge.append(e)
-    return ReferencePath.from_points(np.array(xs), np.array(ys), b_left=np.array(bl),
-                                     b_right=np.array(br), speed_limit=np.array(vmax),
-                                     edges=tuple(edges), smoothing=smoothing, ds=ds,
-                                     point_lanes=plane, point_edges=pedge)
+    return ReferencePath.from_points(
+        np.array(xs),
+        np.array(ys),
+        b_left=np.array(bl),
+        b_right=np.array(br),
+        speed_limit=np.array(vmax),
+        edges=tuple(edges),
+        smoothing=smoothing,
+        ds=ds,
+        point_lanes=plane,
+        point_edges=pedge,
+    )

@@ -111,7 +111,9 @@ class LaneSpan:
     """Arc length where the stretch ends [m]."""
 
 
-def _as_point_array(name: str, value: ArrayLike | None, n: int, default: float) -> NDArray[np.float64]:
+def _as_point_array(
+    name: str, value: ArrayLike | None, n: int, default: float
+) -> NDArray[np.float64]:
     """A per-point float array of length ``n`` from None (``default``), a scalar or a sequence."""
     if value is None:
         return np.full(n, default, dtype=float)
@@ -135,7 +137,9 @@ def _as_labels(name: str, value: Sequence[str] | None, n: int, default: str) -> 
     return labels
 
 
-def _end_tangent(t: NDArray[np.float64], pts: NDArray[np.float64], fit_len: float) -> NDArray[np.float64]:
+def _end_tangent(
+    t: NDArray[np.float64], pts: NDArray[np.float64], fit_len: float
+) -> NDArray[np.float64]:
     """Unit tangent at the first of the points ``pts`` [m] (stations ``t`` [m]), from a
     least-squares quadratic over the points within ``fit_len`` [m], at least 3 of them.
 
@@ -158,8 +162,11 @@ def _end_tangent(t: NDArray[np.float64], pts: NDArray[np.float64], fit_len: floa
 
 
 def _mirror_pad(
-    t: NDArray[np.float64], pts: NDArray[np.float64], pad: float,
-    head_u: NDArray[np.float64], tail_u: NDArray[np.float64],
+    t: NDArray[np.float64],
+    pts: NDArray[np.float64],
+    pad: float,
+    head_u: NDArray[np.float64],
+    tail_u: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Extend uniformly spaced stations ``t`` [m] and points ``pts`` [m] by ``pad`` [m] at both
     ends with the mirror image of the curve across the normal line at each end point (``head_u``
@@ -173,13 +180,15 @@ def _mirror_pad(
     if k < 1:
         return t, pts
 
-    def mirror(q: NDArray[np.float64], p0: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+    def mirror(
+        q: NDArray[np.float64], p0: NDArray[np.float64], u: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         return q - 2.0 * ((q - p0) @ u)[:, None] * u[None, :]
 
     head = mirror(pts[k:0:-1], pts[0], head_u)
-    tail = mirror(pts[-2:-k - 2:-1], pts[-1], tail_u)
+    tail = mirror(pts[-2 : -k - 2 : -1], pts[-1], tail_u)
     t_head = 2.0 * t[0] - t[k:0:-1]
-    t_tail = 2.0 * t[-1] - t[-2:-k - 2:-1]
+    t_tail = 2.0 * t[-1] - t[-2 : -k - 2 : -1]
     return np.concatenate((t_head, t, t_tail)), np.concatenate((head, pts, tail))
 
 
@@ -226,9 +235,24 @@ class ReferencePath:
     """
 
     __slots__ = (
-        "_s", "_xy", "_spline", "_coef", "_heading_k", "_b_left", "_b_right", "_speed",
-        "_lane_codes", "_lane_names", "_edge_codes", "_edge_names", "_edges", "_length",
-        "_tree", "_spans", "_h", "_steps",
+        "_s",
+        "_xy",
+        "_spline",
+        "_coef",
+        "_heading_k",
+        "_b_left",
+        "_b_right",
+        "_speed",
+        "_lane_codes",
+        "_lane_names",
+        "_edge_codes",
+        "_edge_names",
+        "_edges",
+        "_length",
+        "_tree",
+        "_spans",
+        "_h",
+        "_steps",
     )
 
     def __init__(
@@ -278,8 +302,17 @@ class ReferencePath:
         self._heading_k = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
         self._tree = cKDTree(self._xy)
         self._spans = self._make_spans()
-        for arr in (self._s, self._xy, self._b_left, self._b_right, self._speed,
-                    self._lane_codes, self._edge_codes, self._heading_k, self._steps):
+        for arr in (
+            self._s,
+            self._xy,
+            self._b_left,
+            self._b_right,
+            self._speed,
+            self._lane_codes,
+            self._edge_codes,
+            self._heading_k,
+            self._steps,
+        ):
             arr.setflags(write=False)
 
     # ------------------------------------------------------------------ construction
@@ -331,8 +364,9 @@ class ReferencePath:
         edges = tuple(edges)
         lanes = _as_labels("point_lanes", point_lanes, n, "")
         pedges = _as_labels("point_edges", point_edges, n, edges[0] if len(edges) == 1 else "")
-        return cls._fit(xa, ya, bl, br, v, lanes, pedges, np.zeros(n, dtype=np.intp), edges,
-                        smoothing, ds)
+        return cls._fit(
+            xa, ya, bl, br, v, lanes, pedges, np.zeros(n, dtype=np.intp), edges, smoothing, ds
+        )
 
     @classmethod
     def _fit(
@@ -400,13 +434,15 @@ class ReferencePath:
             # the end fits span at least a few polygon sides (vertex spacing at that end)
             fit_max = _END_FIT_MAX * smoothing
             head_len = min(max(_END_FIT_FACTOR * smoothing, _END_FIT_VERTICES * chord[1]), fit_max)
-            tail_len = min(max(_END_FIT_FACTOR * smoothing,
-                               _END_FIT_VERTICES * (chord[-1] - chord[-2])), fit_max)
+            tail_len = min(
+                max(_END_FIT_FACTOR * smoothing, _END_FIT_VERTICES * (chord[-1] - chord[-2])),
+                fit_max,
+            )
             head_u = _end_tangent(t, raw, head_len)
             tail_u = -_end_tangent(t[-1] - t[::-1], raw[::-1], tail_len)
             tp, pp = _mirror_pad(t, raw, pad, head_u, tail_u)
             first = int(np.searchsorted(tp, t[0] - 0.5 * h))
-            smooth = _whittaker(pp, (smoothing / h) ** 4)[first:first + t.size]
+            smooth = _whittaker(pp, (smoothing / h) ** 4)[first : first + t.size]
         else:
             smooth = raw
         curve = CubicSpline(t, smooth, axis=0)
@@ -427,10 +463,16 @@ class ReferencePath:
 
         # 5. the final spline through the smoothed points at their true arc length
         return cls(
-            s=s, xy=smooth,
-            b_left=np.maximum(k_bl + d_raw, 0.0), b_right=np.maximum(k_br - d_raw, 0.0),
-            speed_limit=k_speed, lane_codes=k_lane, lane_names=lane_names,
-            edge_codes=k_edge, edge_names=edge_names, edges=edges,
+            s=s,
+            xy=smooth,
+            b_left=np.maximum(k_bl + d_raw, 0.0),
+            b_right=np.maximum(k_br - d_raw, 0.0),
+            speed_limit=k_speed,
+            lane_codes=k_lane,
+            lane_names=lane_names,
+            edge_codes=k_edge,
+            edge_names=edge_names,
+            edges=edges,
             bound_steps=k_piece[1:] != k_piece[:-1],
         )
 
@@ -558,7 +600,9 @@ class ReferencePath:
         norm = np.hypot(r1[..., 0], r1[..., 1])
         return r[..., 0] - da * r1[..., 1] / norm, r[..., 1] + da * r1[..., 0] / norm
 
-    def project(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def project(
+        self, x: ArrayLike, y: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frenet coordinates of points: nearest knot (k-d tree), then Newton steps on s.
 
         Correct where the nearest knot lies on the right branch of the path, that is for points
@@ -644,5 +688,7 @@ class ReferencePath:
         )
 
     def __repr__(self) -> str:
-        return (f"ReferencePath(length={self._length:.2f} m, knots={self._s.size}, "
-                f"edges={self._edges!r})")
+        return (
+            f"ReferencePath(length={self._length:.2f} m, knots={self._s.size}, "
+            f"edges={self._edges!r})"
+        )

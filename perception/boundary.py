@@ -49,8 +49,14 @@ class BoundarySettings:
     """Bollards farther apart than this along the road belong to different rows [m]."""
 
 
-def local_line_fit(s: np.ndarray, d: np.ndarray, s_eval: np.ndarray, bandwidth: float,
-                   weights: np.ndarray | None = None, neighbours: int = 24) -> np.ndarray:
+def local_line_fit(
+    s: np.ndarray,
+    d: np.ndarray,
+    s_eval: np.ndarray,
+    bandwidth: float,
+    weights: np.ndarray | None = None,
+    neighbours: int = 24,
+) -> np.ndarray:
     """Locally weighted linear regression of d(s) evaluated at `s_eval` (Gaussian kernel), each
     evaluation point using its `neighbours` nearest samples in s (`s` sorted increasing; with
     the kernel's weight beyond 3 bandwidths under 1 %, the rest do not count)."""
@@ -84,10 +90,17 @@ def split_rows(s_b: np.ndarray, max_gap: float) -> list[np.ndarray]:
     return np.split(order, cuts)
 
 
-def row_boundary(s_b: np.ndarray, d_b: np.ndarray, d_outer_start: float, d_outer_end: float,
-                 s_ego: float, camera_range: float, settings: BoundarySettings,
-                 weights: np.ndarray | None = None,
-                 ended: bool | None = None) -> tuple[np.ndarray, np.ndarray, bool] | None:
+def row_boundary(
+    s_b: np.ndarray,
+    d_b: np.ndarray,
+    d_outer_start: float,
+    d_outer_end: float,
+    s_ego: float,
+    camera_range: float,
+    settings: BoundarySettings,
+    weights: np.ndarray | None = None,
+    ended: bool | None = None,
+) -> tuple[np.ndarray, np.ndarray, bool] | None:
     """Right-side closure boundary (s, d) [m] in the road frame from one row of bollards at
     (s_b, d_b), the road's outer edge offsets before and after the row, and the ego's s; also
     whether the row's end was seen (`ended`: given, e.g. for a row followed by another; None:
@@ -109,6 +122,13 @@ def row_boundary(s_b: np.ndarray, d_b: np.ndarray, d_outer_start: float, d_outer
             extra = np.arange(cfg.ds, hold + 1e-9, cfg.ds)
             s_row = np.concatenate((s_row, s_row[-1] + extra))
             d_row = np.concatenate((d_row, np.full(extra.size, d_row[-1])))
-    s, d = closure_profile(s_row, d_row, d_outer_start, d_outer_end, cfg.taper_length,
-                           cfg.taper_length if ended else None, cfg.ds)
+    s, d = closure_profile(
+        s_row,
+        d_row,
+        d_outer_start,
+        d_outer_end,
+        cfg.taper_length,
+        cfg.taper_length if ended else None,
+        cfg.ds,
+    )
     return s, d, bool(ended)

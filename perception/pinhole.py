@@ -78,10 +78,17 @@ class PinholeCamera:
     def centre(self, x: float, y: float, psi: float) -> np.ndarray:
         """Camera centre in the world [m] for the vehicle pose (x, y, psi)."""
         c, s = math.cos(psi), math.sin(psi)
-        return np.array([x + c * self.mount_x - s * self.mount_y,
-                         y + s * self.mount_x + c * self.mount_y, self.mount_z])
+        return np.array(
+            [
+                x + c * self.mount_x - s * self.mount_y,
+                y + s * self.mount_x + c * self.mount_y,
+                self.mount_z,
+            ]
+        )
 
-    def project(self, points: np.ndarray, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def project(
+        self, points: np.ndarray, pose: tuple[float, float, float]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pixels (u, v) [px] and depth Z [m] of world points (..., 3) seen from `pose`."""
         rot = self._rot(pose[2])
         rel = (np.asarray(points, dtype=float) - self.centre(*pose)) @ rot  # camera body
@@ -103,8 +110,9 @@ class PinholeCamera:
             lam = np.where(d[..., 2] < -1e-9, -c[2] / d[..., 2], np.nan)
         return c[0] + lam * d[..., 0], c[1] + lam * d[..., 1]
 
-    def boxes(self, bx, by, radius, height, pose: tuple[float, float, float],
-              min_depth: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    def boxes(
+        self, bx, by, radius, height, pose: tuple[float, float, float], min_depth: float = 0.5
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Boxes (n, 4) = (u_min, v_min, u_max, v_max) [px] of cylinders at world (bx, by)
         with `radius`, `height` [m] (scalars or per cylinder), and a mask of the ones wholly in
         front of the camera (every rim point deeper than `min_depth` [m])."""
@@ -125,8 +133,14 @@ class PinholeCamera:
         box[~front] = np.nan
         return box, front
 
-    def locate(self, boxes: np.ndarray, radius: float, height: float,
-               pose: tuple[float, float, float], iterations: int = 3) -> np.ndarray:
+    def locate(
+        self,
+        boxes: np.ndarray,
+        radius: float,
+        height: float,
+        pose: tuple[float, float, float],
+        iterations: int = 3,
+    ) -> np.ndarray:
         """World ground positions (n, 2) [m] of the axes of bollards whose boxes (n, 4) were
         seen from `pose` (NaN where a box's bottom lies above the horizon)."""
         boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)

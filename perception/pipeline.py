@@ -66,9 +66,13 @@ class FrameResult:
 class BollardPipeline:
     """Camera frames and GPS poses in, map updates out."""
 
-    def __init__(self, camera: PinholeCamera, road: ReferencePath,
-                 settings: PipelineSettings | None = None,
-                 closed_lanes: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        camera: PinholeCamera,
+        road: ReferencePath,
+        settings: PipelineSettings | None = None,
+        closed_lanes: tuple[str, ...] = (),
+    ) -> None:
         self.camera = camera
         self.road = road
         self.settings = settings or PipelineSettings()
@@ -80,16 +84,21 @@ class BollardPipeline:
         self._s_ego = 0.0
         self.updates = 0
 
-    def frame(self, t: float, boxes: np.ndarray, pose: tuple[float, float, float],
-              next_version: int) -> FrameResult:
+    def frame(
+        self, t: float, boxes: np.ndarray, pose: tuple[float, float, float], next_version: int
+    ) -> FrameResult:
         """Process one frame's bollard boxes (m, 4) [px] seen from the GPS `pose` (x [m], y [m],
         heading [rad]); a MapUpdate numbered `next_version` if the boundary changed."""
         t0 = time.perf_counter()
         cfg = self.settings
         cam, b = self.camera, cfg.image_border
         boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
-        whole = (boxes[:, 0] > b) & (boxes[:, 1] > b) & (boxes[:, 2] < cam.width - b) \
+        whole = (
+            (boxes[:, 0] > b)
+            & (boxes[:, 1] > b)
+            & (boxes[:, 2] < cam.width - b)
             & (boxes[:, 3] < cam.height - b)
+        )
         boxes = boxes[whole]
         pts = self.camera.locate(boxes, cfg.boundary.bollard_radius, cfg.bollard_height, pose)
         c = self.camera.centre(*pose)
@@ -131,12 +140,14 @@ class BollardPipeline:
         out = np.hypot(p[:, 0] - c[0], p[:, 1] - c[1]) < cfg.expect_range
         idx = np.flatnonzero(out)
         if idx.size:
-            box, front = cam.boxes(p[idx, 0], p[idx, 1], cfg.boundary.bollard_radius,
-                                   cfg.bollard_height, pose)
+            box, front = cam.boxes(
+                p[idx, 0], p[idx, 1], cfg.boundary.bollard_radius, cfg.bollard_height, pose
+            )
             m = 4.0 * cfg.image_border
             with np.errstate(invalid="ignore"):
-                inside = (box[:, 0] > m) & (box[:, 2] < cam.width - m) \
-                    & (box[:, 3] < cam.height - m)
+                inside = (
+                    (box[:, 0] > m) & (box[:, 2] < cam.width - m) & (box[:, 3] < cam.height - m)
+                )
             out[idx] = front & inside
         return out
 
@@ -149,7 +160,7 @@ class BollardPipeline:
         need = int(ids.max()) + 1 if ids.size else 0
         if need > self._cache.shape[0]:
             grown = np.full((max(need, 2 * self._cache.shape[0]), 4), -1.0)
-            grown[:self._cache.shape[0]] = self._cache
+            grown[: self._cache.shape[0]] = self._cache
             self._cache = grown
         stale = self._cache[ids, 0] != hits
         if stale.any():
@@ -164,7 +175,9 @@ class BollardPipeline:
         rows = self._cache[ids]
         return rows[:, 1], rows[:, 2], rows[:, 3]
 
-    def boundary(self, pose: tuple[float, float, float]) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+    def boundary(
+        self, pose: tuple[float, float, float]
+    ) -> list[tuple[np.ndarray, np.ndarray, bool]]:
         """[(s, d, ended)] of the current boundaries in the road frame, one per row."""
         cfg = self.settings.boundary
         tr = self.tracker
@@ -176,9 +189,17 @@ class BollardPipeline:
         out = []
         for k, r in enumerate(rows):
             _, br = self.road.bounds(np.array([s_b[r].min(), s_b[r].max()]))
-            got = row_boundary(s_b[r], d_b[r], -float(br[0]), -float(br[1]), self._s_ego,
-                               self.settings.max_range, cfg, weights=w[r],
-                               ended=True if k < len(rows) - 1 else None)
+            got = row_boundary(
+                s_b[r],
+                d_b[r],
+                -float(br[0]),
+                -float(br[1]),
+                self._s_ego,
+                self.settings.max_range,
+                cfg,
+                weights=w[r],
+                ended=True if k < len(rows) - 1 else None,
+            )
             if got is not None:
                 out.append(got)
         return out
@@ -189,18 +210,26 @@ class BollardPipeline:
         return float(self.tracker.first_seen[conf].min()) if conf.any() else None
 
     def _boundary_update(self, t: float, pose, version: int) -> MapUpdate | None:
-        cfg = self.settings
         rows = self.boundary(pose)
         if not rows:
             return None
-        if self._published is not None and len(self._published) == len(rows) and all(
-                not self._changed(new, old) for new, old in zip(rows, self._published)):
+        if (
+            self._published is not None
+            and len(self._published) == len(rows)
+            and all(not self._changed(new, old) for new, old in zip(rows, self._published))
+        ):
             return None
         self._published = rows
         self.updates += 1
         bounds = tuple(LaneBoundary("right", *self.road.to_xy(s, d)) for s, d, _ in rows)
-        return MapUpdate(version=version, source="camera", t=t, boundaries=bounds,
-                         closed_lanes=self.closed_lanes, t_first_sight=self.first_sight())
+        return MapUpdate(
+            version=version,
+            source="camera",
+            t=t,
+            boundaries=bounds,
+            closed_lanes=self.closed_lanes,
+            t_first_sight=self.first_sight(),
+        )
 
     def _changed(self, new, old) -> bool:
         """Whether a row's boundary moved, grew or shrank, or its end became known."""
@@ -211,5 +240,9 @@ class BollardPipeline:
         if hi > lo:
             grid = np.linspace(lo, hi, max(int(hi - lo), 2))
             moved = float(np.max(np.abs(np.interp(grid, s, d) - np.interp(grid, ps, pd_))))
-        return (moved > cfg.update_tolerance or abs(s[0] - ps[0]) > cfg.extent_tolerance
-                or abs(s[-1] - ps[-1]) > cfg.extent_tolerance or ended != pended)
+        return (
+            moved > cfg.update_tolerance
+            or abs(s[0] - ps[0]) > cfg.extent_tolerance
+            or abs(s[-1] - ps[-1]) > cfg.extent_tolerance
+            or ended != pended
+        )

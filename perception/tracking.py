@@ -51,27 +51,30 @@ class TrackerSettings:
     """Assumed GPS heading error, 1 sigma [rad]."""
 
     def __post_init__(self) -> None:
-        if not (self.gate_chi2 > 0 and self.gate_max > 0 and self.min_hits >= 1
-                and self.max_misses >= 0):
+        if not (
+            self.gate_chi2 > 0 and self.gate_max > 0 and self.min_hits >= 1 and self.max_misses >= 0
+        ):
             raise ValueError("tracker gates must be > 0, min_hits >= 1, max_misses >= 0")
         if min(self.pixel_sigma, self.position_sigma, self.heading_sigma) <= 0:
             raise ValueError("tracker sigmas must be > 0")
 
 
-def point_covariances(points: np.ndarray, camera_xyz: np.ndarray, fx: float, fy: float,
-                      settings: TrackerSettings) -> np.ndarray:
+def point_covariances(
+    points: np.ndarray, camera_xyz: np.ndarray, fx: float, fy: float, settings: TrackerSettings
+) -> np.ndarray:
     """Covariances (m, 2, 2) [m^2] of ground points back-projected from a camera at
     `camera_xyz` with focal lengths fx, fy [px] (see the module docstring)."""
     rel = points - camera_xyz[None, :2]
     dist = np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-3)
     u = rel / dist[:, None]
     v = np.column_stack((-u[:, 1], u[:, 0]))
-    sr = settings.pixel_sigma * dist ** 2 / (fy * camera_xyz[2])
+    sr = settings.pixel_sigma * dist**2 / (fy * camera_xyz[2])
     st2 = (settings.pixel_sigma * dist / fx) ** 2 + (settings.heading_sigma * dist) ** 2
-    cov = (sr ** 2)[:, None, None] * u[:, :, None] * u[:, None, :] \
-        + st2[:, None, None] * v[:, :, None] * v[:, None, :]
-    cov[:, 0, 0] += settings.position_sigma ** 2
-    cov[:, 1, 1] += settings.position_sigma ** 2
+    cov = (sr**2)[:, None, None] * u[:, :, None] * u[:, None, :] + st2[:, None, None] * v[
+        :, :, None
+    ] * v[:, None, :]
+    cov[:, 0, 0] += settings.position_sigma**2
+    cov[:, 1, 1] += settings.position_sigma**2
     return cov
 
 
@@ -80,8 +83,8 @@ class BollardTracker:
 
     def __init__(self, settings: TrackerSettings | None = None) -> None:
         self.settings = settings or TrackerSettings()
-        self._info = np.zeros((0, 2, 2))     # sum of R^-1
-        self._vec = np.zeros((0, 2))         # sum of R^-1 p
+        self._info = np.zeros((0, 2, 2))  # sum of R^-1
+        self._vec = np.zeros((0, 2))  # sum of R^-1 p
         self.hits = np.zeros(0, dtype=int)
         self.misses = np.zeros(0, dtype=int)
         self.misses_expected = np.zeros(0, dtype=int)
@@ -111,9 +114,14 @@ class BollardTracker:
     def confirmed(self) -> np.ndarray:
         return self.hits >= self.settings.min_hits
 
-    def update(self, t: float, points: np.ndarray, covs: np.ndarray,
-               active: np.ndarray | None = None,
-               expected: np.ndarray | None = None) -> np.ndarray:
+    def update(
+        self,
+        t: float,
+        points: np.ndarray,
+        covs: np.ndarray,
+        active: np.ndarray | None = None,
+        expected: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Associate ground points (m, 2) [m] with covariances (m, 2, 2) [m^2] at time t [s];
         return the track index each point went to (after merging). Only the tracks in the
         `active` mask (default: all) take part in association and merging: the others are out
@@ -167,8 +175,9 @@ class BollardTracker:
             self._vec = np.concatenate((self._vec, vec[new]))
             self.hits = np.concatenate((self.hits, np.ones(new.size, dtype=int)))
             self.misses = np.concatenate((self.misses, np.zeros(new.size, dtype=int)))
-            self.misses_expected = np.concatenate((self.misses_expected,
-                                                   np.zeros(new.size, dtype=int)))
+            self.misses_expected = np.concatenate(
+                (self.misses_expected, np.zeros(new.size, dtype=int))
+            )
             self.first_seen = np.concatenate((self.first_seen, np.full(new.size, t)))
             self.ids = np.concatenate((self.ids, self._next_id + np.arange(new.size)))
             self._next_id += new.size
@@ -180,8 +189,10 @@ class BollardTracker:
         tog[np.ix_(now, now)] = True
         self._together = tog
         conf = self.confirmed
-        keep = ~(((~conf) & (self.misses > cfg.max_misses))
-                 | (conf & (self.misses_expected > cfg.max_misses_expected)))
+        keep = ~(
+            ((~conf) & (self.misses > cfg.max_misses))
+            | (conf & (self.misses_expected > cfg.max_misses_expected))
+        )
         remap = self._merge(keep, act)
         return np.where(assigned >= 0, remap[np.maximum(assigned, 0)], -1)
 
@@ -226,13 +237,14 @@ class BollardTracker:
                     self._vec[lo] += self._vec[hi]
                     self.hits[lo] += self.hits[hi]
                     self.misses[lo] = min(self.misses[lo], self.misses[hi])
-                    self.misses_expected[lo] = min(self.misses_expected[lo],
-                                                   self.misses_expected[hi])
+                    self.misses_expected[lo] = min(
+                        self.misses_expected[lo], self.misses_expected[hi]
+                    )
                     self.first_seen[lo] = min(self.first_seen[lo], self.first_seen[hi])
                     self._together[lo] |= self._together[hi]
                     self._together[:, lo] |= self._together[:, hi]
                     target[hi] = lo
-        while True:   # resolve chains of merges (pointer jumping)
+        while True:  # resolve chains of merges (pointer jumping)
             nxt = np.where(target >= 0, target[np.maximum(target, 0)], -1)
             if np.array_equal(nxt, target):
                 break

@@ -93,7 +93,6 @@ class LaneFollowPlanner(Planner):
         t0 = time.perf_counter()
         cfg = self.settings
         ref = request.reference
-        ego = request.ego
         x0, y0, v0 = self._start(request)
         (s_ego,), (d_ego,) = project_on_polyline(ref.x, ref.y, ref.s, [x0], [y0])
         s_ego, d_ego = float(s_ego), float(d_ego)
@@ -127,10 +126,21 @@ class LaneFollowPlanner(Planner):
         y = y_ref + d * ny
         heading = heading_ref + np.arctan(dd_ds)
         # curvature of the blended path: the reference's plus the offset's second derivative
-        kappa = kappa + (-d_ego * 6.0 * (1.0 - 2.0 * u) / blend ** 2) * ((u > 0.0) & (u < 1.0))
-        traj = Trajectory(t=ts, x=x, y=y, heading=heading, speed=v, accel=a, curvature=kappa,
-                          planner_id=self.name, solve_time=time.perf_counter() - t0,
-                          status=TrajectoryStatus.OK, ego_id=request.ego_id, seq=request.seq)
+        kappa = kappa + (-d_ego * 6.0 * (1.0 - 2.0 * u) / blend**2) * ((u > 0.0) & (u < 1.0))
+        traj = Trajectory(
+            t=ts,
+            x=x,
+            y=y,
+            heading=heading,
+            speed=v,
+            accel=a,
+            curvature=kappa,
+            planner_id=self.name,
+            solve_time=time.perf_counter() - t0,
+            status=TrajectoryStatus.OK,
+            ego_id=request.ego_id,
+            seq=request.seq,
+        )
         self._previous = traj
         return traj
 
@@ -142,16 +152,26 @@ class LaneFollowPlanner(Planner):
         is still within `stitch_distance` and `stitch_speed` of it (so that re-planning does not
         swallow the tracking error the controller is correcting), else at the ego."""
         cfg, ego, prev = self.settings, request.ego, self._previous
-        if prev is not None and prev.t[0] <= request.t <= prev.t[-1] and np.ptp(prev.x) + np.ptp(prev.y) > 0.5:
+        if (
+            prev is not None
+            and prev.t[0] <= request.t <= prev.t[-1]
+            and np.ptp(prev.x) + np.ptp(prev.y) > 0.5
+        ):
             # spatially: the point of the previous path abeam the ego (a speed-tracking
             # controller lags or leads in time; only the lateral deviation matters here)
             i, u, lateral = closest_on_polyline(prev.x, prev.y, ego.x, ego.y)
             pv = float(np.interp(request.t, prev.t, prev.speed))
-            if (abs(lateral) <= cfg.stitch_distance and abs(pv - ego.speed) <= cfg.stitch_speed
-                    and 0 < i + u < prev.x.size - 1):
+            if (
+                abs(lateral) <= cfg.stitch_distance
+                and abs(pv - ego.speed) <= cfg.stitch_speed
+                and 0 < i + u < prev.x.size - 1
+            ):
                 j = min(i + 1, prev.x.size - 1)
-                return (float(prev.x[i] + u * (prev.x[j] - prev.x[i])),
-                        float(prev.y[i] + u * (prev.y[j] - prev.y[i])), pv)
+                return (
+                    float(prev.x[i] + u * (prev.x[j] - prev.x[i])),
+                    float(prev.y[i] + u * (prev.y[j] - prev.y[i])),
+                    pv,
+                )
         return ego.x, ego.y, ego.speed
 
     # -- speed profile ------------------------------------------------------------------------
@@ -168,8 +188,9 @@ class LaneFollowPlanner(Planner):
                 break
             np.maximum(k_ahead[:-shift], k_abs[shift:], out=k_ahead[:-shift])
         with np.errstate(divide="ignore"):
-            v_curve = np.where(k_ahead > 1e-6, np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-12)),
-                               np.inf)
+            v_curve = np.where(
+                k_ahead > 1e-6, np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-12)), np.inf
+            )
         v = np.minimum(np.minimum(v_curve, ref.speed_limit), request.target_speed)
         return np.maximum(v, 0.5).tolist()
 
@@ -210,8 +231,9 @@ class LaneFollowPlanner(Planner):
         in_band = (np.abs(dp) < band) & inside_window
         conflict = in_band & (sp > s_ego)
         ch, sh = math.cos(ego.heading), math.sin(ego.heading)
-        behind_same_way = (((ox - ego.x) * ch + (oy - ego.y) * sh < 0.0)
-                           & (np.cos(oh - ego.heading) > 0.5))
+        behind_same_way = ((ox - ego.x) * ch + (oy - ego.y) * sh < 0.0) & (
+            np.cos(oh - ego.heading) > 0.5
+        )
         v_arr = max(ego.speed, 1.0)
         out = []
         for j in range(len(objs)):

@@ -76,16 +76,19 @@ def slip_angle(delta: float, p: VehicleParams) -> float:
     return math.atan(p.l_r * math.tan(delta) / p.wheelbase)
 
 
-def kinematic_rhs(state: tuple[float, float, float, float], u: tuple[float, float],
-                  p: VehicleParams) -> tuple[float, float, float, float]:
+def kinematic_rhs(
+    state: tuple[float, float, float, float], u: tuple[float, float], p: VehicleParams
+) -> tuple[float, float, float, float]:
     """Time derivative of (x, y, psi, v) under (a, delta), eq. 3.9."""
     _, _, psi, v = state
     a, delta = u
     beta = slip_angle(delta, p)
-    return (v * math.cos(psi + beta),
-            v * math.sin(psi + beta),
-            v * math.cos(beta) * math.tan(delta) / p.wheelbase,
-            a)
+    return (
+        v * math.cos(psi + beta),
+        v * math.sin(psi + beta),
+        v * math.cos(beta) * math.tan(delta) / p.wheelbase,
+        a,
+    )
 
 
 def rk4_step(state, u, p: VehicleParams, dt: float):
@@ -97,8 +100,9 @@ def rk4_step(state, u, p: VehicleParams, dt: float):
     k3 = kinematic_rhs(s3, u, p)
     s4 = tuple(si + dt * ki for si, ki in zip(state, k3))
     k4 = kinematic_rhs(s4, u, p)
-    return tuple(si + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-                 for si, a, b, c, d in zip(state, k1, k2, k3, k4))
+    return tuple(
+        si + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for si, a, b, c, d in zip(state, k1, k2, k3, k4)
+    )
 
 
 def turn_radius(delta: float, p: VehicleParams) -> float:
@@ -114,8 +118,10 @@ def kinematic_casadi(p: VehicleParams):
     x = ca.SX.sym("x", 4)
     u = ca.SX.sym("u", 2)
     beta = ca.atan(p.l_r * ca.tan(u[1]) / p.wheelbase)
-    xdot = ca.vertcat(x[3] * ca.cos(x[2] + beta),
-                      x[3] * ca.sin(x[2] + beta),
-                      x[3] * ca.cos(beta) * ca.tan(u[1]) / p.wheelbase,
-                      u[0])
+    xdot = ca.vertcat(
+        x[3] * ca.cos(x[2] + beta),
+        x[3] * ca.sin(x[2] + beta),
+        x[3] * ca.cos(beta) * ca.tan(u[1]) / p.wheelbase,
+        u[0],
+    )
     return ca.Function("kinematic_bicycle", [x, u], [xdot], ["x", "u"], ["xdot"])

@@ -52,9 +52,9 @@ from v2x.plan import ObjectClass, PlanRequest, Trajectory, TrajectoryStatus
 
 from .base import Planner
 from .lane_follow import LaneFollowPlanner, LaneFollowSettings
+from .mpcc_settings import MpccSettings, MpccSolver
 from .vehicle import SingleTrackModel, SingleTrackParams, TyreParams
 from .vehicle.params import G
-from .mpcc_settings import MpccSettings, MpccSolver
 from .vehicle.single_track import NU, NX, drag_force
 
 CHI2_2_95 = 5.991464547107979
@@ -71,20 +71,31 @@ class MpccPlanner(Planner):
 
     name = "mpcc"
 
-    def __init__(self, settings: MpccSettings | None = None, solver: MpccSolver | None = None,
-                 vehicle: SingleTrackParams | None = None, tyres: TyreParams | None = None,
-                 lane: LaneFollowSettings | None = None) -> None:
+    def __init__(
+        self,
+        settings: MpccSettings | None = None,
+        solver: MpccSolver | None = None,
+        vehicle: SingleTrackParams | None = None,
+        tyres: TyreParams | None = None,
+        lane: LaneFollowSettings | None = None,
+    ) -> None:
         self.settings = s = settings or MpccSettings()
         if s.steps < 2 or s.dt <= 0.0 or s.substeps < 1:
             raise ValueError("MPCC needs steps >= 2, dt > 0 and substeps >= 1")
         self.solver_settings = sol = solver or MpccSolver()
-        if (sol.sqp_iterations is not None and sol.sqp_iterations < 1) or sol.qp_iter_max < 1 \
-                or not 0.0 <= sol.rti_tolerance <= sol.rti_max_violation:
-            raise ValueError("MPCC solver needs sqp_iterations >= 1 (or None), qp_iter_max >= 1 "
-                             "and 0 <= rti_tolerance <= rti_max_violation")
+        if (
+            (sol.sqp_iterations is not None and sol.sqp_iterations < 1)
+            or sol.qp_iter_max < 1
+            or not 0.0 <= sol.rti_tolerance <= sol.rti_max_violation
+        ):
+            raise ValueError(
+                "MPCC solver needs sqp_iterations >= 1 (or None), qp_iter_max >= 1 "
+                "and 0 <= rti_tolerance <= rti_max_violation"
+            )
         self.model = SingleTrackModel(vehicle, tyres)
-        self.given = LaneFollowPlanner(replace(lane or LaneFollowSettings(),
-                                               horizon=max(s.steps * s.dt + 0.5, 3.0)))
+        self.given = LaneFollowPlanner(
+            replace(lane or LaneFollowSettings(), horizon=max(s.steps * s.dt + 0.5, 3.0))
+        )
         self._geometry: tuple | None = None
         self._solver = None
         self._x_scale = np.ones(NX)
@@ -92,8 +103,14 @@ class MpccPlanner(Planner):
         self._u_scale = np.array([1.0, 1000.0, 1.0])
         self.mode = "track"
         """"track" or "replan": what the last cycle did."""
-        self.stats = {"solves": 0, "failures": 0, "replans": 0, "iterations": 0, "fallbacks": 0,
-                      "symmetry_breaks": 0}
+        self.stats = {
+            "solves": 0,
+            "failures": 0,
+            "replans": 0,
+            "iterations": 0,
+            "fallbacks": 0,
+            "symmetry_breaks": 0,
+        }
         """Counters since construction: solver calls, unusable results (returned as `degraded`
         or `failed`), replanning cycles, solver iterations, RTI steps rejected and redone by
         the fallback solve, and guesses moved off an obstacle's centre."""
@@ -154,13 +171,23 @@ class MpccPlanner(Planner):
             dxr, dyr = X - xr, Y - yr
             e_c = -sn * dxr + c * dyr
             e_l = c * dxr + sn * dyr - (th - sref)
-            res.extend([math.sqrt(s.q_contour) * e_c, math.sqrt(s.q_lag) * e_l,
-                        wtr * math.sqrt(s.q_track) * (X - xg), wtr * math.sqrt(s.q_track) * (Y - yg),
-                        math.sqrt(s.q_speed) * (vx - vref), math.sqrt(s.r_steer) * delta])
+            res.extend(
+                [
+                    math.sqrt(s.q_contour) * e_c,
+                    math.sqrt(s.q_lag) * e_l,
+                    wtr * math.sqrt(s.q_track) * (X - xg),
+                    wtr * math.sqrt(s.q_track) * (Y - yg),
+                    math.sqrt(s.q_speed) * (vx - vref),
+                    math.sqrt(s.r_steer) * delta,
+                ]
+            )
             cph, sph = ca.cos(phi), ca.sin(phi)
 
             def row(expr, lo, hi):
-                g.append(expr); lbg.append(lo); ubg.append(hi); eq.append(False)
+                g.append(expr)
+                lbg.append(lo)
+                ubg.append(hi)
+                eq.append(False)
 
             for i in range(K):
                 ox, oy, R = pk[11 + 3 * i], pk[12 + 3 * i], pk[13 + 3 * i]
@@ -177,9 +204,16 @@ class MpccPlanner(Planner):
             # the right bound (the other pairings cannot bind while |heading error| < 90 deg)
             for lon in (front, rear):
                 for lat in (width / 2, -width / 2):
-                    d = -sn * (X + lon * cph - lat * sph - xr) + c * (Y + lon * sph + lat * cph - yr)
-                    row(d - (bl - s.road_margin) - sl if lat > 0 else
-                        -(br - s.road_margin) - d - sl, -inf, 0.0)
+                    d = -sn * (X + lon * cph - lat * sph - xr) + c * (
+                        Y + lon * sph + lat * cph - yr
+                    )
+                    row(
+                        d - (bl - s.road_margin) - sl
+                        if lat > 0
+                        else -(br - s.road_margin) - d - sl,
+                        -inf,
+                        0.0,
+                    )
             out = m.outputs(xk, [0.0, 0.0], mu)
             a_f, a_r, fz_f, fz_r, thr_f, thr_r = out[0], out[1], out[4], out[5], out[6], out[7]
             for share, fz in ((p.front_share, fz_f), (1.0 - p.front_share, fz_r)):
@@ -212,21 +246,28 @@ class MpccPlanner(Planner):
         for k in range(N + 1 if hp else N):
             w += [xsc[k], usc[k]]
             if k == 0:
-                lbw += list(np.zeros(NX)); ubw += list(np.zeros(NX))  # replaced by x0 below
+                lbw += list(np.zeros(NX))
+                ubw += list(np.zeros(NX))  # replaced by x0 below
             else:
-                lbw += x_lb; ubw += x_ub
+                lbw += x_lb
+                ubw += x_ub
             n_rows = len(g)
             if k < N:
-                lbw += u_lb; ubw += u_ub
+                lbw += u_lb
+                ubw += u_ub
                 g.append((xs[k + 1] - F(xs[k], us[k][:NU], mu, s.dt)) / sx)
             else:  # the dummy stage: x_{N+1} = x_N
-                lbw += [0.0, 0.0, 0.0]; ubw += [0.0, 0.0, inf]
+                lbw += [0.0, 0.0, 0.0]
+                ubw += [0.0, 0.0, inf]
                 g.append(xsc[k + 1] - xsc[k])
-            lbg += [0.0] * NX; ubg += [0.0] * NX; eq += [True] * NX
+            lbg += [0.0] * NX
+            ubg += [0.0] * NX
+            eq += [True] * NX
             uk = us[k]
             if k < N:
-                res.extend([math.sqrt(s.r_steer_rate) * uk[0],
-                            math.sqrt(s.r_force_rate) * uk[1] / 1000.0])
+                res.extend(
+                    [math.sqrt(s.r_steer_rate) * uk[0], math.sqrt(s.r_force_rate) * uk[1] / 1000.0]
+                )
             if hp:
                 if k >= 1:
                     stage(xs[k], uk[NU], P[:, k - 1], True)
@@ -241,7 +282,9 @@ class MpccPlanner(Planner):
             stage_rows.append(sum(int(e.numel()) for e in g[n_rows:]) - NX)
         if staged:
             stage(xs[N], None, P[:, N - 1], False)
-        w.append(xsc[-1]); lbw += [-inf] * NX if hp else x_lb; ubw += [inf] * NX if hp else x_ub
+        w.append(xsc[-1])
+        lbw += [-inf] * NX if hp else x_lb
+        ubw += [inf] * NX if hp else x_ub
         J -= s.q_progress * (xs[N][6] - xs[0][6])
         r_all = ca.vertcat(*res)
         J += ca.sumsqr(r_all)
@@ -258,41 +301,74 @@ class MpccPlanner(Planner):
             jr = ca.jacobian(r_all, wv)
             sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", n_g)
             hess = 2.0 * sigma * ca.mtimes(jr.T, jr)
-            return ca.Function("hess_gn", [wv, pv, sigma, lam], [ca.triu(hess) if triu else hess],
-                               ["x", "p", "lam:f", "lam:g"],
-                               ["triu:hess:gamma:x:x" if triu else "hess:gamma:x:x"])
+            return ca.Function(
+                "hess_gn",
+                [wv, pv, sigma, lam],
+                [ca.triu(hess) if triu else hess],
+                ["x", "p", "lam:f", "lam:g"],
+                ["triu:hess:gamma:x:x" if triu else "hess:gamma:x:x"],
+            )
 
         def common() -> dict:
             o: dict = {"expand": sol.expand, "print_time": False, "calc_lam_p": False}
             if sol.jit:  # compiled by the machine's C compiler at build time (slow, optional)
-                o.update({"jit": True, "compiler": "shell",
-                          "jit_options": {"flags": ["-O1"], "verbose": False}})
+                o.update(
+                    {
+                        "jit": True,
+                        "compiler": "shell",
+                        "jit_options": {"flags": ["-O1"], "verbose": False},
+                    }
+                )
             return o
 
         def ipopt_options(hessian: str) -> dict:
             o = common()
             if hessian == "gauss-newton":
                 o["hess_lag"] = gn_hessian(True)
-            o["ipopt"] = {"print_level": 0, "max_iter": s.max_iter, "tol": 1e-4,
-                          "acceptable_tol": 1e-2, "acceptable_iter": 3,
-                          "mu_init": 1e-2, "warm_start_init_point": "yes",
-                          "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
-                          "sb": "yes", "linear_solver": "mumps",
-                          "hessian_approximation":
-                              "limited-memory" if hessian == "limited-memory" else "exact"}
+            o["ipopt"] = {
+                "print_level": 0,
+                "max_iter": s.max_iter,
+                "tol": 1e-4,
+                "acceptable_tol": 1e-2,
+                "acceptable_iter": 3,
+                "mu_init": 1e-2,
+                "warm_start_init_point": "yes",
+                "warm_start_bound_push": 1e-6,
+                "warm_start_mult_bound_push": 1e-6,
+                "sb": "yes",
+                "linear_solver": "mumps",
+                "hessian_approximation": "limited-memory"
+                if hessian == "limited-memory"
+                else "exact",
+            }
             return o
 
         if sol.plugin == "fatrop":  # exact Hessian only
             opts = common()
-            opts.update({"structure_detection": "auto", "equality": eq,
-                         "fatrop": {"print_level": 0, "max_iter": s.max_iter, "mu_init": 1e-2,
-                                    "tol": 1e-4}})
+            opts.update(
+                {
+                    "structure_detection": "auto",
+                    "equality": eq,
+                    "fatrop": {
+                        "print_level": 0,
+                        "max_iter": s.max_iter,
+                        "mu_init": 1e-2,
+                        "tol": 1e-4,
+                    },
+                }
+            )
         elif sol.plugin == "ipopt":
             opts = ipopt_options(sol.hessian)
         else:
             opts = common()
-            opts.update({"print_header": False, "print_iteration": False, "print_status": False,
-                         "error_on_fail": False})
+            opts.update(
+                {
+                    "print_header": False,
+                    "print_iteration": False,
+                    "print_status": False,
+                    "error_on_fail": False,
+                }
+            )
             if sol.hessian == "gauss-newton":
                 opts["hess_lag"] = gn_hessian(False)
             elif sol.hessian == "exact":
@@ -301,17 +377,38 @@ class MpccPlanner(Planner):
                 opts["hessian_approximation"] = "limited-memory"
             if sol.qpsol == "hpipm":
                 # one OCP-structured QP per SQP iteration (the structure given, not detected)
-                opts.update({"qpsol": "hpipm", "max_iter": sol.sqp_iterations or s.max_iter,
-                             "tol_pr": 1e-6, "tol_du": 1e-4,
-                             "qpsol_options": {
-                                 "N": N + 1, "nx": [NX] * (N + 2), "nu": [nu] * (N + 1) + [0],
-                                 "ng": stage_rows + [0], "error_on_fail": False,
-                                 "hpipm": {"mode": sol.hpipm_mode, "warm_start": 1,
-                                           "iter_max": sol.qp_iter_max}}})
+                opts.update(
+                    {
+                        "qpsol": "hpipm",
+                        "max_iter": sol.sqp_iterations or s.max_iter,
+                        "tol_pr": 1e-6,
+                        "tol_du": 1e-4,
+                        "qpsol_options": {
+                            "N": N + 1,
+                            "nx": [NX] * (N + 2),
+                            "nu": [nu] * (N + 1) + [0],
+                            "ng": stage_rows + [0],
+                            "error_on_fail": False,
+                            "hpipm": {
+                                "mode": sol.hpipm_mode,
+                                "warm_start": 1,
+                                "iter_max": sol.qp_iter_max,
+                            },
+                        },
+                    }
+                )
             else:
-                opts.update({"qpsol": "qrqp", "max_iter": sol.sqp_iterations or s.max_iter,
-                             "qpsol_options": {"print_iter": False, "print_header": False,
-                                               "error_on_fail": False}})
+                opts.update(
+                    {
+                        "qpsol": "qrqp",
+                        "max_iter": sol.sqp_iterations or s.max_iter,
+                        "qpsol_options": {
+                            "print_iter": False,
+                            "print_header": False,
+                            "error_on_fail": False,
+                        },
+                    }
+                )
             if sol.sqp_iterations is not None:  # real-time iteration: full steps, no line search
                 opts["max_iter_ls"] = 0
         self._solver = ca.nlpsol("mpcc", sol.plugin, nlp, opts)
@@ -326,8 +423,9 @@ class MpccPlanner(Planner):
             self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp, fb)
         self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])
         self._stages = N + 1 if hp else N
-        self._scale = np.concatenate([np.tile(np.concatenate([self._x_scale, self._u_scale]),
-                                              self._stages), self._x_scale])
+        self._scale = np.concatenate(
+            [np.tile(np.concatenate([self._x_scale, self._u_scale]), self._stages), self._x_scale]
+        )
         self._lbw = np.array(lbw, dtype=float) / self._scale
         self._ubw = np.array(ubw, dtype=float) / self._scale
         self._lbg, self._ubg = np.array(lbg, dtype=float), np.array(ubg, dtype=float)
@@ -353,12 +451,13 @@ class MpccPlanner(Planner):
         N, stride = s.steps, self._stride
         ref = request.reference
         vy = ego.lateral_speed
-        vx = math.sqrt(max(ego.speed ** 2 - vy ** 2, 0.0))
+        vx = math.sqrt(max(ego.speed**2 - vy**2, 0.0))
         (s0,), (_d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
         fx0 = p.m * ego.accel + float(drag_force(vx, p))
         mu = request.friction
-        x0 = np.array([ego.x, ego.y, ego.heading, vx, vy, ego.yaw_rate, s0,
-                       ego.steer, fx0], dtype=float)
+        x0 = np.array(
+            [ego.x, ego.y, ego.heading, vx, vy, ego.yaw_rate, s0, ego.steer, fx0], dtype=float
+        )
         x0[7] = min(max(x0[7], -s.max_steer), s.max_steer)
         x0[8] = min(max(x0[8], -2.0 * p.m * G), p.m * s.max_accel)
         given = self.given.plan(request)
@@ -381,8 +480,14 @@ class MpccPlanner(Planner):
         w0 = w0 / self._scale
         lbw[:NX] = ubw[:NX] = w0[:NX]
         w0 = np.clip(w0, lbw, ubw)
-        args = dict(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg,
-                    p=np.concatenate([x0, [mu], Pm.reshape(-1, order="F")]))
+        args = dict(
+            x0=w0,
+            lbx=lbw,
+            ubx=ubw,
+            lbg=self._lbg,
+            ubg=self._ubg,
+            p=np.concatenate([x0, [mu], Pm.reshape(-1, order="F")]),
+        )
         plugin = self.solver_settings.plugin
         if self._lam_g is not None and plugin in ("ipopt", "sqpmethod"):
             args["lam_g0"] = self._lam_g
@@ -397,7 +502,9 @@ class MpccPlanner(Planner):
             # cycle continues from it) up to rti_max_violation, rejected beyond
             w_new = np.array(sol["x"]).ravel()
             viol = self._step_violation(w_new, args["p"])
-            slack = float(np.max(w_new[NX + NU:self._stages * stride:stride])) * self._u_scale[NU]
+            slack = (
+                float(np.max(w_new[NX + NU : self._stages * stride : stride])) * self._u_scale[NU]
+            )
             ok = viol <= sset.rti_tolerance and slack <= sset.rti_max_slack
             reject = viol > sset.rti_max_violation or slack > sset.rti_max_slack
         else:
@@ -455,7 +562,7 @@ class MpccPlanner(Planner):
             self.stats["symmetry_breaks"] += 1
         if self._stages > s.steps:
             j = (s.steps + 1) * stride
-            w[j:j + 2] = w[s.steps * stride:s.steps * stride + 2]
+            w[j : j + 2] = w[s.steps * stride : s.steps * stride + 2]
 
     def _step_violation(self, w_scaled: np.ndarray, p: np.ndarray) -> float:
         """The largest constraint violation at the new point (the dynamics rows in state
@@ -468,7 +575,9 @@ class MpccPlanner(Planner):
         return float(np.max(np.maximum(self._lbg - gv, 0.0) + np.maximum(gv - self._ubg, 0.0)))
 
     # -- pieces -------------------------------------------------------------------------------
-    def _obstacles(self, request: PlanRequest, taus: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    def _obstacles(
+        self, request: PlanRequest, taus: np.ndarray
+    ) -> list[tuple[np.ndarray, np.ndarray, float]]:
         """The nearest relevant objects as predicted circles (x_k, y_k, R) over the horizon."""
         s = self.settings
         ego, ref = request.ego, request.reference
@@ -484,8 +593,12 @@ class MpccPlanner(Planner):
             ox = o.x + o.speed * math.cos(o.heading) * dt_rel
             oy = o.y + o.speed * math.sin(o.heading) * dt_rel
             # relevant when within the widened corridor somewhere along the horizon
-            (_, ), (d_min,) = project_on_polyline(ref.x, ref.y, ref.s, [float(ox[0])], [float(oy[0])])
-            (_, ), (d_end,) = project_on_polyline(ref.x, ref.y, ref.s, [float(ox[-1])], [float(oy[-1])])
+            (_,), (d_min,) = project_on_polyline(
+                ref.x, ref.y, ref.s, [float(ox[0])], [float(oy[0])]
+            )
+            (_,), (d_end,) = project_on_polyline(
+                ref.x, ref.y, ref.s, [float(ox[-1])], [float(oy[-1])]
+            )
             half = 0.5 * math.hypot(o.length, o.width)
             band_l = float(np.max(ref.b_left)) + s.evasion_left + half + 1.0
             band_r = float(np.max(ref.b_right)) + half + 1.0
@@ -497,15 +610,16 @@ class MpccPlanner(Planner):
             var = o.pos_var if o.pos_var > 0.0 else s.pos_var + s.pos_var_per_m * dist
             out.append((dist, ox, oy, obstacle_radius(o.length, o.width, var)))
         out.sort(key=lambda e: e[0])
-        return [(ox, oy, R) for _, ox, oy, R in out[:s.obstacles]]
+        return [(ox, oy, R) for _, ox, oy, R in out[: s.obstacles]]
 
     def _needs_replan(self, request: PlanRequest, given: Trajectory, obstacles, taus) -> bool:
         """Section 5.2: the given trajectory passes too close to an obstacle or is infeasible."""
         s = self.settings
         lim = s.feasible_share * request.friction * G
         k = min(given.t.size, int(s.steps * s.dt / 0.1) + 1)
-        if np.any(np.abs(given.accel[:k]) > lim) or \
-                np.any(given.speed[:k] ** 2 * np.abs(given.curvature[:k]) > lim):
+        if np.any(np.abs(given.accel[:k]) > lim) or np.any(
+            given.speed[:k] ** 2 * np.abs(given.curvature[:k]) > lim
+        ):
             return True
         gx = np.interp(taus, given.t, given.x)
         gy = np.interp(taus, given.t, given.y)
@@ -534,9 +648,9 @@ class MpccPlanner(Planner):
                 th += math.hypot(xk[0] - prev[0], xk[1] - prev[1])
                 xk[6] = th
                 prev = (xk[0], xk[1])
-            w[k * stride:k * stride + NX] = xk
+            w[k * stride : k * stride + NX] = xk
         if self._stages > N:
-            w[(N + 1) * stride:] = w[N * stride:N * stride + NX]
+            w[(N + 1) * stride :] = w[N * stride : N * stride + NX]
         return w
 
     def _shifted_warm(self, x0: np.ndarray, mu: float) -> np.ndarray:
@@ -547,14 +661,13 @@ class MpccPlanner(Planner):
         N, stride = s.steps, self._stride
         old = self._warm
         w = old.copy()
-        w[:(N - 1) * stride + NX] = old[stride:N * stride + NX]  # x_0..x_{N-1}, u_0..u_{N-2}
-        u_last = old[(N - 1) * stride + NX:N * stride]
-        w[(N - 1) * stride + NX:N * stride] = u_last
-        x_n = old[N * stride:N * stride + NX]
-        w[N * stride:N * stride + NX] = np.array(
-            self._F(x_n, u_last[:NU], mu, s.dt)).ravel()
+        w[: (N - 1) * stride + NX] = old[stride : N * stride + NX]  # x_0..x_{N-1}, u_0..u_{N-2}
+        u_last = old[(N - 1) * stride + NX : N * stride]
+        w[(N - 1) * stride + NX : N * stride] = u_last
+        x_n = old[N * stride : N * stride + NX]
+        w[N * stride : N * stride + NX] = np.array(self._F(x_n, u_last[:NU], mu, s.dt)).ravel()
         if self._stages > N:  # the hpipm layout's dummy stage: u_N = [0, 0, slack], x_{N+1} = x_N
-            w[(N + 1) * stride:] = w[N * stride:N * stride + NX]
+            w[(N + 1) * stride :] = w[N * stride : N * stride + NX]
         shift = x0[6] - w[6]
         for k in range(self._stages + 1):
             w[k * stride + 6] += shift
@@ -590,24 +703,41 @@ class MpccPlanner(Planner):
     def _trajectory(self, request: PlanRequest, w: np.ndarray, ok: bool, t0: float) -> Trajectory:
         s, p = self.settings, self.model.params
         N, stride = s.steps, self._stride
-        X = np.array([w[k * stride:k * stride + NX] for k in range(N + 1)])
-        U = np.array([w[k * stride + NX:k * stride + NX + NU] for k in range(N)])
+        X = np.array([w[k * stride : k * stride + NX] for k in range(N + 1)])
+        U = np.array([w[k * stride + NX : k * stride + NX + NU] for k in range(N)])
         U = np.vstack([U, U[-1:]])
         speed = np.hypot(X[:, 3], X[:, 4])
         drag = np.array([float(drag_force(v, p)) for v in X[:, 3]])
         accel = (X[:, 8] - drag) / p.m
         curv = np.where(speed > 0.5, X[:, 5] / np.maximum(speed, 0.5), 0.0)
         return Trajectory(
-            t=request.t + s.dt * np.arange(N + 1), x=X[:, 0], y=X[:, 1], heading=X[:, 2],
-            speed=speed, accel=np.clip(accel, -9.5, 9.5), curvature=curv,
-            controls={"steer": X[:, 7], "fx": X[:, 8], "steer_rate": U[:, 0],
-                      "fx_rate": U[:, 1]},
-            planner_id=self.name, solve_time=time.perf_counter() - t0,
+            t=request.t + s.dt * np.arange(N + 1),
+            x=X[:, 0],
+            y=X[:, 1],
+            heading=X[:, 2],
+            speed=speed,
+            accel=np.clip(accel, -9.5, 9.5),
+            curvature=curv,
+            controls={"steer": X[:, 7], "fx": X[:, 8], "steer_rate": U[:, 0], "fx_rate": U[:, 1]},
+            planner_id=self.name,
+            solve_time=time.perf_counter() - t0,
             status=TrajectoryStatus.OK if ok else TrajectoryStatus.DEGRADED,
-            ego_id=request.ego_id, seq=request.seq)
+            ego_id=request.ego_id,
+            seq=request.seq,
+        )
 
     def _failed(self, request: PlanRequest, given: Trajectory, t0: float) -> Trajectory:
-        return Trajectory(t=given.t, x=given.x, y=given.y, heading=given.heading,
-                          speed=given.speed, accel=given.accel, curvature=given.curvature,
-                          planner_id=self.name, solve_time=time.perf_counter() - t0,
-                          status=TrajectoryStatus.FAILED, ego_id=request.ego_id, seq=request.seq)
+        return Trajectory(
+            t=given.t,
+            x=given.x,
+            y=given.y,
+            heading=given.heading,
+            speed=given.speed,
+            accel=given.accel,
+            curvature=given.curvature,
+            planner_id=self.name,
+            solve_time=time.perf_counter() - t0,
+            status=TrajectoryStatus.FAILED,
+            ego_id=request.ego_id,
+            seq=request.seq,
+        )

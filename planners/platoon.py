@@ -93,14 +93,27 @@ class Breadcrumbs:
             if not isinstance(cam, Cam):
                 continue
             lf = cam.low_frequency
-            role = self.members[cam.station_id].role if cam.station_id in self.members else PlatoonRole.NONE
+            role = (
+                self.members[cam.station_id].role
+                if cam.station_id in self.members
+                else PlatoonRole.NONE
+            )
             if lf is not None:
                 role = lf.platoon_role
             if role is PlatoonRole.NONE:
                 continue
             self.members[cam.station_id] = _Member(
-                cam.station_id, cam.generation_time, cam.x, cam.y, cam.heading, cam.speed,
-                cam.longitudinal_acceleration, cam.curvature, cam.length, role)
+                cam.station_id,
+                cam.generation_time,
+                cam.x,
+                cam.y,
+                cam.heading,
+                cam.speed,
+                cam.longitudinal_acceleration,
+                cam.curvature,
+                cam.length,
+                role,
+            )
             if role is PlatoonRole.LEADER:
                 self.leader = cam.station_id
                 if not self._crumbs and lf is not None:
@@ -133,8 +146,10 @@ class Breadcrumbs:
         kappa = float(np.clip(lead.curvature, -0.2, 0.2))
         heading = lead.heading + kappa * u
         if abs(kappa) > 1e-6:
-            return (lead.x + (np.sin(heading) - math.sin(lead.heading)) / kappa,
-                    lead.y - (np.cos(heading) - math.cos(lead.heading)) / kappa)
+            return (
+                lead.x + (np.sin(heading) - math.sin(lead.heading)) / kappa,
+                lead.y - (np.cos(heading) - math.cos(lead.heading)) / kappa,
+            )
         return lead.x + u * math.cos(lead.heading), lead.y + u * math.sin(lead.heading)
 
     def window(self, req: PlanRequest) -> ReferenceWindow | None:
@@ -149,8 +164,9 @@ class Breadcrumbs:
         # behind it): project onto that stretch only, since on a loop the leader's later
         # breadcrumbs pass the same place again.
         near = int(np.searchsorted(s, cfg.breadcrumbs_behind + cfg.search_ahead)) + 1
-        (s_ego,), _ = project_on_polyline(pts[:near, 0], pts[:near, 1], s[:near],
-                                          [req.ego.x], [req.ego.y])
+        (s_ego,), _ = project_on_polyline(
+            pts[:near, 0], pts[:near, 1], s[:near], [req.ego.x], [req.ego.y]
+        )
         keep = s >= s_ego - cfg.breadcrumbs_behind
         first = max(int(np.argmax(keep)) - 1, 0)
         self._crumbs = self._crumbs[first:]
@@ -178,10 +194,16 @@ class Breadcrumbs:
         ref = req.reference
         n = grid.size
         limit = float(np.max(ref.speed_limit)) if ref.speed_limit.size else req.target_speed
-        return ReferenceWindow(s=grid, x=gx, y=gy, heading=head, curvature=curv,
-                               b_left=np.full(n, float(np.median(ref.b_left))),
-                               b_right=np.full(n, float(np.median(ref.b_right))),
-                               speed_limit=np.full(n, limit * cfg.catch_up))
+        return ReferenceWindow(
+            s=grid,
+            x=gx,
+            y=gy,
+            heading=head,
+            curvature=curv,
+            b_left=np.full(n, float(np.median(ref.b_left))),
+            b_right=np.full(n, float(np.median(ref.b_right))),
+            speed_limit=np.full(n, limit * cfg.catch_up),
+        )
 
 
 class PlatoonFollowerPlanner(LaneFollowPlanner):
@@ -189,8 +211,11 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
 
     name = "platoon-follower"
 
-    def __init__(self, settings: PlatoonSettings | None = None,
-                 lane_settings: LaneFollowSettings | None = None) -> None:
+    def __init__(
+        self,
+        settings: PlatoonSettings | None = None,
+        lane_settings: LaneFollowSettings | None = None,
+    ) -> None:
         super().__init__(lane_settings)
         self.platoon = settings or PlatoonSettings()
         self.reset()
@@ -208,12 +233,24 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
         if guide is None:
             return dataclasses.replace(super().plan(request), planner_id=self.name)
         members = list(self.crumbs.members.values())
-        objects = tuple(o for o in request.objects
-                        if not any(math.hypot(o.x - m.x - m.speed * math.cos(m.heading) * (request.t - m.t),
-                                              o.y - m.y - m.speed * math.sin(m.heading) * (request.t - m.t))
-                                   < self.platoon.member_match for m in members))
-        req = dataclasses.replace(request, reference=guide, objects=objects,
-                                  target_speed=request.target_speed * self.platoon.catch_up)
+        objects = tuple(
+            o
+            for o in request.objects
+            if not any(
+                math.hypot(
+                    o.x - m.x - m.speed * math.cos(m.heading) * (request.t - m.t),
+                    o.y - m.y - m.speed * math.sin(m.heading) * (request.t - m.t),
+                )
+                < self.platoon.member_match
+                for m in members
+            )
+        )
+        req = dataclasses.replace(
+            request,
+            reference=guide,
+            objects=objects,
+            target_speed=request.target_speed * self.platoon.catch_up,
+        )
         self._predecessor = self._find_predecessor(req, guide)
         self._base_target = request.target_speed
         self._front = request.ego.cog_to_front
@@ -222,9 +259,17 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
 
     def _find_predecessor(self, req: PlanRequest, guide: ReferenceWindow):
         """(s of its rear along the guide at the request time [m], speed [m/s], accel [m/s^2])."""
-        near = int(np.searchsorted(guide.s, self.platoon.breadcrumbs_behind + self.platoon.search_ahead)) + 1
-        (s_ego,), _ = project_on_polyline(guide.x[:near], guide.y[:near], guide.s[:near],
-                                          [req.ego.x], [req.ego.y])
+        near = (
+            int(
+                np.searchsorted(
+                    guide.s, self.platoon.breadcrumbs_behind + self.platoon.search_ahead
+                )
+            )
+            + 1
+        )
+        (s_ego,), _ = project_on_polyline(
+            guide.x[:near], guide.y[:near], guide.s[:near], [req.ego.x], [req.ego.y]
+        )
         best = None
         for m in self.crumbs.members.values():
             age = max(req.t - m.t, 0.0)
@@ -246,8 +291,11 @@ class PlatoonFollowerPlanner(LaneFollowPlanner):
         rear, v_p, a_p = self._predecessor
         rear_t = rear + v_p * tau + 0.5 * a_p * min(tau, 1.0) ** 2
         gap = rear_t - s - self._front
-        ctg = (cfg.k_gap * (gap - (cfg.standstill + cfg.time_gap * v))
-               + cfg.k_speed * (v_p - v) + cfg.k_accel * a_p * (1.0 if tau < 1.0 else 0.0))
+        ctg = (
+            cfg.k_gap * (gap - (cfg.standstill + cfg.time_gap * v))
+            + cfg.k_speed * (v_p - v)
+            + cfg.k_accel * a_p * (1.0 if tau < 1.0 else 0.0)
+        )
         # alone in front (a gap far beyond the desired one) the follower drives at most the target
         if v >= self._base_target and ctg > 0.0 and gap > 3.0 * (cfg.standstill + cfg.time_gap * v):
             ctg = 0.0
@@ -265,9 +313,14 @@ class PlatoonLeaderPlanner(LaneFollowPlanner):
 
     name = "platoon-leader"
 
-    def __init__(self, settings: PlatoonSettings | None = None,
-                 lane_settings: LaneFollowSettings | None = None, slack: float = 2.0,
-                 gain: float = 0.03, min_factor: float = 0.6) -> None:
+    def __init__(
+        self,
+        settings: PlatoonSettings | None = None,
+        lane_settings: LaneFollowSettings | None = None,
+        slack: float = 2.0,
+        gain: float = 0.03,
+        min_factor: float = 0.6,
+    ) -> None:
         super().__init__(lane_settings)
         self.platoon = settings or PlatoonSettings()
         self.slack, self.gain, self.min_factor = slack, gain, min_factor
@@ -280,31 +333,56 @@ class PlatoonLeaderPlanner(LaneFollowPlanner):
     def plan(self, request: PlanRequest) -> Trajectory:
         for d in request.v2x:
             cam = d.message
-            if isinstance(cam, Cam) and cam.low_frequency is not None \
-                    and cam.low_frequency.platoon_role is PlatoonRole.FOLLOWER:
+            if (
+                isinstance(cam, Cam)
+                and cam.low_frequency is not None
+                and cam.low_frequency.platoon_role is PlatoonRole.FOLLOWER
+            ):
                 self._followers[cam.station_id] = _Member(
-                    cam.station_id, cam.generation_time, cam.x, cam.y, cam.heading, cam.speed,
-                    cam.longitudinal_acceleration, cam.curvature, cam.length, PlatoonRole.FOLLOWER)
+                    cam.station_id,
+                    cam.generation_time,
+                    cam.x,
+                    cam.y,
+                    cam.heading,
+                    cam.speed,
+                    cam.longitudinal_acceleration,
+                    cam.curvature,
+                    cam.length,
+                    PlatoonRole.FOLLOWER,
+                )
             elif isinstance(cam, Cam) and cam.station_id in self._followers:
                 m = self._followers[cam.station_id]
                 self._followers[cam.station_id] = dataclasses.replace(
-                    m, t=cam.generation_time, x=cam.x, y=cam.y, heading=cam.heading,
-                    speed=cam.speed, accel=cam.longitudinal_acceleration)
+                    m,
+                    t=cam.generation_time,
+                    x=cam.x,
+                    y=cam.y,
+                    heading=cam.heading,
+                    speed=cam.speed,
+                    accel=cam.longitudinal_acceleration,
+                )
         e, cfg = request.ego, self.platoon
         factor = 1.0
         gaps = []
         for m in self._followers.values():
             age = max(request.t - m.t, 0.0)
-            dist = math.hypot(m.x + m.speed * math.cos(m.heading) * age - e.x,
-                              m.y + m.speed * math.sin(m.heading) * age - e.y)
+            dist = math.hypot(
+                m.x + m.speed * math.cos(m.heading) * age - e.x,
+                m.y + m.speed * math.sin(m.heading) * age - e.y,
+            )
             behind = math.cos(math.atan2(m.y - e.y, m.x - e.x) - e.heading) < 0.3
             if behind and dist < 120.0:
                 gaps.append(dist - 0.5 * (e.length + m.length))
         if gaps:
             # the i-th follower behind should be i desired gaps (and i car lengths) back
             spacing = cfg.standstill + cfg.time_gap * e.speed + e.length
-            excess = max(g + 0.5 * e.length - (i + 1) * spacing + e.length
-                         for i, g in enumerate(sorted(gaps))) - self.slack
+            excess = (
+                max(
+                    g + 0.5 * e.length - (i + 1) * spacing + e.length
+                    for i, g in enumerate(sorted(gaps))
+                )
+                - self.slack
+            )
             if excess > 0.0:
                 factor = max(self.min_factor, 1.0 - self.gain * excess)
         req = dataclasses.replace(request, target_speed=request.target_speed * factor)

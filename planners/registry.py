@@ -51,6 +51,7 @@ def _platoon(cls):
     def make(options):
         (platoon, lane), left = _split(options, PlatoonSettings, LaneFollowSettings)
         return cls(platoon, lane), left
+
     return make
 
 
@@ -59,8 +60,11 @@ def _mpcc(options):
     from .mpcc import MpccPlanner
 
     kinds = {f.name: f.type for f in dataclasses.fields(MpccSettings)}
-    mine = {k: (int(v) if kinds[k] in (int, "int") else float(v))
-            for k, v in options.items() if k in kinds}
+    mine = {
+        k: (int(v) if kinds[k] in (int, "int") else float(v))
+        for k, v in options.items()
+        if k in kinds
+    }
     return MpccPlanner(MpccSettings(**mine)), {k: v for k, v in options.items() if k not in mine}
 
 
@@ -110,6 +114,7 @@ def _generator(name):
         from .trajgen.catalog import make_generator_planner
 
         return make_generator_planner(name), options
+
     return make
 
 
@@ -142,7 +147,8 @@ def _entry(name: str):
         return _REGISTRY[name]
     except KeyError:
         raise UnknownPlannerError(
-            f"unknown planner '{name}'; valid planners: {', '.join(planner_names())}") from None
+            f"unknown planner '{name}'; valid planners: {', '.join(planner_names())}"
+        ) from None
 
 
 def check_planner_options(name: str, options: Mapping[str, float]) -> None:
@@ -150,8 +156,9 @@ def check_planner_options(name: str, options: Mapping[str, float]) -> None:
     allowed = planner_options(name)
     bad = [k for k in options if k not in allowed]
     if bad:
-        raise UnknownPlannerError(f"planner '{name}' has no option '{bad[0]}'; "
-                                  f"options: {', '.join(allowed)}")
+        raise UnknownPlannerError(
+            f"planner '{name}' has no option '{bad[0]}'; options: {', '.join(allowed)}"
+        )
 
 
 def make_planner(name: str, options: Mapping[str, float] | None = None) -> Planner:

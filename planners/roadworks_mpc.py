@@ -81,8 +81,8 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
 
 def needed_offset(b_left: np.ndarray, b_right: np.ndarray, half: float) -> np.ndarray:
     """Lateral shift [m] of the lane centre each sample needs (before smoothing)."""
-    need_left = np.maximum(half - b_right, 0.0)            # the right bound cuts in
-    need_right = np.maximum(half - b_left, 0.0)            # the left bound cuts in
+    need_left = np.maximum(half - b_right, 0.0)  # the right bound cuts in
+    need_right = np.maximum(half - b_left, 0.0)  # the left bound cuts in
     o = need_left - need_right
     narrow = b_left + b_right < 2.0 * half
     return np.where(narrow, 0.5 * (b_left - b_right), o)
@@ -152,8 +152,9 @@ class RoadworksMpcPlanner(GeneratorPlanner):
 
     def __init__(self, settings: DynamicLaneSettings | None = None) -> None:
         cfg = settings or DynamicLaneSettings()
-        mpc = KinematicMpc("roadworks-mpc", MpcSettings(q=cfg.q, r=cfg.r,
-                                                       n_stages=int(cfg.n_stages)))
+        mpc = KinematicMpc(
+            "roadworks-mpc", MpcSettings(q=cfg.q, r=cfg.r, n_stages=int(cfg.n_stages))
+        )
         self.lane = DynamicLane(cfg)
         super().__init__(mpc, guide_fn=self.lane.guide, timing=TimingSettings(length=cfg.length))
         self.lane_settings = cfg
@@ -177,8 +178,15 @@ class RoadworksMpcPlanner(GeneratorPlanner):
         return out
 
 
-def stopping_profile(traj: Trajectory, v0: float, stop: float, decel: float,
-                     max_decel: float, dt: float = 0.1, hold: float = 1.0) -> Trajectory:
+def stopping_profile(
+    traj: Trajectory,
+    v0: float,
+    stop: float,
+    decel: float,
+    max_decel: float,
+    dt: float = 0.1,
+    hold: float = 1.0,
+) -> Trajectory:
     """`traj`'s path driven from speed v0 [m/s] with v(s) = min(v0, sqrt(2 b (stop - s))),
     b = decel or the deceleration that stopping within `stop` metres needs (at most
     `max_decel`) [m/s^2], sampled every dt [s] up to the path's end or the stop, then standing
@@ -198,7 +206,7 @@ def stopping_profile(traj: Trajectory, v0: float, stop: float, decel: float,
         ts.append(ts[-1] + dt)
         ss.append(min(s, s_path[-1]))
         vs.append(v)
-        if s >= s_path[-1]:       # the stop lies beyond this path: the next plans brake on
+        if s >= s_path[-1]:  # the stop lies beyond this path: the next plans brake on
             break
     for _ in range(int(round(hold / dt)) + 1 if v <= 1e-3 else 0):
         ts.append(ts[-1] + dt)
@@ -206,8 +214,17 @@ def stopping_profile(traj: Trajectory, v0: float, stop: float, decel: float,
         vs.append(0.0)
     ss, vs, ts = np.array(ss), np.array(vs), np.array(ts)
     acc = np.concatenate((np.diff(vs) / dt, [0.0]))
-    return Trajectory(t=traj.t[0] + ts, x=np.interp(ss, s_path, x), y=np.interp(ss, s_path, y),
-                      heading=np.interp(ss, s_path, h), speed=vs, accel=acc,
-                      curvature=np.interp(ss, s_path, k), planner_id=traj.planner_id,
-                      solve_time=traj.solve_time, status=traj.status, ego_id=traj.ego_id,
-                      seq=traj.seq)
+    return Trajectory(
+        t=traj.t[0] + ts,
+        x=np.interp(ss, s_path, x),
+        y=np.interp(ss, s_path, y),
+        heading=np.interp(ss, s_path, h),
+        speed=vs,
+        accel=acc,
+        curvature=np.interp(ss, s_path, k),
+        planner_id=traj.planner_id,
+        solve_time=traj.solve_time,
+        status=traj.status,
+        ego_id=traj.ego_id,
+        seq=traj.seq,
+    )

@@ -43,10 +43,19 @@ class ServerStats:
 def failed_trajectory(req: PlanRequest, planner_id: str) -> Trajectory:
     """A FAILED answer: two samples at the ego, so it is well-formed but never followed."""
     e = req.ego
-    return Trajectory(t=[req.t, req.t + 0.1], x=[e.x, e.x], y=[e.y, e.y],
-                      heading=[e.heading, e.heading], speed=[e.speed, e.speed], accel=[0.0, 0.0],
-                      curvature=[0.0, 0.0], planner_id=planner_id, status=TrajectoryStatus.FAILED,
-                      ego_id=req.ego_id, seq=req.seq)
+    return Trajectory(
+        t=[req.t, req.t + 0.1],
+        x=[e.x, e.x],
+        y=[e.y, e.y],
+        heading=[e.heading, e.heading],
+        speed=[e.speed, e.speed],
+        accel=[0.0, 0.0],
+        curvature=[0.0, 0.0],
+        planner_id=planner_id,
+        status=TrajectoryStatus.FAILED,
+        ego_id=req.ego_id,
+        seq=req.seq,
+    )
 
 
 class PlannerServer:
@@ -62,8 +71,15 @@ class PlannerServer:
         payloads count in ``stats.dropped_malformed`` (None: do not listen)
     """
 
-    def __init__(self, session, keys: Keys, ego_id: str, planner: Planner,
-                 codec: str = "msgpack", v2x_codec: str | None = None) -> None:
+    def __init__(
+        self,
+        session,
+        keys: Keys,
+        ego_id: str,
+        planner: Planner,
+        codec: str = "msgpack",
+        v2x_codec: str | None = None,
+    ) -> None:
         self.session, self.keys, self.ego_id, self.planner = session, keys, ego_id, planner
         self.codec = codec
         self.stats = ServerStats()
@@ -73,8 +89,9 @@ class PlannerServer:
         self._sub = session.declare_subscriber(keys.request(ego_id), self._on_request)
         # the V2X subscriber (which compiles the ASN.1 first) before the token: once the
         # co-simulator sees the planner up, it hears the V2X keys too
-        self.v2x = None if v2x_codec is None else V2xSubscriber(session, keys, v2x_codec,
-                                                                stats=self.stats)
+        self.v2x = (
+            None if v2x_codec is None else V2xSubscriber(session, keys, v2x_codec, stats=self.stats)
+        )
         """The V2X subscriber (None without `v2x_codec`)."""
         self._token = session.liveliness().declare_token(keys.planner(ego_id))
 
@@ -135,7 +152,9 @@ class PlannerServer:
             traj = failed_trajectory(req, self.planner.name)
         solve = time.perf_counter() - t0
         if traj.seq != req.seq or traj.ego_id != req.ego_id or not traj.solve_time:
-            traj = replace(traj, seq=req.seq, ego_id=req.ego_id, solve_time=traj.solve_time or solve)
+            traj = replace(
+                traj, seq=req.seq, ego_id=req.ego_id, solve_time=traj.solve_time or solve
+            )
         payload = encode(traj, codec)
         self.stats.answered += 1  # counted before it leaves: the answer can beat the counter
         self._pub.put(payload, encoding=ENCODINGS[codec])

@@ -8,13 +8,18 @@ import math
 import numpy as np
 
 from v2x.messages import Cpm, Delivery, PerceivedObject, StationType
-from v2x.plan import EgoState, ObjectClass, PlanRequest, ReferenceWindow
+from v2x.plan import EgoState, PlanRequest, ReferenceWindow
 
 RSU = 900
 
 
-def arc_reference(radius: float | None, length: float = 200.0, b_left: float = 1.6,
-                  b_right: float = 1.6, speed_limit: float = 13.9) -> ReferenceWindow:
+def arc_reference(
+    radius: float | None,
+    length: float = 200.0,
+    b_left: float = 1.6,
+    b_right: float = 1.6,
+    speed_limit: float = 13.9,
+) -> ReferenceWindow:
     """Reference from (0, 0) heading east: a left arc of `radius` (None: straight), every metre."""
     s = np.arange(0.0, length + 1e-9, 1.0)
     if radius is None:
@@ -23,30 +28,77 @@ def arc_reference(radius: float | None, length: float = 200.0, b_left: float = 1
         h = s / radius
         x, y, k = radius * np.sin(h), radius * (1.0 - np.cos(h)), np.full_like(s, 1.0 / radius)
     n = s.size
-    return ReferenceWindow(s=s, x=x, y=y, heading=h, curvature=k, b_left=np.full(n, b_left),
-                           b_right=np.full(n, b_right), speed_limit=np.full(n, speed_limit),
-                           route_length=1e4)
+    return ReferenceWindow(
+        s=s,
+        x=x,
+        y=y,
+        heading=h,
+        curvature=k,
+        b_left=np.full(n, b_left),
+        b_right=np.full(n, b_right),
+        speed_limit=np.full(n, speed_limit),
+        route_length=1e4,
+    )
 
 
 def ego_state(x, y, heading, speed, accel=0.0, steer=0.0) -> EgoState:
-    return EgoState(x=x, y=y, heading=heading, speed=speed, accel=accel, steer=steer, length=4.69,
-                    width=1.85, wheelbase=2.701, rear_to_cog=1.651, cog_to_front=1.95)
+    return EgoState(
+        x=x,
+        y=y,
+        heading=heading,
+        speed=speed,
+        accel=accel,
+        steer=steer,
+        length=4.69,
+        width=1.85,
+        wheelbase=2.701,
+        rear_to_cog=1.651,
+        cog_to_front=1.95,
+    )
 
 
 def cpm(t: float, objects: list[tuple]) -> Delivery:
     """A roadside CPM at time t of objects (id, class, x, y, vx, vy, length, width)."""
-    objs = tuple(PerceivedObject(object_id=i, measurement_delta_time=0.0, x=x, y=y, vx=vx, vy=vy,
-                                 heading=math.atan2(vy, vx) if vx or vy else 0.0, length=ln,
-                                 width=w, classification=c, pos_cov=(0.04, 0.04, 0.0))
-                 for i, c, x, y, vx, vy, ln, w in objects)
-    msg = Cpm(station_id=RSU, station_type=StationType.ROAD_SIDE_UNIT, generation_time=t, x=0.0,
-              y=0.0, latitude=0.0, longitude=0.0, objects=objs)
+    objs = tuple(
+        PerceivedObject(
+            object_id=i,
+            measurement_delta_time=0.0,
+            x=x,
+            y=y,
+            vx=vx,
+            vy=vy,
+            heading=math.atan2(vy, vx) if vx or vy else 0.0,
+            length=ln,
+            width=w,
+            classification=c,
+            pos_cov=(0.04, 0.04, 0.0),
+        )
+        for i, c, x, y, vx, vy, ln, w in objects
+    )
+    msg = Cpm(
+        station_id=RSU,
+        station_type=StationType.ROAD_SIDE_UNIT,
+        generation_time=t,
+        x=0.0,
+        y=0.0,
+        latitude=0.0,
+        longitude=0.0,
+        objects=objs,
+    )
     return Delivery(message=msg, sender=RSU, t_sent=t, t_received=t)
 
 
 def request(t, ego, ref, target_speed, v2x=(), seq=0) -> PlanRequest:
-    return PlanRequest(run="test", ego_id="EGO", seq=seq, t=t, ego=ego, target_speed=target_speed,
-                       reference=ref, v2x=tuple(v2x))
+    return PlanRequest(
+        run="test",
+        ego_id="EGO",
+        seq=seq,
+        t=t,
+        ego=ego,
+        target_speed=target_speed,
+        reference=ref,
+        v2x=tuple(v2x),
+    )
 
 
 def closed_loop(planner, ref, ego, target_speed, n_cycles, objects_at=None, period=0.1):
@@ -62,8 +114,14 @@ def closed_loop(planner, ref, ego, target_speed, n_cycles, objects_at=None, peri
         trajs.append(traj)
         t1 = t + period
         f = lambda arr: float(np.interp(t1, traj.t, arr))
-        ego = ego_state(f(traj.x), f(traj.y), f(traj.heading), f(traj.speed), f(traj.accel),
-                        f(traj.controls["steer"]))
+        ego = ego_state(
+            f(traj.x),
+            f(traj.y),
+            f(traj.heading),
+            f(traj.speed),
+            f(traj.accel),
+            f(traj.controls["steer"]),
+        )
         egos.append(ego)
         t = round(t1, 9)
     return reqs, trajs, egos

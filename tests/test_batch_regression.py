@@ -8,8 +8,14 @@ import pandas as pd
 import pytest
 
 from cosim.batch.errors import BatchError
-from cosim.batch.regression import (DEFAULT_RULES, Thresholds, check_baseline, compare, failures,
-                                     load_thresholds)
+from cosim.batch.regression import (
+    DEFAULT_RULES,
+    Thresholds,
+    check_baseline,
+    compare,
+    failures,
+    load_thresholds,
+)
 from cosim.batch.report import write_junit, write_report
 from cosim.batch.space import parse_variant_space
 from cosim.batch.table import build_table, read_table, write_table
@@ -21,17 +27,25 @@ def table(values: dict[str, list], status=None, errors=None, friction=None):
     n = len(next(iter(values.values())))
     rows = []
     for i in range(n):
-        r = {"variant": i, "scenario": "s", "status": (status or ["ok"] * n)[i],
-             "error": (errors or [""] * n)[i], "friction": (friction or [0.5 + 0.1 * k for k in range(n)])[i]}
+        r = {
+            "variant": i,
+            "scenario": "s",
+            "status": (status or ["ok"] * n)[i],
+            "error": (errors or [""] * n)[i],
+            "friction": (friction or [0.5 + 0.1 * k for k in range(n)])[i],
+        }
         r.update({k: v[i] for k, v in values.items()})
         rows.append(r)
     return build_table(rows, SPACE)
 
 
 def test_table_round_trips_through_parquet_and_csv(tmp_path):
-    t = table({"a_lat_max": [1.0, 2.5, math.nan], "collisions": [0, 1, 0]},
-              status=["ok", "ok", "error"], errors=["", "", "boom, with comma"],
-              friction=[0.1234567890123456789, 0.7, 1 / 3])
+    t = table(
+        {"a_lat_max": [1.0, 2.5, math.nan], "collisions": [0, 1, 0]},
+        status=["ok", "ok", "error"],
+        errors=["", "", "boom, with comma"],
+        friction=[0.1234567890123456789, 0.7, 1 / 3],
+    )
     pq, csv = write_table(t, tmp_path)
     for path in (pq, csv):
         back = read_table(path)
@@ -40,30 +54,48 @@ def test_table_round_trips_through_parquet_and_csv(tmp_path):
 
 
 def test_rules_against_a_baseline_closed_form():
-    base = table({"a_lat_max": [2.0, 2.0, 2.0, 2.0], "min_dist_vru": [3.0, 3.0, math.nan, 3.0],
-                  "collisions": [0, 0, 0, 1]})
-    new = table({"a_lat_max": [2.2, 2.21, 1.0, 2.0], "min_dist_vru": [2.5, 2.49, math.nan, 3.0],
-                 "collisions": [0, 0, 0, 1]})
-    rules = {"a_lat_max": {"max_rise_pct": 10.0}, "min_dist_vru": {"max_drop": 0.5},
-             "collisions": {"max_rise": 0.0}}
-    checks = compare(new, Thresholds(rules, base, "b"), ["friction"]).set_index(["variant", "metric"])
+    base = table(
+        {
+            "a_lat_max": [2.0, 2.0, 2.0, 2.0],
+            "min_dist_vru": [3.0, 3.0, math.nan, 3.0],
+            "collisions": [0, 0, 0, 1],
+        }
+    )
+    new = table(
+        {
+            "a_lat_max": [2.2, 2.21, 1.0, 2.0],
+            "min_dist_vru": [2.5, 2.49, math.nan, 3.0],
+            "collisions": [0, 0, 0, 1],
+        }
+    )
+    rules = {
+        "a_lat_max": {"max_rise_pct": 10.0},
+        "min_dist_vru": {"max_drop": 0.5},
+        "collisions": {"max_rise": 0.0},
+    }
+    checks = compare(new, Thresholds(rules, base, "b"), ["friction"]).set_index(
+        ["variant", "metric"]
+    )
     passed = checks["passed"]
     assert passed[(0, "a_lat_max")] == True and passed[(1, "a_lat_max")] == False  # noqa: E712
     assert passed[(0, "min_dist_vru")] == True and passed[(1, "min_dist_vru")] == False  # noqa: E712
-    assert passed[(2, "min_dist_vru")] == True  # NaN in both: not measured anywhere
-    assert passed[(3, "collisions")] == True  # as many as the baseline
+    assert passed[(2, "min_dist_vru")] == True  # noqa: E712 - NaN in both: not measured anywhere
+    assert passed[(3, "collisions")] == True  # noqa: E712 - as many as the baseline
     assert set(failures(checks.reset_index())["variant"]) == {1}
 
 
 def test_absolute_rules_failed_runs_and_missing_baselines():
     base = table({"a_lat_max": [2.0]}, friction=[0.5])
-    new = table({"a_lat_max": [5.0, 1.0, 1.0]}, status=["ok", "ok", "error"],
-                errors=["", "", "worker process crashed: killed by SIGSEGV"])
+    new = table(
+        {"a_lat_max": [5.0, 1.0, 1.0]},
+        status=["ok", "ok", "error"],
+        errors=["", "", "worker process crashed: killed by SIGSEGV"],
+    )
     rules = {"a_lat_max": {"max": 4.0, "max_rise": 0.5}}
     checks = compare(new, Thresholds(rules, base, "b"), ["friction"])
     by = {(r.variant, r.rule): r for r in checks.itertuples()}
     assert by[(0, "max")].passed == False and by[(0, "max_rise")].passed == False  # noqa: E712
-    assert by[(1, "max")].passed == True and pd.isna(by[(1, "max_rise")].passed)  # no baseline row
+    assert by[(1, "max")].passed == True and pd.isna(by[(1, "max_rise")].passed)  # noqa: E712 - no baseline row
     assert by[(2, "max")].passed == False and "SIGSEGV" in by[(2, "max")].message  # noqa: E712
 
 
@@ -74,7 +106,9 @@ def test_baseline_from_another_seed_or_scenario_is_refused():
         compare(new, Thresholds(DEFAULT_RULES, base, "b"), ["friction"])
     with pytest.raises(BatchError, match="is a batch of s, not other"):
         check_baseline(Thresholds(DEFAULT_RULES, base, "b"), "other", {0: {"friction": 0.9}})
-    check_baseline(Thresholds(DEFAULT_RULES, base, "b"), "s", {0: {"friction": 0.9}, 1: {"friction": 0.1}})
+    check_baseline(
+        Thresholds(DEFAULT_RULES, base, "b"), "s", {0: {"friction": 0.9}, 1: {"friction": 0.1}}
+    )
 
 
 def test_thresholds_file(tmp_path):
@@ -85,12 +119,14 @@ def test_thresholds_file(tmp_path):
     th = load_thresholds(f)
     assert th.rules == {"a_lat_max": {"max_rise_pct": 5.0, "max": 3.0}}
     assert th.baseline is not None and len(th.baseline) == 1
-    for text, match in [("[metrics.a_lat_maxx]\nmax = 1\n", "unknown metric 'a_lat_maxx'"),
-                        ("[metrics.a_lat_max]\nmost = 1\n", "unknown rule 'most'"),
-                        ("[metrics.a_lat_max]\nmax_rise = 1\n", "names no baseline table"),
-                        ("[metrics.a_lat_max]\nmax_rise = -1\nbaseline = 1\n", "must be >= 0"),
-                        ("speed = 1\n", "unknown key 'speed'"),
-                        ("[metrics.a_lat_max\n", "malformed TOML")]:
+    for text, match in [
+        ("[metrics.a_lat_maxx]\nmax = 1\n", "unknown metric 'a_lat_maxx'"),
+        ("[metrics.a_lat_max]\nmost = 1\n", "unknown rule 'most'"),
+        ("[metrics.a_lat_max]\nmax_rise = 1\n", "names no baseline table"),
+        ("[metrics.a_lat_max]\nmax_rise = -1\nbaseline = 1\n", "must be >= 0"),
+        ("speed = 1\n", "unknown key 'speed'"),
+        ("[metrics.a_lat_max\n", "malformed TOML"),
+    ]:
         f.write_text(text)
         with pytest.raises(BatchError, match=match):
             load_thresholds(f)
@@ -100,8 +136,11 @@ def test_thresholds_file(tmp_path):
 
 def test_junit_and_report(tmp_path):
     base = table({"a_lat_max": [2.0, 2.0, 2.0], "min_dist_vru": [3.0, 3.0, 3.0]})
-    new = table({"a_lat_max": [2.0, 3.0, 2.0], "min_dist_vru": [3.0, 1.0, 3.0]},
-                status=["ok", "ok", "error"], errors=["", "", "SimulationError: SUMO did not start"])
+    new = table(
+        {"a_lat_max": [2.0, 3.0, 2.0], "min_dist_vru": [3.0, 1.0, 3.0]},
+        status=["ok", "ok", "error"],
+        errors=["", "", "SimulationError: SUMO did not start"],
+    )
     checks = compare(new, Thresholds(DEFAULT_RULES, base, "b"), ["friction"])
     write_junit(new, checks, ["friction"], tmp_path / "junit.xml", suite="s")
     root = ET.parse(tmp_path / "junit.xml").getroot()

@@ -23,11 +23,11 @@ import pandas as pd
 import pytest
 
 from cosim import cli
-from cosim.batch.task import CRASH_ENV
 from cosim.batch.execute import DaskCluster, LocalPool
 from cosim.batch.regression import DEFAULT_RULES, Thresholds, compare, failures
 from cosim.batch.run import BatchConfig, run_batch
 from cosim.batch.table import read_table
+from cosim.batch.task import CRASH_ENV
 
 N = 6
 DURATION = 2.0
@@ -54,8 +54,11 @@ def _descendants(pid: int) -> list[int]:
     while todo:
         p = todo.pop()
         try:
-            kids = [int(k) for t in os.listdir(f"/proc/{p}/task")
-                    for k in Path(f"/proc/{p}/task/{t}/children").read_text().split()]
+            kids = [
+                int(k)
+                for t in os.listdir(f"/proc/{p}/task")
+                for k in Path(f"/proc/{p}/task/{t}/children").read_text().split()
+            ]
         except OSError:
             kids = []
         out += kids
@@ -75,12 +78,34 @@ def local_batches(tmp_path_factory):
     """roadworks straight through on 2 jobs; urban-vru interrupted with SIGINT, then resumed."""
     out = tmp_path_factory.mktemp("local")
     pool = LocalPool(2)
-    road = run_batch(BatchConfig("roadworks", N, out / "roadworks", seed=3, duration=DURATION), pool)
+    road = run_batch(
+        BatchConfig("roadworks", N, out / "roadworks", seed=3, duration=DURATION), pool
+    )
     urban_dir = out / "urban-vru"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "cosim.cli", "batch", "urban-vru", "--variants", str(N), "--seed", "3",
-         "--duration", str(DURATION), "--jobs", "1", "--out", str(urban_dir), "--quiet"],
-        env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "cosim.cli",
+            "batch",
+            "urban-vru",
+            "--variants",
+            str(N),
+            "--seed",
+            "3",
+            "--duration",
+            str(DURATION),
+            "--jobs",
+            "1",
+            "--out",
+            str(urban_dir),
+            "--quiet",
+        ],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     rows = urban_dir / "rows"
     t0 = time.monotonic()
     while not (rows.is_dir() and len(list(rows.glob("v*.json"))) >= 2):
@@ -94,13 +119,23 @@ def local_batches(tmp_path_factory):
     t0 = time.monotonic()
     while any(_alive(p) for p in family) and time.monotonic() - t0 < 10:
         time.sleep(0.1)
-    interrupted = {"rc": proc.returncode, "stderr": err, "kept": kept, "family": family,
-                   "table": read_table(urban_dir / "results.parquet"),
-                   "left": [p for p in family if _alive(p)]}
-    urban = run_batch(BatchConfig("urban-vru", N, urban_dir, seed=3, duration=DURATION,
-                                  resume=True), pool)
-    return {"roadworks": road, "urban-vru": urban, "interrupted": interrupted,
-            "urban_dir": urban_dir}
+    interrupted = {
+        "rc": proc.returncode,
+        "stderr": err,
+        "kept": kept,
+        "family": family,
+        "table": read_table(urban_dir / "results.parquet"),
+        "left": [p for p in family if _alive(p)],
+    }
+    urban = run_batch(
+        BatchConfig("urban-vru", N, urban_dir, seed=3, duration=DURATION, resume=True), pool
+    )
+    return {
+        "roadworks": road,
+        "urban-vru": urban,
+        "interrupted": interrupted,
+        "urban_dir": urban_dir,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -108,12 +143,15 @@ def dask_batches(tmp_path_factory):
     from distributed import LocalCluster
 
     out = tmp_path_factory.mktemp("dask")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         ex = DaskCluster(cluster.scheduler_address)
         try:
-            return {s: run_batch(BatchConfig(s, N, out / s, seed=3, duration=DURATION), ex)
-                    for s in ("roadworks", "urban-vru")}
+            return {
+                s: run_batch(BatchConfig(s, N, out / s, seed=3, duration=DURATION), ex)
+                for s in ("roadworks", "urban-vru")
+            }
         finally:
             ex.close()
 
@@ -130,8 +168,9 @@ def test_local_pool_and_dask_give_identical_tables(local_batches, dask_batches, 
     assert (local["sim_time"] == DURATION).all()
     # and the table on disk is that table, in parquet and CSV
     for name in ("results.parquet", "results.csv"):
-        pd.testing.assert_frame_equal(read_table(local_batches[scenario].directory / name), local,
-                                      check_dtype=False)
+        pd.testing.assert_frame_equal(
+            read_table(local_batches[scenario].directory / name), local, check_dtype=False
+        )
 
 
 def test_ctrl_c_keeps_finished_variants_and_resume_runs_only_the_missing(local_batches):
@@ -153,8 +192,20 @@ def test_ctrl_c_keeps_finished_variants_and_resume_runs_only_the_missing(local_b
 def test_a_crashing_variant_is_an_error_row_and_the_rest_finish(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv(CRASH_ENV, "1")
     out = tmp_path / "crash"
-    rc = cli.main(["batch", "wet-evasion", "--variants", "3", "--duration", "1.5", "--jobs", "2",
-                   "--out", str(out)])
+    rc = cli.main(
+        [
+            "batch",
+            "wet-evasion",
+            "--variants",
+            "3",
+            "--duration",
+            "1.5",
+            "--jobs",
+            "2",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 1
     captured = capsys.readouterr()
     assert "finished 3, failed 1, remaining 0" in captured.err  # the progress bar's last state
@@ -170,18 +221,50 @@ def test_a_crashing_variant_is_an_error_row_and_the_rest_finish(tmp_path, monkey
 def test_a_worse_planner_setting_trips_the_regression_check(tmp_path, capsys):
     base, worse = tmp_path / "base", tmp_path / "worse"
     # lane-follow (not the scenario's MPCC): its IDM settings are the knob made worse here
-    common = ["--variants", "2", "--seed", "0", "--duration", "20", "--jobs", "2", "--quiet",
-              "--planner", "lane-follow"]
+    common = [
+        "--variants",
+        "2",
+        "--seed",
+        "0",
+        "--duration",
+        "20",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--planner",
+        "lane-follow",
+    ]
     assert cli.main(["batch", "wet-evasion", *common, "--out", str(base)]) == 0
     table = read_table(base / "results.parquet")
     assert (table["status"] == "ok").all()
-    params = ["vru_delay", "vru_speed_factor", "friction", "v2x_latency", "sensor_noise", "sumo_seed"]
+    params = [
+        "vru_delay",
+        "vru_speed_factor",
+        "friction",
+        "v2x_latency",
+        "sensor_noise",
+        "sumo_seed",
+    ]
     assert failures(compare(table, Thresholds(DEFAULT_RULES, table, "self"), params)).empty
     capsys.readouterr()
     # an IDM keeping 0.3 s and 0.5 m (not 1.2 s and 2 m) and braking later (b = 5, not 2.5 m/s^2)
-    rc = cli.main(["batch", "wet-evasion", *common, "--out", str(worse),
-                   "--planner-option", "idm_time_gap=0.3", "--planner-option", "min_gap=0.5",
-                   "--planner-option", "idm_decel=5", "--baseline", str(base / "results.parquet")])
+    rc = cli.main(
+        [
+            "batch",
+            "wet-evasion",
+            *common,
+            "--out",
+            str(worse),
+            "--planner-option",
+            "idm_time_gap=0.3",
+            "--planner-option",
+            "min_gap=0.5",
+            "--planner-option",
+            "idm_decel=5",
+            "--baseline",
+            str(base / "results.parquet"),
+        ]
+    )
     assert rc == 1
     err = capsys.readouterr().err
     assert "regression" in err and "min_dist_vru" in err
@@ -195,8 +278,7 @@ def test_a_worse_planner_setting_trips_the_regression_check(tmp_path, capsys):
     report = (worse / "report.md").read_text()
     assert "min_dist_vru" in report and "Regressions" in report
     spec = json.loads((worse / "batch.json").read_text())["definition"]
-    assert spec["planner_options"] == {"idm_decel": 5.0, "idm_time_gap": 0.3,
-                                       "min_gap": 0.5}
+    assert spec["planner_options"] == {"idm_decel": 5.0, "idm_time_gap": 0.3, "min_gap": 0.5}
 
 
 def test_zygote_and_fresh_interpreter_give_the_same_row_and_limits_hold():
@@ -219,8 +301,12 @@ def test_zygote_and_fresh_interpreter_give_the_same_row_and_limits_hold():
 def test_planner_processes_give_the_in_process_table_and_keep_runs(tmp_path):
     common = dict(seed=2, duration=1.5)
     inproc = run_batch(BatchConfig("wet-evasion", 1, tmp_path / "in", **common), LocalPool(1))
-    procs = run_batch(BatchConfig("wet-evasion", 1, tmp_path / "proc", planners="process",
-                                  keep_runs=True, **common), LocalPool(1))
+    procs = run_batch(
+        BatchConfig(
+            "wet-evasion", 1, tmp_path / "proc", planners="process", keep_runs=True, **common
+        ),
+        LocalPool(1),
+    )
     assert (procs.table["status"] == "ok").all(), procs.table["error"].tolist()
     pd.testing.assert_frame_equal(inproc.table, procs.table)
     run_dirs = list((tmp_path / "proc" / "runs" / "v00000").iterdir())

@@ -35,26 +35,32 @@ def test_every_scenario_has_an_applicable_variant_space(name, tmp_path):
         assert p.is_file()
 
 
-@pytest.mark.parametrize("table, match", [
-    ({"traffic_scal": {"uniform": [0.5, 1.5]}}, "'traffic_scal' is not a variant key; allowed keys"),
-    ({"friction": {"uniform": [0.9, 0.5]}}, "impossible range"),
-    ({"friction": {"uniform": [0.5, 2.0]}}, "outside the key's domain"),
-    ({"friction": {"uniform": [0.0, 1.0]}}, "outside the key's domain"),
-    ({"v2x_loss": {"choice": [0.1, 1.2]}}, "outside the key's domain"),
-    ({"v2x_latency": {"fixed": -0.01}}, "outside the key's domain"),
-    ({"sensor_noise": {"normal": [0.2, 0.0]}}, "std must be > 0"),
-    ({"sensor_noise": {"normal": [0.2, 0.1], "clip": [0.3, 0.5]}}, "outside clip"),
-    ({"sumo_seed": {"uniform": [1, 5]}}, "is an integer"),
-    ({"sumo_seed": {"integers": [5, 1]}}, "impossible range"),
-    ({"friction": {"integers": [0, 1]}}, "is a real number"),
-    ({"friction": {"uniform": [0.5, 0.9], "fixed": 0.7}}, "exactly one of"),
-    ({"friction": {"uniform": [0.5, 0.9], "spread": 1}}, "unknown field 'spread'"),
-    ({"friction": 0.7}, "must be an inline table"),
-    ({"cut_in_time": {"uniform": [1.0, 2.0]}}, "needs actors"),
-    ({"friction": {"uniform": [0.5, 0.9], "actors": ["V1"]}}, "takes no actors"),
-    ({"friction": {"uniform": [0.5]}}, "needs two numbers"),
-    ({"friction": {"choice": []}}, "non-empty list"),
-])
+@pytest.mark.parametrize(
+    "table, match",
+    [
+        (
+            {"traffic_scal": {"uniform": [0.5, 1.5]}},
+            "'traffic_scal' is not a variant key; allowed keys",
+        ),
+        ({"friction": {"uniform": [0.9, 0.5]}}, "impossible range"),
+        ({"friction": {"uniform": [0.5, 2.0]}}, "outside the key's domain"),
+        ({"friction": {"uniform": [0.0, 1.0]}}, "outside the key's domain"),
+        ({"v2x_loss": {"choice": [0.1, 1.2]}}, "outside the key's domain"),
+        ({"v2x_latency": {"fixed": -0.01}}, "outside the key's domain"),
+        ({"sensor_noise": {"normal": [0.2, 0.0]}}, "std must be > 0"),
+        ({"sensor_noise": {"normal": [0.2, 0.1], "clip": [0.3, 0.5]}}, "outside clip"),
+        ({"sumo_seed": {"uniform": [1, 5]}}, "is an integer"),
+        ({"sumo_seed": {"integers": [5, 1]}}, "impossible range"),
+        ({"friction": {"integers": [0, 1]}}, "is a real number"),
+        ({"friction": {"uniform": [0.5, 0.9], "fixed": 0.7}}, "exactly one of"),
+        ({"friction": {"uniform": [0.5, 0.9], "spread": 1}}, "unknown field 'spread'"),
+        ({"friction": 0.7}, "must be an inline table"),
+        ({"cut_in_time": {"uniform": [1.0, 2.0]}}, "needs actors"),
+        ({"friction": {"uniform": [0.5, 0.9], "actors": ["V1"]}}, "takes no actors"),
+        ({"friction": {"uniform": [0.5]}}, "needs two numbers"),
+        ({"friction": {"choice": []}}, "non-empty list"),
+    ],
+)
 def test_bad_entries_fail_with_one_line_naming_the_key(table, match):
     with pytest.raises(VariantSpaceError, match=match) as exc:
         space(table)
@@ -77,13 +83,23 @@ finite = st.floats(-50, 50, allow_nan=False)
 
 
 @settings(max_examples=60, deadline=None)
-@given(lo=st.floats(0.01, 1.0), width=st.floats(1e-3, 0.5), mean=st.floats(0.0, 5.0),
-       std=st.floats(1e-3, 3.0), seed=st.integers(0, 2**32 - 1), index=st.integers(0, 10**6))
+@given(
+    lo=st.floats(0.01, 1.0),
+    width=st.floats(1e-3, 0.5),
+    mean=st.floats(0.0, 5.0),
+    std=st.floats(1e-3, 3.0),
+    seed=st.integers(0, 2**32 - 1),
+    index=st.integers(0, 10**6),
+)
 def test_draws_stay_in_range_and_domain(lo, width, mean, std, seed, index):
-    sp = space({"friction": {"uniform": [lo, min(lo + width, 1.5)]},
-                "sensor_noise": {"normal": [mean, std]},
-                "sumo_seed": {"integers": [3, 9]},
-                "v2x_loss": {"choice": [0.0, 0.25, 0.5]}})
+    sp = space(
+        {
+            "friction": {"uniform": [lo, min(lo + width, 1.5)]},
+            "sensor_noise": {"normal": [mean, std]},
+            "sumo_seed": {"integers": [3, 9]},
+            "v2x_loss": {"choice": [0.0, 0.25, 0.5]},
+        }
+    )
     v = sp.draw(seed, index)
     assert lo <= v["friction"] <= min(lo + width, 1.5)
     assert VARIANT_KEYS["sensor_noise"].contains(v["sensor_noise"])
@@ -139,8 +155,11 @@ def test_traffic_scale_scales_flow_rates_and_keeps_scripted_actors(tmp_path):
     assert float(new["V1"].get("depart")) == 14.25
     for vid in ("CV1", "CV2", "CV3"):
         assert new[vid].get("depart") == old[vid].get("depart")
-    departs = [float(el.get("depart", el.get("begin"))) for el in _root(var.route_files[0])
-               if el.tag in ("vehicle", "flow")]
+    departs = [
+        float(el.get("depart", el.get("begin")))
+        for el in _root(var.route_files[0])
+        if el.tag in ("vehicle", "flow")
+    ]
     assert departs == sorted(departs)
 
 
@@ -158,8 +177,12 @@ def test_vru_delay_speed_and_bollards(tmp_path):
 
     scen = load_scenario("roadworks")
     var = apply_variant(scen, {"bollard_dx": 4.5, "bollard_dy": -0.25}, tmp_path / "r")
-    old = [(float(p.get("x")), float(p.get("y"))) for p in _root(scen.additional_files[0]).iter("poi")]
-    new = [(float(p.get("x")), float(p.get("y"))) for p in _root(var.additional_files[0]).iter("poi")]
+    old = [
+        (float(p.get("x")), float(p.get("y"))) for p in _root(scen.additional_files[0]).iter("poi")
+    ]
+    new = [
+        (float(p.get("x")), float(p.get("y"))) for p in _root(var.additional_files[0]).iter("poi")
+    ]
     assert len(old) == len(new) == 54
     np.testing.assert_allclose(np.subtract(new, old), [[4.5, -0.25]] * 54, atol=1e-6)
     assert var.route_files == scen.route_files  # untouched files are not copied
@@ -167,23 +190,41 @@ def test_vru_delay_speed_and_bollards(tmp_path):
 
 def test_settings_keys_land_in_the_scenario(tmp_path):
     scen = load_scenario("urban-vru")
-    var = apply_variant(scen, {"friction": 0.8, "v2x_loss": 0.2, "v2x_latency": 0.05,
-                               "sensor_noise": 0.4, "sumo_seed": 77}, tmp_path)
+    var = apply_variant(
+        scen,
+        {
+            "friction": 0.8,
+            "v2x_loss": 0.2,
+            "v2x_latency": 0.05,
+            "sensor_noise": 0.4,
+            "sumo_seed": 77,
+        },
+        tmp_path,
+    )
     assert var.info.friction == 0.8 and var.info.seed == 77
     assert var.v2x.loss == 0.2 and var.v2x.latency == 0.05 and var.v2x.sensor_noise == 0.4
 
 
-@pytest.mark.parametrize("name, table, match", [
-    ("wet-evasion", {"bollard_dx": {"uniform": [-1.0, 1.0]}}, "has no bollards"),
-    ("wet-evasion", {"traffic_scale": {"uniform": [0.5, 1.0]}}, "no flow"),
-    ("roadworks", {"vru_delay": {"uniform": [0.0, 1.0]}}, "no pedestrians or cyclists"),
-    ("roadworks", {"vru_speed_factor": {"uniform": [0.5, 1.0]}}, "no pedestrian"),
-    ("roundabout-platoon", {"cut_in_time": {"uniform": [1.0, 2.0], "actors": ["V9"]}},
-     "no vehicle or person 'V9'"),
-    ("roundabout-platoon", {"cut_in_time": {"uniform": [1.0, 2.0], "actors": ["bg_NW"]}},
-     "is a flow"),
-    ("wet-evasion", {"vru_delay": {"uniform": [-20.0, 1.0]}}, "impossible range"),
-])
+@pytest.mark.parametrize(
+    "name, table, match",
+    [
+        ("wet-evasion", {"bollard_dx": {"uniform": [-1.0, 1.0]}}, "has no bollards"),
+        ("wet-evasion", {"traffic_scale": {"uniform": [0.5, 1.0]}}, "no flow"),
+        ("roadworks", {"vru_delay": {"uniform": [0.0, 1.0]}}, "no pedestrians or cyclists"),
+        ("roadworks", {"vru_speed_factor": {"uniform": [0.5, 1.0]}}, "no pedestrian"),
+        (
+            "roundabout-platoon",
+            {"cut_in_time": {"uniform": [1.0, 2.0], "actors": ["V9"]}},
+            "no vehicle or person 'V9'",
+        ),
+        (
+            "roundabout-platoon",
+            {"cut_in_time": {"uniform": [1.0, 2.0], "actors": ["bg_NW"]}},
+            "is a flow",
+        ),
+        ("wet-evasion", {"vru_delay": {"uniform": [-20.0, 1.0]}}, "impossible range"),
+    ],
+)
 def test_keys_a_scenario_cannot_vary_are_errors(name, table, match):
     scen = load_scenario(name)
     with pytest.raises(VariantSpaceError, match=match) as exc:

@@ -34,14 +34,25 @@ def test_every_generator_drives_cleanly(short):
     table, runs = short
     assert (table["invalid_trajectories"] == 0).all()
     assert (table["collisions"] == 0).all()
-    for name, (res, trajs) in runs.items():
+    for _name, (_res, trajs) in runs.items():
         assert len(trajs) > 200  # a trajectory every 0.1 s
         assert all(abs(tr.speed[0] - 8.3) < 1e-9 for tr in trajs)
 
 
 def test_the_cli_writes_the_table_and_plots(tmp_path, capsys):
-    code = main(["bench", "trajectories", "--duration", "6", "--generators", "raw,bezier-eq-va",
-                 "--out", str(tmp_path), "--quiet"])
+    code = main(
+        [
+            "bench",
+            "trajectories",
+            "--duration",
+            "6",
+            "--generators",
+            "raw,bezier-eq-va",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 0
     (d,) = list(tmp_path.iterdir())

@@ -8,6 +8,7 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+from exp1_helpers import arc_reference, closed_loop, ego_state
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.special import erfinv
@@ -15,18 +16,23 @@ from scipy.special import erfinv
 from planners.ca_mpc import model, spline
 from planners.ca_mpc.chance import backoff, collision_probability_bound, erfinv_factor
 from planners.ca_mpc.planner import CaMpcPlanner
-from planners.ca_mpc.settings import CaMpcSettings, CaMpcWeights, load_weights, weights_toml
-from planners.ca_mpc.settings import WeightsFileError
+from planners.ca_mpc.settings import (
+    CaMpcSettings,
+    CaMpcWeights,
+    WeightsFileError,
+    load_weights,
+    weights_toml,
+)
 from planners.registry import UnknownPlannerError, make_planner
 from v2x.plan import ObjectClass, TrajectoryStatus
-
-from exp1_helpers import arc_reference, closed_loop, ego_state
 
 
 # -- eq. 2.7 -------------------------------------------------------------------------------------
 def test_backoff_known_values():
     # a = x axis, Sigma = diag(0.25, 1): a' Sigma a = 0.25
-    assert backoff((1.0, 0.0), (0.25, 0.0, 1.0), 0.05) == pytest.approx(erfinv(0.9) * math.sqrt(0.5))
+    assert backoff((1.0, 0.0), (0.25, 0.0, 1.0), 0.05) == pytest.approx(
+        erfinv(0.9) * math.sqrt(0.5)
+    )
     assert erfinv_factor(0.05) == pytest.approx(1.1630871536766743, rel=1e-12)
     # a diagonal normal sees the correlation
     a = (math.sqrt(0.5), math.sqrt(0.5))
@@ -36,14 +42,22 @@ def test_backoff_known_values():
 
 
 @settings(max_examples=60, deadline=None)
-@given(theta=st.floats(-math.pi, math.pi), sxx=st.floats(0.01, 4.0), syy=st.floats(0.01, 4.0),
-       rho=st.floats(-0.9, 0.9), eps=st.floats(0.001, 0.45))
+@given(
+    theta=st.floats(-math.pi, math.pi),
+    sxx=st.floats(0.01, 4.0),
+    syy=st.floats(0.01, 4.0),
+    rho=st.floats(-0.9, 0.9),
+    eps=st.floats(0.001, 0.45),
+)
 def test_backoff_bounds_the_collision_probability_by_epsilon(theta, sxx, syy, rho, eps):
     """With the margin equal to the back-off, the Gaussian puts exactly eps beyond it."""
     sxy = rho * math.sqrt(sxx * syy)
     a = (math.cos(theta), math.sin(theta))
     b = backoff(a, (sxx, sxy, syy), eps)
-    assert b == pytest.approx(erfinv(1 - 2 * eps) * math.sqrt(2 * (a[0] ** 2 * sxx + 2 * a[0] * a[1] * sxy + a[1] ** 2 * syy)))
+    assert b == pytest.approx(
+        erfinv(1 - 2 * eps)
+        * math.sqrt(2 * (a[0] ** 2 * sxx + 2 * a[0] * a[1] * sxy + a[1] ** 2 * syy))
+    )
     assert collision_probability_bound(b, a, (sxx, sxy, syy)) == pytest.approx(eps, rel=1e-9)
     # the same expression on CasADi symbols
     assert float(backoff(a, (sxx, sxy, syy), eps, sqrt=ca.sqrt)) == pytest.approx(b)
@@ -51,15 +65,19 @@ def test_backoff_bounds_the_collision_probability_by_epsilon(theta, sxx, syy, rh
 
 # -- the path window ------------------------------------------------------------------------------
 @settings(max_examples=30, deadline=None)
-@given(values=st.lists(st.floats(-50, 50), min_size=6, max_size=6),
-       slopes=st.lists(st.floats(-2, 2), min_size=6, max_size=6))
+@given(
+    values=st.lists(st.floats(-50, 50), min_size=6, max_size=6),
+    slopes=st.lists(st.floats(-2, 2), min_size=6, max_size=6),
+)
 def test_hermite_segments_meet_values_and_slopes(values, slopes):
     knots = np.array([0.0, 7.0, 15.0, 22.0, 30.0, 41.0])
     c = spline.hermite(np.array(values), np.array(slopes), knots)
     for i in range(5):
         h = knots[i + 1] - knots[i]
         assert spline.evaluate(knots, c, knots[i]) == pytest.approx(values[i], abs=1e-9)
-        assert spline.evaluate(knots, c, knots[i + 1] - 1e-12) == pytest.approx(values[i + 1], abs=1e-6)
+        assert spline.evaluate(knots, c, knots[i + 1] - 1e-12) == pytest.approx(
+            values[i + 1], abs=1e-6
+        )
         assert spline._dpoly(c[i], 0.0) == pytest.approx(slopes[i])
         assert spline._dpoly(c[i], h) == pytest.approx(slopes[i + 1], abs=1e-9)
     s = ca.SX.sym("s")
@@ -70,8 +88,9 @@ def test_hermite_segments_meet_values_and_slopes(values, slopes):
 
 def test_window_of_an_arc_has_its_curvature_and_contouring_error():
     ref = arc_reference(40.0)
-    w = spline.fit_window(ref.s, ref.x, ref.y, ref.heading, ref.b_left, ref.b_right,
-                          ref.speed_limit, 10.0, 60.0, 5)
+    w = spline.fit_window(
+        ref.s, ref.x, ref.y, ref.heading, ref.b_left, ref.b_right, ref.speed_limit, 10.0, 60.0, 5
+    )
     ss = np.linspace(12.0, 68.0, 30)
     # a point 0.5 m left of the arc (towards its centre)
     px = 40.0 * np.sin(ss / 40.0) - 0.5 * np.sin(ss / 40.0)
@@ -85,8 +104,9 @@ def test_window_of_an_arc_has_its_curvature_and_contouring_error():
 # -- eq. 2.2 ------------------------------------------------------------------------------------
 def test_model_circles_at_the_kinematic_radius_and_progress_follows_the_path():
     ref = arc_reference(None)
-    w = spline.fit_window(ref.s, ref.x, ref.y, ref.heading, ref.b_left, ref.b_right,
-                          ref.speed_limit, 0.0, 100.0, 5)
+    w = spline.fit_window(
+        ref.s, ref.x, ref.y, ref.heading, ref.b_left, ref.b_right, ref.speed_limit, 0.0, 100.0, 5
+    )
     l_r, wb, delta, v = 1.651, 2.701, 0.1, 5.0
     beta = math.atan(l_r / wb * math.tan(delta))
     radius = wb / (math.cos(beta) * math.tan(delta))
@@ -101,7 +121,9 @@ def test_model_circles_at_the_kinematic_radius_and_progress_follows_the_path():
     r = np.hypot(states[:, 0] - cx, states[:, 1] - cy)
     assert np.allclose(r, radius, atol=1e-6)
     # straight driving: s advances by v t exactly (x - axis path)
-    states = model.rollout([0, 0.3, 0, v, 0, 0, 0], np.zeros((20, 2)), 0.1, 2, l_r, wb, w.knots, w.coeffs)
+    states = model.rollout(
+        [0, 0.3, 0, v, 0, 0, 0], np.zeros((20, 2)), 0.1, 2, l_r, wb, w.knots, w.coeffs
+    )
     assert np.allclose(states[:, 6], states[:, 0], atol=1e-9)
 
 
@@ -147,9 +169,17 @@ def test_tracks_a_curved_lane_at_the_reference_speed(ca_mpc):
 def test_stops_at_the_end_of_the_route(ca_mpc):
     ca_mpc.reset()
     ref = arc_reference(None, length=80.0)
-    ref = type(ref)(s=ref.s, x=ref.x, y=ref.y, heading=ref.heading, curvature=ref.curvature,
-                    b_left=ref.b_left, b_right=ref.b_right, speed_limit=ref.speed_limit,
-                    route_length=30.0)
+    ref = type(ref)(
+        s=ref.s,
+        x=ref.x,
+        y=ref.y,
+        heading=ref.heading,
+        curvature=ref.curvature,
+        b_left=ref.b_left,
+        b_right=ref.b_right,
+        speed_limit=ref.speed_limit,
+        route_length=30.0,
+    )
     _, trajs, egos = closed_loop(ca_mpc, ref, ego_state(0.0, 0.0, 0.0, 5.0), 5.0, 90)
     stop = 30.0 - 1.95 - ca_mpc.settings.stop_margin
     assert egos[-1].speed < 0.5
@@ -163,8 +193,9 @@ def test_keeps_its_chance_constraint_to_a_crossing_pedestrian(ca_mpc):
     ca_mpc.reset()
     ref = arc_reference(None)
     ped = lambda t: [(7, ObjectClass.PEDESTRIAN, 30.0, -4.0 + 1.3 * t, 0.0, 1.3, 0.3, 0.6)]
-    _, trajs, egos = closed_loop(ca_mpc, ref, ego_state(0.0, 0.0, 0.0, 8.0), 8.0, 60,
-                                 objects_at=ped)
+    _, trajs, egos = closed_loop(
+        ca_mpc, ref, ego_state(0.0, 0.0, 0.0, 8.0), 8.0, 60, objects_at=ped
+    )
     t = 0.1 * np.arange(len(egos))
     px, py = 30.0, -4.0 + 1.3 * t
     # front disc to pedestrian

@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from exp1_helpers import arc_reference, ego_state, request
 
 from planners.ca_mpc.cycle import prepare
 from planners.ca_mpc.local import cold_start
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, CaMpcWeights
-
-from exp1_helpers import arc_reference, ego_state, request
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +69,9 @@ def _with_obstacle(solver, cyc, xy, r):
     lay = solver.layout
     p = cyc.params.copy()
     off = lay.n_spline + lay.n_vehicle + lay.n_weights
-    obs = p[off:off + lay.n_obs].reshape(solver.cfg.horizon_steps + 1, solver.cfg.n_obstacles, 6)
+    obs = p[off : off + lay.n_obs].reshape(solver.cfg.horizon_steps + 1, solver.cfg.n_obstacles, 6)
     obs[:, 0, :] = [xy[0], xy[1], r, 0.0, 0.0, 0.0]
-    p[off:off + lay.n_obs] = obs.ravel()
+    p[off : off + lay.n_obs] = obs.ravel()
     return p
 
 
@@ -90,7 +89,9 @@ def test_rollout_violation_measures_an_obstacle_overlap_in_metres(solvers, r):
     xs, us = solver.layout.split(through)
     through = solver.layout.join(xs, np.zeros_like(us))
     viol = solver.rollout_violation(through, p, cyc.x_init)
-    assert r - 0.9 <= viol <= r + 1e-3  # 8 m/s x 0.2 s = 1.6 m between stages: a disc lands within 0.8 m
+    assert (
+        r - 0.9 <= viol <= r + 1e-3
+    )  # 8 m/s x 0.2 s = 1.6 m between stages: a disc lands within 0.8 m
     standing = cyc.x_init.copy()
     standing[3] = 0.0
     w_stand = solver.layout.join(np.tile(standing, (n + 1, 1)), np.zeros_like(us))

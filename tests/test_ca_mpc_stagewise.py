@@ -8,6 +8,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from exp1_helpers import arc_reference, ego_state, request
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -16,8 +17,6 @@ from planners.ca_mpc.cycle import prepare
 from planners.ca_mpc.local import cold_start
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, CaMpcWeights
-
-from exp1_helpers import arc_reference, ego_state, request
 
 
 @pytest.fixture(scope="module")
@@ -28,10 +27,19 @@ def problem():
     nlp = solver._nlp
     lag_f, lag_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", nlp["g"].numel())
     lag = lag_f * nlp["f"] + ca.dot(lag_g, nlp["g"])
-    own = {"hess": ca.Function("h", [nlp["x"], nlp["p"], lag_f, lag_g], [ca.hessian(lag, nlp["x"])[0]]),
-           "jac": ca.Function("j", [nlp["x"], nlp["p"]], [nlp["f"], ca.gradient(nlp["f"], nlp["x"]), nlp["g"],
-                                                          ca.jacobian(nlp["g"], nlp["x"])])}
-    compiled = stagewise.StageDerivatives(solver.stage, solver.terminal, solver.layout, compile=True)
+    own = {
+        "hess": ca.Function(
+            "h", [nlp["x"], nlp["p"], lag_f, lag_g], [ca.hessian(lag, nlp["x"])[0]]
+        ),
+        "jac": ca.Function(
+            "j",
+            [nlp["x"], nlp["p"]],
+            [nlp["f"], ca.gradient(nlp["f"], nlp["x"]), nlp["g"], ca.jacobian(nlp["g"], nlp["x"])],
+        ),
+    }
+    compiled = stagewise.StageDerivatives(
+        solver.stage, solver.terminal, solver.layout, compile=True
+    )
     vm = stagewise.StageDerivatives(solver.stage, solver.terminal, solver.layout, compile=False)
     return solver, own, compiled, vm
 
@@ -48,13 +56,15 @@ def _point(solver, rng):
     obs[:, :2, 3] = obs[:, :2, 5] = rng.uniform(0.01, 0.5, 2)
     hom = lay.empty_homotopy()
     hom[:, 0, :] = [0.0, 1.0, rng.uniform(-2, 2)]
-    p = lay.pack(cyc.window, cyc.l_r, cyc.wheelbase, 1.2, cyc.discs.offsets, CaMpcWeights(), obs, hom)
+    p = lay.pack(
+        cyc.window, cyc.l_r, cyc.wheelbase, 1.2, cyc.discs.offsets, CaMpcWeights(), obs, hom
+    )
     w = cold_start(cyc, lay) + rng.normal(0.0, 0.2, lay.nw)
     return w, p
 
 
 @settings(max_examples=8, deadline=None)
-@given(seed=st.integers(0, 2 ** 31))
+@given(seed=st.integers(0, 2**31))
 def test_stagewise_derivatives_are_the_nlps_own(problem, seed):
     solver, own, compiled, vm = problem
     rng = np.random.default_rng(seed)
@@ -69,11 +79,15 @@ def test_stagewise_derivatives_are_the_nlps_own(problem, seed):
         assert np.allclose(ca.densify(h).full(), ca.densify(ref_h).full(), rtol=1e-9, atol=1e-9)
         f, g = der.fg(w, p)
         assert float(f) == pytest.approx(float(ref_j[0]), rel=1e-12)
-        assert np.allclose(np.asarray(g).ravel(), np.asarray(ref_j[2]).ravel(), rtol=1e-12, atol=1e-12)
+        assert np.allclose(
+            np.asarray(g).ravel(), np.asarray(ref_j[2]).ravel(), rtol=1e-12, atol=1e-12
+        )
         got = der.jac_fg(w, p)
         for i in range(4):
             assert der.jac_fg.sparsity_out(i) == own["jac"].sparsity_out(i)
-            assert np.allclose(ca.densify(got[i]).full(), ca.densify(ref_j[i]).full(), rtol=1e-9, atol=1e-9)
+            assert np.allclose(
+                ca.densify(got[i]).full(), ca.densify(ref_j[i]).full(), rtol=1e-9, atol=1e-9
+            )
     assert compiled.compiled == (stagewise.compiler() is not None)
     assert not vm.compiled
 
@@ -91,7 +105,9 @@ def test_compiled_code_is_cached_by_its_source(tmp_path, monkeypatch):
     stamp = libs[0].stat().st_mtime_ns
     g2, ok2 = stagewise.compiled(f)  # the same source: loaded, not rebuilt
     assert ok2 and libs[0].stat().st_mtime_ns == stamp
-    assert np.allclose(np.asarray(g([0.1, -2.0, 3.0])).ravel(), np.asarray(f([0.1, -2.0, 3.0])).ravel(), rtol=1e-14)
+    assert np.allclose(
+        np.asarray(g([0.1, -2.0, 3.0])).ravel(), np.asarray(f([0.1, -2.0, 3.0])).ravel(), rtol=1e-14
+    )
     h = ca.Function("cache_probe", [x], [ca.cos(x)])  # other code, same name: another file
     h2, _ = stagewise.compiled(h)
     assert len(list((tmp_path / "casadi").glob("cache_probe_*.so"))) == 2

@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from v2x.channel import Channel, ChannelSettings, Mailbox
 from v2x.messages import Delivery, Denm, StationType
@@ -19,7 +20,9 @@ def ring(radius: float, n: int = N) -> np.ndarray:
 
 
 def loss_rate(settings: ChannelSettings, distance: float, seed: int = 1) -> float:
-    arrivals = Channel(settings, np.random.default_rng(seed)).deliver(0.0, (0.0, 0.0), ring(distance))
+    arrivals = Channel(settings, np.random.default_rng(seed)).deliver(
+        0.0, (0.0, 0.0), ring(distance)
+    )
     return float(np.isnan(arrivals).mean())
 
 
@@ -45,7 +48,9 @@ def test_distance_dependent_loss_at_mid_range():
 def test_nothing_beyond_range():
     ch = Channel(ChannelSettings(range=300.0), np.random.default_rng(0))
     d = np.linspace(300.001, 2000.0, 500)
-    assert np.isnan(ch.deliver(0.0, (10.0, -5.0), np.column_stack([10.0 + d, np.full_like(d, -5.0)]))).all()
+    assert np.isnan(
+        ch.deliver(0.0, (10.0, -5.0), np.column_stack([10.0 + d, np.full_like(d, -5.0)]))
+    ).all()
     assert np.isfinite(ch.deliver(0.0, (0.0, 0.0), ring(299.999, 100))).all()  # no loss within
 
 
@@ -60,8 +65,9 @@ def test_latency_statistics():
 
 
 def test_constant_latency_without_jitter():
-    arr = Channel(ChannelSettings(latency=0.01, latency_jitter=0.0),
-                  np.random.default_rng(0)).deliver(1.0, (0.0, 0.0), ring(10.0, 50))
+    arr = Channel(
+        ChannelSettings(latency=0.01, latency_jitter=0.0), np.random.default_rng(0)
+    ).deliver(1.0, (0.0, 0.0), ring(10.0, 50))
     assert arr == pytest.approx(np.full(50, 1.01))
 
 
@@ -72,12 +78,14 @@ def test_same_seed_same_outcomes():
     def run(seed):
         ch = Channel(s, np.random.default_rng(seed))
         return np.stack([ch.deliver(0.1 * k, (0.0, 0.0), rx) for k in range(20)])
+
     np.testing.assert_array_equal(run(4), run(4))
     assert not np.array_equal(run(4), run(5), equal_nan=True)
 
 
-@given(loss=st.floats(0, 1), far=st.floats(0, 1), rng_=st.floats(1.0, 1000.0),
-       d=st.floats(0.0, 1.0))
+@given(
+    loss=st.floats(0, 1), far=st.floats(0, 1), rng_=st.floats(1.0, 1000.0), d=st.floats(0.0, 1.0)
+)
 def test_loss_probability_interpolates(loss, far, rng_, d):
     s = ChannelSettings(range=rng_, loss=loss, loss_at_range=far)
     p = float(s.loss_probability(d * rng_))
@@ -95,9 +103,18 @@ def test_settings_rejected():
 
 
 # -- Mailbox ------------------------------------------------------------------------------------
-MSG = Denm(station_id=1, station_type=StationType.ROAD_SIDE_UNIT, originating_station=1,
-           sequence_number=0, detection_time=0.0, reference_time=0.0, x=0.0, y=0.0,
-           latitude=0.0, longitude=0.0)
+MSG = Denm(
+    station_id=1,
+    station_type=StationType.ROAD_SIDE_UNIT,
+    originating_station=1,
+    sequence_number=0,
+    detection_time=0.0,
+    reference_time=0.0,
+    x=0.0,
+    y=0.0,
+    latitude=0.0,
+    longitude=0.0,
+)
 
 
 def dl(sender, t_sent, t_received):
@@ -106,14 +123,23 @@ def dl(sender, t_sent, t_received):
 
 def test_mailbox_order_and_exact_times():
     box = Mailbox()
-    items = [dl(3, 0.10, 0.107), dl(2, 0.10, 0.104), dl(5, 0.09, 0.104), dl(2, 0.095, 0.104),
-             dl(1, 0.15, 0.153)]
+    items = [
+        dl(3, 0.10, 0.107),
+        dl(2, 0.10, 0.104),
+        dl(5, 0.09, 0.104),
+        dl(2, 0.095, 0.104),
+        dl(1, 0.15, 0.153),
+    ]
     for d in items:
         box.post(d)
     assert box.collect(0.1039) == []
     got = box.collect(0.107)  # t_received == t is collected
     assert [(d.sender, d.t_sent, d.t_received) for d in got] == [
-        (2, 0.095, 0.104), (2, 0.10, 0.104), (5, 0.09, 0.104), (3, 0.10, 0.107)]
+        (2, 0.095, 0.104),
+        (2, 0.10, 0.104),
+        (5, 0.09, 0.104),
+        (3, 0.10, 0.107),
+    ]
     assert len(box) == 1
     assert box.collect(0.107) == []
     assert [d.sender for d in box.collect(1.0)] == [1]
@@ -126,7 +152,9 @@ def test_mailbox_rejects_lost():
 
 
 def test_channel_into_mailboxes():
-    ch = Channel(ChannelSettings(loss=0.0, latency=0.004, latency_jitter=0.001), np.random.default_rng(2))
+    ch = Channel(
+        ChannelSettings(loss=0.0, latency=0.004, latency_jitter=0.001), np.random.default_rng(2)
+    )
     rx = np.array([[50.0, 0.0], [500.0, 0.0], [0.0, 120.0]])
     boxes = [Mailbox() for _ in rx]
     for k in range(10):

@@ -21,16 +21,34 @@ def snapshot(actors, statics=()):
     cls = tuple(a[1] for a in actors)
     arr = np.array([a[2:] for a in actors], dtype=float).reshape(-1, 5)
     n = len(actors)
-    return WorldSnapshot(t=0.0, actors=ActorArrays(
-        ids=ids, cls=cls, x=arr[:, 0], y=arr[:, 1], heading=arr[:, 2], speed=np.zeros(n),
-        accel=np.zeros(n), length=arr[:, 3], width=arr[:, 4],
-        is_vru=np.array([c.is_vru for c in cls], dtype=bool)), statics=tuple(statics),
-        collisions=(), ego_front={})
+    return WorldSnapshot(
+        t=0.0,
+        actors=ActorArrays(
+            ids=ids,
+            cls=cls,
+            x=arr[:, 0],
+            y=arr[:, 1],
+            heading=arr[:, 2],
+            speed=np.zeros(n),
+            accel=np.zeros(n),
+            length=arr[:, 3],
+            width=arr[:, 4],
+            is_vru=np.array([c.is_vru for c in cls], dtype=bool),
+        ),
+        statics=tuple(statics),
+        collisions=(),
+        ego_front={},
+    )
 
 
 def test_clearance_between_aligned_cars_is_the_gap():
-    snap = snapshot([("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2), ("A", ObjectClass.VEHICLE, 10, 0, 0, 4, 2),
-                     ("P", ObjectClass.PEDESTRIAN, 0, 5, 0, 0.5, 0.5)])
+    snap = snapshot(
+        [
+            ("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2),
+            ("A", ObjectClass.VEHICLE, 10, 0, 0, 4, 2),
+            ("P", ObjectClass.PEDESTRIAN, 0, 5, 0, 0.5, 0.5),
+        ]
+    )
     c = ClearanceMonitor(()).measure("EGO", 0.0, 0.0, 0.0, 4.0, 2.0, snap)
     assert c.nearest == pytest.approx(min(6.0, 5 - 1 - 0.25)) and c.nearest_id == "P"
     assert c.vru == pytest.approx(3.75)
@@ -38,8 +56,12 @@ def test_clearance_between_aligned_cars_is_the_gap():
 
 
 def test_rotated_neighbour_and_bollard():
-    snap = snapshot([("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2),
-                     ("B", ObjectClass.VEHICLE, 0, 10, math.pi / 2, 4, 2)])
+    snap = snapshot(
+        [
+            ("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2),
+            ("B", ObjectClass.VEHICLE, 0, 10, math.pi / 2, 4, 2),
+        ]
+    )
     bollard = StaticObject(id="b", kind="bollard", x=5.0, y=0.0, radius=0.15)
     c = ClearanceMonitor((bollard,)).measure("EGO", 0.0, 0.0, 0.0, 4.0, 2.0, snap)
     assert c.nearest == pytest.approx(2.85, abs=0.01) and c.nearest_id == "b"  # polygonised disc
@@ -48,7 +70,9 @@ def test_rotated_neighbour_and_bollard():
 
 def test_overlap_episodes_are_reported_once_each():
     mon = ClearanceMonitor(())
-    at = lambda x: snapshot([("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2), ("A", ObjectClass.VEHICLE, x, 0, 0, 4, 2)])
+    at = lambda x: snapshot(
+        [("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2), ("A", ObjectClass.VEHICLE, x, 0, 0, 4, 2)]
+    )
     assert mon.measure("EGO", 0, 0, 0, 4, 2, at(3.0)).new_overlaps == (("A", "road user"),)
     assert mon.measure("EGO", 0, 0, 0, 4, 2, at(3.5)).new_overlaps == ()
     assert mon.measure("EGO", 0, 0, 0, 4, 2, at(50.0)).new_overlaps == ()  # separated, far away

@@ -1,7 +1,6 @@
 """The `cosim` CLI: a run directory end to end, and bad input as one-line errors with exit 2."""
 
 import json
-from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -19,20 +18,45 @@ def test_scenarios_lists_every_scenario_with_a_description(capsys):
     code, out, _ = run_cli(capsys, "scenarios")
     assert code == 0
     lines = out.strip().splitlines()
-    assert [l.split()[0] for l in lines] == ["roadworks", "roundabout-platoon", "urban-vru", "wet-evasion"]
+    assert [l.split()[0] for l in lines] == [
+        "roadworks",
+        "roundabout-platoon",
+        "urban-vru",
+        "wet-evasion",
+    ]
     assert all(len(l.split(None, 1)[1]) > 10 for l in lines)
 
 
 def test_run_writes_a_complete_run_directory(tmp_path, capsys):
-    code, out, err = run_cli(capsys, "run", "wet-evasion", "--duration", "8", "--out", str(tmp_path), "--quiet")
+    code, out, err = run_cli(
+        capsys, "run", "wet-evasion", "--duration", "8", "--out", str(tmp_path), "--quiet"
+    )
     assert code == 0, err
     (run_dir,) = [p for p in tmp_path.iterdir()]
     assert run_dir.name.startswith("wet-evasion-")
-    for f in ("log.parquet", "traffic.parquet", "metrics.json", "events.json", "settings.json", "plot.png"):
+    for f in (
+        "log.parquet",
+        "traffic.parquet",
+        "metrics.json",
+        "events.json",
+        "settings.json",
+        "plot.png",
+    ):
         assert (run_dir / f).is_file(), f
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    for key in ("a_lat_max", "a_lat_avg", "jerk_max", "e_lat_avg", "e_lat_max", "e_ang_avg", "e_ang_max",
-                "min_dist", "min_dist_vru", "collisions", "time_to_goal"):
+    for key in (
+        "a_lat_max",
+        "a_lat_avg",
+        "jerk_max",
+        "e_lat_avg",
+        "e_lat_max",
+        "e_ang_avg",
+        "e_ang_max",
+        "min_dist",
+        "min_dist_vru",
+        "collisions",
+        "time_to_goal",
+    ):
         assert key in metrics["egos"]["EGO"]
     settings = json.loads((run_dir / "settings.json").read_text())
     assert settings["scenario"]["info"]["duration"] == 8.0
@@ -58,20 +82,35 @@ def test_unknown_scenario(tmp_path, capsys):
 def test_malformed_scenario_file(tmp_path, capsys):
     folder = tmp_path / "bad"
     folder.mkdir()
-    (folder / "scenario.toml").write_text("[scenario]\ndescription = 'x'\nnet = 'a.net.xml'\nbogus = 1\n")
+    (folder / "scenario.toml").write_text(
+        "[scenario]\ndescription = 'x'\nnet = 'a.net.xml'\nbogus = 1\n"
+    )
     line = one_line_error(*run_cli(capsys, "run", str(folder), "--out", str(tmp_path / "out"))[::2])
     assert "bogus" in line and "scenario.toml" in line and "allowed keys" in line
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
 def test_missing_and_unparsable_net(tmp_path, capsys):
-    line = one_line_error(*run_cli(capsys, "run", "--net", str(tmp_path / "none.net.xml"),
-                                   "--route", "a", "--out", str(tmp_path))[::2])
+    line = one_line_error(
+        *run_cli(
+            capsys,
+            "run",
+            "--net",
+            str(tmp_path / "none.net.xml"),
+            "--route",
+            "a",
+            "--out",
+            str(tmp_path),
+        )[::2]
+    )
     assert "does not exist" in line
     garbage = tmp_path / "garbage.net.xml"
     garbage.write_text("this is not xml <")
-    line = one_line_error(*run_cli(capsys, "run", "--net", str(garbage), "--route", "a",
-                                   "--out", str(tmp_path / "o"))[::2])
+    line = one_line_error(
+        *run_cli(
+            capsys, "run", "--net", str(garbage), "--route", "a", "--out", str(tmp_path / "o")
+        )[::2]
+    )
     assert "garbage.net.xml" in line
 
 
@@ -79,8 +118,11 @@ def test_unconnected_route(tmp_path, capsys):
     from cosim.scenario import load_scenario
 
     net = load_scenario("roundabout-platoon").net_file
-    line = one_line_error(*run_cli(capsys, "run", "--net", str(net), "--route", "W_in,N_in",
-                                   "--out", str(tmp_path))[::2])
+    line = one_line_error(
+        *run_cli(capsys, "run", "--net", str(net), "--route", "W_in,N_in", "--out", str(tmp_path))[
+            ::2
+        ]
+    )
     assert "W_in" in line and "N_in" in line
     assert not any(tmp_path.iterdir())
 
@@ -88,7 +130,9 @@ def test_unconnected_route(tmp_path, capsys):
 def test_gui_without_display_says_so(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    line = one_line_error(*run_cli(capsys, "run", "wet-evasion", "--gui", "--out", str(tmp_path))[::2])
+    line = one_line_error(
+        *run_cli(capsys, "run", "wet-evasion", "--gui", "--out", str(tmp_path))[::2]
+    )
     assert "display" in line.lower()
     assert not any(p for p in tmp_path.iterdir() if not p.name.startswith("."))
     assert not any(tmp_path.iterdir())
@@ -98,9 +142,21 @@ def test_custom_net_with_its_own_traffic(tmp_path, capsys):
     from cosim.scenario import load_scenario
 
     scen = load_scenario("roundabout-platoon")
-    code, out, err = run_cli(capsys, "run", "--net", str(scen.net_file), "--route", "W_in,ring_WS,ring_SE,E_out",
-                             "--traffic", str(scen.route_files[0]), "--duration", "10",
-                             "--out", str(tmp_path), "--quiet")
+    code, out, err = run_cli(
+        capsys,
+        "run",
+        "--net",
+        str(scen.net_file),
+        "--route",
+        "W_in,ring_WS,ring_SE,E_out",
+        "--traffic",
+        str(scen.route_files[0]),
+        "--duration",
+        "10",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+    )
     assert code == 0, err
     (run_dir,) = list(tmp_path.iterdir())
     traffic = pd.read_parquet(run_dir / "traffic.parquet")
@@ -108,8 +164,21 @@ def test_custom_net_with_its_own_traffic(tmp_path, capsys):
 
 
 def test_v2x_overrides_reach_the_run(tmp_path, capsys):
-    code, out, err = run_cli(capsys, "run", "roundabout-platoon", "--duration", "20", "--in-process",
-                             "--v2x-loss", "0.5", "--v2x-latency-ms", "50", "--out", str(tmp_path), "--quiet")
+    code, out, err = run_cli(
+        capsys,
+        "run",
+        "roundabout-platoon",
+        "--duration",
+        "20",
+        "--in-process",
+        "--v2x-loss",
+        "0.5",
+        "--v2x-latency-ms",
+        "50",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+    )
     assert code == 0, err
     (run_dir,) = list(tmp_path.iterdir())
     settings = json.loads((run_dir / "settings.json").read_text())
@@ -121,6 +190,9 @@ def test_v2x_overrides_reach_the_run(tmp_path, capsys):
 
 
 def test_bad_v2x_loss_is_a_one_line_error(tmp_path, capsys):
-    line = one_line_error(*run_cli(capsys, "run", "roundabout-platoon", "--v2x-loss", "1.5",
-                                   "--out", str(tmp_path))[::2])
+    line = one_line_error(
+        *run_cli(capsys, "run", "roundabout-platoon", "--v2x-loss", "1.5", "--out", str(tmp_path))[
+            ::2
+        ]
+    )
     assert "--v2x-loss" in line

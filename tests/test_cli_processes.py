@@ -1,6 +1,5 @@
 """`cosim run` with planner processes: Ctrl-C leaves no orphan process and no run directory."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -24,9 +23,22 @@ def processes_with(text: str) -> list[int]:
 
 def test_ctrl_c_stops_the_planners_and_keeps_no_half_run(tmp_path):
     run_id = f"ctrlc-{uuid.uuid4().hex[:8]}"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "roundabout-platoon",
-                             "--run-id", run_id, "--out", str(tmp_path), "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim.cli",
+            "run",
+            "roundabout-platoon",
+            "--run-id",
+            run_id,
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     end = time.monotonic() + 60.0
     while len(processes_with(f"--run {run_id}")) < 3 and time.monotonic() < end:
         time.sleep(0.1)

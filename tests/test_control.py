@@ -16,16 +16,29 @@ P = VehicleParams()
 def straight(t0, v, y=0.0, heading=0.0, n=61):
     t = t0 + 0.1 * np.arange(n)
     s = v * (t - t0)
-    return Trajectory(t=t, x=s * math.cos(heading) - 1000 * math.cos(heading),
-                      y=y + s * math.sin(heading), heading=np.full(n, heading),
-                      speed=np.full(n, v), accel=np.zeros(n), curvature=np.zeros(n))
+    return Trajectory(
+        t=t,
+        x=s * math.cos(heading) - 1000 * math.cos(heading),
+        y=y + s * math.sin(heading),
+        heading=np.full(n, heading),
+        speed=np.full(n, v),
+        accel=np.zeros(n),
+        curvature=np.zeros(n),
+    )
 
 
 def long_straight(v):
     x = np.linspace(-100.0, 2000.0, 500)
     n = x.size
-    return Trajectory(t=np.linspace(0.0, 300.0, n), x=x, y=np.zeros(n), heading=np.zeros(n),
-                      speed=np.full(n, v), accel=np.zeros(n), curvature=np.zeros(n))
+    return Trajectory(
+        t=np.linspace(0.0, 300.0, n),
+        x=x,
+        y=np.zeros(n),
+        heading=np.zeros(n),
+        speed=np.full(n, v),
+        accel=np.zeros(n),
+        curvature=np.zeros(n),
+    )
 
 
 def test_pid_closed_form_terms():
@@ -87,10 +100,17 @@ def pull_away(t0, state, jerk=2.0, n=71):
     a stop: zero speed and acceleration at t0)."""
     tau = 0.1 * np.arange(n)
     a0 = max(state.a, 0.0)
-    v = state.v + a0 * tau + jerk * tau ** 2 / 2.0
-    x = state.x + state.v * tau + a0 * tau ** 2 / 2.0 + jerk * tau ** 3 / 6.0
-    return Trajectory(t=t0 + tau, x=x, y=np.zeros(n), heading=np.zeros(n),
-                      speed=v, accel=a0 + jerk * tau, curvature=np.zeros(n))
+    v = state.v + a0 * tau + jerk * tau**2 / 2.0
+    x = state.x + state.v * tau + a0 * tau**2 / 2.0 + jerk * tau**3 / 6.0
+    return Trajectory(
+        t=t0 + tau,
+        x=x,
+        y=np.zeros(n),
+        heading=np.zeros(n),
+        speed=v,
+        accel=a0 + jerk * tau,
+        curvature=np.zeros(n),
+    )
 
 
 def test_replanned_pull_away_from_standstill_leaves():
@@ -111,8 +131,15 @@ def test_replanned_pull_away_from_standstill_leaves():
 
 def test_a_standstill_plan_holds_the_brake():
     n = 71
-    traj = Trajectory(t=0.1 * np.arange(n), x=np.zeros(n), y=np.zeros(n), heading=np.zeros(n),
-                      speed=np.zeros(n), accel=np.zeros(n), curvature=np.zeros(n))
+    traj = Trajectory(
+        t=0.1 * np.arange(n),
+        x=np.zeros(n),
+        y=np.zeros(n),
+        heading=np.zeros(n),
+        speed=np.zeros(n),
+        accel=np.zeros(n),
+        curvature=np.zeros(n),
+    )
     plant = KinematicPlant(P, PlantState(x=0.0, y=0.0, psi=0.0, v=0.3))
     ctl = TrackingController(P, ControlSettings())
     accel, _, _ = ctl.command(traj, plant.state, 0.0, 0.05)

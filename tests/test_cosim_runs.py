@@ -25,7 +25,9 @@ def results():
     out = {}
     for name in scenario_names():
         scen = load_scenario(name).with_overrides(duration=30.0)
-        scen = dataclasses.replace(scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False))
+        scen = dataclasses.replace(
+            scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False)
+        )
         out[name] = run(scen)
     return out
 
@@ -58,8 +60,9 @@ def test_same_seed_same_log():
 def test_different_seed_changes_the_traffic():
     scen = load_scenario("urban-vru").with_overrides(duration=20.0)
     # the traffic is the subject: the cheap planner will do
-    scen = dataclasses.replace(scen, egos=tuple(dataclasses.replace(e, planner="lane-follow")
-                                                for e in scen.egos))
+    scen = dataclasses.replace(
+        scen, egos=tuple(dataclasses.replace(e, planner="lane-follow") for e in scen.egos)
+    )
     a = run(scen.with_overrides(seed=1)).traffic
     b = run(scen.with_overrides(seed=2)).traffic
     assert not a.equals(b)

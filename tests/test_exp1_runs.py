@@ -59,9 +59,21 @@ def test_no_collision_and_the_ego_yields_at_the_zebra(variant_runs):
 def test_exp1_metrics_are_in_metrics_json(variant_runs):
     scen, res, m = variant_runs[0]
     e = m["run"]["exp1"]["EGO"]
-    for key in ("collisions", "min_dist_vru", "time_to_pass", "a_lon_max", "a_lat_max",
-                "jerk_lon_max", "jerk_lat_max", "boundary_violations", "boundary_excess_max",
-                "solved_in_period", "solve_time_p50", "solve_time_p99", "solver_status"):
+    for key in (
+        "collisions",
+        "min_dist_vru",
+        "time_to_pass",
+        "a_lon_max",
+        "a_lat_max",
+        "jerk_lon_max",
+        "jerk_lat_max",
+        "boundary_violations",
+        "boundary_excess_max",
+        "solved_in_period",
+        "solve_time_p50",
+        "solve_time_p99",
+        "solver_status",
+    ):
         assert key in e
     assert e["cycles"] == pytest.approx(10 * (scen.info.duration - scen.egos[0].depart), abs=1.5)
     assert 0.0 <= e["solved_in_period"] <= 1.0

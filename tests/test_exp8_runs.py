@@ -2,8 +2,6 @@
 variants (ego speed, step-out time) in which braking alone cannot stop in time (real SUMO,
 in-process planner, one MPCC built once and reset between runs)."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -58,7 +56,7 @@ def test_braking_alone_cannot_stop_in_any_variant(runs, setting):
     assert len(runs) >= 20 and len(speeds) == len(runs)  # distinct (speed, step-out) pairs
     for v, scen, res, _ in runs:
         mu = scen.info.friction
-        assert v.speed ** 2 / (2.0 * mu * G) > v.gap, v  # the closed form
+        assert v.speed**2 / (2.0 * mu * G) > v.gap, v  # the closed form
         # ... and the run is set up as the variant says: at constant speed the ego's front
         # would be `gap` short of the crossing at the step-out time
         first = res.log.iloc[0]
@@ -81,11 +79,20 @@ def test_the_mpcc_avoids_the_pedestrian_in_every_variant(runs, setting):
 
 
 def test_exp8_metrics_are_reported_and_physical(runs):
-    for v, scen, res, m in runs:
+    for v, _scen, _res, m in runs:
         x = m["run"]["exp8"]["EGO"]
-        for key in ("collisions", "min_dist_vru", "a_lat_max", "a_lat_max_over_mu_g", "sideslip_max",
-                    "yaw_rate_max", "road_departure", "road_departure_max", "solve_time_median",
-                    "solve_time_p99"):
+        for key in (
+            "collisions",
+            "min_dist_vru",
+            "a_lat_max",
+            "a_lat_max_over_mu_g",
+            "sideslip_max",
+            "yaw_rate_max",
+            "road_departure",
+            "road_departure_max",
+            "solve_time_median",
+            "solve_time_p99",
+        ):
             assert key in x, key
         # the tyres cannot give more than the road's mu g (a few % for the CoG's extra terms)
         assert x["a_lat_max_over_mu_g"] <= 1.03, v
@@ -97,7 +104,7 @@ def test_exp8_metrics_are_reported_and_physical(runs):
 @pytest.mark.parametrize("belief", [0.3, 0.8])
 def test_planner_friction_belief_differs_from_the_road(setting, belief):
     """The mu-mismatch variant: the planner is told `belief`, the plant's road has 0.5."""
-    v = Exp8Variant(speed=15.0, gap=0.85 * 15.0 ** 2 / (2 * 0.5 * G), planner_friction=belief)
+    v = Exp8Variant(speed=15.0, gap=0.85 * 15.0**2 / (2 * 0.5 * G), planner_friction=belief)
     scen, res, m = _run(setting, v)
     assert scen.planner_friction == belief and scen.info.friction == 0.5
     x = m["run"]["exp8"]["EGO"]
@@ -116,8 +123,9 @@ def test_same_variant_twice_gives_the_same_log(setting, runs):
     cols = list(NONDETERMINISTIC_COLUMNS)
     import pandas as pd
 
-    pd.testing.assert_frame_equal(res.log.drop(columns=cols), again.log.drop(columns=cols),
-                                  check_exact=True)
+    pd.testing.assert_frame_equal(
+        res.log.drop(columns=cols), again.log.drop(columns=cols), check_exact=True
+    )
 
 
 def test_the_scenario_as_shipped_avoids_the_pedestrian(setting):

@@ -44,9 +44,10 @@ def build_net(folder: Path, name: str, nodes: str, edges: str, *options: str) ->
     nod.write_text(f"<nodes>\n{nodes}\n</nodes>\n")
     edg.write_text(f"<edges>\n{edges}\n</edges>\n")
     done = subprocess.run(
-        [_netconvert(), "-n", str(nod), "-e", str(edg), "-o", str(net), "--no-warnings",
-         *options],
-        capture_output=True, text=True, check=False,
+        [_netconvert(), "-n", str(nod), "-e", str(edg), "-o", str(net), "--no-warnings", *options],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert done.returncode == 0, done.stderr
     return net
@@ -57,8 +58,10 @@ def u_turn_edges(step_deg: float) -> tuple[str, str]:
     cx, cy = 100.0, R
     a = np.radians(np.arange(-90.0, 90.0 + 1e-9, step_deg))
     shape = " ".join(f"{cx + R * math.cos(v):.4f},{cy + R * math.sin(v):.4f}" for v in a)
-    nodes = ('<node id="A" x="0" y="0"/><node id="B" x="100" y="0"/>'
-             f'<node id="C" x="100" y="{2 * R}"/><node id="D" x="0" y="{2 * R}"/>')
+    nodes = (
+        '<node id="A" x="0" y="0"/><node id="B" x="100" y="0"/>'
+        f'<node id="C" x="100" y="{2 * R}"/><node id="D" x="0" y="{2 * R}"/>'
+    )
     edges = (
         '<edge id="s1" from="A" to="B" numLanes="1" speed="13.89" spreadType="center"/>\n'
         f'<edge id="arc" from="B" to="C" numLanes="1" speed="10" spreadType="center" '
@@ -68,8 +71,10 @@ def u_turn_edges(step_deg: float) -> tuple[str, str]:
     return nodes, edges
 
 
-ROAD_NODES = ('<node id="n0" x="0" y="0"/><node id="n1" x="200" y="0"/>'
-              '<node id="n2" x="400" y="0"/><node id="n3" x="600" y="0"/>')
+ROAD_NODES = (
+    '<node id="n0" x="0" y="0"/><node id="n1" x="200" y="0"/>'
+    '<node id="n2" x="400" y="0"/><node id="n3" x="600" y="0"/>'
+)
 
 
 def road_edges(close_middle_right_lane: bool) -> str:
@@ -81,17 +86,29 @@ def road_edges(close_middle_right_lane: bool) -> str:
     )
 
 
-CROSS_NODES = ('<node id="J" x="0" y="0" type="priority"/><node id="W" x="-150" y="0"/>'
-               '<node id="E" x="150" y="0"/><node id="N" x="0" y="150"/>'
-               '<node id="S" x="0" y="-150"/>')
+CROSS_NODES = (
+    '<node id="J" x="0" y="0" type="priority"/><node id="W" x="-150" y="0"/>'
+    '<node id="E" x="150" y="0"/><node id="N" x="0" y="150"/>'
+    '<node id="S" x="0" y="-150"/>'
+)
 CROSS_EDGES = "\n".join(
     f'<edge id="{a}{b}" from="{a}" to="{b}" numLanes="{n}" priority="{n}"/>'
-    for a, b, n in [("W", "J", 2), ("J", "W", 2), ("E", "J", 2), ("J", "E", 2),
-                    ("N", "J", 1), ("J", "N", 1), ("S", "J", 1), ("J", "S", 1)]
+    for a, b, n in [
+        ("W", "J", 2),
+        ("J", "W", 2),
+        ("E", "J", 2),
+        ("J", "E", 2),
+        ("N", "J", 1),
+        ("J", "N", 1),
+        ("S", "J", 1),
+        ("J", "S", 1),
+    ]
 )
 
-WALK_NODES = ('<node id="A" x="0" y="0"/><node id="B" x="100" y="0" type="priority"/>'
-              '<node id="C" x="200" y="0"/><node id="D" x="100" y="100"/>')
+WALK_NODES = (
+    '<node id="A" x="0" y="0"/><node id="B" x="100" y="0" type="priority"/>'
+    '<node id="C" x="200" y="0"/><node id="D" x="100" y="100"/>'
+)
 WALK_EDGES = "\n".join(
     f'<edge id="{e}" from="{e[0]}" to="{e[1]}" numLanes="1" sidewalkWidth="2.0"/>'
     for e in ("AB", "BC", "BD")
@@ -108,16 +125,14 @@ GEO_NODES = (
 @pytest.fixture(scope="session")
 def nets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("hdmap_nets")
-    out = {
-        f"u{step}": build_net(root, f"u{step}", *u_turn_edges(step)) for step in (2, 3, 5)
-    }
+    out = {f"u{step}": build_net(root, f"u{step}", *u_turn_edges(step)) for step in (2, 3, 5)}
     out["open"] = build_net(root, "open", ROAD_NODES, road_edges(False))
     out["closed"] = build_net(root, "closed", ROAD_NODES, road_edges(True))
     out["cross"] = build_net(root, "cross", CROSS_NODES, CROSS_EDGES)
-    out["walk"] = build_net(root, "walk", WALK_NODES, WALK_EDGES, "--crossings.guess", "true",
-                            "--walkingareas", "true")
-    out["geo"] = build_net(root, "geo", GEO_NODES,
-                           '<edge id="e" from="A" to="B" numLanes="1"/>')
+    out["walk"] = build_net(
+        root, "walk", WALK_NODES, WALK_EDGES, "--crossings.guess", "true", "--walkingareas", "true"
+    )
+    out["geo"] = build_net(root, "geo", GEO_NODES, '<edge id="e" from="A" to="B" numLanes="1"/>')
     return out
 
 
@@ -236,8 +251,11 @@ def test_frenet_round_trip_on_a_net_path(u_path, u: float, v: float) -> None:
 
 def test_bounds_on_a_two_lane_one_way_road(nets: dict[str, Path]) -> None:
     path = RoadNetwork.from_file(nets["open"]).reference_path(["a", "b", "c"])
-    assert {sp.lane_id for sp in path.spans if not sp.lane_id.startswith(":")} == \
-        {"a_0", "b_0", "c_0"}
+    assert {sp.lane_id for sp in path.spans if not sp.lane_id.startswith(":")} == {
+        "a_0",
+        "b_0",
+        "c_0",
+    }
     s = np.linspace(1.0, path.length - 1.0, 600)
     b_left, b_right = path.bounds(s)
     assert np.allclose(b_right, W / 2, atol=1e-3)
@@ -261,8 +279,8 @@ def test_closed_lane_makes_the_path_change_lanes_before_it(closed_net: RoadNetwo
     # the lane change happens on edge a, over its last 40 m
     a_len = closed_net.lanes["a_0"].length
     s_a, d_a = path.project([a_len - 60.0, a_len - 1.0], [-1.5 * W, -1.5 * W])
-    assert d_a[0] == pytest.approx(0.0, abs=1e-3)       # still on a_0 60 m before the end
-    assert d_a[1] == pytest.approx(-W, abs=0.02)        # on a_1 at the end of edge a
+    assert d_a[0] == pytest.approx(0.0, abs=1e-3)  # still on a_0 60 m before the end
+    assert d_a[1] == pytest.approx(-W, abs=0.02)  # on a_1 at the end of edge a
     assert path.lane_at(a_len - 60.0) == "a_0" and path.lane_at(a_len - 1.0) == "a_1"
     # on edge b the corridor is the single open lane; on a the whole road before the change
     on_b = np.array([path.edge_at(v) == "b" for v in s])
@@ -283,8 +301,8 @@ def test_lane_change_length_is_capped_at_80_percent_of_the_lane(closed_net) -> N
     path = closed_net.reference_path(["a", "b"], lane_change_length=1000.0)
     a_len = closed_net.lanes["a_0"].length
     _, d = path.project([0.15 * a_len, 0.25 * a_len, 0.6 * a_len], [-1.5 * W] * 3)
-    assert d[0] == pytest.approx(0.0, abs=1e-3)       # before 0.2 * length: no change yet
-    assert -W < d[1] < -1e-3 and -W < d[2] < d[1]      # then blending over the rest
+    assert d[0] == pytest.approx(0.0, abs=1e-3)  # before 0.2 * length: no change yet
+    assert -W < d[1] < -1e-3 and -W < d[2] < d[1]  # then blending over the rest
 
 
 def test_a_lane_disallowing_the_vclass_is_never_the_start(closed_net) -> None:
@@ -311,9 +329,14 @@ def test_route_errors(closed_net: RoadNetwork) -> None:
 
 
 def test_route_error_for_a_vclass_without_lanes(tmp_path: Path) -> None:
-    net = RoadNetwork.from_file(build_net(
-        tmp_path, "bus", '<node id="A" x="0" y="0"/><node id="B" x="50" y="0"/>',
-        '<edge id="e" from="A" to="B" numLanes="1" allow="bus"/>'))
+    net = RoadNetwork.from_file(
+        build_net(
+            tmp_path,
+            "bus",
+            '<node id="A" x="0" y="0"/><node id="B" x="50" y="0"/>',
+            '<edge id="e" from="A" to="B" numLanes="1" allow="bus"/>',
+        )
+    )
     assert net.reference_path(["e"], vclass="bus").length == pytest.approx(50.0, abs=0.5)
     with pytest.raises(RouteError, match="'e'.*passenger"):
         net.reference_path(["e"])
@@ -327,8 +350,10 @@ def test_missing_file_raises_net_load_error(tmp_path: Path) -> None:
     assert str(missing) in message and "\n" not in message and "no such file" in message
 
 
-@pytest.mark.parametrize("content", ["this is not <xml at all\n\n<<<", "\x00\xff\x10garbage",
-                                     '<?xml version="1.0"?>\n<routes/>\n'])
+@pytest.mark.parametrize(
+    "content",
+    ["this is not <xml at all\n\n<<<", "\x00\xff\x10garbage", '<?xml version="1.0"?>\n<routes/>\n'],
+)
 def test_garbage_file_raises_net_load_error(tmp_path: Path, content: str) -> None:
     bad = tmp_path / "bad.net.xml"
     bad.write_text(content, encoding="latin-1")
@@ -397,8 +422,9 @@ def test_lonlat_on_a_utm_net(nets: dict[str, Path]) -> None:
     assert lon == pytest.approx(9.0, abs=1e-9) and lat == pytest.approx(45.0, abs=1e-7)
     lon, lat = net.lonlat(np.array([0.0, 100.0]), np.array([0.0, 0.0]))
     # 100 m east at 45 deg N: about 100 / (111.3 km * cos 45 deg) deg of longitude
-    assert lon[1] - lon[0] == pytest.approx(100.0 / (111_319.5 * math.cos(math.radians(45))),
-                                            rel=5e-3)
+    assert lon[1] - lon[0] == pytest.approx(
+        100.0 / (111_319.5 * math.cos(math.radians(45))), rel=5e-3
+    )
 
 
 def test_utm_inverse_against_independent_values() -> None:
@@ -406,10 +432,12 @@ def test_utm_inverse_against_independent_values() -> None:
     e2 = f * (2 - f)
     for lat in (0.0, 20.0, 45.0, 60.0, 70.0):
         # on the central meridian the northing is k0 times the meridian arc
-        arc, _ = quad(lambda p: a * (1 - e2) / (1 - e2 * math.sin(p) ** 2) ** 1.5,
-                      0.0, math.radians(lat))
-        lon_g, lat_g = _utm_inverse("+proj=utm +zone=32", np.array(500000.0),
-                                    np.array(0.9996 * arc))
+        arc, _ = quad(
+            lambda p: a * (1 - e2) / (1 - e2 * math.sin(p) ** 2) ** 1.5, 0.0, math.radians(lat)
+        )
+        lon_g, lat_g = _utm_inverse(
+            "+proj=utm +zone=32", np.array(500000.0), np.array(0.9996 * arc)
+        )
         assert float(lon_g) == pytest.approx(9.0, abs=1e-12)
         assert float(lat_g) == pytest.approx(lat, abs=1e-8)
     # (0 N, 0 E) lies 3 deg west of zone 31's meridian: easting 166021.443 m
@@ -426,10 +454,17 @@ def test_lonlat_without_projection_raises_map_error(closed_net: RoadNetwork) -> 
 
 
 def test_hdmap_imports_no_simulator_or_upper_layer() -> None:
-    code = ("import sys, hdmap, hdmap.network, hdmap.refpath; "
-            "bad = [m for m in sys.modules if m.split('.')[0] in "
-            "{'cosim', 'planners', 'v2x', 'libsumo', 'traci'}]; "
-            "print(bad); sys.exit(1 if bad else 0)")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=Path(__file__).resolve().parents[1], check=False)
+    code = (
+        "import sys, hdmap, hdmap.network, hdmap.refpath; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in "
+        "{'cosim', 'planners', 'v2x', 'libsumo', 'traci'}]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+        check=False,
+    )
     assert done.returncode == 0, done.stdout + done.stderr

@@ -16,8 +16,13 @@ R = 22.0
 """Test circle radius [m]."""
 
 
-def circle_points(radius: float = R, step_deg: float = 3.0, start_deg: float = -90.0,
-                  sweep_deg: float = 270.0, decimals: int = 2) -> tuple[np.ndarray, np.ndarray]:
+def circle_points(
+    radius: float = R,
+    step_deg: float = 3.0,
+    start_deg: float = -90.0,
+    sweep_deg: float = 270.0,
+    decimals: int = 2,
+) -> tuple[np.ndarray, np.ndarray]:
     """Points on a counter-clockwise circular arc, rounded like a SUMO net.xml (0.01 m)."""
     a = np.radians(np.arange(start_deg, start_deg + sweep_deg + 1e-9, step_deg))
     return np.round(radius * np.cos(a), decimals), np.round(radius * np.sin(a), decimals)
@@ -67,8 +72,9 @@ def test_curvature_sign_is_positive_for_a_left_turn() -> None:
     assert right.curvature(mid) < 0
 
 
-@pytest.mark.parametrize("path", [SINE, ReferencePath.from_points(*circle_points())],
-                         ids=["sine", "circle"])
+@pytest.mark.parametrize(
+    "path", [SINE, ReferencePath.from_points(*circle_points())], ids=["sine", "circle"]
+)
 def test_arc_length_parameterisation(path: ReferencePath) -> None:
     s = np.linspace(1e-3, path.length - 1e-3, 3001)
     assert np.max(np.abs(unit_speed(path, s) - 1.0)) < 1e-3
@@ -182,8 +188,7 @@ def test_sample_past_the_end_stops_at_the_end() -> None:
 
 def test_sample_matches_the_single_queries() -> None:
     out = SINE.sample(10.0, 30.0, 0.5)
-    assert set(out) == {"s", "x", "y", "heading", "curvature", "b_left", "b_right",
-                        "speed_limit"}
+    assert set(out) == {"s", "x", "y", "heading", "curvature", "b_left", "b_right", "speed_limit"}
     assert out["s"][0] == 10.0 and out["s"][-1] == pytest.approx(30.0) and out["s"].size == 41
     x, y = SINE.position(out["s"])
     assert np.allclose(out["x"], x) and np.allclose(out["y"], y)
@@ -196,9 +201,16 @@ def test_per_point_attributes_are_kept() -> None:
     x = np.linspace(0.0, 100.0, 11)
     speed = np.where(x <= 50.0, 10.0, 20.0)
     lanes = ["a_0" if v <= 50.0 else "b_0" for v in x]
-    path = ReferencePath.from_points(x, 0 * x, b_left=2.0, b_right=np.full(11, 1.0),
-                                     speed_limit=speed, point_lanes=lanes,
-                                     point_edges=[ln[0] for ln in lanes], edges=("a", "b"))
+    path = ReferencePath.from_points(
+        x,
+        0 * x,
+        b_left=2.0,
+        b_right=np.full(11, 1.0),
+        speed_limit=speed,
+        point_lanes=lanes,
+        point_edges=[ln[0] for ln in lanes],
+        edges=("a", "b"),
+    )
     bl, br = path.bounds([10.0, 90.0])
     assert bl == pytest.approx([2.0, 2.0]) and br == pytest.approx([1.0, 1.0])
     assert path.speed_limit([10.0, 90.0]) == pytest.approx([10.0, 20.0])

@@ -21,26 +21,51 @@ def straight_window(length=200.0, kappa=0.0):
     else:
         x, y, heading = s.copy(), np.zeros_like(s), np.zeros_like(s)
     n = s.size
-    return ReferenceWindow(s=s, x=x, y=y, heading=heading, curvature=np.full(n, kappa),
-                           b_left=np.full(n, 1.6), b_right=np.full(n, 1.6),
-                           speed_limit=np.full(n, 13.9))
+    return ReferenceWindow(
+        s=s,
+        x=x,
+        y=y,
+        heading=heading,
+        curvature=np.full(n, kappa),
+        b_left=np.full(n, 1.6),
+        b_right=np.full(n, 1.6),
+        speed_limit=np.full(n, 13.9),
+    )
 
 
 def ego(x=0.0, y=0.0, v=8.3, heading=0.0):
-    return EgoState(x=x, y=y, heading=heading, speed=v, accel=0.0, steer=0.0, length=P.length,
-                    width=P.width, wheelbase=P.wheelbase, rear_to_cog=P.l_r,
-                    cog_to_front=P.cog_to_front)
+    return EgoState(
+        x=x,
+        y=y,
+        heading=heading,
+        speed=v,
+        accel=0.0,
+        steer=0.0,
+        length=P.length,
+        width=P.width,
+        wheelbase=P.wheelbase,
+        rear_to_cog=P.l_r,
+        cog_to_front=P.cog_to_front,
+    )
 
 
 def request(objects=(), e=None, window=None, target=8.3):
-    return PlanRequest(run="t", ego_id="EGO", seq=0, t=10.0, ego=e or ego(),
-                       target_speed=target, reference=window or straight_window(),
-                       objects=tuple(objects))
+    return PlanRequest(
+        run="t",
+        ego_id="EGO",
+        seq=0,
+        t=10.0,
+        ego=e or ego(),
+        target_speed=target,
+        reference=window or straight_window(),
+        objects=tuple(objects),
+    )
 
 
 def obstacle(x, y=0.0, v=0.0, heading=0.0, cls=ObjectClass.VEHICLE, length=4.5, width=1.8, oid="o"):
-    return ObjectState(id=oid, cls=cls, x=x, y=y, heading=heading, speed=v, accel=0.0,
-                       length=length, width=width)
+    return ObjectState(
+        id=oid, cls=cls, x=x, y=y, heading=heading, speed=v, accel=0.0, length=length, width=width
+    )
 
 
 def test_free_road_cruises_at_target_speed():
@@ -60,8 +85,9 @@ def test_starts_on_the_ego_and_rejoins_the_reference():
 
 def test_slows_for_tight_curve():
     kappa = 1.0 / 15.0
-    traj = LaneFollowPlanner().plan(request(window=straight_window(kappa=kappa), target=13.9,
-                                            e=ego(v=13.9)))
+    traj = LaneFollowPlanner().plan(
+        request(window=straight_window(kappa=kappa), target=13.9, e=ego(v=13.9))
+    )
     v_comfort = math.sqrt(2.0 / kappa)
     assert traj.speed[-1] == pytest.approx(v_comfort, rel=0.05)
 
@@ -81,8 +107,16 @@ def test_ignores_objects_in_the_next_lane_and_behind():
 
 
 def test_yields_to_a_pedestrian_about_to_cross():
-    ped = obstacle(x=25.0, y=-3.0, v=1.3, heading=math.pi / 2, cls=ObjectClass.PEDESTRIAN,
-                   length=0.3, width=0.5, oid="ped")
+    ped = obstacle(
+        x=25.0,
+        y=-3.0,
+        v=1.3,
+        heading=math.pi / 2,
+        cls=ObjectClass.PEDESTRIAN,
+        length=0.3,
+        width=0.5,
+        oid="ped",
+    )
     traj = LaneFollowPlanner().plan(request(objects=[ped]))
     assert traj.speed.min() < 2.0
     assert np.all(traj.x + P.cog_to_front < 25.0)

@@ -4,15 +4,15 @@ solution along a feedback sequence, the fallback and its count."""
 
 import dataclasses
 import math
+
 import numpy as np
 import pytest
+from test_mpcc import pedestrian, request
 
 from planners.mpcc import MpccPlanner
 from planners.mpcc_settings import MpccSettings, MpccSolver
 from planners.vehicle.single_track import NX
 from v2x.plan import TrajectoryStatus
-
-from test_mpcc import pedestrian, request
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +38,8 @@ def test_the_hpipm_layout_keeps_a_dummy_stage_after_x_n(rti):
     N, stride = rti.settings.steps, rti._stride
     w = rti._warm
     assert w.size == (N + 1) * stride + NX
-    np.testing.assert_allclose(w[(N + 1) * stride:], w[N * stride:N * stride + NX], atol=1e-6)
-    assert np.all(w[N * stride + NX:N * stride + NX + 2] == 0.0)
+    np.testing.assert_allclose(w[(N + 1) * stride :], w[N * stride : N * stride + NX], atol=1e-6)
+    assert np.all(w[N * stride + NX : N * stride + NX + 2] == 0.0)
     assert traj.t.size == N + 1 and traj.duration == pytest.approx(N * rti.settings.dt)
 
 
@@ -57,10 +57,15 @@ def test_full_steps_converge_to_the_ipopt_solution(ipopt):
 
 def _fed_back(req, traj, dt=0.1):
     """The next request with the ego where the plan put it one stage on (an ideal plant)."""
-    ego = dataclasses.replace(req.ego, x=float(traj.x[1]), y=float(traj.y[1]),
-                              heading=float(traj.heading[1]), speed=float(traj.speed[1]),
-                              steer=float(traj.controls["steer"][1]),
-                              accel=float(traj.accel[1]))
+    ego = dataclasses.replace(
+        req.ego,
+        x=float(traj.x[1]),
+        y=float(traj.y[1]),
+        heading=float(traj.heading[1]),
+        speed=float(traj.speed[1]),
+        steer=float(traj.controls["steer"][1]),
+        accel=float(traj.accel[1]),
+    )
     return dataclasses.replace(req, t=req.t + dt, seq=req.seq + 1, ego=ego)
 
 
@@ -85,8 +90,12 @@ def test_a_rejected_step_falls_back_and_is_counted(ipopt, fallback):
     """With no violation allowed every RTI step is rejected: each cycle is then solved by the
     fallback (ipopt, or the SQP with its line search given enough iterations here) from the
     same guess, so the plan is ipopt's converged one."""
-    strict = MpccPlanner(MpccSettings(max_iter=100), MpccSolver(
-        rti_tolerance=0.0, rti_max_violation=0.0, fallback=fallback, fallback_iterations=30))
+    strict = MpccPlanner(
+        MpccSettings(max_iter=100),
+        MpccSolver(
+            rti_tolerance=0.0, rti_max_violation=0.0, fallback=fallback, fallback_iterations=30
+        ),
+    )
     req = request(x=10.0, y=-1.0, v=14.0)
     ipopt.reset()
     ta, tb = ipopt.plan(req), strict.plan(req)
@@ -102,8 +111,15 @@ def test_without_fallback_a_poor_step_is_returned_degraded():
     assert traj.status is TrajectoryStatus.DEGRADED and p.stats["failures"] == 1
 
 
-@pytest.mark.parametrize("bad", [dict(sqp_iterations=0), dict(qp_iter_max=0),
-                                 dict(rti_tolerance=-1.0), dict(rti_tolerance=1.0, rti_max_violation=0.5)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(sqp_iterations=0),
+        dict(qp_iter_max=0),
+        dict(rti_tolerance=-1.0),
+        dict(rti_tolerance=1.0, rti_max_violation=0.5),
+    ],
+)
 def test_bad_solver_settings_are_refused(bad):
     with pytest.raises(ValueError, match="MPCC solver"):
         MpccPlanner(solver=MpccSolver(**bad))

@@ -17,7 +17,7 @@ import sumolib
 
 from cosim import nets
 from cosim.errors import NetBuildError, ScenarioError
-from cosim.nets import nets_equal, netccfg_of, netconvert_binary, rebuild_nets, stale_nets
+from cosim.nets import netccfg_of, netconvert_binary, nets_equal, rebuild_nets, stale_nets
 from sumo_nets import SCENARIO_ROOT, scenario_dir, scenario_names
 
 NAMES = scenario_names()
@@ -28,8 +28,9 @@ def _toml(name: str) -> dict:
 
 
 def _net(name: str) -> sumolib.net.Net:
-    return sumolib.net.readNet(str(scenario_dir(name) / _toml(name)["scenario"]["net"]),
-                               withPedestrianConnections=True)
+    return sumolib.net.readNet(
+        str(scenario_dir(name) / _toml(name)["scenario"]["net"]), withPedestrianConnections=True
+    )
 
 
 def test_the_four_scenarios_are_there():
@@ -45,6 +46,7 @@ def test_netconvert_binary_is_the_wheels():
 
 
 # --- rebuilds ------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name", NAMES)
 def test_rebuild_reproduces_the_committed_net(name, tmp_path):
@@ -68,8 +70,13 @@ def test_two_builds_are_identical_below_the_header(tmp_path):
 @pytest.mark.parametrize("name", NAMES)
 def test_netconvert_is_warning_free(name, tmp_path):
     cfg = netccfg_of(scenario_dir(name))
-    proc = subprocess.run([str(netconvert_binary()), "-c", cfg.name, "-o", str(tmp_path / "n.xml")],
-                          cwd=cfg.parent, capture_output=True, text=True, check=True)
+    proc = subprocess.run(
+        [str(netconvert_binary()), "-c", cfg.name, "-o", str(tmp_path / "n.xml")],
+        cwd=cfg.parent,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert "Warning" not in proc.stderr + proc.stdout
 
 
@@ -83,7 +90,8 @@ def test_in_place_rebuild_replaces_the_file_and_keeps_the_configured_name(tmp_pa
     assert nets_equal(net, scenario_dir("wet-evasion") / "wet.net.xml")
     assert '<output-file value="wet.net.xml"/>' in net.read_text().split("-->", 1)[0]
     assert sorted(p.name for p in net.parent.iterdir()) == sorted(
-        p.name for p in scenario_dir("wet-evasion").iterdir())
+        p.name for p in scenario_dir("wet-evasion").iterdir()
+    )
     assert stale_nets(root=root) == []
 
 
@@ -146,6 +154,7 @@ def test_nets_equal_ignores_only_the_generated_header(tmp_path):
 
 # --- scenario folders ----------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", NAMES)
 def test_scenario_folder_has_every_file_it_names(name):
     folder = scenario_dir(name)
@@ -188,6 +197,7 @@ def test_every_ego_route_is_connected_in_the_net(name):
 
 # --- scenario geometry ---------------------------------------------------------------------
 
+
 def test_roundabout_ring_is_a_smooth_22m_circle():
     net = _net("roundabout-platoon")
     ring = ["ring_WS", "ring_SE", "ring_EN", "ring_NW"]
@@ -229,8 +239,9 @@ def test_roadworks_lane_closed_and_bollards_follow_the_taper():
     net = _net("roadworks")
     works = net.getEdge("works")
     assert not works.getLane(0).allows("passenger") and works.getLane(1).allows("passenger")
-    assert not any(c.getFromLane().getIndex() == 0 for c in net.getEdge("approach").getOutgoing()
-                   [works])
+    assert not any(
+        c.getFromLane().getIndex() == 0 for c in net.getEdge("approach").getOutgoing()[works]
+    )
     pois = ET.parse(scenario_dir("roadworks") / "objects.add.xml").getroot().findall("poi")
     xy = [(float(p.get("x")), float(p.get("y"))) for p in pois]
     assert len(xy) > 40 and all(p.get("type") == "bollard" for p in pois)
@@ -246,8 +257,9 @@ def test_roadworks_lane_closed_and_bollards_follow_the_taper():
 def test_wet_road_friction_crossing_and_occluder():
     text = (scenario_dir("wet-evasion") / "wet.net.xml").read_text()
     root = ET.fromstring(text)
-    road_lanes = [ln for e in root.iter("edge") if not e.get("id").startswith(":")
-                  for ln in e.iter("lane")]
+    road_lanes = [
+        ln for e in root.iter("edge") if not e.get("id").startswith(":") for ln in e.iter("lane")
+    ]
     assert road_lanes and all(ln.get("friction") == "0.50" for ln in road_lanes)
     assert _toml("wet-evasion")["scenario"]["friction"] == 0.5
     net = _net("wet-evasion")
@@ -274,12 +286,16 @@ def test_route_files_are_sorted_by_departure(name):
     # SUMO silently drops (with a warning) an element that departs before the one above it
     for rel in _toml(name)["scenario"]["routes"]:
         root = ET.parse(scenario_dir(name) / rel).getroot()
-        departs = [_depart_key(el) for el in root
-                   if el.tag in ("vehicle", "flow", "person", "personFlow", "trip")]
+        departs = [
+            _depart_key(el)
+            for el in root
+            if el.tag in ("vehicle", "flow", "person", "personFlow", "trip")
+        ]
         assert departs == sorted(departs), f"{name}/{rel} is not sorted by departure"
 
 
 # --- a full headless run with the egos as plain SUMO cars ---------------------------------
+
 
 def _sumo_run(name: str, out: Path) -> dict:
     """Run scenario ``name`` with the sumo binary, the egos added as ordinary SUMO cars on their
@@ -290,21 +306,49 @@ def _sumo_run(name: str, out: Path) -> dict:
     sc, folder = cfg["scenario"], scenario_dir(name)
     rows = ["<routes>"]
     for e in sorted(cfg["ego"], key=lambda e: e["depart"]):
-        rows.append(f'<vType id="t_{e["id"]}" vClass="passenger" length="4.5" width="1.8" '
-                    f'maxSpeed="{e["target_speed"]}" sigma="0" speedDev="0"/>')
-        rows.append(f'<vehicle id="{e["id"]}" type="t_{e["id"]}" depart="{e["depart"]}" '
-                    f'departPos="{e["depart_pos"]}" departSpeed="{e["depart_speed"]}" '
-                    f'departLane="first"><route edges="{" ".join(e["route"])}"/></vehicle>')
+        rows.append(
+            f'<vType id="t_{e["id"]}" vClass="passenger" length="4.5" width="1.8" '
+            f'maxSpeed="{e["target_speed"]}" sigma="0" speedDev="0"/>'
+        )
+        rows.append(
+            f'<vehicle id="{e["id"]}" type="t_{e["id"]}" depart="{e["depart"]}" '
+            f'departPos="{e["depart_pos"]}" departSpeed="{e["depart_speed"]}" '
+            f'departLane="first"><route edges="{" ".join(e["route"])}"/></vehicle>'
+        )
     rows.append("</routes>")
     (out / "egos.rou.xml").write_text("\n".join(rows))
     routes = [str(folder / r) for r in sc["routes"]] + [str(out / "egos.rou.xml")]
-    cmd = [str(Path(sumo.SUMO_HOME) / "bin" / "sumo"), "-n", str(folder / sc["net"]),
-           "-r", ",".join(routes), "--seed", str(sc["seed"]), "--step-length", "0.05",
-           "--end", str(sc["duration"]), "--collision.check-junctions", "true",
-           "--collision.action", "warn", "--no-step-log", "true",
-           "--error-log", str(out / "err.log"), "--statistic-output", str(out / "stat.xml"),
-           "--tripinfo-output", str(out / "trip.xml"), "--vehroute-output", str(out / "vr.xml"),
-           "--vehroute-output.exit-times", "true", "--fcd-output", str(out / "fcd.xml")]
+    cmd = [
+        str(Path(sumo.SUMO_HOME) / "bin" / "sumo"),
+        "-n",
+        str(folder / sc["net"]),
+        "-r",
+        ",".join(routes),
+        "--seed",
+        str(sc["seed"]),
+        "--step-length",
+        "0.05",
+        "--end",
+        str(sc["duration"]),
+        "--collision.check-junctions",
+        "true",
+        "--collision.action",
+        "warn",
+        "--no-step-log",
+        "true",
+        "--error-log",
+        str(out / "err.log"),
+        "--statistic-output",
+        str(out / "stat.xml"),
+        "--tripinfo-output",
+        str(out / "trip.xml"),
+        "--vehroute-output",
+        str(out / "vr.xml"),
+        "--vehroute-output.exit-times",
+        "true",
+        "--fcd-output",
+        str(out / "fcd.xml"),
+    ]
     if sc["additional"]:
         cmd += ["-a", ",".join(str(folder / a) for a in sc["additional"])]
     subprocess.run(cmd, capture_output=True, text=True, check=True, timeout=120)
@@ -312,8 +356,9 @@ def _sumo_run(name: str, out: Path) -> dict:
     exits = {}
     for v in ET.parse(out / "vr.xml").getroot().iter("vehicle"):
         r = v.find("route")
-        exits[v.get("id")] = dict(zip(r.get("edges").split(),
-                                      map(float, r.get("exitTimes").split())))
+        exits[v.get("id")] = dict(
+            zip(r.get("edges").split(), map(float, r.get("exitTimes").split()))
+        )
     on_crossing: dict[tuple[str, str], list[float]] = {}
     ego_x: dict[float, float] = {}
     for step in ET.parse(out / "fcd.xml").getroot().iter("timestep"):
@@ -328,9 +373,13 @@ def _sumo_run(name: str, out: Path) -> dict:
         "err": (out / "err.log").read_text(),
         "teleports": int(stat.find("teleports").get("total")),
         "collisions": int(stat.find("safety").get("collisions")),
-        "arrived": {t.get("id"): float(t.get("arrival"))
-                    for t in ET.parse(out / "trip.xml").getroot().iter("tripinfo")},
-        "exits": exits, "on_crossing": on_crossing, "ego_x": ego_x,
+        "arrived": {
+            t.get("id"): float(t.get("arrival"))
+            for t in ET.parse(out / "trip.xml").getroot().iter("tripinfo")
+        },
+        "exits": exits,
+        "on_crossing": on_crossing,
+        "ego_x": ego_x,
     }
 
 
@@ -342,6 +391,7 @@ def runs(tmp_path_factory):
         if name not in cache:
             cache[name] = _sumo_run(name, tmp_path_factory.mktemp(name))
         return cache[name]
+
     return get
 
 

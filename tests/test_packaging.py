@@ -12,7 +12,9 @@ def test_every_source_package_is_in_the_distribution():
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
     include = cfg["tool"]["setuptools"]["packages"]["find"]["include"]
     shipped = set(find_packages(str(ROOT), include=include))
-    source = {str(p.parent.relative_to(ROOT)).replace("/", ".")
-              for top in ("cosim", "planners", "v2x", "hdmap", "perception", "sumo_nets")
-              for p in (ROOT / top).rglob("__init__.py")}
+    source = {
+        str(p.parent.relative_to(ROOT)).replace("/", ".")
+        for top in ("cosim", "planners", "v2x", "hdmap", "perception", "sumo_nets")
+        for p in (ROOT / top).rglob("__init__.py")
+    }
     assert source <= shipped, f"not shipped: {sorted(source - shipped)}"

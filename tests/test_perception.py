@@ -20,8 +20,13 @@ CAM = PinholeCamera()
 
 
 @settings(max_examples=60, deadline=None)
-@given(x=st.floats(-50, 50), y=st.floats(-20, 20), psi=st.floats(-math.pi, math.pi),
-       rng_=st.floats(4.0, 80.0), bearing=st.floats(-0.45, 0.45))
+@given(
+    x=st.floats(-50, 50),
+    y=st.floats(-20, 20),
+    psi=st.floats(-math.pi, math.pi),
+    rng_=st.floats(4.0, 80.0),
+    bearing=st.floats(-0.45, 0.45),
+)
 def test_exact_detection_back_projects_onto_the_bollard_within_1cm(x, y, psi, rng_, bearing):
     pose = (x, y, psi)
     c = CAM.centre(*pose)
@@ -55,7 +60,7 @@ def test_box_of_a_bollard_ahead_matches_the_pinhole_closed_form():
     # bottom: the rim's nearest point (D - r) at 1 m below; top: the rim's nearest point at eye level
     assert v1 == pytest.approx(cam.cy + cam.fy * 1.0 / (d - 0.15), rel=1e-9)
     assert v0 == pytest.approx(cam.cy, abs=1e-9)
-    assert u1 - u0 == pytest.approx(2 * cam.fx * 0.15 / math.sqrt(d ** 2 - 0.15 ** 2), rel=2e-2)
+    assert u1 - u0 == pytest.approx(2 * cam.fx * 0.15 / math.sqrt(d**2 - 0.15**2), rel=2e-2)
 
 
 def test_range_sigma_is_the_finite_difference_of_the_back_projection():
@@ -66,8 +71,9 @@ def test_range_sigma_is_the_finite_difference_of_the_back_projection():
         pu, pv, _ = cam.project(np.array([[cam.mount_x + d, 0.0, 0.0]]), pose)
         g1 = cam.ground_point(pu, pv + 0.5, pose)[0][0]
         g0 = cam.ground_point(pu, pv - 0.5, pose)[0][0]
-        cov = point_covariances(np.array([[cam.mount_x + d, 0.0]]), cam.centre(*pose), cam.fx,
-                                cam.fy, cfg)
+        cov = point_covariances(
+            np.array([[cam.mount_x + d, 0.0]]), cam.centre(*pose), cam.fx, cam.fy, cfg
+        )
         assert math.sqrt(cov[0, 0, 0]) == pytest.approx(abs(g1 - g0), rel=0.02)
 
 
@@ -75,10 +81,10 @@ def test_tracker_keeps_a_row_apart_and_drops_one_off_false_positives():
     rng = np.random.default_rng(0)
     truth = np.column_stack((np.arange(0.0, 30.0, 3.0), np.zeros(10)))
     tr = BollardTracker(TrackerSettings(min_hits=3, max_misses=2))
-    cov = np.tile(np.eye(2) * 0.05 ** 2, (10, 1, 1))
+    cov = np.tile(np.eye(2) * 0.05**2, (10, 1, 1))
     for k in range(20):
         pts = truth + rng.normal(0.0, 0.05, truth.shape)
-        fp = rng.uniform(-5, 35, (1, 2)) + [0.0, 10.0]          # a clutter point off the row
+        fp = rng.uniform(-5, 35, (1, 2)) + [0.0, 10.0]  # a clutter point off the row
         tr.update(0.1 * k, np.vstack((pts, fp)), np.concatenate((cov, cov[:1])))
     conf = tr.confirmed
     assert conf.sum() == 10 and len(tr) <= 10 + 3
@@ -113,12 +119,13 @@ def test_row_boundary_tapers_and_holds():
     assert not ended and s[0] == pytest.approx(85.0) and d[0] == pytest.approx(-3.5)
     inner = (s >= 100) & (s <= 157)
     assert np.allclose(d[inner], -0.2 + 0.4, atol=1e-9)
-    assert s[-1] == pytest.approx(120.0, abs=1.0) or s[-1] >= 157.0   # held to 40 + 80 m at least
+    assert s[-1] == pytest.approx(120.0, abs=1.0) or s[-1] >= 157.0  # held to 40 + 80 m at least
     s, d, ended = row_boundary(s_b, d_b, -3.5, -3.5, s_ego=150.0, camera_range=80.0, settings=cfg)
     assert ended and s[-1] == pytest.approx(157.0 + 15.0) and d[-1] == pytest.approx(-3.5)
 
 
 # -- the whole pipeline on a synthetic drive -----------------------------------------------------
+
 
 def _row():
     """The roadworks scenario's bollards: taper-in, straight, taper-out (x 200..360 m)."""
@@ -127,20 +134,33 @@ def _row():
     x_mid = np.linspace(230.0, 330.0, 34)[1:-1]
     x_out = np.arange(330.0, 360.01, 3.0)
     y_out = -0.2 - (x_out - 330.0) * 3.3 / 30.0
-    return (np.concatenate((x_in, x_mid, x_out)),
-            np.concatenate((y_in, np.full(x_mid.size, -0.2), y_out)))
+    return (
+        np.concatenate((x_in, x_mid, x_out)),
+        np.concatenate((y_in, np.full(x_mid.size, -0.2), y_out)),
+    )
 
 
-ROAD = ReferencePath.from_points(np.array([0.0, 600.0]), np.array([-1.75, -1.75]),
-                                 b_left=5.25, b_right=1.75, smoothing=0.0, ds=1.0)
+ROAD = ReferencePath.from_points(
+    np.array([0.0, 600.0]),
+    np.array([-1.75, -1.75]),
+    b_left=5.25,
+    b_right=1.75,
+    smoothing=0.0,
+    ds=1.0,
+)
 
 
-def drive(seed: int, cam_settings: CameraSettings | None = None, gnss: GnssSettings | None = None,
-          frames: int = 320, extra=()):
+def drive(
+    seed: int,
+    cam_settings: CameraSettings | None = None,
+    gnss: GnssSettings | None = None,
+    frames: int = 320,
+    extra=(),
+):
     """Drive along y = -1.75 then y = 1.85 past the row at 13.89 m/s, 10 frames/s."""
     rng = np.random.default_rng(seed)
     bx, by = _row()
-    if extra:   # objects that look like bollards but are not part of the row
+    if extra:  # objects that look like bollards but are not part of the row
         ex, ey = np.array(extra).T
         bx, by = np.concatenate((bx, ex)), np.concatenate((by, ey))
     cs = cam_settings or CameraSettings()
@@ -157,12 +177,12 @@ def drive(seed: int, cam_settings: CameraSettings | None = None, gnss: GnssSetti
         if res.update is not None:
             version, last = res.update.version, res.update
     n = len(extra)
-    return pipe, last, (bx[:bx.size - n], by[:by.size - n])
+    return pipe, last, (bx[: bx.size - n], by[: by.size - n])
 
 
 def boundary_error(update, row, margin=0.25, radius=0.15):
     bx, by = row
-    assert len(update.boundaries) == 1          # one row
+    assert len(update.boundaries) == 1  # one row
     s, d = ROAD.project(update.boundaries[0].x, update.boundaries[0].y)
     grid = np.arange(200.0, 360.0, 0.5)
     truth = np.interp(grid, bx, by + 1.75) + radius + margin
@@ -196,14 +216,17 @@ def test_noise_free_pipeline_is_exact_up_to_the_fit():
     err = np.min(np.hypot(pos[:, None, 0] - bx[None, :], pos[:, None, 1] - by[None, :]), axis=1)
     assert np.max(err) < 0.01 and tr.confirmed.sum() == bx.size
     mean, mx = boundary_error(last, row)
-    assert mean < 0.02 and mx < 0.2   # only the fit's rounding at the taper corners (4 m kernel)
+    assert mean < 0.02 and mx < 0.2  # only the fit's rounding at the taper corners (4 m kernel)
 
 
 def test_map_updates_are_a_function_of_the_seed():
     a = drive(3, frames=140)[1]
     b = drive(3, frames=140)[1]
-    assert a.version == b.version and np.array_equal(a.boundaries[0].x, b.boundaries[0].x) \
+    assert (
+        a.version == b.version
+        and np.array_equal(a.boundaries[0].x, b.boundaries[0].x)
         and np.array_equal(a.boundaries[0].y, b.boundaries[0].y)
+    )
     c = drive(4, frames=140)[1]
     assert not np.array_equal(a.boundaries[0].y, c.boundaries[0].y)
 
@@ -217,6 +240,6 @@ def test_split_rows_and_a_lone_track_makes_no_boundary():
     pipe, last, row = drive(2, extra=((470.0, 1.0),))
     tr = pipe.tracker
     assert np.any(np.hypot(*(tr.positions[tr.confirmed] - [470.0, 1.0]).T) < 0.5)  # tracked ...
-    assert len(last.boundaries) == 1                                             # ... no row
+    assert len(last.boundaries) == 1  # ... no row
     mean, mx = boundary_error(last, row)
     assert mean < BOUNDARY_ERROR_MEAN_BOUND and mx < BOUNDARY_ERROR_MAX_BOUND

@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cosim.plant import KinematicPlant, PlantState
 from planners.models import VehicleParams, kinematic_casadi, kinematic_rhs, slip_angle, turn_radius
@@ -38,7 +39,7 @@ def test_braking_stops_without_reversing():
     plant = KinematicPlant(P, PlantState(x=0.0, y=0.0, psi=0.0, v=10.0))
     s = drive(plant, -5.0, 0.0, 4.0)
     assert s.v == 0.0
-    assert s.x == pytest.approx(10.0 ** 2 / (2 * 5.0), rel=1e-6)
+    assert s.x == pytest.approx(10.0**2 / (2 * 5.0), rel=1e-6)
 
 
 def test_actuator_lag_is_first_order():
@@ -83,8 +84,12 @@ def test_steering_rate_and_angle_limits():
 
 
 @settings(max_examples=50, deadline=None)
-@given(psi=st.floats(-3.0, 3.0), v=st.floats(0.0, 30.0), a=st.floats(-5.0, 3.0),
-       delta=st.floats(-0.5, 0.5))
+@given(
+    psi=st.floats(-3.0, 3.0),
+    v=st.floats(0.0, 30.0),
+    a=st.floats(-5.0, 3.0),
+    delta=st.floats(-0.5, 0.5),
+)
 def test_casadi_model_agrees_with_float_model(psi, v, a, delta):
     f = kinematic_casadi(P)
     x = (1.0, -2.0, psi, v)

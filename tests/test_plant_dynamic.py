@@ -1,7 +1,5 @@
 """The EXP8 dynamic plant, the feed-through controller and the [plant] scenario table."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -38,17 +36,23 @@ def load(folder, extra):
 
 
 def test_plant_table_selects_model_controller_and_belief(folder):
-    scen = load(folder, '\n[plant]\nmodel = "dynamic"\ncontroller = "feed-through"\nplanner_friction = 0.7\n')
+    scen = load(
+        folder,
+        '\n[plant]\nmodel = "dynamic"\ncontroller = "feed-through"\nplanner_friction = 0.7\n',
+    )
     assert scen.plant.model == "dynamic" and scen.plant.controller == "feed-through"
     assert scen.planner_friction == 0.7 and scen.info.friction == 0.5
     assert load(folder, "").planner_friction == 0.5  # default: the road's
 
 
-@pytest.mark.parametrize("extra, words", [
-    ('\n[plant]\nmodle = "dynamic"\n', ["'modle'", "allowed keys", "model"]),
-    ('\n[plant]\nmodel = "bicycle"\n', ["'model'", "'kinematic'", "'dynamic'"]),
-    ('\n[plant]\nplanner_friction = 3.0\n', ["planner_friction", "(0, 1.5]"]),
-])
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        ('\n[plant]\nmodle = "dynamic"\n', ["'modle'", "allowed keys", "model"]),
+        ('\n[plant]\nmodel = "bicycle"\n', ["'model'", "'kinematic'", "'dynamic'"]),
+        ("\n[plant]\nplanner_friction = 3.0\n", ["planner_friction", "(0, 1.5]"]),
+    ],
+)
 def test_bad_plant_table_says_what_is_wrong(folder, extra, words):
     with pytest.raises(ScenarioError) as exc:
         load(folder, extra)
@@ -68,7 +72,7 @@ def test_full_braking_stops_within_the_friction_closed_form():
         plant.step(-20.0, 0.0, dt)
         t += dt
     d = plant.state.x
-    ideal = v0 ** 2 / (2 * mu * G)
+    ideal = v0**2 / (2 * mu * G)
     ramp = mu * G / plant.max_jerk  # time to build the braking force
     assert ideal * 0.97 < d < ideal + v0 * ramp  # drag helps a little, the ramp costs
     assert plant.state.v == 0.0 and abs(plant.state.y) < 1e-9
@@ -80,7 +84,7 @@ def test_full_braking_stops_within_the_friction_closed_form():
 def test_steady_cornering_never_exceeds_mu_g():
     plant = DynamicPlant(P, PlantState(x=0.0, y=0.0, psi=0.0, v=15.0), friction=0.5)
     a_lat = []
-    for k in range(120):
+    for _ in range(120):
         plant.step(0.0, 0.3, 0.05)  # far more steer than the road can take
         a_lat.append(abs(plant.lateral_accel))
     assert max(a_lat) <= 0.5 * G * 1.02
@@ -90,15 +94,33 @@ def test_steady_cornering_never_exceeds_mu_g():
 def test_feed_through_reproduces_the_mpcc_prediction():
     """Applying the planned inputs on the plant (same model) lands on the planned states."""
     s = np.arange(0.0, 300.0, 1.0)
-    ref = ReferenceWindow(s=s, x=s, y=np.zeros_like(s), heading=np.zeros_like(s),
-                          curvature=np.full_like(s, 0.0), b_left=np.full_like(s, 1.75),
-                          b_right=np.full_like(s, 1.75), speed_limit=np.full_like(s, 20.0))
+    ref = ReferenceWindow(
+        s=s,
+        x=s,
+        y=np.zeros_like(s),
+        heading=np.zeros_like(s),
+        curvature=np.full_like(s, 0.0),
+        b_left=np.full_like(s, 1.75),
+        b_right=np.full_like(s, 1.75),
+        speed_limit=np.full_like(s, 20.0),
+    )
     plant = DynamicPlant(P, PlantState(x=5.0, y=0.5, psi=0.05, v=12.0), friction=0.5)
-    ego = EgoState(x=5.0, y=0.5, heading=0.05, speed=12.0, accel=plant.state.a, steer=0.0,
-                   length=P.length, width=P.width, wheelbase=P.wheelbase, rear_to_cog=P.l_r,
-                   cog_to_front=P.cog_to_front)
-    req = PlanRequest(run="r", ego_id="EGO", seq=0, t=0.0, ego=ego, target_speed=14.0,
-                      reference=ref, friction=0.5)
+    ego = EgoState(
+        x=5.0,
+        y=0.5,
+        heading=0.05,
+        speed=12.0,
+        accel=plant.state.a,
+        steer=0.0,
+        length=P.length,
+        width=P.width,
+        wheelbase=P.wheelbase,
+        rear_to_cog=P.l_r,
+        cog_to_front=P.cog_to_front,
+    )
+    req = PlanRequest(
+        run="r", ego_id="EGO", seq=0, t=0.0, ego=ego, target_speed=14.0, reference=ref, friction=0.5
+    )
     # a converged plan: the default real-time iteration's first step from a cold start is not
     # yet dynamically consistent (tests/test_mpcc_rti.py covers how it converges)
     traj = MpccPlanner(solver=MpccSolver(plugin="ipopt")).plan(req)

@@ -6,8 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.registry import make_planner
-from planners.roadworks_mpc import (DynamicLaneSettings, RoadworksMpcPlanner, lane_offset,
-                                    needed_offset)
+from planners.roadworks_mpc import (
+    DynamicLaneSettings,
+    RoadworksMpcPlanner,
+    lane_offset,
+    needed_offset,
+)
 from v2x.plan import EgoState, PlanRequest, ReferenceWindow
 
 W = 1.85
@@ -21,19 +25,47 @@ def window(s0: float, closure=None) -> ReferenceWindow:
     br = np.full(s.size, 1.75)
     if closure is not None:
         a, b, d = closure
-        edge = np.interp(s, [a - 30.0, a, b, b + 30.0], [-1.75, d, d, -1.75], left=-1.75,
-                         right=-1.75)
+        edge = np.interp(
+            s, [a - 30.0, a, b, b + 30.0], [-1.75, d, d, -1.75], left=-1.75, right=-1.75
+        )
         br = np.minimum(br, -edge)
-    return ReferenceWindow(s=s, x=s, y=np.full(s.size, -1.75), heading=np.zeros(s.size),
-                           curvature=np.zeros(s.size), b_left=np.full(s.size, 5.25), b_right=br,
-                           speed_limit=np.full(s.size, 13.89), route_length=600.0)
+    return ReferenceWindow(
+        s=s,
+        x=s,
+        y=np.full(s.size, -1.75),
+        heading=np.zeros(s.size),
+        curvature=np.zeros(s.size),
+        b_left=np.full(s.size, 5.25),
+        b_right=br,
+        speed_limit=np.full(s.size, 13.89),
+        route_length=600.0,
+    )
 
 
 def req(x, y, seq, closure=None, heading=0.0):
-    ego = EgoState(x=x, y=y, heading=heading, speed=13.89, accel=0.0, steer=0.0, length=4.69,
-                   width=W, wheelbase=2.701, rear_to_cog=1.651, cog_to_front=1.95)
-    return PlanRequest(run="t", ego_id="EGO", seq=seq, t=0.1 * seq, ego=ego, target_speed=13.89,
-                       reference=window(max(x - 10.0, 0.0), closure), map_version=1)
+    ego = EgoState(
+        x=x,
+        y=y,
+        heading=heading,
+        speed=13.89,
+        accel=0.0,
+        steer=0.0,
+        length=4.69,
+        width=W,
+        wheelbase=2.701,
+        rear_to_cog=1.651,
+        cog_to_front=1.95,
+    )
+    return PlanRequest(
+        run="t",
+        ego_id="EGO",
+        seq=seq,
+        t=0.1 * seq,
+        ego=ego,
+        target_speed=13.89,
+        reference=window(max(x - 10.0, 0.0), closure),
+        map_version=1,
+    )
 
 
 @settings(max_examples=40, deadline=None)
@@ -66,7 +98,7 @@ def test_closed_loop_on_plans_stays_in_the_corridor_and_returns():
     (boundary 0.2 m left of the lane marking): the planned reference point keeps half the ego's
     width plus the safety margin inside the corridor, the ego moves over and comes back."""
     planner = RoadworksMpcPlanner()
-    closure = (100.0, 200.0, 1.95)               # y = 0.2: 0.2 m left of the lane marking
+    closure = (100.0, 200.0, 1.95)  # y = 0.2: 0.2 m left of the lane marking
     x, y, heading = 0.0, -1.75, 0.0
     ys, margins = [], []
     for k in range(200):
@@ -76,7 +108,7 @@ def test_closed_loop_on_plans_stays_in_the_corridor_and_returns():
         ref = r.reference
         d = traj.y + 1.75
         br = np.interp(traj.x, ref.s, ref.b_right)
-        margins.append(np.min(d + br))            # reference point to the right boundary
+        margins.append(np.min(d + br))  # reference point to the right boundary
         x, y, heading = float(traj.x[1]), float(traj.y[1]), float(traj.heading[1])
         ys.append((x, y))
     ys = np.array(ys)
@@ -94,10 +126,28 @@ def test_stops_before_a_corridor_too_narrow_to_pass():
     closure = (60.0, 90.0, 5.25 + 0.5)
     for k in range(200):
         r = req(x, y, k, closure)
-        r = PlanRequest(run=r.run, ego_id=r.ego_id, seq=k, t=t, ego=EgoState(
-            x=x, y=y, heading=0.0, speed=v, accel=0.0, steer=0.0, length=4.69, width=W,
-            wheelbase=2.701, rear_to_cog=1.651, cog_to_front=1.95), target_speed=13.89,
-            reference=r.reference, map_version=1)
+        r = PlanRequest(
+            run=r.run,
+            ego_id=r.ego_id,
+            seq=k,
+            t=t,
+            ego=EgoState(
+                x=x,
+                y=y,
+                heading=0.0,
+                speed=v,
+                accel=0.0,
+                steer=0.0,
+                length=4.69,
+                width=W,
+                wheelbase=2.701,
+                rear_to_cog=1.651,
+                cog_to_front=1.95,
+            ),
+            target_speed=13.89,
+            reference=r.reference,
+            map_version=1,
+        )
         traj = planner.plan(r)
         assert traj.status.value == "ok" and traj.duration >= 1.0
         x, y = float(np.interp(t + 0.1, traj.t, traj.x)), float(np.interp(t + 0.1, traj.t, traj.y))

@@ -18,16 +18,21 @@ from sumo_nets import scenario_dir
 DURATION = 30.0
 """The ego (13.89 m/s from x = 10 m) is at x = 427 m: past the works (200..360 m) and back."""
 
-VARIANTS = {"both": (True, True), "denm-only": (False, True), "camera-only": (True, False),
-            "neither": (False, False)}
+VARIANTS = {
+    "both": (True, True),
+    "denm-only": (False, True),
+    "camera-only": (True, False),
+    "neither": (False, False),
+}
 
 
 @pytest.fixture(scope="module")
 def runs():
     out = {}
     for name, (cam, denm) in VARIANTS.items():
-        scen = load_scenario("roadworks").with_overrides(duration=DURATION, perception=cam,
-                                                         denm_map=denm)
+        scen = load_scenario("roadworks").with_overrides(
+            duration=DURATION, perception=cam, denm_map=denm
+        )
         res = CoSimulation(scen).run()
         out[name] = (res, run_metrics(res))
     return out
@@ -111,9 +116,12 @@ def _load_with(tmp_path, text):
     p = tmp_path / "scenario.toml"
     # keep the scenario's files: point at them by absolute path
     text = text.replace('net = "roadworks.net.xml"', f'net = "{folder / "roadworks.net.xml"}"')
-    text = text.replace('routes = ["traffic.rou.xml"]', f'routes = ["{folder / "traffic.rou.xml"}"]')
-    text = text.replace('additional = ["objects.add.xml"]',
-                        f'additional = ["{folder / "objects.add.xml"}"]')
+    text = text.replace(
+        'routes = ["traffic.rou.xml"]', f'routes = ["{folder / "traffic.rou.xml"}"]'
+    )
+    text = text.replace(
+        'additional = ["objects.add.xml"]', f'additional = ["{folder / "objects.add.xml"}"]'
+    )
     p.write_text(text)
     return load_scenario_file(p)
 

@@ -33,7 +33,7 @@ def test_good_file_loads_with_defaults(folder):
 
 
 def test_unknown_key_names_file_key_and_allowed_keys(folder):
-    path = write(folder, GOOD.replace('duration = 10.0', 'duration = 10.0\nspeeed = 3'))
+    path = write(folder, GOOD.replace("duration = 10.0", "duration = 10.0\nspeeed = 3"))
     with pytest.raises(ScenarioError) as exc:
         load_scenario_file(path)
     msg = str(exc.value)
@@ -89,11 +89,11 @@ def test_every_builtin_scenario_loads(name):
 def test_planner_options_reach_the_planner_and_unknown_ones_fail(folder):
     from planners.registry import make_planner
 
-    scen = load_scenario_file(write(folder, GOOD + 'planner_options = {min_gap = 3.5}\n'))
+    scen = load_scenario_file(write(folder, GOOD + "planner_options = {min_gap = 3.5}\n"))
     assert scen.egos[0].planner_options == {"min_gap": 3.5}
     assert make_planner("lane-follow", scen.egos[0].planner_options).settings.min_gap == 3.5
     with pytest.raises(ScenarioError, match="has no option 'gap'"):
-        load_scenario_file(write(folder, GOOD + 'planner_options = {gap = 3.5}\n'))
+        load_scenario_file(write(folder, GOOD + "planner_options = {gap = 3.5}\n"))
 
 
 def test_the_platoon_gap_law_goes_to_its_members_planners():

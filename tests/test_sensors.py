@@ -5,26 +5,51 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from cosim.sensors import (ObjectIds, OccluderIndex, Perception, SensorSpec, perceive,
-                           sensor_info, sensor_pose)
+from cosim.sensors import (
+    ObjectIds,
+    OccluderIndex,
+    Perception,
+    SensorSpec,
+    perceive,
+    sensor_info,
+    sensor_pose,
+)
 from cosim.world import ActorArrays, StaticObject, WorldSnapshot
 from v2x.messages import SensorType
 from v2x.plan import ObjectClass
 
-VAN = StaticObject(id="van", kind="occluder", x=243.5, y=-4.6, radius=0.0,
-                   shape=((241.0, -5.6), (246.0, -5.6), (246.0, -3.6), (241.0, -3.6), (241.0, -5.6)),
-                   height=2.5)
+VAN = StaticObject(
+    id="van",
+    kind="occluder",
+    x=243.5,
+    y=-4.6,
+    radius=0.0,
+    shape=((241.0, -5.6), (246.0, -5.6), (246.0, -3.6), (241.0, -3.6), (241.0, -5.6)),
+    height=2.5,
+)
 """The wet-evasion scenario's parked van."""
 
 FRONT = SensorSpec(sensor_id=1, sensor_type=SensorType.LIDAR, range=120.0, fov=math.radians(120))
 """A sensor at the carrier's reference point, looking ahead."""
 
 
-def actor(id, x, y, heading=0.0, speed=0.0, accel=0.0, length=4.5, width=1.8, cls=ObjectClass.VEHICLE):
-    return dict(id=id, x=x, y=y, heading=heading, speed=speed, accel=accel, length=length,
-                width=width, cls=cls)
+def actor(
+    id, x, y, heading=0.0, speed=0.0, accel=0.0, length=4.5, width=1.8, cls=ObjectClass.VEHICLE
+):
+    return dict(
+        id=id,
+        x=x,
+        y=y,
+        heading=heading,
+        speed=speed,
+        accel=accel,
+        length=length,
+        width=width,
+        cls=cls,
+    )
 
 
 def pedestrian(id, x, y, heading=math.pi / 2, speed=1.5):
@@ -34,10 +59,18 @@ def pedestrian(id, x, y, heading=math.pi / 2, speed=1.5):
 def snapshot(actors=(), statics=(), t=0.0) -> WorldSnapshot:
     col = lambda k: np.array([a[k] for a in actors], dtype=float)
     cls = tuple(a["cls"] for a in actors)
-    arrays = ActorArrays(ids=tuple(a["id"] for a in actors), cls=cls, x=col("x"), y=col("y"),
-                         heading=col("heading"), speed=col("speed"), accel=col("accel"),
-                         length=col("length"), width=col("width"),
-                         is_vru=np.array([c.is_vru for c in cls], dtype=bool))
+    arrays = ActorArrays(
+        ids=tuple(a["id"] for a in actors),
+        cls=cls,
+        x=col("x"),
+        y=col("y"),
+        heading=col("heading"),
+        speed=col("speed"),
+        accel=col("accel"),
+        length=col("length"),
+        width=col("width"),
+        is_vru=np.array([c.is_vru for c in cls], dtype=bool),
+    )
     return WorldSnapshot(t=t, actors=arrays, statics=tuple(statics), collisions=(), ego_front={})
 
 
@@ -72,8 +105,12 @@ def test_pedestrian_behind_van_then_stepping_out():
         snap = snapshot([pedestrian("PED", 246.5, y)], [VAN])
         got.append(bool(seen(FRONT, SX, SY, 0.0, snap, occluders=occ)))
         # visible when the centre or any corner (x 246.2..246.8, y +-0.15) is out of the shadow
-        want.append(any(shadow_visible(246.5 + dx, y + dy)
-                        for dx, dy in [(0, 0), (0.3, 0.15), (-0.3, 0.15), (0.3, -0.15), (-0.3, -0.15)]))
+        want.append(
+            any(
+                shadow_visible(246.5 + dx, y + dy)
+                for dx, dy in [(0, 0), (0.3, 0.15), (-0.3, 0.15), (0.3, -0.15), (-0.3, -0.15)]
+            )
+        )
     assert got == want
     assert not got[0] and got[-1]  # hidden at the kerb, seen on the road
     assert sum(a != b for a, b in zip(got, got[1:])) == 1  # and it stays seen
@@ -104,8 +141,12 @@ def test_vehicle_behind_a_truck_is_occluded():
     assert ids_seen(FRONT, 0.0, 0.0, 0.0, snapshot([ego, truck, car])) == {"truck"}
     # hidden, then out of the truck's shadow to the left and to the right
     for y, visible in [(1.0, False), (3.5, True), (-3.5, True)]:
-        assert ("car" in ids_seen(FRONT, 0.0, 0.0, 0.0, snapshot([ego, truck, actor("car", 40.0, y)]),
-                                  exclude={"ego"})) is visible
+        assert (
+            "car"
+            in ids_seen(
+                FRONT, 0.0, 0.0, 0.0, snapshot([ego, truck, actor("car", 40.0, y)]), exclude={"ego"}
+            )
+        ) is visible
 
 
 @settings(max_examples=60, deadline=None)
@@ -154,18 +195,35 @@ def test_range_limit():
 def test_field_of_view_limit():
     spec = SensorSpec(1, SensorType.MONOVIDEO, range=100.0, fov=math.radians(90))
     h = 0.7  # carrier heading
-    at = lambda name, deg: actor(name, 50 * math.cos(h + math.radians(deg)), 50 * math.sin(h + math.radians(deg)))
-    objs = [at("in_l", 44.9), at("in_r", -44.9), at("out_l", 45.1), at("out_r", -45.1), at("back", 180)]
+    at = lambda name, deg: actor(
+        name, 50 * math.cos(h + math.radians(deg)), 50 * math.sin(h + math.radians(deg))
+    )
+    objs = [
+        at("in_l", 44.9),
+        at("in_r", -44.9),
+        at("out_l", 45.1),
+        at("out_r", -45.1),
+        at("back", 180),
+    ]
     assert ids_seen(spec, 0.0, 0.0, h, snapshot(objs)) == {"in_l", "in_r"}
 
 
 def test_mounting_pose():
-    spec = SensorSpec(2, SensorType.RADAR, range=50.0, fov=math.radians(60), mount_x=2.0, mount_y=0.5,
-                      mount_yaw=math.pi / 2)
+    spec = SensorSpec(
+        2,
+        SensorType.RADAR,
+        range=50.0,
+        fov=math.radians(60),
+        mount_x=2.0,
+        mount_y=0.5,
+        mount_yaw=math.pi / 2,
+    )
     x, y, h = sensor_pose(spec, 10.0, 20.0, math.pi / 2)  # carrier heading north
     assert (x, y, h) == pytest.approx((9.5, 22.0, math.pi))
     info = sensor_info(spec, 10.0, 20.0, math.pi / 2)
-    assert (info.x, info.y, info.range, info.fov, info.sensor_id) == pytest.approx((9.5, 22.0, 50.0, spec.fov, 2))
+    assert (info.x, info.y, info.range, info.fov, info.sensor_id) == pytest.approx(
+        (9.5, 22.0, 50.0, spec.fov, 2)
+    )
     assert abs(info.heading) == pytest.approx(math.pi)
     # looking west from (9.5, 22): sees what is west, not what is north
     objs = [actor("west", -20.0, 22.0), actor("north", 9.5, 60.0)]
@@ -174,8 +232,9 @@ def test_mounting_pose():
 
 # -- noise, detection rate, determinism -----------------------------------------------------------
 def test_noise_statistics_and_covariance():
-    spec = SensorSpec(1, SensorType.LIDAR, range=100.0, fov=2 * math.pi, noise_std=0.3,
-                      velocity_noise_std=0.2)
+    spec = SensorSpec(
+        1, SensorType.LIDAR, range=100.0, fov=2 * math.pi, noise_std=0.3, velocity_noise_std=0.2
+    )
     h, v = 0.4, 10.0
     snap = snapshot([actor("car", 30.0, 10.0, heading=h, speed=v, accel=1.0)])
     occ, rng, n = OccluderIndex(()), np.random.default_rng(123), 4000
@@ -192,12 +251,24 @@ def test_noise_statistics_and_covariance():
 
 
 def test_same_seed_same_detections():
-    spec = SensorSpec(1, SensorType.LIDAR, range=100.0, fov=2 * math.pi, noise_std=0.5,
-                      velocity_noise_std=0.3, p_detect=0.8)
-    snap = snapshot([actor(f"c{k}", 10.0 * k - 40, 3.0 * (k % 3)) for k in range(9)]
-                    + [pedestrian("p", 5.0, 8.0)])
-    run = lambda seed: [perceive(spec, 0.0, 0.0, 0.0, snap, rng, ids=ids)
-                        for rng, ids in [(np.random.default_rng(seed), ObjectIds())] for _ in range(20)]
+    spec = SensorSpec(
+        1,
+        SensorType.LIDAR,
+        range=100.0,
+        fov=2 * math.pi,
+        noise_std=0.5,
+        velocity_noise_std=0.3,
+        p_detect=0.8,
+    )
+    snap = snapshot(
+        [actor(f"c{k}", 10.0 * k - 40, 3.0 * (k % 3)) for k in range(9)]
+        + [pedestrian("p", 5.0, 8.0)]
+    )
+    run = lambda seed: [
+        perceive(spec, 0.0, 0.0, 0.0, snap, rng, ids=ids)
+        for rng, ids in [(np.random.default_rng(seed), ObjectIds())]
+        for _ in range(20)
+    ]
     assert run(7) == run(7)
     assert run(7) != run(8)
 
@@ -248,7 +319,9 @@ def test_many_road_users_all_in_range_are_detected_once():
     """60 road users around a 360-degree sensor: every visible one reported, each id once.
     (Its cost is measured in benchmarks/, not asserted here.)"""
     rng = np.random.default_rng(0)
-    actors = [actor(f"v{k}", *rng.uniform(-100, 100, 2), heading=rng.uniform(-3, 3)) for k in range(40)]
+    actors = [
+        actor(f"v{k}", *rng.uniform(-100, 100, 2), heading=rng.uniform(-3, 3)) for k in range(40)
+    ]
     actors += [pedestrian(f"p{k}", *rng.uniform(-100, 100, 2)) for k in range(20)]
     snap = snapshot(actors, [VAN])
     p = Perception([SensorSpec(1, SensorType.LIDAR, range=100.0, fov=2 * math.pi, noise_std=0.1)])

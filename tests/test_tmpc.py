@@ -3,17 +3,13 @@ and the parallel pool choosing what the sequential one chooses. Synthetic reques
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import pytest
+from exp1_helpers import arc_reference, closed_loop, cpm, ego_state, request
 
 from planners.ca_mpc.guidance import classify
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
 from v2x.plan import ObjectClass
-
-from exp1_helpers import arc_reference, closed_loop, cpm, ego_state, request
 
 STATIC = (5, ObjectClass.STATIC, 30.0, 0.0, 0.0, 0.0, 1.0, 1.0)
 """A 1 m x 1 m box on the centre of the ego's lane, 30 m ahead."""
@@ -28,8 +24,9 @@ def test_static_obstacle_is_passed_on_the_side_its_guidance_chooses():
     class that was executed, and never touches it. The corridor has room on both sides."""
     planner = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(n_guided=1, unguided=False, workers=0))
     ref = arc_reference(None, b_left=4.8, b_right=4.8)
-    _, trajs, egos = closed_loop(planner, ref, ego_state(0.0, 0.0, 0.0, 6.0), 6.0, 70,
-                                 objects_at=_static)
+    _, trajs, egos = closed_loop(
+        planner, ref, ego_state(0.0, 0.0, 0.0, 6.0), 6.0, 70, objects_at=_static
+    )
     chosen = [lab for lab in planner.stats.chosen if lab != "free"]  # free: once it is behind
     assert chosen and all(("left" in c) or ("right" in c) for c in chosen), chosen
     sides = {("left" if "left" in c else "right") for c in chosen}
@@ -82,8 +79,9 @@ def test_parallel_local_planners_choose_what_sequential_ones_choose():
         for r in reqs:
             a, b = seq.plan(r), par.plan(r)
             assert seq.chosen_label == par.chosen_label
-            assert [(c.slot, c.label) for c in seq.last_candidates] == \
-                [(c.slot, c.label) for c in par.last_candidates]
+            assert [(c.slot, c.label) for c in seq.last_candidates] == [
+                (c.slot, c.label) for c in par.last_candidates
+            ]
             np.testing.assert_allclose(a.x, b.x, atol=1e-9)
             np.testing.assert_allclose(a.speed, b.speed, atol=1e-9)
         assert len(par.pool.procs) == 2 and all(p.is_alive() for p in par.pool.procs)

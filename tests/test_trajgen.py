@@ -9,12 +9,28 @@ from hypothesis import strategies as st
 
 from cosim.validation import trajectory_problem
 from planners.models import VehicleParams
-from planners.trajgen import (GENERATORS, MPC_WEIGHTS, BezierOptSettings, CurvatureOptimalBezier,
-                              EquidistantBezier, FollowerState, Guide, KinematicMpc, MpcSettings,
-                              TimingSettings, UnknownGeneratorError, bernstein, bezier,
-                              bezier_curvature, bezier_curvature_rate, bezier_derivative,
-                              curvature_rate_cost, make_generator, make_generator_planner,
-                              reference_guide)
+from planners.trajgen import (
+    GENERATORS,
+    MPC_WEIGHTS,
+    BezierOptSettings,
+    CurvatureOptimalBezier,
+    EquidistantBezier,
+    FollowerState,
+    Guide,
+    KinematicMpc,
+    MpcSettings,
+    TimingSettings,
+    UnknownGeneratorError,
+    bernstein,
+    bezier,
+    bezier_curvature,
+    bezier_curvature_rate,
+    bezier_derivative,
+    curvature_rate_cost,
+    make_generator,
+    make_generator_planner,
+    reference_guide,
+)
 from planners.trajgen.bezier import ACCEL_RULE, COMBINED_RULE, SPEED_RULE
 from planners.trajgen.guide import GuideFrame, path_length
 from planners.trajgen.mpc import densify, rollout, steer_for_curvature
@@ -43,21 +59,45 @@ def window(kappa: float, behind: float = 10.0, ahead: float = 66.0, half_width=H
     else:
         x, y, heading = s.copy(), np.zeros_like(s), np.zeros_like(s)
     n = s.size
-    return ReferenceWindow(s=s + behind, x=x, y=y, heading=heading, curvature=np.full(n, kappa),
-                           b_left=np.full(n, half_width), b_right=np.full(n, half_width),
-                           speed_limit=np.full(n, 13.9))
+    return ReferenceWindow(
+        s=s + behind,
+        x=x,
+        y=y,
+        heading=heading,
+        curvature=np.full(n, kappa),
+        b_left=np.full(n, half_width),
+        b_right=np.full(n, half_width),
+        speed_limit=np.full(n, 13.9),
+    )
 
 
 def ego(x=0.0, y=0.0, heading=0.0, v=V):
-    return EgoState(x=x, y=y, heading=heading, speed=v, accel=0.0, steer=0.0, length=P.length,
-                    width=P.width, wheelbase=P.wheelbase, rear_to_cog=P.l_r,
-                    cog_to_front=P.cog_to_front)
+    return EgoState(
+        x=x,
+        y=y,
+        heading=heading,
+        speed=v,
+        accel=0.0,
+        steer=0.0,
+        length=P.length,
+        width=P.width,
+        wheelbase=P.wheelbase,
+        rear_to_cog=P.l_r,
+        cog_to_front=P.cog_to_front,
+    )
 
 
 def request(kappa: float, offset: float = 0.0, target=V):
     """The ego at the window's s = 10 m, `offset` metres left of the guide, heading along it."""
-    return PlanRequest(run="t", ego_id="EGO", seq=3, t=10.0, ego=ego(y=offset), target_speed=target,
-                       reference=window(kappa))
+    return PlanRequest(
+        run="t",
+        ego_id="EGO",
+        seq=3,
+        t=10.0,
+        ego=ego(y=offset),
+        target_speed=target,
+        reference=window(kappa),
+    )
 
 
 def arc_guide(radius=R_ROUNDABOUT, half_width=HALF_WIDTH, start=-10.0, end=66.0):
@@ -67,7 +107,7 @@ def arc_guide(radius=R_ROUNDABOUT, half_width=HALF_WIDTH, start=-10.0, end=66.0)
 
 
 def follower(offset=0.0, radius=R_ROUNDABOUT):
-    return FollowerState(0.0, offset, 0.0, V, V ** 2 / radius)
+    return FollowerState(0.0, offset, 0.0, V, V**2 / radius)
 
 
 @pytest.fixture(scope="module")
@@ -111,11 +151,13 @@ def test_bezier_derivatives_against_finite_differences(pts, t):
         return
     b = bezier(pts, [t - h, t, t + h])
     d1_fd = (b[2] - b[0]) / (2 * h)
-    d2_fd = (b[2] - 2 * b[1] + b[0]) / h ** 2
+    d2_fd = (b[2] - 2 * b[1] + b[0]) / h**2
     scale = np.abs(pts).max() + 1.0
     assert bezier_derivative(pts, [t], 1)[0] == pytest.approx(d1_fd, abs=1e-5 * scale)
     assert bezier_derivative(pts, [t], 2)[0] == pytest.approx(d2_fd, abs=2e-3 * scale)
-    d3_fd = (bezier_derivative(pts, [t + h], 2)[0] - bezier_derivative(pts, [t - h], 2)[0]) / (2 * h)
+    d3_fd = (bezier_derivative(pts, [t + h], 2)[0] - bezier_derivative(pts, [t - h], 2)[0]) / (
+        2 * h
+    )
     assert bezier_derivative(pts, [t], 3)[0] == pytest.approx(d3_fd, abs=1e-4 * scale)
 
 
@@ -130,10 +172,11 @@ def test_curvature_and_its_rate_against_finite_differences_of_the_curve(pts, t):
         return
     b = bezier(pts, ts)
     d1 = (b[2] - b[0]) / (2 * h)
-    d2 = (b[2] - 2 * b[1] + b[0]) / h ** 2
+    d2 = (b[2] - 2 * b[1] + b[0]) / h**2
     kappa_fd = (d1[0] * d2[1] - d1[1] * d2[0]) / np.hypot(*d1) ** 3
     kappa = bezier_curvature(pts, [t])[0]
     assert kappa == pytest.approx(kappa_fd, rel=1e-3, abs=1e-5)
+
     def rate(step):  # central difference of kappa over the arc length between t +- step
         tt = np.array([t - step, t + step])
         k, bb = bezier_curvature(pts, tt), bezier(pts, tt)
@@ -150,8 +193,8 @@ def test_curvature_closed_form_parabola():
     pts = np.array([[-1.0, 1.0], [0.0, -1.0], [1.0, 1.0]])
     t = np.linspace(0.0, 1.0, 11)
     x = bezier(pts, t)[:, 0]
-    assert bezier(pts, t)[:, 1] == pytest.approx(x ** 2, abs=1e-12)
-    assert bezier_curvature(pts, t) == pytest.approx(2.0 / (1.0 + 4.0 * x ** 2) ** 1.5, rel=1e-12)
+    assert bezier(pts, t)[:, 1] == pytest.approx(x**2, abs=1e-12)
+    assert bezier_curvature(pts, t) == pytest.approx(2.0 / (1.0 + 4.0 * x**2) ** 1.5, rel=1e-12)
 
 
 @pytest.mark.parametrize("radius", [10.0, 22.0, 60.0])
@@ -191,22 +234,27 @@ def test_guide_frame_extends_straight_beyond_the_end():
     frame = GuideFrame(Guide(np.arange(0.0, 11.0), np.zeros(11)))
     x, y = frame.point(25.0)
     assert (x, y) == pytest.approx((25.0, 0.0))
-    s, d = frame.project_point(-3.0, 0.5)       # behind the first point
+    s, d = frame.project_point(-3.0, 0.5)  # behind the first point
     assert (s, d) == pytest.approx((-3.0, 0.5))
     bl, br = frame.bounds([3.0])
     assert np.isinf(bl).all() and np.isinf(br).all()
 
 
 # -- equidistant and curvature-optimised Bezier ----------------------------------------------------
-@pytest.mark.parametrize("rule, expected", [(SPEED_RULE, 0.2 + 0.8 * V),
-                                            (ACCEL_RULE, 0.2 + 2.1 * V ** 2 / R_ROUNDABOUT),
-                                            (COMBINED_RULE, 0.2 + 0.4 * V + 1.05 * V ** 2 / R_ROUNDABOUT)])
+@pytest.mark.parametrize(
+    "rule, expected",
+    [
+        (SPEED_RULE, 0.2 + 0.8 * V),
+        (ACCEL_RULE, 0.2 + 2.1 * V**2 / R_ROUNDABOUT),
+        (COMBINED_RULE, 0.2 + 0.4 * V + 1.05 * V**2 / R_ROUNDABOUT),
+    ],
+)
 def test_equidistant_control_points(rule, expected):
     pts = EquidistantBezier("x", rule).control_points(follower(), arc_guide())
     d = np.hypot(*np.diff(pts, axis=0).T)
     assert d[0] == pytest.approx(expected) and d[1] == pytest.approx(expected)
     assert d[3] == pytest.approx(expected) and d[4] == pytest.approx(expected)
-    assert pts[5] == pytest.approx(arc_xy(40.0, R_ROUNDABOUT), abs=1e-2)   # 1 m chords
+    assert pts[5] == pytest.approx(arc_xy(40.0, R_ROUNDABOUT), abs=1e-2)  # 1 m chords
     end_dir = (pts[5] - pts[4]) / d[4]
     assert end_dir == pytest.approx([math.cos(40 / 22), math.sin(40 / 22)], abs=1e-3)
 
@@ -229,7 +277,7 @@ def test_optimised_bezier_beats_equidistant_and_stays_in_the_road(offset):
     # end conditions: P0 at the follower along its course, P5 on the guide along its tangent
     assert pts[0] == pytest.approx([0.0, offset])
     assert abs(pts[1, 1] - offset) < 1e-9 and pts[1, 0] > 0.0
-    if offset == 0.0:   # on the arc: the optimum is the arc itself
+    if offset == 0.0:  # on the arc: the optimum is the arc itself
         assert bezier_curvature(pts, np.linspace(0, 1, 11)) == pytest.approx(1 / 22.0, rel=0.01)
 
 
@@ -278,8 +326,9 @@ def test_warm_started_generators_track_a_moving_follower():
         (x,), (y,) = arc_xy(np.array([s0]), R_ROUNDABOUT)
         wobble = 0.1 * math.sin(k / 5.0)
         h = s0 / R_ROUNDABOUT
-        state = FollowerState(x - wobble * math.sin(h), y + wobble * math.cos(h), h, V,
-                              V ** 2 / R_ROUNDABOUT)
+        state = FollowerState(
+            x - wobble * math.sin(h), y + wobble * math.cos(h), h, V, V**2 / R_ROUNDABOUT
+        )
         guide = arc_guide(start=s0 - 10.0, end=s0 + 66.0)
         for g in gens:
             path = g.generate(state, guide)
@@ -364,7 +413,7 @@ def test_every_generator_gives_valid_trajectories(planners, name, kappa, offset)
     lateral = GuideFrame(guide).lateral_offsets(np.column_stack((traj.x, traj.y)))
     if offset == 0.0:
         assert np.abs(lateral).max() <= 0.5
-        if kappa:   # heading and curvature come from the path
+        if kappa:  # heading and curvature come from the path
             inner = slice(5, int(35 / (V * 0.1)))
             assert traj.curvature[inner] == pytest.approx(kappa, abs=0.02)
     assert np.abs(lateral).max() <= HALF_WIDTH
@@ -385,27 +434,36 @@ def test_planner_time_parameterisation_and_speed_setting():
 
 def test_planner_uses_the_course_and_lateral_acceleration():
     # (bezier-opt: the equidistant curves start straight, so their own curvature there is 0)
-    planner = GeneratorPlanner(make_generator("bezier-opt"),
-                               timing=TimingSettings(a_lat_source="previous"))
+    planner = GeneratorPlanner(
+        make_generator("bezier-opt"), timing=TimingSettings(a_lat_source="previous")
+    )
     req = request(1 / R_ROUNDABOUT)
     state = planner.follower_state(req)
-    assert state.a_lat == pytest.approx(V ** 2 / R_ROUNDABOUT)
+    assert state.a_lat == pytest.approx(V**2 / R_ROUNDABOUT)
     planner.plan(req)
-    assert planner.follower_state(req).a_lat == pytest.approx(V ** 2 / R_ROUNDABOUT, rel=0.1)
+    assert planner.follower_state(req).a_lat == pytest.approx(V**2 / R_ROUNDABOUT, rel=0.1)
     steer = 0.1
     e = ego()
-    turned = PlanRequest(run="t", ego_id="EGO", seq=0, t=0.0, target_speed=V,
-                         reference=window(0.0),
-                         ego=EgoState(**{**e.__dict__, "steer": steer}))
+    turned = PlanRequest(
+        run="t",
+        ego_id="EGO",
+        seq=0,
+        t=0.0,
+        target_speed=V,
+        reference=window(0.0),
+        ego=EgoState(**{**e.__dict__, "steer": steer}),
+    )
     beta = math.atan(P.l_r * math.tan(steer) / P.wheelbase)
     assert planner.follower_state(turned).heading == pytest.approx(beta)
 
 
 def test_custom_guide_function():
     """A guide other than the reference (e.g. the leader's breadcrumbs): a path 1 m to the left."""
+
     def breadcrumbs(req):
         ref = req.reference
         return Guide(ref.x, ref.y + 1.0)
+
     planner = GeneratorPlanner(make_generator("spline-3-s0.05"), guide_fn=breadcrumbs)
     traj = planner.plan(request(0.0))
     assert traj.y[-1] == pytest.approx(1.0, abs=0.05)
@@ -433,14 +491,15 @@ def test_catalog_has_every_variant():
 
 def test_corridor_widens_for_a_follower_outside_it():
     from planners.trajgen.guide import corridor
+
     s = np.arange(0.0, 60.0)
     guide = Guide(s, np.zeros_like(s), b_left=np.full(s.size, 1.0), b_right=np.full(s.size, 3.0))
     frame = GuideFrame(guide)
     probe = np.array([10.0, 15.0, 30.0, 50.0])
-    lo, hi = corridor(frame, probe, 10.0, 1.5, 0.0, 20.0)      # 0.5 m beyond the left edge
-    assert hi == pytest.approx([1.5, 1.0 + 0.5 * (1 - (3 * 0.25 ** 2 - 2 * 0.25 ** 3)), 1.0, 1.0])
+    lo, hi = corridor(frame, probe, 10.0, 1.5, 0.0, 20.0)  # 0.5 m beyond the left edge
+    assert hi == pytest.approx([1.5, 1.0 + 0.5 * (1 - (3 * 0.25**2 - 2 * 0.25**3)), 1.0, 1.0])
     assert lo == pytest.approx(np.full(4, -3.0))
-    lo, hi = corridor(frame, probe, 10.0, -3.4, 0.2, 20.0)     # 0.6 m beyond the right edge - margin
+    lo, hi = corridor(frame, probe, 10.0, -3.4, 0.2, 20.0)  # 0.6 m beyond the right edge - margin
     assert lo[0] == pytest.approx(-3.4) and lo[-1] == pytest.approx(-2.8)
     assert hi == pytest.approx(np.full(4, 0.8))
 
@@ -462,46 +521,67 @@ def later_request(req, dt, dy=0.0, **ego_changes):
     """`req` dt seconds later, the ego moved along +x at V (and dy sideways)."""
     e = req.ego
     moved = EgoState(**{**e.__dict__, "x": e.x + V * dt, "y": e.y + dy, **ego_changes})
-    return PlanRequest(run=req.run, ego_id=req.ego_id, seq=req.seq + 1, t=req.t + dt, ego=moved,
-                       target_speed=req.target_speed, reference=req.reference)
+    return PlanRequest(
+        run=req.run,
+        ego_id=req.ego_id,
+        seq=req.seq + 1,
+        t=req.t + dt,
+        ego=moved,
+        target_speed=req.target_speed,
+        reference=req.reference,
+    )
 
 
 def test_planner_stitches_onto_its_previous_trajectory():
     planner = make_generator_planner("bezier-eq-v")
     first = request(0.0, 0.3)
     traj = planner.plan(first)
-    nxt = later_request(first, 0.1, dy=-0.1)          # 0.1 m off the plan: stitched
+    nxt = later_request(first, 0.1, dy=-0.1)  # 0.1 m off the plan: stitched
     state = planner.follower_state(nxt)
     y_plan = float(np.interp(nxt.ego.x, traj.x, traj.y))
     assert (state.x, state.y) == pytest.approx((nxt.ego.x, y_plan), abs=0.02)
     traj2 = planner.plan(nxt)
     assert trajectory_problem(traj2, nxt) is None
     assert math.hypot(traj2.x[0] - nxt.ego.x, traj2.y[0] - nxt.ego.y) <= 0.3
-    far = later_request(first, 0.1, dy=0.6)           # too far off: from the ego itself
-    assert (planner.follower_state(far).x, planner.follower_state(far).y) == \
-        pytest.approx((far.ego.x, far.ego.y))
+    far = later_request(first, 0.1, dy=0.6)  # too far off: from the ego itself
+    assert (planner.follower_state(far).x, planner.follower_state(far).y) == pytest.approx(
+        (far.ego.x, far.ego.y)
+    )
     off = GeneratorPlanner(make_generator("bezier-eq-v"), timing=TimingSettings(stitch_distance=0))
     off.plan(first)
     assert off.follower_state(nxt).y == pytest.approx(nxt.ego.y)
 
 
 def test_planner_holds_its_trajectory_for_the_replan_period():
-    planner = GeneratorPlanner(make_generator("bezier-opt"),
-                               timing=TimingSettings(replan_period=1.0))
+    planner = GeneratorPlanner(
+        make_generator("bezier-opt"), timing=TimingSettings(replan_period=1.0)
+    )
     first = request(1 / R_ROUNDABOUT)
     traj = planner.plan(first)
     (x1,), (y1,) = arc_xy(np.array([V * 0.5]), R_ROUNDABOUT)
-    half = PlanRequest(run="t", ego_id="EGO", seq=4, t=10.5, target_speed=V,
-                       reference=first.reference,
-                       ego=EgoState(**{**first.ego.__dict__, "x": x1, "y": y1,
-                                       "heading": V * 0.5 / R_ROUNDABOUT}))
+    half = PlanRequest(
+        run="t",
+        ego_id="EGO",
+        seq=4,
+        t=10.5,
+        target_speed=V,
+        reference=first.reference,
+        ego=EgoState(**{**first.ego.__dict__, "x": x1, "y": y1, "heading": V * 0.5 / R_ROUNDABOUT}),
+    )
     held = planner.plan(half)
     assert held.seq == 4 and held.t[0] == pytest.approx(10.5)
     assert held.x[1:] == pytest.approx(traj.x[traj.t > 10.5])
     assert trajectory_problem(held, half) is None
-    late = PlanRequest(run="t", ego_id="EGO", seq=5, t=11.0, target_speed=V,
-                       reference=first.reference, ego=half.ego)
-    assert planner.plan(late).t.size > held.t.size - 5      # renewed: a fresh 40 m
+    late = PlanRequest(
+        run="t",
+        ego_id="EGO",
+        seq=5,
+        t=11.0,
+        target_speed=V,
+        reference=first.reference,
+        ego=half.ego,
+    )
+    assert planner.plan(late).t.size > held.t.size - 5  # renewed: a fresh 40 m
 
 
 @pytest.mark.parametrize("name", ["raw", "spline-5-s0.05", "mpc-q1-r1"])
@@ -521,24 +601,42 @@ def test_closed_loop_on_the_roundabout(name):
     plant = KinematicPlant(P, PlantState(x=0.0, y=0.3, psi=0.0, v=V))
     control = TrackingController(P, ControlSettings())
     errors = []
-    for k in range(240):                                   # 12 s
+    for k in range(240):  # 12 s
         t = 0.05 * k
         st_ = plant.state
         (s_ego,), (d,) = project_on_polyline(x, y, s, [st_.x], [st_.y])
         if k % 2 == 0:
             i0, i1 = max(int(s_ego) - 10, 0), min(int(s_ego) + 67, s.size)
-            win = ReferenceWindow(s=s[i0:i1], x=x[i0:i1], y=y[i0:i1], heading=heading[i0:i1],
-                                  curvature=kappa[i0:i1], b_left=np.full(i1 - i0, 1.6),
-                                  b_right=np.full(i1 - i0, 1.6), speed_limit=np.full(i1 - i0, 14.))
-            e = EgoState(x=st_.x, y=st_.y, heading=st_.psi, speed=st_.v, accel=st_.a,
-                         steer=st_.delta, length=P.length, width=P.width, wheelbase=P.wheelbase,
-                         rear_to_cog=P.l_r, cog_to_front=P.cog_to_front)
-            req = PlanRequest(run="t", ego_id="EGO", seq=k // 2, t=t, ego=e, target_speed=V,
-                              reference=win)
+            win = ReferenceWindow(
+                s=s[i0:i1],
+                x=x[i0:i1],
+                y=y[i0:i1],
+                heading=heading[i0:i1],
+                curvature=kappa[i0:i1],
+                b_left=np.full(i1 - i0, 1.6),
+                b_right=np.full(i1 - i0, 1.6),
+                speed_limit=np.full(i1 - i0, 14.0),
+            )
+            e = EgoState(
+                x=st_.x,
+                y=st_.y,
+                heading=st_.psi,
+                speed=st_.v,
+                accel=st_.a,
+                steer=st_.delta,
+                length=P.length,
+                width=P.width,
+                wheelbase=P.wheelbase,
+                rear_to_cog=P.l_r,
+                cog_to_front=P.cog_to_front,
+            )
+            req = PlanRequest(
+                run="t", ego_id="EGO", seq=k // 2, t=t, ego=e, target_speed=V, reference=win
+            )
             traj = planner.plan(req)
             assert trajectory_problem(traj, req) is None
             assert traj.status is TrajectoryStatus.OK
         accel, steer, _ = control.command(traj, plant.state, t, 0.05)
         plant.step(accel, steer, 0.05)
         errors.append(d)
-    assert np.abs(errors[60:]).max() < 0.3                 # after 3 s
+    assert np.abs(errors[60:]).max() < 0.3  # after 3 s

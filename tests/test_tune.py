@@ -23,7 +23,11 @@ def test_tiny_study_writes_a_weights_file_the_planner_loads(tmp_path):
 
 
 def test_cli_rejects_bad_tuning_settings(tmp_path, capsys):
-    assert main(["tune", "ca-mpc", "--trials", "0", "--out", str(tmp_path / "w.toml")]) == EXIT_ERROR
+    assert (
+        main(["tune", "ca-mpc", "--trials", "0", "--out", str(tmp_path / "w.toml")]) == EXIT_ERROR
+    )
     err = capsys.readouterr().err
-    assert err.startswith("cosim: error:") and "--trials" in err and len(err.strip().splitlines()) == 1
+    assert (
+        err.startswith("cosim: error:") and "--trials" in err and len(err.strip().splitlines()) == 1
+    )
     assert not (tmp_path / "w.toml").exists()

@@ -7,21 +7,53 @@ import math
 import msgspec
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from v2x import codec_etsi as etsi
-from v2x.codec import (CODECS, MAX_PAYLOAD, CodecError, WireVersionError, decode, encode,
-                       json_schema, quantize)
-from v2x.messages import (Cam, CamLowFrequency, CauseCode, Cpm, Delivery, Denm, DriveDirection,
-                          PathPoint, PerceivedObject, PlatoonRole, SensorInfo, SensorType,
-                          StationType, Termination)
-from v2x.plan import (WIRE_VERSION, Crossing, EgoState, ObjectClass, ObjectState, PlanRequest,
-                      ReferenceWindow, Trajectory, TrajectoryStatus)
+from v2x.codec import (
+    CODECS,
+    MAX_PAYLOAD,
+    CodecError,
+    WireVersionError,
+    decode,
+    encode,
+    json_schema,
+    quantize,
+)
+from v2x.messages import (
+    Cam,
+    CamLowFrequency,
+    CauseCode,
+    Cpm,
+    Delivery,
+    Denm,
+    DriveDirection,
+    PathPoint,
+    PerceivedObject,
+    PlatoonRole,
+    SensorInfo,
+    SensorType,
+    StationType,
+    Termination,
+)
+from v2x.plan import (
+    WIRE_VERSION,
+    Crossing,
+    EgoState,
+    ObjectClass,
+    ObjectState,
+    PlanRequest,
+    ReferenceWindow,
+    Trajectory,
+    TrajectoryStatus,
+)
 
 codecs = pytest.mark.parametrize("codec", CODECS)
-slow = settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-                deadline=None)
+slow = settings(
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large], deadline=None
+)
 
 DEG = math.pi / 180.0
 """Radians per degree."""
@@ -54,70 +86,142 @@ def path_histories(draw, max_points=40):
 
 
 low_frequencies = st.builds(
-    CamLowFrequency, vehicle_role=st.integers(0, 15), exterior_lights=st.integers(0, 255),
-    path_history=path_histories(), platoon_role=st.sampled_from(PlatoonRole))
+    CamLowFrequency,
+    vehicle_role=st.integers(0, 15),
+    exterior_lights=st.integers(0, 255),
+    path_history=path_histories(),
+    platoon_role=st.sampled_from(PlatoonRole),
+)
 
 
 def cams(latitude=latitudes, low_frequency=st.none() | low_frequencies):
     """CAMs over the elements' whole regular ranges."""
     return st.builds(
-        Cam, station_id=station_ids, station_type=station_types, generation_time=sim_times,
-        x=net, y=net, latitude=latitude, longitude=longitudes,
-        pos_confidence=st.floats(0.0, 40.93), heading=angles,
-        heading_confidence=st.floats(0.1 * DEG, 12.5 * DEG), speed=st.floats(0.0, 80.0),
-        speed_confidence=st.floats(0.01, 1.25), drive_direction=st.sampled_from(DriveDirection),
-        length=st.floats(0.1, 102.1), width=st.floats(0.1, 6.0),
-        longitudinal_acceleration=st.floats(-15.9, 15.9), curvature=st.floats(-1.0, 1.0),
-        yaw_rate=st.floats(-327.65 * DEG, 327.65 * DEG), low_frequency=low_frequency)
+        Cam,
+        station_id=station_ids,
+        station_type=station_types,
+        generation_time=sim_times,
+        x=net,
+        y=net,
+        latitude=latitude,
+        longitude=longitudes,
+        pos_confidence=st.floats(0.0, 40.93),
+        heading=angles,
+        heading_confidence=st.floats(0.1 * DEG, 12.5 * DEG),
+        speed=st.floats(0.0, 80.0),
+        speed_confidence=st.floats(0.01, 1.25),
+        drive_direction=st.sampled_from(DriveDirection),
+        length=st.floats(0.1, 102.1),
+        width=st.floats(0.1, 6.0),
+        longitudinal_acceleration=st.floats(-15.9, 15.9),
+        curvature=st.floats(-1.0, 1.0),
+        yaw_rate=st.floats(-327.65 * DEG, 327.65 * DEG),
+        low_frequency=low_frequency,
+    )
 
 
 wild = st.floats(allow_nan=False)
 """Any float but NaN, infinities included: beyond every element's range."""
 wild_cams = st.builds(
-    Cam, station_id=station_ids, station_type=station_types, generation_time=wild, x=wild,
-    y=wild, latitude=wild, longitude=wild, pos_confidence=wild, heading=wild,
-    heading_confidence=wild, speed=wild, speed_confidence=wild, length=wild, width=wild,
-    longitudinal_acceleration=wild, curvature=wild, yaw_rate=wild,
-    low_frequency=st.none() | low_frequencies)
+    Cam,
+    station_id=station_ids,
+    station_type=station_types,
+    generation_time=wild,
+    x=wild,
+    y=wild,
+    latitude=wild,
+    longitude=wild,
+    pos_confidence=wild,
+    heading=wild,
+    heading_confidence=wild,
+    speed=wild,
+    speed_confidence=wild,
+    length=wild,
+    width=wild,
+    longitudinal_acceleration=wild,
+    curvature=wild,
+    yaw_rate=wild,
+    low_frequency=st.none() | low_frequencies,
+)
 """CAMs with values beyond every range: the codec saturates them (or sends unavailable)."""
 
-sensors = st.builds(SensorInfo, sensor_id=st.integers(0, 255),
-                    sensor_type=st.sampled_from(SensorType), x=net, y=net,
-                    range=st.floats(0.0, 1000.0), heading=angles, fov=st.floats(0.0, 2 * math.pi))
+sensors = st.builds(
+    SensorInfo,
+    sensor_id=st.integers(0, 255),
+    sensor_type=st.sampled_from(SensorType),
+    x=net,
+    y=net,
+    range=st.floats(0.0, 1000.0),
+    heading=angles,
+    fov=st.floats(0.0, 2 * math.pi),
+)
 
 
 @st.composite
 def cpms(draw, max_objects=20):
     x0, y0 = draw(net), draw(net)
     near = st.floats(-1300.0, 1300.0)
-    objects = [PerceivedObject(
-        object_id=draw(st.integers(0, 65_535)),
-        measurement_delta_time=draw(st.floats(-2.048, 2.047)),
-        x=x0 + draw(near), y=y0 + draw(near),
-        vx=draw(st.floats(-80.0, 80.0)), vy=draw(st.floats(-80.0, 80.0)),
-        ax=draw(st.floats(-15.9, 15.9)), ay=draw(st.floats(-15.9, 15.9)),
-        heading=draw(angles), length=draw(st.floats(0.0, 102.3)),
-        width=draw(st.floats(0.0, 102.3)), classification=draw(st.sampled_from(ObjectClass)),
-        pos_cov=(draw(st.floats(0.0, 100.0)), draw(st.floats(0.0, 100.0)),
-                 draw(st.floats(-50.0, 50.0))))
-        for _ in range(draw(st.integers(0, max_objects)))]
-    sensor_list = [dataclasses.replace(s, x=x0 + draw(near), y=y0 + draw(near))
-                   for s in draw(st.lists(sensors, max_size=4))]
-    return Cpm(station_id=draw(station_ids), station_type=draw(station_types),
-               generation_time=draw(sim_times), x=x0, y=y0, latitude=draw(latitudes),
-               longitude=draw(longitudes), heading=draw(angles), sensors=tuple(sensor_list),
-               objects=tuple(objects))
+    objects = [
+        PerceivedObject(
+            object_id=draw(st.integers(0, 65_535)),
+            measurement_delta_time=draw(st.floats(-2.048, 2.047)),
+            x=x0 + draw(near),
+            y=y0 + draw(near),
+            vx=draw(st.floats(-80.0, 80.0)),
+            vy=draw(st.floats(-80.0, 80.0)),
+            ax=draw(st.floats(-15.9, 15.9)),
+            ay=draw(st.floats(-15.9, 15.9)),
+            heading=draw(angles),
+            length=draw(st.floats(0.0, 102.3)),
+            width=draw(st.floats(0.0, 102.3)),
+            classification=draw(st.sampled_from(ObjectClass)),
+            pos_cov=(
+                draw(st.floats(0.0, 100.0)),
+                draw(st.floats(0.0, 100.0)),
+                draw(st.floats(-50.0, 50.0)),
+            ),
+        )
+        for _ in range(draw(st.integers(0, max_objects)))
+    ]
+    sensor_list = [
+        dataclasses.replace(s, x=x0 + draw(near), y=y0 + draw(near))
+        for s in draw(st.lists(sensors, max_size=4))
+    ]
+    return Cpm(
+        station_id=draw(station_ids),
+        station_type=draw(station_types),
+        generation_time=draw(sim_times),
+        x=x0,
+        y=y0,
+        latitude=draw(latitudes),
+        longitude=draw(longitudes),
+        heading=draw(angles),
+        sensors=tuple(sensor_list),
+        objects=tuple(objects),
+    )
 
 
 def denms(termination=st.sampled_from(Termination)):
     return st.builds(
-        Denm, station_id=station_ids, station_type=station_types, originating_station=station_ids,
-        sequence_number=st.integers(0, 65_535), detection_time=sim_times,
-        reference_time=sim_times, x=net, y=net, latitude=latitudes, longitude=longitudes,
-        cause=st.sampled_from(CauseCode), sub_cause=st.integers(0, 255),
-        relevance_distance=st.floats(0.0, 65_535.0), validity_duration=st.floats(0.0, 86_400.0),
-        termination=termination, closed_lanes=st.lists(st.text(max_size=12), max_size=4).map(tuple),
-        event_extent=st.floats(0.0, 5000.0))
+        Denm,
+        station_id=station_ids,
+        station_type=station_types,
+        originating_station=station_ids,
+        sequence_number=st.integers(0, 65_535),
+        detection_time=sim_times,
+        reference_time=sim_times,
+        x=net,
+        y=net,
+        latitude=latitudes,
+        longitude=longitudes,
+        cause=st.sampled_from(CauseCode),
+        sub_cause=st.integers(0, 255),
+        relevance_distance=st.floats(0.0, 65_535.0),
+        validity_duration=st.floats(0.0, 86_400.0),
+        termination=termination,
+        closed_lanes=st.lists(st.text(max_size=12), max_size=4).map(tuple),
+        event_extent=st.floats(0.0, 5000.0),
+    )
 
 
 messages = st.one_of(cams(), cpms(max_objects=3), denms())
@@ -135,8 +239,9 @@ def reference_windows(draw, max_samples=100):
     n = draw(st.integers(2, max_samples))
     names = ("s", "x", "y", "heading", "curvature", "b_left", "b_right", "speed_limit")
     crossings = draw(st.lists(crossings_st(), max_size=2))
-    return ReferenceWindow(**{k: draw(f64_arrays(n)) for k in names}, route_length=draw(f64),
-                           crossings=crossings)
+    return ReferenceWindow(
+        **{k: draw(f64_arrays(n)) for k in names}, route_length=draw(f64), crossings=crossings
+    )
 
 
 @st.composite
@@ -147,17 +252,34 @@ def crossings_st(draw):
 
 
 ego_states = st.builds(EgoState, **{f.name: f64 for f in dataclasses.fields(EgoState)})
-object_states = st.builds(ObjectState, id=st.text(max_size=10), cls=st.sampled_from(ObjectClass),
-                          x=f64, y=f64, heading=f64, speed=f64, accel=f64, length=f64, width=f64,
-                          pos_var=f64)
-deliveries = st.builds(Delivery, message=messages, sender=station_ids, t_sent=f64,
-                       t_received=f64)
+object_states = st.builds(
+    ObjectState,
+    id=st.text(max_size=10),
+    cls=st.sampled_from(ObjectClass),
+    x=f64,
+    y=f64,
+    heading=f64,
+    speed=f64,
+    accel=f64,
+    length=f64,
+    width=f64,
+    pos_var=f64,
+)
+deliveries = st.builds(Delivery, message=messages, sender=station_ids, t_sent=f64, t_received=f64)
 plan_requests = st.builds(
-    PlanRequest, run=st.text(max_size=20), ego_id=st.text(max_size=10),
-    seq=st.integers(0, 2**63 - 1), t=f64, ego=ego_states, target_speed=f64,
-    reference=reference_windows(), objects=st.lists(object_states, max_size=40).map(tuple),
-    map_version=st.integers(0, 2**63 - 1), friction=f64,
-    v2x=st.lists(deliveries, max_size=4).map(tuple))
+    PlanRequest,
+    run=st.text(max_size=20),
+    ego_id=st.text(max_size=10),
+    seq=st.integers(0, 2**63 - 1),
+    t=f64,
+    ego=ego_states,
+    target_speed=f64,
+    reference=reference_windows(),
+    objects=st.lists(object_states, max_size=40).map(tuple),
+    map_version=st.integers(0, 2**63 - 1),
+    friction=f64,
+    v2x=st.lists(deliveries, max_size=4).map(tuple),
+)
 
 
 @st.composite
@@ -165,10 +287,15 @@ def trajectories(draw, max_samples=60):
     n = draw(st.integers(0, max_samples))
     names = ("t", "x", "y", "heading", "speed", "accel", "curvature")
     controls = draw(st.dictionaries(st.text(max_size=8), f64_arrays(n), max_size=3))
-    return Trajectory(**{k: draw(f64_arrays(n)) for k in names}, controls=controls,
-                      planner_id=draw(st.text(max_size=10)), solve_time=draw(f64),
-                      status=draw(st.sampled_from(TrajectoryStatus)),
-                      ego_id=draw(st.text(max_size=10)), seq=draw(st.integers(-1, 2**63 - 1)))
+    return Trajectory(
+        **{k: draw(f64_arrays(n)) for k in names},
+        controls=controls,
+        planner_id=draw(st.text(max_size=10)),
+        solve_time=draw(f64),
+        status=draw(st.sampled_from(TrajectoryStatus)),
+        ego_id=draw(st.text(max_size=10)),
+        seq=draw(st.integers(-1, 2**63 - 1)),
+    )
 
 
 # -- comparisons --------------------------------------------------------------------------------
@@ -181,8 +308,19 @@ def assert_frozen_array_equal(a, b):
 
 def assert_same_request(a: PlanRequest, b: PlanRequest):
     """PlanRequest has no __eq__ (it holds arrays): every field, arrays exactly."""
-    for name in ("run", "ego_id", "seq", "t", "ego", "target_speed", "objects", "map_version",
-                 "friction", "v2x", "version"):
+    for name in (
+        "run",
+        "ego_id",
+        "seq",
+        "t",
+        "ego",
+        "target_speed",
+        "objects",
+        "map_version",
+        "friction",
+        "v2x",
+        "version",
+    ):
         assert getattr(a, name) == getattr(b, name), name
     for name in ("s", "x", "y", "heading", "curvature", "b_left", "b_right", "speed_limit"):
         assert_frozen_array_equal(getattr(a.reference, name), getattr(b.reference, name))
@@ -221,8 +359,9 @@ def angle_diff(a, b):
 
 # -- ETSI elements ------------------------------------------------------------------------------
 
-QUANTITIES = [q for q in vars(etsi).values()
-              if isinstance(q, (etsi.Quantity, etsi.HeadingQuantity))]
+QUANTITIES = [
+    q for q in vars(etsi).values() if isinstance(q, (etsi.Quantity, etsi.HeadingQuantity))
+]
 
 
 @pytest.mark.parametrize("q", QUANTITIES, ids=lambda q: q.name)
@@ -234,16 +373,18 @@ def test_every_code_of_an_element_survives_decode_then_encode(q, data):
     assert (math.isnan(si) and n == q.unavailable) or q.encode(si) == n
 
 
-@pytest.mark.parametrize("q", [q for q in QUANTITIES if isinstance(q, etsi.Quantity)],
-                         ids=lambda q: q.name)
+@pytest.mark.parametrize(
+    "q", [q for q in QUANTITIES if isinstance(q, etsi.Quantity)], ids=lambda q: q.name
+)
 def test_range_limits_and_outofrange_codes_survive_decode_then_encode(q):
     for n in {q.lo, q.hi, q.below, q.above, q.lo + 1, q.hi - 1}:
         assert q.encode(q.decode(n)) == n
     assert q.encode(-math.inf) == q.below and q.encode(math.inf) == q.above
 
 
-@pytest.mark.parametrize("q", [q for q in QUANTITIES if q.unavailable is not None],
-                         ids=lambda q: q.name)
+@pytest.mark.parametrize(
+    "q", [q for q in QUANTITIES if q.unavailable is not None], ids=lambda q: q.name
+)
 def test_nan_is_unavailable(q):
     assert q.encode(math.nan) == q.unavailable
     assert math.isnan(q.decode(q.unavailable))
@@ -254,9 +395,19 @@ def test_nan_without_unavailable_is_refused():
         etsi.TIMESTAMP_ITS.encode(math.nan)
 
 
-@pytest.mark.parametrize("psi, code", [(0.0, 900), (math.pi / 2, 0), (-math.pi / 2, 1800),
-                                       (math.pi, 2700), (-math.pi, 2700), (math.pi / 4, 450),
-                                       (3 * math.pi / 4, 3150), (-1e-9, 900)])
+@pytest.mark.parametrize(
+    "psi, code",
+    [
+        (0.0, 900),
+        (math.pi / 2, 0),
+        (-math.pi / 2, 1800),
+        (math.pi, 2700),
+        (-math.pi, 2700),
+        (math.pi / 4, 450),
+        (3 * math.pi / 4, 3150),
+        (-1e-9, 900),
+    ],
+)
 def test_heading_is_tenths_of_a_degree_from_north_clockwise(psi, code):
     assert etsi.HEADING.encode(psi) == code
     assert angle_diff(etsi.HEADING.decode(code), psi) < 1e-8
@@ -269,15 +420,27 @@ def test_decoded_heading_is_within_half_a_tenth_of_a_degree_and_in_range(psi):
     assert angle_diff(back, psi) <= 0.05 * DEG + 1e-12
 
 
-@pytest.mark.parametrize("q, si, code", [
-    (etsi.SPEED_VALUE, 200.0, 16_382), (etsi.SPEED_VALUE, 163.81, 16_381),
-    (etsi.SPEED_VALUE, -1.0, 0), (etsi.SPEED_VALUE, math.inf, 16_382),
-    (etsi.ACCELERATION_VALUE, 30.0, 160), (etsi.ACCELERATION_VALUE, -30.0, -160),
-    (etsi.VEHICLE_WIDTH, 0.0, 1), (etsi.VEHICLE_WIDTH, 7.0, 61),
-    (etsi.VEHICLE_LENGTH_VALUE, 150.0, 1022), (etsi.YAW_RATE_VALUE, 10.0, 32_766),
-    (etsi.CURVATURE_VALUE, 2.0, 30_000), (etsi.LATITUDE, 91.0, 900_000_000),
-    (etsi.HEADING_CONFIDENCE, 0.0, 1), (etsi.HEADING_CONFIDENCE, 1.0, 126),
-    (etsi.SEMI_AXIS_LENGTH, 100.0, 4094), (etsi.TIMESTAMP_ITS, -5.0, 0)])
+@pytest.mark.parametrize(
+    "q, si, code",
+    [
+        (etsi.SPEED_VALUE, 200.0, 16_382),
+        (etsi.SPEED_VALUE, 163.81, 16_381),
+        (etsi.SPEED_VALUE, -1.0, 0),
+        (etsi.SPEED_VALUE, math.inf, 16_382),
+        (etsi.ACCELERATION_VALUE, 30.0, 160),
+        (etsi.ACCELERATION_VALUE, -30.0, -160),
+        (etsi.VEHICLE_WIDTH, 0.0, 1),
+        (etsi.VEHICLE_WIDTH, 7.0, 61),
+        (etsi.VEHICLE_LENGTH_VALUE, 150.0, 1022),
+        (etsi.YAW_RATE_VALUE, 10.0, 32_766),
+        (etsi.CURVATURE_VALUE, 2.0, 30_000),
+        (etsi.LATITUDE, 91.0, 900_000_000),
+        (etsi.HEADING_CONFIDENCE, 0.0, 1),
+        (etsi.HEADING_CONFIDENCE, 1.0, 126),
+        (etsi.SEMI_AXIS_LENGTH, 100.0, 4094),
+        (etsi.TIMESTAMP_ITS, -5.0, 0),
+    ],
+)
 def test_values_beyond_a_range_take_the_outofrange_code_or_saturate(q, si, code):
     assert q.encode(si) == code
 
@@ -289,8 +452,16 @@ MUNICH = dict(latitude=48.1351253, longitude=11.5819805)
 
 @codecs
 def test_known_cam_has_the_etsi_integers_and_decodes_back(codec):
-    cam = Cam(station_id=4711, station_type=StationType.PASSENGER_CAR, generation_time=65.6,
-              x=120.25, y=-3.5, heading=0.0, speed=8.3, **MUNICH)
+    cam = Cam(
+        station_id=4711,
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=65.6,
+        x=120.25,
+        y=-3.5,
+        heading=0.0,
+        speed=8.3,
+        **MUNICH,
+    )
     data = encode(cam, codec)
     w = msgspec.json.decode(encode(cam, "json"))
     assert w["type"] == "cam" and w["version"] == WIRE_VERSION
@@ -309,9 +480,18 @@ def test_known_cam_has_the_etsi_integers_and_decodes_back(codec):
 
 
 def test_cam_beyond_ranges_saturates_and_nan_is_unavailable():
-    cam = Cam(station_id=1, station_type=StationType.BUS, generation_time=1.0, x=0.0, y=0.0,
-              latitude=0.0, longitude=0.0, speed=200.0, longitudinal_acceleration=math.nan,
-              width=9.0)
+    cam = Cam(
+        station_id=1,
+        station_type=StationType.BUS,
+        generation_time=1.0,
+        x=0.0,
+        y=0.0,
+        latitude=0.0,
+        longitude=0.0,
+        speed=200.0,
+        longitudinal_acceleration=math.nan,
+        width=9.0,
+    )
     w = msgspec.json.decode(encode(cam, "json"))
     assert w["speed_value"] == 16_382 and w["longitudinal_acceleration_value"] == 161
     assert w["vehicle_width"] == 61
@@ -372,10 +552,19 @@ def test_cam_is_reproduced_within_each_elements_resolution(cam):
 
 
 def test_path_history_is_deltas_between_points_in_tenths_of_microdegrees():
-    lf = CamLowFrequency(path_history=(PathPoint(dx=0.0, dy=-11.1, dt=0.5),
-                                       PathPoint(dx=0.0, dy=-22.2, dt=1.0)))
-    cam = Cam(station_id=1, station_type=StationType.PASSENGER_CAR, generation_time=0.0, x=0.0,
-              y=0.0, latitude=0.0, longitude=0.0, low_frequency=lf)
+    lf = CamLowFrequency(
+        path_history=(PathPoint(dx=0.0, dy=-11.1, dt=0.5), PathPoint(dx=0.0, dy=-22.2, dt=1.0))
+    )
+    cam = Cam(
+        station_id=1,
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=0.0,
+        x=0.0,
+        y=0.0,
+        latitude=0.0,
+        longitude=0.0,
+        low_frequency=lf,
+    )
     path = msgspec.json.decode(encode(cam, "json"))["low_frequency"]["path_history"]
     # 1e-7 deg of latitude is 1.1057 cm at the equator: 11.1 m south ~ -1004 units, twice
     assert [p["delta_latitude"] for p in path] == [-1004, -1004]
@@ -408,10 +597,25 @@ def test_cpm_objects_are_reproduced_within_resolution(cpm):
 
 
 def test_cpm_object_position_is_a_centimetre_offset_to_the_station():
-    obj = PerceivedObject(object_id=3, measurement_delta_time=-0.1, x=110.0, y=195.5, vx=1.0,
-                          vy=0.0, pos_cov=(0.25, 0.25, 0.0))
-    cpm = Cpm(station_id=9, station_type=StationType.ROAD_SIDE_UNIT, generation_time=2.0,
-              x=100.0, y=200.0, latitude=0.0, longitude=0.0, objects=(obj,))
+    obj = PerceivedObject(
+        object_id=3,
+        measurement_delta_time=-0.1,
+        x=110.0,
+        y=195.5,
+        vx=1.0,
+        vy=0.0,
+        pos_cov=(0.25, 0.25, 0.0),
+    )
+    cpm = Cpm(
+        station_id=9,
+        station_type=StationType.ROAD_SIDE_UNIT,
+        generation_time=2.0,
+        x=100.0,
+        y=200.0,
+        latitude=0.0,
+        longitude=0.0,
+        objects=(obj,),
+    )
     w = msgspec.json.decode(encode(cpm, "json"))["objects"][0]
     assert (w["x_coordinate"], w["y_coordinate"]) == (1000, -450)
     assert w["measurement_delta_time"] == -100 and w["x_velocity"] == 100
@@ -432,10 +636,22 @@ def test_denm_round_trip_for_each_termination(termination, codec, data):
 
 
 def test_denm_times_are_milliseconds_and_durations_seconds():
-    denm = Denm(station_id=5, station_type=StationType.ROAD_SIDE_UNIT, originating_station=5,
-                sequence_number=2, detection_time=12.3456, reference_time=13.0, x=0.0, y=0.0,
-                latitude=0.0, longitude=0.0, relevance_distance=350.4, validity_duration=90.6,
-                closed_lanes=("e1_0",), event_extent=55.5)
+    denm = Denm(
+        station_id=5,
+        station_type=StationType.ROAD_SIDE_UNIT,
+        originating_station=5,
+        sequence_number=2,
+        detection_time=12.3456,
+        reference_time=13.0,
+        x=0.0,
+        y=0.0,
+        latitude=0.0,
+        longitude=0.0,
+        relevance_distance=350.4,
+        validity_duration=90.6,
+        closed_lanes=("e1_0",),
+        event_extent=55.5,
+    )
     w = msgspec.json.decode(encode(denm, "json"))
     assert (w["detection_time"], w["reference_time"]) == (12_346, 13_000)
     assert (w["relevance_distance"], w["validity_duration"]) == (350, 91)
@@ -473,9 +689,17 @@ def test_trajectory_round_trip(traj, codec):
 
 @codecs
 def test_nan_floats_of_the_planning_seam_survive(codec):
-    traj = Trajectory(t=[0.0, 0.1], x=[math.nan, 1.0], y=[0.0, -math.inf], heading=[0.0, 0.0],
-                      speed=[1.0, 1.0], accel=[0.0, 0.0], curvature=[0.0, 0.0],
-                      solve_time=math.nan, controls={"steer": [math.inf, math.nan]})
+    traj = Trajectory(
+        t=[0.0, 0.1],
+        x=[math.nan, 1.0],
+        y=[0.0, -math.inf],
+        heading=[0.0, 0.0],
+        speed=[1.0, 1.0],
+        accel=[0.0, 0.0],
+        curvature=[0.0, 0.0],
+        solve_time=math.nan,
+        controls={"steer": [math.inf, math.nan]},
+    )
     back = decode(encode(traj, codec), codec)
     assert math.isnan(back.solve_time) and math.isnan(back.x[0]) and back.y[1] == -math.inf
     assert back.controls["steer"][0] == math.inf and math.isnan(back.controls["steer"][1])
@@ -483,18 +707,61 @@ def test_nan_floats_of_the_planning_seam_survive(codec):
 
 def small_request(**changes) -> PlanRequest:
     n = 5
-    ref = ReferenceWindow(s=np.arange(n) * 1.0, x=np.arange(n) * 1.0, y=np.zeros(n),
-                          heading=np.zeros(n), curvature=np.zeros(n), b_left=np.full(n, 1.75),
-                          b_right=np.full(n, 1.75), speed_limit=np.full(n, 13.89))
-    ego = EgoState(x=0.0, y=0.0, heading=0.0, speed=8.3, accel=0.0, steer=0.0, length=4.5,
-                   width=1.8, wheelbase=2.7, rear_to_cog=1.3, cog_to_front=2.5)
-    cam = Cam(station_id=2, station_type=StationType.PASSENGER_CAR, generation_time=9.95,
-              x=30.0, y=0.0, speed=7.0, **MUNICH)
-    fields = dict(run="r1", ego_id="EGO", seq=3, t=10.0, ego=ego, target_speed=13.89,
-                  reference=ref,
-                  objects=(ObjectState(id="v1", cls=ObjectClass.VEHICLE, x=30.0, y=0.0,
-                                       heading=0.0, speed=7.0, accel=0.0, length=4.5, width=1.8),),
-                  v2x=(Delivery(message=cam, sender=2, t_sent=9.95, t_received=9.97),))
+    ref = ReferenceWindow(
+        s=np.arange(n) * 1.0,
+        x=np.arange(n) * 1.0,
+        y=np.zeros(n),
+        heading=np.zeros(n),
+        curvature=np.zeros(n),
+        b_left=np.full(n, 1.75),
+        b_right=np.full(n, 1.75),
+        speed_limit=np.full(n, 13.89),
+    )
+    ego = EgoState(
+        x=0.0,
+        y=0.0,
+        heading=0.0,
+        speed=8.3,
+        accel=0.0,
+        steer=0.0,
+        length=4.5,
+        width=1.8,
+        wheelbase=2.7,
+        rear_to_cog=1.3,
+        cog_to_front=2.5,
+    )
+    cam = Cam(
+        station_id=2,
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=9.95,
+        x=30.0,
+        y=0.0,
+        speed=7.0,
+        **MUNICH,
+    )
+    fields = dict(
+        run="r1",
+        ego_id="EGO",
+        seq=3,
+        t=10.0,
+        ego=ego,
+        target_speed=13.89,
+        reference=ref,
+        objects=(
+            ObjectState(
+                id="v1",
+                cls=ObjectClass.VEHICLE,
+                x=30.0,
+                y=0.0,
+                heading=0.0,
+                speed=7.0,
+                accel=0.0,
+                length=4.5,
+                width=1.8,
+            ),
+        ),
+        v2x=(Delivery(message=cam, sender=2, t_sent=9.95, t_received=9.97),),
+    )
     return PlanRequest(**{**fields, **changes})
 
 
@@ -539,8 +806,9 @@ def test_a_request_without_crossings_still_decodes(codec):
 def test_crossings_travel_in_route_order():
     zebra = Crossing(s_in=12.0, s_out=15.2, x=[10.0, 14.0, 14.0, 10.0], y=[-2.0, -2.0, 2.0, 2.0])
     req = small_request()
-    req = dataclasses.replace(req, reference=dataclasses.replace(req.reference,
-                                                                 crossings=[zebra, zebra]))
+    req = dataclasses.replace(
+        req, reference=dataclasses.replace(req.reference, crossings=[zebra, zebra])
+    )
     for codec in ("msgpack", "json"):
         back = decode(encode(req, codec), codec, expect=PlanRequest).reference.crossings
         assert len(back) == 2 and back[0].s_in == 12.0 and back[1].s_out == 15.2
@@ -555,9 +823,11 @@ def test_a_crossing_needs_an_outline_and_ordered_ends():
 
 
 def test_trajectory_json_from_another_language_uses_defaults():
-    payload = (b'{"type": "trajectory", "version": 1, "t": [0, 0.1], "x": [0, 1], "y": [0, 0],'
-               b' "heading": [0, 0], "speed": [10, 10], "accel": [0, 0], "curvature": [0, 0],'
-               b' "seq": 4}')
+    payload = (
+        b'{"type": "trajectory", "version": 1, "t": [0, 0.1], "x": [0, 1], "y": [0, 0],'
+        b' "heading": [0, 0], "speed": [10, 10], "accel": [0, 0], "curvature": [0, 0],'
+        b' "seq": 4}'
+    )
     traj = decode(payload, "json", expect=Trajectory)
     assert traj.seq == 4 and traj.status is TrajectoryStatus.OK and traj.controls == {}
     assert np.array_equal(traj.x, [0.0, 1.0]) and traj.x.dtype == np.float64
@@ -574,10 +844,22 @@ def test_inputs_may_be_bytearray_or_memoryview():
 
 def test_json_schema_validates_json_payloads():
     jsonschema = pytest.importorskip("jsonschema")
-    for kind, obj in (("plan_request", small_request()),
-                      ("trajectory", Trajectory(t=[0.0, 0.1], x=[0, 1], y=[0, 0], heading=[0, 0],
-                                                speed=[1, 1], accel=[0, 0], curvature=[0, 0],
-                                                controls={"steer": [0.0, 0.1]}))):
+    for kind, obj in (
+        ("plan_request", small_request()),
+        (
+            "trajectory",
+            Trajectory(
+                t=[0.0, 0.1],
+                x=[0, 1],
+                y=[0, 0],
+                heading=[0, 0],
+                speed=[1, 1],
+                accel=[0, 0],
+                curvature=[0, 0],
+                controls={"steer": [0.0, 0.1]},
+            ),
+        ),
+    ):
         schema = json_schema(kind)
         assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
         validator = jsonschema.Draft202012Validator(schema)
@@ -594,7 +876,8 @@ def test_json_schema_validates_json_payloads():
 def test_json_schema_validates_any_plan_request(req):
     jsonschema = pytest.importorskip("jsonschema")
     jsonschema.Draft202012Validator(json_schema("plan_request")).validate(
-        json.loads(encode(req, "json")))
+        json.loads(encode(req, "json"))
+    )
 
 
 def test_json_schema_rejects_a_field_out_of_its_etsi_range():
@@ -632,17 +915,26 @@ def test_garbage_bytes_are_codec_errors(data, codec):
 
 
 json_like = st.recursive(
-    st.none() | st.booleans() | st.integers(-(2**63), 2**63 - 1) | st.floats() | st.text(max_size=8)
+    st.none()
+    | st.booleans()
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.floats()
+    | st.text(max_size=8)
     | st.sampled_from(["cam", "cpm", "denm", "plan_request", "trajectory"]),
-    lambda inner: st.lists(inner, max_size=6) | st.dictionaries(st.text(max_size=8), inner,
-                                                                max_size=6),
-    max_leaves=30)
+    lambda inner: (
+        st.lists(inner, max_size=6) | st.dictionaries(st.text(max_size=8), inner, max_size=6)
+    ),
+    max_leaves=30,
+)
 
 
 @codecs
 @settings(max_examples=300)
-@given(obj=json_like, head=st.sampled_from(["cam", "cpm", "denm", "plan_request", "trajectory"]),
-       shaped=st.booleans())
+@given(
+    obj=json_like,
+    head=st.sampled_from(["cam", "cpm", "denm", "plan_request", "trajectory"]),
+    shaped=st.booleans(),
+)
 def test_well_formed_but_wrong_documents_are_codec_errors(obj, head, shaped, codec):
     if shaped:  # a payload's head with a random body
         obj = [head, WIRE_VERSION, *(obj if isinstance(obj, list) else [obj])]
@@ -703,8 +995,11 @@ def test_unknown_wire_version_names_the_version(codec, version):
 
 @codecs
 def test_unknown_version_with_another_layout_is_still_a_version_error(codec):
-    payload = (msgspec.json.encode({"type": "trajectory", "version": 7, "samples": [[0, 1]]})
-               if codec == "json" else msgspec.msgpack.encode(["trajectory", 7, b"\x00"]))
+    payload = (
+        msgspec.json.encode({"type": "trajectory", "version": 7, "samples": [[0, 1]]})
+        if codec == "json"
+        else msgspec.msgpack.encode(["trajectory", 7, b"\x00"])
+    )
     with pytest.raises(WireVersionError, match="7"):
         decode(payload, codec, expect=Trajectory)
 
@@ -725,16 +1020,23 @@ def test_oversized_payloads_are_codec_errors(codec):
         with pytest.raises(CodecError, match="MAX_PAYLOAD"):
             decode(padded, codec)
     n = MAX_PAYLOAD // 50
-    big = Trajectory(**{k: np.full(n, 1 / 3) for k in ("t", "x", "y", "heading", "speed", "accel",
-                                                 "curvature")})
+    big = Trajectory(
+        **{k: np.full(n, 1 / 3) for k in ("t", "x", "y", "heading", "speed", "accel", "curvature")}
+    )
     with pytest.raises(CodecError, match="MAX_PAYLOAD"):
         encode(big, codec)
 
 
 @codecs
 def test_wrong_expected_type_is_a_codec_error(codec):
-    cam = Cam(station_id=1, station_type=StationType.PASSENGER_CAR, generation_time=0.0, x=0.0,
-              y=0.0, **MUNICH)
+    cam = Cam(
+        station_id=1,
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=0.0,
+        x=0.0,
+        y=0.0,
+        **MUNICH,
+    )
     payload = encode(cam, codec)
     with pytest.raises(CodecError, match="expected a denm payload, got a cam"):
         decode(payload, codec, expect=Denm)
@@ -749,8 +1051,14 @@ def test_unknown_type_tag_is_a_codec_error():
 
 
 def test_inconsistent_generation_delta_time_is_a_codec_error():
-    cam = Cam(station_id=1, station_type=StationType.PASSENGER_CAR, generation_time=1.0, x=0.0,
-              y=0.0, **MUNICH)
+    cam = Cam(
+        station_id=1,
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=1.0,
+        x=0.0,
+        y=0.0,
+        **MUNICH,
+    )
     doc = json.loads(encode(cam, "json"))
     doc["generation_delta_time"] += 1
     with pytest.raises(CodecError, match="generationDeltaTime"):
@@ -768,21 +1076,71 @@ def test_api_misuse_is_not_a_codec_error():
         decode("{}", "json")
 
 
-@pytest.mark.parametrize("obj, match", [
-    (Cam(station_id=-1, station_type=StationType.PASSENGER_CAR, generation_time=0.0, x=0.0,
-         y=0.0, **MUNICH), "station_id"),
-    (Cam(station_id=2**32, station_type=StationType.PASSENGER_CAR, generation_time=0.0, x=0.0,
-         y=0.0, **MUNICH), "station_id"),
-    (Cam(station_id=1, station_type=StationType.PASSENGER_CAR, generation_time=0.0, x=math.nan,
-         y=0.0, **MUNICH), "NaN"),
-    (Cam(station_id=1, station_type=StationType.PASSENGER_CAR, generation_time=0.0, x=0.0, y=0.0,
-         low_frequency=CamLowFrequency(path_history=(PathPoint(1.0, 1.0, 0.1),) * 41), **MUNICH),
-     "40 points"),
-    (Denm(station_id=1, station_type=StationType.ROAD_SIDE_UNIT, originating_station=1,
-          sequence_number=70_000, detection_time=0.0, reference_time=0.0, x=0.0, y=0.0,
-          **MUNICH), "sequence_number"),
-    (small_request(version=2), "version"),
-])
+@pytest.mark.parametrize(
+    "obj, match",
+    [
+        (
+            Cam(
+                station_id=-1,
+                station_type=StationType.PASSENGER_CAR,
+                generation_time=0.0,
+                x=0.0,
+                y=0.0,
+                **MUNICH,
+            ),
+            "station_id",
+        ),
+        (
+            Cam(
+                station_id=2**32,
+                station_type=StationType.PASSENGER_CAR,
+                generation_time=0.0,
+                x=0.0,
+                y=0.0,
+                **MUNICH,
+            ),
+            "station_id",
+        ),
+        (
+            Cam(
+                station_id=1,
+                station_type=StationType.PASSENGER_CAR,
+                generation_time=0.0,
+                x=math.nan,
+                y=0.0,
+                **MUNICH,
+            ),
+            "NaN",
+        ),
+        (
+            Cam(
+                station_id=1,
+                station_type=StationType.PASSENGER_CAR,
+                generation_time=0.0,
+                x=0.0,
+                y=0.0,
+                low_frequency=CamLowFrequency(path_history=(PathPoint(1.0, 1.0, 0.1),) * 41),
+                **MUNICH,
+            ),
+            "40 points",
+        ),
+        (
+            Denm(
+                station_id=1,
+                station_type=StationType.ROAD_SIDE_UNIT,
+                originating_station=1,
+                sequence_number=70_000,
+                detection_time=0.0,
+                reference_time=0.0,
+                x=0.0,
+                y=0.0,
+                **MUNICH,
+            ),
+            "sequence_number",
+        ),
+        (small_request(version=2), "version"),
+    ],
+)
 def test_values_the_wire_cannot_carry_are_refused_on_encode(obj, match):
     with pytest.raises(CodecError, match=match):
         encode(obj)

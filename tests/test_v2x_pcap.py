@@ -7,7 +7,8 @@ import struct
 import subprocess
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cosim.loop import CoSimulation
 from cosim.scenario import load_scenario
@@ -18,18 +19,25 @@ from v2x.messages import Cam, Denm, StationType
 from v2x.pcap import PcapWriter
 
 TSHARK = shutil.which("tshark")
-needs_tshark = pytest.mark.skipif(TSHARK is None, reason="tshark is not installed (Debian package "
-                                                         "`tshark`; .ci/run installs it)")
+needs_tshark = pytest.mark.skipif(
+    TSHARK is None, reason="tshark is not installed (Debian package `tshark`; .ci/run installs it)"
+)
 
 
 # -- bytes --------------------------------------------------------------------------------------
 
 
 @settings(max_examples=200, deadline=None)
-@given(sid=st.integers(0, 2**32 - 1), st_type=st.sampled_from(StationType),
-       t=st.floats(0.0, 1e6), lat=st.floats(-90.0, 90.0), lon=st.floats(-180.0, 180.0),
-       speed=st.floats(0.0, 163.83), heading=st.floats(-math.pi, math.pi),
-       payload=st.binary(max_size=300))
+@given(
+    sid=st.integers(0, 2**32 - 1),
+    st_type=st.sampled_from(StationType),
+    t=st.floats(0.0, 1e6),
+    lat=st.floats(-90.0, 90.0),
+    lon=st.floats(-180.0, 180.0),
+    speed=st.floats(0.0, 163.83),
+    heading=st.floats(-math.pi, math.pi),
+    payload=st.binary(max_size=300),
+)
 def test_shb_packet_fields(sid, st_type, t, lat, lon, speed, heading, payload):
     pv = geonet.PositionVector(sid, st_type, t, lat, lon, speed, heading)
     frame = geonet.ethernet_frame(sid, geonet.shb_packet("cam", payload, pv))
@@ -100,8 +108,9 @@ class Recorder:
         self.capture(t, kind, station, msg, lat, lon)
 
 
-@pytest.fixture(scope="module", params=[("roadworks", 4.0), ("roundabout-platoon", 4.0)],
-                ids=lambda p: p[0])
+@pytest.fixture(
+    scope="module", params=[("roadworks", 4.0), ("roundabout-platoon", 4.0)], ids=lambda p: p[0]
+)
 def captured_run(request, tmp_path_factory):
     name, duration = request.param
     path = tmp_path_factory.mktemp("pcap") / f"{name}.pcap"
@@ -115,9 +124,24 @@ def captured_run(request, tmp_path_factory):
 
 
 def tshark_fields(path, *fields):
-    out = subprocess.run([TSHARK, "-r", str(path), "-T", "fields", "-E", "separator=|",
-                          "-E", "occurrence=f", *sum((["-e", f] for f in fields), [])],
-                         capture_output=True, text=True, timeout=120, check=True)
+    out = subprocess.run(
+        [
+            TSHARK,
+            "-r",
+            str(path),
+            "-T",
+            "fields",
+            "-E",
+            "separator=|",
+            "-E",
+            "occurrence=f",
+            *sum((["-e", f] for f in fields), []),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
     return [line.split("|") for line in out.stdout.splitlines()]
 
 
@@ -130,12 +154,22 @@ def test_capture_has_a_frame_per_message(captured_run):
 @needs_tshark
 def test_tshark_decodes_the_cams_and_denms_the_run_sent(captured_run):
     path, sent, result, _ = captured_run
-    rows = tshark_fields(path, "frame.time_epoch", "btpb.dstport", "its.messageID",
-                         "its.stationID", "its.speedValue", "its.headingValue", "its.causeCode",
-                         "its.subCauseCode")
+    rows = tshark_fields(
+        path,
+        "frame.time_epoch",
+        "btpb.dstport",
+        "its.messageID",
+        "its.stationID",
+        "its.speedValue",
+        "its.headingValue",
+        "its.causeCode",
+        "its.subCauseCode",
+    )
     assert len(rows) == len(sent)
     cams = denms = 0
-    for (t, kind, station, msg), (epoch, port, msg_id, sid, speed, heading, cause, sub) in zip(sent, rows):
+    for (t, kind, station, msg), (epoch, port, msg_id, sid, speed, heading, cause, sub) in zip(
+        sent, rows
+    ):
         assert float(epoch) == pytest.approx(t, abs=1e-6)
         assert int(port) == geonet.BTP_PORTS[kind]
         assert int(msg_id) == {"cam": 2, "denm": 1, "cpm": 14}[kind]
@@ -164,6 +198,11 @@ def test_tshark_decodes_the_cams_and_denms_the_run_sent(captured_run):
 @needs_tshark
 def test_tshark_sees_no_malformed_frame(captured_run):
     path, *_ = captured_run
-    out = subprocess.run([TSHARK, "-r", str(path), "-Y", "_ws.malformed || _ws.expert.severity >= error"],
-                         capture_output=True, text=True, timeout=120, check=True)
+    out = subprocess.run(
+        [TSHARK, "-r", str(path), "-Y", "_ws.malformed || _ws.expert.severity >= error"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
     assert out.stdout.strip() == ""

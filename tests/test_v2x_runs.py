@@ -1,7 +1,5 @@
 """V2X in real runs: CAM rates from the generation rules, DENM from a roadside unit, loss."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -66,5 +64,7 @@ def test_configured_loss_is_what_the_egos_see():
     scen = load_scenario("roundabout-platoon").with_overrides(duration=30.0, v2x_loss=0.3)
     res = CoSimulation(scen).run()
     assert res.v2x["loss_measured"] == pytest.approx(0.3, abs=0.04)
-    off = CoSimulation(load_scenario("roundabout-platoon").with_overrides(duration=5.0, v2x=False)).run()
+    off = CoSimulation(
+        load_scenario("roundabout-platoon").with_overrides(duration=5.0, v2x=False)
+    ).run()
     assert off.v2x["sent"] == {} and off.v2x["delivered"] == 0

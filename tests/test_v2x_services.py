@@ -4,7 +4,8 @@ EN 302 637-3)."""
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from v2x.cam_service import CamService, CamSettings, StationState
 from v2x.cpm_service import CpmService, CpmSettings, Detection
@@ -28,8 +29,16 @@ def run_cam(state_at, duration: float, service: CamService | None = None):
 
 def straight(v: float, a: float = 0.0):
     """Driving east from the origin at speed v [m/s] with acceleration a [m/s^2]."""
-    return lambda t: StationState(t=t, x=v * t + 0.5 * a * t * t, y=0.0, latitude=0.0,
-                                  longitude=0.0, heading=0.0, speed=v + a * t, accel=a)
+    return lambda t: StationState(
+        t=t,
+        x=v * t + 0.5 * a * t * t,
+        y=0.0,
+        latitude=0.0,
+        longitude=0.0,
+        heading=0.0,
+        speed=v + a * t,
+        accel=a,
+    )
 
 
 def circle(r: float, v: float):
@@ -38,9 +47,18 @@ def circle(r: float, v: float):
 
     def state(t):
         phi = w * t
-        return StationState(t=t, x=r * math.cos(phi), y=r * math.sin(phi), latitude=0.0,
-                            longitude=0.0, heading=phi + math.pi / 2, speed=v, yaw_rate=w,
-                            curvature=1.0 / r)
+        return StationState(
+            t=t,
+            x=r * math.cos(phi),
+            y=r * math.sin(phi),
+            latitude=0.0,
+            longitude=0.0,
+            heading=phi + math.pi / 2,
+            speed=v,
+            yaw_rate=w,
+            curvature=1.0 / r,
+        )
+
     return state
 
 
@@ -100,8 +118,16 @@ def test_speed_rule_period(a):
 def speed_step(t_jump: float, v0: float = 2.0, v1: float = 3.0):
     def state(t):
         x = v0 * t if t < t_jump else v0 * t_jump + v1 * (t - t_jump)
-        return StationState(t=t, x=x, y=0.0, latitude=0.0, longitude=0.0, heading=0.0,
-                            speed=v0 if t < t_jump else v1)
+        return StationState(
+            t=t,
+            x=x,
+            y=0.0,
+            latitude=0.0,
+            longitude=0.0,
+            heading=0.0,
+            speed=v0 if t < t_jump else v1,
+        )
+
     return state
 
 
@@ -182,7 +208,9 @@ def test_path_history_on_the_circle():
 
 def test_path_history_ages_out():
     cams = run_cam(straight(0.0), 45.0)  # parked: one point at a time
-    ages = [c.low_frequency.path_history[0].dt if c.low_frequency.path_history else None for c in cams]
+    ages = [
+        c.low_frequency.path_history[0].dt if c.low_frequency.path_history else None for c in cams
+    ]
     assert ages[0] is None  # the first CAM has no past
     assert ages[1] == pytest.approx(1.0)
     assert ages[40] == pytest.approx(40.0)
@@ -199,9 +227,20 @@ def test_platoon_role_in_low_frequency_container():
 
 
 def test_cam_fields_are_the_state():
-    c = CamService(42, StationType.BUS).update(StationState(
-        t=1.5, x=3.0, y=4.0, latitude=50.1, longitude=8.6, heading=-0.5, speed=-2.0, accel=0.3,
-        length=12.0, width=2.5))
+    c = CamService(42, StationType.BUS).update(
+        StationState(
+            t=1.5,
+            x=3.0,
+            y=4.0,
+            latitude=50.1,
+            longitude=8.6,
+            heading=-0.5,
+            speed=-2.0,
+            accel=0.3,
+            length=12.0,
+            width=2.5,
+        )
+    )
     assert (c.station_id, c.station_type, c.generation_time) == (42, StationType.BUS, 1.5)
     assert c.heading == pytest.approx(2 * math.pi - 0.5)
     assert c.speed == 2.0 and c.drive_direction.name == "BACKWARD"
@@ -217,12 +256,26 @@ def test_cam_settings_rejected():
 
 # -- CPM ----------------------------------------------------------------------------------------
 def det(oid, t, x=0.0, y=0.0, vx=0.0, vy=0.0, heading=0.0, cls=ObjectClass.VEHICLE):
-    return Detection(object_id=oid, t=t, x=x, y=y, vx=vx, vy=vy, ax=0.0, ay=0.0, heading=heading,
-                     length=4.5, width=1.8, cls=cls, pos_cov=(0.04, 0.04, 0.0))
+    return Detection(
+        object_id=oid,
+        t=t,
+        x=x,
+        y=y,
+        vx=vx,
+        vy=vy,
+        ax=0.0,
+        ay=0.0,
+        heading=heading,
+        length=4.5,
+        width=1.8,
+        cls=cls,
+        pos_cov=(0.04, 0.04, 0.0),
+    )
 
 
-SENSOR = SensorInfo(sensor_id=1, sensor_type=SensorType.LIDAR, x=0.0, y=0.0, range=80.0,
-                    heading=0.0, fov=math.pi)
+SENSOR = SensorInfo(
+    sensor_id=1, sensor_type=SensorType.LIDAR, x=0.0, y=0.0, range=80.0, heading=0.0, fov=math.pi
+)
 
 
 def run_cpm(detections_at, duration, sensors=(), settings=CpmSettings()):
@@ -265,7 +318,9 @@ def test_heading_change_includes():
     w = 0.3  # [rad/s]: 4 deg in 0.233 s
     cpms = run_cpm(lambda t: [det(1, t, heading=w * t)], 3.0)
     times = inclusions(cpms, 1)
-    assert intervals_of(times) == pytest.approx([next_check(math.radians(4) / w)] * (len(times) - 1))
+    assert intervals_of(times) == pytest.approx(
+        [next_check(math.radians(4) / w)] * (len(times) - 1)
+    )
 
 
 def test_new_object_at_next_event():
@@ -286,7 +341,9 @@ def test_vru_every_500ms_whatever_its_motion(cls):
 def test_vru_grouping_pulls_in_the_next_due():
     def dets(t):
         return [det(1, t, cls=ObjectClass.PEDESTRIAN)] + (
-            [det(2, t, 3.0, cls=ObjectClass.PEDESTRIAN)] if t >= 0.1 - 1e-9 else [])
+            [det(2, t, 3.0, cls=ObjectClass.PEDESTRIAN)] if t >= 0.1 - 1e-9 else []
+        )
+
     plain = run_cpm(dets, 1.6)
     assert inclusions(plain, 2) == pytest.approx([0.1, 0.6, 1.1])
     grouped = run_cpm(dets, 1.6, settings=CpmSettings(vru_grouping=True))
@@ -312,14 +369,28 @@ def test_forgotten_object_is_new_again():
         gone = 1.2 - 1e-9 <= t < 2.75 - 1e-9  # undetected for 1.55 s > track_memory
         blink = 0.3 - 1e-9 <= t < 0.6 - 1e-9  # a short miss is not forgotten
         return [] if gone or blink else [det(1, t)]
+
     cpms = run_cpm(dets, 4.0)
     assert inclusions(cpms, 1) == pytest.approx([0.0, 1.0, 2.8, 3.8])
 
 
 def test_perceived_object_fields():
     svc = CpmService(9, StationType.PASSENGER_CAR)
-    d = Detection(object_id=3, t=0.98, x=1.0, y=2.0, vx=3.0, vy=4.0, ax=0.5, ay=-0.5, heading=0.9,
-                  length=0.5, width=0.6, cls=ObjectClass.PEDESTRIAN, pos_cov=(0.1, 0.2, 0.01))
+    d = Detection(
+        object_id=3,
+        t=0.98,
+        x=1.0,
+        y=2.0,
+        vx=3.0,
+        vy=4.0,
+        ax=0.5,
+        ay=-0.5,
+        heading=0.9,
+        length=0.5,
+        width=0.6,
+        cls=ObjectClass.PEDESTRIAN,
+        pos_cov=(0.1, 0.2, 0.01),
+    )
     cpm = svc.update(1.0, 5.0, 6.0, 50.0, 8.0, 0.3, [d, d])
     assert (cpm.x, cpm.y, cpm.latitude, cpm.longitude, cpm.heading) == (5.0, 6.0, 50.0, 8.0, 0.3)
     (o,) = cpm.objects  # one per object id
@@ -330,14 +401,25 @@ def test_perceived_object_fields():
 
 # -- DENM ---------------------------------------------------------------------------------------
 def roadworks(svc, t=0.0, validity=10.0):
-    return svc.trigger(t, 100.0, -1.6, 50.0, 8.0, CauseCode.ROADWORKS, validity_duration=validity,
-                       closed_lanes=("E0_0",), event_extent=60.0)
+    return svc.trigger(
+        t,
+        100.0,
+        -1.6,
+        50.0,
+        8.0,
+        CauseCode.ROADWORKS,
+        validity_duration=validity,
+        closed_lanes=("E0_0",),
+        event_extent=60.0,
+    )
 
 
 def test_action_ids_unique_and_increasing():
     svc = DenmService(77)
     denms = [roadworks(svc, t=0.1 * k) for k in range(5)]
-    assert [(d.originating_station, d.sequence_number) for d in denms] == [(77, k) for k in range(5)]
+    assert [(d.originating_station, d.sequence_number) for d in denms] == [
+        (77, k) for k in range(5)
+    ]
     assert svc.active == tuple((77, k) for k in range(5))
 
 
@@ -353,7 +435,9 @@ def test_repetition_until_validity():
     svc = DenmService(1, repetition_interval=1.0)
     first = roadworks(svc, validity=10.0)
     reps = [(t, d) for t in steps(12.0)[1:] for d in svc.update(t)]
-    assert [t for t, _ in reps] == pytest.approx([1, 2, 3, 4, 5, 6, 7, 8, 9])  # not at expiry (10 s)
+    assert [t for t, _ in reps] == pytest.approx(
+        [1, 2, 3, 4, 5, 6, 7, 8, 9]
+    )  # not at expiry (10 s)
     assert all(d == first for _, d in reps)
     assert svc.active == ()
 

@@ -5,16 +5,27 @@ import dataclasses
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_v2x_codec import cams, cpms, denms, slow, wild_cams
 
 from v2x import codec_uper as uper
 from v2x.codec import CodecError, quantize
-from v2x.messages import (Cam, CamLowFrequency, CauseCode, Cpm, Denm, PathPoint, PerceivedObject,
-                          SensorInfo, SensorType, StationType, Termination)
+from v2x.messages import (
+    Cam,
+    CamLowFrequency,
+    CauseCode,
+    Cpm,
+    Denm,
+    PathPoint,
+    PerceivedObject,
+    SensorInfo,
+    SensorType,
+    StationType,
+    Termination,
+)
 from v2x.plan import ObjectClass
 from v2x.v2x_codec import V2X_CODECS, codec_of_encoding, decode_message, encode_message
-
-from test_v2x_codec import cams, cpms, denms, slow, wild_cams
 
 DEG = math.pi / 180.0
 
@@ -39,9 +50,22 @@ def test_cam_round_trip(m):
     data = uper.encode(m)
     back = uper.decode(data, Cam, to_xy=lambda lat, lon: (m.x, m.y), t_ref=m.generation_time)
     q = quantize(m)  # the msgpack codec's quantisation: the same ETSI elements
-    for name in ("station_id", "station_type", "latitude", "longitude", "pos_confidence",
-                 "heading", "heading_confidence", "speed", "speed_confidence", "drive_direction",
-                 "length", "width", "longitudinal_acceleration", "yaw_rate"):
+    for name in (
+        "station_id",
+        "station_type",
+        "latitude",
+        "longitude",
+        "pos_confidence",
+        "heading",
+        "heading_confidence",
+        "speed",
+        "speed_confidence",
+        "drive_direction",
+        "length",
+        "width",
+        "longitudinal_acceleration",
+        "yaw_rate",
+    ):
         assert _same_or_nan(getattr(back, name), getattr(q, name)), name
     assert (back.x, back.y) == (m.x, m.y)
     assert back.generation_time == pytest.approx(m.generation_time, abs=0.0005 + 1e-9)
@@ -62,9 +86,20 @@ def test_denm_round_trip(m):
     data = uper.encode(m)
     back = uper.decode(data, Denm)
     q = quantize(m)
-    for name in ("station_id", "station_type", "originating_station", "sequence_number",
-                 "detection_time", "reference_time", "latitude", "longitude", "cause",
-                 "sub_cause", "validity_duration", "termination"):
+    for name in (
+        "station_id",
+        "station_type",
+        "originating_station",
+        "sequence_number",
+        "detection_time",
+        "reference_time",
+        "latitude",
+        "longitude",
+        "cause",
+        "sub_cause",
+        "validity_duration",
+        "termination",
+    ):
         assert getattr(back, name) == getattr(q, name), name
     # RelevanceDistance is a class: its bound covers the radius, the class below does not
     assert back.relevance_distance >= m.relevance_distance
@@ -93,9 +128,12 @@ def test_cpm_round_trip(m):
         assert s.x == pytest.approx(qs.x, abs=1e-6) or abs(s.x - q.x) >= 327.66
         assert s.range == pytest.approx(min(ms.range, 409.5), abs=0.05 + 1e-9)
         if ms.fov < 2 * math.pi - 1e-9:
-            assert s.fov == pytest.approx(ms.fov % (2 * math.pi), abs=0.11 * DEG) or \
-                s.fov == pytest.approx(2 * math.pi, abs=0.11 * DEG)
-            assert _angle_diff(s.heading, ms.heading) < 0.11 * DEG or ms.fov > 2 * math.pi - 0.2 * DEG
+            assert s.fov == pytest.approx(
+                ms.fov % (2 * math.pi), abs=0.11 * DEG
+            ) or s.fov == pytest.approx(2 * math.pi, abs=0.11 * DEG)
+            assert (
+                _angle_diff(s.heading, ms.heading) < 0.11 * DEG or ms.fov > 2 * math.pi - 0.2 * DEG
+            )
     for o, qo in zip(back.objects, q.objects):
         assert (o.object_id, o.classification) == (qo.object_id, qo.classification)
         assert o.measurement_delta_time == qo.measurement_delta_time
@@ -126,13 +164,28 @@ def test_any_float_encodes_and_reencodes_identically(m):
 
 # -- a known CAM --------------------------------------------------------------------------------
 
-KNOWN = Cam(station_id=4242, station_type=StationType.PASSENGER_CAR, generation_time=100.25,
-            x=10.0, y=20.0, latitude=52.520008, longitude=13.404954, pos_confidence=0.42,
-            heading=math.radians(30.0), heading_confidence=math.radians(0.5), speed=13.89,
-            speed_confidence=0.05, length=4.61, width=1.84, longitudinal_acceleration=-2.34,
-            curvature=0.0123, yaw_rate=math.radians(-4.56),
-            low_frequency=CamLowFrequency(exterior_lights=0b101,
-                                          path_history=(PathPoint(dx=-5.0, dy=-8.0, dt=0.7),)))
+KNOWN = Cam(
+    station_id=4242,
+    station_type=StationType.PASSENGER_CAR,
+    generation_time=100.25,
+    x=10.0,
+    y=20.0,
+    latitude=52.520008,
+    longitude=13.404954,
+    pos_confidence=0.42,
+    heading=math.radians(30.0),
+    heading_confidence=math.radians(0.5),
+    speed=13.89,
+    speed_confidence=0.05,
+    length=4.61,
+    width=1.84,
+    longitudinal_acceleration=-2.34,
+    curvature=0.0123,
+    yaw_rate=math.radians(-4.56),
+    low_frequency=CamLowFrequency(
+        exterior_lights=0b101, path_history=(PathPoint(dx=-5.0, dy=-8.0, dt=0.7),)
+    ),
+)
 """A vehicle 30 deg left of east (heading 60 deg from north), braking in a left bend."""
 
 
@@ -192,19 +245,26 @@ def test_generation_time_is_the_one_nearest_the_reference_time():
 # -- out of range and unavailable ----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("field, value, path, code", [
-    ("speed", math.nan, ("speed", "speedValue"), 16_383),
-    ("speed", 1e9, ("speed", "speedValue"), 16_382),
-    ("heading", math.nan, ("heading", "headingValue"), 3601),
-    ("length", 1e6, ("vehicleLength", "vehicleLengthValue"), 1022),
-    ("width", math.inf, ("vehicleWidth",), 61),
-    ("curvature", 1.0, ("curvature", "curvatureValue"), 1022),
-    ("curvature", -1.0, ("curvature", "curvatureValue"), -1023),
-    ("curvature", math.nan, ("curvature", "curvatureValue"), 1023),
-    ("longitudinal_acceleration", -99.0,
-     ("longitudinalAcceleration", "longitudinalAccelerationValue"), -160),
-    ("yaw_rate", math.nan, ("yawRate", "yawRateValue"), 32_767),
-])
+@pytest.mark.parametrize(
+    "field, value, path, code",
+    [
+        ("speed", math.nan, ("speed", "speedValue"), 16_383),
+        ("speed", 1e9, ("speed", "speedValue"), 16_382),
+        ("heading", math.nan, ("heading", "headingValue"), 3601),
+        ("length", 1e6, ("vehicleLength", "vehicleLengthValue"), 1022),
+        ("width", math.inf, ("vehicleWidth",), 61),
+        ("curvature", 1.0, ("curvature", "curvatureValue"), 1022),
+        ("curvature", -1.0, ("curvature", "curvatureValue"), -1023),
+        ("curvature", math.nan, ("curvature", "curvatureValue"), 1023),
+        (
+            "longitudinal_acceleration",
+            -99.0,
+            ("longitudinalAcceleration", "longitudinalAccelerationValue"),
+            -160,
+        ),
+        ("yaw_rate", math.nan, ("yawRate", "yawRateValue"), 32_767),
+    ],
+)
 def test_values_beyond_range_take_the_standards_codes(field, value, path, code):
     data = uper.encode(dataclasses.replace(KNOWN, **{field: value}))
     hf = uper.spec().decode("CAM", data)["cam"]["camParameters"]["highFrequencyContainer"][1]
@@ -271,14 +331,25 @@ def test_object_class_vehicle_subclass_is_encoded_in_four_bits():
 def test_cpm_wraps_its_containers_as_open_types():
     """WrappedCpmContainer: containerId in 4 bits (1..16), containerData an open type (a length
     octet, then the container's own complete encoding)."""
-    m = Cpm(station_id=7, station_type=StationType.ROAD_SIDE_UNIT, generation_time=1.0, x=0.0,
-            y=0.0, latitude=48.0, longitude=11.0,
-            sensors=(SensorInfo(1, SensorType.LIDAR, 0.0, 0.0, 50.0, 0.0, 2 * math.pi),),
-            objects=(PerceivedObject(3, 0.0, 5.0, 0.0, 1.0, 0.0, classification=ObjectClass.PEDESTRIAN),))
+    m = Cpm(
+        station_id=7,
+        station_type=StationType.ROAD_SIDE_UNIT,
+        generation_time=1.0,
+        x=0.0,
+        y=0.0,
+        latitude=48.0,
+        longitude=11.0,
+        sensors=(SensorInfo(1, SensorType.LIDAR, 0.0, 0.0, 50.0, 0.0, 2 * math.pi),),
+        objects=(
+            PerceivedObject(3, 0.0, 5.0, 0.0, 1.0, 0.0, classification=ObjectClass.PEDESTRIAN),
+        ),
+    )
     v = uper.spec().decode("CollectivePerceptionMessage", uper.encode(m))
     ids = [c["containerId"] for c in v["payload"]["cpmContainers"]]
     assert ids == [2, 3, 5]
-    poc = uper.spec().decode("PerceivedObjectContainer", v["payload"]["cpmContainers"][2]["containerData"])
+    poc = uper.spec().decode(
+        "PerceivedObjectContainer", v["payload"]["cpmContainers"][2]["containerData"]
+    )
     (obj,) = poc["perceivedObjects"]
     assert obj["position"]["xCoordinate"]["value"] == 500
     assert obj["classification"][0]["objectClass"] == ("vruSubClass", ("pedestrian", 1))
@@ -289,14 +360,25 @@ def test_cpm_wraps_its_containers_as_open_types():
 
 @pytest.mark.parametrize("codec", V2X_CODECS)
 def test_every_v2x_codec_carries_every_message(codec):
-    denm = Denm(station_id=9, station_type=StationType.ROAD_SIDE_UNIT, originating_station=9,
-                sequence_number=1, detection_time=2.0, reference_time=2.0, x=0.0, y=0.0,
-                latitude=48.0, longitude=11.0, cause=CauseCode.ROADWORKS,
-                termination=Termination.IS_CANCELLATION)
+    denm = Denm(
+        station_id=9,
+        station_type=StationType.ROAD_SIDE_UNIT,
+        originating_station=9,
+        sequence_number=1,
+        detection_time=2.0,
+        reference_time=2.0,
+        x=0.0,
+        y=0.0,
+        latitude=48.0,
+        longitude=11.0,
+        cause=CauseCode.ROADWORKS,
+        termination=Termination.IS_CANCELLATION,
+    )
     for m in (KNOWN, denm):
         back = decode_message(encode_message(m, codec), codec, type(m))
         assert back.station_id == m.station_id
     from v2x.transport import ENCODINGS
+
     assert codec_of_encoding(ENCODINGS[codec]) == codec
     with pytest.raises(ValueError, match="etsi-uper"):
         encode_message(KNOWN, "asn1")
@@ -311,12 +393,18 @@ def test_a_cam_with_optional_containers_of_another_stack_decodes():
     params = v["cam"]["camParameters"]
     hf = params["highFrequencyContainer"][1]
     hf["accelerationControl"] = (bytes([0b1000_0000]), 7)  # brake pedal
-    hf["lateralAcceleration"] = {"lateralAccelerationValue": -3,
-                                 "lateralAccelerationConfidence": 102}
+    hf["lateralAcceleration"] = {
+        "lateralAccelerationValue": -3,
+        "lateralAccelerationConfidence": 102,
+    }
     hf["steeringWheelAngle"] = {"steeringWheelAngleValue": 12, "steeringWheelAngleConfidence": 127}
-    params["specialVehicleContainer"] = ("emergencyContainer", {
-        "lightBarSirenInUse": (bytes([0b1100_0000]), 2),
-        "incidentIndication": {"causeCode": 2, "subCauseCode": 0}})
+    params["specialVehicleContainer"] = (
+        "emergencyContainer",
+        {
+            "lightBarSirenInUse": (bytes([0b1100_0000]), 2),
+            "incidentIndication": {"causeCode": 2, "subCauseCode": 0},
+        },
+    )
     back = uper.decode(s.encode("CAM", v), Cam)
     assert back.speed == pytest.approx(KNOWN.speed, abs=0.005)
     assert back.station_id == KNOWN.station_id
@@ -328,14 +416,22 @@ def test_a_cam_with_optional_containers_of_another_stack_decodes():
 
 def test_a_cpm_with_a_container_this_codec_does_not_read_skips_it():
     s = uper.spec()
-    m = Cpm(station_id=7, station_type=StationType.PASSENGER_CAR, generation_time=1.0, x=0.0,
-            y=0.0, latitude=48.0, longitude=11.0,
-            objects=(PerceivedObject(3, 0.0, 5.0, 0.0, 1.0, 0.0),))
+    m = Cpm(
+        station_id=7,
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=1.0,
+        x=0.0,
+        y=0.0,
+        latitude=48.0,
+        longitude=11.0,
+        objects=(PerceivedObject(3, 0.0, 5.0, 0.0, 1.0, 0.0),),
+    )
     v = s.decode("CollectivePerceptionMessage", uper.encode(m))
     # a perception region container (id 4) is an open type: skipped whole by its length
     v["payload"]["cpmContainers"].insert(1, {"containerId": 4, "containerData": b"\x5a" * 9})
-    back = uper.decode(s.encode("CollectivePerceptionMessage", v), Cpm,
-                       to_xy=lambda lat, lon: (0.0, 0.0))
+    back = uper.decode(
+        s.encode("CollectivePerceptionMessage", v), Cpm, to_xy=lambda lat, lon: (0.0, 0.0)
+    )
     assert [o.object_id for o in back.objects] == [3]
     assert back.objects[0].x == pytest.approx(5.0)
 
@@ -351,9 +447,19 @@ def test_closed_lanes_are_counted_from_the_inside_border():
     assert uper.driving_lane_status(("works_2",), counts) is None
     assert uper.driving_lane_status(("nowhere_0",), counts) is None
     assert uper.driving_lane_status(("works",), counts) is None
-    denm = Denm(station_id=9, station_type=StationType.ROAD_SIDE_UNIT, originating_station=9,
-                sequence_number=1, detection_time=2.0, reference_time=2.0, x=0.0, y=0.0,
-                latitude=48.0, longitude=11.0, closed_lanes=("works_0",))
+    denm = Denm(
+        station_id=9,
+        station_type=StationType.ROAD_SIDE_UNIT,
+        originating_station=9,
+        sequence_number=1,
+        detection_time=2.0,
+        reference_time=2.0,
+        x=0.0,
+        y=0.0,
+        latitude=48.0,
+        longitude=11.0,
+        closed_lanes=("works_0",),
+    )
     v = uper.spec().decode("DENM", uper.encode(denm, lane_count=counts))
     assert v["denm"]["alacarte"]["roadWorks"]["closedLanes"]["drivingLaneStatus"] == (b"\x40", 2)
     assert "alacarte" not in uper.spec().decode("DENM", uper.encode(denm))["denm"]

@@ -4,23 +4,39 @@ subscriber telling them apart, undecodable payloads dropped and counted."""
 import time
 
 import pytest
+from test_v2x_uper import KNOWN
 
 from cosim.zenoh_link import V2xPublisher
 from planners.lane_follow import LaneFollowPlanner
 from planners.server import PlannerServer
 from v2x import codec_uper
 from v2x.codec import encode
-from v2x.messages import Cam, CauseCode, Cpm, Denm, StationType
+from v2x.messages import CauseCode, Cpm, Denm, StationType
 from v2x.transport import ENCODINGS, Keys, ZenohSettings, free_tcp_endpoint, open_session
 from v2x.v2x_subscriber import V2xSubscriber
 
-from test_v2x_uper import KNOWN
-
-DENM = Denm(station_id=1001, station_type=StationType.ROAD_SIDE_UNIT, originating_station=1001,
-            sequence_number=3, detection_time=1.0, reference_time=2.0, x=5.0, y=6.0,
-            latitude=48.0, longitude=11.0, cause=CauseCode.ROADWORKS)
-CPM = Cpm(station_id=1001, station_type=StationType.ROAD_SIDE_UNIT, generation_time=2.0, x=5.0,
-          y=6.0, latitude=48.0, longitude=11.0)
+DENM = Denm(
+    station_id=1001,
+    station_type=StationType.ROAD_SIDE_UNIT,
+    originating_station=1001,
+    sequence_number=3,
+    detection_time=1.0,
+    reference_time=2.0,
+    x=5.0,
+    y=6.0,
+    latitude=48.0,
+    longitude=11.0,
+    cause=CauseCode.ROADWORKS,
+)
+CPM = Cpm(
+    station_id=1001,
+    station_type=StationType.ROAD_SIDE_UNIT,
+    generation_time=2.0,
+    x=5.0,
+    y=6.0,
+    latitude=48.0,
+    longitude=11.0,
+)
 
 
 @pytest.fixture(scope="module")
@@ -91,8 +107,9 @@ def test_planner_server_counts_v2x_in_its_malformed_counter(pair):
         time.sleep(0.2)
         a.put(keys.v2x("cam", 1), codec_uper.encode(KNOWN), encoding=ENCODINGS["etsi-uper"])
         a.put(keys.v2x("denm", 1), b"garbage", encoding=ENCODINGS["etsi-uper"])
-        assert wait_for(lambda: server.stats.dropped_malformed == 1
-                        and sum(server.v2x.received.values()) == 1)
+        assert wait_for(
+            lambda: server.stats.dropped_malformed == 1 and sum(server.v2x.received.values()) == 1
+        )
     finally:
         server.close()
     assert server.stats.v2x_received == 1
@@ -105,8 +122,9 @@ def test_a_run_publishes_uper_that_its_planner_processes_hear(tmp_path):
     from cosim.scenario import load_scenario
 
     scen = load_scenario("roadworks").with_overrides(duration=2.0)
-    run_dir, result, metrics = run_scenario(scen, tmp_path, v2x_codec="etsi-uper",
-                                            pcap=tmp_path / "run.pcap")
+    run_dir, result, metrics = run_scenario(
+        scen, tmp_path, v2x_codec="etsi-uper", pcap=tmp_path / "run.pcap"
+    )
     sent = result.v2x["sent"]
     assert metrics["run"]["v2x"]["pcap_frames"] == sum(sent.values()) > 0
     assert metrics["run"]["v2x"]["published"] == sum(sent.values())
@@ -122,9 +140,11 @@ def test_the_cli_offers_every_v2x_codec():
     from v2x.v2x_codec import V2X_CODECS
 
     assert V2X_CODEC_CHOICES == V2X_CODECS
-    args = build_parser().parse_args(["run", "roadworks", "--v2x-codec", "etsi-uper",
-                                      "--pcap", "x.pcap"])
+    args = build_parser().parse_args(
+        ["run", "roadworks", "--v2x-codec", "etsi-uper", "--pcap", "x.pcap"]
+    )
     assert (args.v2x_codec, args.pcap) == ("etsi-uper", "x.pcap")
-    args = build_parser().parse_args(["planner", "serve", "--planner", "p", "--ego", "E",
-                                      "--run", "r", "--v2x-codec", "json"])
+    args = build_parser().parse_args(
+        ["planner", "serve", "--planner", "p", "--ego", "E", "--run", "r", "--v2x-codec", "json"]
+    )
     assert args.v2x_codec == "json"

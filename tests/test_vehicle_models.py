@@ -6,7 +6,8 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners.vehicle import SingleTrackModel, SingleTrackParams, TyreParams
 from planners.vehicle.params import G
@@ -41,7 +42,9 @@ def test_fiala_meets_the_peak_with_zero_slope_at_the_threshold(fz, mu, share):
     scale = c_ym  # the slope at alpha = 0 is -C_ym
     assert abs(left) < 1e-4 * scale and abs(right) < 1e-4 * scale
     # just inside and outside, the value is continuous
-    assert fy(a_thr * (1 - 1e-9), fx, fz, mu) == pytest.approx(fy(a_thr * (1 + 1e-9), fx, fz, mu), rel=1e-7)
+    assert fy(a_thr * (1 - 1e-9), fx, fz, mu) == pytest.approx(
+        fy(a_thr * (1 + 1e-9), fx, fz, mu), rel=1e-7
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -50,7 +53,7 @@ def test_fiala_is_odd_and_never_beyond_the_friction_circle(alpha, fz, mu, share)
     fx = share * mu * fz
     f = fy(alpha, fx, fz, mu)
     assert fy(-alpha, fx, fz, mu) == pytest.approx(-f, abs=1e-9 * mu * fz)
-    f_max = math.sqrt((mu * fz) ** 2 - fx ** 2)
+    f_max = math.sqrt((mu * fz) ** 2 - fx**2)
     assert abs(f) <= f_max * (1 + 1e-12) <= mu * fz * (1 + 1e-12)
     assert f * alpha <= 0.0  # never pushes in the direction of the slip
 
@@ -61,7 +64,7 @@ def test_fiala_slope_at_zero_is_the_combined_stiffness_and_the_cubic_below_the_p
     assert float(DFDA(0.0, fx, fz, mu)) == pytest.approx(-c_ym, rel=1e-9)
     for a in np.linspace(0.05, 0.95, 7) * a_thr:  # the classic Fiala cubic, eq. 5.6 branch 1
         t = math.tan(a)
-        cubic = -c_ym * t + c_ym ** 2 * t * abs(t) / (3 * f_max) - c_ym ** 3 * t ** 3 / (27 * f_max ** 2)
+        cubic = -c_ym * t + c_ym**2 * t * abs(t) / (3 * f_max) - c_ym**3 * t**3 / (27 * f_max**2)
         assert fy(a, fx, fz, mu) == pytest.approx(cubic, rel=1e-10)
 
 
@@ -84,8 +87,11 @@ def test_saturated_slope_is_negative_for_zeta_in_0_1(zeta):
     c_ym, f_max = float(f(0.1, fx, fz, mu)[1]), float(f(0.1, fx, fz, mu)[3])
     for a in np.linspace(1.05, 1.95, 5) * a_thr:
         t = math.tan(a)
-        printed = (2 * c_ym * (zeta - 1) * t / 3 - c_ym ** 2 * (zeta - 1) * t * abs(t) / (9 * f_max)
-                   - f_max * zeta)
+        printed = (
+            2 * c_ym * (zeta - 1) * t / 3
+            - c_ym**2 * (zeta - 1) * t * abs(t) / (9 * f_max)
+            - f_max * zeta
+        )
         if math.tan(a) <= 2 * math.tan(a_thr):
             assert float(f(a, fx, fz, mu)[0]) == pytest.approx(printed, rel=1e-9)
 
@@ -106,9 +112,10 @@ def test_cornering_stiffness_law_eq_5_7_and_the_combined_slip_reading_of_eq_5_8(
     assert cs[0] == pytest.approx(c0, rel=1e-12)
     assert np.all(np.diff(cs) < 0.0)  # a longitudinal force lowers the cornering stiffness
     assert float(combined_stiffness(-1500.0, fz, mu, TP)) == pytest.approx(
-        float(combined_stiffness(1500.0, fz, mu, TP)), rel=1e-12)
+        float(combined_stiffness(1500.0, fz, mu, TP)), rel=1e-12
+    )
     q = 0.9
-    closed = 0.5 * mu * fz * (1 - q) + (1 - q ** TP.c3) ** (1 / TP.c3) * (c0 - 0.5 * mu * fz)
+    closed = 0.5 * mu * fz * (1 - q) + (1 - q**TP.c3) ** (1 / TP.c3) * (c0 - 0.5 * mu * fz)
     assert float(combined_stiffness(q * mu * fz, fz, mu, TP)) == pytest.approx(closed, rel=1e-12)
     assert cs[-1] < 0.5 * c0  # and it tends to 0 as |F_x| -> mu F_z
 
@@ -120,13 +127,17 @@ def _x(vx, vy=0.0, r=0.0, delta=0.0, fx=0.0, phi=0.3):
 @pytest.mark.parametrize("vx", [0.5, 2.0, 3.99])
 def test_blend_is_kinematic_below_4_m_s(vx):
     x, u = _x(vx, vy=0.05, r=0.02, delta=0.05, fx=300.0), [0.1, 500.0]
-    assert np.allclose(np.array(MODEL.f(x, u, 0.5)), np.array(MODEL.f_kin(x, u, 0.5)), rtol=0, atol=1e-12)
+    assert np.allclose(
+        np.array(MODEL.f(x, u, 0.5)), np.array(MODEL.f_kin(x, u, 0.5)), rtol=0, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("vx", [5.01, 8.0, 20.0])
 def test_blend_is_dynamic_above_5_m_s(vx):
     x, u = _x(vx, vy=0.1, r=0.05, delta=0.04, fx=-800.0), [-0.1, 200.0]
-    assert np.allclose(np.array(MODEL.f(x, u, 0.5)), np.array(MODEL.f_dyn(x, u, 0.5)), rtol=0, atol=1e-12)
+    assert np.allclose(
+        np.array(MODEL.f(x, u, 0.5)), np.array(MODEL.f_dyn(x, u, 0.5)), rtol=0, atol=1e-12
+    )
 
 
 def test_blend_is_linear_between():
@@ -139,7 +150,9 @@ def test_kinematic_model_keeps_v_y_and_r_on_the_steady_state_of_eq_5_3():
     p = MODEL.params
     F = MODEL.step(4)
     vx, delta = 3.0, 0.1
-    x = _x(vx, vy=p.l_r * delta * vx / p.wheelbase, r=delta * vx / p.wheelbase, delta=delta, fx=400.0)
+    x = _x(
+        vx, vy=p.l_r * delta * vx / p.wheelbase, r=delta * vx / p.wheelbase, delta=delta, fx=400.0
+    )
     for _ in range(40):  # below 4 m/s the blend is the kinematic model
         x = np.array(F(x, [0.05, 0.0], 0.5, 0.02)).ravel()
         r_tar = x[7] * x[3] / p.wheelbase
@@ -165,9 +178,9 @@ def test_steady_state_yaw_rate_matches_the_linear_bicycle_model():
     c_r = float(combined_stiffness((1 - p.front_share) * fx, fz_r, 0.8, MODEL.tyres))
     L, vx = p.wheelbase, x[3]
     K = p.m * (p.l_r / c_f - p.l_f / c_r) / L
-    assert x[5] == pytest.approx(vx * delta / (L + K * vx ** 2), rel=0.005)
+    assert x[5] == pytest.approx(vx * delta / (L + K * vx**2), rel=0.005)
     # and the sideslip of the linear model: v_y / v_x -> (l_r - m l_f v^2 / (C_r L)) r / v_x
-    vy_lin = (p.l_r - p.m * p.l_f * vx ** 2 / (c_r * L)) * x[5]
+    vy_lin = (p.l_r - p.m * p.l_f * vx**2 / (c_r * L)) * x[5]
     assert x[4] == pytest.approx(vy_lin, rel=0.03)
 
 
@@ -189,5 +202,7 @@ def test_load_transfer_moves_load_to_the_front_when_braking():
     front0, rear0 = p.static_loads()
     assert float(out_0[4]) == pytest.approx(front0) and float(out_0[5]) == pytest.approx(rear0)
     dz = 5000.0 * p.h_cg / p.wheelbase
-    assert float(out_b[4]) == pytest.approx(front0 + dz) and float(out_b[5]) == pytest.approx(rear0 - dz)
+    assert float(out_b[4]) == pytest.approx(front0 + dz) and float(out_b[5]) == pytest.approx(
+        rear0 - dz
+    )
     assert float(out_b[4] + out_b[5]) == pytest.approx(p.m * G)

@@ -4,10 +4,10 @@ request's reference window, and the EXP1 planner yielding at them (planners.ca_m
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
+from exp1_helpers import arc_reference, closed_loop, ego_state, request
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point
@@ -20,8 +20,6 @@ from planners.ca_mpc.settings import CaMpcSettings
 from planners.ca_mpc.zebra import ZebraRule, zebra_stop
 from sumo_nets import scenario_dir
 from v2x.plan import Crossing, ObjectClass
-
-from exp1_helpers import arc_reference, closed_loop, ego_state, request
 
 URBAN = scenario_dir("urban-vru") / "urban.net.xml"
 ZEBRA = Crossing(s_in=40.0, s_out=44.0, x=[40.0, 44.0, 44.0, 40.0], y=[-3.2, -3.2, 3.2, 3.2])
@@ -39,8 +37,12 @@ def test_the_urban_route_passes_over_both_zebras_of_the_junction(urban):
     got = route_crossings(net, path)
     assert [c.lane_id for c in got] == [":C_c3_0", ":C_c1_0"]
     # the west zebra spans x = 142.8 .. 146.8 and the route starts at x = 0 going east
-    assert got[0].s_in == pytest.approx(142.8, abs=0.01) and got[0].s_out == pytest.approx(146.8, abs=0.01)
-    assert got[1].s_in == pytest.approx(153.2, abs=0.01) and got[1].s_out == pytest.approx(157.2, abs=0.01)
+    assert got[0].s_in == pytest.approx(142.8, abs=0.01) and got[0].s_out == pytest.approx(
+        146.8, abs=0.01
+    )
+    assert got[1].s_in == pytest.approx(153.2, abs=0.01) and got[1].s_out == pytest.approx(
+        157.2, abs=0.01
+    )
     x, y = got[0].outline()
     assert x.size == 4 and np.isclose(x.min(), 142.8) and np.isclose(y.max(), 103.2)
 
@@ -72,20 +74,33 @@ def _ref_with_zebra():
 
 
 def _walker(x, y, vx=0.0, vy=0.0, key=1):
-    tr = Track(key=("cpm", 900, key), cls=ObjectClass.PEDESTRIAN, t=0.0, x=x, y=y, vx=vx, vy=vy,
-               length=0.3, width=0.6, var=(0.01, 0.0, 0.01))
+    tr = Track(
+        key=("cpm", 900, key),
+        cls=ObjectClass.PEDESTRIAN,
+        t=0.0,
+        x=x,
+        y=y,
+        vx=vx,
+        vy=vy,
+        length=0.3,
+        width=0.6,
+        var=(0.01, 0.0, 0.01),
+    )
     return predict([tr], 0.0, 35, 0.2, 0.15)[0]
 
 
-@pytest.mark.parametrize("ped, expect", [
-    ((42.0, -1.0, 0.0, 1.2), True),     # on the zebra, in the car's path
-    ((42.0, 2.6, 0.0, 1.2), False),     # on it, past the car's path and walking away
-    ((42.0, 1.5, 0.0, -1.2), True),     # on it, walking towards the car's path
-    ((42.0, -4.5, 0.0, 1.2), True),     # on the kerb, walking onto it
-    ((42.0, -4.5, 0.0, 0.0), True),     # waiting at the kerb
-    ((42.0, -4.5, 0.0, -1.2), False),   # walking away from it
-    ((30.0, -4.5, 1.2, 0.0), False),    # on the pavement, far from it
-])
+@pytest.mark.parametrize(
+    "ped, expect",
+    [
+        ((42.0, -1.0, 0.0, 1.2), True),  # on the zebra, in the car's path
+        ((42.0, 2.6, 0.0, 1.2), False),  # on it, past the car's path and walking away
+        ((42.0, 1.5, 0.0, -1.2), True),  # on it, walking towards the car's path
+        ((42.0, -4.5, 0.0, 1.2), True),  # on the kerb, walking onto it
+        ((42.0, -4.5, 0.0, 0.0), True),  # waiting at the kerb
+        ((42.0, -4.5, 0.0, -1.2), False),  # walking away from it
+        ((30.0, -4.5, 1.2, 0.0), False),  # on the pavement, far from it
+    ],
+)
 def test_who_the_car_yields_to(ped, expect):
     ref = _ref_with_zebra()
     rule = ZebraRule()
@@ -104,13 +119,19 @@ def test_no_stop_where_the_car_cannot_make_it_or_is_on_the_zebra():
     # 10 m to the stop line at 12 m/s needs 7.2 m/s^2
     s0 = ZEBRA.s_in - rule.margin - 1.95 - 10.0
     assert zebra_stop(request(0.0, ego_state(s0, 0.0, 0.0, 12.0), ref, 12.0), ped, rule, s0) is None
-    assert zebra_stop(request(0.0, ego_state(s0, 0.0, 0.0, 8.0), ref, 8.0), ped, rule, s0) is not None
+    assert (
+        zebra_stop(request(0.0, ego_state(s0, 0.0, 0.0, 8.0), ref, 8.0), ped, rule, s0) is not None
+    )
     # the front bumper already on the stripes
     s0 = ZEBRA.s_in - 1.0
     assert zebra_stop(request(0.0, ego_state(s0, 0.0, 0.0, 2.0), ref, 2.0), ped, rule, s0) is None
     # cyclists and cars do not make the car yield by rule (the chance constraints still hold)
-    bike = dataclasses.replace(ped[0], track=dataclasses.replace(ped[0].track, cls=ObjectClass.CYCLIST))
-    assert zebra_stop(request(0.0, ego_state(0.0, 0.0, 0.0, 8.0), ref, 8.0), [bike], rule, 0.0) is None
+    bike = dataclasses.replace(
+        ped[0], track=dataclasses.replace(ped[0].track, cls=ObjectClass.CYCLIST)
+    )
+    assert (
+        zebra_stop(request(0.0, ego_state(0.0, 0.0, 0.0, 8.0), ref, 8.0), [bike], rule, 0.0) is None
+    )
 
 
 def _crossing_walker(t):
@@ -119,7 +140,9 @@ def _crossing_walker(t):
     y = -4.5 + 1.3 * max(t - 3.0, 0.0)
     vy = 1.3 if 3.0 <= t and y < 4.5 else 0.0
     if y >= 4.5:
-        return [(7, ObjectClass.PEDESTRIAN, 42.0, 4.5 + 1.3 * (t - 3.0 - 9.0 / 1.3), 0.0, 1.3, 0.3, 0.6)]
+        return [
+            (7, ObjectClass.PEDESTRIAN, 42.0, 4.5 + 1.3 * (t - 3.0 - 9.0 / 1.3), 0.0, 1.3, 0.3, 0.6)
+        ]
     return [(7, ObjectClass.PEDESTRIAN, 42.0, y, 0.0, vy, 0.3, 0.6)]
 
 
@@ -139,9 +162,9 @@ def test_the_car_stops_before_the_zebra_and_goes_once_the_walker_has_crossed():
     # the walker is in the car's way until it is 1 m beyond the car's half width (y = 1.93 m)
     in_the_way = t < 3.0 + (4.5 + 0.5 * ego0.width + 1.0) / 1.3
     assert np.all(front[in_the_way] <= ZEBRA.s_in - ZebraRule().margin + 0.05)
-    assert v[in_the_way].min() < 0.5                       # it (nearly) stopped at the line
-    assert v[:30].min() > 2.0                              # braking gently, not slamming
-    assert x[-1] > ZEBRA.s_out + 10.0 and v[-1] > 4.0      # and went on
+    assert v[in_the_way].min() < 0.5  # it (nearly) stopped at the line
+    assert v[:30].min() > 2.0  # braking gently, not slamming
+    assert x[-1] > ZEBRA.s_out + 10.0 and v[-1] > 4.0  # and went on
     assert planner.stats.statuses["emergency-braking"] == 0
 
 
@@ -168,8 +191,7 @@ def test_the_cosimulator_sends_the_crossings_ahead_in_the_request():
 
     base = load_scenario("urban-vru")
     ego = dataclasses.replace(base.egos[0], depart_pos=100.0, planner="lane-follow")
-    scen = dataclasses.replace(base, egos=(ego,),
-                               info=dataclasses.replace(base.info, duration=1.0))
+    scen = dataclasses.replace(base, egos=(ego,), info=dataclasses.replace(base.info, duration=1.0))
     CoSimulation(scen, link_factory=lambda spec: Recording(make_planner("lane-follow"))).run()
     assert seen
     for req in seen:

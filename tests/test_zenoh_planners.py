@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from test_lane_follow import request as make_request
 
 from cosim.loop import CoSimulation
 from cosim.recorder import NONDETERMINISTIC_COLUMNS
@@ -19,10 +20,14 @@ from planners.lane_follow import LaneFollowPlanner
 from planners.server import PlannerServer
 from v2x.codec import encode
 from v2x.plan import PlanRequest, Trajectory
-from v2x.transport import (Keys, LivelinessMonitor, TransportError, ZenohSettings, free_tcp_endpoint,
-                           open_session)
-
-from test_lane_follow import request as make_request
+from v2x.transport import (
+    Keys,
+    LivelinessMonitor,
+    TransportError,
+    ZenohSettings,
+    free_tcp_endpoint,
+    open_session,
+)
 
 
 @pytest.fixture
@@ -217,12 +222,34 @@ def test_attach_waits_for_a_planner_started_elsewhere(tmp_path):
 
     scen = straight_scenario(4.0)
     ep = free_tcp_endpoint()
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "planner", "serve", "--planner",
-                             "lane-follow", "--ego", "EGO", "--run", "attached", "--connect", ep],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim.cli",
+            "planner",
+            "serve",
+            "--planner",
+            "lane-follow",
+            "--ego",
+            "EGO",
+            "--run",
+            "attached",
+            "--connect",
+            ep,
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
-        with remote_planners(scen, "attached", tmp_path, attach=True,
-                             zenoh_settings=ZenohSettings(listen=(ep,)), startup_timeout=30.0) as (factory, *_):
+        with remote_planners(
+            scen,
+            "attached",
+            tmp_path,
+            attach=True,
+            zenoh_settings=ZenohSettings(listen=(ep,)),
+            startup_timeout=30.0,
+        ) as (factory, *_):
             res = CoSimulation(scen, link_factory=factory, run_id="attached").run()
         assert not [e for e in res.events if e.kind == "invalid-trajectory"]
         assert res.links["EGO"]["answered"] == res.links["EGO"]["requests"] > 30
@@ -247,5 +274,6 @@ def test_v2x_consuming_planners_give_the_same_log_across_the_transport(tmp_path)
     local = CoSimulation(scen).run().log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
     with remote_planners(scen, "platoon-same", tmp_path) as (factory, *_):
         remote = CoSimulation(scen, link_factory=factory, run_id="platoon-same").run()
-    pd.testing.assert_frame_equal(local, remote.log.drop(columns=list(NONDETERMINISTIC_COLUMNS)),
-                                  check_exact=True)
+    pd.testing.assert_frame_equal(
+        local, remote.log.drop(columns=list(NONDETERMINISTIC_COLUMNS)), check_exact=True
+    )

@@ -81,18 +81,28 @@ class CamSettings:
 
     def __post_init__(self) -> None:
         if not 0.0 < self.t_gen_min <= self.t_gen_max:
-            raise ValueError(f"need 0 < t_gen_min <= t_gen_max, got {self.t_gen_min}, {self.t_gen_max}")
+            raise ValueError(
+                f"need 0 < t_gen_min <= t_gen_max, got {self.t_gen_min}, {self.t_gen_max}"
+            )
         if not 0.0 < self.t_check <= self.t_gen_min + EPS:
             raise ValueError(f"t_check must be in (0, t_gen_min], got {self.t_check}")
-        for name in ("heading_threshold", "position_threshold", "speed_threshold",
-                     "t_low_frequency", "path_history_spacing", "path_history_turn",
-                     "path_history_max_age"):
+        for name in (
+            "heading_threshold",
+            "position_threshold",
+            "speed_threshold",
+            "t_low_frequency",
+            "path_history_spacing",
+            "path_history_turn",
+            "path_history_max_age",
+        ):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.n_gen_cam < 0:
             raise ValueError(f"n_gen_cam must be >= 0, got {self.n_gen_cam}")
         if not 0 <= self.path_history_length <= 40:
-            raise ValueError(f"path_history_length must be in [0, 40], got {self.path_history_length}")
+            raise ValueError(
+                f"path_history_length must be in [0, 40], got {self.path_history_length}"
+            )
 
 
 @dataclass(frozen=True)
@@ -135,10 +145,14 @@ class CamService:
         `platoon_role` may be changed between calls (a platoon that splits)
     """
 
-    def __init__(self, station_id: int, station_type: StationType,
-                 settings: CamSettings = CamSettings(),
-                 platoon_role: PlatoonRole = PlatoonRole.NONE) -> None:
-        if not 0 <= station_id < 2 ** 32:
+    def __init__(
+        self,
+        station_id: int,
+        station_type: StationType,
+        settings: CamSettings = CamSettings(),
+        platoon_role: PlatoonRole = PlatoonRole.NONE,
+    ) -> None:
+        if not 0 <= station_id < 2**32:
             raise ValueError(f"station_id must be in [0, 2^32), got {station_id}")
         self.station_id = station_id
         self.station_type = station_type
@@ -157,7 +171,8 @@ class CamService:
         self._t_last_lf: float | None = None
         """Time of the last CAM with the low-frequency container [s]."""
         self._history: deque[tuple[float, float, float, float]] = deque(
-            maxlen=settings.path_history_length or None)
+            maxlen=settings.path_history_length or None
+        )
         """Recorded path points (t, x, y, heading), oldest first."""
 
     @property
@@ -187,9 +202,11 @@ class CamService:
         elapsed = s.t - last.t
         if elapsed < cfg.t_gen_min - EPS:
             return False
-        dynamics = (abs(wrap_angle(s.heading - last.heading)) > cfg.heading_threshold
-                    or math.hypot(s.x - last.x, s.y - last.y) > cfg.position_threshold
-                    or abs(s.speed - last.speed) > cfg.speed_threshold)
+        dynamics = (
+            abs(wrap_angle(s.heading - last.heading)) > cfg.heading_threshold
+            or math.hypot(s.x - last.x, s.y - last.y) > cfg.position_threshold
+            or abs(s.speed - last.speed) > cfg.speed_threshold
+        )
         if dynamics:
             self._t_gen_cam = min(max(elapsed, cfg.t_gen_min), cfg.t_gen_max)
             self._n_left = cfg.n_gen_cam
@@ -211,12 +228,24 @@ class CamService:
             low = CamLowFrequency(path_history=self._path_points(s), platoon_role=self.platoon_role)
             self._t_last_lf = s.t
         self._last = s
-        return Cam(station_id=self.station_id, station_type=self.station_type,
-                   generation_time=s.t, x=s.x, y=s.y, latitude=s.latitude, longitude=s.longitude,
-                   heading=s.heading % (2.0 * math.pi), speed=abs(s.speed),
-                   drive_direction=DriveDirection.BACKWARD if s.speed < 0.0 else DriveDirection.FORWARD,
-                   length=s.length, width=s.width, longitudinal_acceleration=s.accel,
-                   curvature=s.curvature, yaw_rate=s.yaw_rate, low_frequency=low)
+        return Cam(
+            station_id=self.station_id,
+            station_type=self.station_type,
+            generation_time=s.t,
+            x=s.x,
+            y=s.y,
+            latitude=s.latitude,
+            longitude=s.longitude,
+            heading=s.heading % (2.0 * math.pi),
+            speed=abs(s.speed),
+            drive_direction=DriveDirection.BACKWARD if s.speed < 0.0 else DriveDirection.FORWARD,
+            length=s.length,
+            width=s.width,
+            longitudinal_acceleration=s.accel,
+            curvature=s.curvature,
+            yaw_rate=s.yaw_rate,
+            low_frequency=low,
+        )
 
     # -- path history -----------------------------------------------------------------------
     def _record(self, s: StationState) -> None:
@@ -228,12 +257,17 @@ class CamService:
             h.popleft()
         if h:
             _, px, py, ph = h[-1]
-            if (math.hypot(s.x - px, s.y - py) < cfg.path_history_spacing
-                    and abs(wrap_angle(s.heading - ph)) < cfg.path_history_turn):
+            if (
+                math.hypot(s.x - px, s.y - py) < cfg.path_history_spacing
+                and abs(wrap_angle(s.heading - ph)) < cfg.path_history_turn
+            ):
                 return
         h.append((s.t, s.x, s.y, s.heading))
 
     def _path_points(self, s: StationState) -> tuple[PathPoint, ...]:
         max_age = self.settings.path_history_max_age + EPS
-        return tuple(PathPoint(dx=px - s.x, dy=py - s.y, dt=s.t - pt)
-                     for pt, px, py, _ in reversed(self._history) if EPS < s.t - pt <= max_age)
+        return tuple(
+            PathPoint(dx=px - s.x, dy=py - s.y, dt=s.t - pt)
+            for pt, px, py, _ in reversed(self._history)
+            if EPS < s.t - pt <= max_age
+        )

@@ -55,7 +55,9 @@ class ChannelSettings:
         if not self.latency_jitter >= 0.0:
             raise ValueError(f"latency_jitter must be >= 0 s, got {self.latency_jitter}")
         if self.latency_jitter > 0.0 and self.latency == 0.0:
-            raise ValueError("a latency_jitter > 0 needs a latency > 0 (the latency is never negative)")
+            raise ValueError(
+                "a latency_jitter > 0 needs a latency > 0 (the latency is never negative)"
+            )
 
     def loss_probability(self, distance) -> np.ndarray:
         """Loss probability at each distance [m] (1 beyond the range)."""
@@ -78,7 +80,7 @@ class Channel:
         s = settings
         if s.latency_jitter > 0.0:
             self._shape = (s.latency / s.latency_jitter) ** 2
-            self._scale = s.latency_jitter ** 2 / s.latency
+            self._scale = s.latency_jitter**2 / s.latency
         else:
             self._shape = 0.0
             self._scale = 0.0
@@ -115,10 +117,14 @@ class Mailbox:
     def post(self, delivery: Delivery) -> None:
         """Hold a delivery until its `t_received`."""
         if not math.isfinite(delivery.t_received):
-            raise ValueError(f"cannot post a delivery with t_received = {delivery.t_received} "
-                             "(a lost message is not posted)")
-        heapq.heappush(self._heap, (delivery.t_received, delivery.sender, delivery.t_sent,
-                                    next(self._count), delivery))
+            raise ValueError(
+                f"cannot post a delivery with t_received = {delivery.t_received} "
+                "(a lost message is not posted)"
+            )
+        heapq.heappush(
+            self._heap,
+            (delivery.t_received, delivery.sender, delivery.t_sent, next(self._count), delivery),
+        )
 
     def collect(self, t: float) -> list[Delivery]:
         """Every delivery with t_received <= t [s], removed from the box, in arrival order (ties:

@@ -38,8 +38,16 @@ from .codec_errors import CodecError, WireVersionError
 from .messages import Cam, Cpm, Denm
 from .plan import WIRE_VERSION, PlanRequest, Trajectory
 
-__all__ = ["CODECS", "MAX_PAYLOAD", "CodecError", "WireVersionError", "encode", "decode",
-           "quantize", "json_schema"]
+__all__ = [
+    "CODECS",
+    "MAX_PAYLOAD",
+    "CodecError",
+    "WireVersionError",
+    "encode",
+    "decode",
+    "quantize",
+    "json_schema",
+]
 
 CODECS = ("msgpack", "json")
 """The codec names."""
@@ -49,24 +57,36 @@ MAX_PAYLOAD = 1 << 20
 Payload = Union[Cam, Cpm, Denm, PlanRequest, Trajectory]
 """What the codecs carry."""
 
-_TAG_OF: dict[type, str] = {Cam: "cam", Cpm: "cpm", Denm: "denm", PlanRequest: "plan_request",
-                            Trajectory: "trajectory"}
+_TAG_OF: dict[type, str] = {
+    Cam: "cam",
+    Cpm: "cpm",
+    Denm: "denm",
+    PlanRequest: "plan_request",
+    Trajectory: "trajectory",
+}
 """Payload class -> type tag."""
-_TEMPLATE_OF_TAG = {"cam": "Cam", "cpm": "Cpm", "denm": "Denm", "plan_request": "PlanRequest",
-                    "trajectory": "Trajectory"}
+_TEMPLATE_OF_TAG = {
+    "cam": "Cam",
+    "cpm": "Cpm",
+    "denm": "Denm",
+    "plan_request": "PlanRequest",
+    "trajectory": "Trajectory",
+}
 """Type tag -> wire struct name."""
 
 
 class _Codec:
     """One codec: its wire family, leaves, and the encoder and decoders built once."""
 
-    def __init__(self, name: str, family: Any, leaves: conv.Leaves, encoder: Any,
-                 decoder: Any, peek: type) -> None:
+    def __init__(
+        self, name: str, family: Any, leaves: conv.Leaves, encoder: Any, decoder: Any, peek: type
+    ) -> None:
         self.name, self.W, self.L = name, family, leaves
         self.encoder = encoder
         structs = {tag: getattr(family, tname) for tag, tname in _TEMPLATE_OF_TAG.items()}
         self.decoders: dict[type | None, Any] = {
-            cls: decoder(structs[tag]) for cls, tag in _TAG_OF.items()}
+            cls: decoder(structs[tag]) for cls, tag in _TAG_OF.items()
+        }
         self.decoders[None] = decoder(Union[tuple(structs.values())])
         self.peek = decoder(peek)
         self.from_wire = {
@@ -93,10 +113,22 @@ class _PeekObject(msgspec.Struct):
 
 
 _CODECS = {
-    "msgpack": _Codec("msgpack", wire.MSGPACK, conv.MSGPACK_LEAVES, msgspec.msgpack.Encoder(),
-                      msgspec.msgpack.Decoder, _PeekArray),
-    "json": _Codec("json", wire.JSON, conv.JSON_LEAVES, msgspec.json.Encoder(),
-                   msgspec.json.Decoder, _PeekObject),
+    "msgpack": _Codec(
+        "msgpack",
+        wire.MSGPACK,
+        conv.MSGPACK_LEAVES,
+        msgspec.msgpack.Encoder(),
+        msgspec.msgpack.Decoder,
+        _PeekArray,
+    ),
+    "json": _Codec(
+        "json",
+        wire.JSON,
+        conv.JSON_LEAVES,
+        msgspec.json.Encoder(),
+        msgspec.json.Decoder,
+        _PeekObject,
+    ),
 }
 
 
@@ -119,8 +151,9 @@ def _to_wire(obj: Any, c: _Codec) -> Any:
         return conv.plan_request_to_wire(obj, c.W, c.L)
     if cls is Trajectory:
         return conv.trajectory_to_wire(obj, c.W, c.L)
-    raise TypeError(f"the codecs carry Cam, Cpm, Denm, PlanRequest and Trajectory, "
-                    f"not {cls.__name__}")
+    raise TypeError(
+        f"the codecs carry Cam, Cpm, Denm, PlanRequest and Trajectory, not {cls.__name__}"
+    )
 
 
 def encode(obj: Payload, codec: str = "msgpack") -> bytes:
@@ -139,8 +172,10 @@ def encode(obj: Payload, codec: str = "msgpack") -> bytes:
     except CodecError as exc:
         raise CodecError(f"cannot encode a {obj.__class__.__name__}: {exc}") from None
     if len(data) > MAX_PAYLOAD:
-        raise CodecError(f"a {obj.__class__.__name__} of {len(data)} bytes exceeds MAX_PAYLOAD "
-                         f"({MAX_PAYLOAD} bytes)")
+        raise CodecError(
+            f"a {obj.__class__.__name__} of {len(data)} bytes exceeds MAX_PAYLOAD "
+            f"({MAX_PAYLOAD} bytes)"
+        )
     return data
 
 
@@ -158,8 +193,10 @@ def decode(data: bytes, codec: str = "msgpack", expect: type | None = None) -> P
     try:
         decoder = c.decoders[expect]
     except (KeyError, TypeError):
-        raise TypeError(f"expect must be None or one of "
-                        f"{', '.join(t.__name__ for t in _TAG_OF)}, not {expect!r}") from None
+        raise TypeError(
+            f"expect must be None or one of "
+            f"{', '.join(t.__name__ for t in _TAG_OF)}, not {expect!r}"
+        ) from None
     if data.__class__ is bytes or isinstance(data, bytearray):
         size = len(data)
     elif isinstance(data, memoryview):
@@ -218,14 +255,19 @@ def json_schema(kind: str) -> dict:
     try:
         struct = getattr(wire.JSON, _TEMPLATE_OF_TAG[kind])
     except (KeyError, TypeError):
-        raise ValueError(f"unknown payload type {kind!r}; the types are "
-                         f"{', '.join(_TEMPLATE_OF_TAG)}") from None
+        raise ValueError(
+            f"unknown payload type {kind!r}; the types are {', '.join(_TEMPLATE_OF_TAG)}"
+        ) from None
     schema = msgspec.json.schema(struct)
     for definition in schema.get("$defs", {}).values():
         props = definition.get("properties", {})
         if "version" in props:
-            props["version"] = {"const": WIRE_VERSION,
-                                "description": "wire version (v2x.plan.WIRE_VERSION)"}
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": f"EVENTS {kind} payload, JSON codec, wire version {WIRE_VERSION}",
-            **schema}
+            props["version"] = {
+                "const": WIRE_VERSION,
+                "description": "wire version (v2x.plan.WIRE_VERSION)",
+            }
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": f"EVENTS {kind} payload, JSON codec, wire version {WIRE_VERSION}",
+        **schema,
+    }

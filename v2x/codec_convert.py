@@ -33,11 +33,33 @@ import numpy as np
 
 from . import codec_etsi as etsi
 from .codec_errors import CodecError, WireVersionError
-from .messages import (Cam, CamLowFrequency, CauseCode, Cpm, Delivery, Denm, DriveDirection,
-                       PathPoint, PerceivedObject, PlatoonRole, SensorInfo, SensorType,
-                       StationType, Termination)
-from .plan import (WIRE_VERSION, Crossing, EgoState, ObjectClass, ObjectState, PlanRequest, ReferenceWindow,
-                   Trajectory, TrajectoryStatus)
+from .messages import (
+    Cam,
+    CamLowFrequency,
+    CauseCode,
+    Cpm,
+    Delivery,
+    Denm,
+    DriveDirection,
+    PathPoint,
+    PerceivedObject,
+    PlatoonRole,
+    SensorInfo,
+    SensorType,
+    StationType,
+    Termination,
+)
+from .plan import (
+    WIRE_VERSION,
+    Crossing,
+    EgoState,
+    ObjectClass,
+    ObjectState,
+    PlanRequest,
+    ReferenceWindow,
+    Trajectory,
+    TrajectoryStatus,
+)
 
 _check_ident = etsi.check_ident
 _check_enum = etsi.check_enum
@@ -123,8 +145,12 @@ def _constructor(cls: type) -> Callable[..., Any]:
     given. A class with ``__post_init__``, slots or ``init=False`` fields, or that is no
     dataclass, gets ``cls`` itself (the tests check that both build the same objects).
     """
-    if (not dataclasses.is_dataclass(cls) or hasattr(cls, "__post_init__")
-            or "__slots__" in cls.__dict__ or not all(f.init for f in dataclasses.fields(cls))):
+    if (
+        not dataclasses.is_dataclass(cls)
+        or hasattr(cls, "__post_init__")
+        or "__slots__" in cls.__dict__
+        or not all(f.init for f in dataclasses.fields(cls))
+    ):
         return cls
     new, names = object.__new__, [f.name for f in dataclasses.fields(cls)]
 
@@ -169,8 +195,10 @@ def _check_version(version: int, what: str) -> None:
 
 def _check_generation_time(w: Any) -> None:
     if w.generation_delta_time != w.generation_time_ms % 65536:
-        raise CodecError(f"generationDeltaTime {w.generation_delta_time} does not match the "
-                         f"generation time of {w.generation_time_ms} ms")
+        raise CodecError(
+            f"generationDeltaTime {w.generation_delta_time} does not match the "
+            f"generation time of {w.generation_time_ms} ms"
+        )
 
 
 # --- CAM --------------------------------------------------------------------------------------
@@ -196,8 +224,11 @@ def _path_history_to_wire(points: tuple[PathPoint, ...], latitude: int, W: Any) 
     if len(points) > 40:
         raise CodecError(f"a PathHistory has at most 40 points, got {len(points)}")
     k_north, k_east = etsi.path_units(latitude)
-    delta_lat, delta_lon, delta_t = (etsi.DELTA_LATITUDE.encode, etsi.DELTA_LONGITUDE.encode,
-                                     etsi.PATH_DELTA_TIME.encode)
+    delta_lat, delta_lon, delta_t = (
+        etsi.DELTA_LATITUDE.encode,
+        etsi.DELTA_LONGITUDE.encode,
+        etsi.PATH_DELTA_TIME.encode,
+    )
     out = []
     n = e = t = 0  # the previous point as the decoder will reconstruct it [wire units]
     for p in points:
@@ -232,7 +263,8 @@ def cam_to_wire(m: Cam, W: Any) -> Any:
             _check_ident(lf.vehicle_role, 15, "CamLowFrequency.vehicle_role"),
             _check_ident(lf.exterior_lights, 255, "CamLowFrequency.exterior_lights"),
             _path_history_to_wire(lf.path_history, latitude, W),
-            _check_enum(lf.platoon_role, PlatoonRole, "CamLowFrequency.platoon_role"))
+            _check_enum(lf.platoon_role, PlatoonRole, "CamLowFrequency.platoon_role"),
+        )
     return W.Cam(
         WIRE_VERSION,
         _check_ident(m.station_id, _SID, "Cam.station_id"),
@@ -254,7 +286,8 @@ def cam_to_wire(m: Cam, W: Any) -> Any:
         _ACCEL(m.longitudinal_acceleration),
         _CURVATURE(m.curvature),
         _YAW_RATE(m.yaw_rate),
-        lf)
+        lf,
+    )
 
 
 def cam_from_wire(w: Any) -> Cam:
@@ -262,9 +295,11 @@ def cam_from_wire(w: Any) -> Cam:
     lf = w.low_frequency
     if lf is not None:
         lf = _CamLowFrequency(
-            vehicle_role=lf.vehicle_role, exterior_lights=lf.exterior_lights,
+            vehicle_role=lf.vehicle_role,
+            exterior_lights=lf.exterior_lights,
             path_history=_path_history_from_wire(lf.path_history, w.latitude),
-            platoon_role=lf.platoon_role)
+            platoon_role=lf.platoon_role,
+        )
     return _Cam(
         station_id=w.station_id,
         station_type=w.station_type,
@@ -284,7 +319,8 @@ def cam_from_wire(w: Any) -> Cam:
         longitudinal_acceleration=_ACCEL_SI(w.longitudinal_acceleration_value),
         curvature=_CURVATURE_SI(w.curvature_value),
         yaw_rate=_YAW_RATE_SI(w.yaw_rate_value),
-        low_frequency=lf)
+        low_frequency=lf,
+    )
 
 
 # --- CPM --------------------------------------------------------------------------------------
@@ -300,31 +336,42 @@ def _sensor_to_wire(s: SensorInfo, x_cm: int, y_cm: int, W: Any) -> Any:
         _OFFSET(s.y * 100.0 - y_cm),
         etsi.RANGE.encode(s.range),
         _HEADING(s.heading),
-        etsi.OPENING_ANGLE.encode(s.fov))
+        etsi.OPENING_ANGLE.encode(s.fov),
+    )
 
 
 def _object_to_wire(o: PerceivedObject, x_cm: int, y_cm: int, W: Any) -> Any:
     var_x, var_y, cov_xy = o.pos_cov
-    vel, acc, dim = (etsi.VELOCITY_COMPONENT.encode, etsi.ACCELERATION_COMPONENT.encode,
-                     etsi.OBJECT_DIMENSION_VALUE.encode)
+    vel, acc, dim = (
+        etsi.VELOCITY_COMPONENT.encode,
+        etsi.ACCELERATION_COMPONENT.encode,
+        etsi.OBJECT_DIMENSION_VALUE.encode,
+    )
     return W.PerceivedObject(
         _check_ident(o.object_id, 65_535, "PerceivedObject.object_id"),
         etsi.MEASUREMENT_DELTA_TIME.encode(o.measurement_delta_time),
         _OFFSET(o.x * 100.0 - x_cm),
         _OFFSET(o.y * 100.0 - y_cm),
-        vel(o.vx), vel(o.vy), acc(o.ax), acc(o.ay),
+        vel(o.vx),
+        vel(o.vy),
+        acc(o.ax),
+        acc(o.ay),
         _HEADING(o.heading),
-        dim(o.length), dim(o.width),
+        dim(o.length),
+        dim(o.width),
         _check_enum(o.classification, ObjectClass, "PerceivedObject.classification"),
         etsi.POSITION_VARIANCE.encode(var_x),
         etsi.POSITION_VARIANCE.encode(var_y),
-        etsi.POSITION_COVARIANCE.encode(cov_xy))
+        etsi.POSITION_COVARIANCE.encode(cov_xy),
+    )
 
 
 def cpm_to_wire(m: Cpm, W: Any) -> Any:
     if len(m.sensors) > 128 or len(m.objects) > 255:
-        raise CodecError(f"a CPM carries at most 128 sensors and 255 objects, got "
-                         f"{len(m.sensors)} and {len(m.objects)}")
+        raise CodecError(
+            f"a CPM carries at most 128 sensors and 255 objects, got "
+            f"{len(m.sensors)} and {len(m.objects)}"
+        )
     t_ms = _TIMESTAMP(m.generation_time)
     x_cm, y_cm = _NET(m.x), _NET(m.y)
     return W.Cpm(
@@ -339,40 +386,64 @@ def cpm_to_wire(m: Cpm, W: Any) -> Any:
         _LON(m.longitude),
         _HEADING(m.heading),
         [_sensor_to_wire(s, x_cm, y_cm, W) for s in m.sensors],
-        [_object_to_wire(o, x_cm, y_cm, W) for o in m.objects])
+        [_object_to_wire(o, x_cm, y_cm, W) for o in m.objects],
+    )
 
 
 def cpm_from_wire(w: Any) -> Cpm:
     _check_generation_time(w)
     x_cm, y_cm = w.x_cm, w.y_cm
-    vel, acc, dim = (etsi.VELOCITY_COMPONENT.decode, etsi.ACCELERATION_COMPONENT.decode,
-                     etsi.OBJECT_DIMENSION_VALUE.decode)
+    vel, acc, dim = (
+        etsi.VELOCITY_COMPONENT.decode,
+        etsi.ACCELERATION_COMPONENT.decode,
+        etsi.OBJECT_DIMENSION_VALUE.decode,
+    )
     sensors = tuple(
-        _SensorInfo(sensor_id=s.sensor_id, sensor_type=s.sensor_type,
-                   x=(x_cm + s.x_coordinate) / 100.0, y=(y_cm + s.y_coordinate) / 100.0,
-                   range=etsi.RANGE.decode(s.range), heading=_HEADING_SI(s.boresight),
-                   fov=etsi.OPENING_ANGLE.decode(s.opening_angle))
-        for s in w.sensors)
+        _SensorInfo(
+            sensor_id=s.sensor_id,
+            sensor_type=s.sensor_type,
+            x=(x_cm + s.x_coordinate) / 100.0,
+            y=(y_cm + s.y_coordinate) / 100.0,
+            range=etsi.RANGE.decode(s.range),
+            heading=_HEADING_SI(s.boresight),
+            fov=etsi.OPENING_ANGLE.decode(s.opening_angle),
+        )
+        for s in w.sensors
+    )
     objects = tuple(
         _PerceivedObject(
             object_id=o.object_id,
             measurement_delta_time=etsi.MEASUREMENT_DELTA_TIME.decode(o.measurement_delta_time),
-            x=(x_cm + o.x_coordinate) / 100.0, y=(y_cm + o.y_coordinate) / 100.0,
-            vx=vel(o.x_velocity), vy=vel(o.y_velocity),
-            ax=acc(o.x_acceleration), ay=acc(o.y_acceleration),
+            x=(x_cm + o.x_coordinate) / 100.0,
+            y=(y_cm + o.y_coordinate) / 100.0,
+            vx=vel(o.x_velocity),
+            vy=vel(o.y_velocity),
+            ax=acc(o.x_acceleration),
+            ay=acc(o.y_acceleration),
             heading=_HEADING_SI(o.heading_value),
-            length=dim(o.object_dimension_length), width=dim(o.object_dimension_width),
+            length=dim(o.object_dimension_length),
+            width=dim(o.object_dimension_width),
             classification=o.classification,
-            pos_cov=(etsi.POSITION_VARIANCE.decode(o.var_x_cm2),
-                     etsi.POSITION_VARIANCE.decode(o.var_y_cm2),
-                     etsi.POSITION_COVARIANCE.decode(o.cov_xy_cm2)))
-        for o in w.objects)
+            pos_cov=(
+                etsi.POSITION_VARIANCE.decode(o.var_x_cm2),
+                etsi.POSITION_VARIANCE.decode(o.var_y_cm2),
+                etsi.POSITION_COVARIANCE.decode(o.cov_xy_cm2),
+            ),
+        )
+        for o in w.objects
+    )
     return _Cpm(
-        station_id=w.station_id, station_type=w.station_type,
+        station_id=w.station_id,
+        station_type=w.station_type,
         generation_time=_TIMESTAMP_SI(w.generation_time_ms),
-        x=_NET_SI(x_cm), y=_NET_SI(y_cm),
-        latitude=_LAT_SI(w.latitude), longitude=_LON_SI(w.longitude),
-        heading=_HEADING_SI(w.heading_value), sensors=sensors, objects=objects)
+        x=_NET_SI(x_cm),
+        y=_NET_SI(y_cm),
+        latitude=_LAT_SI(w.latitude),
+        longitude=_LON_SI(w.longitude),
+        heading=_HEADING_SI(w.heading_value),
+        sensors=sensors,
+        objects=objects,
+    )
 
 
 # --- DENM -------------------------------------------------------------------------------------
@@ -398,23 +469,30 @@ def denm_to_wire(m: Denm, W: Any) -> Any:
         etsi.VALIDITY_DURATION.encode(m.validity_duration),
         None if termination is Termination.NONE else int(termination),
         [_check_str(lane, "Denm.closed_lanes[]") for lane in m.closed_lanes],
-        etsi.EVENT_EXTENT.encode(m.event_extent))
+        etsi.EVENT_EXTENT.encode(m.event_extent),
+    )
 
 
 def denm_from_wire(w: Any) -> Denm:
     return _Denm(
-        station_id=w.station_id, station_type=w.station_type,
-        originating_station=w.originating_station_id, sequence_number=w.sequence_number,
+        station_id=w.station_id,
+        station_type=w.station_type,
+        originating_station=w.originating_station_id,
+        sequence_number=w.sequence_number,
         detection_time=_TIMESTAMP_SI(w.detection_time),
         reference_time=_TIMESTAMP_SI(w.reference_time),
-        x=_NET_SI(w.x_cm), y=_NET_SI(w.y_cm),
-        latitude=_LAT_SI(w.latitude), longitude=_LON_SI(w.longitude),
-        cause=w.cause_code, sub_cause=w.sub_cause_code,
+        x=_NET_SI(w.x_cm),
+        y=_NET_SI(w.y_cm),
+        latitude=_LAT_SI(w.latitude),
+        longitude=_LON_SI(w.longitude),
+        cause=w.cause_code,
+        sub_cause=w.sub_cause_code,
         relevance_distance=etsi.RELEVANCE_DISTANCE.decode(w.relevance_distance),
         validity_duration=etsi.VALIDITY_DURATION.decode(w.validity_duration),
         termination=Termination.NONE if w.termination is None else Termination(w.termination),
         closed_lanes=tuple(w.closed_lanes),
-        event_extent=etsi.EVENT_EXTENT.decode(w.event_extent_cm))
+        event_extent=etsi.EVENT_EXTENT.decode(w.event_extent_cm),
+    )
 
 
 def message_to_wire(m: Any, W: Any) -> Any:
@@ -448,79 +526,189 @@ def plan_request_to_wire(r: PlanRequest, W: Any, L: Leaves) -> Any:
     _check_version(r.version, "PlanRequest")
     f, a = L.f, L.a
     e, ref = r.ego, r.reference
-    ego = W.EgoState(f(e.x), f(e.y), f(e.heading), f(e.speed), f(e.accel), f(e.steer),
-                     f(e.length), f(e.width), f(e.wheelbase), f(e.rear_to_cog),
-                     f(e.cog_to_front), f(e.yaw_rate), f(e.lateral_speed))
-    reference = W.ReferenceWindow(a(ref.s), a(ref.x), a(ref.y), a(ref.heading), a(ref.curvature),
-                                  a(ref.b_left), a(ref.b_right), a(ref.speed_limit),
-                                  f(ref.route_length),
-                                  [W.Crossing(f(c.s_in), f(c.s_out), a(c.x), a(c.y))
-                                   for c in ref.crossings])
-    objects = [W.ObjectState(_check_str(o.id, "ObjectState.id"),
-                             _check_enum(o.cls, ObjectClass, "ObjectState.cls"),
-                             f(o.x), f(o.y), f(o.heading), f(o.speed), f(o.accel), f(o.length),
-                             f(o.width), f(o.pos_var))
-               for o in r.objects]
-    v2x = [W.Delivery(_check_ident(d.sender, _SID, "Delivery.sender"), f(d.t_sent),
-                      f(d.t_received), message_to_wire(d.message, W))
-           for d in r.v2x]
-    return W.PlanRequest(WIRE_VERSION, _check_str(r.run, "PlanRequest.run"),
-                         _check_str(r.ego_id, "PlanRequest.ego_id"),
-                         _check_int(r.seq, "PlanRequest.seq"), f(r.t), ego, f(r.target_speed),
-                         reference, objects, _check_int(r.map_version, "PlanRequest.map_version"),
-                         f(r.friction), v2x)
+    ego = W.EgoState(
+        f(e.x),
+        f(e.y),
+        f(e.heading),
+        f(e.speed),
+        f(e.accel),
+        f(e.steer),
+        f(e.length),
+        f(e.width),
+        f(e.wheelbase),
+        f(e.rear_to_cog),
+        f(e.cog_to_front),
+        f(e.yaw_rate),
+        f(e.lateral_speed),
+    )
+    reference = W.ReferenceWindow(
+        a(ref.s),
+        a(ref.x),
+        a(ref.y),
+        a(ref.heading),
+        a(ref.curvature),
+        a(ref.b_left),
+        a(ref.b_right),
+        a(ref.speed_limit),
+        f(ref.route_length),
+        [W.Crossing(f(c.s_in), f(c.s_out), a(c.x), a(c.y)) for c in ref.crossings],
+    )
+    objects = [
+        W.ObjectState(
+            _check_str(o.id, "ObjectState.id"),
+            _check_enum(o.cls, ObjectClass, "ObjectState.cls"),
+            f(o.x),
+            f(o.y),
+            f(o.heading),
+            f(o.speed),
+            f(o.accel),
+            f(o.length),
+            f(o.width),
+            f(o.pos_var),
+        )
+        for o in r.objects
+    ]
+    v2x = [
+        W.Delivery(
+            _check_ident(d.sender, _SID, "Delivery.sender"),
+            f(d.t_sent),
+            f(d.t_received),
+            message_to_wire(d.message, W),
+        )
+        for d in r.v2x
+    ]
+    return W.PlanRequest(
+        WIRE_VERSION,
+        _check_str(r.run, "PlanRequest.run"),
+        _check_str(r.ego_id, "PlanRequest.ego_id"),
+        _check_int(r.seq, "PlanRequest.seq"),
+        f(r.t),
+        ego,
+        f(r.target_speed),
+        reference,
+        objects,
+        _check_int(r.map_version, "PlanRequest.map_version"),
+        f(r.friction),
+        v2x,
+    )
 
 
 def plan_request_from_wire(w: Any, L: Leaves) -> PlanRequest:
     uf, ua = L.uf, L.ua
     e, ref = w.ego, w.reference
-    ego = _EgoState(x=uf(e.x), y=uf(e.y), heading=uf(e.heading), speed=uf(e.speed),
-                   accel=uf(e.accel), steer=uf(e.steer), length=uf(e.length), width=uf(e.width),
-                   wheelbase=uf(e.wheelbase), rear_to_cog=uf(e.rear_to_cog),
-                   cog_to_front=uf(e.cog_to_front), yaw_rate=uf(e.yaw_rate),
-                   lateral_speed=uf(e.lateral_speed))
+    ego = _EgoState(
+        x=uf(e.x),
+        y=uf(e.y),
+        heading=uf(e.heading),
+        speed=uf(e.speed),
+        accel=uf(e.accel),
+        steer=uf(e.steer),
+        length=uf(e.length),
+        width=uf(e.width),
+        wheelbase=uf(e.wheelbase),
+        rear_to_cog=uf(e.rear_to_cog),
+        cog_to_front=uf(e.cog_to_front),
+        yaw_rate=uf(e.yaw_rate),
+        lateral_speed=uf(e.lateral_speed),
+    )
     try:
         reference = ReferenceWindow(
-            s=ua(ref.s), x=ua(ref.x), y=ua(ref.y), heading=ua(ref.heading),
-            curvature=ua(ref.curvature), b_left=ua(ref.b_left), b_right=ua(ref.b_right),
-            speed_limit=ua(ref.speed_limit), route_length=uf(ref.route_length),
-            crossings=tuple(Crossing(s_in=uf(c.s_in), s_out=uf(c.s_out), x=ua(c.x), y=ua(c.y))
-                            for c in ref.crossings))
+            s=ua(ref.s),
+            x=ua(ref.x),
+            y=ua(ref.y),
+            heading=ua(ref.heading),
+            curvature=ua(ref.curvature),
+            b_left=ua(ref.b_left),
+            b_right=ua(ref.b_right),
+            speed_limit=ua(ref.speed_limit),
+            route_length=uf(ref.route_length),
+            crossings=tuple(
+                Crossing(s_in=uf(c.s_in), s_out=uf(c.s_out), x=ua(c.x), y=ua(c.y))
+                for c in ref.crossings
+            ),
+        )
     except ValueError as exc:  # sample counts that differ, fewer than 2 samples, bad outlines
         raise CodecError(str(exc)) from None
-    objects = tuple(_ObjectState(id=o.id, cls=o.cls, x=uf(o.x), y=uf(o.y), heading=uf(o.heading),
-                                speed=uf(o.speed), accel=uf(o.accel), length=uf(o.length),
-                                width=uf(o.width), pos_var=uf(o.pos_var))
-                    for o in w.objects)
-    v2x = tuple(_Delivery(message=message_from_wire(d.message), sender=d.sender,
-                         t_sent=uf(d.t_sent), t_received=uf(d.t_received))
-                for d in w.v2x)
-    return _PlanRequest(run=w.run, ego_id=w.ego_id, seq=w.seq, t=uf(w.t), ego=ego,
-                        target_speed=uf(w.target_speed), reference=reference, objects=objects,
-                        map_version=w.map_version, friction=uf(w.friction), v2x=v2x,
-                        version=WIRE_VERSION)
+    objects = tuple(
+        _ObjectState(
+            id=o.id,
+            cls=o.cls,
+            x=uf(o.x),
+            y=uf(o.y),
+            heading=uf(o.heading),
+            speed=uf(o.speed),
+            accel=uf(o.accel),
+            length=uf(o.length),
+            width=uf(o.width),
+            pos_var=uf(o.pos_var),
+        )
+        for o in w.objects
+    )
+    v2x = tuple(
+        _Delivery(
+            message=message_from_wire(d.message),
+            sender=d.sender,
+            t_sent=uf(d.t_sent),
+            t_received=uf(d.t_received),
+        )
+        for d in w.v2x
+    )
+    return _PlanRequest(
+        run=w.run,
+        ego_id=w.ego_id,
+        seq=w.seq,
+        t=uf(w.t),
+        ego=ego,
+        target_speed=uf(w.target_speed),
+        reference=reference,
+        objects=objects,
+        map_version=w.map_version,
+        friction=uf(w.friction),
+        v2x=v2x,
+        version=WIRE_VERSION,
+    )
 
 
 def trajectory_to_wire(tr: Trajectory, W: Any, L: Leaves) -> Any:
     _check_version(tr.version, "Trajectory")
     f, a = L.f, L.a
     controls = {_check_str(k, "Trajectory.controls key"): a(v) for k, v in tr.controls.items()}
-    return W.Trajectory(WIRE_VERSION, a(tr.t), a(tr.x), a(tr.y), a(tr.heading), a(tr.speed),
-                        a(tr.accel), a(tr.curvature),
-                        _check_str(tr.planner_id, "Trajectory.planner_id"), f(tr.solve_time),
-                        _check_enum(tr.status, TrajectoryStatus, "Trajectory.status"),
-                        _check_str(tr.ego_id, "Trajectory.ego_id"),
-                        _check_int(tr.seq, "Trajectory.seq"), controls)
+    return W.Trajectory(
+        WIRE_VERSION,
+        a(tr.t),
+        a(tr.x),
+        a(tr.y),
+        a(tr.heading),
+        a(tr.speed),
+        a(tr.accel),
+        a(tr.curvature),
+        _check_str(tr.planner_id, "Trajectory.planner_id"),
+        f(tr.solve_time),
+        _check_enum(tr.status, TrajectoryStatus, "Trajectory.status"),
+        _check_str(tr.ego_id, "Trajectory.ego_id"),
+        _check_int(tr.seq, "Trajectory.seq"),
+        controls,
+    )
 
 
 def trajectory_from_wire(w: Any, L: Leaves) -> Trajectory:
     uf, ua = L.uf, L.ua
     try:
-        return Trajectory(t=ua(w.t), x=ua(w.x), y=ua(w.y), heading=ua(w.heading),
-                          speed=ua(w.speed), accel=ua(w.accel), curvature=ua(w.curvature),
-                          planner_id=w.planner_id, solve_time=uf(w.solve_time), status=w.status,
-                          ego_id=w.ego_id, seq=w.seq,
-                          controls={k: ua(v) for k, v in w.controls.items()})
+        return Trajectory(
+            t=ua(w.t),
+            x=ua(w.x),
+            y=ua(w.y),
+            heading=ua(w.heading),
+            speed=ua(w.speed),
+            accel=ua(w.accel),
+            curvature=ua(w.curvature),
+            planner_id=w.planner_id,
+            solve_time=uf(w.solve_time),
+            status=w.status,
+            ego_id=w.ego_id,
+            seq=w.seq,
+            controls={k: ua(v) for k, v in w.controls.items()},
+        )
     except ValueError as exc:  # sample counts that differ
         if isinstance(exc, CodecError):
             raise

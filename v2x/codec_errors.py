@@ -14,7 +14,9 @@ class WireVersionError(CodecError):
     """A well-formed payload of a wire version this codec does not speak."""
 
     def __init__(self, version: int) -> None:
-        super().__init__(f"wire version {version} is not supported "
-                         f"(this codec reads and writes version {WIRE_VERSION})")
+        super().__init__(
+            f"wire version {version} is not supported "
+            f"(this codec reads and writes version {WIRE_VERSION})"
+        )
         self.version = version
         """The version the payload carries."""

@@ -51,17 +51,35 @@ from typing import Any, Callable, NamedTuple
 
 import asn1tools
 
-from . import codec_etsi as etsi
 from . import codec_convert as conv
+from . import codec_etsi as etsi
 from .codec_errors import CodecError
 from .codec_wire import MSGPACK as _MSGPACK
-from .messages import (Cam, CamLowFrequency, CauseCode, Cpm, Denm, DriveDirection,
-                       PerceivedObject, PlatoonRole, SensorInfo, SensorType, StationType,
-                       Termination)
+from .messages import (
+    Cam,
+    CamLowFrequency,
+    CauseCode,
+    Cpm,
+    Denm,
+    DriveDirection,
+    PerceivedObject,
+    PlatoonRole,
+    SensorInfo,
+    SensorType,
+    StationType,
+    Termination,
+)
 from .plan import ObjectClass
 
-__all__ = ["PROTOCOL_VERSION", "MESSAGE_ID", "spec", "encode", "decode", "message_kind",
-           "CURVATURE_VALUE"]
+__all__ = [
+    "PROTOCOL_VERSION",
+    "MESSAGE_ID",
+    "spec",
+    "encode",
+    "decode",
+    "message_kind",
+    "CURVATURE_VALUE",
+]
 
 PROTOCOL_VERSION = 2
 """ItsPduHeader.protocolVersion of CAM V1.4.1, DENM V1.3.1 and CPM V2.1.1."""
@@ -71,10 +89,16 @@ _KIND_OF_ID = {v: k for k, v in MESSAGE_ID.items()}
 _PDU = {"cam": "CAM", "denm": "DENM", "cpm": "CollectivePerceptionMessage"}
 """The ASN.1 type of each message's PDU."""
 
-ASN1_FILES = ("ITS-Container.asn", "CAM-PDU-Descriptions.asn", "DENM-PDU-Descriptions.asn",
-              "ETSI-ITS-CDD.asn", "CPM-OriginatingStationContainers.asn",
-              "CPM-SensorInformationContainer.asn", "CPM-PerceivedObjectContainer.asn",
-              "CPM-PDU-Descriptions.asn")
+ASN1_FILES = (
+    "ITS-Container.asn",
+    "CAM-PDU-Descriptions.asn",
+    "DENM-PDU-Descriptions.asn",
+    "ETSI-ITS-CDD.asn",
+    "CPM-OriginatingStationContainers.asn",
+    "CPM-SensorInformationContainer.asn",
+    "CPM-PerceivedObjectContainer.asn",
+    "CPM-PDU-Descriptions.asn",
+)
 """The ASN.1 modules in `v2x/asn1/`."""
 
 
@@ -120,21 +144,50 @@ def _fix_union_constraints(compiled: Any) -> None:
 
 # --- elements the CAM of V1.4.1 has in another form than codec_etsi's -------------------------
 
-CURVATURE_VALUE = etsi.Quantity("CurvatureValue", "1/10000 1/m", 10_000, -1022, 1021,
-                                below=-1023, above=1022, unavailable=1023,
-                                note="positive left; TS 102 894-2 V1.3.1 range")
+CURVATURE_VALUE = etsi.Quantity(
+    "CurvatureValue",
+    "1/10000 1/m",
+    10_000,
+    -1022,
+    1021,
+    below=-1023,
+    above=1022,
+    unavailable=1023,
+    note="positive left; TS 102 894-2 V1.3.1 range",
+)
 """Curvature.curvatureValue of TS 102 894-2 V1.3.1: 1/10000 m^-1 in -1023..1023, 1023
 unavailable; -1023 and 1022 are the outOfRange codes of V2 (radius under 9.8 m)."""
 
 _ALTITUDE_UNAVAILABLE = {"altitudeValue": 800_001, "altitudeConfidence": "unavailable"}
-_VEHICLE_ROLES = ("default", "publicTransport", "specialTransport", "dangerousGoods", "roadWork",
-                  "rescue", "emergency", "safetyCar", "agriculture", "commercial", "military",
-                  "roadOperator", "taxi", "reserved1", "reserved2", "reserved3")
+_VEHICLE_ROLES = (
+    "default",
+    "publicTransport",
+    "specialTransport",
+    "dangerousGoods",
+    "roadWork",
+    "rescue",
+    "emergency",
+    "safetyCar",
+    "agriculture",
+    "commercial",
+    "military",
+    "roadOperator",
+    "taxi",
+    "reserved1",
+    "reserved2",
+    "reserved3",
+)
 _DRIVE_DIRECTIONS = ("forward", "backward", "unavailable")
 _TERMINATIONS = ("isCancellation", "isNegation")
-_RELEVANCE_CLASSES = ((50.0, "lessThan50m"), (100.0, "lessThan100m"), (200.0, "lessThan200m"),
-                      (500.0, "lessThan500m"), (1000.0, "lessThan1000m"), (5000.0, "lessThan5km"),
-                      (10_000.0, "lessThan10km"))
+_RELEVANCE_CLASSES = (
+    (50.0, "lessThan50m"),
+    (100.0, "lessThan100m"),
+    (200.0, "lessThan200m"),
+    (500.0, "lessThan500m"),
+    (1000.0, "lessThan1000m"),
+    (5000.0, "lessThan5km"),
+    (10_000.0, "lessThan10km"),
+)
 """RelevanceDistance classes: (exclusive upper bound [m], name); over10km beyond."""
 _RELEVANCE_BOUND = {name: bound for bound, name in _RELEVANCE_CLASSES} | {"over10km": math.inf}
 _INFORMATION_QUALITY = 7
@@ -152,11 +205,16 @@ def relevance_class(radius: float) -> str:
 
 def _reference_position(latitude: int, longitude: int, semi_axis: int) -> dict:
     """A ReferencePosition with a circular confidence ellipse (orientation north)."""
-    return {"latitude": latitude, "longitude": longitude,
-            "positionConfidenceEllipse": {"semiMajorConfidence": semi_axis,
-                                          "semiMinorConfidence": semi_axis,
-                                          "semiMajorOrientation": 0},
-            "altitude": _ALTITUDE_UNAVAILABLE}
+    return {
+        "latitude": latitude,
+        "longitude": longitude,
+        "positionConfidenceEllipse": {
+            "semiMajorConfidence": semi_axis,
+            "semiMinorConfidence": semi_axis,
+            "semiMajorOrientation": 0,
+        },
+        "altitude": _ALTITUDE_UNAVAILABLE,
+    }
 
 
 class _PathPoint(NamedTuple):
@@ -206,36 +264,60 @@ def cam_value(m: Cam) -> dict:
         "heading": {"headingValue": w.heading_value, "headingConfidence": w.heading_confidence},
         "speed": {"speedValue": w.speed_value, "speedConfidence": w.speed_confidence},
         "driveDirection": _DRIVE_DIRECTIONS[w.drive_direction],
-        "vehicleLength": {"vehicleLengthValue": w.vehicle_length_value,
-                          "vehicleLengthConfidenceIndication": "noTrailerPresent"},
+        "vehicleLength": {
+            "vehicleLengthValue": w.vehicle_length_value,
+            "vehicleLengthConfidenceIndication": "noTrailerPresent",
+        },
         "vehicleWidth": w.vehicle_width,
         "longitudinalAcceleration": {
             "longitudinalAccelerationValue": w.longitudinal_acceleration_value,
-            "longitudinalAccelerationConfidence": 102},
-        "curvature": {"curvatureValue": CURVATURE_VALUE.encode(m.curvature),
-                      "curvatureConfidence": "unavailable"},
+            "longitudinalAccelerationConfidence": 102,
+        },
+        "curvature": {
+            "curvatureValue": CURVATURE_VALUE.encode(m.curvature),
+            "curvatureConfidence": "unavailable",
+        },
         "curvatureCalculationMode": "yawRateNotUsed",
         "yawRate": {"yawRateValue": w.yaw_rate_value, "yawRateConfidence": "unavailable"},
     }
     params: dict = {
-        "basicContainer": {"stationType": int(w.station_type),
-                           "referencePosition": _reference_position(
-                               w.latitude, w.longitude, w.semi_major_confidence)},
+        "basicContainer": {
+            "stationType": int(w.station_type),
+            "referencePosition": _reference_position(
+                w.latitude, w.longitude, w.semi_major_confidence
+            ),
+        },
         "highFrequencyContainer": ("basicVehicleContainerHighFrequency", hf),
     }
     lf = m.low_frequency
     if lf is not None:
         points = conv._path_history_to_wire(lf.path_history, w.latitude, _PathWire)
-        params["lowFrequencyContainer"] = ("basicVehicleContainerLowFrequency", {
-            "vehicleRole": _VEHICLE_ROLES[w.low_frequency.vehicle_role],
-            "exteriorLights": _bits_of_int(w.low_frequency.exterior_lights, 8),
-            "pathHistory": [{"pathPosition": {"deltaLatitude": p.delta_latitude,
-                                              "deltaLongitude": p.delta_longitude,
-                                              "deltaAltitude": 12_800},
-                             "pathDeltaTime": p.path_delta_time} for p in points]})
-    return {"header": {"protocolVersion": PROTOCOL_VERSION, "messageID": MESSAGE_ID["cam"],
-                       "stationID": w.station_id},
-            "cam": {"generationDeltaTime": w.generation_delta_time, "camParameters": params}}
+        params["lowFrequencyContainer"] = (
+            "basicVehicleContainerLowFrequency",
+            {
+                "vehicleRole": _VEHICLE_ROLES[w.low_frequency.vehicle_role],
+                "exteriorLights": _bits_of_int(w.low_frequency.exterior_lights, 8),
+                "pathHistory": [
+                    {
+                        "pathPosition": {
+                            "deltaLatitude": p.delta_latitude,
+                            "deltaLongitude": p.delta_longitude,
+                            "deltaAltitude": 12_800,
+                        },
+                        "pathDeltaTime": p.path_delta_time,
+                    }
+                    for p in points
+                ],
+            },
+        )
+    return {
+        "header": {
+            "protocolVersion": PROTOCOL_VERSION,
+            "messageID": MESSAGE_ID["cam"],
+            "stationID": w.station_id,
+        },
+        "cam": {"generationDeltaTime": w.generation_delta_time, "camParameters": params},
+    }
 
 
 def cam_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Cam:
@@ -254,20 +336,28 @@ def cam_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Cam:
             d = p["pathPosition"]
             if d["deltaLatitude"] == 131_072 or d["deltaLongitude"] == 131_072:
                 raise CodecError("a PathPoint with an unavailable offset")
-            points.append(_PathPoint(d["deltaLatitude"], d["deltaLongitude"],
-                                     p.get("pathDeltaTime", 1)))
-        lf = CamLowFrequency(vehicle_role=_VEHICLE_ROLES.index(low["vehicleRole"]),
-                             exterior_lights=_int_of_bits(low["exteriorLights"]),
-                             path_history=conv._path_history_from_wire(points, lat),
-                             platoon_role=PlatoonRole.NONE)
+            points.append(
+                _PathPoint(d["deltaLatitude"], d["deltaLongitude"], p.get("pathDeltaTime", 1))
+            )
+        lf = CamLowFrequency(
+            vehicle_role=_VEHICLE_ROLES.index(low["vehicleRole"]),
+            exterior_lights=_int_of_bits(low["exteriorLights"]),
+            path_history=conv._path_history_from_wire(points, lat),
+            platoon_role=PlatoonRole.NONE,
+        )
     latitude, longitude = etsi.LATITUDE.decode(lat), etsi.LONGITUDE.decode(lon)
     x, y = _xy(to_xy, latitude, longitude)
     return conv._Cam(
-        station_id=v["header"]["stationID"], station_type=_station_type(basic["stationType"]),
+        station_id=v["header"]["stationID"],
+        station_type=_station_type(basic["stationType"]),
         generation_time=_full_time(v["cam"]["generationDeltaTime"], t_ref),
-        x=x, y=y, latitude=latitude, longitude=longitude,
+        x=x,
+        y=y,
+        latitude=latitude,
+        longitude=longitude,
         pos_confidence=etsi.SEMI_AXIS_LENGTH.decode(
-            pos["positionConfidenceEllipse"]["semiMajorConfidence"]),
+            pos["positionConfidenceEllipse"]["semiMajorConfidence"]
+        ),
         heading=etsi.HEADING.decode(hf["heading"]["headingValue"]),
         heading_confidence=etsi.HEADING_CONFIDENCE.decode(hf["heading"]["headingConfidence"]),
         speed=etsi.SPEED_VALUE.decode(hf["speed"]["speedValue"]),
@@ -276,10 +366,12 @@ def cam_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Cam:
         length=etsi.VEHICLE_LENGTH_VALUE.decode(hf["vehicleLength"]["vehicleLengthValue"]),
         width=etsi.VEHICLE_WIDTH.decode(hf["vehicleWidth"]),
         longitudinal_acceleration=etsi.ACCELERATION_VALUE.decode(
-            hf["longitudinalAcceleration"]["longitudinalAccelerationValue"]),
+            hf["longitudinalAcceleration"]["longitudinalAccelerationValue"]
+        ),
         curvature=CURVATURE_VALUE.decode(hf["curvature"]["curvatureValue"]),
         yaw_rate=etsi.YAW_RATE_VALUE.decode(hf["yawRate"]["yawRateValue"]),
-        low_frequency=lf)
+        low_frequency=lf,
+    )
 
 
 def _without_net_position(m: Any) -> Any:
@@ -312,8 +404,9 @@ def _lane_index(lane: str) -> tuple[str, int] | None:
     return (head, int(tail)) if sep and head and tail.isdigit() else None
 
 
-def driving_lane_status(closed_lanes: tuple[str, ...],
-                        lane_count: Callable[[str], int | None] | None) -> tuple[bytes, int] | None:
+def driving_lane_status(
+    closed_lanes: tuple[str, ...], lane_count: Callable[[str], int | None] | None
+) -> tuple[bytes, int] | None:
     """RoadWorksContainerExtended.closedLanes.drivingLaneStatus of SUMO lane ids, or None.
 
     TS 102 894-2 counts the driving lanes from the inside border of the road: bit 0 is the
@@ -346,8 +439,10 @@ def denm_value(m: Denm, lane_count: Callable[[str], int | None] | None = None) -
     """The asn1tools value of a DENM (`lane_count`: see `driving_lane_status`)."""
     w = conv.denm_to_wire(_without_net_position(m), _MSGPACK)
     management: dict = {
-        "actionID": {"originatingStationID": w.originating_station_id,
-                     "sequenceNumber": w.sequence_number},
+        "actionID": {
+            "originatingStationID": w.originating_station_id,
+            "sequenceNumber": w.sequence_number,
+        },
         "detectionTime": w.detection_time,
         "referenceTime": w.reference_time,
         "eventPosition": _reference_position(w.latitude, w.longitude, 1),
@@ -358,16 +453,24 @@ def denm_value(m: Denm, lane_count: Callable[[str], int | None] | None = None) -
         management["termination"] = _TERMINATIONS[w.termination]
     if w.validity_duration != 600:  # the DEFAULT is left out (canonical PER)
         management["validityDuration"] = w.validity_duration
-    denm: dict = {"management": management,
-                  "situation": {"informationQuality": _INFORMATION_QUALITY,
-                                "eventType": {"causeCode": int(w.cause_code),
-                                              "subCauseCode": w.sub_cause_code}}}
+    denm: dict = {
+        "management": management,
+        "situation": {
+            "informationQuality": _INFORMATION_QUALITY,
+            "eventType": {"causeCode": int(w.cause_code), "subCauseCode": w.sub_cause_code},
+        },
+    }
     status = driving_lane_status(tuple(w.closed_lanes), lane_count)
     if status is not None:
         denm["alacarte"] = {"roadWorks": {"closedLanes": {"drivingLaneStatus": status}}}
-    return {"header": {"protocolVersion": PROTOCOL_VERSION, "messageID": MESSAGE_ID["denm"],
-                       "stationID": w.station_id},
-            "denm": denm}
+    return {
+        "header": {
+            "protocolVersion": PROTOCOL_VERSION,
+            "messageID": MESSAGE_ID["denm"],
+            "stationID": w.station_id,
+        },
+        "denm": denm,
+    }
 
 
 def denm_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Denm:
@@ -389,58 +492,103 @@ def denm_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Den
     if validity.__class__ is not int:  # asn1tools gives an absent DEFAULT by its reference name
         validity = 600
     return conv._Denm(
-        station_id=v["header"]["stationID"], station_type=_station_type(mg["stationType"]),
+        station_id=v["header"]["stationID"],
+        station_type=_station_type(mg["stationType"]),
         originating_station=mg["actionID"]["originatingStationID"],
         sequence_number=mg["actionID"]["sequenceNumber"],
         detection_time=etsi.TIMESTAMP_ITS.decode(mg["detectionTime"]),
         reference_time=etsi.TIMESTAMP_ITS.decode(mg["referenceTime"]),
-        x=x, y=y, latitude=latitude, longitude=longitude,
-        cause=cause, sub_cause=event["subCauseCode"],
+        x=x,
+        y=y,
+        latitude=latitude,
+        longitude=longitude,
+        cause=cause,
+        sub_cause=event["subCauseCode"],
         relevance_distance=_RELEVANCE_BOUND[mg["relevanceDistance"]]
-        if "relevanceDistance" in mg else math.inf,
+        if "relevanceDistance" in mg
+        else math.inf,
         validity_duration=float(validity),
-        termination=Termination.NONE if termination is None
+        termination=Termination.NONE
+        if termination is None
         else Termination(_TERMINATIONS.index(termination)),
-        closed_lanes=(), event_extent=0.0)
+        closed_lanes=(),
+        event_extent=0.0,
+    )
 
 
 # --- CPM ---------------------------------------------------------------------------------------
 
-_CONTAINER_ID = {"originatingVehicleContainer": 1, "originatingRsuContainer": 2,
-                 "sensorInformationContainer": 3, "perceptionRegionContainer": 4,
-                 "perceivedObjectContainer": 5}
+_CONTAINER_ID = {
+    "originatingVehicleContainer": 1,
+    "originatingRsuContainer": 2,
+    "sensorInformationContainer": 3,
+    "perceptionRegionContainer": 4,
+    "perceivedObjectContainer": 5,
+}
 _CONTAINER_OF_ID = {v: k for k, v in _CONTAINER_ID.items()}
-_CONTAINER_TYPE = {"originatingVehicleContainer": "OriginatingVehicleContainer",
-                   "originatingRsuContainer": "OriginatingRsuContainer",
-                   "sensorInformationContainer": "SensorInformationContainer",
-                   "perceivedObjectContainer": "PerceivedObjectContainer"}
+_CONTAINER_TYPE = {
+    "originatingVehicleContainer": "OriginatingVehicleContainer",
+    "originatingRsuContainer": "OriginatingRsuContainer",
+    "sensorInformationContainer": "SensorInformationContainer",
+    "perceivedObjectContainer": "PerceivedObjectContainer",
+}
 """The containers this codec writes and reads (a perception region container is skipped)."""
-_SENSOR_TYPE_CODE = {SensorType.UNDEFINED: 0, SensorType.RADAR: 1, SensorType.LIDAR: 2,
-                     SensorType.MONOVIDEO: 3, SensorType.STEREOVISION: 4, SensorType.FUSION: 12}
+_SENSOR_TYPE_CODE = {
+    SensorType.UNDEFINED: 0,
+    SensorType.RADAR: 1,
+    SensorType.LIDAR: 2,
+    SensorType.MONOVIDEO: 3,
+    SensorType.STEREOVISION: 4,
+    SensorType.FUSION: 12,
+}
 """The model's sensor types -> TS 102 894-2 V2 SensorType (a fusion system is localAggregation)."""
 _SENSOR_TYPE_OF_CODE = {v: k for k, v in _SENSOR_TYPE_CODE.items()}
-_OBJECT_CLASS = {ObjectClass.VEHICLE: ("vehicleSubClass", 5),
-                 ObjectClass.PEDESTRIAN: ("vruSubClass", ("pedestrian", 1)),
-                 ObjectClass.CYCLIST: ("vruSubClass", ("bicyclistAndLightVruVehicle", 1)),
-                 ObjectClass.STATIC: ("otherSubClass", 1)}
+_OBJECT_CLASS = {
+    ObjectClass.VEHICLE: ("vehicleSubClass", 5),
+    ObjectClass.PEDESTRIAN: ("vruSubClass", ("pedestrian", 1)),
+    ObjectClass.CYCLIST: ("vruSubClass", ("bicyclistAndLightVruVehicle", 1)),
+    ObjectClass.STATIC: ("otherSubClass", 1),
+}
 """ObjectClass -> the CDD ObjectClass: passengerCar, ordinary-pedestrian, bicyclist,
 singleObject."""
 _CLASSIFICATION_CONFIDENCE = 100
 """ConfidenceLevel [%] of a classification: the simulator's classes are ground truth."""
 STANDARD_LENGTH_12B = etsi.Quantity("StandardLength12b", "0.1 m", 10, 0, 4095)
 """A sensor's detection range (RadialShape.range) [m]; beyond 409.5 m saturates."""
-CARTESIAN_COORDINATE = etsi.Quantity("CartesianCoordinate", "0.01 m", 1, -32_767, 32_766,
-                                     below=-32_768, above=32_767,
-                                     note="scale 1: the caller passes centimetres")
+CARTESIAN_COORDINATE = etsi.Quantity(
+    "CartesianCoordinate",
+    "0.01 m",
+    1,
+    -32_767,
+    32_766,
+    below=-32_768,
+    above=32_767,
+    note="scale 1: the caller passes centimetres",
+)
 """A sensor's position offset (RadialShape.shapeReferencePoint) east / north [cm]."""
-CARTESIAN_ANGLE_VALUE = etsi.Quantity("CartesianAngleValue", "0.1 deg", 1, 0, 3599,
-                                      unavailable=3601, note="scale 1: the caller passes 0.1 deg")
-COORDINATE_CONFIDENCE = etsi.Quantity("CoordinateConfidence", "0.01 m", 100, 1, 4094,
-                                      above=4095, unavailable=4096,
-                                      note="95 % half-width of a coordinate")
+CARTESIAN_ANGLE_VALUE = etsi.Quantity(
+    "CartesianAngleValue",
+    "0.1 deg",
+    1,
+    0,
+    3599,
+    unavailable=3601,
+    note="scale 1: the caller passes 0.1 deg",
+)
+COORDINATE_CONFIDENCE = etsi.Quantity(
+    "CoordinateConfidence",
+    "0.01 m",
+    100,
+    1,
+    4094,
+    above=4095,
+    unavailable=4096,
+    note="95 % half-width of a coordinate",
+)
 """CartesianCoordinateWithConfidence.confidence [m]: 1.96 sigma of the coordinate."""
-OBJECT_DIMENSION = etsi.Quantity("ObjectDimensionValue", "0.1 m", 10, 1, 254, above=255,
-                                 unavailable=256)
+OBJECT_DIMENSION = etsi.Quantity(
+    "ObjectDimensionValue", "0.1 m", 10, 1, 254, above=255, unavailable=256
+)
 """ObjectDimension.value (CDD V2) [m]; an object without the dimension leaves it out."""
 _Z95 = 1.959_963_984_540_054
 """Two-sided 95 % quantile of the normal distribution."""
@@ -465,7 +613,9 @@ def _angle_si(code: int) -> float:
 
 
 def _wrap(container: str, value: Any) -> dict:
-    data = spec().encode(_CONTAINER_TYPE[container], value, check_constraints=False, check_types=False)
+    data = spec().encode(
+        _CONTAINER_TYPE[container], value, check_constraints=False, check_types=False
+    )
     return {"containerId": _CONTAINER_ID[container], "containerData": data}
 
 
@@ -473,9 +623,14 @@ def cpm_value(m: Cpm) -> dict:
     """The asn1tools value of a CPM (containers encoded into their open types)."""
     w = conv.cpm_to_wire(m, _MSGPACK)
     rsu = w.station_type == StationType.ROAD_SIDE_UNIT
-    containers = [_wrap("originatingRsuContainer", {}) if rsu else
-                  _wrap("originatingVehicleContainer", {
-                      "orientationAngle": {"value": w.heading_value, "confidence": 127}})]
+    containers = [
+        _wrap("originatingRsuContainer", {})
+        if rsu
+        else _wrap(
+            "originatingVehicleContainer",
+            {"orientationAngle": {"value": w.heading_value, "confidence": 127}},
+        )
+    ]
     if m.sensors:
         infos = []
         for s, ws in zip(m.sensors, w.sensors):
@@ -484,17 +639,25 @@ def cpm_value(m: Cpm) -> dict:
                 start, end = 0, 3599
             else:
                 start, end = _angle_code(s.heading - half), _angle_code(s.heading + half)
-            infos.append({
-                "sensorId": ws.sensor_id,
-                "sensorType": _SENSOR_TYPE_CODE[ws.sensor_type],
-                "perceptionRegionShape": ("radial", {
-                    "shapeReferencePoint": {
-                        "xCoordinate": CARTESIAN_COORDINATE.encode(ws.x_coordinate),
-                        "yCoordinate": CARTESIAN_COORDINATE.encode(ws.y_coordinate)},
-                    "range": STANDARD_LENGTH_12B.encode(s.range),
-                    "horizontalOpeningAngleStart": start,
-                    "horizontalOpeningAngleEnd": end}),
-                "shadowingApplies": True})
+            infos.append(
+                {
+                    "sensorId": ws.sensor_id,
+                    "sensorType": _SENSOR_TYPE_CODE[ws.sensor_type],
+                    "perceptionRegionShape": (
+                        "radial",
+                        {
+                            "shapeReferencePoint": {
+                                "xCoordinate": CARTESIAN_COORDINATE.encode(ws.x_coordinate),
+                                "yCoordinate": CARTESIAN_COORDINATE.encode(ws.y_coordinate),
+                            },
+                            "range": STANDARD_LENGTH_12B.encode(s.range),
+                            "horizontalOpeningAngleStart": start,
+                            "horizontalOpeningAngleEnd": end,
+                        },
+                    ),
+                    "shadowingApplies": True,
+                }
+            )
         containers.append(_wrap("sensorInformationContainer", infos))
     if m.objects:
         objects = []
@@ -505,35 +668,68 @@ def cpm_value(m: Cpm) -> dict:
                 "objectId": wo.object_id,
                 "measurementDeltaTime": wo.measurement_delta_time,
                 "position": {
-                    "xCoordinate": {"value": wo.x_coordinate,
-                                    "confidence": COORDINATE_CONFIDENCE.encode(_Z95 * sx)},
-                    "yCoordinate": {"value": wo.y_coordinate,
-                                    "confidence": COORDINATE_CONFIDENCE.encode(_Z95 * sy)}},
-                "velocity": ("cartesianVelocity", {
-                    "xVelocity": {"value": wo.x_velocity, "confidence": 127},
-                    "yVelocity": {"value": wo.y_velocity, "confidence": 127}}),
-                "acceleration": ("cartesianAcceleration", {
-                    "xAcceleration": {"value": wo.x_acceleration, "confidence": 102},
-                    "yAcceleration": {"value": wo.y_acceleration, "confidence": 102}}),
+                    "xCoordinate": {
+                        "value": wo.x_coordinate,
+                        "confidence": COORDINATE_CONFIDENCE.encode(_Z95 * sx),
+                    },
+                    "yCoordinate": {
+                        "value": wo.y_coordinate,
+                        "confidence": COORDINATE_CONFIDENCE.encode(_Z95 * sy),
+                    },
+                },
+                "velocity": (
+                    "cartesianVelocity",
+                    {
+                        "xVelocity": {"value": wo.x_velocity, "confidence": 127},
+                        "yVelocity": {"value": wo.y_velocity, "confidence": 127},
+                    },
+                ),
+                "acceleration": (
+                    "cartesianAcceleration",
+                    {
+                        "xAcceleration": {"value": wo.x_acceleration, "confidence": 102},
+                        "yAcceleration": {"value": wo.y_acceleration, "confidence": 102},
+                    },
+                ),
                 "angles": {"zAngle": {"value": _angle_code(o.heading), "confidence": 127}},
-                "classification": [{"objectClass": _OBJECT_CLASS[wo.classification],
-                                    "confidence": _CLASSIFICATION_CONFIDENCE}],
+                "classification": [
+                    {
+                        "objectClass": _OBJECT_CLASS[wo.classification],
+                        "confidence": _CLASSIFICATION_CONFIDENCE,
+                    }
+                ],
             }
             if wo.object_dimension_length > 0:  # 0.05 m or more; else left out
-                obj["objectDimensionX"] = {"value": OBJECT_DIMENSION.encode(o.length),
-                                           "confidence": 32}
+                obj["objectDimensionX"] = {
+                    "value": OBJECT_DIMENSION.encode(o.length),
+                    "confidence": 32,
+                }
             if wo.object_dimension_width > 0:
-                obj["objectDimensionY"] = {"value": OBJECT_DIMENSION.encode(o.width),
-                                           "confidence": 32}
+                obj["objectDimensionY"] = {
+                    "value": OBJECT_DIMENSION.encode(o.width),
+                    "confidence": 32,
+                }
             objects.append(obj)
-        containers.append(_wrap("perceivedObjectContainer", {
-            "numberOfPerceivedObjects": min(len(objects), 255), "perceivedObjects": objects}))
-    return {"header": {"protocolVersion": PROTOCOL_VERSION, "messageId": MESSAGE_ID["cpm"],
-                       "stationId": w.station_id},
-            "payload": {"managementContainer": {
+        containers.append(
+            _wrap(
+                "perceivedObjectContainer",
+                {"numberOfPerceivedObjects": min(len(objects), 255), "perceivedObjects": objects},
+            )
+        )
+    return {
+        "header": {
+            "protocolVersion": PROTOCOL_VERSION,
+            "messageId": MESSAGE_ID["cpm"],
+            "stationId": w.station_id,
+        },
+        "payload": {
+            "managementContainer": {
                 "referenceTime": w.generation_time_ms,
-                "referencePosition": _reference_position(w.latitude, w.longitude, 4095)},
-                "cpmContainers": containers}}
+                "referencePosition": _reference_position(w.latitude, w.longitude, 4095),
+            },
+            "cpmContainers": containers,
+        },
+    }
 
 
 def _object_class(v: tuple) -> ObjectClass:
@@ -573,18 +769,26 @@ def cpm_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Cpm:
                 kind, shape = s.get("perceptionRegionShape", (None, None))
                 if kind != "radial":
                     continue
-                start, end = shape["horizontalOpeningAngleStart"], shape["horizontalOpeningAngleEnd"]
+                start, end = (
+                    shape["horizontalOpeningAngleStart"],
+                    shape["horizontalOpeningAngleEnd"],
+                )
                 span = (end - start) % 3600
                 fov = 2.0 * math.pi if span >= 3599 else math.radians(span / 10.0)
                 ref = shape.get("shapeReferencePoint", {"xCoordinate": 0, "yCoordinate": 0})
-                sensors.append(SensorInfo(
-                    sensor_id=s["sensorId"],
-                    sensor_type=_SENSOR_TYPE_OF_CODE.get(s["sensorType"], SensorType.UNDEFINED),
-                    x=x0 + ref["xCoordinate"] / 100.0, y=y0 + ref["yCoordinate"] / 100.0,
-                    range=STANDARD_LENGTH_12B.decode(shape["range"]),
-                    heading=0.0 if span >= 3599 else _wrap_pi(math.radians((start + span / 2.0)
-                                                                           / 10.0)),
-                    fov=fov))
+                sensors.append(
+                    SensorInfo(
+                        sensor_id=s["sensorId"],
+                        sensor_type=_SENSOR_TYPE_OF_CODE.get(s["sensorType"], SensorType.UNDEFINED),
+                        x=x0 + ref["xCoordinate"] / 100.0,
+                        y=y0 + ref["yCoordinate"] / 100.0,
+                        range=STANDARD_LENGTH_12B.decode(shape["range"]),
+                        heading=0.0
+                        if span >= 3599
+                        else _wrap_pi(math.radians((start + span / 2.0) / 10.0)),
+                        fov=fov,
+                    )
+                )
         else:
             for o in data["perceivedObjects"]:
                 p = o["position"]
@@ -598,27 +802,49 @@ def cpm_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Cpm:
                     ax = etsi.ACCELERATION_COMPONENT.decode(acc[1]["xAcceleration"]["value"])
                     ay = etsi.ACCELERATION_COMPONENT.decode(acc[1]["yAcceleration"]["value"])
                 classes = o.get("classification")
-                objects.append(PerceivedObject(
-                    object_id=o.get("objectId", 0),
-                    measurement_delta_time=o["measurementDeltaTime"] / 1000.0,
-                    x=x0 + p["xCoordinate"]["value"] / 100.0,
-                    y=y0 + p["yCoordinate"]["value"] / 100.0,
-                    vx=vx, vy=vy, ax=ax, ay=ay,
-                    heading=_angle_si(o["angles"]["zAngle"]["value"]) if "angles" in o
-                    else math.nan,
-                    length=OBJECT_DIMENSION.decode(o["objectDimensionX"]["value"])
-                    if "objectDimensionX" in o else 0.0,
-                    width=OBJECT_DIMENSION.decode(o["objectDimensionY"]["value"])
-                    if "objectDimensionY" in o else 0.0,
-                    classification=_object_class(max(classes, key=lambda c: c["confidence"])[
-                        "objectClass"]) if classes else ObjectClass.VEHICLE,
-                    pos_cov=(_variance(p["xCoordinate"]["confidence"]),
-                             _variance(p["yCoordinate"]["confidence"]), 0.0)))
-    return Cpm(station_id=v["header"]["stationId"], station_type=station_type,
-               generation_time=etsi.TIMESTAMP_ITS.decode(mg["referenceTime"]),
-               x=x0, y=y0, latitude=latitude, longitude=longitude,
-               heading=0.0 if station_type is StationType.ROAD_SIDE_UNIT else heading,
-               sensors=tuple(sensors), objects=tuple(objects))
+                objects.append(
+                    PerceivedObject(
+                        object_id=o.get("objectId", 0),
+                        measurement_delta_time=o["measurementDeltaTime"] / 1000.0,
+                        x=x0 + p["xCoordinate"]["value"] / 100.0,
+                        y=y0 + p["yCoordinate"]["value"] / 100.0,
+                        vx=vx,
+                        vy=vy,
+                        ax=ax,
+                        ay=ay,
+                        heading=_angle_si(o["angles"]["zAngle"]["value"])
+                        if "angles" in o
+                        else math.nan,
+                        length=OBJECT_DIMENSION.decode(o["objectDimensionX"]["value"])
+                        if "objectDimensionX" in o
+                        else 0.0,
+                        width=OBJECT_DIMENSION.decode(o["objectDimensionY"]["value"])
+                        if "objectDimensionY" in o
+                        else 0.0,
+                        classification=_object_class(
+                            max(classes, key=lambda c: c["confidence"])["objectClass"]
+                        )
+                        if classes
+                        else ObjectClass.VEHICLE,
+                        pos_cov=(
+                            _variance(p["xCoordinate"]["confidence"]),
+                            _variance(p["yCoordinate"]["confidence"]),
+                            0.0,
+                        ),
+                    )
+                )
+    return Cpm(
+        station_id=v["header"]["stationId"],
+        station_type=station_type,
+        generation_time=etsi.TIMESTAMP_ITS.decode(mg["referenceTime"]),
+        x=x0,
+        y=y0,
+        latitude=latitude,
+        longitude=longitude,
+        heading=0.0 if station_type is StationType.ROAD_SIDE_UNIT else heading,
+        sensors=tuple(sensors),
+        objects=tuple(objects),
+    )
 
 
 # --- the codec ---------------------------------------------------------------------------------
@@ -629,7 +855,7 @@ _CLASS_OF_KIND = {"cam": Cam, "denm": Denm, "cpm": Cpm}
 
 
 def message_kind(data: bytes) -> str:
-    """"cam", "denm" or "cpm", from the ItsPduHeader at the start of a payload.
+    """ "cam", "denm" or "cpm", from the ItsPduHeader at the start of a payload.
 
     :raises CodecError: a payload too short for the header, or of another protocol version or
         message
@@ -641,8 +867,10 @@ def message_kind(data: bytes) -> str:
     if kind is None:
         raise CodecError(f"ItsPduHeader messageID {msg_id} is not a CAM, DENM or CPM")
     if version != PROTOCOL_VERSION:
-        raise CodecError(f"a {kind.upper()} of protocolVersion {version}; this codec reads "
-                         f"version {PROTOCOL_VERSION}")
+        raise CodecError(
+            f"a {kind.upper()} of protocolVersion {version}; this codec reads "
+            f"version {PROTOCOL_VERSION}"
+        )
     return kind
 
 
@@ -659,8 +887,9 @@ def encode(m: Cam | Cpm | Denm, *, lane_count: Callable[[str], int | None] | Non
     try:
         kind, to_value = _TO_VALUE[m.__class__]
     except KeyError:
-        raise TypeError(f"the etsi-uper codec carries Cam, Cpm and Denm, "
-                        f"not {m.__class__.__name__}") from None
+        raise TypeError(
+            f"the etsi-uper codec carries Cam, Cpm and Denm, not {m.__class__.__name__}"
+        ) from None
     try:
         value = denm_value(m, lane_count) if kind == "denm" else to_value(m)
     except CodecError as exc:
@@ -671,8 +900,13 @@ def encode(m: Cam | Cpm | Denm, *, lane_count: Callable[[str], int | None] | Non
         raise CodecError(f"cannot encode a {m.__class__.__name__} in UPER: {exc}") from exc
 
 
-def decode(data: bytes, expect: type | None = None, *, to_xy: Callable | None = None,
-           t_ref: float | None = None) -> Cam | Cpm | Denm:
+def decode(
+    data: bytes,
+    expect: type | None = None,
+    *,
+    to_xy: Callable | None = None,
+    t_ref: float | None = None,
+) -> Cam | Cpm | Denm:
     """One message back from UPER.
 
     :param expect: Cam, Cpm or Denm: the payload must be one; None: any of them

@@ -171,10 +171,12 @@ class Cpm(Struct, tag="cpm", tag_field="type"):
     longitude: etsi.LONGITUDE.wire
     heading_value: etsi.HEADING.wire
     """The originating station's heading."""
-    sensors: Annotated[list[SensorInfo], Meta(max_length=128,
-                                              description="SensorInformationContainer")]
-    objects: Annotated[list[PerceivedObject], Meta(max_length=255,
-                                                   description="PerceivedObjectContainer")]
+    sensors: Annotated[
+        list[SensorInfo], Meta(max_length=128, description="SensorInformationContainer")
+    ]
+    objects: Annotated[
+        list[PerceivedObject], Meta(max_length=255, description="PerceivedObjectContainer")
+    ]
 
 
 # --- DENM (EN 302 637-3) ----------------------------------------------------------------------
@@ -303,13 +305,27 @@ class Trajectory(Struct, tag="trajectory", tag_field="type"):
 
 
 TEMPLATES: tuple[type[Struct], ...] = (
-    PathPoint, CamLowFrequency, Cam, SensorInfo, PerceivedObject, Cpm, Denm,
-    EgoState, ObjectState, Crossing, ReferenceWindow, Delivery, PlanRequest, Trajectory)
+    PathPoint,
+    CamLowFrequency,
+    Cam,
+    SensorInfo,
+    PerceivedObject,
+    Cpm,
+    Denm,
+    EgoState,
+    ObjectState,
+    Crossing,
+    ReferenceWindow,
+    Delivery,
+    PlanRequest,
+    Trajectory,
+)
 """Every template, by name in a family."""
 
 
-def build_family(name: str, *, array_like: bool,
-                 leaves: dict[type, object]) -> types.SimpleNamespace:
+def build_family(
+    name: str, *, array_like: bool, leaves: dict[type, object]
+) -> types.SimpleNamespace:
     """Concrete Struct types for every template.
 
     :param name: the family's name (for the types' module-qualified names)
@@ -340,14 +356,21 @@ def build_family(name: str, *, array_like: bool,
                 if f.default is not msgspec.NODEFAULT:
                     fields.append((f.name, rewrite(f.type), f.default))
                 elif f.default_factory is not msgspec.NODEFAULT:
-                    fields.append((f.name, rewrite(f.type),
-                                   msgspec.field(default_factory=f.default_factory)))
+                    fields.append(
+                        (f.name, rewrite(f.type), msgspec.field(default_factory=f.default_factory))
+                    )
                 else:
                     fields.append((f.name, rewrite(f.type)))
             cfg = tmpl.__struct_config__
             built[tmpl] = msgspec.defstruct(
-                tmpl.__name__, fields, array_like=array_like, forbid_unknown_fields=True,
-                tag=cfg.tag, tag_field=cfg.tag_field, module=f"{__name__}.{name}")
+                tmpl.__name__,
+                fields,
+                array_like=array_like,
+                forbid_unknown_fields=True,
+                tag=cfg.tag,
+                tag_field=cfg.tag_field,
+                module=f"{__name__}.{name}",
+            )
             built[tmpl].__doc__ = tmpl.__doc__
         return built[tmpl]
 
@@ -359,6 +382,7 @@ MSGPACK = build_family("msgpack", array_like=True, leaves={F64: float, F64Array:
 JSON = build_family("json", array_like=False, leaves={F64: JSON_FLOAT, F64Array: list[JSON_FLOAT]})
 """The JSON family."""
 
-TAGS: dict[str, str] = {t.__name__: t.__struct_config__.tag for t in (Cam, Cpm, Denm, PlanRequest,
-                                                                       Trajectory)}
+TAGS: dict[str, str] = {
+    t.__name__: t.__struct_config__.tag for t in (Cam, Cpm, Denm, PlanRequest, Trajectory)
+}
 """Template name -> type tag on the wire."""

@@ -134,9 +134,14 @@ class CpmService:
     :param settings: generation rule parameters
     """
 
-    def __init__(self, station_id: int, station_type: StationType,
-                 sensors: tuple[SensorInfo, ...] = (), settings: CpmSettings = CpmSettings()) -> None:
-        if not 0 <= station_id < 2 ** 32:
+    def __init__(
+        self,
+        station_id: int,
+        station_type: StationType,
+        sensors: tuple[SensorInfo, ...] = (),
+        settings: CpmSettings = CpmSettings(),
+    ) -> None:
+        if not 0 <= station_id < 2**32:
             raise ValueError(f"station_id must be in [0, 2^32), got {station_id}")
         self.station_id = station_id
         self.station_type = station_type
@@ -147,9 +152,17 @@ class CpmService:
         self._t_sensor_info: float | None = None
         self._tracks: dict[int, _Track] = {}
 
-    def update(self, t: float, station_x: float, station_y: float, lat: float, lon: float,
-               heading: float, detections: Sequence[Detection],
-               sensors: tuple[SensorInfo, ...] | None = None) -> Cpm | None:
+    def update(
+        self,
+        t: float,
+        station_x: float,
+        station_y: float,
+        lat: float,
+        lon: float,
+        heading: float,
+        detections: Sequence[Detection],
+        sensors: tuple[SensorInfo, ...] | None = None,
+    ) -> Cpm | None:
         """Advance to time t [s]; the CPM generated now, if any.
 
         :param station_x: the station's reference position in the net frame [m]
@@ -175,23 +188,47 @@ class CpmService:
         self._forget(t, unique)
         selected = self._select(t, unique)
 
-        info_due = bool(sensors) and (self._t_sensor_info is None
-                                      or t - self._t_sensor_info >= cfg.t_sensor_info - EPS)
+        info_due = bool(sensors) and (
+            self._t_sensor_info is None or t - self._t_sensor_info >= cfg.t_sensor_info - EPS
+        )
         if not selected and not info_due:
             return None
         if info_due:
             self._t_sensor_info = t
         objects = []
         for d in selected:
-            self._tracks[d.object_id] = _Track(t_included=t, x=d.x, y=d.y, speed=d.speed,
-                                               heading=d.heading, t_seen=d.t)
-            objects.append(PerceivedObject(
-                object_id=d.object_id, measurement_delta_time=d.t - t, x=d.x, y=d.y, vx=d.vx,
-                vy=d.vy, ax=d.ax, ay=d.ay, heading=d.heading, length=d.length, width=d.width,
-                classification=d.cls, pos_cov=tuple(d.pos_cov)))
-        return Cpm(station_id=self.station_id, station_type=self.station_type, generation_time=t,
-                   x=station_x, y=station_y, latitude=lat, longitude=lon, heading=heading,
-                   sensors=sensors if info_due else (), objects=tuple(objects))
+            self._tracks[d.object_id] = _Track(
+                t_included=t, x=d.x, y=d.y, speed=d.speed, heading=d.heading, t_seen=d.t
+            )
+            objects.append(
+                PerceivedObject(
+                    object_id=d.object_id,
+                    measurement_delta_time=d.t - t,
+                    x=d.x,
+                    y=d.y,
+                    vx=d.vx,
+                    vy=d.vy,
+                    ax=d.ax,
+                    ay=d.ay,
+                    heading=d.heading,
+                    length=d.length,
+                    width=d.width,
+                    classification=d.cls,
+                    pos_cov=tuple(d.pos_cov),
+                )
+            )
+        return Cpm(
+            station_id=self.station_id,
+            station_type=self.station_type,
+            generation_time=t,
+            x=station_x,
+            y=station_y,
+            latitude=lat,
+            longitude=lon,
+            heading=heading,
+            sensors=sensors if info_due else (),
+            objects=tuple(objects),
+        )
 
     def _forget(self, t: float, detected: dict[int, Detection]) -> None:
         for oid, d in detected.items():
@@ -218,10 +255,12 @@ class CpmService:
                 elif age >= cfg.t_vru - cfg.t_gen - EPS:
                     vru_waiting.append(d)
                 continue
-            if (age >= cfg.t_object_max - EPS
-                    or math.hypot(d.x - tr.x, d.y - tr.y) > cfg.position_threshold
-                    or abs(d.speed - tr.speed) > cfg.speed_threshold
-                    or abs(_wrap(d.heading - tr.heading)) > cfg.heading_threshold):
+            if (
+                age >= cfg.t_object_max - EPS
+                or math.hypot(d.x - tr.x, d.y - tr.y) > cfg.position_threshold
+                or abs(d.speed - tr.speed) > cfg.speed_threshold
+                or abs(_wrap(d.heading - tr.heading)) > cfg.heading_threshold
+            ):
                 selected.append(d)
         if cfg.vru_grouping and vru_waiting and any(d.cls.is_vru for d in selected):
             chosen = {d.object_id for d in selected} | {d.object_id for d in vru_waiting}

@@ -31,10 +31,19 @@ from .messages import CauseCode, Denm, StationType, Termination
 EPS = 1e-6
 """Tolerance of time comparisons [s]."""
 
-_UPDATABLE = {"x": "x", "y": "y", "lat": "latitude", "lon": "longitude", "cause": "cause",
-              "sub_cause": "sub_cause", "relevance_distance": "relevance_distance",
-              "validity_duration": "validity_duration", "closed_lanes": "closed_lanes",
-              "event_extent": "event_extent", "detection_time": "detection_time"}
+_UPDATABLE = {
+    "x": "x",
+    "y": "y",
+    "lat": "latitude",
+    "lon": "longitude",
+    "cause": "cause",
+    "sub_cause": "sub_cause",
+    "relevance_distance": "relevance_distance",
+    "validity_duration": "validity_duration",
+    "closed_lanes": "closed_lanes",
+    "event_extent": "event_extent",
+    "detection_time": "detection_time",
+}
 """`update_event` keyword -> Denm field."""
 
 
@@ -56,9 +65,13 @@ class DenmService:
     :param repetition_interval: time between repetitions of an active event [s]
     """
 
-    def __init__(self, station_id: int, station_type: StationType = StationType.ROAD_SIDE_UNIT,
-                 repetition_interval: float = 1.0) -> None:
-        if not 0 <= station_id < 2 ** 32:
+    def __init__(
+        self,
+        station_id: int,
+        station_type: StationType = StationType.ROAD_SIDE_UNIT,
+        repetition_interval: float = 1.0,
+    ) -> None:
+        if not 0 <= station_id < 2**32:
             raise ValueError(f"station_id must be in [0, 2^32), got {station_id}")
         if not repetition_interval > 0.0:
             raise ValueError(f"repetition_interval must be > 0 s, got {repetition_interval}")
@@ -73,10 +86,20 @@ class DenmService:
         """ActionIDs of the events still repeated (expiry checked at the last `update`)."""
         return tuple(self._events)
 
-    def trigger(self, t: float, x: float, y: float, lat: float, lon: float, cause: CauseCode,
-                sub_cause: int = 0, relevance_distance: float = 500.0,
-                validity_duration: float = 600.0, closed_lanes: tuple[str, ...] = (),
-                event_extent: float = 0.0) -> Denm:
+    def trigger(
+        self,
+        t: float,
+        x: float,
+        y: float,
+        lat: float,
+        lon: float,
+        cause: CauseCode,
+        sub_cause: int = 0,
+        relevance_distance: float = 500.0,
+        validity_duration: float = 600.0,
+        closed_lanes: tuple[str, ...] = (),
+        event_extent: float = 0.0,
+    ) -> Denm:
         """A new event detected at time t [s]; its first DENM.
 
         :param x: event position in the net frame [m]
@@ -96,13 +119,25 @@ class DenmService:
         self._next_seq = (self._next_seq + 1) % 65536
         if action in self._events:
             raise RuntimeError(f"sequence numbers exhausted: event {action} is still active")
-        denm = Denm(station_id=self.station_id, station_type=self.station_type,
-                    originating_station=action[0], sequence_number=action[1],
-                    detection_time=t, reference_time=t, x=x, y=y, latitude=lat, longitude=lon,
-                    cause=CauseCode(cause), sub_cause=sub_cause,
-                    relevance_distance=relevance_distance, validity_duration=validity_duration,
-                    termination=Termination.NONE, closed_lanes=tuple(closed_lanes),
-                    event_extent=event_extent)
+        denm = Denm(
+            station_id=self.station_id,
+            station_type=self.station_type,
+            originating_station=action[0],
+            sequence_number=action[1],
+            detection_time=t,
+            reference_time=t,
+            x=x,
+            y=y,
+            latitude=lat,
+            longitude=lon,
+            cause=CauseCode(cause),
+            sub_cause=sub_cause,
+            relevance_distance=relevance_distance,
+            validity_duration=validity_duration,
+            termination=Termination.NONE,
+            closed_lanes=tuple(closed_lanes),
+            event_extent=event_extent,
+        )
         self._events[action] = _Event(denm, t + self.repetition_interval)
         return denm
 
@@ -122,7 +157,9 @@ class DenmService:
             fields["closed_lanes"] = tuple(fields["closed_lanes"])
         denm = dataclasses.replace(ev.denm, reference_time=t, **fields)
         if not t < _expiry(denm) - EPS:
-            raise ValueError(f"the update makes event {action} expire at {_expiry(denm)} s <= t = {t} s")
+            raise ValueError(
+                f"the update makes event {action} expire at {_expiry(denm)} s <= t = {t} s"
+            )
         self._events[action] = _Event(denm, t + self.repetition_interval)
         return denm
 
@@ -132,8 +169,10 @@ class DenmService:
         ev = self._active_event(action, t)
         del self._events[action]
         return dataclasses.replace(
-            ev.denm, reference_time=t,
-            termination=Termination.IS_NEGATION if negation else Termination.IS_CANCELLATION)
+            ev.denm,
+            reference_time=t,
+            termination=Termination.IS_NEGATION if negation else Termination.IS_CANCELLATION,
+        )
 
     def update(self, t: float) -> list[Denm]:
         """The repetitions due at time t [s] (at most one per event), by ActionID."""

@@ -96,15 +96,31 @@ def long_position_vector(pv: PositionVector) -> bytes:
     speed_code = max(min(round(speed * 100.0), 16_383), -16_384) & 0x7FFF
     heading = etsi.HEADING.encode(pv.heading)
     heading = 0 if heading == etsi.HEADING.unavailable else heading
-    return addr + struct.pack(">IiiHH", tst, _lat(pv.latitude), _lon(pv.longitude),
-                              1 << 15 | speed_code, heading)
+    return addr + struct.pack(
+        ">IiiHH", tst, _lat(pv.latitude), _lon(pv.longitude), 1 << 15 | speed_code, heading
+    )
 
 
-def _basic_common(kind: str, header_type: int, sub_type: int, hops: int, lifetime: float,
-                  payload_length: int, mobile: bool) -> bytes:
+def _basic_common(
+    kind: str,
+    header_type: int,
+    sub_type: int,
+    hops: int,
+    lifetime: float,
+    payload_length: int,
+    mobile: bool,
+) -> bytes:
     basic = struct.pack(">BBBB", GN_VERSION << 4 | _NH_COMMON, 0, lifetime_code(lifetime), hops)
-    common = struct.pack(">BBBBHBB", _NH_BTP_B << 4, header_type << 4 | sub_type,
-                         _TRAFFIC_CLASS[kind], 0x80 if mobile else 0x00, payload_length, hops, 0)
+    common = struct.pack(
+        ">BBBBHBB",
+        _NH_BTP_B << 4,
+        header_type << 4 | sub_type,
+        _TRAFFIC_CLASS[kind],
+        0x80 if mobile else 0x00,
+        payload_length,
+        hops,
+        0,
+    )
     return basic + common
 
 
@@ -113,29 +129,48 @@ def btp_b(kind: str, payload: bytes) -> bytes:
     return struct.pack(">HH", BTP_PORTS[kind], 0) + payload
 
 
-def shb_packet(kind: str, payload: bytes, sender: PositionVector,
-               lifetime: float = 1.0) -> bytes:
+def shb_packet(kind: str, payload: bytes, sender: PositionVector, lifetime: float = 1.0) -> bytes:
     """A GeoNetworking single-hop broadcast carrying a BTP-B packet (CAM, CPM)."""
     btp = btp_b(kind, payload)
-    return (_basic_common(kind, _HT_TSB, _HST_SINGLE_HOP, 1, lifetime, len(btp), sender.mobile)
-            + long_position_vector(sender) + b"\x00\x00\x00\x00" + btp)
+    return (
+        _basic_common(kind, _HT_TSB, _HST_SINGLE_HOP, 1, lifetime, len(btp), sender.mobile)
+        + long_position_vector(sender)
+        + b"\x00\x00\x00\x00"
+        + btp
+    )
 
 
-def gbc_packet(kind: str, payload: bytes, sender: PositionVector, sequence_number: int,
-               area_latitude: float, area_longitude: float, radius: float,
-               lifetime: float = 60.0, hops: int = 10) -> bytes:
+def gbc_packet(
+    kind: str,
+    payload: bytes,
+    sender: PositionVector,
+    sequence_number: int,
+    area_latitude: float,
+    area_longitude: float,
+    radius: float,
+    lifetime: float = 60.0,
+    hops: int = 10,
+) -> bytes:
     """A GeoNetworking geo-broadcast to a circle (DENM).
 
     :param radius: the circle's radius [m] (distance a; clipped to 1..65535)
     """
     btp = btp_b(kind, payload)
     r = 65_535 if not math.isfinite(radius) else min(max(round(radius), 1), 65_535)
-    ext = (struct.pack(">HH", sequence_number & 0xFFFF, 0) + long_position_vector(sender)
-           + struct.pack(">iiHHHH", _lat(area_latitude), _lon(area_longitude), r, 0, 0, 0))
-    return _basic_common(kind, _HT_GBC, _HST_CIRCLE, hops, lifetime, len(btp),
-                         sender.mobile) + ext + btp
+    ext = (
+        struct.pack(">HH", sequence_number & 0xFFFF, 0)
+        + long_position_vector(sender)
+        + struct.pack(">iiHHHH", _lat(area_latitude), _lon(area_longitude), r, 0, 0, 0)
+    )
+    return (
+        _basic_common(kind, _HT_GBC, _HST_CIRCLE, hops, lifetime, len(btp), sender.mobile)
+        + ext
+        + btp
+    )
 
 
 def ethernet_frame(station_id: int, packet: bytes) -> bytes:
     """Ethernet II to the broadcast address, ethertype GeoNetworking."""
-    return _BROADCAST + station_mac(station_id) + struct.pack(">H", ETHERTYPE_GEONETWORKING) + packet
+    return (
+        _BROADCAST + station_mac(station_id) + struct.pack(">H", ETHERTYPE_GEONETWORKING) + packet
+    )

@@ -32,7 +32,9 @@ class PcapWriter:
             self._f = open(self.path, "wb")
             self._f.write(_HEADER)
         except OSError as exc:
-            raise PcapError(f"cannot write the capture file '{self.path}': {exc.strerror or exc}") from None
+            raise PcapError(
+                f"cannot write the capture file '{self.path}': {exc.strerror or exc}"
+            ) from None
         self.frames = 0
         """Frames written."""
 

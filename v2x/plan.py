@@ -117,8 +117,9 @@ class Crossing:
     def __post_init__(self) -> None:
         x, y = _frozen_array(self.x, "x"), _frozen_array(self.y, "y")
         if x.size != y.size or x.size < 3:
-            raise ValueError(f"Crossing outline needs 3 or more (x, y) vertices, got {x.size} x "
-                             f"and {y.size} y")
+            raise ValueError(
+                f"Crossing outline needs 3 or more (x, y) vertices, got {x.size} x and {y.size} y"
+            )
         if not self.s_out >= self.s_in:
             raise ValueError(f"Crossing s_out {self.s_out} is before s_in {self.s_in}")
         object.__setattr__(self, "x", x)
@@ -259,8 +260,17 @@ class Trajectory:
             arr = getattr(self, name)
             first = np.interp(t0, self.t, arr)
             fields[name] = np.concatenate(([first], arr[keep]))
-        controls = {k: np.concatenate(([np.interp(t0, self.t, v)], v[keep]))
-                    for k, v in self.controls.items()}
-        return Trajectory(t=np.concatenate(([t0], self.t[keep])), controls=controls,
-                          planner_id=self.planner_id, solve_time=self.solve_time,
-                          status=self.status, ego_id=self.ego_id, seq=self.seq, **fields)
+        controls = {
+            k: np.concatenate(([np.interp(t0, self.t, v)], v[keep]))
+            for k, v in self.controls.items()
+        }
+        return Trajectory(
+            t=np.concatenate(([t0], self.t[keep])),
+            controls=controls,
+            planner_id=self.planner_id,
+            solve_time=self.solve_time,
+            status=self.status,
+            ego_id=self.ego_id,
+            seq=self.seq,
+            **fields,
+        )

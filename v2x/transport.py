@@ -35,8 +35,11 @@ import zenoh
 ROOT = "events"
 """First chunk of every key expression."""
 
-ENCODINGS = {"msgpack": "application/msgpack", "json": "application/json",
-             "etsi-uper": "application/octet-stream;etsi-uper"}
+ENCODINGS = {
+    "msgpack": "application/msgpack",
+    "json": "application/json",
+    "etsi-uper": "application/octet-stream;etsi-uper",
+}
 """Zenoh encoding announced for each codec ("etsi-uper": V2X messages only, `v2x.codec_uper`)."""
 
 
@@ -60,8 +63,14 @@ class ZenohSettings:
     def __post_init__(self) -> None:
         for ep in (*self.listen, *self.connect):
             proto, _, addr = ep.partition("/")
-            if not proto or not addr or proto not in ("tcp", "udp", "tls", "quic", "unixsock-stream"):
-                raise TransportError(f"malformed Zenoh endpoint '{ep}' (expected e.g. tcp/127.0.0.1:7447)")
+            if (
+                not proto
+                or not addr
+                or proto not in ("tcp", "udp", "tls", "quic", "unixsock-stream")
+            ):
+                raise TransportError(
+                    f"malformed Zenoh endpoint '{ep}' (expected e.g. tcp/127.0.0.1:7447)"
+                )
 
 
 def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
@@ -80,7 +89,9 @@ def open_session(settings: ZenohSettings) -> zenoh.Session:
     try:
         return zenoh.open(zenoh_config(settings))
     except Exception as exc:  # zenoh.ZError and friends
-        raise TransportError(f"cannot open a Zenoh session: {str(exc).splitlines()[0] if str(exc) else exc}") from None
+        raise TransportError(
+            f"cannot open a Zenoh session: {str(exc).splitlines()[0] if str(exc) else exc}"
+        ) from None
 
 
 def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
@@ -146,11 +157,12 @@ class LivelinessMonitor:
         self._lost: list[tuple[float, str]] = []
         self._cond = threading.Condition()
         self._prefix = keys.planner("")
-        self._sub = session.liveliness().declare_subscriber(keys.planners(), self._on_sample,
-                                                            history=True)
+        self._sub = session.liveliness().declare_subscriber(
+            keys.planners(), self._on_sample, history=True
+        )
 
     def _on_sample(self, sample) -> None:
-        ego = str(sample.key_expr)[len(self._prefix):]
+        ego = str(sample.key_expr)[len(self._prefix) :]
         with self._cond:
             if sample.kind == zenoh.SampleKind.PUT:
                 self._alive.add(ego)

@@ -32,8 +32,9 @@ def check_codec(name: str) -> str:
     return name
 
 
-def encode_message(m: Cam | Cpm | Denm, codec_name: str, *,
-                   lane_count: Callable[[str], int | None] | None = None) -> bytes:
+def encode_message(
+    m: Cam | Cpm | Denm, codec_name: str, *, lane_count: Callable[[str], int | None] | None = None
+) -> bytes:
     """One V2X message in a V2X codec.
 
     :param lane_count: for etsi-uper: edge id -> number of lanes (a DENM's closed lanes)
@@ -46,8 +47,14 @@ def encode_message(m: Cam | Cpm | Denm, codec_name: str, *,
     return codec.encode(m, codec_name)
 
 
-def decode_message(data: bytes, codec_name: str, expect: type | None = None, *,
-                   to_xy: Callable | None = None, t_ref: float | None = None) -> Cam | Cpm | Denm:
+def decode_message(
+    data: bytes,
+    codec_name: str,
+    expect: type | None = None,
+    *,
+    to_xy: Callable | None = None,
+    t_ref: float | None = None,
+) -> Cam | Cpm | Denm:
     """One V2X message back.
 
     :param to_xy: for etsi-uper: latitude, longitude -> net-frame x, y (None: NaN)

@@ -43,8 +43,14 @@ class V2xSubscriber:
     :param to_xy: for etsi-uper payloads: latitude, longitude -> net x, y (None: NaN)
     """
 
-    def __init__(self, session, keys: Keys, expected: str = "etsi-uper", stats: Any = None,
-                 to_xy: Callable | None = None) -> None:
+    def __init__(
+        self,
+        session,
+        keys: Keys,
+        expected: str = "etsi-uper",
+        stats: Any = None,
+        to_xy: Callable | None = None,
+    ) -> None:
         self.expected = check_codec(expected)
         self.stats = stats if stats is not None else _Stats()
         self.to_xy = to_xy
@@ -61,7 +67,7 @@ class V2xSubscriber:
 
     def _on_sample(self, sample) -> None:
         key = str(sample.key_expr)
-        kind, _, station = key[len(self._prefix):].strip("/").partition("/")
+        kind, _, station = key[len(self._prefix) :].strip("/").partition("/")
         self.handle(kind, station, sample.payload.to_bytes(), str(sample.encoding))
 
     def handle(self, kind: str, station: str, payload: bytes, encoding: str) -> None:

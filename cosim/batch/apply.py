@@ -57,8 +57,11 @@ class _Files:
                 except ET.ParseError as exc:
                     raise VariantSpaceError(f"{p}: does not parse: {exc}") from None
             return out
-        return cls(parse(scenario.route_files) if routes else [],
-                   parse(scenario.additional_files) if additional else [])
+
+        return cls(
+            parse(scenario.route_files) if routes else [],
+            parse(scenario.additional_files) if additional else [],
+        )
 
     def vtypes(self) -> dict[str, ET.Element]:
         return {t.get("id"): t for _, tree in self.routes for t in tree.getroot().iter("vType")}
@@ -104,8 +107,10 @@ def _named(files: _Files, actors: tuple[str, ...], key: str) -> list[ET.Element]
     by_id = {el.get("id"): el for el in files.departures()}
     missing = [a for a in actors if a not in by_id]
     if missing:
-        raise VariantSpaceError(f"'{key}': the route files have no vehicle or person "
-                                f"'{missing[0]}'; departing ids: {', '.join(sorted(by_id))}")
+        raise VariantSpaceError(
+            f"'{key}': the route files have no vehicle or person "
+            f"'{missing[0]}'; departing ids: {', '.join(sorted(by_id))}"
+        )
     return [by_id[a] for a in actors]
 
 
@@ -122,8 +127,10 @@ def check_space(scenario: Scenario, space: VariantSpace | None = None) -> None:
         if "cut_in_time" in keys:
             for el in _named(files, space.entry("cut_in_time").actors, "cut_in_time"):
                 if el.tag in _FLOW_TAGS:
-                    raise VariantSpaceError(f"'cut_in_time': '{el.get('id')}' is a {el.tag}; it "
-                                            f"times single vehicles or persons")
+                    raise VariantSpaceError(
+                        f"'cut_in_time': '{el.get('id')}' is a {el.tag}; it "
+                        f"times single vehicles or persons"
+                    )
         if "vru_delay" in keys:
             d = space.entry("vru_delay")
             targets = _vru_targets(files, d.actors)
@@ -132,29 +139,42 @@ def check_space(scenario: Scenario, space: VariantSpace | None = None) -> None:
             earliest = min((_time(el) for el in targets if math.isfinite(_time(el))), default=0.0)
             lo = d.bounds()[0]
             if earliest + lo < 0.0:
-                raise VariantSpaceError(f"'vru_delay' down to {lo:g} s is an impossible range: the "
-                                        f"first VRU departs at {earliest:g} s")
+                raise VariantSpaceError(
+                    f"'vru_delay' down to {lo:g} s is an impossible range: the "
+                    f"first VRU departs at {earliest:g} s"
+                )
         if "vru_speed_factor" in keys:
             vts = [t for t in files.vtypes().values() if t.get("vClass") in _VRU_CLASSES]
             if not vts:
-                raise VariantSpaceError("'vru_speed_factor': the route files define no pedestrian "
-                                        "or bicycle vType")
-            bare = [t.get("id") for t in vts
-                    if t.get("maxSpeed") is None and t.get("desiredMaxSpeed") is None]
+                raise VariantSpaceError(
+                    "'vru_speed_factor': the route files define no pedestrian or bicycle vType"
+                )
+            bare = [
+                t.get("id")
+                for t in vts
+                if t.get("maxSpeed") is None and t.get("desiredMaxSpeed") is None
+            ]
             if bare:
-                raise VariantSpaceError(f"'vru_speed_factor': vType '{bare[0]}' declares no "
-                                        f"maxSpeed or desiredMaxSpeed to scale")
+                raise VariantSpaceError(
+                    f"'vru_speed_factor': vType '{bare[0]}' declares no "
+                    f"maxSpeed or desiredMaxSpeed to scale"
+                )
         if keys & set(_BOLLARD_KEYS):
             bollards = list(files.bollards())
             if not bollards:
-                raise VariantSpaceError(f"'{sorted(keys & set(_BOLLARD_KEYS))[0]}': the scenario "
-                                        f"has no bollards (POIs of type \"bollard\")")
+                raise VariantSpaceError(
+                    f"'{sorted(keys & set(_BOLLARD_KEYS))[0]}': the scenario "
+                    f'has no bollards (POIs of type "bollard")'
+                )
             if any(b.get("x") is None or b.get("y") is None for b in bollards):
-                raise VariantSpaceError("bollards placed by lane position cannot be shifted; "
-                                        "give them x and y")
+                raise VariantSpaceError(
+                    "bollards placed by lane position cannot be shifted; give them x and y"
+                )
         if keys & {"v2x_loss", "v2x_latency"} and not scenario.v2x.enabled:
-            raise VariantSpaceError(f"'{sorted(keys & {'v2x_loss', 'v2x_latency'})[0]}': the "
-                                    f"scenario runs without V2X ([v2x] enabled = false)")
+            raise VariantSpaceError(
+                f"'{sorted(keys & {'v2x_loss', 'v2x_latency'})[0]}': the "
+                f"scenario runs without V2X ([v2x] enabled = false)"
+            )
     except VariantSpaceError as exc:
         raise VariantSpaceError(f"{where}: {exc}") from None
 
@@ -199,14 +219,18 @@ def _sort_departures(root: ET.Element) -> None:
     kids = list(root)
     dep = [k for k in kids if k.tag in _DEPART_TAGS or k.tag in _FLOW_TAGS]
     rest = [k for k in kids if k not in dep]
-    dep.sort(key=lambda k: (_time(k) if math.isfinite(_time(k)) else math.inf))
+    dep.sort(key=lambda k: _time(k) if math.isfinite(_time(k)) else math.inf)
     for k in kids:
         root.remove(k)
     root.extend(rest + dep)
 
 
-def apply_variant(scenario: Scenario, params: dict[str, float | int], workdir: Path,
-                  space: VariantSpace | None = None) -> Scenario:
+def apply_variant(
+    scenario: Scenario,
+    params: dict[str, float | int],
+    workdir: Path,
+    space: VariantSpace | None = None,
+) -> Scenario:
     """`scenario` with the variant `params` applied; changed SUMO files are written to `workdir`.
 
     :param params: {key: value} as drawn by `VariantSpace.draw`
@@ -216,8 +240,10 @@ def apply_variant(scenario: Scenario, params: dict[str, float | int], workdir: P
     space = scenario.variants if space is None else space
     unknown = [k for k in params if k not in space.keys]
     if unknown:
-        raise VariantSpaceError(f"variant key '{unknown[0]}' is not in the variant space of "
-                                f"'{scenario.name}' ({', '.join(space.keys) or 'empty'})")
+        raise VariantSpaceError(
+            f"variant key '{unknown[0]}' is not in the variant space of "
+            f"'{scenario.name}' ({', '.join(space.keys) or 'empty'})"
+        )
     keys = set(params)
     files = _Files.read(scenario, bool(keys & set(_ROUTE_KEYS)), bool(keys & set(_BOLLARD_KEYS)))
     if "traffic_scale" in params:
@@ -261,9 +287,11 @@ def apply_variant(scenario: Scenario, params: dict[str, float | int], workdir: P
             out.append(str(target.resolve()))
         return tuple(out)
 
-    info = dataclasses.replace(scenario.info,
-                               routes=write(files.routes, scenario.info.routes),
-                               additional=write(files.additional, scenario.info.additional))
+    info = dataclasses.replace(
+        scenario.info,
+        routes=write(files.routes, scenario.info.routes),
+        additional=write(files.additional, scenario.info.additional),
+    )
     if "friction" in params:
         info = dataclasses.replace(info, friction=float(params["friction"]))
     if "sumo_seed" in params:
@@ -271,6 +299,7 @@ def apply_variant(scenario: Scenario, params: dict[str, float | int], workdir: P
     out = dataclasses.replace(scenario, info=info)
     out = out.with_overrides(v2x_loss=params.get("v2x_loss"), v2x_latency=params.get("v2x_latency"))
     if "sensor_noise" in params:
-        out = dataclasses.replace(out, v2x=dataclasses.replace(
-            out.v2x, sensor_noise=float(params["sensor_noise"])))
+        out = dataclasses.replace(
+            out, v2x=dataclasses.replace(out.v2x, sensor_noise=float(params["sensor_noise"]))
+        )
     return out

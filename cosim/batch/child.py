@@ -41,23 +41,37 @@ def run_task(task_data: dict, crash: bool = False) -> dict:
                     faulthandler._sigsegv()
 
             if task.keep_runs is None and task.planners == "in-process":
-                result = CoSimulation(scen, sumo_log=work / "sumo.log",
-                                      run_id=f"batch-{task.variant_id}").run(progress=progress)
+                result = CoSimulation(
+                    scen, sumo_log=work / "sumo.log", run_id=f"batch-{task.variant_id}"
+                ).run(progress=progress)
                 metrics = run_metrics(result)
                 run_dir = None
             else:
                 from ..runner import run_scenario
 
-                out = (Path(task.keep_runs) / task.variant_id if task.keep_runs is not None
-                       else work / "runs")
+                out = (
+                    Path(task.keep_runs) / task.variant_id
+                    if task.keep_runs is not None
+                    else work / "runs"
+                )
                 run_dir, _, metrics = run_scenario(
-                    scen, out, planners=task.planners, progress=progress,
-                    run_id=f"batch-{task.variant_id}-{os.getpid()}")
+                    scen,
+                    out,
+                    planners=task.planners,
+                    progress=progress,
+                    run_id=f"batch-{task.variant_id}-{os.getpid()}",
+                )
         except (CosimError, ValueError, KeyError, RuntimeError) as exc:
             reason = str(exc).splitlines()[0] if str(exc) else ""
             return {**row, "status": "error", "error": f"{type(exc).__name__}: {reason}"}
-    return {**row, "status": "ok", "error": "", "metrics": flatten_metrics(metrics),
-            **wall_figures(metrics), "run_dir": None if run_dir is None else str(run_dir)}
+    return {
+        **row,
+        "status": "ok",
+        "error": "",
+        "metrics": flatten_metrics(metrics),
+        **wall_figures(metrics),
+        "run_dir": None if run_dir is None else str(run_dir),
+    }
 
 
 def _write(row: dict, result_file: Path) -> None:

@@ -82,7 +82,9 @@ class DaskCluster:
         from distributed import Client
 
         if "://" not in address:
-            raise BatchError(f"--dask-scheduler takes an address like tcp://HOST:PORT, got '{address}'")
+            raise BatchError(
+                f"--dask-scheduler takes an address like tcp://HOST:PORT, got '{address}'"
+            )
         try:
             self.client = Client(address, timeout=timeout, set_as_default=False)
         except Exception as exc:  # OSError, TimeoutError, ValueError from distributed
@@ -95,8 +97,12 @@ class DaskCluster:
         from distributed import as_completed as dask_completed
 
         token = uuid.uuid4().hex[:8]
-        futures = {self.client.submit(run_isolated, t, key=f"cosim-{t.variant_id}-{token}",
-                                      pure=False, retries=0): t for t in tasks}
+        futures = {
+            self.client.submit(
+                run_isolated, t, key=f"cosim-{t.variant_id}-{token}", pure=False, retries=0
+            ): t
+            for t in tasks
+        }
         try:
             for fut in dask_completed(list(futures), loop=self.client.loop):
                 task = futures[fut]

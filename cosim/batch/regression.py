@@ -71,8 +71,9 @@ def load_thresholds(path: Path) -> Thresholds:
     if path.suffix in (".parquet", ".csv"):
         return Thresholds(DEFAULT_RULES, _read_baseline(path), str(path))
     if path.suffix != ".toml":
-        raise BatchError(f"baseline '{path}': give a batch table (.parquet, .csv) or a "
-                         f"thresholds file (.toml)")
+        raise BatchError(
+            f"baseline '{path}': give a batch table (.parquet, .csv) or a thresholds file (.toml)"
+        )
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -86,14 +87,24 @@ def load_thresholds(path: Path) -> Thresholds:
     rules: dict[str, dict[str, float]] = {}
     for name, table in metrics.items():
         if name not in METRIC_COLUMNS:
-            raise BatchError(f"{path}: unknown metric '{name}'; metrics: {', '.join(METRIC_COLUMNS)}")
+            raise BatchError(
+                f"{path}: unknown metric '{name}'; metrics: {', '.join(METRIC_COLUMNS)}"
+            )
         if not isinstance(table, dict) or not table:
-            raise BatchError(f"{path} [metrics.{name}] must be a table of rules ({', '.join(RULE_KINDS)})")
+            raise BatchError(
+                f"{path} [metrics.{name}] must be a table of rules ({', '.join(RULE_KINDS)})"
+            )
         for kind, value in table.items():
             if kind not in RULE_KINDS:
-                raise BatchError(f"{path} [metrics.{name}]: unknown rule '{kind}'; rules: "
-                                 f"{', '.join(RULE_KINDS)}")
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise BatchError(
+                    f"{path} [metrics.{name}]: unknown rule '{kind}'; rules: "
+                    f"{', '.join(RULE_KINDS)}"
+                )
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
                 raise BatchError(f"{path} [metrics.{name}] {kind} must be a number, got {value!r}")
             if kind not in ("max", "min") and value < 0:
                 raise BatchError(f"{path} [metrics.{name}] {kind} must be >= 0, got {value}")
@@ -108,8 +119,10 @@ def load_thresholds(path: Path) -> Thresholds:
         baseline = _read_baseline(bpath)
     needs = [f"{m}.{k}" for m, r in rules.items() for k in r if k not in ("max", "min")]
     if needs and baseline is None:
-        raise BatchError(f"{path}: rule '{needs[0]}' compares with a baseline, but the file names "
-                         f"no baseline table (baseline = \"results.parquet\")")
+        raise BatchError(
+            f"{path}: rule '{needs[0]}' compares with a baseline, but the file names "
+            f'no baseline table (baseline = "results.parquet")'
+        )
     return Thresholds(rules, baseline, str(path))
 
 
@@ -135,15 +148,26 @@ def _check(kind: str, limit: float, v: float, b: float) -> tuple[bool | None, st
     if kind == "max_rise":
         return (v - b <= limit + 1e-12, f"{v:.6g} rose {v - b:+.6g} from {b:.6g} (max +{limit:g})")
     if kind == "max_drop":
-        return (b - v <= limit + 1e-12, f"{v:.6g} changed {v - b:+.6g} from {b:.6g} (max -{limit:g})")
-    rel = (v - b) / abs(b) * 100.0 if b != 0.0 else (0.0 if v == b else math.copysign(math.inf, v - b))
+        return (
+            b - v <= limit + 1e-12,
+            f"{v:.6g} changed {v - b:+.6g} from {b:.6g} (max -{limit:g})",
+        )
+    rel = (
+        (v - b) / abs(b) * 100.0
+        if b != 0.0
+        else (0.0 if v == b else math.copysign(math.inf, v - b))
+    )
     if kind == "max_rise_pct":
-        return (rel <= limit + 1e-9, f"{v:.6g} changed {rel:+.3g} % from {b:.6g} (max +{limit:g} %)")
+        return (
+            rel <= limit + 1e-9,
+            f"{v:.6g} changed {rel:+.3g} % from {b:.6g} (max +{limit:g} %)",
+        )
     return (-rel <= limit + 1e-9, f"{v:.6g} changed {rel:+.3g} % from {b:.6g} (max -{limit:g} %)")
 
 
-def check_baseline(thresholds: Thresholds, scenario: str,
-                   variants: dict[int, dict[str, float | int]]) -> None:
+def check_baseline(
+    thresholds: Thresholds, scenario: str, variants: dict[int, dict[str, float | int]]
+) -> None:
     """Raise BatchError unless the baseline table is of `scenario` and holds, for every variant
     it shares with this batch, the same parameters ({index: params}): a baseline drawn with
     another seed or variant space is refused before anything runs."""
@@ -151,22 +175,28 @@ def check_baseline(thresholds: Thresholds, scenario: str,
     if base is None:
         return
     if "scenario" in base and len(base) and set(base["scenario"]) != {scenario}:
-        raise BatchError(f"baseline {thresholds.source} is a batch of "
-                         f"{', '.join(sorted(map(str, set(base['scenario']))))}, not {scenario}")
+        raise BatchError(
+            f"baseline {thresholds.source} is a batch of "
+            f"{', '.join(sorted(map(str, set(base['scenario']))))}, not {scenario}"
+        )
     params = sorted({k for p in variants.values() for k in p})
     missing = [p for p in params if p not in base]
     if missing:
-        raise BatchError(f"baseline {thresholds.source}: no column '{missing[0]}'; it was drawn "
-                         f"from another variant space")
+        raise BatchError(
+            f"baseline {thresholds.source}: no column '{missing[0]}'; it was drawn "
+            f"from another variant space"
+        )
     for _, b in base.iterrows():
         i = int(b["variant"])
         if i not in variants:
             continue
         for p in params:
             if not np.isclose(float(b[p]), float(variants[i][p]), rtol=1e-12, atol=0.0):
-                raise BatchError(f"baseline {thresholds.source}: variant {i} has {p} = {b[p]!r}, "
-                                 f"this batch {variants[i][p]!r}; was it drawn with another "
-                                 f"--seed or variant space?")
+                raise BatchError(
+                    f"baseline {thresholds.source}: variant {i} has {p} = {b[p]!r}, "
+                    f"this batch {variants[i][p]!r}; was it drawn with another "
+                    f"--seed or variant space?"
+                )
 
 
 def compare(table: pd.DataFrame, thresholds: Thresholds, params: list[str]) -> pd.DataFrame:
@@ -177,8 +207,11 @@ def compare(table: pd.DataFrame, thresholds: Thresholds, params: list[str]) -> p
     base = thresholds.baseline
     base_rows: dict[int, pd.Series] = {}
     if base is not None:
-        check_baseline(thresholds, str(table["scenario"].iloc[0]) if len(table) else "",
-                       {int(r["variant"]): {p: r[p] for p in params} for _, r in table.iterrows()})
+        check_baseline(
+            thresholds,
+            str(table["scenario"].iloc[0]) if len(table) else "",
+            {int(r["variant"]): {p: r[p] for p in params} for _, r in table.iterrows()},
+        )
         base_rows = {int(r["variant"]): r for _, r in base.iterrows()}
     out = []
     for _, row in table.iterrows():
@@ -193,21 +226,39 @@ def compare(table: pd.DataFrame, thresholds: Thresholds, params: list[str]) -> p
                     passed, msg = False, f"run failed: {row['error']}"
                 elif not math.isfinite(v):
                     relative = kind not in ("max", "min")
-                    if (relative and (not ok_base or not math.isfinite(bv))) or \
-                            (not relative and (b is None or not math.isfinite(bv))):
+                    if (relative and (not ok_base or not math.isfinite(bv))) or (
+                        not relative and (b is None or not math.isfinite(bv))
+                    ):
                         passed, msg = True, "not measured (NaN), as in the baseline"
                     else:
                         passed, msg = False, "not measured (NaN)"
                 elif kind not in ("max", "min") and not ok_base:
-                    passed, msg = None, ("baseline variant failed" if b is not None
-                                         else "variant not in the baseline")
+                    passed, msg = (
+                        None,
+                        (
+                            "baseline variant failed"
+                            if b is not None
+                            else "variant not in the baseline"
+                        ),
+                    )
                 else:
                     passed, msg = _check(kind, limit, v, bv)
-                out.append({"variant": i, "metric": metric, "rule": kind, "limit": limit,
-                            "value": v, "baseline": bv,
-                            "passed": np.nan if passed is None else bool(passed), "message": msg})
-    df = pd.DataFrame(out, columns=["variant", "metric", "rule", "limit", "value", "baseline",
-                                    "passed", "message"])
+                out.append(
+                    {
+                        "variant": i,
+                        "metric": metric,
+                        "rule": kind,
+                        "limit": limit,
+                        "value": v,
+                        "baseline": bv,
+                        "passed": np.nan if passed is None else bool(passed),
+                        "message": msg,
+                    }
+                )
+    df = pd.DataFrame(
+        out,
+        columns=["variant", "metric", "rule", "limit", "value", "baseline", "passed", "message"],
+    )
     return df
 
 

@@ -21,8 +21,14 @@ from .regression import failures
 from .table import METRIC_COLUMNS, summary
 
 KEY_METRICS: dict[str, Literal["high", "low"]] = {
-    "collisions": "high", "min_dist_vru": "low", "min_dist": "low", "a_lat_max": "high",
-    "jerk_max": "high", "e_lat_max": "high", "time_to_goal_max": "high", "fallback_stops": "high",
+    "collisions": "high",
+    "min_dist_vru": "low",
+    "min_dist": "low",
+    "a_lat_max": "high",
+    "jerk_max": "high",
+    "e_lat_max": "high",
+    "time_to_goal_max": "high",
+    "fallback_stops": "high",
 }
 """Metrics plotted and ranked in the report, with the direction that is worse."""
 
@@ -30,13 +36,20 @@ WORST_N = 5
 
 
 def _case_name(row: pd.Series, params: list[str]) -> str:
-    vals = ", ".join(f"{p}={row[p]:.4g}" if isinstance(row[p], float) else f"{p}={row[p]}"
-                     for p in params)
+    vals = ", ".join(
+        f"{p}={row[p]:.4g}" if isinstance(row[p], float) else f"{p}={row[p]}" for p in params
+    )
     return f"v{int(row['variant']):05d} ({vals})" if vals else f"v{int(row['variant']):05d}"
 
 
-def write_junit(table: pd.DataFrame, checks: pd.DataFrame | None, params: list[str], path: Path,
-                suite: str, timings: pd.DataFrame | None = None) -> None:
+def write_junit(
+    table: pd.DataFrame,
+    checks: pd.DataFrame | None,
+    params: list[str],
+    path: Path,
+    suite: str,
+    timings: pd.DataFrame | None = None,
+) -> None:
     """JUnit XML: a test case per variant."""
     wall = {} if timings is None else dict(zip(timings["variant"], timings["wall_s"]))
     fails = failures(checks) if checks is not None else None
@@ -45,8 +58,12 @@ def write_junit(table: pd.DataFrame, checks: pd.DataFrame | None, params: list[s
     cases = []
     for _, row in table.iterrows():
         i = int(row["variant"])
-        case = ET.Element("testcase", classname=f"cosim.batch.{suite}", name=_case_name(row, params),
-                          time=f"{wall.get(i, 0.0) if math.isfinite(wall.get(i, 0.0)) else 0.0:.3f}")
+        case = ET.Element(
+            "testcase",
+            classname=f"cosim.batch.{suite}",
+            name=_case_name(row, params),
+            time=f"{wall.get(i, 0.0) if math.isfinite(wall.get(i, 0.0)) else 0.0:.3f}",
+        )
         if row["status"] != "ok":
             e = ET.SubElement(case, "error", message=row["error"] or "run failed", type="RunError")
             e.text = row["error"]
@@ -55,16 +72,35 @@ def write_junit(table: pd.DataFrame, checks: pd.DataFrame | None, params: list[s
             if len(mine):
                 n_fail += 1
                 lines = [f"{r.metric} {r.rule}: {r.message}" for r in mine.itertuples()]
-                f = ET.SubElement(case, "failure", message=lines[0]
-                                  + (f" (+{len(lines) - 1} more)" if len(lines) > 1 else ""),
-                                  type="Regression")
+                f = ET.SubElement(
+                    case,
+                    "failure",
+                    message=lines[0] + (f" (+{len(lines) - 1} more)" if len(lines) > 1 else ""),
+                    type="Regression",
+                )
                 f.text = "\n".join(lines)
         cases.append(case)
-    total = sum(wall.get(int(i), 0.0) for i in table["variant"] if math.isfinite(wall.get(int(i), 0.0)))
-    root = ET.Element("testsuites", name="cosim batch", tests=str(len(cases)), failures=str(n_fail),
-                      errors=str(n_err), time=f"{total:.3f}")
-    ts = ET.SubElement(root, "testsuite", name=f"cosim.batch.{suite}", tests=str(len(cases)),
-                       failures=str(n_fail), errors=str(n_err), skipped="0", time=f"{total:.3f}")
+    total = sum(
+        wall.get(int(i), 0.0) for i in table["variant"] if math.isfinite(wall.get(int(i), 0.0))
+    )
+    root = ET.Element(
+        "testsuites",
+        name="cosim batch",
+        tests=str(len(cases)),
+        failures=str(n_fail),
+        errors=str(n_err),
+        time=f"{total:.3f}",
+    )
+    ts = ET.SubElement(
+        root,
+        "testsuite",
+        name=f"cosim.batch.{suite}",
+        tests=str(len(cases)),
+        failures=str(n_fail),
+        errors=str(n_err),
+        skipped="0",
+        time=f"{total:.3f}",
+    )
     ts.extend(cases)
     ET.indent(root)
     ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
@@ -101,7 +137,7 @@ def plot_distributions(table: pd.DataFrame, baseline: pd.DataFrame | None, path:
         ax.set_title(m, fontsize=10)
         ax.set_xlabel(METRIC_COLUMNS[m].rsplit("[", 1)[-1].rstrip("]"), fontsize=8)
         ax.tick_params(labelsize=8)
-    for ax in list(axes.flat)[len(metrics):]:
+    for ax in list(axes.flat)[len(metrics) :]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=8)
     fig.tight_layout()
@@ -128,9 +164,17 @@ def worst_variants(table: pd.DataFrame, n: int = WORST_N) -> dict[str, pd.DataFr
     return out
 
 
-def write_report(table: pd.DataFrame, checks: pd.DataFrame | None, params: list[str],
-                 out_dir: Path, *, title: str, fmt: Literal["md", "html"] = "md",
-                 baseline: pd.DataFrame | None = None, header: dict | None = None) -> Path:
+def write_report(
+    table: pd.DataFrame,
+    checks: pd.DataFrame | None,
+    params: list[str],
+    out_dir: Path,
+    *,
+    title: str,
+    fmt: Literal["md", "html"] = "md",
+    baseline: pd.DataFrame | None = None,
+    header: dict | None = None,
+) -> Path:
     """report.md or report.html (with distributions.png) in `out_dir`."""
     out_dir = Path(out_dir)
     blocks: list[tuple[str, object]] = [("h1", title)]
@@ -142,8 +186,11 @@ def write_report(table: pd.DataFrame, checks: pd.DataFrame | None, params: list[
         info["variants with regressions"] = int(fails["variant"].nunique())
         info["checks failed / passed / skipped"] = (
             f"{len(fails)} / {int(checks['passed'].astype(object).eq(True).sum())} / "
-            f"{int(checks['passed'].isna().sum())}")
-    blocks.append(("table", pd.DataFrame({"": list(info), "value": [str(v) for v in info.values()]})))
+            f"{int(checks['passed'].isna().sum())}"
+        )
+    blocks.append(
+        ("table", pd.DataFrame({"": list(info), "value": [str(v) for v in info.values()]}))
+    )
     plotted = plot_distributions(table, baseline, out_dir / "distributions.png")
     if plotted:
         blocks += [("h2", "Distributions"), ("img", "distributions.png")]
@@ -158,21 +205,30 @@ def write_report(table: pd.DataFrame, checks: pd.DataFrame | None, params: list[
             per = fails.groupby("variant").size().sort_values(ascending=False, kind="stable")
             ranked = table.set_index("variant").loc[per.index[:WORST_N], params].reset_index()
             ranked.insert(1, "failed checks", per.iloc[:WORST_N].to_numpy())
-            blocks += [("p", "Variants with the most failed checks:"), ("table", ranked),
-                       ("table", fails[["variant", "metric", "rule", "limit", "value",
-                                        "baseline", "message"]])]
+            blocks += [
+                ("p", "Variants with the most failed checks:"),
+                ("table", ranked),
+                (
+                    "table",
+                    fails[["variant", "metric", "rule", "limit", "value", "baseline", "message"]],
+                ),
+            ]
         else:
             blocks.append(("p", "No check failed."))
     if n_err:
-        blocks += [("h2", "Failed runs"),
-                   ("table", table[table["status"] != "ok"][["variant", *params, "error"]])]
+        blocks += [
+            ("h2", "Failed runs"),
+            ("table", table[table["status"] != "ok"][["variant", *params, "error"]]),
+        ]
     worst = worst_variants(table)
     blocks.append(("h2", "Worst variants"))
     if not worst:
         blocks.append(("p", "The key metrics are the same in every variant."))
     for m, df in worst.items():
-        blocks += [("h3", f"{m} ({'lowest' if KEY_METRICS[m] == 'low' else 'highest'} first)"),
-                   ("table", df[["variant", *params, m]])]
+        blocks += [
+            ("h3", f"{m} ({'lowest' if KEY_METRICS[m] == 'low' else 'highest'} first)"),
+            ("table", df[["variant", *params, m]]),
+        ]
     path = out_dir / f"report.{fmt}"
     path.write_text(_markdown(blocks) if fmt == "md" else _html(blocks, title), encoding="utf-8")
     return path
@@ -198,11 +254,14 @@ def _markdown(blocks) -> str:
 
 
 def _html(blocks, title: str) -> str:
-    out = ["<!DOCTYPE html>", "<html><head><meta charset='utf-8'>",
-           f"<title>{html.escape(title)}</title>",
-           "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;"
-           "margin-bottom:1em}td,th{border:1px solid #ccc;padding:2px 8px;text-align:right}"
-           "th{background:#eee}</style></head><body>"]
+    out = [
+        "<!DOCTYPE html>",
+        "<html><head><meta charset='utf-8'>",
+        f"<title>{html.escape(title)}</title>",
+        "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;"
+        "margin-bottom:1em}td,th{border:1px solid #ccc;padding:2px 8px;text-align:right}"
+        "th{background:#eee}</style></head><body>",
+    ]
     for kind, body in blocks:
         if kind in ("h1", "h2", "h3"):
             out.append(f"<{kind}>{html.escape(str(body))}</{kind}>")
@@ -212,10 +271,15 @@ def _html(blocks, title: str) -> str:
             out.append(f"<img src='{html.escape(str(body))}' alt='{html.escape(str(body))}'>")
         else:
             df: pd.DataFrame = body
-            out.append("<table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
-                       + "</tr>")
+            out.append(
+                "<table><tr>"
+                + "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
+                + "</tr>"
+            )
             for r in df.itertuples(index=False):
-                out.append("<tr>" + "".join(f"<td>{html.escape(_fmt(v))}</td>" for v in r) + "</tr>")
+                out.append(
+                    "<tr>" + "".join(f"<td>{html.escape(_fmt(v))}</td>" for v in r) + "</tr>"
+                )
             out.append("</table>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"

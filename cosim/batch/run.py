@@ -61,17 +61,26 @@ class BatchResult:
 
 
 def _definition(cfg: BatchConfig, scen) -> dict:
-    return {"scenario": scen.name, "scenario_digest": scenario_digest(scen), "seed": cfg.seed,
-            "space": scen.variants.to_plain(), "duration": cfg.duration, "planner": cfg.planner,
-            "planner_options": dict(sorted(cfg.planner_options.items())), "planners": cfg.planners}
+    return {
+        "scenario": scen.name,
+        "scenario_digest": scenario_digest(scen),
+        "seed": cfg.seed,
+        "space": scen.variants.to_plain(),
+        "duration": cfg.duration,
+        "planner": cfg.planner,
+        "planner_options": dict(sorted(cfg.planner_options.items())),
+        "planners": cfg.planners,
+    }
 
 
 def plan_batch(cfg: BatchConfig):
     """Load and check everything before anything runs: (scenario, variants, tasks)."""
     scen = load_scenario(cfg.scenario)
     if not scen.variants:
-        raise VariantSpaceError(f"scenario '{scen.name}' has no [variants] table in its "
-                                f"scenario.toml; `cosim batch` needs one")
+        raise VariantSpaceError(
+            f"scenario '{scen.name}' has no [variants] table in its "
+            f"scenario.toml; `cosim batch` needs one"
+        )
     if cfg.variants < 1:
         raise VariantSpaceError(f"--variants must be >= 1, got {cfg.variants}")
     if not 0 <= cfg.seed < 2**63:
@@ -81,16 +90,28 @@ def plan_batch(cfg: BatchConfig):
     keep = str((Path(cfg.out) / "runs").resolve()) if cfg.keep_runs else None
     # a scenario given by path reaches the workers as an absolute path (their cwd is not ours)
     where = cfg.scenario if cfg.scenario in scenario_names() else str(Path(cfg.scenario).resolve())
-    tasks = [VariantTask(scenario=where, index=v.index, params=v.params,
-                         duration=cfg.duration, planner=cfg.planner,
-                         planner_options=dict(cfg.planner_options), planners=cfg.planners,
-                         keep_runs=keep, timeout=cfg.timeout) for v in variants]
+    tasks = [
+        VariantTask(
+            scenario=where,
+            index=v.index,
+            params=v.params,
+            duration=cfg.duration,
+            planner=cfg.planner,
+            planner_options=dict(cfg.planner_options),
+            planners=cfg.planners,
+            keep_runs=keep,
+            timeout=cfg.timeout,
+        )
+        for v in variants
+    ]
     with tempfile.TemporaryDirectory() as tmp:  # the overrides and variant 0 apply cleanly
         prepare_scenario(scen, tasks[0], Path(tmp))
     return scen, variants, tasks
 
 
-def run_batch(cfg: BatchConfig, executor: Executor, progress: Progress | None = None) -> BatchResult:
+def run_batch(
+    cfg: BatchConfig, executor: Executor, progress: Progress | None = None
+) -> BatchResult:
     """Run the batch `cfg` on `executor`; write OUT/results.{parquet,csv} and OUT/timings.csv.
 
     :raises BatchInterrupted: on Ctrl-C, after writing the table of the finished variants
@@ -103,16 +124,23 @@ def run_batch(cfg: BatchConfig, executor: Executor, progress: Progress | None = 
         done = {i: r for i, r in done.items() if r.get("status") == "ok"}
     todo = [t for t in tasks if t.index not in done]
     wanted = {v.index for v in variants}
-    counts = {"finished": sum(1 for i in done if i in wanted),
-              "failed": sum(1 for i, r in done.items() if i in wanted and r["status"] != "ok")}
+    counts = {
+        "finished": sum(1 for i in done if i in wanted),
+        "failed": sum(1 for i, r in done.items() if i in wanted and r["status"] != "ok"),
+    }
     if progress is not None:
         progress(counts["finished"], counts["failed"], len(todo))
     ran = 0
 
     def on_done(task: VariantTask, row: dict) -> None:
         nonlocal ran
-        row = {"scenario": scen.name, "error": "", **row, "variant": task.index,
-               "params": task.params}
+        row = {
+            "scenario": scen.name,
+            "error": "",
+            **row,
+            "variant": task.index,
+            "params": task.params,
+        }
         store.write_row(row)
         done[task.index] = row
         ran += 1
@@ -135,6 +163,9 @@ def run_batch(cfg: BatchConfig, executor: Executor, progress: Progress | None = 
         raise BatchInterrupted(
             f"interrupted: {len(rows)} of {len(variants)} variants finished and kept in "
             f"{store.path}; run again with --resume to complete the batch",
-            finished=len(rows), remaining=len(variants) - len(rows))
-    return BatchResult(table=table, directory=store.path, ran=ran,
-                       failed=int((table["status"] != "ok").sum()))
+            finished=len(rows),
+            remaining=len(variants) - len(rows),
+        )
+    return BatchResult(
+        table=table, directory=store.path, ran=ran, failed=int((table["status"] != "ok").sum())
+    )

@@ -76,14 +76,18 @@ class KeySpec:
 
 
 VARIANT_KEYS: dict[str, KeySpec] = {
-    "traffic_scale": KeySpec("-", 0.0, 10.0, "factor on the rate of every flow and personFlow",
-                             lo_open=True),
-    "cut_in_time": KeySpec("s", 0.0, 3600.0, "departure time of the cut-in vehicle(s) in actors",
-                           actors="required"),
-    "vru_delay": KeySpec("s", -3600.0, 3600.0, "shift of the VRUs' departure times",
-                         actors="optional"),
-    "vru_speed_factor": KeySpec("-", 0.0, 3.0, "factor on pedestrian and bicycle vType speeds",
-                                lo_open=True),
+    "traffic_scale": KeySpec(
+        "-", 0.0, 10.0, "factor on the rate of every flow and personFlow", lo_open=True
+    ),
+    "cut_in_time": KeySpec(
+        "s", 0.0, 3600.0, "departure time of the cut-in vehicle(s) in actors", actors="required"
+    ),
+    "vru_delay": KeySpec(
+        "s", -3600.0, 3600.0, "shift of the VRUs' departure times", actors="optional"
+    ),
+    "vru_speed_factor": KeySpec(
+        "-", 0.0, 3.0, "factor on pedestrian and bicycle vType speeds", lo_open=True
+    ),
     "friction": KeySpec("-", 0.0, 1.5, "tyre-road friction coefficient mu", lo_open=True),
     "bollard_dx": KeySpec("m", -100.0, 100.0, "shift of every bollard along x"),
     "bollard_dy": KeySpec("m", -10.0, 10.0, "shift of every bollard along y"),
@@ -158,8 +162,10 @@ class VariantSpace:
         """Variant `index` of the batch seeded `seed`: {key: value}, in the table's key order."""
         if index < 0:
             raise ValueError(f"variant index must be >= 0, got {index}")
-        return {d.key: d.draw(np.random.default_rng([seed, index, zlib.crc32(d.key.encode())]))
-                for d in self.entries}
+        return {
+            d.key: d.draw(np.random.default_rng([seed, index, zlib.crc32(d.key.encode())]))
+            for d in self.entries
+        }
 
     def to_plain(self) -> dict[str, dict[str, Any]]:
         """The table as TOML-shaped data (for batch.json)."""
@@ -188,21 +194,26 @@ def _numbers(value: Any, where: str) -> tuple[float, ...]:
 def _parse_entry(key: str, entry: Any, where: str) -> Distribution:
     where = f"{where}: '{key}'"
     if key not in VARIANT_KEYS:
-        raise VariantSpaceError(f"{where} is not a variant key; allowed keys: "
-                                f"{', '.join(VARIANT_KEYS)}")
+        raise VariantSpaceError(
+            f"{where} is not a variant key; allowed keys: {', '.join(VARIANT_KEYS)}"
+        )
     spec = VARIANT_KEYS[key]
     if not isinstance(entry, dict):
-        raise VariantSpaceError(f"{where} must be an inline table such as "
-                                f"{{ uniform = [lo, hi] }}, got {entry!r}")
+        raise VariantSpaceError(
+            f"{where} must be an inline table such as {{ uniform = [lo, hi] }}, got {entry!r}"
+        )
     allowed = (*_FORMS, "clip", "actors")
     unknown = [k for k in entry if k not in allowed]
     if unknown:
-        raise VariantSpaceError(f"{where}: unknown field '{unknown[0]}'; allowed fields: "
-                                f"{', '.join(allowed)}")
+        raise VariantSpaceError(
+            f"{where}: unknown field '{unknown[0]}'; allowed fields: {', '.join(allowed)}"
+        )
     forms = [k for k in _FORMS if k in entry]
     if len(forms) != 1:
-        raise VariantSpaceError(f"{where} needs exactly one of {', '.join(_FORMS)}"
-                                f"{'' if not forms else ', got ' + ' and '.join(forms)}")
+        raise VariantSpaceError(
+            f"{where} needs exactly one of {', '.join(_FORMS)}"
+            f"{'' if not forms else ', got ' + ' and '.join(forms)}"
+        )
     form = forms[0]
     raw = entry[form]
     args = _numbers([raw] if form == "fixed" else raw, f"{where}.{form}")
@@ -212,18 +223,23 @@ def _parse_entry(key: str, entry: Any, where: str) -> Distribution:
         raise VariantSpaceError(f"{where}.fixed takes one number, got a list")
     if spec.kind == "int":
         if form in ("uniform", "normal"):
-            raise VariantSpaceError(f"{where} is an integer; use integers = [lo, hi], "
-                                    f"choice = [...] or fixed = n, not {form}")
+            raise VariantSpaceError(
+                f"{where} is an integer; use integers = [lo, hi], "
+                f"choice = [...] or fixed = n, not {form}"
+            )
         if any(not isinstance(a, int) for a in args):
             raise VariantSpaceError(f"{where}.{form} must hold integers, got {list(args)}")
     elif form == "integers":
         raise VariantSpaceError(f"{where} is a real number; use uniform, normal, choice or fixed")
     if form == "uniform" and not args[0] < args[1]:
-        raise VariantSpaceError(f"{where}.uniform = [{args[0]:g}, {args[1]:g}] is an impossible "
-                                f"range: lo must be < hi (use fixed for one value)")
+        raise VariantSpaceError(
+            f"{where}.uniform = [{args[0]:g}, {args[1]:g}] is an impossible "
+            f"range: lo must be < hi (use fixed for one value)"
+        )
     if form == "integers" and not args[0] <= args[1]:
-        raise VariantSpaceError(f"{where}.integers = [{args[0]}, {args[1]}] is an impossible "
-                                f"range: lo must be <= hi")
+        raise VariantSpaceError(
+            f"{where}.integers = [{args[0]}, {args[1]}] is an impossible range: lo must be <= hi"
+        )
     if form == "normal" and not args[1] > 0.0:
         raise VariantSpaceError(f"{where}.normal = [{args[0]:g}, {args[1]:g}]: std must be > 0")
     clip = None
@@ -239,19 +255,24 @@ def _parse_entry(key: str, entry: Any, where: str) -> Distribution:
     points = list(clip) if clip is not None else ([args[0]] if form == "normal" else list(args))
     bad = [p for p in points if not spec.contains(float(p))]
     if bad:
-        raise VariantSpaceError(f"{where}: {bad[0]:g} is outside the key's domain {spec.domain()} "
-                                f"[{spec.unit}] ({spec.help})")
+        raise VariantSpaceError(
+            f"{where}: {bad[0]:g} is outside the key's domain {spec.domain()} "
+            f"[{spec.unit}] ({spec.help})"
+        )
     actors: tuple[str, ...] = ()
     if "actors" in entry:
         if spec.actors == "none":
             raise VariantSpaceError(f"{where} takes no actors")
         a = entry["actors"]
         if not isinstance(a, list) or not a or not all(isinstance(x, str) and x for x in a):
-            raise VariantSpaceError(f"{where}.actors must be a non-empty list of SUMO ids, got {a!r}")
+            raise VariantSpaceError(
+                f"{where}.actors must be a non-empty list of SUMO ids, got {a!r}"
+            )
         actors = tuple(a)
     elif spec.actors == "required":
-        raise VariantSpaceError(f"{where} needs actors = [\"vehicle id\", ...] (which road users "
-                                f"it times)")
+        raise VariantSpaceError(
+            f'{where} needs actors = ["vehicle id", ...] (which road users it times)'
+        )
     return Distribution(key=key, form=form, args=tuple(args), clip=clip, actors=actors)
 
 

@@ -25,8 +25,12 @@ FORMAT = 1
 def scenario_digest(scenario: Scenario) -> str:
     """SHA-256 over the scenario's SUMO and settings files: a resumed batch runs the same world."""
     h = hashlib.sha256()
-    files = [scenario.folder / "scenario.toml", scenario.net_file, *scenario.route_files,
-             *scenario.additional_files]
+    files = [
+        scenario.folder / "scenario.toml",
+        scenario.net_file,
+        *scenario.route_files,
+        *scenario.additional_files,
+    ]
     for p in files:
         if p.is_file():
             h.update(p.name.encode())
@@ -63,20 +67,26 @@ class BatchDir:
         """Create the directory, or check that it holds this batch (with `resume`)."""
         if self.spec_file.is_file():
             if not resume:
-                raise BatchError(f"batch directory '{self.path}' already holds a batch; pass "
-                                 f"--resume to complete it or choose another --out")
+                raise BatchError(
+                    f"batch directory '{self.path}' already holds a batch; pass "
+                    f"--resume to complete it or choose another --out"
+                )
             old = json.loads(self.spec_file.read_text(encoding="utf-8"))
             for key in sorted(set(old.get("definition", {})) | set(definition)):
                 if old.get("definition", {}).get(key) != _clean(definition).get(key):
-                    raise BatchError(f"cannot resume '{self.path}': its batch has another "
-                                     f"{key} ({old['definition'].get(key)!r}, now "
-                                     f"{_clean(definition).get(key)!r})")
+                    raise BatchError(
+                        f"cannot resume '{self.path}': its batch has another "
+                        f"{key} ({old['definition'].get(key)!r}, now "
+                        f"{_clean(definition).get(key)!r})"
+                    )
         elif self.path.exists() and any(self.path.iterdir()) and not resume:
             raise BatchError(f"--out '{self.path}' exists and is not empty; choose another --out")
         self.rows_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.spec_file.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"format": FORMAT, "definition": _clean(definition)}, indent=2)
-                       + "\n", encoding="utf-8")
+        tmp.write_text(
+            json.dumps({"format": FORMAT, "definition": _clean(definition)}, indent=2) + "\n",
+            encoding="utf-8",
+        )
         tmp.replace(self.spec_file)
 
     def finished(self) -> dict[int, dict]:

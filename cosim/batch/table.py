@@ -63,10 +63,22 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
         vals = [m[key] for m in egos.values() if m.get(key) is not None]
         return fn(vals) if vals else None
 
-    out = {k: _num(run.get(k)) for k in ("collisions", "background_collisions", "all_reached_goal",
-                                          "sim_time", "a_lat_max", "jerk_max", "e_lat_max",
-                                          "min_dist", "min_dist_vru", "invalid_trajectories",
-                                          "fallback_stops")}
+    out = {
+        k: _num(run.get(k))
+        for k in (
+            "collisions",
+            "background_collisions",
+            "all_reached_goal",
+            "sim_time",
+            "a_lat_max",
+            "jerk_max",
+            "e_lat_max",
+            "min_dist",
+            "min_dist_vru",
+            "invalid_trajectories",
+            "fallback_stops",
+        )
+    }
     out["e_lat_avg"] = _num(over("e_lat_avg", lambda v: sum(v) / len(v)))
     out["time_to_goal_max"] = _num(over("time_to_goal", max))
     out["speed_avg"] = _num(over("speed_avg", lambda v: sum(v) / len(v)))
@@ -80,7 +92,9 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
 
 def wall_figures(metrics: dict) -> dict[str, float]:
     """Wall-clock figures of a run (not part of the deterministic table)."""
-    vals = [m["solve_time_max"] for m in metrics["egos"].values() if m.get("solve_time_max") is not None]
+    vals = [
+        m["solve_time_max"] for m in metrics["egos"].values() if m.get("solve_time_max") is not None
+    ]
     return {"solve_time_max": max(vals) if vals else math.nan}
 
 
@@ -94,12 +108,14 @@ def build_table(rows: Iterable[dict], space: VariantSpace) -> pd.DataFrame:
     cols = [*BASE_COLUMNS, *params, *METRIC_COLUMNS]
     rows = sorted(rows, key=lambda r: r["variant"])
     data = {c: [r.get(c) for r in rows] for c in cols}
-    df = pd.DataFrame({
-        "variant": pd.Series(data["variant"], dtype="int64"),
-        "scenario": pd.Series(data["scenario"], dtype="object"),
-        "status": pd.Series(data["status"], dtype="object"),
-        "error": pd.Series([e or "" for e in data["error"]], dtype="object"),
-    })
+    df = pd.DataFrame(
+        {
+            "variant": pd.Series(data["variant"], dtype="int64"),
+            "scenario": pd.Series(data["scenario"], dtype="object"),
+            "status": pd.Series(data["status"], dtype="object"),
+            "error": pd.Series([e or "" for e in data["error"]], dtype="object"),
+        }
+    )
     for p in params:
         dtype = "int64" if VARIANT_KEYS[p].kind == "int" else "float64"
         df[p] = pd.Series(data[p], dtype=dtype)
@@ -110,9 +126,15 @@ def build_table(rows: Iterable[dict], space: VariantSpace) -> pd.DataFrame:
 
 def timings_table(rows: Iterable[dict]) -> pd.DataFrame:
     rows = sorted(rows, key=lambda r: r["variant"])
-    return pd.DataFrame({c: pd.Series([r.get(c, math.nan) if c != "variant" else r[c] for r in rows],
-                                      dtype="int64" if c == "variant" else "float64")
-                         for c in TIMING_COLUMNS})
+    return pd.DataFrame(
+        {
+            c: pd.Series(
+                [r.get(c, math.nan) if c != "variant" else r[c] for r in rows],
+                dtype="int64" if c == "variant" else "float64",
+            )
+            for c in TIMING_COLUMNS
+        }
+    )
 
 
 def write_table(df: pd.DataFrame, out: Path, stem: str = "results") -> tuple[Path, Path]:
@@ -149,6 +171,11 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         v = ok[m].to_numpy(dtype=float)
         v = v[np.isfinite(v)]
         if v.size:
-            rows[m] = {"n": v.size, "min": v.min(), "median": float(np.median(v)),
-                       "p95": float(np.percentile(v, 95)), "max": v.max()}
+            rows[m] = {
+                "n": v.size,
+                "min": v.min(),
+                "median": float(np.median(v)),
+                "p95": float(np.percentile(v, 95)),
+                "max": v.max(),
+            }
     return pd.DataFrame.from_dict(rows, orient="index")

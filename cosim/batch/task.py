@@ -97,11 +97,14 @@ def prepare_scenario(scenario: Scenario, task: VariantTask, workdir: Path) -> Sc
         opts.update({k: float(v) for k, v in task.planner_options.items() if k in allowed})
         check_planner_options(name, opts)
         egos.append(dataclasses.replace(e, planner=name, planner_options=opts))
-    unused = [k for k in task.planner_options
-              if not any(k in planner_options(e.planner) for e in egos)]
+    unused = [
+        k for k in task.planner_options if not any(k in planner_options(e.planner) for e in egos)
+    ]
     if unused:
-        raise BatchError(f"planner option '{unused[0]}' is taken by none of the egos' planners "
-                         f"({', '.join(sorted({e.planner for e in egos}))}); see `cosim planners`")
+        raise BatchError(
+            f"planner option '{unused[0]}' is taken by none of the egos' planners "
+            f"({', '.join(sorted({e.planner for e in egos}))}); see `cosim planners`"
+        )
     scen = dataclasses.replace(scen, egos=tuple(egos))
     return apply_variant(scen, task.params, workdir)
 
@@ -118,8 +121,12 @@ def _tail(path: Path, n: int = 1) -> str:
     return " | ".join(lines[-n:])
 
 
-SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-                     "NUMEXPR_NUM_THREADS": "1"}
+SINGLE_THREAD_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMEXPR_NUM_THREADS": "1",
+}
 """Set for every simulation process: the batch runs one simulation per core, and a BLAS that
 spreads each small matrix operation over every core in each of K simulations oversubscribes the
 machine (measured: 1.3-1.5x instead of about 2x from 2 jobs on 2 cores). One thread also keeps
@@ -142,8 +149,12 @@ def _signal_name(rc: int) -> str:
         return f"signal {-rc}"
 
 
-def run_isolated(task: VariantTask, stop: threading.Event | None = None,
-                 start: StartMethod = "zygote", zygotes: "ZygotePool | None" = None) -> dict | None:
+def run_isolated(
+    task: VariantTask,
+    stop: threading.Event | None = None,
+    start: StartMethod = "zygote",
+    zygotes: "ZygotePool | None" = None,
+) -> dict | None:
     """Run `task` in a child process; its result row, an error row, or None when `stop` was set
     before it finished (the variant then counts as not run).
 
@@ -154,15 +165,18 @@ def run_isolated(task: VariantTask, stop: threading.Event | None = None,
 
     t0 = time.perf_counter()
     crash = _crash_requested(task.index)
-    with tempfile.TemporaryDirectory(prefix=f"cosim-batch-{task.variant_id}-") as tmp, \
-            ExitStack() as stack:
+    with (
+        tempfile.TemporaryDirectory(prefix=f"cosim-batch-{task.variant_id}-") as tmp,
+        ExitStack() as stack,
+    ):
         tmp_path = Path(tmp)
         result_file, log_file = tmp_path / "result.json", tmp_path / "child.log"
         if start == "zygote":
             zygote = stack.enter_context((zygotes or ZygotePool.process_default()).lease())
             try:
-                handle = zygote.start(dataclasses.asdict(task), str(result_file), str(log_file),
-                                      crash)
+                handle = zygote.start(
+                    dataclasses.asdict(task), str(result_file), str(log_file), crash
+                )
             except ChildProcessError as exc:
                 return {**error_row(task, str(exc)), "wall_s": time.perf_counter() - t0}
         else:
@@ -172,9 +186,17 @@ def run_isolated(task: VariantTask, stop: threading.Event | None = None,
             if crash:
                 cmd.append("--inject-crash")
             with open(log_file, "wb") as log:
-                handle = _ExecHandle(subprocess.Popen(
-                    cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, cwd=tmp,
-                    start_new_session=True, env=child_environment()))
+                handle = _ExecHandle(
+                    subprocess.Popen(
+                        cmd,
+                        stdin=subprocess.DEVNULL,
+                        stdout=log,
+                        stderr=subprocess.STDOUT,
+                        cwd=tmp,
+                        start_new_session=True,
+                        env=child_environment(),
+                    )
+                )
         stack.callback(handle.stop)  # on every way out: a child still running is stopped
         while True:
             try:
@@ -186,16 +208,24 @@ def run_isolated(task: VariantTask, stop: threading.Event | None = None,
             if stop is not None and stop.is_set():
                 return None
             if time.perf_counter() - t0 > task.timeout:
-                return {**error_row(task, f"timed out after {task.timeout:g} s wall clock"),
-                        "wall_s": time.perf_counter() - t0}
+                return {
+                    **error_row(task, f"timed out after {task.timeout:g} s wall clock"),
+                    "wall_s": time.perf_counter() - t0,
+                }
         wall = time.perf_counter() - t0
         if rc < 0:
-            return {**error_row(task, f"worker process crashed: killed by {_signal_name(rc)}"),
-                    "wall_s": wall}
+            return {
+                **error_row(task, f"worker process crashed: killed by {_signal_name(rc)}"),
+                "wall_s": wall,
+            }
         if rc != 0 or not result_file.is_file():
             tail = _tail(log_file)
-            return {**error_row(task, f"worker process exited with status {rc}"
-                                      f"{': ' + tail if tail else ''}"), "wall_s": wall}
+            return {
+                **error_row(
+                    task, f"worker process exited with status {rc}{': ' + tail if tail else ''}"
+                ),
+                "wall_s": wall,
+            }
         row = json.loads(result_file.read_text(encoding="utf-8"))
         row["wall_s"] = wall
         return row

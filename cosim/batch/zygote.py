@@ -58,10 +58,14 @@ class Zygote:
         from .task import child_environment
 
         self._err = tempfile.TemporaryFile()  # its own errors (an import failing, ...)
-        self.proc = subprocess.Popen([sys.executable, "-m", "cosim.batch.zygote"],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=self._err, start_new_session=True,
-                                     env=child_environment())
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "cosim.batch.zygote"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._err,
+            start_new_session=True,
+            env=child_environment(),
+        )
         self._buf = b""
         self._broken = False
 
@@ -69,8 +73,11 @@ class Zygote:
         """': <last line of its stderr>', or ''."""
         try:
             self._err.seek(0)
-            lines = [ln.strip() for ln in self._err.read().decode(errors="replace").splitlines()
-                     if ln.strip()]
+            lines = [
+                ln.strip()
+                for ln in self._err.read().decode(errors="replace").splitlines()
+                if ln.strip()
+            ]
         except (OSError, ValueError):
             return ""
         return f": {lines[-1]}" if lines else ""

@@ -33,8 +33,8 @@ import numpy as np
 from hdmap.polyline import project_on_polyline
 from v2x.plan import ObjectClass, PlanRequest
 
-from .predict import Prediction
 from .chance import erfinv_factor
+from .predict import Prediction
 from .problem import Layout
 from .settings import CaMpcSettings, CaMpcWeights
 from .spline import SplineWindow, fit_window
@@ -101,12 +101,19 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     v_curve = np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-9))
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
-    return np.minimum.reduce([np.full(ref.s.size, request.target_speed), ref.speed_limit,
-                              v_curve, v_stop])
+    return np.minimum.reduce(
+        [np.full(ref.s.size, request.target_speed), ref.speed_limit, v_curve, v_stop]
+    )
 
 
-def prepare(request: PlanRequest, cfg: CaMpcSettings, weights: CaMpcWeights, layout: Layout,
-            predictions: list[Prediction], nominal_xy: np.ndarray | None) -> Cycle:
+def prepare(
+    request: PlanRequest,
+    cfg: CaMpcSettings,
+    weights: CaMpcWeights,
+    layout: Layout,
+    predictions: list[Prediction],
+    nominal_xy: np.ndarray | None,
+) -> Cycle:
     """The shared data of one cycle. `nominal_xy` (N+1, 2): the warm start's positions."""
     ref, ego = request.reference, request.ego
     (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
@@ -121,12 +128,21 @@ def prepare(request: PlanRequest, cfg: CaMpcSettings, weights: CaMpcWeights, lay
     # a car already outside its corridor gets it widened to contain it
     b_left = np.maximum(ref.b_left, d0 + half_w + 0.05)
     b_right = np.maximum(ref.b_right, -d0 + half_w + 0.05)
-    window = fit_window(ref.s, ref.x, ref.y, ref.heading, b_left, b_right, v_ref,
-                        s0 - 2.0, reach, cfg.n_segments)
+    window = fit_window(
+        ref.s, ref.x, ref.y, ref.heading, b_left, b_right, v_ref, s0 - 2.0, reach, cfg.n_segments
+    )
     discs = VehicleDiscs.cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
-    x_init = np.array([ego.x, ego.y, ego.heading, max(ego.speed, 0.0),
-                       min(max(ego.accel, cfg.a_min), cfg.a_max),
-                       min(max(ego.steer, -cfg.steer_max), cfg.steer_max), s0])
+    x_init = np.array(
+        [
+            ego.x,
+            ego.y,
+            ego.heading,
+            max(ego.speed, 0.0),
+            min(max(ego.accel, cfg.a_min), cfg.a_max),
+            min(max(ego.steer, -cfg.steer_max), cfg.steer_max),
+            s0,
+        ]
+    )
     s_stop = ref.route_length - ego.cog_to_front - cfg.stop_margin
     chosen = select_obstacles(request, predictions, nominal_xy, cfg, s0)
     obstacles = layout.empty_obstacles()
@@ -135,18 +151,42 @@ def prepare(request: PlanRequest, cfg: CaMpcSettings, weights: CaMpcWeights, lay
     for j, pr in enumerate(chosen):
         obstacles[:, j, 0:2] = pr.mu
         r_full = pr.radius + discs.radius + cfg.obstacle_margin
-        obstacles[:, j, 2] = np.minimum(r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau)
+        obstacles[:, j, 2] = np.minimum(
+            r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
+        )
         obstacles[:, j, 3:6] = pr.sigma
     s_max = max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1)
     if zebra is not None:  # never beyond the stop line, unless braking at 5 m/s^2 would be
         s_max = min(s_max, max(zebra.s_cog, s0 + x_init[3] ** 2 / 10.0 + 0.1))
-    params = layout.pack(window, ego.rear_to_cog, ego.wheelbase, half_w, discs.offsets, weights,
-                         obstacles, layout.empty_homotopy())
-    return Cycle(t=request.t, x_init=x_init, window=window, discs=discs,
-                 predictions=tuple(chosen), obstacles=obstacles, params=params,
-                 l_r=ego.rear_to_cog, wheelbase=ego.wheelbase, s_ref=ref.s, x_ref=ref.x,
-                 y_ref=ref.y, heading_ref=ref.heading, v_ref=v_ref, d0=d0,
-                 s_max=s_max, zebra=zebra)
+    params = layout.pack(
+        window,
+        ego.rear_to_cog,
+        ego.wheelbase,
+        half_w,
+        discs.offsets,
+        weights,
+        obstacles,
+        layout.empty_homotopy(),
+    )
+    return Cycle(
+        t=request.t,
+        x_init=x_init,
+        window=window,
+        discs=discs,
+        predictions=tuple(chosen),
+        obstacles=obstacles,
+        params=params,
+        l_r=ego.rear_to_cog,
+        wheelbase=ego.wheelbase,
+        s_ref=ref.s,
+        x_ref=ref.x,
+        y_ref=ref.y,
+        heading_ref=ref.heading,
+        v_ref=v_ref,
+        d0=d0,
+        s_max=s_max,
+        zebra=zebra,
+    )
 
 
 def _radius_now(x_init: np.ndarray, discs: VehicleDiscs, pr: Prediction, kfac: float) -> float:
@@ -160,8 +200,13 @@ def _radius_now(x_init: np.ndarray, discs: VehicleDiscs, pr: Prediction, kfac: f
     return float(max(np.min(dist - back) - 0.05, 0.0))
 
 
-def select_obstacles(request: PlanRequest, predictions: list[Prediction],
-                     nominal_xy: np.ndarray | None, cfg: CaMpcSettings, s0: float) -> list[Prediction]:
+def select_obstacles(
+    request: PlanRequest,
+    predictions: list[Prediction],
+    nominal_xy: np.ndarray | None,
+    cfg: CaMpcSettings,
+    s0: float,
+) -> list[Prediction]:
     ref, ego = request.reference, request.ego
     s_rear = s0 - (ego.length - ego.cog_to_front)
     scored = []
@@ -178,10 +223,12 @@ def select_obstacles(request: PlanRequest, predictions: list[Prediction],
         if so < s_rear:
             continue  # behind the rear bumper: the follower keeps its distance, not the ego
         if nominal_xy is not None:
-            dist = float(np.min(np.hypot(pr.mu[:, 0] - nominal_xy[:, 0], pr.mu[:, 1] - nominal_xy[:, 1])))
+            dist = float(
+                np.min(np.hypot(pr.mu[:, 0] - nominal_xy[:, 0], pr.mu[:, 1] - nominal_xy[:, 1]))
+            )
         else:
             dist = math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y)
         scored.append((dist - pr.radius, pr.track.key, pr))
     scored.sort(key=lambda r: (r[0], r[1]))
     # slot order by identity, not by distance: a slot keeps its obstacle while it stays chosen
-    return sorted((pr for _, _, pr in scored[:cfg.n_obstacles]), key=lambda pr: pr.track.key)
+    return sorted((pr for _, _, pr in scored[: cfg.n_obstacles]), key=lambda pr: pr.track.key)

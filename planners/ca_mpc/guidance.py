@@ -26,7 +26,6 @@ chance constraint's job). It is left out where g_k is within 0.1 m of mu_k.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +65,9 @@ class GuidancePath:
 
 def signature_label(signature, predictions) -> str:
     """A signature as text, naming each obstacle by its track; "clear" ones do not count."""
-    parts = sorted(f"{obstacle_name(pr)}:{c}" for c, pr in zip(signature, predictions) if c != "clear")
+    parts = sorted(
+        f"{obstacle_name(pr)}:{c}" for c, pr in zip(signature, predictions) if c != "clear"
+    )
     return " ".join(parts) if parts else "free"
 
 
@@ -95,8 +96,10 @@ def road_bounds(cycle: Cycle) -> tuple[float, float]:
     """(b_l, b_r): the narrowest corridor over the next 40 m [m]."""
     s0 = cycle.x_init[6]
     ahead = s0 + np.arange(0.0, 40.0, 2.0)
-    return (float(np.min(np.interp(ahead, cycle.s_ref, _bound(cycle, "b_left")))),
-            float(np.min(np.interp(ahead, cycle.s_ref, _bound(cycle, "b_right")))))
+    return (
+        float(np.min(np.interp(ahead, cycle.s_ref, _bound(cycle, "b_left")))),
+        float(np.min(np.interp(ahead, cycle.s_ref, _bound(cycle, "b_right")))),
+    )
 
 
 def obstacles_frenet(cycle: Cycle, predictions) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -104,8 +107,9 @@ def obstacles_frenet(cycle: Cycle, predictions) -> list[tuple[np.ndarray, np.nda
     return [_frenet(cycle, pr.mu[:, 0], pr.mu[:, 1]) for pr in predictions]
 
 
-def classify(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions, frenet=None,
-             bounds=None) -> tuple[str, ...]:
+def classify(
+    cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions, frenet=None, bounds=None
+) -> tuple[str, ...]:
     """The homotopy class of the space-time path (s, d) per obstacle ("clear" for an obstacle
     that stays off the corridor over the horizon: no manoeuvre is about it). `frenet`
     (`obstacles_frenet`) and `bounds` (`road_bounds`) of this cycle, when given, are not
@@ -134,14 +138,17 @@ def classify(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions, frenet=Non
     return tuple(out)
 
 
-def candidates(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float,
-               half_width: float) -> list[GuidancePath]:
+def candidates(
+    cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float, half_width: float
+) -> list[GuidancePath]:
     """Every candidate path, classified and scored."""
     n, dt = cfg.horizon_steps, cfg.dt
     tau = dt * np.arange(n + 1)
     s0, d0, v0 = cycle.x_init[6], cycle.d0, cycle.x_init[3]
     b_l, b_r = road_bounds(cycle)
-    offsets = sorted({min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets})
+    offsets = sorted(
+        {min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets}
+    )
     frenet = obstacles_frenet(cycle, cycle.predictions)
     out = []
     for f in tcfg.speed_factors:
@@ -164,25 +171,48 @@ def candidates(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius
                     free = False
                     break
             v_ref = np.interp(s, cycle.s_ref, cycle.v_ref)
-            cost = float(np.mean((v - v_ref) ** 2) + 0.5 * np.mean(d ** 2))
+            cost = float(np.mean((v - v_ref) ** 2) + 0.5 * np.mean(d**2))
             sig = classify(cycle, s, d, cycle.predictions, frenet, (b_l, b_r))
-            out.append(GuidancePath(signature=sig, s=s.copy(), d=d, speed=v.copy(), xy=xy,
-                                    cost=cost, collision_free=free,
-                                    label=signature_label(sig, cycle.predictions)))
+            out.append(
+                GuidancePath(
+                    signature=sig,
+                    s=s.copy(),
+                    d=d,
+                    speed=v.copy(),
+                    xy=xy,
+                    cost=cost,
+                    collision_free=free,
+                    label=signature_label(sig, cycle.predictions),
+                )
+            )
     return out
 
 
-def from_states(cycle: Cycle, xy: np.ndarray, speed: np.ndarray, disc_radius: float) -> GuidancePath:
+def from_states(
+    cycle: Cycle, xy: np.ndarray, speed: np.ndarray, disc_radius: float
+) -> GuidancePath:
     """A guidance path from planned positions (N+1, 2) and speeds, classified and scored like
     the family's."""
     s, d = _frenet(cycle, xy[:, 0], xy[:, 1])
-    free = all(not np.any(np.hypot(xy[1:, 0] - pr.mu[1:, 0], xy[1:, 1] - pr.mu[1:, 1])
-                          < pr.radius + disc_radius) for pr in cycle.predictions)
+    free = all(
+        not np.any(
+            np.hypot(xy[1:, 0] - pr.mu[1:, 0], xy[1:, 1] - pr.mu[1:, 1]) < pr.radius + disc_radius
+        )
+        for pr in cycle.predictions
+    )
     v_ref = np.interp(s, cycle.s_ref, cycle.v_ref)
-    cost = float(np.mean((speed - v_ref) ** 2) + 0.5 * np.mean(d ** 2))
+    cost = float(np.mean((speed - v_ref) ** 2) + 0.5 * np.mean(d**2))
     sig = classify(cycle, s, d, cycle.predictions)
-    return GuidancePath(signature=sig, s=s, d=d, speed=np.asarray(speed, dtype=float), xy=xy,
-                        cost=cost, collision_free=free, label=signature_label(sig, cycle.predictions))
+    return GuidancePath(
+        signature=sig,
+        s=s,
+        d=d,
+        speed=np.asarray(speed, dtype=float),
+        xy=xy,
+        cost=cost,
+        collision_free=free,
+        label=signature_label(sig, cycle.predictions),
+    )
 
 
 def _bound(cycle: Cycle, name: str) -> np.ndarray:
@@ -192,9 +222,15 @@ def _bound(cycle: Cycle, name: str) -> np.ndarray:
     return spline.evaluate(w.knots, w.coeffs[name], cycle.s_ref, 0, "hold")
 
 
-def guidance_paths(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float,
-                   half_width: float, prefer: str | None = None,
-                   extra: tuple = ()) -> list[GuidancePath]:
+def guidance_paths(
+    cycle: Cycle,
+    cfg: CaMpcSettings,
+    tcfg: TMpcSettings,
+    disc_radius: float,
+    half_width: float,
+    prefer: str | None = None,
+    extra: tuple = (),
+) -> list[GuidancePath]:
     """Up to `n_guided` homotopy-distinct, collision-free guidance paths, cheapest first (with no
     obstacle in the problem: the single cheapest path). The class `prefer` (last cycle's
     executed one) has its cost scaled by (1 - consistency_bonus) in the ranking, so that a
@@ -208,8 +244,9 @@ def guidance_paths(cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_ra
         if c.signature not in best or c.cost < best[c.signature].cost:
             best[c.signature] = c
     bonus = 1.0 - tcfg.consistency_bonus
-    ranked = sorted(best.values(), key=lambda g: (g.cost * (bonus if g.label == prefer else 1.0),
-                                                  g.signature))
+    ranked = sorted(
+        best.values(), key=lambda g: (g.cost * (bonus if g.label == prefer else 1.0), g.signature)
+    )
     return ranked[: tcfg.n_guided]
 
 
@@ -236,5 +273,11 @@ def half_space_satisfied(xy: np.ndarray, h: np.ndarray, tol: float = 0.1) -> boo
     return bool(np.all(vals[1:-1] >= -tol))
 
 
-__all__ = ["GuidancePath", "candidates", "classify", "guidance_paths", "homotopy_params",
-           "half_space_satisfied"]
+__all__ = [
+    "GuidancePath",
+    "candidates",
+    "classify",
+    "guidance_paths",
+    "homotopy_params",
+    "half_space_satisfied",
+]

@@ -44,8 +44,9 @@ class LocalPlan:
 def cold_start(cycle: Cycle, layout: Layout) -> np.ndarray:
     """The reference path at the current speed, from the ego's lateral offset."""
     n = layout.cfg.horizon_steps
-    return profile_guess(cycle, layout, np.full(n + 1, max(cycle.x_init[3], 0.5)),
-                         np.full(n + 1, cycle.d0))
+    return profile_guess(
+        cycle, layout, np.full(n + 1, max(cycle.x_init[3], 0.5)), np.full(n + 1, cycle.d0)
+    )
 
 
 def braking_speeds(v0: float, n: int, dt: float, decel: float, floor: float) -> np.ndarray:
@@ -53,7 +54,9 @@ def braking_speeds(v0: float, n: int, dt: float, decel: float, floor: float) -> 
     return np.maximum(v0 - decel * dt * np.arange(n + 1), min(floor, v0))
 
 
-def profile_guess(cycle: Cycle, layout: Layout, speeds: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def profile_guess(
+    cycle: Cycle, layout: Layout, speeds: np.ndarray, offsets: np.ndarray
+) -> np.ndarray:
     """A guess along the reference at `speeds` (N+1) [m/s] and lateral `offsets` (N+1) [m]."""
     cfg = layout.cfg
     n = cfg.horizon_steps
@@ -64,8 +67,16 @@ def profile_guess(cycle: Cycle, layout: Layout, speeds: np.ndarray, offsets: np.
     h = np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.heading_ref)
     extra = np.maximum(s - s_end, 0.0)
     xs = np.zeros((n + 1, model.NX))
-    xs[:, 0] = np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - d * np.sin(h)
-    xs[:, 1] = np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
+    xs[:, 0] = (
+        np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.x_ref)
+        + extra * np.cos(h)
+        - d * np.sin(h)
+    )
+    xs[:, 1] = (
+        np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.y_ref)
+        + extra * np.sin(h)
+        + d * np.cos(h)
+    )
     xs[:, 2] = h
     xs[:, 3] = v
     xs[:, 4] = np.concatenate([np.diff(v) / cfg.dt, [0.0]])
@@ -94,7 +105,9 @@ class LocalPlanner:
         tk = prev.t + cfg.dt * np.arange(n + 1)
         tn = cycle.t + cfg.dt * np.arange(n + 1)
         xs = np.stack([np.interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
-        us = np.stack([np.interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1)
+        us = np.stack(
+            [np.interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
+        )
         xs[0] = cycle.x_init
         shift = cycle.t - prev.t
         lam_g = prev.result.lam_g if abs(shift) < cfg.dt + 1e-9 else None
@@ -125,11 +138,17 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
     curvature, steer (arrays)."""
     sub = max(int(round(dt / output_dt)), 1)
     w = cycle.window
-    states = sample_rollout(plan.states[0], plan.inputs[:, :2], dt, sub, cycle.l_r, cycle.wheelbase,
-                            w.knots, w.coeffs)
+    states = sample_rollout(
+        plan.states[0], plan.inputs[:, :2], dt, sub, cycle.l_r, cycle.wheelbase, w.knots, w.coeffs
+    )
     beta = np.arctan(cycle.l_r / cycle.wheelbase * np.tan(states[:, 5]))
-    return {"t": plan.t + (dt / sub) * np.arange(states.shape[0]),
-            "x": states[:, 0], "y": states[:, 1], "heading": states[:, 2],
-            "speed": np.maximum(states[:, 3], 0.0), "accel": states[:, 4],
-            "curvature": np.cos(beta) * np.tan(states[:, 5]) / cycle.wheelbase,
-            "steer": states[:, 5]}
+    return {
+        "t": plan.t + (dt / sub) * np.arange(states.shape[0]),
+        "x": states[:, 0],
+        "y": states[:, 1],
+        "heading": states[:, 2],
+        "speed": np.maximum(states[:, 3], 0.0),
+        "accel": states[:, 4],
+        "curvature": np.cos(beta) * np.tan(states[:, 5]) / cycle.wheelbase,
+        "steer": states[:, 5],
+    }

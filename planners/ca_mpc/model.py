@@ -38,7 +38,7 @@ def path_frame(knots, coeffs: dict, s, x, y, lib=np):
     yp, dy, ddy = spline.evaluate_many(knots, coeffs["y"], s, (0, 1, 2), "linear", lib)
     speed = lib.sqrt(dx * dx + dy * dy + 1e-12)
     psi_p = lib.arctan2(dy, dx) if lib is np else lib.atan2(dy, dx)
-    kappa = (dx * ddy - dy * ddx) / speed ** 3
+    kappa = (dx * ddy - dy * ddx) / speed**3
     e_c = (-dy * (x - xp) + dx * (y - yp)) / speed
     return xp, yp, psi_p, kappa, e_c
 
@@ -52,8 +52,15 @@ def rhs(state, u, l_r, wheelbase, knots, coeffs, lib=np):
     _, _, psi_p, kappa, e_c = path_frame(knots, coeffs, s, x, y, lib)
     fmax = np.maximum if lib is np else lib.fmax
     s_dot = v * lib.cos(psi + beta - psi_p) / fmax(1.0 - kappa * e_c, 0.2)
-    return [v * lib.cos(psi + beta), v * lib.sin(psi + beta), v / l_r * lib.sin(beta),
-            a, jerk, omega, s_dot]
+    return [
+        v * lib.cos(psi + beta),
+        v * lib.sin(psi + beta),
+        v / l_r * lib.sin(beta),
+        a,
+        jerk,
+        omega,
+        s_dot,
+    ]
 
 
 def vehicle_rhs(z, u, l_r, wheelbase, lib=np):
@@ -61,7 +68,14 @@ def vehicle_rhs(z, u, l_r, wheelbase, lib=np):
     _, _, psi, v, a, delta = z
     atan = np.arctan if lib is np else lib.atan
     beta = atan(l_r / wheelbase * lib.tan(delta))
-    return [v * lib.cos(psi + beta), v * lib.sin(psi + beta), v / l_r * lib.sin(beta), a, u[0], u[1]]
+    return [
+        v * lib.cos(psi + beta),
+        v * lib.sin(psi + beta),
+        v / l_r * lib.sin(beta),
+        a,
+        u[0],
+        u[1],
+    ]
 
 
 def step(state, u, dt, l_r, wheelbase, knots, coeffs, lib=np):
@@ -80,6 +94,7 @@ def step(state, u, dt, l_r, wheelbase, knots, coeffs, lib=np):
 
 def vehicle_step(z, u, dt, l_r, wheelbase, lib=np):
     """One RK4 step of `vehicle_rhs` with u held over dt."""
+
     def add(a, k, h):
         return [ai + h * ki for ai, ki in zip(a, k)]
 

@@ -27,12 +27,14 @@ class FileOptions:
 def _value(cls, name: str, hint, value):
     if typing.get_origin(hint) is typing.Literal:
         if value not in typing.get_args(hint):
-            raise PlannerOptionError(f"option '{name}' must be one of "
-                                     f"{', '.join(typing.get_args(hint))}, got {value!r}")
+            raise PlannerOptionError(
+                f"option '{name}' must be one of {', '.join(typing.get_args(hint))}, got {value!r}"
+            )
         return value
     if hint is tuple or typing.get_origin(hint) is tuple:
-        raise PlannerOptionError(f"option '{name}' is a list of numbers: set it in the settings, "
-                                 "not as a planner option")
+        raise PlannerOptionError(
+            f"option '{name}' is a list of numbers: set it in the settings, not as a planner option"
+        )
     if hint is str:
         return str(value)
     if isinstance(value, str):
@@ -58,7 +60,12 @@ def split_options(options: Mapping[str, float | str], *classes) -> tuple[list, d
         for f in dataclasses.fields(cls):
             if f.name in left:
                 mine[f.name] = _value(cls, f.name, hints[f.name], left.pop(f.name))
-        if cls is CaMpcWeights and out and isinstance(out[-1], FileOptions) and out[-1].weights_file:
+        if (
+            cls is CaMpcWeights
+            and out
+            and isinstance(out[-1], FileOptions)
+            and out[-1].weights_file
+        ):
             base = load_weights(out[-1].weights_file)
             out.append(dataclasses.replace(base, **mine))
             continue

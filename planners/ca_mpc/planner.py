@@ -15,10 +15,10 @@ met gives a DEGRADED trajectory. `stats` counts the solver statuses and keeps ev
 from __future__ import annotations
 
 import time
-
-import numpy as np
 from collections import Counter
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
@@ -42,18 +42,38 @@ class PlannerStats:
     """T-MPC: executed homotopy class -> count."""
 
 
-def trajectory_from(plan: LocalPlan, cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest,
-                    name: str, solve_time: float) -> Trajectory:
+def trajectory_from(
+    plan: LocalPlan,
+    cycle: Cycle,
+    cfg: CaMpcSettings,
+    request: PlanRequest,
+    name: str,
+    solve_time: float,
+) -> Trajectory:
     smp = plan_samples(plan, cycle, cfg.dt, cfg.output_dt)
     if plan.feasible:
-        status = TrajectoryStatus.OK if plan.result.converged or cfg.solver == "sqp-hpipm" \
+        status = (
+            TrajectoryStatus.OK
+            if plan.result.converged or cfg.solver == "sqp-hpipm"
             else TrajectoryStatus.DEGRADED
+        )
     else:
         status = TrajectoryStatus.FAILED
-    return Trajectory(t=smp["t"], x=smp["x"], y=smp["y"], heading=smp["heading"],
-                      speed=smp["speed"], accel=smp["accel"], curvature=smp["curvature"],
-                      controls={"steer": smp["steer"]}, planner_id=name, solve_time=solve_time,
-                      status=status, ego_id=request.ego_id, seq=request.seq)
+    return Trajectory(
+        t=smp["t"],
+        x=smp["x"],
+        y=smp["y"],
+        heading=smp["heading"],
+        speed=smp["speed"],
+        accel=smp["accel"],
+        curvature=smp["curvature"],
+        controls={"steer": smp["steer"]},
+        planner_id=name,
+        solve_time=solve_time,
+        status=status,
+        ego_id=request.ego_id,
+        seq=request.seq,
+    )
 
 
 YIELD_DECELS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
@@ -101,8 +121,9 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
     return yield_guess(cycle, local.solver, even)
 
 
-def emergency_trajectory(cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest, name: str,
-                         solve_time: float) -> Trajectory:
+def emergency_trajectory(
+    cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest, name: str, solve_time: float
+) -> Trajectory:
     """Brake at `emergency_decel` along the reference from the ego's offset (steering held
     straight relative to the path): what the planner does when no local plan is feasible."""
     n = int(round(max(cfg.horizon, 1.0) / cfg.output_dt)) + 1
@@ -110,7 +131,7 @@ def emergency_trajectory(cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest,
     v0 = cycle.x_init[3]
     t_stop = v0 / cfg.emergency_decel
     v = np.maximum(v0 - cfg.emergency_decel * tau, 0.0)
-    dist = np.where(tau < t_stop, v0 * tau - 0.5 * cfg.emergency_decel * tau ** 2, 0.5 * v0 * t_stop)
+    dist = np.where(tau < t_stop, v0 * tau - 0.5 * cfg.emergency_decel * tau**2, 0.5 * v0 * t_stop)
     s = cycle.x_init[6] + dist
     h = np.interp(s, cycle.s_ref, cycle.heading_ref)
     x = np.interp(s, cycle.s_ref, cycle.x_ref) - cycle.d0 * np.sin(h)
@@ -118,10 +139,21 @@ def emergency_trajectory(cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest,
     x += request.ego.x - x[0]
     y += request.ego.y - y[0]
     a = np.where(v > 0.0, -cfg.emergency_decel, 0.0)
-    return Trajectory(t=request.t + tau, x=x, y=y, heading=h, speed=v, accel=a,
-                      curvature=np.zeros(n), controls={"steer": np.zeros(n)}, planner_id=name,
-                      solve_time=solve_time, status=TrajectoryStatus.DEGRADED,
-                      ego_id=request.ego_id, seq=request.seq)
+    return Trajectory(
+        t=request.t + tau,
+        x=x,
+        y=y,
+        heading=h,
+        speed=v,
+        accel=a,
+        curvature=np.zeros(n),
+        controls={"steer": np.zeros(n)},
+        planner_id=name,
+        solve_time=solve_time,
+        status=TrajectoryStatus.DEGRADED,
+        ego_id=request.ego_id,
+        seq=request.seq,
+    )
 
 
 class CaMpcPlanner(Planner):
@@ -129,8 +161,9 @@ class CaMpcPlanner(Planner):
 
     name = "ca-mpc"
 
-    def __init__(self, settings: CaMpcSettings | None = None,
-                 weights: CaMpcWeights | None = None) -> None:
+    def __init__(
+        self, settings: CaMpcSettings | None = None, weights: CaMpcWeights | None = None
+    ) -> None:
         self.settings = settings or CaMpcSettings()
         self.weights = weights or CaMpcWeights()
         self.solver = LocalSolver(self.settings)
@@ -148,8 +181,16 @@ class CaMpcPlanner(Planner):
         """Tracks, predictions and the shared problem data of this request."""
         cfg = self.settings
         tracks = self.tracker.update(request)
-        preds = predict(tracks, request.t, cfg.horizon_steps, cfg.dt, cfg.sigma_speed, cfg.sigma_max,
-                        cfg.sigma_along, cfg.sigma_along_max)
+        preds = predict(
+            tracks,
+            request.t,
+            cfg.horizon_steps,
+            cfg.dt,
+            cfg.sigma_speed,
+            cfg.sigma_max,
+            cfg.sigma_along,
+            cfg.sigma_along_max,
+        )
         lay = self.solver.layout
         # the nominal motion: the warm start, needing the window first (a cycle without
         # obstacles gives it)
@@ -172,7 +213,9 @@ class CaMpcPlanner(Planner):
         self.stats.solve_times.append(solve_time)
         if not plan.feasible:
             self.stats.statuses["emergency-braking"] += 1
-            return emergency_trajectory(cyc, self.settings, request, self.name,
-                                        time.perf_counter() - t0)
-        return trajectory_from(plan, cyc, self.settings, request, self.name,
-                               time.perf_counter() - t0)
+            return emergency_trajectory(
+                cyc, self.settings, request, self.name, time.perf_counter() - t0
+            )
+        return trajectory_from(
+            plan, cyc, self.settings, request, self.name, time.perf_counter() - t0
+        )

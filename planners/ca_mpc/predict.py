@@ -24,8 +24,10 @@ import numpy as np
 from v2x.messages import Cam, Cpm, StationType
 from v2x.plan import ObjectClass, PlanRequest
 
-STATION_CLASS = {StationType.PEDESTRIAN: ObjectClass.PEDESTRIAN,
-                 StationType.CYCLIST: ObjectClass.CYCLIST}
+STATION_CLASS = {
+    StationType.PEDESTRIAN: ObjectClass.PEDESTRIAN,
+    StationType.CYCLIST: ObjectClass.CYCLIST,
+}
 
 
 @dataclass(frozen=True)
@@ -70,8 +72,9 @@ class Prediction:
 class ObstacleTracker:
     """Tracks from V2X deliveries, kept across requests."""
 
-    def __init__(self, track_timeout: float = 1.0, sigma_pos_min: float = 0.1,
-                 merge_gate: float = 1.5) -> None:
+    def __init__(
+        self, track_timeout: float = 1.0, sigma_pos_min: float = 0.1, merge_gate: float = 1.5
+    ) -> None:
         self.track_timeout = track_timeout
         self.sigma_pos_min = sigma_pos_min
         self.merge_gate = merge_gate
@@ -82,7 +85,7 @@ class ObstacleTracker:
 
     def update(self, request: PlanRequest) -> list[Track]:
         """Take the request's deliveries in; the live, merged tracks at the request time."""
-        v0 = self.sigma_pos_min ** 2
+        v0 = self.sigma_pos_min**2
         for d in request.v2x:
             msg = d.message
             if isinstance(msg, Cpm):
@@ -90,17 +93,37 @@ class ObstacleTracker:
                     key = ("cpm", msg.station_id, o.object_id)
                     t = msg.generation_time + o.measurement_delta_time
                     sxx, syy, sxy = o.pos_cov
-                    self._put(Track(key=key, cls=o.classification, t=t, x=o.x, y=o.y, vx=o.vx,
-                                    vy=o.vy, length=o.length, width=o.width,
-                                    var=(max(sxx, v0), sxy, max(syy, v0))))
+                    self._put(
+                        Track(
+                            key=key,
+                            cls=o.classification,
+                            t=t,
+                            x=o.x,
+                            y=o.y,
+                            vx=o.vx,
+                            vy=o.vy,
+                            length=o.length,
+                            width=o.width,
+                            var=(max(sxx, v0), sxy, max(syy, v0)),
+                        )
+                    )
             elif isinstance(msg, Cam):
                 key = ("cam", msg.station_id)
                 var = max((msg.pos_confidence / 2.4477) ** 2, v0)  # 95 % ellipse -> 1 sigma
-                self._put(Track(key=key, cls=STATION_CLASS.get(msg.station_type, ObjectClass.VEHICLE),
-                                t=msg.generation_time, x=msg.x, y=msg.y,
-                                vx=msg.speed * math.cos(msg.heading),
-                                vy=msg.speed * math.sin(msg.heading), length=msg.length,
-                                width=msg.width, var=(var, 0.0, var)))
+                self._put(
+                    Track(
+                        key=key,
+                        cls=STATION_CLASS.get(msg.station_type, ObjectClass.VEHICLE),
+                        t=msg.generation_time,
+                        x=msg.x,
+                        y=msg.y,
+                        vx=msg.speed * math.cos(msg.heading),
+                        vy=msg.speed * math.sin(msg.heading),
+                        length=msg.length,
+                        width=msg.width,
+                        var=(var, 0.0, var),
+                    )
+                )
         t = request.t
         self.tracks = {k: tr for k, tr in self.tracks.items() if t - tr.t <= self.track_timeout}
         ego = request.ego
@@ -129,9 +152,16 @@ class ObstacleTracker:
             self.tracks[tr.key] = tr
 
 
-def predict(tracks: list[Track], t: float, n_stages: int, dt: float,
-            sigma_speed: float, sigma_max: float = float("inf"), sigma_along: float | None = None,
-            sigma_along_max: float | None = None) -> list[Prediction]:
+def predict(
+    tracks: list[Track],
+    t: float,
+    n_stages: int,
+    dt: float,
+    sigma_speed: float,
+    sigma_max: float = float("inf"),
+    sigma_along: float | None = None,
+    sigma_along_max: float | None = None,
+) -> list[Prediction]:
     """Constant-velocity predictions with growing covariance at t + k dt, k = 0..n_stages.
 
     The added standard deviation grows as sigma_speed tau across the object's motion and as
@@ -148,12 +178,12 @@ def predict(tracks: list[Track], t: float, n_stages: int, dt: float,
         h = age + tau
         mu = np.stack([tr.x + tr.vx * h, tr.y + tr.vy * h], axis=1)
         speed = math.hypot(tr.vx, tr.vy)
-        cross = np.minimum((sigma_speed * h) ** 2, sigma_max ** 2)
+        cross = np.minimum((sigma_speed * h) ** 2, sigma_max**2)
         if tr.cls is ObjectClass.STATIC:  # it stays where it was measured
             along = cross = np.zeros_like(h)
             c, s = 1.0, 0.0
         elif speed > 0.2:
-            along = np.minimum((sigma_along * h) ** 2, sigma_along_max ** 2)
+            along = np.minimum((sigma_along * h) ** 2, sigma_along_max**2)
             c, s = tr.vx / speed, tr.vy / speed
         else:
             along, c, s = cross, 1.0, 0.0

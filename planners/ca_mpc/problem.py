@@ -41,10 +41,10 @@ import casadi as ca
 import numpy as np
 
 from . import model, spline
-from .rollout import StageRollout
-from .stagewise import StageDerivatives
 from .chance import erfinv_factor
+from .rollout import StageRollout
 from .settings import WEIGHT_NAMES, CaMpcSettings
+from .stagewise import StageDerivatives
 
 OBS_FIELDS = 6
 HOM_FIELDS = 3
@@ -54,7 +54,7 @@ FAR = 1.0e3
 
 def pseudo_huber(r, delta):
     """2 delta^2 (sqrt(1 + (r / delta)^2) - 1): r^2 near 0, 2 delta |r| far out."""
-    return 2.0 * delta ** 2 * (ca.sqrt(1.0 + (r / delta) ** 2) - 1.0)
+    return 2.0 * delta**2 * (ca.sqrt(1.0 + (r / delta) ** 2) - 1.0)
 
 
 @dataclass
@@ -93,12 +93,28 @@ class Layout:
         self.np = self.n_common + self.n_obs + self.n_hom
         self.nw = (n + 1) * model.NX + n * model.NU
 
-    def pack(self, window: spline.SplineWindow, l_r: float, wheelbase: float, half_width: float,
-             disc_offsets, weights, obstacles: np.ndarray, homotopy: np.ndarray) -> np.ndarray:
+    def pack(
+        self,
+        window: spline.SplineWindow,
+        l_r: float,
+        wheelbase: float,
+        half_width: float,
+        disc_offsets,
+        weights,
+        obstacles: np.ndarray,
+        homotopy: np.ndarray,
+    ) -> np.ndarray:
         """The parameter vector. obstacles: (N+1, n_obs, 6), homotopy: (N+1, n_obs, 3)."""
-        p = np.concatenate([window.vector(), [l_r, wheelbase, half_width], np.asarray(disc_offsets),
-                            np.asarray(weights.vector()), np.asarray(obstacles).ravel(),
-                            np.asarray(homotopy).ravel()])
+        p = np.concatenate(
+            [
+                window.vector(),
+                [l_r, wheelbase, half_width],
+                np.asarray(disc_offsets),
+                np.asarray(weights.vector()),
+                np.asarray(obstacles).ravel(),
+                np.asarray(homotopy).ravel(),
+            ]
+        )
         if p.size != self.np:
             raise ValueError(f"parameter vector has {p.size} entries, the problem {self.np}")
         return p
@@ -108,8 +124,11 @@ class Layout:
         stage shares, and per stage k column k of obs (6 n_obs) and hom (3 n_obs)."""
         n, m = self.cfg.horizon_steps, self.cfg.n_obstacles
         c, o = self.n_common, self.n_common + self.n_obs
-        return (p[:c], ca.reshape(p[c:o], OBS_FIELDS * m, n + 1),
-                ca.reshape(p[o:o + self.n_hom], HOM_FIELDS * m, n + 1))
+        return (
+            p[:c],
+            ca.reshape(p[c:o], OBS_FIELDS * m, n + 1),
+            ca.reshape(p[o : o + self.n_hom], HOM_FIELDS * m, n + 1),
+        )
 
     def empty_obstacles(self) -> np.ndarray:
         o = np.zeros((self.cfg.horizon_steps + 1, self.cfg.n_obstacles, OBS_FIELDS))
@@ -126,7 +145,7 @@ class Layout:
         """(states (N+1, 7), inputs (N, 3)) of a stage-ordered variable vector."""
         n, nx, nu = self.cfg.horizon_steps, model.NX, model.NU
         body = np.asarray(w[: n * (nx + nu)]).reshape(n, nx + nu)
-        xs = np.vstack([body[:, :nx], np.asarray(w[n * (nx + nu):]).reshape(1, nx)])
+        xs = np.vstack([body[:, :nx], np.asarray(w[n * (nx + nu) :]).reshape(1, nx)])
         return xs, body[:, nx:]
 
     def join(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
@@ -187,10 +206,14 @@ class LocalSolver:
         for j in range(m):
             dx, dy = px - obs[0, j], py - obs[1, j]
             cost += W["q_r"] / (dx * dx + dy * dy + cfg.gamma)
-        cost += W["q_a"] * a ** 2 + W["q_omega"] * omega ** 2 + W["q_j"] * jerk ** 2
+        cost += W["q_a"] * a**2 + W["q_omega"] * omega**2 + W["q_j"] * jerk**2
         cost += W["q_slack"] * d
-        nxt = ca.vertcat(*model.vehicle_step([xk[q] for q in range(nx - 1)], [jerk, omega],
-                                             cfg.dt, l_r, wheelbase, ca), s + cfg.dt * s_dot)
+        nxt = ca.vertcat(
+            *model.vehicle_step(
+                [xk[q] for q in range(nx - 1)], [jerk, omega], cfg.dt, l_r, wheelbase, ca
+            ),
+            s + cfg.dt * s_dot,
+        )
         # path constraints (x_k, u_k only)
         b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
         b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
@@ -210,17 +233,24 @@ class LocalSolver:
                 rows.append(dist - r - kfac * ca.sqrt(2.0 * quad + 1e-8) + d)
         for j in range(m):
             rows.append(hom[0, j] * px + hom[1, j] * py - hom[2, j] + d)
-        stage = ca.Function("ca_mpc_stage", [xk, uk, pc, ob_in, hm_in], [cost, nxt, ca.vertcat(*rows)],
-                            ["x", "u", "pc", "obs", "hom"], ["cost", "next", "rows"])
+        stage = ca.Function(
+            "ca_mpc_stage",
+            [xk, uk, pc, ob_in, hm_in],
+            [cost, nxt, ca.vertcat(*rows)],
+            ["x", "u", "pc", "obs", "hom"],
+            ["cost", "next", "rows"],
+        )
         xn = ca.SX.sym("xN", nx)
         _, _, psi_p, _, e_c = model.path_frame(knots, coeffs, xn[6], xn[0], xn[1], ca)
-        term = W["q_c_terminal"] * e_c ** 2 + W["q_heading_terminal"] * 2.0 * (1.0 - ca.cos(xn[2] - psi_p))
+        term = W["q_c_terminal"] * e_c**2 + W["q_heading_terminal"] * 2.0 * (
+            1.0 - ca.cos(xn[2] - psi_p)
+        )
         terminal = ca.Function("ca_mpc_terminal", [xn, pc], [term], ["x", "pc"], ["cost"])
         return stage, terminal
 
     def _build(self) -> None:
         cfg, lay = self.cfg, self.layout
-        n, m = cfg.horizon_steps, cfg.n_obstacles
+        n = cfg.horizon_steps
         nx, nu = model.NX, model.NU
         stage, terminal = self._stage_functions()
         self.stage, self.terminal = stage, terminal
@@ -283,42 +313,86 @@ class LocalSolver:
         cfg = self.cfg
         opts: dict = {}
         if cfg.jit:
-            opts.update({"jit": True, "compiler": "shell",
-                         "jit_options": {"flags": ["-O3", "-march=native"], "verbose": False}})
+            opts.update(
+                {
+                    "jit": True,
+                    "compiler": "shell",
+                    "jit_options": {"flags": ["-O3", "-march=native"], "verbose": False},
+                }
+            )
         if cfg.solver == "ipopt":
-            opts.update({"print_time": False,
-                         "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
-                                   "tol": 1e-4, "acceptable_tol": 1e-2,
-                                   "acceptable_iter": 5, "warm_start_init_point": "yes",
-                                   "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
-                                   "mu_init": 1e-2, "linear_solver": "mumps"}})
+            opts.update(
+                {
+                    "print_time": False,
+                    "ipopt": {
+                        "print_level": 0,
+                        "sb": "yes",
+                        "max_iter": cfg.max_iter,
+                        "tol": 1e-4,
+                        "acceptable_tol": 1e-2,
+                        "acceptable_iter": 5,
+                        "warm_start_init_point": "yes",
+                        "warm_start_bound_push": 1e-6,
+                        "warm_start_mult_bound_push": 1e-6,
+                        "mu_init": 1e-2,
+                        "linear_solver": "mumps",
+                    },
+                }
+            )
         elif cfg.solver == "fatrop":
-            opts.update({"print_time": False, "structure_detection": "auto",
-                         "equality": equality, "debug": False,
-                         "fatrop": {"print_level": 0, "max_iter": cfg.max_iter, "mu_init": 1e-2,
-                                    "tol": 1e-4}})
+            opts.update(
+                {
+                    "print_time": False,
+                    "structure_detection": "auto",
+                    "equality": equality,
+                    "debug": False,
+                    "fatrop": {
+                        "print_level": 0,
+                        "max_iter": cfg.max_iter,
+                        "mu_init": 1e-2,
+                        "tol": 1e-4,
+                    },
+                }
+            )
         else:  # sqp-hpipm: a few SQP iterations (merit line search) per cycle
-            opts.update({"print_time": False, "print_header": False, "print_iteration": False,
-                         "print_status": False, "max_iter": cfg.sqp_iters, "qpsol": "hpipm",
-                         "max_iter_ls": 3 if cfg.sqp_iters > 1 else 0,
-                         "tol_pr": 1e-4, "tol_du": 1e-3,
-                         "equality": equality,
-                         # eigen-clip made every hpipm QP fail (an "inf" error; the step was
-                         # dropped and the guess returned unchanged): regularize converges
-                         "convexify_strategy": "regularize", "error_on_fail": False,
-                         "qpsol_options": {"error_on_fail": False,
-                                           "hpipm": {"mode": "speed", "warm_start": 1,
-                                                     "iter_max": 30}}})
+            opts.update(
+                {
+                    "print_time": False,
+                    "print_header": False,
+                    "print_iteration": False,
+                    "print_status": False,
+                    "max_iter": cfg.sqp_iters,
+                    "qpsol": "hpipm",
+                    "max_iter_ls": 3 if cfg.sqp_iters > 1 else 0,
+                    "tol_pr": 1e-4,
+                    "tol_du": 1e-3,
+                    "equality": equality,
+                    # eigen-clip made every hpipm QP fail (an "inf" error; the step was
+                    # dropped and the guess returned unchanged): regularize converges
+                    "convexify_strategy": "regularize",
+                    "error_on_fail": False,
+                    "qpsol_options": {
+                        "error_on_fail": False,
+                        "hpipm": {"mode": "speed", "warm_start": 1, "iter_max": 30},
+                    },
+                }
+            )
         return opts
 
-    def solve(self, p: np.ndarray, x_init: np.ndarray, w0: np.ndarray,
-              lam_g0: np.ndarray | None = None, lam_x0: np.ndarray | None = None,
-              s_max: float = np.inf) -> SolveResult:
+    def solve(
+        self,
+        p: np.ndarray,
+        x_init: np.ndarray,
+        w0: np.ndarray,
+        lam_g0: np.ndarray | None = None,
+        lam_x0: np.ndarray | None = None,
+        s_max: float = np.inf,
+    ) -> SolveResult:
         """Solve from the initial state `x_init` (7) with guess `w0`; the progress s stays
         below `s_max` (the end of the route) at every stage."""
         nx = model.NX
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
-        ubx[nx - 1::nx + model.NU] = s_max
+        ubx[nx - 1 :: nx + model.NU] = s_max
         ubx[-1] = s_max
         lbx[:nx] = x_init
         ubx[:nx] = x_init
@@ -338,17 +412,31 @@ class LocalSolver:
             err = str(exc)
         dt = time.perf_counter() - t0
         if failed_hard:
-            return SolveResult(w=w0, lam_g=np.zeros(self.lbg.size), lam_x=np.zeros(w0.size),
-                               cost=float("inf"), status=f"error: {err.splitlines()[0][:80]}",
-                               success=False, violation=float("inf"), iterations=0, solve_time=dt)
+            return SolveResult(
+                w=w0,
+                lam_g=np.zeros(self.lbg.size),
+                lam_x=np.zeros(w0.size),
+                cost=float("inf"),
+                status=f"error: {err.splitlines()[0][:80]}",
+                success=False,
+                violation=float("inf"),
+                iterations=0,
+                solve_time=dt,
+            )
         try:
             stats = self.solver.stats()
         except RuntimeError:  # sqpmethod + hpipm: stats() can fail on an unset status string
             stats = {"return_status": "rti" if self.cfg.solver == "sqp-hpipm" else "unknown"}
         w = np.asarray(sol["x"]).ravel()
         gv = np.asarray(sol["g"]).ravel()
-        viol = float(max(np.max(np.maximum(self.lbg - gv, 0.0)), np.max(np.maximum(gv - self.ubg, 0.0)),
-                         np.max(np.maximum(lbx - w, 0.0)), np.max(np.maximum(w - ubx, 0.0))))
+        viol = float(
+            max(
+                np.max(np.maximum(self.lbg - gv, 0.0)),
+                np.max(np.maximum(gv - self.ubg, 0.0)),
+                np.max(np.maximum(lbx - w, 0.0)),
+                np.max(np.maximum(w - ubx, 0.0)),
+            )
+        )
         status = str(stats.get("return_status", "unknown"))
         ok = bool(stats.get("success", False))
         finite = bool(np.all(np.isfinite(w)))
@@ -358,15 +446,25 @@ class LocalSolver:
             # on the collision, road and half-space rows after the slack, in metres
             viol = self.rollout_violation(w, p, x_init, s_max) if finite else float("inf")
             ok = finite and viol <= self.cfg.feas_tol
-        elif not ok and status in ("Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
-                                   "Maximum_Iterations_Reached", "acceptable"):
+        elif not ok and status in (
+            "Solved_To_Acceptable_Level",
+            "Maximum_Iterations_Exceeded",
+            "Maximum_Iterations_Reached",
+            "acceptable",
+        ):
             ok = finite and viol < 1e-3
-        return SolveResult(w=w, lam_g=np.asarray(sol["lam_g"]).ravel(),
-                           lam_x=np.asarray(sol["lam_x"]).ravel(), cost=float(sol["f"]),
-                           status=status, success=ok and finite, violation=viol,
-                           iterations=_iterations(stats),
-                           solve_time=dt, converged=bool(stats.get("success", False)))
-
+        return SolveResult(
+            w=w,
+            lam_g=np.asarray(sol["lam_g"]).ravel(),
+            lam_x=np.asarray(sol["lam_x"]).ravel(),
+            cost=float(sol["f"]),
+            status=status,
+            success=ok and finite,
+            violation=viol,
+            iterations=_iterations(stats),
+            solve_time=dt,
+            converged=bool(stats.get("success", False)),
+        )
 
     def rollout(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> np.ndarray:
         """The variable vector with its states replaced by the inputs of `w` rolled out from
@@ -374,19 +472,25 @@ class LocalSolver:
         us = self.layout.split(w)[1]
         return self.layout.join(self._rollout(x_init, us, p), us)
 
-    def rollout_violation(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray,
-                          s_max: float = np.inf) -> float:
+    def rollout_violation(
+        self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray, s_max: float = np.inf
+    ) -> float:
         """Largest violation of the inequality rows (collision discs, road bounds, homotopy
         half-spaces, each with its stage's slack, which the bounds keep in [0, d_max]) and of
         the progress bound `s_max` (a stop line) along the rolled-out inputs [m]; inf when the
         rollout is not finite."""
         us = self.layout.split(w)[1]
-        us = np.clip(us, self.lbx[model.NX:model.NX + model.NU], self.ubx[model.NX:model.NX + model.NU])
+        us = np.clip(
+            us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
+        )
         viol = self._inequality_violation(self._rollout.rows(x_init, us, p))
         if np.isfinite(viol) and s_max < x_init[model.NX - 1] + self.cfg.v_max * self.cfg.horizon:
             s_roll = self._rollout(x_init, us, p)[:, model.NX - 1]  # a stop line within reach
-            viol = max(viol, float(np.max(s_roll)) - s_max) if np.all(np.isfinite(s_roll)) \
+            viol = (
+                max(viol, float(np.max(s_roll)) - s_max)
+                if np.all(np.isfinite(s_roll))
                 else float("inf")
+            )
         return viol
 
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:
@@ -398,8 +502,12 @@ class LocalSolver:
         if not np.all(np.isfinite(g)):
             return float("inf")
         ineq = ~self.equality
-        return float(max(np.max(np.maximum(self.lbg[ineq] - g[ineq], 0.0), initial=0.0),
-                         np.max(np.maximum(g[ineq] - self.ubg[ineq], 0.0), initial=0.0)))
+        return float(
+            max(
+                np.max(np.maximum(self.lbg[ineq] - g[ineq], 0.0), initial=0.0),
+                np.max(np.maximum(g[ineq] - self.ubg[ineq], 0.0), initial=0.0),
+            )
+        )
 
 
 def _iterations(stats: dict) -> int:

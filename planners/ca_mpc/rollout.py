@@ -26,8 +26,15 @@ class StageRollout:
     `mapaccum` of it costs four times more per call); with `rows` (w, p) -> g, also the
     constraint rows along the rollout in one call."""
 
-    def __init__(self, step: ca.Function, n: int, rows: ca.Function | None = None,
-                 stage: ca.Function | None = None, layout=None, compile: bool = False) -> None:
+    def __init__(
+        self,
+        step: ca.Function,
+        n: int,
+        rows: ca.Function | None = None,
+        stage: ca.Function | None = None,
+        layout=None,
+        compile: bool = False,
+    ) -> None:
         self.n = n
         x0 = ca.SX.sym("x0", step.size1_in(0))
         us = ca.SX.sym("us", step.size1_in(1), n)
@@ -100,21 +107,35 @@ def _sampler(n_segments: int, n_samples: int) -> ca.Function:
     knots = ca.SX.sym("knots", n_segments + 1)
     cx = ca.SX.sym("cx", 4 * n_segments)
     cy = ca.SX.sym("cy", 4 * n_segments)
-    coeffs = {name: [[c[4 * r + q] for q in range(4)] for r in range(n_segments)]
-              for name, c in (("x", cx), ("y", cy))}
-    nxt = model.step([z[i] for i in range(model.NX)], [u[0], u[1]], h, l_r, wheelbase,
-                     [knots[i] for i in range(n_segments + 1)], coeffs, ca)
-    f = ca.Function("ca_mpc_sample_step", [z, u, h, l_r, wheelbase, knots, cx, cy], [ca.vertcat(*nxt)])
+    coeffs = {
+        name: [[c[4 * r + q] for q in range(4)] for r in range(n_segments)]
+        for name, c in (("x", cx), ("y", cy))
+    }
+    nxt = model.step(
+        [z[i] for i in range(model.NX)],
+        [u[0], u[1]],
+        h,
+        l_r,
+        wheelbase,
+        [knots[i] for i in range(n_segments + 1)],
+        coeffs,
+        ca,
+    )
+    f = ca.Function(
+        "ca_mpc_sample_step", [z, u, h, l_r, wheelbase, knots, cx, cy], [ca.vertcat(*nxt)]
+    )
     us = ca.SX.sym("us", 2, n_samples)
     zs = [z]
     for k in range(n_samples):
         zs.append(f(zs[-1], us[:, k], h, l_r, wheelbase, knots, cx, cy))
-    return ca.Function("ca_mpc_sample_rollout", [z, us, h, l_r, wheelbase, knots, cx, cy],
-                       [ca.horzcat(*zs[1:])])
+    return ca.Function(
+        "ca_mpc_sample_rollout", [z, us, h, l_r, wheelbase, knots, cx, cy], [ca.horzcat(*zs[1:])]
+    )
 
 
-def sample_rollout(x0, inputs, dt: float, substeps: int, l_r: float, wheelbase: float, knots,
-                   coeffs) -> np.ndarray:
+def sample_rollout(
+    x0, inputs, dt: float, substeps: int, l_r: float, wheelbase: float, knots, coeffs
+) -> np.ndarray:
     """`model.rollout` in one call: states at every dt / substeps of the inputs (N, >= 2) held
     per stage, (N substeps + 1, 7)."""
     inputs = np.asarray(inputs, dtype=float)[:, :2]
@@ -126,7 +147,16 @@ def sample_rollout(x0, inputs, dt: float, substeps: int, l_r: float, wheelbase: 
         return x0.reshape(1, -1).copy()
     f = _sampler(n_seg, n_samples)
     us = np.repeat(inputs, substeps, axis=0).T
-    out = np.asarray(f(x0, us, dt / substeps, l_r, wheelbase, knots,
-                       np.asarray(coeffs["x"], dtype=float).ravel(),
-                       np.asarray(coeffs["y"], dtype=float).ravel()))
+    out = np.asarray(
+        f(
+            x0,
+            us,
+            dt / substeps,
+            l_r,
+            wheelbase,
+            knots,
+            np.asarray(coeffs["x"], dtype=float).ravel(),
+            np.asarray(coeffs["y"], dtype=float).ravel(),
+        )
+    )
     return np.vstack([x0.reshape(1, -1), out.T])

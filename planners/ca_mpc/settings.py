@@ -192,8 +192,9 @@ class CaMpcSettings:
 
         if not self.zebra_yield:
             return None
-        return ZebraRule(margin=self.zebra_margin, approach=self.zebra_approach,
-                         decel_max=self.zebra_decel_max)
+        return ZebraRule(
+            margin=self.zebra_margin, approach=self.zebra_approach, decel_max=self.zebra_decel_max
+        )
 
 
 @dataclass(frozen=True)
@@ -235,12 +236,16 @@ def load_weights(path: str | Path) -> CaMpcWeights:
         raise WeightsFileError(f"{path}: malformed TOML: {exc}") from None
     extra = [k for k in data if k != "weights"]
     if extra or "weights" not in data:
-        raise WeightsFileError(f"{path}: needs exactly one table [weights]"
-                               + (f", found '{extra[0]}'" if extra else ""))
+        raise WeightsFileError(
+            f"{path}: needs exactly one table [weights]"
+            + (f", found '{extra[0]}'" if extra else "")
+        )
     table = data["weights"]
     bad = [k for k in table if k not in WEIGHT_NAMES]
     if bad:
-        raise WeightsFileError(f"{path}: unknown weight '{bad[0]}'; weights: {', '.join(WEIGHT_NAMES)}")
+        raise WeightsFileError(
+            f"{path}: unknown weight '{bad[0]}'; weights: {', '.join(WEIGHT_NAMES)}"
+        )
     for k, v in table.items():
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise WeightsFileError(f"{path}: weight '{k}' must be a number, got {v!r}")

@@ -42,12 +42,22 @@ def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.nda
     h = np.diff(knots)
     p0, p1, m0, m1 = values[:-1], values[1:], slopes[:-1], slopes[1:]
     c = (3.0 * (p1 - p0) / h - 2.0 * m0 - m1) / h
-    d = (2.0 * (p0 - p1) / h + m0 + m1) / h ** 2
+    d = (2.0 * (p0 - p1) / h + m0 + m1) / h**2
     return np.stack([p0, m0, c, d], axis=1)
 
 
-def fit_window(s_ref, x_ref, y_ref, heading_ref, b_left, b_right, v_ref,
-               s_start: float, length: float, n_segments: int) -> SplineWindow:
+def fit_window(
+    s_ref,
+    x_ref,
+    y_ref,
+    heading_ref,
+    b_left,
+    b_right,
+    v_ref,
+    s_start: float,
+    length: float,
+    n_segments: int,
+) -> SplineWindow:
     """Fit the window [s_start, s_start + length] of a sampled path (arrays over `s_ref`)."""
     knots = s_start + length * np.arange(n_segments + 1) / n_segments
     s_end = float(s_ref[-1])
@@ -60,8 +70,9 @@ def fit_window(s_ref, x_ref, y_ref, heading_ref, b_left, b_right, v_ref,
     coeffs = {"x": hermite(xk, np.cos(head), knots), "y": hermite(yk, np.sin(head), knots)}
     for name, arr in (("b_left", b_left), ("b_right", b_right), ("v_ref", v_ref)):
         vals = np.interp(knots, s_ref, arr)
-        coeffs[name] = hermite(vals, np.gradient(vals, knots) if knots.size > 2 else
-                               np.zeros_like(vals), knots)
+        coeffs[name] = hermite(
+            vals, np.gradient(vals, knots) if knots.size > 2 else np.zeros_like(vals), knots
+        )
     return SplineWindow(knots=knots, coeffs=coeffs)
 
 
@@ -120,5 +131,7 @@ def evaluate_many(knots, coeffs, s, derivatives=(0, 1, 2), extend: str = "hold",
         k = lib.if_else(cond, knots[i], k)
     u = s - k
     beyond = s >= knots[n]
-    return tuple(lib.if_else(beyond, _tail(knots, coeffs, s, d, extend), (_poly, _dpoly, _ddpoly)[d](c, u))
-                 for d in derivatives)
+    return tuple(
+        lib.if_else(beyond, _tail(knots, coeffs, s, d, extend), (_poly, _dpoly, _ddpoly)[d](c, u))
+        for d in derivatives
+    )

@@ -70,15 +70,21 @@ def compiled(f: ca.Function, reverse: bool = False) -> tuple[ca.Function, bool]:
             gen.add(f.reverse(1))
         gen.generate(tmp + os.sep)
         code = src.read_bytes()
-        key = hashlib.sha256(code + " ".join((cc,) + CFLAGS).encode() + ca.__version__.encode()).hexdigest()[:20]
+        key = hashlib.sha256(
+            code + " ".join((cc,) + CFLAGS).encode() + ca.__version__.encode()
+        ).hexdigest()[:20]
         lib = cache_dir() / f"{name}_{key}.so"
         try:
             lib.parent.mkdir(parents=True, exist_ok=True)
             with _locked(lib.with_name(lib.name + ".lock")):  # T-MPC's workers: one compiles
                 if not lib.is_file():
                     out = Path(tmp) / "out.so"
-                    subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
-                                   capture_output=True, timeout=600)
+                    subprocess.run(
+                        [cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                        check=True,
+                        capture_output=True,
+                        timeout=600,
+                    )
                     part = lib.with_name(lib.name + f".{os.getpid()}.part")
                     shutil.copyfile(out, part)
                     os.replace(part, lib)  # atomic: nobody loads half a library
@@ -112,7 +118,9 @@ class StageDerivatives:
     assembled from `stage` and `terminal` (see `LocalSolver._stage_functions`) over the
     horizon; compiled when possible (all three, or none)."""
 
-    def __init__(self, stage: ca.Function, terminal: ca.Function, layout, compile: bool = True) -> None:
+    def __init__(
+        self, stage: ca.Function, terminal: ca.Function, layout, compile: bool = True
+    ) -> None:
         from . import model
 
         n = layout.cfg.horizon_steps
@@ -122,28 +130,40 @@ class StageDerivatives:
         pc = ca.SX.sym("pc", stage.size1_in(2))
         ob, hm = ca.SX.sym("obs", stage.size1_in(3)), ca.SX.sym("hom", stage.size1_in(4))
         nr = stage.size1_out(2)
-        lam_f, lam_dyn, lam_rows = ca.SX.sym("lam_f"), ca.SX.sym("lam_dyn", nx), ca.SX.sym("lam_rows", nr)
+        lam_f, lam_dyn, lam_rows = (
+            ca.SX.sym("lam_f"),
+            ca.SX.sym("lam_dyn", nx),
+            ca.SX.sym("lam_rows", nr),
+        )
         cost, nxt, rows = stage(x, u, pc, ob, hm)
         z = ca.vertcat(x, u)
         lag = lam_f * cost - ca.dot(lam_dyn, nxt) + ca.dot(lam_rows, rows)
         fns = {
-            "hess": ca.Function("ca_mpc_stage_hess", [x, u, pc, ob, hm, lam_f, lam_dyn, lam_rows],
-                                [ca.hessian(lag, z)[0]]),
-            "jac": ca.Function("ca_mpc_stage_jac", [x, u, pc, ob, hm],
-                               [cost, ca.gradient(cost, z), nxt, ca.jacobian(nxt, z), rows,
-                                ca.jacobian(rows, z)]),
+            "hess": ca.Function(
+                "ca_mpc_stage_hess",
+                [x, u, pc, ob, hm, lam_f, lam_dyn, lam_rows],
+                [ca.hessian(lag, z)[0]],
+            ),
+            "jac": ca.Function(
+                "ca_mpc_stage_jac",
+                [x, u, pc, ob, hm],
+                [cost, ca.gradient(cost, z), nxt, ca.jacobian(nxt, z), rows, ca.jacobian(rows, z)],
+            ),
         }
         xn = ca.SX.sym("xN", nx)
         term = terminal(xn, pc)
-        fns["term_hess"] = ca.Function("ca_mpc_terminal_hess", [xn, pc, lam_f],
-                                       [ca.hessian(lam_f * term, xn)[0]])
-        fns["term_jac"] = ca.Function("ca_mpc_terminal_jac", [xn, pc], [term, ca.gradient(term, xn)])
+        fns["term_hess"] = ca.Function(
+            "ca_mpc_terminal_hess", [xn, pc, lam_f], [ca.hessian(lam_f * term, xn)[0]]
+        )
+        fns["term_jac"] = ca.Function(
+            "ca_mpc_terminal_jac", [xn, pc], [term, ca.gradient(term, xn)]
+        )
 
         nw = (n + 1) * nx + n * nu
         ng = n * nx + (n - 1) * nr
         W, P = ca.MX.sym("x", nw), ca.MX.sym("p", layout.np)
-        zs = ca.reshape(W[:n * nz], nz, n)
-        xN = W[n * nz:]
+        zs = ca.reshape(W[: n * nz], nz, n)
+        xN = W[n * nz :]
         pcs, obs, hom = layout.stage_params(P)
         stage_args = (zs[:nx, :], zs[nx:, :], pcs, obs[:, :n], hom[:, :n])
 
@@ -154,8 +174,13 @@ class StageDerivatives:
         lam_r = ca.horzcat(ca.MX.zeros(nr, 1), later[nx:, :])
         blocks = fns["hess"].map(n)(*stage_args, LF, lam_d, lam_r)
         hess = ca.diagcat(*ca.horzsplit(blocks, nz), fns["term_hess"](xN, pcs, LF))
-        self.hess_lag = ca.Function("ca_mpc_hess_lag", [W, P, LF, LG], [hess],
-                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+        self.hess_lag = ca.Function(
+            "ca_mpc_hess_lag",
+            [W, P, LF, LG],
+            [hess],
+            ["x", "p", "lam_f", "lam_g"],
+            ["hess_gamma_x_x"],
+        )
 
         # f, its gradient, g = (x_1 - F_0, x_2 - F_1, h_1, ...), its Jacobian
         c, gc, nx_, jn, rw, jr = fns["jac"].map(n)(*stage_args)
@@ -166,25 +191,35 @@ class StageDerivatives:
         g_parts, jac_rows = [], []
         eye = ca.MX(ca.DM.eye(nx))
         for k in range(n):
-            g_parts.append(W[(k + 1) * nz:(k + 1) * nz + nx] - nx_[:, k])
+            g_parts.append(W[(k + 1) * nz : (k + 1) * nz + nx] - nx_[:, k])
             left, right = ca.MX(nx, k * nz), ca.MX(nx, nw - (k + 1) * nz - nx)
             jac_rows.append(ca.horzcat(left, -jn_b[k], eye, right))
             if k == 0:
                 continue
             g_parts.append(rw[:, k])
             jac_rows.append(ca.horzcat(ca.MX(nr, k * nz), jr_b[k], ca.MX(nr, nw - (k + 1) * nz)))
-        self.jac_fg = ca.Function("ca_mpc_jac_fg", [W, P], [f, grad, ca.vertcat(*g_parts), ca.vertcat(*jac_rows)],
-                                  ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+        self.jac_fg = ca.Function(
+            "ca_mpc_jac_fg",
+            [W, P],
+            [f, grad, ca.vertcat(*g_parts), ca.vertcat(*jac_rows)],
+            ["x", "p"],
+            ["f", "grad_f_x", "g", "jac_g_x"],
+        )
         # the NLP itself (f, g) for sqpmethod's own evaluations (line search), from the stage
         # function itself (CasADi differentiates it once, for the multipliers)
         c0, nxt0, rw0 = stage.map(n)(*stage_args)
         g0 = []
         for k in range(n):
-            g0.append(W[(k + 1) * nz:(k + 1) * nz + nx] - nxt0[:, k])
+            g0.append(W[(k + 1) * nz : (k + 1) * nz + nx] - nxt0[:, k])
             if k > 0:
                 g0.append(rw0[:, k])
-        self.fg = ca.Function("ca_mpc_fg", [W, P], [ca.sum2(c0) + terminal(xN, pcs), ca.vertcat(*g0)],
-                              ["x", "p"], ["f", "g"])
+        self.fg = ca.Function(
+            "ca_mpc_fg",
+            [W, P],
+            [ca.sum2(c0) + terminal(xN, pcs), ca.vertcat(*g0)],
+            ["x", "p"],
+            ["f", "g"],
+        )
         self.compiled = False
         if compile:  # the assembly with the stage functions inside, as one C file each
             (hess, ok_h), (jac, ok_j) = compiled(self.hess_lag), compiled(self.jac_fg)

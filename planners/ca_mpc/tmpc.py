@@ -33,8 +33,14 @@ from v2x.plan import PlanRequest, Trajectory
 
 from ..base import Planner
 from .cycle import Cycle, prepare
-from .guidance import (GuidancePath, classify, from_states, guidance_paths, homotopy_params,
-                       signature_label)
+from .guidance import (
+    GuidancePath,
+    classify,
+    from_states,
+    guidance_paths,
+    homotopy_params,
+    signature_label,
+)
 from .local import LocalPlan, LocalPlanner, profile_guess
 from .planner import PlannerStats, emergency_trajectory, trajectory_from, yield_guess
 from .predict import ObstacleTracker, predict
@@ -199,16 +205,23 @@ class TMpcPlanner(Planner):
 
     name = "t-mpc"
 
-    def __init__(self, settings: CaMpcSettings | None = None, weights: CaMpcWeights | None = None,
-                 tmpc: TMpcSettings | None = None) -> None:
+    def __init__(
+        self,
+        settings: CaMpcSettings | None = None,
+        weights: CaMpcWeights | None = None,
+        tmpc: TMpcSettings | None = None,
+    ) -> None:
         self.settings = settings or CaMpcSettings()
         self.weights = weights or CaMpcWeights()
         self.tmpc = tmpc or TMpcSettings()
         self.layout = Layout(self.settings)
         self.n_slots = self.tmpc.n_guided + (1 if self.tmpc.unguided else 0)
         workers = self.n_slots if self.tmpc.workers == -1 else self.tmpc.workers
-        self.pool = SequentialPool(self.settings) if workers == 0 else \
-            WorkerPool(self.settings, min(workers, self.n_slots))
+        self.pool = (
+            SequentialPool(self.settings)
+            if workers == 0
+            else WorkerPool(self.settings, min(workers, self.n_slots))
+        )
         cfg = self.settings
         self.tracker = ObstacleTracker(cfg.track_timeout, cfg.sigma_pos_min)
         self.stats = PlannerStats()
@@ -234,12 +247,15 @@ class TMpcPlanner(Planner):
         """Last cycle's executed plan re-timed to this cycle (states (N+1, 7)), if any."""
         if self.chosen_label is None:
             return None
-        for slot, label in self.slot_label.items():
+        for slot in self.slot_label:
             plan = self.slot_plan.get(slot)
             if plan is not None and plan.feasible and self._label_of.get(slot) == self.chosen_label:
                 tk = plan.t + self.settings.dt * np.arange(plan.states.shape[0])
                 tn = cyc.t + self.settings.dt * np.arange(plan.states.shape[0])
-                xs = np.stack([np.interp(tn, tk, plan.states[:, i]) for i in range(plan.states.shape[1])], axis=1)
+                xs = np.stack(
+                    [np.interp(tn, tk, plan.states[:, i]) for i in range(plan.states.shape[1])],
+                    axis=1,
+                )
                 xs[0, :2] = cyc.x_init[:2]
                 return xs
         return None
@@ -255,8 +271,16 @@ class TMpcPlanner(Planner):
     def _cycle(self, request: PlanRequest) -> Cycle:
         cfg = self.settings
         tracks = self.tracker.update(request)
-        preds = predict(tracks, request.t, cfg.horizon_steps, cfg.dt, cfg.sigma_speed, cfg.sigma_max,
-                        cfg.sigma_along, cfg.sigma_along_max)
+        preds = predict(
+            tracks,
+            request.t,
+            cfg.horizon_steps,
+            cfg.dt,
+            cfg.sigma_speed,
+            cfg.sigma_max,
+            cfg.sigma_along,
+            cfg.sigma_along_max,
+        )
         nominal = self._nominal()
         if nominal is not None:  # the executed plan, re-timed: a stage is dt, a cycle less
             shift = request.t - next(p.t for p in self.slot_plan.values())
@@ -294,8 +318,9 @@ class TMpcPlanner(Planner):
             extra = (from_states(cyc, executed[:, :2], executed[:, 3], cyc.discs.radius),)
         # with no obstacle in the problem: one "free" path, so that guided planners still run
         # when there is no unguided one
-        paths = guidance_paths(cyc, cfg, self.tmpc, cyc.discs.radius, half_w, self.chosen_label,
-                               extra)
+        paths = guidance_paths(
+            cyc, cfg, self.tmpc, cyc.discs.radius, half_w, self.chosen_label, extra
+        )
         assign = self._assign(paths)
         jobs = []
         for slot in sorted(assign):
@@ -303,10 +328,21 @@ class TMpcPlanner(Planner):
             if g is None:
                 jobs.append(early)
                 continue
-            params = lay.pack(cyc.window, cyc.l_r, cyc.wheelbase, half_w, cyc.discs.offsets,
-                              self.weights, cyc.obstacles, homotopy_params(g, cyc.predictions, lay))
-            same = self.slot_label.get(slot) == g.label and slot in self.slot_plan \
+            params = lay.pack(
+                cyc.window,
+                cyc.l_r,
+                cyc.wheelbase,
+                half_w,
+                cyc.discs.offsets,
+                self.weights,
+                cyc.obstacles,
+                homotopy_params(g, cyc.predictions, lay),
+            )
+            same = (
+                self.slot_label.get(slot) == g.label
+                and slot in self.slot_plan
                 and self.slot_plan[slot].feasible
+            )
             guess = None if same else profile_guess(cyc, lay, g.speed, g.d)
             jobs.append(Job(slot=slot, cycle=cyc, params=params, guess=guess, retry=False))
         return jobs, paths, assign
@@ -318,7 +354,9 @@ class TMpcPlanner(Planner):
         t_solve = time.perf_counter()
         early = None
         if self.tmpc.unguided:  # needs no guidance: its worker solves while the guidance runs
-            early = Job(slot=self.tmpc.n_guided, cycle=cyc, params=cyc.params, guess=None, retry=True)
+            early = Job(
+                slot=self.tmpc.n_guided, cycle=cyc, params=cyc.params, guess=None, retry=True
+            )
             self.pool.submit([early])
         try:
             jobs, paths, assign = self._guided_jobs(cyc, request, early)
@@ -346,8 +384,9 @@ class TMpcPlanner(Planner):
                 label_cls = signature_label(classify(cyc, s, d, cyc.predictions), cyc.predictions)
             else:
                 label_cls = label
-            score = plan.cost * ((1.0 - self.tmpc.consistency_bonus)
-                                 if label_cls == self.chosen_label else 1.0)
+            score = plan.cost * (
+                (1.0 - self.tmpc.consistency_bonus) if label_cls == self.chosen_label else 1.0
+            )
             self._label_of[job.slot] = label_cls
             cands.append(Candidate(slot=job.slot, label=label_cls, plan=plan, score=score))
         self.stats.solve_times.append(solve_wall)
@@ -365,7 +404,9 @@ class TMpcPlanner(Planner):
     def _frenet_of(cyc: Cycle, plan: LocalPlan):
         from hdmap.polyline import project_on_polyline
 
-        s, d = project_on_polyline(cyc.x_ref, cyc.y_ref, cyc.s_ref, plan.states[:, 0], plan.states[:, 1])
+        s, d = project_on_polyline(
+            cyc.x_ref, cyc.y_ref, cyc.s_ref, plan.states[:, 0], plan.states[:, 1]
+        )
         return s, d
 
 

@@ -63,8 +63,9 @@ class ZebraStop:
     """Keys of the tracks the car yields to."""
 
 
-def zebra_stop(request: PlanRequest, predictions: list[Prediction], rule: ZebraRule,
-               s0: float) -> ZebraStop | None:
+def zebra_stop(
+    request: PlanRequest, predictions: list[Prediction], rule: ZebraRule, s0: float
+) -> ZebraStop | None:
     """The stop of this cycle, or None (no crossing ahead with a pedestrian to yield to, or too
     late to stop before it). `s0`: the car's arc length on the reference [m]."""
     ref, ego = request.reference, request.ego
@@ -86,8 +87,9 @@ def zebra_stop(request: PlanRequest, predictions: list[Prediction], rule: ZebraR
     return None
 
 
-def _yield_to(c: Crossing, walkers: list[Prediction], ref, ego_width: float,
-              rule: ZebraRule) -> tuple:
+def _yield_to(
+    c: Crossing, walkers: list[Prediction], ref, ego_width: float, rule: ZebraRule
+) -> tuple:
     poly = Polygon(np.column_stack([c.x, c.y]))
     out = []
     for p in walkers:
@@ -97,11 +99,14 @@ def _yield_to(c: Crossing, walkers: list[Prediction], ref, ego_width: float,
         pt = Point(px, py)
         dist = poly.distance(pt)
         if dist <= rule.on_tolerance:
-            (_, ), (d, ) = project_on_polyline(ref.x, ref.y, ref.s, [px], [py])
+            (_,), (d,) = project_on_polyline(ref.x, ref.y, ref.s, [px], [py])
             heading = float(np.interp(c.s_in, ref.s, ref.heading))
             v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
-            passed = abs(d) > 0.5 * ego_width + rule.clear_offset and d * v_lat > 0.0 \
+            passed = (
+                abs(d) > 0.5 * ego_width + rule.clear_offset
+                and d * v_lat > 0.0
                 and abs(v_lat) > rule.toward_speed
+            )
             if not passed:
                 out.append(p.track.key)
         elif dist <= rule.approach:

@@ -103,8 +103,9 @@ class Generator(ABC):
     """Outcome of the most recent `generate` call."""
 
     @abstractmethod
-    def generate(self, state: FollowerState, guide: Guide,
-                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def generate(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         """A path of about `length` [m] along `guide`, as an (M, 2) array of points [m] in
         driving order; the first point is the follower's position."""
 

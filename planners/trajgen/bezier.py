@@ -33,7 +33,7 @@ def bernstein(n: int, t) -> np.ndarray:
     t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
     i = np.arange(n + 1)[None, :]
     comb = np.array([math.comb(n, k) for k in range(n + 1)], dtype=float)[None, :]
-    return comb * t ** i * (1.0 - t) ** (n - i)
+    return comb * t**i * (1.0 - t) ** (n - i)
 
 
 def difference_matrix(n: int, order: int) -> np.ndarray:
@@ -55,8 +55,12 @@ class BezierBasis:
     def __init__(self, n: int, t) -> None:
         self.n = n
         self.t = np.atleast_1d(np.asarray(t, dtype=float))
-        self.curve = [bernstein(n - k, self.t) @ difference_matrix(n, k) if k <= n
-                      else np.zeros((self.t.size, n + 1)) for k in range(4)]
+        self.curve = [
+            bernstein(n - k, self.t) @ difference_matrix(n, k)
+            if k <= n
+            else np.zeros((self.t.size, n + 1))
+            for k in range(4)
+        ]
 
 
 def bezier(points: np.ndarray, t) -> np.ndarray:
@@ -87,13 +91,15 @@ def curvature_rate_from_derivatives(d1, d2, d3) -> np.ndarray:
     cross12 = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     cross13 = d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]
     dot12 = d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1]
-    dkappa_dt = cross13 / speed ** 3 - 3.0 * cross12 * dot12 / speed ** 5
+    dkappa_dt = cross13 / speed**3 - 3.0 * cross12 * dot12 / speed**5
     return dkappa_dt / speed
 
 
 def bezier_curvature(points: np.ndarray, t) -> np.ndarray:
     """Curvature kappa(t) [1/m] of the Bezier curve, positive turning left."""
-    return curvature_from_derivatives(bezier_derivative(points, t, 1), bezier_derivative(points, t, 2))
+    return curvature_from_derivatives(
+        bezier_derivative(points, t, 1), bezier_derivative(points, t, 2)
+    )
 
 
 def bezier_curvature_rate(points: np.ndarray, t) -> np.ndarray:
@@ -112,9 +118,10 @@ def curvature_rate_cost(points: np.ndarray, n_quad: int = 32) -> float:
     quadrature in t (ds = |B'(t)| dt)."""
     t, w = gauss_legendre_01(n_quad)
     d1 = bezier_derivative(points, t, 1)
-    rate = curvature_rate_from_derivatives(d1, bezier_derivative(points, t, 2),
-                                           bezier_derivative(points, t, 3))
-    return float(np.sum(w * rate ** 2 * np.hypot(d1[:, 0], d1[:, 1])))
+    rate = curvature_rate_from_derivatives(
+        d1, bezier_derivative(points, t, 2), bezier_derivative(points, t, 3)
+    )
+    return float(np.sum(w * rate**2 * np.hypot(d1[:, 0], d1[:, 1])))
 
 
 # -- the equidistant generators -------------------------------------------------------------------
@@ -154,8 +161,9 @@ COMBINED_RULE = EquidistantSettings(k_v=0.4, k_a=1.05)
 """Eq. 3.6: d_dyn = K_v v + K_a a_lat."""
 
 
-def end_geometry(state: FollowerState, frame: GuideFrame, length: float,
-                 tangent_window: float = 1.0) -> tuple[float, float, float, float, float]:
+def end_geometry(
+    state: FollowerState, frame: GuideFrame, length: float, tangent_window: float = 1.0
+) -> tuple[float, float, float, float, float]:
     """(s of the follower's projection [m], P5 x, P5 y [m], end tangent x, y [-]): P5 is the
     guide point `length` metres of arc beyond the follower's projection."""
     s0, _ = frame.project_point(state.x, state.y)
@@ -165,17 +173,25 @@ def end_geometry(state: FollowerState, frame: GuideFrame, length: float,
     return s0, float(x5), float(y5), float(tx), float(ty)
 
 
-def equidistant_points(state: FollowerState, p5: tuple[float, float], t5: tuple[float, float],
-                       d_s: float) -> np.ndarray:
+def equidistant_points(
+    state: FollowerState, p5: tuple[float, float], t5: tuple[float, float], d_s: float
+) -> np.ndarray:
     """The six control points: P0 at the follower, P1, P2 at d_s, 2 d_s along its heading, P5 at
     `p5`, P4, P3 at d_s, 2 d_s behind it along the end tangent `t5`."""
     c, s = math.cos(state.heading), math.sin(state.heading)
     x0, y0 = state.x, state.y
     x5, y5 = p5
     tx, ty = t5
-    return np.array([[x0, y0], [x0 + d_s * c, y0 + d_s * s], [x0 + 2 * d_s * c, y0 + 2 * d_s * s],
-                     [x5 - 2 * d_s * tx, y5 - 2 * d_s * ty], [x5 - d_s * tx, y5 - d_s * ty],
-                     [x5, y5]])
+    return np.array(
+        [
+            [x0, y0],
+            [x0 + d_s * c, y0 + d_s * s],
+            [x0 + 2 * d_s * c, y0 + 2 * d_s * s],
+            [x5 - 2 * d_s * tx, y5 - 2 * d_s * ty],
+            [x5 - d_s * tx, y5 - d_s * ty],
+            [x5, y5],
+        ]
+    )
 
 
 def spacing(settings: EquidistantSettings, state: FollowerState, chord: float) -> float:
@@ -187,14 +203,17 @@ def spacing(settings: EquidistantSettings, state: FollowerState, chord: float) -
 class EquidistantBezier(Generator):
     """Quintic Bezier with equidistant inner control points (section 3.2.1.1)."""
 
-    def __init__(self, name: str = "bezier-eq-v", settings: EquidistantSettings = SPEED_RULE) -> None:
+    def __init__(
+        self, name: str = "bezier-eq-v", settings: EquidistantSettings = SPEED_RULE
+    ) -> None:
         self.name = name
         self.settings = settings
         self._basis = bernstein(5, np.linspace(0.0, 1.0, settings.samples))
         self.last_info = GenerationInfo()
 
-    def control_points(self, state: FollowerState, guide: Guide | GuideFrame,
-                       length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def control_points(
+        self, state: FollowerState, guide: Guide | GuideFrame, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         """The (6, 2) control points for this state and guide [m]."""
         frame = guide if isinstance(guide, GuideFrame) else GuideFrame(guide)
         _, x5, y5, tx, ty = end_geometry(state, frame, length, self.settings.tangent_window)
@@ -202,6 +221,7 @@ class EquidistantBezier(Generator):
         d_s = spacing(self.settings, state, chord)
         return equidistant_points(state, (x5, y5), (tx, ty), d_s)
 
-    def generate(self, state: FollowerState, guide: Guide,
-                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def generate(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         return self._basis @ self.control_points(state, guide, length)

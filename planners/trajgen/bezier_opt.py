@@ -36,11 +36,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
 import numpy as np
 
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
-from .bezier import (SPEED_RULE, BezierBasis, EquidistantSettings, bernstein, end_geometry,
-                     equidistant_points, gauss_legendre_01, spacing)
+from .bezier import (
+    SPEED_RULE,
+    BezierBasis,
+    EquidistantSettings,
+    bernstein,
+    end_geometry,
+    equidistant_points,
+    gauss_legendre_01,
+    spacing,
+)
 from .guide import GuideFrame, corridor
 
 N_VARS = 6
@@ -88,7 +97,7 @@ def _curvature_rate_sq_speed(d1, d2, d3):
     # dkappa/dt = cross13 / |B'|^3 - 3 cross12 dot12 / |B'|^5; dkappa/ds = dkappa/dt / |B'|
     # (dkappa/ds)^2 |B'| = (cross13 speed2 - 3 cross12 dot12)^2 / |B'|^11
     num = cross13 * speed2 - 3.0 * cross12 * dot12
-    return num ** 2 / (speed2 ** 5 * ca.sqrt(speed2))
+    return num**2 / (speed2**5 * ca.sqrt(speed2))
 
 
 class CurvatureOptimalBezier(Generator):
@@ -118,26 +127,40 @@ class CurvatureOptimalBezier(Generator):
         n0 = ca.vertcat(-h0[1], h0[0])
         n5 = ca.vertcat(-h5[1], h5[0])
         a1, a2, b2, a3, b3, a4 = (w[i] for i in range(N_VARS))
-        pts = ca.horzcat(p0, p0 + a1 * h0, p0 + a2 * h0 + b2 * n0, p5 - a3 * h5 + b3 * n5,
-                         p5 - a4 * h5, p5).T                      # (6, 2)
+        pts = ca.horzcat(
+            p0, p0 + a1 * h0, p0 + a2 * h0 + b2 * n0, p5 - a3 * h5 + b3 * n5, p5 - a4 * h5, p5
+        ).T  # (6, 2)
         t_q, w_q = gauss_legendre_01(cfg.n_quad)
         basis = BezierBasis(5, t_q)
         d1, d2, d3 = (ca.mtimes(ca.DM(basis.curve[k]), pts) for k in (1, 2, 3))
         cost = 0
         for q in range(cfg.n_quad):
             cost += w_q[q] * _curvature_rate_sq_speed(d1[q, :], d2[q, :], d3[q, :])
-        cost = cost * length ** 3
-        samples = ca.mtimes(ca.DM(self._basis_c), pts)            # (m, 2)
-        lateral = ca.sum2((samples - foot.T) * normal.T)          # (m, 1)
+        cost = cost * length**3
+        samples = ca.mtimes(ca.DM(self._basis_c), pts)  # (m, 2)
+        lateral = ca.sum2((samples - foot.T) * normal.T)  # (m, 1)
         params = ca.vertcat(p0, h0, p5, h5, ca.vec(foot), ca.vec(normal), length)
         nlp = {"x": w, "p": params, "f": cost, "g": lateral}
-        opts = {"print_time": False,
-                "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
-                          "tol": cfg.tol, "acceptable_tol": 1e-4, "acceptable_iter": 3}}
+        opts = {
+            "print_time": False,
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": cfg.max_iter,
+                "tol": cfg.tol,
+                "acceptable_tol": 1e-4,
+                "acceptable_iter": 3,
+            },
+        }
         if cfg.warm_start:
-            opts["ipopt"].update({"warm_start_init_point": "yes", "mu_init": 1e-4,
-                                  "warm_start_bound_push": 1e-6,
-                                  "warm_start_mult_bound_push": 1e-6})
+            opts["ipopt"].update(
+                {
+                    "warm_start_init_point": "yes",
+                    "mu_init": 1e-4,
+                    "warm_start_bound_push": 1e-6,
+                    "warm_start_mult_bound_push": 1e-6,
+                }
+            )
         return ca.nlpsol("bezier_opt", "ipopt", nlp, opts)
 
     # -- per call -----------------------------------------------------------------------------------
@@ -147,15 +170,20 @@ class CurvatureOptimalBezier(Generator):
         a1, a2, b2, a3, b3, a4 = (float(v) for v in w)
         n0 = (-h0[1], h0[0])
         n5 = (-h5[1], h5[0])
-        return np.array([p0,
-                         (p0[0] + a1 * h0[0], p0[1] + a1 * h0[1]),
-                         (p0[0] + a2 * h0[0] + b2 * n0[0], p0[1] + a2 * h0[1] + b2 * n0[1]),
-                         (p5[0] - a3 * h5[0] + b3 * n5[0], p5[1] - a3 * h5[1] + b3 * n5[1]),
-                         (p5[0] - a4 * h5[0], p5[1] - a4 * h5[1]),
-                         p5])
+        return np.array(
+            [
+                p0,
+                (p0[0] + a1 * h0[0], p0[1] + a1 * h0[1]),
+                (p0[0] + a2 * h0[0] + b2 * n0[0], p0[1] + a2 * h0[1] + b2 * n0[1]),
+                (p5[0] - a3 * h5[0] + b3 * n5[0], p5[1] - a3 * h5[1] + b3 * n5[1]),
+                (p5[0] - a4 * h5[0], p5[1] - a4 * h5[1]),
+                p5,
+            ]
+        )
 
-    def control_points(self, state: FollowerState, guide: Guide,
-                       length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def control_points(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         """Solve and return the (6, 2) control points [m] (the fallback's when it fails)."""
         cfg = self.settings
         frame = GuideFrame(guide)
@@ -168,8 +196,9 @@ class CurvatureOptimalBezier(Generator):
         cold = np.array([d_s, 2 * d_s, 0.0, 2 * d_s, 0.0, d_s])
         warm = self._warm if cfg.warm_start else None
         w0 = warm["x"] if warm is not None else cold
-        lbx = np.array([min(cfg.d_fix, chord / 4), 0.0, -chord / 2, 0.0, -chord / 2,
-                        min(cfg.d_fix, chord / 4)])
+        lbx = np.array(
+            [min(cfg.d_fix, chord / 4), 0.0, -chord / 2, 0.0, -chord / 2, min(cfg.d_fix, chord / 4)]
+        )
         ubx = np.array([chord / 2, chord, chord / 2, chord, chord / 2, chord / 2])
         w0 = np.clip(w0, lbx, ubx)
         # foot points of the constraint samples: projections of the initial guess's samples
@@ -180,11 +209,23 @@ class CurvatureOptimalBezier(Generator):
         nx, ny = -ny, nx
         _, d0 = frame.project_point(state.x, state.y)
         lbg, ubg = corridor(frame, s_c, s0, d0, cfg.margin, cfg.recover_distance)
-        params = np.concatenate((p0, h0, p5, h5, np.column_stack((gx, gy)).ravel(),
-                                 np.column_stack((nx, ny)).ravel(), [length]))
+        params = np.concatenate(
+            (
+                p0,
+                h0,
+                p5,
+                h5,
+                np.column_stack((gx, gy)).ravel(),
+                np.column_stack((nx, ny)).ravel(),
+                [length],
+            )
+        )
         args = {"p": params, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-        attempts = [("warm", {"x0": w0, "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"]})] \
-            if warm is not None else []
+        attempts = (
+            [("warm", {"x0": w0, "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"]})]
+            if warm is not None
+            else []
+        )
         attempts.append(("cold", {"x0": np.clip(cold, lbx, ubx)}))
         notes, iters = [], 0
         for label, start in attempts:
@@ -194,19 +235,26 @@ class CurvatureOptimalBezier(Generator):
             status = str(stats.get("return_status", ""))
             iters += int(stats.get("iter_count", 0))
             if bool(stats.get("success", False)) and np.all(np.isfinite(w)):
-                self._warm = {"x": w, "lam_x": np.asarray(sol["lam_x"]).ravel(),
-                              "lam_g": np.asarray(sol["lam_g"]).ravel()}
+                self._warm = {
+                    "x": w,
+                    "lam_x": np.asarray(sol["lam_x"]).ravel(),
+                    "lam_g": np.asarray(sol["lam_g"]).ravel(),
+                }
                 message = "; ".join(notes + [status])
                 self.last_info = GenerationInfo("ok", message, iters, float(sol["f"]))
                 return self.points_from(w, p0, h0, p5, h5)
             notes.append(f"{label} start: {status}")
         self._warm = None
-        self.last_info = GenerationInfo("fallback", f"ipopt: {'; '.join(notes)}; equidistant "
-                                        f"Bezier (d_s = {d_s:.2f} m) instead", iters)
+        self.last_info = GenerationInfo(
+            "fallback",
+            f"ipopt: {'; '.join(notes)}; equidistant Bezier (d_s = {d_s:.2f} m) instead",
+            iters,
+        )
         return equidistant_points(state, p5, h5, d_s)
 
-    def generate(self, state: FollowerState, guide: Guide,
-                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def generate(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         return self._basis_out @ self.control_points(state, guide, length)
 
     def reset(self) -> None:

@@ -54,7 +54,8 @@ def _catalog() -> dict[str, Callable[[], Generator]]:
         for sigma in SPLINE_SIGMAS:
             name = f"spline-{degree}-s{_fmt(sigma)}"
             out[name] = lambda name=name, d=degree, s=sigma: SmoothingSpline(
-                name, SplineSettings(degree=d, sigma=s))
+                name, SplineSettings(degree=d, sigma=s)
+            )
     for q, r in MPC_WEIGHTS:
         name = f"mpc-q{_fmt(q)}-r{_fmt(r)}"
         out[name] = lambda name=name, q=q, r=r: KinematicMpc(name, MpcSettings(q=q, r=r))
@@ -74,8 +75,9 @@ def make_generator(name: str) -> Generator:
     try:
         factory = GENERATORS[name]
     except KeyError:
-        raise UnknownGeneratorError(f"unknown generator '{name}'; valid generators: "
-                                    f"{', '.join(GENERATORS)}") from None
+        raise UnknownGeneratorError(
+            f"unknown generator '{name}'; valid generators: {', '.join(GENERATORS)}"
+        ) from None
     return factory()
 
 

@@ -27,8 +27,19 @@ DUPLICATE = 1e-6
 class GuideFrame:
     """Arc length `s` [m] along the (extended) guide; s = 0 at the guide's first point."""
 
-    __slots__ = ("x", "y", "s", "s_end", "has_bounds", "_dx", "_dy", "_seg2", "_bl", "_br",
-                 "_bounds")
+    __slots__ = (
+        "x",
+        "y",
+        "s",
+        "s_end",
+        "has_bounds",
+        "_dx",
+        "_dy",
+        "_seg2",
+        "_bl",
+        "_br",
+        "_bounds",
+    )
 
     def __init__(self, guide: Guide) -> None:
         x, y = guide.x, guide.y
@@ -120,12 +131,16 @@ class GuideFrame:
     def bounds(self, s) -> tuple[np.ndarray, np.ndarray]:
         """(b_left, b_right) [m] at `s`; +inf where the guide has no bounds."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        if self._bounds is None:     # padded for the extensions, on first use
-            self._bounds = tuple(None if b is None else np.concatenate(([b[0]], b, [b[-1]]))
-                                 for b in (self._bl, self._br))
+        if self._bounds is None:  # padded for the extensions, on first use
+            self._bounds = tuple(
+                None if b is None else np.concatenate(([b[0]], b, [b[-1]]))
+                for b in (self._bl, self._br)
+            )
         bl, br = self._bounds
-        return (np.full(s.shape, np.inf) if bl is None else np.interp(s, self.s, bl),
-                np.full(s.shape, np.inf) if br is None else np.interp(s, self.s, br))
+        return (
+            np.full(s.shape, np.inf) if bl is None else np.interp(s, self.s, bl),
+            np.full(s.shape, np.inf) if br is None else np.interp(s, self.s, br),
+        )
 
     def lateral_offsets(self, path: np.ndarray) -> np.ndarray:
         """Signed lateral offset [m] of each path point from the guide."""
@@ -138,8 +153,9 @@ def path_length(path: np.ndarray) -> float:
     return float(np.sum(np.hypot(d[:, 0], d[:, 1])))
 
 
-def corridor(frame: GuideFrame, s: np.ndarray, s0: float, d0: float, margin: float,
-             recover_distance: float) -> tuple[np.ndarray, np.ndarray]:
+def corridor(
+    frame: GuideFrame, s: np.ndarray, s0: float, d0: float, margin: float, recover_distance: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Bounds (lower, upper) [m] on the lateral offset at arc lengths `s`: [-b_right + margin,
     b_left - margin], widened where needed to contain the follower's offset `d0` at `s0`, the
     widening fading with a smoothstep over `recover_distance` [m] (zero slope at the follower,

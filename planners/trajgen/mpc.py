@@ -117,8 +117,7 @@ class KinematicMpc(Generator):
         k2 = rhs(xs + 0.5 * dts * k1, us)
         k3 = rhs(xs + 0.5 * dts * k2, us)
         k4 = rhs(xs + dts * k3, us)
-        step = ca.Function("rk4", [xs, us, vs, dts],
-                           [xs + dts / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        step = ca.Function("rk4", [xs, us, vs, dts], [xs + dts / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
         x0 = ca.SX.sym("x0", 3)
         v = ca.SX.sym("v")
@@ -136,44 +135,78 @@ class KinematicMpc(Generator):
             w += [d_k, x_n]
             e = ca.dot(normal[:, k], x_n[:2] - foot[:, k])
             g += [x_n - step(x_k, d_k, v, dt), d_k - d_km1, e]
-            cost += q * e ** 2 + r * (d_k - d_km1) ** 2
+            cost += q * e**2 + r * (d_k - d_km1) ** 2
             x_k, d_km1 = x_n, d_k
         params = ca.vertcat(x0, v, dt, d_prev, q, r, ca.vec(foot), ca.vec(normal))
         nlp = {"x": ca.vertcat(*w), "p": params, "f": cost, "g": ca.vertcat(*g)}
         if cfg.solver == "ipopt":
-            opts = {"print_time": False,
-                    "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter,
-                              "tol": cfg.tol, "acceptable_tol": 1e-4, "acceptable_iter": 3}}
+            opts = {
+                "print_time": False,
+                "ipopt": {
+                    "print_level": 0,
+                    "sb": "yes",
+                    "max_iter": cfg.max_iter,
+                    "tol": cfg.tol,
+                    "acceptable_tol": 1e-4,
+                    "acceptable_iter": 3,
+                },
+            }
             if cfg.warm_start:
                 opts["ipopt"].update({"mu_init": 1e-3})
             return ca.nlpsol("mpc", "ipopt", nlp, opts)
         qp_opts = {"error_on_fail": False}
         if cfg.qpsol == "osqp":
-            qp_opts.update({"osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8,
-                                     "max_iter": 4000, "polish": True}})
+            qp_opts.update(
+                {
+                    "osqp": {
+                        "verbose": False,
+                        "eps_abs": 1e-8,
+                        "eps_rel": 1e-8,
+                        "max_iter": 4000,
+                        "polish": True,
+                    }
+                }
+            )
         elif cfg.qpsol == "qrqp":
             qp_opts.update({"print_iter": False, "print_header": False, "print_info": False})
-        opts = {"print_time": False, "print_header": False, "print_iteration": False,
-                "print_status": False, "max_iter": cfg.max_iter, "tol_du": cfg.tol,
-                "tol_pr": 1e-6, "qpsol": cfg.qpsol, "qpsol_options": qp_opts,
-                "error_on_fail": False}
+        opts = {
+            "print_time": False,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "max_iter": cfg.max_iter,
+            "tol_du": cfg.tol,
+            "tol_pr": 1e-6,
+            "qpsol": cfg.qpsol,
+            "qpsol_options": qp_opts,
+            "error_on_fail": False,
+        }
         return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
 
     # -- per call -----------------------------------------------------------------------------------
-    def _guess(self, state: FollowerState, frame: GuideFrame, s0: float, ds: float,
-               d_prev: float, warm: dict | None) -> tuple[np.ndarray, np.ndarray]:
+    def _guess(
+        self,
+        state: FollowerState,
+        frame: GuideFrame,
+        s0: float,
+        ds: float,
+        d_prev: float,
+        warm: dict | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Initial guess: (delta (N,), X (N, 3)) -- the previous solution shifted, or the guide.
         Headings are the follower's course there (close enough to the yaw for a guess)."""
         cfg = self.settings
         n = cfg.n_stages
         if warm is not None and abs(warm["ds"] - ds) < 1e-9:
-            xp = warm["X"]                                        # (N + 1, 3)
+            xp = warm["X"]  # (N + 1, 3)
             i, u, lateral = closest_on_polyline(xp[:, 0], xp[:, 1], state.x, state.y)
             if abs(lateral) < 2.0:
                 shift = i + u
                 ext = np.vstack((xp, 2 * xp[-1] - xp[-2]))
                 grid = np.arange(1, n + 1) + shift
-                X = np.column_stack([np.interp(grid, np.arange(n + 2), ext[:, j]) for j in range(3)])
+                X = np.column_stack(
+                    [np.interp(grid, np.arange(n + 2), ext[:, j]) for j in range(3)]
+                )
                 delta = np.interp(np.arange(n) + shift, np.arange(n), warm["delta"])
                 X[:, 2] += 2 * math.pi * round((state.heading - xp[0, 2]) / (2 * math.pi))
                 return delta, X
@@ -186,8 +219,9 @@ class KinematicMpc(Generator):
         delta[0] = d_prev
         return delta, np.column_stack((gx, gy, psi[1:]))
 
-    def generate(self, state: FollowerState, guide: Guide,
-                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def generate(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         cfg = self.settings
         veh = cfg.vehicle
         n = cfg.n_stages
@@ -196,7 +230,7 @@ class KinematicMpc(Generator):
         ds = length / n
         v = max(abs(state.speed), cfg.min_speed)
         dt = ds / v
-        kappa0 = state.a_lat / v ** 2 if abs(state.speed) >= cfg.min_speed else 0.0
+        kappa0 = state.a_lat / v**2 if abs(state.speed) >= cfg.min_speed else 0.0
         d_prev = float(steer_for_curvature(kappa0, veh))
         # the follower's heading is its course; the model's psi is the yaw = course - beta
         psi0 = state.heading - math.atan(veh.l_r * math.tan(d_prev) / veh.wheelbase)
@@ -216,11 +250,21 @@ class KinematicMpc(Generator):
             # stage-ordered: variables (delta_k, X_k+1), constraints (dyn 3, rate 1, e 1)
             lbg = np.column_stack((np.zeros((n, 3)), np.full(n, -rate), lo)).ravel()
             ubg = np.column_stack((np.zeros((n, 3)), np.full(n, rate), hi)).ravel()
-            params = np.concatenate(([state.x, state.y, psi0, v, dt, d_prev, cfg.q, cfg.r],
-                                     np.column_stack((gx, gy)).ravel(),
-                                     np.column_stack((-ty, tx)).ravel()))
-            sol = self._solver(x0=np.column_stack((delta0, X0)).ravel(), p=params,
-                               lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            params = np.concatenate(
+                (
+                    [state.x, state.y, psi0, v, dt, d_prev, cfg.q, cfg.r],
+                    np.column_stack((gx, gy)).ravel(),
+                    np.column_stack((-ty, tx)).ravel(),
+                )
+            )
+            sol = self._solver(
+                x0=np.column_stack((delta0, X0)).ravel(),
+                p=params,
+                lbx=lbx,
+                ubx=ubx,
+                lbg=lbg,
+                ubg=ubg,
+            )
             stats = self._solver.stats()
             z = np.asarray(sol["x"]).reshape(n, 4)
             status = str(stats.get("return_status", ""))
@@ -230,10 +274,13 @@ class KinematicMpc(Generator):
                 X = np.vstack(([state.x, state.y, psi0], z[:, 1:]))
                 self._warm = {"X": X, "delta": delta, "ds": ds}
                 e = np.asarray(sol["g"]).reshape(n, 5)[:, 4]
-                self.last_info = GenerationInfo("ok", "; ".join(notes + [status]), iters,
-                                                float(sol["f"]),
-                                                {"e_rms": float(np.sqrt(np.mean(e ** 2))),
-                                                 "delta": delta.copy()})
+                self.last_info = GenerationInfo(
+                    "ok",
+                    "; ".join(notes + [status]),
+                    iters,
+                    float(sol["f"]),
+                    {"e_rms": float(np.sqrt(np.mean(e**2))), "delta": delta.copy()},
+                )
                 return densify(X, delta, v, dt, veh, cfg.substeps)
             notes.append(f"{label} start: {status}")
         # the solver's steering if usable (else the guess's), driven through the model
@@ -241,8 +288,11 @@ class KinematicMpc(Generator):
         delta = z[:, 0] if np.all(np.isfinite(z[:, 0])) else delta0
         delta = np.clip(delta, -veh.max_steer, veh.max_steer)
         X = rollout((state.x, state.y, psi0), delta, v, dt, veh)
-        self.last_info = GenerationInfo("fallback", f"{cfg.solver}: {'; '.join(notes)}; the "
-                                        "unconverged steering rolled out", iters)
+        self.last_info = GenerationInfo(
+            "fallback",
+            f"{cfg.solver}: {'; '.join(notes)}; the unconverged steering rolled out",
+            iters,
+        )
         return densify(X, delta, v, dt, veh, cfg.substeps)
 
     def reset(self) -> None:
@@ -261,7 +311,7 @@ def steer_for_curvature(kappa, veh: VehicleParams):
 def _arc_steps(delta, v, dt, veh, tau):
     """Slip angle, yaw rate and chord length/turn of constant-delta motion for times tau."""
     beta = np.arctan(veh.l_r * np.tan(delta) / veh.wheelbase)
-    omega = v * np.cos(beta) * np.tan(delta) / veh.wheelbase             # yaw rate [rad/s]
+    omega = v * np.cos(beta) * np.tan(delta) / veh.wheelbase  # yaw rate [rad/s]
     half = 0.5 * np.multiply.outer(omega, tau)
     chord = v * tau * np.sinc(half / math.pi)
     return beta, omega, half, chord
@@ -270,23 +320,28 @@ def _arc_steps(delta, v, dt, veh, tau):
 def rollout(x0, delta: np.ndarray, v: float, dt: float, veh: VehicleParams) -> np.ndarray:
     """Stage states (N + 1, 3) of the kinematic model from x0 = (x, y, psi) under `delta`
     (held for dt [s] each), integrated exactly."""
-    beta, omega, half, chord = _arc_steps(np.asarray(delta, dtype=float), v, dt, veh,
-                                          np.array([dt]))
+    beta, omega, half, chord = _arc_steps(
+        np.asarray(delta, dtype=float), v, dt, veh, np.array([dt])
+    )
     X = np.empty((len(delta) + 1, 3))
     X[0] = x0
     for k in range(len(delta)):
         direction = X[k, 2] + beta[k] + half[k, 0]
-        X[k + 1] = (X[k, 0] + chord[k, 0] * math.cos(direction),
-                    X[k, 1] + chord[k, 0] * math.sin(direction), X[k, 2] + omega[k] * dt)
+        X[k + 1] = (
+            X[k, 0] + chord[k, 0] * math.cos(direction),
+            X[k, 1] + chord[k, 0] * math.sin(direction),
+            X[k, 2] + omega[k] * dt,
+        )
     return X
 
 
-def densify(X: np.ndarray, delta: np.ndarray, v: float, dt: float, veh: VehicleParams,
-            substeps: int) -> np.ndarray:
+def densify(
+    X: np.ndarray, delta: np.ndarray, v: float, dt: float, veh: VehicleParams, substeps: int
+) -> np.ndarray:
     """Positions [m] along the kinematic model's exact motion from each stage state X_k
     (x, y, psi) under constant delta_k for dt [s], `substeps` per stage, then X_N."""
-    tau = dt * np.arange(substeps) / substeps                             # (S,)
-    beta, _, half, chord = _arc_steps(delta, v, dt, veh, tau)             # (N,), (N, S)
+    tau = dt * np.arange(substeps) / substeps  # (S,)
+    beta, _, half, chord = _arc_steps(delta, v, dt, veh, tau)  # (N,), (N, S)
     direction = X[:-1, 2:3] + beta[:, None] + half
     px = X[:-1, 0:1] + chord * np.cos(direction)
     py = X[:-1, 1:2] + chord * np.sin(direction)

@@ -116,9 +116,13 @@ def _on(xs, ys, values, px, py) -> tuple[float, float]:
 class GeneratorPlanner(Planner):
     """A trajectory generator run at a constant speed set-point."""
 
-    def __init__(self, generator: Generator, speed: float | None = None,
-                 guide_fn: Callable[[PlanRequest], Guide] | None = None,
-                 timing: TimingSettings | None = None) -> None:
+    def __init__(
+        self,
+        generator: Generator,
+        speed: float | None = None,
+        guide_fn: Callable[[PlanRequest], Guide] | None = None,
+        timing: TimingSettings | None = None,
+    ) -> None:
         """:param speed: speed set-point [m/s]; None: the request's target speed.
         :param guide_fn: the guide of a request; None: its reference window."""
         self.generator = generator
@@ -137,11 +141,19 @@ class GeneratorPlanner(Planner):
     def follower_state(self, request: PlanRequest) -> FollowerState:
         """The follower as the generator sees it (see the module docstring)."""
         ego = request.ego
-        beta = math.atan(ego.rear_to_cog * math.tan(ego.steer) / ego.wheelbase) \
-            if ego.wheelbase > 0 else 0.0
+        beta = (
+            math.atan(ego.rear_to_cog * math.tan(ego.steer) / ego.wheelbase)
+            if ego.wheelbase > 0
+            else 0.0
+        )
         pose = self._stitched(request) or (ego.x, ego.y, ego.heading + beta)
-        return FollowerState(x=pose[0], y=pose[1], heading=pose[2], speed=ego.speed,
-                             a_lat=ego.speed ** 2 * self._curvature(request, beta))
+        return FollowerState(
+            x=pose[0],
+            y=pose[1],
+            heading=pose[2],
+            speed=ego.speed,
+            a_lat=ego.speed**2 * self._curvature(request, beta),
+        )
 
     def _curvature(self, request: PlanRequest, beta: float) -> float:
         """Path curvature of the follower [1/m] for its lateral acceleration."""
@@ -157,8 +169,12 @@ class GeneratorPlanner(Planner):
         """(x, y, course) of the previous trajectory's point abeam the ego, if the ego tracks
         it closely."""
         cfg, ego, prev = self.timing, request.ego, self._previous
-        if (cfg.stitch_distance <= 0.0 or prev is None or prev.t.size < 2
-                or not prev.t[0] <= request.t <= prev.t[-1]):
+        if (
+            cfg.stitch_distance <= 0.0
+            or prev is None
+            or prev.t.size < 2
+            or not prev.t[0] <= request.t <= prev.t[-1]
+        ):
             return None
         i, u, lateral = closest_on_polyline(prev.x, prev.y, ego.x, ego.y)
         if abs(lateral) > cfg.stitch_distance or not 0 < i + u < prev.t.size - 1:
@@ -167,9 +183,11 @@ class GeneratorPlanner(Planner):
             return None
         j = i + 1
         h0, h1 = prev.heading[i], prev.heading[j]
-        return (float(prev.x[i] + u * (prev.x[j] - prev.x[i])),
-                float(prev.y[i] + u * (prev.y[j] - prev.y[i])),
-                float(h0 + u * math.remainder(h1 - h0, 2 * math.pi)))
+        return (
+            float(prev.x[i] + u * (prev.x[j] - prev.x[i])),
+            float(prev.y[i] + u * (prev.y[j] - prev.y[i])),
+            float(h0 + u * math.remainder(h1 - h0, 2 * math.pi)),
+        )
 
     def plan(self, request: PlanRequest) -> Trajectory:
         held = self._held(request)
@@ -193,19 +211,27 @@ class GeneratorPlanner(Planner):
         cfg, prev = self.timing, self._previous
         if cfg.replan_period <= 0.0 or prev is None:
             return None
-        if request.t - self._generated_at >= cfg.replan_period - 1e-9 \
-                or request.t + 1.0 > prev.t[-1]:
+        if (
+            request.t - self._generated_at >= cfg.replan_period - 1e-9
+            or request.t + 1.0 > prev.t[-1]
+        ):
             return None
         if self._stitched(request) is None:
             return None
         t0 = time.perf_counter()
         out = prev.shifted(request.t)
-        return dataclasses.replace(out, seq=request.seq, ego_id=request.ego_id,
-                                   solve_time=time.perf_counter() - t0)
+        return dataclasses.replace(
+            out, seq=request.seq, ego_id=request.ego_id, solve_time=time.perf_counter() - t0
+        )
 
-    def time_parameterise(self, path: np.ndarray, speed: float, request: PlanRequest,
-                          solve_time: float = 0.0,
-                          status: TrajectoryStatus = TrajectoryStatus.OK) -> Trajectory:
+    def time_parameterise(
+        self,
+        path: np.ndarray,
+        speed: float,
+        request: PlanRequest,
+        solve_time: float = 0.0,
+        status: TrajectoryStatus = TrajectoryStatus.OK,
+    ) -> Trajectory:
         """Constant `speed` [m/s] along `path` [m] from `request.t`, every `dt`."""
         cfg = self.timing
         speed = max(float(speed), 0.0)
@@ -220,11 +246,21 @@ class GeneratorPlanner(Planner):
         y = np.interp(sq, s, path[:, 1])
         h = np.interp(sq, s, heading)
         k = np.interp(sq, s, kappa)
-        beyond = np.maximum(sq - length, 0.0)                  # straight on past the end
+        beyond = np.maximum(sq - length, 0.0)  # straight on past the end
         x = x + beyond * math.cos(heading[-1])
         y = y + beyond * math.sin(heading[-1])
         k = np.where(beyond > 0.0, 0.0, k)
-        return Trajectory(t=request.t + tau, x=x, y=y, heading=h, speed=np.full(n, speed),
-                          accel=np.zeros(n), curvature=k, planner_id=self.generator.name,
-                          solve_time=solve_time, status=status, ego_id=request.ego_id,
-                          seq=request.seq)
+        return Trajectory(
+            t=request.t + tau,
+            x=x,
+            y=y,
+            heading=h,
+            speed=np.full(n, speed),
+            accel=np.zeros(n),
+            curvature=k,
+            planner_id=self.generator.name,
+            solve_time=solve_time,
+            status=status,
+            ego_id=request.ego_id,
+            seq=request.seq,
+        )

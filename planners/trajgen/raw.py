@@ -21,13 +21,14 @@ class RawGuide(Generator):
         self.name = name
         self.last_info = GenerationInfo()
 
-    def generate(self, state: FollowerState, guide: Guide,
-                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def generate(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         frame = GuideFrame(guide)
         s0, _ = frame.project_point(state.x, state.y)
         s1 = s0 + length
         inner = (frame.s > s0 + MIN_GAP) & (frame.s < s1 - MIN_GAP)
         x1, y1 = frame.point(s1)
-        return np.concatenate(([[state.x, state.y]],
-                               np.column_stack((frame.x[inner], frame.y[inner])),
-                               [[x1, y1]]))
+        return np.concatenate(
+            ([[state.x, state.y]], np.column_stack((frame.x[inner], frame.y[inner])), [[x1, y1]])
+        )

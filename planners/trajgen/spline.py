@@ -61,14 +61,17 @@ class SplineSettings:
 class SmoothingSpline(Generator):
     """Smoothing spline of degree k through the guide points ahead, starting at the follower."""
 
-    def __init__(self, name: str = "spline-3-s0.05", settings: SplineSettings | None = None) -> None:
+    def __init__(
+        self, name: str = "spline-3-s0.05", settings: SplineSettings | None = None
+    ) -> None:
         self.name = name
         self.settings = settings or SplineSettings()
         self._unit = np.linspace(0.0, 1.0, self.settings.samples)
         self.last_info = GenerationInfo()
 
-    def generate(self, state: FollowerState, guide: Guide,
-                 length: float = TRAJECTORY_LENGTH) -> np.ndarray:
+    def generate(
+        self, state: FollowerState, guide: Guide, length: float = TRAJECTORY_LENGTH
+    ) -> np.ndarray:
         cfg = self.settings
         frame = GuideFrame(guide)
         s0, _ = frame.project_point(state.x, state.y)
@@ -78,8 +81,11 @@ class SmoothingSpline(Generator):
         u = sv[inside]
         if u.size < cfg.min_points or frame.s_end < hi:
             # too sparse, or the guide ends early: sample it (and its straight continuation)
-            u = np.arange(lo + 1.0, hi + 1e-9, 1.0) if u.size < cfg.min_points else \
-                np.concatenate((u, np.arange(max(frame.s_end, lo) + 1.0, hi + 1e-9, 1.0)))
+            u = (
+                np.arange(lo + 1.0, hi + 1e-9, 1.0)
+                if u.size < cfg.min_points
+                else np.concatenate((u, np.arange(max(frame.s_end, lo) + 1.0, hi + 1e-9, 1.0)))
+            )
             gx, gy = frame.point(u)
         else:
             gx, gy = frame.x[1:-1][inside], frame.y[1:-1][inside]
@@ -93,9 +99,14 @@ class SmoothingSpline(Generator):
         hx, hy = state.x + d * float(tx), state.y + d * float(ty)
         w = np.ones(m + 2)
         w[:2] = 1.0 / cfg.follower_sigma
-        tck, _ = splprep([np.concatenate(([state.x, hx], gx)), np.concatenate(([state.y, hy], gy))],
-                         u=np.concatenate(([s0, s0 + d], u)), w=w, k=cfg.degree,
-                         s=m * cfg.sigma ** 2, quiet=1)
+        tck, _ = splprep(
+            [np.concatenate(([state.x, hx], gx)), np.concatenate(([state.y, hy], gy))],
+            u=np.concatenate(([s0, s0 + d], u)),
+            w=w,
+            k=cfg.degree,
+            s=m * cfg.sigma**2,
+            quiet=1,
+        )
         px, py = splev(s0 + length * self._unit, tck)
         path = np.column_stack((px, py))
         path[0] = (state.x, state.y)

@@ -37,7 +37,7 @@ def blend_weight(vx, p: SingleTrackParams):
 
 def drag_force(vx, p: SingleTrackParams):
     """Rolling resistance plus aerodynamic drag [N] (Table 3)."""
-    return p.c_d0 * ca.tanh(vx / p.rolling_speed) + 0.5 * p.rho * p.c_d1 * p.a_f * vx ** 2
+    return p.c_d0 * ca.tanh(vx / p.rolling_speed) + 0.5 * p.rho * p.c_d1 * p.a_f * vx**2
 
 
 class SingleTrackModel:
@@ -55,18 +55,44 @@ class SingleTrackModel:
         mu = ca.SX.sym("mu")
         self._x, self._u, self._mu = x, u, mu
         out = self._forces(x, mu)
-        self.f_dyn = ca.Function("f_dyn", [x, u, mu], [self._dyn(x, u, out)], ["x", "u", "mu"], ["xdot"])
+        self.f_dyn = ca.Function(
+            "f_dyn", [x, u, mu], [self._dyn(x, u, out)], ["x", "u", "mu"], ["xdot"]
+        )
         self.f_kin = ca.Function("f_kin", [x, u, mu], [self._kin(x, u)], ["x", "u", "mu"], ["xdot"])
         lam = blend_weight(x[3], self.params)
         xdot = lam * self.f_dyn(x, u, mu) + (1.0 - lam) * self.f_kin(x, u, mu)
         self.f = ca.Function("f_blend", [x, u, mu], [xdot], ["x", "u", "mu"], ["xdot"])
         self.outputs = ca.Function(
-            "outputs", [x, u, mu],
-            [out["alpha_f"], out["alpha_r"], out["fy_f"], out["fy_r"], out["fz_f"], out["fz_r"],
-             out["thr_f"], out["thr_r"], xdot[4] + x[3] * x[5], ca.atan2(x[4], x[3]), lam],
+            "outputs",
+            [x, u, mu],
+            [
+                out["alpha_f"],
+                out["alpha_r"],
+                out["fy_f"],
+                out["fy_r"],
+                out["fz_f"],
+                out["fz_r"],
+                out["thr_f"],
+                out["thr_r"],
+                xdot[4] + x[3] * x[5],
+                ca.atan2(x[4], x[3]),
+                lam,
+            ],
             ["x", "u", "mu"],
-            ["alpha_f", "alpha_r", "fy_f", "fy_r", "fz_f", "fz_r", "alpha_thr_f", "alpha_thr_r",
-             "a_lat", "beta", "lam"])
+            [
+                "alpha_f",
+                "alpha_r",
+                "fy_f",
+                "fy_r",
+                "fz_f",
+                "fz_r",
+                "alpha_thr_f",
+                "alpha_thr_r",
+                "a_lat",
+                "beta",
+                "lam",
+            ],
+        )
         self._steps: dict[int, ca.Function] = {}
 
     # -- the pieces ------------------------------------------------------------------------
@@ -80,16 +106,24 @@ class SingleTrackModel:
         vxs = ca.fmax(vx, p.v_slip_min)
         alpha_f = ca.atan((vy + p.l_f * r) / vxs) - delta
         alpha_r = ca.atan((vy - p.l_r * r) / vxs)
-        return {"fz_f": fz_f, "fz_r": fz_r, "alpha_f": alpha_f, "alpha_r": alpha_r,
-                "fy_f": fiala_lateral_force(alpha_f, fx_f, fz_f, mu, tp),
-                "fy_r": fiala_lateral_force(alpha_r, fx_r, fz_r, mu, tp),
-                "thr_f": threshold_slip(fx_f, fz_f, mu, tp),
-                "thr_r": threshold_slip(fx_r, fz_r, mu, tp)}
+        return {
+            "fz_f": fz_f,
+            "fz_r": fz_r,
+            "alpha_f": alpha_f,
+            "alpha_r": alpha_r,
+            "fy_f": fiala_lateral_force(alpha_f, fx_f, fz_f, mu, tp),
+            "fy_r": fiala_lateral_force(alpha_r, fx_r, fz_r, mu, tp),
+            "thr_f": threshold_slip(fx_f, fz_f, mu, tp),
+            "thr_r": threshold_slip(fx_r, fz_r, mu, tp),
+        }
 
     def _common(self, x):
         phi, vx, vy = x[2], x[3], x[4]
-        return (vx * ca.cos(phi) - vy * ca.sin(phi), vx * ca.sin(phi) + vy * ca.cos(phi),
-                ca.sqrt(vx ** 2 + vy ** 2 + 1e-8))
+        return (
+            vx * ca.cos(phi) - vy * ca.sin(phi),
+            vx * ca.sin(phi) + vy * ca.cos(phi),
+            ca.sqrt(vx**2 + vy**2 + 1e-8),
+        )
 
     def _dyn(self, x, u, f):
         p = self.params
@@ -123,6 +157,7 @@ class SingleTrackModel:
                 k3 = self.f(xk + 0.5 * dt * k2, u, mu)
                 k4 = self.f(xk + dt * k3, u, mu)
                 xk = xk + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self._steps[substeps] = ca.Function(f"rk4_{substeps}", [x, u, mu, h], [xk],
-                                                ["x", "u", "mu", "h"], ["x_next"])
+            self._steps[substeps] = ca.Function(
+                f"rk4_{substeps}", [x, u, mu, h], [xk], ["x", "u", "mu", "h"], ["x_next"]
+            )
         return self._steps[substeps]

@@ -51,19 +51,22 @@ def combined_stiffness(fx, fz, mu, tp: TyreParams, tyres: int = 2):
     """C_ym(F_x, F_z) of eq. 5.8 (reading in the module docstring) [N/rad]."""
     q = _fx_ratio(fx, fz, mu, tp)
     half = 0.5 * mu * fz
-    return half * (1.0 - q) + (1.0 - q ** tp.c3) ** (1.0 / tp.c3) * (
-        cornering_stiffness(fz, tp, tyres) - half)
+    return half * (1.0 - q) + (1.0 - q**tp.c3) ** (1.0 / tp.c3) * (
+        cornering_stiffness(fz, tp, tyres) - half
+    )
 
 
 def max_lateral_force(fx, fz, mu, tp: TyreParams):
     """F_y,max of eq. 5.10, the friction circle [N]."""
     q = _fx_ratio(fx, fz, mu, tp)
-    return mu * fz * ca.sqrt(1.0 - q ** 2)
+    return mu * fz * ca.sqrt(1.0 - q**2)
 
 
 def threshold_slip(fx, fz, mu, tp: TyreParams, tyres: int = 2):
     """alpha_thr of eq. 5.9 as atan(3 F_y,max / C_ym) [rad]."""
-    return ca.atan(3.0 * max_lateral_force(fx, fz, mu, tp) / combined_stiffness(fx, fz, mu, tp, tyres))
+    return ca.atan(
+        3.0 * max_lateral_force(fx, fz, mu, tp) / combined_stiffness(fx, fz, mu, tp, tyres)
+    )
 
 
 def tail_rate(tp: TyreParams) -> float:
@@ -82,18 +85,27 @@ def fiala_lateral_force(alpha, fx, fz, mu, tp: TyreParams, tyres: int = 2):
     u = ca.fabs(us)
     # below the peak in signed form (sign(t) (1 - (1 - u)^3) = 3 us - 3 us |us| + us^3), so
     # that automatic differentiation gives the slope -C_ym at alpha = 0 (sign() has none)
-    cubic = 3.0 * us - 3.0 * us * u + us ** 3
-    sat = ca.if_else(u <= 2.0, 1.0 - (1.0 - tp.zeta) * (u - 1.0) ** 2,
-                     tp.zeta_slide + (tp.zeta - tp.zeta_slide) * ca.exp(-tail_rate(tp) * (u - 2.0)))
+    cubic = 3.0 * us - 3.0 * us * u + us**3
+    sat = ca.if_else(
+        u <= 2.0,
+        1.0 - (1.0 - tp.zeta) * (u - 1.0) ** 2,
+        tp.zeta_slide + (tp.zeta - tp.zeta_slide) * ca.exp(-tail_rate(tp) * (u - 2.0)),
+    )
     return -f_max * ca.if_else(u <= 1.0, cubic, ca.sign(t) * sat)
 
 
 def tyre_function(tp: TyreParams, tyres: int = 2) -> ca.Function:
     """`fy(alpha, fx, fz, mu) -> (F_y, C_ym, alpha_thr, F_y,max)` for float evaluation."""
     a, fx, fz, mu = (ca.SX.sym(n) for n in ("alpha", "fx", "fz", "mu"))
-    return ca.Function("fiala", [a, fx, fz, mu],
-                       [fiala_lateral_force(a, fx, fz, mu, tp, tyres),
-                        combined_stiffness(fx, fz, mu, tp, tyres),
-                        threshold_slip(fx, fz, mu, tp, tyres),
-                        max_lateral_force(fx, fz, mu, tp)],
-                       ["alpha", "fx", "fz", "mu"], ["fy", "c_ym", "alpha_thr", "fy_max"])
+    return ca.Function(
+        "fiala",
+        [a, fx, fz, mu],
+        [
+            fiala_lateral_force(a, fx, fz, mu, tp, tyres),
+            combined_stiffness(fx, fz, mu, tp, tyres),
+            threshold_slip(fx, fz, mu, tp, tyres),
+            max_lateral_force(fx, fz, mu, tp),
+        ],
+        ["alpha", "fx", "fz", "mu"],
+        ["fy", "c_ym", "alpha_thr", "fy_max"],
+    )
