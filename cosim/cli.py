@@ -56,7 +56,7 @@ def _route_edges(text: str) -> tuple[str, ...]:
 def _cmd_run(args) -> int:
     from tqdm import tqdm
 
-    from .cli_roadworks import run_overrides
+    from .features import FEATURES
     from .metrics import summary_table
     from .runner import run_scenario
     from .scenario import custom_scenario, load_scenario
@@ -82,7 +82,7 @@ def _cmd_run(args) -> int:
         v2x_loss=args.v2x_loss,
         v2x_latency=None if args.v2x_latency_ms is None else args.v2x_latency_ms / 1e3,
         v2x=False if args.no_v2x else None,
-        **run_overrides(args),
+        features={name: f.run_overrides(args) for name, f in FEATURES.items()},
     )
     bars: list = []
 
@@ -103,7 +103,7 @@ def _cmd_run(args) -> int:
 
     planners = "in-process" if args.in_process else ("attach" if args.attach else "process")
     try:
-        run_dir, _, metrics = run_scenario(
+        run_dir, result, metrics = run_scenario(
             scen,
             Path(args.out),
             gui=args.gui,
@@ -121,6 +121,9 @@ def _cmd_run(args) -> int:
         if bars:
             bars[0].close()
     print(summary_table(metrics))
+    for e in result.events:
+        if e.kind == "artefact-failed":
+            print(f"cosim: warning: {e.detail} (the run directory is complete)", file=sys.stderr)
     if args.pcap is not None:
         print(f"pcap: {metrics['run']['v2x'].get('pcap_frames', 0)} frames in {args.pcap}")
     print(f"run directory: {run_dir}")
@@ -228,46 +231,18 @@ def _cmd_schema(args) -> int:
     return 0
 
 
-def _cmd_bench_trajectories(args) -> int:
-    import pandas as pd
-    from tqdm import tqdm
+def _cmd_features(args) -> int:
+    from .batch.space import VARIANT_KEYS
+    from .features import FEATURES
 
-    from planners.trajgen.catalog import generator_names
-
-    from .bench_trajectories import compare_to_golden, markdown, run_benchmark, write_outputs
-    from .rundir import run_directory
-
-    names = (
-        [n.strip() for n in args.generators.split(",")] if args.generators else generator_names()
-    )
-    unknown = [n for n in names if n not in generator_names()]
-    if unknown:
-        raise ScenarioError(
-            f"unknown generator '{unknown[0]}'; valid generators: {', '.join(generator_names())}"
-        )
-    with run_directory(Path(args.out), "bench-trajectories") as holder:
-        bar = tqdm(total=len(names), unit="generator", disable=args.quiet)
-        table, runs = run_benchmark(
-            names,
-            duration=args.duration,
-            progress=lambda n: (bar.set_postfix_str(n), bar.update(1)),
-        )
-        bar.close()
-        write_outputs(table, runs, holder[0])
-    print(markdown(table))
-    print(f"benchmark directory: {holder[0]}")
-    if args.write_golden:
-        table.to_csv(args.write_golden, float_format="%.9g")
-        print(f"wrote golden table {args.write_golden}")
-    if args.golden:
-        problems = compare_to_golden(table, pd.read_csv(args.golden, index_col=0))
-        if problems:
-            print(
-                f"cosim: error: {len(problems)} differences to {args.golden}: {problems[0]}",
-                file=sys.stderr,
-            )
-            return 1
-        print(f"matches the golden table {args.golden}")
+    for name, f in FEATURES.items():
+        label = f" ({f.experiment})" if f.experiment else ""
+        print(f"[{name}]{label}: {f.title}")
+        cols = ", ".join(f"{name}_{c}" for c in f.batch_columns) or "-"
+        print(f"  batch columns: {cols}")
+        if f.variant_keys:
+            print(f"  variant keys: {', '.join(f.variant_keys)}")
+    print(f"core variant keys: {', '.join(VARIANT_KEYS)}")
     return 0
 
 
@@ -280,7 +255,7 @@ def _cmd_nets_rebuild(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli_roadworks import add_run_options as add_roadworks_options
+    from .features import FEATURES
 
     parser = argparse.ArgumentParser(
         prog="cosim",
@@ -363,7 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="write every V2X message as ITS-G5 frames (GeoNetworking + BTP-B + "
         "UPER) with simulation timestamps to a pcap that Wireshark decodes",
     )
-    add_roadworks_options(p)
+    for f in FEATURES.values():
+        f.add_run_options(p)
     g = p.add_argument_group("planners")
     g.add_argument(
         "--in-process",
@@ -439,30 +415,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_zenoh_options(q)
     q.set_defaults(func=_cmd_planner_serve)
 
-    p = sub.add_parser("bench", help="benchmarks")
-    bench = p.add_subparsers(dest="bench_command", required=True, metavar="BENCH_COMMAND")
-    q = bench.add_parser(
-        "trajectories",
-        help="EXP2 trajectory-generator benchmark (D4.2 Table 2)",
-        description="Run the follower behind the leader in the roundabout with each "
-        "trajectory generator at 8.3 m/s and write D4.2's Table 2 "
-        "(CSV, markdown, plots).",
+    p = sub.add_parser("features", help="list the experiment plug-ins, their columns and keys")
+    p.set_defaults(func=_cmd_features)
+    bench = sub.add_parser("bench", help="benchmarks").add_subparsers(
+        dest="bench_command", required=True, metavar="BENCH_COMMAND"
     )
-    q.add_argument(
-        "--duration", type=float, default=60.0, metavar="S", help="simulated time per generator [s]"
-    )
-    q.add_argument("--generators", metavar="A,B,...", help="generators to run (default: all)")
-    q.add_argument("--out", default="runs", metavar="DIR", help="parent of the output directory")
-    q.add_argument(
-        "--golden", metavar="CSV", help="compare with a golden table (exit 1 on a difference)"
-    )
-    q.add_argument("--write-golden", metavar="CSV", help="write the table as a golden file")
-    q.add_argument("--quiet", action="store_true", help="no progress bar")
-    q.set_defaults(func=_cmd_bench_trajectories)
-
-    from .cli_tune import add_parser as add_tune_parser
-
-    add_tune_parser(sub)
+    for f in FEATURES.values():  # the experiments' own commands
+        f.add_commands(sub, bench)
 
     p = sub.add_parser("planners", help="list the registered planners and their options")
     p.set_defaults(func=_cmd_planners)

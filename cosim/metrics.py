@@ -1,5 +1,6 @@
 """Run metrics (metrics.json): the seed's Table 2 quantities that a run can measure, safety
-figures and planner health, per ego and for the run as a whole."""
+figures, planner compute and planner health, per ego and for the run as a whole; each feature
+of the scenario adds its own section under `run.<name>` (`cosim.features`)."""
 
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ METRIC_UNITS = {
     "speed_avg": "m/s",
     "solve_time_avg": "s",
     "solve_time_max": "s",
+    "solve_time_p50": "s",
+    "solve_time_p99": "s",
 }
 """Unit of each per-ego metric (dimensionless counts are not listed)."""
 
@@ -40,6 +43,33 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
 
 
+def answer_solve_times(rows: pd.DataFrame) -> np.ndarray:
+    """One solve time per planner answer followed (the log repeats it on every step it is
+    followed; the co-simulator's own stop trajectories are left out) [s]."""
+    st = rows["solve_time"].to_numpy(dtype=float)
+    planner = rows["planner"].to_numpy()
+    if st.size == 0:
+        return st
+    new = np.concatenate(([True], (st[1:] != st[:-1]) | (planner[1:] != planner[:-1])))
+    return st[new & (planner != "fallback-stop")]
+
+
+def planner_compute(rows: pd.DataFrame, counts: Counter, link: dict | None, stats) -> dict:
+    """Planner compute and link health of one ego: solve time p50 / p99 / max over its answers
+    [s] (wall clock), deadline misses and cycles with the planner down (links to planner
+    processes), retries (planners that count them), fallbacks."""
+    st = answer_solve_times(rows)
+    statuses = getattr(stats, "statuses", None) or {}
+    return {
+        "solve_time_p50": float(np.percentile(st, 50)) if st.size else None,
+        "solve_time_p99": float(np.percentile(st, 99)) if st.size else None,
+        "deadline_misses": (link or {}).get("deadline_misses", 0),
+        "planner_down_cycles": (link or {}).get("planner_down", 0),
+        "retries": sum(n for k, n in statuses.items() if k.startswith("retry")) if stats else None,
+        "fallbacks": counts["fallback-stop"] + counts["fallback-last-valid"],
+    }
+
+
 def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:
     v = np.abs(col.to_numpy(dtype=float))
     v = v[np.isfinite(v)]
@@ -48,8 +78,8 @@ def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:
     return float(v.mean()), float(v.max())
 
 
-def ego_metrics(log: pd.DataFrame, ego, events, dt: float) -> dict:
-    """Metrics of one ego from its rows of the run log and its events."""
+def ego_metrics(log: pd.DataFrame, ego, events, dt: float, link: dict | None = None) -> dict:
+    """Metrics of one ego from its rows of the run log, its events and its link's counters."""
     rows = log[log["ego"] == ego.spec.id]
     counts = Counter(e.kind for e in events if e.ego == ego.spec.id)
     m: dict = {}
@@ -79,6 +109,8 @@ def ego_metrics(log: pd.DataFrame, ego, events, dt: float) -> dict:
     m["solve_time_max"] = float(rows["solve_time"].max()) if len(rows) else None
     m["sumo_offset_max"] = _finite_or_none(rows["sumo_offset"].max()) if len(rows) else None
     m["planner"] = ego.spec.planner
+    stats = getattr(getattr(ego.link, "planner", None), "stats", None)
+    m.update(planner_compute(rows, counts, link, stats))
     return m
 
 
@@ -86,7 +118,8 @@ def run_metrics(result) -> dict:
     """metrics.json of a run: {"run": {...}, "egos": {id: {...}}, "units": {...}}."""
     dt = result.scenario.sim.step_length
     egos = {
-        eid: ego_metrics(result.log, ego, result.events, dt) for eid, ego in result.egos.items()
+        eid: ego_metrics(result.log, ego, result.events, dt, result.links.get(eid))
+        for eid, ego in result.egos.items()
     }
 
     def agg(key, fn):
@@ -111,21 +144,11 @@ def run_metrics(result) -> dict:
     }
     run["v2x"] = result.v2x
     run["planner_links"] = result.links
-    if result.platoon is not None:
-        run["platoon"] = result.platoon
-    if getattr(result, "roadworks", None):
-        from .exp4_metrics import roadworks_metrics
-
-        run["roadworks"] = roadworks_metrics(result)
-    if result.scenario.info.experiment == "EXP8":
-        from .metrics_exp8 import exp8_metrics
-
-        run["exp8"] = exp8_metrics(result, egos)
-    if result.scenario.info.experiment == "EXP1":
-        from .exp1_metrics import exp1_metrics
-
-        run["exp1"] = exp1_metrics(result)
-    return {"run": run, "egos": egos, "units": METRIC_UNITS}
+    units = {"egos": METRIC_UNITS}
+    for name, f in result.features.items():
+        run[name] = f.metrics(result, egos)
+        units[name] = dict(f.metric_units)
+    return {"run": run, "egos": egos, "units": units}
 
 
 def summary_table(metrics: dict) -> str:
@@ -164,8 +187,11 @@ def summary_table(metrics: dict) -> str:
         f"(background {run['background_collisions']}); invalid trajectories "
         f"{run['invalid_trajectories']}"
     )
-    if run.get("roadworks"):
-        from .exp4_metrics import roadworks_summary
+    from .features import FEATURES
 
-        out.append(roadworks_summary(run["roadworks"]))
+    for name in FEATURES:
+        if run.get(name) is not None:
+            line = FEATURES[name].summary(run[name])
+            if line:
+                out.append(line)
     return "\n".join(out)

@@ -53,19 +53,8 @@ def plot_run(result, path: Path) -> None:
             ax.fill(xs, ys, color="#7f7f7f", zorder=3)
         else:
             ax.plot(o.x, o.y, "o", color="#ff8c00", ms=3, zorder=3)
-    for eid, stack in getattr(result, "roadworks", {}).items():  # EXP4: final map boundaries
-        for source, colour in (("denm", "#1f77b4"), ("camera", "#d62728")):
-            upd = stack.map.latest.get(source)
-            for b in upd.boundaries if upd is not None else ():
-                ax.plot(
-                    b.x,
-                    b.y,
-                    "-",
-                    color=colour,
-                    lw=1.0,
-                    zorder=3,
-                    label=f"{eid}: map v{upd.version} boundary ({source})",
-                )
+    for f in result.features.values():  # the features' own layers (e.g. map boundaries)
+        f.overlay(ax)
     sc = None
     vmax = max(float(log["speed"].max()) if len(log) else 1.0, 1.0)
     for eid in ego_ids:

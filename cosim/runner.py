@@ -10,8 +10,8 @@ from typing import Callable, Literal
 from v2x.transport import ZenohSettings
 from v2x.v2x_codec import check_codec
 
-from .loop import CoSimulation, RunResult, in_process_links
-from .map_publisher import MapUpdatePublisher
+from .features import ZenohContext
+from .loop import CoSimulation, Event, RunResult, in_process_links
 from .metrics import run_metrics
 from .plots import plot_run
 from .recorder import LOG_COLUMNS
@@ -21,6 +21,15 @@ from .scenario import Scenario
 from .settings_io import to_plain
 from .v2x_capture import V2xCapture
 from .zenoh_link import V2xPublisher
+
+
+def _artefact(result: RunResult, what: str, make: Callable[[], object]) -> None:
+    """Make one artefact; a failure becomes an `artefact-failed` event (in events.json)."""
+    try:
+        make()
+    except Exception as exc:  # noqa: BLE001 - any failure of a plot must not lose the run
+        reason = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+        result.events.append(Event(result.t_end, "", "artefact-failed", f"{what}: {reason}"))
 
 
 def _versions() -> dict:
@@ -78,7 +87,7 @@ def run_scenario(
         scratch, final = holder
         run = run_id or final.name
         with ExitStack() as stack:
-            link_factory, publish, map_publish = in_process_links, None, None
+            link_factory, publish, zenoh = in_process_links, None, None
             if planners != "in-process":
                 wait = deadline if sync == "lockstep" else scenario.sim.planner_period
                 link_factory, session, keys, _ = stack.enter_context(
@@ -95,9 +104,7 @@ def run_scenario(
                 )
                 publish = V2xPublisher(session, keys, v2x_codec)
                 stack.callback(publish.close)
-                if scenario.roadworks is not None:
-                    map_publish = MapUpdatePublisher(session, keys, codec)
-                    stack.callback(map_publish.close)
+                zenoh = ZenohContext(session, keys, codec)
             if pcap is not None:
                 capture = stack.enter_context(V2xCapture(pcap))
             sim = CoSimulation(
@@ -109,7 +116,7 @@ def run_scenario(
                 run_id=run,
                 v2x_publish=publish,
                 v2x_tap=capture,
-                map_publish=map_publish,
+                zenoh=zenoh,
             )
 
             def lane_count(edge: str) -> int:
@@ -121,8 +128,9 @@ def run_scenario(
             result = sim.run(progress=progress)
         result.log.to_parquet(scratch / "log.parquet", index=False)
         result.traffic.to_parquet(scratch / "traffic.parquet", index=False)
-        if result.platoon_log is not None:
-            result.platoon_log.to_parquet(scratch / "platoon.parquet", index=False)
+        for f in result.features.values():
+            for stem, frame in f.frames().items():
+                frame.to_parquet(scratch / f"{stem}.parquet", index=False)
         metrics = run_metrics(result)
         if capture is not None:
             metrics["run"]["v2x"]["pcap_frames"] = capture.frames
@@ -131,19 +139,6 @@ def run_scenario(
             metrics["run"]["v2x"]["published"] = publish.published
             metrics["run"]["v2x"]["publish_encode_errors"] = publish.encode_errors
         write_json(scratch / "metrics.json", metrics)
-        write_json(scratch / "events.json", [e.__dict__ for e in result.events])
-        if result.roadworks:
-            from .exp4_plot import plot_roadworks
-
-            write_json(
-                scratch / "map_updates.json",
-                [
-                    {"ego": ego, **u.to_dict()}
-                    for ego, st in result.roadworks.items()
-                    for u in st.map.history
-                ],
-            )
-            plot_roadworks(result, scratch / "roadworks.png")
         write_json(
             scratch / "settings.json",
             {
@@ -160,5 +155,9 @@ def run_scenario(
                 "log_columns": dict(LOG_COLUMNS),
             },
         )
-        plot_run(result, scratch / "plot.png")
+        # the artefacts last: one that fails is an event and a line, never a lost run
+        for name, f in result.features.items():
+            _artefact(result, f"feature {name}", lambda f=f: f.artefacts(result, metrics, scratch))
+        _artefact(result, "plot.png", lambda: plot_run(result, scratch / "plot.png"))
+        write_json(scratch / "events.json", [e.__dict__ for e in result.events])
     return holder[0], result, metrics

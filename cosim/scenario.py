@@ -8,10 +8,15 @@ A scenario file has the tables
 - `[sim]`, `[vehicle]`, `[control]` (optional): `SimSettings`, `planners.models.VehicleParams`,
   `cosim.control.ControlSettings`;
 - `[plant]` (optional): the ego's plant model and controller, `cosim.plant_dynamic.PlantSettings`.
-- `[variants]` (optional): the variant space of `cosim batch` -- see `cosim.batch.space`.
+- `[variants]` (optional): the variant space of `cosim batch` -- see `cosim.batch.space`;
+  `[spaces.NAME]` (optional): named variant spaces of the same form (`cosim batch --space NAME`);
+- one table per feature that the scenario turns on (`[<name>]`, see `cosim.features`): an
+  experiment's plug-in is on exactly when its table is there.
 
 Every table is mapped strictly (`settings_io.from_table`): an unknown key fails the load with a
-message naming the file, the key and the allowed keys.
+message naming the file, the key and the allowed keys; an unknown table names the known tables
+and features. `[scenario] experiment` is a checked label: it must name a registered feature's
+experiment, and that feature's table must be present.
 """
 
 from __future__ import annotations
@@ -20,20 +25,17 @@ import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any
 
 from planners.models import VehicleParams
 from sumo_nets import scenario_dir, scenario_names
+from v2x.messages import STATION_ROLES
 
 from .batch.space import VariantSpace, parse_variant_space
 from .control import ControlSettings
 from .errors import ScenarioError
 from .plant_dynamic import PlantSettings
-from .platoon import PlatoonSpec
-from .roadworks import RoadworksSettings
 from .settings_io import from_table
-
-Role = Literal["platoon-leader", "platoon-follower", "none"]
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,8 @@ class ScenarioInfo:
     net: str
     """SUMO network file, relative to the scenario folder."""
     experiment: str = ""
-    """EVENTS experiment the scenario stands for (EXP1, EXP2, EXP4, EXP8)."""
+    """EVENTS experiment the scenario stands for: a registered feature's label (`cosim features`),
+    whose table the scenario must have; empty for none."""
     routes: tuple[str, ...] = ()
     """SUMO route files (vehicle types, background traffic, persons)."""
     additional: tuple[str, ...] = ()
@@ -84,9 +87,15 @@ class EgoSpec:
     planner_options: dict[str, float | str] = field(default_factory=dict)
     """Settings handed to the planner, e.g. {time_gap = 2.0} or {solver = "fatrop"} (see
     `cosim planners`)."""
-    role: Role = "none"
+    role: str = "none"
+    """The station role its CAMs carry (`v2x.messages.STATION_ROLES`)."""
 
     def __post_init__(self) -> None:
+        if self.role not in STATION_ROLES:
+            raise ValueError(
+                f"ego '{self.id}': role must be one of {', '.join(map(repr, STATION_ROLES))}, "
+                f"got {self.role!r}"
+            )
         if not self.route:
             raise ValueError(f"ego '{self.id}' has an empty route")
         if self.depart < 0.0 or self.depart_pos < 0.0 or self.depart_speed < 0.0:
@@ -151,7 +160,7 @@ class V2xSettings:
     """Position noise of the perception sensors, 1 sigma per axis [m]."""
     self_perception: bool = False
     """Each ego's own sensor CPM also reaches its own planner (on board: at once, no channel),
-    so that a planner that knows the world only from V2X (EXP1's) sees what its car sees."""
+    so that a planner that knows the world only from V2X sees what its car sees."""
     origin_latitude: float = 40.4168
     """Latitude of the net's origin when the net has no geo projection [deg]."""
     origin_longitude: float = -3.7038
@@ -175,7 +184,7 @@ class RsuSpec:
     sensor_fov: float = 6.283185307179586
     """Opening angle [rad]."""
     denm_cause: int = 0
-    """DENM cause code to announce (3 = roadworks); 0 = none."""
+    """DENM cause code to announce (3 = road works); 0 = none."""
     denm_time: float = 0.0
     """When the DENM is triggered [s]."""
     denm_x: float = 0.0
@@ -205,12 +214,28 @@ class Scenario:
     control: ControlSettings = field(default_factory=ControlSettings)
     v2x: V2xSettings = field(default_factory=V2xSettings)
     rsus: tuple[RsuSpec, ...] = ()
-    platoon: PlatoonSpec | None = None
-    roadworks: RoadworksSettings | None = None
-    """EXP4: the egos' camera / GPS / DENM map-update stack (`[roadworks]`), if any."""
+    features: dict[str, Any] = field(default_factory=dict)
+    """{feature name: its settings} of every feature the scenario turns on, in table order."""
     variants: VariantSpace = field(default_factory=VariantSpace)
     """The `[variants]` table: what `cosim batch` varies."""
+    spaces: dict[str, VariantSpace] = field(default_factory=dict)
+    """Named variant spaces (`[spaces.NAME]`)."""
     plant: PlantSettings = field(default_factory=PlantSettings)
+
+    def feature(self, name: str):
+        """The settings of feature `name`, or None when the scenario does not turn it on."""
+        return self.features.get(name)
+
+    def space(self, name: str | None) -> VariantSpace:
+        """The variant space `name` (None: `[variants]`)."""
+        if name is None or name == "variants":
+            return self.variants
+        if name not in self.spaces:
+            known = ", ".join(["variants", *self.spaces])
+            raise ScenarioError(
+                f"scenario '{self.name}' has no variant space '{name}'; its spaces: {known}"
+            )
+        return self.spaces[name]
 
     @property
     def planner_friction(self) -> float:
@@ -238,10 +263,10 @@ class Scenario:
         v2x_loss: float | None = None,
         v2x_latency: float | None = None,
         v2x: bool | None = None,
-        perception: bool | None = None,
-        denm_map: bool | None = None,
+        features: dict[str, dict[str, Any]] | None = None,
     ) -> "Scenario":
-        """A copy with the run-time overrides the CLI takes."""
+        """A copy with the run-time overrides the CLI takes; `features` maps a feature's name to
+        fields of its settings (`Feature.run_overrides`)."""
         info, vx = self.info, self.v2x
         if duration is not None:
             info = dataclasses.replace(info, duration=duration)
@@ -259,20 +284,20 @@ class Scenario:
             )
         if v2x is not None:
             vx = dataclasses.replace(vx, enabled=v2x)
-        rw = self.roadworks
-        if (perception is not None or denm_map is not None) and rw is None:
-            raise ScenarioError(
-                f"scenario '{self.name}' has no [roadworks] table: "
-                "--no-perception / --no-denm-map do not apply"
-            )
-        if perception is not None:
-            rw = dataclasses.replace(rw, perception=perception)
-        if denm_map is not None:
-            rw = dataclasses.replace(rw, denm=denm_map)
-        return dataclasses.replace(self, info=info, v2x=vx, roadworks=rw)
+        feats = dict(self.features)
+        for name, fields in (features or {}).items():
+            if not fields:
+                continue
+            if name not in feats:
+                raise ScenarioError(
+                    f"scenario '{self.name}' has no [{name}] table: "
+                    f"{', '.join(fields)} of the {name} feature do not apply"
+                )
+            feats[name] = dataclasses.replace(feats[name], **fields)
+        return dataclasses.replace(self, info=info, v2x=vx, features=feats)
 
 
-_TABLES = (
+CORE_TABLES = (
     "scenario",
     "ego",
     "sim",
@@ -280,32 +305,22 @@ _TABLES = (
     "control",
     "v2x",
     "rsu",
-    "platoon",
-    "roadworks",
     "plant",
     "variants",
+    "spaces",
 )
-
-
-def _ego_table(cls, data: dict, table: str, attr: str, what: str, ids, where: str):
-    """An optional table naming egos (in its `attr`): None if absent; each named one must exist."""
-    if table not in data:
-        return None
-    obj = from_table(cls, data[table], f"{where} [{table}]")
-    bad = [e for e in getattr(obj, attr) if e not in ids]
-    if bad:
-        raise ScenarioError(
-            f"{where} [{table}]: {what} '{bad[0]}' is not an ego; egos: {', '.join(ids)}"
-        )
-    return obj
+"""The tables of the core; every other table must be a registered feature's."""
 
 
 def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
     """Build a Scenario from the parsed TOML `data`; `where` names the file in errors."""
-    unknown = [k for k in data if k not in _TABLES]
+    from .features import FEATURES, experiment_labels
+
+    unknown = [k for k in data if k not in CORE_TABLES and k not in FEATURES]
     if unknown:
         raise ScenarioError(
-            f"{where}: unknown table '{unknown[0]}'; allowed tables: {', '.join(_TABLES)}"
+            f"{where}: unknown table [{unknown[0]}]; core tables: {', '.join(CORE_TABLES)}; "
+            f"features: {', '.join(FEATURES)}"
         )
     if "scenario" not in data:
         raise ScenarioError(f"{where}: missing table [scenario]")
@@ -331,16 +346,26 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
     rsus = tuple(
         from_table(RsuSpec, r, f"{where} [[rsu]] #{i + 1}") for i, r in enumerate(rsu_tables)
     )
-    platoon = _ego_table(PlatoonSpec, data, "platoon", "members", "member", ids, where)
-    roadworks = _ego_table(RoadworksSettings, data, "roadworks", "egos", "ego", ids, where)
-    if platoon is not None:  # the platoon's gap law goes to its members' planners
-        shared = {"time_gap": platoon.time_gap, "standstill": platoon.standstill}
-        egos = tuple(
-            dataclasses.replace(e, planner_options={**shared, **e.planner_options})
-            if e.id in platoon.members and e.planner.startswith("platoon-")
-            else e
-            for e in egos
-        )
+    features: dict[str, Any] = {}
+    for key in data:
+        if key in FEATURES:
+            table = data[key]
+            if not isinstance(table, dict):
+                raise ScenarioError(f"{where}: [{key}] must be a table")
+            features[key] = FEATURES[key].load(table, f"{where} [{key}]", egos)
+            egos = FEATURES[key].prepare_egos(features[key], egos)
+    labels = experiment_labels()
+    if info.experiment:
+        if info.experiment not in labels:
+            raise ScenarioError(
+                f"{where} [scenario]: experiment '{info.experiment}' is not a registered "
+                f"experiment; known: {', '.join(labels)}"
+            )
+        if labels[info.experiment] not in features:
+            raise ScenarioError(
+                f"{where} [scenario]: experiment '{info.experiment}' needs its feature's table "
+                f"[{labels[info.experiment]}] (without it, its metrics would not be computed)"
+            )
     from planners.registry import UnknownPlannerError, check_planner_options
 
     for e in egos:
@@ -349,6 +374,12 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
         except UnknownPlannerError as exc:
             raise ScenarioError(f"{where} [[ego]] '{e.id}': {exc}") from None
     variants = parse_variant_space(data.get("variants", {}), where)
+    spaces_table = data.get("spaces", {})
+    if not isinstance(spaces_table, dict) or not all(
+        isinstance(v, dict) for v in spaces_table.values()
+    ):
+        raise ScenarioError(f"{where}: [spaces] must hold tables [spaces.NAME]")
+    spaces = {k: parse_variant_space(v, where, f"[spaces.{k}]") for k, v in spaces_table.items()}
     scen = Scenario(
         name=name,
         folder=folder,
@@ -359,10 +390,10 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
         control=control,
         v2x=v2x,
         rsus=rsus,
-        platoon=platoon,
-        roadworks=roadworks,
+        features=features,
         plant=plant,
         variants=variants,
+        spaces=spaces,
     )
     for path in (scen.net_file, *scen.route_files, *scen.additional_files):
         if not path.is_file():

@@ -28,7 +28,15 @@ from v2x.channel import Channel, ChannelSettings, Mailbox
 from v2x.codec import quantize
 from v2x.cpm_service import CpmService
 from v2x.denm_service import DenmService
-from v2x.messages import Cam, CauseCode, Cpm, Delivery, PlatoonRole, SensorType, StationType
+from v2x.messages import (
+    STATION_ROLES,
+    Cam,
+    CauseCode,
+    Cpm,
+    Delivery,
+    SensorType,
+    StationType,
+)
 
 from .scenario import Scenario
 from .sensors import Perception, SensorSpec, sensor_info
@@ -38,12 +46,6 @@ EARTH_RADIUS = 6_371_008.8
 """Mean Earth radius [m]."""
 EGO_STATION_BASE = 1
 VEHICLE_STATION_BASE = 100
-
-_ROLE = {
-    "platoon-leader": PlatoonRole.LEADER,
-    "platoon-follower": PlatoonRole.FOLLOWER,
-    "none": PlatoonRole.NONE,
-}
 
 
 @dataclass
@@ -122,7 +124,7 @@ class V2xLayer:
             self.cams[e.id] = CamService(
                 self.ego_station[e.id],
                 StationType.PASSENGER_CAR,
-                platoon_role=_ROLE.get(e.role, PlatoonRole.NONE),
+                role=STATION_ROLES[e.role],
             )
         self._vehicle_station: dict[str, int] = {}
         self.sensor = SensorSpec(

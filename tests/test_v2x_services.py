@@ -218,10 +218,10 @@ def test_path_history_ages_out():
 
 
 def test_platoon_role_in_low_frequency_container():
-    svc = CamService(3, StationType.PASSENGER_CAR, platoon_role=PlatoonRole.FOLLOWER)
+    svc = CamService(3, StationType.PASSENGER_CAR, role=PlatoonRole.FOLLOWER)
     first = svc.update(straight(1.0)(0.0))
     assert first.low_frequency.platoon_role is PlatoonRole.FOLLOWER
-    svc.platoon_role = PlatoonRole.NONE
+    svc.role = PlatoonRole.NONE
     cams = [svc.update(straight(1.0)(t)) for t in steps(2.0)[1:]]
     assert [c for c in cams if c][0].low_frequency.platoon_role is PlatoonRole.NONE
 

@@ -141,8 +141,8 @@ class CamService:
     :param station_id: ItsPduHeader.stationID
     :param station_type: the station's StationType
     :param settings: generation rule parameters
-    :param platoon_role: role carried in the low-frequency container; the attribute
-        `platoon_role` may be changed between calls (a platoon that splits)
+    :param role: the station's role, carried in the low-frequency container; the attribute
+        `role` may be changed between calls (a platoon that splits)
     """
 
     def __init__(
@@ -150,14 +150,14 @@ class CamService:
         station_id: int,
         station_type: StationType,
         settings: CamSettings = CamSettings(),
-        platoon_role: PlatoonRole = PlatoonRole.NONE,
+        role: PlatoonRole = PlatoonRole.NONE,
     ) -> None:
         if not 0 <= station_id < 2**32:
             raise ValueError(f"station_id must be in [0, 2^32), got {station_id}")
         self.station_id = station_id
         self.station_type = station_type
         self.settings = settings
-        self.platoon_role = platoon_role
+        self.role = role
         self._t0: float | None = None
         """Time of the first call: origin of the check grid [s]."""
         self._k = 0
@@ -225,7 +225,7 @@ class CamService:
         cfg = self.settings
         low = None
         if self._t_last_lf is None or s.t - self._t_last_lf >= cfg.t_low_frequency - EPS:
-            low = CamLowFrequency(path_history=self._path_points(s), platoon_role=self.platoon_role)
+            low = CamLowFrequency(path_history=self._path_points(s), platoon_role=self.role)
             self._t_last_lf = s.t
         self._last = s
         return Cam(

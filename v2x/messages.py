@@ -41,6 +41,14 @@ class PlatoonRole(str, Enum):
     FOLLOWER = "follower"
 
 
+STATION_ROLES: dict[str, PlatoonRole] = {
+    "none": PlatoonRole.NONE,
+    "platoon-leader": PlatoonRole.LEADER,
+    "platoon-follower": PlatoonRole.FOLLOWER,
+}
+"""The role names a scenario's `[[ego]] role` may take, and the role each station's CAMs carry."""
+
+
 class DriveDirection(IntEnum):
     """ITS-Container DriveDirection."""
 

@@ -16,6 +16,14 @@ offer (see `cosim.batch.apply` for how each is applied):
 | `v2x_latency` | s | mean one-way V2X latency (as `cosim run --v2x-latency-ms`, in s) |
 | `sensor_noise` | m | position noise of the perception sensors, 1 sigma |
 | `sumo_seed` | - | SUMO's --seed and the run's numpy seed (`[scenario] seed`) |
+| `ego_speed` | m/s | every ego's `depart_speed` and `target_speed` |
+| `ego_depart` | s | every ego's `depart` time |
+| `drive_time` | s | `[scenario] duration` becomes the last ego's departure plus this |
+| `planner_friction` | - | the friction the planners are told (`[plant] planner_friction`) |
+
+Features add keys of their own (`cosim features` lists them), applied after the core's: e.g.
+`zebra_lead_time` (VRU) and `step_out_gap_share` (evasion). A scenario may hold named spaces
+beside `[variants]`, as `[spaces.NAME]` tables of the same form (`cosim batch --space NAME`).
 
 Each value is a distribution, an inline table with exactly one of
 
@@ -95,8 +103,32 @@ VARIANT_KEYS: dict[str, KeySpec] = {
     "v2x_latency": KeySpec("s", 0.0, 1.0, "mean one-way V2X latency"),
     "sensor_noise": KeySpec("m", 0.0, 5.0, "perception position noise, 1 sigma per axis"),
     "sumo_seed": KeySpec("-", 0, 2**31 - 1, "SUMO --seed and the run's numpy seed", kind="int"),
+    "ego_speed": KeySpec("m/s", 0.0, 70.0, "every ego's departure and target speed", lo_open=True),
+    "ego_depart": KeySpec("s", 0.0, 3600.0, "every ego's departure time"),
+    "drive_time": KeySpec(
+        "s", 0.0, 3600.0, "the run ends this long after the last ego departs", lo_open=True
+    ),
+    "planner_friction": KeySpec(
+        "-", 0.0, 1.5, "the friction the planners are told ([plant] planner_friction)", lo_open=True
+    ),
 }
-"""The keys a `[variants]` table may hold."""
+"""The core keys a `[variants]` table may hold; each feature adds its own
+(`cosim.features.base.Feature.variant_keys`, e.g. the VRU feature's `zebra_lead_time`)."""
+
+
+def variant_keys() -> dict[str, KeySpec]:
+    """Every key a variant space may hold: the core's and every registered feature's."""
+    from ..features import FEATURES
+
+    out = dict(VARIANT_KEYS)
+    for f in FEATURES.values():
+        out.update(f.variant_keys)
+    return out
+
+
+def key_spec(key: str) -> KeySpec:
+    return variant_keys()[key]
+
 
 _FORMS = ("uniform", "normal", "integers", "choice", "fixed")
 
@@ -114,7 +146,7 @@ class Distribution:
     actors: tuple[str, ...] = ()
 
     def draw(self, rng: np.random.Generator) -> float | int:
-        spec = VARIANT_KEYS[self.key]
+        spec = key_spec(self.key)
         if self.form == "uniform":
             v: float | int = float(rng.uniform(self.args[0], self.args[1]))
         elif self.form == "normal":
@@ -134,7 +166,7 @@ class Distribution:
     def bounds(self) -> tuple[float, float]:
         """The smallest and largest value a draw can take."""
         if self.form == "normal":
-            spec = VARIANT_KEYS[self.key]
+            spec = key_spec(self.key)
             return self.clip if self.clip is not None else (spec.lo, spec.hi)
         return min(self.args), max(self.args)
 
@@ -167,6 +199,16 @@ class VariantSpace:
             for d in self.entries
         }
 
+    def with_fixed(self, **values: float) -> "VariantSpace":
+        """The space with these keys fixed to a value (added where the space lacks them)."""
+        entries = [d for d in self.entries if d.key not in values]
+        for k, v in values.items():
+            spec = key_spec(k)
+            if not spec.contains(float(v)):
+                raise VariantSpaceError(f"'{k}' = {v:g} is outside its domain {spec.domain()}")
+            entries.append(Distribution(key=k, form="fixed", args=(v,)))
+        return VariantSpace(tuple(entries))
+
     def to_plain(self) -> dict[str, dict[str, Any]]:
         """The table as TOML-shaped data (for batch.json)."""
         out: dict[str, dict[str, Any]] = {}
@@ -193,11 +235,10 @@ def _numbers(value: Any, where: str) -> tuple[float, ...]:
 
 def _parse_entry(key: str, entry: Any, where: str) -> Distribution:
     where = f"{where}: '{key}'"
-    if key not in VARIANT_KEYS:
-        raise VariantSpaceError(
-            f"{where} is not a variant key; allowed keys: {', '.join(VARIANT_KEYS)}"
-        )
-    spec = VARIANT_KEYS[key]
+    keys = variant_keys()
+    if key not in keys:
+        raise VariantSpaceError(f"{where} is not a variant key; allowed keys: {', '.join(keys)}")
+    spec = keys[key]
     if not isinstance(entry, dict):
         raise VariantSpaceError(
             f"{where} must be an inline table such as {{ uniform = [lo, hi] }}, got {entry!r}"
@@ -276,9 +317,9 @@ def _parse_entry(key: str, entry: Any, where: str) -> Distribution:
     return Distribution(key=key, form=form, args=tuple(args), clip=clip, actors=actors)
 
 
-def parse_variant_space(table: Any, where: str) -> VariantSpace:
-    """Parse a `[variants]` table; `where` names the file in errors."""
-    where = f"{where} [variants]"
+def parse_variant_space(table: Any, where: str, label: str = "[variants]") -> VariantSpace:
+    """Parse a `[variants]` (or `[spaces.NAME]`) table; `where` names the file in errors."""
+    where = f"{where} {label}"
     if not isinstance(table, dict):
         raise VariantSpaceError(f"{where} must be a table, got {table!r}")
     return VariantSpace(tuple(_parse_entry(k, v, where) for k, v in table.items()))

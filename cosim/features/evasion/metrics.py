@@ -1,5 +1,6 @@
-"""EXP8 metrics (issue #7): collision, minimum distance to the VRU, maximum lateral acceleration
-against mu g, maximum sideslip angle and yaw rate, road departure, and the planner's solve times.
+"""EXP8 metrics (metrics.json `run.evasion.<ego>`): collision, minimum distance to the VRU,
+maximum lateral acceleration against mu g and the peak friction use sqrt(a_lon^2 + a_lat^2) /
+(mu g), maximum sideslip angle and yaw rate, road departure, and the planner's solve times.
 
 Road departure is measured against the carriageway: the union of the surfaces of every lane a
 passenger car may use (both directions, junction-internal lanes included; footpaths and
@@ -16,8 +17,11 @@ from shapely.ops import unary_union
 
 from planners.vehicle.params import G
 
+from ...metrics import answer_solve_times
+
 DEPARTURE_TOLERANCE = 0.05
-"""A corner this far off the carriageway [m] or less does not count as a road departure."""
+"""A corner this far off the carriageway [m] or less does not count as a road departure
+(the default of `[evasion] departure_tolerance`)."""
 
 
 def carriageway(network):
@@ -44,18 +48,9 @@ def _corners(rows: pd.DataFrame, params) -> np.ndarray:
     return np.concatenate(pts)
 
 
-def _solve_times(rows: pd.DataFrame) -> np.ndarray:
-    """One solve time per planner answer (the log repeats it on every step it is followed)."""
-    st = rows["solve_time"].to_numpy(dtype=float)
-    planner = rows["planner"].to_numpy()
-    if st.size == 0:
-        return st
-    new = np.concatenate(([True], (st[1:] != st[:-1]) | (planner[1:] != planner[:-1])))
-    keep = new & (planner != "fallback-stop")
-    return st[keep]
-
-
-def exp8_ego_metrics(rows: pd.DataFrame, base: dict, friction: float, params, road) -> dict:
+def evasion_ego_metrics(
+    rows: pd.DataFrame, base: dict, friction: float, params, road, tolerance: float
+) -> dict:
     """EXP8 figures of one ego from its log rows and its general metrics `base`."""
     a_lat = np.abs(rows["a_lat"].to_numpy(dtype=float))
     beta = np.abs(rows["beta"].to_numpy(dtype=float))
@@ -67,6 +62,11 @@ def exp8_ego_metrics(rows: pd.DataFrame, base: dict, friction: float, params, ro
         "min_dist_vru": base["min_dist_vru"],
         "a_lat_max": a_lat_max,
         "a_lat_max_over_mu_g": a_lat_max / (friction * G) if a_lat_max is not None else None,
+        "friction_use_max": (
+            float(np.max(np.hypot(rows["a_lon"].to_numpy(float), a_lat)) / (friction * G))
+            if a_lat.size
+            else None
+        ),
         "sideslip_max": float(beta.max()) if beta.size else None,
         "yaw_rate_max": float(yaw.max()) if yaw.size else None,
     }
@@ -75,10 +75,10 @@ def exp8_ego_metrics(rows: pd.DataFrame, base: dict, friction: float, params, ro
         off = shapely.distance(road, shapely.points(pts))
         worst = float(np.max(off))
         out["road_departure_max"] = worst
-        out["road_departure"] = worst > DEPARTURE_TOLERANCE
+        out["road_departure"] = worst > tolerance
     else:
         out["road_departure_max"], out["road_departure"] = None, False
-    st = _solve_times(rows)
+    st = answer_solve_times(rows)
     if st.size:
         out["solve_time_median"] = float(np.median(st))
         out["solve_time_p99"] = float(np.percentile(st, 99))
@@ -90,27 +90,14 @@ def exp8_ego_metrics(rows: pd.DataFrame, base: dict, friction: float, params, ro
     return out
 
 
-EXP8_UNITS = {
-    "a_lat_max": "m/s^2",
-    "a_lat_max_over_mu_g": "-",
-    "sideslip_max": "rad",
-    "yaw_rate_max": "rad/s",
-    "road_departure_max": "m",
-    "solve_time_median": "s",
-    "solve_time_p99": "s",
-    "solve_time_max": "s",
-    "min_dist_vru": "m",
-}
-
-
-def exp8_metrics(result, egos: dict) -> dict:
+def evasion_metrics(result, egos: dict, tolerance: float = DEPARTURE_TOLERANCE) -> dict:
     """{ego id: EXP8 figures} for a run; `egos` are the run's general per-ego metrics."""
     road = carriageway(result.network)
     friction = result.scenario.info.friction
     params = result.scenario.vehicle
     return {
-        eid: exp8_ego_metrics(
-            result.log[result.log["ego"] == eid], egos[eid], friction, params, road
+        eid: evasion_ego_metrics(
+            result.log[result.log["ego"] == eid], egos[eid], friction, params, road, tolerance
         )
         for eid in egos
     }

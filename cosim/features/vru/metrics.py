@@ -1,13 +1,19 @@
 """EXP1 scenario metrics (D4.2 section 2.4: safety, time efficiency, comfort), per ego, in
-metrics.json under `run.exp1`.
+metrics.json under `run.vru`.
 
 - `collisions` (must be 0) and `min_dist_vru`, the smallest footprint clearance to a pedestrian
   or cyclist [m];
-- `time_to_pass` [s]: the time the ego took over the stretch from 30 m before to 10 m after the
-  point of its route where it came closest to a VRU (None if the run ended before);
+- `time_to_pass` [s]: the time the ego took over the stretch from `[vru] pass_before` (30 m)
+  before to `pass_after` (10 m) after the point of its route where it came closest to a VRU
+  (None if the run ended before);
 - `a_lon_max`, `a_lat_max` [m/s^2], `jerk_lon_max`, `jerk_lat_max` [m/s^3] while moving;
 - `boundary_violations`: steps in which the footprint's corner line (|e_lat| + width / 2, the
   heading error neglected) lay outside the corridor b_l(s), b_r(s), and the largest excess [m];
+- `zebra_stops`: stands (speed below `STAND_SPEED`) with the front bumper within `[vru]
+  stop_zone` before a crossing of the route, or on it; `stripe_stand_steps`: steps of such
+  stands with the front bumper past the crossing's near edge (by more than `STRIPE_TOLERANCE`)
+  and the car not yet beyond it, i.e. standing on the stripes; `stop_margin_min` [m]: the
+  smallest distance from the front bumper to the near edge over those stands (None: no stand);
 - `cycles`, `solved_in_period` (share of planning cycles whose trajectory took at most the
   planner period, 0.1 s, to compute) and `solve_time_p50/p99/max` [s];
 - `solver_status`: the solver statuses the planner counted (in-process planners; a planner in
@@ -21,12 +27,12 @@ from collections import Counter
 
 import numpy as np
 
-from .metrics import COLLISION_KINDS, JERK_MIN_SPEED
+from ...metrics import COLLISION_KINDS, JERK_MIN_SPEED
 
-PASS_BEFORE = 30.0
-"""time_to_pass starts this far before the closest VRU encounter [m] ..."""
-PASS_AFTER = 10.0
-"""... and ends this far after it [m]."""
+STAND_SPEED = 0.05
+"""Below this speed the ego stands [m/s]."""
+STRIPE_TOLERANCE = 0.05
+"""A front bumper this far past a crossing's near edge still stands before the stripes [m]."""
 
 
 def _num(x) -> float | None:
@@ -38,7 +44,7 @@ def _time_at(s: np.ndarray, t: np.ndarray, s_target: float) -> float | None:
     return float(t[hit[0]]) if hit.size else None
 
 
-def ego_exp1_metrics(result, ego_id: str) -> dict:
+def ego_vru_metrics(result, settings, ego_id: str) -> dict:
     agent = result.egos[ego_id]
     scen = result.scenario
     rows = result.log[result.log["ego"] == ego_id]
@@ -54,8 +60,9 @@ def ego_exp1_metrics(result, ego_id: str) -> dict:
     m["time_to_pass"] = None
     if np.any(np.isfinite(d_vru)):
         s_c = float(s[int(np.nanargmin(np.where(np.isfinite(d_vru), d_vru, np.nan)))])
-        t0 = _time_at(s, t, s_c - PASS_BEFORE) if s[0] < s_c - PASS_BEFORE else float(t[0])
-        t1 = _time_at(s, t, s_c + PASS_AFTER)
+        before, after = settings.pass_before, settings.pass_after
+        t0 = _time_at(s, t, s_c - before) if s[0] < s_c - before else float(t[0])
+        t1 = _time_at(s, t, s_c + after)
         if t0 is not None and t1 is not None:
             m["time_to_pass"] = t1 - t0
     speed = rows["speed"].to_numpy(float)
@@ -76,6 +83,8 @@ def ego_exp1_metrics(result, ego_id: str) -> dict:
     excess = np.maximum(e_lat + half - np.asarray(b_l), -e_lat + half - np.asarray(b_r))
     m["boundary_violations"] = int(np.sum(excess > 0.0))
     m["boundary_excess_max"] = float(max(np.max(excess), 0.0))
+    front = s + scen.vehicle.cog_to_front
+    m.update(zebra_stops(front, speed, agent.crossings, scen.vehicle.length, settings.stop_zone))
     per = scen.sim.steps_per_plan
     solve = rows["solve_time"].to_numpy(float)[::per]
     m["cycles"] = int(solve.size)
@@ -96,6 +105,24 @@ def ego_exp1_metrics(result, ego_id: str) -> dict:
     return m
 
 
-def exp1_metrics(result) -> dict:
+def zebra_stops(front, speed, crossings, length: float, zone: float) -> dict:
+    """Stands at the route's crossings: count, steps on the stripes, smallest margin [m]."""
+    stand = speed < STAND_SPEED
+    stops, on_stripes, margins = 0, 0, []
+    for c in crossings:
+        near = stand & (front >= c.s_in - zone) & (front - length < c.s_out)
+        if not near.any():
+            continue
+        stops += int(np.sum(near & ~np.concatenate(([False], near[:-1]))))
+        on_stripes += int(np.sum(near & (front > c.s_in + STRIPE_TOLERANCE)))
+        margins.append(float(np.min(c.s_in - front[near])))
+    return {
+        "zebra_stops": stops,
+        "stripe_stand_steps": on_stripes,
+        "stop_margin_min": min(margins) if margins else None,
+    }
+
+
+def vru_metrics(result, settings) -> dict:
     """{ego id: metrics}."""
-    return {eid: ego_exp1_metrics(result, eid) for eid in result.egos}
+    return {eid: ego_vru_metrics(result, settings, eid) for eid in result.egos}

@@ -12,9 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
-def plot_roadworks(result, path: Path) -> None:
+def plot_roadworks(result, stacks: dict, path: Path) -> None:
     """Write the close-up of the works for every ego with a roadworks stack to `path`."""
-    stacks = result.roadworks
     fig, axes = plt.subplots(
         len(stacks), 1, figsize=(12, 3.2 * len(stacks)), dpi=120, squeeze=False
     )
@@ -56,3 +55,20 @@ def plot_roadworks(result, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def overlay_map_boundaries(ax, stacks: dict) -> None:
+    """The final map boundary of each source and ego, on the run's overview plot."""
+    for eid, stack in stacks.items():
+        for source, colour in (("denm", "#1f77b4"), ("camera", "#d62728")):
+            upd = stack.map.latest.get(source)
+            for b in upd.boundaries if upd is not None else ():
+                ax.plot(
+                    b.x,
+                    b.y,
+                    "-",
+                    color=colour,
+                    lw=1.0,
+                    zorder=3,
+                    label=f"{eid}: map v{upd.version} boundary ({source})",
+                )

@@ -1,4 +1,5 @@
-"""Platoon choreography and metrics of EXP2 (`[platoon]` in scenario.toml).
+"""Platoon choreography and metrics of EXP2 (`[platoon]` in scenario.toml), on the feature
+context's ego views.
 
 The platoon members are egos sharing one route; the first is the leader. Every step the monitor
 measures, from ground truth along the shared route, each follower's gap to its predecessor
@@ -20,8 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdmap.polyline import project_on_polyline
-
-from .errors import ScenarioError
 
 
 @dataclass(frozen=True)
@@ -47,22 +46,14 @@ class PlatoonSpec:
 class PlatoonMonitor:
     """Gap keeping, splits, the reconnection loop, and the platoon metrics."""
 
-    def __init__(self, spec: PlatoonSpec, sim) -> None:
-        for m in spec.members:
-            if m not in sim.egos:
-                raise ScenarioError(f"[platoon] member '{m}' is not an ego")
-        if len(spec.members) < 2:
-            raise ScenarioError("[platoon] needs at least two members")
-        routes = {sim.egos[m].spec.route for m in spec.members}
-        if len(routes) != 1:
-            raise ScenarioError("[platoon] members must share one route")
-        self.spec, self.sim = spec, sim
+    def __init__(self, spec: PlatoonSpec, ctx) -> None:
+        self.spec, self.ctx = spec, ctx
         self.rows: list[dict] = []
         self.t_split: float | None = None
         self.t_reconnect: float | None = None
         self.rerouted = False
         self._connected_since: float | None = None
-        self._ring = sim.network.roundabouts()
+        self._ring = ctx.network.roundabouts()
         self._exits: dict[str, float] = {}
         self._intruded_at_exit = False
 
@@ -80,11 +71,11 @@ class PlatoonMonitor:
         return None
 
     def _s_of_edge_end(self, ref, edge: str, near_s: float) -> float:
-        lane = self.sim.network.lanes.get(f"{edge}_0")
+        lane = self.ctx.network.lanes.get(f"{edge}_0")
         if lane is None:
             return np.inf
         ex, ey = lane.centerline.coords[-1]
-        agent_like = self.sim.egos[self.spec.members[0]]
+        agent_like = self.ctx.ego(self.spec.members[0])
         ss, xs, ys = agent_like.dense
         i0 = max(int((near_s - 40.0) / 0.5), 0)
         i1 = min(int((near_s + 200.0) / 0.5), ss.size)
@@ -93,7 +84,7 @@ class PlatoonMonitor:
 
     # -- each step --------------------------------------------------------------------------
     def step(self, t: float, snap) -> None:
-        egos = self.sim.egos
+        egos = self.ctx.egos()
         members = [egos[m] for m in self.spec.members]
         if any(a.status != "active" for a in members):
             self._exit_bookkeeping(t, members)
@@ -117,9 +108,9 @@ class PlatoonMonitor:
         split_now = False
         errors = []
         for pred, fol in zip(members, members[1:]):
-            p = fol.plant.params
+            p = fol.params
             gap = pred.s - fol.s - p.length
-            desired = self.spec.standstill + self.spec.time_gap * fol.plant.state.v
+            desired = self.spec.standstill + self.spec.time_gap * fol.speed
             between = [oid for oid, so in intruders if fol.s < so < pred.s]
             split_now |= bool(between)
             errors.append(gap - desired)
@@ -136,9 +127,7 @@ class PlatoonMonitor:
             )
         if split_now and self.t_split is None:
             self.t_split = t
-            self.sim.events.append(
-                _event(t, lead.spec.id, "platoon-split", ", ".join(o for o, _ in intruders))
-            )
+            self.ctx.emit(t, lead.spec.id, "platoon-split", ", ".join(o for o, _ in intruders))
             self._reconnect_loop(t, lead)
         if self.t_split is not None and self.t_reconnect is None:
             ok = not split_now and all(abs(e) <= self.spec.reconnect_tolerance for e in errors)
@@ -148,7 +137,7 @@ class PlatoonMonitor:
                 )
                 if t - self._connected_since >= self.spec.reconnect_hold - 1e-9:
                     self.t_reconnect = self._connected_since
-                    self.sim.events.append(_event(t, lead.spec.id, "platoon-reconnected"))
+                    self.ctx.emit(t, lead.spec.id, "platoon-reconnected")
             else:
                 self._connected_since = None
         self._last_split = split_now
@@ -165,7 +154,7 @@ class PlatoonMonitor:
         if lead.s > s_exit - 5.0:
             return  # the leader is already leaving the roundabout
         for m in self.spec.members:
-            self.sim.reroute(m, new_route, t)
+            self.ctx.reroute(m, new_route, t)
         self.rerouted = True
 
     def _exit_bookkeeping(self, t: float, members) -> None:
@@ -195,9 +184,3 @@ class PlatoonMonitor:
             and not self._intruded_at_exit
             and len(self._exits) == len(self.spec.members),
         }
-
-
-def _event(t, ego, kind, detail=""):
-    from .loop import Event
-
-    return Event(t, ego, kind, detail)

@@ -37,9 +37,9 @@ from planners.trajgen.catalog import generator_names, make_generator
 from planners.trajgen.planner import GeneratorPlanner, reference_guide
 from v2x.plan import PlanRequest, Trajectory
 
-from .links import InProcessLink
-from .loop import CoSimulation
-from .scenario import Scenario, load_scenario
+from ...links import InProcessLink
+from ...loop import CoSimulation
+from ...scenario import Scenario, load_scenario
 
 SPEED = 8.3
 """The seed's fixed speed set-point [m/s]."""

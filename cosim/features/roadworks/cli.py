@@ -20,8 +20,10 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def run_overrides(args) -> dict:
-    """Keyword overrides for `Scenario.with_overrides`."""
-    return {
-        "perception": False if args.no_perception else None,
-        "denm_map": False if args.no_denm_map else None,
-    }
+    """Fields of `RoadworksSettings` that the options override (only those given)."""
+    out = {}
+    if getattr(args, "no_perception", False):
+        out["perception"] = False
+    if getattr(args, "no_denm_map", False):
+        out["denm"] = False
+    return out

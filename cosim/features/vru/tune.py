@@ -26,10 +26,10 @@ import numpy as np
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.settings import CaMpcSettings, CaMpcWeights, weights_toml
 
-from .errors import CosimError
-from .links import InProcessLink
-from .loop import CoSimulation
-from .metrics import run_metrics
+from ...errors import CosimError
+from ...links import InProcessLink
+from ...loop import CoSimulation
+from ...metrics import run_metrics
 from .urban_variants import urban_variants
 
 TUNED = ("q_s", "q_c", "q_c_terminal", "q_r", "q_a", "q_omega", "q_j", "q_slack")

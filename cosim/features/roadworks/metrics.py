@@ -130,7 +130,7 @@ def _min_clearance(rows, veh: VehicleParams, bollards) -> float | None:
         return None
     import shapely
 
-    from .geometry import rectangles
+    from ...geometry import rectangles
 
     x, y, psi = rows["x"].to_numpy(), rows["y"].to_numpy(), rows["heading"].to_numpy()
     d = veh.cog_to_centre
@@ -169,12 +169,12 @@ def _track_match(stack):
     return len(used_t), pos.shape[0], np.array(errs)
 
 
-def ego_roadworks_metrics(result, ego: str, stack) -> dict:
+def ego_roadworks_metrics(result, settings, ego: str, stack) -> dict:
     scen = result.scenario
     veh = scen.vehicle
     road = stack.road
     rows = result.log[result.log["ego"] == ego]
-    margin = scen.roadworks.pipeline.boundary.margin
+    margin = settings.pipeline.boundary.margin
     true_s, true_d, _ = (
         _true_row(road, stack.bollards, margin)
         if stack.bollards
@@ -233,15 +233,15 @@ def ego_roadworks_metrics(result, ego: str, stack) -> dict:
     m["map_versions"] = stack.map.version
     m["camera_updates"] = len(cam)
     m["denm_updates"] = len(den)
-    m["perception"] = scen.roadworks.perception
-    m["denm"] = scen.roadworks.denm
+    m["perception"] = settings.perception
+    m["denm"] = settings.denm
     return m
 
 
-def roadworks_metrics(result) -> dict:
+def roadworks_metrics(result, settings, stacks: dict) -> dict:
     """{ego: metrics} of every ego with a roadworks stack."""
     return {
-        ego: ego_roadworks_metrics(result, ego, stack) for ego, stack in result.roadworks.items()
+        ego: ego_roadworks_metrics(result, settings, ego, stack) for ego, stack in stacks.items()
     }
 
 

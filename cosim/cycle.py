@@ -1,0 +1,62 @@
+"""One ego's step after planning: the controller's commands, the clearances and the log row at
+time t, then the plant's integration over the step and the ego placed in SUMO."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .agent import EgoAgent
+from .control import wrap_angle
+from .recorder import Recorder
+
+
+def track_and_record(
+    world, agent: EgoAgent, snap, clearance, rec: Recorder, k: int, t: float, dt: float, emit
+) -> None:
+    """Step `agent` from t to t + dt (step k); `emit(t, ego, kind, detail)` records collisions."""
+    spec, plant = agent.spec, agent.plant
+    st = plant.state
+    accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
+    cx, cy = plant.footprint_centre()  # clearances at time t
+    p = plant.params
+    clear = clearance.measure(spec.id, cx, cy, st.psi, p.length, p.width, snap)
+    for other, kind in clear.new_overlaps:
+        emit(t, spec.id, "collision-overlap", f"{other} ({kind})")
+    fx, fy = plant.front_bumper()
+    sumo_front = snap.ego_front.get(spec.id)
+    offset = math.hypot(sumo_front[0] - fx, sumo_front[1] - fy) if sumo_front else math.nan
+    (href,) = agent.ref.heading(np.array([agent.s]))
+    jerk = (st.a - agent.prev_accel) / dt if k > 0 else 0.0
+    agent.prev_accel = st.a
+    rec.ego_row(
+        t=t,
+        ego=spec.id,
+        x=st.x,
+        y=st.y,
+        heading=st.psi,
+        speed=st.v,
+        a_lon=st.a,
+        a_lat=plant.lateral_accel,
+        jerk=jerk,
+        yaw_rate=plant.yaw_rate,
+        steer=st.delta,
+        beta=plant.beta,
+        s=agent.s,
+        e_lat=agent.d,
+        e_ang=wrap_angle(st.psi - float(href)),
+        e_lat_traj=err.e_lat,
+        e_ang_traj=err.e_ang,
+        v_ref=err.v_ref,
+        d_nearest=clear.nearest,
+        nearest=clear.nearest_id,
+        d_vru=clear.vru,
+        sumo_offset=offset,
+        planner=agent.trajectory.planner_id,
+        solve_time=agent.trajectory.solve_time,
+        fallback=agent.on_fallback,
+    )
+    plant.step(accel, steer, dt)
+    fx, fy = plant.front_bumper()
+    world.move_ego(spec.id, fx, fy, plant.state.psi, plant.state.v)
