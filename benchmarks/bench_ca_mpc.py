@@ -30,10 +30,10 @@ import time
 
 import numpy as np
 
+from cosim.features.vru.variants import zebra_variants
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
-from cosim.urban_variants import urban_variants
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
@@ -67,7 +67,7 @@ def closed_loop(planner, scenarios, cpus=None):
     for scen in scenarios:
         planner.reset()
         res = CoSimulation(scen, link_factory=lambda spec: _Timed(planner, walls, cpus)).run()
-        e = run_metrics(res)["run"]["exp1"]["EGO"]
+        e = run_metrics(res)["run"]["vru"]["EGO"]
         collisions += e["collisions"]
         failed += e["failed_cycles"]
     return np.array(planner.stats.solve_times), np.array(walls), collisions, failed
@@ -137,7 +137,7 @@ def main() -> None:
         "the virtual-machine derivatives, fastest kept (0: skip)",
     )
     args = ap.parse_args()
-    scenarios = urban_variants(
+    scenarios = zebra_variants(
         args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc", options={}
     )
     cands = [(s, False) for s in args.solvers.split(",") if s] + (

@@ -83,7 +83,7 @@ def lane_follow(scen):
         dataclasses.replace(e, planner="lane-follow", planner_options={}, role="none")
         for e in scen.egos
     )
-    return dataclasses.replace(scen, egos=egos, platoon=None)
+    return dataclasses.replace(scen, egos=egos, features={})
 
 
 def cosim(scen, duration: float, processes: bool = False, v2x: bool = True) -> float:

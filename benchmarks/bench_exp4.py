@@ -22,8 +22,8 @@ import numpy as np
 
 
 def bench_perception(frames: int, occlusion: bool = True) -> None:
-    from cosim.camera import BollardCamera, CameraSettings
-    from cosim.gnss import Gnss, GnssSettings
+    from cosim.features.roadworks.camera import BollardCamera, CameraSettings
+    from cosim.features.roadworks.gnss import Gnss, GnssSettings
     from hdmap.refpath import ReferencePath
     from perception.pipeline import BollardPipeline
 

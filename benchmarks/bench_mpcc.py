@@ -17,12 +17,14 @@ iteration. Usage:
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from cosim.exp8_variants import seeded_variants, step_out, variant_scenario
+from cosim.batch.apply import variant_scenarios
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
@@ -66,11 +68,10 @@ CANDIDATES = {
 """name -> solver settings; the first is the default (`MpccSolver()`)."""
 
 
-def closed_loop(name: str, variants, base, t_so, x_cross) -> dict:
+def closed_loop(name: str, scenarios) -> dict:
     planner = TimedPlanner(MpccPlanner(MpccSettings(), CANDIDATES[name]))
     collisions, min_vru = 0, float("inf")
-    for v in variants:
-        scen = variant_scenario(base, v, t_so, x_cross, lead_time=1.5, after=3.0)
+    for scen in scenarios:
         planner.reset()
         res = CoSimulation(scen, link_factory=lambda spec: InProcessLink(planner)).run()
         m = run_metrics(res)["egos"]["EGO"]
@@ -134,10 +135,11 @@ def main() -> None:
     ap.add_argument("--only", nargs="+", choices=list(CANDIDATES), help="candidates to run")
     args = ap.parse_args()
     base = load_scenario("wet-evasion")
-    t_so, x_cross = step_out(base)
-    variants = seeded_variants(args.variants, np.random.default_rng(args.seed))
+    with tempfile.TemporaryDirectory() as tmp:  # wet-evasion's [spaces.step-out]
+        got = variant_scenarios(base, base.space("step-out"), args.variants, args.seed, Path(tmp))
+    scenarios = [scen for _, scen in got]
     names = args.only or list(CANDIDATES)
-    rows = [closed_loop(n, variants, base, t_so, x_cross) for n in names]
+    rows = [closed_loop(n, scenarios) for n in names]
     r0 = rows[0]
     print(
         f"EXP8 MPCC, closed loop over {args.variants} wet-evasion variants: N = {r0['N']}, "

@@ -31,10 +31,10 @@ def _options(items: list[str] | None) -> dict[str, float]:
     return out
 
 
-def _default_out(scenario: str, seed: int) -> Path:
+def _default_out(scenario: str, seed: int, space: str | None = None) -> Path:
     p = Path(scenario)
     name = p.parent.name if p.suffix == ".toml" else p.name
-    return Path("runs") / f"batch-{name}-s{seed}"
+    return Path("runs") / f"batch-{name}{'-' + space if space else ''}-s{seed}"
 
 
 def cmd_batch(args) -> int:
@@ -42,7 +42,7 @@ def cmd_batch(args) -> int:
 
     from .batch.errors import BatchError, BatchInterrupted
     from .batch.execute import DaskCluster, LocalPool
-    from .batch.regression import check_baseline, compare, failures, load_thresholds
+    from .batch.regression import check_baseline, compare, failures
     from .batch.report import write_junit, write_report
     from .batch.run import BatchConfig, plan_batch, run_batch
 
@@ -54,13 +54,14 @@ def cmd_batch(args) -> int:
         raise BatchError(f"--run-timeout must be > 0 s, got {args.run_timeout:g}")
     if args.duration is not None and not args.duration > 0:
         raise BatchError(f"--duration must be > 0 s, got {args.duration:g}")
-    thresholds = load_thresholds(Path(args.baseline)) if args.baseline else None
-    out = Path(args.out) if args.out else _default_out(args.scenario, args.seed)
+    thresholds = _thresholds(args)
+    out = Path(args.out) if args.out else _default_out(args.scenario, args.seed, args.space)
     cfg = BatchConfig(
         scenario=args.scenario,
         variants=args.variants,
         out=out,
         seed=args.seed,
+        space=args.space,
         duration=args.duration,
         planner=args.planner,
         planner_options=_options(args.planner_option),
@@ -161,6 +162,41 @@ def cmd_batch(args) -> int:
     return 0
 
 
+def default_thresholds(folder: Path, space: str | None) -> Path | None:
+    """The thresholds file a scenario folder ships for `space`: `thresholds.<space>.toml`, else
+    `thresholds.toml` (None when it ships neither)."""
+    for name in ([f"thresholds.{space}.toml"] if space else []) + ["thresholds.toml"]:
+        if (folder / name).is_file():
+            return folder / name
+    return None
+
+
+def _thresholds(args):
+    """--baseline, else the scenario's own thresholds file (unless --no-thresholds)."""
+    from .batch.errors import BatchError
+    from .batch.regression import load_thresholds
+    from .batch.table import metric_columns
+    from .scenario import load_scenario
+
+    if args.baseline and args.no_thresholds:
+        raise BatchError("give either --baseline or --no-thresholds, not both")
+    scen = load_scenario(args.scenario)
+    path = Path(args.baseline) if args.baseline else None
+    if path is None and not args.no_thresholds:
+        path = default_thresholds(scen.folder, args.space)
+    if path is None:
+        return None
+    thresholds = load_thresholds(path)
+    columns = metric_columns(scen.features)
+    missing = [m for m in thresholds.rules if m not in columns]
+    if missing:
+        raise BatchError(
+            f"{path}: metric '{missing[0]}' is not a column of {scen.name}'s table "
+            f"(its features: {', '.join(scen.features) or 'none'})"
+        )
+    return thresholds
+
+
 def _dry_run(cfg) -> int:
     """Check the batch and print its variants (CSV) without running anything."""
     import pandas as pd
@@ -179,9 +215,10 @@ def _dry_run(cfg) -> int:
 
 def _params(table) -> list[str]:
     """The variant parameter columns of a batch table."""
-    from .batch.table import BASE_COLUMNS, METRIC_COLUMNS
+    from .batch.table import BASE_COLUMNS, all_metric_columns
 
-    return [c for c in table.columns if c not in BASE_COLUMNS and c not in METRIC_COLUMNS]
+    metrics = all_metric_columns()
+    return [c for c in table.columns if c not in BASE_COLUMNS and c not in metrics]
 
 
 def _timings(directory: Path):
@@ -221,6 +258,11 @@ def add_parser(sub) -> None:
         type=float,
         metavar="S",
         help="simulated time per run [s] (default: the scenario's)",
+    )
+    p.add_argument(
+        "--space",
+        metavar="NAME",
+        help="draw from the scenario's [spaces.NAME] instead of its [variants]",
     )
     p.add_argument("--out", metavar="DIR", help="batch directory (default: runs/batch-SCENARIO-sS)")
     p.add_argument(
@@ -287,7 +329,13 @@ def add_parser(sub) -> None:
     g.add_argument(
         "--baseline",
         metavar="FILE",
-        help="a previous batch's results.parquet/.csv, or a thresholds .toml",
+        help="a previous batch's results.parquet/.csv, or a thresholds .toml (default: the "
+        "scenario folder's thresholds[.SPACE].toml, if it ships one)",
+    )
+    g.add_argument(
+        "--no-thresholds",
+        action="store_true",
+        help="check against nothing, not even the scenario's own thresholds file",
     )
     g.add_argument("--report", choices=("md", "html"), default="md", help="report format")
     p.set_defaults(func=cmd_batch)

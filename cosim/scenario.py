@@ -93,7 +93,7 @@ class EgoSpec:
     def __post_init__(self) -> None:
         if self.role not in STATION_ROLES:
             raise ValueError(
-                f"ego '{self.id}': role must be one of {', '.join(map(repr, STATION_ROLES))}, "
+                f"ego '{self.id}': 'role' must be one of {', '.join(map(repr, STATION_ROLES))}, "
                 f"got {self.role!r}"
             )
         if not self.route:

@@ -11,8 +11,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from cosim.bench_trajectories import TABLE_COLUMNS, compare_to_golden, run_benchmark
 from cosim.cli import main
+from cosim.features.platoon.bench_trajectories import (
+    TABLE_COLUMNS,
+    compare_to_golden,
+    run_benchmark,
+)
 
 GOLDEN = Path(__file__).parent / "golden" / "trajectory_bench_short.csv"
 NAMES = ["raw", "bezier-eq-v", "mpc-q1-r10"]

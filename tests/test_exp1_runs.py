@@ -6,13 +6,15 @@ from __future__ import annotations
 
 import pytest
 
+from cosim.features.vru.variants import zebra_s, zebra_variants
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
 from cosim.scenario import load_scenario
-from cosim.urban_variants import ZEBRA_S, urban_variants
 from planners.registry import make_planner
 
+ZEBRA_S = zebra_s(load_scenario("urban-vru"), ("main_WC", "main_CE"), 0)
+"""Arc length of the west zebra's near edge along the ego's route, read from the net [m]."""
 N_VARIANTS = 20
 DRIVE_TIME = 6.0
 """Seconds of driving per variant: the ego departs 2-4.5 s before the zebra and meets the
@@ -25,10 +27,11 @@ class _SharedLink(InProcessLink):
 
 
 @pytest.fixture(scope="module")
-def variant_runs():
+def variant_runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("zebra")
     planner = make_planner("ca-mpc")
     out = []
-    for scen in urban_variants(N_VARIANTS, seed=0, drive_time=DRIVE_TIME):
+    for scen in zebra_variants(N_VARIANTS, seed=0, drive_time=DRIVE_TIME, workdir=tmp):
         planner.reset()
         res = CoSimulation(scen, link_factory=lambda spec: _SharedLink(planner)).run()
         out.append((scen, res, run_metrics(res)))
@@ -42,7 +45,7 @@ def test_no_collision_and_the_ego_yields_at_the_zebra(variant_runs):
     yielded = 0
     front = load_scenario("urban-vru").vehicle.cog_to_front
     for scen, res, m in variant_runs:
-        e = m["run"]["exp1"]["EGO"]
+        e = m["run"]["vru"]["EGO"]
         assert e["collisions"] == 0, scen.egos[0]
         assert e["min_dist_vru"] is not None and e["min_dist_vru"] > 0.3, scen.egos[0]
         log = res.log
@@ -56,9 +59,9 @@ def test_no_collision_and_the_ego_yields_at_the_zebra(variant_runs):
     assert yielded >= N_VARIANTS // 2  # the pedestrians are timed to be on the zebra
 
 
-def test_exp1_metrics_are_in_metrics_json(variant_runs):
+def test_vru_metrics_are_in_metrics_json(variant_runs):
     scen, res, m = variant_runs[0]
-    e = m["run"]["exp1"]["EGO"]
+    e = m["run"]["vru"]["EGO"]
     for key in (
         "collisions",
         "min_dist_vru",
@@ -90,7 +93,7 @@ def test_the_whole_urban_vru_run_yields_at_the_zebra_and_reaches_its_goal():
     planner = make_planner("ca-mpc")
     res = CoSimulation(scen, link_factory=lambda spec: _SharedLink(planner)).run()
     m = run_metrics(res)
-    e = m["run"]["exp1"]["EGO"]
+    e = m["run"]["vru"]["EGO"]
     assert e["collisions"] == 0 and e["min_dist_vru"] > 0.15
     assert e["time_to_pass"] is not None
     assert res.egos["EGO"].t_goal is not None  # it reached the end of its route

@@ -1,41 +1,46 @@
-"""EXP8 in closed loop: the MPCC on the dynamic plant in `wet-evasion`, over a seeded set of 20
-variants (ego speed, step-out time) in which braking alone cannot stop in time (real SUMO,
-in-process planner, one MPCC built once and reset between runs)."""
+"""EXP8 in closed loop: the MPCC on the dynamic plant in `wet-evasion`, over 20 seeded variants of
+its `[spaces.step-out]` (ego speed, gap at the step-out) in which braking alone cannot stop in
+time (real SUMO, in-process planner, one MPCC built once and reset between runs)."""
 
-import numpy as np
 import pytest
 
-from cosim.exp8_variants import Exp8Variant, seeded_variants, step_out, variant_scenario
+from cosim.batch.apply import apply_variant, variant_scenarios
+from cosim.batch.space import VariantSpace
+from cosim.features.evasion.variants import step_out, stopping_distance
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
 from cosim.scenario import load_scenario
 from planners.mpcc import MpccPlanner
-from planners.vehicle.params import G
+
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
 
 LEAD, AFTER = 1.5, 3.0
-"""The ego departs LEAD s before the step-out; the run ends AFTER s past it [s]."""
+"""wet-evasion's [evasion] step_out_lead and step_out_after: the ego departs LEAD s before the
+step-out; the run ends AFTER s past it [s]."""
 
 
 @pytest.fixture(scope="module")
 def setting():
     base = load_scenario("wet-evasion")
-    t_so, x_cross = step_out(base)
+    ev = base.feature("evasion")
+    assert (ev.step_out_lead, ev.step_out_after) == (LEAD, AFTER)
+    t_so, x_cross = step_out(base, ev.person, ev.step_out_horizon)
     return base, t_so, x_cross, MpccPlanner()
 
 
-def _run(setting, variant):
-    base, t_so, x_cross, planner = setting
-    scen = variant_scenario(base, variant, t_so, x_cross, lead_time=LEAD, after=AFTER)
+def _run(setting, scen):
+    planner = setting[3]
     planner.reset()
     res = CoSimulation(scen, link_factory=lambda spec: InProcessLink(planner)).run()
     return scen, res, run_metrics(res)
 
 
 @pytest.fixture(scope="module")
-def runs(setting):
-    variants = seeded_variants(20, np.random.default_rng(2026), friction=0.5)
-    return [(v, *_run(setting, v)) for v in variants]
+def runs(setting, tmp_path_factory):
+    base = setting[0]
+    got = variant_scenarios(base, base.space("step-out"), 20, 2026, tmp_path_factory.mktemp("v"))
+    return [(params, *_run(setting, scen)) for params, scen in got]
 
 
 def test_the_scenario_uses_the_mpcc_on_the_dynamic_plant():
@@ -52,18 +57,19 @@ def test_the_pedestrian_steps_out_in_front_of_the_ego(setting):
 
 def test_braking_alone_cannot_stop_in_any_variant(runs, setting):
     _, t_so, x_cross, _ = setting
-    speeds = {round(v.speed, 3) for v, *_ in runs}
+    speeds = {round(v["ego_speed"], 3) for v, *_ in runs}
     assert len(runs) >= 20 and len(speeds) == len(runs)  # distinct (speed, step-out) pairs
     for v, scen, res, _ in runs:
-        mu = scen.info.friction
-        assert v.speed**2 / (2.0 * mu * G) > v.gap, v  # the closed form
+        speed, gap_share = v["ego_speed"], v["step_out_gap_share"]
+        gap = gap_share * stopping_distance(speed, scen.info.friction)
+        assert stopping_distance(speed, scen.info.friction) > gap, v  # the closed form
         # ... and the run is set up as the variant says: at constant speed the ego's front
         # would be `gap` short of the crossing at the step-out time
         first = res.log.iloc[0]
         front = float(first.x) + scen.vehicle.cog_to_front
         t_free = t_so - float(first.t)
-        assert first.speed == pytest.approx(v.speed)
-        assert x_cross - (front + v.speed * t_free) == pytest.approx(v.gap, abs=0.05 * v.speed)
+        assert first.speed == pytest.approx(speed)
+        assert x_cross - (front + speed * t_free) == pytest.approx(gap, abs=0.05 * speed)
 
 
 def test_the_mpcc_avoids_the_pedestrian_in_every_variant(runs, setting):
@@ -78,14 +84,15 @@ def test_the_mpcc_avoids_the_pedestrian_in_every_variant(runs, setting):
         assert last.x + scen.vehicle.cog_to_front > x_cross or last.speed < 0.1, v
 
 
-def test_exp8_metrics_are_reported_and_physical(runs):
+def test_evasion_metrics_are_reported_and_physical(runs):
     for v, _scen, _res, m in runs:
-        x = m["run"]["exp8"]["EGO"]
+        x = m["run"]["evasion"]["EGO"]
         for key in (
             "collisions",
             "min_dist_vru",
             "a_lat_max",
             "a_lat_max_over_mu_g",
+            "friction_use_max",
             "sideslip_max",
             "yaw_rate_max",
             "road_departure",
@@ -96,18 +103,20 @@ def test_exp8_metrics_are_reported_and_physical(runs):
             assert key in x, key
         # the tyres cannot give more than the road's mu g (a few % for the CoG's extra terms)
         assert x["a_lat_max_over_mu_g"] <= 1.03, v
+        assert x["a_lat_max_over_mu_g"] <= x["friction_use_max"] <= 1.1, v
         assert x["sideslip_max"] < 0.15 and x["yaw_rate_max"] < 1.0, v
         assert not x["road_departure"], v
         assert x["solves"] >= (LEAD + AFTER) / 0.1 - 1
 
 
 @pytest.mark.parametrize("belief", [0.3, 0.8])
-def test_planner_friction_belief_differs_from_the_road(setting, belief):
+def test_planner_friction_belief_differs_from_the_road(setting, belief, tmp_path):
     """The mu-mismatch variant: the planner is told `belief`, the plant's road has 0.5."""
-    v = Exp8Variant(speed=15.0, gap=0.85 * 15.0**2 / (2 * 0.5 * G), planner_friction=belief)
-    scen, res, m = _run(setting, v)
+    params = {"ego_speed": 15.0, "step_out_gap_share": 0.85, "planner_friction": belief}
+    scen = apply_variant(setting[0], params, tmp_path, VariantSpace().with_fixed(**params))
+    scen, res, m = _run(setting, scen)
     assert scen.planner_friction == belief and scen.info.friction == 0.5
-    x = m["run"]["exp8"]["EGO"]
+    x = m["run"]["evasion"]["EGO"]
     assert x["a_lat_max_over_mu_g"] <= 1.03  # the plant's physics holds whatever the belief
     if belief < 0.5:  # a cautious belief still avoids
         assert m["egos"]["EGO"]["collisions"] == 0
@@ -118,8 +127,8 @@ def test_same_variant_twice_gives_the_same_log(setting, runs):
     start): the first variant again, on the same planner object, gives the same log."""
     from cosim.recorder import NONDETERMINISTIC_COLUMNS
 
-    v, _, res, _ = runs[0]
-    _, again, _ = _run(setting, v)
+    _, scen, res, _ = runs[0]
+    _, again, _ = _run(setting, scen)
     cols = list(NONDETERMINISTIC_COLUMNS)
     import pandas as pd
 
@@ -135,7 +144,7 @@ def test_the_scenario_as_shipped_avoids_the_pedestrian(setting):
     scen = load_scenario("wet-evasion").with_overrides(duration=22.0)
     res = CoSimulation(scen, link_factory=lambda spec: InProcessLink(planner)).run()
     m = run_metrics(res)
-    x = m["run"]["exp8"]["EGO"]
+    x = m["run"]["evasion"]["EGO"]
     assert x["collisions"] == 0 and x["min_dist_vru"] > 0.5
     assert x["sideslip_max"] < 0.1 and not x["road_departure"]
     assert res.log.x.iloc[-1] > 260.0  # past the crossing

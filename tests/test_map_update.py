@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim.map_publisher import MapUpdatePublisher
-from cosim.roadworks import denm_boundary
+from cosim.features.roadworks.map_publisher import MapUpdatePublisher
+from cosim.features.roadworks.stack import denm_boundary
 from hdmap.map_update import (
     LaneBoundary,
     MapState,

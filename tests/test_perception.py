@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim.camera import BollardCamera, CameraSettings
-from cosim.gnss import Gnss, GnssSettings
+from cosim.features.roadworks.camera import BollardCamera, CameraSettings
+from cosim.features.roadworks.gnss import Gnss, GnssSettings
 from hdmap.refpath import ReferencePath
 from perception.boundary import BoundarySettings, local_line_fit, row_boundary
 from perception.pinhole import PinholeCamera

@@ -31,7 +31,7 @@ def runs():
     out = {}
     for name, (cam, denm) in VARIANTS.items():
         scen = load_scenario("roadworks").with_overrides(
-            duration=DURATION, perception=cam, denm_map=denm
+            duration=DURATION, features={"roadworks": {"perception": cam, "denm": denm}}
         )
         res = CoSimulation(scen).run()
         out[name] = (res, run_metrics(res))
@@ -64,7 +64,7 @@ def test_ego_leaves_the_closed_lane_passes_and_returns(runs, name):
 def test_camera_map_versions_and_perception_figures(runs):
     res, m = runs["both"]
     rw = m["run"]["roadworks"]["EGO"]
-    stack = res.roadworks["EGO"]
+    stack = res.features["roadworks"].stacks["EGO"]
     versions = [u.version for u in stack.map.history]
     assert versions == list(range(1, len(versions) + 1))
     assert stack.map.history[0].source == "denm" and rw["camera_updates"] > 5
@@ -128,7 +128,8 @@ def _load_with(tmp_path, text):
 
 def test_roadworks_tables_load_strictly(tmp_path):
     scen = _load_with(tmp_path, ROADWORKS_TOML)
-    assert scen.roadworks.camera.max_range == 80.0 and scen.roadworks.prior_map == "open"
+    rw = scen.feature("roadworks")
+    assert rw.camera.max_range == 80.0 and rw.prior_map == "open"
     bad = ROADWORKS_TOML.replace("pixel_noise = 1.0", "pixel_nosie = 1.0")
     with pytest.raises(ScenarioError, match=r"\[roadworks\].*camera.*unknown key 'pixel_nosie'"):
         _load_with(tmp_path, bad)
@@ -149,9 +150,14 @@ def test_roadworks_tables_load_strictly(tmp_path):
         _load_with(tmp_path, bad)
 
 
-def test_roadworks_switches_need_a_roadworks_scenario():
+def test_roadworks_switches_need_a_roadworks_scenario(capsys):
     with pytest.raises(ScenarioError, match="no \\[roadworks\\] table"):
-        load_scenario("urban-vru").with_overrides(perception=False)
+        load_scenario("urban-vru").with_overrides(features={"roadworks": {"perception": False}})
+    from cosim.cli import main
+
+    assert main(["run", "urban-vru", "--no-perception", "--in-process", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cosim: error:") and "[roadworks]" in err and len(err.splitlines()) == 1
 
 
 @pytest.mark.parametrize("seed", [1, 6])

@@ -41,9 +41,48 @@ def test_unknown_key_names_file_key_and_allowed_keys(folder):
     assert "\n" not in msg
 
 
-def test_unknown_table(folder):
-    with pytest.raises(ScenarioError, match="unknown table 'plantt'"):
-        load_scenario_file(write(folder, GOOD + "\n[plantt]\nx = 1\n"))
+def test_unknown_table_names_the_file_the_table_and_the_known_features(folder):
+    path = write(folder, GOOD + "\n[plantt]\nx = 1\n")
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario_file(path)
+    msg = str(exc.value)
+    assert str(path) in msg and "unknown table [plantt]" in msg and "\n" not in msg
+    for name in ("vru", "platoon", "roadworks", "evasion"):
+        assert name in msg
+
+
+def test_experiment_is_a_checked_label(folder):
+    with pytest.raises(ScenarioError, match="experiment 'EXP9' is not a registered experiment"):
+        load_scenario_file(
+            write(
+                folder, GOOD.replace('net = "x.net.xml"', 'net = "x.net.xml"\nexperiment = "EXP9"')
+            )
+        )
+    # EXP1 without its feature's table would silently drop its metrics: refused
+    with pytest.raises(ScenarioError, match="needs its feature's table \\[vru\\]"):
+        load_scenario_file(
+            write(
+                folder, GOOD.replace('net = "x.net.xml"', 'net = "x.net.xml"\nexperiment = "EXP1"')
+            )
+        )
+    scen = load_scenario_file(
+        write(
+            folder,
+            GOOD.replace('net = "x.net.xml"', 'net = "x.net.xml"\nexperiment = "EXP1"')
+            + "\n[vru]\n",
+        )
+    )
+    assert scen.feature("vru") is not None and scen.feature("platoon") is None
+
+
+def test_a_feature_table_is_loaded_strictly(folder):
+    path = write(folder, GOOD + "\n[vru]\npass_befor = 3.0\n")
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario_file(path)
+    msg = str(exc.value)
+    assert str(path) in msg and "[vru]" in msg and "'pass_befor'" in msg and "pass_before" in msg
+    with pytest.raises(ScenarioError, match="\\[platoon\\]: 'X' in members is not an ego"):
+        load_scenario_file(write(folder, GOOD + '\n[platoon]\nmembers = ["EGO", "X"]\n'))
 
 
 def test_wrong_type(folder):
@@ -99,5 +138,5 @@ def test_planner_options_reach_the_planner_and_unknown_ones_fail(folder):
 def test_the_platoon_gap_law_goes_to_its_members_planners():
     scen = load_scenario("roundabout-platoon")
     for ego in scen.egos:
-        assert ego.planner_options["time_gap"] == scen.platoon.time_gap
-        assert ego.planner_options["standstill"] == scen.platoon.standstill
+        assert ego.planner_options["time_gap"] == scen.feature("platoon").time_gap
+        assert ego.planner_options["standstill"] == scen.feature("platoon").standstill

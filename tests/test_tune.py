@@ -4,7 +4,7 @@ planner loads; bad settings are a one-line error."""
 from __future__ import annotations
 
 from cosim.cli import EXIT_ERROR, main
-from cosim.tune import tune_ca_mpc
+from cosim.features.vru.tune import tune_ca_mpc
 from planners.ca_mpc.settings import CaMpcWeights, load_weights
 from planners.registry import make_planner
 

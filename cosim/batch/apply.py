@@ -15,6 +15,9 @@ the variant scenario points at those copies (files a variant does not touch stay
 - `vru_speed_factor`: `maxSpeed` and `desiredMaxSpeed` of pedestrian and bicycle vTypes and any
   `speed` of a walk.
 - `bollard_dx`, `bollard_dy`: `x`, `y` of every POI of type "bollard".
+- `ego_speed`, `ego_depart`: every ego's departure (and target) speed, its departure time;
+  `planner_friction`: `[plant] planner_friction`; then each feature applies its own keys
+  (`Feature.apply_variant`), and `drive_time` last sets the duration from the last departure.
 
 Departures are re-sorted by time in every rewritten route file, as SUMO expects. A key the
 scenario has nothing for (no flows, no such actor, no VRU, no bollards, V2X switched off) is a
@@ -170,6 +173,16 @@ def check_space(scenario: Scenario, space: VariantSpace | None = None) -> None:
                 raise VariantSpaceError(
                     "bollards placed by lane position cannot be shifted; give them x and y"
                 )
+        from ..features import FEATURES
+
+        for name, f in FEATURES.items():
+            mine = sorted(keys & set(f.variant_keys))
+            if mine and scenario.feature(name) is None:
+                raise VariantSpaceError(
+                    f"'{mine[0]}' is a key of the {name} feature; the scenario has no [{name}] table"
+                )
+            if mine:
+                f.check_variant(scenario, space)
         if keys & {"v2x_loss", "v2x_latency"} and not scenario.v2x.enabled:
             raise VariantSpaceError(
                 f"'{sorted(keys & {'v2x_loss', 'v2x_latency'})[0]}': the "
@@ -302,4 +315,45 @@ def apply_variant(
         out = dataclasses.replace(
             out, v2x=dataclasses.replace(out.v2x, sensor_noise=float(params["sensor_noise"]))
         )
+    out = _apply_ego_keys(out, params)
+    from ..features import FEATURES
+
+    for name in out.features:  # the features' own keys, after the core's
+        mine = {k: v for k, v in params.items() if k in FEATURES[name].variant_keys}
+        if mine:
+            out = FEATURES[name].apply_variant(out, mine, workdir)
+    if "drive_time" in params:  # last: after every key that moves a departure
+        last = max(e.depart for e in out.egos)
+        info = dataclasses.replace(out.info, duration=last + float(params["drive_time"]))
+        out = dataclasses.replace(out, info=info)
+    return out
+
+
+def _apply_ego_keys(scenario: Scenario, params: dict) -> Scenario:
+    """`ego_speed`, `ego_depart` on every ego; `planner_friction` on the plant settings."""
+    egos = []
+    for e in scenario.egos:
+        if "ego_speed" in params:
+            v = float(params["ego_speed"])
+            e = dataclasses.replace(e, depart_speed=v, target_speed=v)
+        if "ego_depart" in params:
+            e = dataclasses.replace(e, depart=float(params["ego_depart"]))
+        egos.append(e)
+    out = dataclasses.replace(scenario, egos=tuple(egos))
+    if "planner_friction" in params:
+        plant = dataclasses.replace(out.plant, planner_friction=float(params["planner_friction"]))
+        out = dataclasses.replace(out, plant=plant)
+    return out
+
+
+def variant_scenarios(
+    scenario: Scenario, space: VariantSpace, n: int, seed: int, workdir: Path
+) -> list[tuple[dict, Scenario]]:
+    """Variants 0 .. n-1 of `space` (seeded `seed`) applied to `scenario`: [(params, scenario)]
+    (changed SUMO files go to `workdir/vNNNNN/`). What `cosim batch` runs, in this process."""
+    check_space(scenario, space)
+    out = []
+    for i in range(n):
+        params = space.draw(seed, i)
+        out.append((params, apply_variant(scenario, params, Path(workdir) / f"v{i:05d}", space)))
     return out

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import BatchError
-from .table import METRIC_COLUMNS, read_table
+from .table import all_metric_columns, read_table
 
 RULE_KINDS = ("max", "min", "max_rise", "max_drop", "max_rise_pct", "max_drop_pct")
 
@@ -86,10 +86,9 @@ def load_thresholds(path: Path) -> Thresholds:
         raise BatchError(f"{path}: needs at least one [metrics.NAME] table")
     rules: dict[str, dict[str, float]] = {}
     for name, table in metrics.items():
-        if name not in METRIC_COLUMNS:
-            raise BatchError(
-                f"{path}: unknown metric '{name}'; metrics: {', '.join(METRIC_COLUMNS)}"
-            )
+        known = all_metric_columns()
+        if name not in known:
+            raise BatchError(f"{path}: unknown metric '{name}'; metrics: {', '.join(known)}")
         if not isinstance(table, dict) or not table:
             raise BatchError(
                 f"{path} [metrics.{name}] must be a table of rules ({', '.join(RULE_KINDS)})"

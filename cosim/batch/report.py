@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from .regression import failures
-from .table import METRIC_COLUMNS, summary
+from .table import all_metric_columns, summary
 
 KEY_METRICS: dict[str, Literal["high", "low"]] = {
     "collisions": "high",
@@ -135,7 +135,7 @@ def plot_distributions(table: pd.DataFrame, baseline: pd.DataFrame | None, path:
         if bv is not None and bv.size:
             ax.hist(bv, bins=bins, histtype="step", color="k", linewidth=1.2, label="baseline")
         ax.set_title(m, fontsize=10)
-        ax.set_xlabel(METRIC_COLUMNS[m].rsplit("[", 1)[-1].rstrip("]"), fontsize=8)
+        ax.set_xlabel(all_metric_columns()[m].rsplit("[", 1)[-1].rstrip("]"), fontsize=8)
         ax.tick_params(labelsize=8)
     for ax in list(axes.flat)[len(metrics) :]:
         ax.axis("off")

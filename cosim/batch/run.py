@@ -36,6 +36,8 @@ class BatchConfig:
     """The batch directory."""
     seed: int = 0
     """Seed of the variant draws."""
+    space: str | None = None
+    """The variant space: None for `[variants]`, else a `[spaces.NAME]` of the scenario."""
     duration: float | None = None
     """Simulated time per run [s] (None: the scenario's)."""
     planner: str | None = None
@@ -65,7 +67,8 @@ def _definition(cfg: BatchConfig, scen) -> dict:
         "scenario": scen.name,
         "scenario_digest": scenario_digest(scen),
         "seed": cfg.seed,
-        "space": scen.variants.to_plain(),
+        "space_name": cfg.space or "variants",
+        "space": scen.space(cfg.space).to_plain(),
         "duration": cfg.duration,
         "planner": cfg.planner,
         "planner_options": dict(sorted(cfg.planner_options.items())),
@@ -76,17 +79,19 @@ def _definition(cfg: BatchConfig, scen) -> dict:
 def plan_batch(cfg: BatchConfig):
     """Load and check everything before anything runs: (scenario, variants, tasks)."""
     scen = load_scenario(cfg.scenario)
-    if not scen.variants:
+    space = scen.space(cfg.space)
+    if not space:
+        table = "[variants]" if cfg.space is None else f"[spaces.{cfg.space}]"
         raise VariantSpaceError(
-            f"scenario '{scen.name}' has no [variants] table in its "
-            f"scenario.toml; `cosim batch` needs one"
+            f"scenario '{scen.name}' has no {table} table in its scenario.toml; "
+            f"`cosim batch` needs one"
         )
     if cfg.variants < 1:
         raise VariantSpaceError(f"--variants must be >= 1, got {cfg.variants}")
     if not 0 <= cfg.seed < 2**63:
         raise VariantSpaceError(f"--seed must be in [0, 2^63), got {cfg.seed}")
-    check_space(scen)
-    variants = [Variant(i, scen.variants.draw(cfg.seed, i)) for i in range(cfg.variants)]
+    check_space(scen, space)
+    variants = [Variant(i, space.draw(cfg.seed, i)) for i in range(cfg.variants)]
     keep = str((Path(cfg.out) / "runs").resolve()) if cfg.keep_runs else None
     # a scenario given by path reaches the workers as an absolute path (their cwd is not ours)
     where = cfg.scenario if cfg.scenario in scenario_names() else str(Path(cfg.scenario).resolve())
@@ -101,6 +106,7 @@ def plan_batch(cfg: BatchConfig):
             planners=cfg.planners,
             keep_runs=keep,
             timeout=cfg.timeout,
+            space=cfg.space,
         )
         for v in variants
     ]
@@ -156,7 +162,7 @@ def run_batch(
         interrupted = True
     # from disk: a row written just as Ctrl-C came is in the table too
     rows = [flat_row(r) for i, r in store.finished().items() if i in wanted]
-    table = build_table(rows, scen.variants)
+    table = build_table(rows, scen.space(cfg.space), list(scen.features))
     write_table(table, store.path)
     timings_table(rows).to_csv(store.path / "timings.csv", index=False)
     if interrupted:

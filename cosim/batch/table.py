@@ -1,4 +1,6 @@
-"""The batch table: one row per variant, the variant parameters and the run's metrics as columns.
+"""The batch table: one row per variant, the variant parameters and the run's metrics as columns:
+the core's (`METRIC_COLUMNS`) and those of every feature the scenario turns on (`<name>_<column>`,
+`cosim.features.base.Feature.batch_columns`).
 
 Only quantities that are a pure function of (scenario, variant, seed, planner settings) are in
 it, so the same batch gives the same table with 1 job, K jobs or a Dask cluster; wall-clock
@@ -16,7 +18,7 @@ from typing import Iterable
 import numpy as np
 import pandas as pd
 
-from .space import VARIANT_KEYS, VariantSpace
+from .space import VariantSpace, key_spec
 
 METRIC_COLUMNS: dict[str, str] = {
     "collisions": "ego collisions (SUMO's and footprint overlaps) [-]",
@@ -35,16 +37,46 @@ METRIC_COLUMNS: dict[str, str] = {
     "fallback_stops": "fallback stops [-]",
     "fallback_steps": "steps driven on a fallback [-]",
     "v2x_loss_measured": "measured V2X loss [-]",
-    "platoon_gap_error_mean": "platoon gap error, mean [m]",
-    "platoon_gap_error_max": "platoon gap error, max [m]",
-    "platoon_split": "1 when the platoon was split [-]",
-    "platoon_reconnected": "1 when the platoon reconnected [-]",
-    "platoon_time_to_reconnect": "time from split to reconnection [s]",
 }
-"""Metric columns of the table, with their meaning and unit."""
+"""The core's metric columns of the table, with their meaning and unit."""
 
 BASE_COLUMNS = ("variant", "scenario", "status", "error")
-TIMING_COLUMNS = ("variant", "wall_s", "solve_time_max")
+TIMING_COLUMNS = (
+    "variant",
+    "wall_s",
+    "solve_time_p50",
+    "solve_time_p99",
+    "solve_time_max",
+    "deadline_misses",
+    "planner_down_cycles",
+    "retries",
+    "fallbacks",
+)
+"""timings.csv: the run's wall time [s] and its planners' compute (the worst ego's solve time
+p50 / p99 / max [s]; deadline misses, cycles with the planner down, retries and fallbacks summed
+over the egos; retries NaN where no planner counts them)."""
+
+
+def feature_columns(name: str) -> dict[str, str]:
+    """The batch columns of feature `name`, prefixed."""
+    from ..features import FEATURES
+
+    return {f"{name}_{c}": d for c, d in FEATURES[name].batch_columns.items()}
+
+
+def metric_columns(features=()) -> dict[str, str]:
+    """The table's metric columns for a scenario whose features are `features` (names)."""
+    out = dict(METRIC_COLUMNS)
+    for name in features:
+        out.update(feature_columns(name))
+    return out
+
+
+def all_metric_columns() -> dict[str, str]:
+    """Every metric column any scenario's table may hold (the core's and every feature's)."""
+    from ..features import FEATURES
+
+    return metric_columns(FEATURES)
 
 
 def _num(v) -> float:
@@ -84,28 +116,44 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
     out["speed_avg"] = _num(over("speed_avg", lambda v: sum(v) / len(v)))
     out["fallback_steps"] = _num(over("fallback_steps", sum))
     out["v2x_loss_measured"] = _num((run.get("v2x") or {}).get("loss_measured"))
-    platoon = run.get("platoon") or {}
-    for k in ("gap_error_mean", "gap_error_max", "split", "reconnected", "time_to_reconnect"):
-        out[f"platoon_{k}"] = _num(platoon.get(k))
-    return {k: out[k] for k in METRIC_COLUMNS}
+    from ..features import FEATURES
+
+    for name, f in FEATURES.items():
+        if run.get(name) is not None:
+            for col, v in f.batch_row(run[name]).items():
+                out[f"{name}_{col}"] = _num(v)
+    return out
 
 
 def wall_figures(metrics: dict) -> dict[str, float]:
-    """Wall-clock figures of a run (not part of the deterministic table)."""
-    vals = [
-        m["solve_time_max"] for m in metrics["egos"].values() if m.get("solve_time_max") is not None
-    ]
-    return {"solve_time_max": max(vals) if vals else math.nan}
+    """Wall-clock and planner-compute figures of a run (not part of the deterministic table)."""
+    egos = metrics["egos"].values()
+
+    def over(key, fn):
+        vals = [m[key] for m in egos if m.get(key) is not None]
+        return float(fn(vals)) if vals else math.nan
+
+    return {
+        "solve_time_p50": over("solve_time_p50", max),
+        "solve_time_p99": over("solve_time_p99", max),
+        "solve_time_max": over("solve_time_max", max),
+        "deadline_misses": over("deadline_misses", sum),
+        "planner_down_cycles": over("planner_down_cycles", sum),
+        "retries": over("retries", sum),
+        "fallbacks": over("fallbacks", sum),
+    }
 
 
 def param_columns(space: VariantSpace) -> list[str]:
     return list(space.keys)
 
 
-def build_table(rows: Iterable[dict], space: VariantSpace) -> pd.DataFrame:
-    """The batch table from result rows (any order), sorted by variant."""
+def build_table(rows: Iterable[dict], space: VariantSpace, features=()) -> pd.DataFrame:
+    """The batch table from result rows (any order), sorted by variant; `features` names the
+    scenario's features, whose columns follow the core's."""
     params = param_columns(space)
-    cols = [*BASE_COLUMNS, *params, *METRIC_COLUMNS]
+    columns = metric_columns(features)
+    cols = [*BASE_COLUMNS, *params, *columns]
     rows = sorted(rows, key=lambda r: r["variant"])
     data = {c: [r.get(c) for r in rows] for c in cols}
     df = pd.DataFrame(
@@ -117,9 +165,9 @@ def build_table(rows: Iterable[dict], space: VariantSpace) -> pd.DataFrame:
         }
     )
     for p in params:
-        dtype = "int64" if VARIANT_KEYS[p].kind == "int" else "float64"
+        dtype = "int64" if key_spec(p).kind == "int" else "float64"
         df[p] = pd.Series(data[p], dtype=dtype)
-    for m in METRIC_COLUMNS:
+    for m in columns:
         df[m] = pd.Series([_num(v) for v in data[m]], dtype="float64")
     return df
 
@@ -157,7 +205,7 @@ def read_table(path: Path) -> pd.DataFrame:
     df = pd.read_csv(path, keep_default_na=False, na_values=[""])
     if "error" in df:
         df["error"] = df["error"].astype(object).where(df["error"].notna(), "").astype(str)
-    for m in METRIC_COLUMNS:
+    for m in all_metric_columns():
         if m in df:
             df[m] = df[m].astype("float64")
     return df
@@ -167,7 +215,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     """min / median / p95 / max of each metric over the successful variants."""
     ok = df[df["status"] == "ok"]
     rows = {}
-    for m in METRIC_COLUMNS:
+    for m in [c for c in all_metric_columns() if c in df]:
         v = ok[m].to_numpy(dtype=float)
         v = v[np.isfinite(v)]
         if v.size:

@@ -73,6 +73,8 @@ class VariantTask:
     """Directory to keep each variant's run directory in (None: keep nothing but metrics)."""
     timeout: float = 600.0
     """Wall-clock limit of the run [s]."""
+    space: str | None = None
+    """The variant space the params come from (None: `[variants]`)."""
 
     @property
     def variant_id(self) -> str:
@@ -106,7 +108,7 @@ def prepare_scenario(scenario: Scenario, task: VariantTask, workdir: Path) -> Sc
             f"({', '.join(sorted({e.planner for e in egos}))}); see `cosim planners`"
         )
     scen = dataclasses.replace(scen, egos=tuple(egos))
-    return apply_variant(scen, task.params, workdir)
+    return apply_variant(scen, task.params, workdir, space=scen.space(task.space))
 
 
 def error_row(task: VariantTask, reason: str) -> dict:

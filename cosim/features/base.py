@@ -189,6 +189,9 @@ class Feature:
     """The field of `Settings` that names egos (each must be an ego of the scenario)."""
     metric_units: ClassVar[dict[str, str]] = {}
     """Unit of each figure in its metrics (per ego where `metrics` is per ego)."""
+    wall_clock_metrics: ClassVar[frozenset[str]] = frozenset()
+    """Its metrics that hold or depend on wall-clock measurements (left out of determinism
+    checks and golden files; never batch columns)."""
     batch_columns: ClassVar[dict[str, str]] = {}
     """Its batch-table columns (without the `<name>_` prefix): "meaning [unit]"."""
     smaller_is_worse: ClassVar[frozenset[str]] = frozenset()

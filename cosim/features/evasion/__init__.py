@@ -59,6 +59,7 @@ class EvasionFeature(Feature):
         "solve_time_max": "s",
         "solves": "-",
     }
+    wall_clock_metrics = frozenset({"solve_time_median", "solve_time_p99", "solve_time_max"})
     batch_columns = {
         "collisions": "ego collisions [-]",
         "min_dist_vru": "smallest clearance to the pedestrian [m]",

@@ -31,7 +31,27 @@ def stopping_distance(speed: float, friction: float) -> float:
 
 def step_out(scenario: Scenario, person: str, horizon: float) -> tuple[float, float]:
     """(time [s], x [m]) at which `person` first reaches the carriageway, from a real SUMO run
-    of the scenario without egos."""
+    of the scenario without egos (kept per net, route and additional files, seed and step)."""
+    files = tuple(
+        (str(p), p.stat().st_mtime_ns)
+        for p in (scenario.net_file, *scenario.route_files, *scenario.additional_files)
+    )
+    key = (files, scenario.info.seed, scenario.sim.step_length, scenario.info.friction)
+    return _step_out(key, scenario, person, horizon)
+
+
+_STEP_OUTS: dict = {}
+"""Measured step-outs of this process, by scenario files, seed, step, friction, person, horizon."""
+
+
+def _step_out(key, scenario: Scenario, person: str, horizon: float) -> tuple[float, float]:
+    if (key, person, horizon) in _STEP_OUTS:
+        return _STEP_OUTS[(key, person, horizon)]
+    _STEP_OUTS[(key, person, horizon)] = got = _measure_step_out(scenario, person, horizon)
+    return got
+
+
+def _measure_step_out(scenario: Scenario, person: str, horizon: float) -> tuple[float, float]:
     from hdmap.network import RoadNetwork
 
     from ...world import SumoWorld

@@ -78,7 +78,8 @@ def bench_scenario(duration: float = 60.0) -> Scenario:
         dataclasses.replace(p2, planner="bench-follower", target_speed=SPEED, depart_speed=SPEED),
     )
     info = dataclasses.replace(base.info, routes=(), duration=duration)
-    return dataclasses.replace(base, info=info, egos=egos, platoon=None, rsus=())
+    features = {k: v for k, v in base.features.items() if k != "platoon"}
+    return dataclasses.replace(base, info=info, egos=egos, features=features, rsus=())
 
 
 class _Recorder:

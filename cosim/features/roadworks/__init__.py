@@ -27,6 +27,11 @@ class RoadworksFeature(Feature):
     Settings = RoadworksSettings
     ego_field = "egos"
     metric_units = {
+        "frames": "-",
+        "confirmed_tracks": "-",
+        "map_versions": "-",
+        "camera_updates": "-",
+        "denm_updates": "-",
         "detection_precision": "-",
         "detection_recall": "-",
         "recall_in_view": "-",
@@ -57,6 +62,7 @@ class RoadworksFeature(Feature):
         "perception_time_mean": "s",
         "perception_time_max": "s",
     }
+    wall_clock_metrics = frozenset({"perception_time_mean", "perception_time_max"})
     batch_columns = {
         "boundary_violations": "steps with a footprint corner beyond the map's boundary [-]",
         "boundary_violation_max": "deepest corner beyond the map's boundary [m]",

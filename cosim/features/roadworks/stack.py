@@ -7,7 +7,7 @@ each ego it names:
 - plans on the prior map (`prior_map = "open"`: `hdmap.prior_map.lane_keeping_path`, the road
   as before the roadworks; "net": SUMO's network, which already knows the closure);
 - before every plan request (the camera runs at `camera.frame_period`, on the planner's grid):
-  its camera (`cosim.camera`) detects the bollards from the true pose, its GPS (`cosim.gnss`)
+  its camera (`camera`) detects the bollards from the true pose, its GPS (`gnss`)
   gives the noisy pose, the pipeline (`perception.pipeline`) updates the bollard tracks and,
   when the boundary changed, makes a new map version (source "camera");
 - every roadworks DENM (cause 3) it received through the channel with closed lanes becomes a

@@ -60,7 +60,20 @@ class VruFeature(Feature):
         "solve_time_p99": "s",
         "solve_time_max": "s",
         "failed_cycles": "-",
+        "solver_status": "cycles per solver status",
+        "homotopy_chosen": "cycles per homotopy class chosen",
     }
+    wall_clock_metrics = frozenset(
+        {
+            "solved_in_period",
+            "solve_time_p50",
+            "solve_time_p99",
+            "solve_time_max",
+            "solver_status",
+            "homotopy_chosen",
+            "failed_cycles",
+        }
+    )
     batch_columns = {
         "collisions": "ego collisions [-]",
         "min_dist_vru": "smallest clearance to a pedestrian or cyclist [m]",

@@ -1,4 +1,4 @@
-"""`cosim tune ca-mpc`: the CLI of `cosim.tune`."""
+"""`cosim tune ca-mpc`: the CLI of `tune`."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 the seed did for its initial guesses (D4.2 section 2.3, after Table 1).
 
 Each trial samples the weights log-uniformly from a tenth to ten times Table 1's values (q_slack
-from 1 to 100), runs every variant (`cosim.urban_variants`, in-process, one planner whose
+from 1 to 100), runs every variant (urban-vru's `[spaces.zebra]`, in-process, one planner whose
 weights are solver parameters: no rebuild per trial) and scores it against
 
 - safety: 100 per collision, plus 10 per metre the clearance to a VRU fell below 1 m;
@@ -30,7 +30,7 @@ from ...errors import CosimError
 from ...links import InProcessLink
 from ...loop import CoSimulation
 from ...metrics import run_metrics
-from .urban_variants import urban_variants
+from .variants import zebra_variants
 
 TUNED = ("q_s", "q_c", "q_c_terminal", "q_r", "q_a", "q_omega", "q_j", "q_slack")
 """The weights a study searches over."""
@@ -56,7 +56,7 @@ class _SharedLink(InProcessLink):
 
 def variant_score(metrics: dict, drive_time: float, v0: float) -> float:
     """Safety + comfort + time of one variant's metrics.json (see the module docstring)."""
-    e = metrics["run"]["exp1"]["EGO"]
+    e = metrics["run"]["vru"]["EGO"]
     ego = metrics["egos"]["EGO"]
     clearance = e.get("min_dist_vru")
     safety = 100.0 * e["collisions"] + (
@@ -99,7 +99,7 @@ def tune_ca_mpc(
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    scenarios = urban_variants(
+    scenarios = zebra_variants(
         variants, seed=seed, drive_time=drive_time, planner="ca-mpc", options={}
     )
     planner = CaMpcPlanner(settings or CaMpcSettings())

@@ -50,3 +50,33 @@ def apply_zebra_lead(scenario: Scenario, lead: float, index: int) -> Scenario:
         pos = max(zebra_s(scenario, e.route, index) - front - e.depart_speed * lead, MIN_DEPART_POS)
         egos.append(dataclasses.replace(e, depart_pos=pos))
     return dataclasses.replace(scenario, egos=tuple(egos))
+
+
+def zebra_variants(
+    n: int,
+    seed: int = 0,
+    drive_time: float | None = None,
+    planner: str | None = None,
+    options: dict | None = None,
+    scenario: str = "urban-vru",
+    workdir: Path | None = None,
+) -> list[Scenario]:
+    """Variants 0 .. n-1 of `scenario`'s `[spaces.zebra]` (EXP1's test and tuning set), with
+    `drive_time` fixed if given and, if given, another planner (and its options) for every ego."""
+    import tempfile
+
+    from ...batch.apply import variant_scenarios
+    from ...scenario import load_scenario
+
+    base = load_scenario(scenario)
+    if planner is not None:
+        egos = tuple(
+            dataclasses.replace(e, planner=planner, planner_options=dict(options or {}))
+            for e in base.egos
+        )
+        base = dataclasses.replace(base, egos=egos)
+    space = base.space("zebra")
+    if drive_time is not None:
+        space = space.with_fixed(drive_time=drive_time)
+    work = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="zebra-"))
+    return [scen for _, scen in variant_scenarios(base, space, n, seed, work)]
