@@ -138,9 +138,11 @@ def cmd_batch(args) -> int:
         header={
             "scenario": table["scenario"].iloc[0],
             "seed": args.seed,
+            "variant space": args.space or "variants",
             "executor": executor.description,
             "baseline": thresholds.source if thresholds else "none",
         },
+        timings=_timings(directory),
     )
     n_fail_variants = 0 if checks is None else int(failures(checks)["variant"].nunique())
     print(

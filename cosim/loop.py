@@ -102,6 +102,10 @@ class CoSimulation:
             scen, self.network, self.egos, self._emit, self.reroute, zenoh=self.zenoh
         )
         self.features = {n: FEATURES[n](s, self.ctx) for n, s in scen.features.items()}
+        self._sumo_hits: set[tuple[str, str]] = set()
+        """SUMO collisions of egos in the last step (an episode is counted once)."""
+        self._clearance: ClearanceMonitor | None = None
+        """Footprint clearances; made once SUMO runs (it needs the static objects)."""
         for spec in scen.egos:
             own = [f.reference_path(spec) for f in self.features.values()]
             ref = next((r for r in own if r is not None), None)
@@ -129,7 +133,6 @@ class CoSimulation:
         scen, sim = self.scenario, self.scenario.sim
         dt = sim.step_length
         rec = Recorder()
-        self._sumo_hits: set[tuple[str, str]] = set()
         background = 0
         n_steps = int(math.floor(scen.info.duration / dt + 1e-9))
         traffic_every = max(int(round(TRAFFIC_LOG_PERIOD / dt)), 1)

@@ -30,7 +30,20 @@ KEY_METRICS: dict[str, Literal["high", "low"]] = {
     "time_to_goal_max": "high",
     "fallback_stops": "high",
 }
-"""Metrics plotted and ranked in the report, with the direction that is worse."""
+"""The core's metrics plotted and ranked in the report, with the direction that is worse."""
+
+
+def key_metrics(table: pd.DataFrame) -> dict[str, Literal["high", "low"]]:
+    """The core's key metrics and every feature column the table holds, with their worse side."""
+    from ..features import FEATURES
+
+    out = dict(KEY_METRICS)
+    for name, f in FEATURES.items():
+        for col in f.batch_columns:
+            if f"{name}_{col}" in table:
+                out[f"{name}_{col}"] = "low" if col in f.smaller_is_worse else "high"
+    return out
+
 
 WORST_N = 5
 
@@ -115,7 +128,7 @@ def plot_distributions(table: pd.DataFrame, baseline: pd.DataFrame | None, path:
     import matplotlib.pyplot as plt
 
     ok = table[table["status"] == "ok"]
-    metrics = [m for m in KEY_METRICS if np.isfinite(ok[m].to_numpy(dtype=float)).any()]
+    metrics = [m for m in key_metrics(table) if np.isfinite(ok[m].to_numpy(dtype=float)).any()]
     if not metrics:
         return []
     cols = 3
@@ -157,7 +170,7 @@ def worst_variants(table: pd.DataFrame, n: int = WORST_N) -> dict[str, pd.DataFr
     worst values."""
     ok = table[table["status"] == "ok"]
     out = {}
-    for m, worse in KEY_METRICS.items():
+    for m, worse in key_metrics(table).items():
         v = ok[np.isfinite(ok[m].to_numpy(dtype=float))]
         if len(v) and v[m].nunique() > 1:
             out[m] = v.sort_values([m, "variant"], ascending=[worse == "low", True]).head(n)
@@ -174,8 +187,10 @@ def write_report(
     fmt: Literal["md", "html"] = "md",
     baseline: pd.DataFrame | None = None,
     header: dict | None = None,
+    timings: pd.DataFrame | None = None,
 ) -> Path:
-    """report.md or report.html (with distributions.png) in `out_dir`."""
+    """report.md or report.html (with distributions.png) in `out_dir`; `timings` (timings.csv)
+    adds the planners' compute over the variants."""
     out_dir = Path(out_dir)
     blocks: list[tuple[str, object]] = [("h1", title)]
     n_err = int((table["status"] != "ok").sum())
@@ -198,6 +213,11 @@ def write_report(
     if len(s):
         s = s.reset_index().rename(columns={"index": "metric"})
         blocks += [("h2", "Metrics over the successful variants"), ("table", s)]
+    if timings is not None and len(timings):
+        blocks += [
+            ("h2", "Planner compute (wall clock, not deterministic)"),
+            ("table", _compute_summary(timings)),
+        ]
     if checks is not None:
         fails = failures(checks)
         blocks.append(("h2", "Regressions"))
@@ -221,17 +241,43 @@ def write_report(
             ("table", table[table["status"] != "ok"][["variant", *params, "error"]]),
         ]
     worst = worst_variants(table)
+    keys = key_metrics(table)
     blocks.append(("h2", "Worst variants"))
     if not worst:
         blocks.append(("p", "The key metrics are the same in every variant."))
     for m, df in worst.items():
         blocks += [
-            ("h3", f"{m} ({'lowest' if KEY_METRICS[m] == 'low' else 'highest'} first)"),
+            ("h3", f"{m} ({'lowest' if keys[m] == 'low' else 'highest'} first)"),
             ("table", df[["variant", *params, m]]),
         ]
     path = out_dir / f"report.{fmt}"
     path.write_text(_markdown(blocks) if fmt == "md" else _html(blocks, title), encoding="utf-8")
     return path
+
+
+def _compute_summary(timings: pd.DataFrame) -> pd.DataFrame:
+    """median / p99 / max over the variants of each timings.csv column (seconds as ms)."""
+    rows = []
+    for c in timings.columns:
+        if c == "variant":
+            continue
+        v = timings[c].to_numpy(dtype=float)
+        v = v[np.isfinite(v)]
+        if not v.size:
+            continue
+        scale, unit = (
+            (1e3, "ms") if c.startswith("solve_time") else (1.0, "s" if c == "wall_s" else "-")
+        )
+        rows.append(
+            {
+                "figure": f"{c} [{unit}]",
+                "median": float(np.median(v)) * scale,
+                "p99": float(np.percentile(v, 99)) * scale,
+                "max": float(v.max()) * scale,
+                "sum": float(v.sum()) * scale if unit == "-" else math.nan,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def _markdown(blocks) -> str:
