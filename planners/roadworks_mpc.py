@@ -62,7 +62,7 @@ class DynamicLaneSettings:
     """MPC weight of the squared lateral error to the guide [1/m^2], per stage."""
     r: float = 10.0
     """MPC weight of the squared steering change [1/rad^2], per stage."""
-    n_stages: float = 25
+    n_stages: int = 25
     """MPC stages over the path."""
     length: float = 50.0
     """Path length of each plan [m]."""

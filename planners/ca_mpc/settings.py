@@ -211,9 +211,9 @@ class TMpcSettings:
     consistency_bonus: float = 0.15
     """The local planner of last cycle's executed homotopy class has its cost scaled by
     (1 - consistency_bonus) when choosing [-]."""
-    lateral_offsets: tuple = (-2.0, -1.0, 0.0, 1.0, 2.0)
+    lateral_offsets: tuple[float, ...] = (-2.0, -1.0, 0.0, 1.0, 2.0)
     """Lateral offsets from the reference the guidance paths aim at [m]."""
-    speed_factors: tuple = (1.0, 0.6, 0.3, 0.0)
+    speed_factors: tuple[float, ...] = (1.0, 0.6, 0.3, 0.0)
     """Speeds of the guidance paths, as fractions of the reference velocity (0: stop) [-]."""
 
     def __post_init__(self) -> None:
