@@ -1,104 +1,94 @@
 """Planner registry: name -> factory. `cosim run` and `cosim planner serve` look planners up here.
 
 A planner takes options that set fields of its settings dataclasses, e.g. `time_gap = 2.0`
-for the platoon planners or `solver = "fatrop"` for `ca-mpc`; unknown options are rejected by
-name.
+for the platoon planners or `solver = "fatrop"` for `ca-mpc`. `check_planner_options` types
+raw values (TOML, command-line text) by those fields with `planners.options` and rejects unknown
+names and bad values; every factory gets the typed options.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Mapping
+from typing import Any, Callable, Mapping
 
 from .base import Planner
+from .errors import PlannerError, PlannerOptionError, UnknownOptionError, UnknownPlannerError
 from .lane_follow import LaneFollowPlanner, LaneFollowSettings
 from .mpcc_settings import MpccSettings
+from .options import convert_options, settings_instances
 from .platoon import PlatoonFollowerPlanner, PlatoonLeaderPlanner, PlatoonSettings
 from .roadworks_mpc import DynamicLaneSettings, RoadworksMpcPlanner
 
-
-class UnknownPlannerError(KeyError):
-    """No planner is registered under that name, or it has no such option."""
-
-    def __str__(self) -> str:
-        return self.args[0]
-
-
-def _split(options: Mapping[str, float], *classes):
-    """Options spread over settings dataclasses: one instance of each."""
-    out = []
-    left = dict(options)
-    for cls in classes:
-        names = {f.name for f in dataclasses.fields(cls)}
-        mine = {k: float(v) for k, v in left.items() if k in names}
-        out.append(cls(**mine))
-        for k in mine:
-            del left[k]
-    return out, left
+__all__ = [
+    "PlannerError",
+    "PlannerOptionError",
+    "UnknownOptionError",
+    "UnknownPlannerError",
+    "check_planner_options",
+    "make_planner",
+    "planner_names",
+    "planner_options",
+]
 
 
 def _lane_follow(options):
-    (lane,), left = _split(options, LaneFollowSettings)
+    (lane,), left = settings_instances("lane-follow", options, LaneFollowSettings)
     return LaneFollowPlanner(lane), left
 
 
 def _roadworks_mpc(options):
-    (lane,), left = _split(options, DynamicLaneSettings)
+    (lane,), left = settings_instances("roadworks-mpc", options, DynamicLaneSettings)
     return RoadworksMpcPlanner(lane), left
 
 
-def _platoon(cls):
+def _platoon(name: str, cls):
     def make(options):
-        (platoon, lane), left = _split(options, PlatoonSettings, LaneFollowSettings)
+        (platoon, lane), left = settings_instances(
+            name, options, PlatoonSettings, LaneFollowSettings
+        )
         return cls(platoon, lane), left
 
     return make
 
 
 def _mpcc(options):
-    """EXP8's MPCC; integer settings (horizon, sub-steps, ...) are taken as integers."""
+    """EXP8's MPCC (CasADi imported on first use)."""
     from .mpcc import MpccPlanner
 
-    kinds = {f.name: f.type for f in dataclasses.fields(MpccSettings)}
-    mine = {
-        k: (int(v) if kinds[k] in (int, "int") else float(v))
-        for k, v in options.items()
-        if k in kinds
-    }
-    return MpccPlanner(MpccSettings(**mine)), {k: v for k, v in options.items() if k not in mine}
+    (settings,), left = settings_instances("mpcc", options, MpccSettings)
+    return MpccPlanner(settings), left
 
 
 _REGISTRY: dict[str, tuple[Callable, tuple[type, ...]]] = {
     "mpcc": (_mpcc, (MpccSettings,)),
     "lane-follow": (_lane_follow, (LaneFollowSettings,)),
-    "platoon-leader": (_platoon(PlatoonLeaderPlanner), (PlatoonSettings, LaneFollowSettings)),
-    "platoon-follower": (_platoon(PlatoonFollowerPlanner), (PlatoonSettings, LaneFollowSettings)),
+    "platoon-leader": (
+        _platoon("platoon-leader", PlatoonLeaderPlanner),
+        (PlatoonSettings, LaneFollowSettings),
+    ),
+    "platoon-follower": (
+        _platoon("platoon-follower", PlatoonFollowerPlanner),
+        (PlatoonSettings, LaneFollowSettings),
+    ),
     "roadworks-mpc": (_roadworks_mpc, (DynamicLaneSettings,)),
 }
 
 
 def _ca_mpc(options):
-    from .ca_mpc.options import PlannerOptionError, ca_mpc_settings
+    from .ca_mpc.options import ca_mpc_settings
     from .ca_mpc.planner import CaMpcPlanner
-    from .ca_mpc.settings import WeightsFileError
 
-    try:
-        settings, weights, left = ca_mpc_settings(options)
-    except (PlannerOptionError, WeightsFileError) as exc:
-        raise UnknownPlannerError(f"planner 'ca-mpc': {exc}") from None
+    settings, weights, left = ca_mpc_settings(options, "ca-mpc")
     return CaMpcPlanner(settings, weights), left
 
 
 def _t_mpc(options):
-    from .ca_mpc.options import PlannerOptionError, ca_mpc_settings, split_options
-    from .ca_mpc.settings import TMpcSettings, WeightsFileError
+    from .ca_mpc.options import ca_mpc_settings
+    from .ca_mpc.settings import TMpcSettings
     from .ca_mpc.tmpc import TMpcPlanner
 
-    try:
-        (tmpc,), rest = split_options(options, TMpcSettings)
-        settings, weights, left = ca_mpc_settings(rest)
-    except (PlannerOptionError, WeightsFileError) as exc:
-        raise UnknownPlannerError(f"planner 't-mpc': {exc}") from None
+    (tmpc,), rest = settings_instances("t-mpc", options, TMpcSettings)
+    settings, weights, left = ca_mpc_settings(rest, "t-mpc")
     return TMpcPlanner(settings, weights, tmpc), left
 
 
@@ -151,19 +141,19 @@ def _entry(name: str):
         ) from None
 
 
-def check_planner_options(name: str, options: Mapping[str, float]) -> None:
-    """Raise UnknownPlannerError for an unknown planner or option."""
-    allowed = planner_options(name)
-    bad = [k for k in options if k not in allowed]
-    if bad:
-        raise UnknownPlannerError(
-            f"planner '{name}' has no option '{bad[0]}'; options: {', '.join(allowed)}"
-        )
+def check_planner_options(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """`options` typed by planner `name`'s settings fields (`planners.options`), after its
+    settings classes have accepted them. UnknownPlannerError for an unknown planner,
+    UnknownOptionError for an unknown option, PlannerOptionError for a bad value."""
+    _, classes = _entry(name)
+    typed = convert_options(name, classes, options)
+    settings_instances(name, typed, *classes)
+    return typed
 
 
-def make_planner(name: str, options: Mapping[str, float] | None = None) -> Planner:
-    """A new planner registered under `name`, with `options` applied to its settings."""
+def make_planner(name: str, options: Mapping[str, Any] | None = None) -> Planner:
+    """A new planner registered under `name`, with `options` (raw or typed values) applied to
+    its settings."""
     factory, _ = _entry(name)
-    check_planner_options(name, options or {})
-    planner, _ = factory(options or {})
+    planner, _ = factory(check_planner_options(name, options or {}))
     return planner

@@ -23,7 +23,7 @@ from planners.ca_mpc.settings import (
     load_weights,
     weights_toml,
 )
-from planners.registry import UnknownPlannerError, make_planner
+from planners.registry import PlannerOptionError, make_planner
 from v2x.plan import ObjectClass, TrajectoryStatus
 
 
@@ -138,9 +138,9 @@ def test_weights_file_round_trip_and_errors(tmp_path):
         load_weights(f)
     with pytest.raises(WeightsFileError, match="does not exist"):
         load_weights(tmp_path / "nope.toml")
-    with pytest.raises(UnknownPlannerError, match="solver"):
+    with pytest.raises(PlannerOptionError, match="solver"):
         make_planner("ca-mpc", {"solver": "simplex"})
-    with pytest.raises(UnknownPlannerError, match="horizon_steps"):
+    with pytest.raises(PlannerOptionError, match="horizon_steps"):
         make_planner("ca-mpc", {"horizon_steps": 3.5})
 
 
