@@ -9,7 +9,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from hdmap.errors import MapError
-from planners.registry import UnknownPlannerError
+from planners.errors import PlannerError
 from v2x.transport import TransportError
 
 from . import cli_batch
@@ -174,10 +174,8 @@ def _cmd_planner_serve(args) -> int:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ScenarioError(f"--option takes KEY=VALUE, got '{item}'")
-        try:
-            options[key.strip()] = float(value)
-        except ValueError:  # a text option (a solver name, a file)
-            options[key.strip()] = value.strip()
+        options[key.strip()] = value.strip()  # text, typed by the planner's settings fields
+    # typed (or refused: PlannerOptionError) before any Zenoh session opens
     planner = make_planner(args.planner, options)
     keys = Keys(args.run)
     session = open_session(_zenoh_settings(args))
@@ -486,7 +484,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (CosimError, MapError, UnknownPlannerError, TransportError) as exc:
+    except (CosimError, MapError, PlannerError, TransportError) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:

@@ -208,3 +208,27 @@ def test_weights_file_then_weight_options_over_it(tmp_path):
         PlannerOptionError, match="option 'weights_file': weights file .* not exist"
     ):
         ca_mpc_settings({"weights_file": str(tmp_path / "nope.toml")})
+
+
+@pytest.mark.parametrize(
+    "planner,option,line",
+    [
+        ("lane-follow", "horizon=abc", "planner 'lane-follow': option 'horizon' must be a number"),
+        ("mpcc", "steps=abc", "planner 'mpcc': option 'steps' must be an integer, got 'abc'"),
+        ("mpcc", "horizon=abc", "planner 'mpcc' has no option 'horizon'; options: d_safe"),
+    ],
+)
+def test_planner_serve_refuses_a_bad_option_before_opening_zenoh(
+    planner, option, line, capsys, monkeypatch
+):
+    import v2x.transport
+    from cosim.cli import EXIT_ERROR, main
+
+    def no_session(*_a, **_k):
+        raise AssertionError("a Zenoh session was opened")
+
+    monkeypatch.setattr(v2x.transport, "open_session", no_session)
+    argv = ["planner", "serve", "--planner", planner, "--ego", "EGO", "--run", "r"]
+    assert main(argv + ["--option", option]) == EXIT_ERROR
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("cosim: error: ") and line in err[0]
