@@ -18,6 +18,7 @@ import numpy as np
 
 from hdmap.polyline import closest_on_polyline
 from planners.models import VehicleParams
+from v2x.angles import wrap_angle  # re-exported: cosim.control.wrap_angle
 from v2x.plan import Trajectory
 
 from .plant import PlantState
@@ -127,11 +128,6 @@ def _stays_stopped(traj: Trajectory, t: float) -> bool:
     ahead = (traj.t > t) & (traj.t <= t + HOLD_PREVIEW)
     end = float(np.interp(t + HOLD_PREVIEW, traj.t, traj.speed))
     return end <= STANDSTILL_SPEED and not bool(np.any(traj.speed[ahead] > STANDSTILL_SPEED))
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to [-pi, pi) [rad]."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

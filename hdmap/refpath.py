@@ -53,6 +53,8 @@ from scipy.interpolate import CubicSpline
 from scipy.linalg import solveh_banded
 from scipy.spatial import cKDTree
 
+from v2x.angles import turn_offset
+
 from .errors import PathError
 
 __all__ = [
@@ -532,7 +534,7 @@ class ReferencePath:
         _, r1, _ = self._eval(sc)
         raw = np.arctan2(r1[..., 1], r1[..., 0])
         ref = np.interp(sc, self._s, self._heading_k)
-        return raw + 2.0 * np.pi * np.round((ref - raw) / (2.0 * np.pi))
+        return raw + turn_offset(raw, ref)
 
     def curvature(self, s: ArrayLike) -> NDArray[np.float64]:
         """Signed curvature [1/m], positive when the path turns left.
@@ -664,7 +666,7 @@ class ReferencePath:
             "s": s,
             "x": r[:, 0],
             "y": r[:, 1],
-            "heading": raw + 2.0 * np.pi * np.round((ref - raw) / (2.0 * np.pi)),
+            "heading": raw + turn_offset(raw, ref),
             "curvature": (r1[:, 0] * r2[:, 1] - r1[:, 1] * r2[:, 0]) / norm**3,
             "b_left": b_left,
             "b_right": b_right,

@@ -39,15 +39,11 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from .angles import wrap_angle
 from .messages import Cam, CamLowFrequency, DriveDirection, PathPoint, PlatoonRole, StationType
 
 EPS = 1e-6
 """Tolerance of time comparisons [s] (simulation times are sums of 0.05 s steps)."""
-
-
-def wrap_angle(a: float) -> float:
-    """An angle wrapped to [-pi, pi) [rad]."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

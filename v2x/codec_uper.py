@@ -53,6 +53,7 @@ import asn1tools
 
 from . import codec_convert as conv
 from . import codec_etsi as etsi
+from .angles import wrap_angle
 from .codec_errors import CodecError
 from .codec_wire import MSGPACK as _MSGPACK
 from .messages import (
@@ -601,10 +602,6 @@ def _angle_code(rad: float) -> int:
     return round(math.degrees(rad) % 360.0 * 10.0) % 3600
 
 
-def _wrap_pi(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _angle_si(code: int) -> float:
     if code >= 3600:
         return math.nan
@@ -785,7 +782,7 @@ def cpm_from_value(v: dict, to_xy: Callable | None, t_ref: float | None) -> Cpm:
                         range=STANDARD_LENGTH_12B.decode(shape["range"]),
                         heading=0.0
                         if span >= 3599
-                        else _wrap_pi(math.radians((start + span / 2.0) / 10.0)),
+                        else wrap_angle(math.radians((start + span / 2.0) / 10.0)),
                         fov=fov,
                     )
                 )

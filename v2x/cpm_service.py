@@ -34,15 +34,12 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from .angles import wrap_angle
 from .messages import Cpm, PerceivedObject, SensorInfo, StationType
 from .plan import ObjectClass
 
 EPS = 1e-6
 """Tolerance of time comparisons [s]."""
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -259,7 +256,7 @@ class CpmService:
                 age >= cfg.t_object_max - EPS
                 or math.hypot(d.x - tr.x, d.y - tr.y) > cfg.position_threshold
                 or abs(d.speed - tr.speed) > cfg.speed_threshold
-                or abs(_wrap(d.heading - tr.heading)) > cfg.heading_threshold
+                or abs(wrap_angle(d.heading - tr.heading)) > cfg.heading_threshold
             ):
                 selected.append(d)
         if cfg.vru_grouping and vru_waiting and any(d.cls.is_vru for d in selected):

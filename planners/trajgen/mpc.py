@@ -45,6 +45,7 @@ from typing import Literal
 import numpy as np
 
 from hdmap.polyline import closest_on_polyline
+from v2x.angles import turn_offset
 
 from ..models import VehicleParams, kinematic_casadi
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
@@ -208,13 +209,13 @@ class KinematicMpc(Generator):
                     [np.interp(grid, np.arange(n + 2), ext[:, j]) for j in range(3)]
                 )
                 delta = np.interp(np.arange(n) + shift, np.arange(n), warm["delta"])
-                X[:, 2] += 2 * math.pi * round((state.heading - xp[0, 2]) / (2 * math.pi))
+                X[:, 2] += turn_offset(xp[0, 2], state.heading)
                 return delta, X
         s = s0 + ds * np.arange(1, n + 1)
         gx, gy = frame.point(s)
         tx, ty = frame.tangent(s, cfg.tangent_window)
         psi = np.unwrap(np.concatenate(([state.heading], np.arctan2(ty, tx))))
-        psi += 2 * math.pi * np.round((state.heading - psi[0]) / (2 * math.pi))
+        psi += turn_offset(psi[0], state.heading)
         delta = steer_for_curvature(np.diff(psi) / ds, cfg.vehicle)
         delta[0] = d_prev
         return delta, np.column_stack((gx, gy, psi[1:]))

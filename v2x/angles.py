@@ -1,0 +1,42 @@
+"""Angles [rad]: the one `wrap_angle` of the code base.
+
+It lives in `v2x`, the bottom layer (it imports no other package of the project), so that every
+package may import it without a cycle: v2x itself (CAM / CPM generation rules, the UPER codec),
+hdmap, perception, planners and cosim (`cosim.control.wrap_angle` re-exports it).
+
+The formula is the modulo one the co-simulator, the CAM / CPM services and the codec have always
+used, `(a + pi) % 2 pi - pi`, so that replacing their copies kept every output bit for bit. It is
+not the exact IEEE remainder (`math.remainder(a, 2 pi)`): adding pi first rounds away the low bits
+of a small angle (an error up to 4.4e-16 rad), which is harmless for the differences of headings
+it is used on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+TAU = 2.0 * math.pi
+"""A full turn [rad]."""
+
+
+def wrap_angle(a: float) -> float:
+    """`a` [rad] wrapped into [-pi, pi)."""
+    r = (a + math.pi) % TAU - math.pi
+    # (a + pi) % 2 pi rounds up to 2 pi itself for a just below -pi (the modulo of a tiny
+    # negative number); r = pi then, and -pi is the same angle inside the interval
+    return r if r < math.pi else -math.pi
+
+
+def wrap_angles(a: ArrayLike) -> NDArray[np.float64]:
+    """`wrap_angle` of each element of `a` [rad] (numpy's modulo: the same formula)."""
+    r = (np.asarray(a, dtype=float) + math.pi) % TAU - math.pi
+    return np.where(r < math.pi, r, -math.pi)
+
+
+def turn_offset(raw: ArrayLike, ref: ArrayLike) -> NDArray[np.float64]:
+    """The whole turns 2 pi k [rad] that bring `raw` nearest to `ref` (unwrapping a heading onto
+    a reference one: raw + turn_offset(raw, ref) is within pi of ref)."""
+    return TAU * np.round((np.asarray(ref) - raw) / TAU)
