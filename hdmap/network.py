@@ -40,6 +40,7 @@ from shapely import LineString, Point, Polygon, STRtree
 from sumolib.net.lane import SUMO_VEHICLE_CLASSES
 
 from .errors import MapError, NetLoadError, PathError, RouteError
+from .geometry import smoothstep
 from .refpath import DEFAULT_SMOOTHING, ReferencePath
 
 __all__ = ["Lane", "RoadNetwork"]
@@ -131,12 +132,6 @@ def _interp_polyline(
     xy: NDArray[np.float64], cum: NDArray[np.float64], stations: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     return np.column_stack((np.interp(stations, cum, xy[:, 0]), np.interp(stations, cum, xy[:, 1])))
-
-
-def _smoothstep(u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """C1 blend weight ``3u^2 - 2u^3`` on [0, 1]."""
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
 
 
 # ---------------------------------------------------------------------- UTM fallback
@@ -525,7 +520,7 @@ class _PathBuilder:
         pre = a[ca < f0 * la]
         n_b = max(int(math.ceil(blend / (_BLEND_SPACING_FACTOR * self._ds))), 8)
         frac = np.linspace(f0, 1.0, n_b + 1)
-        w = _smoothstep((frac - f0) / (1.0 - f0)) if f0 < 1.0 else np.ones_like(frac)
+        w = smoothstep((frac - f0) / (1.0 - f0)) if f0 < 1.0 else np.ones_like(frac)
         pa = _interp_polyline(a, ca, frac * la)
         pb = _interp_polyline(b, cb, frac * lb)
         mix = (1.0 - w)[:, None] * pa + w[:, None] * pb

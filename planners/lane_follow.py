@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdmap.geometry import smoothstep
 from hdmap.polyline import closest_on_polyline, project_on_polyline
 from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
@@ -119,7 +120,7 @@ class LaneFollowPlanner(Planner):
         kappa = np.where(beyond > 0.0, 0.0, np.interp(s, ref.s, ref.curvature))
         blend = max(cfg.rejoin_time * v[0], cfg.rejoin_min)
         u = np.clip((s - s_ego) / blend, 0.0, 1.0)
-        d = d_ego * (1.0 - u * u * (3.0 - 2.0 * u))
+        d = d_ego * (1.0 - smoothstep(u))
         dd_ds = -d_ego * 6.0 * u * (1.0 - u) / blend
         nx, ny = -np.sin(heading_ref), np.cos(heading_ref)
         x = x_ref + d * nx

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdmap.geometry import smoothstep
 from hdmap.polyline import project_on_polyline
 from v2x.plan import PlanRequest, Trajectory
 
@@ -74,11 +75,6 @@ class DynamicLaneSettings:
     """Gap between the front bumper and an impassable corridor at standstill [m]."""
 
 
-def _smoothstep(u: np.ndarray) -> np.ndarray:
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
-
 def needed_offset(b_left: np.ndarray, b_right: np.ndarray, half: float) -> np.ndarray:
     """Lateral shift [m] of the lane centre each sample needs (before smoothing)."""
     need_left = np.maximum(half - b_right, 0.0)  # the right bound cuts in
@@ -91,7 +87,7 @@ def needed_offset(b_left: np.ndarray, b_right: np.ndarray, half: float) -> np.nd
 def lane_offset(s: np.ndarray, s_need: np.ndarray, o_need: np.ndarray, ramp: float) -> np.ndarray:
     """Smoothed lateral shift o*(s) [m] of the lane centre at `s` from the needed shifts o_need
     at s_need (step 1 of the module docstring)."""
-    w = 1.0 - _smoothstep(np.abs(s[:, None] - s_need[None, :]) / ramp)
+    w = 1.0 - smoothstep(np.abs(s[:, None] - s_need[None, :]) / ramp)
     up = np.max(np.maximum(o_need, 0.0)[None, :] * w, axis=1, initial=0.0)
     down = np.min(np.minimum(o_need, 0.0)[None, :] * w, axis=1, initial=0.0)
     return up + down

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdmap.geometry import smoothstep
+
 from .cycle import Cycle
 from .predict import Prediction
 from .settings import CaMpcSettings, TMpcSettings
@@ -161,8 +163,7 @@ def candidates(
             v[k + 1] = max(v[k] + a * dt, 0.0)
             s[k + 1] = s[k] + 0.5 * (v[k] + v[k + 1]) * dt
         for off in offsets:
-            u = np.clip(tau / LATERAL_TIME, 0.0, 1.0)
-            d = d0 + (off - d0) * u * u * (3.0 - 2.0 * u)
+            d = d0 + (off - d0) * smoothstep(tau / LATERAL_TIME)
             xy = _to_xy(cycle, s, d)
             free = True
             for pr in cycle.predictions:

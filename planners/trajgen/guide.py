@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from hdmap.geometry import smoothstep
 from hdmap.polyline import project_on_polyline
 
 from .base import Guide
@@ -166,7 +167,7 @@ def corridor(
     hi = bl - margin
     if frame.has_bounds:
         u = np.clip((s - s0) / recover_distance, 0.0, 1.0)
-        keep = 1.0 - u * u * (3.0 - 2.0 * u)
+        keep = 1.0 - smoothstep(u)
         bl0, br0 = frame.bounds([s0])
         lo = lo - max((-br0[0] + margin) - d0, 0.0) * keep
         hi = hi + max(d0 - (bl0[0] - margin), 0.0) * keep
