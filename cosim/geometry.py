@@ -5,19 +5,13 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-_CORNERS = np.array([[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5], [0.5, 0.5]])
+from planners.vehicle.footprint import footprint_corners
 
 
 def rectangles(cx, cy, heading, length, width) -> np.ndarray:
-    """Oriented rectangles as an array of shapely Polygons (one per entry) [m]."""
-    cx, cy, heading, length, width = (
-        np.atleast_1d(np.asarray(a, dtype=float)) for a in (cx, cy, heading, length, width)
-    )
-    c, s = np.cos(heading), np.sin(heading)
-    lx = _CORNERS[None, :, 0] * length[:, None]
-    ly = _CORNERS[None, :, 1] * width[:, None]
-    px = cx[:, None] + lx * c[:, None] - ly * s[:, None]
-    py = cy[:, None] + lx * s[:, None] + ly * c[:, None]
+    """Oriented rectangles around centres (cx, cy) as an array of shapely Polygons (one per
+    entry) [m]; corners by `planners.vehicle.footprint`."""
+    px, py = footprint_corners(cx, cy, heading, length, width, closed=True)
     return shapely.polygons(np.stack([px, py], axis=-1))
 
 

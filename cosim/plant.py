@@ -13,9 +13,7 @@ import math
 from dataclasses import dataclass
 
 from planners.models import VehicleParams, rk4_step, slip_angle
-
-G = 9.81
-"""Gravity [m/s^2]."""
+from planners.vehicle.params import G
 
 
 @dataclass

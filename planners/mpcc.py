@@ -54,6 +54,7 @@ from .base import Planner
 from .lane_follow import LaneFollowPlanner, LaneFollowSettings
 from .mpcc_settings import MpccSettings, MpccSolver
 from .vehicle import SingleTrackModel, SingleTrackParams, TyreParams
+from .vehicle.footprint import corner_offsets
 from .vehicle.params import G
 from .vehicle.single_track import NU, NX, drag_force
 
@@ -159,7 +160,7 @@ class MpccPlanner(Planner):
         u_ub = [s.max_steer_rate, p.m * s.max_jerk, inf]
         r_disc = math.hypot(length / (2 * D), width / 2)
         offsets = [cog_to_centre + length * ((2 * j + 1) / (2 * D) - 0.5) for j in range(D)]
-        front, rear = cog_to_centre + length / 2, cog_to_centre - length / 2
+        fl, rl, rr, fr = corner_offsets(length, width, cog_to_centre)
         eq: list[bool] = []
 
         def stage(xk, sl, pk, constrained: bool) -> None:
@@ -202,18 +203,13 @@ class MpccPlanner(Planner):
             res.append(math.sqrt(s.q_slack2) * sl)
             # road corridor: the left corners against the left bound, the right ones against
             # the right bound (the other pairings cannot bind while |heading error| < 90 deg)
-            for lon in (front, rear):
-                for lat in (width / 2, -width / 2):
-                    d = -sn * (X + lon * cph - lat * sph - xr) + c * (
-                        Y + lon * sph + lat * cph - yr
-                    )
-                    row(
-                        d - (bl - s.road_margin) - sl
-                        if lat > 0
-                        else -(br - s.road_margin) - d - sl,
-                        -inf,
-                        0.0,
-                    )
+            for lon, lat in (fl, fr, rl, rr):
+                d = -sn * (X + lon * cph - lat * sph - xr) + c * (Y + lon * sph + lat * cph - yr)
+                row(
+                    d - (bl - s.road_margin) - sl if lat > 0 else -(br - s.road_margin) - d - sl,
+                    -inf,
+                    0.0,
+                )
             out = m.outputs(xk, [0.0, 0.0], mu)
             a_f, a_r, fz_f, fz_r, thr_f, thr_r = out[0], out[1], out[4], out[5], out[6], out[7]
             for share, fz in ((p.front_share, fz_f), (1.0 - p.front_share, fz_r)):
