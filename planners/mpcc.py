@@ -50,6 +50,7 @@ import numpy as np
 from hdmap.polyline import project_on_polyline
 from v2x.plan import ObjectClass, PlanRequest, Trajectory, TrajectoryStatus
 
+from . import nlp_options
 from .base import Planner
 from .lane_follow import LaneFollowPlanner, LaneFollowSettings
 from .mpcc_settings import MpccSettings, MpccSolver
@@ -305,106 +306,55 @@ class MpccPlanner(Planner):
                 ["triu:hess:gamma:x:x" if triu else "hess:gamma:x:x"],
             )
 
-        def common() -> dict:
-            o: dict = {"expand": sol.expand, "print_time": False, "calc_lam_p": False}
-            if sol.jit:  # compiled by the machine's C compiler at build time (slow, optional)
-                o.update(
-                    {
-                        "jit": True,
-                        "compiler": "shell",
-                        "jit_options": {"flags": ["-O1"], "verbose": False},
-                    }
-                )
-            return o
+        common: dict = {"expand": sol.expand, "calc_lam_p": False}
+        if sol.jit:  # compiled by the machine's C compiler at build time (slow, optional)
+            common.update(nlp_options.jit(["-O1"]))
 
         def ipopt_options(hessian: str) -> dict:
-            o = common()
+            o = common | nlp_options.ipopt(
+                s.max_iter,
+                1e-4,
+                1e-2,
+                3,
+                mu_init=1e-2,
+                **nlp_options.IPOPT_WARM_START,
+                linear_solver="mumps",
+                hessian_approximation="limited-memory" if hessian == "limited-memory" else "exact",
+            )
             if hessian == "gauss-newton":
                 o["hess_lag"] = gn_hessian(True)
-            o["ipopt"] = {
-                "print_level": 0,
-                "max_iter": s.max_iter,
-                "tol": 1e-4,
-                "acceptable_tol": 1e-2,
-                "acceptable_iter": 3,
-                "mu_init": 1e-2,
-                "warm_start_init_point": "yes",
-                "warm_start_bound_push": 1e-6,
-                "warm_start_mult_bound_push": 1e-6,
-                "sb": "yes",
-                "linear_solver": "mumps",
-                "hessian_approximation": "limited-memory"
-                if hessian == "limited-memory"
-                else "exact",
-            }
             return o
 
         if sol.plugin == "fatrop":  # exact Hessian only
-            opts = common()
-            opts.update(
-                {
-                    "structure_detection": "auto",
-                    "equality": eq,
-                    "fatrop": {
-                        "print_level": 0,
-                        "max_iter": s.max_iter,
-                        "mu_init": 1e-2,
-                        "tol": 1e-4,
-                    },
-                }
-            )
+            opts = common | nlp_options.fatrop(s.max_iter, eq)
         elif sol.plugin == "ipopt":
             opts = ipopt_options(sol.hessian)
         else:
-            opts = common()
-            opts.update(
-                {
-                    "print_header": False,
-                    "print_iteration": False,
-                    "print_status": False,
-                    "error_on_fail": False,
+            max_iter = sol.sqp_iterations or s.max_iter
+            if sol.qpsol == "hpipm":
+                # one OCP-structured QP per SQP iteration (the structure given, not detected)
+                qp = {
+                    "N": N + 1,
+                    "nx": [NX] * (N + 2),
+                    "nu": [nu] * (N + 1) + [0],
+                    "ng": stage_rows + [0],
+                    "hpipm": {
+                        "mode": sol.hpipm_mode,
+                        "warm_start": 1,
+                        "iter_max": sol.qp_iter_max,
+                    },
                 }
-            )
+                opts = common | nlp_options.sqpmethod(
+                    "hpipm", qp, max_iter, tol_pr=1e-6, tol_du=1e-4
+                )
+            else:
+                opts = common | nlp_options.sqpmethod("qrqp", nlp_options.QRQP_QUIET, max_iter)
             if sol.hessian == "gauss-newton":
                 opts["hess_lag"] = gn_hessian(False)
             elif sol.hessian == "exact":
                 opts["convexify_strategy"] = "eigen-clip"
             else:
                 opts["hessian_approximation"] = "limited-memory"
-            if sol.qpsol == "hpipm":
-                # one OCP-structured QP per SQP iteration (the structure given, not detected)
-                opts.update(
-                    {
-                        "qpsol": "hpipm",
-                        "max_iter": sol.sqp_iterations or s.max_iter,
-                        "tol_pr": 1e-6,
-                        "tol_du": 1e-4,
-                        "qpsol_options": {
-                            "N": N + 1,
-                            "nx": [NX] * (N + 2),
-                            "nu": [nu] * (N + 1) + [0],
-                            "ng": stage_rows + [0],
-                            "error_on_fail": False,
-                            "hpipm": {
-                                "mode": sol.hpipm_mode,
-                                "warm_start": 1,
-                                "iter_max": sol.qp_iter_max,
-                            },
-                        },
-                    }
-                )
-            else:
-                opts.update(
-                    {
-                        "qpsol": "qrqp",
-                        "max_iter": sol.sqp_iterations or s.max_iter,
-                        "qpsol_options": {
-                            "print_iter": False,
-                            "print_header": False,
-                            "error_on_fail": False,
-                        },
-                    }
-                )
             if sol.sqp_iterations is not None:  # real-time iteration: full steps, no line search
                 opts["max_iter_ls"] = 0
         self._solver = ca.nlpsol("mpcc", sol.plugin, nlp, opts)

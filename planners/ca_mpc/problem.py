@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import nlp_options
 from . import model, spline
 from .chance import erfinv_factor
 from .rollout import StageRollout
@@ -311,71 +312,31 @@ class LocalSolver:
 
     def _solver_options(self, equality: list[bool]) -> dict:
         cfg = self.cfg
-        opts: dict = {}
-        if cfg.jit:
-            opts.update(
-                {
-                    "jit": True,
-                    "compiler": "shell",
-                    "jit_options": {"flags": ["-O3", "-march=native"], "verbose": False},
-                }
-            )
+        opts: dict = nlp_options.jit(["-O3", "-march=native"]) if cfg.jit else {}
         if cfg.solver == "ipopt":
-            opts.update(
-                {
-                    "print_time": False,
-                    "ipopt": {
-                        "print_level": 0,
-                        "sb": "yes",
-                        "max_iter": cfg.max_iter,
-                        "tol": 1e-4,
-                        "acceptable_tol": 1e-2,
-                        "acceptable_iter": 5,
-                        "warm_start_init_point": "yes",
-                        "warm_start_bound_push": 1e-6,
-                        "warm_start_mult_bound_push": 1e-6,
-                        "mu_init": 1e-2,
-                        "linear_solver": "mumps",
-                    },
-                }
+            opts |= nlp_options.ipopt(
+                cfg.max_iter,
+                1e-4,
+                1e-2,
+                5,
+                **nlp_options.IPOPT_WARM_START,
+                mu_init=1e-2,
+                linear_solver="mumps",
             )
         elif cfg.solver == "fatrop":
-            opts.update(
-                {
-                    "print_time": False,
-                    "structure_detection": "auto",
-                    "equality": equality,
-                    "debug": False,
-                    "fatrop": {
-                        "print_level": 0,
-                        "max_iter": cfg.max_iter,
-                        "mu_init": 1e-2,
-                        "tol": 1e-4,
-                    },
-                }
-            )
+            opts |= nlp_options.fatrop(cfg.max_iter, equality, debug=False)
         else:  # sqp-hpipm: a few SQP iterations (merit line search) per cycle
-            opts.update(
-                {
-                    "print_time": False,
-                    "print_header": False,
-                    "print_iteration": False,
-                    "print_status": False,
-                    "max_iter": cfg.sqp_iters,
-                    "qpsol": "hpipm",
-                    "max_iter_ls": 3 if cfg.sqp_iters > 1 else 0,
-                    "tol_pr": 1e-4,
-                    "tol_du": 1e-3,
-                    "equality": equality,
-                    # eigen-clip made every hpipm QP fail (an "inf" error; the step was
-                    # dropped and the guess returned unchanged): regularize converges
-                    "convexify_strategy": "regularize",
-                    "error_on_fail": False,
-                    "qpsol_options": {
-                        "error_on_fail": False,
-                        "hpipm": {"mode": "speed", "warm_start": 1, "iter_max": 30},
-                    },
-                }
+            opts |= nlp_options.sqpmethod(
+                "hpipm",
+                {"hpipm": {"mode": "speed", "warm_start": 1, "iter_max": 30}},
+                cfg.sqp_iters,
+                max_iter_ls=3 if cfg.sqp_iters > 1 else 0,
+                tol_pr=1e-4,
+                tol_du=1e-3,
+                equality=equality,
+                # eigen-clip made every hpipm QP fail (an "inf" error; the step was dropped and
+                # the guess returned unchanged): regularize converges
+                convexify_strategy="regularize",
             )
         return opts
 

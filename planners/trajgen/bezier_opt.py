@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import nlp_options
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
 from .bezier import (
     SPEED_RULE,
@@ -141,26 +142,8 @@ class CurvatureOptimalBezier(Generator):
         lateral = ca.sum2((samples - foot.T) * normal.T)  # (m, 1)
         params = ca.vertcat(p0, h0, p5, h5, ca.vec(foot), ca.vec(normal), length)
         nlp = {"x": w, "p": params, "f": cost, "g": lateral}
-        opts = {
-            "print_time": False,
-            "ipopt": {
-                "print_level": 0,
-                "sb": "yes",
-                "max_iter": cfg.max_iter,
-                "tol": cfg.tol,
-                "acceptable_tol": 1e-4,
-                "acceptable_iter": 3,
-            },
-        }
-        if cfg.warm_start:
-            opts["ipopt"].update(
-                {
-                    "warm_start_init_point": "yes",
-                    "mu_init": 1e-4,
-                    "warm_start_bound_push": 1e-6,
-                    "warm_start_mult_bound_push": 1e-6,
-                }
-            )
+        warm = dict(nlp_options.IPOPT_WARM_START, mu_init=1e-4) if cfg.warm_start else {}
+        opts = nlp_options.ipopt(cfg.max_iter, cfg.tol, 1e-4, 3, **warm)
         return ca.nlpsol("bezier_opt", "ipopt", nlp, opts)
 
     # -- per call -----------------------------------------------------------------------------------

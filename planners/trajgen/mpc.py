@@ -47,6 +47,7 @@ import numpy as np
 from hdmap.polyline import closest_on_polyline
 from v2x.angles import turn_offset
 
+from .. import nlp_options
 from ..models import VehicleParams, kinematic_casadi
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
 from .guide import GuideFrame, corridor
@@ -141,47 +142,21 @@ class KinematicMpc(Generator):
         params = ca.vertcat(x0, v, dt, d_prev, q, r, ca.vec(foot), ca.vec(normal))
         nlp = {"x": ca.vertcat(*w), "p": params, "f": cost, "g": ca.vertcat(*g)}
         if cfg.solver == "ipopt":
-            opts = {
-                "print_time": False,
-                "ipopt": {
-                    "print_level": 0,
-                    "sb": "yes",
-                    "max_iter": cfg.max_iter,
-                    "tol": cfg.tol,
-                    "acceptable_tol": 1e-4,
-                    "acceptable_iter": 3,
-                },
-            }
-            if cfg.warm_start:
-                opts["ipopt"].update({"mu_init": 1e-3})
+            warm = {"mu_init": 1e-3} if cfg.warm_start else {}
+            opts = nlp_options.ipopt(cfg.max_iter, cfg.tol, 1e-4, 3, **warm)
             return ca.nlpsol("mpc", "ipopt", nlp, opts)
-        qp_opts = {"error_on_fail": False}
+        qp_opts: dict = {}
         if cfg.qpsol == "osqp":
-            qp_opts.update(
-                {
-                    "osqp": {
-                        "verbose": False,
-                        "eps_abs": 1e-8,
-                        "eps_rel": 1e-8,
-                        "max_iter": 4000,
-                        "polish": True,
-                    }
-                }
-            )
+            qp_opts["osqp"] = {
+                "verbose": False,
+                "eps_abs": 1e-8,
+                "eps_rel": 1e-8,
+                "max_iter": 4000,
+                "polish": True,
+            }
         elif cfg.qpsol == "qrqp":
-            qp_opts.update({"print_iter": False, "print_header": False, "print_info": False})
-        opts = {
-            "print_time": False,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "max_iter": cfg.max_iter,
-            "tol_du": cfg.tol,
-            "tol_pr": 1e-6,
-            "qpsol": cfg.qpsol,
-            "qpsol_options": qp_opts,
-            "error_on_fail": False,
-        }
+            qp_opts.update(nlp_options.QRQP_QUIET, print_info=False)
+        opts = nlp_options.sqpmethod(cfg.qpsol, qp_opts, cfg.max_iter, tol_du=cfg.tol, tol_pr=1e-6)
         return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
 
     # -- per call -----------------------------------------------------------------------------------
