@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .vehicle.footprint import cog_to_centre
+
 STATE_NAMES = ("x", "y", "psi", "v")
 """Kinematic state: reference-point position [m], yaw [rad], speed [m/s]."""
 INPUT_NAMES = ("a", "delta")
@@ -68,7 +70,7 @@ class VehicleParams:
     @property
     def cog_to_centre(self) -> float:
         """Centre of gravity to the footprint centre, forward positive [m]."""
-        return self.cog_to_front - self.length / 2.0
+        return cog_to_centre(self.cog_to_front, self.length)
 
 
 def slip_angle(delta: float, p: VehicleParams) -> float:

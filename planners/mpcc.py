@@ -55,7 +55,7 @@ from .base import Planner
 from .lane_follow import LaneFollowPlanner, LaneFollowSettings
 from .mpcc_settings import MpccSettings, MpccSolver
 from .vehicle import SingleTrackModel, SingleTrackParams, TyreParams
-from .vehicle.footprint import corner_offsets
+from .vehicle.footprint import cog_to_centre, corner_offsets
 from .vehicle.params import G
 from .vehicle.single_track import NU, NX, drag_force
 
@@ -390,7 +390,7 @@ class MpccPlanner(Planner):
         t0 = time.perf_counter()
         s, p = self.settings, self.model.params
         ego = request.ego
-        geom = (ego.length, ego.width, ego.cog_to_front - ego.length / 2.0)
+        geom = (ego.length, ego.width, cog_to_centre(ego.cog_to_front, ego.length))
         if self._solver is None or geom != self._geometry:
             self._build(*geom)
             self._warm = None

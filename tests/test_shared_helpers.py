@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from hdmap.geometry import smoothstep
 from planners import nlp_options
-from planners.vehicle.footprint import CORNERS, corner_offsets, footprint_corners
+from planners.vehicle.footprint import CORNERS, cog_to_centre, corner_offsets, footprint_corners
 from v2x.angles import TAU, turn_offset, wrap_angle, wrap_angles
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,6 +124,16 @@ def test_corner_offsets_are_the_unit_corners_scaled_and_shifted(length, width, d
     (fl_x, fl_y), (rl_x, _), (_, rr_y), _ = off
     assert fl_x == d + length / 2 and rl_x == d - length / 2  # the MPCC's front / rear, exactly
     assert fl_y == width / 2 and rr_y == -width / 2
+
+
+@given(sizes, sizes)
+def test_cog_to_centre_is_the_old_formulas_bit_for_bit(cog_to_front, length):
+    from planners.models import VehicleParams
+
+    d = cog_to_centre(cog_to_front, length)
+    assert d == cog_to_front - length / 2.0 == cog_to_front - 0.5 * length
+    p = VehicleParams()
+    assert p.cog_to_centre == p.cog_to_front - p.length / 2.0
 
 
 # -- solver options, gravity, layering ---------------------------------------------------------

@@ -33,6 +33,7 @@ import numpy as np
 from hdmap.polyline import project_on_polyline
 from v2x.plan import ObjectClass, PlanRequest
 
+from ..vehicle.footprint import cog_to_centre
 from .chance import erfinv_factor
 from .predict import Prediction
 from .problem import Layout
@@ -51,7 +52,7 @@ class VehicleDiscs:
     @staticmethod
     def cover(length: float, width: float, cog_to_front: float, n: int) -> "VehicleDiscs":
         """n equal discs covering the length x width footprint."""
-        centre = cog_to_front - 0.5 * length
+        centre = cog_to_centre(cog_to_front, length)
         seg = length / n
         offsets = centre + (np.arange(n) + 0.5 - 0.5 * n) * seg
         return VehicleDiscs(offsets=offsets, radius=math.hypot(0.5 * seg, 0.5 * width))

@@ -24,6 +24,8 @@ import numpy as np
 from v2x.messages import Cam, Cpm, StationType
 from v2x.plan import ObjectClass, PlanRequest
 
+from ..vehicle.footprint import cog_to_centre
+
 STATION_CLASS = {
     StationType.PEDESTRIAN: ObjectClass.PEDESTRIAN,
     StationType.CYCLIST: ObjectClass.CYCLIST,
@@ -127,7 +129,7 @@ class ObstacleTracker:
         t = request.t
         self.tracks = {k: tr for k, tr in self.tracks.items() if t - tr.t <= self.track_timeout}
         ego = request.ego
-        centre = ego.cog_to_front - 0.5 * ego.length
+        centre = cog_to_centre(ego.cog_to_front, ego.length)
         cx, cy = ego.x + centre * math.cos(ego.heading), ego.y + centre * math.sin(ego.heading)
         out: list[Track] = []
         # most precise first, then merge the rest into it; a merged object is named by the

@@ -18,6 +18,12 @@ clockwise from front-left."""
 _CLOSED = np.vstack((CORNERS, CORNERS[:1]))
 
 
+def cog_to_centre(cog_to_front: float, length: float) -> float:
+    """Reference point (centre of gravity) to the footprint centre, forward positive [m], from
+    the reference point to front bumper distance and the length [m]."""
+    return cog_to_front - 0.5 * length
+
+
 def corner_offsets(
     length: float, width: float, cog_to_centre: float = 0.0
 ) -> tuple[tuple[float, float], ...]:
