@@ -53,9 +53,8 @@ from scipy.interpolate import CubicSpline
 from scipy.linalg import solveh_banded
 from scipy.spatial import cKDTree
 
-from v2x.angles import turn_offset
-
 from .errors import PathError
+from .geometry import turn_offset
 
 __all__ = [
     "DEFAULT_HALF_WIDTH",

@@ -1,5 +1,5 @@
-"""The helpers defined once and shared across packages: `v2x.angles` (wrap_angle, turn_offset),
-`hdmap.geometry.smoothstep`, `planners.vehicle.footprint`, `planners.nlp_options`, gravity; and
+"""The helpers defined once and shared across packages: `v2x.angles.wrap_angle`,
+`hdmap.geometry` (smoothstep, turn_offset), `planners.vehicle.footprint`, `planners.nlp_options`, gravity; and
 the import layering that lets every package use them (v2x at the bottom)."""
 
 import ast
@@ -13,10 +13,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hdmap.geometry import smoothstep
+from hdmap.geometry import smoothstep, turn_offset
 from planners import nlp_options
 from planners.vehicle.footprint import CORNERS, cog_to_centre, corner_offsets, footprint_corners
-from v2x.angles import TAU, turn_offset, wrap_angle, wrap_angles
+from v2x.angles import TAU, wrap_angle, wrap_angles
 
 ROOT = Path(__file__).resolve().parents[1]
 angles = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
@@ -182,6 +182,6 @@ def _imports(package: str) -> set[str]:
 
 def test_layering_v2x_at_the_bottom():
     assert _imports("v2x") == set()
-    assert _imports("hdmap") <= {"v2x"}
+    assert _imports("hdmap") == set()
     assert _imports("perception") <= {"v2x", "hdmap"}
     assert _imports("planners") <= {"v2x", "hdmap"}

@@ -2,7 +2,9 @@
 
 It lives in `v2x`, the bottom layer (it imports no other package of the project), so that every
 package may import it without a cycle: v2x itself (CAM / CPM generation rules, the UPER codec),
-hdmap, perception, planners and cosim (`cosim.control.wrap_angle` re-exports it).
+planners and cosim (`cosim.control.wrap_angle` re-exports it). hdmap imports no other package
+either (tests/test_hdmap_network.py pins that), so the unwrapping of a heading onto a reference,
+which hdmap needs, is `hdmap.geometry.turn_offset`.
 
 The formula is the modulo one the co-simulator, the CAM / CPM services and the codec have always
 used, `(a + pi) % 2 pi - pi`, so that replacing their copies kept every output bit for bit. It is
@@ -34,9 +36,3 @@ def wrap_angles(a: ArrayLike) -> NDArray[np.float64]:
     """`wrap_angle` of each element of `a` [rad] (numpy's modulo: the same formula)."""
     r = (np.asarray(a, dtype=float) + math.pi) % TAU - math.pi
     return np.where(r < math.pi, r, -math.pi)
-
-
-def turn_offset(raw: ArrayLike, ref: ArrayLike) -> NDArray[np.float64]:
-    """The whole turns 2 pi k [rad] that bring `raw` nearest to `ref` (unwrapping a heading onto
-    a reference one: raw + turn_offset(raw, ref) is within pi of ref)."""
-    return TAU * np.round((np.asarray(ref) - raw) / TAU)

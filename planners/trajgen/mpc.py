@@ -44,8 +44,8 @@ from typing import Literal
 
 import numpy as np
 
+from hdmap.geometry import turn_offset
 from hdmap.polyline import closest_on_polyline
-from v2x.angles import turn_offset
 
 from .. import nlp_options
 from ..models import VehicleParams, kinematic_casadi
