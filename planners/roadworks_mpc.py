@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hdmap.geometry import smoothstep
 from hdmap.polyline import project_on_polyline
 from v2x.plan import PlanRequest, Trajectory
 
@@ -62,7 +63,7 @@ class DynamicLaneSettings:
     """MPC weight of the squared lateral error to the guide [1/m^2], per stage."""
     r: float = 10.0
     """MPC weight of the squared steering change [1/rad^2], per stage."""
-    n_stages: float = 25
+    n_stages: int = 25
     """MPC stages over the path."""
     length: float = 50.0
     """Path length of each plan [m]."""
@@ -72,11 +73,6 @@ class DynamicLaneSettings:
     """... up to this [m/s^2]."""
     standoff: float = 3.0
     """Gap between the front bumper and an impassable corridor at standstill [m]."""
-
-
-def _smoothstep(u: np.ndarray) -> np.ndarray:
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
 
 
 def needed_offset(b_left: np.ndarray, b_right: np.ndarray, half: float) -> np.ndarray:
@@ -91,7 +87,7 @@ def needed_offset(b_left: np.ndarray, b_right: np.ndarray, half: float) -> np.nd
 def lane_offset(s: np.ndarray, s_need: np.ndarray, o_need: np.ndarray, ramp: float) -> np.ndarray:
     """Smoothed lateral shift o*(s) [m] of the lane centre at `s` from the needed shifts o_need
     at s_need (step 1 of the module docstring)."""
-    w = 1.0 - _smoothstep(np.abs(s[:, None] - s_need[None, :]) / ramp)
+    w = 1.0 - smoothstep(np.abs(s[:, None] - s_need[None, :]) / ramp)
     up = np.max(np.maximum(o_need, 0.0)[None, :] * w, axis=1, initial=0.0)
     down = np.min(np.minimum(o_need, 0.0)[None, :] * w, axis=1, initial=0.0)
     return up + down

@@ -44,8 +44,10 @@ from typing import Literal
 
 import numpy as np
 
+from hdmap.geometry import turn_offset
 from hdmap.polyline import closest_on_polyline
 
+from .. import nlp_options
 from ..models import VehicleParams, kinematic_casadi
 from .base import TRAJECTORY_LENGTH, FollowerState, GenerationInfo, Generator, Guide
 from .guide import GuideFrame, corridor
@@ -140,47 +142,21 @@ class KinematicMpc(Generator):
         params = ca.vertcat(x0, v, dt, d_prev, q, r, ca.vec(foot), ca.vec(normal))
         nlp = {"x": ca.vertcat(*w), "p": params, "f": cost, "g": ca.vertcat(*g)}
         if cfg.solver == "ipopt":
-            opts = {
-                "print_time": False,
-                "ipopt": {
-                    "print_level": 0,
-                    "sb": "yes",
-                    "max_iter": cfg.max_iter,
-                    "tol": cfg.tol,
-                    "acceptable_tol": 1e-4,
-                    "acceptable_iter": 3,
-                },
-            }
-            if cfg.warm_start:
-                opts["ipopt"].update({"mu_init": 1e-3})
+            warm = {"mu_init": 1e-3} if cfg.warm_start else {}
+            opts = nlp_options.ipopt(cfg.max_iter, cfg.tol, 1e-4, 3, **warm)
             return ca.nlpsol("mpc", "ipopt", nlp, opts)
-        qp_opts = {"error_on_fail": False}
+        qp_opts: dict = {}
         if cfg.qpsol == "osqp":
-            qp_opts.update(
-                {
-                    "osqp": {
-                        "verbose": False,
-                        "eps_abs": 1e-8,
-                        "eps_rel": 1e-8,
-                        "max_iter": 4000,
-                        "polish": True,
-                    }
-                }
-            )
+            qp_opts["osqp"] = {
+                "verbose": False,
+                "eps_abs": 1e-8,
+                "eps_rel": 1e-8,
+                "max_iter": 4000,
+                "polish": True,
+            }
         elif cfg.qpsol == "qrqp":
-            qp_opts.update({"print_iter": False, "print_header": False, "print_info": False})
-        opts = {
-            "print_time": False,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "max_iter": cfg.max_iter,
-            "tol_du": cfg.tol,
-            "tol_pr": 1e-6,
-            "qpsol": cfg.qpsol,
-            "qpsol_options": qp_opts,
-            "error_on_fail": False,
-        }
+            qp_opts.update(nlp_options.QRQP_QUIET, print_info=False)
+        opts = nlp_options.sqpmethod(cfg.qpsol, qp_opts, cfg.max_iter, tol_du=cfg.tol, tol_pr=1e-6)
         return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
 
     # -- per call -----------------------------------------------------------------------------------
@@ -208,13 +184,13 @@ class KinematicMpc(Generator):
                     [np.interp(grid, np.arange(n + 2), ext[:, j]) for j in range(3)]
                 )
                 delta = np.interp(np.arange(n) + shift, np.arange(n), warm["delta"])
-                X[:, 2] += 2 * math.pi * round((state.heading - xp[0, 2]) / (2 * math.pi))
+                X[:, 2] += turn_offset(xp[0, 2], state.heading)
                 return delta, X
         s = s0 + ds * np.arange(1, n + 1)
         gx, gy = frame.point(s)
         tx, ty = frame.tangent(s, cfg.tangent_window)
         psi = np.unwrap(np.concatenate(([state.heading], np.arctan2(ty, tx))))
-        psi += 2 * math.pi * np.round((state.heading - psi[0]) / (2 * math.pi))
+        psi += turn_offset(psi[0], state.heading)
         delta = steer_for_curvature(np.diff(psi) / ds, cfg.vehicle)
         delta[0] = d_prev
         return delta, np.column_stack((gx, gy, psi[1:]))
