@@ -32,6 +32,8 @@ from typing import Hashable, Iterable, Sequence
 import numpy as np
 import shapely
 
+from planners.vehicle.footprint import CORNERS
+from v2x.angles import wrap_angle, wrap_angles
 from v2x.cpm_service import Detection
 from v2x.messages import SensorInfo, SensorType
 from v2x.plan import ObjectClass
@@ -39,8 +41,9 @@ from v2x.plan import ObjectClass
 from .geometry import rectangles
 from .world import StaticObject, WorldSnapshot
 
-_UNIT_CORNERS = np.array([[0.0, 0.0], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5]])
-"""Visibility points of a footprint in units of (length, width): centre, then corners."""
+_UNIT_CORNERS = np.vstack(([0.0, 0.0], CORNERS))
+"""Visibility points of a footprint in units of (length, width): centre, then the corners
+(`planners.vehicle.footprint.CORNERS`)."""
 _RIM = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 """Visibility points of a bollard in units of its radius: centre, then four rim points."""
 _N_POINTS = 5
@@ -107,7 +110,7 @@ def sensor_info(
         x=x,
         y=y,
         range=spec.range,
-        heading=(h + math.pi) % (2.0 * math.pi) - math.pi,
+        heading=wrap_angle(h),
         fov=spec.fov,
     )
 
@@ -189,7 +192,7 @@ def perceive(
     dist = np.hypot(dx, dy)
     keep &= dist <= spec.range
     if spec.fov < 2.0 * math.pi:
-        bearing = (np.arctan2(dy, dx) - sh + math.pi) % (2.0 * math.pi) - math.pi
+        bearing = wrap_angles(np.arctan2(dy, dx) - sh)
         keep &= np.abs(bearing) <= 0.5 * spec.fov
     cand = np.flatnonzero(keep)
     if cand.size == 0:

@@ -15,6 +15,7 @@ import pandas as pd
 import shapely
 from shapely.ops import unary_union
 
+from planners.vehicle.footprint import cog_to_centre, footprint_corners
 from planners.vehicle.params import G
 
 from ...metrics import answer_solve_times
@@ -38,14 +39,11 @@ def carriageway(network):
 def _corners(rows: pd.DataFrame, params) -> np.ndarray:
     """Footprint corners of the ego in every row, shape (n * 4, 2) [m]."""
     x, y, h = (rows[c].to_numpy(dtype=float) for c in ("x", "y", "heading"))
-    c, s = np.cos(h), np.sin(h)
-    front = params.cog_to_front
-    rear = front - params.length
-    pts = []
-    for lon in (front, rear):
-        for lat in (params.width / 2, -params.width / 2):
-            pts.append(np.column_stack([x + lon * c - lat * s, y + lon * s + lat * c]))
-    return np.concatenate(pts)
+    off = cog_to_centre(params.cog_to_front, params.length)
+    px, py = footprint_corners(
+        x + off * np.cos(h), y + off * np.sin(h), h, params.length, params.width
+    )
+    return np.column_stack([px.ravel(), py.ravel()])
 
 
 def evasion_ego_metrics(

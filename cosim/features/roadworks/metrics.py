@@ -25,20 +25,12 @@ import numpy as np
 from hdmap.map_update import MapUpdate
 from planners.models import VehicleParams
 
+from ...corridor import BOUNDARY_TOLERANCE, footprint_frenet
+
 MATCH_RADIUS = 0.5
 """A confirmed track matches a true bollard within this distance [m]."""
-VIOLATION_TOLERANCE = 0.01
-"""Footprint corners this close beyond a boundary do not count [m]."""
-
-
-def _corners(x, y, psi, veh: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
-    """Footprint corners (n, 4) of reference-point poses."""
-    d = veh.cog_to_centre
-    cx, cy = x + d * np.cos(psi), y + d * np.sin(psi)
-    lx = np.array([0.5, 0.5, -0.5, -0.5]) * veh.length
-    ly = np.array([0.5, -0.5, -0.5, 0.5]) * veh.width
-    c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
-    return cx[:, None] + lx * c - ly * s, cy[:, None] + lx * s + ly * c
+VIOLATION_TOLERANCE = BOUNDARY_TOLERANCE
+"""Footprint corners this close beyond a boundary do not count [m] (`cosim.corridor`)."""
 
 
 def _stats(v) -> tuple[float | None, float | None]:
@@ -91,11 +83,9 @@ def _violations(road, rows, veh: VehicleParams, history: list[MapUpdate], true_s
     if not len(rows):
         return 0, 0.0, 0, 0.0
     t = rows["t"].to_numpy()
-    px, py = _corners(rows["x"].to_numpy(), rows["y"].to_numpy(), rows["heading"].to_numpy(), veh)
-    cs, cd = road.project(px.ravel(), py.ravel())
-    cs, cd = cs.reshape(px.shape), cd.reshape(px.shape)
+    cs, cd = footprint_frenet(road, rows["x"], rows["y"], rows["heading"], veh)
     # the true closed area
-    depth_c = np.zeros(px.shape)
+    depth_c = np.zeros(cs.shape)
     if true_s.size >= 2:
         inrow = (cs >= true_s[0]) & (cs <= true_s[-1])
         depth_c = np.where(inrow, np.interp(cs, true_s, true_d) - cd, 0.0)

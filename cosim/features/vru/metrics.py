@@ -7,8 +7,9 @@ metrics.json under `run.vru`.
   before to `pass_after` (10 m) after the point of its route where it came closest to a VRU
   (None if the run ended before);
 - `a_lon_max`, `a_lat_max` [m/s^2], `jerk_lon_max`, `jerk_lat_max` [m/s^3] while moving;
-- `boundary_violations`: steps in which the footprint's corner line (|e_lat| + width / 2, the
-  heading error neglected) lay outside the corridor b_l(s), b_r(s), and the largest excess [m];
+- `boundary_violations`: steps in which a footprint corner lay beyond the corridor b_l(s),
+  b_r(s) of the reference path (`cosim.corridor`, the one definition the roadworks feature
+  uses too), and `boundary_excess_max`, the largest excess [m];
 - `zebra_stops`: stands (speed below `STAND_SPEED`) with the front bumper within `[vru]
   stop_zone` before a crossing of the route, or on it; `stripe_stand_steps`: steps of such
   stands with the front bumper past the crossing's near edge (by more than `STRIPE_TOLERANCE`)
@@ -27,6 +28,7 @@ from collections import Counter
 
 import numpy as np
 
+from ...corridor import corridor_excess, violations
 from ...metrics import COLLISION_KINDS, JERK_MIN_SPEED
 
 STAND_SPEED = 0.05
@@ -77,12 +79,8 @@ def ego_vru_metrics(result, settings, ego_id: str) -> dict:
         float(np.max(np.abs(rows["jerk"].to_numpy(float)[moving]))) if moving.any() else 0.0
     )
     m["jerk_lat_max"] = float(np.max(np.abs(jerk_lat[moving]))) if moving.any() else 0.0
-    b_l, b_r = agent.ref.bounds(np.clip(s, 0.0, agent.ref.length))
-    e_lat = rows["e_lat"].to_numpy(float)
-    half = 0.5 * scen.vehicle.width
-    excess = np.maximum(e_lat + half - np.asarray(b_l), -e_lat + half - np.asarray(b_r))
-    m["boundary_violations"] = int(np.sum(excess > 0.0))
-    m["boundary_excess_max"] = float(max(np.max(excess), 0.0))
+    excess = corridor_excess(agent.ref, rows["x"], rows["y"], rows["heading"], scen.vehicle)
+    m["boundary_violations"], m["boundary_excess_max"] = violations(excess)
     front = s + scen.vehicle.cog_to_front
     m.update(zebra_stops(front, speed, agent.crossings, scen.vehicle.length, settings.stop_zone))
     per = scen.sim.steps_per_plan
