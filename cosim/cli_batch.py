@@ -16,18 +16,20 @@ EXIT_REGRESSION = 1
 EXIT_INTERRUPTED = 130
 
 
-def _options(items: list[str] | None) -> dict[str, float]:
+def _options(items: list[str] | None) -> dict[str, float | str]:
+    """--planner-option KEY=VALUE: numbers as numbers (as batch.json records them), other
+    values as text; each ego's planner types them by its settings (`planners.options`)."""
     from .batch.errors import BatchError
 
-    out: dict[str, float] = {}
+    out: dict[str, float | str] = {}
     for item in items or ():
         key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise BatchError(f"--planner-option takes KEY=VALUE, got '{item}'")
         try:
             out[key.strip()] = float(value)
         except ValueError:
-            sep = ""
-        if not sep or not key.strip():
-            raise BatchError(f"--planner-option takes KEY=NUMBER, got '{item}'")
+            out[key.strip()] = value.strip()
     return out
 
 
@@ -288,7 +290,7 @@ def add_parser(sub) -> None:
     g.add_argument(
         "--planner-option",
         action="append",
-        metavar="KEY=NUMBER",
+        metavar="KEY=VALUE",
         help="planner setting for every ego whose planner has it (repeatable)",
     )
     g.add_argument(

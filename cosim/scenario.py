@@ -84,7 +84,7 @@ class EgoSpec:
     """Desired cruise speed [m/s]."""
     planner: str = "lane-follow"
     """Planner registry name."""
-    planner_options: dict[str, float | str] = field(default_factory=dict)
+    planner_options: dict[str, Any] = field(default_factory=dict)
     """Settings handed to the planner, e.g. {time_gap = 2.0} or {solver = "fatrop"} (see
     `cosim planners`)."""
     role: str = "none"
@@ -366,13 +366,17 @@ def parse_scenario(data: dict, folder: Path, name: str, where: str) -> Scenario:
                 f"{where} [scenario]: experiment '{info.experiment}' needs its feature's table "
                 f"[{labels[info.experiment]}] (without it, its metrics would not be computed)"
             )
-    from planners.registry import UnknownPlannerError, check_planner_options
+    from planners.errors import PlannerError
+    from planners.registry import check_planner_options
 
-    for e in egos:
+    typed = []
+    for e in egos:  # options typed once, by the planner's settings fields
         try:
-            check_planner_options(e.planner, e.planner_options)
-        except UnknownPlannerError as exc:
+            opts = check_planner_options(e.planner, e.planner_options)
+        except PlannerError as exc:
             raise ScenarioError(f"{where} [[ego]] '{e.id}': {exc}") from None
+        typed.append(dataclasses.replace(e, planner_options=opts))
+    egos = tuple(typed)
     variants = parse_variant_space(data.get("variants", {}), where)
     spaces_table = data.get("spaces", {})
     if not isinstance(spaces_table, dict) or not all(

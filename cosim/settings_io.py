@@ -19,6 +19,8 @@ T = TypeVar("T")
 
 
 def _convert(value: Any, hint: Any, where: str) -> Any:
+    if hint is Any:  # typed later by its consumer (e.g. planner options, by the planner)
+        return value
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(hint) if a is not type(None)]

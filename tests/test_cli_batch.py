@@ -79,7 +79,19 @@ def _free_port() -> int:
         ),
         (
             lambda t: ["wet-evasion", "--variants", "2", "--planner-option", "min_gap"],
-            "--planner-option takes KEY=NUMBER",
+            "--planner-option takes KEY=VALUE",
+        ),
+        (
+            lambda t: ["wet-evasion", "--variants", "2", "--planner-option", "steps=2.5"],
+            "planner 'mpcc': option 'steps' must be an integer",
+        ),
+        (
+            lambda t: ["urban-vru", "--variants", "2", "--space", "nope"],
+            "has no variant space 'nope'; its spaces: variants, zebra",
+        ),
+        (
+            lambda t: ["urban-vru", "--variants", "2", "--baseline", "x.csv", "--no-thresholds"],
+            "either --baseline or --no-thresholds",
         ),
         (
             lambda t: [

@@ -28,7 +28,7 @@ def test_v1_splits_the_platoon_and_the_route_changes(run):
 
 def test_followers_close_the_gap_after_the_extra_loop(run):
     res, m = run
-    log = res.platoon_log
+    log = res.features["platoon"].frames()["platoon"]
     p2 = log[log.follower == "P2"]
     late = p2[p2.t > p2.t.max() - 5.0]
     assert late["gap_error"].abs().max() < 3.0  # P2 is back at its time gap behind P1

@@ -143,7 +143,7 @@ def test_roadworks_tables_load_strictly(tmp_path):
     with pytest.raises(ScenarioError, match="perception.*true or false"):
         _load_with(tmp_path, bad)
     bad = ROADWORKS_TOML.replace("lane_index = 0", 'lane_index = 0\negos = ["NOPE"]')
-    with pytest.raises(ScenarioError, match="ego 'NOPE' is not an ego"):
+    with pytest.raises(ScenarioError, match=r"\[roadworks\]: 'NOPE' in egos is not an ego"):
         _load_with(tmp_path, bad)
     bad = ROADWORKS_TOML.replace("heading_sigma = 0.003", "heading_sigma = -1.0")
     with pytest.raises(ScenarioError, match="GNSS sigmas"):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import pandas as pd
 
@@ -41,7 +41,7 @@ class BatchConfig:
     duration: float | None = None
     """Simulated time per run [s] (None: the scenario's)."""
     planner: str | None = None
-    planner_options: dict[str, float] = field(default_factory=dict)
+    planner_options: dict[str, Any] = field(default_factory=dict)
     planners: PlannerMode = "in-process"
     keep_runs: bool = False
     """Keep each variant's run directory under OUT/runs/."""

@@ -40,7 +40,7 @@ import time
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from ..scenario import Scenario
 from .errors import BatchError
@@ -65,7 +65,7 @@ class VariantTask:
     """Simulated time [s] (None: the scenario's)."""
     planner: str | None = None
     """Planner for every ego (None: each ego's own)."""
-    planner_options: dict[str, float] = field(default_factory=dict)
+    planner_options: dict[str, Any] = field(default_factory=dict)
     """Planner settings applied to every ego whose planner has them."""
     planners: PlannerMode = "in-process"
     """Planners in the simulation's process, or one process per ego over Zenoh."""
@@ -83,6 +83,7 @@ class VariantTask:
 
 def prepare_scenario(scenario: Scenario, task: VariantTask, workdir: Path) -> Scenario:
     """The scenario a task runs: planner and duration overrides, then the variant applied."""
+    from planners.errors import PlannerError
     from planners.registry import UnknownPlannerError, check_planner_options, planner_options
 
     from .apply import apply_variant
@@ -96,8 +97,11 @@ def prepare_scenario(scenario: Scenario, task: VariantTask, workdir: Path) -> Sc
         except UnknownPlannerError as exc:
             raise BatchError(str(exc)) from None
         opts = {k: v for k, v in e.planner_options.items() if k in allowed}
-        opts.update({k: float(v) for k, v in task.planner_options.items() if k in allowed})
-        check_planner_options(name, opts)
+        opts.update({k: v for k, v in task.planner_options.items() if k in allowed})
+        try:
+            opts = check_planner_options(name, opts)
+        except PlannerError as exc:
+            raise BatchError(str(exc)) from None
         egos.append(dataclasses.replace(e, planner=name, planner_options=opts))
     unused = [
         k for k in task.planner_options if not any(k in planner_options(e.planner) for e in egos)
