@@ -1,4 +1,4 @@
-"""Ego tracking controllers, as in D4.2's EXP2 set-up (section 3.1).
+"""Ego tracking controllers, as in D4.2's set-up of section 3.1.
 
 - Longitudinal: a PID on the speed error gives a throttle/brake command in [-1, 1], mapped to
   the acceleration limits (full throttle = max_accel, full brake = max_decel).

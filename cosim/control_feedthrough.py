@@ -1,4 +1,5 @@
-"""Feed-through control for planners that plan the control inputs themselves (EXP8's MPCC).
+"""Feed-through control for planners that plan the control inputs themselves (D4.2 section 5's
+MPCC).
 
 A trajectory whose `controls` carry "steer" [rad] and "fx" [N] is applied as planned: the
 road-wheel angle and the longitudinal force the planner wants one step ahead (t + dt) are

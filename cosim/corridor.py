@@ -1,6 +1,6 @@
 """Where an ego's footprint lay against a corridor: one definition of a boundary violation for
-every feature (the VRU feature against the reference path's corridor, the roadworks feature
-against the boundaries of the map version in use).
+every feature (e.g. against the reference path's corridor, or against the boundaries of a map
+version in use).
 
 A step violates a boundary when a corner of the footprint (`planners.vehicle.footprint`, the
 rectangle around the footprint centre, heading included) lies beyond it by more than

@@ -1,4 +1,4 @@
-"""The EXP8 plant: the blended dynamic/kinematic single-track model with extended Fiala tyres
+"""The dynamic plant (D4.2 section 5): the blended dynamic/kinematic single-track model with extended Fiala tyres
 (`planners.vehicle`, D4.2 eqs. 5.1-5.10), the same CasADi functions the MPCC predicts with, and
 the `[plant]` scenario table that selects it.
 
@@ -34,7 +34,7 @@ class PlantSettings:
     """The `[plant]` table of scenario.toml: the ego's vehicle model and tracking controller."""
 
     model: Literal["kinematic", "dynamic"] = "kinematic"
-    """"kinematic": eq. 3.9 with actuator limits (`cosim.plant`); "dynamic": the EXP8
+    """"kinematic": eq. 3.9 with actuator limits (`cosim.plant`); "dynamic": the section 5
     single-track model with Fiala tyres and the scenario's friction."""
     controller: Literal["pid", "feed-through"] = "pid"
     """"pid": the seed's speed and lateral PIDs; "feed-through": apply the trajectory's planned
