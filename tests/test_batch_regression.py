@@ -134,6 +134,7 @@ def test_thresholds_file(tmp_path):
         load_thresholds(tmp_path / "nope.csv")
 
 
+@pytest.mark.slow
 def test_junit_and_report(tmp_path):
     base = table({"a_lat_max": [2.0, 2.0, 2.0], "min_dist_vru": [3.0, 3.0, 3.0]})
     new = table(

@@ -29,6 +29,8 @@ from cosim.batch.run import BatchConfig, run_batch
 from cosim.batch.table import read_table
 from cosim.batch.task import CRASH_ENV
 
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
+
 N = 6
 DURATION = 2.0
 ROOT = Path(__file__).resolve().parents[1]
@@ -298,6 +300,7 @@ def test_zygote_and_fresh_interpreter_give_the_same_row_and_limits_hold():
     assert run_isolated(VariantTask("urban-vru", 4, {}, duration=60.0), stop) is None
 
 
+@pytest.mark.zenoh
 def test_planner_processes_give_the_in_process_table_and_keep_runs(tmp_path):
     common = dict(seed=2, duration=1.5)
     inproc = run_batch(BatchConfig("wet-evasion", 1, tmp_path / "in", **common), LocalPool(1))

@@ -23,6 +23,8 @@ def short():
     return run_benchmark(NAMES, duration=25.0)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_short_benchmark_matches_the_golden_table(short):
     table, _ = short
     golden = pd.read_csv(GOLDEN, index_col=0)
@@ -30,6 +32,8 @@ def test_short_benchmark_matches_the_golden_table(short):
     assert compare_to_golden(table, golden) == []
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_every_generator_drives_cleanly(short):
     table, runs = short
     assert (table["invalid_trajectories"] == 0).all()
@@ -39,6 +43,8 @@ def test_every_generator_drives_cleanly(short):
         assert all(abs(tr.speed[0] - 8.3) < 1e-9 for tr in trajs)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_the_cli_writes_the_table_and_plots(tmp_path, capsys):
     code = main(
         [
@@ -71,6 +77,8 @@ def test_unknown_generator_is_a_one_line_error(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_smoothing_splines_stay_in_the_lane_on_breadcrumbs():
     """Re-planned every 0.1 s on the leader's breadcrumbs, a spline that starts along the road
     keeps the follower in its lane (without the start tangent it oscillated off the road)."""

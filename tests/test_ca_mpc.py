@@ -150,6 +150,7 @@ def ca_mpc():
     return CaMpcPlanner(CaMpcSettings())
 
 
+@pytest.mark.slow
 def test_tracks_a_curved_lane_at_the_reference_speed(ca_mpc):
     """No obstacles: on a 40 m arc at 8 m/s (a_lat 1.6 m/s^2, below the curve-speed limit) the
     car keeps the speed and stays within 0.2 m of the centre line."""
@@ -166,6 +167,7 @@ def test_tracks_a_curved_lane_at_the_reference_speed(ca_mpc):
     assert np.median(trajs[-1].curvature) == pytest.approx(1 / 40.0, rel=0.1)
 
 
+@pytest.mark.slow
 def test_stops_at_the_end_of_the_route(ca_mpc):
     ca_mpc.reset()
     ref = arc_reference(None, length=80.0)
@@ -187,6 +189,7 @@ def test_stops_at_the_end_of_the_route(ca_mpc):
     assert max(e.x for e in egos) < stop + 0.6  # the progress bound: never past the stop point
 
 
+@pytest.mark.slow
 def test_keeps_its_chance_constraint_to_a_crossing_pedestrian(ca_mpc):
     """A pedestrian crosses 30 m ahead: the car slows and the clearance stays above the discs'
     radius (no collision), from what the CPMs say (no ground truth)."""

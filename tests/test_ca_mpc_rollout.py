@@ -31,6 +31,7 @@ def _window(radius):
 WINDOWS = {r: _window(r) for r in (None, 25.0, 60.0)}
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(
     radius=st.sampled_from([None, 25.0, 60.0]),
@@ -87,6 +88,7 @@ def solver():
     return LocalSolver(CaMpcSettings())
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**31))
 def test_stage_rollout_is_the_stage_function_stage_after_stage(solver, seed):
@@ -104,6 +106,7 @@ def test_stage_rollout_is_the_stage_function_stage_after_stage(solver, seed):
     assert np.array_equal(got_us, us)
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None)
 @given(
     radius=st.sampled_from([None, 25.0, 60.0]),
@@ -126,6 +129,7 @@ def test_selected_segment_spline_is_the_per_segment_one(radius, s, extend):
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**31), scale=st.sampled_from([1.0, 1e200]))
 def test_compiled_rollout_rows_are_the_nlps_rows_at_the_rollout(solver, seed, scale):

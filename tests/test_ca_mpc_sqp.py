@@ -33,6 +33,7 @@ def test_default_is_sqp_hpipm_with_a_few_iterations():
         CaMpcSettings(sqp_iters=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("radius", [None, 40.0])
 def test_iterations_close_the_defects_of_a_cold_start(solvers, radius):
     """A cold start (the reference at the current speed: a guess with dynamics defects on a
@@ -52,6 +53,7 @@ def test_iterations_close_the_defects_of_a_cold_start(solvers, radius):
     assert defects[3] <= defects[1] + 1e-9
 
 
+@pytest.mark.slow
 def test_rollout_is_the_stage_dynamics(solvers):
     """rollout() re-integrates the inputs: applied to its own output it is a fixed point, and
     its first state is x_init."""
@@ -75,6 +77,7 @@ def _with_obstacle(solver, cyc, xy, r):
     return p
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("r", [0.8, 1.65])
 def test_rollout_violation_measures_an_obstacle_overlap_in_metres(solvers, r):
     """A static obstacle of radius r on the path 20 m ahead: driving straight on through it

@@ -63,6 +63,7 @@ def _point(solver, rng):
     return w, p
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None)
 @given(seed=st.integers(0, 2**31))
 def test_stagewise_derivatives_are_the_nlps_own(problem, seed):
@@ -92,6 +93,7 @@ def test_stagewise_derivatives_are_the_nlps_own(problem, seed):
     assert not vm.compiled
 
 
+@pytest.mark.slow
 def test_compiled_code_is_cached_by_its_source(tmp_path, monkeypatch):
     if stagewise.compiler() is None:
         pytest.skip("no C compiler on this machine")
@@ -117,6 +119,7 @@ def test_compiled_code_is_cached_by_its_source(tmp_path, monkeypatch):
     assert np.allclose(np.asarray(g(pt)).ravel(), np.asarray(f(pt)).ravel(), rtol=1e-14)
 
 
+@pytest.mark.slow
 def test_a_failing_compiler_falls_back_to_the_virtual_machine(tmp_path, monkeypatch):
     monkeypatch.setenv("COSIM_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", "false")  # exists, and fails

@@ -31,6 +31,7 @@ def test_constant_loss_rate(seed):
     assert loss_rate(ChannelSettings(loss=0.2), 100.0, seed) == pytest.approx(0.2, abs=0.02)
 
 
+@pytest.mark.slow
 def test_loss_rate_one_receiver_many_messages():
     ch = Channel(ChannelSettings(loss=0.2), np.random.default_rng(5))
     lost = sum(math.isnan(ch.deliver(0.01 * k, (0.0, 0.0), [[50.0, 0.0]])[0]) for k in range(N))

@@ -92,6 +92,8 @@ class Blind(PlannerLink):
         return self.inner.plan(dataclasses.replace(req, objects=()))
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_a_blind_ego_hits_the_pedestrian_and_the_run_says_so():
     scen = load_scenario("wet-evasion").with_overrides(duration=25.0)
     res = CoSimulation(scen, link_factory=lambda spec: Blind()).run()

@@ -27,6 +27,9 @@ def test_scenarios_lists_every_scenario_with_a_description(capsys):
     assert all(len(l.split(None, 1)[1]) > 10 for l in lines)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
+@pytest.mark.zenoh
 def test_run_writes_a_complete_run_directory(tmp_path, capsys):
     code, out, err = run_cli(
         capsys, "run", "wet-evasion", "--duration", "8", "--out", str(tmp_path), "--quiet"
@@ -90,6 +93,8 @@ def test_malformed_scenario_file(tmp_path, capsys):
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
+@pytest.mark.slow
+@pytest.mark.zenoh
 def test_missing_and_unparsable_net(tmp_path, capsys):
     line = one_line_error(
         *run_cli(
@@ -114,6 +119,8 @@ def test_missing_and_unparsable_net(tmp_path, capsys):
     assert "garbage.net.xml" in line
 
 
+@pytest.mark.slow
+@pytest.mark.zenoh
 def test_unconnected_route(tmp_path, capsys):
     from cosim.scenario import load_scenario
 
@@ -127,6 +134,8 @@ def test_unconnected_route(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
+@pytest.mark.zenoh
 def test_gui_without_display_says_so(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -138,6 +147,9 @@ def test_gui_without_display_says_so(tmp_path, capsys, monkeypatch):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
+@pytest.mark.zenoh
 def test_custom_net_with_its_own_traffic(tmp_path, capsys):
     from cosim.scenario import load_scenario
 
@@ -163,6 +175,8 @@ def test_custom_net_with_its_own_traffic(tmp_path, capsys):
     assert (traffic["id"] != "EGO").any()
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_v2x_overrides_reach_the_run(tmp_path, capsys):
     code, out, err = run_cli(
         capsys,

@@ -102,11 +102,13 @@ def _free_port() -> int:
             lambda t: ["wet-evasion", "--variants", "2", "--baseline", str(t / "none.parquet")],
             "does not exist",
         ),
-        (
+        # these two import Dask's distributed, and the second waits out its 1 s timeout
+        pytest.param(
             lambda t: ["wet-evasion", "--variants", "2", "--dask-scheduler", "localhost"],
             "tcp://HOST:PORT",
+            marks=pytest.mark.slow,
         ),
-        (
+        pytest.param(
             lambda t: [
                 "wet-evasion",
                 "--variants",
@@ -117,6 +119,7 @@ def _free_port() -> int:
                 f"tcp://127.0.0.1:{_free_port()}",
             ],
             "cannot reach the Dask scheduler at tcp://127.0.0.1:",
+            marks=pytest.mark.slow,
         ),
     ],
 )

@@ -7,6 +7,8 @@ import time
 import uuid
 from pathlib import Path
 
+import pytest
+
 
 def processes_with(text: str) -> list[int]:
     pids = []
@@ -21,6 +23,9 @@ def processes_with(text: str) -> list[int]:
     return pids
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
+@pytest.mark.zenoh
 def test_ctrl_c_stops_the_planners_and_keeps_no_half_run(tmp_path):
     run_id = f"ctrlc-{uuid.uuid4().hex[:8]}"
     proc = subprocess.Popen(

@@ -14,6 +14,8 @@ from cosim.scenario import custom_scenario, load_scenario
 from planners.lane_follow import LaneFollowPlanner
 from sumo_nets import scenario_names
 
+pytestmark = [pytest.mark.sumo]
+
 
 def run(scen, **kw):
     return CoSimulation(scen, **kw).run()
@@ -32,6 +34,7 @@ def results():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", scenario_names())
 def test_scenario_runs_30_s(results, name):
     res = results[name]
@@ -43,6 +46,7 @@ def test_scenario_runs_30_s(results, name):
         assert np.isfinite(rows[["x", "y", "speed"]].to_numpy()).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", scenario_names())
 def test_sumo_places_the_ego_where_the_plant_is(results, name):
     off = results[name].log["sumo_offset"].dropna()
@@ -50,6 +54,7 @@ def test_sumo_places_the_ego_where_the_plant_is(results, name):
     assert off.max() < 0.1
 
 
+@pytest.mark.slow
 def test_same_seed_same_log():
     scen = load_scenario("roundabout-platoon").with_overrides(duration=20.0)
     a = run(scen).log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
@@ -57,6 +62,7 @@ def test_same_seed_same_log():
     pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
+@pytest.mark.slow
 def test_different_seed_changes_the_traffic():
     scen = load_scenario("urban-vru").with_overrides(duration=20.0)
     # the traffic is the subject: the cheap planner will do
@@ -68,6 +74,7 @@ def test_different_seed_changes_the_traffic():
     assert not a.equals(b)
 
 
+@pytest.mark.slow
 def test_tracking_within_0_3_m_of_a_straight_reference_at_8_3():
     base = load_scenario("wet-evasion")
     scen = custom_scenario(base.net_file, base.egos[0].route, duration=40.0, target_speed=8.3)
@@ -95,6 +102,7 @@ class NonFinite(PlannerLink):
         return dataclasses.replace(traj, x=x)
 
 
+@pytest.mark.slow
 def test_non_finite_trajectory_brakes_to_a_stop_and_is_counted():
     from cosim.metrics import run_metrics
 

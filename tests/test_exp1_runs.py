@@ -13,6 +13,8 @@ from cosim.scenario import load_scenario
 from cosim.urban_variants import ZEBRA_S, urban_variants
 from planners.registry import make_planner
 
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
+
 N_VARIANTS = 20
 DRIVE_TIME = 6.0
 """Seconds of driving per variant: the ego departs 2-4.5 s before the zebra and meets the

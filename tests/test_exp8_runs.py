@@ -45,11 +45,15 @@ def test_the_scenario_uses_the_mpcc_on_the_dynamic_plant():
     assert scen.info.friction == 0.5 and scen.planner_friction == 0.5
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_the_pedestrian_steps_out_in_front_of_the_ego(setting):
     _, t_so, x_cross, _ = setting
     assert 14.0 < t_so < 17.0 and 248.5 <= x_cross <= 251.5  # onto the crossing
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_braking_alone_cannot_stop_in_any_variant(runs, setting):
     _, t_so, x_cross, _ = setting
     speeds = {round(v.speed, 3) for v, *_ in runs}
@@ -66,6 +70,8 @@ def test_braking_alone_cannot_stop_in_any_variant(runs, setting):
         assert x_cross - (front + v.speed * t_free) == pytest.approx(v.gap, abs=0.05 * v.speed)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_the_mpcc_avoids_the_pedestrian_in_every_variant(runs, setting):
     _, _, x_cross, _ = setting
     for v, scen, res, m in runs:
@@ -78,6 +84,8 @@ def test_the_mpcc_avoids_the_pedestrian_in_every_variant(runs, setting):
         assert last.x + scen.vehicle.cog_to_front > x_cross or last.speed < 0.1, v
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_exp8_metrics_are_reported_and_physical(runs):
     for v, _scen, _res, m in runs:
         x = m["run"]["exp8"]["EGO"]
@@ -101,6 +109,8 @@ def test_exp8_metrics_are_reported_and_physical(runs):
         assert x["solves"] >= (LEAD + AFTER) / 0.1 - 1
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("belief", [0.3, 0.8])
 def test_planner_friction_belief_differs_from_the_road(setting, belief):
     """The mu-mismatch variant: the planner is told `belief`, the plant's road has 0.5."""
@@ -113,6 +123,8 @@ def test_planner_friction_belief_differs_from_the_road(setting, belief):
         assert m["egos"]["EGO"]["collisions"] == 0
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_same_variant_twice_gives_the_same_log(setting, runs):
     """Determinism with the MPCC (iteration caps, not time limits; reset() forgets the warm
     start): the first variant again, on the same planner object, gives the same log."""
@@ -128,6 +140,8 @@ def test_same_variant_twice_gives_the_same_log(setting, runs):
     )
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_the_scenario_as_shipped_avoids_the_pedestrian(setting):
     """`wet-evasion` itself (ego from x = 10 m at 13.89 m/s), through the encounter."""
     _, _, _, planner = setting

@@ -164,6 +164,8 @@ def span_of(path, lane_id: str):
 # ---------------------------------------------------------------------- geometry
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("step", [2, 3, 5])
 def test_curvature_on_the_circular_lane_is_one_over_r(nets: dict[str, Path], step: int) -> None:
     path = RoadNetwork.from_file(nets[f"u{step}"]).reference_path(["s1", "arc", "s2"])
@@ -176,6 +178,8 @@ def test_curvature_on_the_circular_lane_is_one_over_r(nets: dict[str, Path], ste
     assert np.max(np.abs(path.curvature(s))) < 1e-3
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lanes_of_the_u_turn_are_followed(u_path) -> None:
     lanes = [sp.lane_id for sp in u_path.spans]
     assert lanes[0] == "s1_0" and lanes[-1] == "s2_0" and "arc_0" in lanes
@@ -187,6 +191,8 @@ def test_lanes_of_the_u_turn_are_followed(u_path) -> None:
     assert u_path.length == pytest.approx(99.87 * 2 + math.pi * R, abs=1.0)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("route", [["s1", "arc", "s2"]])
 def test_position_and_heading_are_c1_across_lane_and_junction_joins(u_net, route) -> None:
     path = u_net.reference_path(route)
@@ -195,6 +201,8 @@ def test_position_and_heading_are_c1_across_lane_and_junction_joins(u_net, route
     check_c1_at_joins(path, joins, kappa_bound=1.2 / R)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_left_turn_through_an_internal_junction_is_c1(cross_net: RoadNetwork) -> None:
     path = cross_net.reference_path(["WJ", "JN"])
     lanes = [sp.lane_id for sp in path.spans]
@@ -224,6 +232,8 @@ def check_c1_at_joins(path, joins: list[float], kappa_bound: float) -> None:
         assert np.allclose(rate, path.curvature(ss), atol=1e-4)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("route", [["s1", "arc", "s2"]])
 def test_arc_length_parameterisation_on_a_net_path(u_net, route) -> None:
     path = u_net.reference_path(route)
@@ -234,6 +244,8 @@ def test_arc_length_parameterisation_on_a_net_path(u_net, route) -> None:
     assert np.max(np.abs(np.hypot(x1 - x0, y1 - y0) / (2 * h) - 1.0)) < 1e-3
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @settings(max_examples=200, deadline=None)
 @given(u=st.floats(0.0, 1.0), v=st.floats(-1.0, 1.0))
 def test_frenet_round_trip_on_a_net_path(u_path, u: float, v: float) -> None:
@@ -249,6 +261,8 @@ def test_frenet_round_trip_on_a_net_path(u_path, u: float, v: float) -> None:
 # ---------------------------------------------------------------------- corridor bounds
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_bounds_on_a_two_lane_one_way_road(nets: dict[str, Path]) -> None:
     path = RoadNetwork.from_file(nets["open"]).reference_path(["a", "b", "c"])
     assert {sp.lane_id for sp in path.spans if not sp.lane_id.startswith(":")} == {
@@ -264,6 +278,8 @@ def test_bounds_on_a_two_lane_one_way_road(nets: dict[str, Path]) -> None:
     assert path.edge_at(100.0) == "a" and path.edge_at(300.0) == "b"
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_closed_lane_makes_the_path_change_lanes_before_it(closed_net: RoadNetwork) -> None:
     path = closed_net.reference_path(["a", "b", "c"])
     closed = closed_net.lanes["b_0"]
@@ -297,6 +313,8 @@ def test_closed_lane_makes_the_path_change_lanes_before_it(closed_net: RoadNetwo
     assert np.all(np.diff(b_left) < 0)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lane_change_length_is_capped_at_80_percent_of_the_lane(closed_net) -> None:
     path = closed_net.reference_path(["a", "b"], lane_change_length=1000.0)
     a_len = closed_net.lanes["a_0"].length
@@ -305,6 +323,8 @@ def test_lane_change_length_is_capped_at_80_percent_of_the_lane(closed_net) -> N
     assert -W < d[1] < -1e-3 and -W < d[2] < d[1]  # then blending over the rest
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_a_lane_disallowing_the_vclass_is_never_the_start(closed_net) -> None:
     path = closed_net.reference_path(["b", "c"])
     assert path.spans[0].lane_id == "b_1"
@@ -313,6 +333,8 @@ def test_a_lane_disallowing_the_vclass_is_never_the_start(closed_net) -> None:
 # ---------------------------------------------------------------------- errors
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_route_errors(closed_net: RoadNetwork) -> None:
     with pytest.raises(RouteError, match="'nope'"):
         closed_net.reference_path(["a", "nope"])
@@ -328,6 +350,8 @@ def test_route_errors(closed_net: RoadNetwork) -> None:
         closed_net.reference_path(["a"], vclass="hovercraft")
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_route_error_for_a_vclass_without_lanes(tmp_path: Path) -> None:
     net = RoadNetwork.from_file(
         build_net(
@@ -367,6 +391,8 @@ def test_garbage_file_raises_net_load_error(tmp_path: Path, content: str) -> Non
 # ---------------------------------------------------------------------- lanes and index
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lanes_and_bounds(closed_net: RoadNetwork) -> None:
     lane = closed_net.lanes["a_1"]
     assert (lane.edge_id, lane.index, lane.width, lane.internal) == ("a", 1, W, False)
@@ -378,6 +404,8 @@ def test_lanes_and_bounds(closed_net: RoadNetwork) -> None:
     assert [ln.id for ln in closed_net.edge_lanes("a")] == ["a_0", "a_1"]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lanes_near_finds_the_lane_under_a_point(closed_net: RoadNetwork) -> None:
     assert closed_net.lanes_near(100.0, -1.5 * W, 0.0)[0].id == "a_0"
     assert [ln.id for ln in closed_net.lanes_near(100.0, -0.5 * W, 0.0)] == ["a_1"]
@@ -387,6 +415,8 @@ def test_lanes_near_finds_the_lane_under_a_point(closed_net: RoadNetwork) -> Non
     assert {ln.id for ln in closed_net.lanes_near(300.0, -W, 0.1)} == {"b_0", "b_1"}
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lanes_near_finds_junction_internal_lanes(cross_net: RoadNetwork) -> None:
     lane = cross_net.lanes[":J_16_0"]
     mid = lane.centerline.interpolate(0.5, normalized=True)
@@ -394,6 +424,8 @@ def test_lanes_near_finds_junction_internal_lanes(cross_net: RoadNetwork) -> Non
     assert ":J_16_0" in ids and cross_net.lanes[":J_16_0"].internal
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_sidewalks_crossings_and_walking_areas(nets: dict[str, Path]) -> None:
     net = RoadNetwork.from_file(nets["walk"])
     functions = {ln.function for ln in net.lanes.values()}
@@ -416,6 +448,8 @@ def test_sidewalks_crossings_and_walking_areas(nets: dict[str, Path]) -> None:
 # ---------------------------------------------------------------------- geo-projection
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lonlat_on_a_utm_net(nets: dict[str, Path]) -> None:
     net = RoadNetwork.from_file(nets["geo"])
     lon, lat = net.lonlat(0.0, 0.0)
@@ -445,6 +479,8 @@ def test_utm_inverse_against_independent_values() -> None:
     assert float(lon_g) == pytest.approx(0.0, abs=1e-8) and float(lat_g) == pytest.approx(0.0)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_lonlat_without_projection_raises_map_error(closed_net: RoadNetwork) -> None:
     with pytest.raises(MapError, match="no geo-projection"):
         closed_net.lonlat(0.0, 0.0)
@@ -453,6 +489,7 @@ def test_lonlat_without_projection_raises_map_error(closed_net: RoadNetwork) -> 
 # ---------------------------------------------------------------------- layering
 
 
+@pytest.mark.slow
 def test_hdmap_imports_no_simulator_or_upper_layer() -> None:
     code = (
         "import sys, hdmap, hdmap.network, hdmap.refpath; "

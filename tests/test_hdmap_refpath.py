@@ -123,6 +123,7 @@ def test_smoothing_removes_the_curvature_spike_of_a_kink() -> None:
     assert smooth.heading(smooth.length) - smooth.heading(0.0) == pytest.approx(kink, abs=1e-3)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(u=st.floats(0.0, 1.0), v=st.floats(-1.0, 1.0))
 def test_frenet_round_trip(u: float, v: float) -> None:
@@ -135,6 +136,7 @@ def test_frenet_round_trip(u: float, v: float) -> None:
     assert float(d2) == pytest.approx(d, abs=1e-6)
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_random_smooth_polylines_give_unit_speed_c1_paths(seed: int) -> None:

@@ -48,6 +48,7 @@ def updates(draw):
     )
 
 
+@pytest.mark.slow
 @settings(max_examples=50, deadline=None)
 @given(u=updates(), codec=st.sampled_from(("msgpack", "json")))
 def test_map_update_round_trips(u, codec):
@@ -158,6 +159,7 @@ def test_denm_closure_closes_the_lane_over_the_event_zone(roadworks_net):
     assert np.all(np.isnan(d[ss < 169])) and np.all(np.isnan(d[ss > 391]))
 
 
+@pytest.mark.zenoh
 def test_map_updates_are_published_on_zenoh_in_order():
     ep = free_tcp_endpoint()
     keys = Keys("rw-test")

@@ -80,6 +80,7 @@ def planner():
     return MpccPlanner(MpccSettings(max_iter=100), MpccSolver(plugin="ipopt"))
 
 
+@pytest.mark.slow
 def test_registered_and_its_options_are_its_settings():
     assert "mpcc" in planner_names()
     p = make_planner("mpcc", {"steps": 20, "q_contour": 3.0})
@@ -94,6 +95,7 @@ def test_obstacle_radius_is_eq_5_11():
     assert obstacle_radius(0.3, 0.6, 0.0) == pytest.approx(0.5 * math.hypot(0.3, 0.6))
 
 
+@pytest.mark.slow
 def test_far_from_obstacles_it_tracks_the_given_trajectory(planner):
     planner.reset()
     for i in range(5):
@@ -112,6 +114,7 @@ def test_far_from_obstacles_it_tracks_the_given_trajectory(planner):
     )
 
 
+@pytest.mark.slow
 def test_a_pedestrian_in_the_lane_makes_it_replan_and_swerve_clear(planner):
     planner.reset()
     ped = pedestrian(10.0 + 1.95 + 35.0, -1.75, speed=0.0)
@@ -132,6 +135,7 @@ def test_a_pedestrian_in_the_lane_makes_it_replan_and_swerve_clear(planner):
     assert traj.y.max() > -1.75 + 1.0  # it went round on the left (the oncoming lane)
 
 
+@pytest.mark.slow
 def test_infeasible_given_trajectory_triggers_replanning(planner):
     """A given trajectory braking harder than mu g cannot be followed: replan."""
     planner.reset()
@@ -150,6 +154,7 @@ def test_infeasible_given_trajectory_triggers_replanning(planner):
     assert planner.mode == "replan"
 
 
+@pytest.mark.slow
 def test_exact_and_gauss_newton_hessians_reach_the_same_plan():
     a = MpccPlanner(MpccSettings(max_iter=200), MpccSolver(plugin="ipopt", hessian="exact"))
     b = MpccPlanner(MpccSettings(max_iter=200), MpccSolver(plugin="ipopt", hessian="gauss-newton"))
@@ -162,6 +167,7 @@ def test_exact_and_gauss_newton_hessians_reach_the_same_plan():
     assert np.abs(ta.speed - tb.speed).max() < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "solver",
     [

@@ -25,12 +25,14 @@ def rti():
     return MpccPlanner()
 
 
+@pytest.mark.slow
 def test_the_default_solver_is_the_rti_with_a_fallback(rti):
     sol = rti.solver_settings
     assert sol.plugin == "sqpmethod" and sol.qpsol == "hpipm" and sol.sqp_iterations == 1
     assert sol.hessian == "gauss-newton" and sol.fallback == "sqp" and rti._fallback is not None
 
 
+@pytest.mark.slow
 def test_the_hpipm_layout_keeps_a_dummy_stage_after_x_n(rti):
     """u_N = [0, 0, slack] and x_{N+1} = x_N; the trajectory still has N + 1 points."""
     rti.reset()
@@ -43,6 +45,7 @@ def test_the_hpipm_layout_keeps_a_dummy_stage_after_x_n(rti):
     assert traj.t.size == N + 1 and traj.duration == pytest.approx(N * rti.settings.dt)
 
 
+@pytest.mark.slow
 def test_full_steps_converge_to_the_ipopt_solution(ipopt):
     """SQP with full Gauss-Newton steps (no line search), iterated on one request, reaches
     the same optimum as ipopt: the QP layout and the Hessian are those of the NLP."""
@@ -69,6 +72,7 @@ def _fed_back(req, traj, dt=0.1):
     return dataclasses.replace(req, t=req.t + dt, seq=req.seq + 1, ego=ego)
 
 
+@pytest.mark.slow
 def test_one_step_per_cycle_tracks_the_converged_solution(rti, ipopt):
     """Steering back to the lane centre from 0.75 m off, one SQP step per cycle: after a few
     cycles along the closed loop the RTI plan is the converged plan of that cycle's request."""
@@ -85,6 +89,7 @@ def test_one_step_per_cycle_tracks_the_converged_solution(rti, ipopt):
     assert np.abs(traj.y - ref.y).max() < 0.05 and np.abs(traj.speed - ref.speed).max() < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fallback", ["ipopt", "sqp"])
 def test_a_rejected_step_falls_back_and_is_counted(ipopt, fallback):
     """With no violation allowed every RTI step is rejected: each cycle is then solved by the
@@ -104,6 +109,7 @@ def test_a_rejected_step_falls_back_and_is_counted(ipopt, fallback):
     assert np.abs(ta.y - tb.y).max() < 2e-3 and np.abs(ta.speed - tb.speed).max() < 2e-3
 
 
+@pytest.mark.slow
 def test_without_fallback_a_poor_step_is_returned_degraded():
     p = MpccPlanner(MpccSettings(), MpccSolver(fallback="none", rti_tolerance=0.0))
     traj = p.plan(request(x=10.0, y=-1.0, v=14.0))  # cold start: one step is not converged
@@ -125,6 +131,7 @@ def test_bad_solver_settings_are_refused(bad):
         MpccPlanner(solver=MpccSolver(**bad))
 
 
+@pytest.mark.slow
 def test_the_rti_goes_round_a_pedestrian_standing_on_the_path(rti):
     """A pedestrian still on the lane centre: through its centre the guess gives a Newton step
     no lateral direction (it would brake into the softened constraint); the guess starts at

@@ -23,6 +23,11 @@ from sumo_nets import SCENARIO_ROOT, scenario_dir, scenario_names
 NAMES = scenario_names()
 
 
+def quick_for(name: str) -> list:
+    """NAMES with every scenario but ``name`` marked slow: one stays in the quick tier."""
+    return [n if n == name else pytest.param(n, marks=pytest.mark.slow) for n in NAMES]
+
+
 def _toml(name: str) -> dict:
     return tomllib.loads((scenario_dir(name) / "scenario.toml").read_text(encoding="utf-8"))
 
@@ -48,7 +53,8 @@ def test_netconvert_binary_is_the_wheels():
 # --- rebuilds ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.sumo
+@pytest.mark.parametrize("name", quick_for("urban-vru"))
 def test_rebuild_reproduces_the_committed_net(name, tmp_path):
     committed = scenario_dir(name) / _toml(name)["scenario"]["net"]
     before = committed.read_bytes()
@@ -59,6 +65,8 @@ def test_rebuild_reproduces_the_committed_net(name, tmp_path):
     assert not list((tmp_path / name).glob(".*"))  # no temporary left behind
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_two_builds_are_identical_below_the_header(tmp_path):
     a = rebuild_nets(NAMES, out_dir=tmp_path / "a")
     b = rebuild_nets(NAMES, out_dir=tmp_path / "b")
@@ -67,6 +75,8 @@ def test_two_builds_are_identical_below_the_header(tmp_path):
         assert tx.split("-->", 1)[1] == ty.split("-->", 1)[1]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("name", NAMES)
 def test_netconvert_is_warning_free(name, tmp_path):
     cfg = netccfg_of(scenario_dir(name))
@@ -80,6 +90,8 @@ def test_netconvert_is_warning_free(name, tmp_path):
     assert "Warning" not in proc.stderr + proc.stdout
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_in_place_rebuild_replaces_the_file_and_keeps_the_configured_name(tmp_path):
     root = tmp_path / "root"
     shutil.copytree(scenario_dir("wet-evasion"), root / "wet-evasion")
@@ -101,6 +113,8 @@ def _copy(tmp_path: Path, name: str) -> Path:
     return root
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_broken_source_raises_with_scenario_and_first_error_line(tmp_path):
     root = _copy(tmp_path, "roadworks")
     edg = root / "roadworks" / "roadworks.edg.xml"
@@ -115,6 +129,8 @@ def test_broken_source_raises_with_scenario_and_first_error_line(tmp_path):
     assert not [p for p in net.parent.iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_broken_netccfg_raises(tmp_path):
     root = _copy(tmp_path, "urban-vru")
     cfg = root / "urban-vru" / "urban.netccfg"
@@ -395,7 +411,8 @@ def runs(tmp_path_factory):
     return get
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.sumo
+@pytest.mark.parametrize("name", quick_for("wet-evasion"))
 def test_full_run_is_clean_and_every_ego_arrives(name, runs):
     r = runs(name)
     assert r["err"].strip() == ""  # no warnings, no errors
@@ -405,6 +422,8 @@ def test_full_run_is_clean_and_every_ego_arrives(name, runs):
         assert r["arrived"].get(ego["id"], duration) < duration, f"{ego['id']} did not arrive"
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_v1_takes_the_platoons_ring_sector(runs):
     """With the egos as plain SUMO cars V1 drives the platoon's S->E ring sector too (whether it
     cuts in between P1 and P2 depends on the egos' planners: tests/test_platoon.py runs that)."""
@@ -412,6 +431,8 @@ def test_v1_takes_the_platoons_ring_sector(runs):
     assert all("ring_SE" in ex[v] for v in ("P1", "P2", "P3", "V1"))
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_pedestrians_are_on_the_zebra_when_the_ego_arrives(runs):
     crossing = runs("urban-vru")["on_crossing"]
     for pid in ("ped_1", "ped_2"):
@@ -421,6 +442,7 @@ def test_pedestrians_are_on_the_zebra_when_the_ego_arrives(runs):
     assert len(stream) >= 4
 
 
+@pytest.mark.sumo
 def test_wet_pedestrian_steps_out_when_the_ego_is_25_to_30_m_away(runs):
     r = runs("wet-evasion")
     times = r["on_crossing"][("PED", ":M_c0")]

@@ -19,6 +19,7 @@ from perception.tracking import BollardTracker, TrackerSettings, point_covarianc
 CAM = PinholeCamera()
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(
     x=st.floats(-50, 50),
@@ -104,6 +105,7 @@ def test_fused_track_is_the_inverse_variance_mean():
     assert np.allclose(tr.covariances[0], np.eye(2) / (1 / 0.01 + 1 / 0.04))
 
 
+@pytest.mark.slow
 @given(a=st.floats(-3, 3), b=st.floats(-0.5, 0.5))
 def test_local_line_fit_is_exact_on_a_line(a, b):
     s = np.linspace(0, 60, 21)
@@ -199,6 +201,7 @@ BOUNDARY_ERROR_MAX_BOUND = 0.35
 corners, where the local line fit rounds the kink over its 4 m kernel."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_noisy_boundary_error_stays_within_the_stated_bound(seed):
     pipe, last, row = drive(seed)
@@ -207,6 +210,7 @@ def test_noisy_boundary_error_stays_within_the_stated_bound(seed):
     assert mean < BOUNDARY_ERROR_MEAN_BOUND and mx < BOUNDARY_ERROR_MAX_BOUND
 
 
+@pytest.mark.slow
 def test_noise_free_pipeline_is_exact_up_to_the_fit():
     quiet = CameraSettings(pixel_noise=0.0, miss_rate=0.0, false_positives=0.0)
     pipe, last, row = drive(7, quiet, GnssSettings(sigma=0.0, bias_sigma=0.0, heading_sigma=0.0))
@@ -219,6 +223,7 @@ def test_noise_free_pipeline_is_exact_up_to_the_fit():
     assert mean < 0.02 and mx < 0.2  # only the fit's rounding at the taper corners (4 m kernel)
 
 
+@pytest.mark.slow
 def test_map_updates_are_a_function_of_the_seed():
     a = drive(3, frames=140)[1]
     b = drive(3, frames=140)[1]
@@ -231,6 +236,7 @@ def test_map_updates_are_a_function_of_the_seed():
     assert not np.array_equal(a.boundaries[0].y, c.boundaries[0].y)
 
 
+@pytest.mark.slow
 def test_split_rows_and_a_lone_track_makes_no_boundary():
     from perception.boundary import split_rows
 

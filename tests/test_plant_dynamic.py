@@ -91,6 +91,7 @@ def test_steady_cornering_never_exceeds_mu_g():
     assert abs(plant.beta) > 0.0
 
 
+@pytest.mark.slow
 def test_feed_through_reproduces_the_mpcc_prediction():
     """Applying the planned inputs on the plant (same model) lands on the planned states."""
     s = np.arange(0.0, 300.0, 1.0)

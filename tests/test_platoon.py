@@ -7,6 +7,8 @@ from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
 from cosim.scenario import load_scenario
 
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
+
 
 @pytest.fixture(scope="module")
 def run():

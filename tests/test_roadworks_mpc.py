@@ -93,6 +93,7 @@ def test_registered_with_its_options():
     assert isinstance(p, RoadworksMpcPlanner) and p.lane_settings.shift_time == 3.0
 
 
+@pytest.mark.slow
 def test_closed_loop_on_plans_stays_in_the_corridor_and_returns():
     """Follow each plan for 0.1 s (its own path) past a closure of lane 0 at s = 100..200 m
     (boundary 0.2 m left of the lane marking): the planned reference point keeps half the ego's
@@ -118,6 +119,7 @@ def test_closed_loop_on_plans_stays_in_the_corridor_and_returns():
     assert min(margins) >= 0.5 * W + DynamicLaneSettings().safety - 0.02
 
 
+@pytest.mark.slow
 def test_stops_before_a_corridor_too_narrow_to_pass():
     """Both lanes closed at s = 60..90 m (the boundary at the left road edge): the plans brake
     to a standstill `standoff` metres before the closure and are not degraded."""

@@ -42,6 +42,8 @@ def _ego(res):
     return res.log[res.log.ego == "EGO"]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("name", ["both", "denm-only", "camera-only"])
 def test_ego_leaves_the_closed_lane_passes_and_returns(runs, name):
     res, m = runs[name]
@@ -61,6 +63,8 @@ def test_ego_leaves_the_closed_lane_passes_and_returns(runs, name):
     assert m["egos"]["EGO"]["fallback_stops"] == 0
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_camera_map_versions_and_perception_figures(runs):
     res, m = runs["both"]
     rw = m["run"]["roadworks"]["EGO"]
@@ -76,6 +80,8 @@ def test_camera_map_versions_and_perception_figures(runs):
     assert rw["first_sight"] < rw["first_camera_update"]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_denm_only_closes_the_lane_before_the_camera_could(runs):
     res, m = runs["denm-only"]
     rw = m["run"]["roadworks"]["EGO"]
@@ -84,6 +90,8 @@ def test_denm_only_closes_the_lane_before_the_camera_could(runs):
     assert rw["detection_precision"] is None and rw["boundary_error_mean"] is None
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_without_perception_and_denm_the_collision_is_reported(runs):
     res, m = runs["neither"]
     rw = m["run"]["roadworks"]["EGO"]
@@ -96,6 +104,9 @@ def test_without_perception_and_denm_the_collision_is_reported(runs):
     assert "closure violations" in summary_table(m)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
+@pytest.mark.zenoh
 def test_planner_process_over_zenoh_gets_the_same_map(tmp_path):
     scen = load_scenario("roadworks").with_overrides(duration=3.0)
     _, local, _ = run_scenario(scen, tmp_path / "a", planners="in-process")
@@ -154,6 +165,8 @@ def test_roadworks_switches_need_a_roadworks_scenario():
         load_scenario("urban-vru").with_overrides(perception=False)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @pytest.mark.parametrize("seed", [1, 6])
 def test_other_seeds_keep_the_boundary_error_bound_and_no_violation(seed):
     """Seeds 1 and 6 once made the camera confirm a false bollard far beyond the works (now

@@ -231,6 +231,7 @@ def test_mounting_pose():
 
 
 # -- noise, detection rate, determinism -----------------------------------------------------------
+@pytest.mark.slow
 def test_noise_statistics_and_covariance():
     spec = SensorSpec(
         1, SensorType.LIDAR, range=100.0, fov=2 * math.pi, noise_std=0.3, velocity_noise_std=0.2
@@ -273,6 +274,7 @@ def test_same_seed_same_detections():
     assert run(7) != run(8)
 
 
+@pytest.mark.slow
 def test_detection_rate():
     spec = SensorSpec(1, SensorType.RADAR, range=100.0, fov=2 * math.pi, p_detect=0.7)
     snap = snapshot([actor("a", 20.0, 0.0), actor("b", -20.0, 5.0)])

@@ -4,12 +4,15 @@ and the parallel pool choosing what the sequential one chooses. Synthetic reques
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from exp1_helpers import arc_reference, closed_loop, cpm, ego_state, request
 
 from planners.ca_mpc.guidance import classify
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
 from v2x.plan import ObjectClass
+
+pytestmark = [pytest.mark.slow]
 
 STATIC = (5, ObjectClass.STATIC, 30.0, 0.0, 0.0, 0.0, 1.0, 1.0)
 """A 1 m x 1 m box on the centre of the ego's lane, 30 m ahead."""

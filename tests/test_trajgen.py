@@ -127,6 +127,7 @@ coords = st.floats(-50.0, 50.0, allow_nan=False)
 control_polygons = st.lists(st.tuples(coords, coords), min_size=6, max_size=6).map(np.array)
 
 
+@pytest.mark.slow
 @given(pts=control_polygons)
 def test_bezier_end_points_and_tangents(pts):
     curve = bezier(pts, [0.0, 1.0])
@@ -259,6 +260,7 @@ def test_equidistant_control_points(rule, expected):
     assert end_dir == pytest.approx([math.cos(40 / 22), math.sin(40 / 22)], abs=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("offset", [0.0, 0.3, -0.3])
 def test_optimised_bezier_beats_equidistant_and_stays_in_the_road(offset):
     guide = arc_guide()
@@ -281,6 +283,7 @@ def test_optimised_bezier_beats_equidistant_and_stays_in_the_road(offset):
         assert bezier_curvature(pts, np.linspace(0, 1, 11)) == pytest.approx(1 / 22.0, rel=0.01)
 
 
+@pytest.mark.slow
 def test_optimised_bezier_respects_binding_bounds():
     """Straight into the 22 m roundabout with 0.25 m of room each side: the smoothest curve
     would cut the corner; the constraints keep the samples within the corridor."""
@@ -302,6 +305,7 @@ def test_optimised_bezier_respects_binding_bounds():
     assert np.abs(GuideFrame(free).lateral_offsets(path_free)).max() > room + 0.03
 
 
+@pytest.mark.slow
 def test_optimised_bezier_falls_back_and_reports():
     gen = CurvatureOptimalBezier(settings=BezierOptSettings(max_iter=1))
     state, guide = follower(0.3), arc_guide()
@@ -317,6 +321,7 @@ def test_optimised_bezier_falls_back_and_reports():
     assert trajectory_problem(traj, req) is None
 
 
+@pytest.mark.slow
 def test_warm_started_generators_track_a_moving_follower():
     """200 calls along the roundabout: no fallback, warm starts converge in few iterations."""
     gens = [CurvatureOptimalBezier(), KinematicMpc()]
@@ -340,6 +345,7 @@ def test_warm_started_generators_track_a_moving_follower():
 
 
 # -- MPC -------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_mpc_lateral_error_falls_with_q_over_r():
     guide, frame = arc_guide(), GuideFrame(arc_guide())
     errors = []
@@ -351,6 +357,7 @@ def test_mpc_lateral_error_falls_with_q_over_r():
     assert all(a > b for a, b in zip(errors, errors[1:])), errors
 
 
+@pytest.mark.slow
 def test_mpc_solvers_agree():
     """One problem, every solver (rockit's practice): the same path."""
     guide = arc_guide()
@@ -480,6 +487,7 @@ def test_unknown_generator_names_the_valid_ones():
         make_generator_planner("bezier")
 
 
+@pytest.mark.slow
 def test_catalog_has_every_variant():
     names = set(GENERATORS)
     assert {"raw", "bezier-eq-v", "bezier-eq-a", "bezier-eq-va", "bezier-opt"} <= names
@@ -504,6 +512,7 @@ def test_corridor_widens_for_a_follower_outside_it():
     assert hi == pytest.approx(np.full(4, 0.8))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["bezier-opt", "mpc-q1-r1"])
 def test_optimisers_bring_a_follower_outside_the_road_back(name):
     s = np.arange(0.0, 70.0)
@@ -584,6 +593,7 @@ def test_planner_holds_its_trajectory_for_the_replan_period():
     assert planner.plan(late).t.size > held.t.size - 5  # renewed: a fresh 40 m
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["raw", "spline-5-s0.05", "mpc-q1-r1"])
 def test_closed_loop_on_the_roundabout(name):
     """Kinematic plant + the seed's PID tracking, re-planning at 10 Hz: 40 m straight into the

@@ -3,12 +3,16 @@ planner loads; bad settings are a one-line error."""
 
 from __future__ import annotations
 
+import pytest
+
 from cosim.cli import EXIT_ERROR, main
 from cosim.tune import tune_ca_mpc
 from planners.ca_mpc.settings import CaMpcWeights, load_weights
 from planners.registry import make_planner
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_tiny_study_writes_a_weights_file_the_planner_loads(tmp_path):
     out = tmp_path / "w.toml"
     res = tune_ca_mpc(out, trials=2, variants=1, seed=3, drive_time=1.5)

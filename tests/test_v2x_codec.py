@@ -364,6 +364,7 @@ QUANTITIES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("q", QUANTITIES, ids=lambda q: q.name)
 @given(data=st.data())
 def test_every_code_of_an_element_survives_decode_then_encode(q, data):
@@ -500,6 +501,7 @@ def test_cam_beyond_ranges_saturates_and_nan_is_unavailable():
     assert back.width == 6.1
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(cam=cams())
@@ -507,6 +509,7 @@ def test_cam_round_trip(cam, codec):
     assert_round_trip(cam, codec)
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(cam=cams(low_frequency=low_frequencies))
@@ -516,6 +519,7 @@ def test_cam_with_low_frequency_container_round_trip(cam, codec):
     assert len(back.low_frequency.path_history) == len(cam.low_frequency.path_history)
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(cam=wild_cams)
@@ -526,6 +530,7 @@ def test_cam_beyond_every_range_round_trip(cam, codec):
     assert encode(back, codec) == data
 
 
+@pytest.mark.slow
 @slow
 @given(cam=cams(latitude=st.floats(-85.0, 85.0), low_frequency=low_frequencies))
 def test_cam_is_reproduced_within_each_elements_resolution(cam):
@@ -575,6 +580,7 @@ def test_path_history_is_deltas_between_points_in_tenths_of_microdegrees():
 # -- CPM, DENM ----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(cpm=cpms())
@@ -583,6 +589,7 @@ def test_cpm_round_trip(cpm, codec):
     assert len(back.objects) == len(cpm.objects) and len(back.sensors) == len(cpm.sensors)
 
 
+@pytest.mark.slow
 @slow
 @given(cpm=cpms())
 def test_cpm_objects_are_reproduced_within_resolution(cpm):
@@ -623,6 +630,7 @@ def test_cpm_object_position_is_a_centimetre_offset_to_the_station():
     assert decode(encode(cpm)).objects == (obj,)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("termination", list(Termination))
 @codecs
 @slow
@@ -662,6 +670,7 @@ def test_denm_times_are_milliseconds_and_durations_seconds():
 # -- PlanRequest, Trajectory --------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(req=plan_requests)
@@ -677,6 +686,7 @@ def test_plan_request_round_trip(req, codec):
     assert encode(back, codec) == data
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(traj=trajectories())
@@ -842,6 +852,7 @@ def test_inputs_may_be_bytearray_or_memoryview():
 # -- JSON schema --------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_json_schema_validates_json_payloads():
     jsonschema = pytest.importorskip("jsonschema")
     for kind, obj in (
@@ -871,6 +882,7 @@ def test_json_schema_validates_json_payloads():
         assert not validator.is_valid({**doc, "surprise": 1})
 
 
+@pytest.mark.slow
 @slow
 @given(req=plan_requests)
 def test_json_schema_validates_any_plan_request(req):
@@ -907,6 +919,7 @@ def decodes_or_codec_error(data: bytes, codec: str):
     return out
 
 
+@pytest.mark.slow
 @codecs
 @settings(max_examples=300)
 @given(data=st.binary(max_size=300))
@@ -928,6 +941,7 @@ json_like = st.recursive(
 )
 
 
+@pytest.mark.slow
 @codecs
 @settings(max_examples=300)
 @given(
@@ -947,6 +961,7 @@ def test_well_formed_but_wrong_documents_are_codec_errors(obj, head, shaped, cod
 valid_payloads = st.one_of(cams(), cpms(max_objects=4), denms(), plan_requests, trajectories())
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(obj=valid_payloads, data=st.data())
@@ -957,6 +972,7 @@ def test_truncated_payloads_are_codec_errors(obj, codec, data):
         decode(payload[:cut], codec)
 
 
+@pytest.mark.slow
 @codecs
 @slow
 @given(obj=valid_payloads, data=st.data())

@@ -27,6 +27,7 @@ needs_tshark = pytest.mark.skipif(
 # -- bytes --------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(
     sid=st.integers(0, 2**32 - 1),
@@ -145,12 +146,16 @@ def tshark_fields(path, *fields):
     return [line.split("|") for line in out.stdout.splitlines()]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_capture_has_a_frame_per_message(captured_run):
     path, sent, result, capture = captured_run
     assert capture.frames == len(sent) == sum(result.v2x["sent"].values()) > 0
     assert capture.encode_errors == 0
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @needs_tshark
 def test_tshark_decodes_the_cams_and_denms_the_run_sent(captured_run):
     path, sent, result, _ = captured_run
@@ -195,6 +200,8 @@ def test_tshark_decodes_the_cams_and_denms_the_run_sent(captured_run):
         assert len(cam_stations) >= 3  # the platoon's egos and the connected cars
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 @needs_tshark
 def test_tshark_sees_no_malformed_frame(captured_run):
     path, *_ = captured_run

@@ -7,6 +7,8 @@ from cosim.loop import CoSimulation
 from cosim.scenario import load_scenario
 from v2x.messages import Cam, CauseCode, Cpm, Denm
 
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
+
 
 def collect_all(scen):
     """Run and keep every delivery each ego got, from its PlanRequests."""

@@ -44,6 +44,7 @@ def _same_or_nan(a, b):
 # -- round trips --------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @slow
 @given(uper_cams)
 def test_cam_round_trip(m):
@@ -80,6 +81,7 @@ def test_cam_round_trip(m):
     assert vars(dataclasses.replace(back)) == vars(back)  # the fast constructor builds a Cam
 
 
+@pytest.mark.slow
 @slow
 @given(denms())
 def test_denm_round_trip(m):
@@ -110,6 +112,7 @@ def test_denm_round_trip(m):
     assert vars(dataclasses.replace(back)) == vars(back)
 
 
+@pytest.mark.slow
 @slow
 @given(cpms(max_objects=6))
 def test_cpm_round_trip(m):
@@ -152,6 +155,7 @@ def test_cpm_round_trip(m):
     assert uper.encode(back) == data
 
 
+@pytest.mark.slow
 @slow
 @given(wild_cams)
 def test_any_float_encodes_and_reencodes_identically(m):
@@ -286,6 +290,7 @@ def test_identifiers_out_of_range_are_refused_with_the_field_named():
 # -- hostile payloads ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=200))
 def test_random_bytes_raise_only_codec_error(data):

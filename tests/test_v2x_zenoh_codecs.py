@@ -15,6 +15,8 @@ from v2x.messages import CauseCode, Cpm, Denm, StationType
 from v2x.transport import ENCODINGS, Keys, ZenohSettings, free_tcp_endpoint, open_session
 from v2x.v2x_subscriber import V2xSubscriber
 
+pytestmark = [pytest.mark.zenoh]
+
 DENM = Denm(
     station_id=1001,
     station_type=StationType.ROAD_SIDE_UNIT,
@@ -115,6 +117,8 @@ def test_planner_server_counts_v2x_in_its_malformed_counter(pair):
     assert server.stats.v2x_received == 1
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_a_run_publishes_uper_that_its_planner_processes_hear(tmp_path):
     """`cosim run --v2x-codec etsi-uper --pcap FILE`, end to end: the planner process (started
     with --v2x-codec) hears every message the run sent, and the capture holds one frame each."""

@@ -47,6 +47,7 @@ def test_the_urban_route_passes_over_both_zebras_of_the_junction(urban):
     assert x.size == 4 and np.isclose(x.min(), 142.8) and np.isclose(y.max(), 103.2)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(u=st.floats(0.0, 1.0))
 def test_the_interval_is_where_the_centreline_is_on_the_zebra(urban, u):
@@ -146,6 +147,7 @@ def _crossing_walker(t):
     return [(7, ObjectClass.PEDESTRIAN, 42.0, y, 0.0, vy, 0.3, 0.6)]
 
 
+@pytest.mark.slow
 def test_the_car_stops_before_the_zebra_and_goes_once_the_walker_has_crossed():
     """ca-mpc in closed loop (perfect tracking) on a straight road, 22 m before the zebra at
     7 m/s: it brakes while the pedestrian waits at the kerb and crosses, holds its front bumper
@@ -174,6 +176,7 @@ def test_zebra_yield_off_leaves_it_to_the_chance_constraints():
     assert CaMpcSettings().zebra_rule == ZebraRule()
 
 
+@pytest.mark.sumo
 def test_the_cosimulator_sends_the_crossings_ahead_in_the_request():
     """A short urban-vru run: every request's window lists the route's crossings that overlap
     it, in route order (the west zebra, then the east one), as the net gives them."""

@@ -29,6 +29,8 @@ from v2x.transport import (
     open_session,
 )
 
+pytestmark = [pytest.mark.zenoh]
+
 
 @pytest.fixture
 def pair():
@@ -125,6 +127,8 @@ def straight_scenario(duration=10.0):
     return custom_scenario(base.net_file, base.egos[0].route, duration=duration, target_speed=8.3)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_process_planners_give_the_same_log_as_in_process(tmp_path):
     scen = straight_scenario(8.0)
     local = CoSimulation(scen).run().log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
@@ -151,6 +155,8 @@ def run_with_signal(tmp_path, sig, at, deadline, duration=12.0):
     return result
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_sigkill_planner_is_detected_and_the_ego_stops(tmp_path):
     # the last valid trajectory (6 s) is followed, then a 2.4 m/s^2 stop (3.5 s from 8.3 m/s)
     res = run_with_signal(tmp_path, signal.SIGKILL, at=4.0, deadline=1.0, duration=15.0)
@@ -162,6 +168,8 @@ def test_sigkill_planner_is_detected_and_the_ego_stops(tmp_path):
     assert not [e for e in res.events if e.kind.startswith("collision")]
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_sigstop_planner_trips_the_deadline(tmp_path):
     t0 = time.monotonic()
     res = run_with_signal(tmp_path, signal.SIGSTOP, at=4.0, deadline=0.1, duration=15.0)
@@ -188,6 +196,7 @@ class Slow(LaneFollowPlanner):
         return super().plan(req)
 
 
+@pytest.mark.slow
 def test_a_late_answer_is_a_deadline_miss_and_a_stale_one_is_ignored(pair):
     with serving(pair, "slow", Slow(), deadline=0.1) as (server, link, *_):
         req0 = make_request()
@@ -216,6 +225,8 @@ def test_unknown_wire_version_is_rejected_with_a_log_line(served, caplog):
     pub.undeclare()
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_attach_waits_for_a_planner_started_elsewhere(tmp_path):
     import subprocess
     import sys
@@ -258,6 +269,8 @@ def test_attach_waits_for_a_planner_started_elsewhere(tmp_path):
         proc.wait(5)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_realtime_mode_is_paced_to_the_wall_clock(tmp_path):
     scen = straight_scenario(3.0)
     with remote_planners(scen, "rt", tmp_path, deadline=scen.sim.planner_period) as (factory, *_):
@@ -268,6 +281,8 @@ def test_realtime_mode_is_paced_to_the_wall_clock(tmp_path):
     assert res.links["EGO"]["deadline_misses"] == 0
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_v2x_consuming_planners_give_the_same_log_across_the_transport(tmp_path):
     """The platoon followers plan on received CAMs: in-process or behind Zenoh, the same log."""
     scen = load_scenario("roundabout-platoon").with_overrides(duration=20.0)
