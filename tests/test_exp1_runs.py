@@ -13,6 +13,8 @@ from cosim.metrics import run_metrics
 from cosim.scenario import load_scenario
 from planners.registry import make_planner
 
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
+
 ZEBRA_S = zebra_s(load_scenario("urban-vru"), ("main_WC", "main_CE"), 0)
 """Arc length of the west zebra's near edge along the ego's route, read from the net [m]."""
 N_VARIANTS = 20

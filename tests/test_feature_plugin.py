@@ -21,7 +21,7 @@ from cosim.metrics import run_metrics
 from cosim.scenario import load_scenario_file
 from sumo_nets import scenario_dir
 
-pytestmark = [pytest.mark.sumo]
+pytestmark = [pytest.mark.slow, pytest.mark.sumo]
 
 
 @dataclass(frozen=True)
