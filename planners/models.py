@@ -6,8 +6,10 @@ CasADi call would cost more than the arithmetic) and once as a CasADi `Function`
 optimisation-based planners). A test checks that both agree.
 
 Reading of eq. 3.9: the seed prints beta = arctan(l_r delta / L), the small-angle form of the
-exact slip angle of the reference point, beta = arctan(l_r tan(delta) / L). We use the exact form;
-the two differ by less than 0.5 % of beta for |delta| < 0.2 rad.
+exact slip angle of the reference point, beta = arctan(l_r tan(delta) / L). We use the exact form.
+The exact beta exceeds the small-angle one by about delta^2 / 3 of it (the l_r / L terms cancel
+to that order): with Table 3's axles (l_r = 1.651 m, L = 2.701 m) by 1.34 % at |delta| = 0.2 rad,
+and by 0.5 % at |delta| = 0.12 rad (tests/test_fidelity.py computes both).
 """
 
 from __future__ import annotations
