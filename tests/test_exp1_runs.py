@@ -16,6 +16,9 @@ from planners.registry import make_planner
 ZEBRA_S = zebra_s(load_scenario("urban-vru"), ("main_WC", "main_CE"), 0)
 """Arc length of the west zebra's near edge along the ego's route, read from the net [m]."""
 N_VARIANTS = 20
+OPTIONS = dict(load_scenario("urban-vru").egos[0].planner_options)
+"""The planner options urban-vru's scenario.toml gives its ego (v_ref = none: the target
+speed), as `cosim run urban-vru` uses them."""
 DRIVE_TIME = 6.0
 """Seconds of driving per variant: the ego departs 2-4.5 s before the zebra and meets the
 pedestrians on or at it."""
@@ -29,7 +32,7 @@ class _SharedLink(InProcessLink):
 @pytest.fixture(scope="module")
 def variant_runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("zebra")
-    planner = make_planner("ca-mpc")
+    planner = make_planner("ca-mpc", OPTIONS)
     out = []
     for scen in zebra_variants(N_VARIANTS, seed=0, drive_time=DRIVE_TIME, workdir=tmp):
         planner.reset()
@@ -90,7 +93,7 @@ def test_the_whole_urban_vru_run_yields_at_the_zebra_and_reaches_its_goal():
     end of its route, with no collision and no fallback of the co-simulator."""
     scen = load_scenario("urban-vru")
     assert scen.egos[0].planner == "ca-mpc" and scen.v2x.self_perception
-    planner = make_planner("ca-mpc")
+    planner = make_planner("ca-mpc", OPTIONS)
     res = CoSimulation(scen, link_factory=lambda spec: _SharedLink(planner)).run()
     m = run_metrics(res)
     e = m["run"]["vru"]["EGO"]

@@ -89,10 +89,22 @@ class Cycle:
     """The zebra stop of this cycle, if any."""
 
 
+def reference_top(request: PlanRequest, cfg: CaMpcSettings) -> float:
+    """The top of the adaptive reference velocity [m/s]: Table 1's v_ref (`cfg.v_ref`, 2.5 m/s)
+    capped by the request's target speed, or the target speed when `cfg.v_ref` is None."""
+    if cfg.v_ref is None:
+        return float(request.target_speed)
+    return min(float(cfg.v_ref), float(request.target_speed))
+
+
 def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
+    """The adaptive reference velocity s_t on the reference window's samples [m/s]: the top
+    (`reference_top`) capped by the speed limit, by a_lat_comfort on the largest curvature
+    within 2.5 s + 5 m ahead, and by braking at a_stop to the route's end."""
     ref = request.reference
+    v_top = reference_top(request, cfg)
     ds = float(np.median(np.diff(ref.s))) if ref.s.size > 1 else 1.0
-    look = 2.5 * request.target_speed + 5.0
+    look = 2.5 * v_top + 5.0
     k_abs = np.abs(ref.curvature)
     k_ahead = k_abs.copy()
     for shift in range(1, max(int(math.ceil(look / max(ds, 1e-3))), 1) + 1):
@@ -102,9 +114,7 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     v_curve = np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-9))
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
-    return np.minimum.reduce(
-        [np.full(ref.s.size, request.target_speed), ref.speed_limit, v_curve, v_stop]
-    )
+    return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
 
 
 def prepare(
