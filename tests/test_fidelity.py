@@ -98,3 +98,72 @@ def test_slip_angle_claim_states_the_computed_differences():
     assert np.isclose(models.VehicleParams().wheelbase, 2.701)
 
 
+# -- 2. every stage constrained (eq. 2.1) -------------------------------------------------------
+
+
+def _last_stage_case(terminal: bool):
+    """(solve without obstacles, solve with an obstacle on the free solution's last state only,
+    disc offsets, that obstacle) on a straight lane at 6 m/s."""
+    from exp1_helpers import arc_reference, ego_state, request
+
+    from planners.ca_mpc.cycle import prepare
+    from planners.ca_mpc.local import cold_start
+    from planners.ca_mpc.problem import LocalSolver
+    from planners.ca_mpc.settings import CaMpcWeights
+
+    cfg = CaMpcSettings(v_ref=None, terminal_constraints=terminal, sqp_iters=8)
+    solver = LocalSolver(cfg)
+    req = request(0.0, ego_state(0.0, 0.0, 0.0, 6.0), arc_reference(None), 6.0)
+    cyc = prepare(req, cfg, CaMpcWeights(), solver.layout, [], None)
+    w0 = cold_start(cyc, solver.layout)
+    free = solver.solve(cyc.params, cyc.x_init, w0, s_max=cyc.s_max)
+    x_n = solver.layout.split(free.w)[0][-1]
+    obs = solver.layout.empty_obstacles()
+    ob = np.array([x_n[0], x_n[1] + 1.0, 1.5, 0.0, 0.0, 0.0])  # 1 m left of x_N, r = 1.5 m
+    obs[-1, 0, :] = ob  # stage N only: no other stage sees it
+    half_w = 0.5 * req.ego.width + cfg.road_margin
+    p = solver.layout.pack(
+        cyc.window,
+        cyc.l_r,
+        cyc.wheelbase,
+        half_w,
+        cyc.discs.offsets,
+        CaMpcWeights(),
+        obs,
+        solver.layout.empty_homotopy(),
+    )
+    res = solver.solve(p, cyc.x_init, free.w, s_max=cyc.s_max)
+    return solver, free, res, np.asarray(cyc.discs.offsets), ob
+
+
+def _last_clearance(solver, res, offsets, ob) -> float:
+    x_n = solver.layout.split(res.w)[0][-1]
+    cx = x_n[0] + offsets * math.cos(x_n[2])
+    cy = x_n[1] + offsets * math.sin(x_n[2])
+    return float(np.min(np.hypot(cx - ob[0], cy - ob[1])) - ob[2])
+
+
+def test_the_last_stage_carries_the_road_and_chance_constraints():
+    on = CaMpcSettings()
+    assert on.terminal_constraints
+    from planners.ca_mpc.problem import LocalSolver
+
+    solver = LocalSolver(on)
+    n, nx = on.horizon_steps, 7
+    nr = solver.stage.size1_out(2)
+    assert solver.terminal.size1_out(1) == nr
+    assert solver.lbg.size == n * nx + (n - 1) * nr + nr  # rows on stages 1 .. N
+    assert not solver.equality[-nr:].any()
+
+    solver, free, res, offsets, ob = _last_stage_case(terminal=True)
+    assert free.success and res.success
+    # the obstacle seen only at k = N moves the last state out of it (up to the slack d_max)
+    assert _last_clearance(solver, free, offsets, ob) < -0.3
+    assert _last_clearance(solver, res, offsets, ob) >= -on.slack_max - 1e-3
+
+
+def test_without_terminal_constraints_the_last_state_is_free_of_them():
+    solver, free, res, offsets, ob = _last_stage_case(terminal=False)
+    assert res.success
+    assert _last_clearance(solver, res, offsets, ob) < -0.3  # as before issue 20
+    assert np.allclose(res.w, free.w, atol=1e-6)

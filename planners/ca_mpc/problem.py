@@ -4,7 +4,8 @@ stage-ordered NLP with parameters, and its solver.
 Variables in stage order w = (x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N), x_0 fixed by its
 bounds; one `model.step` per stage (multiple shooting: RK4 for the bicycle, Euler for s). Constraint rows in stage
 order: stage k's dynamics x_{k+1} - F(x_k, u_k), then stage k's path constraints (k >= 1, on x_k
-and u_k only): this is the layout fatrop's and hpipm's structure detection needs. Every stage
+and u_k only), last the terminal stage's (on x_N only): this is the layout fatrop's and hpipm's
+structure detection needs. Every stage
 is one stage function (`LocalSolver.stage`, plus `terminal`) inlined; sqp-hpipm's Hessian and
 Jacobian are assembled from compiled derivatives of it (`stagewise`, setting `codegen`).
 
@@ -17,7 +18,8 @@ with H the pseudo-Huber loss delta^2 (sqrt(1 + (r / delta)^2) - 1) (quadratic r^
 linear beyond delta; doubled so that it equals r^2 near 0) and s_t the adaptive reference
 velocity. Terminal cost: q_c,T e_c,N^2 + q_psi,T 2 (1 - cos(psi_N - psi_p(s_N))).
 
-Path constraints (k = 1 .. N-1), all softened by the stage's slack 0 <= d_k <= d_max:
+Path constraints (k = 1 .. N; eq. 2.1 puts g(x_k) <= 0 on every stage), softened by the stage's
+slack 0 <= d_k <= d_max:
 - road boundaries (eq. 2.8) on the contouring error, with the half width and a margin:
   -b_r(s_k) + w/2 - d_k <= e_c,k <= b_l(s_k) - w/2 + d_k;
 - chance constraints (eq. 2.7) per vehicle disc i and obstacle j:
@@ -25,7 +27,10 @@ Path constraints (k = 1 .. N-1), all softened by the stage's slack 0 <= d_k <= d
   obstacle to the disc, r_j the obstacle's radius plus the disc's;
 - homotopy half-spaces (section 2.3) per obstacle: n_jk . p_k - c_jk + d_k >= 0 (inactive:
   n = 0, c = -1).
-The terminal stage carries only its cost (it has no slack; its constraints would be hard).
+The terminal stage has no input, so no slack variable: its rows take d_N = d_max, unpriced. As
+d_k <= d_max, that is the feasible set of every other stage (row >= -d_max); only the slack's
+cost q_slack d_k is missing at k = N. Setting `terminal_constraints = false`: the terminal stage
+carries only its cost (the code before issue 20).
 
 Parameters: the spline window (`spline.SplineWindow.vector`), (l_r, L, w/2), the disc offsets
 along the heading, the weights, and per stage and obstacle (mu_x, mu_y, r, s_xx, s_xy, s_yy)
@@ -166,7 +171,8 @@ class LocalSolver:
 
     def _stage_functions(self) -> tuple[ca.Function, ca.Function]:
         """(stage, terminal): stage (x_k, u_k, p_c, obs_k, hom_k) -> (stage cost, F(x_k, u_k),
-        path rows of stage k) and terminal (x_N, p_c) -> terminal cost; p_c the parameters
+        path rows of stage k) and terminal (x_N, p_c, obs_N, hom_N) -> (terminal cost, path rows
+        of stage N with d_N = d_max; none with `terminal_constraints` off); p_c the parameters
         every stage shares (spline window, vehicle, weights), obs_k / hom_k stage k's
         obstacle and half-space columns. The NLP is these functions inlined stage by stage."""
         cfg, lay = self.cfg, self.layout
@@ -215,25 +221,31 @@ class LocalSolver:
             ),
             s + cfg.dt * s_dot,
         )
+
+        def path_rows(px, py, psi, s, e_c, d) -> list:
+            """Road (eq. 2.8), chance (eq. 2.7) and half-space rows at one stage, slack d."""
+            b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
+            b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
+            rows = [b_l - half_w - e_c + d, e_c + b_r - half_w + d]
+            cos_psi, sin_psi = ca.cos(psi), ca.sin(psi)  # once per stage, not per disc/obstacle
+            centres = [(px + offsets[q] * cos_psi, py + offsets[q] * sin_psi) for q in range(nd)]
+            for j in range(m):
+                mx, my, r = obs[0, j], obs[1, j], obs[2, j]
+                sxx, sxy, syy = obs[3, j], obs[4, j], obs[5, j]
+                for q in range(nd):
+                    qx = centres[q][0] - mx
+                    qy = centres[q][1] - my
+                    dist2 = qx * qx + qy * qy + 1e-6
+                    dist = ca.sqrt(dist2)
+                    # a' Sigma a with a = q / dist, as one quotient (a smaller derivative graph)
+                    quad = (qx * qx * sxx + 2.0 * qx * qy * sxy + qy * qy * syy) / dist2
+                    rows.append(dist - r - kfac * ca.sqrt(2.0 * quad + 1e-8) + d)
+            for j in range(m):
+                rows.append(hom[0, j] * px + hom[1, j] * py - hom[2, j] + d)
+            return rows
+
         # path constraints (x_k, u_k only)
-        b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
-        b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
-        rows = [b_l - half_w - e_c + d, e_c + b_r - half_w + d]
-        cos_psi, sin_psi = ca.cos(psi), ca.sin(psi)  # once per stage, not per disc and obstacle
-        centres = [(px + offsets[q] * cos_psi, py + offsets[q] * sin_psi) for q in range(nd)]
-        for j in range(m):
-            mx, my, r = obs[0, j], obs[1, j], obs[2, j]
-            sxx, sxy, syy = obs[3, j], obs[4, j], obs[5, j]
-            for q in range(nd):
-                qx = centres[q][0] - mx
-                qy = centres[q][1] - my
-                dist2 = qx * qx + qy * qy + 1e-6
-                dist = ca.sqrt(dist2)
-                # a' Sigma a with a = q / dist, as one quotient (a smaller derivative graph)
-                quad = (qx * qx * sxx + 2.0 * qx * qy * sxy + qy * qy * syy) / dist2
-                rows.append(dist - r - kfac * ca.sqrt(2.0 * quad + 1e-8) + d)
-        for j in range(m):
-            rows.append(hom[0, j] * px + hom[1, j] * py - hom[2, j] + d)
+        rows = path_rows(px, py, psi, s, e_c, d)
         stage = ca.Function(
             "ca_mpc_stage",
             [xk, uk, pc, ob_in, hm_in],
@@ -246,7 +258,18 @@ class LocalSolver:
         term = W["q_c_terminal"] * e_c**2 + W["q_heading_terminal"] * 2.0 * (
             1.0 - ca.cos(xn[2] - psi_p)
         )
-        terminal = ca.Function("ca_mpc_terminal", [xn, pc], [term], ["x", "pc"], ["cost"])
+        term_rows = (
+            ca.vertcat(*path_rows(xn[0], xn[1], xn[2], xn[6], e_c, cfg.slack_max))
+            if cfg.terminal_constraints
+            else ca.SX(0, 1)
+        )
+        terminal = ca.Function(
+            "ca_mpc_terminal",
+            [xn, pc, ob_in, hm_in],
+            [term, term_rows],
+            ["x", "pc", "obs", "hom"],
+            ["cost", "rows"],
+        )
         return stage, terminal
 
     def _build(self) -> None:
@@ -282,14 +305,22 @@ class LocalSolver:
             ubg += [ca.inf] * rows.numel()
             equality += [False] * rows.numel()
         w.append(X[n])
-        cost += terminal(X[n], pc)
+        term_cost, term_rows = terminal(X[n], pc, obs[:, n], hom[:, n])
+        cost += term_cost
+        if term_rows.numel():  # the terminal stage's path constraints (x_N only)
+            g.append(term_rows)
+            lbg += [0.0] * term_rows.numel()
+            ubg += [ca.inf] * term_rows.numel()
+            equality += [False] * term_rows.numel()
 
         self.equality = np.array(equality, dtype=bool)
         self.lbg = np.array(lbg)
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
-        self._rollout = StageRollout(self._step, n, self._rows, stage, lay, compile=cfg.codegen)
+        self._rollout = StageRollout(
+            self._step, n, self._rows, stage, lay, compile=cfg.codegen, terminal=terminal
+        )
         opts = self._solver_options(equality)
         self.compiled = False
         """The NLP and its derivatives come from compiled stage functions (`stagewise`)."""

@@ -34,6 +34,7 @@ class StageRollout:
         stage: ca.Function | None = None,
         layout=None,
         compile: bool = False,
+        terminal: ca.Function | None = None,
     ) -> None:
         self.n = n
         x0 = ca.SX.sym("x0", step.size1_in(0))
@@ -55,11 +56,14 @@ class StageRollout:
         if stage is not None and compile:
             from .stagewise import compiled
 
-            fast, ok = compiled(_rollout_rows(stage, layout))
+            fast, ok = compiled(_rollout_rows(stage, layout, terminal))
             if ok:
                 self._fast = fast
                 nx, nr = stage.size1_out(1), stage.size1_out(2)
-                self._eq = np.array([True] * nx + ([True] * nx + [False] * nr) * (n - 1))
+                nt = terminal.size1_out(1) if terminal is not None else 0
+                self._eq = np.array(
+                    [True] * nx + ([True] * nx + [False] * nr) * (n - 1) + [False] * nt
+                )
 
     @property
     def compiled(self) -> bool:
@@ -82,9 +86,10 @@ class StageRollout:
         return g
 
 
-def _rollout_rows(stage: ca.Function, layout) -> ca.Function:
-    """(x_init, us (3 x n), p) -> (states x_1 .. x_n (7 x n), path rows of stages 1 .. n-1
-    (one column each)): the stage function called stage after stage."""
+def _rollout_rows(stage: ca.Function, layout, terminal: ca.Function | None = None) -> ca.Function:
+    """(x_init, us (3 x n), p) -> (states x_1 .. x_n (7 x n), path rows of stages 1 .. n-1 and,
+    with `terminal` rows, of stage n (one column each)): the stage function called stage after
+    stage, then the terminal one."""
     n = layout.cfg.horizon_steps
     x0 = ca.MX.sym("x0", stage.size1_in(0))
     us = ca.MX.sym("us", stage.size1_in(1), n)
@@ -96,6 +101,8 @@ def _rollout_rows(stage: ca.Function, layout) -> ca.Function:
         if k > 0:
             path.append(rows)
         xs.append(nxt)
+    if terminal is not None and terminal.size1_out(1):
+        path.append(terminal(xs[-1], pc, obs[:, n], hom[:, n])[1])
     return ca.Function("ca_mpc_rollout_rows", [x0, us, p], [ca.horzcat(*xs[1:]), ca.horzcat(*path)])
 
 

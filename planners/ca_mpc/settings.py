@@ -85,6 +85,10 @@ class CaMpcSettings:
     """Numerical stability constant of the repulsion term (eq. 2.4) [m^2]."""
     slack_max: float = 0.1
     """Largest slack d on the collision, homotopy and road constraints [m]."""
+    terminal_constraints: bool = True
+    """Eq. 2.1's g(x_k) <= 0 at k = N too: the road, chance and half-space rows on the last
+    predicted state (7 s ahead), with its slack at d_max, unpriced (the terminal stage has no
+    input); false: k = 1 .. N-1 only, as before issue 20."""
     huber_speed: float = 1.0
     """Threshold of the (pseudo-)Huber loss on the velocity error [m/s]."""
     huber_contour: float = 0.5

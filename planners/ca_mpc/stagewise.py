@@ -151,16 +151,22 @@ class StageDerivatives:
             ),
         }
         xn = ca.SX.sym("xN", nx)
-        term = terminal(xn, pc)
+        nt = terminal.size1_out(1)  # the terminal stage's path rows (0: none)
+        lam_t = ca.SX.sym("lam_t", nt)
+        term, term_rows = terminal(xn, pc, ob, hm)
         fns["term_hess"] = ca.Function(
-            "ca_mpc_terminal_hess", [xn, pc, lam_f], [ca.hessian(lam_f * term, xn)[0]]
+            "ca_mpc_terminal_hess",
+            [xn, pc, ob, hm, lam_f, lam_t],
+            [ca.hessian(lam_f * term + ca.dot(lam_t, term_rows), xn)[0]],
         )
         fns["term_jac"] = ca.Function(
-            "ca_mpc_terminal_jac", [xn, pc], [term, ca.gradient(term, xn)]
+            "ca_mpc_terminal_jac",
+            [xn, pc, ob, hm],
+            [term, ca.gradient(term, xn), term_rows, ca.jacobian(term_rows, xn)],
         )
 
         nw = (n + 1) * nx + n * nu
-        ng = n * nx + (n - 1) * nr
+        ng = n * nx + (n - 1) * nr + nt
         W, P = ca.MX.sym("x", nw), ca.MX.sym("p", layout.np)
         zs = ca.reshape(W[: n * nz], nz, n)
         xN = W[n * nz :]
@@ -169,11 +175,15 @@ class StageDerivatives:
 
         # Hessian: one block per stage, then the terminal one
         LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
-        later = ca.reshape(LG[nx:], nx + nr, n - 1)  # stage k >= 1: dynamics rows, then path rows
+        # stage k >= 1: dynamics rows, then path rows; last the terminal stage's path rows
+        later = ca.reshape(LG[nx : ng - nt], nx + nr, n - 1)
         lam_d = ca.horzcat(LG[:nx], later[:nx, :])
         lam_r = ca.horzcat(ca.MX.zeros(nr, 1), later[nx:, :])
         blocks = fns["hess"].map(n)(*stage_args, LF, lam_d, lam_r)
-        hess = ca.diagcat(*ca.horzsplit(blocks, nz), fns["term_hess"](xN, pcs, LF))
+        term_args = (xN, pcs, obs[:, n], hom[:, n])
+        hess = ca.diagcat(
+            *ca.horzsplit(blocks, nz), fns["term_hess"](*term_args, LF, LG[ng - nt :])
+        )
         self.hess_lag = ca.Function(
             "ca_mpc_hess_lag",
             [W, P, LF, LG],
@@ -184,7 +194,7 @@ class StageDerivatives:
 
         # f, its gradient, g = (x_1 - F_0, x_2 - F_1, h_1, ...), its Jacobian
         c, gc, nx_, jn, rw, jr = fns["jac"].map(n)(*stage_args)
-        tc, tg = fns["term_jac"](xN, pcs)
+        tc, tg, trw, tjr = fns["term_jac"](*term_args)
         f = ca.sum2(c) + tc
         grad = ca.vertcat(ca.vec(gc), tg)
         jn_b, jr_b = ca.horzsplit(jn, nz), ca.horzsplit(jr, nz)
@@ -198,6 +208,9 @@ class StageDerivatives:
                 continue
             g_parts.append(rw[:, k])
             jac_rows.append(ca.horzcat(ca.MX(nr, k * nz), jr_b[k], ca.MX(nr, nw - (k + 1) * nz)))
+        if nt:
+            g_parts.append(trw)
+            jac_rows.append(ca.horzcat(ca.MX(nt, n * nz), tjr))
         self.jac_fg = ca.Function(
             "ca_mpc_jac_fg",
             [W, P],
@@ -213,10 +226,13 @@ class StageDerivatives:
             g0.append(W[(k + 1) * nz : (k + 1) * nz + nx] - nxt0[:, k])
             if k > 0:
                 g0.append(rw0[:, k])
+        tc0, trw0 = terminal(*term_args)
+        if nt:
+            g0.append(trw0)
         self.fg = ca.Function(
             "ca_mpc_fg",
             [W, P],
-            [ca.sum2(c0) + terminal(xN, pcs), ca.vertcat(*g0)],
+            [ca.sum2(c0) + tc0, ca.vertcat(*g0)],
             ["x", "p"],
             ["f", "g"],
         )
