@@ -167,3 +167,60 @@ def test_without_terminal_constraints_the_last_state_is_free_of_them():
     assert res.success
     assert _last_clearance(solver, res, offsets, ob) < -0.3  # as before issue 20
     assert np.allclose(res.w, free.w, atol=1e-6)
+
+
+# -- 3. and 6. Table 2: the seed's timing interval, e_lat of one point --------------------------
+
+
+@pytest.fixture(scope="module")
+def bench_short():
+    from cosim.features.platoon.bench_trajectories import run_benchmark
+
+    return run_benchmark(["raw"], duration=6.0)
+
+
+def test_table_2_times_the_seeds_interval_and_reports_the_generator_beside_it(bench_short):
+    import cosim.features.platoon.bench_trajectories as bt
+
+    table, _ = bench_short
+    row = table.loc["raw"]
+    for c in ("t_avg", "t_max", "t_gen_avg", "t_gen_max"):
+        assert c in table.columns and row[c] > 0.0
+    # the interval holds the generator's time and more (breadcrumbs, time parameterisation)
+    assert row["t_avg"] > row["t_gen_avg"] and row["t_max"] >= row["t_gen_max"]
+    doc = " ".join(bt.__doc__.split())
+    assert "from receiving the global trajectory until the dynamic one is published" in doc
+    assert "from the request's arrival to the trajectory being ready" not in doc
+    assert "t_gen_avg" in bt.markdown(table)
+
+
+def test_table_2_measures_both_e_lat_at_the_control_point(bench_short):
+    import cosim.features.platoon.bench_trajectories as bt
+
+    table, runs = bench_short
+    res, _ = runs["raw"]
+    ref = res.egos["P2"].ref
+    ss = np.append(np.arange(0.0, ref.length, 0.5), ref.length)
+    cx, cy = (np.asarray(a) for a in ref.position(ss))
+    d, _ = bt.centre_errors(res, "P2", ss, cx, cy)
+    row = table.loc["raw"]
+    assert row["e_lat_avg_cent"] == pytest.approx(float(np.abs(d).mean()))
+    # the centre of gravity's error (the log's e_lat) is beside it, labelled, and differs
+    assert row["e_lat_avg_cent_cog"] == pytest.approx(
+        float(np.abs(res.log[res.log.ego == "P2"].e_lat).mean())
+    )
+    assert row["e_lat_avg_cent"] != row["e_lat_avg_cent_cog"]
+    doc = (ROOT / "docs" / "experiments" / "exp2-roundabout-platoon.md").read_text()
+    assert "e_lat_avg_cent_cog" in doc and "of the same control point" in doc
+
+
+# -- 5. EXP2's vehicle --------------------------------------------------------------------------
+
+
+def test_exp2_docs_say_where_each_vehicle_value_comes_from():
+    p = models.VehicleParams()
+    doc = (ROOT / "docs" / "experiments" / "exp2-roundabout-platoon.md").read_text()
+    assert (p.l_f, p.l_r, round(p.wheelbase, 3)) == (1.050, 1.651, 2.701)
+    assert "l_f = 1.050 m, l_r = 1.651 m" in doc and "L = 2.701 m | D4.2 Table 3" in doc
+    assert (p.length, p.width) == (4.69, 1.85)
+    assert "length 4.69 m, width 1.85 m | Tesla Model 3 outer dimensions" in doc

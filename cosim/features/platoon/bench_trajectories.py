@@ -10,19 +10,28 @@ seed's gains track it.
 Table 2, per generator (readings of the seed where it is terse, all over the follower's run):
 
 - a_lat_max, a_lat_avg: max and mean |lateral acceleration| of the follower [m/s^2];
-- e_lat_*, e_ang_*: mean / max |lateral error| of the control point and |heading error| to the
-  dynamic trajectory; e_*_cent: the same to the centre path (the lane centre of the route);
+- e_lat_*, e_ang_*: mean / max |lateral error| and |heading error| to the dynamic trajectory,
+  of the control point 2.5 m ahead of the rear axle (the seed's lateral PID point, the
+  controller's own error); e_*_cent: the same to the centre path (the lane centre of the
+  route), of the same control point (projected onto the centre path; its heading there).
+  Beside the table: e_lat_*_cent_cog, the lateral error to the centre path of the centre of
+  gravity (the log's `e_lat`, what this table showed before issue 20) [m, rad];
 - e_avg, e_max: mean / max distance of the trajectories' points to the centre path [m];
 - k_norm_max, k_norm_avg: max and mean |curvature| of the trajectories [1/m], the mean taken
   over arc length ("normalised" per metre of trajectory);
 - ek_norm_max, ek_norm_avg: the same for |curvature - centre-path curvature at the same place|;
-- t_avg, t_max: generator time per trajectory [s], from the request's arrival to the
-  trajectory being ready (wall clock: not deterministic).
+- t_avg, t_max: time per trajectory [s] over the seed's interval, from receiving the global
+  trajectory until the dynamic one is published: here from the PlanRequest's arrival at the
+  follower's planner (its CAMs, whose breadcrumbs are the global trajectory) to the
+  Trajectory it returns to the link (breadcrumb window, generator, time parameterisation;
+  the in-process link, so no wire time). Beside the table: t_gen_avg, t_gen_max, the generator
+  alone (`generate()`, the Trajectory's solve_time). Wall clock: not deterministic.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -66,7 +75,10 @@ TABLE_COLUMNS = (
     "t_max",
 )
 """Table 2's rows, here columns, in the seed's order."""
-TIMING_COLUMNS = ("t_avg", "t_max")
+EXTRA_COLUMNS = ("e_lat_avg_cent_cog", "e_lat_max_cent_cog", "t_gen_avg", "t_gen_max")
+"""Beside Table 2: the centre-path lateral error of the centre of gravity, and the generator's
+own time."""
+TIMING_COLUMNS = ("t_avg", "t_max", "t_gen_avg", "t_gen_max")
 
 
 def bench_scenario(duration: float = 60.0) -> Scenario:
@@ -83,14 +95,18 @@ def bench_scenario(duration: float = 60.0) -> Scenario:
 
 
 class _Recorder:
-    """Wraps the follower's planner and keeps every trajectory it produced."""
+    """Wraps the follower's planner and keeps every trajectory it produced, with the wall-clock
+    time from the request's arrival to the trajectory's return (`intervals`, s)."""
 
     def __init__(self, planner) -> None:
         self.planner = planner
         self.trajectories: list[Trajectory] = []
+        self.intervals: list[float] = []
 
     def plan(self, req: PlanRequest) -> Trajectory:
+        t0 = time.perf_counter()
         traj = self.planner.plan(req)
+        self.intervals.append(time.perf_counter() - t0)
         self.trajectories.append(traj)
         return traj
 
@@ -108,7 +124,8 @@ def breadcrumb_guide() -> Callable[[PlanRequest], Guide]:
 
 
 def run_generator(name: str, scenario: Scenario):
-    """One benchmark run: (RunResult, the follower's trajectories)."""
+    """One benchmark run: (RunResult, the follower's trajectories, each one's interval from the
+    request's arrival to its return [s])."""
     leader = LaneFollowPlanner(LaneFollowSettings(a_lat_comfort=100.0))
     follower = _Recorder(
         GeneratorPlanner(make_generator(name), speed=SPEED, guide_fn=breadcrumb_guide())
@@ -118,22 +135,47 @@ def run_generator(name: str, scenario: Scenario):
         scenario.egos[1].id: InProcessLink(follower),
     }
     res = CoSimulation(scenario, link_factory=lambda spec: links[spec.id]).run()
-    return res, follower.trajectories
+    return res, follower.trajectories, follower.intervals
 
 
-def table_row(res, trajectories: Sequence[Trajectory], follower: str) -> dict:
-    """Table 2 of one run."""
+def centre_errors(res, follower: str, ss, cx, cy) -> tuple[np.ndarray, np.ndarray]:
+    """(lateral [m], heading [rad]) error to the centre path, sampled at (ss, cx, cy), of the
+    follower's control point (`[control] control_point` ahead of the rear axle, the point
+    whose error to the trajectory the controller logs as `e_lat_traj`), at every log row."""
     log = res.log[res.log.ego == follower]
     ref = res.egos[follower].ref
-    absm = lambda c: (float(np.abs(log[c]).mean()), float(np.abs(log[c]).max()))
+    scen = res.scenario
+    ahead = scen.control.control_point - scen.vehicle.l_r  # from the centre of gravity
+    psi = np.asarray(log.heading, dtype=float)
+    px = np.asarray(log.x, dtype=float) + ahead * np.cos(psi)
+    py = np.asarray(log.y, dtype=float) + ahead * np.sin(psi)
+    s, d = project_on_polyline(cx, cy, ss, px, py)
+    e_ang = np.angle(np.exp(1j * (psi - np.asarray(ref.heading(s), dtype=float))))
+    return np.asarray(d, dtype=float), e_ang
+
+
+def table_row(
+    res,
+    trajectories: Sequence[Trajectory],
+    follower: str,
+    intervals: Sequence[float] | None = None,
+) -> dict:
+    """Table 2 of one run (TABLE_COLUMNS, then EXTRA_COLUMNS). `intervals`: each trajectory's
+    time from the request's arrival to its return [s] (t_avg, t_max; without them those are
+    the generator's time, as t_gen_*)."""
+    log = res.log[res.log.ego == follower]
+    ref = res.egos[follower].ref
+    absm = lambda v: (float(np.abs(v).mean()), float(np.abs(v).max()))
     row = {}
-    row["a_lat_avg"], row["a_lat_max"] = absm("a_lat")
-    row["e_lat_avg"], row["e_lat_max"] = absm("e_lat_traj")
-    row["e_ang_avg"], row["e_ang_max"] = absm("e_ang_traj")
-    row["e_lat_avg_cent"], row["e_lat_max_cent"] = absm("e_lat")
-    row["e_ang_avg_cent"], row["e_ang_max_cent"] = absm("e_ang")
+    row["a_lat_avg"], row["a_lat_max"] = absm(log["a_lat"])
+    row["e_lat_avg"], row["e_lat_max"] = absm(log["e_lat_traj"])
+    row["e_ang_avg"], row["e_ang_max"] = absm(log["e_ang_traj"])
     ss = np.append(np.arange(0.0, ref.length, 0.5), ref.length)
     cx, cy = (np.asarray(a) for a in ref.position(ss))
+    e_lat_cent, e_ang_cent = centre_errors(res, follower, ss, cx, cy)
+    row["e_lat_avg_cent"], row["e_lat_max_cent"] = absm(e_lat_cent)
+    row["e_ang_avg_cent"], row["e_ang_max_cent"] = absm(e_ang_cent)
+    row["e_lat_avg_cent_cog"], row["e_lat_max_cent_cog"] = absm(log["e_lat"])
     ck = np.asarray(ref.curvature(ss))
     dist, kmax, kavg, ekmax, ekavg, times = [], [], [], [], [], []
     for tr in trajectories:
@@ -156,8 +198,10 @@ def table_row(res, trajectories: Sequence[Trajectory], follower: str) -> dict:
     row["e_avg"], row["e_max"] = float(alld.mean()), float(alld.max())
     row["k_norm_max"], row["k_norm_avg"] = max(kmax), float(np.mean(kavg))
     row["ek_norm_max"], row["ek_norm_avg"] = max(ekmax), float(np.mean(ekavg))
-    row["t_avg"], row["t_max"] = float(np.mean(times)), float(np.max(times))
-    return {k: row[k] for k in TABLE_COLUMNS}
+    row["t_gen_avg"], row["t_gen_max"] = float(np.mean(times)), float(np.max(times))
+    spans = times if intervals is None else list(intervals)
+    row["t_avg"], row["t_max"] = float(np.mean(spans)), float(np.max(spans))
+    return {k: row[k] for k in TABLE_COLUMNS + EXTRA_COLUMNS}
 
 
 def run_benchmark(
@@ -169,9 +213,9 @@ def run_benchmark(
     scen = bench_scenario(duration)
     rows, runs = {}, {}
     for name in names or generator_names():
-        res, trajs = run_generator(name, scen)
+        res, trajs, intervals = run_generator(name, scen)
         follower = scen.egos[1].id
-        row = table_row(res, trajs, follower)
+        row = table_row(res, trajs, follower, intervals)
         row["collisions"] = sum(1 for e in res.events if e.kind.startswith("collision"))
         row["invalid_trajectories"] = sum(1 for e in res.events if e.kind == "invalid-trajectory")
         row["below_discomfort"] = row["a_lat_max"] < DISCOMFORT
@@ -185,8 +229,9 @@ def run_benchmark(
 
 
 def markdown(table: pd.DataFrame) -> str:
-    """The table as markdown; generators below the 3.1 m/s^2 bound are marked."""
-    cols = list(TABLE_COLUMNS)
+    """The table as markdown (Table 2's columns, then EXTRA_COLUMNS); generators below the
+    3.1 m/s^2 bound are marked."""
+    cols = list(TABLE_COLUMNS) + [c for c in EXTRA_COLUMNS if c in table.columns]
     head = "| generator | " + " | ".join(cols) + " | a_lat < 3.1 |"
     sep = "|---" * (len(cols) + 2) + "|"
     lines = [head, sep]
@@ -251,7 +296,7 @@ def compare_to_golden(
 ) -> list[str]:
     """Differences beyond tolerance, timing columns excluded (wall clock)."""
     problems = []
-    cols = [c for c in TABLE_COLUMNS if c not in TIMING_COLUMNS]
+    cols = [c for c in TABLE_COLUMNS + EXTRA_COLUMNS if c not in TIMING_COLUMNS]
     for name in golden.index:
         if name not in table.index:
             problems.append(f"{name}: missing")
