@@ -13,6 +13,9 @@ from v2x.plan import ObjectClass
 
 STATIC = (5, ObjectClass.STATIC, 30.0, 0.0, 0.0, 0.0, 1.0, 1.0)
 """A 1 m x 1 m box on the centre of the ego's lane, 30 m ahead."""
+CFG = CaMpcSettings(v_ref=None)
+"""The local planners at the request's target speed (6 m/s), as urban-vru runs them: at Table
+1's 2.5 m/s the 7 s guidance paths end before the box (all 'short')."""
 
 
 def _static(t):
@@ -22,7 +25,7 @@ def _static(t):
 def test_static_obstacle_is_passed_on_the_side_its_guidance_chooses():
     """One guided planner, no unguided one: the car passes the box on the side of the guidance
     class that was executed, and never touches it. The corridor has room on both sides."""
-    planner = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(n_guided=1, unguided=False, workers=0))
+    planner = TMpcPlanner(CFG, tmpc=TMpcSettings(n_guided=1, unguided=False, workers=0))
     ref = arc_reference(None, b_left=4.8, b_right=4.8)
     _, trajs, egos = closed_loop(
         planner, ref, ego_state(0.0, 0.0, 0.0, 6.0), 6.0, 70, objects_at=_static
@@ -44,7 +47,7 @@ def test_static_obstacle_is_passed_on_the_side_its_guidance_chooses():
 def test_guidance_offers_both_sides_and_both_orders():
     """Around a box in a wide corridor there are a left and a right class; for a pedestrian
     crossing ahead, passing before and after it."""
-    planner = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=0))
+    planner = TMpcPlanner(CFG, tmpc=TMpcSettings(workers=0))
     ref = arc_reference(None, b_left=4.8, b_right=4.8)
     planner.plan(request(0.0, ego_state(0.0, 0.0, 0.0, 6.0), ref, 6.0, [cpm(0.0, [STATIC])]))
     labels = {g.label.split(":")[-1] for g in planner.last_guidance}
@@ -73,8 +76,8 @@ def _requests():
 
 def test_parallel_local_planners_choose_what_sequential_ones_choose():
     reqs = _requests()
-    seq = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=0))
-    par = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=2))
+    seq = TMpcPlanner(CFG, tmpc=TMpcSettings(workers=0))
+    par = TMpcPlanner(CFG, tmpc=TMpcSettings(workers=2))
     try:
         for r in reqs:
             a, b = seq.plan(r), par.plan(r)
