@@ -17,8 +17,8 @@ ZEBRA_S = zebra_s(load_scenario("urban-vru"), ("main_WC", "main_CE"), 0)
 """Arc length of the west zebra's near edge along the ego's route, read from the net [m]."""
 N_VARIANTS = 20
 OPTIONS = dict(load_scenario("urban-vru").egos[0].planner_options)
-"""The planner options urban-vru's scenario.toml gives its ego (v_ref = none: the target
-speed), as `cosim run urban-vru` uses them."""
+"""The planner options urban-vru's scenario.toml gives its ego (v_ref_from_target: the
+target speed), as `cosim run urban-vru` uses them."""
 DRIVE_TIME = 6.0
 """Seconds of driving per variant: the ego departs 2-4.5 s before the zebra and meets the
 pedestrians on or at it."""

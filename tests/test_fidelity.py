@@ -33,17 +33,17 @@ def test_v_ref_defaults_to_table_1s_2_5_m_s_in_both_planners():
             getattr(planner, "close", lambda: None)()
 
 
-def test_v_ref_tops_the_adaptive_reference_velocity_and_none_means_the_target_speed():
+def test_v_ref_tops_the_adaptive_reference_velocity_or_the_target_speed_does():
     from planners.ca_mpc.cycle import reference_top
 
     class _Req:
         target_speed = 8.3
 
     assert reference_top(_Req(), CaMpcSettings()) == 2.5
-    assert reference_top(_Req(), CaMpcSettings(v_ref=None)) == 8.3
+    assert reference_top(_Req(), CaMpcSettings(v_ref_from_target=True)) == 8.3
     _Req.target_speed = 1.0  # never faster than the request asks
     assert reference_top(_Req(), CaMpcSettings()) == 1.0
-    assert make_planner("ca-mpc", {"v_ref": "none"}).settings.v_ref is None
+    assert make_planner("ca-mpc", {"v_ref_from_target": "true"}).settings.v_ref_from_target
     with pytest.raises(PlannerOptionError):
         make_planner("ca-mpc", {"v_ref": -1.0})
 
@@ -67,10 +67,10 @@ def test_table1_toml_runs_exp1_with_every_planner_option_at_table_1():
 def test_urban_vru_departs_from_table_1_explicitly_and_its_docs_say_so():
     for path in ("scenario.toml", "t-mpc.toml"):
         data = tomllib.loads((URBAN / path).read_text())
-        assert data["ego"][0]["planner_options"] == {"v_ref": "none"}, path
-    assert load_scenario("urban-vru").egos[0].planner_options["v_ref"] is None
+        assert data["ego"][0]["planner_options"] == {"v_ref_from_target": True}, path
+    assert load_scenario("urban-vru").egos[0].planner_options["v_ref_from_target"] is True
     doc = (ROOT / "docs" / "experiments" / "exp1-urban-vru.md").read_text()
-    assert "table1.toml" in doc and "v_ref" in doc
+    assert "table1.toml" in doc and "v_ref_from_target = true" in doc
 
 
 # -- 4. the slip-angle claim of planners/models.py ----------------------------------------------
@@ -111,7 +111,7 @@ def _last_stage_case(terminal: bool):
     from planners.ca_mpc.problem import LocalSolver
     from planners.ca_mpc.settings import CaMpcWeights
 
-    cfg = CaMpcSettings(v_ref=None, terminal_constraints=terminal, sqp_iters=8)
+    cfg = CaMpcSettings(v_ref_from_target=True, terminal_constraints=terminal, sqp_iters=8)
     solver = LocalSolver(cfg)
     req = request(0.0, ego_state(0.0, 0.0, 0.0, 6.0), arc_reference(None), 6.0)
     cyc = prepare(req, cfg, CaMpcWeights(), solver.layout, [], None)

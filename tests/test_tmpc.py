@@ -13,7 +13,7 @@ from v2x.plan import ObjectClass
 
 STATIC = (5, ObjectClass.STATIC, 30.0, 0.0, 0.0, 0.0, 1.0, 1.0)
 """A 1 m x 1 m box on the centre of the ego's lane, 30 m ahead."""
-CFG = CaMpcSettings(v_ref=None)
+CFG = CaMpcSettings(v_ref_from_target=True)
 """The local planners at the request's target speed (6 m/s), as urban-vru runs them: at Table
 1's 2.5 m/s the 7 s guidance paths end before the box (all 'short')."""
 

@@ -91,8 +91,8 @@ class Cycle:
 
 def reference_top(request: PlanRequest, cfg: CaMpcSettings) -> float:
     """The top of the adaptive reference velocity [m/s]: Table 1's v_ref (`cfg.v_ref`, 2.5 m/s)
-    capped by the request's target speed, or the target speed when `cfg.v_ref` is None."""
-    if cfg.v_ref is None:
+    capped by the request's target speed, or the target speed with `cfg.v_ref_from_target`."""
+    if cfg.v_ref_from_target:
         return float(request.target_speed)
     return min(float(cfg.v_ref), float(request.target_speed))
 

@@ -105,12 +105,13 @@ class CaMpcSettings:
     """Largest |road-wheel angle| [rad]."""
     steer_rate_max: float = 0.6
     """Largest |road-wheel angle rate| [rad/s]."""
-    v_ref: float | None = 2.5
+    v_ref: float = 2.5
     """Top of the adaptive reference velocity s_t(s) (Table 1: "adaptive, default 2.5 m/s")
     [m/s]: s_t is this, capped by the request's target speed, the lane's speed limit, the
-    curvature ahead (`a_lat_comfort`) and the stops (route end, zebra). None (option text
-    "none"): the request's target speed instead, the co-simulator's desired speed (urban-vru's
-    scenario.toml: 8.3 m/s)."""
+    curvature ahead (`a_lat_comfort`) and the stops (route end, zebra) ..."""
+    v_ref_from_target: bool = False
+    """... or, when true, the request's target speed instead of v_ref (the co-simulator's
+    desired speed; urban-vru's scenario.toml: 8.3 m/s)."""
     a_lat_comfort: float = 2.0
     """The adaptive reference velocity keeps the lateral acceleration below this [m/s^2]."""
     a_stop: float = 1.5
@@ -186,8 +187,8 @@ class CaMpcSettings:
             raise ValueError("n_segments and n_discs must be >= 1, n_obstacles >= 0")
         if self.solver not in ("ipopt", "fatrop", "sqp-hpipm"):
             raise ValueError(f"unknown solver '{self.solver}'; solvers: ipopt, fatrop, sqp-hpipm")
-        if self.v_ref is not None and not (math.isfinite(self.v_ref) and self.v_ref > 0.0):
-            raise ValueError(f"v_ref must be a speed > 0 or none, got {self.v_ref}")
+        if not (math.isfinite(self.v_ref) and self.v_ref > 0.0):
+            raise ValueError(f"v_ref must be a speed > 0, got {self.v_ref}")
         if self.sqp_iters < 1 or not self.feas_tol > 0.0:
             raise ValueError("sqp_iters must be >= 1 and feas_tol > 0")
 
