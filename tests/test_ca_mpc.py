@@ -147,7 +147,9 @@ def test_weights_file_round_trip_and_errors(tmp_path):
 # -- the planner ---------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def ca_mpc():
-    return CaMpcPlanner(CaMpcSettings())
+    """At the request's target speed (`v_ref_from_target`, as urban-vru runs it), not Table 1's
+    2.5 m/s: these cases drive at 5-8 m/s."""
+    return CaMpcPlanner(CaMpcSettings(v_ref_from_target=True))
 
 
 def test_tracks_a_curved_lane_at_the_reference_speed(ca_mpc):

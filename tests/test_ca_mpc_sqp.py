@@ -17,7 +17,12 @@ from planners.ca_mpc.settings import CaMpcSettings, CaMpcWeights
 
 @pytest.fixture(scope="module")
 def solvers():
-    return {it: LocalSolver(CaMpcSettings(solver="sqp-hpipm", sqp_iters=it)) for it in (1, 3)}
+    """At the request's target speed (8 m/s, `v_ref_from_target`): the reference is the current
+    speed, as the cold-start case below assumes (Table 1's 2.5 m/s would brake from 8 m/s)."""
+    return {
+        it: LocalSolver(CaMpcSettings(solver="sqp-hpipm", sqp_iters=it, v_ref_from_target=True))
+        for it in (1, 3)
+    }
 
 
 def _cycle(solver, speed=8.0, radius=None):

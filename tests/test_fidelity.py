@@ -48,6 +48,16 @@ def test_v_ref_tops_the_adaptive_reference_velocity_or_the_target_speed_does():
         make_planner("ca-mpc", {"v_ref": -1.0})
 
 
+def test_by_default_the_car_drives_at_table_1s_2_5_m_s_whatever_the_target_speed():
+    from exp1_helpers import arc_reference, closed_loop, ego_state
+
+    from planners.ca_mpc.planner import CaMpcPlanner
+
+    planner = CaMpcPlanner(CaMpcSettings())
+    _, _, egos = closed_loop(planner, arc_reference(None), ego_state(0.0, 0.0, 0.0, 2.5), 8.3, 30)
+    assert all(abs(e.speed - 2.5) < 0.25 for e in egos[5:])
+
+
 def test_table1_toml_runs_exp1_with_every_planner_option_at_table_1():
     scen = load_scenario_file(URBAN / "table1.toml")
     (ego,) = scen.egos

@@ -149,9 +149,17 @@ def centre_errors(res, follower: str, ss, cx, cy) -> tuple[np.ndarray, np.ndarra
     psi = np.asarray(log.heading, dtype=float)
     px = np.asarray(log.x, dtype=float) + ahead * np.cos(psi)
     py = np.asarray(log.y, dtype=float) + ahead * np.sin(psi)
-    s, d = project_on_polyline(cx, cy, ss, px, py)
+    s_cog = np.asarray(log.s, dtype=float)
+    s, d = np.empty(psi.size), np.empty(psi.size)
+    for i in range(psi.size):  # near the centre of gravity's s: never onto another leg
+        near = (ss >= s_cog[i] - 5.0) & (ss <= s_cog[i] + ahead + 5.0)
+        if np.count_nonzero(near) < 2:
+            near = np.ones(ss.size, dtype=bool)
+        (s[i],), (d[i],) = project_on_polyline(
+            cx[near], cy[near], ss[near], px[i : i + 1], py[i : i + 1]
+        )
     e_ang = np.angle(np.exp(1j * (psi - np.asarray(ref.heading(s), dtype=float))))
-    return np.asarray(d, dtype=float), e_ang
+    return d, e_ang
 
 
 def table_row(
