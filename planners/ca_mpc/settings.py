@@ -85,6 +85,10 @@ class CaMpcSettings:
     """Numerical stability constant of the repulsion term (eq. 2.4) [m^2]."""
     slack_max: float = 0.1
     """Largest slack d on the collision, homotopy and road constraints [m]."""
+    terminal_constraints: bool = True
+    """Eq. 2.1's g(x_k) <= 0 at k = N too: the road, chance and half-space rows on the last
+    predicted state (7 s ahead), with its slack at d_max, unpriced (the terminal stage has no
+    input); false: k = 1 .. N-1 only, as before issue 20."""
     huber_speed: float = 1.0
     """Threshold of the (pseudo-)Huber loss on the velocity error [m/s]."""
     huber_contour: float = 0.5
@@ -101,6 +105,13 @@ class CaMpcSettings:
     """Largest |road-wheel angle| [rad]."""
     steer_rate_max: float = 0.6
     """Largest |road-wheel angle rate| [rad/s]."""
+    v_ref: float = 2.5
+    """Top of the adaptive reference velocity s_t(s) (Table 1: "adaptive, default 2.5 m/s")
+    [m/s]: s_t is this, capped by the request's target speed, the lane's speed limit, the
+    curvature ahead (`a_lat_comfort`) and the stops (route end, zebra) ..."""
+    v_ref_from_target: bool = False
+    """... or, when true, the request's target speed instead of v_ref (the co-simulator's
+    desired speed; urban-vru's scenario.toml: 8.3 m/s)."""
     a_lat_comfort: float = 2.0
     """The adaptive reference velocity keeps the lateral acceleration below this [m/s^2]."""
     a_stop: float = 1.5
@@ -176,6 +187,8 @@ class CaMpcSettings:
             raise ValueError("n_segments and n_discs must be >= 1, n_obstacles >= 0")
         if self.solver not in ("ipopt", "fatrop", "sqp-hpipm"):
             raise ValueError(f"unknown solver '{self.solver}'; solvers: ipopt, fatrop, sqp-hpipm")
+        if not (math.isfinite(self.v_ref) and self.v_ref > 0.0):
+            raise ValueError(f"v_ref must be a speed > 0, got {self.v_ref}")
         if self.sqp_iters < 1 or not self.feas_tol > 0.0:
             raise ValueError("sqp_iters must be >= 1 and feas_tol > 0")
 
