@@ -39,6 +39,10 @@ from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
 
+URBAN = True
+"""Plan at the request's target speed, as urban-vru's scenario.toml sets (`v_ref_from_target`;
+Table 1's default is 2.5 m/s): the benchmark measures the shipped EXP1 scenario."""
+
 
 class _Timed(InProcessLink):
     """Wall clock and this process's CPU time of every plan() (the CPU time does not count
@@ -162,7 +166,9 @@ def main() -> None:
         spec, vm, _ = solver.partition("+vm")
         base, _, iters = spec.partition(":")  # sqp-hpipm:N = N SQP iterations per cycle
         extra = {"sqp_iters": int(iters)} if iters else {}
-        planner = CaMpcPlanner(CaMpcSettings(solver=base, jit=jit, codegen=not vm, **extra))
+        planner = CaMpcPlanner(
+            CaMpcSettings(solver=base, jit=jit, codegen=not vm, v_ref_from_target=URBAN, **extra)
+        )
         build = time.perf_counter() - t0
         recorder = planner.local.solver = _Recorder(planner.solver)
         cpus = []
@@ -195,7 +201,7 @@ def main() -> None:
             f"median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms"
         )
     if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
-        vm = LocalSolver(CaMpcSettings(codegen=False))
+        vm = LocalSolver(CaMpcSettings(codegen=False, v_ref_from_target=URBAN))
         rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
         print(
             f"\nreplay of its {len(problems)} problems, best of {args.replay} each, interleaved "
@@ -215,7 +221,7 @@ def main() -> None:
         )
     if not args.no_tmpc:
         t0 = time.perf_counter()
-        tm = TMpcPlanner(CaMpcSettings(), tmpc=TMpcSettings(workers=-1))
+        tm = TMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), tmpc=TMpcSettings(workers=-1))
         build = time.perf_counter() - t0
         try:
             solve, walls, coll, failed = closed_loop(tm, scenarios)

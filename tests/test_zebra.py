@@ -153,7 +153,7 @@ def test_the_car_stops_before_the_zebra_and_goes_once_the_walker_has_crossed():
     7 m/s: it brakes while the pedestrian waits at the kerb and crosses, holds its front bumper
     at the stop line (1 m before the stripes) until the pedestrian has passed its path, then
     drives on."""
-    planner = CaMpcPlanner(CaMpcSettings())
+    planner = CaMpcPlanner(CaMpcSettings(v_ref_from_target=True))  # 7 m/s, as urban-vru drives
     ref = _ref_with_zebra()
     ego0 = ego_state(15.0, 0.0, 0.0, 7.0)
     _, trajs, egos = closed_loop(planner, ref, ego0, 7.0, 160, objects_at=_crossing_walker)

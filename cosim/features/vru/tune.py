@@ -102,7 +102,7 @@ def tune_ca_mpc(
     scenarios = zebra_variants(
         variants, seed=seed, drive_time=drive_time, planner="ca-mpc", options={}
     )
-    planner = CaMpcPlanner(settings or CaMpcSettings())
+    planner = CaMpcPlanner(settings or CaMpcSettings(v_ref_from_target=True))  # as urban-vru
     base = CaMpcWeights()
     history = []
 
