@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import criticality as crit
 from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
 from .world import StaticObject, WorldSnapshot
 
@@ -32,7 +33,9 @@ class Clearance:
 class ClearanceMonitor:
     """Measures clearances per ego and step; built once per run over the static objects."""
 
-    def __init__(self, statics: tuple[StaticObject, ...]) -> None:
+    def __init__(self, statics: tuple[StaticObject, ...], areas=(), dt: float = 0.05) -> None:
+        """:param areas: conflict areas for PET, (id, polygon) (`criticality.conflict_areas`)
+        :param dt: the step [s] (occupancy samples closer than 1.5 dt are one interval)"""
         self.statics = statics
         self._geoms = static_geometries(statics)
         self._xy = (np.array([o.x for o in statics]), np.array([o.y for o in statics]))
@@ -43,6 +46,109 @@ class ClearanceMonitor:
             ]
         )
         self._overlaps: set[tuple[str, str, bool]] = set()
+        verts = [np.asarray(g.exterior.coords)[:-1] for g in self._geoms]
+        k = max((len(v) for v in verts), default=0)
+        self._static_verts = np.array(
+            [np.vstack([v, np.repeat(v[-1:], k - len(v), axis=0)]) for v in verts]
+        ).reshape(len(verts), k, 2)
+        self.occupancy = crit.Occupancy(list(areas), dt)
+        self._occupancy_t: float | None = None
+        self.vru_closest: dict[str, dict[str, tuple[float, float]]] = {}
+        """ego -> VRU id -> (smallest footprint clearance [m], time [s])."""
+
+    def criticality(
+        self,
+        ego: str,
+        t: float,
+        cx: float,
+        cy: float,
+        heading: float,
+        speed: float,
+        length: float,
+        width: float,
+        front: tuple[float, float],
+        snap: WorldSnapshot,
+    ) -> crit.Criticality:
+        """TTC, THW, DRAC and the deceleration to stop before a VRU's path of the ego footprint
+        (centre [m], heading [rad], speed [m/s] along it, size [m], front bumper [m]) in `snap`;
+        records the conflict-area occupancy (PET) and the closest approach to each VRU."""
+        a = snap.actors
+        if self._occupancy_t != t and a.ids:
+            self._occupancy_t = t
+            # every road user once per step (the egos as SUMO places them; each ego's own
+            # footprint below adds to the same intervals)
+            self.occupancy.observe(
+                t, list(a.ids), rectangles(a.x, a.y, a.heading, a.length, a.width)
+            )
+        poly = rectangles(cx, cy, heading, length, width)
+        self.occupancy.observe(t, [ego], poly)
+        mine = crit.corners(cx, cy, heading, length, width)[0]
+        v_ego = np.array([speed * math.cos(heading), speed * math.sin(heading)])
+        r_ego = float(bounding_radius(length, width))
+        ttc, other, rel = math.inf, "", np.zeros(2)
+        thw, decel_vru = math.inf, 0.0
+        if a.ids:
+            sel = np.array([i != ego for i in a.ids])
+            idx = np.flatnonzero(sel)
+            v = np.stack([a.speed * np.cos(a.heading), a.speed * np.sin(a.heading)], axis=-1)
+            w = np.hypot(*(v[idx] - v_ego).T)
+            centre = np.hypot(a.x[idx] - cx, a.y[idx] - cy)
+            r = bounding_radius(a.length[idx], a.width[idx])
+            near = idx[centre - r_ego - r <= w * crit.TTC_HORIZON]
+            if near.size:
+                tt = crit.ttc_footprints(
+                    mine,
+                    v_ego,
+                    crit.corners(
+                        a.x[near], a.y[near], a.heading[near], a.length[near], a.width[near]
+                    ),
+                    v[near],
+                )
+                j = int(np.argmin(tt))
+                if math.isfinite(tt[j]):
+                    ttc, other, rel = float(tt[j]), a.ids[near[j]], v[near[j]]
+            thw, _ = crit.headway(
+                cx, cy, heading, length, width, speed,
+                a.x[idx], a.y[idx], a.heading[idx], a.length[idx], a.width[idx],
+            )  # fmt: skip
+            vru = idx[a.is_vru[idx]]
+            if vru.size:
+                decel_vru = float(
+                    crit.decel_to_vru_path(
+                        front[0], front[1], heading, width, speed,
+                        a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
+                    ).max()
+                )  # fmt: skip
+                close = vru[np.hypot(a.x[vru] - cx, a.y[vru] - cy) < crit.CLOSEST_RANGE]
+                if close.size:
+                    d = clearances(
+                        poly[0],
+                        rectangles(
+                            a.x[close], a.y[close], a.heading[close], a.length[close],
+                            a.width[close],
+                        ),
+                    )  # fmt: skip
+                    book = self.vru_closest.setdefault(ego, {})
+                    for i, di in zip(close.tolist(), d.tolist()):
+                        if a.ids[i] not in book or di < book[a.ids[i]][0]:
+                            book[a.ids[i]] = (di, t)
+        if self._static_verts.size and speed > 0.0:
+            centre = np.hypot(self._xy[0] - cx, self._xy[1] - cy)
+            near = np.flatnonzero(centre - r_ego - self._radius <= speed * crit.TTC_HORIZON)
+            if near.size:
+                tt = crit.ttc_footprints(
+                    mine, v_ego, self._static_verts[near], np.zeros((near.size, 2))
+                )
+                j = int(np.argmin(tt))
+                if tt[j] < ttc:
+                    ttc, other, rel = float(tt[j]), self.statics[near[j]].id, np.zeros(2)
+        return crit.Criticality(
+            ttc=ttc,
+            ttc_other=other,
+            thw=thw,
+            drac=crit.drac(v_ego, rel, ttc),
+            decel_vru=decel_vru,
+        )
 
     def measure(
         self,

@@ -25,6 +25,9 @@ def track_and_record(
     for other, kind in clear.new_overlaps:
         emit(t, spec.id, "collision-overlap", f"{other} ({kind})")
     fx, fy = plant.front_bumper()
+    crit = clearance.criticality(
+        spec.id, t, cx, cy, st.psi, st.v, p.length, p.width, (fx, fy), snap
+    )
     sumo_front = snap.ego_front.get(spec.id)
     offset = math.hypot(sumo_front[0] - fx, sumo_front[1] - fy) if sumo_front else math.nan
     (href,) = agent.ref.heading(np.array([agent.s]))
@@ -56,6 +59,11 @@ def track_and_record(
         planner=agent.trajectory.planner_id,
         solve_time=agent.trajectory.solve_time,
         fallback=agent.on_fallback,
+        ttc=crit.ttc,
+        ttc_other=crit.ttc_other,
+        thw=crit.thw,
+        drac=crit.drac,
+        decel_vru=crit.decel_vru,
     )
     plant.step(accel, steer, dt)
     fx, fy = plant.front_bumper()

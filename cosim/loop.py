@@ -33,6 +33,7 @@ from planners.registry import make_planner
 from .agent import EgoAgent, dense_path, path_crossings
 from .clearance import ClearanceMonitor
 from .control_feedthrough import make_controller
+from .criticality import conflict_areas
 from .cycle import track_and_record
 from .errors import ScenarioError
 from .fallback import take_answer
@@ -151,7 +152,7 @@ class CoSimulation:
                 friction=scen.info.friction,
             ) as world:
                 statics = world.snapshot().statics
-                self._clearance = ClearanceMonitor(statics)
+                self._clearance = ClearanceMonitor(statics, conflict_areas(self.network), dt)
                 self.ctx.statics = statics
                 for f in self.features.values():
                     f.start()
@@ -221,6 +222,7 @@ class CoSimulation:
             v2x=self.v2x.summary(),
             links=links,
             features=self.features,
+            clearance=self._clearance,
         )
 
     # -- pieces of a cycle ------------------------------------------------------------------

@@ -31,6 +31,14 @@ METRIC_UNITS = {
     "solve_time_max": "s",
     "solve_time_p50": "s",
     "solve_time_p99": "s",
+    "ttc_min": "s",
+    "ttc_min_t": "s",
+    "ttc_below_time": "s",
+    "thw_min": "s",
+    "drac_max": "m/s^2",
+    "decel_vru_max": "m/s^2",
+    "pet_min": "s",
+    "vru_closest": "m (clearance), s (t)",
 }
 """Unit of each per-ego metric (dimensionless counts are not listed)."""
 
@@ -56,18 +64,49 @@ def answer_solve_times(rows: pd.DataFrame) -> np.ndarray:
 
 def planner_compute(rows: pd.DataFrame, counts: Counter, link: dict | None, stats) -> dict:
     """Planner compute and link health of one ego: solve time p50 / p99 / max over its answers
-    [s] (wall clock), deadline misses and cycles with the planner down (links to planner
-    processes), retries (planners that count them), fallbacks."""
+    [s] (wall clock), deadline misses (the link's count, lockstep and realtime alike) and
+    cycles with the planner down (its `planner-down` events), retries (planners that count
+    them), fallbacks."""
     st = answer_solve_times(rows)
     statuses = getattr(stats, "statuses", None) or {}
     return {
         "solve_time_p50": float(np.percentile(st, 50)) if st.size else None,
         "solve_time_p99": float(np.percentile(st, 99)) if st.size else None,
         "deadline_misses": (link or {}).get("deadline_misses", 0),
-        "planner_down_cycles": (link or {}).get("planner_down", 0),
+        "planner_down_cycles": counts["planner-down"],
         "retries": sum(n for k, n in statuses.items() if k.startswith("retry")) if stats else None,
         "fallbacks": counts["fallback-stop"] + counts["fallback-last-valid"],
     }
+
+
+def criticality_metrics(rows: pd.DataFrame, dt: float, threshold: float, monitor, ego: str):
+    """Criticality of one ego (`cosim.criticality`): smallest TTC [s], when [s] and against
+    whom, time with a TTC under `threshold` [s], smallest THW [s], largest DRAC and
+    deceleration to stop before a VRU's path [m/s^2] (finite values; 0 without conflict),
+    smallest PET at a conflict area [s] with the area and the other road user, and the
+    closest approach to each VRU (footprint clearance [m], time [s])."""
+    m: dict = {}
+    ttc = rows["ttc"].to_numpy(dtype=float) if len(rows) else np.empty(0)
+    j = int(np.argmin(ttc)) if ttc.size else -1
+    fin = j >= 0 and math.isfinite(ttc[j])
+    m["ttc_min"] = float(ttc[j]) if fin else None
+    m["ttc_min_t"] = float(rows["t"].iloc[j]) if fin else None
+    m["ttc_min_other"] = str(rows["ttc_other"].iloc[j]) if fin else None
+    m["ttc_below_time"] = float(np.count_nonzero(ttc < threshold) * dt)
+    m["thw_min"] = _finite_or_none(rows["thw"].min()) if len(rows) else None
+    for key, col in (("drac_max", "drac"), ("decel_vru_max", "decel_vru")):
+        v = rows[col].to_numpy(dtype=float)
+        v = v[np.isfinite(v)]
+        m[key] = float(v.max()) if v.size else None
+    pet, area, other = (math.inf, "", "") if monitor is None else monitor.occupancy.pet(ego)
+    m["pet_min"] = _finite_or_none(pet)
+    m["pet_area"] = area or None
+    m["pet_other"] = other or None
+    closest = {} if monitor is None else monitor.vru_closest.get(ego, {})
+    m["vru_closest"] = {
+        v: {"clearance": float(d), "t": float(tt)} for v, (d, tt) in sorted(closest.items())
+    }
+    return m
 
 
 def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:
@@ -78,8 +117,17 @@ def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:
     return float(v.mean()), float(v.max())
 
 
-def ego_metrics(log: pd.DataFrame, ego, events, dt: float, link: dict | None = None) -> dict:
-    """Metrics of one ego from its rows of the run log, its events and its link's counters."""
+def ego_metrics(
+    log: pd.DataFrame,
+    ego,
+    events,
+    dt: float,
+    link: dict | None = None,
+    monitor=None,
+    ttc_threshold: float = 1.5,
+) -> dict:
+    """Metrics of one ego from its rows of the run log, its events, its link's counters and the
+    run's clearance monitor (PET, closest approach per VRU; None: not measured)."""
     rows = log[log["ego"] == ego.spec.id]
     counts = Counter(e.kind for e in events if e.ego == ego.spec.id)
     m: dict = {}
@@ -111,6 +159,9 @@ def ego_metrics(log: pd.DataFrame, ego, events, dt: float, link: dict | None = N
     m["planner"] = ego.spec.planner
     stats = getattr(getattr(ego.link, "planner", None), "stats", None)
     m.update(planner_compute(rows, counts, link, stats))
+    m["missed_answers"] = counts["missed-answer"]
+    m["no_trajectories"] = counts["no-trajectory"]
+    m.update(criticality_metrics(rows, dt, ttc_threshold, monitor, ego.spec.id))
     return m
 
 
@@ -118,7 +169,15 @@ def run_metrics(result) -> dict:
     """metrics.json of a run: {"run": {...}, "egos": {id: {...}}, "units": {...}}."""
     dt = result.scenario.sim.step_length
     egos = {
-        eid: ego_metrics(result.log, ego, result.events, dt, result.links.get(eid))
+        eid: ego_metrics(
+            result.log,
+            ego,
+            result.events,
+            dt,
+            result.links.get(eid),
+            getattr(result, "clearance", None),
+            result.scenario.sim.ttc_threshold,
+        )
         for eid, ego in result.egos.items()
     }
 
@@ -141,6 +200,15 @@ def run_metrics(result) -> dict:
         "min_dist_vru": agg("min_dist_vru", min),
         "invalid_trajectories": sum(m["invalid_trajectories"] for m in egos.values()),
         "fallback_stops": sum(m["fallback_stops"] for m in egos.values()),
+        "missed_answers": sum(m["missed_answers"] for m in egos.values()),
+        "planner_down_cycles": sum(m["planner_down_cycles"] for m in egos.values()),
+        "no_trajectories": sum(m["no_trajectories"] for m in egos.values()),
+        "ttc_min": agg("ttc_min", min),
+        "ttc_below_time": agg("ttc_below_time", max),
+        "thw_min": agg("thw_min", min),
+        "drac_max": agg("drac_max", max),
+        "decel_vru_max": agg("decel_vru_max", max),
+        "pet_min": agg("pet_min", min),
     }
     run["v2x"] = result.v2x
     run["planner_links"] = result.links
@@ -185,8 +253,15 @@ def summary_table(metrics: dict) -> str:
     out.append(
         f"simulated {run['sim_time']:.1f} s; collisions {run['collisions']} "
         f"(background {run['background_collisions']}); invalid trajectories "
-        f"{run['invalid_trajectories']}"
+        f"{run['invalid_trajectories']}, missed answers {run['missed_answers']}, cycles with "
+        f"the planner down {run['planner_down_cycles']}"
     )
+    if run.get("ttc_min") is not None:
+        pet = "-" if run["pet_min"] is None else f"{run['pet_min']:.2f}"
+        out.append(
+            f"TTC min {run['ttc_min']:.2f} s, {run['ttc_below_time']:.2f} s under the "
+            f"threshold; PET min {pet} s"
+        )
     from .features import FEATURES
 
     for name in FEATURES:

@@ -32,6 +32,11 @@ LOG_COLUMNS = (
     ("planner", "planner id of the trajectory followed"),
     ("solve_time", "planner wall-clock time of that trajectory [s] (not deterministic)"),
     ("fallback", "the ego followed a fallback trajectory"),
+    ("ttc", "time to collision at constant velocities along the headings, footprints [s]"),
+    ("ttc_other", "id of the road user or obstacle that TTC is measured against"),
+    ("thw", "time headway to the leader [s]"),
+    ("drac", "relative deceleration to avoid the TTC conflict [m/s^2]"),
+    ("decel_vru", "deceleration needed to stop before a VRU's path [m/s^2]"),
 )
 """Columns of `log.parquet`, with units."""
 

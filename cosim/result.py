@@ -41,3 +41,6 @@ class RunResult:
     """Per ego: the planner link's counters (deadline misses, planner down, dropped), if any."""
     features: dict[str, Feature] = field(default_factory=dict)
     """The run's feature instances by name (their state, for metrics and artefacts)."""
+    clearance: object = None
+    """The run's `cosim.clearance.ClearanceMonitor` (conflict-area occupancy for PET, closest
+    approach per VRU); None when SUMO never ran."""

@@ -119,6 +119,8 @@ class SimSettings:
     goal_tolerance: float = 5.0
     """An ego has reached its goal when its front bumper is within this distance of its
     route's end [m] (SUMO lets a vehicle arrive a little before the lane's geometric end)."""
+    ttc_threshold: float = 1.5
+    """metrics.json `ttc_below_time`: the time an ego spends with a TTC under this [s]."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.step_length <= 1.0:

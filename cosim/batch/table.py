@@ -37,8 +37,34 @@ METRIC_COLUMNS: dict[str, str] = {
     "fallback_stops": "fallback stops [-]",
     "fallback_steps": "steps driven on a fallback [-]",
     "v2x_loss_measured": "measured V2X loss [-]",
+    "no_trajectories": "planner cycles answered with nothing (exception, failed solve) [-]",
+    "ttc_min": "smallest time to collision of any ego (footprints) [s]",
+    "ttc_below_time": "longest time any ego spent under the TTC threshold [s]",
+    "thw_min": "smallest time headway of any ego to its leader [s]",
+    "drac_max": "largest deceleration rate to avoid a crash of any ego [m/s^2]",
+    "decel_vru_max": "largest deceleration any ego needed to stop before a VRU's path [m/s^2]",
+    "pet_min": "smallest post-encroachment time of any ego at a conflict area [s]",
 }
 """The core's metric columns of the table, with their meaning and unit."""
+
+SMALLER_IS_WORSE = frozenset(
+    {"all_reached_goal", "min_dist", "min_dist_vru", "ttc_min", "thw_min", "pet_min"}
+)
+"""Core columns whose worse side is the smaller value (the rest: larger is worse)."""
+
+
+def smaller_is_worse(column: str) -> bool:
+    """Whether the table column's worse side is its smaller value (a feature's column by its
+    feature's `smaller_is_worse`)."""
+    from ..features import FEATURES
+
+    if column in METRIC_COLUMNS:
+        return column in SMALLER_IS_WORSE
+    for name, f in FEATURES.items():
+        if column.startswith(f"{name}_"):
+            return column[len(name) + 1 :] in f.smaller_is_worse
+    raise KeyError(column)
+
 
 BASE_COLUMNS = ("variant", "scenario", "status", "error")
 TIMING_COLUMNS = (
@@ -109,6 +135,13 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
             "min_dist_vru",
             "invalid_trajectories",
             "fallback_stops",
+            "no_trajectories",
+            "ttc_min",
+            "ttc_below_time",
+            "thw_min",
+            "drac_max",
+            "decel_vru_max",
+            "pet_min",
         )
     }
     out["e_lat_avg"] = _num(over("e_lat_avg", lambda v: sum(v) / len(v)))

@@ -1,0 +1,252 @@
+"""Criticality measures of an ego against the road users around it, from footprints.
+
+- TTC (time to collision): every road user keeps its speed along its current heading (no
+  rotation); the two footprints A, B first touch at the smallest t >= 0 with
+  (v_B - v_A) t in the Minkowski difference A - B (a convex polygon of up to 8 corners). That is
+  a ray cast from the origin, done for all candidates at once with shapely.
+- THW (time headway): the footprint gap to the leader (the nearest road user ahead whose heading
+  is within 45 degrees and whose footprint overlaps the ego's lateral band) over the ego's speed.
+- DRAC (deceleration rate to avoid a crash): the relative deceleration that brings the closing
+  speed |v_B - v_A| to zero in the distance left to contact, |v_B - v_A| / (2 TTC).
+- Deceleration to stop before a VRU's path: v^2 / (2 s) with s the ego front's distance along
+  its heading to the band a moving pedestrian or cyclist sweeps, for VRUs on or walking towards
+  the ego's path.
+- PET (post-encroachment time) at conflict areas (zebra crossings cut into 2 m cells along
+  the walking direction, the overlaps of junction-internal lanes of different connections:
+  crossing and merging paths): the time between one
+  road user's footprint leaving an area and another's entering it, sampled every step.
+- Closest approach to each VRU: the smallest footprint clearance, when, per ego and VRU.
+
+All positions in net coordinates [m], speeds [m/s], times [s].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.strtree import STRtree
+
+from planners.vehicle.footprint import footprint_corners
+
+TTC_HORIZON = 10.0
+"""Largest TTC looked for [s]; beyond it the TTC is inf (no conflict)."""
+TTC_THRESHOLD = 1.5
+"""Default threshold of the time spent under a critical TTC [s] (`[sim] ttc_threshold`)."""
+LEADER_MAX_ANGLE = math.pi / 4
+"""A leader's heading is within this of the ego's [rad]."""
+VRU_MIN_SPEED = 0.2
+"""VRUs slower than this have no path to stop before [m/s]."""
+VRU_MIN_SIN = 0.3
+"""VRU paths within asin(0.3) ~ 17 degrees of the ego's heading are not crossing paths."""
+VRU_PATH_RANGE = 100.0
+"""VRU paths further ahead than this are ignored [m]."""
+CLOSEST_RANGE = 50.0
+"""Closest approach per VRU is tracked within this centre distance [m]."""
+
+
+def corners(cx, cy, heading, length, width) -> np.ndarray:
+    """Footprint corners, shape (n, 4, 2) [m]."""
+    px, py = footprint_corners(cx, cy, heading, length, width)
+    return np.stack([np.atleast_2d(px), np.atleast_2d(py)], axis=-1)
+
+
+def ttc_footprints(
+    ego: np.ndarray,
+    v_ego: np.ndarray,
+    others: np.ndarray,
+    v_others: np.ndarray,
+    horizon=TTC_HORIZON,
+) -> np.ndarray:
+    """TTC [s] of the ego footprint `ego` (4, 2) moving at `v_ego` (2,) [m/s] against each of
+    `others` (n, k, 2: k corners each, a convex outline) moving at `v_others` (n, 2): 0 where
+    they overlap now, inf where they do not touch within `horizon`."""
+    n = len(others)
+    if n == 0:
+        return np.empty(0)
+    diff = (ego[None, :, None, :] - others[:, None, :, :]).reshape(n, -1, 2)
+    hull = shapely.convex_hull(shapely.multipoints(diff))
+    w = v_others - v_ego[None, :]
+    speed = np.hypot(w[:, 0], w[:, 1])
+    inside = shapely.intersects_xy(hull, 0.0, 0.0)
+    rays = shapely.linestrings(np.stack([np.zeros_like(w), w * horizon], axis=1))
+    hit = shapely.intersection(rays, hull)
+    dist = shapely.distance(shapely.points(np.zeros((n, 2))), hit)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ttc = np.where(np.isfinite(dist) & (speed > 1e-9), dist / speed, np.inf)
+    return np.where(inside, 0.0, ttc)
+
+
+def drac(v_ego: np.ndarray, v_other: np.ndarray, ttc: float) -> float:
+    """Relative deceleration to avoid contact [m/s^2]: closing speed / (2 TTC); 0 when there
+    is no conflict (TTC inf), inf when in contact (TTC 0)."""
+    if not math.isfinite(ttc):
+        return 0.0
+    closing = float(np.hypot(*(np.asarray(v_other) - np.asarray(v_ego))))
+    return math.inf if ttc <= 0.0 else closing / (2.0 * ttc)
+
+
+def headway(
+    cx, cy, heading, length, width, speed, ox, oy, oheading, olength, owidth
+) -> tuple[float, int]:
+    """(THW [s], index of the leader among the others, -1: none) of an ego (footprint centre,
+    heading, size, speed) against others given as arrays."""
+    if len(ox) == 0 or speed <= 0.1:
+        return math.inf, -1
+    c, s = math.cos(heading), math.sin(heading)
+    dx, dy = ox - cx, oy - cy
+    lon, lat = dx * c + dy * s, -dx * s + dy * c
+    dpsi = np.abs(np.angle(np.exp(1j * (oheading - heading))))
+    gap = lon - 0.5 * (length + olength)
+    lead = (lon > 0) & (np.abs(lat) < 0.5 * (width + owidth)) & (dpsi < LEADER_MAX_ANGLE)
+    if not lead.any():
+        return math.inf, -1
+    i = int(np.flatnonzero(lead)[np.argmin(gap[lead])])
+    return max(float(gap[i]), 0.0) / speed, i
+
+
+def decel_to_vru_path(
+    fx, fy, heading, width, speed, vx, vy, vheading, vspeed, vwidth
+) -> np.ndarray:
+    """Deceleration the ego (front bumper (fx, fy), heading, width, speed) needs to stop before
+    the path band of each VRU (position, heading, speed, width) [m/s^2]; 0 for VRUs that stand,
+    walk parallel, walk away from the ego's path, or whose path is behind the front."""
+    out = np.zeros(len(vx))
+    if len(vx) == 0 or speed <= 0.0:
+        return out
+    c, s = math.cos(heading), math.sin(heading)
+    dx, dy = vx - fx, vy - fy
+    lon, lat = dx * c + dy * s, -dx * s + dy * c
+    rel = vheading - heading
+    sin_a = np.sin(rel)
+    lat_rate = vspeed * sin_a
+    towards = (np.abs(lat) < 0.5 * (width + vwidth)) | (lat * lat_rate < 0)
+    ok = (vspeed > VRU_MIN_SPEED) & (np.abs(sin_a) > VRU_MIN_SIN) & towards
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # where the VRU's line crosses the ego's centreline, ahead of the front
+        cross = lon - lat * np.cos(rel) / sin_a
+        stop = cross - 0.5 * vwidth / np.abs(sin_a)
+        a = speed**2 / (2.0 * stop)
+    ok &= (stop > 0) & (stop < VRU_PATH_RANGE)
+    out[ok] = a[ok]
+    return out
+
+
+def pet_of_intervals(mine: list[tuple[float, float]], theirs: list[tuple[float, float]]) -> float:
+    """Smallest post-encroachment time between two road users' occupancy intervals [t_in, t_out]
+    of one area [s] (0 when they occupy it at once; inf without intervals)."""
+    best = math.inf
+    for a0, a1 in mine:
+        for b0, b1 in theirs:
+            if b0 <= a1 and a0 <= b1:
+                return 0.0
+            best = min(best, b0 - a1 if b0 > a1 else a0 - b1)
+    return best
+
+
+CROSSING_CELL = 2.0
+"""A zebra crossing is cut into cells this long along its centreline [m]: a car and a
+pedestrian on different halves of the stripes do not conflict (PET 0 on the whole crossing)."""
+
+
+def crossing_cells(lane_id: str, centreline, polygon) -> list[tuple[str, shapely.Geometry]]:
+    """The cells of one crossing, (f"{lane_id}#{i}", polygon), in walking order."""
+    from shapely.ops import substring
+
+    n = max(int(math.ceil(centreline.length / CROSSING_CELL)), 1)
+    step = centreline.length / n
+    out = []
+    for i in range(n):
+        piece = substring(centreline, i * step, (i + 1) * step)
+        cell = polygon.intersection(piece.buffer(50.0, cap_style="flat"))
+        if not cell.is_empty and cell.area > 0.0:
+            out.append((f"{lane_id}#{i}", cell))
+    return out
+
+
+def conflict_areas(network) -> list[tuple[str, shapely.Geometry]]:
+    """Conflict areas of a road network: its zebra crossings and the overlaps (> 1 m^2) of the
+    junction-internal lanes of different incoming lanes of one junction (crossing and merging
+    paths). (id, polygon) pairs, in a fixed order."""
+    if network is None:
+        return []
+    lanes = sorted(network.lanes.values(), key=lambda ln: ln.id)
+    areas = []
+    for ln in lanes:
+        if ln.function == "crossing":
+            areas += crossing_cells(ln.id, ln.centerline, ln.polygon)
+    internal = [ln for ln in lanes if ln.function == "internal"]
+    if internal:
+        tree = STRtree([ln.polygon for ln in internal])
+        a_idx, b_idx = tree.query([ln.polygon for ln in internal], predicate="intersects")
+        for i, j in zip(a_idx.tolist(), b_idx.tolist()):
+            a, b = internal[i], internal[j]
+            if i >= j or a.id.split("_")[0] != b.id.split("_")[0] or a.edge_id == b.edge_id:
+                continue
+            ca, cb = a.centerline.coords, b.centerline.coords
+            if math.dist(ca[0], cb[0]) < 0.5:  # same start: a fork, not a conflict
+                continue
+            zone = a.polygon.intersection(b.polygon)
+            if zone.area > 1.0:
+                areas.append((f"{a.id}|{b.id}", zone))
+    return areas
+
+
+@dataclass
+class Occupancy:
+    """Who occupied each conflict area when: (area, road user) -> [t_in, t_out] intervals."""
+
+    areas: list[tuple[str, shapely.Geometry]]
+    dt: float = 0.05
+    intervals: dict[tuple[int, str], list[list[float]]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self._tree = STRtree([g for _, g in self.areas]) if self.areas else None
+
+    def observe(self, t: float, ids: list[str], polys: np.ndarray) -> None:
+        """Record which of `ids` (footprints `polys`) occupy an area at time t."""
+        if self._tree is None or not len(ids):
+            return
+        user_idx, area_idx = self._tree.query(polys, predicate="intersects")
+        for u, a in zip(user_idx.tolist(), area_idx.tolist()):
+            ivs = self.intervals.setdefault((a, ids[u]), [])
+            if ivs and t - ivs[-1][1] <= 1.5 * self.dt:
+                ivs[-1][1] = t
+            elif not ivs or ivs[-1][1] != t:
+                ivs.append([t, t])
+
+    def pet(self, user: str) -> tuple[float, str, str]:
+        """(smallest PET of `user` against any other road user [s], area id, other id)."""
+        best = (math.inf, "", "")
+        by_area: dict[int, list[tuple[str, list]]] = {}
+        for (a, u), ivs in self.intervals.items():
+            by_area.setdefault(a, []).append((u, ivs))
+        for a, users in sorted(by_area.items()):
+            mine = [tuple(iv) for u, ivs in users if u == user for iv in ivs]
+            if not mine:
+                continue
+            for u, ivs in sorted(users, key=lambda x: x[0]):
+                if u == user:
+                    continue
+                p = pet_of_intervals(mine, [tuple(iv) for iv in ivs])
+                if p < best[0]:
+                    best = (p, self.areas[a][0], u)
+        return best
+
+
+@dataclass(frozen=True)
+class Criticality:
+    """One ego's criticality at one instant."""
+
+    ttc: float
+    """Smallest TTC to any road user or static obstacle [s] (inf: none within the horizon)."""
+    ttc_other: str
+    """Id of that road user or obstacle ("" none)."""
+    thw: float
+    """Time headway to the leader [s] (inf: no leader)."""
+    drac: float
+    """Relative deceleration to avoid the TTC conflict [m/s^2] (0: none)."""
+    decel_vru: float
+    """Deceleration needed to stop before the path of a VRU [m/s^2] (0: none)."""
