@@ -11,6 +11,16 @@ from v2x.plan import PlanRequest
 from .agent import EgoAgent
 from .validation import braking_trajectory, trajectory_problem
 
+INVALID_TRAJECTORY = "invalid-trajectory"
+"""An answer that failed validation (`validation.trajectory_problem`)."""
+MISSED_ANSWER = "missed-answer"
+"""No answer before the deadline (lockstep) or within the planner period (realtime)."""
+PLANNER_DOWN = "planner-down"
+"""A cycle with the planner process down (its liveliness token gone): nothing was awaited."""
+NO_TRAJECTORY = "no-trajectory"
+"""The planner answered with nothing (an exception or a failed solve in process)."""
+ANSWER_EVENTS = (INVALID_TRAJECTORY, MISSED_ANSWER, PLANNER_DOWN, NO_TRAJECTORY)
+
 
 def take_answer(
     agent: EgoAgent,
@@ -21,17 +31,19 @@ def take_answer(
 ) -> None:
     """Take the planner's answer to `req` (from the ego's link), or fall back."""
     traj = agent.link.result(req)
-    problem = (
-        "no trajectory: " + (agent.link.last_error or "planner gave none")
-        if traj is None
-        else trajectory_problem(traj, req)
-    )
+    if traj is None:
+        # no answer is not an invalid answer: a missed deadline, a planner that is down, or a
+        # planner that gave none (an exception, a failed solve) each have their own event
+        kind = getattr(agent.link, "failure_kind", "") or NO_TRAJECTORY
+        problem = agent.link.last_error or "planner gave none"
+    else:
+        kind, problem = INVALID_TRAJECTORY, trajectory_problem(traj, req)
     if problem is None:
         agent.trajectory = agent.last_valid = traj
         agent.on_fallback = False
         return
     ego = agent.spec.id
-    emit(t, ego, "invalid-trajectory", problem)
+    emit(t, ego, kind, problem)
     if (
         agent.last_valid is not None
         and agent.last_valid.t[-1] >= t + planner_period

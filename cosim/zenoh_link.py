@@ -58,6 +58,8 @@ class ZenohPlannerLink(PlannerLink):
         self.keys, self.ego_id, self.monitor = keys, ego_id, monitor
         self.deadline, self.codec = deadline, codec
         self.stats = LinkStats()
+        self.failure_kind = ""
+        """Event kind of the last None answer (`cosim.fallback`: missed-answer, planner-down)."""
         self._answers: queue.Queue = queue.Queue()
         self._submitted: tuple[int, float] = (-1, 0.0)
         self._pub = session.declare_publisher(keys.request(ego_id))
@@ -75,6 +77,7 @@ class ZenohPlannerLink(PlannerLink):
     def result(self, req: PlanRequest) -> Trajectory | None:
         if not self.monitor.alive(self.ego_id):
             self.stats.planner_down += 1
+            self.failure_kind = "planner-down"
             self.last_error = "planner down (liveliness token lost)"
             return None
         seq, sent = self._submitted
@@ -85,6 +88,7 @@ class ZenohPlannerLink(PlannerLink):
             left = end - time.monotonic()
             if left <= 0.0:
                 self.stats.deadline_misses += 1
+                self.failure_kind = "missed-answer"
                 self.last_error = f"deadline of {self.deadline:g} s missed"
                 return None
             try:

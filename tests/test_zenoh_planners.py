@@ -155,8 +155,9 @@ def test_sigkill_planner_is_detected_and_the_ego_stops(tmp_path):
     # the last valid trajectory (6 s) is followed, then a 2.4 m/s^2 stop (3.5 s from 8.3 m/s)
     res = run_with_signal(tmp_path, signal.SIGKILL, at=4.0, deadline=1.0, duration=15.0)
     assert any(e.kind == "fallback-last-valid" for e in res.events)
-    problems = [e.detail for e in res.events if e.kind == "invalid-trajectory"]
-    assert any("planner down" in p for p in problems)
+    down = [e.detail for e in res.events if e.kind == "planner-down"]
+    assert down and all("planner down" in p for p in down)
+    assert not [e for e in res.events if e.kind == "invalid-trajectory"]
     assert any(e.kind == "fallback-stop" for e in res.events)
     assert res.log["speed"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
     assert not [e for e in res.events if e.kind.startswith("collision")]
@@ -165,11 +166,20 @@ def test_sigkill_planner_is_detected_and_the_ego_stops(tmp_path):
 def test_sigstop_planner_trips_the_deadline(tmp_path):
     t0 = time.monotonic()
     res = run_with_signal(tmp_path, signal.SIGSTOP, at=4.0, deadline=0.1, duration=15.0)
-    problems = [e.detail for e in res.events if e.kind == "invalid-trajectory"]
-    # a stopped process keeps its socket open: the deadline catches it at once, liveliness only
-    # when the link lease (~10 s) expires
-    assert problems and "deadline" in problems[0]
-    assert all("deadline" in p or "planner down" in p for p in problems)
+    # a stopped process keeps its socket open: the deadline catches it at once (missed
+    # answers), liveliness only when the link lease (~10 s) expires (cycles with it down);
+    # neither is an invalid trajectory, and metrics.json counts each by its own name
+    from cosim.metrics import run_metrics
+
+    missed = [e for e in res.events if e.kind == "missed-answer"]
+    down = [e for e in res.events if e.kind == "planner-down"]
+    assert missed and all("deadline" in e.detail for e in missed)
+    assert all(e.t > missed[0].t for e in down)
+    assert not [e for e in res.events if e.kind == "invalid-trajectory"]
+    m = run_metrics(res)["egos"]["EGO"]
+    assert m["invalid_trajectories"] == 0
+    assert m["missed_answers"] == len(missed) == res.links["EGO"]["deadline_misses"]
+    assert m["planner_down_cycles"] == len(down) == res.links["EGO"]["planner_down"]
     assert any(e.kind == "fallback-stop" for e in res.events)
     assert res.log["speed"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
     assert time.monotonic() - t0 < 60.0

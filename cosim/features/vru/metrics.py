@@ -98,7 +98,9 @@ def ego_vru_metrics(result, settings, ego_id: str) -> dict:
     m["failed_cycles"] = sum(
         1
         for e in result.events
-        if e.ego == ego_id and e.kind == "invalid-trajectory" and "failure" in e.detail
+        if e.ego == ego_id
+        and e.kind in ("invalid-trajectory", "no-trajectory")
+        and "failure" in e.detail
     )
     return m
 
