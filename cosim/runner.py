@@ -19,6 +19,7 @@ from .remote_planners import remote_planners
 from .rundir import run_directory, write_json
 from .scenario import Scenario
 from .settings_io import to_plain
+from .timeline import plot_timeline
 from .v2x_capture import V2xCapture
 from .zenoh_link import V2xPublisher
 
@@ -159,5 +160,6 @@ def run_scenario(
         for name, f in result.features.items():
             _artefact(result, f"feature {name}", lambda f=f: f.artefacts(result, metrics, scratch))
         _artefact(result, "plot.png", lambda: plot_run(result, scratch / "plot.png"))
+        _artefact(result, "timeline.png", lambda: plot_timeline(result, scratch / "timeline.png"))
         write_json(scratch / "events.json", [e.__dict__ for e in result.events])
     return holder[0], result, metrics
