@@ -12,7 +12,7 @@ from hdmap.errors import MapError
 from planners.errors import PlannerError
 from v2x.transport import TransportError
 
-from . import cli_batch
+from . import cli_batch, cli_search
 from .errors import CosimError, ScenarioError
 
 EXIT_ERROR = 2
@@ -436,6 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     q.set_defaults(func=_cmd_nets_rebuild)
     cli_batch.add_parser(sub)
+    cli_search.add_parser(sub)
     return parser
 
 
