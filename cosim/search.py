@@ -191,7 +191,10 @@ def run_search(
         executor.run(tasks, on_done)
         return rows
 
-    sampler = optuna.samplers.TPESampler(seed=cfg.seed, n_startup_trials=min(10, cfg.budget))
+    # random start-up trials: a quarter of the budget, 2 to 10 (Optuna's default is 10, which
+    # would leave a small budget without any TPE step)
+    startup = max(2, min(10, cfg.budget // 4))
+    sampler = optuna.samplers.TPESampler(seed=cfg.seed, n_startup_trials=startup)
     study = optuna.create_study(direction="minimize" if minimise else "maximize", sampler=sampler)
     done = 0
     while done < cfg.budget:

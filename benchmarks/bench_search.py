@@ -1,0 +1,61 @@
+"""Falsification search against random sampling: on urban-vru and wet-evasion, the worst
+objective found by `cosim search` (Optuna TPE, seeded) and by the batch's random draws after the
+same number of runs, both in one run of the script.
+
+Defaults are small enough for a few minutes on a shared 2-core machine (budget 6 per method,
+2 jobs); the issue's comparison is `--budget 50`. Each scenario's searched space and objective:
+
+- urban-vru, space `zebra` (the ego meets the zebra pedestrians), `ttc_min` (smaller is worse);
+- wet-evasion, space `variants` (when and how fast the pedestrian steps out, friction),
+  `min_dist_vru` (smaller is worse).
+
+    python benchmarks/bench_search.py [--budget 6] [--jobs 2] [--seed 0] [--out DIR]
+
+Prints one line per scenario and method (worst found, after how many runs) and writes each
+search's directory (report.md, search.png, the worst variants' folders) under --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+CASES = (("urban-vru", "zebra", "ttc_min"), ("wet-evasion", None, "min_dist_vru"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from cosim.batch.execute import LocalPool
+    from cosim.search import SearchConfig, run_search
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budget", type=int, default=6, help="runs per method and scenario")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    out = args.out or Path(tempfile.mkdtemp(prefix="bench-search-"))
+    pool = LocalPool(args.jobs)
+    print(f"budget {args.budget} runs per method, {args.jobs} jobs, seed {args.seed}; out {out}")
+    print(f"{'scenario':<12} {'space':<9} {'objective':<13} {'method':<7} {'worst':>10} "
+          f"{'at run':>6} {'wall s':>7}")  # fmt: skip
+    for name, space, objective in CASES:
+        cfg = SearchConfig(
+            name, objective, args.budget, out / name, space=space, seed=args.seed, jobs=args.jobs
+        )
+        t0 = time.perf_counter()
+        res = run_search(cfg, pool)
+        wall = time.perf_counter() - t0
+        for method in ("search", "random"):
+            best = res.best_so_far(method)
+            at = next((i + 1 for i, b in enumerate(best) if b == best[-1]), 0)
+            print(
+                f"{name:<12} {space or 'variants':<9} {objective:<13} {method:<7} "
+                f"{best[-1]:>10.4g} {at:>6} {wall:>7.0f}"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
