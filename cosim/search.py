@@ -274,9 +274,10 @@ def _plot(result: SearchResult, path: Path, objective: str) -> None:
     for method, style in (("search", "-"), ("random", "--")):
         best = result.best_so_far(method)
         if best:
-            ax.step(range(1, len(best) + 1), best, style, where="post", label=method)
+            ax.step(range(1, len(best) + 1), best, style, where="post", marker=".", label=method)
     side = "smaller" if result.minimise else "larger"
     ax.set_xlabel("runs")
+    ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_ylabel(f"worst {objective} so far ({side} is worse)")
     ax.grid(alpha=0.3)
     ax.legend()
