@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from v2x.plan import PlanRequest
+from v2x.plan import PlanRequest, TrajectoryStatus
 
 from .agent import EgoAgent
 from .validation import braking_trajectory, trajectory_problem
@@ -17,9 +17,11 @@ MISSED_ANSWER = "missed-answer"
 """No answer before the deadline (lockstep) or within the planner period (realtime)."""
 PLANNER_DOWN = "planner-down"
 """A cycle with the planner process down (its liveliness token gone): nothing was awaited."""
+INFEASIBLE_SOLVE = "infeasible-solve"
+"""The planner answered with a trajectory it marked failed (its solve found no feasible plan)."""
 NO_TRAJECTORY = "no-trajectory"
 """The planner answered with nothing (an exception or a failed solve in process)."""
-ANSWER_EVENTS = (INVALID_TRAJECTORY, MISSED_ANSWER, PLANNER_DOWN, NO_TRAJECTORY)
+ANSWER_EVENTS = (INVALID_TRAJECTORY, INFEASIBLE_SOLVE, MISSED_ANSWER, PLANNER_DOWN, NO_TRAJECTORY)
 
 
 def take_answer(
@@ -36,6 +38,8 @@ def take_answer(
         # planner that gave none (an exception, a failed solve) each have their own event
         kind = getattr(agent.link, "failure_kind", "") or NO_TRAJECTORY
         problem = agent.link.last_error or "planner gave none"
+    elif traj.status is TrajectoryStatus.FAILED:
+        kind, problem = INFEASIBLE_SOLVE, "planner reported failure"
     else:
         kind, problem = INVALID_TRAJECTORY, trajectory_problem(traj, req)
     if problem is None:

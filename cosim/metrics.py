@@ -161,6 +161,7 @@ def ego_metrics(
     m.update(planner_compute(rows, counts, link, stats))
     m["missed_answers"] = counts["missed-answer"]
     m["no_trajectories"] = counts["no-trajectory"]
+    m["infeasible_solves"] = counts["infeasible-solve"]
     m.update(criticality_metrics(rows, dt, ttc_threshold, monitor, ego.spec.id))
     return m
 
@@ -203,6 +204,7 @@ def run_metrics(result) -> dict:
         "missed_answers": sum(m["missed_answers"] for m in egos.values()),
         "planner_down_cycles": sum(m["planner_down_cycles"] for m in egos.values()),
         "no_trajectories": sum(m["no_trajectories"] for m in egos.values()),
+        "infeasible_solves": sum(m["infeasible_solves"] for m in egos.values()),
         "ttc_min": agg("ttc_min", min),
         "ttc_below_time": agg("ttc_below_time", max),
         "thw_min": agg("thw_min", min),

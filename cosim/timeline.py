@@ -30,6 +30,7 @@ def _event_colour(kind: str) -> str:
         return "tab:red"
     if kind.startswith("fallback") or kind in (
         "invalid-trajectory",
+        "infeasible-solve",
         "missed-answer",
         "planner-down",
         "no-trajectory",

@@ -3,6 +3,8 @@ their own event and metric, not an invalid trajectory (issue 16)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from cosim.links import PlannerLink
@@ -10,11 +12,12 @@ from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
 from cosim.scenario import custom_scenario, load_scenario
 from planners.lane_follow import LaneFollowPlanner
+from v2x.plan import TrajectoryStatus
 
 
 class Flaky(PlannerLink):
-    """Lane following that, from 3 s on, gives no answer: 4 missed answers, then the planner
-    down, then (from 4 s) exceptions of the planner itself."""
+    """Lane following that marks two answers failed at 2 s and, from 3 s on, gives no answer:
+    4 missed answers, then the planner down, then (from 4 s) exceptions of the planner."""
 
     def __init__(self):
         self.inner = LaneFollowPlanner()
@@ -25,6 +28,8 @@ class Flaky(PlannerLink):
         pass
 
     def result(self, req):
+        if 2.0 <= req.t < 2.15:  # two answers the planner marks failed
+            return dataclasses.replace(self.inner.plan(req), status=TrajectoryStatus.FAILED)
         if req.t < 3.0:
             return self.inner.plan(req)
         self.calls += 1
@@ -50,6 +55,7 @@ def test_each_failure_has_its_own_event_and_count(tmp_path):
     assert ego["planner_down_cycles"] == kinds.count("planner-down") == 6
     assert ego["no_trajectories"] == kinds.count("no-trajectory") == 10
     assert ego["invalid_trajectories"] == 0 and run["invalid_trajectories"] == 0
+    assert ego["infeasible_solves"] == kinds.count("infeasible-solve") == 2
     assert run["missed_answers"] == 4 and run["no_trajectories"] == 10
     assert ego["fallbacks"] >= 1
     assert ego["ttc_below_time"] == pytest.approx(0.0)  # alone on the road

@@ -99,7 +99,7 @@ def ego_vru_metrics(result, settings, ego_id: str) -> dict:
         1
         for e in result.events
         if e.ego == ego_id
-        and e.kind in ("invalid-trajectory", "no-trajectory")
+        and e.kind in ("invalid-trajectory", "infeasible-solve", "no-trajectory")
         and "failure" in e.detail
     )
     return m
