@@ -53,6 +53,8 @@ class ClearanceMonitor:
         ).reshape(len(verts), k, 2)
         self.occupancy = crit.Occupancy(list(areas), dt)
         self._occupancy_t: float | None = None
+        self.audit = crit.PredictionAudit()
+        """Predictions against realised positions, for the chance-constraint audit."""
         self.vru_closest: dict[str, dict[str, tuple[float, float]]] = {}
         """ego -> VRU id -> (smallest footprint clearance [m], time [s])."""
 
@@ -82,6 +84,7 @@ class ClearanceMonitor:
             )
         poly = rectangles(cx, cy, heading, length, width)
         self.occupancy.observe(t, [ego], poly)
+        self.audit.observe(ego, t, cx, cy, snap)
         mine = crit.corners(cx, cy, heading, length, width)[0]
         v_ego = np.array([speed * math.cos(heading), speed * math.sin(heading)])
         r_ego = float(bounding_radius(length, width))

@@ -250,3 +250,145 @@ class Criticality:
     """Relative deceleration to avoid the TTC conflict [m/s^2] (0: none)."""
     decel_vru: float
     """Deceleration needed to stop before the path of a VRU [m/s^2] (0: none)."""
+
+
+AUDIT_PERIOD = 0.5
+"""Predictions for the chance-constraint audit are made every this long [s] ..."""
+AUDIT_TAUS = (0.5, 1.0, 1.5, 2.0)
+"""... and checked this far ahead [s] (multiples of the audit period)."""
+AUDIT_RANGE = 60.0
+"""Road users within this centre distance of an ego are audited [m]."""
+
+
+@dataclass
+class PredictionAudit:
+    """Constant-velocity predictions of the road users near each ego, made every AUDIT_PERIOD
+    from ground truth (what an in-process planner's request holds), and where each road user
+    really was AUDIT_TAUS later. `samples[ego]` rows: (tau [s], distance to the ego at the
+    prediction [m], moving (speed > 0.2 m/s), unit heading cx, cy, error ex, ey = realised -
+    predicted [m], unit direction ax, ay from the prediction to the ego's footprint centre at
+    t + tau)."""
+
+    pending: dict[float, list] = field(default_factory=dict)
+    samples: dict[str, list[tuple[float, ...]]] = field(default_factory=dict)
+
+    def observe(self, ego: str, t: float, cx: float, cy: float, snap) -> None:
+        a = snap.actors
+        due = self.pending.pop(round(t, 6), [])
+        if due and a.ids:
+            where = {i: k for k, i in enumerate(a.ids)}
+            rest = []
+            for row in due:
+                if row[0] != ego:
+                    rest.append(row)
+                    continue
+                _, oid, tau, dist, moving, hx, hy, px, py = row
+                k = where.get(oid)
+                if k is None:
+                    continue
+                d = np.array([cx - px, cy - py])
+                n = float(np.hypot(*d))
+                ax, ay = (d / n) if n > 1e-9 else (1.0, 0.0)
+                self.samples.setdefault(ego, []).append(
+                    (tau, dist, moving, hx, hy, float(a.x[k] - px), float(a.y[k] - py), ax, ay)
+                )
+            if rest:
+                self.pending.setdefault(round(t, 6), []).extend(rest)
+        k_step = t / AUDIT_PERIOD
+        if not a.ids or abs(k_step - round(k_step)) > 1e-6:
+            return
+        dist = np.hypot(a.x - cx, a.y - cy)
+        for k in np.flatnonzero(dist < AUDIT_RANGE).tolist():
+            if a.ids[k] == ego:
+                continue
+            h = float(a.heading[k])
+            vx, vy = float(a.speed[k]) * math.cos(h), float(a.speed[k]) * math.sin(h)
+            for tau in AUDIT_TAUS:
+                self.pending.setdefault(round(t + tau, 6), []).append(
+                    (ego, a.ids[k], tau, float(dist[k]), float(a.speed[k]) > 0.2,
+                     math.cos(h), math.sin(h), float(a.x[k]) + vx * tau, float(a.y[k]) + vy * tau)
+                )  # fmt: skip
+
+
+CHI2_2_95 = 5.991464547107979
+"""chi-squared quantile, 2 degrees of freedom, p = 0.95 (eq. 5.11; planners.mpcc)."""
+
+
+def audit_mpcc(samples, pos_var: float, pos_var_per_m: float, p: float = 0.95) -> dict:
+    """The MPCC's kept-clear region (eq. 5.11): the predicted centre's disc of radius
+    sqrt(chi2_2(p) var), var = pos_var + pos_var_per_m * distance [m^2]; the share of realised
+    positions outside it against the declared 1 - p."""
+    if not samples:
+        return {"declared_risk": round(1.0 - p, 12), "samples": 0, "outside_rate": None}
+    s = np.asarray(samples, dtype=float)
+    var = pos_var + pos_var_per_m * s[:, 1]
+    out = np.hypot(s[:, 5], s[:, 6]) > np.sqrt(CHI2_2_95 * var)
+    return {
+        "declared_risk": round(1.0 - p, 12),
+        "samples": int(len(s)),
+        "outside_rate": float(out.mean()),
+    }
+
+
+def audit_ca_mpc(
+    samples,
+    epsilon: float,
+    sigma_speed: float,
+    sigma_along: float,
+    sigma_max: float,
+    sigma_along_max: float,
+    sigma_pos_min: float,
+) -> dict:
+    """The CA-MPC's chance constraint (eq. 2.7): along the unit normal a from the prediction to
+    the car, the obstacle stays within erfinv(1 - 2 epsilon) sqrt(2 a' Sigma a) of its
+    predicted centre with probability 1 - epsilon, Sigma the constant-velocity prediction's
+    covariance (`planners.ca_mpc.predict`, from a track of variance sigma_pos_min^2). The share
+    of realised positions beyond that bound towards the car against the declared epsilon."""
+    from scipy.special import erfinv
+
+    if not samples:
+        return {"declared_risk": epsilon, "samples": 0, "outside_rate": None}
+    s = np.asarray(samples, dtype=float)
+    tau, moving, c, sn, ex, ey, ax, ay = (s[:, i] for i in (0, 2, 3, 4, 5, 6, 7, 8))
+    cross = np.minimum((sigma_speed * tau) ** 2, sigma_max**2)
+    along = np.where(moving > 0, np.minimum((sigma_along * tau) ** 2, sigma_along_max**2), cross)
+    c = np.where(moving > 0, c, 1.0)
+    sn = np.where(moving > 0, sn, 0.0)
+    v0 = sigma_pos_min**2
+    sxx = v0 + along * c * c + cross * sn * sn
+    syy = v0 + along * sn * sn + cross * c * c
+    sxy = (along - cross) * c * sn
+    quad = ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy
+    bound = float(erfinv(1.0 - 2.0 * epsilon)) * np.sqrt(2.0 * quad)
+    out = ax * ex + ay * ey > bound
+    return {"declared_risk": epsilon, "samples": int(len(s)), "outside_rate": float(out.mean())}
+
+
+def chance_audit(planner: str, options: dict, samples) -> dict | None:
+    """The chance-constraint audit of an ego's planner from its `PredictionAudit` samples:
+    {"planner", "declared_risk", "samples", "outside", "outside_rate"}; None for planners that
+    declare no risk. The settings are the planner's defaults with the ego's planner options."""
+    if planner == "mpcc":
+        from planners.mpcc_settings import MpccSettings
+
+        s = _settings(MpccSettings, options)
+        out = audit_mpcc(samples, s.pos_var, s.pos_var_per_m)
+    elif planner in ("ca-mpc", "t-mpc"):
+        from planners.ca_mpc.settings import CaMpcSettings
+
+        s = _settings(CaMpcSettings, options)
+        out = audit_ca_mpc(
+            samples, s.epsilon, s.sigma_speed, s.sigma_along, s.sigma_max,
+            s.sigma_along_max, s.sigma_pos_min,
+        )  # fmt: skip
+    else:
+        return None
+    n, rate = out["samples"], out["outside_rate"]
+    return {"planner": planner, **out, "outside": 0 if rate is None else int(round(rate * n))}
+
+
+def _settings(cls, options: dict):
+    import dataclasses
+
+    names = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{k: v for k, v in (options or {}).items() if k in names})

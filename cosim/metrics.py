@@ -10,6 +10,8 @@ from collections import Counter
 import numpy as np
 import pandas as pd
 
+from . import criticality as crit
+
 METRIC_UNITS = {
     "a_lat_max": "m/s^2",
     "a_lat_avg": "m/s^2",
@@ -39,6 +41,7 @@ METRIC_UNITS = {
     "decel_vru_max": "m/s^2",
     "pet_min": "s",
     "vru_closest": "m (clearance), s (t)",
+    "chance_audit": "- (rates and risks), counts",
 }
 """Unit of each per-ego metric (dimensionless counts are not listed)."""
 
@@ -109,6 +112,16 @@ def criticality_metrics(rows: pd.DataFrame, dt: float, threshold: float, monitor
     return m
 
 
+def chance_metrics(ego, monitor) -> dict | None:
+    """How often the realised positions of the road users near the ego fell outside the region
+    its planner believed it kept clear, against the risk the planner declares
+    (`criticality.chance_audit`; None: a planner without one, or nothing measured)."""
+    if monitor is None:
+        return None
+    samples = monitor.audit.samples.get(ego.spec.id, [])
+    return crit.chance_audit(ego.spec.planner, dict(ego.spec.planner_options), samples)
+
+
 def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:
     v = np.abs(col.to_numpy(dtype=float))
     v = v[np.isfinite(v)]
@@ -163,6 +176,7 @@ def ego_metrics(
     m["no_trajectories"] = counts["no-trajectory"]
     m["infeasible_solves"] = counts["infeasible-solve"]
     m.update(criticality_metrics(rows, dt, ttc_threshold, monitor, ego.spec.id))
+    m["chance_audit"] = chance_metrics(ego, monitor)
     return m
 
 
@@ -211,6 +225,10 @@ def run_metrics(result) -> dict:
         "drac_max": agg("drac_max", max),
         "decel_vru_max": agg("decel_vru_max", max),
         "pet_min": agg("pet_min", min),
+        "chance_outside_rate": agg(
+            "chance_audit",
+            lambda v: max((a["outside_rate"] for a in v if a["samples"]), default=None),
+        ),
     }
     run["v2x"] = result.v2x
     run["planner_links"] = result.links

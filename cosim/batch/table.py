@@ -45,6 +45,8 @@ METRIC_COLUMNS: dict[str, str] = {
     "drac_max": "largest deceleration rate to avoid a crash of any ego [m/s^2]",
     "decel_vru_max": "largest deceleration any ego needed to stop before a VRU's path [m/s^2]",
     "pet_min": "smallest post-encroachment time of any ego at a conflict area [s]",
+    "chance_outside_rate": "largest share of realised positions outside the region a planner "
+    "believed it kept clear (its declared risk: metrics.json chance_audit) [-]",
 }
 """The core's metric columns of the table, with their meaning and unit."""
 
@@ -144,6 +146,7 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
             "drac_max",
             "decel_vru_max",
             "pet_min",
+            "chance_outside_rate",
         )
     }
     out["e_lat_avg"] = _num(over("e_lat_avg", lambda v: sum(v) / len(v)))
