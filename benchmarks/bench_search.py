@@ -13,6 +13,18 @@ Defaults are small enough for a few minutes on a shared 2-core machine (budget 6
 
 Prints one line per scenario and method (worst found, after how many runs) and writes each
 search's directory (report.md, search.png, the worst variants' folders) under --out.
+
+Measured 2026-12-17 on the shared 2-core machine (seed 0, 2 jobs, in-process planners):
+
+    budget  scenario     objective     search            random            wall
+    6       urban-vru    ttc_min       1.268 s (run 2)   1.296 s (run 1)    61 s
+    6       wet-evasion  min_dist_vru  0.9605 m (run 1)  1.017 m (run 1)   166 s
+    20      urban-vru    ttc_min       1.052 s (run 9)   1.204 s (run 11)  271 s
+    20      wet-evasion  min_dist_vru  0.1947 m (run 3)  0.00079 m (run 9) 679 s
+
+At these budgets neither method dominates: TPE found the lower TTC on urban-vru, random
+sampling the closer pass on wet-evasion (its variant 8 of seed 0 passes 0.8 mm from the
+pedestrian). The issue's budget of 50 per method takes about 25 min here.
 """
 
 from __future__ import annotations
