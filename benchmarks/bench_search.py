@@ -24,7 +24,7 @@ Measured 2026-12-17 on the shared 2-core machine (seed 0, 2 jobs, in-process pla
 
 At these budgets neither method dominates: TPE found the lower TTC on urban-vru, random
 sampling the closer pass on wet-evasion (its variant 8 of seed 0 passes 0.8 mm from the
-pedestrian). The issue's budget of 50 per method takes about 25 min here.
+pedestrian). The issue's budget of 50 per method takes about 40 min here (20 took 16 min).
 """
 
 from __future__ import annotations
