@@ -4,8 +4,8 @@ library errors into one-line messages and exit codes."""
 from __future__ import annotations
 
 import argparse
+import re
 import sys
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from hdmap.errors import MapError
@@ -33,24 +33,112 @@ def _cmd_scenarios(args) -> int:
     return 0
 
 
-def _route_edges(text: str) -> tuple[str, ...]:
-    """`--route`: comma-separated edge ids, or a SUMO route file whose first route is used."""
-    p = Path(text)
-    if text.endswith(".xml") or p.is_file():
-        if not p.is_file():
-            raise ScenarioError(f"route file '{p}' does not exist")
+def _route_edges(text: str) -> tuple:
+    """`--route`: comma-separated edge ids (a leading `-` as written), or a SUMO route file
+    (plain or .gz): its first route's edge ids, or its first trip as (from, to, (via, ...)),
+    which the caller routes."""
+    from .routes import looks_like_file, parse_edge_list, route_from_file
+
+    return route_from_file(Path(text)) if looks_like_file(text) else parse_edge_list(text)
+
+
+def _user_scenario(args):
+    """The one-ego scenario of `--net` with its route and generated traffic (no run yet)."""
+    import tempfile
+
+    from .routes import RouteInputError, random_route, read_sumo_net, shortest_route
+    from .scenario import custom_scenario
+    from .traffic import generate_traffic
+
+    net_file = Path(args.net)
+    net = read_sumo_net(net_file)
+    net._cosim_name = f"net '{net_file.name}'"
+    seed = 42 if args.seed is None else args.seed
+    duration = args.duration or 60.0
+    given = [
+        o
+        for o, on in (
+            ("--route", args.route is not None),
+            ("--from/--to", args.from_edge is not None or args.to_edge is not None),
+            ("--random-route", args.random_route is not None),
+        )
+        if on
+    ]
+    if len(given) != 1:
+        raise RouteInputError(
+            "--net needs exactly one of --route EDGE,EDGE,... (or a route file), "
+            f"--from EDGE --to EDGE [--via EDGE ...], --random-route [M]; got {len(given)}"
+            + (f" ({', '.join(given)})" if given else "")
+        )
+    how: dict = {}
+    if args.route is not None:
+        got = _route_edges(args.route)
+        if len(got) == 3 and isinstance(got[2], tuple):
+            route = shortest_route(net, got[0], got[1], got[2])
+            how = {"trip": {"from": got[0], "to": got[1], "via": list(got[2])}}
+        else:
+            route = got
+        how["route"] = args.route
+    elif args.random_route is not None:
+        route = random_route(net, seed, args.random_route)
+        how = {"random_route": {"length": args.random_route, "seed": seed}}
+    else:
+        if args.from_edge is None or args.to_edge is None:
+            raise RouteInputError("--from and --to go together")
+        route = shortest_route(net, args.from_edge, args.to_edge, tuple(args.via or ()))
+        how = {"from": args.from_edge, "to": args.to_edge, "via": list(args.via or ())}
+    traffic = [Path(t) for t in args.traffic or ()]
+    generated, recipe = None, None
+    if args.traffic_period is not None:
+        generated = Path(tempfile.mkdtemp(prefix=".generated-", dir=_out_dir(args)))
         try:
-            root = ET.parse(p).getroot()
-        except ET.ParseError as exc:
-            raise ScenarioError(f"route file '{p}' does not parse: {exc}") from None
-        for el in root.iter("route"):
-            if el.get("edges"):
-                return tuple(el.get("edges").split())
-        raise ScenarioError(f"route file '{p}' holds no <route edges=...>")
-    edges = tuple(e.strip() for e in text.split(",") if e.strip())
-    if not edges:
-        raise ScenarioError("--route needs at least one edge id")
-    return edges
+            files, recipe = generate_traffic(
+                net_file,
+                net,
+                generated,
+                period=args.traffic_period,
+                seed=seed,
+                end=duration,
+                connected_share=args.connected_share,
+            )
+        except BaseException:
+            _remove(generated)
+            raise
+        traffic.extend(files)
+    elif args.connected_share:
+        raise RouteInputError("--connected-share needs --traffic-period")
+    try:
+        scen = custom_scenario(
+            net_file,
+            route,
+            tuple(traffic),
+            duration=duration,
+            seed=seed,
+            target_speed=args.target_speed,
+            net=net,
+        )
+    except BaseException:
+        if generated is not None:
+            _remove(generated)
+        raise
+    provenance = {"route_from": how, "route": list(route)}
+    if recipe is not None:
+        from .traffic import recipe_dict
+
+        provenance["traffic"] = recipe_dict(recipe)
+    return scen, generated, provenance
+
+
+def _out_dir(args) -> Path:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _remove(folder: Path) -> None:
+    import shutil
+
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def _cmd_run(args) -> int:
@@ -58,23 +146,24 @@ def _cmd_run(args) -> int:
 
     from .features import FEATURES
     from .metrics import summary_table
-    from .runner import run_scenario
-    from .scenario import custom_scenario, load_scenario
+    from .runner import EXIT_ARTEFACT_FAILED, run_scenario
+    from .scenario import load_scenario
 
+    generated, provenance = None, None
     if args.net is not None:
-        if args.route is None:
-            raise ScenarioError("--net needs --route EDGE,EDGE,... (or a route file)")
-        scen = custom_scenario(
-            Path(args.net),
-            _route_edges(args.route),
-            tuple(args.traffic or ()),
-            duration=args.duration or 60.0,
-            seed=args.seed or 42,
-            target_speed=args.target_speed,
-        )
+        scen, generated, provenance = _user_scenario(args)
     else:
         if args.scenario is None:
             raise ScenarioError("give a SCENARIO (see `cosim scenarios`) or --net with --route")
+        for opt, val in (
+            ("--route", args.route),
+            ("--from", args.from_edge),
+            ("--to", args.to_edge),
+            ("--random-route", args.random_route),
+            ("--traffic-period", args.traffic_period),
+        ):
+            if val is not None:
+                raise ScenarioError(f"{opt} needs --net")
         scen = load_scenario(args.scenario)
     scen = scen.with_overrides(
         duration=args.duration if args.net is None else None,
@@ -116,18 +205,22 @@ def _cmd_run(args) -> int:
             progress=progress,
             v2x_codec=args.v2x_codec,
             pcap=None if args.pcap is None else Path(args.pcap),
+            generated=generated,
+            provenance=provenance,
         )
     finally:
         if bars:
             bars[0].close()
+        if generated is not None:
+            _remove(generated)  # moved into the run directory unless the run failed
     print(summary_table(metrics))
-    for e in result.events:
-        if e.kind == "artefact-failed":
-            print(f"cosim: warning: {e.detail} (the run directory is complete)", file=sys.stderr)
+    failed = [e for e in result.events if e.kind == "artefact-failed"]
+    for e in failed:
+        print(f"cosim: warning: {e.detail} (the run directory is complete)", file=sys.stderr)
     if args.pcap is not None:
         print(f"pcap: {metrics['run']['v2x'].get('pcap_frames', 0)} frames in {args.pcap}")
     print(f"run directory: {run_dir}")
-    return 0
+    return EXIT_ARTEFACT_FAILED if failed else 0
 
 
 def _zenoh_settings(args):
@@ -252,6 +345,14 @@ def _cmd_nets_rebuild(args) -> int:
     return 0
 
 
+def _cmd_nets_check(args) -> int:
+    from .netcheck import check_net
+
+    rep = check_net(Path(args.net))
+    print("\n".join(rep.lines()))
+    return 0 if rep.usable else EXIT_ERROR
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .features import FEATURES
 
@@ -293,13 +394,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--route",
         metavar="EDGES",
-        help="with --net: the ego's route as EDGE,EDGE,... or a route file",
+        help="with --net: the ego's route as EDGE,EDGE,... (ids may start with '-') or a route "
+        "file (.xml, .xml.gz; its first <route> or <trip>)",
+    )
+    p.add_argument(
+        "--from", dest="from_edge", metavar="EDGE", help="with --net: shortest route from EDGE"
+    )
+    p.add_argument("--to", dest="to_edge", metavar="EDGE", help="with --net: ... to EDGE")
+    p.add_argument(
+        "--via", action="append", metavar="EDGE", help="with --from/--to: through EDGE (repeatable)"
+    )
+    p.add_argument(
+        "--random-route",
+        type=float,
+        nargs="?",
+        const=500.0,
+        metavar="M",
+        help="with --net: a random route of at least M m (default 500) drawn with --seed",
     )
     p.add_argument(
         "--traffic",
         action="append",
         metavar="FILE",
         help="with --net: a SUMO route file with the network's own traffic (repeatable)",
+    )
+    p.add_argument(
+        "--traffic-period",
+        type=float,
+        metavar="S",
+        help="with --net: generate background cars every S s (randomTrips + duarouter, seeded "
+        "by --seed) and pedestrians where the net has sidewalks",
+    )
+    p.add_argument(
+        "--connected-share",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="with --traffic-period: share of the generated cars that are V2X stations [0..1]",
     )
     p.add_argument(
         "--target-speed",
@@ -375,6 +506,11 @@ def build_parser() -> argparse.ArgumentParser:
         "wall clock, a trajectory late for its 0.1 s cycle is a miss",
     )
     _add_zenoh_options(p)
+    # edge ids such as -142575684#4 are values, not options: argparse takes a word that starts
+    # with '-' for an option unless it "looks like a negative number"; make every word that
+    # starts with a single '-' and is no option of `run` look like one (no option of `run`
+    # looks like a negative number, so argparse then takes such words as values)
+    p._negative_number_matcher = re.compile(r"^-[^-\s]")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("planner", help="planner processes")
@@ -435,6 +571,15 @@ def build_parser() -> argparse.ArgumentParser:
         "names", nargs="*", metavar="SCENARIO", help="scenarios to rebuild (default: all)"
     )
     q.set_defaults(func=_cmd_nets_rebuild)
+    q = nets.add_parser(
+        "check",
+        help="what the co-simulator will use of a SUMO net, and what is wrong with it",
+        description="Read a .net.xml(.gz) as a run would and print its passenger and pedestrian "
+        "edges and lanes, crossings, projection and traffic lights, and its problems; exit 2 "
+        "when no ego can run on it.",
+    )
+    q.add_argument("net", metavar="NET", help="a .net.xml or .net.xml.gz file")
+    q.set_defaults(func=_cmd_nets_check)
     cli_batch.add_parser(sub)
     return parser
 

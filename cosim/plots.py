@@ -15,14 +15,31 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 _CLASS_COLOURS = {"vehicle": "#4c72b0", "pedestrian": "#dd8452", "cyclist": "#55a868"}
 
 
+def polygon_rings(geom) -> list[np.ndarray]:
+    """The exterior rings [m] (n x 2) of every non-empty polygon part of a shapely geometry.
+
+    Lane surfaces of real networks are not always one Polygon: a self-overlapping OSM lane
+    shape buffers to a MultiPolygon, a zero-length lane to an empty polygon, a walking area
+    made valid to a GeometryCollection. Each part is drawn; empty parts and slivers with fewer
+    than 3 distinct vertices are skipped.
+    """
+    if geom is None or geom.is_empty:
+        return []
+    if hasattr(geom, "geoms"):  # Multi* and GeometryCollection
+        return [r for g in geom.geoms for r in polygon_rings(g)]
+    if geom.geom_type != "Polygon":
+        return []  # a point or line left by make_valid has no surface to draw
+    coords = np.asarray(geom.exterior.coords, dtype=float)[:, :2]
+    return [coords] if len(coords) >= 4 else []
+
+
 def plot_run(result, path: Path) -> None:
     """Write the run's overview plot to `path`."""
     log, traffic = result.log, result.traffic
     fig, ax = plt.subplots(figsize=(10, 8), dpi=120)
     road, walk = [], []
     for lane in result.network.lanes.values():
-        coords = np.asarray(lane.polygon.exterior.coords)
-        (walk if lane.allowed <= {"pedestrian"} else road).append(coords)
+        (walk if lane.allowed <= {"pedestrian"} else road).extend(polygon_rings(lane.polygon))
     ax.add_collection(PolyCollection(walk, facecolors="#eeeeee", edgecolors="none", zorder=0))
     ax.add_collection(
         PolyCollection(road, facecolors="#cfcfcf", edgecolors="#b0b0b0", linewidths=0.3, zorder=1)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import platform
+import shutil
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Callable, Literal
@@ -21,6 +23,10 @@ from .scenario import Scenario
 from .settings_io import to_plain
 from .v2x_capture import V2xCapture
 from .zenoh_link import V2xPublisher
+
+EXIT_ARTEFACT_FAILED = 3
+"""`cosim run` exit status when the run directory is complete but an artefact (a plot, a
+feature's file) failed: each failure is an `artefact-failed` event in events.json."""
 
 
 def _artefact(result: RunResult, what: str, make: Callable[[], object]) -> None:
@@ -64,6 +70,8 @@ def run_scenario(
     progress: Callable[[float], None] | None = None,
     v2x_codec: str | None = None,
     pcap: Path | None = None,
+    generated: Path | None = None,
+    provenance: dict | None = None,
 ) -> tuple[Path, RunResult, dict]:
     """Run `scenario` and write `out/<scenario>-<timestamp>/`.
 
@@ -78,6 +86,10 @@ def run_scenario(
         BTP-B, `cosim.v2x_capture`); its frame count goes to metrics["run"]["v2x"]["pcap_frames"]
         (and the messages left out to "pcap_encode_errors"; the Zenoh publisher's counts to
         "published" and "publish_encode_errors")
+    :param generated: a folder of files made for this run (generated traffic): moved into the
+        run directory as `generated/`, and every path into it in settings.json rewritten to
+        the run directory's copy, so the run reproduces from its own directory
+    :param provenance: how a user's route and traffic were made (settings.json "provenance")
     :returns: (run directory, the result, the metrics)
     """
     listen_v2x = v2x_codec  # planners listen to the V2X keys only when a codec is asked for
@@ -139,10 +151,18 @@ def run_scenario(
             metrics["run"]["v2x"]["published"] = publish.published
             metrics["run"]["v2x"]["publish_encode_errors"] = publish.encode_errors
         write_json(scratch / "metrics.json", metrics)
+        plain = to_plain(scenario)
+        if generated is not None:
+            shutil.move(str(generated), str(scratch / "generated"))
+            text = json.dumps(plain).replace(
+                json.dumps(str(generated))[1:-1], json.dumps(str(final / "generated"))[1:-1]
+            )
+            plain = json.loads(text)
         write_json(
             scratch / "settings.json",
             {
-                "scenario": to_plain(scenario),
+                "scenario": plain,
+                **({} if provenance is None else {"provenance": provenance}),
                 "gui": gui,
                 "planners": planners,
                 "codec": codec,

@@ -431,24 +431,41 @@ def load_scenario(name: str) -> Scenario:
 
 
 def custom_scenario(
-    net: Path,
+    net_file: Path,
     route: tuple[str, ...],
     traffic: tuple[Path, ...] = (),
     duration: float = 60.0,
     seed: int = 42,
     target_speed: float = 8.3,
     planner: str = "lane-follow",
+    net: Any = None,
 ) -> Scenario:
-    """A one-ego scenario on a user's own network, with the network's own traffic files."""
-    net = Path(net).resolve()
-    if not net.is_file():
-        raise ScenarioError(f"net file '{net}' does not exist")
+    """A one-ego scenario on a user's own network, with the network's own traffic files.
+
+    The net is read (plain or .gz) and the route checked edge by edge for passenger cars before
+    anything runs, so bad input is one line (`cosim.routes.RouteInputError`, a ScenarioError)
+    and never a run directory.
+
+    :param net_file: the .net.xml or .net.xml.gz
+    :param route: normal edge ids in driving order
+    :param net: the same net already read by sumolib (`cosim.routes.read_sumo_net`), to not
+        read a large net twice
+    """
+    from .routes import check_route, read_sumo_net
+
+    net_file = Path(net_file).resolve()
+    if net is None:
+        net = read_sumo_net(net_file)
+        net._cosim_name = f"net '{net_file.name}'"
+    if not route:
+        raise ScenarioError("the route needs at least one edge id")
+    check_route(net, route, "passenger")
     for t in traffic:
         if not Path(t).is_file():
             raise ScenarioError(f"route file '{t}' does not exist")
     info = ScenarioInfo(
-        description=f"user network {net.name}",
-        net=str(net),
+        description=f"user network {net_file.name}",
+        net=str(net_file),
         routes=tuple(str(Path(t).resolve()) for t in traffic),
         duration=duration,
         seed=seed,
@@ -456,4 +473,6 @@ def custom_scenario(
     ego = EgoSpec(
         id="EGO", route=tuple(route), target_speed=target_speed, depart_speed=0.0, planner=planner
     )
-    return Scenario(name=net.name.split(".")[0], folder=net.parent, info=info, egos=(ego,))
+    return Scenario(
+        name=net_file.name.split(".")[0], folder=net_file.parent, info=info, egos=(ego,)
+    )

@@ -41,7 +41,7 @@ from sumolib.net.lane import SUMO_VEHICLE_CLASSES
 
 from .errors import MapError, NetLoadError, PathError, RouteError
 from .geometry import smoothstep
-from .refpath import DEFAULT_SMOOTHING, ReferencePath
+from .refpath import DEFAULT_MAX_CURVATURE, DEFAULT_SMOOTHING, ReferencePath
 
 __all__ = ["Lane", "RoadNetwork"]
 
@@ -332,6 +332,7 @@ class RoadNetwork:
         ds: float = 0.5,
         lane_change_length: float = 40.0,
         smoothing: float = DEFAULT_SMOOTHING,
+        max_curvature: float | None = DEFAULT_MAX_CURVATURE,
     ) -> ReferencePath:
         """Reference path along a route, on lanes that allow ``vclass`` (see the module
         docstring for the lane choice and the corridor bounds).
@@ -341,6 +342,10 @@ class RoadNetwork:
         :param ds: spline knot spacing [m]
         :param lane_change_length: length of a lane change [m], at most 0.8 of the lane
         :param smoothing: smoothing length scale [m] (:meth:`ReferencePath.from_points`)
+        :param max_curvature: the sharpest curvature the vehicle can drive [1/m] (its minimum
+            turning radius inverted; default: the default passenger car's); where the route
+            bends more sharply (tight junction turns of OSM nets), the path is smoothed harder
+            there, within the corridor; None: no cap
         :raises RouteError: empty route, unknown or junction-internal edge, unknown vClass, an
             edge with no lane for ``vclass``, consecutive edges without a connection for it
         """
@@ -406,7 +411,7 @@ class RoadNetwork:
                 out = via_lane.getOutgoing()
                 via = out[0].getViaLaneID() if out else ""
             cur = conn.getToLane()
-        return builder.build(tuple(route), smoothing)
+        return builder.build(tuple(route), smoothing, max_curvature)
 
     def __repr__(self) -> str:
         return f"RoadNetwork({self._source!r}, lanes={len(self._lanes)})"
@@ -537,7 +542,9 @@ class _PathBuilder:
             xy, left - shift, right + shift, speed, lane_ids, [cur.getEdge().getID()] * xy.shape[0]
         )
 
-    def build(self, route: tuple[str, ...], smoothing: float) -> ReferencePath:
+    def build(
+        self, route: tuple[str, ...], smoothing: float, max_curvature: float | None = None
+    ) -> ReferencePath:
         xy = np.concatenate(self._xy)
         return ReferencePath._fit(
             xy[:, 0],
@@ -551,4 +558,5 @@ class _PathBuilder:
             route,
             smoothing,
             self._ds,
+            max_curvature,
         )

@@ -58,6 +58,7 @@ from .geometry import turn_offset
 
 __all__ = [
     "DEFAULT_HALF_WIDTH",
+    "DEFAULT_MAX_CURVATURE",
     "DEFAULT_SMOOTHING",
     "DEFAULT_SPEED_LIMIT",
     "DUPLICATE_TOLERANCE",
@@ -67,6 +68,11 @@ __all__ = [
 
 DEFAULT_SMOOTHING = 2.0
 """Smoothing length scale [m] of the penalised spline (0 disables smoothing)."""
+
+DEFAULT_MAX_CURVATURE = math.tan(0.60) / (1.050 + 1.651)
+"""Curvature [1/m] a default passenger car can drive: ``tan(max_steer) / wheelbase`` of
+``planners.models.VehicleParams`` (0.60 rad, 2.701 m: a minimum turning radius of 3.95 m;
+hdmap imports no other package, a test pins the two equal)."""
 
 DEFAULT_HALF_WIDTH = 1.6
 """Corridor half width [m] that :meth:`ReferencePath.from_points` assumes when no bound is given
@@ -193,14 +199,18 @@ def _mirror_pad(
     return np.concatenate((t_head, t, t_tail)), np.concatenate((head, pts, tail))
 
 
-def _whittaker(pts: NDArray[np.float64], lam: float) -> NDArray[np.float64]:
+def _whittaker(
+    pts: NDArray[np.float64], lam: float, weights: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """Whittaker-Henderson smoother: the ``z`` that minimises
     ``sum |pts - z|^2 + lam * sum |second difference of z|^2``, column by column.
 
     One symmetric pentadiagonal solve, O(n). For samples spaced ``h`` its transfer function is
     ``1 / (1 + lam * (2 - 2 cos(omega h))^2)``, i.e. ``1 / (1 + (omega * l)^4)`` for
     ``lam = (l / h)^4`` at wavelengths well above ``h``: the discrete form of a cubic smoothing
-    spline with penalty ``l^4 / h * integral(z''^2)``.
+    spline with penalty ``l^4 / h * integral(z''^2)``. ``weights`` (per point, > 0; None: all
+    1) weigh the data term, ``sum w |pts - z|^2``: a small weight lets the curve leave that
+    point, i.e. smooths harder there (used to cap the curvature, :func:`_cap_curvature`).
     """
     # A degenerate (near-zero-length) stretch gives h -> 0 and lam -> inf; past ~1e12 the
     # smoother is a straight-line fit anyway, so cap it to stay finite.
@@ -214,10 +224,95 @@ def _whittaker(pts: NDArray[np.float64], lam: float) -> NDArray[np.float64]:
     ab[1, [1, -1]] = -2.0
     ab[0, 2:] = 1.0
     ab[:, :] *= lam
-    ab[2] += 1.0
     ab[0, :2] = 0.0
     ab[1, 0] = 0.0
-    return solveh_banded(ab, pts, check_finite=False)
+    if weights is None:
+        ab[2] += 1.0
+        return solveh_banded(ab, pts, check_finite=False)
+    ab[2] += weights
+    return solveh_banded(ab, weights[:, None] * pts, check_finite=False)
+
+
+CURVATURE_MARGIN = 0.1
+"""A capped path's curvature stays below ``(1 - CURVATURE_MARGIN) * max_curvature``: the
+controller needs some steering left to correct errors."""
+
+_CAP_ITERATIONS = 40
+"""Re-weighting rounds of :func:`_cap_curvature` at most."""
+
+_CAP_WINDOW = 3.0
+"""Half length [m] of the stretch around a too-sharp point whose weights are lowered."""
+
+_CAP_FACTOR = 0.35
+"""Factor by which each round lowers those weights."""
+
+_CAP_CLEARANCE = 0.2
+"""Smallest distance [m] a capped path keeps from its corridor edges."""
+
+
+def _discrete_curvature(z: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+    """Signed curvature [1/m] of points ``z`` (n x 2) spaced about ``h`` [m] apart."""
+    d1 = np.gradient(z, h, axis=0)
+    d2 = np.gradient(d1, h, axis=0)
+    num = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    return num / np.maximum(np.hypot(d1[:, 0], d1[:, 1]) ** 3, 1e-12)
+
+
+def _cap_curvature(
+    pp: NDArray[np.float64],
+    lam: float,
+    first: int,
+    n: int,
+    h: float,
+    max_curvature: float,
+    b_left: NDArray[np.float64],
+    b_right: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Smooth the padded points ``pp`` harder where the path ``pp[first:first + n]`` bends
+    more sharply than ``(1 - CURVATURE_MARGIN) * max_curvature`` [1/m], as long as it keeps
+    ``_CAP_CLEARANCE`` inside the corridor (``b_left``, ``b_right`` from the raw points [m]).
+
+    Lowers the data weights of the Whittaker smoother around each too-sharp point round by
+    round, so the path cuts the turn (a larger radius within the lanes) and stays where it was
+    elsewhere; a point whose next round would leave the corridor keeps its weight.
+
+    :returns: (smoothed points of the path, curvature [1/m]), or None when nothing is too sharp
+    """
+    limit = (1.0 - CURVATURE_MARGIN) * max_curvature
+    w = np.ones(pp.shape[0])
+    z = _whittaker(pp, lam)
+    kappa = _discrete_curvature(z[first : first + n], h)
+    if np.abs(kappa).max() <= limit:
+        return None
+    raw = pp[first : first + n]
+    half = max(int(round(_CAP_WINDOW / h)), 1)
+    frozen = np.zeros(pp.shape[0], dtype=bool)
+    for _ in range(_CAP_ITERATIONS):
+        sharp = np.flatnonzero(np.abs(kappa) > limit)
+        if sharp.size == 0:
+            break
+        mark = np.zeros(pp.shape[0], dtype=bool)
+        for k in sharp:
+            mark[first + max(k - half, 0) : first + min(k + half + 1, n)] = True
+        mark &= ~frozen
+        if not mark.any():
+            break
+        trial = w.copy()
+        trial[mark] *= _CAP_FACTOR
+        cand = _whittaker(pp, lam, trial)
+        zc = cand[first : first + n]
+        t = np.gradient(zc, h, axis=0)
+        t /= np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-12)[:, None]
+        off = raw - zc
+        d = t[:, 0] * off[:, 1] - t[:, 1] * off[:, 0]  # raw point left of the path: d > 0
+        bad = (b_left + d < _CAP_CLEARANCE) | (b_right - d < _CAP_CLEARANCE)
+        if bad.any():
+            # freeze the stretch around the points that would leave the corridor, retry
+            for k in np.flatnonzero(bad):
+                frozen[first + max(k - half, 0) : first + min(k + half + 1, n)] = True
+            continue
+        w, z, kappa = trial, cand, _discrete_curvature(zc, h)
+    return z[first : first + n], kappa
 
 
 def _encode(labels: Sequence[str]) -> tuple[tuple[str, ...], NDArray[np.intp]]:
@@ -383,8 +478,13 @@ class ReferencePath:
         edges: tuple[str, ...],
         smoothing: float,
         ds: float,
+        max_curvature: float | None = None,
     ) -> "ReferencePath":
         """Fit validated per-point arrays (see the module docstring for the steps).
+
+        ``max_curvature`` [1/m] (None: no cap): where the smoothed path bends more sharply than
+        the vehicle can drive, it is smoothed harder there within the corridor
+        (:func:`_cap_curvature`); a path that needs no cap is the same bit for bit.
 
         ``pieces`` numbers the stretches that were built separately (one lane, one lane change,
         one internal lane). Bounds are interpolated linearly inside a piece; a segment that
@@ -444,6 +544,12 @@ class ReferencePath:
             tp, pp = _mirror_pad(t, raw, pad, head_u, tail_u)
             first = int(np.searchsorted(tp, t[0] - 0.5 * h))
             smooth = _whittaker(pp, (smoothing / h) ** 4)[first : first + t.size]
+            if max_curvature is not None:
+                capped = _cap_curvature(
+                    pp, (smoothing / h) ** 4, first, t.size, h, max_curvature, k_bl, k_br
+                )
+                if capped is not None:
+                    smooth = capped[0]
         else:
             smooth = raw
         curve = CubicSpline(t, smooth, axis=0)
