@@ -52,7 +52,6 @@ def _user_scenario(args):
 
     net_file = Path(args.net)
     net = read_sumo_net(net_file)
-    net._cosim_name = f"net '{net_file.name}'"
     seed = 42 if args.seed is None else args.seed
     duration = args.duration or 60.0
     given = [

@@ -34,10 +34,12 @@ def read_sumo_net(path: Path) -> Any:
     if not p.is_file():
         raise RouteInputError(f"net file '{p}' does not exist")
     try:
-        return sumolib.net.readNet(str(p), withInternal=False)
+        net = sumolib.net.readNet(str(p), withInternal=False)
     except Exception as exc:  # noqa: BLE001 - sumolib raises whatever its SAX parser raises
         text = " ".join(str(exc).split()) or type(exc).__name__
         raise RouteInputError(f"net file '{p}' does not parse: {text}") from None
+    net._cosim_name = f"net '{p.name}'"  # for messages (net_name)
+    return net
 
 
 def looks_like_file(text: str) -> bool:

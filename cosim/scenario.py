@@ -456,7 +456,6 @@ def custom_scenario(
     net_file = Path(net_file).resolve()
     if net is None:
         net = read_sumo_net(net_file)
-        net._cosim_name = f"net '{net_file.name}'"
     if not route:
         raise ScenarioError("the route needs at least one edge id")
     check_route(net, route, "passenger")

@@ -241,7 +241,9 @@ _CAP_ITERATIONS = 40
 """Re-weighting rounds of :func:`_cap_curvature` at most."""
 
 _CAP_WINDOW = 3.0
-"""Half length [m] of the stretch around a too-sharp point whose weights are lowered."""
+"""Half length [m] of the stretch around a too-sharp point whose weights are lowered in the
+first round; it grows by half of that each round, so a turn sharper than the smoother's free
+stretch can bend is spread over a longer one."""
 
 _CAP_FACTOR = 0.35
 """Factor by which each round lowers those weights."""
@@ -285,9 +287,10 @@ def _cap_curvature(
     if np.abs(kappa).max() <= limit:
         return None
     raw = pp[first : first + n]
-    half = max(int(round(_CAP_WINDOW / h)), 1)
+    half0 = max(int(round(_CAP_WINDOW / h)), 1)
     frozen = np.zeros(pp.shape[0], dtype=bool)
-    for _ in range(_CAP_ITERATIONS):
+    for rnd in range(_CAP_ITERATIONS):
+        half = half0 + rnd * max(half0 // 2, 1)
         sharp = np.flatnonzero(np.abs(kappa) > limit)
         if sharp.size == 0:
             break
@@ -307,9 +310,8 @@ def _cap_curvature(
         d = t[:, 0] * off[:, 1] - t[:, 1] * off[:, 0]  # raw point left of the path: d > 0
         bad = (b_left + d < _CAP_CLEARANCE) | (b_right - d < _CAP_CLEARANCE)
         if bad.any():
-            # freeze the stretch around the points that would leave the corridor, retry
-            for k in np.flatnonzero(bad):
-                frozen[first + max(k - half, 0) : first + min(k + half + 1, n)] = True
+            # the points that would leave the corridor keep their weight, retry
+            frozen[first + np.flatnonzero(bad)] = True
             continue
         w, z, kappa = trial, cand, _discrete_curvature(zc, h)
     return z[first : first + n], kappa
