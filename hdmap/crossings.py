@@ -31,8 +31,14 @@ class RouteCrossing:
     """The crossing's surface [m], net coordinates."""
 
     def outline(self) -> tuple[np.ndarray, np.ndarray]:
-        """x and y of the surface's exterior vertices, without the closing repeat [m]."""
-        xy = np.asarray(self.polygon.exterior.coords, dtype=float)[:-1]
+        """x and y of the surface's exterior vertices, without the closing repeat [m] (a surface
+        in several parts, as a self-overlapping OSM crossing shape gives: its convex hull)."""
+        poly = self.polygon
+        if poly.geom_type != "Polygon":
+            poly = poly.convex_hull
+        if poly.is_empty or poly.geom_type != "Polygon":
+            return np.empty(0), np.empty(0)
+        xy = np.asarray(poly.exterior.coords, dtype=float)[:-1]
         return xy[:, 0], xy[:, 1]
 
 

@@ -3,12 +3,14 @@ wheel (found at run time) runs one ego on a seeded route between far-apart edges
 directory complete (plot included); a sharp junction turn stays drivable; generated traffic
 lands in the run directory; a failing artefact never loses the run (exit 3).
 
-`COSIM_NETS_DURATION=S` lengthens the shipped-net runs (default 4 s) and
+`COSIM_NETS_DURATION=S` lengthens the shipped-net runs (default 4 s), `COSIM_NETS_TRAFFIC=S`
+adds background traffic generated every S s (randomTrips + duarouter), and
 `COSIM_NETS_REPORT=FILE` appends one JSON line per net (docs/networks.md's table)."""
 
 import json
 import math
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -43,6 +45,7 @@ def _label(p: Path) -> str:
 
 NETS = shipped_nets()
 DURATION = float(os.environ.get("COSIM_NETS_DURATION", "4"))
+TRAFFIC = os.environ.get("COSIM_NETS_TRAFFIC")
 
 
 def _far_route(net) -> tuple[str, ...]:
@@ -69,7 +72,16 @@ def test_every_shipped_network_runs_or_is_refused(net_file, tmp_path, capsys):
         assert "no edge that passenger cars may use" in capsys.readouterr().out
         return
     route = _far_route(net)
-    scen = custom_scenario(net_file, route, duration=DURATION, seed=1, target_speed=8.3, net=net)
+    traffic: tuple[Path, ...] = ()
+    if TRAFFIC:
+        from cosim.traffic import generate_traffic
+
+        traffic, _ = generate_traffic(
+            net_file, net, tmp_path / "gen", period=float(TRAFFIC), seed=1, end=DURATION
+        )
+    scen = custom_scenario(
+        net_file, route, traffic, duration=DURATION, seed=1, target_speed=8.3, net=net
+    )
     run_dir, result, metrics = run_scenario(scen, tmp_path, planners="in-process")
     assert not [e for e in result.events if e.kind == "artefact-failed"], result.events
     for f in ("log.parquet", "metrics.json", "events.json", "settings.json", "plot.png"):
@@ -84,6 +96,8 @@ def test_every_shipped_network_runs_or_is_refused(net_file, tmp_path, capsys):
             "net": _label(net_file),
             "route_m": round(route_length(net, route), 1),
             "duration_s": DURATION,
+            "traffic_period_s": TRAFFIC,
+            "reached_goal": ego["reached_goal"],
             "distance_m": ego["distance"],
             "e_lat_max": ego["e_lat_max"],
             "min_dist": ego["min_dist"],
@@ -93,9 +107,10 @@ def test_every_shipped_network_runs_or_is_refused(net_file, tmp_path, capsys):
             fh.write(json.dumps(row) + "\n")
 
 
-def _sharp_turn_net(folder: Path) -> Path:
+def _sharp_turn_net(folder: Path, *extra: str) -> Path:
     """A right-angle right turn whose junction radius is 1 m: SUMO's internal lane there
-    bends at R ~ 2.6 m, tighter than the car's turning circle (R 3.95 m)."""
+    bends at R ~ 2.6 m, tighter than the car's turning circle (R 3.95 m). `extra`:
+    netconvert options (e.g. --lefthand)."""
     from cosim.nets import netconvert_binary
 
     (folder / "n.nod.xml").write_text(
@@ -104,7 +119,9 @@ def _sharp_turn_net(folder: Path) -> Path:
     )
     (folder / "n.edg.xml").write_text(
         '<edges><edge id="in" from="A" to="B" numLanes="1" speed="13.89"/>'
-        '<edge id="out" from="B" to="C" numLanes="1" speed="13.89"/></edges>'
+        '<edge id="out" from="B" to="C" numLanes="1" speed="13.89"/>'
+        '<edge id="-in" from="B" to="A" numLanes="1" speed="13.89"/>'
+        '<edge id="-out" from="C" to="B" numLanes="1" speed="13.89"/></edges>'
     )
     out = folder / "sharp.net.xml"
     subprocess.run(
@@ -117,6 +134,7 @@ def _sharp_turn_net(folder: Path) -> Path:
             "-o",
             str(out),
             "--no-turnarounds",
+            *extra,
         ],
         check=True,
         capture_output=True,
@@ -160,6 +178,23 @@ def test_a_sharp_junction_turn_is_driven_within_0_5_m(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_left_hand_net_is_checked_and_driven(tmp_path, capsys):
+    net_file = _sharp_turn_net(tmp_path, "--lefthand")
+    assert main(["nets", "check", str(net_file)]) == 0
+    assert "left-hand traffic" in capsys.readouterr().out
+    argv = ["run", "--net", str(net_file), "--route", "-out,-in", "--duration", "12"]
+    assert main([*argv, "--in-process", "--quiet", "--out", str(tmp_path / "runs")]) == 0
+    (run_dir,) = list((tmp_path / "runs").iterdir())
+    log = pd.read_parquet(run_dir / "log.parquet")
+    assert (run_dir / "plot.png").is_file() and log["speed"].max() > 5.0
+    assert log["e_lat"].abs().max() < 0.5
+
+
+def _body(path: Path) -> str:
+    return re.sub(r"<!--.*?-->", "", path.read_text(), flags=re.S).strip()
+
+
+@pytest.mark.slow
 def test_generated_traffic_is_seeded_and_kept_in_the_run_directory(tmp_path, capsys):
     net = load_scenario("urban-vru").net_file  # sidewalks: pedestrians too
     runs = []
@@ -175,7 +210,8 @@ def test_generated_traffic_is_seeded_and_kept_in_the_run_directory(tmp_path, cap
     gen = a / "generated"
     for f in ("trips.trips.xml", "traffic.rou.xml", "persons.rou.xml", "vtypes.add.xml"):
         assert (gen / f).is_file(), f
-        assert (gen / f).read_text() == (b / "generated" / f).read_text(), f  # seeded
+        # seeded: the same but for the tools' header comments (time, paths)
+        assert _body(gen / f) == _body(b / "generated" / f), f
     settings = json.loads((a / "settings.json").read_text())
     assert settings["provenance"]["traffic"]["connected_share"] == 0.5
     assert settings["provenance"]["route"] == ["main_WC", "main_CE"]
