@@ -99,6 +99,7 @@ def _user_scenario(args):
                 seed=seed,
                 end=duration,
                 connected_share=args.connected_share,
+                keep_clear=(route[0],),
             )
         except BaseException:
             _remove(generated)

@@ -19,6 +19,9 @@ from .routes import RouteInputError
 CONNECTED_TYPE, PLAIN_TYPE = "cosim_connected", "cosim_car"
 """vType ids of the generated cars with and without V2X."""
 
+KEEP_CLEAR_S = 10.0
+"""No generated car departs from the ego's first edge in the first 10 s of a run."""
+
 
 class TrafficGenerationError(RouteInputError):
     """randomTrips.py or duarouter failed or is missing (one line with the tool's first error)."""
@@ -38,6 +41,9 @@ class TrafficRecipe:
     """Share of the cars whose vType carries v2x="true" [0..1]."""
     pedestrian_period: float | None
     """Time between two person trips [s]; None: no pedestrians (no sidewalks)."""
+    keep_clear: tuple[str, ...] = ()
+    """Edges no car departs from before `keep_clear_until` [s]."""
+    keep_clear_until: float = KEEP_CLEAR_S
 
 
 def _sumo_home() -> Path:
@@ -97,6 +103,8 @@ def generate_traffic(
     seed: int,
     end: float,
     connected_share: float = 0.0,
+    keep_clear: tuple[str, ...] = (),
+    keep_clear_until: float = KEEP_CLEAR_S,
 ) -> tuple[tuple[Path, ...], TrafficRecipe]:
     """Write `vtypes.add.xml`, `trips.trips.xml`, `traffic.rou.xml` (and `persons.rou.xml`
     where the net has sidewalks) into `folder` and return the route files SUMO loads, in load
@@ -108,6 +116,8 @@ def generate_traffic(
     :param seed: the tools' seed
     :param end: last departure [s]
     :param connected_share: share of V2X-connected cars [0..1]
+    :param keep_clear: edges (the ego's first) no generated car departs from before
+        `keep_clear_until` [s]: a car inserted where the ego enters would overlap it
     :raises RouteInputError: a bad option or a net without passenger edges
     :raises TrafficGenerationError: a tool failed
     """
@@ -154,6 +164,7 @@ def generate_traffic(
         "randomTrips.py",
         folder,
     )
+    _drop_trips(trips, set(keep_clear), keep_clear_until)
     _run(
         [
             str(binary),
@@ -203,7 +214,22 @@ def generate_traffic(
             folder,
         )
         files.append(persons)
-    return tuple(files), TrafficRecipe(period, seed, end, connected_share, ped_period)
+    recipe = TrafficRecipe(
+        period, seed, end, connected_share, ped_period, tuple(keep_clear), keep_clear_until
+    )
+    return tuple(files), recipe
+
+
+def _drop_trips(path: Path, edges: set[str], until: float) -> None:
+    """Remove the trips that depart from `edges` before `until` [s] (in place)."""
+    if not edges:
+        return
+    tree = ET.parse(path)
+    root = tree.getroot()
+    for trip in list(root.iter("trip")):
+        if trip.get("from") in edges and float(trip.get("depart", "0")) < until:
+            root.remove(trip)
+    tree.write(path, encoding="unicode", xml_declaration=True)
 
 
 def recipe_dict(recipe: TrafficRecipe) -> dict:

@@ -23,6 +23,12 @@ Construction, in order:
    interpolating spline would give them. Before smoothing, both ends are padded with the mirror
    image of the curve across the end normal (:func:`_mirror_pad`) so that the smoother's
    natural end conditions do not pull the end curvature towards zero;
+   With ``max_curvature`` (``RoadNetwork.reference_path`` gives the default car's,
+   :data:`DEFAULT_MAX_CURVATURE`), a path that bends more sharply than that somewhere (OSM
+   junction turns of R 1-3 m) is smoothed harder there: the smoother's data weights around
+   each too-sharp point drop round by round over a growing stretch, the path cutting the turn
+   within the corridor (``_CAP_CLEARANCE`` from its edges), elsewhere unchanged; a path that
+   needs no cap is the same bit for bit;
 4. re-parameterise by true arc length: Gauss-Legendre quadrature (4 nodes per interval) of the
    speed of an interpolating cubic spline through the smoothed points;
 5. fit ``scipy.interpolate.CubicSpline`` (not-a-knot) to x(s), y(s) through the smoothed points.

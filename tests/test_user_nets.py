@@ -77,7 +77,13 @@ def test_every_shipped_network_runs_or_is_refused(net_file, tmp_path, capsys):
         from cosim.traffic import generate_traffic
 
         traffic, _ = generate_traffic(
-            net_file, net, tmp_path / "gen", period=float(TRAFFIC), seed=1, end=DURATION
+            net_file,
+            net,
+            tmp_path / "gen",
+            period=float(TRAFFIC),
+            seed=1,
+            end=DURATION,
+            keep_clear=(route[0],),
         )
     scen = custom_scenario(
         net_file, route, traffic, duration=DURATION, seed=1, target_speed=8.3, net=net
