@@ -32,6 +32,8 @@ class NetReport:
     lefthand: bool = False
     passenger_length: float = 0.0
     """Total length of the passenger edges [m]."""
+    connected_edges: int = 0
+    """Passenger edges in the largest set that passenger cars can drive between both ways."""
     lane_surfaces: dict[str, int] = field(default_factory=dict)
     """Lane surfaces by geometry type as hdmap builds them (Polygon, MultiPolygon, empty)."""
     problems: list[str] = field(default_factory=list)
@@ -49,7 +51,8 @@ class NetReport:
             f"net: {self.path}",
             f"edges: {self.edges} normal, {self.internal_lanes} junction-internal lanes",
             f"passenger cars: {self.passenger_edges} edges, {self.passenger_lanes} lanes, "
-            f"{self.passenger_length / 1000:.2f} km",
+            f"{self.passenger_length / 1000:.2f} km ({self.connected_edges} in the largest set "
+            "that can all reach each other)",
             f"pedestrians: {self.pedestrian_edges} edges, {self.pedestrian_lanes} lanes "
             f"({self.sidewalk_edges} with sidewalks), {self.crossings} crossings, "
             f"{self.walking_areas} walking areas",
@@ -95,6 +98,9 @@ def check_net(path: Path) -> NetReport:
     rep.projection = proj if net.hasGeoProj() else "none (plain x/y)"
     if rep.passenger_edges == 0:
         rep.problems.append("no edge that passenger cars may use: no ego can drive here")
+    else:
+        # information, not a fault: one-way entries and exits are outside the largest set
+        rep.connected_edges = _largest_strong_component(net, "passenger")
     try:
         road = RoadNetwork.from_file(path)
     except MapError as exc:
@@ -119,6 +125,58 @@ def check_net(path: Path) -> NetReport:
     if rep.passenger_edges and not net.getTrafficLights() and rep.edges > 50:
         rep.warnings.append("no traffic lights on a large net (intended?)")
     return rep
+
+
+def _largest_strong_component(net, vclass: str) -> int:
+    """Size of the largest strongly connected set of the normal edges `vclass` may use, over
+    the connections it may use (Kosaraju, iterative)."""
+    edges = [
+        e
+        for e in net.getEdges()
+        if e.getFunction() == "" and any(ln.allows(vclass) for ln in e.getLanes())
+    ]
+    ids = {e.getID() for e in edges}
+    succ: dict[str, list[str]] = {e.getID(): [] for e in edges}
+    pred: dict[str, list[str]] = {e.getID(): [] for e in edges}
+    for e in edges:
+        for to, conns in e.getOutgoing().items():
+            tid = to.getID()
+            if tid in ids and any(
+                c.getFromLane().allows(vclass) and c.getToLane().allows(vclass) for c in conns
+            ):
+                succ[e.getID()].append(tid)
+                pred[tid].append(e.getID())
+    order: list[str] = []
+    seen: set[str] = set()
+    for root in succ:
+        if root in seen:
+            continue
+        seen.add(root)
+        stack = [(root, iter(succ[root]))]
+        while stack:
+            node, it = stack[-1]
+            nxt = next((n for n in it if n not in seen), None)
+            if nxt is None:
+                stack.pop()
+                order.append(node)
+            else:
+                seen.add(nxt)
+                stack.append((nxt, iter(succ[nxt])))
+    best, done = 0, set()
+    for root in reversed(order):
+        if root in done:
+            continue
+        size, todo = 0, [root]
+        done.add(root)
+        while todo:
+            node = todo.pop()
+            size += 1
+            for n in pred[node]:
+                if n not in done:
+                    done.add(n)
+                    todo.append(n)
+        best = max(best, size)
+    return best
 
 
 def _lefthand_flag(path: Path) -> bool:

@@ -180,11 +180,13 @@ def test_traffic_on_a_net_without_passenger_edges_is_refused(tmp_path):
 def test_nets_check_reports_what_a_run_uses(capsys):
     code, out, _ = run_cli(capsys, "nets", "check", sumo_home() / "tools/game/A10KW/osm.net.xml")
     assert code == 0
-    assert "passenger cars: 125 edges" in out
+    assert "passenger cars: 125 edges, 186 lanes, 17.74 km (59 in the largest set" in out
     assert "traffic lights: 2" in out and "+proj=utm +zone=33" in out
     assert "MultiPolygon" in out and out.strip().endswith("usable: yes")
     code, out, _ = run_cli(capsys, "nets", "check", URBAN)
     assert code == 0 and "crossings" in out and "projection: none" in out
+    code, out, _ = run_cli(capsys, "nets", "check", ROUNDABOUT)
+    assert code == 0 and "(4 in the largest set" in out and "roundabouts: 1" in out
 
 
 def test_nets_check_exits_2_where_no_ego_can_drive(capsys, tmp_path):
