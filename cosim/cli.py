@@ -564,7 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("kind", choices=("plan_request", "trajectory"), help="wire type")
     p.set_defaults(func=_cmd_schema)
 
-    p = sub.add_parser("nets", help="SUMO network sources")
+    p = sub.add_parser("nets", help="SUMO networks: check a net, rebuild the scenario nets")
     nets = p.add_subparsers(dest="nets_command", required=True, metavar="NETS_COMMAND")
     q = nets.add_parser("rebuild", help="regenerate the scenario nets with netconvert")
     q.add_argument(
