@@ -12,6 +12,12 @@ import importlib
 import os
 
 import pytest
+from hypothesis import settings
+
+# No per-example deadline: a wall-clock limit says nothing about correctness on a shared,
+# loaded machine (hypothesis' default of 200 ms made property tests flaky under load).
+settings.register_profile("cosim", deadline=None)
+settings.load_profile("cosim")
 
 
 @pytest.fixture
