@@ -42,6 +42,7 @@ class Flaky(PlannerLink):
         return None
 
 
+@pytest.mark.slow
 def test_each_failure_has_its_own_event_and_count(tmp_path):
     base = load_scenario("wet-evasion")
     scen = custom_scenario(base.net_file, base.egos[0].route, duration=5.0, target_speed=8.3)

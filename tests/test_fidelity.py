@@ -23,6 +23,7 @@ URBAN = ROOT / "sumo_nets" / "urban-vru"
 # -- 1. Table 1's reference velocity ------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_v_ref_defaults_to_table_1s_2_5_m_s_in_both_planners():
     assert CaMpcSettings().v_ref == 2.5
     for name in ("ca-mpc", "t-mpc"):
@@ -33,6 +34,7 @@ def test_v_ref_defaults_to_table_1s_2_5_m_s_in_both_planners():
             getattr(planner, "close", lambda: None)()
 
 
+@pytest.mark.slow
 def test_v_ref_tops_the_adaptive_reference_velocity_or_the_target_speed_does():
     from planners.ca_mpc.cycle import reference_top
 
@@ -48,6 +50,7 @@ def test_v_ref_tops_the_adaptive_reference_velocity_or_the_target_speed_does():
         make_planner("ca-mpc", {"v_ref": -1.0})
 
 
+@pytest.mark.slow
 def test_by_default_the_car_drives_at_table_1s_2_5_m_s_whatever_the_target_speed():
     from exp1_helpers import arc_reference, closed_loop, ego_state
 
@@ -58,6 +61,7 @@ def test_by_default_the_car_drives_at_table_1s_2_5_m_s_whatever_the_target_speed
     assert all(abs(e.speed - 2.5) < 0.25 for e in egos[5:])
 
 
+@pytest.mark.slow
 def test_table1_toml_runs_exp1_with_every_planner_option_at_table_1():
     scen = load_scenario_file(URBAN / "table1.toml")
     (ego,) = scen.egos
@@ -153,6 +157,7 @@ def _last_clearance(solver, res, offsets, ob) -> float:
     return float(np.min(np.hypot(cx - ob[0], cy - ob[1])) - ob[2])
 
 
+@pytest.mark.slow
 def test_the_last_stage_carries_the_road_and_chance_constraints():
     on = CaMpcSettings()
     assert on.terminal_constraints
@@ -172,6 +177,7 @@ def test_the_last_stage_carries_the_road_and_chance_constraints():
     assert _last_clearance(solver, res, offsets, ob) >= -on.slack_max - 1e-3
 
 
+@pytest.mark.slow
 def test_without_terminal_constraints_the_last_state_is_free_of_them():
     solver, free, res, offsets, ob = _last_stage_case(terminal=False)
     assert res.success
@@ -189,6 +195,7 @@ def bench_short():
     return run_benchmark(["raw"], duration=6.0)
 
 
+@pytest.mark.slow
 def test_table_2_times_the_seeds_interval_and_reports_the_generator_beside_it(bench_short):
     import cosim.features.platoon.bench_trajectories as bt
 

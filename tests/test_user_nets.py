@@ -229,6 +229,7 @@ def test_generated_traffic_is_seeded_and_kept_in_the_run_directory(tmp_path, cap
     assert (others["cls"] == "vehicle").any() and (others["cls"] == "pedestrian").any()
 
 
+@pytest.mark.slow
 def test_a_failing_plot_is_exit_3_and_a_complete_run_directory(tmp_path, capsys, monkeypatch):
     import cosim.runner
 

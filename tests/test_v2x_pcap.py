@@ -85,6 +85,7 @@ def test_pcap_file_layout(tmp_path):
     assert len(data) == 24 + 16 + 60 + 16 + 70
 
 
+@pytest.mark.slow
 def test_capture_is_renamed_only_when_the_run_ends(tmp_path):
     path = tmp_path / "run.pcap"
     with pytest.raises(RuntimeError):
