@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 from hdmap.network import RoadNetwork
+from hdmap.refpath import ReferencePath
 from planners.registry import make_planner
 
 from .agent import EgoAgent, dense_path, path_crossings
@@ -110,7 +111,7 @@ class CoSimulation:
         for spec in scen.egos:
             own = [f.reference_path(spec) for f in self.features.values()]
             ref = next((r for r in own if r is not None), None)
-            ref = self.network.reference_path(spec.route) if ref is None else ref
+            ref = self._path(spec.route) if ref is None else ref
             if spec.depart_pos >= ref.length:
                 raise ScenarioError(
                     f"ego '{spec.id}': depart_pos {spec.depart_pos} m is beyond "
@@ -125,6 +126,12 @@ class CoSimulation:
                 route=spec.route,
                 crossings=path_crossings(self.network, ref),
             )
+
+    def _path(self, edges) -> ReferencePath:
+        """The network's reference path along `edges`, its curvature capped at what the
+        scenario's vehicle can drive (its minimum turning radius, tan(max_steer) / wheelbase)."""
+        v = self.scenario.vehicle
+        return self.network.reference_path(edges, max_curvature=math.tan(v.max_steer) / v.wheelbase)
 
     def _emit(self, t: float, ego: str, kind: str, detail: str = "") -> None:
         self.events.append(Event(t, ego, kind, detail))
@@ -272,7 +279,7 @@ class CoSimulation:
 
     def reroute(self, ego: str, edges: tuple[str, ...], t: float) -> None:
         """Give an ego a new route at run time (its driven part must be the same)."""
-        self.egos[ego].set_path(self.network, self.network.reference_path(edges), edges)
+        self.egos[ego].set_path(self.network, self._path(edges), edges)
         self._emit(t, ego, "reroute", " ".join(edges))
 
     def _arrived(self, world: SumoWorld, agent: EgoAgent, t: float) -> bool:
