@@ -131,14 +131,28 @@ def _cmd_run(args) -> int:
 
 
 def _zenoh_settings(args):
-    from v2x.transport import ZenohSettings
+    """The Zenoh settings of `args`, with `--secure` / `--credentials`; refuses a listener off
+    loopback without authentication unless `--insecure` (then warns)."""
+    from dataclasses import replace
 
-    return ZenohSettings(
+    from v2x.security import check_listen, load_credentials, load_secure_config
+    from v2x.transport import ZenohSecurity, ZenohSettings
+
+    sec = None if args.secure is None else load_secure_config(Path(args.secure))
+    if args.credentials is not None:
+        user, password = load_credentials(Path(args.credentials))
+        sec = replace(sec or ZenohSecurity(), user=user, password=password)
+    settings = ZenohSettings(
         mode=args.mode,
         listen=tuple(args.listen or ()),
         connect=tuple(args.connect or ()),
         multicast_scouting=args.multicast_scouting,
+        security=sec,
     )
+    warning = check_listen(settings, insecure=args.insecure)
+    if warning:
+        print(f"cosim: warning: {warning}", file=sys.stderr)
+    return settings
 
 
 def _add_zenoh_options(p: argparse.ArgumentParser) -> None:
@@ -150,17 +164,51 @@ def _add_zenoh_options(p: argparse.ArgumentParser) -> None:
         "--connect",
         action="append",
         metavar="ENDPOINT",
-        help="endpoint to connect to, e.g. tcp/10.0.0.5:7447 (repeatable)",
+        help="endpoint to connect to, e.g. tcp/10.0.0.5:7447 or tls/host:7447 (repeatable)",
     )
     g.add_argument(
         "--listen",
         action="append",
         metavar="ENDPOINT",
-        help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+        help="endpoint to listen on, e.g. tls/0.0.0.0:7447 (repeatable; off loopback only "
+        "with --secure authentication, or --insecure)",
     )
     g.add_argument(
         "--multicast-scouting", action="store_true", help="discover peers by UDP multicast"
     )
+    g.add_argument(
+        "--secure",
+        metavar="CONFIG",
+        help="TOML with this process's user/password, TLS / mTLS files, ACL and monitors "
+        "(`cosim certs DIR` writes them; see docs/planners.md)",
+    )
+    g.add_argument(
+        "--credentials",
+        metavar="FILE",
+        help='JSON {"user": ..., "password": ...}: this process\'s Zenoh usrpwd identity',
+    )
+    g.add_argument(
+        "--insecure",
+        action="store_true",
+        help="allow listening off loopback without authentication (prints a warning)",
+    )
+
+
+def _cmd_certs(args) -> int:
+    from v2x.security import write_setup
+
+    egos = list(args.ego or ())
+    if args.scenario is not None:
+        from .scenario import load_scenario
+
+        egos += [e.id for e in load_scenario(args.scenario).egos if e.id not in egos]
+    if not egos:
+        raise ScenarioError("cosim certs needs --ego ID (repeatable) or --scenario NAME")
+    hosts = ("localhost", "127.0.0.1", *(args.host or ()))
+    for path in write_setup(Path(args.dir), egos, tuple(args.monitor or ("monitor",)), hosts):
+        print(f"wrote {path}")
+    print(f"CA: {Path(args.dir) / 'ca.pem'} (keep {Path(args.dir) / 'ca.key'} private)")
+    return 0
 
 
 def _cmd_planner_serve(args) -> int:
@@ -169,7 +217,7 @@ def _cmd_planner_serve(args) -> int:
 
     from planners.registry import make_planner
     from planners.server import PlannerServer
-    from v2x.transport import Keys, open_session
+    from v2x.transport import Keys, open_session, wait_connected
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     options = {}
@@ -181,8 +229,11 @@ def _cmd_planner_serve(args) -> int:
     # typed (or refused: PlannerOptionError) before any Zenoh session opens
     planner = make_planner(args.planner, options)
     keys = Keys(args.run)
-    session = open_session(_zenoh_settings(args))
+    settings = _zenoh_settings(args)
+    session = open_session(settings)
     try:
+        if settings.security is not None:  # refused credentials: an error, not a silent wait
+            wait_connected(session, settings, timeout=args.connect_timeout)
         with PlannerServer(
             session, keys, args.ego, planner, codec=args.codec, v2x_codec=args.v2x_codec
         ) as server:
@@ -410,8 +461,32 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="a planner setting, e.g. time_gap=2.0 (repeatable; see `cosim planners`)",
     )
+    q.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="with --secure / --credentials: fail if no peer accepts this session within S "
+        "seconds (default: 30)",
+    )
     _add_zenoh_options(q)
     q.set_defaults(func=_cmd_planner_serve)
+
+    p = sub.add_parser(
+        "certs",
+        help="make a CA, certificates, passwords and --secure configs for a secured run",
+        description="Write into DIR a CA, a certificate + key per identity (cosim, "
+        "planner-EGO per ego, the monitors), a user/password dictionary and one --secure "
+        "TOML per identity.",
+    )
+    p.add_argument("dir", metavar="DIR", help="output folder (created)")
+    p.add_argument("--ego", action="append", metavar="ID", help="an ego id (repeatable)")
+    p.add_argument("--scenario", metavar="NAME", help="take the ego ids of this scenario")
+    p.add_argument("--monitor", action="append", metavar="NAME", help="read-only identity")
+    p.add_argument(
+        "--host", action="append", metavar="HOST", help="extra certificate name or IP address"
+    )
+    p.set_defaults(func=_cmd_certs)
 
     p = sub.add_parser("features", help="list the experiment plug-ins, their columns and keys")
     p.set_defaults(func=_cmd_features)

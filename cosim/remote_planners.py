@@ -6,6 +6,14 @@ elsewhere), waits for their liveliness tokens, and yields the link factory the l
 way out -- normal end, an exception, Ctrl-C -- every process it started is stopped (SIGTERM,
 then SIGKILL after a grace period) and reaped: no orphans. Each planner process also watches the
 co-simulator's pid and exits by itself if the co-simulator dies without cleaning up.
+
+Secure by default: in peer mode the co-simulator's listener accepts only peers that
+authenticate (Zenoh usrpwd) and enforces a per-run ACL (`v2x.security.run_acl`): the planner
+process of ego E gets credentials made for this run (`planner-E`, a random password, in a 0600
+file passed with `--credentials`) and may put only on E's trajectory key, declare only E's
+liveliness token, and receive only E's requests and the run's V2X keys. With `--mode client`
+(a router) the planners join the same router, with the same endpoints and `--secure` config;
+who may do what is then the router's ACL, not the co-simulator's.
 """
 
 from __future__ import annotations
@@ -16,10 +24,18 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from v2x.transport import Keys, LivelinessMonitor, ZenohSettings, free_tcp_endpoint, open_session
+from v2x.security import RunCredentials, for_run
+from v2x.transport import (
+    Keys,
+    LivelinessMonitor,
+    ZenohSecurity,
+    ZenohSettings,
+    free_tcp_endpoint,
+    open_session,
+)
 
 from .errors import CosimError
 from .scenario import EgoSpec, Scenario
@@ -41,11 +57,17 @@ class PlannerProcesses:
         self,
         ego: EgoSpec,
         run: str,
-        endpoint: str,
+        endpoint: str | tuple[str, ...],
         codec: str,
         log_dir: Path,
         v2x_codec: str | None = None,
+        *,
+        mode: str = "peer",
+        credentials: Path | None = None,
+        secure: Path | None = None,
     ) -> None:
+        """Start ego's planner process; it connects to `endpoint`(s) in Zenoh `mode`, with the
+        usrpwd `credentials` file and the `--secure` config `secure` (TLS files) if given."""
         log_path = log_dir / f"planner-{ego.id}.log"
         cmd = [
             sys.executable,
@@ -59,8 +81,13 @@ class PlannerProcesses:
             ego.id,
             "--run",
             run,
-            "--connect",
-            endpoint,
+            "--mode",
+            mode,
+            *(
+                a
+                for ep in ((endpoint,) if isinstance(endpoint, str) else endpoint)
+                for a in ("--connect", ep)
+            ),
             "--codec",
             codec,
             "--parent-pid",
@@ -68,6 +95,10 @@ class PlannerProcesses:
         ]
         if v2x_codec is not None:
             cmd += ["--v2x-codec", v2x_codec]
+        if secure is not None:
+            cmd += ["--secure", str(secure)]
+        if credentials is not None:
+            cmd += ["--credentials", str(credentials)]
         for key, value in sorted(ego.planner_options.items()):
             cmd += [
                 "--option",
@@ -114,28 +145,51 @@ def remote_planners(
 ):
     """Yield `(link_factory, session, keys, processes)` for a run whose planners live in other
     processes. With `v2x_codec`, each planner process also listens to the run's V2X keys in that
-    codec (`cosim planner serve --v2x-codec`)."""
+    codec (`cosim planner serve --v2x-codec`).
+
+    Security: `zenoh_settings.security` (a `--secure` config: usrpwd, TLS / mTLS, ACL file,
+    monitors); without one, spawned planners in peer mode still get per-run credentials and the
+    co-simulator's listener the per-run ACL.
+    """
     keys = Keys(run)
     settings = zenoh_settings or ZenohSettings()
-    endpoint = None
-    if not attach and not settings.listen:
-        endpoint = free_tcp_endpoint()
-        settings = ZenohSettings(
-            mode=settings.mode,
-            listen=(endpoint,),
-            connect=settings.connect,
-            multicast_scouting=settings.multicast_scouting,
-        )
-    elif settings.listen:
-        endpoint = settings.listen[0].replace("0.0.0.0", "127.0.0.1")
-    session = open_session(settings)
+    egos = [e.id for e in scenario.egos]
+    given = settings.security
+    creds: RunCredentials | None = None
+    if settings.mode == "client":
+        # the planners join the same router with the same credentials; the co-simulator's
+        # only peer is the router, so an ACL here could not tell planners apart: the router's
+        endpoints = settings.connect
+    else:
+        if not attach and not settings.listen:
+            settings = replace(settings, listen=(free_tcp_endpoint(),))
+        endpoints = tuple(ep.replace("0.0.0.0", "127.0.0.1") for ep in settings.listen[:1])
+        if not attach or given is not None:
+            sec, creds = for_run(given or ZenohSecurity(), keys, egos, planners_spawned=not attach)
+            settings = replace(settings, security=sec)
+    try:
+        session = open_session(settings)
+    except BaseException:
+        if creds is not None:
+            creds.remove()
+        raise
     procs = PlannerProcesses()
     monitor = None
     try:
         monitor = LivelinessMonitor(session, keys)
         if not attach:
             for ego in scenario.egos:
-                procs.start(ego, run, endpoint, codec, log_dir, v2x_codec)
+                procs.start(
+                    ego,
+                    run,
+                    endpoints,
+                    codec,
+                    log_dir,
+                    v2x_codec,
+                    mode=settings.mode,
+                    credentials=None if creds is None else creds.files[ego.id],
+                    secure=None if given is None else given.config_file,
+                )
         missing = _wait(monitor, procs, [e.id for e in scenario.egos], startup_timeout)
         if missing:
             how = "started elsewhere with `cosim planner serve`" if attach else "started"
@@ -154,6 +208,8 @@ def remote_planners(
         if monitor is not None:
             monitor.close()
         session.close()
+        if creds is not None:
+            creds.remove()
 
 
 def _wait(monitor: LivelinessMonitor, procs: PlannerProcesses, egos, timeout: float) -> set[str]:
