@@ -344,11 +344,11 @@ def write_setup(directory: Path, egos, monitors=("monitor",), hosts=("localhost"
             'root_ca = "ca.pem"',
             f'cert = "{name}.pem"',
             f'key = "{name}.key"',
+            "mtls = true",
         ]
         if name == "cosim":
             body += [
                 'dictionary_file = "users.txt"',
-                "mtls = true",
                 f"monitors = {json.dumps(list(monitors))}",
             ]
         tomls.append(private_file(directory / f"{name}.toml", "\n".join(body) + "\n"))

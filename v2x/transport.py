@@ -163,8 +163,8 @@ def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
         for side in ("listen", "connect"):
             items[f"{tls}{side}_certificate"] = str(sec.cert)
             items[f"{tls}{side}_private_key"] = str(sec.key)
-    if sec.mtls:
-        items[tls + "enable_mtls"] = True
+    if sec.mtls or (sec.cert is not None and not settings.listen):
+        items[tls + "enable_mtls"] = True  # a connecting side presents its certificate only so
     for key, value in items.items():
         conf.insert_json5(key, json.dumps(value))
     if sec.access_control is not None:
