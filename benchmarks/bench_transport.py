@@ -4,11 +4,13 @@
    trivial planner (answers a fixed 2-sample trajectory) in a thread of this process, the
    co-simulator's `ZenohPlannerLink` in another: p50 / p99 / max of the round trip over N
    requests (the real PlanRequest of a scenario, about 13 kB with msgpack). Targets: p50 <= 0.5 ms.
+   The same round trip in secure mode, in the same run: usrpwd + the per-run ACL on TCP (what
+   a spawned planner gets by default), and mTLS + usrpwd + ACL on TLS (`cosim certs`).
 2. A separate-process planner (`cosim planner serve` with lane-follow) for comparison.
 3. roundabout-platoon, in-process lane-follow planners, with V2X on and off: wall-time ratio
    (target <= 1.3x).
 
-    python benchmarks/bench_transport.py [--requests 2000]
+    python benchmarks/bench_transport.py [--requests 2000] [--round-trip-only]
 """
 
 from __future__ import annotations
@@ -30,7 +32,16 @@ from cosim.zenoh_link import ZenohPlannerLink
 from planners.base import Planner
 from planners.server import PlannerServer
 from v2x.plan import Trajectory
-from v2x.transport import Keys, LivelinessMonitor, ZenohSettings, free_tcp_endpoint, open_session
+from v2x.security import RunCredentials, load_credentials, make_certs, run_acl
+from v2x.transport import (
+    Keys,
+    LivelinessMonitor,
+    ZenohSecurity,
+    ZenohSettings,
+    free_tcp_endpoint,
+    open_session,
+    wait_connected,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_lane_follow import obstacle, request  # noqa: E402
@@ -60,11 +71,37 @@ def percentiles(samples):
     return a[len(a) // 2], a[int(len(a) * 0.99)], a[-1]
 
 
-def round_trip(n: int, codec: str) -> tuple:
+def secured_pair(keys: Keys, how: str, tmp: Path) -> tuple[ZenohSettings, ZenohSettings]:
+    """(co-simulator, planner) settings: "plain", "usrpwd+acl" (TCP) or "mtls+usrpwd+acl"."""
     ep = free_tcp_endpoint()
-    a = open_session(ZenohSettings(listen=(ep,)))
-    b = open_session(ZenohSettings(connect=(ep,)))
+    if how == "plain":
+        return ZenohSettings(listen=(ep,)), ZenohSettings(connect=(ep,))
+    creds = RunCredentials.make(["EGO"], directory=tmp)
+    user, password = load_credentials(creds.files["EGO"])
+    server = ZenohSecurity(
+        dictionary_file=creds.dictionary_file, access_control=run_acl(keys, ["EGO"])
+    )
+    client = ZenohSecurity(user=user, password=password)
+    if how == "mtls+usrpwd+acl":
+        ep = ep.replace("tcp/", "tls/")
+        certs = make_certs(tmp, ["cosim", user])
+        ca = tmp / "ca.pem"
+        server = dataclasses.replace(
+            server, root_ca=ca, cert=certs["cosim"][0], key=certs["cosim"][1], mtls=True
+        )
+        client = dataclasses.replace(client, root_ca=ca, cert=certs[user][0], key=certs[user][1])
+    return ZenohSettings(listen=(ep,), security=server), ZenohSettings(
+        connect=(ep,), security=client
+    )
+
+
+def round_trip(n: int, codec: str, how: str = "plain") -> tuple:
     keys = Keys("bench")
+    with tempfile.TemporaryDirectory() as tmp:  # the files are read when the sessions open
+        sa, sb = secured_pair(keys, how, Path(tmp))
+        a = open_session(sa)
+        b = open_session(sb)
+        wait_connected(b, sb, timeout=5.0)  # refused credentials fail here, not as a hang
     server = PlannerServer(b, keys, "EGO", Trivial(), codec=codec)
     th = threading.Thread(target=server.serve, daemon=True)
     th.start()
@@ -155,6 +192,9 @@ def v2x_ratio(repeat: int = 3) -> tuple[float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--requests", type=int, default=2000)
+    ap.add_argument(
+        "--round-trip-only", action="store_true", help="only part 1 (plain and secure round trips)"
+    )
     args = ap.parse_args()
     for codec in ("msgpack", "json"):
         (p50, p99, mx), size = round_trip(args.requests, codec)
@@ -167,6 +207,14 @@ def main() -> None:
             f"    baseline in the same run, bare Zenoh echo of {size} B: p50 {b50:.3f} ms  "
             f"p99 {b99:.3f} ms; PlanRequest/Trajectory overhead x{p50 / b50:.2f} at p50"
         )
+        for how in ("usrpwd+acl", "mtls+usrpwd+acl"):
+            (s50, s99, smx), _ = round_trip(args.requests, codec, how)
+            print(
+                f"    secure, {how:15s}: p50 {s50:.3f} ms  p99 {s99:.3f} ms  max {smx:.3f} ms; "
+                f"x{s50 / p50:.2f} of plain at p50"
+            )
+    if args.round_trip_only:
+        return
     p50, p99, mx = process_planner(min(args.requests, 500))
     print(
         f"round trip, lane-follow in its own process, msgpack: p50 {p50:.3f} ms  p99 {p99:.3f} ms  "

@@ -118,9 +118,13 @@ class RunCredentials:
     files: dict[str, Path]
 
     @classmethod
-    def make(cls, egos, extra_dictionary: Path | None = None) -> "RunCredentials":
-        """:param extra_dictionary: a user's own dictionary, kept in the one the run accepts"""
-        directory = Path(tempfile.mkdtemp(prefix="cosim-creds-"))  # 0700 by mkdtemp
+    def make(
+        cls, egos, extra_dictionary: Path | None = None, directory: Path | None = None
+    ) -> "RunCredentials":
+        """:param extra_dictionary: a user's own dictionary, kept in the one the run accepts
+        :param directory: a private folder within which to make the credentials' own
+            (default: the system temp dir)"""
+        directory = Path(tempfile.mkdtemp(prefix="cosim-creds-", dir=directory))  # mode 0700
         lines, files = [], {}
         if extra_dictionary is not None:
             lines += [l for l in _read(extra_dictionary, "dictionary").splitlines() if l.strip()]
