@@ -205,7 +205,8 @@ def _cmd_certs(args) -> int:
     if not egos:
         raise ScenarioError("cosim certs needs --ego ID (repeatable) or --scenario NAME")
     hosts = ("localhost", "127.0.0.1", *(args.host or ()))
-    for path in write_setup(Path(args.dir), egos, tuple(args.monitor or ("monitor",)), hosts):
+    monitors = tuple(args.monitor or ("monitor",))
+    for path in write_setup(Path(args.dir), egos, monitors, hosts, run=args.run):
         print(f"wrote {path}")
     print(f"CA: {Path(args.dir) / 'ca.pem'} (keep {Path(args.dir) / 'ca.key'} private)")
     return 0
@@ -485,6 +486,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--monitor", action="append", metavar="NAME", help="read-only identity")
     p.add_argument(
         "--host", action="append", metavar="HOST", help="extra certificate name or IP address"
+    )
+    p.add_argument(
+        "--run", metavar="ID", help="also write acl-ID.json5, the run's ACL for a Zenoh router"
     )
     p.set_defaults(func=_cmd_certs)
 

@@ -349,3 +349,45 @@ def test_control_without_the_acl_the_rogue_is_followed():
         assert followed == ["rogue"] * N and rogue.heard == N
         link.close()
         mon.close()
+
+
+def test_a_router_with_the_run_acl_stops_the_rogue_too(tmp_path):
+    """Behind a router the co-simulator sees only the router: the router enforces the ACL."""
+    keys = Keys("routed-rogue")
+    creds = RunCredentials.make(["A", "B"], directory=tmp_path)
+    with open(creds.dictionary_file, "a") as f:
+        f.write("cosim:cosim-pw\n")
+    router_sec = ZenohSecurity(
+        dictionary_file=creds.dictionary_file,
+        access_control=run_acl(keys, ["A", "B"], trusted=["cosim"]),
+    )
+    ep = free_tcp_endpoint()
+    as_user = lambda ego: ZenohSecurity(  # noqa: E731
+        *json.loads(creds.files[ego].read_text()).values()
+    )
+    client = lambda sec: ZenohSettings(mode="client", connect=(ep,), security=sec)  # noqa: E731
+    with (
+        session(ZenohSettings(mode="router", listen=(ep,), security=router_sec)),
+        session(client(ZenohSecurity(user="cosim", password="cosim-pw"))) as cosim,
+        session(client(as_user("B"))) as honest,
+        session(client(as_user("A"))) as evil,
+    ):
+        mon = LivelinessMonitor(cosim, keys)
+        rogue = Rogue(evil, keys, "B")
+        server = PlannerServer(honest, keys, "B", LaneFollowPlanner())
+        thread = threading.Thread(target=server.serve, daemon=True)
+        thread.start()
+        assert not mon.wait_for(["B"], timeout=5.0)
+        link = ZenohPlannerLink(cosim, keys, "B", mon, deadline=5.0)
+        followed = []
+        for seq in range(N):
+            req = dataclasses.replace(make_request(), ego_id="B", seq=seq)
+            link.submit(req)
+            rogue.blind(req)
+            followed.append(link.result(req).planner_id)
+        assert followed == ["lane-follow"] * N and rogue.heard == 0
+        link.close()
+        server.stop()
+        thread.join(2.0)
+        server.close()
+        mon.close()

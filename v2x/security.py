@@ -33,12 +33,14 @@ def planner_identity(ego: str) -> str:
     return f"planner-{ego}"
 
 
-def run_acl(keys: Keys, egos, monitors=()) -> str:
+def run_acl(keys: Keys, egos, monitors=(), trusted=()) -> str:
     """The JSON5 `access_control` section for the co-simulator's session of one run.
 
     :param egos: ego ids; ego E's planner is the subject `planner_identity(E)` (username or
         certificate common name)
     :param monitors: usernames / common names allowed to read everything of the run, put nothing
+    :param trusted: identities allowed everything on the run's keys: the co-simulator's own, for
+        the ACL of a router (a router enforces on every face, the co-simulator's included)
     """
     rules, subjects, policies = [], [], []
     shared = [keys.v2x_all(), keys.map_update()]
@@ -83,6 +85,18 @@ def run_acl(keys: Keys, egos, monitors=()) -> str:
             {"id": "mon-cn", "cert_common_names": list(monitors)},
         ]
         policies.append({"rules": ["mon-in", "mon-out"], "subjects": ["mon-user", "mon-cn"]})
+    if trusted:
+        every = ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+                 "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"]  # fmt: skip
+        rules.append(
+            {"id": "trusted", "messages": every, "flows": ["ingress", "egress"],
+             "permission": "allow", "key_exprs": [f"{keys.base}/**"]}
+        )  # fmt: skip
+        subjects += [
+            {"id": "trusted-user", "usernames": list(trusted)},
+            {"id": "trusted-cn", "cert_common_names": list(trusted)},
+        ]
+        policies.append({"rules": ["trusted"], "subjects": ["trusted-user", "trusted-cn"]})
     return json.dumps(
         {
             "enabled": True,
@@ -326,11 +340,18 @@ def make_certs(
     return out
 
 
-def write_setup(directory: Path, egos, monitors=("monitor",), hosts=("localhost", "127.0.0.1")):
+def write_setup(
+    directory: Path,
+    egos,
+    monitors=("monitor",),
+    hosts=("localhost", "127.0.0.1"),
+    run: str | None = None,
+):
     """`cosim certs DIR`: certificates for the co-simulator, each ego's planner and the
     monitors, a usrpwd dictionary with random passwords, and one `--secure` TOML per identity
     (`cosim.toml` listens with mTLS + usrpwd; `planner-EGO.toml`, `monitor.toml` connect).
-    Returns the paths of the TOML files."""
+    With `run`, also `acl-RUN.json5`: the run's ACL for a router (`cosim` trusted).
+    Returns the paths written besides certificates, keys and passwords."""
     directory = Path(directory)
     names = ["cosim", *(planner_identity(e) for e in egos), *monitors]
     make_certs(directory, names, hosts)
@@ -356,4 +377,7 @@ def write_setup(directory: Path, egos, monitors=("monitor",), hosts=("localhost"
                 f"monitors = {json.dumps(list(monitors))}",
             ]
         tomls.append(private_file(directory / f"{name}.toml", "\n".join(body) + "\n"))
+    if run is not None:
+        acl = run_acl(Keys(run), egos, monitors, trusted=["cosim"])
+        tomls.append(private_file(directory / f"acl-{run}.json5", acl + "\n"))
     return tomls
