@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import threading
 import time
@@ -125,7 +126,14 @@ class ZenohSettings:
 
 
 def _first_line(exc: Exception) -> str:
-    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    """One readable line of a Zenoh error (no Rust source locations, JSON5 errors unwrapped)."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    text = re.sub(r" at /\S+\.rs:\d+\.?", "", text)
+    m = re.search(r'msg: "(.*?)", location: Some\(Location \{ line: (\d+), column: (\d+)', text)
+    if m:
+        what = m.group(1).split("= ")[-1].replace("\\n", " ").strip()
+        text = f"{what} (line {m.group(2)}, column {m.group(3)})"
+    return text
 
 
 def check_files(sec: ZenohSecurity) -> None:
