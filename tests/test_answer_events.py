@@ -42,6 +42,7 @@ class Flaky(PlannerLink):
         return None
 
 
+@pytest.mark.sumo
 @pytest.mark.slow
 def test_each_failure_has_its_own_event_and_count(tmp_path):
     base = load_scenario("wet-evasion")

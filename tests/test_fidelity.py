@@ -195,6 +195,7 @@ def bench_short():
     return run_benchmark(["raw"], duration=6.0)
 
 
+@pytest.mark.sumo
 @pytest.mark.slow
 def test_table_2_times_the_seeds_interval_and_reports_the_generator_beside_it(bench_short):
     import cosim.features.platoon.bench_trajectories as bt
@@ -211,6 +212,8 @@ def test_table_2_times_the_seeds_interval_and_reports_the_generator_beside_it(be
     assert "t_gen_avg" in bt.markdown(table)
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_table_2_measures_both_e_lat_at_the_control_point(bench_short):
     import cosim.features.platoon.bench_trajectories as bt
 

@@ -90,6 +90,7 @@ def test_search_finds_the_minimum_and_writes_its_outputs(tmp_path):
     assert [t.params for t in again.trials] == [t.params for t in res.trials]
 
 
+@pytest.mark.sumo
 @pytest.mark.slow
 @pytest.mark.parametrize("name,space", [("wet-evasion", None), ("urban-vru", "zebra")])
 def test_a_variant_folder_runs_as_the_variant(tmp_path, name, space):

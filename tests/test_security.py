@@ -70,6 +70,7 @@ def connects(settings: ZenohSettings, timeout: float = 2.0) -> bool:
             return False
 
 
+@pytest.mark.slow
 def test_wrong_password_and_no_credentials_are_rejected(tmp_path):
     ep = free_tcp_endpoint()
     sec = dictionary(tmp_path, alice="right")
@@ -85,6 +86,7 @@ def test_wrong_password_and_no_credentials_are_rejected(tmp_path):
             )
 
 
+@pytest.mark.slow
 def test_a_certificate_of_another_ca_is_rejected(tmp_path):
     good = make_certs(tmp_path / "good", ["cosim", "planner-A"])
     evil = make_certs(tmp_path / "evil", ["planner-A"])
@@ -141,6 +143,7 @@ class Rogue:
         self._pub.put(encode(standing(req)), encoding=ENCODINGS["msgpack"])
 
 
+@pytest.mark.slow
 def test_valid_credentials_for_ego_a_never_answer_ego_b(tmp_path):
     keys = Keys("rogue")
     creds = RunCredentials.make(["A", "B"])
@@ -241,6 +244,7 @@ def platoon_with_rogue(tmp_path, run: str, steal: bool):
     return result, rogue
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 @pytest.mark.parametrize("steal", [True, False], ids=["p2-credentials", "no-credentials"])
 def test_spawned_planners_are_never_overridden_by_a_rogue(tmp_path, steal):
@@ -252,6 +256,8 @@ def test_spawned_planners_are_never_overridden_by_a_rogue(tmp_path, steal):
     assert link["answered"] == link["requests"] >= 50 and link["stale_answers"] == 0
 
 
+@pytest.mark.slow
+@pytest.mark.sumo
 def test_spawned_planners_join_the_router_in_client_mode(tmp_path):
     ep = free_tcp_endpoint()
     base = load_scenario("wet-evasion")
@@ -310,6 +316,7 @@ def test_no_unauthenticated_listener_off_loopback(capsys):
     assert code == 2 and err.count("\n") == 1 and "refusing to listen" in err
 
 
+@pytest.mark.slow
 def test_cli_certs_and_refused_credentials(tmp_path, capsys):
     assert main(["certs", str(tmp_path / "c"), "--ego", "EGO"]) == 0
     for name in ("ca", "cosim", "planner-EGO", "monitor"):
