@@ -67,7 +67,10 @@ def test_different_seed_changes_the_traffic():
     scen = load_scenario("urban-vru").with_overrides(duration=20.0)
     # the traffic is the subject: the cheap planner will do
     scen = dataclasses.replace(
-        scen, egos=tuple(dataclasses.replace(e, planner="lane-follow") for e in scen.egos)
+        scen,
+        egos=tuple(
+            dataclasses.replace(e, planner="lane-follow", planner_options={}) for e in scen.egos
+        ),
     )
     a = run(scen.with_overrides(seed=1)).traffic
     b = run(scen.with_overrides(seed=2)).traffic
