@@ -12,10 +12,12 @@ from hdmap.errors import MapError
 from planners.errors import PlannerError
 from v2x.transport import TransportError
 
-from . import cli_batch, cli_search
+from . import cli_batch, cli_replay, cli_search
 from .errors import CosimError, ScenarioError
 
 EXIT_ERROR = 2
+MCAP_BY_DEFAULT = True
+"""`cosim run` records run.mcap unless --no-mcap (benchmarks/bench_recording.py: the overhead)."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 
@@ -146,9 +148,17 @@ def _cmd_run(args) -> int:
 
     from .features import FEATURES
     from .metrics import summary_table
+    from .recording import MCAP_NAME
+    from .recording.live import check_free, parse_address
+    from .rundir import check_writable
     from .runner import EXIT_ARTEFACT_FAILED, run_scenario
     from .scenario import load_scenario
 
+    # bad output or live-view input: one line before anything is built or started
+    check_writable(Path(args.out))
+    live = None if args.foxglove is None else parse_address(args.foxglove)
+    if live is not None and live[1]:
+        check_free(*live)
     generated, provenance = None, None
     if args.net is not None:
         scen, generated, provenance = _user_scenario(args)
@@ -207,6 +217,8 @@ def _cmd_run(args) -> int:
             pcap=None if args.pcap is None else Path(args.pcap),
             generated=generated,
             provenance=provenance,
+            mcap=args.mcap,
+            foxglove=live,
         )
     finally:
         if bars:
@@ -219,6 +231,8 @@ def _cmd_run(args) -> int:
         print(f"cosim: warning: {e.detail} (the run directory is complete)", file=sys.stderr)
     if args.pcap is not None:
         print(f"pcap: {metrics['run']['v2x'].get('pcap_frames', 0)} frames in {args.pcap}")
+    if args.mcap and (run_dir / MCAP_NAME).exists():
+        print(f"recording: {run_dir / MCAP_NAME} (open it in Foxglove: docs/recording.md)")
     print(f"run directory: {run_dir}")
     return EXIT_ARTEFACT_FAILED if failed else 0
 
@@ -521,6 +535,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     for f in FEATURES.values():
         f.add_run_options(p)
+    g = p.add_argument_group("recording (Foxglove; docs/recording.md)")
+    g.add_argument(
+        "--mcap",
+        action=argparse.BooleanOptionalAction,
+        default=MCAP_BY_DEFAULT,
+        help="record the run to RUN_DIR/run.mcap: map, road users, egos, V2X, requests, "
+        f"trajectories, events (default: {'on' if MCAP_BY_DEFAULT else 'off'})",
+    )
+    g.add_argument(
+        "--foxglove",
+        nargs="?",
+        const="",
+        metavar="HOST:PORT",
+        help="serve the recording's channels live over the Foxglove WebSocket protocol while "
+        "the run goes (default address 127.0.0.1:8765; loopback unless a HOST is given)",
+    )
     g = p.add_argument_group("planners")
     g.add_argument(
         "--in-process",
@@ -661,6 +691,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=_cmd_nets_check)
     cli_batch.add_parser(sub)
     cli_search.add_parser(sub)
+    cli_replay.add_parser(sub)
     return parser
 
 

@@ -40,6 +40,7 @@ from .errors import ScenarioError
 from .fallback import take_answer
 from .features import FEATURES, FeatureContext, ZenohContext
 from .links import InProcessLink, PlannerLink
+from .observer import ObservedLink, RunObserver
 from .plant import PlantState
 from .plant_dynamic import make_plant
 from .recorder import Recorder
@@ -87,17 +88,23 @@ class CoSimulation:
     """tap(t, kind, station, message, lat, lon): sees each V2X message sent (e.g. a pcap)."""
     zenoh: ZenohContext | None = None
     """The run's Zenoh session, for features that publish (None: no session)."""
+    observer: RunObserver | None = None
+    """Watches the run (`cosim.observer`; e.g. the MCAP recording); None: nobody."""
     events: list[Event] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         scen = self.scenario
         self.network = RoadNetwork.from_file(scen.net_file)
+        tap = self.v2x_tap
+        if self.observer is not None:
+            taps = [f for f in (self.v2x_tap, self.observer.v2x) if f is not None]
+            tap = taps[0] if len(taps) == 1 else lambda *a: [f(*a) for f in taps]
         self.v2x = V2xLayer(
             scen,
             self.network,
             np.random.default_rng([scen.info.seed, 1]),
             publish=self.v2x_publish,
-            tap=self.v2x_tap,
+            tap=tap,
         )
         self.egos: dict[str, EgoAgent] = {}
         self.ctx = FeatureContext(
@@ -135,6 +142,8 @@ class CoSimulation:
 
     def _emit(self, t: float, ego: str, kind: str, detail: str = "") -> None:
         self.events.append(Event(t, ego, kind, detail))
+        if self.observer is not None:
+            self.observer.event(t, ego, kind, detail)
 
     # -- the run ----------------------------------------------------------------------------
     def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -148,6 +157,8 @@ class CoSimulation:
         try:
             for agent in self.egos.values():
                 agent.link = self.link_factory(agent.spec)
+                if self.observer is not None:
+                    agent.link = ObservedLink(agent.link, agent.spec.id, self.observer)
             with SumoWorld(
                 scen.net_file,
                 scen.route_files,
@@ -163,6 +174,8 @@ class CoSimulation:
                 self.ctx.statics = statics
                 for f in self.features.values():
                     f.start()
+                if self.observer is not None:
+                    self.observer.start(self.network, statics, self.egos)
                 wall0 = time.perf_counter()
                 for k in range(n_steps + 1):
                     t = round(k * dt, 9)
@@ -194,6 +207,8 @@ class CoSimulation:
                         a.link.submit(requests[a.spec.id])
                     for a in due:
                         take_answer(a, requests[a.spec.id], t, sim.planner_period, self._emit)
+                    if self.observer is not None:  # the egos' plants at t, their plans made
+                        self.observer.step(t, snap, active)
                     for agent in active:
                         track_and_record(
                             world, agent, snap, self._clearance, rec, k, t, dt, self._emit
@@ -206,6 +221,8 @@ class CoSimulation:
                     if progress is not None:
                         progress(world.time)
         finally:
+            if self.observer is not None:
+                self.observer.finish(t)
             for agent in self.egos.values():
                 if agent.link is not None:
                     agent.link.close()

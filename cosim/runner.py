@@ -17,6 +17,7 @@ from .loop import CoSimulation, Event, RunResult, in_process_links
 from .metrics import run_metrics
 from .plots import plot_run
 from .recorder import LOG_COLUMNS
+from .recording import MCAP_NAME
 from .remote_planners import remote_planners
 from .rundir import run_directory, write_json
 from .scenario import Scenario
@@ -57,6 +58,37 @@ def _versions() -> dict:
 PlannerMode = Literal["process", "in-process", "attach"]
 
 
+class RecordingStopped(Exception):
+    """A recording that stopped mid-run (its reason), as the `artefact-failed` event says it."""
+
+
+def _raise(reason: str) -> None:
+    raise RecordingStopped(reason)
+
+
+def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, codec, mcap, live):
+    """The run's RunRecorder (None: neither `mcap` nor `live`), its live server started first."""
+    if not mcap and live is None:
+        return None
+    from .recording import LiveServer, RunRecorder
+
+    server = None if live is None else stack.enter_context(LiveServer(*live))
+    info = {
+        "scenario": scenario.name,
+        "seed": scenario.info.seed,
+        "duration": scenario.info.duration,
+        "run_id": run,
+        "codec": codec,
+        "planners": {
+            e.id: {"planner": e.planner, "options": to_plain(dict(e.planner_options))}
+            for e in scenario.egos
+        },
+    }
+    rec = RunRecorder(scratch / MCAP_NAME if mcap else None, codec=codec, info=info, live=server)
+    stack.enter_context(rec)
+    return rec
+
+
 def run_scenario(
     scenario: Scenario,
     out: Path,
@@ -73,6 +105,8 @@ def run_scenario(
     pcap: Path | None = None,
     generated: Path | None = None,
     provenance: dict | None = None,
+    mcap: bool = True,
+    foxglove: tuple[str, int] | None = None,
 ) -> tuple[Path, RunResult, dict]:
     """Run `scenario` and write `out/<scenario>-<timestamp>/`.
 
@@ -91,6 +125,11 @@ def run_scenario(
         run directory as `generated/`, and every path into it in settings.json rewritten to
         the run directory's copy, so the run reproduces from its own directory
     :param provenance: how a user's route and traffic were made (settings.json "provenance")
+    :param mcap: record the run to `run.mcap` in the run directory (`cosim.recording`); a
+        recording that fails mid-run is an `artefact-failed` event, never a lost run
+    :param foxglove: (host, port): serve the recording's channels live over the Foxglove
+        WebSocket protocol while the run goes (started before anything else, so that a port in
+        use fails first)
     :returns: (run directory, the result, the metrics)
     """
     listen_v2x = v2x_codec  # planners listen to the V2X keys only when a codec is asked for
@@ -100,6 +139,7 @@ def run_scenario(
         scratch, final = holder
         run = run_id or final.name
         with ExitStack() as stack:
+            recorder = _recorder(stack, scratch, scenario, run, codec, mcap, foxglove)
             link_factory, publish, zenoh = in_process_links, None, None
             if planners != "in-process":
                 wait = deadline if sync == "lockstep" else scenario.sim.planner_period
@@ -130,7 +170,10 @@ def run_scenario(
                 v2x_publish=publish,
                 v2x_tap=capture,
                 zenoh=zenoh,
+                observer=recorder,
             )
+            if recorder is not None:
+                recorder.project = sim.v2x.project
 
             def lane_count(edge: str) -> int:
                 return len(sim.network.edge_lanes(edge))
@@ -139,6 +182,10 @@ def run_scenario(
                 if sink is not None:
                     sink.lane_count = lane_count
             result = sim.run(progress=progress)
+            if recorder is not None:
+                recorder.close()
+                if recorder.failure is not None:
+                    _artefact(result, MCAP_NAME, lambda: _raise(recorder.failure))
         result.log.to_parquet(scratch / "log.parquet", index=False)
         result.traffic.to_parquet(scratch / "traffic.parquet", index=False)
         for f in result.features.values():
@@ -169,6 +216,8 @@ def run_scenario(
                 "codec": codec,
                 "v2x_codec": v2x_codec,
                 "pcap": None if pcap is None else str(pcap),
+                "mcap": mcap and (recorder is None or recorder.failure is None),
+                "foxglove": None if foxglove is None else f"{foxglove[0]}:{foxglove[1]}",
                 "deadline": deadline,
                 "sync": sync,
                 "run_id": run,

@@ -1,0 +1,133 @@
+"""Recording overhead (issue 19: target <= 10 % of the run's time).
+
+Runs `roundabout-platoon` in this process with its own platoon planners in-process, the same
+simulated time each run, alternately without and with the MCAP recording (`cosim.recording`,
+the `RunRecorder` observer writing run.mcap into a temporary folder); the run directory's other
+files are not written in either. Prints each variant's CPU time and wall time (best of the
+repeats), the overhead ratio (with / without - 1, on CPU time: the machine is shared, and the
+recording's compression runs in the logging thread) against the 10 % target, the recording's
+size and message count, and a verdict line.
+
+Exit status: 0 when the verdict was reached (target met or missed), 1 when it could not be (a
+run failed, or the recording stopped mid-run). Usage:
+
+    python benchmarks/bench_recording.py [--duration 60] [--repeat 3] [--quick] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from cosim.loop import CoSimulation
+from cosim.scenario import load_scenario
+
+TARGET = 0.10
+"""Largest recording overhead, as a share of the run's time."""
+
+
+def one_run(scen, record: Path | None) -> tuple[float, float, dict]:
+    """(CPU s, wall s, recording facts) of one run of the loop; with a recording at `record`."""
+    from cosim.recording import RunRecorder
+
+    rec = None if record is None else RunRecorder(record, codec="msgpack")
+    sim = CoSimulation(scen, observer=rec)
+    if rec is not None:
+        rec.project = sim.v2x.project
+    c0, w0 = time.process_time(), time.perf_counter()
+    sim.run()
+    if rec is not None:
+        rec.close()
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    facts = {}
+    if rec is not None:
+        if rec.failure is not None:
+            raise RuntimeError(f"the recording stopped: {rec.failure}")
+        facts = {"bytes": record.stat().st_size, "messages": sum(rec.counts.values())}
+    return cpu, wall, facts
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated time per run [s]")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each, best taken")
+    ap.add_argument("--quick", action="store_true", help="20 s simulated, 2 repeats")
+    ap.add_argument("--json", default=None, metavar="FILE", help="write the verdict here")
+    args = ap.parse_args()
+    if args.quick:
+        args.duration, args.repeat = 20.0, 2
+    load0 = os.getloadavg()
+    scen = load_scenario("roundabout-platoon")
+    scen = dataclasses.replace(
+        scen.with_overrides(duration=args.duration),
+        sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
+    )
+    print(
+        f"scenario roundabout-platoon ({len(scen.egos)} egos, platoon planners in-process), "
+        f"{args.duration:.0f} s simulated, best of {args.repeat}, load {load0[0]:.2f} "
+        f"on {os.cpu_count()} cores"
+    )
+    figure, target = "recording overhead (CPU time)", f"<= {TARGET:.0%}"
+    row = {"figure": figure, "target": target, "measured": None, "unit": "%", "met": None}
+    try:
+        plain, recorded, facts = [], [], {}
+        with tempfile.TemporaryDirectory() as tmp:
+            one_run(scen, None)  # warm-up: imports, SUMO's first start
+            for i in range(args.repeat):  # alternate, so that a load change hits both
+                plain.append(one_run(scen, None)[:2])
+                path = Path(tmp) / f"run-{i}.mcap"
+                cpu, wall, facts = one_run(scen, path)
+                recorded.append((cpu, wall))
+        base_cpu, base_wall = min(c for c, _ in plain), min(w for _, w in plain)
+        rec_cpu, rec_wall = min(c for c, _ in recorded), min(w for _, w in recorded)
+    except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
+        print(f"VERDICT NOT REACHED: {figure} ({target}): {type(exc).__name__}: {exc}")
+        row["note"] = f"{type(exc).__name__}: {exc}"
+        _write(args.json, row, load0, reached=False)
+        return 1
+    overhead = rec_cpu / base_cpu - 1.0
+    print(f"{'without recording':<22}: CPU {base_cpu:7.2f} s  wall {base_wall:7.2f} s")
+    print(f"{'with run.mcap':<22}: CPU {rec_cpu:7.2f} s  wall {rec_wall:7.2f} s")
+    print(
+        f"recording: {facts['bytes'] / 1e6:.2f} MB, {facts['messages']} messages "
+        f"({facts['bytes'] / args.duration / 1e3:.0f} kB per simulated s)"
+    )
+    print(f"wall-time overhead {rec_wall / base_wall - 1.0:+.1%} (informative; shared machine)")
+    met = overhead <= TARGET
+    print(f"recording overhead (CPU): {overhead:+.1%} against the target {target}")
+    print(f"VERDICT: {'met' if met else 'MISSED'}: recording overhead {overhead:+.1%} ({target})")
+    row.update(measured=100.0 * overhead, met=met, note=f"load {os.getloadavg()[0]:.2f} at end")
+    _write(args.json, row, load0, reached=True)
+    return 0
+
+
+def _write(path: str | None, row: dict, load0, reached: bool) -> None:
+    """The verdict rows as benchmarks/run_all.py collects them."""
+    if not path:
+        return
+    Path(path).write_text(
+        json.dumps(
+            {
+                "benchmark": "bench_recording",
+                "argv": sys.argv[1:],
+                "planner_time": None,
+                "load_start": load0,
+                "load_end": os.getloadavg(),
+                "cores": os.cpu_count(),
+                "rows": [dict(row, note=row.get("note", ""))],
+                "reached": reached,
+            },
+            indent=1,
+        )
+        + "\n"
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

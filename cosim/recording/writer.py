@@ -1,0 +1,322 @@
+"""The run's recording: a `RunObserver` that logs what the loop shows it to Foxglove channels,
+which an MCAP file (`run.mcap`) and, when asked, a live WebSocket server (`cosim.recording.live`)
+receive.
+
+Every message carries its simulation time as log time (nanoseconds from t = 0), so the file's
+content is a function of the run; the header names the SDK. The recorder changes nothing in the
+run: a hook that fails stops the recording (`failure` says why; `close` then removes the
+unfinished file) and the run goes on -- `cosim.runner` turns the failure into an
+`artefact-failed` event.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from functools import wraps
+from pathlib import Path
+
+from ..observer import RunObserver
+from . import topics
+from .errors import RecordingError
+
+log = logging.getLogger("cosim.recording")
+
+EVENT_LEVELS = {
+    "collision-sumo": "ERROR",
+    "collision-overlap": "ERROR",
+    "invalid-trajectory": "WARNING",
+    "infeasible-solve": "WARNING",
+    "missed-answer": "WARNING",
+    "planner-down": "WARNING",
+    "no-trajectory": "WARNING",
+    "fallback-last-valid": "WARNING",
+    "fallback-stop": "WARNING",
+    "artefact-failed": "ERROR",
+}
+"""Log level of an event kind (others: INFO)."""
+
+
+def _guarded(hook):
+    """A hook that never raises into the loop: its first failure stops the recording."""
+
+    @wraps(hook)
+    def run(self, *args):
+        if self.failure is not None or self._closed:
+            return None
+        try:
+            return hook(self, *args)
+        except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            self.failure = f"{hook.__name__}: {type(exc).__name__}: {first}"
+            log.warning("recording stopped: %s", self.failure)
+            return None
+
+    return run
+
+
+def schema_name(kind: str) -> str:
+    """The recording's name of the JSON Schema of a wire type ("cam", "plan_request", ...)."""
+    return f"events.{kind}"
+
+
+_SCHEMAS: dict = {}
+
+
+def schema(kind: str):
+    """The SDK Schema of a wire type: the codec's JSON Schema (docs/schemas/KIND.schema.json)."""
+    if kind not in _SCHEMAS:
+        from foxglove import Schema
+
+        from v2x.codec import json_schema
+
+        data = json.dumps(json_schema(kind), sort_keys=True).encode()
+        _SCHEMAS[kind] = Schema(name=schema_name(kind), encoding="jsonschema", data=data)
+    return _SCHEMAS[kind]
+
+
+class RunRecorder(RunObserver):
+    """Records a run to `path` (an MCAP file) and to `server` (a live Foxglove server) if given.
+
+    :param path: the MCAP file (None: live only)
+    :param codec: the planner wire's codec ("msgpack" or "json"): the `*/wire` topics hold the
+        requests and trajectories as this codec's bytes, as the planners get and give them
+    :param info: JSON-able facts of the run for the `/run` topic (scenario, seed, ...)
+    :param live: a `cosim.recording.live.LiveServer` serving the same channels, or None
+    """
+
+    def __init__(
+        self,
+        path: Path | None,
+        *,
+        codec: str = "msgpack",
+        info: dict | None = None,
+        live=None,
+    ) -> None:
+        try:
+            import foxglove
+            from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+        except ImportError as exc:  # pragma: no cover - a dependency of the package
+            raise RecordingError(f"recording needs the foxglove-sdk package: {exc}") from None
+        if codec not in ("msgpack", "json"):
+            raise RecordingError(f"unknown planner wire codec {codec!r} (msgpack or json)")
+        self.codec = codec
+        self.path = None if path is None else Path(path)
+        self.failure: str | None = None
+        """Why the recording stopped mid-run (None: it did not)."""
+        self.counts: dict[str, int] = {}
+        """Messages logged per topic."""
+        self._closed = False
+        self._channels: dict[str, object] = {}
+        self._info = dict(info or {})
+        self._ego_index: dict[str, int] = {}
+        self._shown: dict[str, int] = {}
+        self._map = None
+        self.context = foxglove.Context() if live is None else live.context
+        self._writer = None
+        if self.path is not None:
+            try:
+                # LZ4: a third of zstd's CPU for this data; compressed in the logging thread
+                self._writer = foxglove.open_mcap(
+                    self.path,
+                    context=self.context,
+                    writer_options=MCAPWriteOptions(
+                        compression=MCAPCompression.Lz4, compression_threads=0
+                    ),
+                )
+            except Exception as exc:  # the SDK raises its own FoxgloveError
+                raise RecordingError(f"cannot write the recording {self.path}: {exc}") from None
+        self.live = live
+        if live is not None:
+            live.on_map_subscribe = self._resend_map
+
+    # -- channels ---------------------------------------------------------------------------
+    def _channel(self, topic: str, make):
+        ch = self._channels.get(topic)
+        if ch is None:
+            ch = self._channels[topic] = make(topic)
+        return ch
+
+    def _typed(self, topic: str, cls_name: str):
+        from foxglove import channels
+
+        return self._channel(topic, lambda t: getattr(channels, cls_name)(t, context=self.context))
+
+    def _json(self, topic: str, kind: str | None):
+        from foxglove import Channel
+
+        def make(t):
+            if kind is None:
+                return Channel(t, message_encoding="json", context=self.context)
+            return Channel(t, message_encoding="json", schema=schema(kind), context=self.context)
+
+        return self._channel(topic, make)
+
+    def _raw(self, topic: str):
+        # a schemaless channel of the codec's bytes (the SDK's Channel wants a schema for any
+        # encoding but JSON; its base channel takes none)
+        return self._channel(
+            topic,
+            lambda t: self.context._create_channel(t, message_encoding=self.codec, schema=None),
+        )
+
+    def _log(self, ch, topic: str, msg, t: float) -> None:
+        from .scene import nanoseconds
+
+        ch.log(msg, log_time=nanoseconds(t))
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    # -- the hooks --------------------------------------------------------------------------
+    @_guarded
+    def start(self, network, statics, egos) -> None:
+        from .scene import map_update
+
+        self._ego_index = {e: i for i, e in enumerate(egos)}
+        info = dict(self._info)
+        info.setdefault("egos", list(egos))
+        native = getattr(self.project, "_native", None)
+        info["projection"] = (
+            "the net's own (sumolib)" if native else "equirectangular around the [v2x] origin"
+        )
+        ch = self._json(topics.RUN_INFO, None)
+        self._log(ch, topics.RUN_INFO, json.dumps(info, sort_keys=True, default=str).encode(), 0.0)
+        self._map = map_update(network, statics)
+        self._log(self._typed(topics.MAP, "SceneUpdateChannel"), topics.MAP, self._map, 0.0)
+
+    def _resend_map(self) -> None:
+        """A live viewer subscribed to the map after it went out: send it once more (the MCAP
+        file then holds it once more too, at the current time)."""
+        if self._map is not None and not self._closed and self.failure is None:
+            self._typed(topics.MAP, "SceneUpdateChannel").log(self._map, log_time=self._last_ns)
+
+    _last_ns = 0
+
+    @_guarded
+    def step(self, t: float, snap, active) -> None:
+        from .scene import egos_update, nanoseconds, road_users_update, trajectory_update
+
+        self._last_ns = nanoseconds(t)
+        skip = self._ego_index
+        ru = road_users_update(t, snap.actors, skip)
+        self._log(self._typed(topics.ROAD_USERS, "SceneUpdateChannel"), topics.ROAD_USERS, ru, t)
+        rows = []
+        for agent in active:
+            ego = agent.spec.id
+            st, p = agent.plant.state, agent.plant.params
+            cx, cy = agent.plant.footprint_centre()
+            rows.append((ego, self._ego_index.get(ego, 0), cx, cy, st.psi, st.v, p.length, p.width))
+            self._location(t, ego, st)
+            traj = agent.trajectory
+            if traj is not None and self._shown.get(ego) != id(traj):
+                self._shown[ego] = id(traj)
+                topic = topics.ego_planned_path(ego)
+                msg = trajectory_update(t, ego, traj, agent.on_fallback)
+                self._log(self._typed(topic, "SceneUpdateChannel"), topic, msg, t)
+        self._log(
+            self._typed(topics.EGOS, "SceneUpdateChannel"), topics.EGOS, egos_update(t, rows), t
+        )
+
+    def _location(self, t: float, ego: str, st) -> None:
+        import math
+
+        from foxglove.messages import LocationFix, LocationFixPositionCovarianceType
+
+        from .scene import stamp
+
+        lat, lon = self._project(st.x, st.y)
+        # LocationFix.heading: degrees clockwise from north (the net's psi is counter-clockwise
+        # from east)
+        heading = (90.0 - math.degrees(st.psi)) % 360.0
+        fix = LocationFix(
+            timestamp=stamp(t),
+            frame_id=topics.FRAME,
+            latitude=lat,
+            longitude=lon,
+            altitude=0.0,
+            position_covariance_type=LocationFixPositionCovarianceType.Unknown,
+            heading=heading,
+        )
+        topic = topics.ego_location(ego)
+        self._log(self._typed(topic, "LocationFixChannel"), topic, fix, t)
+
+    project = None
+    """Net x/y -> (lat, lon), set by the runner (the V2X layer's projection)."""
+
+    def _project(self, x: float, y: float) -> tuple[float, float]:
+        return self.project(x, y)
+
+    @_guarded
+    def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
+        from v2x.codec import encode
+
+        topic = topics.v2x(kind, station)
+        self._log(self._json(topic, kind), topic, encode(msg, "json"), t)
+
+    @_guarded
+    def request(self, ego: str, req) -> None:
+        from v2x.codec import encode
+
+        from .scene import reference_update
+
+        topic = topics.plan_request(ego)
+        text = encode(req, "json")
+        self._log(self._json(topic, "plan_request"), topic, text, req.t)
+        wire = topic + topics.WIRE_SUFFIX
+        self._log(
+            self._raw(wire), wire, text if self.codec == "json" else encode(req, self.codec), req.t
+        )
+        topic = topics.ego_reference(ego)
+        msg = reference_update(req.t, ego, req.reference)
+        self._log(self._typed(topic, "SceneUpdateChannel"), topic, msg, req.t)
+
+    @_guarded
+    def answer(self, ego: str, req, traj) -> None:
+        from v2x.codec import encode
+
+        if traj is None:
+            return
+        topic = topics.trajectory(ego)
+        text = encode(traj, "json")
+        self._log(self._json(topic, "trajectory"), topic, text, req.t)
+        wire = topic + topics.WIRE_SUFFIX
+        self._log(
+            self._raw(wire), wire, text if self.codec == "json" else encode(traj, self.codec), req.t
+        )
+
+    @_guarded
+    def event(self, t: float, ego: str, kind: str, detail: str) -> None:
+        from foxglove.messages import Log, LogLevel
+
+        from .scene import stamp
+
+        level = getattr(LogLevel, EVENT_LEVELS.get(kind, "INFO").capitalize())
+        text = f"{kind}: {detail}" if detail else kind
+        msg = Log(timestamp=stamp(t), level=level, message=text, name=ego or "run")
+        self._log(self._typed(topics.EVENTS, "LogChannel"), topics.EVENTS, msg, t)
+
+    # -- the end ----------------------------------------------------------------------------
+    def close(self, keep: bool = True) -> None:
+        """Finish the file (keep=True and no failure) or remove it; stop nothing live (the live
+        server is the caller's)."""
+        if self._closed:
+            return
+        self._closed = True
+        for ch in self._channels.values():
+            try:
+                ch.close()
+            except Exception:  # noqa: BLE001 - closing a channel of a stopped recording
+                pass
+        if self._writer is not None:
+            try:
+                self._writer.close()
+            except Exception as exc:  # noqa: BLE001
+                if self.failure is None:
+                    self.failure = f"close: {type(exc).__name__}: {exc}"
+            if (not keep or self.failure is not None) and self.path is not None:
+                self.path.unlink(missing_ok=True)
+
+    def __enter__(self) -> "RunRecorder":
+        return self
+
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(keep=exc_type is None)
