@@ -1,0 +1,332 @@
+"""The MCAP recording (cosim.recording) read back with the `mcap` reader, the live Foxglove
+WebSocket server seen by a protocol client, and the recording's bad input."""
+
+import json
+import socket
+import subprocess
+import sys
+import threading
+from collections import Counter
+from pathlib import Path
+
+import jsonschema
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from cosim.recording import MCAP_NAME, LiveServer, LiveServerError, RunRecorder, parse_address
+from cosim.recording import topics as T
+
+
+def _read(path: Path):
+    """(summary, [(channel, message)]) of an MCAP file."""
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        messages = [(ch, m) for _, ch, m in reader.iter_messages()]
+    return summary, messages
+
+
+@pytest.fixture(scope="module")
+def process_run(tmp_path_factory):
+    """roundabout-platoon for 6 s with planner processes over Zenoh (the default), recorded."""
+    from cosim.runner import run_scenario
+    from cosim.scenario import load_scenario
+
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=6.0)
+    run_dir, result, metrics = run_scenario(
+        scen, tmp_path_factory.mktemp("rec"), planners="process"
+    )
+    return run_dir, result, metrics
+
+
+@pytest.mark.sumo
+@pytest.mark.zenoh
+@pytest.mark.slow
+def test_recording_counts_match_the_runs_own_logs(process_run):
+    run_dir, result, metrics = process_run
+    summary, messages = _read(run_dir / MCAP_NAME)
+    topics = Counter(ch.topic for ch, _ in messages)
+    # one channel per topic, and every topic a channel
+    assert sorted(ch.topic for ch in summary.channels.values()) == sorted(topics)
+    per_kind = Counter()
+    for topic, n in topics.items():
+        if topic.startswith("/v2x/"):
+            per_kind[topic.split("/")[2]] += n
+    assert dict(per_kind) == metrics["run"]["v2x"]["sent"]
+    for ego, stats in metrics["run"]["planner_links"].items():
+        assert topics[T.plan_request(ego)] == stats["requests"] > 0
+        assert topics[T.plan_request(ego) + T.WIRE_SUFFIX] == stats["requests"]
+        assert topics[T.trajectory(ego)] == stats["answered"] > 0
+        assert topics[T.trajectory(ego) + T.WIRE_SUFFIX] == stats["answered"]
+        assert topics[T.ego_reference(ego)] == stats["requests"]
+    log = result.log
+    for ego, rows in log.groupby("ego"):
+        assert topics[T.ego_location(ego)] == len(rows)  # one fix per logged step
+    assert topics[T.MAP] == 1 and topics[T.RUN_INFO] == 1
+    steps = round(result.t_end / 0.05)  # one scene per step planned (the last one is not)
+    assert topics[T.EGOS] == topics[T.ROAD_USERS] == steps
+    events = json.loads((run_dir / "events.json").read_text())
+    assert topics[T.EVENTS] == len([e for e in events if e["kind"] != "artefact-failed"])
+
+
+@pytest.mark.sumo
+@pytest.mark.zenoh
+@pytest.mark.slow
+def test_recording_times_are_simulation_time_and_schemas_hold(process_run):
+    run_dir, result, _ = process_run
+    summary, messages = _read(run_dir / MCAP_NAME)
+    step_ns = 50_000_000
+    t_end_ns = round(result.t_end * 1e9)
+    validators = {}
+    for ch, m in messages:
+        assert m.log_time == m.publish_time
+        assert 0 <= m.log_time <= t_end_ns and m.log_time % step_ns == 0, (ch.topic, m.log_time)
+        schema = summary.schemas.get(ch.schema_id)
+        if ch.message_encoding == "json" and schema is not None and schema.data:
+            assert schema.encoding == "jsonschema"
+            if schema.id not in validators:
+                doc = json.loads(schema.data)
+                jsonschema.Draft202012Validator.check_schema(doc)
+                validators[schema.id] = jsonschema.Draft202012Validator(doc)
+            validators[schema.id].validate(json.loads(m.data))
+    names = {summary.schemas[ch.schema_id].name for ch in summary.channels.values() if ch.schema_id}
+    assert {"foxglove.SceneUpdate", "foxglove.LocationFix", "foxglove.Log"} <= names
+    assert {"events.cam", "events.plan_request", "events.trajectory"} <= names
+    # the wire topics hold the planner wire's bytes (msgpack, no schema)
+    wire = [ch for ch in summary.channels.values() if ch.topic.endswith(T.WIRE_SUFFIX)]
+    assert wire and all(ch.message_encoding == "msgpack" and ch.schema_id == 0 for ch in wire)
+
+
+@pytest.mark.sumo
+@pytest.mark.zenoh
+@pytest.mark.slow
+def test_recorded_foxglove_messages_decode_with_their_protobuf_schemas(process_run):
+    run_dir, result, _ = process_run
+    with (run_dir / MCAP_NAME).open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        seen = Counter()
+        for schema, ch, m, proto in reader.iter_decoded_messages():
+            if schema is None or schema.encoding != "protobuf":
+                continue
+            seen[schema.name] += 1
+            if ch.topic == T.MAP:
+                ids = {e.id for e in proto.entities}
+                assert {"lanes/normal", "lanes/internal"} <= ids
+            elif ch.topic == T.EGOS:
+                assert all(e.frame_id == T.FRAME for e in proto.entities)
+                assert proto.entities  # an ego is always on the road in this run
+                st = proto.entities[0].timestamp
+                assert st.sec * 1_000_000_000 + st.nanos == m.log_time
+            elif ch.topic.endswith("/location"):
+                assert 0.0 <= proto.heading < 360.0
+    assert seen["foxglove.SceneUpdate"] > 0 and seen["foxglove.LocationFix"] > 0
+    assert seen["foxglove.Log"] >= 3  # the egos' departs
+
+
+@pytest.mark.sumo
+@pytest.mark.zenoh
+@pytest.mark.slow
+def test_location_fixes_are_where_the_egos_cams_say(process_run):
+    """The net has no geo-projection: the fixes use the scenario's [v2x] origin projection, the
+    one the CAMs carry; at each CAM of the first ego (station 1) both agree to the CAM's
+    resolution (1e-7 deg)."""
+    from v2x.codec import decode
+    from v2x.messages import Cam
+
+    run_dir, _, _ = process_run
+    with (run_dir / MCAP_NAME).open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        fixes = {
+            m.log_time: (p.latitude, p.longitude)
+            for _, _, m, p in reader.iter_decoded_messages(topics=[T.ego_location("P1")])
+        }
+    _, messages = _read(run_dir / MCAP_NAME)
+    cams = [
+        (m.log_time, decode(m.data, "json", Cam)) for ch, m in messages if ch.topic == "/v2x/cam/1"
+    ]
+    assert len(cams) >= 3
+    for log_time, cam in cams:
+        assert cam.station_id == 1
+        lat, lon = fixes[log_time]
+        assert abs(lat - cam.latitude) < 2e-7 and abs(lon - cam.longitude) < 2e-7
+    run_info = [json.loads(m.data) for ch, m in messages if ch.topic == T.RUN_INFO][0]
+    assert run_info["projection"].startswith("equirectangular")
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_recording_leaves_the_log_unchanged(tmp_path):
+    from cosim.runner import run_scenario
+    from cosim.scenario import load_scenario
+
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=3.0)
+    a, ra, _ = run_scenario(scen, tmp_path / "a", planners="in-process", mcap=True)
+    b, rb, _ = run_scenario(scen, tmp_path / "b", planners="in-process", mcap=False)
+    assert (a / MCAP_NAME).is_file() and not (b / MCAP_NAME).exists()
+    assert ra.log.equals(rb.log) and ra.traffic.equals(rb.traffic)
+    assert [e.__dict__ for e in ra.events] == [e.__dict__ for e in rb.events]
+    # the content is a function of the run: the same run, the same messages (the run id,
+    # which holds the wall-clock directory name, aside)
+    c, _, _ = run_scenario(scen, tmp_path / "c", planners="in-process", run_id="same")
+    d, _, _ = run_scenario(scen, tmp_path / "d", planners="in-process", run_id="same")
+    ma = [(ch.topic, m.log_time, m.data) for ch, m in _read(c / MCAP_NAME)[1]]
+    mb = [(ch.topic, m.log_time, m.data) for ch, m in _read(d / MCAP_NAME)[1]]
+    assert ma == mb
+
+
+@pytest.mark.sumo
+def test_a_recording_that_fails_mid_run_costs_no_run(tmp_path, monkeypatch):
+    """A hook that raises stops the recording, removes the unfinished file, and the run
+    directory is complete with an artefact-failed event (exit 3 in the CLI)."""
+    from cosim.recording import scene
+    from cosim.runner import run_scenario
+    from cosim.scenario import load_scenario
+
+    calls = []
+
+    def broken(t, actors, skip):
+        calls.append(t)
+        if t >= 1.0:
+            raise OSError(28, "No space left on device")
+        return real(t, actors, skip)
+
+    real = scene.road_users_update
+    monkeypatch.setattr(scene, "road_users_update", broken)
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
+    run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process")
+    assert max(calls) == pytest.approx(1.0)  # stopped at the first failure
+    assert not (run_dir / MCAP_NAME).exists()
+    assert (run_dir / "log.parquet").is_file() and result.t_end == pytest.approx(2.0)
+    failed = [e for e in result.events if e.kind == "artefact-failed"]
+    assert len(failed) == 1 and "run.mcap" in failed[0].detail
+    assert "No space left on device" in failed[0].detail
+    assert json.loads((run_dir / "settings.json").read_text())["mcap"] is False
+
+
+# -- the live server --------------------------------------------------------------------------
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_live_server_advertises_the_channels_and_sends_messages():
+    """A Foxglove WebSocket protocol client connected before the run gets the channel advertisements,
+    subscribes to each, and receives message data on them while the run goes."""
+    import dataclasses
+    import struct
+
+    from websockets.sync.client import connect
+
+    from cosim.loop import CoSimulation
+    from cosim.scenario import load_scenario
+
+    scen = load_scenario("roundabout-platoon")
+    scen = dataclasses.replace(
+        scen.with_overrides(duration=3.0),
+        sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
+    )
+    with LiveServer("127.0.0.1", 0) as live:
+        rec = RunRecorder(None, live=live)
+        # the SDK's server speaks the Foxglove WebSocket protocol as "foxglove.sdk.v1" (the
+        # successor of "foxglove.websocket.v1", whose frames it keeps)
+        protocols = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+        with connect(f"ws://127.0.0.1:{live.port}", subprotocols=protocols) as ws, rec:
+            assert ws.subprotocol in protocols
+            hello = json.loads(ws.recv(timeout=10))
+            assert hello["op"] == "serverInfo"
+            sim = CoSimulation(scen, observer=rec, sync="realtime")  # 3 s of wall time
+            rec.project = sim.v2x.project
+            errors = []
+
+            def run():
+                try:
+                    sim.run()
+                except BaseException as exc:  # noqa: BLE001 - reported by the test
+                    errors.append(exc)
+
+            thread = threading.Thread(target=run)
+            thread.start()
+            channels, got, channel_of = {}, Counter(), {}
+            sub = 0
+            while thread.is_alive():
+                try:
+                    frame = ws.recv(timeout=1.0)
+                except TimeoutError:
+                    continue
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg["op"] == "advertise":
+                        subs = []
+                        for ch in msg["channels"]:
+                            channels[ch["id"]] = ch
+                            sub += 1
+                            subs.append({"id": sub, "channelId": ch["id"]})
+                            channel_of[sub] = ch["id"]
+                        ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                    continue
+                assert frame[0] == 0x01  # message data: sub id (u32), log time (u64), payload
+                sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
+                got[sub_id] += 1
+                assert log_time <= 3_000_000_000
+            thread.join()
+            assert not errors
+    topics = {ch["topic"] for ch in channels.values()}
+    assert {T.MAP, T.EGOS, T.ROAD_USERS, T.EVENTS, T.ego_location("P1")} <= topics
+    assert any(t.startswith("/v2x/cam/") for t in topics)
+    assert {channels[c]["schemaName"] for c in channels} >= {"foxglove.SceneUpdate", "events.cam"}
+    assert sum(got.values()) > 100 and len(got) >= 5
+    received = {channels[channel_of[s]]["topic"] for s in got}
+    assert {T.EGOS, T.ROAD_USERS, T.ego_location("P1")} <= received
+    # the map went out before the viewer subscribed to it: it was sent once more on subscribe
+    assert T.MAP in received
+
+
+def test_foxglove_address_parsing():
+    assert parse_address(None) == ("127.0.0.1", 8765)
+    assert parse_address("") == ("127.0.0.1", 8765)
+    assert parse_address("9000") == ("127.0.0.1", 9000)
+    assert parse_address(":9001") == ("127.0.0.1", 9001)
+    assert parse_address("0.0.0.0:9002") == ("0.0.0.0", 9002)
+    assert parse_address("localhost") == ("localhost", 8765)
+    for bad in ("host:port", "1.2.3.4:70000"):
+        with pytest.raises(LiveServerError):
+            parse_address(bad)
+
+
+def test_a_port_in_use_is_refused_by_the_server():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        with pytest.raises(LiveServerError, match="in use"):
+            LiveServer("127.0.0.1", port)
+
+
+def _cosim(*args, cwd):
+    return subprocess.run(
+        [sys.executable, "-m", "cosim.cli", *args], cwd=cwd, capture_output=True, text=True
+    )
+
+
+def test_cli_port_in_use_and_unwritable_out_fail_before_the_run(tmp_path):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        r = _cosim("run", "roundabout-platoon", "--in-process", "--out", "runs",
+                   "--foxglove", f"127.0.0.1:{port}", cwd=tmp_path)  # fmt: skip
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        f"cosim: error: cannot serve Foxglove on 127.0.0.1:{port}: in use"
+    ]
+    assert not list((tmp_path / "runs").iterdir())  # nothing started, nothing written
+    (tmp_path / "afile").write_text("")
+    r = _cosim("run", "roundabout-platoon", "--in-process", "--out", "afile/runs", cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("cosim: error: cannot write run directories")
+    r = _cosim("run", "roundabout-platoon", "--foxglove", "x:y", "--out", "runs", cwd=tmp_path)
+    assert (
+        r.returncode == 2
+        and r.stderr.strip() == "cosim: error: --foxglove takes HOST:PORT, got 'x:y'"
+    )
