@@ -1,6 +1,7 @@
 """The MCAP recording (cosim.recording) read back with the `mcap` reader, the live Foxglove
 WebSocket server seen by a protocol client, and the recording's bad input."""
 
+import dataclasses
 import json
 import socket
 import subprocess
@@ -18,10 +19,21 @@ from cosim.recording import MCAP_NAME, LiveServer, LiveServerError, RunRecorder,
 from cosim.recording import topics as T
 
 
+class _Passthrough:
+    """mcap decoder factory for the JSON and the planner wire's channels (bytes as they are)."""
+
+    def decoder_for(self, message_encoding, schema):
+        return (lambda data: data) if message_encoding in ("json", "msgpack") else None
+
+
+def _reader(f):
+    return make_reader(f, decoder_factories=[DecoderFactory(), _Passthrough()])
+
+
 def _read(path: Path):
     """(summary, [(channel, message)]) of an MCAP file."""
     with path.open("rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = _reader(f)
         summary = reader.get_summary()
         messages = [(ch, m) for _, ch, m in reader.iter_messages()]
     return summary, messages
@@ -29,19 +41,15 @@ def _read(path: Path):
 
 @pytest.fixture(scope="module")
 def process_run(tmp_path_factory):
-    """roundabout-platoon for 6 s with planner processes over Zenoh (the default), recorded."""
+    """roundabout-platoon for 6 s, its planners in-process, recorded (the default)."""
     from cosim.runner import run_scenario
     from cosim.scenario import load_scenario
 
     scen = load_scenario("roundabout-platoon").with_overrides(duration=6.0)
-    run_dir, result, metrics = run_scenario(
-        scen, tmp_path_factory.mktemp("rec"), planners="process"
-    )
-    return run_dir, result, metrics
+    return run_scenario(scen, tmp_path_factory.mktemp("rec"), planners="in-process")
 
 
 @pytest.mark.sumo
-@pytest.mark.zenoh
 @pytest.mark.slow
 def test_recording_counts_match_the_runs_own_logs(process_run):
     run_dir, result, metrics = process_run
@@ -54,12 +62,15 @@ def test_recording_counts_match_the_runs_own_logs(process_run):
         if topic.startswith("/v2x/"):
             per_kind[topic.split("/")[2]] += n
     assert dict(per_kind) == metrics["run"]["v2x"]["sent"]
-    for ego, stats in metrics["run"]["planner_links"].items():
-        assert topics[T.plan_request(ego)] == stats["requests"] > 0
-        assert topics[T.plan_request(ego) + T.WIRE_SUFFIX] == stats["requests"]
-        assert topics[T.trajectory(ego)] == stats["answered"] > 0
-        assert topics[T.trajectory(ego) + T.WIRE_SUFFIX] == stats["answered"]
-        assert topics[T.ego_reference(ego)] == stats["requests"]
+    unanswered = Counter(e.ego for e in result.events if e.kind == "no-trajectory")
+    for ego, agent in result.egos.items():
+        requests = agent.seq  # the ego's request sequence number counts its requests
+        assert topics[T.plan_request(ego)] == requests > 0
+        assert topics[T.plan_request(ego) + T.WIRE_SUFFIX] == requests
+        answered = requests - unanswered[ego]
+        assert topics[T.trajectory(ego)] == answered > 0
+        assert topics[T.trajectory(ego) + T.WIRE_SUFFIX] == answered
+        assert topics[T.ego_reference(ego)] == requests
     log = result.log
     for ego, rows in log.groupby("ego"):
         assert topics[T.ego_location(ego)] == len(rows)  # one fix per logged step
@@ -71,7 +82,6 @@ def test_recording_counts_match_the_runs_own_logs(process_run):
 
 
 @pytest.mark.sumo
-@pytest.mark.zenoh
 @pytest.mark.slow
 def test_recording_times_are_simulation_time_and_schemas_hold(process_run):
     run_dir, result, _ = process_run
@@ -99,12 +109,11 @@ def test_recording_times_are_simulation_time_and_schemas_hold(process_run):
 
 
 @pytest.mark.sumo
-@pytest.mark.zenoh
 @pytest.mark.slow
 def test_recorded_foxglove_messages_decode_with_their_protobuf_schemas(process_run):
     run_dir, result, _ = process_run
     with (run_dir / MCAP_NAME).open("rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = _reader(f)
         seen = Counter()
         for schema, ch, m, proto in reader.iter_decoded_messages():
             if schema is None or schema.encoding != "protobuf":
@@ -125,7 +134,6 @@ def test_recorded_foxglove_messages_decode_with_their_protobuf_schemas(process_r
 
 
 @pytest.mark.sumo
-@pytest.mark.zenoh
 @pytest.mark.slow
 def test_location_fixes_are_where_the_egos_cams_say(process_run):
     """The net has no geo-projection: the fixes use the scenario's [v2x] origin projection, the
@@ -136,7 +144,7 @@ def test_location_fixes_are_where_the_egos_cams_say(process_run):
 
     run_dir, _, _ = process_run
     with (run_dir / MCAP_NAME).open("rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = _reader(f)
         fixes = {
             m.log_time: (p.latitude, p.longitude)
             for _, _, m, p in reader.iter_decoded_messages(topics=[T.ego_location("P1")])
@@ -146,8 +154,11 @@ def test_location_fixes_are_where_the_egos_cams_say(process_run):
         (m.log_time, decode(m.data, "json", Cam)) for ch, m in messages if ch.topic == "/v2x/cam/1"
     ]
     assert len(cams) >= 3
+    last = max(fixes)
     for log_time, cam in cams:
         assert cam.station_id == 1
+        if log_time > last:  # the V2X layer's last step, t_end, is planned no more
+            continue
         lat, lon = fixes[log_time]
         assert abs(lat - cam.latitude) < 2e-7 and abs(lon - cam.longitude) < 2e-7
     run_info = [json.loads(m.data) for ch, m in messages if ch.topic == T.RUN_INFO][0]
@@ -164,15 +175,33 @@ def test_recording_leaves_the_log_unchanged(tmp_path):
     a, ra, _ = run_scenario(scen, tmp_path / "a", planners="in-process", mcap=True)
     b, rb, _ = run_scenario(scen, tmp_path / "b", planners="in-process", mcap=False)
     assert (a / MCAP_NAME).is_file() and not (b / MCAP_NAME).exists()
-    assert ra.log.equals(rb.log) and ra.traffic.equals(rb.traffic)
+    wall = ["solve_time"]  # the planners' wall-clock time is the log's only non-simulated column
+    assert ra.log.drop(columns=wall).equals(rb.log.drop(columns=wall))
+    assert ra.traffic.equals(rb.traffic)
     assert [e.__dict__ for e in ra.events] == [e.__dict__ for e in rb.events]
-    # the content is a function of the run: the same run, the same messages (the run id,
-    # which holds the wall-clock directory name, aside)
+    # the content is a function of the run: the same run, the same messages, but for the
+    # trajectories' solve_time (the planner's wall clock) and the run id (by default the
+    # directory's wall-clock name)
     c, _, _ = run_scenario(scen, tmp_path / "c", planners="in-process", run_id="same")
     d, _, _ = run_scenario(scen, tmp_path / "d", planners="in-process", run_id="same")
-    ma = [(ch.topic, m.log_time, m.data) for ch, m in _read(c / MCAP_NAME)[1]]
-    mb = [(ch.topic, m.log_time, m.data) for ch, m in _read(d / MCAP_NAME)[1]]
-    assert ma == mb
+
+    def content(run_dir):
+        from v2x.codec import decode, encode
+        from v2x.plan import Trajectory
+
+        out = []
+        for ch, m in _read(run_dir / MCAP_NAME)[1]:
+            data = m.data
+            if ch.topic.endswith("/trajectory"):
+                data = {k: v for k, v in json.loads(data).items() if k != "solve_time"}
+            elif ch.topic.endswith("/trajectory" + T.WIRE_SUFFIX):
+                traj = decode(data, "msgpack", Trajectory)
+                data = encode(dataclasses.replace(traj, solve_time=0.0), "msgpack")
+            out.append((ch.topic, m.log_time, data))
+        return out
+
+    ma, mb = content(c), content(d)
+    assert len(ma) > 1000 and ma == mb
 
 
 @pytest.mark.sumo
