@@ -670,7 +670,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_planners)
 
     p = sub.add_parser("schema", help="print the JSON Schema of a wire type (JSON codec)")
-    p.add_argument("kind", choices=("plan_request", "trajectory"), help="wire type")
+    p.add_argument(
+        "kind", choices=("plan_request", "trajectory", "cam", "cpm", "denm"), help="wire type"
+    )
     p.set_defaults(func=_cmd_schema)
 
     p = sub.add_parser("nets", help="SUMO networks: check a net, rebuild the scenario nets")

@@ -359,3 +359,43 @@ def test_cli_port_in_use_and_unwritable_out_fail_before_the_run(tmp_path):
         r.returncode == 2
         and r.stderr.strip() == "cosim: error: --foxglove takes HOST:PORT, got 'x:y'"
     )
+
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+@pytest.mark.parametrize("kind", ["cam", "cpm", "denm", "plan_request", "trajectory"])
+def test_the_recordings_json_schemas_are_the_committed_ones(kind):
+    """The schema each JSON topic carries is docs/schemas/KIND.schema.json (regenerate with
+    `cosim schema KIND > docs/schemas/KIND.schema.json`)."""
+    from cosim.recording.writer import schema
+
+    committed = json.loads((DOCS / "schemas" / f"{kind}.schema.json").read_text())
+    sdk = schema(kind)
+    assert sdk.encoding == "jsonschema" and sdk.name == f"events.{kind}"
+    assert json.loads(sdk.data) == committed
+    jsonschema.Draft202012Validator.check_schema(committed)
+
+
+def test_the_layout_shows_topics_the_recording_has():
+    import re
+
+    layout = json.loads((DOCS / "foxglove-layout.json").read_text())
+    panels = layout["configById"]
+
+    def leaves(node):
+        if isinstance(node, str):
+            return [node]
+        return leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    ego = "[A-Za-z0-9_]+"
+    known = re.compile(
+        rf"^(/map|/scene/road_users|/scene/egos|/events|/run|/v2x/(cam|cpm|denm)/[0-9]+"
+        rf"|/ego/{ego}/(location|planned_path|reference_window|plan_request|trajectory))$"
+    )
+    named = set(panels["3D!scene"]["topics"])
+    named |= {panels[p]["topicPath"] for p in panels if p.startswith("RawMessages!")}
+    named |= {s["value"].split(".")[0] for s in panels["Plot!speed"]["paths"]}
+    named |= {panels["RosOut!events"]["topicToRender"], panels["map!geo"]["followTopic"]}
+    assert all(known.match(t) for t in named), [t for t in named if not known.match(t)]
