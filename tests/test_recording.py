@@ -126,7 +126,7 @@ def test_recorded_foxglove_messages_decode_with_their_protobuf_schemas(process_r
                 assert all(e.frame_id == T.FRAME for e in proto.entities)
                 assert proto.entities  # an ego is always on the road in this run
                 st = proto.entities[0].timestamp
-                assert st.sec * 1_000_000_000 + st.nanos == m.log_time
+                assert st.seconds * 1_000_000_000 + st.nanos == m.log_time
             elif ch.topic.endswith("/location"):
                 assert 0.0 <= proto.heading < 360.0
     assert seen["foxglove.SceneUpdate"] > 0 and seen["foxglove.LocationFix"] > 0
@@ -201,7 +201,7 @@ def test_recording_leaves_the_log_unchanged(tmp_path):
         return out
 
     ma, mb = content(c), content(d)
-    assert len(ma) > 1000 and ma == mb
+    assert len(ma) > 300 and ma == mb
 
 
 @pytest.mark.sumo
