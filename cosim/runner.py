@@ -105,7 +105,7 @@ def run_scenario(
     pcap: Path | None = None,
     generated: Path | None = None,
     provenance: dict | None = None,
-    mcap: bool = True,
+    mcap: bool = False,
     foxglove: tuple[str, int] | None = None,
 ) -> tuple[Path, RunResult, dict]:
     """Run `scenario` and write `out/<scenario>-<timestamp>/`.
@@ -125,8 +125,9 @@ def run_scenario(
         run directory as `generated/`, and every path into it in settings.json rewritten to
         the run directory's copy, so the run reproduces from its own directory
     :param provenance: how a user's route and traffic were made (settings.json "provenance")
-    :param mcap: record the run to `run.mcap` in the run directory (`cosim.recording`); a
-        recording that fails mid-run is an `artefact-failed` event, never a lost run
+    :param mcap: record the run to `run.mcap` in the run directory (`cosim.recording`; `cosim
+        run` does unless --no-mcap, batch variants do not); a recording that fails mid-run is an
+        `artefact-failed` event, never a lost run
     :param foxglove: (host, port): serve the recording's channels live over the Foxglove
         WebSocket protocol while the run goes (started before anything else, so that a port in
         use fails first)

@@ -46,7 +46,7 @@ def process_run(tmp_path_factory):
     from cosim.scenario import load_scenario
 
     scen = load_scenario("roundabout-platoon").with_overrides(duration=6.0)
-    return run_scenario(scen, tmp_path_factory.mktemp("rec"), planners="in-process")
+    return run_scenario(scen, tmp_path_factory.mktemp("rec"), planners="in-process", mcap=True)
 
 
 @pytest.mark.sumo
@@ -182,8 +182,8 @@ def test_recording_leaves_the_log_unchanged(tmp_path):
     # the content is a function of the run: the same run, the same messages, but for the
     # trajectories' solve_time (the planner's wall clock) and the run id (by default the
     # directory's wall-clock name)
-    c, _, _ = run_scenario(scen, tmp_path / "c", planners="in-process", run_id="same")
-    d, _, _ = run_scenario(scen, tmp_path / "d", planners="in-process", run_id="same")
+    c, _, _ = run_scenario(scen, tmp_path / "c", planners="in-process", run_id="same", mcap=True)
+    d, _, _ = run_scenario(scen, tmp_path / "d", planners="in-process", run_id="same", mcap=True)
 
     def content(run_dir):
         from v2x.codec import decode, encode
@@ -223,7 +223,7 @@ def test_a_recording_that_fails_mid_run_costs_no_run(tmp_path, monkeypatch):
     real = scene.road_users_update
     monkeypatch.setattr(scene, "road_users_update", broken)
     scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
-    run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process")
+    run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process", mcap=True)
     assert max(calls) == pytest.approx(1.0)  # stopped at the first failure
     assert not (run_dir / MCAP_NAME).exists()
     assert (run_dir / "log.parquet").is_file() and result.t_end == pytest.approx(2.0)

@@ -28,7 +28,7 @@ def _run(tmp_path, name, duration, planner=None, options=None):
             for e in scen.egos
         )
         scen = dataclasses.replace(scen, egos=egos, features={})
-    run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process")
+    run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process", mcap=True)
     return run_dir, result
 
 

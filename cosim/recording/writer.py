@@ -110,7 +110,7 @@ class RunRecorder(RunObserver):
         self._channels: dict[str, object] = {}
         self._info = dict(info or {})
         self._ego_index: dict[str, int] = {}
-        self._shown: dict[str, int] = {}
+        self._shown: dict[str, object] = {}
         self._map = None
         self.context = foxglove.Context() if live is None else live.context
         self._writer = None
@@ -207,8 +207,8 @@ class RunRecorder(RunObserver):
             rows.append((ego, self._ego_index.get(ego, 0), cx, cy, st.psi, st.v, p.length, p.width))
             self._location(t, ego, st)
             traj = agent.trajectory
-            if traj is not None and self._shown.get(ego) != id(traj):
-                self._shown[ego] = id(traj)
+            if traj is not None and self._shown.get(ego) is not traj:
+                self._shown[ego] = traj  # held, so that a new one is never taken for it
                 topic = topics.ego_planned_path(ego)
                 msg = trajectory_update(t, ego, traj, agent.on_fallback)
                 self._log(self._typed(topic, "SceneUpdateChannel"), topic, msg, t)
