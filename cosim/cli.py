@@ -16,8 +16,9 @@ from . import cli_batch, cli_replay, cli_search
 from .errors import CosimError, ScenarioError
 
 EXIT_ERROR = 2
-MCAP_BY_DEFAULT = True
-"""`cosim run` records run.mcap unless --no-mcap (benchmarks/bench_recording.py: the overhead)."""
+MCAP_BY_DEFAULT = False
+"""`cosim run` records run.mcap only with --mcap: benchmarks/bench_recording.py measured the
+recording at more than its 10 % target of a run's time (the per-message encoding in Python)."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 
