@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import criticality as crit
+from .chance_audit import ChanceAudit
 from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
 from .world import StaticObject, WorldSnapshot
 
@@ -33,9 +34,12 @@ class Clearance:
 class ClearanceMonitor:
     """Measures clearances per ego and step; built once per run over the static objects."""
 
-    def __init__(self, statics: tuple[StaticObject, ...], areas=(), dt: float = 0.05) -> None:
+    def __init__(
+        self, statics: tuple[StaticObject, ...], areas=(), dt: float = 0.05, planners=None
+    ) -> None:
         """:param areas: conflict areas for PET, (id, polygon) (`criticality.conflict_areas`)
-        :param dt: the step [s] (occupancy samples closer than 1.5 dt are one interval)"""
+        :param dt: the step [s] (occupancy samples closer than 1.5 dt are one interval)
+        :param planners: ego id -> (planner, options), for the chance-constraint audit"""
         self.statics = statics
         self._geoms = static_geometries(statics)
         self._xy = (np.array([o.x for o in statics]), np.array([o.y for o in statics]))
@@ -53,8 +57,8 @@ class ClearanceMonitor:
         ).reshape(len(verts), k, 2)
         self.occupancy = crit.Occupancy(list(areas), dt)
         self._occupancy_t: float | None = None
-        self.audit = crit.PredictionAudit()
-        """Predictions against realised positions, for the chance-constraint audit."""
+        self.audit = ChanceAudit(dict(planners or {}))
+        """The planners' beliefs against realised positions (`cosim.chance_audit`)."""
         self.vru_closest: dict[str, dict[str, tuple[float, float]]] = {}
         """ego -> VRU id -> (smallest footprint clearance [m], time [s])."""
 
@@ -84,7 +88,7 @@ class ClearanceMonitor:
             )
         poly = rectangles(cx, cy, heading, length, width)
         self.occupancy.observe(t, [ego], poly)
-        self.audit.observe(ego, t, cx, cy, snap)
+        self.audit.observe_ego(ego, t, cx, cy, snap)
         mine = crit.corners(cx, cy, heading, length, width)[0]
         v_ego = np.array([speed * math.cos(heading), speed * math.sin(heading)])
         r_ego = float(bounding_radius(length, width))

@@ -159,8 +159,16 @@ class CoSimulation:
                 friction=scen.info.friction,
             ) as world:
                 statics = world.snapshot().statics
-                self._clearance = ClearanceMonitor(statics, conflict_areas(self.network), dt)
                 self.ctx.statics = statics
+                areas = conflict_areas(self.network)
+                for f in self.features.values():
+                    areas += f.conflict_areas(self.ctx)
+                self._clearance = ClearanceMonitor(
+                    statics,
+                    areas,
+                    dt,
+                    {e.id: (e.planner, dict(e.planner_options)) for e in scen.egos},
+                )
                 for f in self.features.values():
                     f.start()
                 wall0 = time.perf_counter()
@@ -192,6 +200,7 @@ class CoSimulation:
                     requests = {a.spec.id: self._request(a, snap, t) for a in due}
                     for a in due:
                         a.link.submit(requests[a.spec.id])
+                        self._clearance.audit.request(requests[a.spec.id], snap)
                     for a in due:
                         take_answer(a, requests[a.spec.id], t, sim.planner_period, self._emit)
                     for agent in active:

@@ -10,8 +10,6 @@ from collections import Counter
 import numpy as np
 import pandas as pd
 
-from . import criticality as crit
-
 METRIC_UNITS = {
     "a_lat_max": "m/s^2",
     "a_lat_avg": "m/s^2",
@@ -115,11 +113,8 @@ def criticality_metrics(rows: pd.DataFrame, dt: float, threshold: float, monitor
 def chance_metrics(ego, monitor) -> dict | None:
     """How often the realised positions of the road users near the ego fell outside the region
     its planner believed it kept clear, against the risk the planner declares
-    (`criticality.chance_audit`; None: a planner without one, or nothing measured)."""
-    if monitor is None:
-        return None
-    samples = monitor.audit.samples.get(ego.spec.id, [])
-    return crit.chance_audit(ego.spec.planner, dict(ego.spec.planner_options), samples)
+    (`cosim.chance_audit`; None: a planner that declares none, or not measured)."""
+    return None if monitor is None else monitor.audit.result(ego.spec.id)
 
 
 def _abs_stats(col: pd.Series) -> tuple[float | None, float | None]:

@@ -16,7 +16,8 @@ The objective is minimised when the column's worse side is its smaller value
 Output (OUT): `search.csv` and `random.csv` (one row per run: index, params, objective, best so
 far), `search.png` (best so far against runs, both curves), `report.md`, and `worst/NN-TAG/`:
 the `top` worst variants found (by either method) as scenario folders that `cosim run FOLDER`
-runs exactly as the search ran them (`write_variant_folder`).
+runs exactly as the search ran them (`write_variant_folder`): with `--in-process`, as the search
+ran its planners, or with planner processes while every answer meets its wall-clock deadline.
 """
 
 from __future__ import annotations
@@ -308,7 +309,18 @@ def _report(result: SearchResult, cfg: SearchConfig, scen: Scenario, path: Path)
             f"| {method} | {len(ts)} | {sum(t.status != 'ok' for t in ts)} | "
             f"{final:.6g} | {first} |"
         )
-    lines += ["", "![best so far](search.png)", "", "## Worst variants (cosim run FOLDER)", ""]
+    lines += [
+        "",
+        "![best so far](search.png)",
+        "",
+        "## Worst variants (cosim run --in-process FOLDER)",
+        "",
+        "The search ran the planners in-process, as `cosim batch` does: `cosim run --in-process "
+        "FOLDER` gives the same log. With planner processes (`cosim run FOLDER`) the run is "
+        "the same only while every answer meets its wall-clock deadline (a loaded machine "
+        "misses some: check `missed_answers` in metrics.json).",
+        "",
+    ]
     for d in result.worst:
         lines.append(f"- `{d.relative_to(result.directory)}`")
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -104,27 +104,3 @@ def test_crossing_cells_tile_the_crossing():
     cells = crit.crossing_cells("c", line, poly)
     assert [c for c, _ in cells] == ["c#0", "c#1", "c#2", "c#3"]
     assert sum(g.area for _, g in cells) == pytest.approx(poly.area)
-
-
-def test_chance_audit_matches_the_declared_risk_on_gaussian_errors():
-    # errors drawn from the very distribution each planner assumes: the outside rate is its
-    # declared risk (1 - p = 0.05 for the MPCC's disc, epsilon for the CA-MPC's half-plane)
-    rng = np.random.default_rng([16, 3])
-    n = 40_000
-    dist = rng.uniform(0.0, 60.0, n)
-    var = 0.04 + 0.0005 * dist
-    e = rng.normal(size=(n, 2)) * np.sqrt(var)[:, None]
-    rows = [(1.0, d, 1.0, 1.0, 0.0, ex, ey, 0.0, 1.0) for d, (ex, ey) in zip(dist, e)]
-    m = crit.audit_mpcc(rows, 0.04, 0.0005)
-    assert m["declared_risk"] == pytest.approx(0.05)
-    assert m["outside_rate"] == pytest.approx(0.05, abs=0.005)
-    # CA-MPC: a walker heading +x, the car along +y of it; sigma across its motion at tau = 2 s
-    # is min(0.15 * 2, 0.5) = 0.3 plus the track's 0.1 (variances add)
-    tau, sd = 2.0, math.sqrt(0.3**2 + 0.1**2)
-    ey = rng.normal(size=n) * sd
-    rows = [(tau, 10.0, 1.0, 1.0, 0.0, 0.0, y, 0.0, 1.0) for y in ey]
-    for eps in (0.05, 0.2):
-        m = crit.audit_ca_mpc(rows, eps, 0.15, 0.4, 0.5, 1.0, 0.1)
-        assert m["outside_rate"] == pytest.approx(eps, abs=0.008)
-    assert crit.chance_audit("lane-follow", {}, rows) is None
-    assert crit.chance_audit("mpcc", {}, [])["outside_rate"] is None

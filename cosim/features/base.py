@@ -14,7 +14,8 @@ A feature is on in a scenario when the scenario has its table (`[<name>]`). Its 
    static objects once SUMO runs, its own seeded generators, `emit` an event, `reroute` an ego,
    the run's Zenoh session if it has one) -- never the simulation itself;
 3. `reference_path` may give an ego another path to plan on, `start` runs once SUMO has started,
-   `step` every step before the planners are asked, `shape_request` on each `PlanRequest`;
+   `step` every step before the planners are asked, `shape_request` on each `PlanRequest`,
+   `conflict_areas` once, for the PET measurement;
 4. `metrics` returns its part of `metrics.json` (`run.<name>`), `frames` its extra tables
    (`<stem>.parquet`), `artefacts` writes its other files (plots, JSON) into the run directory.
 
@@ -280,6 +281,12 @@ class Feature:
     def shape_request(self, ego: EgoView, t: float, request: PlanRequest) -> PlanRequest:
         """The request the ego's planner gets (default: unchanged)."""
         return request
+
+    def conflict_areas(self, ctx: FeatureContext) -> list[tuple[str, Any]]:
+        """Its conflict areas for PET, (id, shapely polygon) pairs, beside the network's zebra
+        crossings and junction conflict zones (`criticality.conflict_areas`); asked once SUMO
+        has started (`ctx.statics` is set). Default: none."""
+        return []
 
     def metrics(self, result, egos: dict[str, dict]) -> dict:
         """Its section of metrics.json; `egos` are the run's generic per-ego metrics."""
