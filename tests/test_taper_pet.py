@@ -4,13 +4,11 @@ conflict area."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from cosim import criticality as crit
-from cosim.features.roadworks.conflict import taper_merge_area
+from cosim.features.roadworks.conflict import taper_merge_area, taper_merge_cells
 from cosim.geometry import rectangles
 from hdmap.refpath import ReferencePath
 
@@ -47,31 +45,69 @@ def test_moved_bollards_move_the_area_and_too_few_give_none():
     assert taper_merge_area(PATH, far, 3.5) is None  # another road's bollards
 
 
-def test_pet_through_the_merge_area_is_the_gap_between_the_two_cars():
-    # the ego merges through the area at 10 m/s, a car in the open lane follows at 10 m/s,
-    # 25 m (2.5 s) behind; both 4.5 m long: the ego's rear leaves x = 230 when its centre is at
-    # 232.25, the follower's front reaches x = 200 when its centre is at 197.75
-    area = taper_merge_area(PATH, _taper(), 3.5)
-    occ = crit.Occupancy([("roadworks-taper-merge", area)], dt=0.05)
-    for k in range(0, 200):
+def _follow(cells, gap: float, speed: float = 10.0):
+    """The ego and a car following it `gap` [m] (centres) behind at the same speed, both 4.5 m
+    long, through the merge area; (PET, area, other) of the ego."""
+    occ = crit.Occupancy(cells, dt=0.05)
+    for k in range(0, 400):
         t = round(k * 0.05, 9)
-        xe, xc = 180.0 + 10.0 * t, 155.0 + 10.0 * t
-        polys = rectangles(np.array([xe, xc]), np.array([1.75, 1.75]), np.zeros(2),
+        xe = 180.0 + speed * t
+        polys = rectangles(np.array([xe, xe - gap]), np.array([1.75, 1.75]), np.zeros(2),
                            np.full(2, 4.5), np.full(2, 1.8))  # fmt: skip
         occ.observe(t, ["EGO", "car"], polys)
-    pet, name, other = occ.pet("EGO")
-    # leaves at (232.25 - 180) / 10 = 5.225 s, enters at (197.75 - 155) / 10 = 4.275 s: they
-    # overlap in time (a 30 m area, 25 m gap), PET 0; a 40 m gap opens it
-    assert (pet, name, other) == (0.0, "roadworks-taper-merge", "car")
-    occ = crit.Occupancy([("roadworks-taper-merge", area)], dt=0.05)
-    for k in range(0, 200):
-        t = round(k * 0.05, 9)
-        xe, xc = 180.0 + 10.0 * t, 120.0 + 10.0 * t
-        polys = rectangles(np.array([xe, xc]), np.array([1.75, 1.75]), np.zeros(2),
-                           np.full(2, 4.5), np.full(2, 1.8))  # fmt: skip
-        occ.observe(t, ["EGO", "car"], polys)
-    pet, name, other = occ.pet("EGO")
-    # the ego's rear leaves at 5.225 s, the car's front enters at (197.75 - 120) / 10 = 7.775 s
-    assert name == "roadworks-taper-merge" and other == "car"
-    assert pet == pytest.approx(7.775 - 5.225, abs=0.05 + 1e-9)
-    assert math.isfinite(pet)
+    return occ.pet("EGO")
+
+
+def test_the_merge_area_comes_in_cells_along_the_road():
+    cells = taper_merge_cells(PATH, _taper(), 3.5)
+    assert len(cells) == 6
+    assert sum(c.area for c in cells) == pytest.approx(30.0 * 3.5, rel=1e-6)
+    assert [c.bounds[0] for c in cells] == pytest.approx([200.0, 205, 210, 215, 220, 225])
+    assert taper_merge_cells(PATH, _taper()[:2], 3.5) == []
+
+
+@pytest.mark.parametrize("gap,speed", [(25.0, 10.0), (12.0, 13.89), (40.0, 8.0)])
+def test_pet_at_the_merge_is_the_time_gap_of_a_follower(gap, speed):
+    cells = [(f"m#{i}", c) for i, c in enumerate(taper_merge_cells(PATH, _taper(), 3.5))]
+    pet, area, other = _follow(cells, gap, speed)
+    # closed form: the follower's front reaches a cell's start (gap - 4.5) / v after the ego's
+    # rear left its end, less the cell's length: PET = (gap - 4.5 - 5) / v, 0 when the gap
+    # leaves less than a cell. Sampled every 0.05 s, the last sample in and the first one in
+    # are up to a step late and early: the measured PET is up to two steps longer
+    expect = max((gap - 4.5 - 5.0) / speed, 0.0)
+    assert other == "car" and area.startswith("m#")
+    assert expect - 1e-9 <= pet <= expect + 0.1 + 1e-9
+    # the whole 30 m stretch as one area: both in it at once unless the gap exceeds it
+    whole = [("m", taper_merge_area(PATH, _taper(), 3.5))]
+    expect = max((gap - 4.5 - 30.0) / speed, 0.0)
+    assert expect - 1e-9 <= _follow(whole, gap, speed)[0] <= expect + 0.1 + 1e-9
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_a_roadworks_run_measures_pet_at_the_taper_merge():
+    from cosim.loop import CoSimulation
+    from cosim.metrics import run_metrics
+    from cosim.scenario import load_scenario
+
+    res = CoSimulation(load_scenario("roadworks").with_overrides(duration=22.0)).run()
+    occ = res.clearance.occupancy
+    names = [n for n, _ in occ.areas]
+    taper = [i for i, n in enumerate(names) if n.startswith("roadworks-taper-merge#")]
+    assert [names[i] for i in taper] == [f"roadworks-taper-merge#{k}" for k in range(6)]
+    # the ego (closed lane first, merging) passes the cells in driving order
+    entered = [occ.intervals[(i, "EGO")][0][0] for i in taper if (i, "EGO") in occ.intervals]
+    assert len(entered) >= 3 and entered == sorted(entered)
+    m = run_metrics(res)["egos"]["EGO"]
+    pet = min(
+        crit.pet_of_intervals(
+            [tuple(v) for v in occ.intervals[(i, "EGO")]], [tuple(v) for v in ivs]
+        )
+        for i in taper
+        if (i, "EGO") in occ.intervals
+        for (j, u), ivs in occ.intervals.items()
+        if j == i and u != "EGO"
+    )
+    assert m["pet_min"] <= pet
+    if m["pet_area"].startswith("roadworks-taper-merge#"):
+        assert m["pet_min"] == pet

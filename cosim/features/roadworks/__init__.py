@@ -128,18 +128,18 @@ class RoadworksFeature(Feature):
         }
 
     def conflict_areas(self, ctx) -> list:
-        """The merge area beside the taper-in (`conflict.taper_merge_area`), along the first
-        roadworks ego's path."""
-        from .conflict import taper_merge_area
+        """The merge area beside the taper-in in cells (`conflict.taper_merge_cells`), along
+        the first roadworks ego's path: ("roadworks-taper-merge#i", polygon)."""
+        from .conflict import taper_merge_cells
 
         bollards = [(o.x, o.y) for o in ctx.statics or () if o.kind == "bollard"]
         for eid, v in ctx.egos().items():
             if not self.settings.applies_to(eid):
                 continue
             lane = ctx.network.lanes.get(v.ref.lane_at(0.0))
-            area = taper_merge_area(v.ref, bollards, lane.width if lane else 3.5)
-            if area is not None:
-                return [("roadworks-taper-merge", area)]
+            cells = taper_merge_cells(v.ref, bollards, lane.width if lane else 3.5)
+            if cells:
+                return [(f"roadworks-taper-merge#{i}", c) for i, c in enumerate(cells)]
         return []
 
     def shape_request(self, ego, t, request):

@@ -1,9 +1,12 @@
-"""The merge area at the roadworks taper, a conflict area for PET (`cosim.criticality`).
+"""The merge area at the roadworks taper, conflict areas for PET (`cosim.criticality`).
 
 Traffic in the closed lane merges into the open lane beside the taper-in: the stretch of road
 from the first bollard to the first one on the closure line (the bollards' median lateral
 offset), one lane wide on the open side of that line. Built in the Frenet frame of a path
-along the road (the ego's reference path), so that it follows a curved road too.
+along the road (the ego's reference path), so that it follows a curved road too, and cut into
+MERGE_CELL long cells along it: two cars in the 30 m stretch at once, one behind the other, do
+not conflict; PET is the time between one leaving a cell and the next entering it (for a car
+following at the same speed v with a centre gap g, (g - its length) / v).
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ TAPER_TOLERANCE = 0.3
 """A bollard this close to the closure line's lateral offset ends the taper [m]."""
 NEAR_PATH = 6.0
 """Bollards further than this from the path are not its closure's [m]."""
+MERGE_CELL = 5.0
+"""The merge area is cut into cells about this long along the road [m]."""
 
 
 def taper_merge_area(path, bollards, lane_width: float) -> shapely.Polygon | None:
@@ -43,3 +48,26 @@ def taper_merge_area(path, bollards, lane_width: float) -> shapely.Polygon | Non
     ring = np.concatenate([np.stack([rx, ry], 1), np.stack([lx, ly], 1)[::-1]])
     poly = shapely.Polygon(ring)
     return poly if poly.is_valid and poly.area > 0.0 else shapely.make_valid(poly)
+
+
+def taper_merge_cells(path, bollards, lane_width: float) -> list[shapely.Geometry]:
+    """`taper_merge_area` cut into cells of about MERGE_CELL along `path`, in driving order."""
+    area = taper_merge_area(path, bollards, lane_width)
+    if area is None:
+        return []
+    xy = np.asarray(area.exterior.coords)
+    s, _ = path.project(xy[:, 0], xy[:, 1])
+    s0, s1 = float(s.min()), float(s.max())
+    n = max(int(round((s1 - s0) / MERGE_CELL)), 1)
+    cuts = np.linspace(s0, s1, n + 1)
+    reach = 2.0 * lane_width + NEAR_PATH
+    cells = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        grid = np.linspace(a, b, 8)
+        rx, ry = path.to_xy(grid, np.full_like(grid, -reach))
+        lx, ly = path.to_xy(grid, np.full_like(grid, reach))
+        band = shapely.Polygon(np.concatenate([np.stack([rx, ry], 1), np.stack([lx, ly], 1)[::-1]]))
+        cell = area.intersection(band)
+        if not cell.is_empty and cell.area > 0.0:
+            cells.append(cell)
+    return cells
