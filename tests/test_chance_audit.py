@@ -146,3 +146,21 @@ def test_planners_without_a_declared_risk_are_not_audited():
     audit = ChanceAudit({"EGO": ("lane-follow", {})})
     assert _run(audit, lambda t, s: request(t, EGO, REF, 5.0), duration=1.0) is None
     assert audit.result("nobody") is None
+
+
+def test_batch_columns_pool_the_audit_over_the_egos():
+    from cosim.batch.table import flatten_metrics
+
+    audit = {"A": summarise("mpcc", 0.05, []), "B": None, "C": None}
+    audit["B"] = {"declared_risk": 0.05, "samples": 200, "outside": 20, "outside_rate": 0.1}
+    audit["C"] = {"declared_risk": 0.2, "samples": 100, "outside": 30, "outside_rate": 0.3}
+    metrics = {
+        "run": {"chance_outside_rate": 0.3, "missed_answers": 3, "planner_down_cycles": 0},
+        "egos": {k: {"chance_audit": v} for k, v in audit.items()},
+    }
+    row = flatten_metrics(metrics)
+    assert row["chance_outside_rate"] == 0.3 and row["chance_declared_risk"] == 0.2
+    assert row["chance_samples"] == 300 and row["chance_outside"] == 50
+    assert row["missed_answers"] == 3 and row["planner_down_cycles"] == 0
+    none = flatten_metrics({"run": {}, "egos": {"A": {"chance_audit": None}}})
+    assert all(math.isnan(none[k]) for k in ("chance_declared_risk", "chance_samples"))

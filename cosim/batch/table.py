@@ -47,6 +47,12 @@ METRIC_COLUMNS: dict[str, str] = {
     "pet_min": "smallest post-encroachment time of any ego at a conflict area [s]",
     "chance_outside_rate": "largest share of realised positions outside the region a planner "
     "believed it kept clear (its declared risk: metrics.json chance_audit) [-]",
+    "chance_declared_risk": "the risk that planner declares (epsilon, 1 - p) [-]",
+    "chance_samples": "predictions the chance-constraint audit checked, over the egos [-]",
+    "chance_outside": "... of them outside the believed kept-clear region (pool a batch's "
+    "rate as sum(chance_outside) / sum(chance_samples)) [-]",
+    "missed_answers": "planner answers that missed their deadline [-]",
+    "planner_down_cycles": "planner cycles with the planner down [-]",
 }
 """The core's metric columns of the table, with their meaning and unit."""
 
@@ -154,6 +160,13 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
     out["speed_avg"] = _num(over("speed_avg", lambda v: sum(v) / len(v)))
     out["fallback_steps"] = _num(over("fallback_steps", sum))
     out["v2x_loss_measured"] = _num((run.get("v2x") or {}).get("loss_measured"))
+    out["missed_answers"] = _num(run.get("missed_answers"))
+    out["planner_down_cycles"] = _num(run.get("planner_down_cycles"))
+    audits = [m["chance_audit"] for m in egos.values() if m.get("chance_audit")]
+    worst = max((a for a in audits if a["samples"]), key=lambda a: a["outside_rate"], default=None)
+    out["chance_declared_risk"] = _num(worst["declared_risk"] if worst else None)
+    out["chance_samples"] = _num(sum(a["samples"] for a in audits) if audits else None)
+    out["chance_outside"] = _num(sum(a["outside"] for a in audits) if audits else None)
     from ..features import FEATURES
 
     for name, f in FEATURES.items():
