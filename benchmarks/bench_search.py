@@ -17,14 +17,18 @@ search's directory (report.md, search.png, the worst variants' folders) under --
 Measured 2026-12-17 on the shared 2-core machine (seed 0, 2 jobs, in-process planners):
 
     budget  scenario     objective     search            random            wall
-    6       urban-vru    ttc_min       1.268 s (run 2)   1.296 s (run 1)    61 s
-    6       wet-evasion  min_dist_vru  0.9605 m (run 1)  1.017 m (run 1)   166 s
-    20      urban-vru    ttc_min       1.052 s (run 9)   1.204 s (run 11)  271 s
-    20      wet-evasion  min_dist_vru  0.1947 m (run 3)  0.00079 m (run 9) 679 s
+    6       urban-vru    ttc_min       1.268 s (run 2)   1.296 s (run 1)     61 s
+    6       wet-evasion  min_dist_vru  0.9605 m (run 1)  1.017 m (run 1)    166 s
+    20      urban-vru    ttc_min       1.052 s (run 9)   1.204 s (run 11)   271 s
+    20      wet-evasion  min_dist_vru  0.1947 m (run 3)  0.00079 m (run 9)  679 s
+    50      urban-vru    ttc_min       1.016 s (run 26)  1.146 s (run 27)   690 s
+    50      wet-evasion  min_dist_vru  0 m (run 23)      0.00079 m (run 9) 2708 s
 
-At these budgets neither method dominates: TPE found the lower TTC on urban-vru, random
-sampling the closer pass on wet-evasion (its variant 8 of seed 0 passes 0.8 mm from the
-pedestrian). The issue's budget of 50 per method takes about 40 min here (20 took 16 min).
+At 6 and 20 neither method dominates. At the issue's budget of 50 (one run of the script,
+load 4-15 from other work) TPE finds the lower TTC on urban-vru and a touching pass on
+wet-evasion (friction 0.31, the pedestrian 1.24x faster), and spends its runs where the
+objective is bad: 32 of 50 urban-vru runs under 1.2 s TTC against 3 of 50 random ones, 3 of
+50 wet-evasion runs within 0.1 m against 1.
 """
 
 from __future__ import annotations
