@@ -9,11 +9,13 @@
    instead of forking it from a warm zygote.
 
 Every executor is warmed up first (zygotes started, Dask workers up) with a batch of 2 variants
-that is not timed; the tables of all timed batches are checked to be identical. The machine is
-shared, so the configurations are timed in interleaved rounds (`--repeat`) and each one's
-fastest round is reported (the least disturbed by other load), next to its median.
+that is not timed; the tables of all timed batches are checked to be identical, exactly. The
+machine is shared, so all four configurations (the fresh-interpreter pool included) are timed
+in the same interleaved rounds (`--repeat`), and each one's fastest round is reported (the least
+disturbed by other load), next to its median; the targets are judged on the fastest rounds.
+`--quick`: 4 variants x 3 s, 1 round.
 
-    python benchmarks/bench_batch.py [--scenario urban-vru] [--variants 8] [--duration S]
+    python benchmarks/bench_batch.py [--scenario urban-vru] [--variants 8] [--duration 20] [--seed 0] [--repeat 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -22,11 +24,13 @@ import argparse
 import os
 import shutil
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import pandas as pd
+from verdict import Verdicts, add_arguments
 
 from cosim.batch.execute import DaskCluster, LocalPool
 from cosim.batch.run import BatchConfig, run_batch
@@ -66,20 +70,24 @@ class ExecPool(LocalPool):
                 on_done(futures[fut], fut.result())
 
 
-def main() -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="urban-vru")
     ap.add_argument("--variants", type=int, default=8)
     ap.add_argument("--duration", type=float, default=20.0, help="simulated time per run [s]")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds per configuration")
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.variants, args.duration, args.repeat = 4, 3.0, 1
+    v = Verdicts("bench_batch")
     cfg = BatchConfig(
         args.scenario, args.variants, Path("."), seed=args.seed, duration=args.duration
     )
     out = Path(tempfile.mkdtemp(prefix="bench-batch-"))
     load0 = os.getloadavg()[0]
-    walls: dict[str, list[float]] = {"local1": [], "local2": [], "dask": []}
+    walls: dict[str, list[float]] = {"local1": [], "local2": [], "dask": [], "exec2": []}
     tables = []
     try:
         from distributed import LocalCluster
@@ -92,7 +100,12 @@ def main() -> None:
             dashboard_address=None,
         ) as cluster:
             dask_ex = DaskCluster(cluster.scheduler_address)
-            executors = {"local1": LocalPool(1), "local2": LocalPool(2), "dask": dask_ex}
+            executors = {
+                "local1": LocalPool(1),
+                "local2": LocalPool(2),
+                "dask": dask_ex,
+                "exec2": ExecPool(2),
+            }
             try:
                 for r in range(args.repeat):
                     for name, ex in executors.items():
@@ -101,10 +114,8 @@ def main() -> None:
                         tables.append(table)
             finally:
                 dask_ex.close()
-        we, te = timed(ExecPool(2), cfg, out, "exec2", warm=False)
-        tables.append(te)
         for t in tables[1:]:
-            pd.testing.assert_frame_equal(tables[0], t)
+            pd.testing.assert_frame_equal(tables[0], t, check_exact=True)
     finally:
         shutil.rmtree(out, ignore_errors=True)
     n = args.variants
@@ -128,21 +139,27 @@ def main() -> None:
             f"{label}: {best[k]:6.2f} s ({med[k]:.2f} s)  {best[k] / n:.3f} s per run, "
             f"{n / best[k]:.2f} runs/s"
         )
+    ratio = best["local1"] / best["local2"]
     print(
-        f"throughput 2 jobs / 1 job: {best['local1'] / best['local2']:.2f}x "
+        f"throughput 2 jobs / 1 job: {ratio:.2f}x "
         f"(median {med['local1'] / med['local2']:.2f}x; target >= 1.8x)"
     )
+    v.check("batch throughput 2 jobs / 1 job", ">= 1.8x", ratio, "x", ratio >= 1.8)
     over, over_m = (best["dask"] - best["local2"]) / n, (med["dask"] - med["local2"]) / n
     print(
         f"Dask overhead per run vs the 2-job pool: {over * 1e3:+.0f} ms = "
         f"{over / (best['local2'] / n) * 100:+.1f} % (median {over_m * 1e3:+.0f} ms = "
         f"{over_m / (med['local2'] / n) * 100:+.1f} %; target <= 5 %)"
     )
+    pct = over / (best["local2"] / n) * 100
+    v.check("Dask overhead per run vs the 2-job pool", "<= 5 %", pct, "%", pct <= 5.0)
+    we, wm = best["exec2"], med["exec2"]
     print(
-        f"local pool, 2 jobs, a fresh interpreter per run: {we:6.2f} s ({we / n:.2f} s per run; "
-        f"the warm zygote saves {(we - best['local2']) / n:.2f} s per run)"
+        f"local pool, 2 jobs, a fresh interpreter per run: {we:6.2f} s ({wm:.2f} s), "
+        f"{we / n:.2f} s per run; the warm zygote saves {(we - best['local2']) / n:.2f} s per run"
     )
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -5,30 +5,37 @@
    functions compiled to C (minutes of build). sqp-hpipm's Hessian and Jacobian come from the
    compiled stage functions (`codegen`, the default); a `+vm` suffix (`sqp-hpipm:2+vm`) runs
    the same solver with CasADi's own derivatives in its virtual machine, the baseline of the
-   printed speed-up. Per candidate: median / p95 / p99 / max of the
-   solver time per cycle (a retry from the yielding guess included), its statuses, collisions
-   and failed cycles over the variants.
-2. One local planner (the default solver): median / p99 / max. Targets: median <= 10 ms,
-   p99 <= 30 ms.
+   printed speed-up. Per candidate: median / p95 / p99 / max of the planner time (the whole
+   `plan()` per cycle) and of the solver's share (a retry from the yielding guess included),
+   its statuses, collisions and failed cycles over the variants. The planner's shipped default
+   (`CaMpcSettings()`, sqp-hpipm:2 today) is always a candidate: it is added when `--solvers`
+   leaves it out.
+2. One local planner (the default solver): median / p99 / max of the planner time. Targets:
+   median <= 10 ms, p99 <= 30 ms, judged on the whole `plan()` (the solver's share beside).
    `--replay N` re-solves that planner's recorded problems N times each, alternating the
    compiled and the virtual-machine derivatives, and keeps the fastest: the cost of a solve
    without the machine's other load, and the ratio of the two measured side by side.
 3. T-MPC: the full cycle with 4 guided + 1 unguided local planners in 5 worker processes
    (`plan` wall time, guidance included) and the parallel solve alone: p99. Target: p99 <= 100 ms
-   (t_loop). Printed with its ratio to one local planner measured in the same run.
+   (t_loop). Printed with its ratio to one local planner's whole `plan()` p99, same run.
+
+A verdict that cannot be reached (the default planner failed, T-MPC not run) is said and the
+script exits 1. `--quick`: 1 variant x 4 s, the default and its +vm baseline, replay 1.
 
 Usage:
 
-    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers ipopt,fatrop,sqp-hpipm:2,sqp-hpipm:2+vm] [--jit] [--no-tmpc]
+    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--replay 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
+from verdict import Verdicts, add_arguments
 
 from cosim.features.vru.variants import zebra_variants
 from cosim.links import InProcessLink
@@ -122,14 +129,21 @@ def stats_ms(a):
     return np.median(a), np.percentile(a, 95), np.percentile(a, 99), a.max()
 
 
-def main() -> None:
+def default_solver_name() -> str:
+    """The planner's shipped solver as a `--solvers` entry (sqp-hpipm:N for N SQP iterations)."""
+    d = CaMpcSettings()
+    return d.solver + (f":{d.sqp_iters}" if d.solver == "sqp-hpipm" else "")
+
+
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", type=int, default=3)
     ap.add_argument("--drive-time", type=float, default=6.0)
     ap.add_argument(
         "--solvers",
-        default="ipopt,fatrop,sqp-hpipm:1,sqp-hpipm:3",
-        help="comma-separated; sqp-hpipm:N runs N SQP iterations per cycle",
+        default="sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop",
+        help="comma-separated; sqp-hpipm:N runs N SQP iterations per cycle; the planner's "
+        "default is added when missing",
     )
     ap.add_argument("--jit", action="store_true")
     ap.add_argument("--no-tmpc", action="store_true")
@@ -140,24 +154,29 @@ def main() -> None:
         help="re-solve the default planner's problems N times each with the compiled and "
         "the virtual-machine derivatives, fastest kept (0: skip)",
     )
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    default = CaMpcSettings()
+    default_name = default_solver_name()
+    if args.quick:
+        args.variants, args.drive_time, args.replay = 1, 4.0, 1
+        args.solvers = f"{default_name},{default_name}+vm"
+    v = Verdicts("bench_ca_mpc", planner_time=True)
     scenarios = zebra_variants(
         args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc", options={}
     )
-    cands = [(s, False) for s in args.solvers.split(",") if s] + (
-        [("ipopt", True)] if args.jit else []
-    )
-    default = CaMpcSettings()
-    default_name = default.solver + (
-        f":{default.sqp_iters}" if default.solver == "sqp-hpipm" else ""
-    )
+    names = [s for s in args.solvers.split(",") if s]
+    if default_name not in names and default.solver not in names:
+        print(f"the planner's default {default_name} is not in --solvers: added first")
+        names.insert(0, default_name)
+    cands = [(s, False) for s in names] + ([("ipopt", True)] if args.jit else [])
     print(
         f"closed loop: {args.variants} urban-vru variants x {args.drive_time:g} s, load average "
         f"{os.getloadavg()[0]:.1f} at the start (on a shared machine expect others' load in the figures)"
     )
     print(
-        f"{'solver':<16}{'build s':>9}{'median ms':>11}{'p95 ms':>9}{'p99 ms':>9}{'max ms':>9}"
-        f"{'cycles':>8}{'collisions':>11}{'failed':>8}  statuses"
+        f"{'solver':<16}{'build s':>9}{'plan med':>10}{'plan p99':>10}{'solver med':>11}"
+        f"{'p95':>7}{'p99':>7}{'max ms':>8}{'cycles':>8}{'collisions':>11}{'failed':>8}  statuses"
     )
     single = None
     medians = {}
@@ -172,15 +191,20 @@ def main() -> None:
         build = time.perf_counter() - t0
         recorder = planner.local.solver = _Recorder(planner.solver)
         cpus = []
-        solve, walls, coll, failed = closed_loop(planner, scenarios, cpus)
+        try:
+            solve, walls, coll, failed = closed_loop(planner, scenarios, cpus)
+        except RuntimeError as exc:
+            print(f"{solver}: {exc}")
+            continue
         med, p95, p99, mx = stats_ms(solve)
+        pmed, _, pp99, _ = stats_ms(walls)
         name = solver + (" +jit" if jit else "")
         st = dict(planner.stats.statuses.most_common(5))
         print(
-            f"{name:<16}{build:>9.1f}{med:>11.1f}{p95:>9.1f}{p99:>9.1f}{mx:>9.1f}{solve.size:>8}"
-            f"{coll:>11}{failed:>8}  {st}"
+            f"{name:<16}{build:>9.1f}{pmed:>10.1f}{pp99:>10.1f}{med:>11.1f}{p95:>7.1f}{p99:>7.1f}"
+            f"{mx:>8.1f}{solve.size:>8}{coll:>11}{failed:>8}  {st}"
         )
-        medians[solver] = (med, p99)
+        medians[solver] = (pmed, pp99)
         if solver in (default_name, default.solver) and single is None and not jit:
             single = (med, p99, mx, stats_ms(walls), stats_ms(cpus))
             problems, default_solver = recorder.problems, planner.solver
@@ -188,18 +212,24 @@ def main() -> None:
         if solver.endswith("+vm") and solver[:-3] in medians:
             (m1, q1), (m0, q0) = medians[solver[:-3]], medians[solver]
             print(
-                f"{solver[:-3]}: compiled stage derivatives vs the virtual machine, same run: "
-                f"median {m0 / m1:.2f}x, p99 {q0 / q1:.2f}x faster"
+                f"{solver[:-3]}: compiled stage derivatives vs the virtual machine, same run, "
+                f"planner time: median {m0 / m1:.2f}x, p99 {q0 / q1:.2f}x faster"
             )
+    fig = f"EXP1 one local planner ({default_name})"
     if single is not None:
         med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single
         print(
-            f"\none local planner ({CaMpcSettings().solver}): solver median {med:.1f} ms, "
-            f"p99 {p99:.1f} ms, max {mx:.1f} ms (targets 10 / 30 ms: "
-            f"{'met' if med <= 10 and p99 <= 30 else 'missed'}); whole plan() median {wmed:.1f} ms, "
-            f"p99 {wp99:.1f} ms, max {wmx:.1f} ms; plan() CPU time (without waits for a core) "
-            f"median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms"
+            f"\none local planner ({default_name}): planner time (whole plan()) median "
+            f"{wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms (targets 10 / 30 ms: "
+            f"{'met' if wmed <= 10 and wp99 <= 30 else 'missed'}); solver's share median "
+            f"{med:.1f} ms, p99 {p99:.1f} ms, max {mx:.1f} ms; plan() CPU time (without waits "
+            f"for a core) median {cmed:.1f} ms, p99 {cp99:.1f} ms, max {cmx:.1f} ms"
         )
+        v.check(f"{fig}: planner time median", "<= 10 ms", wmed, "ms", wmed <= 10)
+        v.check(f"{fig}: planner time p99", "<= 30 ms", wp99, "ms", wp99 <= 30)
+    else:
+        for what, target in (("median", "<= 10 ms"), ("p99", "<= 30 ms")):
+            v.unreached(f"{fig}: planner time {what}", target, "the default planner did not run")
     if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
         vm = LocalSolver(CaMpcSettings(codegen=False, v_ref_from_target=URBAN))
         rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
@@ -219,7 +249,9 @@ def main() -> None:
             f"{np.percentile(cv, 99) / np.percentile(cc, 99):.2f}x faster"
             + ("" if default_solver.compiled else " (no C compiler here: both are the VM)")
         )
-    if not args.no_tmpc:
+    if args.no_tmpc:
+        v.unreached("T-MPC 4 + 1: cycle p99", "<= 100 ms", "not run (--no-tmpc)")
+    else:
         t0 = time.perf_counter()
         tm = TMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), tmpc=TMpcSettings(workers=-1))
         build = time.perf_counter() - t0
@@ -229,15 +261,17 @@ def main() -> None:
             tm.close()
         _, _, sp99, smx = stats_ms(solve)
         wmed, _, wp99, wmx = stats_ms(walls)
-        ratio = f", {wp99 / single[1]:.1f}x one planner's p99" if single else ""
+        ratio = f", {wp99 / single[3][2]:.1f}x one planner's whole plan() p99" if single else ""
         print(
-            f"\nT-MPC 4 + 1 in {len(tm.pool.procs)} processes (start {build:.1f} s): cycle median "
-            f"{wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms (target p99 <= 100 ms: "
-            f"{'met' if wp99 <= 100 else 'missed'}{ratio}); parallel solve p99 {sp99:.1f} ms; "
-            f"collisions {coll}, failed cycles {failed}; classes executed "
-            f"{dict(tm.stats.chosen.most_common(3))}"
+            f"\nT-MPC 4 + 1 in {len(tm.pool.procs)} processes (start {build:.1f} s): planner time "
+            f"(whole plan() cycle) median {wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms "
+            f"(target p99 <= 100 ms: {'met' if wp99 <= 100 else 'missed'}{ratio}); the parallel "
+            f"solve's share p99 {sp99:.1f} ms; collisions {coll}, failed cycles {failed}; classes "
+            f"executed {dict(tm.stats.chosen.most_common(3))}"
         )
+        v.check("T-MPC 4 + 1: planner time p99", "<= 100 ms", wp99, "ms", wp99 <= 100)
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -10,7 +10,10 @@ For each codec, times encode followed by decode of
 
 and prints messages per second (the median of ``--repeat`` runs) and payload sizes. Usage:
 
-    python benchmarks/bench_codec.py [--messages 20000] [--requests 2000] [--repeat 5]
+    python benchmarks/bench_codec.py [--messages 20000] [--requests 2000] [--repeat 5] [--deliveries 0] [--quick] [--json FILE]
+
+The target is judged on the CAM (high-frequency containers) with msgpack. `--quick`: 5000 CAMs,
+500 requests, 3 runs.
 """
 
 from __future__ import annotations
@@ -18,9 +21,11 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
+import sys
 import time
 
 import numpy as np
+from verdict import Verdicts, add_arguments
 
 from v2x.codec import CODECS, decode, encode
 from v2x.messages import Cam, CamLowFrequency, Delivery, PathPoint, StationType
@@ -143,7 +148,7 @@ def rate(obj: object, codec: str, count: int, repeat: int) -> float:
     return statistics.median(run() for _ in range(repeat))
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument(
         "--messages", type=int, default=20_000, help="CAMs per timed run (default: 20000)"
@@ -158,7 +163,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument(
         "--deliveries", type=int, default=0, help="received CAMs in the PlanRequest (default: 0)"
     )
+    add_arguments(p)
     args = p.parse_args(argv)
+    if args.quick:
+        args.messages, args.requests, args.repeat = 5000, 500, 3
+    v = Verdicts("bench_codec")
 
     cases: list[tuple[str, object, int]] = [
         ("CAM", sample_cam(), args.messages),
@@ -177,7 +186,10 @@ def main(argv: list[str] | None = None) -> None:
             r = rate(obj, codec, count, args.repeat)
             size = len(encode(obj, codec))
             print(f"{name:48s} {codec:8s} {r:12,.0f} {1e6 / r:9.2f} {size:8d}")
+            if name == "CAM" and codec == "msgpack":
+                v.check("CAM encode + decode, msgpack", ">= 100000 /s", r, "/s", r >= 100_000)
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

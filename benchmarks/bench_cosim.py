@@ -10,17 +10,23 @@ Runs `roundabout-platoon` in this process, each run for the same simulated time:
    own platoon planners, in-process and as planner processes over Zenoh (plant, PID, planner,
    V2X, recorder, clearances), without writing the run directory.
 
-Prints simulated seconds per wall second for each and the ratio to the baseline. Usage:
+Prints simulated seconds per wall second for each and the ratio to the baseline. Every row is
+timed the same way: from the end of the first simulation step to the end of the last, so SUMO's
+start, the planners' construction and start-up (in-process or as processes) and the first step
+are outside every clock alike. The target (<= 1.5x) is judged on the issue's configuration,
+lane-follow egos in-process without V2X. `--quick`: 10 s simulated, 1 run each. Usage:
 
-    python benchmarks/bench_cosim.py [--duration 60] [--repeat 3]
+    python benchmarks/bench_cosim.py [--duration 60] [--repeat 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import libsumo
+from verdict import Verdicts, add_arguments
 
 from cosim.loop import CoSimulation
 from cosim.scenario import load_scenario
@@ -28,7 +34,8 @@ from cosim.world import SumoWorld
 
 
 def bare_sumo(scen, duration: float, floor: bool = False) -> float:
-    """Wall time of stepping SUMO; with `floor`, plus the reads and ego moves a co-sim needs."""
+    """Wall time of stepping SUMO from the end of the first step to the end of the last; with
+    `floor`, plus the reads and ego moves a co-sim needs."""
     world = SumoWorld(
         scen.net_file,
         scen.route_files,
@@ -56,9 +63,11 @@ def bare_sumo(scen, duration: float, floor: bool = False) -> float:
             libsumo.constants.VAR_SPEED,
         )
         acc = libsumo.constants.VAR_ACCELERATION
-        t0 = time.perf_counter()
+        t0 = None
         for _ in range(steps):
             libsumo.simulationStep()
+            if t0 is None:
+                t0 = time.perf_counter()
             if not floor:
                 continue
             for vid in libsumo.simulation.getDepartedIDList():
@@ -86,8 +95,26 @@ def lane_follow(scen):
     return dataclasses.replace(scen, egos=egos, features={})
 
 
+class _StepClock:
+    """The wall clock at the end of the first and of the last step (the loop's `progress`)."""
+
+    def __init__(self) -> None:
+        self.first = self.last = None
+
+    def __call__(self, t: float) -> None:
+        self.last = time.perf_counter()
+        if self.first is None:
+            self.first = self.last
+
+    @property
+    def wall(self) -> float:
+        return self.last - self.first
+
+
 def cosim(scen, duration: float, processes: bool = False, v2x: bool = True) -> float:
-    """Wall time of the co-simulation loop (planner start-up excluded)."""
+    """Wall time of the co-simulation loop from the end of its first step to the end of its last
+    (SUMO's start, planner construction and start-up, the first step excluded, as in
+    `bare_sumo`)."""
     import dataclasses
     import tempfile
     from pathlib import Path
@@ -98,43 +125,45 @@ def cosim(scen, duration: float, processes: bool = False, v2x: bool = True) -> f
         scen.with_overrides(duration=duration, v2x=v2x),
         sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
     )
+    clock = _StepClock()
     if not processes:
-        sim = CoSimulation(scen)
-        t0 = time.perf_counter()
-        sim.run()
-        return time.perf_counter() - t0
+        CoSimulation(scen).run(progress=clock)
+        return clock.wall
     from cosim.zenoh_link import V2xPublisher
 
     with tempfile.TemporaryDirectory() as tmp:
         with remote_planners(scen, "bench", Path(tmp)) as (factory, session, keys, _):
             pub = V2xPublisher(session, keys)
             sim = CoSimulation(scen, link_factory=factory, run_id="bench", v2x_publish=pub)
-            t0 = time.perf_counter()
-            sim.run()
-            wall = time.perf_counter() - t0
+            sim.run(progress=clock)
             pub.close()
-    return wall
+    return clock.wall
 
 
-def main() -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="simulated time per run [s]")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each, best taken")
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.duration, args.repeat = 10.0, 1
+    v = Verdicts("bench_cosim")
     scen = load_scenario("roundabout-platoon")
     bare = min(bare_sumo(scen, args.duration) for _ in range(args.repeat))
     floor = min(bare_sumo(scen, args.duration, floor=True) for _ in range(args.repeat))
-    steps = args.duration / scen.sim.step_length
+    steps = args.duration / scen.sim.step_length - 1  # timed: the steps after the first
     print(
         f"scenario roundabout-platoon ({len(scen.egos)} egos), {args.duration:.0f} s simulated, "
         f"best of {args.repeat}"
     )
 
-    def line(label: str, wall: float) -> None:
+    def line(label: str, wall: float) -> float:
         print(
             f"{label:<46}: {args.duration / wall:8.1f} sim s / wall s  ({wall * 1e3 / steps:.4f} ms/step)"
             f"  ratio to bare SUMO {wall / bare:6.2f}x  (target <= 1.5x)"
         )
+        return wall / bare
 
     line("bare libsumo (baseline)", bare)
     line("floor: + read all, moveToXY/setSpeed egos", floor)
@@ -153,9 +182,16 @@ def main() -> None:
         ("platoon planners, in-process, V2X on", scen, dict(processes=False, v2x=True)),
         ("platoon planners, planner processes", scen, dict(processes=True, v2x=True)),
     ]
-    for label, sc, kw in rows:
-        line(label, min(cosim(sc, args.duration, **kw) for _ in range(args.repeat)))
+    ratios = {
+        label: line(label, min(cosim(sc, args.duration, **kw) for _ in range(args.repeat)))
+        for label, sc, kw in rows
+    }
+    r = ratios["lane-follow egos, in-process, V2X off"]
+    v.check(
+        "co-simulation / bare SUMO, lane-follow in-process, V2X off", "<= 1.5x", r, "x", r <= 1.5
+    )
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

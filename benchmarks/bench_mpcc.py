@@ -4,25 +4,29 @@ Runs `--variants` seeded wet-evasion variants (real SUMO, dynamic plant, in-proc
 once) for each solver candidate, all in the same run: the default real-time iteration
 (sqpmethod + hpipm, one Gauss-Newton SQP step per cycle, SQP-with-line-search fallback), the
 same with the ipopt fallback and with none, 2 SQP steps per cycle, and the ipopt baselines (Gauss-Newton and exact Hessian, at most `max_iter`
-iterations). Per candidate it prints the wall time of every `MpccPlanner.plan` call (median,
-p99, max), solver iterations per call, the share of calls at the iteration cap, fallbacks,
+iterations). Per candidate it prints the planner time, the wall time of every whole
+`MpccPlanner.plan` call (median, p99, max; the targets are judged on it), the solver's share
+(CasADi's `t_wall_total`, median), solver iterations per call, the share of calls at the iteration cap, fallbacks,
 failed cycles, collisions and the minimum distance to the pedestrian, and the ratio of each
 median to the ipopt Gauss-Newton one; then the cost of one evaluation of the model functions
 (blended right-hand side, one RK4 stage, its Jacobian) and of the NLP pieces per solver
-iteration. Usage:
+iteration. The default solver is always run (added to `--only` when left out); the verdict is
+its. `--quick`: 1 variant, the default and the ipopt-gn baseline. Usage:
 
-    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...]
+    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from verdict import Verdicts, add_arguments
 
 from cosim.batch.apply import variant_scenarios
 from cosim.links import InProcessLink
@@ -40,6 +44,7 @@ class TimedPlanner:
         self.inner = inner
         self.times: list[float] = []
         self.iters: list[int] = []
+        self.solver: list[float] = []
         self.t_nlp: dict[str, float] = {}
 
     def plan(self, req):
@@ -48,6 +53,7 @@ class TimedPlanner:
         self.times.append(time.perf_counter() - t0)
         st = self.inner._solver.stats()
         self.iters.append(int(st.get("iter_count", 0)))
+        self.solver.append(float(st.get("t_wall_total", float("nan"))))
         for k, v in st.items():
             if k.startswith("t_wall_nlp"):
                 self.t_nlp[k] = self.t_nlp.get(k, 0.0) + v
@@ -66,6 +72,8 @@ CANDIDATES = {
     "ipopt-exact": MpccSolver(plugin="ipopt", hessian="exact"),
 }
 """name -> solver settings; the first is the default (`MpccSolver()`)."""
+DEFAULT = next(iter(CANDIDATES))
+assert CANDIDATES[DEFAULT] == MpccSolver()
 
 
 def closed_loop(name: str, scenarios) -> dict:
@@ -93,6 +101,7 @@ def closed_loop(name: str, scenarios) -> dict:
         "fallbacks": st["fallbacks"],
         "failures": st["failures"],
         "median": float(np.median(t)),
+        "solver_median": float(np.nanmedian(np.array(planner.solver) * 1e3)),
         "p99": float(np.percentile(t, 99)),
         "max": float(t.max()),
         "iters": float(it.mean()),
@@ -128,17 +137,24 @@ def model_costs(planner: MpccPlanner, calls: int = 5000) -> dict:
     return out
 
 
-def main() -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--variants", type=int, default=5, help="seeded wet-evasion variants")
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--only", nargs="+", choices=list(CANDIDATES), help="candidates to run")
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.variants, args.only = 1, [DEFAULT, "ipopt-gn"]
+    v = Verdicts("bench_mpcc", planner_time=True)
     base = load_scenario("wet-evasion")
     with tempfile.TemporaryDirectory() as tmp:  # wet-evasion's [spaces.step-out]
         got = variant_scenarios(base, base.space("step-out"), args.variants, args.seed, Path(tmp))
     scenarios = [scen for _, scen in got]
     names = args.only or list(CANDIDATES)
+    if DEFAULT not in names:
+        print(f"the default solver {DEFAULT} is not in --only: added first")
+        names = [DEFAULT, *names]
     rows = [closed_loop(n, scenarios) for n in names]
     r0 = rows[0]
     print(
@@ -146,24 +162,30 @@ def main() -> None:
         f"dt = {r0['dt']} s, horizon {r0['N'] * r0['dt']:.1f} s, warm-started"
     )
     print(
-        f"{'solver':>18} {'calls':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} "
+        f"{'solver':>18} {'calls':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} {'solver med':>10} "
         f"{'iter/call':>9} {'capped':>7} {'fallbacks':>9} {'failed':>6} {'collisions':>10} "
         f"{'min VRU m':>9}"
     )
     for r in rows:
         print(
             f"{r['name']:>18} {r['calls']:>6} {r['median']:>10.1f} {r['p99']:>8.1f} "
-            f"{r['max']:>8.1f} {r['iters']:>9.1f} {r['capped']:>7.0%} {r['fallbacks']:>9} "
+            f"{r['max']:>8.1f} {r['solver_median']:>10.1f} {r['iters']:>9.1f} {r['capped']:>7.0%} {r['fallbacks']:>9} "
             f"{r['failures']:>6} {r['collisions']:>10} {r['min_vru']:>9.2f}"
         )
     base_row = next((r for r in rows if r["name"] == "ipopt-gn"), None)
     if base_row is not None:
         for r in rows:
             print(f"median {r['name']} / ipopt-gn: {r['median'] / base_row['median']:.2f}")
+    r0 = next(r for r in rows if r["name"] == DEFAULT)
     print(
-        f"target (median <= 10 ms, p99 <= 30 ms) with {r0['name']}:",
+        f"target (planner time median <= 10 ms, p99 <= 30 ms) with {r0['name']}:",
         "met" if r0["median"] <= 10 and r0["p99"] <= 30 else "missed",
     )
+    fig = f"EXP8 MPCC ({DEFAULT}): planner time"
+    v.check(f"{fig} median", "<= 10 ms", r0["median"], "ms", r0["median"] <= 10)
+    v.check(f"{fig} p99", "<= 30 ms", r0["p99"], "ms", r0["p99"] <= 30)
+    hz = r0["N"] * r0["dt"]
+    v.check("EXP8 MPCC horizon", ">= 2 s", hz, "s", hz >= 2.0)
     for r in rows:
         print(
             f"NLP function time per solver iteration [ms], {r['name']}: "
@@ -172,7 +194,8 @@ def main() -> None:
     print("model evaluation per call (CasADi, float arguments):")
     for k, us in model_costs(MpccPlanner()).items():
         print(f"  {k:28s} {us:8.1f} us")
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -4,21 +4,24 @@ For every generator in `planners.trajgen.GENERATORS`: `--calls` warm-started cal
 roundabout, the follower moving along it at 8.3 m/s (0.1 s between calls) with a +-0.1 m lateral
 wobble, each call with a fresh reference window (10 m behind to 66 m ahead, 1 m samples,
 1.6 m to each edge) as a PlanRequest would bring, stitching off (each call starts from the
-ego itself, so the wobble reaches the generator). Times the generator (`generate`, what
-`Trajectory.solve_time` reports) and the whole `GeneratorPlanner.plan` (plus the follower state
-and the time parameterisation). Targets: equidistant Bezier <= 0.1 ms, splines <= 1 ms,
-curvature-optimised Bezier and MPC <= 10 ms median. Usage:
+ego itself, so the wobble reaches the generator). Times the planner time, the whole
+`GeneratorPlanner.plan` (the generator plus the follower state and the time parameterisation),
+and the generator's share (`generate`, what the generator reports). Targets: equidistant
+Bezier <= 0.1 ms, splines <= 1 ms, curvature-optimised Bezier and MPC <= 10 ms median, judged
+on the planner time over every call (the first, cold one included). `--quick`: 50 calls. Usage:
 
-    python benchmarks/bench_trajgen.py [--calls 200] [--radius 22] [--speed 8.3]
+    python benchmarks/bench_trajgen.py [--calls 200] [--radius 22] [--speed 8.3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 
 import numpy as np
+from verdict import Verdicts, add_arguments
 
 from planners.models import VehicleParams
 from planners.trajgen import GENERATORS, GeneratorPlanner, TimingSettings, make_generator
@@ -98,28 +101,39 @@ def bench(name: str, reqs) -> dict:
         solve.append(traj.solve_time)
         degraded += traj.status.value != "ok"
     solve = np.array(solve) * 1e3
-    warm = solve[1:]
+    total = np.array(total) * 1e3
     return {
         "name": name,
         "build": build * 1e3,
-        "cold": solve[0],
-        "median": np.median(warm),
-        "p95": np.percentile(warm, 95),
-        "max": warm.max(),
-        "plan": np.median(total[1:]) * 1e3,
+        "cold": total[0],
+        "median": np.median(total),
+        "p95": np.percentile(total, 95),
+        "max": total.max(),
+        "generate": np.median(solve),
         "degraded": degraded,
     }
 
 
-def main(calls: int = 200, radius: float = 22.0, speed: float = 8.3) -> None:
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--calls", type=int, default=200, help="calls per generator [-]")
+    ap.add_argument("--radius", type=float, default=22.0, help="roundabout radius [m]")
+    ap.add_argument("--speed", type=float, default=8.3, help="follower speed [m/s]")
+    add_arguments(ap)
+    a = ap.parse_args(argv)
+    if a.quick:
+        a.calls = 50
+    calls, radius, speed = a.calls, a.radius, a.speed
+    v = Verdicts("bench_trajgen", planner_time=True)
     reqs = requests(calls, radius, speed)
     print(
-        f"{calls} calls, R = {radius:g} m, v = {speed:g} m/s; times in ms; median/p95/max over "
-        f"the warm-started calls 2..{calls}"
+        f"{calls} calls, R = {radius:g} m, v = {speed:g} m/s; times in ms; planner time (whole "
+        f"plan()) median/p95/max over all {calls} calls, the first (cold) one beside; the "
+        f"generator's share (generate) median"
     )
     header = (
         f"{'generator':16s} {'target':>7s} {'median':>8s} {'p95':>8s} {'max':>8s} "
-        f"{'cold':>8s} {'plan()':>8s} {'build':>8s} {'degr.':>5s}  ok"
+        f"{'cold':>8s} {'generate':>8s} {'build':>8s} {'degr.':>5s}  ok"
     )
     print(header)
     print("-" * len(header))
@@ -130,14 +144,18 @@ def main(calls: int = 200, radius: float = 22.0, speed: float = 8.3) -> None:
         tgt = "-" if target is None else f"{target:g}"
         print(
             f"{name:16s} {tgt:>7s} {r['median']:8.3f} {r['p95']:8.3f} {r['max']:8.3f} "
-            f"{r['cold']:8.3f} {r['plan']:8.3f} {r['build']:8.1f} {r['degraded']:5d}  {verdict}"
+            f"{r['cold']:8.3f} {r['generate']:8.3f} {r['build']:8.1f} {r['degraded']:5d}  {verdict}"
         )
+        if target is not None:
+            v.check(
+                f"EXP2 {name}: planner time median",
+                f"<= {target:g} ms",
+                r["median"],
+                "ms",
+                r["median"] <= target,
+            )
+    return v.finish(a.json)
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--calls", type=int, default=200, help="calls per generator [-]")
-    ap.add_argument("--radius", type=float, default=22.0, help="roundabout radius [m]")
-    ap.add_argument("--speed", type=float, default=8.3, help="follower speed [m/s]")
-    a = ap.parse_args()
-    main(a.calls, a.radius, a.speed)
+    sys.exit(main())

@@ -10,7 +10,10 @@
 3. roundabout-platoon, in-process lane-follow planners, with V2X on and off: wall-time ratio
    (target <= 1.3x).
 
-    python benchmarks/bench_transport.py [--requests 2000] [--round-trip-only]
+    python benchmarks/bench_transport.py [--requests 2000] [--round-trip-only] [--quick] [--json FILE]
+
+The round-trip target is judged on msgpack, plain; `--round-trip-only` leaves the V2X verdict
+unreached (said, exit 1). `--quick`: 300 requests, V2X ratio over 20 s, 1 run each.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from verdict import Verdicts, add_arguments
 
 from cosim.loop import CoSimulation
 from cosim.remote_planners import remote_planners
@@ -174,9 +178,9 @@ def process_planner(n: int) -> tuple:
     return percentiles(lat)
 
 
-def v2x_ratio(repeat: int = 3) -> tuple[float, float]:
+def v2x_ratio(repeat: int = 3, duration: float = 60.0) -> tuple[float, float]:
     def wall(on: bool) -> float:
-        scen = load_scenario("roundabout-platoon").with_overrides(duration=60.0, v2x=on)
+        scen = load_scenario("roundabout-platoon").with_overrides(duration=duration, v2x=on)
         scen = dataclasses.replace(
             scen, sim=dataclasses.replace(scen.sim, end_when_egos_done=False)
         )
@@ -189,13 +193,17 @@ def v2x_ratio(repeat: int = 3) -> tuple[float, float]:
     return off, on
 
 
-def main() -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--requests", type=int, default=2000)
     ap.add_argument(
         "--round-trip-only", action="store_true", help="only part 1 (plain and secure round trips)"
     )
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.requests = 300
+    v = Verdicts("bench_transport")
     for codec in ("msgpack", "json"):
         (p50, p99, mx), size = round_trip(args.requests, codec)
         b50, b99, _ = bare_echo(args.requests, size)
@@ -207,6 +215,14 @@ def main() -> None:
             f"    baseline in the same run, bare Zenoh echo of {size} B: p50 {b50:.3f} ms  "
             f"p99 {b99:.3f} ms; PlanRequest/Trajectory overhead x{p50 / b50:.2f} at p50"
         )
+        if codec == "msgpack":
+            v.check(
+                "PlanRequest -> Trajectory round trip, msgpack: p50",
+                "<= 0.5 ms",
+                p50,
+                "ms",
+                p50 <= 0.5,
+            )
         for how in ("usrpwd+acl", "mtls+usrpwd+acl"):
             (s50, s99, smx), _ = round_trip(args.requests, codec, how)
             print(
@@ -214,18 +230,22 @@ def main() -> None:
                 f"x{s50 / p50:.2f} of plain at p50"
             )
     if args.round_trip_only:
-        return
+        v.unreached("V2X on / off wall time", "<= 1.3x", "not run (--round-trip-only)")
+        return v.finish(args.json)
     p50, p99, mx = process_planner(min(args.requests, 500))
     print(
         f"round trip, lane-follow in its own process, msgpack: p50 {p50:.3f} ms  p99 {p99:.3f} ms  "
         f"max {mx:.3f} ms  over {min(args.requests, 500)}"
     )
-    off, on = v2x_ratio()
+    dur = 20.0 if args.quick else 60.0
+    off, on = v2x_ratio(1 if args.quick else 3, dur)
     print(
-        f"roundabout-platoon 60 s, in-process planners: V2X off {off:.2f} s, on {on:.2f} s wall; "
-        f"ratio {on / off:.2f}x  (target <= 1.3x)"
+        f"roundabout-platoon {dur:g} s, in-process planners: V2X off {off:.2f} s, on {on:.2f} s "
+        f"wall; ratio {on / off:.2f}x  (target <= 1.3x)"
     )
+    v.check("V2X on / off wall time, roundabout-platoon", "<= 1.3x", on / off, "x", on / off <= 1.3)
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -7,7 +7,9 @@ objects and one sensor -- times encode followed by decode with etsi-uper and wit
 baseline, measured in the same run), and prints messages per second (the median of
 ``--repeat`` runs), the ratio to msgpack, and the payload sizes. Usage:
 
-    python benchmarks/bench_uper.py [--messages 5000] [--repeat 5]
+    python benchmarks/bench_uper.py [--messages 5000] [--repeat 5] [--quick] [--json FILE]
+
+The target is judged on the CAM (high-frequency containers). `--quick`: 1000 messages, 3 runs.
 """
 
 from __future__ import annotations
@@ -15,9 +17,11 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
+import sys
 import time
 
 from bench_codec import sample_cam
+from verdict import Verdicts, add_arguments
 
 from v2x import codec, codec_uper
 from v2x.messages import CauseCode, Cpm, Denm, PerceivedObject, SensorInfo, SensorType, StationType
@@ -89,11 +93,15 @@ def _median_rate(fn, count: int, repeat: int) -> float:
     return statistics.median(rates)
 
 
-def main() -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=5000, help="round trips per timed run")
     ap.add_argument("--repeat", type=int, default=5, help="timed runs per figure (median)")
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.messages, args.repeat = 1000, 3
+    v = Verdicts("bench_uper")
     t0 = time.perf_counter()
     codec_uper.spec()
     print(f"ASN.1 compiled in {time.perf_counter() - t0:.2f} s (once per process)")
@@ -134,7 +142,9 @@ def main() -> None:
         f"asn1tools alone, CAM encode + decode: {raw:,.0f} msg/s (the codec's CAM figure, "
         f"{cam_rate:,.0f} msg/s, adds the SI <-> ETSI conversion)"
     )
+    v.check("CAM encode + decode, etsi-uper", ">= 10000 /s", cam_rate, "/s", cam_rate >= 10_000)
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
