@@ -2,11 +2,18 @@
 
 A link answers a `PlanRequest` with a `Trajectory`, or with None when the planner gave nothing
 usable in time (a crash, an exception, a missed deadline); the loop then falls back.
+
+Planner time, one definition everywhere: the wall time of the whole `plan()` call, from
+receiving the request to returning the trajectory, measured by the caller of `plan()` (here
+and in `planners.server.PlannerServer`) and carried in `Trajectory.solve_time`, whatever the
+planner put there. The solver's share is the planner's own figure (e.g. `stats.solve_times`).
 """
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
+from dataclasses import replace
 
 from planners.base import Planner
 from v2x.plan import PlanRequest, Trajectory
@@ -50,8 +57,15 @@ class InProcessLink(PlannerLink):
         pass
 
     def result(self, req: PlanRequest) -> Trajectory | None:
+        t0 = time.perf_counter()
         try:
-            return self.planner.plan(req)
+            traj = self.planner.plan(req)
         except Exception as exc:  # a planner bug must not take the simulation down
             self.last_error = f"{type(exc).__name__}: {exc}"
             return None
+        return with_planner_time(traj, time.perf_counter() - t0)
+
+
+def with_planner_time(traj: Trajectory, seconds: float) -> Trajectory:
+    """`traj` carrying the planner time `seconds` (the whole plan()) in its `solve_time`."""
+    return replace(traj, solve_time=seconds)

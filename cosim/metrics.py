@@ -33,6 +33,8 @@ METRIC_UNITS = {
     "solve_time_max": "s",
     "solve_time_p50": "s",
     "solve_time_p99": "s",
+    "solver_time_p50": "s",
+    "solver_time_p99": "s",
     "ttc_min": "s",
     "ttc_min_t": "s",
     "ttc_below_time": "s",
@@ -66,15 +68,21 @@ def answer_solve_times(rows: pd.DataFrame) -> np.ndarray:
 
 
 def planner_compute(rows: pd.DataFrame, counts: Counter, link: dict | None, stats) -> dict:
-    """Planner compute and link health of one ego: solve time p50 / p99 / max over its answers
-    [s] (wall clock), deadline misses (the link's count, lockstep and realtime alike) and
+    """Planner compute and link health of one ego: planner time p50 / p99 over its answers
+    [s] (`solve_time_*`: the whole plan() wall time, request received to trajectory returned,
+    as the log's `solve_time`), beside it the solver's share p50 / p99 [s] (`solver_time_*`,
+    from an in-process planner that keeps `stats.solve_times`; None otherwise: a planner process
+    does not send it), deadline misses (the link's count, lockstep and realtime alike) and
     cycles with the planner down (its `planner-down` events), retries (planners that count
     them), fallbacks."""
     st = answer_solve_times(rows)
     statuses = getattr(stats, "statuses", None) or {}
+    solver = np.asarray(getattr(stats, "solve_times", None) or [], dtype=float)
     return {
         "solve_time_p50": float(np.percentile(st, 50)) if st.size else None,
         "solve_time_p99": float(np.percentile(st, 99)) if st.size else None,
+        "solver_time_p50": float(np.percentile(solver, 50)) if solver.size else None,
+        "solver_time_p99": float(np.percentile(solver, 99)) if solver.size else None,
         "deadline_misses": (link or {}).get("deadline_misses", 0),
         "planner_down_cycles": counts["planner-down"],
         "retries": sum(n for k, n in statuses.items() if k.startswith("retry")) if stats else None,

@@ -30,7 +30,11 @@ LOG_COLUMNS = (
     ("d_vru", "clearance to the nearest pedestrian or cyclist [m]"),
     ("sumo_offset", "distance between SUMO's ego front bumper and the plant's [m]"),
     ("planner", "planner id of the trajectory followed"),
-    ("solve_time", "planner wall-clock time of that trajectory [s] (not deterministic)"),
+    (
+        "solve_time",
+        "planner time of that trajectory: the whole plan() wall time, request received to "
+        "trajectory returned [s] (not deterministic)",
+    ),
     ("fallback", "the ego followed a fallback trajectory"),
     ("ttc", "time to collision at constant velocities along the headings, footprints [s]"),
     ("ttc_other", "id of the road user or obstacle that TTC is measured against"),
@@ -41,7 +45,9 @@ LOG_COLUMNS = (
 """Columns of `log.parquet`, with units."""
 
 NONDETERMINISTIC_COLUMNS = ("solve_time",)
-"""Columns that hold wall-clock measurements; everything else is a pure function of the inputs."""
+"""Columns that hold wall-clock measurements; everything else is a pure function of the inputs
+(same scenario, seed and settings: bit-identical, in process or across planner processes, jobs
+and Dask; `tests/test_determinism.py`). The one place that names them."""
 
 
 @dataclass

@@ -7,6 +7,9 @@ first (a request that waited while a newer one arrived is answered no more: the 
 moved on). A malformed, truncated or oversized payload is dropped and counted; a payload of an
 unknown wire version is rejected with a log line naming the version; a planner exception is
 answered with a FAILED trajectory so the co-simulator falls back at once instead of at its deadline.
+
+Every answer's `solve_time` is the planner time (`cosim.links`): the wall time from decoding the
+request to the trajectory returned by `plan()`, measured here, whatever the planner put there.
 """
 
 from __future__ import annotations
@@ -118,7 +121,12 @@ class PlannerServer:
                     items.append(self._inbox.get_nowait())
                 except queue.Empty:
                     break
-            requests = [r for r in (self._decode(*i) for i in items) if r is not None]
+            requests = []
+            for i in items:
+                t0 = time.perf_counter()
+                got = self._decode(*i)
+                if got is not None:
+                    requests.append((*got, t0))
             if requests:
                 newest = max(requests, key=lambda r: r[0].seq)
                 self.stats.skipped_stale += len(requests) - 1
@@ -126,8 +134,9 @@ class PlannerServer:
 
     def handle(self, payload: bytes, codec: str) -> Trajectory | None:
         """Decode one request payload, plan, publish the answer."""
+        t0 = time.perf_counter()
         got = self._decode(payload, codec)
-        return None if got is None else self.answer(*got)
+        return None if got is None else self.answer(*got, received=t0)
 
     def _decode(self, payload: bytes, codec: str) -> tuple[PlanRequest, str] | None:
         self.stats.requests += 1
@@ -141,20 +150,17 @@ class PlannerServer:
             log.warning("dropped a malformed PlanRequest: %s", exc)
         return None
 
-    def answer(self, req: PlanRequest, codec: str) -> Trajectory:
-        """Plan for `req` and publish the trajectory."""
-        t0 = time.perf_counter()
+    def answer(self, req: PlanRequest, codec: str, received: float | None = None) -> Trajectory:
+        """Plan for `req` and publish the trajectory; `received`: `time.perf_counter()` when
+        its payload was taken up (its decoding), the start of the planner time (default: now)."""
+        t0 = time.perf_counter() if received is None else received
         try:
             traj = self.planner.plan(req)
         except Exception as exc:
             self.stats.planner_errors += 1
             log.error("planner %s failed on request %d: %s", self.planner.name, req.seq, exc)
             traj = failed_trajectory(req, self.planner.name)
-        solve = time.perf_counter() - t0
-        if traj.seq != req.seq or traj.ego_id != req.ego_id or not traj.solve_time:
-            traj = replace(
-                traj, seq=req.seq, ego_id=req.ego_id, solve_time=traj.solve_time or solve
-            )
+        traj = replace(traj, seq=req.seq, ego_id=req.ego_id, solve_time=time.perf_counter() - t0)
         payload = encode(traj, codec)
         self.stats.answered += 1  # counted before it leaves: the answer can beat the counter
         self._pub.put(payload, encoding=ENCODINGS[codec])

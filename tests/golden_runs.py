@@ -29,6 +29,8 @@ WALL_CLOCK_KEYS = {
     "solve_time_p50",
     "solve_time_p99",
     "solve_time_median",
+    "solver_time_p50",
+    "solver_time_p99",
     "solved_in_period",
     "perception_time_mean",
     "perception_time_max",
@@ -38,7 +40,7 @@ WALL_CLOCK_KEYS = {
     "homotopy_chosen",
 }
 """metrics.json keys that hold (or depend on) wall-clock measurements."""
-WALL_CLOCK_COLUMNS = ("solve_time",)
+from cosim.recorder import NONDETERMINISTIC_COLUMNS as WALL_CLOCK_COLUMNS  # noqa: E402
 
 
 def strip_wall_clock(obj):

@@ -223,7 +223,9 @@ class Trajectory:
     """Path curvature [1/m]."""
     planner_id: str = ""
     solve_time: float = 0.0
-    """Wall-clock time the planner spent on this trajectory [s]."""
+    """Planner time of this trajectory [s]: the wall time of the whole `plan()`, from receiving
+    the request to returning the trajectory, set by the caller of `plan()` (`cosim.links`,
+    `planners.server`); a planner's own figure is overwritten there."""
     status: TrajectoryStatus = TrajectoryStatus.OK
     ego_id: str = ""
     seq: int = -1
