@@ -64,33 +64,36 @@ def _point(solver, rng):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("which", ["compiled", "vm"])
 @settings(max_examples=8, deadline=None)
 @given(seed=st.integers(0, 2**31))
-def test_stagewise_derivatives_are_the_nlps_own(problem, seed):
+def test_stagewise_derivatives_are_the_nlps_own(problem, which, seed):
+    """The stage-wise Hessian and Jacobian, compiled to C (`compiled`) and in CasADi's virtual
+    machine (`vm`), equal the whole NLP's own. Without a C compiler the `compiled` id skips: its
+    functions would be the virtual machine's, and comparing them would check `vm` twice."""
     solver, own, compiled, vm = problem
+    if which == "compiled" and stagewise.compiler() is None:
+        pytest.skip("no C compiler on this machine: the compiled derivatives cannot be checked")
+    der = compiled if which == "compiled" else vm
+    assert der.compiled == (which == "compiled")
     rng = np.random.default_rng(seed)
     w, p = _point(solver, rng)
     lam_g = rng.normal(0.0, 1.0, solver.lbg.size)
     lam_f = rng.uniform(0.5, 2.0)
     ref_h = own["hess"](w, p, lam_f, lam_g)
     ref_j = own["jac"](w, p)
-    for der in (compiled, vm):
-        h = der.hess_lag(w, p, lam_f, lam_g)
-        assert der.hess_lag.sparsity_out(0) == own["hess"].sparsity_out(0)
-        assert np.allclose(ca.densify(h).full(), ca.densify(ref_h).full(), rtol=1e-9, atol=1e-9)
-        f, g = der.fg(w, p)
-        assert float(f) == pytest.approx(float(ref_j[0]), rel=1e-12)
+    h = der.hess_lag(w, p, lam_f, lam_g)
+    assert der.hess_lag.sparsity_out(0) == own["hess"].sparsity_out(0)
+    assert np.allclose(ca.densify(h).full(), ca.densify(ref_h).full(), rtol=1e-9, atol=1e-9)
+    f, g = der.fg(w, p)
+    assert float(f) == pytest.approx(float(ref_j[0]), rel=1e-12)
+    assert np.allclose(np.asarray(g).ravel(), np.asarray(ref_j[2]).ravel(), rtol=1e-12, atol=1e-12)
+    got = der.jac_fg(w, p)
+    for i in range(4):
+        assert der.jac_fg.sparsity_out(i) == own["jac"].sparsity_out(i)
         assert np.allclose(
-            np.asarray(g).ravel(), np.asarray(ref_j[2]).ravel(), rtol=1e-12, atol=1e-12
+            ca.densify(got[i]).full(), ca.densify(ref_j[i]).full(), rtol=1e-9, atol=1e-9
         )
-        got = der.jac_fg(w, p)
-        for i in range(4):
-            assert der.jac_fg.sparsity_out(i) == own["jac"].sparsity_out(i)
-            assert np.allclose(
-                ca.densify(got[i]).full(), ca.densify(ref_j[i]).full(), rtol=1e-9, atol=1e-9
-            )
-    assert compiled.compiled == (stagewise.compiler() is not None)
-    assert not vm.compiled
 
 
 @pytest.mark.slow
