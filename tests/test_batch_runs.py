@@ -109,19 +109,22 @@ def local_batches(tmp_path_factory):
         text=True,
     )
     rows = urban_dir / "rows"
-    t0 = time.monotonic()
-    while not (rows.is_dir() and len(list(rows.glob("v*.json"))) >= 2):
+    # an event, not a time: Ctrl-C once the first variant's row is on disk (the batch runs one
+    # variant at a time, so the next one is running and at least N - 1 are still to come)
+    while not (rows.is_dir() and list(rows.glob("v*.json"))):
         assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() - t0 < 120, "no variant finished in 120 s"
-        time.sleep(0.1)
+        time.sleep(0.05)
     family = _descendants(proc.pid)  # its zygote and the simulation running in it
+    seen = {p.name for p in rows.glob("v*.json")}
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     kept = {p.name: p.read_bytes() for p in rows.glob("v*.json")}
-    t0 = time.monotonic()
-    while any(_alive(p) for p in family) and time.monotonic() - t0 < 10:
-        time.sleep(0.1)
+    for _ in range(200):  # reaped zygote and simulation: at most 200 polls
+        if not any(_alive(p) for p in family):
+            break
+        time.sleep(0.05)
     interrupted = {
+        "seen": seen,
         "rc": proc.returncode,
         "stderr": err,
         "kept": kept,
@@ -163,7 +166,7 @@ def test_local_pool_and_dask_give_identical_tables(local_batches, dask_batches, 
     local, dask = local_batches[scenario].table, dask_batches[scenario].table
     assert len(local) == N and (local["status"] == "ok").all(), local["error"].tolist()
     assert list(local["variant"]) == list(range(N))
-    pd.testing.assert_frame_equal(local, dask)
+    pd.testing.assert_frame_equal(local, dask, check_exact=True)
     # the variant parameters are columns, and they really vary
     params = [c for c in local.columns if c in ("traffic_scale", "friction", "sumo_seed")]
     assert len(params) == 3 and all(local[p].nunique() == N for p in params)
@@ -180,7 +183,8 @@ def test_ctrl_c_keeps_finished_variants_and_resume_runs_only_the_missing(local_b
     assert it["rc"] == 130, it["stderr"]
     assert "--resume" in it["stderr"] and "\n" not in it["stderr"].strip()
     finished = len(it["kept"])
-    assert 2 <= finished < N
+    # every row finished before the signal is kept; the signal came with variants left to run
+    assert it["seen"] <= set(it["kept"]) and 1 <= finished < N
     assert len(it["table"]) == finished and (it["table"]["status"] == "ok").all()
     assert it["family"] and not it["left"]  # no zygote or simulation process left behind
     urban = local_batches["urban-vru"]
@@ -311,7 +315,8 @@ def test_planner_processes_give_the_in_process_table_and_keep_runs(tmp_path):
         LocalPool(1),
     )
     assert (procs.table["status"] == "ok").all(), procs.table["error"].tolist()
-    pd.testing.assert_frame_equal(inproc.table, procs.table)
+    # exact; the whole runs, encounters included, in tests/test_determinism.py
+    pd.testing.assert_frame_equal(inproc.table, procs.table, check_exact=True)
     run_dirs = list((tmp_path / "proc" / "runs" / "v00000").iterdir())
     assert len(run_dirs) == 1 and (run_dirs[0] / "metrics.json").is_file()
     settings = json.loads((run_dirs[0] / "settings.json").read_text())

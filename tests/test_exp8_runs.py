@@ -132,18 +132,24 @@ def test_planner_friction_belief_differs_from_the_road(setting, belief, tmp_path
 
 @pytest.mark.slow
 @pytest.mark.sumo
-def test_same_variant_twice_gives_the_same_log(setting, runs):
-    """Determinism with the MPCC (iteration caps, not time limits; reset() forgets the warm
-    start): the first variant again, on the same planner object, gives the same log."""
-    from cosim.recorder import NONDETERMINISTIC_COLUMNS
-
-    _, scen, res, _ = runs[0]
-    _, again, _ = _run(setting, scen)
-    cols = list(NONDETERMINISTIC_COLUMNS)
+@pytest.mark.zenoh
+def test_same_variant_twice_gives_the_same_log(setting, runs, tmp_path):
+    """Determinism with the MPCC (iteration caps, not time limits): the first variant again, with
+    a fresh MPCC in its own planner process over Zenoh (not the planner object of the first
+    run), gives the same log, bit for bit but for the wall-clock columns."""
     import pandas as pd
 
+    from cosim.recorder import NONDETERMINISTIC_COLUMNS
+    from cosim.runner import run_scenario
+
+    _, scen, res, _ = runs[0]
+    _, again, _ = run_scenario(scen, tmp_path, planners="process", deadline=120.0)
+    assert again.links["EGO"]["deadline_misses"] == 0
+    cols = list(NONDETERMINISTIC_COLUMNS)
     pd.testing.assert_frame_equal(
-        res.log.drop(columns=cols), again.log.drop(columns=cols), check_exact=True
+        res.log.drop(columns=cols).reset_index(drop=True),
+        again.log.drop(columns=cols).reset_index(drop=True),
+        check_exact=True,
     )
 
 

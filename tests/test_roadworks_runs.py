@@ -110,9 +110,13 @@ def test_without_perception_and_denm_the_collision_is_reported(runs):
 def test_planner_process_over_zenoh_gets_the_same_map(tmp_path):
     scen = load_scenario("roadworks").with_overrides(duration=3.0)
     _, local, _ = run_scenario(scen, tmp_path / "a", planners="in-process")
-    run_dir, remote, metrics = run_scenario(scen, tmp_path / "b", planners="process")
+    # lockstep with a deadline no healthy planner reaches: the answers, not the load, shape the log
+    run_dir, remote, metrics = run_scenario(
+        scen, tmp_path / "b", planners="process", deadline=120.0
+    )
     cols = [c for c in local.log.columns if c not in NONDETERMINISTIC_COLUMNS]
-    pd.testing.assert_frame_equal(local.log[cols], remote.log[cols])
+    # exact (the whole run, through the bollards, in tests/test_determinism.py)
+    pd.testing.assert_frame_equal(local.log[cols], remote.log[cols], check_exact=True)
     ups = json.loads((run_dir / "map_updates.json").read_text())
     assert [u["map_version"] for u in ups] == [1] and ups[0]["source"] == "denm"
     assert (run_dir / "roadworks.png").is_file()
