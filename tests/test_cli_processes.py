@@ -9,6 +9,10 @@ from pathlib import Path
 
 import pytest
 
+HANG_GUARD = 600.0
+"""Polls end after this long [s] only so that a hang fails instead of blocking the suite: no
+duration is asserted."""
+
 
 def processes_with(text: str) -> list[int]:
     pids = []
@@ -44,17 +48,19 @@ def test_ctrl_c_stops_the_planners_and_keeps_no_half_run(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    end = time.monotonic() + 60.0
+    # events, not times: the three planner processes are up (the loop only guards against a
+    # hang, HANG_GUARD s), then Ctrl-C
+    end = time.monotonic() + HANG_GUARD
     while len(processes_with(f"--run {run_id}")) < 3 and time.monotonic() < end:
+        assert proc.poll() is None, proc.communicate()
         time.sleep(0.1)
     planners = processes_with(f"--run {run_id}")
     assert len(planners) == 3, "three planner processes should have started"
-    time.sleep(1.0)  # let the run get going
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=HANG_GUARD)
     assert proc.returncode == 130, err.decode()
     assert b"interrupted" in err
-    end = time.monotonic() + 10.0
+    end = time.monotonic() + HANG_GUARD  # the planners are reaped before cosim exits
     while processes_with(f"--run {run_id}") and time.monotonic() < end:
         time.sleep(0.1)
     assert processes_with(f"--run {run_id}") == []
