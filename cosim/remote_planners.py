@@ -130,6 +130,11 @@ class PlannerProcesses:
                 p.wait()
 
 
+STARTUP_TIMEOUT_ENV = "COSIM_PLANNER_STARTUP_TIMEOUT"
+"""Environment variable: the planners' start-up timeout [s] when none is given (default 60; the
+slow tests raise it, as a loaded machine builds a CasADi planner slowly)."""
+
+
 @contextmanager
 def remote_planners(
     scenario: Scenario,
@@ -140,7 +145,7 @@ def remote_planners(
     attach: bool = False,
     codec: str = "msgpack",
     deadline: float = 1.0,
-    startup_timeout: float = 60.0,
+    startup_timeout: float | None = None,
     v2x_codec: str | None = None,
 ):
     """Yield `(link_factory, session, keys, processes)` for a run whose planners live in other
@@ -151,6 +156,8 @@ def remote_planners(
     monitors); without one, spawned planners in peer mode still get per-run credentials and the
     co-simulator's listener the per-run ACL.
     """
+    if startup_timeout is None:  # how long the planners may take to come up [s]
+        startup_timeout = float(os.environ.get(STARTUP_TIMEOUT_ENV, "60"))
     keys = Keys(run)
     settings = zenoh_settings or ZenohSettings()
     egos = [e.id for e in scenario.egos]

@@ -1,7 +1,9 @@
 """The default path: each of the four scenarios run end to end as `cosim run SCENARIO` runs it --
 the CLI in its own process, one planner process per ego over loopback Zenoh, the shipped
 defaults (msgpack, lockstep, 1 s deadline, the scenario's own planners and settings) -- over its
-golden duration, which includes its encounter, and its metrics.json checked."""
+golden duration, which includes its encounter, and its metrics.json checked. One thing differs
+from a user's shell: the planners' start-up timeout is raised (a hang guard for the loaded test
+machine, `COSIM_PLANNER_STARTUP_TIMEOUT`)."""
 
 from __future__ import annotations
 
@@ -13,7 +15,9 @@ from pathlib import Path
 
 import pytest
 from golden_runs import DURATIONS
-from test_determinism import ENCOUNTER
+from test_determinism import ENCOUNTER, STARTUP
+
+from cosim.remote_planners import STARTUP_TIMEOUT_ENV
 
 pytestmark = [pytest.mark.slow, pytest.mark.sumo, pytest.mark.zenoh]
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def cosim_run(name: str, out: Path) -> tuple[Path, dict]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    env[STARTUP_TIMEOUT_ENV] = STARTUP  # a hang guard only (shipped 60 s; see test_determinism)
     proc = subprocess.run(
         [sys.executable, "-m", "cosim.cli", "run", name, "--duration", f"{DURATIONS[name]:g}"]
         + ["--out", str(out), "--quiet"],

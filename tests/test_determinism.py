@@ -17,6 +17,7 @@ reaches (a miss would be an event, and the comparison would show it).
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -52,8 +53,18 @@ def same(a: pd.DataFrame, b: pd.DataFrame) -> None:
             assert np.array_equal(a[c].to_numpy(), b[c].to_numpy(), equal_nan=True), c
 
 
+STARTUP = "900"
+"""The planner processes' start-up timeout here [s] (`COSIM_PLANNER_STARTUP_TIMEOUT`; shipped 60 s):
+on the shared 2-core machine under load a CasADi planner took over 60 s to build. Only a
+hang guard: the comparison does not depend on it."""
+
+
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
+    from cosim.remote_planners import STARTUP_TIMEOUT_ENV
+
+    old = os.environ.get(STARTUP_TIMEOUT_ENV)
+    os.environ[STARTUP_TIMEOUT_ENV] = STARTUP  # before any zygote starts: children inherit it
     got: dict = {}
     yield got
     ex = got.pop("_dask", None)
@@ -63,6 +74,10 @@ def cache(tmp_path_factory):
     from cosim.batch.zygote import ZygotePool
 
     ZygotePool.process_default().close()
+    if old is None:
+        os.environ.pop(STARTUP_TIMEOUT_ENV)
+    else:
+        os.environ[STARTUP_TIMEOUT_ENV] = old
     print(
         "\nwall time of the determinism runs: "
         + ", ".join(f"{k} {v:.0f} s" for k, v in WALL.items())
