@@ -133,17 +133,21 @@ def test_planner_friction_belief_differs_from_the_road(setting, belief, tmp_path
 @pytest.mark.slow
 @pytest.mark.sumo
 @pytest.mark.zenoh
-def test_same_variant_twice_gives_the_same_log(setting, runs, tmp_path):
-    """Determinism with the MPCC (iteration caps, not time limits): the first variant again, with
-    a fresh MPCC in its own planner process over Zenoh (not the planner object of the first
-    run), gives the same log, bit for bit but for the wall-clock columns."""
+def test_same_variant_twice_gives_the_same_log(setting, tmp_path, monkeypatch):
+    """Determinism with the MPCC (iteration caps, not time limits): a variant run in process and
+    again with a fresh MPCC in its own planner process over Zenoh (not the planner object of the
+    first run) gives the same log, bit for bit but for the wall-clock columns."""
     import pandas as pd
 
     from cosim.recorder import NONDETERMINISTIC_COLUMNS
+    from cosim.remote_planners import STARTUP_TIMEOUT_ENV
     from cosim.runner import run_scenario
 
-    _, scen, res, _ = runs[0]
-    _, again, _ = run_scenario(scen, tmp_path, planners="process", deadline=120.0)
+    base = setting[0]
+    ((_, scen),) = variant_scenarios(base, base.space("step-out"), 1, 2026, tmp_path / "v")
+    _, res, _ = _run(setting, scen)
+    monkeypatch.setenv(STARTUP_TIMEOUT_ENV, "900")  # a hang guard on a loaded machine
+    _, again, _ = run_scenario(scen, tmp_path / "run", planners="process", deadline=120.0)
     assert again.links["EGO"]["deadline_misses"] == 0
     cols = list(NONDETERMINISTIC_COLUMNS)
     pd.testing.assert_frame_equal(
