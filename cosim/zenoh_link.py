@@ -13,6 +13,8 @@ import queue
 import time
 from dataclasses import dataclass
 
+import zenoh
+
 from v2x import codec_uper
 from v2x.codec import CodecError, WireVersionError, decode, encode
 from v2x.plan import PlanRequest, Trajectory
@@ -62,7 +64,11 @@ class ZenohPlannerLink(PlannerLink):
         """Event kind of the last None answer (`cosim.fallback`: missed-answer, planner-down)."""
         self._answers: queue.Queue = queue.Queue()
         self._submitted: tuple[int, float] = (-1, 0.0)
-        self._pub = session.declare_publisher(keys.request(ego_id))
+        # a request is never dropped on a full transmit queue (Zenoh's default for a put): in
+        # lockstep a dropped request or answer is a missed answer, a fallback, another log
+        self._pub = session.declare_publisher(
+            keys.request(ego_id), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         self._sub = session.declare_subscriber(
             keys.trajectory(ego_id), lambda s: self._answers.put(s.payload.to_bytes())
         )

@@ -21,6 +21,8 @@ import threading
 import time
 from dataclasses import dataclass, replace
 
+import zenoh
+
 from v2x.codec import CodecError, WireVersionError, decode, encode
 from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 from v2x.transport import ENCODINGS, Keys
@@ -88,7 +90,10 @@ class PlannerServer:
         self.stats = ServerStats()
         self._inbox: queue.Queue = queue.Queue()
         self._stop = threading.Event()
-        self._pub = session.declare_publisher(keys.trajectory(ego_id))
+        # an answer is never dropped on a full transmit queue (`cosim.zenoh_link`)
+        self._pub = session.declare_publisher(
+            keys.trajectory(ego_id), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         self._sub = session.declare_subscriber(keys.request(ego_id), self._on_request)
         # the V2X subscriber (which compiles the ASN.1 first) before the token: once the
         # co-simulator sees the planner up, it hears the V2X keys too
