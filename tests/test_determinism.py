@@ -162,7 +162,9 @@ def test_planner_processes_give_the_in_process_log(cache, tmp_path_factory, name
     local, m = single(cache, tmp_path_factory, name, "in-process")
     remote, m2 = single(cache, tmp_path_factory, name, "process")
     assert ENCOUNTER[name](m) and ENCOUNTER[name](m2)
-    assert m2["run"]["missed_answers"] == 0  # else the deadline, not the planner, shaped the log
+    # a miss against a 120 s lockstep deadline is a lost request or answer (or a stalled
+    # process), not a planner computing differently: said so, and nothing compared
+    assert m2["run"]["missed_answers"] == 0, "an answer missed the lockstep deadline: not compared"
     same(local, remote)
 
 
