@@ -36,6 +36,8 @@ WALL_CLOCK_KEYS = {
     "solver_status",
     "failed_cycles",
     "homotopy_chosen",
+    "solver_time_p50",
+    "solver_time_p99",
 }
 """metrics.json keys that hold (or depend on) wall-clock measurements."""
 WALL_CLOCK_COLUMNS = ("solve_time",)

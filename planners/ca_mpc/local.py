@@ -120,13 +120,20 @@ class LocalPlanner:
         xs, _ = self.layout.split(w)
         return xs[:, :2]
 
-    def solve(self, cycle: Cycle, params: np.ndarray, guess: np.ndarray | None = None) -> LocalPlan:
-        """Solve warm-started (or from `guess`, a stage-ordered variable vector)."""
+    def solve(
+        self,
+        cycle: Cycle,
+        params: np.ndarray,
+        guess: np.ndarray | None = None,
+        v_min: np.ndarray | None = None,
+    ) -> LocalPlan:
+        """Solve warm-started (or from `guess`, a stage-ordered variable vector); `v_min`: the
+        stages' speeds bounded from below (the pull-away)."""
         if guess is None:
             w0, lam_g, lam_x = self.guess(cycle)
         else:
             w0, lam_g, lam_x = guess, None, None
-        res = self.solver.solve(params, cycle.x_init, w0, lam_g, lam_x, cycle.s_max)
+        res = self.solver.solve(params, cycle.x_init, w0, lam_g, lam_x, cycle.s_max, v_min)
         xs, us = self.layout.split(res.w)
         plan = LocalPlan(states=xs, inputs=us, result=res, t=cycle.t)
         self.previous = plan

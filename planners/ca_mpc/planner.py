@@ -8,12 +8,22 @@ stepping onto the street makes the previous plan, which passed ahead of the pred
 infeasible and the interior point stalls on the wrong side), it is solved again from a yielding
 guess (braking to a stop): the single planner's poor man's guidance. When that fails too, the
 planner brakes at `emergency_decel` along the path (a DEGRADED trajectory; counted as
-"emergency-braking" in `stats.statuses`). A solve that stops at its iteration limit with the constraints
-met gives a DEGRADED trajectory. `stats` counts the solver statuses and keeps every solve time.
+"emergency-braking" in `stats.statuses`) -- only while it moves: a standing car without a
+feasible plan stays put ("standing-hold", an OK trajectory standing still). A solve that stops at
+its iteration limit with the constraints met gives a DEGRADED trajectory. `stats` counts the
+solver statuses and keeps every solve time.
+
+Clearance to VRUs (`keepout`, issue 21): a car standing or creeping (below `hold_speed`) whose
+quickest pull-away would come within `vru_clearance` of a pedestrian or cyclist over the next
+`vru_sweep_time` seconds stops and stands ("vru-hold") without solving; a moving car's plan that
+would (while moving) is replaced by a yielding one ("vru-guard"), and failing that treated as
+infeasible. Once the way is clear, the pull-away bounds the plan's speeds from below
+(`pull_away` setting): the quickest pull-away at the acceleration and jerk limits.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -24,10 +34,12 @@ from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from ..base import Planner
 from .cycle import Cycle, prepare
+from .keepout import VRU_CLASSES, along_reference, conflicts, pull_away
 from .local import LocalPlan, LocalPlanner, braking_speeds, plan_samples, profile_guess
 from .predict import ObstacleTracker, predict
 from .problem import LocalSolver
 from .settings import CaMpcSettings, CaMpcWeights
+from .zebra import pin_lost_walkers
 
 
 @dataclass
@@ -40,6 +52,10 @@ class PlannerStats:
     """Solver return status -> count."""
     chosen: Counter = field(default_factory=Counter)
     """T-MPC: executed homotopy class -> count."""
+    events: list = field(default_factory=list)
+    """(request time [s], outcome) of every cycle that did not execute a solved plan:
+    "emergency-braking", "standing-hold", "vru-hold" (and "vru-guard" when a plan was replaced
+    for brushing a VRU)."""
 
 
 def trajectory_from(
@@ -122,23 +138,32 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
 
 
 def emergency_trajectory(
-    cycle: Cycle, cfg: CaMpcSettings, request: PlanRequest, name: str, solve_time: float
+    cycle: Cycle,
+    cfg: CaMpcSettings,
+    request: PlanRequest,
+    name: str,
+    solve_time: float,
+    decel: float | None = None,
+    status: TrajectoryStatus = TrajectoryStatus.DEGRADED,
 ) -> Trajectory:
-    """Brake at `emergency_decel` along the reference from the ego's offset (steering held
-    straight relative to the path): what the planner does when no local plan is feasible."""
+    """Brake at `decel` (default `emergency_decel`) along the reference from the ego's offset
+    (steering held straight relative to the path): what the planner does when no local plan is
+    feasible; with `hold_decel` and an OK status, the stop of a car that holds for a VRU (and,
+    from standing, standing still)."""
+    decel = cfg.emergency_decel if decel is None else decel
     n = int(round(max(cfg.horizon, 1.0) / cfg.output_dt)) + 1
     tau = cfg.output_dt * np.arange(n)
     v0 = cycle.x_init[3]
-    t_stop = v0 / cfg.emergency_decel
-    v = np.maximum(v0 - cfg.emergency_decel * tau, 0.0)
-    dist = np.where(tau < t_stop, v0 * tau - 0.5 * cfg.emergency_decel * tau**2, 0.5 * v0 * t_stop)
+    t_stop = v0 / decel
+    v = np.maximum(v0 - decel * tau, 0.0)
+    dist = np.where(tau < t_stop, v0 * tau - 0.5 * decel * tau**2, 0.5 * v0 * t_stop)
     s = cycle.x_init[6] + dist
     h = np.interp(s, cycle.s_ref, cycle.heading_ref)
     x = np.interp(s, cycle.s_ref, cycle.x_ref) - cycle.d0 * np.sin(h)
     y = np.interp(s, cycle.s_ref, cycle.y_ref) + cycle.d0 * np.cos(h)
     x += request.ego.x - x[0]
     y += request.ego.y - y[0]
-    a = np.where(v > 0.0, -cfg.emergency_decel, 0.0)
+    a = np.where(v > 0.0, -decel, 0.0)
     return Trajectory(
         t=request.t + tau,
         x=x,
@@ -150,7 +175,7 @@ def emergency_trajectory(
         controls={"steer": np.zeros(n)},
         planner_id=name,
         solve_time=solve_time,
-        status=TrajectoryStatus.DEGRADED,
+        status=status,
         ego_id=request.ego_id,
         seq=request.seq,
     )
@@ -169,18 +194,33 @@ class CaMpcPlanner(Planner):
         self.solver = LocalSolver(self.settings)
         self.local = LocalPlanner(self.solver)
         cfg = self.settings
-        self.tracker = ObstacleTracker(cfg.track_timeout, cfg.sigma_pos_min)
+        self.tracker = ObstacleTracker(
+            cfg.track_timeout,
+            cfg.sigma_pos_min,
+            vru_timeout=max(cfg.vru_track_timeout, cfg.kerb_memory),
+        )
         self.stats = PlannerStats()
         self.last_cycle: Cycle | None = None
+        self.last_predictions: list = []
 
     def reset(self) -> None:
         self.local.reset()
         self.tracker.reset()
 
     def cycle(self, request: PlanRequest, nominal_from: LocalPlanner) -> Cycle:
-        """Tracks, predictions and the shared problem data of this request."""
+        """Tracks, predictions and the shared problem data of this request (every prediction,
+        not only the problem's: `last_predictions`)."""
         cfg = self.settings
         tracks = self.tracker.update(request)
+        rule = cfg.zebra_rule
+        if rule is not None:
+            tracks = pin_lost_walkers(tracks, request, cfg.vru_track_timeout, cfg.kerb_memory, rule)
+        else:
+            tracks = [
+                tr
+                for tr in tracks
+                if tr.cls not in VRU_CLASSES or request.t - tr.t <= cfg.vru_track_timeout
+            ]
         preds = predict(
             tracks,
             request.t,
@@ -191,6 +231,7 @@ class CaMpcPlanner(Planner):
             cfg.sigma_along,
             cfg.sigma_along_max,
         )
+        self.last_predictions = preds
         lay = self.solver.layout
         # the nominal motion: the warm start, needing the window first (a cycle without
         # obstacles gives it)
@@ -200,19 +241,117 @@ class CaMpcPlanner(Planner):
         self.last_cycle = cyc
         return cyc
 
+    def _stop(self, cyc, request, t0, outcome: str, decel: float) -> Trajectory:
+        """A stop at `decel` (standing still from standing), counted as `outcome`."""
+        self.stats.statuses[outcome] += 1
+        self.stats.events.append((float(request.t), outcome))
+        self.local.reset()  # the next solve starts cold, from where the car stands
+        return emergency_trajectory(
+            cyc,
+            self.settings,
+            request,
+            self.name,
+            time.perf_counter() - t0,
+            decel=decel,
+            status=TrajectoryStatus.OK,
+        )
+
+    def _sweep_stages(self) -> int:
+        cfg = self.settings
+        return min(int(math.ceil(cfg.vru_sweep_time / cfg.dt)), cfg.horizon_steps) + 1
+
+    def _pull_away(self, cyc: Cycle, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The quickest comfortable pull-away over n stages to the reference velocity ahead."""
+        cfg = self.settings
+        s0 = cyc.x_init[6]
+        ahead = (cyc.s_ref >= s0) & (cyc.s_ref <= s0 + cfg.v_max * cfg.horizon)
+        v_cap = float(np.min(cyc.v_ref[ahead])) if np.any(ahead) else float(cyc.v_ref[-1])
+        return pull_away(cyc.x_init[3], cyc.x_init[4], v_cap, n, cfg.dt, cfg.a_max, cfg.jerk_max)
+
+    def _brushes(self, request: PlanRequest, states: np.ndarray, n: int) -> tuple:
+        """VRUs the motion `states` (stages 0..n-1) brings within the margin while moving."""
+        cfg = self.settings
+        moving = states[:n, 3] > cfg.stand_speed
+        moving[0] = request.ego.speed > cfg.stand_speed
+        return conflicts(
+            request,
+            self.last_predictions,
+            states[:n, 0],
+            states[:n, 1],
+            states[:n, 2],
+            cfg.vru_clearance,
+            moving,
+        )
+
+    def _pull_away_bound(self, cyc: Cycle) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(v_min, guess) of a clear pull-away, or (None, None): no stop ahead, the pull-away
+        within every collision and road row of the problem and no VRU within the margin."""
+        cfg = self.settings
+        n = cfg.horizon_steps
+        v, dist = self._pull_away(cyc, n)
+        if cyc.zebra is not None or v[-1] - v[0] < 0.2:
+            return None, None
+        if cyc.x_init[6] + dist[-1] > cyc.s_max:
+            return None, None
+        lay = self.solver.layout
+        w = profile_guess(cyc, lay, v, np.full(n + 1, cyc.d0))
+        if self.solver.row_violation(w, cyc.params) > 1e-6:
+            return None, None
+        return np.maximum(v - 0.1, 0.0), w
+
     def plan(self, request: PlanRequest) -> Trajectory:
         t0 = time.perf_counter()
+        cfg = self.settings
         cyc = self.cycle(request, self.local)
-        plan = self.local.solve(cyc, cyc.params, stop_line_guess(self.local, cyc))
-        solve_time = plan.result.solve_time
+        v0 = cyc.x_init[3]
+        keep = cfg.vru_clearance > 0.0
+        n_sweep = self._sweep_stages()
+        if keep and v0 < cfg.hold_speed:
+            v, dist = self._pull_away(cyc, n_sweep - 1)
+            x, y, h = along_reference(cyc, dist)
+            moving = v > cfg.stand_speed
+            moving[0] = True  # the footprint where it stands: a VRU at its corner counts
+            if conflicts(request, self.last_predictions, x, y, h, cfg.vru_clearance, moving):
+                return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
+        v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
+        if guess is not None and keep:
+            xs = self.solver.layout.split(guess)[0]
+            if self._brushes(request, xs, n_sweep):
+                v_min, guess = None, None
+        solve_time = 0.0
+        plan = None
+        if v_min is not None:
+            plan = self.local.solve(cyc, cyc.params, guess, v_min)
+            solve_time += plan.result.solve_time
+            if plan.feasible:
+                self.stats.statuses["pull-away"] += 1
+            else:
+                self.stats.statuses["retry:pull-away"] += 1
+                plan = None
+        if plan is None:
+            plan = self.local.solve(cyc, cyc.params, stop_line_guess(self.local, cyc))
+            solve_time += plan.result.solve_time
+        tried_yield = False
         if not plan.feasible:  # a yielding guess: the warm start may sit on the wrong side
             self.stats.statuses["retry:" + plan.result.status] += 1
             plan = self.local.solve(cyc, cyc.params, yield_guess(cyc, self.solver))
             solve_time += plan.result.solve_time
+            tried_yield = True
         self.stats.statuses[plan.result.status] += 1
+        brushed = keep and plan.feasible and self._brushes(request, plan.states, n_sweep)
+        if brushed and not tried_yield:
+            self.stats.statuses["vru-guard"] += 1
+            self.stats.events.append((float(request.t), "vru-guard"))
+            plan = self.local.solve(cyc, cyc.params, yield_guess(cyc, self.solver))
+            solve_time += plan.result.solve_time
+            brushed = plan.feasible and self._brushes(request, plan.states, n_sweep)
         self.stats.solve_times.append(solve_time)
-        if not plan.feasible:
+        if not plan.feasible or brushed:
+            if v0 < cfg.stand_speed:
+                return self._stop(cyc, request, t0, "standing-hold", cfg.hold_decel)
             self.stats.statuses["emergency-braking"] += 1
+            self.stats.events.append((float(request.t), "emergency-braking"))
+            self.local.reset()
             return emergency_trajectory(
                 cyc, self.settings, request, self.name, time.perf_counter() - t0
             )

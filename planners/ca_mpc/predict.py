@@ -5,7 +5,9 @@ deliveries: CPM perceived objects (roadside units' and, where the scenario deliv
 ego's own sensors) and CAMs of other stations. Reports of the same road user from several
 sources are merged when their positions, brought to the same time, lie within `merge_gate` of
 each other and their classes agree (the most precise report wins). A report that is older than
-`track_timeout` is dropped; vehicles that are the ego itself (CPMs of roadside units see it) are
+`track_timeout` is dropped (a pedestrian's or cyclist's after `vru_timeout`: with lossy V2X a
+walker standing at the kerb may go unreported for longer than a second, and forgetting it is
+what brushes it); vehicles that are the ego itself (CPMs of roadside units see it) are
 dropped by position (a report of a vehicle within 0.4 ego lengths of the ego's footprint centre).
 
 `predict` turns each track into a constant-velocity Gaussian prediction over the horizon: mean
@@ -25,6 +27,8 @@ from v2x.messages import Cam, Cpm, StationType
 from v2x.plan import ObjectClass, PlanRequest
 
 from ..vehicle.footprint import cog_to_centre
+
+_VRU = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
 
 STATION_CLASS = {
     StationType.PEDESTRIAN: ObjectClass.PEDESTRIAN,
@@ -75,9 +79,14 @@ class ObstacleTracker:
     """Tracks from V2X deliveries, kept across requests."""
 
     def __init__(
-        self, track_timeout: float = 1.0, sigma_pos_min: float = 0.1, merge_gate: float = 1.5
+        self,
+        track_timeout: float = 1.0,
+        sigma_pos_min: float = 0.1,
+        merge_gate: float = 1.5,
+        vru_timeout: float | None = None,
     ) -> None:
         self.track_timeout = track_timeout
+        self.vru_timeout = track_timeout if vru_timeout is None else vru_timeout
         self.sigma_pos_min = sigma_pos_min
         self.merge_gate = merge_gate
         self.tracks: dict[tuple, Track] = {}
@@ -127,7 +136,11 @@ class ObstacleTracker:
                     )
                 )
         t = request.t
-        self.tracks = {k: tr for k, tr in self.tracks.items() if t - tr.t <= self.track_timeout}
+        self.tracks = {
+            k: tr
+            for k, tr in self.tracks.items()
+            if t - tr.t <= (self.vru_timeout if tr.cls in _VRU else self.track_timeout)
+        }
         ego = request.ego
         centre = cog_to_centre(ego.cog_to_front, ego.length)
         cx, cy = ego.x + centre * math.cos(ego.heading), ego.y + centre * math.sin(ego.heading)

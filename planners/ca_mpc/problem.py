@@ -379,13 +379,17 @@ class LocalSolver:
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
         s_max: float = np.inf,
+        v_min: np.ndarray | None = None,
     ) -> SolveResult:
         """Solve from the initial state `x_init` (7) with guess `w0`; the progress s stays
-        below `s_max` (the end of the route) at every stage."""
+        below `s_max` (the end of the route) at every stage and, with `v_min` (N+1), the speed
+        of stage k at least v_min[k] (k >= 1: the pull-away)."""
         nx = model.NX
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
         ubx[nx - 1 :: nx + model.NU] = s_max
         ubx[-1] = s_max
+        if v_min is not None:
+            lbx[3 :: nx + model.NU] = np.maximum(lbx[3 :: nx + model.NU], v_min)
         lbx[:nx] = x_init
         ubx[:nx] = x_init
         w0 = np.clip(np.asarray(w0, dtype=float), lbx, ubx)

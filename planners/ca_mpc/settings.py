@@ -143,6 +143,12 @@ class CaMpcSettings:
     """Smallest position standard deviation of a received object [m]."""
     track_timeout: float = 1.0
     """A tracked object not heard of for this long is forgotten [s]."""
+    vru_track_timeout: float = 2.5
+    """... a pedestrian or cyclist after this long (lossy V2X leaves a walker standing at the
+    kerb unreported for more than a second) [s] ..."""
+    kerb_memory: float = 6.0
+    """... but a walker whose path has reached a crossing of the route since its last report
+    is kept standing at the kerb there (`zebra.pin_lost_walkers`) for this long after it [s]."""
     relevance_distance: float = 60.0
     """Objects farther than this from the ego are ignored [m]."""
     solver: SolverName = "sqp-hpipm"
@@ -170,8 +176,30 @@ class CaMpcSettings:
     """... with the front bumper this far before the crossing's near edge [m] ..."""
     zebra_approach: float = 2.0
     """... counting a pedestrian this close to the crossing, standing or walking towards it [m] ..."""
+    zebra_approach_time: float = 2.0
+    """... or walking towards it and reaching it within this time [s] ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
+    vru_clearance: float = 0.5
+    """Clearance margin to pedestrians and cyclists (`keepout`): the car neither moves nor pulls
+    away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
+    over the next `vru_sweep_time` seconds (0: off) [m] ..."""
+    vru_sweep_time: float = 3.0
+    """... [s]."""
+    hold_speed: float = 1.0
+    """Below this speed a car with a VRU within the margin of its pull-away stops (at
+    `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
+    checked and, when it brushes a VRU, the car yields [m/s]."""
+    hold_decel: float = 2.0
+    """Deceleration of that stop [m/s^2]."""
+    stand_speed: float = 0.1
+    """Below this speed the car stands: a standing car that has no feasible plan stays put
+    ("standing-hold"); only a moving one brakes as an emergency [m/s]."""
+    pull_away: bool = True
+    """Once the way is clear (no VRU within the margin, no stop ahead, the quickest pull-away
+    within every collision and road row), the plan's speeds are bounded from below by that
+    pull-away (`keepout.pull_away`: a_max and jerk_max, to the reference velocity): the car
+    reaches its reference speed as fast as its acceleration and jerk limits allow."""
     emergency_decel: float = 5.0
     """When no local planner has a solution: brake along the path at this deceleration [m/s^2]
     (a DEGRADED trajectory from the planner itself, not the co-simulator's fallback)."""
@@ -191,6 +219,10 @@ class CaMpcSettings:
             raise ValueError(f"v_ref must be a speed > 0, got {self.v_ref}")
         if self.sqp_iters < 1 or not self.feas_tol > 0.0:
             raise ValueError("sqp_iters must be >= 1 and feas_tol > 0")
+        if not (self.vru_clearance >= 0.0 and self.vru_sweep_time > 0.0):
+            raise ValueError("vru_clearance must be >= 0 m and vru_sweep_time > 0 s")
+        if not (self.hold_speed >= 0.0 and self.hold_decel > 0.0 and self.stand_speed >= 0.0):
+            raise ValueError("hold_speed and stand_speed must be >= 0, hold_decel > 0")
 
     @property
     def horizon(self) -> float:
@@ -206,7 +238,10 @@ class CaMpcSettings:
         if not self.zebra_yield:
             return None
         return ZebraRule(
-            margin=self.zebra_margin, approach=self.zebra_approach, decel_max=self.zebra_decel_max
+            margin=self.zebra_margin,
+            approach=self.zebra_approach,
+            decel_max=self.zebra_decel_max,
+            approach_time=self.zebra_approach_time,
         )
 
 

@@ -394,6 +394,7 @@ class TMpcPlanner(Planner):
         if not cands:
             self.chosen_label = None
             self.stats.statuses["emergency-braking"] += 1
+            self.stats.events.append((float(request.t), "emergency-braking"))
             return emergency_trajectory(cyc, cfg, request, self.name, time.perf_counter() - t0)
         best = min(cands, key=lambda c: (c.score, c.slot))
         self.chosen_label = best.label

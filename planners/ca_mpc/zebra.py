@@ -10,11 +10,14 @@ near edge while a pedestrian (from the V2X deliveries, as every obstacle) is
 
 - on the crossing's surface (within `on_tolerance` of it), unless it has passed the car's path
   and walks away from it, or
-- within `approach` of the surface, standing (waiting to cross) or walking towards it.
+- within `approach` of the surface, standing (waiting to cross) or walking towards it, or
+  walking towards it and due to reach it within `approach_time` (a brisk walker 5 m away
+  reaches the stripes before a car pulling away from the stop line has cleared them).
 
 The stop applies only where the car can still make it braking at no more than `decel_max`; a
-car already on the stripes, or too close to stop, drives on, protected by the chance
-constraints. Only the first crossing ahead with a pedestrian to yield to counts.
+car past the stop line that can still stop before the stripes (one creeping up to them) stops
+where it is; a car already on the stripes, or too close to stop, drives on, protected by the
+chance constraints. Only the first crossing ahead with a pedestrian to yield to counts.
 """
 
 from __future__ import annotations
@@ -23,12 +26,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from shapely.geometry import Point, Polygon
 
 from hdmap.polyline import project_on_polyline
 from v2x.plan import Crossing, ObjectClass, PlanRequest
 
 from .predict import Prediction
+
+CREEP_DECEL = 2.0
+"""A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +57,9 @@ class ZebraRule:
     its half width from the path has passed it [m]."""
     decel_max: float = 4.0
     """The stop applies where braking at this deceleration still makes it [m/s^2]."""
+    approach_time: float = 2.0
+    """A pedestrian walking towards the surface who reaches it within this time is about to
+    cross [s]."""
 
 
 @dataclass(frozen=True)
@@ -79,7 +89,14 @@ def zebra_stop(
             continue  # on it or past it
         s_cog = c.s_in - rule.margin - ego.cog_to_front
         room = s_cog - s0
-        if room < 0.0 or v * v > 2.0 * rule.decel_max * room:
+        if room < 0.0:
+            # past the stop line, not on the stripes: a car that can still stop before them
+            # (one creeping up to the zebra) stops there, as close as it comfortably can
+            edge = c.s_in - s_front
+            if edge < 0.0 or v * v > 2.0 * rule.decel_max * edge:
+                continue  # too late to stop before it: drive on (over it)
+            s_cog = s0 + min(v * v / (2.0 * CREEP_DECEL), max(edge - 0.05, 0.0))
+        elif v * v > 2.0 * rule.decel_max * room:
             continue  # too late to stop before it: drive on (over it)
         who = _yield_to(c, walkers, ref, ego.width, rule)
         if who:
@@ -109,13 +126,84 @@ def _yield_to(
             )
             if not passed:
                 out.append(p.track.key)
-        elif dist <= rule.approach:
+        elif dist <= max(rule.approach, speed * rule.approach_time):
             if speed < rule.toward_speed:
-                out.append(p.track.key)  # waiting at the kerb
+                if dist <= rule.approach:
+                    out.append(p.track.key)  # waiting at the kerb
                 continue
             near = poly.exterior.interpolate(poly.exterior.project(pt))
             nx, ny = near.x - px, near.y - py
             norm = math.hypot(nx, ny)
-            if norm > 0.0 and (vx * nx + vy * ny) / norm > rule.toward_speed:
+            toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
+            if toward > rule.toward_speed and (
+                dist <= rule.approach or dist <= toward * rule.approach_time
+            ):
                 out.append(p.track.key)
     return tuple(sorted(out))
+
+
+def pin_lost_walkers(
+    tracks: list, request: PlanRequest, timeout: float, memory: float, rule: ZebraRule
+) -> list:
+    """The tracks with the walkers a driver remembers at a crossing: a pedestrian last seen off
+    the crossings of the route, walking, whose straight path brings it within `approach` of
+    one within `memory` seconds of its report, is taken to walk up to the crossing and stand
+    at the kerb where its path comes closest to it (the car itself may hide it from the
+    roadside unit, and its own sensor may not look there), where a constant-velocity
+    prediction would walk it on along the pavement. Such a walker is kept until `memory`
+    seconds after its last report; any other pedestrian or cyclist unreported for more than
+    `timeout` seconds is dropped."""
+    crossings = request.reference.crossings
+    out = []
+    for tr in tracks:
+        age = request.t - tr.t
+        if tr.cls is ObjectClass.PEDESTRIAN and crossings and age > 0.0:
+            got = _kerb(tr, age, memory, crossings, rule)
+            if got is not None:
+                out.append(got)
+                continue
+        if tr.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST) and age > timeout:
+            continue
+        out.append(tr)
+    return out
+
+
+def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
+    """`tr` as remembered at `age` (see `pin_lost_walkers`): standing at the kerb once its
+    path has reached it, the report as it is before; None: not walking towards a crossing."""
+    import dataclasses
+
+    speed = math.hypot(tr.vx, tr.vy)
+    if speed < rule.toward_speed:
+        return None
+    n = max(int(math.ceil(memory * speed / 0.2)), 1)
+    h = np.linspace(0.0, memory, n + 1)
+    px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
+    for c in crossings:
+        x0, x1, y0, y1 = (
+            float(np.min(c.x)),
+            float(np.max(c.x)),
+            float(np.min(c.y)),
+            float(np.max(c.y)),
+        )
+        a = rule.approach
+        if max(px.min(), x0 - a) > min(px.max(), x1 + a) or max(py.min(), y0 - a) > min(
+            py.max(), y1 + a
+        ):
+            continue  # its path never comes near this crossing's box
+        poly = Polygon(np.column_stack([c.x, c.y]))
+        dist = shapely.distance(poly, shapely.points(px, py))
+        if dist[0] <= rule.approach:
+            continue  # already at or on it: the zebra rule sees it as reported
+        near = np.flatnonzero(dist <= rule.approach)
+        if near.size == 0:
+            continue
+        k = int(near[0])
+        while k + 1 < dist.size and dist[k + 1] < dist[k]:
+            k += 1  # on to where the path comes closest: the kerb
+        if age < h[k]:
+            return tr  # still walking up to it
+        return dataclasses.replace(
+            tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+        )
+    return None

@@ -4,8 +4,8 @@ The `[vru]` table turns the feature on. Its metrics (`metrics`, under `run.vru.<
 seed's section 2.4 figures: safety (collisions, smallest clearance to a VRU), time efficiency
 (time to pass the closest encounter), comfort (accelerations and jerks while moving), the
 corridor kept, behaviour at the zebra (where the car stood, against the stripes) and planner
-compute. Its variant key `zebra_lead_time` (`variants`) places the ego before a zebra of its
-route; `cosim tune ca-mpc` (`tune`) tunes the CA-MPC weights on urban-vru's `[spaces.zebra]`.
+compute. Its variant keys (`variants`): `zebra_lead_time` places the ego before a zebra of its
+route, `step_out_time` adds a walker who steps out onto a crossing of it; `cosim tune ca-mpc` (`tune`) tunes the CA-MPC weights on urban-vru's `[spaces.zebra]`.
 """
 
 from __future__ import annotations
@@ -28,12 +28,15 @@ class VruSettings:
     """The crossing of the ego's route that `zebra_lead_time` refers to (0: the first)."""
     stop_zone: float = 15.0
     """A stand within this distance before a crossing's near edge is a stop at that crossing [m]."""
+    step_out_zebra: int = 1
+    """The crossing of the ego's route where the walker of `step_out_time` steps out (1: the
+    second; urban-vru's east arm, which no other walker uses)."""
 
     def __post_init__(self) -> None:
         if self.pass_before < 0.0 or self.pass_after < 0.0 or self.stop_zone < 0.0:
             raise ValueError("pass_before, pass_after and stop_zone must be >= 0 m")
-        if self.zebra < 0:
-            raise ValueError(f"zebra must be >= 0, got {self.zebra}")
+        if self.zebra < 0 or self.step_out_zebra < 0:
+            raise ValueError(f"zebra and step_out_zebra must be >= 0, got {self.zebra}")
 
 
 class VruFeature(Feature):
@@ -62,6 +65,12 @@ class VruFeature(Feature):
         "failed_cycles": "-",
         "solver_status": "cycles per solver status",
         "homotopy_chosen": "cycles per homotopy class chosen",
+        "min_dist_vru_moving": "m",
+        "emergency_moving": "cycles",
+        "emergency_standing": "cycles",
+        "hold_cycles": "cycles",
+        "solver_time_p50": "s",
+        "solver_time_p99": "s",
     }
     wall_clock_metrics = frozenset(
         {
@@ -72,6 +81,8 @@ class VruFeature(Feature):
             "solver_status",
             "homotopy_chosen",
             "failed_cycles",
+            "solver_time_p50",
+            "solver_time_p99",
         }
     )
     batch_columns = {
@@ -81,6 +92,9 @@ class VruFeature(Feature):
         "stripe_stand_steps": "steps the ego stood with its front past a zebra's near edge [-]",
         "stop_margin_min": "smallest front-bumper distance to a zebra's near edge at a stop [m]",
         "boundary_violations": "steps with the footprint outside the corridor [-]",
+        "min_dist_vru_moving": "smallest clearance to a VRU while the ego moved [m]",
+        "emergency_moving": "planner cycles of emergency braking while the ego moved [-]",
+        "emergency_standing": "planner cycles of emergency braking while the ego stood [-]",
     }
     variant_keys = {
         "zebra_lead_time": KeySpec(
@@ -89,9 +103,15 @@ class VruFeature(Feature):
             60.0,
             "each ego departs this long (at its departure speed) before a zebra of its route",
         ),
+        "step_out_time": KeySpec(
+            "s",
+            0.0,
+            3600.0,
+            "a pedestrian steps onto a crossing of the ego's route without pausing at this time",
+        ),
     }
 
-    smaller_is_worse = frozenset({"min_dist_vru", "stop_margin_min"})
+    smaller_is_worse = frozenset({"min_dist_vru", "stop_margin_min", "min_dist_vru_moving"})
 
     @classmethod
     def add_commands(cls, commands, bench) -> None:
@@ -106,16 +126,30 @@ class VruFeature(Feature):
 
             for e in scenario.egos:
                 zebra_s(scenario, e.route, scenario.feature("vru").zebra)
+        if "step_out_time" in space.keys:
+            from .variants import _crossing_arms
+
+            for e in scenario.egos:
+                _crossing_arms(
+                    str(scenario.net_file), tuple(e.route), scenario.feature("vru").step_out_zebra
+                )
 
     @classmethod
     def apply_variant(cls, scenario, params, workdir):
-        if "zebra_lead_time" not in params:
-            return scenario
-        from .variants import apply_zebra_lead
+        from .variants import apply_step_out, apply_zebra_lead
 
-        return apply_zebra_lead(
-            scenario, float(params["zebra_lead_time"]), scenario.feature("vru").zebra
-        )
+        if "zebra_lead_time" in params:
+            scenario = apply_zebra_lead(
+                scenario, float(params["zebra_lead_time"]), scenario.feature("vru").zebra
+            )
+        if "step_out_time" in params:
+            scenario = apply_step_out(
+                scenario,
+                float(params["step_out_time"]),
+                scenario.feature("vru").step_out_zebra,
+                workdir,
+            )
+        return scenario
 
     def metrics(self, result, egos) -> dict:
         from .metrics import vru_metrics

@@ -18,7 +18,15 @@ metrics.json under `run.vru`.
 - `cycles`, `solved_in_period` (share of planning cycles whose trajectory took at most the
   planner period, 0.1 s, to compute) and `solve_time_p50/p99/max` [s];
 - `solver_status`: the solver statuses the planner counted (in-process planners; a planner in
-  another process reports only failures, as `failed_cycles`).
+  another process reports only failures, as `failed_cycles`);
+- `min_dist_vru_moving` [m]: the smallest clearance to a VRU at the steps the ego moved (speed
+  above `MOVING_SPEED`; None if it never came near one while moving);
+- `emergency_moving`, `emergency_standing`: planner cycles answered with emergency braking
+  while the ego moved / stood (its logged speed at the request time against `MOVING_SPEED`),
+  `hold_cycles`: cycles the planner held the car for a VRU or stood without a feasible plan
+  (in-process ca-mpc: its `stats.events`; None for other planners);
+- `solver_time_p50/p99` [s]: the solver's share of the planner time (`solve_time_*` are the
+  whole `plan()` call's wall clock; in-process ca-mpc, None for other planners).
 """
 
 from __future__ import annotations
@@ -33,6 +41,8 @@ from ...metrics import COLLISION_KINDS, JERK_MIN_SPEED
 
 STAND_SPEED = 0.05
 """Below this speed the ego stands [m/s]."""
+MOVING_SPEED = 0.1
+"""Above this speed the ego moves (for the clearance and emergency figures) [m/s]."""
 STRIPE_TOLERANCE = 0.05
 """A front bumper this far past a crossing's near edge still stands before the stripes [m]."""
 
@@ -95,6 +105,7 @@ def ego_vru_metrics(result, settings, ego_id: str) -> dict:
     m["solver_status"] = dict(sorted(stats.statuses.items())) if stats is not None else None
     if stats is not None and getattr(stats, "chosen", None):
         m["homotopy_chosen"] = dict(sorted(stats.chosen.items()))
+    m.update(moving_figures(t, speed, d_vru, stats))
     m["failed_cycles"] = sum(
         1
         for e in result.events
@@ -103,6 +114,37 @@ def ego_vru_metrics(result, settings, ego_id: str) -> dict:
         and "failure" in e.detail
     )
     return m
+
+
+def moving_figures(t, speed, d_vru, stats) -> dict:
+    """Clearance while moving, emergency cycles while moving / standing, hold cycles and the
+    solver's share of the planner time (see the module docstring)."""
+    moving = speed > MOVING_SPEED
+    near = moving & np.isfinite(d_vru)
+    out: dict = {"min_dist_vru_moving": float(np.min(d_vru[near])) if near.any() else None}
+    events = getattr(stats, "events", None)
+    if events is None:
+        out.update(
+            emergency_moving=None,
+            emergency_standing=None,
+            hold_cycles=None,
+            solver_time_p50=None,
+            solver_time_p99=None,
+        )
+        return out
+    em = np.array([te for te, kind in events if kind == "emergency-braking"], dtype=float)
+    if em.size and t.size:
+        idx = np.clip(np.searchsorted(t, em - 1e-9), 0, t.size - 1)
+        em_moving = speed[idx] > MOVING_SPEED
+    else:
+        em_moving = np.zeros(0, dtype=bool)
+    out["emergency_moving"] = int(np.sum(em_moving))
+    out["emergency_standing"] = int(np.sum(~em_moving))
+    out["hold_cycles"] = sum(1 for _, kind in events if kind in ("vru-hold", "standing-hold"))
+    solver = np.asarray(stats.solve_times, dtype=float)
+    out["solver_time_p50"] = float(np.percentile(solver, 50)) if solver.size else None
+    out["solver_time_p99"] = float(np.percentile(solver, 99)) if solver.size else None
+    return out
 
 
 def zebra_stops(front, speed, crossings, length: float, zone: float) -> dict:

@@ -1,0 +1,133 @@
+"""Keeping a clearance margin to pedestrians and cyclists (issue 21): the car neither moves nor
+pulls away while a VRU (from the V2X deliveries, as every obstacle) is, or is predicted to be,
+within `margin` of the footprint the car sweeps over the next seconds.
+
+Space-time check. The car's footprint (the length x width rectangle) is placed at the stages of
+a motion over the next `sweep_time` seconds: the plan the solver returned, or the pull-away
+(`pull_away`: from the current speed and acceleration to the reference velocity at the
+acceleration and jerk limits) for a car that stands or creeps. Each VRU's predicted mean at the
+same stage is a capsule along its velocity (a walker is nearly a disc, a cyclist a bar along its
+heading). A VRU whose clearance to the footprint at some stage is below `margin` is a conflict.
+Because the footprint at stage 0 is where the car is now, a walker who has just passed the
+car's path counts until it has cleared the footprint's corners by the margin. VRUs behind the
+rear bumper do not count (a cyclist that caught up behind a waiting car: keeping that distance
+is the follower's job).
+
+The clearance is measured on the predictions' means; the chance constraints keep the
+uncertainty in the solver's problem (`chance`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from v2x.plan import ObjectClass, PlanRequest
+
+from ..vehicle.footprint import cog_to_centre
+from .predict import Prediction
+
+VRU_CLASSES = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
+
+
+def pull_away(
+    v0: float, a0: float, v_cap: np.ndarray | float, n: int, dt: float, a_max: float, jerk: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(speeds, distances) at the stages 0..n of the quickest comfortable pull-away: the
+    acceleration rises from a0 at `jerk` to `a_max` and eases off at `jerk` so that the speed
+    reaches `v_cap` (a number, or per stage) without overshoot [m/s], [m]."""
+    cap = np.broadcast_to(np.asarray(v_cap, dtype=float), (n + 1,))
+    v = np.empty(n + 1)
+    dist = np.zeros(n + 1)
+    v[0], a = max(v0, 0.0), min(a0, a_max)
+    for k in range(n):
+        room = max(float(cap[k + 1]) - v[k], 0.0)
+        a = min(a + jerk * dt, a_max, math.sqrt(2.0 * jerk * room))
+        v[k + 1] = min(max(v[k] + a * dt, 0.0), max(float(cap[k + 1]), v[k]))
+        dist[k + 1] = dist[k] + 0.5 * (v[k] + v[k + 1]) * dt
+    return v, dist
+
+
+def _capsule(pr: Prediction) -> tuple[float, float, float, float]:
+    """(unit x, unit y, half length, radius) of a VRU's capsule along its velocity [m]."""
+    tr = pr.track
+    speed = math.hypot(tr.vx, tr.vy)
+    length, width = max(tr.length, 0.3), max(tr.width, 0.3)
+    if speed < 0.2 or length <= width:
+        return 1.0, 0.0, 0.0, 0.5 * math.hypot(length, width)
+    return tr.vx / speed, tr.vy / speed, 0.5 * (length - width), 0.5 * width
+
+
+def clearances(
+    request: PlanRequest, xs: np.ndarray, ys: np.ndarray, hs: np.ndarray, pr: Prediction
+) -> np.ndarray:
+    """Clearance [m] of the VRU `pr` (its predicted means) to the car's footprint with its
+    reference point at (xs, ys) and heading hs at the stages 0..len(xs)-1."""
+    ego = request.ego
+    centre = cog_to_centre(ego.cog_to_front, ego.length)
+    k = len(xs)
+    ux, uy, half, radius = _capsule(pr)
+    # the capsule's axis sampled at 5 points (its ends and between): point-to-rectangle each
+    f = np.linspace(-half, half, 5) if half > 0.0 else np.zeros(1)
+    px = pr.mu[:k, 0:1] + f[None, :] * ux
+    py = pr.mu[:k, 1:2] + f[None, :] * uy
+    c, s = np.cos(hs)[:, None], np.sin(hs)[:, None]
+    cx = xs[:, None] + centre * c
+    cy = ys[:, None] + centre * s
+    lon = (px - cx) * c + (py - cy) * s
+    lat = -(px - cx) * s + (py - cy) * c
+    dx = np.maximum(np.abs(lon) - 0.5 * ego.length, 0.0)
+    dy = np.maximum(np.abs(lat) - 0.5 * ego.width, 0.0)
+    return np.min(np.hypot(dx, dy), axis=1) - radius
+
+
+def behind(request: PlanRequest, pr: Prediction) -> bool:
+    """The VRU is behind the car's rear bumper now."""
+    ego = request.ego
+    rear = ego.cog_to_front - ego.length
+    lon = (pr.mu[0, 0] - ego.x) * math.cos(ego.heading) + (pr.mu[0, 1] - ego.y) * math.sin(
+        ego.heading
+    )
+    return lon < rear
+
+
+def conflicts(
+    request: PlanRequest,
+    predictions,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    hs: np.ndarray,
+    margin: float,
+    moving: np.ndarray | None = None,
+) -> tuple:
+    """Keys of the VRUs closer than `margin` to the footprint at some stage of the motion
+    (xs, ys, hs); with `moving` (bool per stage), only at the stages where the car moves."""
+    out = []
+    for pr in predictions:
+        if pr.track.cls not in VRU_CLASSES or behind(request, pr):
+            continue
+        gap = clearances(request, xs, ys, hs, pr)
+        hit = gap < margin
+        if moving is not None:
+            hit &= moving
+        if np.any(hit):
+            out.append(pr.track.key)
+    return tuple(sorted(out))
+
+
+def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, heading) of the reference point moved `dist` [m] along the reference from the
+    car's position, on its lateral offset (the heading of the car at stage 0)."""
+    s = cycle.x_init[6] + dist
+    s_end = cycle.s_ref[-1]
+    sc = np.minimum(s, s_end)
+    h = np.interp(sc, cycle.s_ref, cycle.heading_ref)
+    extra = np.maximum(s - s_end, 0.0)
+    x = np.interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - cycle.d0 * np.sin(h)
+    y = np.interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + cycle.d0 * np.cos(h)
+    x += cycle.x_init[0] - x[0]
+    y += cycle.x_init[1] - y[0]
+    h = h.copy()
+    h[0] = cycle.x_init[2]
+    return x, y, h

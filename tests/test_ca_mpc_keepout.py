@@ -1,0 +1,180 @@
+"""The VRU clearance of ca-mpc (issue 21, planners.ca_mpc.keepout): the quickest comfortable
+pull-away against its closed form, the footprint clearance against geometry, the walkers a
+driver remembers at the kerb, and the planner holding, standing and pulling away on synthetic
+requests (no SUMO)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from exp1_helpers import arc_reference, closed_loop, ego_state, request
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.ca_mpc.keepout import clearances, conflicts, pull_away
+from planners.ca_mpc.planner import CaMpcPlanner
+from planners.ca_mpc.predict import Track, predict
+from planners.ca_mpc.settings import CaMpcSettings
+from planners.ca_mpc.zebra import ZebraRule, pin_lost_walkers
+from v2x.plan import Crossing, ObjectClass, TrajectoryStatus
+
+EGO = ego_state(0.0, 0.0, 0.0, 0.0)
+FRONT, REAR, HALF_W = 1.95, 1.95 - 4.69, 0.5 * 1.85
+"""The helpers' car: front and rear bumper from the reference point, half width [m]."""
+
+
+def _track(x, y, vx=0.0, vy=0.0, cls=ObjectClass.PEDESTRIAN, t=0.0, key=1, size=(0.3, 0.6)):
+    return Track(
+        key=("cpm", 900, key),
+        cls=cls,
+        t=t,
+        x=x,
+        y=y,
+        vx=vx,
+        vy=vy,
+        length=size[0],
+        width=size[1],
+        var=(0.01, 0.0, 0.01),
+    )
+
+
+def _pred(*args, **kw):
+    return predict([_track(*args, **kw)], 0.0, 35, 0.2, 0.15)[0]
+
+
+# -- the pull-away -------------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(v_cap=st.floats(1.0, 14.0), a_max=st.floats(0.5, 3.0), jerk=st.floats(0.5, 6.0))
+def test_the_pull_away_keeps_its_limits_and_reaches_the_cap_without_overshoot(v_cap, a_max, jerk):
+    dt = 0.05
+    v, dist = pull_away(0.0, 0.0, v_cap, 800, dt, a_max, jerk)
+    a = np.diff(v) / dt
+    assert np.all(a <= a_max + 1e-9) and np.all(a >= -1e-9)
+    assert np.all(np.diff(a) / dt <= jerk + 1e-6)
+    assert np.all(v <= v_cap + 1e-9)
+    assert np.allclose(np.diff(dist), 0.5 * (v[1:] + v[:-1]) * dt)
+    # closed form from standing: jerk up to a_max (if the cap allows), hold, jerk down; the
+    # time to within 1 % of the cap is at most the continuous profile's plus two steps
+    t_ramp = a_max / jerk
+    if v_cap >= a_max * t_ramp:  # both ramps, a_max reached
+        t_full = 2 * t_ramp + (v_cap - a_max * t_ramp) / a_max
+    else:  # triangular: the peak a = sqrt(v_cap jerk)
+        t_full = 2 * math.sqrt(v_cap / jerk)
+    reached = np.flatnonzero(v >= 0.99 * v_cap)
+    assert reached.size and reached[0] * dt <= t_full + 2 * dt
+
+
+def test_the_pull_away_reaches_urban_speed_in_the_time_the_limits_give():
+    """From rest to 5 m/s at 2.5 m/s^2 and 4 m/s^3: 0.625 s of ramp to 0.78 m/s, then 1.69 s at
+    2.5 m/s^2 (2.31 s); the stage grid of 0.2 s adds at most a stage."""
+    v, _ = pull_away(0.0, 0.0, 8.3, 35, 0.2, 2.5, 4.0)
+    t5 = 0.2 * np.flatnonzero(v >= 5.0)[0]
+    assert 2.31 - 1e-9 <= t5 <= 2.31 + 0.2
+
+
+# -- clearance and conflicts ---------------------------------------------------------------------
+@settings(max_examples=80, deadline=None)
+@given(x=st.floats(-8.0, 8.0), y=st.floats(-5.0, 5.0))
+def test_clearance_of_a_standing_walker_is_its_distance_to_the_footprint(x, y):
+    pr = _pred(x, y)
+    centre = FRONT - 0.5 * 4.69
+    dx = max(abs(x - centre) - 0.5 * 4.69, 0.0)
+    dy = max(abs(y) - HALF_W, 0.0)
+    got = clearances(request(0.0, EGO, arc_reference(None), 5.0), *(np.zeros(1),) * 3, pr)
+    assert got[0] == pytest.approx(math.hypot(dx, dy) - 0.5 * math.hypot(0.3, 0.6), abs=1e-9)
+
+
+def test_a_walker_counts_until_it_has_cleared_the_corners_by_the_margin():
+    req = request(0.0, EGO, arc_reference(None), 5.0)
+    r = 0.5 * math.hypot(0.3, 0.6)
+    zeros = (np.zeros(1),) * 3
+    # beside the front corner, walking away: in conflict within the margin, free beyond it
+    near = _pred(FRONT + 0.2, HALF_W + r + 0.4, 0.0, 1.5)
+    far = _pred(FRONT + 0.2, HALF_W + r + 0.6, 0.0, 1.5)
+    assert conflicts(req, [near], *zeros, 0.5) == (("cpm", 900, 1),)
+    assert conflicts(req, [far], *zeros, 0.5) == ()
+    # behind the rear bumper: the follower's business
+    assert conflicts(req, [_pred(REAR - 0.3, 0.0, cls=ObjectClass.CYCLIST)], *zeros, 0.5) == ()
+
+
+def test_a_cyclist_is_a_bar_along_its_heading():
+    """A cyclist 1.7 m long riding across 1.0 m ahead of the bumper: its front wheel is nearer
+    than its centre."""
+    req = request(0.0, EGO, arc_reference(None), 5.0)
+    bike = _pred(FRONT + 1.0 + 0.325, 0.0, 4.0, 0.0, cls=ObjectClass.CYCLIST, size=(1.7, 0.65))
+    got = clearances(req, *(np.zeros(1),) * 3, bike)[0]
+    # riding along x: its rear end at centre - 0.525 m, radius 0.325 m
+    assert got == pytest.approx(1.0 + 0.325 - 0.525 - 0.325, abs=1e-9)
+
+
+# -- the walker remembered at the kerb -----------------------------------------------------------
+ZEBRA = Crossing(
+    s_in=40.0, s_out=44.0, x=np.array([40.0, 44.0, 44.0, 40.0]), y=np.array([-3.2, -3.2, 3.2, 3.2])
+)
+
+
+def test_an_unreported_walker_heading_for_the_zebra_waits_at_its_kerb():
+    ref = dataclasses.replace(arc_reference(None, b_left=4.8, b_right=1.6), crossings=(ZEBRA,))
+    rule = ZebraRule()
+    walker = _track(30.0, -4.2, 2.0, 0.0)  # on the pavement, 10 m before the zebra
+    ego = ego_state(30.0, 0.0, 0.0, 0.0)
+    # fresh: as reported
+    assert pin_lost_walkers([walker], request(1.0, ego, ref, 8.0), 2.5, 6.0, rule) == [walker]
+    # 5 s unreported: its prediction would be 10 m on, past the zebra; it stands at the kerb
+    (got,) = pin_lost_walkers([walker], request(5.0, ego, ref, 8.0), 2.5, 6.0, rule)
+    assert (got.vx, got.vy) == (0.0, 0.0)
+    assert 40.0 - 0.3 <= got.x <= 44.0 + 0.3 and got.y == pytest.approx(-4.2)
+    # a walker on the pavement going nowhere near a crossing is dropped after the timeout
+    stroll = _track(0.0, -4.2, -1.5, 0.0)
+    assert pin_lost_walkers([stroll], request(3.0, ego, ref, 8.0), 2.5, 6.0, rule) == []
+
+
+# -- the planner ---------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def ca_mpc():
+    return CaMpcPlanner(CaMpcSettings(v_ref_from_target=True))
+
+
+@pytest.mark.slow
+def test_a_standing_car_holds_for_a_walker_at_its_corner_then_pulls_away_decisively(ca_mpc):
+    """Standing, a walker 0.3 m off its front corner walks away across the road at 1.5 m/s:
+    the car holds (standing, no emergency) until the walker is past the margin (0.5 m beyond
+    the corner: 0.13 s of walking) and then reaches 5 m/s in about the time the jerk and
+    acceleration limits give (2.3 s; the 0.1 s planning period and the 0.2 s stages add a
+    little)."""
+    ca_mpc.reset()
+    ca_mpc.stats.statuses.clear()
+    ca_mpc.stats.events.clear()
+    r = 0.5 * math.hypot(0.3, 0.6)
+    y0 = HALF_W + r + 0.3
+    walk = lambda t: [(7, ObjectClass.PEDESTRIAN, FRONT + 0.5, y0 + 1.5 * t, 0.0, 1.5, 0.3, 0.6)]
+    _, trajs, egos = closed_loop(
+        ca_mpc, arc_reference(None), ego_state(0.0, 0.0, 0.0, 0.0), 8.3, 60, objects_at=walk
+    )
+    v = np.array([e.speed for e in egos])
+    t = 0.1 * np.arange(v.size)
+    gap = y0 + 1.5 * t - HALF_W - r
+    assert ca_mpc.stats.statuses["vru-hold"] >= 1
+    assert np.all(v[gap < 0.5] < 0.1)  # stood while the walker was within the margin
+    assert ca_mpc.stats.statuses["emergency-braking"] == 0
+    assert all(tr.status is TrajectoryStatus.OK for tr in trajs)
+    moved = t[np.flatnonzero(v > 0.1)[0]]
+    t5 = t[np.flatnonzero(v >= 5.0)[0]]
+    assert t5 - moved < 2.31 + 0.6
+
+
+@pytest.mark.slow
+def test_a_standing_car_without_a_feasible_plan_stays_put_without_an_emergency():
+    """A standing car boxed in by a walker standing right at its front bumper (inside every
+    disc's back-off): no emergency braking, a standing hold, the car does not move."""
+    planner = CaMpcPlanner(CaMpcSettings(v_ref_from_target=True, vru_clearance=0.0))
+    ped = lambda t: [(7, ObjectClass.PEDESTRIAN, FRONT + 0.4, 0.0, 0.0, 0.0, 0.3, 0.6)]
+    _, trajs, egos = closed_loop(
+        planner, arc_reference(None), ego_state(0.0, 0.0, 0.0, 0.0), 8.3, 20, objects_at=ped
+    )
+    assert max(e.speed for e in egos) < 0.1
+    assert planner.stats.statuses["emergency-braking"] == 0
+    assert all(tr.status is not TrajectoryStatus.FAILED for tr in trajs)
