@@ -137,6 +137,28 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
     return yield_guess(cycle, local.solver, even)
 
 
+def gentle_stop(v0: float, a0: float, decel: float, jerk: float, tau: np.ndarray):
+    """(speed, acceleration, distance) at the times `tau` (from 0) of a stop from (v0, a0)
+    with the deceleration at most `decel` and changing at most at `jerk`, easing off to a
+    stand (a = -sqrt(2 jerk v) near it) [m/s, m/s^2, m]."""
+    h = 0.01
+    steps = int(round(float(tau[-1]) / h)) + 1
+    v = np.empty(steps)
+    a = np.empty(steps)
+    d = np.empty(steps)
+    v[0], a[0], d[0] = max(v0, 0.0), min(a0, 0.0) if v0 <= 0.0 else a0, 0.0
+    for k in range(steps - 1):
+        if v[k] <= 0.0:
+            v[k + 1], a[k + 1], d[k + 1] = 0.0, 0.0, d[k]
+            continue
+        a_next = max(a[k] - jerk * h, -min(decel, math.sqrt(2.0 * jerk * v[k])))
+        v[k + 1] = max(v[k] + 0.5 * (a[k] + a_next) * h, 0.0)
+        a[k + 1] = a_next if v[k + 1] > 0.0 else 0.0
+        d[k + 1] = d[k] + 0.5 * (v[k] + v[k + 1]) * h
+    grid = h * np.arange(steps)
+    return np.interp(tau, grid, v), np.interp(tau, grid, a), np.interp(tau, grid, d)
+
+
 def emergency_trajectory(
     cycle: Cycle,
     cfg: CaMpcSettings,
@@ -145,25 +167,29 @@ def emergency_trajectory(
     solve_time: float,
     decel: float | None = None,
     status: TrajectoryStatus = TrajectoryStatus.DEGRADED,
+    jerk: float | None = None,
 ) -> Trajectory:
     """Brake at `decel` (default `emergency_decel`) along the reference from the ego's offset
     (steering held straight relative to the path): what the planner does when no local plan is
-    feasible; with `hold_decel` and an OK status, the stop of a car that holds for a VRU (and,
-    from standing, standing still)."""
+    feasible; with `hold_decel`, a `jerk` limit and an OK status, the stop of a car that holds
+    for a VRU (`gentle_stop`; from standing, standing still)."""
     decel = cfg.emergency_decel if decel is None else decel
     n = int(round(max(cfg.horizon, 1.0) / cfg.output_dt)) + 1
     tau = cfg.output_dt * np.arange(n)
     v0 = cycle.x_init[3]
-    t_stop = v0 / decel
-    v = np.maximum(v0 - decel * tau, 0.0)
-    dist = np.where(tau < t_stop, v0 * tau - 0.5 * decel * tau**2, 0.5 * v0 * t_stop)
+    if jerk is None:
+        t_stop = v0 / decel
+        v = np.maximum(v0 - decel * tau, 0.0)
+        dist = np.where(tau < t_stop, v0 * tau - 0.5 * decel * tau**2, 0.5 * v0 * t_stop)
+        a = np.where(v > 0.0, -decel, 0.0)
+    else:
+        v, a, dist = gentle_stop(v0, cycle.x_init[4], decel, jerk, tau)
     s = cycle.x_init[6] + dist
     h = np.interp(s, cycle.s_ref, cycle.heading_ref)
     x = np.interp(s, cycle.s_ref, cycle.x_ref) - cycle.d0 * np.sin(h)
     y = np.interp(s, cycle.s_ref, cycle.y_ref) + cycle.d0 * np.cos(h)
     x += request.ego.x - x[0]
     y += request.ego.y - y[0]
-    a = np.where(v > 0.0, -decel, 0.0)
     return Trajectory(
         t=request.t + tau,
         x=x,
@@ -254,6 +280,7 @@ class CaMpcPlanner(Planner):
             time.perf_counter() - t0,
             decel=decel,
             status=TrajectoryStatus.OK,
+            jerk=self.settings.jerk_max,
         )
 
     def _sweep_stages(self) -> int:
