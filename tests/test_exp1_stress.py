@@ -80,18 +80,24 @@ def test_no_emergency_braking_while_standing(stress_runs):
 
 
 def test_the_zebra_is_passed_in_time_with_a_decisive_pull_away(stress_runs):
-    """Time to pass at most 30 s; after its last stand the car reaches 5 m/s within 2.31 s (the
-    quickest pull-away at 2.5 m/s^2 and 4 m/s^3, `keepout.pull_away`) plus 1.5 s for the
-    planning period, the plant's response and a yield on the way."""
+    """Time to pass at most 30 s; once the way is clear after its last stand (the planner's
+    first "pull-away" cycle after it: no stop ahead, no VRU within the margin) the car reaches
+    5 m/s within 2.31 s (the quickest pull-away from rest at 2.5 m/s^2 and 4 m/s^3,
+    `keepout.pull_away`, which bounds the plan) plus 1.5 s: the co-simulator's PID speed
+    tracking follows that ramp at about 1.7 m/s^2 (it was about 7 s from rest to 5 m/s before
+    issue 21)."""
     _, runs = stress_runs
-    for params, res, m, _ in runs:
+    for params, res, m, events in runs:
         e = m["run"]["vru"]["EGO"]
         assert e["time_to_pass"] is not None and e["time_to_pass"] <= TIME_TO_PASS, params
         log = res.log
         t, v = log.t.to_numpy(), log.speed.to_numpy()
         stood = np.flatnonzero(v < MOVING_SPEED)
         assert stood.size, params  # it waited for the walkers somewhere
-        last = stood[-1]
-        fast = np.flatnonzero((v >= 5.0) & (np.arange(v.size) > last))
+        t_clear = min(
+            (te for te, kind in events if kind == "pull-away" and te > t[stood[-1]]), default=None
+        )
+        assert t_clear is not None, params
+        fast = np.flatnonzero((v >= 5.0) & (t > t_clear))
         assert fast.size, params
-        assert t[fast[0]] - t[last] <= 2.31 + 1.5, params
+        assert t[fast[0]] - t_clear <= 2.31 + 1.5, params

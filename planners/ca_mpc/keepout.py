@@ -43,8 +43,11 @@ def pull_away(
     v[0], a = max(v0, 0.0), min(a0, a_max)
     for k in range(n):
         room = max(float(cap[k + 1]) - v[k], 0.0)
-        a = min(a + jerk * dt, a_max, math.sqrt(2.0 * jerk * room))
-        v[k + 1] = min(max(v[k] + a * dt, 0.0), max(float(cap[k + 1]), v[k]))
+        a_next = min(a + jerk * dt, a_max, math.sqrt(2.0 * jerk * room))
+        # constant jerk over the step (as the planner's model integrates it): the speed gains
+        # the mean of the two accelerations
+        v[k + 1] = min(max(v[k] + 0.5 * (a + a_next) * dt, 0.0), max(float(cap[k + 1]), v[k]))
+        a = a_next
         dist[k + 1] = dist[k] + 0.5 * (v[k] + v[k + 1]) * dt
     return v, dist
 

@@ -55,7 +55,7 @@ class PlannerStats:
     events: list = field(default_factory=list)
     """(request time [s], outcome) of every cycle that did not execute a solved plan:
     "emergency-braking", "standing-hold", "vru-hold" (and "vru-guard" when a plan was replaced
-    for brushing a VRU)."""
+    for brushing a VRU, "pull-away" when the plan was bounded by the quickest pull-away)."""
 
 
 def trajectory_from(
@@ -91,6 +91,10 @@ def trajectory_from(
         seq=request.seq,
     )
 
+
+PULL_AWAY_TOLERANCE = 0.02
+"""The pull-away bound lies this far below the quickest pull-away's speeds [m/s] (each cycle
+starts it again from the measured state: a larger one would compound into a slower start)."""
 
 YIELD_DECELS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 """Decelerations a yielding guess tries, gentlest first [m/s^2]."""
@@ -312,7 +316,9 @@ class CaMpcPlanner(Planner):
 
     def _pull_away_bound(self, cyc: Cycle) -> tuple[np.ndarray | None, np.ndarray | None]:
         """(v_min, guess) of a clear pull-away, or (None, None): no stop ahead, the pull-away
-        within every collision and road row of the problem and no VRU within the margin."""
+        within every collision and road row of the problem (up to the slack the problem allows
+        them: a walker on the pavement beside the lane sits inside the back-off of a car in its
+        lane) and no VRU within the margin."""
         cfg = self.settings
         n = cfg.horizon_steps
         v, dist = self._pull_away(cyc, n)
@@ -322,9 +328,9 @@ class CaMpcPlanner(Planner):
             return None, None
         lay = self.solver.layout
         w = profile_guess(cyc, lay, v, np.full(n + 1, cyc.d0))
-        if self.solver.row_violation(w, cyc.params) > 1e-6:
-            return None, None
-        return np.maximum(v - 0.1, 0.0), w
+        if self.solver.row_violation(w, cyc.params) > cfg.slack_max:
+            return None, None  # beyond what the slack covers: the pull-away is not clear
+        return np.maximum(v - PULL_AWAY_TOLERANCE, 0.0), w
 
     def plan(self, request: PlanRequest) -> Trajectory:
         t0 = time.perf_counter()
@@ -352,6 +358,7 @@ class CaMpcPlanner(Planner):
             solve_time += plan.result.solve_time
             if plan.feasible:
                 self.stats.statuses["pull-away"] += 1
+                self.stats.events.append((float(request.t), "pull-away"))
             else:
                 self.stats.statuses["retry:pull-away"] += 1
                 plan = None
