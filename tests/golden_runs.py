@@ -65,6 +65,36 @@ def run_golden(name: str, out: Path) -> tuple[dict, pd.DataFrame]:
     return strip_wall_clock(metrics), log.reset_index(drop=True)
 
 
+NUMERIC_PACKAGES = ("casadi", "numpy", "scipy", "shapely", "libsumo", "pandas")
+"""The packages whose floating-point results the golden outputs depend on."""
+
+
+def environment() -> dict[str, str]:
+    """Python, machine and the versions of `NUMERIC_PACKAGES`: where the golden outputs hold."""
+    import platform
+    from importlib.metadata import version
+
+    env = {"python": platform.python_version(), "machine": platform.machine()}
+    env.update({pkg: version(pkg) for pkg in NUMERIC_PACKAGES})
+    return env
+
+
+def environment_note() -> str:
+    """'' where this environment is the goldens' own, else which versions differ (for a failure)."""
+    path = GOLDEN / "environment.json"
+    if not path.exists():
+        return "no tests/golden/scenarios/environment.json"
+    made = json.loads(path.read_text())
+    here = environment()
+    moved = [f"{k} {made.get(k)} -> {v}" for k, v in here.items() if made.get(k) != v]
+    if not moved:
+        return ""
+    return (
+        "the goldens were made in another environment (" + ", ".join(moved) + "): bit-for-bit "
+        "equality holds only where they were made; regenerate them with tests/golden_runs.py"
+    )
+
+
 def write_golden(name: str) -> None:
     GOLDEN.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -73,6 +103,7 @@ def write_golden(name: str) -> None:
         json.dumps(metrics, indent=1, sort_keys=True) + "\n"
     )
     log.to_parquet(GOLDEN / f"{name}.log.parquet", index=False)
+    (GOLDEN / "environment.json").write_text(json.dumps(environment(), indent=1) + "\n")
     print(f"wrote {GOLDEN / name}.*: {len(log)} log rows")
 
 
