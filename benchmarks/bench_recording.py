@@ -8,8 +8,9 @@ repeats), the overhead ratio (with / without - 1, on CPU time: the machine is sh
 recording's compression runs in the logging thread) against the 10 % target, the recording's
 size and message count, and a verdict line.
 
-Exit status: 0 when the verdict was reached (target met or missed), 1 when it could not be (a
-run failed, or the recording stopped mid-run). Usage:
+Exit status (`benchmarks/verdict.py`): 0 when the verdict was reached (target met or missed), 1
+when it could not be (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated,
+2 repeats. Usage:
 
     python benchmarks/bench_recording.py [--duration 60] [--repeat 3] [--quick] [--json FILE]
 """
@@ -18,12 +19,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from verdict import Verdicts, add_arguments
 
 from cosim.loop import CoSimulation
 from cosim.scenario import load_scenario
@@ -53,16 +55,16 @@ def one_run(scen, record: Path | None) -> tuple[float, float, dict]:
     return cpu, wall, facts
 
 
-def main() -> int:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="simulated time per run [s]")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each, best taken")
-    ap.add_argument("--quick", action="store_true", help="20 s simulated, 2 repeats")
-    ap.add_argument("--json", default=None, metavar="FILE", help="write the verdict here")
-    args = ap.parse_args()
+    add_arguments(ap)
+    args = ap.parse_args(argv)
     if args.quick:
         args.duration, args.repeat = 20.0, 2
-    load0 = os.getloadavg()
+    v = Verdicts("bench_recording")
+    load0 = v.load0
     scen = load_scenario("roundabout-platoon")
     scen = dataclasses.replace(
         scen.with_overrides(duration=args.duration),
@@ -73,8 +75,7 @@ def main() -> int:
         f"{args.duration:.0f} s simulated, best of {args.repeat}, load {load0[0]:.2f} "
         f"on {os.cpu_count()} cores"
     )
-    figure, target = "recording overhead (CPU time)", f"<= {TARGET:.0%}"
-    row = {"figure": figure, "target": target, "measured": None, "unit": "%", "met": None}
+    figure, target = "recording overhead (CPU time), roundabout-platoon", f"<= {TARGET:.0%}"
     try:
         plain, recorded, facts = [], [], {}
         with tempfile.TemporaryDirectory() as tmp:
@@ -87,10 +88,8 @@ def main() -> int:
         base_cpu, base_wall = min(c for c, _ in plain), min(w for _, w in plain)
         rec_cpu, rec_wall = min(c for c, _ in recorded), min(w for _, w in recorded)
     except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
-        print(f"VERDICT NOT REACHED: {figure} ({target}): {type(exc).__name__}: {exc}")
-        row["note"] = f"{type(exc).__name__}: {exc}"
-        _write(args.json, row, load0, reached=False)
-        return 1
+        v.unreached(figure, target, f"{type(exc).__name__}: {exc}")
+        return v.finish(args.json)
     overhead = rec_cpu / base_cpu - 1.0
     print(f"{'without recording':<22}: CPU {base_cpu:7.2f} s  wall {base_wall:7.2f} s")
     print(f"{'with run.mcap':<22}: CPU {rec_cpu:7.2f} s  wall {rec_wall:7.2f} s")
@@ -99,34 +98,16 @@ def main() -> int:
         f"({facts['bytes'] / args.duration / 1e3:.0f} kB per simulated s)"
     )
     print(f"wall-time overhead {rec_wall / base_wall - 1.0:+.1%} (informative; shared machine)")
-    met = overhead <= TARGET
     print(f"recording overhead (CPU): {overhead:+.1%} against the target {target}")
-    print(f"VERDICT: {'met' if met else 'MISSED'}: recording overhead {overhead:+.1%} ({target})")
-    row.update(measured=100.0 * overhead, met=met, note=f"load {os.getloadavg()[0]:.2f} at end")
-    _write(args.json, row, load0, reached=True)
-    return 0
-
-
-def _write(path: str | None, row: dict, load0, reached: bool) -> None:
-    """The verdict rows as benchmarks/run_all.py collects them."""
-    if not path:
-        return
-    Path(path).write_text(
-        json.dumps(
-            {
-                "benchmark": "bench_recording",
-                "argv": sys.argv[1:],
-                "planner_time": None,
-                "load_start": load0,
-                "load_end": os.getloadavg(),
-                "cores": os.cpu_count(),
-                "rows": [dict(row, note=row.get("note", ""))],
-                "reached": reached,
-            },
-            indent=1,
-        )
-        + "\n"
+    v.check(
+        figure,
+        target,
+        100.0 * overhead,
+        "%",
+        overhead <= TARGET,
+        note=f"load {load0[0]:.2f} -> {os.getloadavg()[0]:.2f}",
     )
+    return v.finish(args.json)
 
 
 if __name__ == "__main__":
