@@ -11,10 +11,12 @@ from collections import Counter
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
+from cosim.observer import RunObserver
 from cosim.recording import MCAP_NAME, LiveServer, LiveServerError, RunRecorder, parse_address
 from cosim.recording import topics as T
 
@@ -202,6 +204,82 @@ def test_recording_leaves_the_log_unchanged(tmp_path):
 
     ma, mb = content(c), content(d)
     assert len(ma) > 300 and ma == mb
+
+
+class _EncoderCheck(RunObserver):
+    """A run observer comparing `WireEncoder` with `v2x.codec.encode` on every V2X message sent,
+    every PlanRequest and every Trajectory of the run, both codecs, in the recorder's order
+    (a message when sent, then the requests that deliver it)."""
+
+    def __init__(self):
+        from cosim.recording.encode import WireEncoder
+
+        self.enc = WireEncoder()
+        self.seen = Counter()
+        self.bad = []
+        self.requests = []
+        self.spliced = 0
+
+    def _same(self, what, ours, obj, codec):
+        from v2x.codec import encode
+
+        self.seen[what, codec] += 1
+        if ours != encode(obj, codec):
+            self.bad.append((what, codec, getattr(obj, "t", None)))
+
+    def v2x(self, t, kind, station, msg, latitude, longitude):
+        for codec in ("json", "msgpack"):
+            self._same(kind, self.enc.message(t, msg, codec), msg, codec)
+
+    def request(self, ego, req):
+        self.requests.append(req)
+        self.spliced += sum(id(d.message) in self.enc._sent for d in req.v2x)
+        for codec in ("json", "msgpack"):
+            self._same("plan_request", self.enc.request(req, codec), req, codec)
+
+    def answer(self, ego, req, traj):
+        if traj is not None:
+            for codec in ("json", "msgpack"):
+                self._same("trajectory", self.enc.trajectory(traj, codec), traj, codec)
+
+
+@pytest.mark.sumo
+def test_the_recordings_encoder_gives_the_codecs_bytes(tmp_path):
+    """The recording's `WireEncoder` (V2X messages encoded once, spliced into the requests
+    that deliver them) writes exactly `v2x.codec.encode`'s bytes: every message, request and
+    trajectory of a run, json and msgpack; and a request with non-finite values too."""
+    from cosim.loop import CoSimulation
+    from cosim.recording.encode import WireEncoder
+    from cosim.scenario import load_scenario
+    from v2x.codec import encode
+
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=4.0)
+    check = _EncoderCheck()
+    sim = CoSimulation(scen, observer=check)
+    result = sim.run()
+    assert not check.bad, check.bad[:5]
+    requests = sum(a.seq for a in result.egos.values())
+    answered = requests - sum(e.kind == "no-trajectory" for e in result.events)
+    for codec in ("json", "msgpack"):
+        assert check.seen["plan_request", codec] == requests > 0
+        assert check.seen["trajectory", codec] == answered > 0
+        assert check.seen["cam", codec] > 0
+    assert check.spliced > 0  # the requests delivered V2X messages the encoder had kept
+    # the non-finite path: inf / nan in a request's arrays and scalars, a fresh encoder (no
+    # kept messages: every delivery encoded afresh)
+    req = next(r for r in check.requests if r.v2x)
+    ref = req.reference
+    odd = dataclasses.replace(
+        req,
+        reference=dataclasses.replace(
+            ref,
+            speed_limit=np.where(np.arange(ref.s.size) % 3 == 0, np.inf, ref.speed_limit),
+            b_left=np.where(np.arange(ref.s.size) == 1, np.nan, ref.b_left),
+        ),
+    )
+    for codec in ("json", "msgpack"):
+        assert WireEncoder().request(odd, codec) == encode(odd, codec)
+        assert WireEncoder().request(req, codec) == encode(req, codec)
 
 
 @pytest.mark.sumo

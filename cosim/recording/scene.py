@@ -78,13 +78,42 @@ MAX_LINE_POINTS = 25
 the last): a drawing, not the data (the data is on the plan_request / trajectory topics)."""
 
 
+def _thin_index(n: int):
+    """The samples a line of n samples is drawn with (None: all)."""
+    if n <= MAX_LINE_POINTS:
+        return None
+    k = -(-n // (MAX_LINE_POINTS - 1))
+    return np.r_[np.arange(0, n - 1, k), n - 1]
+
+
 def _thin(xs, ys):
     xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
-    if xs.size <= MAX_LINE_POINTS:
+    idx = _thin_index(xs.size)
+    if idx is None:
         return xs, ys
-    k = -(-xs.size // (MAX_LINE_POINTS - 1))
-    idx = np.r_[np.arange(0, xs.size - 1, k), xs.size - 1]
     return xs[idx], ys[idx]
+
+
+_ORIGIN = None
+
+
+def _origin() -> Pose:
+    global _ORIGIN
+    if _ORIGIN is None:
+        _ORIGIN = _pose(0.0, 0.0, 0.0, 0.0)
+    return _ORIGIN
+
+
+def _line(xs: list, ys: list, z: float, colour: Color, thickness: float, loop: bool = False):
+    """A line primitive through the points (xs[i], ys[i], z); xs, ys Python float lists."""
+    return LinePrimitive(
+        type=LinePrimitiveLineType.LineLoop if loop else LinePrimitiveLineType.LineStrip,
+        pose=_origin(),
+        thickness=thickness,
+        scale_invariant=False,
+        points=[Point3(x=x, y=y, z=z) for x, y in zip(xs, ys)],
+        color=colour,
+    )
 
 
 def _strip(
@@ -92,18 +121,8 @@ def _strip(
 ) -> LinePrimitive:
     if thin:
         xs, ys = _thin(xs, ys)
-    pts = [
-        Point3(x=x, y=y, z=z)
-        for x, y in zip(np.asarray(xs, float).tolist(), np.asarray(ys, float).tolist())
-    ]
-    return LinePrimitive(
-        type=LinePrimitiveLineType.LineLoop if loop else LinePrimitiveLineType.LineStrip,
-        pose=_pose(0.0, 0.0, 0.0, 0.0),
-        thickness=thickness,
-        scale_invariant=False,
-        points=pts,
-        color=colour,
-    )
+    xs, ys = np.asarray(xs, float).tolist(), np.asarray(ys, float).tolist()
+    return _line(xs, ys, z, colour, thickness, loop)
 
 
 def map_update(network, statics) -> SceneUpdate:
@@ -266,8 +285,10 @@ def trajectory_update(t: float, ego: str, traj: Trajectory, fallback: bool) -> S
 def reference_update(t: float, ego: str, ref: ReferenceWindow) -> SceneUpdate:
     """A request's reference window: its centre line and the drivable corridor's two edges."""
     nx, ny = -np.sin(ref.heading), np.cos(ref.heading)  # left normal
-    left = (ref.x + ref.b_left * nx, ref.y + ref.b_left * ny)
-    right = (ref.x - ref.b_right * nx, ref.y - ref.b_right * ny)
+    x, y, bl, br = ref.x, ref.y, ref.b_left, ref.b_right
+    lines = np.stack((x, y, x + bl * nx, y + bl * ny, x - br * nx, y - br * ny))
+    idx = _thin_index(lines.shape[1])
+    cx, cy, lx, ly, rx, ry = (lines if idx is None else lines[:, idx]).tolist()
     return SceneUpdate(
         entities=[
             SceneEntity(
@@ -275,9 +296,9 @@ def reference_update(t: float, ego: str, ref: ReferenceWindow) -> SceneUpdate:
                 frame_id=FRAME,
                 id=f"{ego}/reference_window",
                 lines=[
-                    _strip(ref.x, ref.y, 0.1, REFERENCE, 0.12),
-                    _strip(*left, 0.1, CORRIDOR, 0.08),
-                    _strip(*right, 0.1, CORRIDOR, 0.08),
+                    _line(cx, cy, 0.1, REFERENCE, 0.12),
+                    _line(lx, ly, 0.1, CORRIDOR, 0.08),
+                    _line(rx, ry, 0.1, CORRIDOR, 0.08),
                 ],
             )
         ]

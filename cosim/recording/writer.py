@@ -112,6 +112,9 @@ class RunRecorder(RunObserver):
         self._ego_index: dict[str, int] = {}
         self._shown: dict[str, object] = {}
         self._map = None
+        from .encode import WireEncoder
+
+        self._encoder = WireEncoder()
         self.context = foxglove.Context() if live is None else live.context
         self._writer = None
         if self.path is not None:
@@ -247,41 +250,35 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
-        from v2x.codec import encode
-
         topic = topics.v2x(kind, station)
-        self._log(self._json(topic, kind), topic, encode(msg, "json"), t)
+        self._log(self._json(topic, kind), topic, self._encoder.message(t, msg), t)
 
     @_guarded
     def request(self, ego: str, req) -> None:
-        from v2x.codec import encode
-
         from .scene import reference_update
 
+        enc = self._encoder
         topic = topics.plan_request(ego)
-        text = encode(req, "json")
+        text = enc.request(req, "json")
         self._log(self._json(topic, "plan_request"), topic, text, req.t)
         wire = topic + topics.WIRE_SUFFIX
-        self._log(
-            self._raw(wire), wire, text if self.codec == "json" else encode(req, self.codec), req.t
-        )
+        data = text if self.codec == "json" else enc.request(req, self.codec)
+        self._log(self._raw(wire), wire, data, req.t)
         topic = topics.ego_reference(ego)
         msg = reference_update(req.t, ego, req.reference)
         self._log(self._typed(topic, "SceneUpdateChannel"), topic, msg, req.t)
 
     @_guarded
     def answer(self, ego: str, req, traj) -> None:
-        from v2x.codec import encode
-
         if traj is None:
             return
+        enc = self._encoder
         topic = topics.trajectory(ego)
-        text = encode(traj, "json")
+        text = enc.trajectory(traj, "json")
         self._log(self._json(topic, "trajectory"), topic, text, req.t)
         wire = topic + topics.WIRE_SUFFIX
-        self._log(
-            self._raw(wire), wire, text if self.codec == "json" else encode(traj, self.codec), req.t
-        )
+        data = text if self.codec == "json" else enc.trajectory(traj, self.codec)
+        self._log(self._raw(wire), wire, data, req.t)
 
     @_guarded
     def event(self, t: float, ego: str, kind: str, detail: str) -> None:
