@@ -6,7 +6,15 @@ the `RunRecorder` observer writing run.mcap into a temporary folder); the run di
 files are not written in either. Prints each variant's CPU time and wall time (best of the
 repeats), the overhead ratio (with / without - 1, on CPU time: the machine is shared, and the
 recording's compression runs in the logging thread) against the 10 % target, the recording's
-size and message count, and a verdict line.
+size and message count. Two verdicts against the same target:
+
+1. the overhead ratio of the best CPU times, with / without (the issue's figure); on this shared
+   2-core machine a 20-30 s run's CPU time spreads by +-15 % from run to run (the same run,
+   nothing else changed), so this figure needs repeats;
+2. the recorder's own CPU time measured inside each recorded run (`RunRecorder.cpu_time`: every
+   hook and `close`, in the calling thread, where the SDK's MCAP writer also compresses and
+   writes), over the rest of that run's CPU time: the median over the repeats. It is not
+   affected by the spread between runs, but leaves out indirect costs (cache, allocator).
 
 Exit status (`benchmarks/verdict.py`): 0 when the verdict was reached (target met or missed), 1
 when it could not be (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated,
@@ -20,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -38,7 +47,7 @@ def one_run(scen, record: Path | None) -> tuple[float, float, dict]:
     """(CPU s, wall s, recording facts) of one run of the loop; with a recording at `record`."""
     from cosim.recording import RunRecorder
 
-    rec = None if record is None else RunRecorder(record, codec="msgpack")
+    rec = None if record is None else RunRecorder(record)
     sim = CoSimulation(scen, observer=rec)
     if rec is not None:
         rec.project = sim.v2x.project
@@ -51,7 +60,11 @@ def one_run(scen, record: Path | None) -> tuple[float, float, dict]:
     if rec is not None:
         if rec.failure is not None:
             raise RuntimeError(f"the recording stopped: {rec.failure}")
-        facts = {"bytes": record.stat().st_size, "messages": sum(rec.counts.values())}
+        facts = {
+            "bytes": record.stat().st_size,
+            "messages": sum(rec.counts.values()),
+            "recorder_cpu": rec.cpu_time,
+        }
     return cpu, wall, facts
 
 
@@ -77,7 +90,7 @@ def main(argv=None) -> int:
     )
     figure, target = "recording overhead (CPU time), roundabout-platoon", f"<= {TARGET:.0%}"
     try:
-        plain, recorded, facts = [], [], {}
+        plain, recorded, own, facts = [], [], [], {}
         with tempfile.TemporaryDirectory() as tmp:
             one_run(scen, None)  # warm-up: imports, SUMO's first start
             for i in range(args.repeat):  # alternate, so that a load change hits both
@@ -85,6 +98,7 @@ def main(argv=None) -> int:
                 path = Path(tmp) / f"run-{i}.mcap"
                 cpu, wall, facts = one_run(scen, path)
                 recorded.append((cpu, wall))
+                own.append(facts["recorder_cpu"] / (cpu - facts["recorder_cpu"]))
         base_cpu, base_wall = min(c for c, _ in plain), min(w for _, w in plain)
         rec_cpu, rec_wall = min(c for c, _ in recorded), min(w for _, w in recorded)
     except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
@@ -99,13 +113,20 @@ def main(argv=None) -> int:
     )
     print(f"wall-time overhead {rec_wall / base_wall - 1.0:+.1%} (informative; shared machine)")
     print(f"recording overhead (CPU): {overhead:+.1%} against the target {target}")
+    own_med = statistics.median(own)
+    print(
+        "the recorder's own CPU time (RunRecorder.cpu_time: its hooks and close) in each "
+        "recorded run, over the rest of that run: " + ", ".join(f"{x:.1%}" for x in own)
+    )
+    load = f"load {load0[0]:.2f} -> {os.getloadavg()[0]:.2f}"
+    v.check(figure, target, 100.0 * overhead, "%", overhead <= TARGET, note=load)
     v.check(
-        figure,
+        "recorder's own CPU over the rest of its run (median), roundabout-platoon",
         target,
-        100.0 * overhead,
+        100.0 * own_med,
         "%",
-        overhead <= TARGET,
-        note=f"load {load0[0]:.2f} -> {os.getloadavg()[0]:.2f}",
+        own_med <= TARGET,
+        note=f"{load}; same-run measure, insensitive to the run-to-run spread",
     )
     return v.finish(args.json)
 

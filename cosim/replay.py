@@ -1,10 +1,10 @@
 """Re-drive a planner on a run's recorded PlanRequests, open loop (`cosim replay RUN_DIR`).
 
-The requests come from the recording's `/ego/EGO/plan_request/wire` topics (the planner wire's
-bytes, decoded with the codec the run used: exactly what the planner got), in their order; each
+The requests come from the recording's `/ego/EGO/plan_request` topics (the JSON codec, which
+keeps every float64 exactly: decoded, the very PlanRequest the planner got), in their order; each
 ego gets a fresh planner -- the one the run used with its options (the recording's `/run`
 topic), or `planner` with `options` -- and answers every request in turn, as in the run. The
-answers are compared with the recorded ones (`/ego/EGO/trajectory/wire`), cycle by cycle:
+answers are compared with the recorded ones (`/ego/EGO/trajectory`), cycle by cycle:
 
 - `identical`: every sample, control and field but the wall-clock `solve_time` bit-for-bit equal;
 - position and speed differences over the horizon: the replayed trajectory interpolated at the
@@ -74,10 +74,8 @@ def read_recording(run_dir: Path) -> Recorded:
                 if topic == topics.RUN_INFO:
                     rec.info = json.loads(message.data)
                     continue
-                if not topic.endswith(topics.WIRE_SUFFIX):
-                    continue
-                parts = topic.split("/")  # "", "ego", EGO, kind, "wire"
-                if len(parts) != 5 or parts[1] != "ego":
+                parts = topic.split("/")  # "", "ego", EGO, kind
+                if len(parts) != 4 or parts[1] != "ego":
                     continue
                 ego, kind, codec = parts[2], parts[3], channel.message_encoding
                 if kind == "plan_request":

@@ -84,7 +84,7 @@ def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, cod
             for e in scenario.egos
         },
     }
-    rec = RunRecorder(scratch / MCAP_NAME if mcap else None, codec=codec, info=info, live=server)
+    rec = RunRecorder(scratch / MCAP_NAME if mcap else None, info=info, live=server)
     stack.enter_context(rec)
     return rec
 

@@ -68,10 +68,8 @@ def test_recording_counts_match_the_runs_own_logs(process_run):
     for ego, agent in result.egos.items():
         requests = agent.seq  # the ego's request sequence number counts its requests
         assert topics[T.plan_request(ego)] == requests > 0
-        assert topics[T.plan_request(ego) + T.WIRE_SUFFIX] == requests
         answered = requests - unanswered[ego]
         assert topics[T.trajectory(ego)] == answered > 0
-        assert topics[T.trajectory(ego) + T.WIRE_SUFFIX] == answered
         assert topics[T.ego_reference(ego)] == requests
     log = result.log
     for ego, rows in log.groupby("ego"):
@@ -105,9 +103,11 @@ def test_recording_times_are_simulation_time_and_schemas_hold(process_run):
     names = {summary.schemas[ch.schema_id].name for ch in summary.channels.values() if ch.schema_id}
     assert {"foxglove.SceneUpdate", "foxglove.LocationFix", "foxglove.Log"} <= names
     assert {"events.cam", "events.plan_request", "events.trajectory"} <= names
-    # the wire topics hold the planner wire's bytes (msgpack, no schema)
-    wire = [ch for ch in summary.channels.values() if ch.topic.endswith(T.WIRE_SUFFIX)]
-    assert wire and all(ch.message_encoding == "msgpack" and ch.schema_id == 0 for ch in wire)
+    # the requests and trajectories once each, in the JSON codec with its schema
+    seam = [ch for ch in summary.channels.values() if ch.topic.startswith("/ego/")]
+    seam = [ch for ch in seam if ch.topic.endswith(("/plan_request", "/trajectory"))]
+    assert seam and all(ch.message_encoding == "json" and ch.schema_id != 0 for ch in seam)
+    assert not [ch for ch in summary.channels.values() if ch.topic.endswith("/wire")]
 
 
 @pytest.mark.sumo
@@ -188,17 +188,11 @@ def test_recording_leaves_the_log_unchanged(tmp_path):
     d, _, _ = run_scenario(scen, tmp_path / "d", planners="in-process", run_id="same", mcap=True)
 
     def content(run_dir):
-        from v2x.codec import decode, encode
-        from v2x.plan import Trajectory
-
         out = []
         for ch, m in _read(run_dir / MCAP_NAME)[1]:
             data = m.data
             if ch.topic.endswith("/trajectory"):
                 data = {k: v for k, v in json.loads(data).items() if k != "solve_time"}
-            elif ch.topic.endswith("/trajectory" + T.WIRE_SUFFIX):
-                traj = decode(data, "msgpack", Trajectory)
-                data = encode(dataclasses.replace(traj, solve_time=0.0), "msgpack")
             out.append((ch.topic, m.log_time, data))
         return out
 
@@ -206,10 +200,23 @@ def test_recording_leaves_the_log_unchanged(tmp_path):
     assert len(ma) > 300 and ma == mb
 
 
+def _message_class(name: str):
+    """The protobuf class of foxglove.NAME, from the SDK's own schema."""
+    from foxglove import messages
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    data = bytes(getattr(messages, name).get_schema().data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in descriptor_pb2.FileDescriptorSet.FromString(data).file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(f"foxglove.{name}"))
+
+
 class _EncoderCheck(RunObserver):
     """A run observer comparing `WireEncoder` with `v2x.codec.encode` on every V2X message sent,
     every PlanRequest and every Trajectory of the run, both codecs, in the recorder's order
-    (a message when sent, then the requests that deliver it)."""
+    (a message when sent, then the requests that deliver it); and `scene`'s per-step bytes
+    (road users, egos, location fixes) with the SDK's messages, decoded, at every step."""
 
     def __init__(self):
         from cosim.recording.encode import WireEncoder
@@ -218,6 +225,7 @@ class _EncoderCheck(RunObserver):
         self.seen = Counter()
         self.bad = []
         self.requests = []
+        self.trajectories = []
         self.spliced = 0
 
     def _same(self, what, ours, obj, codec):
@@ -226,6 +234,49 @@ class _EncoderCheck(RunObserver):
         self.seen[what, codec] += 1
         if ours != encode(obj, codec):
             self.bad.append((what, codec, getattr(obj, "t", None)))
+
+    def start(self, network, statics, egos):
+        self.index = {e: i for i, e in enumerate(egos)}
+        self.protos = {c: _message_class(c) for c in ("SceneUpdate", "LocationFix")}
+        self.steps = 0
+
+    def step(self, t, snap, active):
+        """The per-step messages as `scene`'s bytes and as the SDK's objects, decoded."""
+        from foxglove.messages import LocationFix, LocationFixPositionCovarianceType
+
+        from cosim.recording import scene
+
+        su, fix = self.protos["SceneUpdate"], self.protos["LocationFix"]
+        self.steps += 1
+        ours = su.FromString(scene.road_users_update_bytes(t, snap.actors, self.index))
+        sdk = su.FromString(scene.road_users_update(t, snap.actors, self.index).encode())
+        if ours != sdk or len(ours.entities) != len(snap.actors.ids) - len(
+            set(snap.actors.ids) & set(self.index)
+        ):
+            self.bad.append(("road_users", t))
+        rows = []
+        for agent in active:
+            st, p = agent.plant.state, agent.plant.params
+            cx, cy = agent.plant.footprint_centre()
+            i = self.index[agent.spec.id]
+            rows.append((agent.spec.id, i, cx, cy, st.psi, st.v, p.length, p.width))
+            lat, lon, heading = 48.0 + st.y * 1e-5, 11.0 + st.x * 1e-5, (90.0 - st.psi) % 360.0
+            ours = fix.FromString(scene.location_fix_bytes(t, lat, lon, heading))
+            sdk = LocationFix(
+                timestamp=scene.stamp(t),
+                frame_id="map",
+                latitude=lat,
+                longitude=lon,
+                altitude=0.0,
+                position_covariance_type=LocationFixPositionCovarianceType.Unknown,
+                heading=heading,
+            )
+            if ours != fix.FromString(sdk.encode()) or ours.timestamp.seconds != int(t):
+                self.bad.append(("location", t))
+        ours = su.FromString(scene.egos_update_bytes(t, rows))
+        sdk = su.FromString(scene.egos_update(t, rows).encode())
+        if ours != sdk or len(ours.entities) != len(rows) or not ours.entities[0].texts:
+            self.bad.append(("egos", t))
 
     def v2x(self, t, kind, station, msg, latitude, longitude):
         for codec in ("json", "msgpack"):
@@ -239,25 +290,34 @@ class _EncoderCheck(RunObserver):
 
     def answer(self, ego, req, traj):
         if traj is not None:
+            self.trajectories.append(traj)
             for codec in ("json", "msgpack"):
                 self._same("trajectory", self.enc.trajectory(traj, codec), traj, codec)
 
 
-@pytest.mark.sumo
-def test_the_recordings_encoder_gives_the_codecs_bytes(tmp_path):
-    """The recording's `WireEncoder` (V2X messages encoded once, spliced into the requests
-    that deliver them) writes exactly `v2x.codec.encode`'s bytes: every message, request and
-    trajectory of a run, json and msgpack; and a request with non-finite values too."""
+@pytest.fixture(scope="module")
+def checked_run():
+    """roundabout-platoon for 4 s, its planners in-process, seen by an `_EncoderCheck`."""
     from cosim.loop import CoSimulation
-    from cosim.recording.encode import WireEncoder
     from cosim.scenario import load_scenario
-    from v2x.codec import encode
 
     scen = load_scenario("roundabout-platoon").with_overrides(duration=4.0)
     check = _EncoderCheck()
-    sim = CoSimulation(scen, observer=check)
-    result = sim.run()
+    result = CoSimulation(scen, observer=check).run()
+    return check, result
+
+
+@pytest.mark.sumo
+def test_the_recordings_encoder_gives_the_codecs_bytes(checked_run):
+    """The recording's `WireEncoder` (V2X messages encoded once, spliced into the requests
+    that deliver them) writes exactly `v2x.codec.encode`'s bytes: every message, request and
+    trajectory of a run, json and msgpack; and a request with non-finite values too."""
+    from cosim.recording.encode import WireEncoder
+    from v2x.codec import encode
+
+    check, result = checked_run
     assert not check.bad, check.bad[:5]
+    assert check.steps == round(result.t_end / 0.05)  # every step's scene compared too
     requests = sum(a.seq for a in result.egos.values())
     answered = requests - sum(e.kind == "no-trajectory" for e in result.events)
     for codec in ("json", "msgpack"):
@@ -280,6 +340,37 @@ def test_the_recordings_encoder_gives_the_codecs_bytes(tmp_path):
     for codec in ("json", "msgpack"):
         assert WireEncoder().request(odd, codec) == encode(odd, codec)
         assert WireEncoder().request(req, codec) == encode(req, codec)
+
+
+@pytest.mark.sumo
+def test_the_line_strip_bytes_decode_as_the_sdks_scene_updates(checked_run):
+    """The planned path and the reference window, encoded with numpy (`*_update_bytes`), decode
+    to the very SceneUpdate the SDK encodes from its objects: every request's reference window
+    and every trajectory of a run (plan and fallback colours), and a short, unthinned line."""
+    from cosim.recording import scene
+
+    cls = _message_class("SceneUpdate")
+    check, _ = checked_run
+    assert check.requests and check.trajectories
+    for req in check.requests:
+        ours = cls.FromString(scene.reference_update_bytes(req.t, req.ego_id, req.reference))
+        sdk = cls.FromString(scene.reference_update(req.t, req.ego_id, req.reference).encode())
+        assert ours == sdk and len(ours.entities[0].lines) == 3
+        assert ours.entities[0].lines[0].points  # not two empty messages compared
+    for i, traj in enumerate(check.trajectories):
+        fb = i % 2 == 1
+        t = float(traj.t[0]) + 0.05 * i
+        ours = cls.FromString(scene.trajectory_update_bytes(t, traj.ego_id, traj, fb))
+        sdk = cls.FromString(scene.trajectory_update(t, traj.ego_id, traj, fb).encode())
+        assert ours == sdk and len(ours.entities[0].lines[0].points) > 1
+    cols = ("t", "x", "y", "heading", "speed", "accel", "curvature")
+    short = dataclasses.replace(traj, controls={}, **{k: getattr(traj, k)[:3] for k in cols})
+    ours = cls.FromString(scene.trajectory_update_bytes(1.25, "P9", short, False))
+    sdk = cls.FromString(scene.trajectory_update(1.25, "P9", short, False).encode())
+    assert ours == sdk and len(ours.entities[0].lines[0].points) == 3
+    # a change the comparison must see
+    moved = cls.FromString(scene.trajectory_update_bytes(1.30, "P9", short, False))
+    assert moved != sdk
 
 
 @pytest.mark.sumo

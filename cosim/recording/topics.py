@@ -45,11 +45,6 @@ def trajectory(ego: str) -> str:
     return f"/ego/{ego}/trajectory"
 
 
-WIRE_SUFFIX = "/wire"
-"""A `plan_request` or `trajectory` topic plus this: the same message as the planner wire's codec
-bytes (message encoding "msgpack" or "json", no schema), what `cosim replay` decodes."""
-
-
 def v2x(kind: str, station: int) -> str:
     """A decoded V2X message (JSON codec, docs/schemas/KIND.schema.json) of one station."""
     return f"/v2x/{kind}/{station}"

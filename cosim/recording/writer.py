@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from functools import wraps
 from pathlib import Path
+from time import thread_time
 
 from ..observer import RunObserver
 from . import topics
@@ -44,6 +46,7 @@ def _guarded(hook):
     def run(self, *args):
         if self.failure is not None or self._closed:
             return None
+        c0 = thread_time()
         try:
             return hook(self, *args)
         except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
@@ -51,6 +54,8 @@ def _guarded(hook):
             self.failure = f"{hook.__name__}: {type(exc).__name__}: {first}"
             log.warning("recording stopped: %s", self.failure)
             return None
+        finally:
+            self.cpu_time += thread_time() - c0
 
     return run
 
@@ -79,8 +84,6 @@ class RunRecorder(RunObserver):
     """Records a run to `path` (an MCAP file) and to `server` (a live Foxglove server) if given.
 
     :param path: the MCAP file (None: live only)
-    :param codec: the planner wire's codec ("msgpack" or "json"): the `*/wire` topics hold the
-        requests and trajectories as this codec's bytes, as the planners get and give them
     :param info: JSON-able facts of the run for the `/run` topic (scenario, seed, ...)
     :param live: a `cosim.recording.live.LiveServer` serving the same channels, or None
     """
@@ -89,7 +92,6 @@ class RunRecorder(RunObserver):
         self,
         path: Path | None,
         *,
-        codec: str = "msgpack",
         info: dict | None = None,
         live=None,
     ) -> None:
@@ -98,14 +100,14 @@ class RunRecorder(RunObserver):
             from foxglove.mcap import MCAPCompression, MCAPWriteOptions
         except ImportError as exc:  # pragma: no cover - a dependency of the package
             raise RecordingError(f"recording needs the foxglove-sdk package: {exc}") from None
-        if codec not in ("msgpack", "json"):
-            raise RecordingError(f"unknown planner wire codec {codec!r} (msgpack or json)")
-        self.codec = codec
         self.path = None if path is None else Path(path)
         self.failure: str | None = None
         """Why the recording stopped mid-run (None: it did not)."""
         self.counts: dict[str, int] = {}
         """Messages logged per topic."""
+        self.cpu_time = 0.0
+        """CPU time spent in the hooks and in `close` [s] (the calling thread's: the MCAP writer
+        compresses and writes in it; `benchmarks/bench_recording.py` reports it)."""
         self._closed = False
         self._channels: dict[str, object] = {}
         self._info = dict(info or {})
@@ -141,33 +143,46 @@ class RunRecorder(RunObserver):
         return ch
 
     def _typed(self, topic: str, cls_name: str):
-        from foxglove import channels
+        ch = self._channels.get(topic)
+        if ch is None:
+            from foxglove import channels
 
-        return self._channel(topic, lambda t: getattr(channels, cls_name)(t, context=self.context))
+            ch = self._channels[topic] = getattr(channels, cls_name)(topic, context=self.context)
+        return ch
 
     def _json(self, topic: str, kind: str | None):
+        ch = self._channels.get(topic)
+        if ch is not None:
+            return ch
         from foxglove import Channel
 
-        def make(t):
+        def make(t):  # its base channel logs bytes with the least in between
             if kind is None:
-                return Channel(t, message_encoding="json", context=self.context)
-            return Channel(t, message_encoding="json", schema=schema(kind), context=self.context)
+                return Channel(t, message_encoding="json", context=self.context).base
+            s = schema(kind)
+            return Channel(t, message_encoding="json", schema=s, context=self.context).base
 
         return self._channel(topic, make)
 
-    def _raw(self, topic: str):
-        # a schemaless channel of the codec's bytes (the SDK's Channel wants a schema for any
-        # encoding but JSON; its base channel takes none)
-        return self._channel(
-            topic,
-            lambda t: self.context._create_channel(t, message_encoding=self.codec, schema=None),
-        )
+    def _encoded(self, topic: str, message: str = "SceneUpdate"):
+        """A channel of a Foxglove message type (`foxglove.messages.MESSAGE`, its schema from the
+        SDK) logged as protobuf bytes encoded by `scene` (`*_bytes`)."""
+        ch = self._channels.get(topic)
+        if ch is None:
+            from foxglove import Channel, messages
+
+            ch = self._channels[topic] = Channel(
+                topic,
+                message_encoding="protobuf",
+                schema=getattr(messages, message).get_schema(),
+                context=self.context,
+            ).base
+        return ch
 
     def _log(self, ch, topic: str, msg, t: float) -> None:
-        from .scene import nanoseconds
-
-        ch.log(msg, log_time=nanoseconds(t))
-        self.counts[topic] = self.counts.get(topic, 0) + 1
+        ch.log(msg, log_time=int(round(t * 1e9)))  # scene.nanoseconds
+        counts = self.counts
+        counts[topic] = counts.get(topic, 0) + 1
 
     # -- the hooks --------------------------------------------------------------------------
     @_guarded
@@ -196,12 +211,15 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def step(self, t: float, snap, active) -> None:
-        from .scene import egos_update, nanoseconds, road_users_update, trajectory_update
+        from .scene import egos_update_bytes as egos_update
+        from .scene import nanoseconds
+        from .scene import road_users_update_bytes as road_users_update
+        from .scene import trajectory_update_bytes as trajectory_update
 
         self._last_ns = nanoseconds(t)
         skip = self._ego_index
         ru = road_users_update(t, snap.actors, skip)
-        self._log(self._typed(topics.ROAD_USERS, "SceneUpdateChannel"), topics.ROAD_USERS, ru, t)
+        self._log(self._encoded(topics.ROAD_USERS), topics.ROAD_USERS, ru, t)
         rows = []
         for agent in active:
             ego = agent.spec.id
@@ -214,33 +232,19 @@ class RunRecorder(RunObserver):
                 self._shown[ego] = traj  # held, so that a new one is never taken for it
                 topic = topics.ego_planned_path(ego)
                 msg = trajectory_update(t, ego, traj, agent.on_fallback)
-                self._log(self._typed(topic, "SceneUpdateChannel"), topic, msg, t)
-        self._log(
-            self._typed(topics.EGOS, "SceneUpdateChannel"), topics.EGOS, egos_update(t, rows), t
-        )
+                self._log(self._encoded(topic), topic, msg, t)
+        self._log(self._encoded(topics.EGOS), topics.EGOS, egos_update(t, rows), t)
 
     def _location(self, t: float, ego: str, st) -> None:
-        import math
-
-        from foxglove.messages import LocationFix, LocationFixPositionCovarianceType
-
-        from .scene import stamp
+        from .scene import location_fix_bytes
 
         lat, lon = self._project(st.x, st.y)
         # LocationFix.heading: degrees clockwise from north (the net's psi is counter-clockwise
         # from east)
         heading = (90.0 - math.degrees(st.psi)) % 360.0
-        fix = LocationFix(
-            timestamp=stamp(t),
-            frame_id=topics.FRAME,
-            latitude=lat,
-            longitude=lon,
-            altitude=0.0,
-            position_covariance_type=LocationFixPositionCovarianceType.Unknown,
-            heading=heading,
-        )
+        fix = location_fix_bytes(t, lat, lon, heading)  # position covariance: Unknown
         topic = topics.ego_location(ego)
-        self._log(self._typed(topic, "LocationFixChannel"), topic, fix, t)
+        self._log(self._encoded(topic, "LocationFix"), topic, fix, t)
 
     project = None
     """Net x/y -> (lat, lon), set by the runner (the V2X layer's projection)."""
@@ -255,30 +259,22 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def request(self, ego: str, req) -> None:
-        from .scene import reference_update
+        from .scene import reference_update_bytes as reference_update
 
-        enc = self._encoder
         topic = topics.plan_request(ego)
-        text = enc.request(req, "json")
+        text = self._encoder.request(req, "json")
         self._log(self._json(topic, "plan_request"), topic, text, req.t)
-        wire = topic + topics.WIRE_SUFFIX
-        data = text if self.codec == "json" else enc.request(req, self.codec)
-        self._log(self._raw(wire), wire, data, req.t)
         topic = topics.ego_reference(ego)
         msg = reference_update(req.t, ego, req.reference)
-        self._log(self._typed(topic, "SceneUpdateChannel"), topic, msg, req.t)
+        self._log(self._encoded(topic), topic, msg, req.t)
 
     @_guarded
     def answer(self, ego: str, req, traj) -> None:
         if traj is None:
             return
-        enc = self._encoder
         topic = topics.trajectory(ego)
-        text = enc.trajectory(traj, "json")
+        text = self._encoder.trajectory(traj, "json")
         self._log(self._json(topic, "trajectory"), topic, text, req.t)
-        wire = topic + topics.WIRE_SUFFIX
-        data = text if self.codec == "json" else enc.trajectory(traj, self.codec)
-        self._log(self._raw(wire), wire, data, req.t)
 
     @_guarded
     def event(self, t: float, ego: str, kind: str, detail: str) -> None:
@@ -298,6 +294,13 @@ class RunRecorder(RunObserver):
         if self._closed:
             return
         self._closed = True
+        c0 = thread_time()
+        try:
+            self._close(keep)
+        finally:
+            self.cpu_time += thread_time() - c0
+
+    def _close(self, keep: bool) -> None:
         for ch in self._channels.values():
             try:
                 ch.close()
