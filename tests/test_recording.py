@@ -389,8 +389,8 @@ def test_a_recording_that_fails_mid_run_costs_no_run(tmp_path, monkeypatch):
             raise OSError(28, "No space left on device")
         return real(t, actors, skip)
 
-    real = scene.road_users_update
-    monkeypatch.setattr(scene, "road_users_update", broken)
+    real = scene.road_users_update_bytes
+    monkeypatch.setattr(scene, "road_users_update_bytes", broken)
     scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
     run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process", mcap=True)
     assert max(calls) == pytest.approx(1.0)  # stopped at the first failure
