@@ -18,7 +18,8 @@ from .errors import CosimError, ScenarioError
 EXIT_ERROR = 2
 MCAP_BY_DEFAULT = False
 """`cosim run` records run.mcap only with --mcap: benchmarks/bench_recording.py measured the
-recording at more than its 10 % target of a run's time (the per-message encoding in Python)."""
+recording at more than its 10 % target of a run's time (12 % of roundabout-platoon's CPU with
+in-process platoon planners, 2026-12-17: JSON encoding and the SDK's logging of each message)."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 
