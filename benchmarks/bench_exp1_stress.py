@@ -17,10 +17,10 @@ variant's run directory, and prints from the runs' metrics.json (`run.vru.EGO`):
 
 and one verdict line per target: 0 collisions; clearance while moving >= the planner's margin
 (`vru_clearance`, 0.5 m) in every variant; time to pass p95 <= 30 s; 0 emergency cycles while
-standing. Exit status 1 when a target is missed (or a variant failed to run).
+standing. Exit status (benchmarks/verdict.py): 0 once every verdict was reached, met or missed;
+1 when one could not be (a variant failed to run). `--quick`: 2 variants.
 
-    python benchmarks/bench_exp1_stress.py                      # 50 variants, 2 jobs
-    python benchmarks/bench_exp1_stress.py --variants 6 --out runs/stress6
+    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--out runs/bench-exp1-stress] [--resume] [--quick] [--json FILE]
 
 `--resume` completes a batch directory that was interrupted (the finished variants are kept).
 Wall-clock figures depend on the machine's load, printed with them.
@@ -37,6 +37,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from verdict import Verdicts, add_arguments  # noqa: E402
 
 TTP_TARGET = 30.0
 """Time to pass, p95 over the variants, at most [s]."""
@@ -74,8 +77,8 @@ def _median(values) -> float:
     return float(np.median(v)) if v else float("nan")
 
 
-def summary(per: dict[int, dict], margin: float) -> tuple[list[str], bool]:
-    """The printed lines and whether every target was met."""
+def summary(per: dict[int, dict], margin: float, verdicts: Verdicts | None = None) -> list[str]:
+    """The printed lines; each target's verdict into `verdicts`."""
     ok_runs = {i: m for i, m in per.items() if m is not None}
     failed = sorted(i for i, m in per.items() if m is None)
     coll = sum(int(m["collisions"]) for m in ok_runs.values())
@@ -109,15 +112,23 @@ def summary(per: dict[int, dict], margin: float) -> tuple[list[str], bool]:
         f"solver p50 {_median(m['solver_time_p50'] for m in ok_runs.values()) * 1e3:.1f} ms, "
         f"p99 {_median(m['solver_time_p99'] for m in ok_runs.values()) * 1e3:.1f} ms",
     ]
-    verdicts = [
-        ("0 collisions", coll == 0),
-        (f"clearance while moving >= {margin:g} m in every variant", not below),
-        (f"time to pass p95 <= {TTP_TARGET:g} s", p95 <= TTP_TARGET),
-        ("0 emergency cycles while standing", em_std == 0),
-        ("every variant ran", not failed),
-    ]
-    lines += [f"verdict: {'PASS' if ok else 'FAIL'}  {name}" for name, ok in verdicts]
-    return lines, all(ok for _, ok in verdicts)
+    if verdicts is not None:
+        v = verdicts
+        v.check("collisions", "0", coll, "", coll == 0)
+        worst_clear = clear[worst] if clear else math.nan
+        v.check(
+            "min VRU clearance while moving",
+            f">= {margin:g} m in every variant",
+            worst_clear,
+            "m",
+            not below,
+            f"{len(below)} variants below",
+        )
+        v.check("time to pass p95", f"<= {TTP_TARGET:g} s", min(p95, 1e9), "s", p95 <= TTP_TARGET)
+        v.check("emergency cycles while standing", "0", em_std, "", em_std == 0)
+        if failed:
+            v.unreached("every variant ran", "all", f"variants {failed} failed to run")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,7 +138,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="runs/bench-exp1-stress")
     ap.add_argument("--resume", action="store_true")
+    add_arguments(ap)
     args = ap.parse_args(argv)
+    if args.quick:
+        args.variants = 2
 
     from cosim.batch.execute import LocalPool
     from cosim.batch.run import BatchConfig, run_batch
@@ -152,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - wall0
     per = _metrics(Path(args.out))
     runs = _run_walls(Path(args.out))
-    lines, ok = summary(per, CaMpcSettings().vru_clearance)
+    verdicts = Verdicts("bench_exp1_stress", planner_time=True)
+    lines = summary(per, CaMpcSettings().vru_clearance, verdicts)
     print(
         f"bench_exp1_stress: urban-vru --space stress, {args.variants} variants (seed "
         f"{args.seed}), {args.jobs} jobs: wall {wall:.0f} s (per variant: median "
@@ -161,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     for line in lines:
         print(line)
-    return 0 if ok else 1
+    return verdicts.finish(args.json)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from v2x.transport import TransportError
 
 from . import cli_batch, cli_search
 from .errors import CosimError, ScenarioError
+from .zenoh_link import LOCKSTEP_DEADLINE
 
 EXIT_ERROR = 2
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
@@ -546,9 +547,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--deadline",
         type=float,
-        default=1.0,
+        default=LOCKSTEP_DEADLINE,
         metavar="S",
-        help="lockstep: wall-clock wait for each trajectory [s] (default: 1.0)",
+        help="lockstep: longest wall-clock wait for a trajectory, a hang guard (a planner "
+        f"whose liveliness is lost is given up at once) [s] (default: {LOCKSTEP_DEADLINE:g})",
     )
     g.add_argument(
         "--sync",

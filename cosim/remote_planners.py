@@ -39,7 +39,7 @@ from v2x.transport import (
 
 from .errors import CosimError
 from .scenario import EgoSpec, Scenario
-from .zenoh_link import ZenohPlannerLink
+from .zenoh_link import LOCKSTEP_DEADLINE, ZenohPlannerLink
 
 
 class PlannerStartError(CosimError):
@@ -144,7 +144,7 @@ def remote_planners(
     zenoh_settings: ZenohSettings | None = None,
     attach: bool = False,
     codec: str = "msgpack",
-    deadline: float = 1.0,
+    deadline: float = LOCKSTEP_DEADLINE,
     startup_timeout: float | None = None,
     v2x_codec: str | None = None,
 ):

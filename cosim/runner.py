@@ -23,7 +23,7 @@ from .scenario import Scenario
 from .settings_io import to_plain
 from .timeline import plot_timeline
 from .v2x_capture import V2xCapture
-from .zenoh_link import V2xPublisher
+from .zenoh_link import LOCKSTEP_DEADLINE, V2xPublisher
 
 EXIT_ARTEFACT_FAILED = 3
 """`cosim run` exit status when the run directory is complete but an artefact (a plot, a
@@ -65,7 +65,7 @@ def run_scenario(
     planners: PlannerMode = "process",
     zenoh_settings: ZenohSettings | None = None,
     codec: str = "msgpack",
-    deadline: float = 1.0,
+    deadline: float = LOCKSTEP_DEADLINE,
     sync: str = "lockstep",
     run_id: str | None = None,
     progress: Callable[[float], None] | None = None,
@@ -78,7 +78,8 @@ def run_scenario(
 
     :param planners: "process" (one `cosim planner serve` process per ego over loopback Zenoh),
         "in-process" (planners called directly), or "attach" (wait for planners started elsewhere)
-    :param deadline: wall-clock wait for each trajectory in lockstep mode [s]
+    :param deadline: wall-clock wait for each trajectory in lockstep mode [s]: a hang guard (a
+        planner whose liveliness is lost is given up at once)
     :param sync: "lockstep" (wait for each trajectory up to the deadline) or "realtime" (paced
         to the wall clock; a trajectory late for its planner period is a miss)
     :param v2x_codec: codec of the V2X messages published on Zenoh ("etsi-uper", "msgpack",

@@ -16,8 +16,8 @@ The objective is minimised when the column's worse side is its smaller value
 Output (OUT): `search.csv` and `random.csv` (one row per run: index, params, objective, best so
 far), `search.png` (best so far against runs, both curves), `report.md`, and `worst/NN-TAG/`:
 the `top` worst variants found (by either method) as scenario folders that `cosim run FOLDER`
-runs exactly as the search ran them (`write_variant_folder`): with `--in-process`, as the search
-ran its planners, or with planner processes while every answer meets its wall-clock deadline.
+runs exactly as the search ran them (`write_variant_folder`): with planner processes (lockstep
+waits for every answer) or `--in-process`, as the search ran its planners.
 """
 
 from __future__ import annotations
@@ -313,12 +313,12 @@ def _report(result: SearchResult, cfg: SearchConfig, scen: Scenario, path: Path)
         "",
         "![best so far](search.png)",
         "",
-        "## Worst variants (cosim run --in-process FOLDER)",
+        "## Worst variants (cosim run FOLDER)",
         "",
-        "The search ran the planners in-process, as `cosim batch` does: `cosim run --in-process "
-        "FOLDER` gives the same log. With planner processes (`cosim run FOLDER`) the run is "
-        "the same only while every answer meets its wall-clock deadline (a loaded machine "
-        "misses some: check `missed_answers` in metrics.json).",
+        "The search ran the planners in-process, as `cosim batch` does. `cosim run FOLDER` "
+        "(planner processes, lockstep: every answer awaited) and `cosim run --in-process "
+        "FOLDER` give the same log (`missed_answers` in metrics.json stays 0 unless a planner "
+        "hangs for the 30 s hang guard).",
         "",
     ]
     for d in result.worst:

@@ -2,8 +2,13 @@
 
 `request` publishes the PlanRequest and waits for the Trajectory of the same sequence number,
 up to a wall-clock deadline. Stale answers (an older sequence number) and payloads that do not
-decode are dropped and counted. No answer in time, or a planner whose liveliness token is gone,
-gives None: the loop falls back (last valid trajectory, then a stop).
+decode are dropped and counted. No answer in time, or a planner whose liveliness token is gone
+(before the request or while it is awaited), gives None: the loop falls back (last valid
+trajectory, then a stop).
+
+In lockstep the deadline is a hang guard (`LOCKSTEP_DEADLINE`, 30 s), not a cycle budget: a
+planner that lives answers, however loaded the machine, so a run with planner processes gives
+the log of the same run in process. A planner that dies is seen within `LIVELINESS_POLL`.
 """
 
 from __future__ import annotations
@@ -24,6 +29,11 @@ from v2x.v2x_codec import check_codec, encode_message
 from .links import PlannerLink
 
 log = logging.getLogger("cosim.zenoh_link")
+
+LOCKSTEP_DEADLINE = 30.0
+"""Default lockstep wait for one trajectory [s, wall clock]: only a hung planner reaches it."""
+LIVELINESS_POLL = 0.05
+"""While waiting, how often the planner's liveliness is checked [s, wall clock]."""
 
 
 @dataclass
@@ -54,7 +64,7 @@ class ZenohPlannerLink(PlannerLink):
         keys: Keys,
         ego_id: str,
         monitor: LivelinessMonitor,
-        deadline: float = 1.0,
+        deadline: float = LOCKSTEP_DEADLINE,
         codec: str = "msgpack",
     ) -> None:
         self.keys, self.ego_id, self.monitor = keys, ego_id, monitor
@@ -98,8 +108,13 @@ class ZenohPlannerLink(PlannerLink):
                 self.last_error = f"deadline of {self.deadline:g} s missed"
                 return None
             try:
-                payload = self._answers.get(timeout=left)
+                payload = self._answers.get(timeout=min(left, LIVELINESS_POLL))
             except queue.Empty:
+                if not self.monitor.alive(self.ego_id):
+                    self.stats.planner_down += 1
+                    self.failure_kind = "planner-down"
+                    self.last_error = "planner down while its answer was awaited"
+                    return None
                 continue
             try:
                 traj = decode(payload, self.codec, expect=Trajectory)

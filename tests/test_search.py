@@ -14,6 +14,7 @@ from cosim.batch.errors import VariantSpaceError
 from cosim.batch.task import VariantTask, prepare_scenario
 from cosim.loop import CoSimulation
 from cosim.recorder import NONDETERMINISTIC_COLUMNS
+from cosim.runner import run_scenario
 from cosim.scenario import load_scenario
 from cosim.search import (
     SearchConfig,
@@ -93,6 +94,7 @@ def test_search_finds_the_minimum_and_writes_its_outputs(tmp_path):
 @pytest.mark.sumo
 @pytest.mark.slow
 @pytest.mark.parametrize("name,space", [("wet-evasion", None), ("urban-vru", "zebra")])
+@pytest.mark.zenoh
 def test_a_variant_folder_runs_as_the_variant(tmp_path, name, space):
     scen = load_scenario(name)
     params = scen.space(space).draw(7, 3)
@@ -101,4 +103,11 @@ def test_a_variant_folder_runs_as_the_variant(tmp_path, name, space):
     variant = prepare_scenario(scen, task, tmp_path / "files")
     a = CoSimulation(variant).run().log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
     b = CoSimulation(load_scenario(str(folder))).run().log
-    pd.testing.assert_frame_equal(a, b.drop(columns=list(NONDETERMINISTIC_COLUMNS)))
+    pd.testing.assert_frame_equal(
+        a, b.drop(columns=list(NONDETERMINISTIC_COLUMNS)), check_exact=True
+    )
+    # as `cosim run FOLDER` runs it: planner processes over Zenoh, lockstep awaits every answer
+    _, res, metrics = run_scenario(load_scenario(str(folder)), tmp_path / "runs")
+    c = res.log.drop(columns=list(NONDETERMINISTIC_COLUMNS))
+    assert metrics["run"]["missed_answers"] == 0
+    pd.testing.assert_frame_equal(a, c, check_exact=True)

@@ -101,6 +101,48 @@ def test_the_server_reports_the_whole_plan_time(pair):
     assert planner.body[0] <= traj.solve_time
 
 
+class _Gated(LaneFollowPlanner):
+    """A lane-follow planner whose plan() waits until the test opens its gate."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.gate, self.entered = threading.Event(), threading.Event()
+
+    def plan(self, req):
+        self.entered.set()
+        self.gate.wait()
+        return super().plan(req)
+
+
+def test_lockstep_waits_for_an_answer_longer_than_a_second(pair):
+    """The default lockstep deadline is a hang guard: an answer that takes 1.5 s (longer than the
+    old 1 s default) is awaited and used, not a missed answer."""
+    from cosim.zenoh_link import LOCKSTEP_DEADLINE
+
+    planner = _Gated()
+    with serving(pair, "slow", planner, deadline=LOCKSTEP_DEADLINE) as (_, link, *_):
+        opener = threading.Timer(1.5, planner.gate.set)
+        opener.start()
+        traj = link.request(make_request())
+        opener.join()
+    assert isinstance(traj, Trajectory)
+    assert link.stats.deadline_misses == 0 and link.stats.answered == 1
+
+
+def test_a_planner_lost_while_its_answer_is_awaited_is_given_up(pair):
+    """Liveliness is watched while an answer is awaited: a planner whose token goes away during
+    plan() is reported down (planner-down), not waited for until the 60 s deadline."""
+    planner = _Gated()
+    with serving(pair, "lost", planner, deadline=60.0) as (server, link, *_):
+        link.submit(make_request())
+        assert planner.entered.wait(10.0)
+        server._token.undeclare()  # what the planner process's death does to its token
+        traj = link.result(make_request())
+        planner.gate.set()
+    assert traj is None and link.failure_kind == "planner-down"
+    assert link.stats.deadline_misses == 0 and link.stats.planner_down == 1
+
+
 def test_request_trajectory_round_trip(served):
     server, link, *_ = served
     for seq in range(5):
