@@ -9,10 +9,12 @@ Defaults are small enough for a few minutes on a shared 2-core machine (budget 6
 - wet-evasion, space `variants` (when and how fast the pedestrian steps out, friction),
   `min_dist_vru` (smaller is worse).
 
-    python benchmarks/bench_search.py [--budget 6] [--jobs 2] [--seed 0] [--out DIR]
+    python benchmarks/bench_search.py [--budget 6] [--jobs 2] [--seed 0] [--out DIR] [--quick] [--json FILE]
 
 Prints one line per scenario and method (worst found, after how many runs) and writes each
-search's directory (report.md, search.png, the worst variants' folders) under --out.
+search's directory (report.md, search.png, the worst variants' folders) under --out. Verdicts
+(benchmarks/verdict.py), one per scenario: the search's worst at least as bad as random
+sampling's at the same budget; not reached when a method measured nothing. `--quick`: budget 3.
 
 Measured 2026-12-17 on the shared 2-core machine (seed 0, 2 jobs, in-process planners):
 
@@ -34,9 +36,14 @@ objective is bad: 32 of 50 urban-vru runs under 1.2 s TTC against 3 of 50 random
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 import tempfile
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from verdict import Verdicts, add_arguments  # noqa: E402
 
 CASES = (("urban-vru", "zebra", "ttc_min"), ("wet-evasion", None, "min_dist_vru"))
 
@@ -50,7 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
+    add_arguments(ap)
     args = ap.parse_args(argv)
+    if args.quick:
+        args.budget = 3
+    verdicts = Verdicts("bench_search")
     out = args.out or Path(tempfile.mkdtemp(prefix="bench-search-"))
     pool = LocalPool(args.jobs)
     print(f"budget {args.budget} runs per method, {args.jobs} jobs, seed {args.seed}; out {out}")
@@ -63,14 +74,23 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         res = run_search(cfg, pool)
         wall = time.perf_counter() - t0
+        worst = {}
         for method in ("search", "random"):
             best = res.best_so_far(method)
+            worst[method] = best[-1] if best else math.nan
             at = next((i + 1 for i, b in enumerate(best) if b == best[-1]), 0)
             print(
                 f"{name:<12} {space or 'variants':<9} {objective:<13} {method:<7} "
-                f"{best[-1]:>10.4g} {at:>6} {wall:>7.0f}"
+                f"{worst[method]:>10.4g} {at:>6} {wall:>7.0f}"
             )
-    return 0
+        figure = f"{name} {objective}: worst found by the search"
+        target = f"as bad as random's ({worst['random']:.4g}) at budget {args.budget}"
+        if not all(math.isfinite(v) for v in worst.values()):
+            verdicts.unreached(figure, target, "a method found no finite objective")
+        else:
+            a, b = worst["search"], worst["random"]
+            verdicts.check(figure, target, a, "", a <= b if res.minimise else a >= b)
+    return verdicts.finish(args.json)
 
 
 if __name__ == "__main__":

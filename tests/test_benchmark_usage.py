@@ -82,8 +82,6 @@ def test_usage_line_matches_argparse(script):
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
 def test_every_benchmark_offers_quick_and_json(script):
     opts = options(ast.parse(script.read_text()))
-    if script.name == "bench_search.py" and "--quick" not in opts:
-        pytest.skip(f"{script.name} (another helper's) has no --quick yet: run_all leaves it out")
     assert "--quick" in opts and "--json" in opts
 
 
