@@ -34,23 +34,25 @@ def _json_array(arr) -> list:
     return [_json_float(v) for v in values]
 
 
+def _json_scalar(x):
+    if x.__class__ is float and x - x == 0.0:  # a finite float: itself, without the calls
+        return x
+    return _json_float(x)
+
+
 _LEAVES = {
-    "json": conv.JSON_LEAVES._replace(a=_json_array),
+    "json": conv.JSON_LEAVES._replace(f=_json_scalar, a=_json_array),
     "msgpack": conv.MSGPACK_LEAVES,
 }
 
 
 class _WithoutV2x:
-    """A PlanRequest seen without its deliveries (they are spliced in as bytes)."""
-
-    __slots__ = ("_req",)
-    v2x = ()
+    """A PlanRequest seen without its deliveries (they are spliced in as bytes): its fields
+    copied, v2x empty."""
 
     def __init__(self, req: PlanRequest) -> None:
-        self._req = req
-
-    def __getattr__(self, name: str):
-        return getattr(self._req, name)
+        self.__dict__.update(req.__dict__)
+        self.v2x = ()
 
 
 class WireEncoder:

@@ -346,7 +346,7 @@ _TAG_ENTITIES = b"\x12"  # SceneUpdate.entities: field 2, length-delimited
 _TAG_LINES = b"\x5a"  # SceneEntity.lines: field 11, length-delimited
 
 
-def _varint(n: int) -> bytes:
+def _varint_of(n: int) -> bytes:
     out = bytearray()
     while n > 0x7F:
         out.append((n & 0x7F) | 0x80)
@@ -355,14 +355,32 @@ def _varint(n: int) -> bytes:
     return bytes(out)
 
 
+_VARINTS = tuple(_varint_of(n) for n in range(1 << 14))
+"""The varints of 0 .. 16383 (one or two bytes): every length of these messages' fields."""
+
+
+def _varint(n: int) -> bytes:
+    return _VARINTS[n] if n < 16384 else _varint_of(n)
+
+
 def _delimited(tag: bytes, payload: bytes) -> bytes:
-    return tag + _varint(len(payload)) + payload
+    n = len(payload)
+    return tag + (_VARINTS[n] if n < 16384 else _varint_of(n)) + payload
+
+
+@lru_cache(maxsize=64)
+def _points_template(n: int, z: float) -> np.ndarray:
+    """n Point3 with their tags and z filled in; read-only (`_points` copies it)."""
+    a = np.empty(n, _POINT3)
+    a["tag"], a["len"], a["tx"], a["ty"], a["tz"] = 0x2A, 27, 0x09, 0x11, 0x19
+    a["x"], a["y"], a["z"] = 0.0, 0.0, z
+    a.flags.writeable = False
+    return a
 
 
 def _points(xs, ys, z: float) -> bytes:
-    a = np.empty(len(xs), _POINT3)
-    a["tag"], a["len"], a["tx"], a["ty"], a["tz"] = 0x2A, 27, 0x09, 0x11, 0x19
-    a["x"], a["y"], a["z"] = xs, ys, z
+    a = _points_template(len(xs), z).copy()
+    a["x"], a["y"] = xs, ys
     return a.tobytes()
 
 
@@ -389,7 +407,7 @@ def _line_bytes(xs, ys, z: float, colour: Color, thickness: float) -> bytes:
 
 def _entity_bytes(t: float, eid: str, lines: list[bytes], metadata=()) -> bytes:
     """A SceneUpdate's entity {timestamp: 1, frame_id: 2, id: 3, metadata: 6, lines: 11}."""
-    head = _delimited(b"\x0a", _stamp_bytes(t)) + _FRAME_FIELD + _str_field(b"\x1a", eid)
+    head = _stamp_field(t) + _FRAME_FIELD + _str_field(b"\x1a", eid)
     head += b"".join(_pair(k, v) for k, v in metadata)
     body = b"".join(_delimited(_TAG_LINES, line) for line in lines)
     return _delimited(_TAG_ENTITIES, head + body)
@@ -457,13 +475,22 @@ def _cube_bytes(x, y, z, psi, length, width, height, colour: bytes) -> bytes:
     )
 
 
+@lru_cache(maxsize=16)
 def _stamp_bytes(t: float) -> bytes:
-    """Timestamp {seconds: 1, nanos: 2} of `stamp(t)`."""
+    """Timestamp {seconds: 1, nanos: 2} of `stamp(t)` (cached: a step's messages share it)."""
     ns = nanoseconds(t)
     return b"\x08" + _varint(ns // 1_000_000_000) + b"\x10" + _varint(ns % 1_000_000_000)
 
 
+@lru_cache(maxsize=16)
+def _stamp_field(t: float) -> bytes:
+    """SceneEntity.timestamp (field 1) of `stamp(t)`."""
+    return _delimited(b"\x0a", _stamp_bytes(t))
+
+
+@lru_cache(maxsize=4096)
 def _str_field(tag: bytes, text: str) -> bytes:
+    """A string field (cached: ids, labels and keys repeat from step to step)."""
     return _delimited(tag, text.encode())
 
 
@@ -472,7 +499,15 @@ def _pair(key: str, value: str) -> bytes:
     return _delimited(b"\x32", _str_field(b"\x0a", key) + _str_field(b"\x12", value))
 
 
+def _speed_pair(value: str) -> bytes:
+    """`_pair("speed", value)`, its key encoded once."""
+    v = value.encode()
+    inner = _SPEED_KEY + b"\x12" + _varint(len(v)) + v
+    return b"\x32" + _varint(len(inner)) + inner
+
+
 _FRAME_FIELD = _str_field(b"\x12", FRAME)  # SceneEntity.frame_id
+_SPEED_KEY = _str_field(b"\x0a", "speed")
 _CLEARED = SceneUpdate(deletions=[SceneEntityDeletion(type=SceneEntityDeletionType.All)]).encode()
 _CLASS_COLOUR_FIELD = {k: b"\x1a\x24" + _rgba(v) for k, v in CLASS_RGBA.items()}
 _CLASS_PAIR = {k: _pair("class", k.value) for k in CLASS_RGBA}
@@ -481,7 +516,7 @@ _EGO_COLOUR_FIELD = tuple(b"\x1a\x24" + _rgba(v) for v in EGO_RGBA)
 
 def road_users_update_bytes(t: float, actors, skip) -> bytes:
     """`road_users_update(t, actors, skip).encode()`, decoded alike."""
-    ts = _delimited(b"\x0a", _stamp_bytes(t))
+    ts = _stamp_field(t)
     xs, ys, psis = actors.x.tolist(), actors.y.tolist(), actors.heading.tolist()
     speeds, lengths, widths = actors.speed.tolist(), actors.length.tolist(), actors.width.tolist()
     vehicle = ObjectClass.VEHICLE
@@ -498,7 +533,7 @@ def road_users_update_bytes(t: float, actors, skip) -> bytes:
             + _FRAME_FIELD
             + _str_field(b"\x1a", oid)
             + (_CLASS_PAIR[cls] if cls in _CLASS_PAIR else _pair("class", cls.value))
-            + _pair("speed", f"{speeds[i]:.2f}")
+            + _speed_pair(f"{speeds[i]:.2f}")
             + _delimited(b"\x42", cube)
         )
         parts.append(_delimited(_TAG_ENTITIES, entity))
@@ -510,7 +545,7 @@ _EGO_TEXT_HEAD: dict = {}
 
 def egos_update_bytes(t: float, egos) -> bytes:
     """`egos_update(t, egos).encode()`, decoded alike."""
-    ts = _delimited(b"\x0a", _stamp_bytes(t))
+    ts = _stamp_field(t)
     parts = [_CLEARED]
     for ego, index, cx, cy, psi, v, length, width in egos:
         k = index % len(EGO_RGBA)
@@ -527,7 +562,7 @@ def egos_update_bytes(t: float, egos) -> bytes:
             ts
             + _FRAME_FIELD
             + _str_field(b"\x1a", ego)
-            + _pair("speed", f"{v:.2f}")
+            + _speed_pair(f"{v:.2f}")
             + _delimited(b"\x42", cube)
             + _delimited(b"\x6a", text)
         )

@@ -114,8 +114,11 @@ class RunRecorder(RunObserver):
         self._ego_index: dict[str, int] = {}
         self._shown: dict[str, object] = {}
         self._map = None
+        from . import scene
         from .encode import WireEncoder
 
+        self._scene = scene  # looked up per call (a test replaces one of its encoders)
+        self._routes: dict = {}  # (hook, key) -> (channel, topic): no topic string per call
         self._encoder = WireEncoder()
         self.context = foxglove.Context() if live is None else live.context
         self._writer = None
@@ -209,16 +212,20 @@ class RunRecorder(RunObserver):
 
     _last_ns = 0
 
+    def _route(self, hook: str, key, topic_of, make) -> tuple:
+        """(channel, topic) of a per-ego or per-station topic, made once."""
+        route = self._routes.get((hook, key))
+        if route is None:
+            topic = topic_of(*key) if isinstance(key, tuple) else topic_of(key)
+            route = self._routes[(hook, key)] = (make(topic), topic)
+        return route
+
     @_guarded
     def step(self, t: float, snap, active) -> None:
-        from .scene import egos_update_bytes as egos_update
-        from .scene import nanoseconds
-        from .scene import road_users_update_bytes as road_users_update
-        from .scene import trajectory_update_bytes as trajectory_update
-
-        self._last_ns = nanoseconds(t)
+        scene = self._scene
+        self._last_ns = scene.nanoseconds(t)
         skip = self._ego_index
-        ru = road_users_update(t, snap.actors, skip)
+        ru = scene.road_users_update_bytes(t, snap.actors, skip)
         self._log(self._encoded(topics.ROAD_USERS), topics.ROAD_USERS, ru, t)
         rows = []
         for agent in active:
@@ -230,21 +237,23 @@ class RunRecorder(RunObserver):
             traj = agent.trajectory
             if traj is not None and self._shown.get(ego) is not traj:
                 self._shown[ego] = traj  # held, so that a new one is never taken for it
-                topic = topics.ego_planned_path(ego)
-                msg = trajectory_update(t, ego, traj, agent.on_fallback)
-                self._log(self._encoded(topic), topic, msg, t)
-        self._log(self._encoded(topics.EGOS), topics.EGOS, egos_update(t, rows), t)
+                ch, topic = self._route("path", ego, topics.ego_planned_path, self._encoded)
+                msg = scene.trajectory_update_bytes(t, ego, traj, agent.on_fallback)
+                self._log(ch, topic, msg, t)
+        egos = scene.egos_update_bytes(t, rows)
+        self._log(self._encoded(topics.EGOS), topics.EGOS, egos, t)
 
     def _location(self, t: float, ego: str, st) -> None:
-        from .scene import location_fix_bytes
-
         lat, lon = self._project(st.x, st.y)
         # LocationFix.heading: degrees clockwise from north (the net's psi is counter-clockwise
         # from east)
         heading = (90.0 - math.degrees(st.psi)) % 360.0
-        fix = location_fix_bytes(t, lat, lon, heading)  # position covariance: Unknown
-        topic = topics.ego_location(ego)
-        self._log(self._encoded(topic, "LocationFix"), topic, fix, t)
+        fix = self._scene.location_fix_bytes(t, lat, lon, heading)  # covariance: Unknown
+        ch, topic = self._route("loc", ego, topics.ego_location, self._location_channel)
+        self._log(ch, topic, fix, t)
+
+    def _location_channel(self, topic: str):
+        return self._encoded(topic, "LocationFix")
 
     project = None
     """Net x/y -> (lat, lon), set by the runner (the V2X layer's projection)."""
@@ -254,27 +263,28 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
-        topic = topics.v2x(kind, station)
-        self._log(self._json(topic, kind), topic, self._encoder.message(t, msg), t)
+        ch, topic = self._route("v2x", (kind, station), topics.v2x, lambda x: self._json(x, kind))
+        self._log(ch, topic, self._encoder.message(t, msg), t)
 
     @_guarded
     def request(self, ego: str, req) -> None:
-        from .scene import reference_update_bytes as reference_update
+        ch, topic = self._route("request", ego, topics.plan_request, self._request_channel)
+        self._log(ch, topic, self._encoder.request(req, "json"), req.t)
+        ch, topic = self._route("reference", ego, topics.ego_reference, self._encoded)
+        self._log(ch, topic, self._scene.reference_update_bytes(req.t, ego, req.reference), req.t)
 
-        topic = topics.plan_request(ego)
-        text = self._encoder.request(req, "json")
-        self._log(self._json(topic, "plan_request"), topic, text, req.t)
-        topic = topics.ego_reference(ego)
-        msg = reference_update(req.t, ego, req.reference)
-        self._log(self._encoded(topic), topic, msg, req.t)
+    def _request_channel(self, topic: str):
+        return self._json(topic, "plan_request")
+
+    def _trajectory_channel(self, topic: str):
+        return self._json(topic, "trajectory")
 
     @_guarded
     def answer(self, ego: str, req, traj) -> None:
         if traj is None:
             return
-        topic = topics.trajectory(ego)
-        text = self._encoder.trajectory(traj, "json")
-        self._log(self._json(topic, "trajectory"), topic, text, req.t)
+        ch, topic = self._route("trajectory", ego, topics.trajectory, self._trajectory_channel)
+        self._log(ch, topic, self._encoder.trajectory(traj, "json"), req.t)
 
     @_guarded
     def event(self, t: float, ego: str, kind: str, detail: str) -> None:
