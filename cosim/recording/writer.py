@@ -50,9 +50,7 @@ def _guarded(hook):
         try:
             return hook(self, *args)
         except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
-            first = str(exc).splitlines()[0] if str(exc) else ""
-            self.failure = f"{hook.__name__}: {type(exc).__name__}: {first}"
-            log.warning("recording stopped: %s", self.failure)
+            self._fail(hook.__name__, exc)
             return None
         finally:
             self.cpu_time += thread_time() - c0
@@ -109,6 +107,7 @@ class RunRecorder(RunObserver):
         """CPU time spent in the hooks and in `close` [s] (the calling thread's: the MCAP writer
         compresses and writes in it; `benchmarks/bench_recording.py` reports it)."""
         self._closed = False
+        self._pending: list = []
         self._channels: dict[str, object] = {}
         self._info = dict(info or {})
         self._ego_index: dict[str, int] = {}
@@ -183,9 +182,24 @@ class RunRecorder(RunObserver):
         return ch
 
     def _log(self, ch, topic: str, msg, t: float) -> None:
-        ch.log(msg, log_time=int(round(t * 1e9)))  # scene.nanoseconds
+        """Log `msg` on `ch` at t when the step is flushed (`_flush`)."""
+        self._pending.append((ch, msg, int(round(t * 1e9))))  # scene.nanoseconds
         counts = self.counts
         counts[topic] = counts.get(topic, 0) + 1
+
+    def _flush(self) -> None:
+        """Log what the step gave (its V2X messages, requests, answers, scene), in the order
+        it came: the SDK's logging then runs back to back, in this thread, which measured
+        cheaper than interleaving each call with the simulation (the live view gets a step's
+        messages at its end)."""
+        pending, self._pending = self._pending, []
+        for ch, msg, ns in pending:
+            ch.log(msg, log_time=ns)
+
+    def _fail(self, hook: str, exc: Exception) -> None:
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        self.failure = f"{hook}: {type(exc).__name__}: {first}"
+        log.warning("recording stopped: %s", self.failure)
 
     # -- the hooks --------------------------------------------------------------------------
     @_guarded
@@ -242,6 +256,7 @@ class RunRecorder(RunObserver):
                 self._log(ch, topic, msg, t)
         egos = scene.egos_update_bytes(t, rows)
         self._log(self._encoded(topics.EGOS), topics.EGOS, egos, t)
+        self._flush()
 
     def _location(self, t: float, ego: str, st) -> None:
         lat, lon = self._project(st.x, st.y)
@@ -311,6 +326,8 @@ class RunRecorder(RunObserver):
             self.cpu_time += thread_time() - c0
 
     def _close(self, keep: bool) -> None:
+        if self.failure is None:
+            self._flush()
         for ch in self._channels.values():
             try:
                 ch.close()
