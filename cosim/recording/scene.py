@@ -514,6 +514,47 @@ _CLASS_PAIR = {k: _pair("class", k.value) for k in CLASS_RGBA}
 _EGO_COLOUR_FIELD = tuple(b"\x1a\x24" + _rgba(v) for v in EGO_RGBA)
 
 
+_CUBE_FIELD = struct.Struct("<7sBdBdBd2sBdBdBdBd2sBdBdBd")
+"""SceneEntity.cubes (field 8) of `_cube_bytes`, but its colour: tag, length 136, the pose's tag
+and length, the position's, three doubles, the orientation's tag and length, four doubles,
+the size's tag and length, three doubles; each double behind its tag."""
+_CUBE_HEAD = b"\x42" + _varint(136) + b"\x0a\x43\x0a\x1b"
+assert len(_CUBE_HEAD) == 7
+
+
+def _cube_field(x, y, z, psi, length, width, height, colour: bytes) -> bytes:
+    """`_delimited(b"\\x42", _cube_bytes(...))` in one `struct` call (then the colour)."""
+    a = 0.5 * psi
+    return (
+        _CUBE_FIELD.pack(
+            _CUBE_HEAD,
+            0x09,
+            x,
+            0x11,
+            y,
+            0x19,
+            z,
+            b"\x12\x24",
+            0x09,
+            0.0,
+            0x11,
+            0.0,
+            0x19,
+            math.sin(a),
+            0x21,
+            math.cos(a),
+            b"\x12\x1b",
+            0x09,
+            length,
+            0x11,
+            width,
+            0x19,
+            height,
+        )  # fmt: skip
+        + colour
+    )
+
+
 def road_users_update_bytes(t: float, actors, skip) -> bytes:
     """`road_users_update(t, actors, skip).encode()`, decoded alike."""
     ts = _stamp_field(t)
@@ -527,14 +568,14 @@ def road_users_update_bytes(t: float, actors, skip) -> bytes:
         cls = actors.cls[i]
         h = CLASS_HEIGHT.get(cls, 1.5)
         colour = _CLASS_COLOUR_FIELD.get(cls, _CLASS_COLOUR_FIELD[vehicle])
-        cube = _cube_bytes(xs[i], ys[i], 0.5 * h, psis[i], lengths[i], widths[i], h, colour)
+        cube = _cube_field(xs[i], ys[i], 0.5 * h, psis[i], lengths[i], widths[i], h, colour)
         entity = (
             ts
             + _FRAME_FIELD
             + _str_field(b"\x1a", oid)
             + (_CLASS_PAIR[cls] if cls in _CLASS_PAIR else _pair("class", cls.value))
             + _speed_pair(f"{speeds[i]:.2f}")
-            + _delimited(b"\x42", cube)
+            + cube
         )
         parts.append(_delimited(_TAG_ENTITIES, entity))
     return b"".join(parts)
@@ -550,7 +591,7 @@ def egos_update_bytes(t: float, egos) -> bytes:
     for ego, index, cx, cy, psi, v, length, width in egos:
         k = index % len(EGO_RGBA)
         colour = _EGO_COLOUR_FIELD[k]
-        cube = _cube_bytes(cx, cy, 0.5 * EGO_HEIGHT, psi, length, width, EGO_HEIGHT, colour)
+        cube = _cube_field(cx, cy, 0.5 * EGO_HEIGHT, psi, length, width, EGO_HEIGHT, colour)
         tail = _EGO_TEXT_HEAD.get((ego, k))
         if tail is None:  # TextPrimitive {billboard: 2, font_size: 3, scale_invariant: 4, color: 5,
             # text: 6} after its pose
@@ -563,7 +604,7 @@ def egos_update_bytes(t: float, egos) -> bytes:
             + _FRAME_FIELD
             + _str_field(b"\x1a", ego)
             + _speed_pair(f"{v:.2f}")
-            + _delimited(b"\x42", cube)
+            + cube
             + _delimited(b"\x6a", text)
         )
         parts.append(_delimited(_TAG_ENTITIES, entity))
