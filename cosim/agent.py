@@ -17,6 +17,7 @@ from v2x.plan import Crossing, Trajectory
 from .control import TrackingController
 from .control_feedthrough import FeedThroughController
 from .links import PlannerLink
+from .planner_stats import ReportedStats
 from .plant import KinematicPlant
 from .plant_dynamic import DynamicPlant
 from .scenario import EgoSpec
@@ -53,6 +54,8 @@ class EgoAgent:
     """The ego's current route (edge ids); it may change at run time."""
     crossings: tuple = ()
     """The pedestrian crossings on the route (`v2x.plan.Crossing`), in route order."""
+    reported: ReportedStats | None = None
+    """The planner's own figures from its answers' `Trajectory.cycle` (None: it sent none)."""
 
     def set_path(self, network: RoadNetwork, ref: ReferencePath, route: tuple[str, ...]) -> None:
         """Plan on `ref` along `route` from now on."""

@@ -9,6 +9,7 @@ from typing import Callable
 from v2x.plan import PlanRequest, TrajectoryStatus
 
 from .agent import EgoAgent
+from .planner_stats import ReportedStats
 from .validation import braking_trajectory, trajectory_problem
 
 INVALID_TRAJECTORY = "invalid-trajectory"
@@ -33,6 +34,10 @@ def take_answer(
 ) -> None:
     """Take the planner's answer to `req` (from the ego's link), or fall back."""
     traj = agent.link.result(req)
+    if traj is not None and traj.cycle is not None:
+        if agent.reported is None:
+            agent.reported = ReportedStats()
+        agent.reported.add(req.t, traj.cycle)
     if traj is None:
         # no answer is not an invalid answer: a missed deadline, a planner that is down, or a
         # planner that gave none (an exception, a failed solve) each have their own event

@@ -6,7 +6,9 @@ usable in time (a crash, an exception, a missed deadline); the loop then falls b
 Planner time, one definition everywhere: the wall time of the whole `plan()` call, from
 receiving the request to returning the trajectory, measured by the caller of `plan()` (here
 and in `planners.server.PlannerServer`) and carried in `Trajectory.solve_time`, whatever the
-planner put there. The solver's share is the planner's own figure (e.g. `stats.solve_times`).
+planner put there. The solver's share is the planner's own figure (e.g. `stats.solve_times`):
+the caller takes the increments of the planner's counters in the call into `Trajectory.cycle`
+(`planners.base.cycle_of`), in process as over Zenoh, and the loop sums them per ego.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import time
 from abc import ABC, abstractmethod
 from dataclasses import replace
 
-from planners.base import Planner
+from planners.base import Planner, cycle_mark, cycle_of
 from v2x.plan import PlanRequest, Trajectory
 
 
@@ -58,14 +60,16 @@ class InProcessLink(PlannerLink):
 
     def result(self, req: PlanRequest) -> Trajectory | None:
         t0 = time.perf_counter()
+        mark = cycle_mark(self.planner)
         try:
             traj = self.planner.plan(req)
         except Exception as exc:  # a planner bug must not take the simulation down
             self.last_error = f"{type(exc).__name__}: {exc}"
             return None
-        return with_planner_time(traj, time.perf_counter() - t0)
+        return with_planner_time(traj, time.perf_counter() - t0, cycle_of(self.planner, mark))
 
 
-def with_planner_time(traj: Trajectory, seconds: float) -> Trajectory:
-    """`traj` carrying the planner time `seconds` (the whole plan()) in its `solve_time`."""
-    return replace(traj, solve_time=seconds)
+def with_planner_time(traj: Trajectory, seconds: float, cycle=None) -> Trajectory:
+    """`traj` carrying the planner time `seconds` (the whole plan()) in its `solve_time`, and
+    the planner's counters' increments `cycle` (`v2x.plan.PlannerCycle`)."""
+    return replace(traj, solve_time=seconds, cycle=cycle)

@@ -69,8 +69,8 @@ def planner_compute(rows: pd.DataFrame, counts: Counter, link: dict | None, stat
     """Planner compute and link health of one ego: planner time p50 / p99 over its answers
     [s] (`solve_time_*`: the whole plan() wall time, request received to trajectory returned,
     as the log's `solve_time`), beside it the solver's share p50 / p99 [s] (`solver_time_*`,
-    from an in-process planner that keeps `stats.solve_times`; None otherwise: a planner process
-    does not send it), deadline misses (the link's count, lockstep and realtime alike) and
+    from the answers' `Trajectory.cycle`, in process and from planner processes alike; None for
+    a planner that reports none), deadline misses (the link's count, lockstep and realtime alike) and
     cycles with the planner down (its `planner-down` events), retries (planners that count
     them), fallbacks."""
     st = answer_solve_times(rows)
@@ -173,8 +173,7 @@ def ego_metrics(
     m["solve_time_max"] = float(rows["solve_time"].max()) if len(rows) else None
     m["sumo_offset_max"] = _finite_or_none(rows["sumo_offset"].max()) if len(rows) else None
     m["planner"] = ego.spec.planner
-    stats = getattr(getattr(ego.link, "planner", None), "stats", None)
-    m.update(planner_compute(rows, counts, link, stats))
+    m.update(planner_compute(rows, counts, link, ego.reported))
     m["missed_answers"] = counts["missed-answer"]
     m["no_trajectories"] = counts["no-trajectory"]
     m["infeasible_solves"] = counts["infeasible-solve"]

@@ -28,7 +28,7 @@ from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 from v2x.transport import ENCODINGS, Keys
 from v2x.v2x_subscriber import V2xSubscriber
 
-from .base import Planner
+from .base import Planner, cycle_mark, cycle_of
 
 log = logging.getLogger("planners.server")
 
@@ -147,25 +147,35 @@ class PlannerServer:
         self.stats.requests += 1
         try:
             return decode(payload, codec, expect=PlanRequest), codec
-        except WireVersionError as exc:
-            self.stats.rejected_version += 1
+        except (
+            WireVersionError
+        ) as exc:  # logged before counted: a watcher of the count sees the log
             log.warning("rejected a PlanRequest of wire version %s", exc.version)
+            self.stats.rejected_version += 1
         except CodecError as exc:
-            self.stats.dropped_malformed += 1
             log.warning("dropped a malformed PlanRequest: %s", exc)
+            self.stats.dropped_malformed += 1
         return None
 
     def answer(self, req: PlanRequest, codec: str, received: float | None = None) -> Trajectory:
         """Plan for `req` and publish the trajectory; `received`: `time.perf_counter()` when
         its payload was taken up (its decoding), the start of the planner time (default: now)."""
         t0 = time.perf_counter() if received is None else received
+        mark = cycle_mark(self.planner)
         try:
             traj = self.planner.plan(req)
+            cycle = cycle_of(self.planner, mark)
         except Exception as exc:
             self.stats.planner_errors += 1
             log.error("planner %s failed on request %d: %s", self.planner.name, req.seq, exc)
-            traj = failed_trajectory(req, self.planner.name)
-        traj = replace(traj, seq=req.seq, ego_id=req.ego_id, solve_time=time.perf_counter() - t0)
+            traj, cycle = failed_trajectory(req, self.planner.name), None
+        traj = replace(
+            traj,
+            seq=req.seq,
+            ego_id=req.ego_id,
+            solve_time=time.perf_counter() - t0,
+            cycle=cycle,
+        )
         payload = encode(traj, codec)
         self.stats.answered += 1  # counted before it leaves: the answer can beat the counter
         self._pub.put(payload, encoding=ENCODINGS[codec])

@@ -44,6 +44,7 @@ from v2x.plan import (
     EgoState,
     ObjectClass,
     ObjectState,
+    PlannerCycle,
     PlanRequest,
     ReferenceWindow,
     Trajectory,
@@ -282,6 +283,16 @@ plan_requests = st.builds(
 )
 
 
+counts = st.dictionaries(st.text(max_size=8), st.integers(-(2**63), 2**63 - 1), max_size=3)
+cycles = st.none() | st.builds(
+    PlannerCycle,
+    events=st.lists(st.text(max_size=12), max_size=4).map(tuple),
+    solver_times=st.lists(f64, max_size=4).map(tuple),
+    statuses=counts,
+    chosen=counts,
+)
+
+
 @st.composite
 def trajectories(draw, max_samples=60):
     n = draw(st.integers(0, max_samples))
@@ -295,6 +306,7 @@ def trajectories(draw, max_samples=60):
         status=draw(st.sampled_from(TrajectoryStatus)),
         ego_id=draw(st.text(max_size=10)),
         seq=draw(st.integers(-1, 2**63 - 1)),
+        cycle=draw(cycles),
     )
 
 
@@ -340,6 +352,11 @@ def assert_same_trajectory(a: Trajectory, b: Trajectory):
     assert list(a.controls) == list(b.controls)
     for k in a.controls:
         assert_frozen_array_equal(a.controls[k], b.controls[k])
+    assert (a.cycle is None) == (b.cycle is None)
+    if a.cycle is not None:
+        assert a.cycle.events == b.cycle.events
+        assert a.cycle.statuses == b.cycle.statuses and a.cycle.chosen == b.cycle.chosen
+        assert np.array_equal(a.cycle.solver_times, b.cycle.solver_times, equal_nan=True)
 
 
 def assert_round_trip(m, codec):

@@ -55,6 +55,7 @@ from .plan import (
     EgoState,
     ObjectClass,
     ObjectState,
+    PlannerCycle,
     PlanRequest,
     ReferenceWindow,
     Trajectory,
@@ -688,6 +689,30 @@ def trajectory_to_wire(tr: Trajectory, W: Any, L: Leaves) -> Any:
         _check_str(tr.ego_id, "Trajectory.ego_id"),
         _check_int(tr.seq, "Trajectory.seq"),
         controls,
+        None if tr.cycle is None else _cycle_to_wire(tr.cycle, W, L),
+    )
+
+
+def _cycle_to_wire(c: PlannerCycle, W: Any, L: Leaves) -> Any:
+    def counts(d: dict, what: str) -> dict:
+        return {_check_str(k, f"{what} key"): _check_int(n, what) for k, n in d.items()}
+
+    return W.PlannerCycle(
+        [_check_str(e, "PlannerCycle.events") for e in c.events],
+        [L.f(x) for x in c.solver_times],
+        counts(c.statuses, "PlannerCycle.statuses"),
+        counts(c.chosen, "PlannerCycle.chosen"),
+    )
+
+
+def _cycle_from_wire(w: Any, L: Leaves) -> PlannerCycle | None:
+    if w is None:
+        return None
+    return PlannerCycle(
+        events=tuple(w.events),
+        solver_times=tuple(float(L.uf(x)) for x in w.solver_times),
+        statuses=dict(w.statuses),
+        chosen=dict(w.chosen),
     )
 
 
@@ -708,6 +733,7 @@ def trajectory_from_wire(w: Any, L: Leaves) -> Trajectory:
             ego_id=w.ego_id,
             seq=w.seq,
             controls={k: ua(v) for k, v in w.controls.items()},
+            cycle=_cycle_from_wire(w.cycle, L),
         )
     except ValueError as exc:  # sample counts that differ
         if isinstance(exc, CodecError):

@@ -287,6 +287,13 @@ class PlanRequest(Struct, tag="plan_request", tag_field="type"):
     v2x: list[Delivery]
 
 
+class PlannerCycle(Struct):
+    events: list[str] = []
+    solver_times: list[F64] = []
+    statuses: dict[str, int] = {}
+    chosen: dict[str, int] = {}
+
+
 class Trajectory(Struct, tag="trajectory", tag_field="type"):
     version: Version
     t: F64Array
@@ -302,6 +309,7 @@ class Trajectory(Struct, tag="trajectory", tag_field="type"):
     ego_id: str = ""
     seq: int = -1
     controls: dict[str, F64Array] = {}
+    cycle: PlannerCycle | None = None
 
 
 TEMPLATES: tuple[type[Struct], ...] = (
@@ -318,6 +326,7 @@ TEMPLATES: tuple[type[Struct], ...] = (
     ReferenceWindow,
     Delivery,
     PlanRequest,
+    PlannerCycle,
     Trajectory,
 )
 """Every template, by name in a family."""

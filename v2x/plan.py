@@ -203,6 +203,23 @@ class TrajectoryStatus(str, Enum):
     """No usable trajectory; the co-simulator falls back."""
 
 
+@dataclass(frozen=True)
+class PlannerCycle:
+    """What a planner's own counters noted in the cycle that made a trajectory: their
+    increments, taken by the caller of `plan()` (`planners.base.cycle_of`), so that a run's
+    metrics read the same planner figures in process and from a planner process."""
+
+    events: tuple[str, ...] = ()
+    """Outcomes the planner noted, in order ("emergency-braking", "vru-hold", "standing-hold",
+    "pull-away", "vru-guard", ...)."""
+    solver_times: tuple[float, ...] = ()
+    """Wall clock of each solve of the cycle [s]: the solver's share of the planner time."""
+    statuses: dict[str, int] = field(default_factory=dict)
+    """Solver return status -> count, this cycle."""
+    chosen: dict[str, int] = field(default_factory=dict)
+    """T-MPC: executed homotopy class -> count, this cycle."""
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """Time-stamped samples of the planned motion of the ego's reference point."""
@@ -232,6 +249,9 @@ class Trajectory:
     """Sequence number of the request this answers."""
     controls: dict[str, np.ndarray] = field(default_factory=dict)
     """Optional control inputs per sample, e.g. {"steer": [rad], "accel": [m/s^2]}."""
+    cycle: PlannerCycle | None = None
+    """The planner's own counters' increments in this cycle (None: a planner that keeps none).
+    Optional on the wire: a trajectory without it decodes as before."""
     version: int = WIRE_VERSION
 
     def __post_init__(self) -> None:

@@ -17,16 +17,17 @@ metrics.json under `run.vru`.
   smallest distance from the front bumper to the near edge over those stands (None: no stand);
 - `cycles`, `solved_in_period` (share of planning cycles whose trajectory took at most the
   planner period, 0.1 s, to compute) and `solve_time_p50/p99/max` [s];
-- `solver_status`: the solver statuses the planner counted (in-process planners; a planner in
-  another process reports only failures, as `failed_cycles`);
+- `solver_status`: the solver statuses the planner counted (from its answers'
+  `Trajectory.cycle`, in process or from a planner process);
 - `min_dist_vru_moving` [m]: the smallest clearance to a VRU at the steps the ego moved (speed
   above `MOVING_SPEED`; None if it never came near one while moving);
 - `emergency_moving`, `emergency_standing`: planner cycles answered with emergency braking
   while the ego moved / stood (its logged speed at the request time against `MOVING_SPEED`),
   `hold_cycles`: cycles the planner held the car for a VRU or stood without a feasible plan
-  (in-process ca-mpc: its `stats.events`; None for other planners);
+  (the ca-mpc's events from its answers' `Trajectory.cycle`, in process or from a planner
+  process; None for planners that report none);
 - `solver_time_p50/p99` [s]: the solver's share of the planner time (`solve_time_*` are the
-  whole `plan()` call's wall clock; in-process ca-mpc, None for other planners).
+  whole `plan()` call's wall clock; from the answers' `Trajectory.cycle`).
 """
 
 from __future__ import annotations
@@ -100,8 +101,7 @@ def ego_vru_metrics(result, settings, ego_id: str) -> dict:
     m["solve_time_p50"] = float(np.percentile(solve, 50)) if solve.size else None
     m["solve_time_p99"] = float(np.percentile(solve, 99)) if solve.size else None
     m["solve_time_max"] = float(np.max(solve)) if solve.size else None
-    planner = getattr(agent.link, "planner", None)
-    stats = getattr(planner, "stats", None)
+    stats = agent.reported  # the planner's figures from its answers (in process or not)
     m["solver_status"] = dict(sorted(stats.statuses.items())) if stats is not None else None
     if stats is not None and getattr(stats, "chosen", None):
         m["homotopy_chosen"] = dict(sorted(stats.chosen.items()))
