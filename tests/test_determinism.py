@@ -7,7 +7,9 @@ Each of the four scenarios runs for its golden duration (`tests/golden_runs.py`)
 include its encounter (the platoon split, the zebra, the bollards, the pedestrian stepping out),
 with its shipped planners (platoon, ca-mpc, roadworks-mpc, mpcc): comparisons are exact
 (`check_exact=True`, NaN equal to NaN), no tolerance. The runs are compared with each other,
-never with fixed values, and each run is made once and reused by every comparison.
+never with fixed values, and each run is made once and reused by every comparison. The batch
+comparisons are in `test_determinism_batch.py` (their own file, so that pytest-xdist runs them
+beside these).
 
 The planners' solvers run with iteration caps, not time limits, and single-threaded, so nothing
 in a trajectory depends on the wall clock; the one thing that does, whether an answer arrives
@@ -166,19 +168,6 @@ def test_planner_processes_give_the_in_process_log(cache, tmp_path_factory, name
     # process), not a planner computing differently: said so, and nothing compared
     assert m2["run"]["missed_answers"] == 0, "an answer missed the lockstep deadline: not compared"
     same(local, remote)
-
-
-@pytest.mark.parametrize("name", SCENARIOS)
-def test_batch_logs_are_identical_on_1_job_2_jobs_dask_and_planner_processes(
-    cache, tmp_path_factory, name
-):
-    one, table = batch(cache, tmp_path_factory, name, "1 job")
-    for kind in ("2 jobs", "dask", "2 jobs, planner processes"):
-        other, t2 = batch(cache, tmp_path_factory, name, kind)
-        for v in range(VARIANTS):
-            same(one[v], other[v])
-        cols = [c for c in table.columns if c in t2.columns and not _wall_clock(c)]
-        pd.testing.assert_frame_equal(table[cols], t2[cols], check_exact=True)
 
 
 def _wall_clock(column: str) -> bool:
