@@ -24,6 +24,12 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 DOCS = HERE.parent / "docs" / "benchmarks.md"
+ENV = {
+    **os.environ,
+    "COSIM_PLANNER_STARTUP_TIMEOUT": os.environ.get("COSIM_PLANNER_STARTUP_TIMEOUT", "600"),
+}
+"""The benchmarks' environment: planner processes get up to 600 s to come up (a hang guard on a
+loaded machine; no benchmark's figure includes the start-up)."""
 BEGIN, END = "<!-- run_all: begin (generated) -->", "<!-- run_all: end -->"
 
 
@@ -45,6 +51,7 @@ def run_one(script: Path, timeout: float) -> dict:
             proc = subprocess.run(
                 [sys.executable, str(script), "--quick", "--json", str(out)],
                 cwd=HERE.parent,
+                env=ENV,
                 capture_output=True,
                 text=True,
                 timeout=timeout,
