@@ -1,6 +1,6 @@
 """The default path: each of the four scenarios run end to end as `cosim run SCENARIO` runs it --
 the CLI in its own process, one planner process per ego over loopback Zenoh, the shipped
-defaults (msgpack, lockstep, 1 s deadline, the scenario's own planners and settings) -- over its
+defaults (msgpack, lockstep awaiting every answer, the scenario's own planners and settings) -- over its
 golden duration, which includes its encounter, and its metrics.json checked. One thing differs
 from a user's shell: the planners' start-up timeout is raised (a hang guard for the loaded test
 machine, `COSIM_PLANNER_STARTUP_TIMEOUT`)."""
