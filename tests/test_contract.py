@@ -8,6 +8,7 @@ import dataclasses
 import json
 import math
 
+import pandas as pd
 import pytest
 
 from cosim.batch.table import feature_columns, flatten_metrics, metric_columns
@@ -130,7 +131,9 @@ def test_feature_table_errors_name_the_file_the_table_and_the_key(tmp_path):
         assert str(path) in msg and f"[{name}]" in msg and "'no_such_key'" in msg, msg
 
 
-def _planner_run(name: str):
+def _planner_run(name: str, processes=None):
+    """(the egos running `name`, the result) of its contract run: in process, or with
+    `processes` (a tmp folder) one planner process per ego over loopback Zenoh, as `cosim run`."""
     base = load_scenario(PLANNER_SCENARIO.get(name, "urban-vru"))
     mine = [e.id for e in base.egos if e.planner == name] or [base.egos[0].id]
     egos = tuple(
@@ -141,6 +144,12 @@ def _planner_run(name: str):
     )
     last = max(e.depart for e in egos if e.id in mine)
     scen = dataclasses.replace(base, egos=egos).with_overrides(duration=last + PLANNER_RUN)
+    if processes is not None:
+        from cosim.remote_planners import remote_planners
+
+        run = f"contract-{name}"
+        with remote_planners(scen, run, processes, deadline=600.0) as (factory, *_):
+            return mine, CoSimulation(scen, link_factory=factory, run_id=run).run()
     res = CoSimulation(
         scen,
         link_factory=lambda spec: InProcessLink(make_planner(spec.planner, spec.planner_options)),
@@ -150,8 +159,15 @@ def _planner_run(name: str):
 
 @pytest.mark.slow
 @pytest.mark.sumo
+@pytest.mark.zenoh
 @pytest.mark.parametrize("name", planner_names())
-def test_planner_contract(name):
+def test_planner_contract(name, tmp_path, monkeypatch):
+    """Every registered planner drives, and is deterministic across the process boundary: its
+    run with planner processes (lockstep, every answer awaited) gives its in-process log bit for
+    bit (`check_exact`; the wall-clock columns left out)."""
+    from cosim.remote_planners import STARTUP_TIMEOUT_ENV
+
+    monkeypatch.setenv(STARTUP_TIMEOUT_ENV, "900")  # a hang guard for a loaded machine
     mine, res = _planner_run(name)
     log = res.log
     for ego in mine:
@@ -160,8 +176,9 @@ def test_planner_contract(name):
         answered = rows[~rows.fallback]
         assert len(answered) > 0.8 * len(rows), f"{name}: fell back in most steps"
         assert all(math.isfinite(v) for v in answered.solve_time)
-    _, again = _planner_run(name)
+    _, again = _planner_run(name, processes=tmp_path)
+    assert not [e for e in again.events if e.kind == "missed-answer"]
     cols = list(NONDETERMINISTIC_COLUMNS)
-    assert res.log.drop(columns=cols).equals(again.log.drop(columns=cols)), (
-        f"{name} is not deterministic"
+    pd.testing.assert_frame_equal(
+        res.log.drop(columns=cols), again.log.drop(columns=cols), check_exact=True
     )
