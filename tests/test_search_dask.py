@@ -39,7 +39,7 @@ def test_search_on_a_dask_cluster_matches_the_local_pool(tmp_path, capsys):
     for name in ("search.csv", "random.csv"):
         a, b = pd.read_csv(local / name), pd.read_csv(dask / name)
         assert len(a) == 2 and (a["status"] == "ok").all(), a.to_dict("records")
-        pd.testing.assert_frame_equal(a, b)
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert (dask / "report.md").is_file() and (dask / "search.png").is_file()
     assert len(list((dask / "worst").iterdir())) == 1
 
