@@ -2,36 +2,20 @@
 outside the region the ego's planner believed it kept clear, against the risk it declares.
 
 The belief is the planner's own, rebuilt from the PlanRequests it was sent (after the features
-shaped them) with the planner's own code:
-
-- `ca-mpc` / `t-mpc` (D4.2 eq. 2.7, Table 1's epsilon = 0.05): the V2X-delivered objects of
-  the requests (CPMs of roadside units and the ego's sensors, CAMs) go through a replica of the
-  planner's `planners.ca_mpc.predict.ObstacleTracker` (same track timeout, same floor on the
-  variance) and `predict` (constant velocity from the report's time, its growing covariance
-  Sigma(tau)). The planner keeps the obstacle at least erfinv(1 - 2 epsilon) sqrt(2 a' Sigma a)
-  (`planners.ca_mpc.chance.backoff`) beyond its predicted centre along the unit normal a
-  towards the car: a realised position beyond that bound, a' (o - mu) > backoff, is outside.
-  Under the belief o ~ N(mu, Sigma) that happens with probability epsilon exactly, for any a.
-  a points from the prediction to the ego's footprint centre where the ego really was at
-  t + tau (the planner's own normal points to its planned discs; they are close).
-- `mpcc` (eq. 5.11, p = 0.95): the request's objects (ground truth at the request time, unless
-  a feature reshapes them) moved at constant velocity, with the planner's variance
-  (`ObjectState.pos_var`, else `pos_var + pos_var_per_m * distance`); the planner inflates the
-  obstacle by sqrt(chi2_2(p) var) (`planners.mpcc.obstacle_radius` less the footprint's half
-  diagonal): a realised centre further than that from the predicted one is outside. Under the
-  belief (isotropic Gaussian) that happens with probability 1 - p.
+shaped them) with the planner's own code (`planners.belief.chance_belief`: the CA-MPC and T-MPC's
+tracker, Gaussian prediction and back-off, eq. 2.7; the MPCC's constant-velocity circles, eq.
+5.11); the core names no planner.
 
 Each request is checked AUDIT_TAUS ahead (the stages of the planner's horizon nearest to them,
-within it), for the road users (not static objects) within AUDIT_RANGE of the ego. A CA-MPC
-track is matched to the road user nearest to the reported position at the report's
-measurement time (within MATCH_GATE, of a matching class: VRU or vehicle); an unmatched track
-is counted, not audited. Samples of one road user over consecutive requests are correlated, so
+within it), for the road users (not static objects) within AUDIT_RANGE of the ego. A track is
+matched to the road user nearest to the reported position at the report's time (within
+MATCH_GATE, of a matching class: VRU or vehicle), or to the road user it names; an unmatched
+track is counted, not audited. Samples of one road user over consecutive requests are correlated, so
 the binomial interval reported beside the rate is narrower than the truth.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -47,31 +31,6 @@ tracker's own merge gate)."""
 HISTORY = 5.0
 """Ground truth kept for matching reports to road users [s] (reports are younger than the
 track timeout plus the V2X latency)."""
-P_MPCC = 0.95
-"""The MPCC's confidence level (eq. 5.11; planners.mpcc.CHI2_2_95 is its chi2_2 quantile)."""
-AUDITED = ("ca-mpc", "t-mpc", "mpcc")
-"""Planners that declare a risk."""
-
-
-def outside_halfplane(err: np.ndarray, normal: np.ndarray, sigma: np.ndarray, epsilon: float):
-    """CA-MPC (eq. 2.7): which errors `err` (n, 2) = realised - predicted [m] lie beyond the
-    back-off along `normal` (n, 2, unit) for the covariances `sigma` (n, 3: s_xx, s_xy, s_yy)."""
-    from planners.ca_mpc.chance import backoff
-
-    err, normal, sigma = (np.asarray(v, dtype=float).reshape(-1, k) for v, k in
-                          ((err, 2), (normal, 2), (sigma, 3)))  # fmt: skip
-    bound = backoff(normal.T, sigma.T, epsilon, sqrt=np.sqrt)
-    return np.einsum("ij,ij->i", normal, err) > bound
-
-
-def outside_disc(err: np.ndarray, var: np.ndarray):
-    """MPCC (eq. 5.11): which errors (n, 2) [m] lie beyond sqrt(chi2_2(0.95) var) of the
-    prediction, var (n,) the per-axis variance [m^2]."""
-    from planners.mpcc import obstacle_radius
-
-    err = np.asarray(err, dtype=float).reshape(-1, 2)
-    radius = np.array([obstacle_radius(0.0, 0.0, float(v)) for v in np.ravel(var)])
-    return np.hypot(err[:, 0], err[:, 1]) > radius
 
 
 def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -83,11 +42,6 @@ def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
     return (max(c - h, 0.0), min(c + h, 1.0))
-
-
-def _settings(cls, options: dict):
-    names = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{k: v for k, v in (options or {}).items() if k in names})
 
 
 @dataclass
@@ -125,82 +79,6 @@ class _Truth:
         return self.ids[k] if d[k] <= MATCH_GATE else None
 
 
-class _CaMpcBelief:
-    """The CA-MPC's tracks and predictions, rebuilt from its requests."""
-
-    def __init__(self, options: dict) -> None:
-        from planners.ca_mpc.predict import ObstacleTracker
-        from planners.ca_mpc.settings import CaMpcSettings
-
-        self.cfg = _settings(CaMpcSettings, options)
-        self.tracker = ObstacleTracker(self.cfg.track_timeout, self.cfg.sigma_pos_min)
-        self.declared = float(self.cfg.epsilon)
-
-    def beliefs(self, request, truth_at):
-        """(road user id or None, vru, [(tau, mu, sigma)]) per predicted track."""
-        from planners.ca_mpc.predict import predict
-        from v2x.plan import ObjectClass
-
-        cfg = self.cfg
-        preds = predict(
-            self.tracker.update(request), request.t, cfg.horizon_steps, cfg.dt,
-            cfg.sigma_speed, cfg.sigma_max, cfg.sigma_along, cfg.sigma_along_max,
-        )  # fmt: skip
-        ego = request.ego
-        out = []
-        for pr in preds:
-            tr = pr.track
-            if tr.cls is ObjectClass.STATIC:
-                continue
-            if math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) > AUDIT_RANGE:
-                continue
-            vru = tr.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
-            truth = truth_at(tr.t)
-            oid = None if truth is None else truth.nearest(tr.x, tr.y, vru)
-            stages = []
-            for tau in AUDIT_TAUS:
-                k = int(round(tau / cfg.dt))
-                if k <= cfg.horizon_steps:
-                    stages.append((k * cfg.dt, tuple(pr.mu[k]), tuple(pr.sigma[k])))
-            out.append((oid, vru, stages))
-        return out
-
-
-class _MpccBelief:
-    """The MPCC's constant-velocity circles from its requests' objects."""
-
-    def __init__(self, options: dict) -> None:
-        from planners.mpcc_settings import MpccSettings
-
-        self.cfg = _settings(MpccSettings, options)
-        self.declared = round(1.0 - P_MPCC, 12)
-
-    def beliefs(self, request, truth_at):
-        from v2x.plan import ObjectClass
-
-        s, ego = self.cfg, request.ego
-        truth = truth_at(request.t)
-        out = []
-        for o in request.objects:
-            if o.cls is ObjectClass.STATIC:
-                continue
-            dist = math.hypot(o.x - ego.x, o.y - ego.y)
-            if dist > AUDIT_RANGE:
-                continue
-            var = o.pos_var if o.pos_var > 0.0 else s.pos_var + s.pos_var_per_m * dist
-            vru = o.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
-            oid = o.id if truth is None or o.id in truth.ids else truth.nearest(o.x, o.y, vru)
-            vx, vy = o.speed * math.cos(o.heading), o.speed * math.sin(o.heading)
-            stages = []
-            for tau in AUDIT_TAUS:
-                k = int(round(tau / s.dt))
-                if 1 <= k <= s.steps:
-                    h = k * s.dt
-                    stages.append((h, (o.x + vx * h, o.y + vy * h), (var, 0.0, var)))
-            out.append((oid, vru, stages))
-        return out
-
-
 @dataclass
 class ChanceAudit:
     """The audit of every ego whose planner declares a risk.
@@ -216,17 +94,23 @@ class ChanceAudit:
     """ego -> predicted tracks that matched no road user."""
 
     def __post_init__(self) -> None:
+        from planners.belief import chance_belief
+
         self._beliefs = {}
         for ego, (name, options) in self.planners.items():
-            if name in ("ca-mpc", "t-mpc"):
-                self._beliefs[ego] = _CaMpcBelief(dict(options or {}))
-            elif name == "mpcc":
-                self._beliefs[ego] = _MpccBelief(dict(options or {}))
+            belief = chance_belief(name, options)
+            if belief is not None:
+                self._beliefs[ego] = belief
         self._pending: dict[float, list[_Pending]] = {}
         self._truth: dict[float, _Truth] = {}
 
-    def _truth_at(self, t: float) -> _Truth | None:
-        return self._truth.get(round(t, 6))
+    def _match(self, t: float, x: float, y: float, vru: bool, known: str | None) -> str | None:
+        """The road user a belief's track stands for: `known` if it is one at t, else the one
+        nearest to (x, y) at t (None: none within MATCH_GATE, or no truth at t)."""
+        truth = self._truth.get(round(t, 6))
+        if truth is None or known in truth.ids:
+            return known
+        return truth.nearest(x, y, vru)
 
     def request(self, request, snap) -> None:
         """Take in a PlanRequest as sent to the ego's planner at the time of `snap`: its
@@ -235,7 +119,7 @@ class ChanceAudit:
         if belief is None:
             return
         self.observe_truth(request.t, snap)
-        for oid, vru, stages in belief.beliefs(request, self._truth_at):
+        for oid, vru, stages in belief.beliefs(request, AUDIT_TAUS, AUDIT_RANGE, self._match):
             if oid is None:
                 self.unmatched[request.ego_id] = self.unmatched.get(request.ego_id, 0) + 1
                 continue
@@ -289,27 +173,21 @@ class ChanceAudit:
         if belief is None:
             return None
         return summarise(
-            self.planners[ego][0], belief.declared, self.samples.get(ego, []),
-            self.unmatched.get(ego, 0),
-        )  # fmt: skip
+            self.planners[ego][0], belief, self.samples.get(ego, []), self.unmatched.get(ego, 0)
+        )
 
 
-def outside_of(planner: str, declared: float, s: np.ndarray) -> np.ndarray:
-    """Which sample rows (ChanceAudit.samples) lie outside the kept-clear region."""
-    if planner == "mpcc":
-        return outside_disc(s[:, 2:4], s[:, 6])
-    return outside_halfplane(s[:, 2:4], s[:, 4:6], s[:, 6:9], declared)
-
-
-def summarise(planner: str, declared: float, samples, unmatched: int = 0) -> dict:
+def summarise(planner: str, belief, samples, unmatched: int = 0) -> dict:
     """{"planner", "declared_risk", "samples", "outside", "outside_rate", "interval95",
-    "by_tau", "by_class", "unmatched_tracks"} of one ego's samples."""
+    "by_tau", "by_class", "unmatched_tracks"} of one ego's samples (ChanceAudit.samples rows),
+    judged by the planner's `belief` (`planners.belief`: `declared`, `outside`)."""
+    declared = belief.declared
     out = {"planner": planner, "declared_risk": declared, "samples": len(samples)}
     if not samples:
         return {**out, "outside": 0, "outside_rate": None, "interval95": None, "by_tau": {},
                 "by_class": {}, "unmatched_tracks": unmatched}  # fmt: skip
     s = np.asarray(samples, dtype=float)
-    bad = outside_of(planner, declared, s)
+    bad = belief.outside(s[:, 2:4], s[:, 4:6], s[:, 6:9])
     k = int(bad.sum())
     by_tau = {f"{tau:g}": float(bad[s[:, 0] == tau].mean()) for tau in sorted(set(s[:, 0]))}
     by_class = {

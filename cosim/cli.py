@@ -18,9 +18,8 @@ from .zenoh_link import LOCKSTEP_DEADLINE
 
 EXIT_ERROR = 2
 MCAP_BY_DEFAULT = False
-"""`cosim run` records run.mcap only with --mcap: benchmarks/bench_recording.py measured the
-recording at more than its 10 % target of a run's time (10.4-10.8 % of roundabout-platoon's CPU
-with in-process platoon planners, 2026-12-17: the SDK's logging of each message, JSON encoding)."""
+"""`cosim run` records run.mcap only with --mcap: the recording costs about its 10 % target of
+a run's time (`benchmarks/bench_recording.py`; figures in docs/recording.md)."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 

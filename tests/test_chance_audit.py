@@ -10,8 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from cosim.chance_audit import ChanceAudit, outside_disc, outside_halfplane, summarise, wilson
+from cosim.chance_audit import ChanceAudit, summarise, wilson
 from cosim.world import ActorArrays, WorldSnapshot
+from planners.belief import chance_belief
+from planners.ca_mpc.belief import outside_halfplane
+from planners.mpcc_belief import outside_disc
 from tests.exp1_helpers import arc_reference, cpm, ego_state, request
 from v2x.plan import ObjectClass, ObjectState, PlanRequest
 
@@ -57,8 +60,9 @@ def test_wilson_interval_closed_form():
     lo, hi = wilson(5, 100)
     assert lo == pytest.approx(0.02154, abs=1e-4) and hi == pytest.approx(0.11175, abs=1e-4)
     assert wilson(0, 0) == (0.0, 1.0)
-    s = summarise("mpcc", 0.05, [])
-    assert s["samples"] == 0 and s["outside_rate"] is None
+    s = summarise("mpcc", chance_belief("mpcc"), [])
+    assert s["samples"] == 0 and s["outside_rate"] is None and s["declared_risk"] == 0.05
+    assert chance_belief("ca-mpc").declared == 0.05 and chance_belief("lane-follow") is None
 
 
 def _snap(t: float, x: float, y: float) -> WorldSnapshot:
@@ -151,7 +155,7 @@ def test_planners_without_a_declared_risk_are_not_audited():
 def test_batch_columns_pool_the_audit_over_the_egos():
     from cosim.batch.table import flatten_metrics
 
-    audit = {"A": summarise("mpcc", 0.05, []), "B": None, "C": None}
+    audit = {"A": summarise("mpcc", chance_belief("mpcc"), []), "B": None, "C": None}
     audit["B"] = {"declared_risk": 0.05, "samples": 200, "outside": 20, "outside_rate": 0.1}
     audit["C"] = {"declared_risk": 0.2, "samples": 100, "outside": 30, "outside_rate": 0.3}
     metrics = {
