@@ -20,6 +20,20 @@ settings.register_profile("cosim", deadline=None)
 settings.load_profile("cosim")
 
 
+@pytest.fixture(scope="module")
+def planner_startup_guard():
+    """Planner processes may take long to come up on a loaded machine (a lane-follow planner
+    took over 60 s at load 10): the start-up timeout of a module's planner processes is then a
+    hang guard only (900 s; `COSIM_PLANNER_STARTUP_TIMEOUT`, shipped 60 s), set before any
+    zygote starts. Modules ask for it with `pytest.mark.usefixtures("planner_startup_guard")`."""
+    from cosim.remote_planners import STARTUP_TIMEOUT_ENV
+
+    mp = pytest.MonkeyPatch()
+    mp.setenv(STARTUP_TIMEOUT_ENV, "900")
+    yield
+    mp.undo()
+
+
 @pytest.fixture
 def folder(tmp_path):
     """A scenario folder holding a stand-in net file, for scenario.toml loader tests."""

@@ -25,18 +25,7 @@ VARIANTS = {
     "neither": (False, False),
 }
 
-
-@pytest.fixture(scope="module", autouse=True)
-def _startup_guard():
-    """Planner processes may take long to come up on a loaded machine (a lane-follow planner
-    took over 60 s at load 10): the start-up timeout here is a hang guard only (900 s;
-    `COSIM_PLANNER_STARTUP_TIMEOUT`, shipped 60 s), set before any zygote starts."""
-    from cosim.remote_planners import STARTUP_TIMEOUT_ENV
-
-    mp = pytest.MonkeyPatch()
-    mp.setenv(STARTUP_TIMEOUT_ENV, "900")
-    yield
-    mp.undo()
+pytestmark = pytest.mark.usefixtures("planner_startup_guard")
 
 
 @pytest.fixture(scope="module")
