@@ -1,4 +1,4 @@
-"""The stage-wise NLP and derivatives of the EXP1 problem (`planners/ca_mpc/stagewise.py`) are
+"""The stage-wise NLP and derivatives of the EXP1 problem (`planners/stagewise.py`) are
 the whole NLP's and CasADi's own of it (same sparsity, same values), compiled or not; compiled code is cached on
 disk by its source's hash; without a working compiler the solver falls back to the virtual
 machine and solves the same."""
@@ -12,7 +12,7 @@ from exp1_helpers import arc_reference, ego_state, request
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.ca_mpc import stagewise
+from planners import stagewise
 from planners.ca_mpc.cycle import prepare
 from planners.ca_mpc.local import cold_start
 from planners.ca_mpc.problem import LocalSolver

@@ -50,7 +50,7 @@ from . import model, spline
 from .chance import erfinv_factor
 from .rollout import StageRollout
 from .settings import WEIGHT_NAMES, CaMpcSettings
-from .stagewise import StageDerivatives
+from ..stagewise import StageDerivatives
 
 OBS_FIELDS = 6
 HOM_FIELDS = 3

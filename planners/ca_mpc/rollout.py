@@ -54,7 +54,7 @@ class StageRollout:
         rollout from the stage function, compiled (`stagewise.compiled`); `rows` puts them
         in the NLP's row order."""
         if stage is not None and compile:
-            from .stagewise import compiled
+            from ..stagewise import compiled
 
             fast, ok = compiled(_rollout_rows(stage, layout, terminal))
             if ok:
