@@ -287,7 +287,75 @@ class MpccPlanner(Planner):
         J += ca.sumsqr(r_all)
         wv, pv = ca.vertcat(*w), ca.vertcat(x0, mu, ca.vec(P))
         nlp = {"x": wv, "f": J, "g": ca.vertcat(*g), "p": pv}
+        self._nlp, self._residuals = nlp, r_all  # CasADi's own NLP (tests compare with it)
         # the initial state is fixed through bounds: x0 enters as parameter only for symmetry
+        self.stagewise = None
+        """The hpipm layout's NLP as one stage function with compiled derivatives
+        (`planners.stagewise.StageDerivatives`, setting `MpccSolver.codegen`); None when not
+        used (another layout, codegen off, or no working C compiler)."""
+        if hp:
+
+            def stage_function() -> tuple[ca.Function, ca.Function]:
+                """(stage, terminal) of the hpipm layout, in the scaled variables: stage k =
+                0..N (x_k, u_k, mu, q_k) -> (cost, x_{k+1}, rows of x_k, residuals), q_k =
+                (stage k's parameter column P[:, k-1], first, last): stage 0 (first) has only
+                its input-rate residuals and its slack's price, and no rows (the assembly
+                drops them; its column is a copy of stage 1's); stage N (last) is the dummy
+                one, x_{N+1} = x_N, without input-rate residuals, with theta's progress
+                reward; the terminal x_{N+1} carries nothing. The same expressions as the
+                NLP above (`stage`), collected from one call of it."""
+                nonlocal J
+                xsk, usk = ca.SX.sym("xs", NX), ca.SX.sym("us", nu)
+                q = ca.SX.sym("q", npk + 2)
+                first, last = q[npk], q[npk + 1]
+                xk, uk = sx * xsk, su * usk
+                saved = (J, len(res), len(g), len(lbg), len(ubg), len(eq))
+                J = 0
+                stage(xk, uk[NU], q[:npk], True)
+                st_lin, st_res, st_rows = J, res[saved[1] :], g[saved[2] :]
+                J = saved[0]
+                del res[saved[1] :], g[saved[2] :], lbg[saved[3] :], ubg[saved[4] :]
+                del eq[saved[5] :]
+                rate = [
+                    math.sqrt(s.r_steer_rate) * uk[0],
+                    math.sqrt(s.r_force_rate) * uk[1] / 1000.0,
+                ]
+                r_k = ca.vertcat(
+                    *[(1.0 - last) * e for e in rate], *[(1.0 - first) * e for e in st_res]
+                )
+                cost = (
+                    ca.sumsqr(r_k)
+                    + (1.0 - first) * st_lin
+                    + first * s.q_slack * uk[NU]
+                    - s.q_progress * (last - first) * xk[6]
+                )
+                nxt = (1.0 - last) * F(xk, uk[:NU], mu, s.dt) / sx + last * xsk
+                stage_fn = ca.Function(
+                    "mpcc_stage",
+                    [xsk, usk, mu, q],
+                    [cost, nxt, ca.vertcat(*st_rows), r_k],
+                    ["x", "u", "mu", "q"],
+                    ["cost", "next", "rows", "res"],
+                )
+                xt = ca.SX.sym("xt", NX)
+                terminal = ca.Function(
+                    "mpcc_terminal",
+                    [xt, mu, q],
+                    [ca.SX(1, 1), ca.SX(0, 1), ca.SX(0, 1)],
+                    ["x", "mu", "q"],
+                    ["cost", "rows", "res"],
+                )
+                return stage_fn, terminal
+
+            self.stage, self.terminal = stage_function()
+            if self.solver_settings.codegen and self.solver_settings.plugin == "sqpmethod":
+                from .stagewise import StageDerivatives
+
+                der = StageDerivatives(
+                    self.stage, self.terminal, _StageLayout(N, npk), hessian="gauss-newton"
+                )
+                if der.compiled:  # else CasADi's own, which the virtual machine runs as fast
+                    self.stagewise = der
         sol = self.solver_settings
         n_g = int(nlp["g"].numel())
 
@@ -357,7 +425,14 @@ class MpccPlanner(Planner):
                 opts["hessian_approximation"] = "limited-memory"
             if sol.sqp_iterations is not None:  # real-time iteration: full steps, no line search
                 opts["max_iter_ls"] = 0
-        self._solver = ca.nlpsol("mpcc", sol.plugin, nlp, opts)
+            if self.stagewise is not None and sol.hessian == "gauss-newton":
+                # the compiled stage-wise derivatives (an external function cannot be expanded)
+                opts.pop("expand", None)
+                opts.update(hess_lag=self.stagewise.hess_lag, jac_fg=self.stagewise.jac_fg)
+        nlp_main = nlp
+        if "jac_fg" in opts:
+            nlp_main = self.stagewise.fg
+        self._solver = ca.nlpsol("mpcc", sol.plugin, nlp_main, opts)
         self._fallback = None
         if sol.plugin == "sqpmethod" and sol.sqp_iterations is not None and sol.fallback == "ipopt":
             # the same NLP solved by ipopt (Gauss-Newton) when an RTI step is rejected
@@ -366,8 +441,12 @@ class MpccPlanner(Planner):
             # ... or by the same SQP with its line search, a few iterations from the same guess
             fb = dict(opts, max_iter=sol.fallback_iterations)
             fb.pop("max_iter_ls", None)
-            self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp, fb)
-        self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])
+            self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp_main, fb)
+        if nlp_main is nlp:
+            self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])
+        else:  # the compiled NLP's rows (the same numbers up to rounding)
+            Wm, Pm = ca.MX.sym("w", wv.numel()), ca.MX.sym("p", pv.numel())
+            self._g_fn = ca.Function("mpcc_g", [Wm, Pm], [nlp_main(x=Wm, p=Pm)["g"]])
         self._stages = N + 1 if hp else N
         self._scale = np.concatenate(
             [np.tile(np.concatenate([self._x_scale, self._u_scale]), self._stages), self._x_scale]
@@ -437,6 +516,7 @@ class MpccPlanner(Planner):
         plugin = self.solver_settings.plugin
         if self._lam_g is not None and plugin in ("ipopt", "sqpmethod"):
             args["lam_g0"] = self._lam_g
+        self._last_p = args["p"]
         sol = self._solver(**args)
         st = self._solver.stats()
         self.stats["solves"] += 1
@@ -687,3 +767,24 @@ class MpccPlanner(Planner):
             ego_id=request.ego_id,
             seq=request.seq,
         )
+
+
+class _StageLayout:
+    """The hpipm layout's parameters p = (x0, mu, vec(P)) as `StageDerivatives` takes them:
+    N + 1 stages (the last the dummy one), mu shared, and per stage k = 0..N+1 the column
+    (P[:, k-1], first, last); stage 0 and the terminal x_{N+1} get copies of a neighbour's
+    column (their terms do not use it)."""
+
+    def __init__(self, steps: int, npk: int) -> None:
+        self.steps, self.npk = steps, npk
+        self.stages = steps + 1
+        self.np = NX + 1 + npk * steps
+
+    def stage_params(self, p):
+        N = self.steps
+        cols = ca.reshape(p[NX + 1 :], self.npk, N)
+        flags = np.zeros((2, N + 2))
+        flags[0, 0] = 1.0
+        flags[1, N] = 1.0
+        q = ca.vertcat(ca.horzcat(cols[:, 0], cols, cols[:, N - 1]), ca.DM(flags))
+        return p[NX], q

@@ -127,6 +127,13 @@ class MpccSolver:
     """hpipm's interior-point iteration cap per QP."""
     expand: bool = True
     """Expand the NLP to SX (faster evaluation)."""
+    codegen: bool = True
+    """sqpmethod with the hpipm layout and the Gauss-Newton Hessian: the NLP, its Jacobian and
+    its Hessian from one stage function whose derivatives are compiled to C
+    (`planners.stagewise`, shared with EXP1; seconds on a machine's first build, then cached
+    on disk); False, or no working C compiler: CasADi's own derivatives of the whole NLP in
+    its virtual machine (the same numbers up to rounding, measured 3-4x slower per
+    iteration)."""
     jit: bool = False
     """Compile the NLP functions with the machine's C compiler when the solver is built
     (CasADi `jit`, compiler "shell"): measured about 5 minutes per solver (15 MB of C) at

@@ -1,17 +1,26 @@
-"""The local planner's Hessian of the Lagrangian from one stage function, compiled to C once.
+"""Derivatives of a stage-ordered NLP from one stage function, compiled to C once.
 
-CasADi's own `nlp_hess_l` of the stage-ordered NLP is one straight-line SX function of the
-whole horizon (170 k instructions); its C code (15 MB) takes gcc minutes and gigabytes, and the
-SX virtual machine spends a quarter of a solve in it. The Lagrangian is a sum over stages,
+Shared by EXP1's local planner (`planners.ca_mpc.problem`) and EXP8's MPCC (`planners.mpcc`).
+CasADi's own `nlp_hess_l` / `nlp_jac_fg` of a stage-ordered NLP is one straight-line SX function
+of the whole horizon (EXP1: 170 k instructions; its C code, 15 MB, takes gcc minutes and
+gigabytes), and the SX virtual machine spends a large share of a solve in it. The NLP is a sum
+over stages,
+
+    f = sum_k l_k(x_k, u_k) + l_N(x_N),
+    g = (x_1 - F_0(x_0, u_0), x_2 - F_1(x_1, u_1), h_1(x_1, u_1), ..., h_N(x_N)),
+
+so the Jacobian of g is block banded and the Hessian of the Lagrangian
 
     L = sum_k [ lam_f l_k(x_k, u_k) - lam_dyn,k' F(x_k, u_k) + lam_path,k' h_k(x_k, u_k) ]
-        + lam_f l_N(x_N)            (+ terms linear in x_{k+1}),
+        + lam_f l_N(x_N) + lam_N' h_N(x_N)      (+ terms linear in x_{k+1})
 
-so its Hessian is block diagonal with one block per stage: the Hessian of one stage function
-(`LocalSolver.stage`, the same expressions the NLP inlines) evaluated for every stage with its
-own variables, obstacle columns and multipliers, and the terminal block. That stage Hessian is
-small (1/35 of the code), so it compiles in seconds; `hess_lag` maps it over the horizon and
-places the blocks. Stage 0 has no path rows in the NLP: its path multipliers are zero.
+is block diagonal, one block per stage: the derivatives of one stage function (the same
+expressions the NLP inlines) evaluated for every stage with its own variables, parameter
+columns and multipliers, and the terminal block. One stage is small (EXP1: 1/35 of the code),
+so it compiles in seconds; `StageDerivatives` maps it over the horizon and places the blocks.
+Stage 0 has no path rows in the NLP: its path multipliers are zero. With a least-squares cost
+(`hessian="gauss-newton"`) the stage function also returns its residuals r_k, and the Hessian
+block is the Gauss-Newton one, 2 lam_f J_r' J_r (the constraints' curvature left out).
 
 Compiled code is cached on disk (`cache_dir()`), keyed by a hash of the generated C source and
 the compiler command, so only the first build on a machine pays the compiler. Without a C
@@ -115,53 +124,77 @@ def _locked(path: Path):
 class StageDerivatives:
     """sqpmethod's `hess_lag` (x, p, lam_f, lam_g) -> Hessian of the Lagrangian (block
     diagonal), `jac_fg` (x, p) -> (f, grad f, g, jac g) and the NLP `fg` (x, p) -> (f, g),
-    assembled from `stage` and `terminal` (see `LocalSolver._stage_functions`) over the
-    horizon; compiled when possible (all three, or none)."""
+    assembled from `stage` and `terminal` over the horizon; compiled when possible (all
+    three, or none: `compiled`).
+
+    - `stage(x_k, u_k, *q_k) -> (cost_k, F(x_k, u_k), rows_k[, res_k])`: stage k's cost, next
+      state and path rows (stage 0's rows are not in the NLP), with `hessian="gauss-newton"`
+      also the residuals whose squares are the cost's curvature;
+    - `terminal(x_N, *q_N) -> (cost_N, rows_N[, res_N])` (rows_N may be empty);
+    - `layout.stage_params(P) -> (q^1, q^2, ...)`: the parameter vector P (`layout.np`) as
+      the stage functions' parameter arguments, each a column every stage shares or one
+      column per stage k = 0..N (the last one the terminal's); N is `layout.stages` (or, for
+      EXP1's layout, `layout.cfg.horizon_steps`).
+
+    Variables are stage-ordered, w = (x_0, u_0, ..., x_{N-1}, u_{N-1}, x_N), and the rows
+    g = (x_1 - F_0, x_2 - F_1, rows_1, ..., x_N - F_{N-1}, rows_{N-1}, rows_N). The functions
+    are named after the stage function (`<prefix>_stage` -> `<prefix>_hess_lag`, ...)."""
 
     def __init__(
-        self, stage: ca.Function, terminal: ca.Function, layout, compile: bool = True
+        self,
+        stage: ca.Function,
+        terminal: ca.Function,
+        layout,
+        compile: bool = True,
+        hessian: str = "exact",
     ) -> None:
-        from . import model
-
-        n = layout.cfg.horizon_steps
-        nx, nu = model.NX, model.NU
+        if hessian not in ("exact", "gauss-newton"):
+            raise ValueError(f"hessian must be 'exact' or 'gauss-newton', not {hessian!r}")
+        gn = hessian == "gauss-newton"
+        n = getattr(layout, "stages", None) or layout.cfg.horizon_steps
+        prefix = stage.name().removesuffix("_stage")
+        nx, nu = stage.size1_in(0), stage.size1_in(1)
         nz = nx + nu
         x, u = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
-        pc = ca.SX.sym("pc", stage.size1_in(2))
-        ob, hm = ca.SX.sym("obs", stage.size1_in(3)), ca.SX.sym("hom", stage.size1_in(4))
+        qs = [ca.SX.sym(f"q{i}", stage.sparsity_in(i)) for i in range(2, stage.n_in())]
         nr = stage.size1_out(2)
         lam_f, lam_dyn, lam_rows = (
             ca.SX.sym("lam_f"),
             ca.SX.sym("lam_dyn", nx),
             ca.SX.sym("lam_rows", nr),
         )
-        cost, nxt, rows = stage(x, u, pc, ob, hm)
+        cost, nxt, rows, *res = stage(x, u, *qs)
         z = ca.vertcat(x, u)
-        lag = lam_f * cost - ca.dot(lam_dyn, nxt) + ca.dot(lam_rows, rows)
+        if gn:
+            jr = ca.jacobian(res[0], z)
+            hess_in, hess_out = [x, u, *qs, lam_f], 2.0 * lam_f * ca.mtimes(jr.T, jr)
+        else:
+            lag = lam_f * cost - ca.dot(lam_dyn, nxt) + ca.dot(lam_rows, rows)
+            hess_in, hess_out = [x, u, *qs, lam_f, lam_dyn, lam_rows], ca.hessian(lag, z)[0]
         fns = {
-            "hess": ca.Function(
-                "ca_mpc_stage_hess",
-                [x, u, pc, ob, hm, lam_f, lam_dyn, lam_rows],
-                [ca.hessian(lag, z)[0]],
-            ),
+            "hess": ca.Function(f"{prefix}_stage_hess", hess_in, [hess_out]),
             "jac": ca.Function(
-                "ca_mpc_stage_jac",
-                [x, u, pc, ob, hm],
+                f"{prefix}_stage_jac",
+                [x, u, *qs],
                 [cost, ca.gradient(cost, z), nxt, ca.jacobian(nxt, z), rows, ca.jacobian(rows, z)],
             ),
         }
         xn = ca.SX.sym("xN", nx)
         nt = terminal.size1_out(1)  # the terminal stage's path rows (0: none)
         lam_t = ca.SX.sym("lam_t", nt)
-        term, term_rows = terminal(xn, pc, ob, hm)
+        qt = [ca.SX.sym(f"q{i}", terminal.sparsity_in(i)) for i in range(1, terminal.n_in())]
+        term, term_rows, *term_res = terminal(xn, *qt)
+        if gn:
+            jt = ca.jacobian(term_res[0], xn)
+            term_hess = 2.0 * lam_f * ca.mtimes(jt.T, jt)
+        else:
+            term_hess = ca.hessian(lam_f * term + ca.dot(lam_t, term_rows), xn)[0]
         fns["term_hess"] = ca.Function(
-            "ca_mpc_terminal_hess",
-            [xn, pc, ob, hm, lam_f, lam_t],
-            [ca.hessian(lam_f * term + ca.dot(lam_t, term_rows), xn)[0]],
+            f"{prefix}_terminal_hess", [xn, *qt, lam_f, lam_t], [term_hess]
         )
         fns["term_jac"] = ca.Function(
-            "ca_mpc_terminal_jac",
-            [xn, pc, ob, hm],
+            f"{prefix}_terminal_jac",
+            [xn, *qt],
             [term, ca.gradient(term, xn), term_rows, ca.jacobian(term_rows, xn)],
         )
 
@@ -170,22 +203,29 @@ class StageDerivatives:
         W, P = ca.MX.sym("x", nw), ca.MX.sym("p", layout.np)
         zs = ca.reshape(W[: n * nz], nz, n)
         xN = W[n * nz :]
-        pcs, obs, hom = layout.stage_params(P)
-        stage_args = (zs[:nx, :], zs[nx:, :], pcs, obs[:, :n], hom[:, :n])
+        params = layout.stage_params(P)
+        # a parameter of one column is every stage's; else column k is stage k's (k = N: the
+        # terminal's)
+        stage_q = [q if q.size2() == 1 else q[:, :n] for q in params]
+        term_q = [q if q.size2() == 1 else q[:, n] for q in params]
+        stage_args = (zs[:nx, :], zs[nx:, :], *stage_q)
+        term_args = (xN, *term_q)
 
         # Hessian: one block per stage, then the terminal one
         LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
-        # stage k >= 1: dynamics rows, then path rows; last the terminal stage's path rows
-        later = ca.reshape(LG[nx : ng - nt], nx + nr, n - 1)
-        lam_d = ca.horzcat(LG[:nx], later[:nx, :])
-        lam_r = ca.horzcat(ca.MX.zeros(nr, 1), later[nx:, :])
-        blocks = fns["hess"].map(n)(*stage_args, LF, lam_d, lam_r)
-        term_args = (xN, pcs, obs[:, n], hom[:, n])
+        if gn:
+            blocks = fns["hess"].map(n)(*stage_args, LF)
+        else:
+            # stage k >= 1: dynamics rows, then path rows; last the terminal stage's path rows
+            later = ca.reshape(LG[nx : ng - nt], nx + nr, n - 1)
+            lam_d = ca.horzcat(LG[:nx], later[:nx, :])
+            lam_r = ca.horzcat(ca.MX.zeros(nr, 1), later[nx:, :])
+            blocks = fns["hess"].map(n)(*stage_args, LF, lam_d, lam_r)
         hess = ca.diagcat(
             *ca.horzsplit(blocks, nz), fns["term_hess"](*term_args, LF, LG[ng - nt :])
         )
         self.hess_lag = ca.Function(
-            "ca_mpc_hess_lag",
+            f"{prefix}_hess_lag",
             [W, P, LF, LG],
             [hess],
             ["x", "p", "lam_f", "lam_g"],
@@ -212,7 +252,7 @@ class StageDerivatives:
             g_parts.append(trw)
             jac_rows.append(ca.horzcat(ca.MX(nt, n * nz), tjr))
         self.jac_fg = ca.Function(
-            "ca_mpc_jac_fg",
+            f"{prefix}_jac_fg",
             [W, P],
             [f, grad, ca.vertcat(*g_parts), ca.vertcat(*jac_rows)],
             ["x", "p"],
@@ -220,17 +260,17 @@ class StageDerivatives:
         )
         # the NLP itself (f, g) for sqpmethod's own evaluations (line search), from the stage
         # function itself (CasADi differentiates it once, for the multipliers)
-        c0, nxt0, rw0 = stage.map(n)(*stage_args)
+        c0, nxt0, rw0, *_ = stage.map(n)(*stage_args)
         g0 = []
         for k in range(n):
             g0.append(W[(k + 1) * nz : (k + 1) * nz + nx] - nxt0[:, k])
             if k > 0:
                 g0.append(rw0[:, k])
-        tc0, trw0 = terminal(*term_args)
+        tc0, trw0, *_ = terminal(*term_args)
         if nt:
             g0.append(trw0)
         self.fg = ca.Function(
-            "ca_mpc_fg",
+            f"{prefix}_fg",
             [W, P],
             [ca.sum2(c0) + tc0, ca.vertcat(*g0)],
             ["x", "p"],

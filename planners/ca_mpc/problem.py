@@ -46,11 +46,11 @@ import casadi as ca
 import numpy as np
 
 from .. import nlp_options
+from ..stagewise import StageDerivatives
 from . import model, spline
 from .chance import erfinv_factor
 from .rollout import StageRollout
 from .settings import WEIGHT_NAMES, CaMpcSettings
-from ..stagewise import StageDerivatives
 
 OBS_FIELDS = 6
 HOM_FIELDS = 3
