@@ -1,17 +1,25 @@
-"""EXP8 MPCC solve time in closed loop (issue #7: median <= 10 ms, p99 <= 30 ms, horizon >= 2 s).
+"""EXP8 MPCC solve time in closed loop (issue #7: median <= 10 ms, p99 <= 30 ms, horizon >= 2 s;
+issue #22: median <= 5 ms, p99 <= 15 ms, degraded <= 10 % of calls).
 
 Runs `--variants` seeded wet-evasion variants (real SUMO, dynamic plant, in-process MPCC built
 once) for each solver candidate, all in the same run: the default real-time iteration
-(sqpmethod + hpipm, one Gauss-Newton SQP step per cycle, SQP-with-line-search fallback), the
-same with the ipopt fallback and with none, 2 SQP steps per cycle, and the ipopt baselines (Gauss-Newton and exact Hessian, at most `max_iter`
-iterations). Per candidate it prints the planner time, the wall time of every whole
-`MpccPlanner.plan` call (median, p99, max; the targets are judged on it), the solver's share
-(CasADi's `t_wall_total`, median), solver iterations per call, the share of calls at the iteration cap, fallbacks,
-failed cycles, collisions and the minimum distance to the pedestrian, and the ratio of each
-median to the ipopt Gauss-Newton one; then the cost of one evaluation of the model functions
-(blended right-hand side, one RK4 stage, its Jacobian) and of the NLP pieces per solver
-iteration. The default solver is always run (added to `--only` when left out); the verdict is
-its. `--quick`: 1 variant, the default and the ipopt-gn baseline. Usage:
+(sqpmethod + hpipm, Gauss-Newton, compiled stage-wise derivatives, damped steps and up to 3
+extra iterations while the step violates a row by more than `rti_tolerance`, SQP-with-line-search
+fallback); the same RTI as it was before issue #22 (`rti-before-22`: CasADi's own derivatives
+in the virtual machine, one full step), always run beside the default so that every run prints
+the before and after figures; the two changes one at a time (`rti-vm`: the new steps with the
+VM's derivatives; `rti-full-step`: compiled derivatives, the old full step); the default with
+the ipopt fallback and with none, 2 SQP steps per cycle, and the ipopt baselines (Gauss-Newton
+and exact Hessian, at most `max_iter` iterations). Per candidate it prints the wall time of every
+whole `MpccPlanner.plan` call (median, p99, max; the targets are judged on it) and its CPU time
+(`time.process_time`, median and p99; the machine is shared, so the load is printed too), the
+solver's share (the sum of CasADi's timed pieces, median), solver iterations per call, the
+share of calls at the iteration cap, the share of `degraded` calls (the RTI step violated a row
+by more than `rti_tolerance`, or a solve failed), fallbacks, collisions and the minimum distance
+to the pedestrian, and the ratio of each median to the default's and to ipopt-gn's; then the
+cost of one evaluation of the model functions (blended right-hand side, one RK4 stage, its
+Jacobian) and of the NLP pieces per solver iteration. `--quick`: 1 variant, the default, the
+before-#22 RTI and the ipopt-gn baseline. Usage:
 
     python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--quick] [--json FILE]
 """
@@ -19,6 +27,7 @@ its. `--quick`: 1 variant, the default and the ipopt-gn baseline. Usage:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -43,17 +52,20 @@ class TimedPlanner:
     def __init__(self, inner: MpccPlanner) -> None:
         self.inner = inner
         self.times: list[float] = []
+        self.cpu: list[float] = []
         self.iters: list[int] = []
         self.solver: list[float] = []
         self.t_nlp: dict[str, float] = {}
 
     def plan(self, req):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         traj = self.inner.plan(req)
         self.times.append(time.perf_counter() - t0)
+        self.cpu.append(time.process_time() - c0)
         st = self.inner._solver.stats()
         self.iters.append(int(st.get("iter_count", 0)))
-        self.solver.append(float(st.get("t_wall_total", float("nan"))))
+        pieces = sum(v for k, v in st.items() if k.startswith("t_wall_"))
+        self.solver.append(float(st.get("t_wall_total", pieces)))
         for k, v in st.items():
             if k.startswith("t_wall_nlp"):
                 self.t_nlp[k] = self.t_nlp.get(k, 0.0) + v
@@ -63,8 +75,14 @@ class TimedPlanner:
         self.inner.reset()
 
 
+BEFORE_22 = MpccSolver(codegen=False, rti_line_search=0, rti_extra_iterations=0)
+"""The default solver as it was before issue #22: CasADi's own derivatives in the virtual
+machine, one full Gauss-Newton step per cycle."""
 CANDIDATES = {
     "sqp-hpipm-rti": MpccSolver(),
+    "rti-before-22": BEFORE_22,
+    "rti-vm": MpccSolver(codegen=False),
+    "rti-full-step": MpccSolver(rti_line_search=0, rti_extra_iterations=0),
     "rti-nofallback": MpccSolver(fallback="none"),
     "rti-ipopt-fallback": MpccSolver(fallback="ipopt"),
     "sqp-hpipm-2it": MpccSolver(sqp_iterations=2),
@@ -74,6 +92,7 @@ CANDIDATES = {
 """name -> solver settings; the first is the default (`MpccSolver()`)."""
 DEFAULT = next(iter(CANDIDATES))
 assert CANDIDATES[DEFAULT] == MpccSolver()
+BEFORE = "rti-before-22"
 
 
 def closed_loop(name: str, scenarios) -> dict:
@@ -86,21 +105,27 @@ def closed_loop(name: str, scenarios) -> dict:
         collisions += m["collisions"]
         min_vru = min(min_vru, m["min_dist_vru"])
     t = np.array(planner.times) * 1e3
+    cpu = np.array(planner.cpu) * 1e3
     it = np.array(planner.iters)
     s = planner.inner.settings
     per_iter = {k[7:]: planner.t_nlp[k] * 1e3 / max(it.sum(), 1) for k in sorted(planner.t_nlp)}
     st = planner.inner.stats
-    cap = (
-        s.max_iter
-        if planner.inner.solver_settings.plugin == "ipopt"
-        else planner.inner.solver_settings.sqp_iterations or s.max_iter
-    )
+    sol = planner.inner.solver_settings
+    if sol.plugin == "ipopt":
+        cap = s.max_iter
+    elif sol.sqp_iterations is None:
+        cap = s.max_iter
+    else:
+        cap = sol.sqp_iterations + sol.rti_extra_iterations
     return {
         "name": name,
         "calls": t.size,
         "fallbacks": st["fallbacks"],
         "failures": st["failures"],
+        "degraded": st["failures"] / max(t.size, 1),
         "median": float(np.median(t)),
+        "cpu_median": float(np.median(cpu)),
+        "cpu_p99": float(np.percentile(cpu, 99)),
         "solver_median": float(np.nanmedian(np.array(planner.solver) * 1e3)),
         "p99": float(np.percentile(t, 99)),
         "max": float(t.max()),
@@ -145,38 +170,53 @@ def main(argv=None) -> int:
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
-        args.variants, args.only = 1, [DEFAULT, "ipopt-gn"]
+        args.variants, args.only = 1, [DEFAULT, BEFORE, "ipopt-gn"]
     v = Verdicts("bench_mpcc", planner_time=True)
     base = load_scenario("wet-evasion")
     with tempfile.TemporaryDirectory() as tmp:  # wet-evasion's [spaces.step-out]
         got = variant_scenarios(base, base.space("step-out"), args.variants, args.seed, Path(tmp))
     scenarios = [scen for _, scen in got]
     names = args.only or list(CANDIDATES)
-    if DEFAULT not in names:
-        print(f"the default solver {DEFAULT} is not in --only: added first")
-        names = [DEFAULT, *names]
+    for must in (BEFORE, DEFAULT):  # every run prints the figures before and after #22
+        if must not in names:
+            print(f"{must} is not in --only: added first")
+            names = [must, *names]
+    load = os.getloadavg()
     rows = [closed_loop(n, scenarios) for n in names]
+    load_after = os.getloadavg()
     r0 = rows[0]
     print(
         f"EXP8 MPCC, closed loop over {args.variants} wet-evasion variants: N = {r0['N']}, "
-        f"dt = {r0['dt']} s, horizon {r0['N'] * r0['dt']:.1f} s, warm-started"
+        f"dt = {r0['dt']} s, horizon {r0['N'] * r0['dt']:.1f} s, warm-started; load average "
+        f"{load[0]:.2f} before, {load_after[0]:.2f} after"
     )
     print(
-        f"{'solver':>18} {'calls':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} {'solver med':>10} "
-        f"{'iter/call':>9} {'capped':>7} {'fallbacks':>9} {'failed':>6} {'collisions':>10} "
-        f"{'min VRU m':>9}"
+        f"{'solver':>18} {'calls':>6} {'median ms':>10} {'p99 ms':>8} {'max ms':>8} "
+        f"{'cpu med':>8} {'cpu p99':>8} {'solver med':>10} {'iter/call':>9} {'capped':>7} "
+        f"{'degraded':>8} {'fallbacks':>9} {'collisions':>10} {'min VRU m':>9}"
     )
     for r in rows:
         print(
             f"{r['name']:>18} {r['calls']:>6} {r['median']:>10.1f} {r['p99']:>8.1f} "
-            f"{r['max']:>8.1f} {r['solver_median']:>10.1f} {r['iters']:>9.1f} {r['capped']:>7.0%} {r['fallbacks']:>9} "
-            f"{r['failures']:>6} {r['collisions']:>10} {r['min_vru']:>9.2f}"
+            f"{r['max']:>8.1f} {r['cpu_median']:>8.1f} {r['cpu_p99']:>8.1f} "
+            f"{r['solver_median']:>10.1f} {r['iters']:>9.2f} {r['capped']:>7.0%} "
+            f"{r['degraded']:>8.0%} {r['fallbacks']:>9} {r['collisions']:>10} {r['min_vru']:>9.2f}"
         )
+    r0 = next(r for r in rows if r["name"] == DEFAULT)
+    rb = next(r for r in rows if r["name"] == BEFORE)
+    print(
+        f"before -> after #22 ({BEFORE} -> {DEFAULT}): median {rb['median']:.1f} -> "
+        f"{r0['median']:.1f} ms, p99 {rb['p99']:.1f} -> {r0['p99']:.1f} ms, CPU median "
+        f"{rb['cpu_median']:.1f} -> {r0['cpu_median']:.1f} ms (x{rb['cpu_median'] / r0['cpu_median']:.2f}), "
+        f"degraded {rb['degraded']:.0%} -> {r0['degraded']:.0%}, fallbacks "
+        f"{rb['fallbacks']} -> {r0['fallbacks']} of {r0['calls']} calls"
+    )
+    for r in rows:
+        print(f"CPU median {r['name']} / {DEFAULT}: {r['cpu_median'] / r0['cpu_median']:.2f}")
     base_row = next((r for r in rows if r["name"] == "ipopt-gn"), None)
     if base_row is not None:
         for r in rows:
             print(f"median {r['name']} / ipopt-gn: {r['median'] / base_row['median']:.2f}")
-    r0 = next(r for r in rows if r["name"] == DEFAULT)
     print(
         f"target (planner time median <= 10 ms, p99 <= 30 ms) with {r0['name']}:",
         "met" if r0["median"] <= 10 and r0["p99"] <= 30 else "missed",
@@ -184,6 +224,10 @@ def main(argv=None) -> int:
     fig = f"EXP8 MPCC ({DEFAULT}): planner time"
     v.check(f"{fig} median", "<= 10 ms", r0["median"], "ms", r0["median"] <= 10)
     v.check(f"{fig} p99", "<= 30 ms", r0["p99"], "ms", r0["p99"] <= 30)
+    v.check(f"{fig} median (#22)", "<= 5 ms", r0["median"], "ms", r0["median"] <= 5)
+    v.check(f"{fig} p99 (#22)", "<= 15 ms", r0["p99"], "ms", r0["p99"] <= 15)
+    deg = 100.0 * r0["degraded"]
+    v.check(f"EXP8 MPCC ({DEFAULT}): degraded calls (#22)", "<= 10 %", deg, "%", deg <= 10.0)
     hz = r0["N"] * r0["dt"]
     v.check("EXP8 MPCC horizon", ">= 2 s", hz, "s", hz >= 2.0)
     for r in rows:

@@ -88,10 +88,13 @@ class MpccPlanner(Planner):
         if (
             (sol.sqp_iterations is not None and sol.sqp_iterations < 1)
             or sol.qp_iter_max < 1
+            or sol.rti_line_search < 0
+            or sol.rti_extra_iterations < 0
             or not 0.0 <= sol.rti_tolerance <= sol.rti_max_violation
         ):
             raise ValueError(
-                "MPCC solver needs sqp_iterations >= 1 (or None), qp_iter_max >= 1 "
+                "MPCC solver needs sqp_iterations >= 1 (or None), qp_iter_max >= 1, "
+                "rti_line_search >= 0, rti_extra_iterations >= 0 "
                 "and 0 <= rti_tolerance <= rti_max_violation"
             )
         self.model = SingleTrackModel(vehicle, tyres)
@@ -423,8 +426,19 @@ class MpccPlanner(Planner):
                 opts["convexify_strategy"] = "eigen-clip"
             else:
                 opts["hessian_approximation"] = "limited-memory"
-            if sol.sqp_iterations is not None:  # real-time iteration: full steps, no line search
-                opts["max_iter_ls"] = 0
+            if sol.sqp_iterations is not None:
+                # real-time iteration: sqp_iterations steps (damped by the merit line search
+                # unless rti_line_search = 0), then up to rti_extra_iterations more while the
+                # new point violates a row by more than rti_tolerance
+                opts["max_iter_ls"] = sol.rti_line_search
+                tolerances = {k: opts[k] for k in ("tol_pr", "tol_du") if k in opts}
+                if sol.rti_extra_iterations:
+                    opts.update(
+                        min_iter=sol.sqp_iterations,
+                        max_iter=sol.sqp_iterations + sol.rti_extra_iterations,
+                        tol_pr=sol.rti_tolerance,
+                        tol_du=1e20,
+                    )
             if self.stagewise is not None and sol.hessian == "gauss-newton":
                 # the compiled stage-wise derivatives (an external function cannot be expanded)
                 opts.pop("expand", None)
@@ -440,7 +454,9 @@ class MpccPlanner(Planner):
         elif sol.plugin == "sqpmethod" and sol.sqp_iterations is not None and sol.fallback == "sqp":
             # ... or by the same SQP with its line search, a few iterations from the same guess
             fb = dict(opts, max_iter=sol.fallback_iterations)
-            fb.pop("max_iter_ls", None)
+            for k in ("max_iter_ls", "min_iter", "tol_pr", "tol_du"):
+                fb.pop(k, None)
+            fb.update(tolerances)  # the fallback converges to the solver's own tolerances
             self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp_main, fb)
         if nlp_main is nlp:
             self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])

@@ -95,6 +95,19 @@ class MpccSolver:
     sqp_iterations: int | None = 1
     """SQP iterations per cycle, as real-time iterations (full steps, no line search): 1 is
     RTI proper. None: iterate to convergence (line search, at most `MpccSettings.max_iter`)."""
+    rti_line_search: int = 3
+    """Backtracking steps of sqpmethod's merit line search in each real-time iteration; 0 =
+    full steps (the RTI before issue #22). Measured in wet-evasion (3 variants): the evasion
+    drives the tyres to the slip bound, at the Fiala peak, where the Gauss-Newton step's
+    linearisation of the lateral and yaw dynamics overshoots; five full steps on a frozen
+    cycle still left a fifth of the cycles above `rti_tolerance`, whereas damped steps
+    contract (benchmarks/bench_mpcc.py)."""
+    rti_extra_iterations: int = 3
+    """Further SQP iterations (same line search) after the `sqp_iterations` of a real-time
+    iteration, taken only while the new point violates a constraint row by more than
+    `rti_tolerance` (sqpmethod's `tol_pr`; its dual tolerance is then not checked); 0 = none
+    (the RTI before issue #22). Measured in wet-evasion: 1.6 iterations per cycle on average,
+    and the share of `degraded` steps from 56 % to 4 % (benchmarks/bench_mpcc.py)."""
     fallback: Literal["sqp", "ipopt", "none"] = "sqp"
     """Real-time iteration: when a step is rejected (not finite, a constraint row violated by
     more than `rti_max_violation`, or a slack beyond `rti_max_slack`), solve the cycle again
