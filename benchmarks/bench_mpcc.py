@@ -75,9 +75,9 @@ class TimedPlanner:
         self.inner.reset()
 
 
-BEFORE_22 = MpccSolver(codegen=False, rti_line_search=0, rti_extra_iterations=0)
+BEFORE_22 = MpccSolver(codegen=False, rti_line_search=0, rti_extra_iterations=0, qp_iter_max=30)
 """The default solver as it was before issue #22: CasADi's own derivatives in the virtual
-machine, one full Gauss-Newton step per cycle."""
+machine, one full Gauss-Newton step per cycle, at most 30 hpipm iterations per QP."""
 CANDIDATES = {
     "sqp-hpipm-rti": MpccSolver(),
     "rti-before-22": BEFORE_22,

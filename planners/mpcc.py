@@ -137,7 +137,7 @@ class MpccPlanner(Planner):
         s, m = self.settings, self.model
         p = m.params
         N, K, D = s.steps, s.obstacles, s.discs
-        F = self._F = m.step(s.substeps)
+        F = self._F = self._F_num = m.step(s.substeps)
         nu = NU + 1  # + slack
         # per-stage parameters: xr yr cos sin s_ref bl br xg yg vref wtrack + K*(ox oy R)
         npk = 11 + 3 * K
@@ -359,6 +359,9 @@ class MpccPlanner(Planner):
                 )
                 if der.compiled:  # else CasADi's own, which the virtual machine runs as fast
                     self.stagewise = der
+                    from .stagewise import compiled
+
+                    self._F_num = compiled(F)[0]  # the warm start's step
         sol = self.solver_settings
         n_g = int(nlp["g"].numel())
 
@@ -543,7 +546,7 @@ class MpccPlanner(Planner):
             # new point keeps every constraint within rti_tolerance, usable (degraded, the next
             # cycle continues from it) up to rti_max_violation, rejected beyond
             w_new = np.array(sol["x"]).ravel()
-            viol = self._step_violation(w_new, args["p"])
+            viol = self._step_violation(w_new, args["p"], sol["g"])
             slack = (
                 float(np.max(w_new[NX + NU : self._stages * stride : stride])) * self._u_scale[NU]
             )
@@ -563,7 +566,7 @@ class MpccPlanner(Planner):
             ok = fst["success"] or fst.get("return_status") == "Solved_To_Acceptable_Level"
             if sset.fallback == "sqp" and not ok:
                 w_new = np.array(sol["x"]).ravel()
-                ok = self._step_violation(w_new, args["p"]) <= sset.rti_tolerance
+                ok = self._step_violation(w_new, args["p"], sol["g"]) <= sset.rti_tolerance
         wopt = np.array(sol["x"]).ravel() * self._scale
         if not np.all(np.isfinite(wopt)):
             self.stats["failures"] += 1
@@ -606,12 +609,13 @@ class MpccPlanner(Planner):
             j = (s.steps + 1) * stride
             w[j : j + 2] = w[s.steps * stride : s.steps * stride + 2]
 
-    def _step_violation(self, w_scaled: np.ndarray, p: np.ndarray) -> float:
+    def _step_violation(self, w_scaled: np.ndarray, p: np.ndarray, g=None) -> float:
         """The largest constraint violation at the new point (the dynamics rows in state
-        units: m, rad, m/s, kN); inf when the step is not finite."""
+        units: m, rad, m/s, kN); inf when the step is not finite. `g`: the rows at that
+        point when known (sqpmethod returns them: they are evaluated at its last iterate)."""
         if not np.all(np.isfinite(w_scaled)):
             return math.inf
-        gv = np.array(self._g_fn(w_scaled, p)).ravel()
+        gv = np.array(self._g_fn(w_scaled, p) if g is None else g).ravel()
         if not np.all(np.isfinite(gv)):
             return math.inf
         return float(np.max(np.maximum(self._lbg - gv, 0.0) + np.maximum(gv - self._ubg, 0.0)))
@@ -635,11 +639,8 @@ class MpccPlanner(Planner):
             ox = o.x + o.speed * math.cos(o.heading) * dt_rel
             oy = o.y + o.speed * math.sin(o.heading) * dt_rel
             # relevant when within the widened corridor somewhere along the horizon
-            (_,), (d_min,) = project_on_polyline(
-                ref.x, ref.y, ref.s, [float(ox[0])], [float(oy[0])]
-            )
-            (_,), (d_end,) = project_on_polyline(
-                ref.x, ref.y, ref.s, [float(ox[-1])], [float(oy[-1])]
+            _, (d_min, d_end) = project_on_polyline(
+                ref.x, ref.y, ref.s, [float(ox[0]), float(ox[-1])], [float(oy[0]), float(oy[-1])]
             )
             half = 0.5 * math.hypot(o.length, o.width)
             band_l = float(np.max(ref.b_left)) + s.evasion_left + half + 1.0
@@ -707,7 +708,7 @@ class MpccPlanner(Planner):
         u_last = old[(N - 1) * stride + NX : N * stride]
         w[(N - 1) * stride + NX : N * stride] = u_last
         x_n = old[N * stride : N * stride + NX]
-        w[N * stride : N * stride + NX] = np.array(self._F(x_n, u_last[:NU], mu, s.dt)).ravel()
+        w[N * stride : N * stride + NX] = np.array(self._F_num(x_n, u_last[:NU], mu, s.dt)).ravel()
         if self._stages > N:  # the hpipm layout's dummy stage: u_N = [0, 0, slack], x_{N+1} = x_N
             w[(N + 1) * stride :] = w[N * stride : N * stride + NX]
         shift = x0[6] - w[6]

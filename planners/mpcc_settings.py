@@ -136,8 +136,10 @@ class MpccSolver:
     the centre gives a Newton step no lateral direction) [m]; 0 = off."""
     hpipm_mode: Literal["speed_abs", "speed", "balance", "robust"] = "speed"
     """hpipm's preset."""
-    qp_iter_max: int = 30
-    """hpipm's interior-point iteration cap per QP."""
+    qp_iter_max: int = 15
+    """hpipm's interior-point iteration cap per QP. 15 (was 30): on the 135 cycles of
+    bench_mpcc's 3 wet-evasion variants the steps agree to 4e-9 and the QP takes 30 % less
+    time (the QPs beyond 15 iterations were polishing digits)."""
     expand: bool = True
     """Expand the NLP to SX (faster evaluation)."""
     codegen: bool = True

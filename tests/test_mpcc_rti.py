@@ -49,7 +49,10 @@ def test_the_hpipm_layout_keeps_a_dummy_stage_after_x_n(rti):
 def test_full_steps_converge_to_the_ipopt_solution(ipopt):
     """SQP with full Gauss-Newton steps (no line search), iterated on one request, reaches
     the same optimum as ipopt: the QP layout and the Hessian are those of the NLP."""
-    many = MpccPlanner(MpccSettings(max_iter=100), MpccSolver(sqp_iterations=25, fallback="none"))
+    many = MpccPlanner(
+        MpccSettings(max_iter=100),
+        MpccSolver(sqp_iterations=25, fallback="none", rti_line_search=0, rti_extra_iterations=0),
+    )
     req = request(x=10.0, y=-1.0, v=14.0)
     ipopt.reset()
     ta, tb = ipopt.plan(req), many.plan(req)
