@@ -75,9 +75,16 @@ class TimedPlanner:
         self.inner.reset()
 
 
-BEFORE_22 = MpccSolver(codegen=False, rti_line_search=0, rti_extra_iterations=0, qp_iter_max=30)
+BEFORE_22 = MpccSolver(
+    codegen=False,
+    rti_line_search=0,
+    rti_extra_iterations=0,
+    qp_iter_max=30,
+    hpipm_mode="speed",
+)
 """The default solver as it was before issue #22: CasADi's own derivatives in the virtual
-machine, one full Gauss-Newton step per cycle, at most 30 hpipm iterations per QP."""
+machine, one full Gauss-Newton step per cycle, hpipm's "speed" preset with at most 30
+iterations per QP."""
 CANDIDATES = {
     "sqp-hpipm-rti": MpccSolver(),
     "rti-before-22": BEFORE_22,

@@ -135,7 +135,10 @@ class MpccSolver:
     lateral distance of its centre start at the circle's left edge instead (a guess through
     the centre gives a Newton step no lateral direction) [m]; 0 = off."""
     hpipm_mode: Literal["speed_abs", "speed", "balance", "robust"] = "speed"
-    """hpipm's preset."""
+    """hpipm's preset. "speed_abs" was measured (issue #22) 20-30 % faster per cycle in
+    wet-evasion, but its QPs are not accurate enough for an SQP converged to tol_du 1e-4: the
+    line-search fallback and the converged sqpmethod of tests/test_mpcc*.py then return
+    `degraded`."""
     qp_iter_max: int = 15
     """hpipm's interior-point iteration cap per QP. 15 (was 30): on the 135 cycles of
     bench_mpcc's 3 wet-evasion variants the steps agree to 4e-9 and the QP takes 30 % less
