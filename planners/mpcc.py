@@ -88,10 +88,13 @@ class MpccPlanner(Planner):
         if (
             (sol.sqp_iterations is not None and sol.sqp_iterations < 1)
             or sol.qp_iter_max < 1
+            or sol.rti_line_search < 0
+            or sol.rti_extra_iterations < 0
             or not 0.0 <= sol.rti_tolerance <= sol.rti_max_violation
         ):
             raise ValueError(
-                "MPCC solver needs sqp_iterations >= 1 (or None), qp_iter_max >= 1 "
+                "MPCC solver needs sqp_iterations >= 1 (or None), qp_iter_max >= 1, "
+                "rti_line_search >= 0, rti_extra_iterations >= 0 "
                 "and 0 <= rti_tolerance <= rti_max_violation"
             )
         self.model = SingleTrackModel(vehicle, tyres)
@@ -134,7 +137,7 @@ class MpccPlanner(Planner):
         s, m = self.settings, self.model
         p = m.params
         N, K, D = s.steps, s.obstacles, s.discs
-        F = self._F = m.step(s.substeps)
+        F = self._F = self._F_num = m.step(s.substeps)
         nu = NU + 1  # + slack
         # per-stage parameters: xr yr cos sin s_ref bl br xg yg vref wtrack + K*(ox oy R)
         npk = 11 + 3 * K
@@ -287,7 +290,78 @@ class MpccPlanner(Planner):
         J += ca.sumsqr(r_all)
         wv, pv = ca.vertcat(*w), ca.vertcat(x0, mu, ca.vec(P))
         nlp = {"x": wv, "f": J, "g": ca.vertcat(*g), "p": pv}
+        self._nlp, self._residuals = nlp, r_all  # CasADi's own NLP (tests compare with it)
         # the initial state is fixed through bounds: x0 enters as parameter only for symmetry
+        self.stagewise = None
+        """The hpipm layout's NLP as one stage function with compiled derivatives
+        (`planners.stagewise.StageDerivatives`, setting `MpccSolver.codegen`); None when not
+        used (another layout, codegen off, or no working C compiler)."""
+        if hp:
+
+            def stage_function() -> tuple[ca.Function, ca.Function]:
+                """(stage, terminal) of the hpipm layout, in the scaled variables: stage k =
+                0..N (x_k, u_k, mu, q_k) -> (cost, x_{k+1}, rows of x_k, residuals), q_k =
+                (stage k's parameter column P[:, k-1], first, last): stage 0 (first) has only
+                its input-rate residuals and its slack's price, and no rows (the assembly
+                drops them; its column is a copy of stage 1's); stage N (last) is the dummy
+                one, x_{N+1} = x_N, without input-rate residuals, with theta's progress
+                reward; the terminal x_{N+1} carries nothing. The same expressions as the
+                NLP above (`stage`), collected from one call of it."""
+                nonlocal J
+                xsk, usk = ca.SX.sym("xs", NX), ca.SX.sym("us", nu)
+                q = ca.SX.sym("q", npk + 2)
+                first, last = q[npk], q[npk + 1]
+                xk, uk = sx * xsk, su * usk
+                saved = (J, len(res), len(g), len(lbg), len(ubg), len(eq))
+                J = 0
+                stage(xk, uk[NU], q[:npk], True)
+                st_lin, st_res, st_rows = J, res[saved[1] :], g[saved[2] :]
+                J = saved[0]
+                del res[saved[1] :], g[saved[2] :], lbg[saved[3] :], ubg[saved[4] :]
+                del eq[saved[5] :]
+                rate = [
+                    math.sqrt(s.r_steer_rate) * uk[0],
+                    math.sqrt(s.r_force_rate) * uk[1] / 1000.0,
+                ]
+                r_k = ca.vertcat(
+                    *[(1.0 - last) * e for e in rate], *[(1.0 - first) * e for e in st_res]
+                )
+                cost = (
+                    ca.sumsqr(r_k)
+                    + (1.0 - first) * st_lin
+                    + first * s.q_slack * uk[NU]
+                    - s.q_progress * (last - first) * xk[6]
+                )
+                nxt = (1.0 - last) * F(xk, uk[:NU], mu, s.dt) / sx + last * xsk
+                stage_fn = ca.Function(
+                    "mpcc_stage",
+                    [xsk, usk, mu, q],
+                    [cost, nxt, ca.vertcat(*st_rows), r_k],
+                    ["x", "u", "mu", "q"],
+                    ["cost", "next", "rows", "res"],
+                )
+                xt = ca.SX.sym("xt", NX)
+                terminal = ca.Function(
+                    "mpcc_terminal",
+                    [xt, mu, q],
+                    [ca.SX(1, 1), ca.SX(0, 1), ca.SX(0, 1)],
+                    ["x", "mu", "q"],
+                    ["cost", "rows", "res"],
+                )
+                return stage_fn, terminal
+
+            self.stage, self.terminal = stage_function()
+            if self.solver_settings.codegen and self.solver_settings.plugin == "sqpmethod":
+                from .stagewise import StageDerivatives
+
+                der = StageDerivatives(
+                    self.stage, self.terminal, _StageLayout(N, npk), hessian="gauss-newton"
+                )
+                if der.compiled:  # else CasADi's own, which the virtual machine runs as fast
+                    self.stagewise = der
+                    from .stagewise import compiled
+
+                    self._F_num = compiled(F)[0]  # the warm start's step
         sol = self.solver_settings
         n_g = int(nlp["g"].numel())
 
@@ -355,9 +429,27 @@ class MpccPlanner(Planner):
                 opts["convexify_strategy"] = "eigen-clip"
             else:
                 opts["hessian_approximation"] = "limited-memory"
-            if sol.sqp_iterations is not None:  # real-time iteration: full steps, no line search
-                opts["max_iter_ls"] = 0
-        self._solver = ca.nlpsol("mpcc", sol.plugin, nlp, opts)
+            if sol.sqp_iterations is not None:
+                # real-time iteration: sqp_iterations steps (damped by the merit line search
+                # unless rti_line_search = 0), then up to rti_extra_iterations more while the
+                # new point violates a row by more than rti_tolerance
+                opts["max_iter_ls"] = sol.rti_line_search
+                tolerances = {k: opts[k] for k in ("tol_pr", "tol_du") if k in opts}
+                if sol.rti_extra_iterations:
+                    opts.update(
+                        min_iter=sol.sqp_iterations,
+                        max_iter=sol.sqp_iterations + sol.rti_extra_iterations,
+                        tol_pr=sol.rti_tolerance,
+                        tol_du=1e20,
+                    )
+            if self.stagewise is not None and sol.hessian == "gauss-newton":
+                # the compiled stage-wise derivatives (an external function cannot be expanded)
+                opts.pop("expand", None)
+                opts.update(hess_lag=self.stagewise.hess_lag, jac_fg=self.stagewise.jac_fg)
+        nlp_main = nlp
+        if "jac_fg" in opts:
+            nlp_main = self.stagewise.fg
+        self._solver = ca.nlpsol("mpcc", sol.plugin, nlp_main, opts)
         self._fallback = None
         if sol.plugin == "sqpmethod" and sol.sqp_iterations is not None and sol.fallback == "ipopt":
             # the same NLP solved by ipopt (Gauss-Newton) when an RTI step is rejected
@@ -365,9 +457,15 @@ class MpccPlanner(Planner):
         elif sol.plugin == "sqpmethod" and sol.sqp_iterations is not None and sol.fallback == "sqp":
             # ... or by the same SQP with its line search, a few iterations from the same guess
             fb = dict(opts, max_iter=sol.fallback_iterations)
-            fb.pop("max_iter_ls", None)
-            self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp, fb)
-        self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])
+            for k in ("max_iter_ls", "min_iter", "tol_pr", "tol_du"):
+                fb.pop(k, None)
+            fb.update(tolerances)  # the fallback converges to the solver's own tolerances
+            self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp_main, fb)
+        if nlp_main is nlp:
+            self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])
+        else:  # the compiled NLP's rows (the same numbers up to rounding)
+            Wm, Pm = ca.MX.sym("w", wv.numel()), ca.MX.sym("p", pv.numel())
+            self._g_fn = ca.Function("mpcc_g", [Wm, Pm], [nlp_main(x=Wm, p=Pm)["g"]])
         self._stages = N + 1 if hp else N
         self._scale = np.concatenate(
             [np.tile(np.concatenate([self._x_scale, self._u_scale]), self._stages), self._x_scale]
@@ -437,6 +535,7 @@ class MpccPlanner(Planner):
         plugin = self.solver_settings.plugin
         if self._lam_g is not None and plugin in ("ipopt", "sqpmethod"):
             args["lam_g0"] = self._lam_g
+        self._last_p = args["p"]
         sol = self._solver(**args)
         st = self._solver.stats()
         self.stats["solves"] += 1
@@ -447,7 +546,7 @@ class MpccPlanner(Planner):
             # new point keeps every constraint within rti_tolerance, usable (degraded, the next
             # cycle continues from it) up to rti_max_violation, rejected beyond
             w_new = np.array(sol["x"]).ravel()
-            viol = self._step_violation(w_new, args["p"])
+            viol = self._step_violation(w_new, args["p"], sol["g"])
             slack = (
                 float(np.max(w_new[NX + NU : self._stages * stride : stride])) * self._u_scale[NU]
             )
@@ -467,7 +566,7 @@ class MpccPlanner(Planner):
             ok = fst["success"] or fst.get("return_status") == "Solved_To_Acceptable_Level"
             if sset.fallback == "sqp" and not ok:
                 w_new = np.array(sol["x"]).ravel()
-                ok = self._step_violation(w_new, args["p"]) <= sset.rti_tolerance
+                ok = self._step_violation(w_new, args["p"], sol["g"]) <= sset.rti_tolerance
         wopt = np.array(sol["x"]).ravel() * self._scale
         if not np.all(np.isfinite(wopt)):
             self.stats["failures"] += 1
@@ -510,12 +609,13 @@ class MpccPlanner(Planner):
             j = (s.steps + 1) * stride
             w[j : j + 2] = w[s.steps * stride : s.steps * stride + 2]
 
-    def _step_violation(self, w_scaled: np.ndarray, p: np.ndarray) -> float:
+    def _step_violation(self, w_scaled: np.ndarray, p: np.ndarray, g=None) -> float:
         """The largest constraint violation at the new point (the dynamics rows in state
-        units: m, rad, m/s, kN); inf when the step is not finite."""
+        units: m, rad, m/s, kN); inf when the step is not finite. `g`: the rows at that
+        point when known (sqpmethod returns them: they are evaluated at its last iterate)."""
         if not np.all(np.isfinite(w_scaled)):
             return math.inf
-        gv = np.array(self._g_fn(w_scaled, p)).ravel()
+        gv = np.array(self._g_fn(w_scaled, p) if g is None else g).ravel()
         if not np.all(np.isfinite(gv)):
             return math.inf
         return float(np.max(np.maximum(self._lbg - gv, 0.0) + np.maximum(gv - self._ubg, 0.0)))
@@ -539,11 +639,8 @@ class MpccPlanner(Planner):
             ox = o.x + o.speed * math.cos(o.heading) * dt_rel
             oy = o.y + o.speed * math.sin(o.heading) * dt_rel
             # relevant when within the widened corridor somewhere along the horizon
-            (_,), (d_min,) = project_on_polyline(
-                ref.x, ref.y, ref.s, [float(ox[0])], [float(oy[0])]
-            )
-            (_,), (d_end,) = project_on_polyline(
-                ref.x, ref.y, ref.s, [float(ox[-1])], [float(oy[-1])]
+            _, (d_min, d_end) = project_on_polyline(
+                ref.x, ref.y, ref.s, [float(ox[0]), float(ox[-1])], [float(oy[0]), float(oy[-1])]
             )
             half = 0.5 * math.hypot(o.length, o.width)
             band_l = float(np.max(ref.b_left)) + s.evasion_left + half + 1.0
@@ -611,7 +708,7 @@ class MpccPlanner(Planner):
         u_last = old[(N - 1) * stride + NX : N * stride]
         w[(N - 1) * stride + NX : N * stride] = u_last
         x_n = old[N * stride : N * stride + NX]
-        w[N * stride : N * stride + NX] = np.array(self._F(x_n, u_last[:NU], mu, s.dt)).ravel()
+        w[N * stride : N * stride + NX] = np.array(self._F_num(x_n, u_last[:NU], mu, s.dt)).ravel()
         if self._stages > N:  # the hpipm layout's dummy stage: u_N = [0, 0, slack], x_{N+1} = x_N
             w[(N + 1) * stride :] = w[N * stride : N * stride + NX]
         shift = x0[6] - w[6]
@@ -687,3 +784,24 @@ class MpccPlanner(Planner):
             ego_id=request.ego_id,
             seq=request.seq,
         )
+
+
+class _StageLayout:
+    """The hpipm layout's parameters p = (x0, mu, vec(P)) as `StageDerivatives` takes them:
+    N + 1 stages (the last the dummy one), mu shared, and per stage k = 0..N+1 the column
+    (P[:, k-1], first, last); stage 0 and the terminal x_{N+1} get copies of a neighbour's
+    column (their terms do not use it)."""
+
+    def __init__(self, steps: int, npk: int) -> None:
+        self.steps, self.npk = steps, npk
+        self.stages = steps + 1
+        self.np = NX + 1 + npk * steps
+
+    def stage_params(self, p):
+        N = self.steps
+        cols = ca.reshape(p[NX + 1 :], self.npk, N)
+        flags = np.zeros((2, N + 2))
+        flags[0, 0] = 1.0
+        flags[1, N] = 1.0
+        q = ca.vertcat(ca.horzcat(cols[:, 0], cols, cols[:, N - 1]), ca.DM(flags))
+        return p[NX], q

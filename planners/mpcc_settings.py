@@ -95,6 +95,19 @@ class MpccSolver:
     sqp_iterations: int | None = 1
     """SQP iterations per cycle, as real-time iterations (full steps, no line search): 1 is
     RTI proper. None: iterate to convergence (line search, at most `MpccSettings.max_iter`)."""
+    rti_line_search: int = 3
+    """Backtracking steps of sqpmethod's merit line search in each real-time iteration; 0 =
+    full steps (the RTI before issue #22). Measured in wet-evasion (3 variants): the evasion
+    drives the tyres to the slip bound, at the Fiala peak, where the Gauss-Newton step's
+    linearisation of the lateral and yaw dynamics overshoots; five full steps on a frozen
+    cycle still left a fifth of the cycles above `rti_tolerance`, whereas damped steps
+    contract (benchmarks/bench_mpcc.py)."""
+    rti_extra_iterations: int = 3
+    """Further SQP iterations (same line search) after the `sqp_iterations` of a real-time
+    iteration, taken only while the new point violates a constraint row by more than
+    `rti_tolerance` (sqpmethod's `tol_pr`; its dual tolerance is then not checked); 0 = none
+    (the RTI before issue #22). Measured in wet-evasion: 1.6 iterations per cycle on average,
+    and the share of `degraded` steps from 56 % to 4 % (benchmarks/bench_mpcc.py)."""
     fallback: Literal["sqp", "ipopt", "none"] = "sqp"
     """Real-time iteration: when a step is rejected (not finite, a constraint row violated by
     more than `rti_max_violation`, or a slack beyond `rti_max_slack`), solve the cycle again
@@ -122,11 +135,23 @@ class MpccSolver:
     lateral distance of its centre start at the circle's left edge instead (a guess through
     the centre gives a Newton step no lateral direction) [m]; 0 = off."""
     hpipm_mode: Literal["speed_abs", "speed", "balance", "robust"] = "speed"
-    """hpipm's preset."""
-    qp_iter_max: int = 30
-    """hpipm's interior-point iteration cap per QP."""
+    """hpipm's preset. "speed_abs" was measured (issue #22) 20-30 % faster per cycle in
+    wet-evasion, but its QPs are not accurate enough for an SQP converged to tol_du 1e-4: the
+    line-search fallback and the converged sqpmethod of tests/test_mpcc*.py then return
+    `degraded`."""
+    qp_iter_max: int = 15
+    """hpipm's interior-point iteration cap per QP. 15 (was 30): on the 135 cycles of
+    bench_mpcc's 3 wet-evasion variants the steps agree to 4e-9 and the QP takes 30 % less
+    time (the QPs beyond 15 iterations were polishing digits)."""
     expand: bool = True
     """Expand the NLP to SX (faster evaluation)."""
+    codegen: bool = True
+    """sqpmethod with the hpipm layout and the Gauss-Newton Hessian: the NLP, its Jacobian and
+    its Hessian from one stage function whose derivatives are compiled to C
+    (`planners.stagewise`, shared with EXP1; seconds on a machine's first build, then cached
+    on disk); False, or no working C compiler: CasADi's own derivatives of the whole NLP in
+    its virtual machine (the same numbers up to rounding, measured 3-4x slower per
+    iteration)."""
     jit: bool = False
     """Compile the NLP functions with the machine's C compiler when the solver is built
     (CasADi `jit`, compiler "shell"): measured about 5 minutes per solver (15 MB of C) at
