@@ -106,15 +106,52 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     ds = float(np.median(np.diff(ref.s))) if ref.s.size > 1 else 1.0
     look = 2.5 * v_top + 5.0
     k_abs = np.abs(ref.curvature)
-    k_ahead = k_abs.copy()
-    for shift in range(1, max(int(math.ceil(look / max(ds, 1e-3))), 1) + 1):
-        if shift >= k_abs.size:
-            break
-        np.maximum(k_ahead[:-shift], k_abs[shift:], out=k_ahead[:-shift])
+    # the largest curvature of the samples i .. i + span (those there are): one sliding
+    # window (a max is exact: the same numbers as shifting one sample at a time)
+    span = min(max(int(math.ceil(look / max(ds, 1e-3))), 1), max(k_abs.size - 1, 0))
+    if span > 0:
+        padded = np.concatenate([k_abs, np.full(span, -np.inf)])
+        k_ahead = np.lib.stride_tricks.sliding_window_view(padded, span + 1).max(axis=1)
+    else:
+        k_ahead = k_abs.copy()
     v_curve = np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-9))
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
     return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """What a warm start needs of a cycle (its time, initial state and reference, the ego's
+    lateral offset), known before the obstacles are chosen: `LocalPlanner.guess` takes it as
+    it takes a `Cycle`."""
+
+    t: float
+    x_init: np.ndarray
+    s_ref: np.ndarray
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    heading_ref: np.ndarray
+    d0: float
+
+
+def frame(request: PlanRequest, cfg: CaMpcSettings) -> Frame:
+    """The ego on the reference: its initial state (x, y, psi, v, a, delta, s) and offset."""
+    ref, ego = request.reference, request.ego
+    (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+    s0, d0 = float(s0), float(d0)
+    x_init = np.array(
+        [
+            ego.x,
+            ego.y,
+            ego.heading,
+            max(ego.speed, 0.0),
+            min(max(ego.accel, cfg.a_min), cfg.a_max),
+            min(max(ego.steer, -cfg.steer_max), cfg.steer_max),
+            s0,
+        ]
+    )
+    return Frame(request.t, x_init, ref.s, ref.x, ref.y, ref.heading, d0)
 
 
 def prepare(
@@ -123,12 +160,16 @@ def prepare(
     weights: CaMpcWeights,
     layout: Layout,
     predictions: list[Prediction],
-    nominal_xy: np.ndarray | None,
+    nominal_xy,
 ) -> Cycle:
-    """The shared data of one cycle. `nominal_xy` (N+1, 2): the warm start's positions."""
+    """The shared data of one cycle. `nominal_xy` (N+1, 2): the warm start's positions, or a
+    function of the cycle's `Frame` giving them (the warm start needs the initial state only:
+    the cycle is prepared once), or None."""
     ref, ego = request.reference, request.ego
-    (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
-    s0, d0 = float(s0), float(d0)
+    fr = frame(request, cfg)
+    s0, d0, x_init = float(fr.x_init[6]), fr.d0, fr.x_init
+    if callable(nominal_xy):
+        nominal_xy = nominal_xy(fr) if predictions else None
     v_ref = reference_velocity(request, cfg)
     rule = cfg.zebra_rule
     zebra = zebra_stop(request, predictions, rule, s0) if rule is not None else None
@@ -143,17 +184,6 @@ def prepare(
         ref.s, ref.x, ref.y, ref.heading, b_left, b_right, v_ref, s0 - 2.0, reach, cfg.n_segments
     )
     discs = VehicleDiscs.cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
-    x_init = np.array(
-        [
-            ego.x,
-            ego.y,
-            ego.heading,
-            max(ego.speed, 0.0),
-            min(max(ego.accel, cfg.a_min), cfg.a_max),
-            min(max(ego.steer, -cfg.steer_max), cfg.steer_max),
-            s0,
-        ]
-    )
     s_stop = ref.route_length - ego.cog_to_front - cfg.stop_margin
     chosen = select_obstacles(request, predictions, nominal_xy, cfg, s0)
     obstacles = layout.empty_obstacles()
@@ -221,10 +251,18 @@ def select_obstacles(
     ref, ego = request.reference, request.ego
     s_rear = s0 - (ego.length - ego.cog_to_front)
     scored = []
-    for pr in predictions:
-        if math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) > cfg.relevance_distance:
-            continue
-        (so,), (do,) = project_on_polyline(ref.x, ref.y, ref.s, [pr.mu[0, 0]], [pr.mu[0, 1]])
+    near = [
+        pr
+        for pr in predictions
+        if not math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) > cfg.relevance_distance
+    ]
+    if not near:
+        return []
+    # every relevant prediction's first point projected in one call (row by row the same)
+    s_near, d_near = project_on_polyline(
+        ref.x, ref.y, ref.s, [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
+    )
+    for pr, so, do in zip(near, s_near, d_near):
         if pr.track.cls is ObjectClass.VEHICLE:
             path_heading = float(np.interp(so, ref.s, ref.heading))
             heading = math.atan2(pr.track.vy, pr.track.vx)

@@ -26,6 +26,7 @@ chance constraint's job). It is left out where g_k is within 0.1 m of mu_k.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,8 +95,30 @@ def _to_xy(cycle: Cycle, s, d):
     return np.stack([x, y], axis=1)
 
 
+_PER_CYCLE: "weakref.WeakKeyDictionary[Cycle, dict]" = weakref.WeakKeyDictionary()
+"""What several calls of one cycle share (the obstacles' Frenet coordinates, the road bounds),
+computed once per cycle; `legacy` (module switch, the benchmark's baseline): not kept."""
+
+LEGACY = False
+"""The guidance code before issue 22 (a candidate at a time, the cycle's shared data computed
+again per call): the same paths, the benchmark's baseline (`bench_ca_mpc.py --legacy`)."""
+
+
+def _shared(cycle: Cycle, name: str, make):
+    if LEGACY:
+        return make()
+    memo = _PER_CYCLE.setdefault(cycle, {})
+    if name not in memo:
+        memo[name] = make()
+    return memo[name]
+
+
 def road_bounds(cycle: Cycle) -> tuple[float, float]:
     """(b_l, b_r): the narrowest corridor over the next 40 m [m]."""
+    return _shared(cycle, "bounds", lambda: _road_bounds(cycle))
+
+
+def _road_bounds(cycle: Cycle) -> tuple[float, float]:
     s0 = cycle.x_init[6]
     ahead = s0 + np.arange(0.0, 40.0, 2.0)
     return (
@@ -106,7 +129,21 @@ def road_bounds(cycle: Cycle) -> tuple[float, float]:
 
 def obstacles_frenet(cycle: Cycle, predictions) -> list[tuple[np.ndarray, np.ndarray]]:
     """(s, d) of each prediction's means on the reference (what `classify` needs of them)."""
-    return [_frenet(cycle, pr.mu[:, 0], pr.mu[:, 1]) for pr in predictions]
+    if LEGACY:
+        return [_frenet(cycle, pr.mu[:, 0], pr.mu[:, 1]) for pr in predictions]
+    if predictions is not cycle.predictions:
+        return _frenet_all(cycle, predictions)
+    return _shared(cycle, "frenet", lambda: _frenet_all(cycle, predictions))
+
+
+def _frenet_all(cycle: Cycle, predictions) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every prediction's means projected in one call (point by point the same numbers)."""
+    if not predictions:
+        return []
+    mu = np.concatenate([pr.mu for pr in predictions])
+    s, d = _frenet(cycle, mu[:, 0], mu[:, 1])
+    k = predictions[0].mu.shape[0]
+    return [(s[i * k : (i + 1) * k], d[i * k : (i + 1) * k]) for i in range(len(predictions))]
 
 
 def classify(
@@ -116,6 +153,8 @@ def classify(
     that stays off the corridor over the horizon: no manoeuvre is about it). `frenet`
     (`obstacles_frenet`) and `bounds` (`road_bounds`) of this cycle, when given, are not
     computed again (the candidates of one cycle share them)."""
+    if not LEGACY:
+        return classify_many(cycle, np.asarray(s)[None], np.asarray(d)[None], predictions)[0]
     out = []
     b_l, b_r = road_bounds(cycle) if bounds is None else bounds
     if frenet is None:
@@ -140,10 +179,98 @@ def classify(
     return tuple(out)
 
 
+def classify_many(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions) -> list[tuple[str, ...]]:
+    """`classify` of the M paths s, d (M, N+1) at once, one obstacle at a time over all paths
+    (the same comparisons of the same numbers: the same classes)."""
+    m = s.shape[0]
+    b_l, b_r = road_bounds(cycle)
+    frenet = obstacles_frenet(cycle, predictions)
+    rows = np.arange(m)
+    cols = []
+    for pr, (so, do) in zip(predictions, frenet):
+        on_road = np.any(
+            (do < b_l + pr.radius) & (do > -b_r - pr.radius) & (so > s[:, :1] - 5.0), axis=1
+        )
+        sign = np.sign(do - d)
+        flips = sign != sign[:, :1]
+        crosses = (abs(do[-1] - do[0]) > CROSSING_MOTION) & np.any(flips, axis=1)
+        kc = np.argmax(flips, axis=1)  # the first flip (where there is one)
+        ds = s - so
+        short = np.all(ds < 0.0, axis=1)
+        k = np.argmin(np.abs(ds), axis=1)
+        side = np.where(d[rows, k] > do[k], "left", "right")
+        order = np.where(s[rows, kc] > so[kc], "before", "after")
+        col = np.where(short, "short", side)
+        col = np.where(crosses, order, col)
+        cols.append(np.where(on_road, col, "clear").tolist())
+    return [tuple(c[i] for c in cols) for i in range(m)]
+
+
 def candidates(
     cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float, half_width: float
 ) -> list[GuidancePath]:
-    """Every candidate path, classified and scored."""
+    """Every candidate path, classified and scored: the speed profiles, the paths' positions,
+    collision checks and classes computed for all candidates at once (`LEGACY`: one at a time,
+    the same numbers)."""
+    if LEGACY:
+        return _candidates_one_by_one(cycle, cfg, tcfg, disc_radius, half_width)
+    n, dt = cfg.horizon_steps, cfg.dt
+    tau = dt * np.arange(n + 1)
+    s0, d0, v0 = cycle.x_init[6], cycle.d0, cycle.x_init[3]
+    b_l, b_r = road_bounds(cycle)
+    offsets = sorted(
+        {min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets}
+    )
+    factors = np.asarray(tcfg.speed_factors, dtype=float)
+    nf, no = factors.size, len(offsets)
+    v = np.empty((nf, n + 1))
+    sp = np.empty((nf, n + 1))
+    v[:, 0], sp[:, 0] = v0, s0
+    for k in range(n):  # every speed profile's step k at once
+        vt = factors * np.interp(sp[:, k], cycle.s_ref, cycle.v_ref)
+        a = np.minimum(np.maximum((vt - v[:, k]) / 1.0, -DECEL), ACCEL)
+        v[:, k + 1] = np.maximum(v[:, k] + a * dt, 0.0)
+        sp[:, k + 1] = sp[:, k] + 0.5 * (v[:, k] + v[:, k + 1]) * dt
+    blend = smoothstep(tau / LATERAL_TIME)
+    dd = np.stack([d0 + (off - d0) * blend for off in offsets])  # (no, N+1)
+    # candidate i = (factor i // no, offset i % no), as the loops of the legacy order
+    s_all = np.repeat(sp, no, axis=0)
+    v_all = np.repeat(v, no, axis=0)
+    d_all = np.tile(dd, (nf, 1))
+    xy_all = _to_xy_many(cycle, s_all, d_all)
+    free = np.ones(nf * no, dtype=bool)
+    for pr in cycle.predictions:
+        gap = np.hypot(xy_all[:, :, 0] - pr.mu[:, 0], xy_all[:, :, 1] - pr.mu[:, 1])
+        free &= ~np.any(gap[:, 1:] < pr.radius + disc_radius, axis=1)
+    v_ref = np.interp(s_all, cycle.s_ref, cycle.v_ref)
+    sigs = classify_many(cycle, s_all, d_all, cycle.predictions)
+    out = []
+    for i, sig in enumerate(sigs):
+        cost = float(np.mean((v_all[i] - v_ref[i]) ** 2) + 0.5 * np.mean(d_all[i] ** 2))
+        out.append(
+            GuidancePath(
+                signature=sig,
+                s=s_all[i],
+                d=d_all[i],
+                speed=v_all[i],
+                xy=xy_all[i],
+                cost=cost,
+                collision_free=bool(free[i]),
+                label=signature_label(sig, cycle.predictions),
+            )
+        )
+    return out
+
+
+def _to_xy_many(cycle: Cycle, s: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """`_to_xy` of paths (M, N+1): (M, N+1, 2)."""
+    shape = s.shape
+    return _to_xy(cycle, s.ravel(), d.ravel()).reshape(shape + (2,))
+
+
+def _candidates_one_by_one(
+    cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float, half_width: float
+) -> list[GuidancePath]:
     n, dt = cfg.horizon_steps, cfg.dt
     tau = dt * np.arange(n + 1)
     s0, d0, v0 = cycle.x_init[6], cycle.d0, cycle.x_init[3]
@@ -278,6 +405,7 @@ __all__ = [
     "GuidancePath",
     "candidates",
     "classify",
+    "classify_many",
     "guidance_paths",
     "homotopy_params",
     "half_space_satisfied",

@@ -92,11 +92,31 @@ class LocalPlanner:
         self.solver = solver
         self.layout = solver.layout
         self.previous: LocalPlan | None = None
+        self._guessed: tuple | None = None
+        """(key, guess) of the last `guess`: a cycle asks for it up to three times (the
+        nominal motion, the stop-line check, the solve)."""
 
     def reset(self) -> None:
         self.previous = None
 
     def guess(self, cycle: Cycle) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """(variables, lam_g, lam_x) of the warm start (the caller must not modify them)."""
+        key = (self.previous, cycle.s_ref, cycle.t, cycle.x_init.tobytes(), cycle.d0)
+        got = self._guessed
+        if self.solver.legacy:
+            return self._guess(cycle)
+        if (
+            got is not None
+            and got[0][0] is key[0]
+            and got[0][1] is key[1]
+            and got[0][2:] == key[2:]
+        ):
+            return got[1]
+        out = self._guess(cycle)
+        self._guessed = (key, out)
+        return out
+
+    def _guess(self, cycle: Cycle) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         prev = self.previous
         if prev is None or not prev.feasible:
             return cold_start(cycle, self.layout), None, None

@@ -48,6 +48,9 @@ class PlannerStats:
 
     solve_times: list = field(default_factory=list)
     """Wall clock of every cycle's solving [s] (all local planners of the cycle)."""
+    solve_cpus: list = field(default_factory=list)
+    """This process's CPU time of every cycle's solver calls [s] (one planner: `solve_times`
+    without the waits for a core)."""
     statuses: Counter = field(default_factory=Counter)
     """Solver return status -> count."""
     chosen: Counter = field(default_factory=Counter)
@@ -217,11 +220,18 @@ class CaMpcPlanner(Planner):
     name = "ca-mpc"
 
     def __init__(
-        self, settings: CaMpcSettings | None = None, weights: CaMpcWeights | None = None
+        self,
+        settings: CaMpcSettings | None = None,
+        weights: CaMpcWeights | None = None,
+        legacy: bool = False,
     ) -> None:
         self.settings = settings or CaMpcSettings()
         self.weights = weights or CaMpcWeights()
+        self.legacy = legacy
+        """The code path before issue 22 (the benchmark's baseline; the same plans): the
+        cycle prepared twice, the warm start and the rollout computed again where reused."""
         self.solver = LocalSolver(self.settings)
+        self.solver.legacy = legacy
         self.local = LocalPlanner(self.solver)
         cfg = self.settings
         self.tracker = ObstacleTracker(
@@ -263,11 +273,12 @@ class CaMpcPlanner(Planner):
         )
         self.last_predictions = preds
         lay = self.solver.layout
-        # the nominal motion: the warm start, needing the window first (a cycle without
-        # obstacles gives it)
-        base = prepare(request, cfg, self.weights, lay, [], None)
-        nominal = nominal_from.nominal_xy(base) if preds else None
-        cyc = prepare(request, cfg, self.weights, lay, preds, nominal) if preds else base
+        if self.legacy:  # before issue 22: a cycle without obstacles first, for the window
+            base = prepare(request, cfg, self.weights, lay, [], None)
+            nominal = nominal_from.nominal_xy(base) if preds else None
+            cyc = prepare(request, cfg, self.weights, lay, preds, nominal) if preds else base
+        else:  # the nominal motion (the warm start) needs the cycle's frame only
+            cyc = prepare(request, cfg, self.weights, lay, preds, nominal_from.nominal_xy)
         self.last_cycle = cyc
         return cyc
 
@@ -351,7 +362,7 @@ class CaMpcPlanner(Planner):
             xs = self.solver.layout.split(guess)[0]
             if self._brushes(request, xs, n_sweep):
                 v_min, guess = None, None
-        solve_time = 0.0
+        solve_time, cpu0 = 0.0, self.solver.cpu_total
         plan = None
         if v_min is not None:
             plan = self.local.solve(cyc, cyc.params, guess, v_min)
@@ -380,6 +391,7 @@ class CaMpcPlanner(Planner):
             solve_time += plan.result.solve_time
             brushed = plan.feasible and self._brushes(request, plan.states, n_sweep)
         self.stats.solve_times.append(solve_time)
+        self.stats.solve_cpus.append(self.solver.cpu_total - cpu0)
         if not plan.feasible or brushed:
             if v0 < cfg.stand_speed:
                 return self._stop(cyc, request, t0, "standing-hold", cfg.hold_decel)

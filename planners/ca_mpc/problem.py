@@ -82,6 +82,8 @@ class SolveResult:
     """Wall clock of the solver call [s]."""
     converged: bool = False
     """The solver reported success (not merely an acceptable point)."""
+    solve_cpu: float = 0.0
+    """This process's CPU time of the solver call [s] (without the waits for a core)."""
 
 
 class Layout:
@@ -165,6 +167,11 @@ class LocalSolver:
     def __init__(self, cfg: CaMpcSettings) -> None:
         self.cfg = cfg
         self.layout = Layout(cfg)
+        self.cpu_total = 0.0
+        """CPU time of every solver call so far [s] (`SolveResult.solve_cpu` summed)."""
+        self.legacy = False
+        """The code before issue 22 (`CaMpcPlanner(legacy=True)`, the benchmark's baseline):
+        the rollout check rolls the inputs out twice."""
         t0 = time.perf_counter()
         self._build()
         self.build_time = time.perf_counter() - t0
@@ -399,14 +406,15 @@ class LocalSolver:
                 args["lam_g0"] = lam_g0
             if lam_x0 is not None:
                 args["lam_x0"] = lam_x0
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             sol = self.solver(**args)
             failed_hard = False
         except RuntimeError as exc:  # a solver that raises instead of returning a status
             failed_hard = True
             err = str(exc)
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+        self.cpu_total += cpu
         if failed_hard:
             return SolveResult(
                 w=w0,
@@ -418,6 +426,7 @@ class LocalSolver:
                 violation=float("inf"),
                 iterations=0,
                 solve_time=dt,
+                solve_cpu=cpu,
             )
         try:
             stats = self.solver.stats()
@@ -460,6 +469,7 @@ class LocalSolver:
             iterations=_iterations(stats),
             solve_time=dt,
             converged=bool(stats.get("success", False)),
+            solve_cpu=cpu,
         )
 
     def rollout(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> np.ndarray:
@@ -479,9 +489,15 @@ class LocalSolver:
         us = np.clip(
             us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
         )
-        viol = self._inequality_violation(self._rollout.rows(x_init, us, p))
+        g, states = self._rollout.rows_states(x_init, us, p)
+        viol = self._inequality_violation(g)
         if np.isfinite(viol) and s_max < x_init[model.NX - 1] + self.cfg.v_max * self.cfg.horizon:
-            s_roll = self._rollout(x_init, us, p)[:, model.NX - 1]  # a stop line within reach
+            # a stop line within reach: the progress of the same rollout
+            if states is None or self.legacy:
+                states = self._rollout(x_init, us, p)
+            else:
+                states = np.vstack([np.asarray(x_init, dtype=float).reshape(1, -1), states])
+            s_roll = states[:, model.NX - 1]
             viol = (
                 max(viol, float(np.max(s_roll)) - s_max)
                 if np.all(np.isfinite(s_roll))

@@ -77,13 +77,20 @@ class StageRollout:
     def rows(self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The constraint rows at the rollout of `us` from `x_init` (the variable vector
         `join(rollout, us)`)."""
+        return self.rows_states(x_init, us, p)[0]
+
+    def rows_states(
+        self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(`rows`, the rollout's states x_1 .. x_n as (n, 7) when the compiled function
+        gave them in the same call, else None)."""
         if self._fast is None:
-            return np.asarray(self._rows(x_init, us.T, p)).ravel()
-        states, path = (np.asarray(v) for v in self._fast(x_init, us.T, p))
+            return np.asarray(self._rows(x_init, us.T, p)).ravel(), None
+        states, path = (v.full() for v in self._fast(x_init, us.T, p))
         g = np.empty(self._eq.size)
         g[self._eq] = (states - states).T.ravel()  # x_{k+1} - F(x_k, u_k) at the rollout: 0, or nan
         g[~self._eq] = path.T.ravel()
-        return g
+        return g, states.T
 
 
 def _rollout_rows(stage: ca.Function, layout, terminal: ca.Function | None = None) -> ca.Function:

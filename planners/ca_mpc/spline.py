@@ -38,12 +38,13 @@ class SplineWindow:
 
 
 def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.ndarray:
-    """Coefficients (n, 4) of the cubic Hermite segments through `values` with `slopes`."""
+    """Coefficients (n, 4) of the cubic Hermite segments through `values` with `slopes`
+    (or (..., n, 4) for several channels at once, values and slopes (..., n + 1))."""
     h = np.diff(knots)
-    p0, p1, m0, m1 = values[:-1], values[1:], slopes[:-1], slopes[1:]
+    p0, p1, m0, m1 = values[..., :-1], values[..., 1:], slopes[..., :-1], slopes[..., 1:]
     c = (3.0 * (p1 - p0) / h - 2.0 * m0 - m1) / h
     d = (2.0 * (p0 - p1) / h + m0 + m1) / h**2
-    return np.stack([p0, m0, c, d], axis=1)
+    return np.stack([p0, m0, c, d], axis=-1)
 
 
 def fit_window(
@@ -67,13 +68,15 @@ def fit_window(
     head = np.interp(inside, s_ref, heading_ref)
     xk = np.interp(inside, s_ref, x_ref) + beyond * np.cos(h_end)
     yk = np.interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
-    coeffs = {"x": hermite(xk, np.cos(head), knots), "y": hermite(yk, np.sin(head), knots)}
-    for name, arr in (("b_left", b_left), ("b_right", b_right), ("v_ref", v_ref)):
-        vals = np.interp(knots, s_ref, arr)
-        coeffs[name] = hermite(
-            vals, np.gradient(vals, knots) if knots.size > 2 else np.zeros_like(vals), knots
-        )
-    return SplineWindow(knots=knots, coeffs=coeffs)
+    # the five channels in one call each (elementwise the same as channel by channel)
+    vals = np.stack([np.interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
+    slopes = np.gradient(vals, knots, axis=1) if knots.size > 2 else np.zeros_like(vals)
+    c = hermite(
+        np.concatenate([np.stack([xk, yk]), vals]),
+        np.concatenate([np.stack([np.cos(head), np.sin(head)]), slopes]),
+        knots,
+    )
+    return SplineWindow(knots=knots, coeffs=dict(zip(CHANNELS, c)))
 
 
 def _poly(c, u):

@@ -23,6 +23,8 @@ start from their guidance path (its speeds and lateral offsets) instead of a war
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.connection as mp_connection
+import os
 import time
 import weakref
 from dataclasses import dataclass
@@ -79,8 +81,9 @@ def reset_slots(slots: dict, which) -> None:
             slots[i].reset()
 
 
-def _worker(conn, cfg: CaMpcSettings) -> None:
+def _worker(conn, cfg: CaMpcSettings, legacy: bool = False) -> None:
     solver = LocalSolver(cfg)
+    solver.legacy = legacy
     slots: dict[int, LocalPlanner] = {}
     conn.send(("ready", solver.build_time))
     while True:
@@ -103,12 +106,12 @@ class WorkerPool:
     """Worker processes, each with its own solver; local planner slot i lives in worker
     i % n."""
 
-    def __init__(self, cfg: CaMpcSettings, n: int) -> None:
+    def __init__(self, cfg: CaMpcSettings, n: int, legacy: bool = False) -> None:
         ctx = mp.get_context("spawn")
         self.conns, self.procs = [], []
         for _ in range(n):
             a, b = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(b, cfg), daemon=True)
+            p = ctx.Process(target=_worker, args=(b, cfg, legacy), daemon=True)
             p.start()
             b.close()
             self.conns.append(a)
@@ -167,6 +170,97 @@ class WorkerPool:
                 p.terminate()
 
 
+def _shared_worker(conn, cfg: CaMpcSettings) -> None:
+    """A worker of a `SharedPool`: one solver, no slots of its own (each job brings its slot's
+    previous plan, the warm start)."""
+    solver = LocalSolver(cfg)
+    conn.send(("ready", solver.build_time))
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        if msg[0] == "stop":
+            return
+        _, job, previous = msg
+        lp = LocalPlanner(solver)
+        lp.previous = previous
+        conn.send(("done", job.slot, run_job({job.slot: lp}, solver, job)))
+
+
+def pool_size() -> int:
+    """The cores this process may run on (a `SharedPool`'s default size)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+class SharedPool:
+    """Local planners solved by fewer worker processes than planners (issue 22: 5 processes on
+    2 cores wait for each other): `n` workers, each with its own solver, take the cycle's jobs
+    as they come free (the first free worker the next job, in slot order). The slots' warm
+    starts live here and travel with the jobs (a slot's previous plan, as the worker of a
+    `WorkerPool` keeps it), so which worker solves a job does not change its plan."""
+
+    def __init__(self, cfg: CaMpcSettings, n: int) -> None:
+        ctx = mp.get_context("spawn")
+        self.conns, self.procs = [], []
+        for _ in range(n):
+            a, b = ctx.Pipe()
+            p = ctx.Process(target=_shared_worker, args=(b, cfg), daemon=True)
+            p.start()
+            b.close()
+            self.conns.append(a)
+            self.procs.append(p)
+        self.build_times = [c.recv()[1] for c in self.conns]
+        self.previous: dict[int, LocalPlan | None] = {}
+        self._queue: list[Job] = []
+        self._busy: dict[int, Job] = {}
+        self._results: dict[int, LocalPlan] = {}
+        self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
+
+    def _dispatch(self) -> None:
+        for i in range(len(self.conns)):
+            if not self._queue:
+                return
+            if i not in self._busy:
+                job = self._queue.pop(0)
+                self.conns[i].send(("solve", job, self.previous.get(job.slot)))
+                self._busy[i] = job
+
+    def submit(self, jobs: list[Job]) -> None:
+        """Queue jobs and start them on the free workers (answers in `collect`)."""
+        self._queue += jobs
+        self._dispatch()
+
+    def collect(self) -> dict[int, LocalPlan]:
+        """Slot -> plan of every submitted job, each worker given the next job when it answers."""
+        while self._busy:
+            index = {id(self.conns[i]): i for i in self._busy}
+            for conn in mp_connection.wait([self.conns[i] for i in self._busy]):
+                i = index[id(conn)]
+                _, slot, plan = conn.recv()
+                del self._busy[i]
+                self._results[slot] = plan
+                self.previous[slot] = plan
+            self._dispatch()
+        results, self._results = self._results, {}
+        return results
+
+    def solve(self, jobs: list[Job]) -> list[LocalPlan]:
+        self.submit(jobs)
+        results = self.collect()
+        return [results[j.slot] for j in jobs]
+
+    def reset(self, slots) -> None:
+        for i in slots:
+            self.previous.pop(i, None)
+
+    def close(self) -> None:
+        self._finalizer()
+
+
 class SequentialPool:
     """The same local planners, one after another in this process, sharing one solver."""
 
@@ -210,18 +304,25 @@ class TMpcPlanner(Planner):
         settings: CaMpcSettings | None = None,
         weights: CaMpcWeights | None = None,
         tmpc: TMpcSettings | None = None,
+        legacy: bool = False,
     ) -> None:
         self.settings = settings or CaMpcSettings()
         self.weights = weights or CaMpcWeights()
         self.tmpc = tmpc or TMpcSettings()
         self.layout = Layout(self.settings)
         self.n_slots = self.tmpc.n_guided + (1 if self.tmpc.unguided else 0)
-        workers = self.n_slots if self.tmpc.workers == -1 else self.tmpc.workers
-        self.pool = (
-            SequentialPool(self.settings)
-            if workers == 0
-            else WorkerPool(self.settings, min(workers, self.n_slots))
-        )
+        self.legacy = legacy
+        """Before issue 22 (the benchmark's baseline): one worker process per local planner
+        (`workers = -1`), each keeping its slot's warm start, and the guidance a candidate
+        at a time (`guidance.LEGACY`, module-wide)."""
+        if self.tmpc.workers == 0:
+            self.pool = SequentialPool(self.settings)
+        elif legacy:
+            workers = self.n_slots if self.tmpc.workers == -1 else self.tmpc.workers
+            self.pool = WorkerPool(self.settings, min(workers, self.n_slots), legacy=True)
+        else:  # -1: as many workers as cores, at most one per local planner
+            workers = pool_size() if self.tmpc.workers == -1 else self.tmpc.workers
+            self.pool = SharedPool(self.settings, min(workers, self.n_slots))
         cfg = self.settings
         self.tracker = ObstacleTracker(cfg.track_timeout, cfg.sigma_pos_min)
         self.stats = PlannerStats()
@@ -411,4 +512,4 @@ class TMpcPlanner(Planner):
         return s, d
 
 
-__all__ = ["TMpcPlanner", "WorkerPool", "SequentialPool"]
+__all__ = ["TMpcPlanner", "WorkerPool", "SharedPool", "SequentialPool"]
