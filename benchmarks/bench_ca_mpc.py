@@ -15,16 +15,30 @@
    `--replay N` re-solves that planner's recorded problems N times each, alternating the
    compiled and the virtual-machine derivatives, and keeps the fastest: the cost of a solve
    without the machine's other load, and the ratio of the two measured side by side.
-3. T-MPC: the full cycle with 4 guided + 1 unguided local planners in 5 worker processes
-   (`plan` wall time, guidance included) and the parallel solve alone: p99. Target: p99 <= 100 ms
-   (t_loop). Printed with its ratio to one local planner's whole `plan()` p99, same run.
+3. T-MPC: the full cycle with 4 guided + 1 unguided local planners (`plan` wall time,
+   guidance included) and the parallel solve alone: p99. Target: p99 <= 100 ms (t_loop).
+   Printed with its ratio to one local planner's whole `plan()` p99, same run.
+
+Before and after issue 22, same run (`--baseline`, on by default; `--no-baseline` skips the
+"before" runs): the default planner runs once more with the code path before issue 22
+(`CaMpcPlanner(legacy=True)`: the cycle prepared twice, the warm start and the rollout computed
+again where reused), and T-MPC once more as before (`TMpcPlanner(legacy=True)`: one worker
+process per local planner, 5 on this machine's cores, and the guidance a candidate at a time,
+`guidance.LEGACY`) beside the shared pool of as many workers as cores. Both print CPU-time
+figures beside the wall clock (a loaded machine stretches the wall clock, not the CPU time):
+for one planner, plan() and its solver calls in CPU time and their ratio (issue 22's targets:
+plan() <= 1.3x the solver, plan() p99 <= 15 ms, solver median <= 5 ms, p99 <= 10 ms); for
+T-MPC, the cycle a schedule of the measured CPU times gives on idle cores (each process's CPU
+time of its part: this process's prepare, guidance and choice, each local planner's solve in
+its worker; run on the cores as the pool runs them: a free worker takes the next job, the
+processes share the cores evenly; target p99 <= 30 ms on 2 cores).
 
 A verdict that cannot be reached (the default planner failed, T-MPC not run) is said and the
 script exits 1. `--quick`: 1 variant x 4 s, the default and its +vm baseline, replay 1.
 
 Usage:
 
-    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--replay 3] [--quick] [--json FILE]
+    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--no-baseline] [--cores 2] [--replay 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -41,6 +55,7 @@ from cosim.features.vru.variants import zebra_variants
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
+from planners.ca_mpc import guidance
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
@@ -129,6 +144,38 @@ def stats_ms(a):
     return np.median(a), np.percentile(a, 95), np.percentile(a, 99), a.max()
 
 
+def idle_cycle(c: dict, cores: int, workers: int) -> float:
+    """The wall clock of one T-MPC cycle on `cores` idle cores from its CPU times (`c`: an entry
+    of `TMpcPlanner.cycle_cpu`) [s]: this process prepares, then guides while the unguided job
+    (released after the prepare) runs, the guided jobs are released when the guidance ends; at
+    most `workers` jobs run at once (the others wait in order for a free worker); the runnable
+    processes share the cores evenly; the choice follows the last answer."""
+    t, main_left = c["prepare"], c["guidance"]
+    waiting = [[cpu] for cpu, early in zip(c["jobs"], c["early"]) if early]  # the unguided
+    guided = [[cpu] for cpu, early in zip(c["jobs"], c["early"]) if not early]
+    if main_left <= 0.0:
+        waiting += guided
+    running: list = []
+    while True:
+        while waiting and len(running) < workers:
+            running.append(waiting.pop(0))
+        n = len(running) + (1 if main_left > 0.0 else 0)
+        if n == 0:
+            break
+        rate = min(1.0, cores / n)
+        step = min([j[0] for j in running] + ([main_left] if main_left > 0.0 else [])) / rate
+        t += step
+        for j in running:
+            j[0] -= step * rate
+        if main_left > 0.0:
+            main_left -= step * rate
+            if main_left <= 1e-12:
+                main_left = 0.0
+                waiting += guided  # the guided jobs, in slot order
+        running = [j for j in running if j[0] > 1e-12]
+    return t + c["choice"]
+
+
 def default_solver_name() -> str:
     """The planner's shipped solver as a `--solvers` entry (sqp-hpipm:N for N SQP iterations)."""
     d = CaMpcSettings()
@@ -147,6 +194,16 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--jit", action="store_true")
     ap.add_argument("--no-tmpc", action="store_true")
+    ap.add_argument(
+        "--baseline",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also run the code before issue 22 (one planner: CaMpcPlanner(legacy=True); "
+        "T-MPC: one process per planner, legacy guidance) and print both, same run",
+    )
+    ap.add_argument(
+        "--cores", type=int, default=2, help="cores of T-MPC's idle-machine cycle estimate"
+    )
     ap.add_argument(
         "--replay",
         type=int,
@@ -207,6 +264,7 @@ def main(argv=None) -> int:
         medians[solver] = (pmed, pp99)
         if solver in (default_name, default.solver) and single is None and not jit:
             single = (med, p99, mx, stats_ms(walls), stats_ms(cpus))
+            single += (walls, cpus, planner.stats.solve_cpus, coll, failed)
             problems, default_solver = recorder.problems, planner.solver
     for solver in list(medians):
         if solver.endswith("+vm") and solver[:-3] in medians:
@@ -217,7 +275,7 @@ def main(argv=None) -> int:
             )
     fig = f"EXP1 one local planner ({default_name})"
     if single is not None:
-        med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single
+        med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single[:5]
         print(
             f"\none local planner ({default_name}): planner time (whole plan()) median "
             f"{wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms (targets 10 / 30 ms: "
@@ -230,6 +288,36 @@ def main(argv=None) -> int:
     else:
         for what, target in (("median", "<= 10 ms"), ("p99", "<= 30 ms")):
             v.unreached(f"{fig}: planner time {what}", target, "the default planner did not run")
+    if single is not None and args.baseline:
+        before = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), legacy=True)
+        cpus_b: list = []
+        _, walls_b, coll_b, failed_b = closed_loop(before, scenarios, cpus_b)
+        print(
+            f"\none local planner ({default_name}), before / after issue 22 (same run; "
+            f"before = CaMpcPlanner(legacy=True)), load average {os.getloadavg()[0]:.1f}:"
+        )
+        rows = {
+            "before": (walls_b, cpus_b, before.stats.solve_cpus, coll_b, failed_b),
+            "after": (single[5], single[6], single[7], single[8], single[9]),
+        }
+        for name, (w, c, sc, coll, failed) in rows.items():
+            wm, _, wp, _ = stats_ms(w)
+            cm, _, cp, _ = stats_ms(c)
+            sm, _, sp, _ = stats_ms(sc)
+            over = (np.asarray(c) - np.asarray(sc)) * 1e3
+            print(
+                f"  {name:<7} plan() wall median {wm:.1f} p99 {wp:.1f} ms; CPU: plan() median "
+                f"{cm:.1f} p99 {cp:.1f} ms, solver calls median {sm:.1f} p99 {sp:.1f} ms, plan() / "
+                f"solver {cm / sm:.2f}x (median), {cp / sp:.2f}x (p99), outside the solver mean "
+                f"{np.mean(over):.1f} ms; collisions {coll}, failed cycles {failed}"
+            )
+        cm, cp = np.median(single[6]) * 1e3, np.percentile(single[6], 99) * 1e3
+        sm, sp = np.median(single[7]) * 1e3, np.percentile(single[7], 99) * 1e3
+        fig22 = f"issue 22, one local planner ({default_name}), CPU time"
+        v.check(f"{fig22}: plan() / solver (medians)", "<= 1.3", cm / sm, "x", cm / sm <= 1.3)
+        v.check(f"{fig22}: plan() p99", "<= 15 ms", cp, "ms", cp <= 15)
+        v.check(f"{fig22}: solver median", "<= 5 ms", sm, "ms", sm <= 5)
+        v.check(f"{fig22}: solver p99", "<= 10 ms", sp, "ms", sp <= 10)
     if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
         vm = LocalSolver(CaMpcSettings(codegen=False, v_ref_from_target=URBAN))
         rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
@@ -252,24 +340,62 @@ def main(argv=None) -> int:
     if args.no_tmpc:
         v.unreached("T-MPC 4 + 1: cycle p99", "<= 100 ms", "not run (--no-tmpc)")
     else:
-        t0 = time.perf_counter()
-        tm = TMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), tmpc=TMpcSettings(workers=-1))
-        build = time.perf_counter() - t0
-        try:
-            solve, walls, coll, failed = closed_loop(tm, scenarios)
-        finally:
-            tm.close()
-        _, _, sp99, smx = stats_ms(solve)
-        wmed, _, wp99, wmx = stats_ms(walls)
-        ratio = f", {wp99 / single[3][2]:.1f}x one planner's whole plan() p99" if single else ""
-        print(
-            f"\nT-MPC 4 + 1 in {len(tm.pool.procs)} processes (start {build:.1f} s): planner time "
-            f"(whole plan() cycle) median {wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms "
-            f"(target p99 <= 100 ms: {'met' if wp99 <= 100 else 'missed'}{ratio}); the parallel "
-            f"solve's share p99 {sp99:.1f} ms; collisions {coll}, failed cycles {failed}; classes "
-            f"executed {dict(tm.stats.chosen.most_common(3))}"
-        )
+        runs = (["before"] if args.baseline else []) + ["after"]
+        tm_out = {}
+        for run in runs:
+            legacy = run == "before"
+            guidance.LEGACY = legacy
+            t0 = time.perf_counter()
+            tm = TMpcPlanner(
+                CaMpcSettings(v_ref_from_target=URBAN),
+                tmpc=TMpcSettings(workers=-1),
+                legacy=legacy,
+            )
+            build = time.perf_counter() - t0
+            try:
+                solve, walls, coll, failed = closed_loop(tm, scenarios)
+            finally:
+                tm.close()
+                guidance.LEGACY = False
+            n_proc = len(tm.pool.procs)
+            idle = np.array([idle_cycle(c, args.cores, n_proc) for c in tm.cycle_cpu])
+            tm_out[run] = (tm, n_proc, build, solve, walls, coll, failed, idle)
+        print(f"\nT-MPC 4 + 1, load average {os.getloadavg()[0]:.1f}:")
+        for run, (tm, n_proc, build, solve, walls, coll, failed, idle) in tm_out.items():
+            _, _, sp99, _ = stats_ms(solve)
+            wmed, _, wp99, wmx = stats_ms(walls)
+            imed, _, ip99, imx = stats_ms(idle)
+            ratio = f", {wp99 / single[3][2]:.1f}x one planner's whole plan() p99" if single else ""
+            phase = {
+                k: np.median([c[k] for c in tm.cycle_cpu]) * 1e3
+                for k in ("prepare", "guidance", "choice")
+            }
+            mains = np.array([c["prepare"] + c["guidance"] + c["choice"] for c in tm.cycle_cpu])
+            jobs = np.array([sum(c["jobs"]) for c in tm.cycle_cpu])
+            print(
+                f"  {run:<7}{n_proc} worker processes (start {build:.1f} s): planner time "
+                f"(whole plan() cycle) median {wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms"
+                f"{ratio}; the parallel solve's share p99 {sp99:.1f} ms; on {args.cores} idle "
+                f"cores (schedule of the CPU times) median {imed:.1f} p99 {ip99:.1f} max "
+                f"{imx:.1f} ms; CPU per cycle: this process median {np.median(mains) * 1e3:.1f} "
+                f"ms (prepare {phase['prepare']:.1f}, guidance {phase['guidance']:.1f}, choice "
+                f"{phase['choice']:.1f}), the 5 solves together median "
+                f"{np.median(jobs) * 1e3:.1f} ms; collisions "
+                f"{coll}, failed cycles {failed}; classes executed "
+                f"{dict(tm.stats.chosen.most_common(3))}"
+            )
+        tm, n_proc, build, solve, walls, coll, failed, idle = tm_out["after"]
+        wp99 = stats_ms(walls)[2]
+        ip99 = stats_ms(idle)[2]
         v.check("T-MPC 4 + 1: planner time p99", "<= 100 ms", wp99, "ms", wp99 <= 100)
+        v.check(
+            f"issue 22, T-MPC 4 + 1 ({n_proc} workers): cycle p99 on {args.cores} idle cores "
+            "(schedule of the CPU times)",
+            "<= 30 ms",
+            ip99,
+            "ms",
+            ip99 <= 30,
+        )
     return v.finish(args.json)
 
 

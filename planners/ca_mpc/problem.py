@@ -323,6 +323,8 @@ class LocalSolver:
         self.equality = np.array(equality, dtype=bool)
         self.lbg = np.array(lbg)
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
+        self._lbg_dm, self._ubg_dm = ca.DM(self.lbg), ca.DM(self.ubg)
+        self._p_dm: tuple | None = None
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
         self._rollout = StageRollout(
@@ -400,7 +402,12 @@ class LocalSolver:
         lbx[:nx] = x_init
         ubx[:nx] = x_init
         w0 = np.clip(np.asarray(w0, dtype=float), lbx, ubx)
-        args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
+        if self.legacy:
+            args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
+        else:  # the constant bounds and the cycle's parameters converted to CasADi once
+            p_in = self._params(p)
+            args = {"x0": w0, "p": p_in, "lbx": lbx, "ubx": ubx}
+            args |= {"lbg": self._lbg_dm, "ubg": self._ubg_dm}
         if self.cfg.solver != "fatrop":
             if lam_g0 is not None:
                 args["lam_g0"] = lam_g0
@@ -472,6 +479,20 @@ class LocalSolver:
             solve_cpu=cpu,
         )
 
+    def _params(self, p: np.ndarray):
+        """The parameter vector as a CasADi DM, converted once for the calls of one cycle (the
+        solve, its rollout check, the guesses' row checks): numpy -> DM costs 0.1 us a number,
+        p has over a thousand. The last one is kept with a copy to compare with."""
+        if self.legacy:
+            return p
+        key = np.asarray(p, dtype=float).tobytes()  # bit for bit (a -0.0 is not a 0.0)
+        got = self._p_dm
+        if got is not None and got[0] == key:
+            return got[1]
+        dm = ca.DM(p)
+        self._p_dm = (key, dm)
+        return dm
+
     def rollout(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> np.ndarray:
         """The variable vector with its states replaced by the inputs of `w` rolled out from
         `x_init` through the problem's own stage dynamics (no defects)."""
@@ -489,7 +510,7 @@ class LocalSolver:
         us = np.clip(
             us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
         )
-        g, states = self._rollout.rows_states(x_init, us, p)
+        g, states = self._rollout.rows_states(x_init, us, self._params(p))
         viol = self._inequality_violation(g)
         if np.isfinite(viol) and s_max < x_init[model.NX - 1] + self.cfg.v_max * self.cfg.horizon:
             # a stop line within reach: the progress of the same rollout
@@ -508,7 +529,7 @@ class LocalSolver:
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:
         """Largest violation of the inequality rows at the variable vector `w` as it is (its
         slacks included) [m]; inf when not finite."""
-        return self._inequality_violation(np.asarray(self._rows(w, p)).ravel())
+        return self._inequality_violation(np.asarray(self._rows(w, self._params(p))).ravel())
 
     def _inequality_violation(self, g: np.ndarray) -> float:
         if not np.all(np.isfinite(g)):

@@ -22,6 +22,7 @@ start from their guidance path (its speeds and lateral offsets) instead of a war
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
 import multiprocessing.connection as mp_connection
 import os
@@ -75,6 +76,13 @@ def run_job(slots: dict, solver: LocalSolver, job: Job) -> LocalPlan:
     return plan
 
 
+def timed_job(slots: dict, solver: LocalSolver, job: Job) -> tuple[LocalPlan, float]:
+    """`run_job` and its CPU time in the process that solves it [s]."""
+    c0 = time.process_time()
+    plan = run_job(slots, solver, job)
+    return plan, time.process_time() - c0
+
+
 def reset_slots(slots: dict, which) -> None:
     for i in which:
         if i in slots:
@@ -98,7 +106,7 @@ def _worker(conn, cfg: CaMpcSettings, legacy: bool = False) -> None:
             reset_slots(slots, msg[1])
             conn.send(("ok",))
         elif kind == "solve":
-            out = [run_job(slots, solver, job) for job in msg[1]]
+            out = [timed_job(slots, solver, job) for job in msg[1]]
             conn.send(("done", out))
 
 
@@ -118,6 +126,8 @@ class WorkerPool:
             self.procs.append(p)
         self.build_times = [c.recv()[1] for c in self.conns]
         self._pending: list[list[list[Job]]] = [[] for _ in self.conns]
+        self.job_cpu: dict[int, float] = {}
+        """Slot -> CPU time of its last job in its worker [s]."""
         self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
 
     def submit(self, jobs: list[Job]) -> None:
@@ -138,8 +148,9 @@ class WorkerPool:
             while pending:
                 js = pending.pop(0)
                 _, plans = conn.recv()
-                for job, plan in zip(js, plans):
+                for job, (plan, cpu) in zip(js, plans):
                     results[job.slot] = plan
+                    self.job_cpu[job.slot] = cpu
         return results
 
     def solve(self, jobs: list[Job]) -> list[LocalPlan]:
@@ -170,6 +181,38 @@ class WorkerPool:
                 p.terminate()
 
 
+@dataclass(frozen=True, eq=False)
+class JobCycle:
+    """What a worker's solve needs of a `Cycle` (the warm start's frame, the stop bound and,
+    for a job that may retry from a yielding guess, the cycle's parameters): a `SharedPool`
+    sends this instead of the whole cycle (its predictions, window and zebra pickle ten times
+    slower than these arrays)."""
+
+    t: float
+    x_init: np.ndarray
+    s_ref: np.ndarray
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    heading_ref: np.ndarray
+    d0: float
+    s_max: float
+    params: np.ndarray | None
+
+
+def job_cycle(cyc: Cycle, retry: bool) -> JobCycle:
+    return JobCycle(
+        t=cyc.t,
+        x_init=cyc.x_init,
+        s_ref=cyc.s_ref,
+        x_ref=cyc.x_ref,
+        y_ref=cyc.y_ref,
+        heading_ref=cyc.heading_ref,
+        d0=cyc.d0,
+        s_max=cyc.s_max,
+        params=cyc.params if retry else None,
+    )
+
+
 def _shared_worker(conn, cfg: CaMpcSettings) -> None:
     """A worker of a `SharedPool`: one solver, no slots of its own (each job brings its slot's
     previous plan, the warm start)."""
@@ -185,7 +228,7 @@ def _shared_worker(conn, cfg: CaMpcSettings) -> None:
         _, job, previous = msg
         lp = LocalPlanner(solver)
         lp.previous = previous
-        conn.send(("done", job.slot, run_job({job.slot: lp}, solver, job)))
+        conn.send(("done", job.slot) + timed_job({job.slot: lp}, solver, job))
 
 
 def pool_size() -> int:
@@ -218,6 +261,8 @@ class SharedPool:
         self._queue: list[Job] = []
         self._busy: dict[int, Job] = {}
         self._results: dict[int, LocalPlan] = {}
+        self.job_cpu: dict[int, float] = {}
+        """Slot -> CPU time of its last job in its worker [s]."""
         self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
 
     def _dispatch(self) -> None:
@@ -226,7 +271,8 @@ class SharedPool:
                 return
             if i not in self._busy:
                 job = self._queue.pop(0)
-                self.conns[i].send(("solve", job, self.previous.get(job.slot)))
+                slim = dataclasses.replace(job, cycle=job_cycle(job.cycle, job.retry))
+                self.conns[i].send(("solve", slim, self.previous.get(job.slot)))
                 self._busy[i] = job
 
     def submit(self, jobs: list[Job]) -> None:
@@ -240,7 +286,8 @@ class SharedPool:
             index = {id(self.conns[i]): i for i in self._busy}
             for conn in mp_connection.wait([self.conns[i] for i in self._busy]):
                 i = index[id(conn)]
-                _, slot, plan = conn.recv()
+                _, slot, plan, cpu = conn.recv()
+                self.job_cpu[slot] = cpu
                 del self._busy[i]
                 self._results[slot] = plan
                 self.previous[slot] = plan
@@ -268,13 +315,17 @@ class SequentialPool:
         self.solver = LocalSolver(cfg)
         self.slots: dict[int, LocalPlanner] = {}
         self._pending: list[Job] = []
+        self.job_cpu: dict[int, float] = {}
 
     def submit(self, jobs: list[Job]) -> None:
         self._pending += jobs
 
     def collect(self) -> dict[int, LocalPlan]:
         jobs, self._pending = self._pending, []
-        return {job.slot: run_job(self.slots, self.solver, job) for job in jobs}
+        out = {}
+        for job in jobs:
+            out[job.slot], self.job_cpu[job.slot] = timed_job(self.slots, self.solver, job)
+        return out
 
     def solve(self, jobs: list[Job]) -> list[LocalPlan]:
         return [run_job(self.slots, self.solver, job) for job in jobs]
@@ -333,6 +384,11 @@ class TMpcPlanner(Planner):
         self.last_candidates: list[Candidate] = []
         self.last_guidance: list[GuidancePath] = []
         self.last_cycle: Cycle | None = None
+        self.cycle_cpu: list[dict] = []
+        """Per cycle, this process's CPU time of its phases (prepare, guidance, choice) and
+        each job's in the process that solved it [s]: what a cycle would take on idle cores
+        (`bench_ca_mpc.py`), where the wall clock of a loaded machine says little."""
+        self._jobs: list[Job] = []
 
     def close(self) -> None:
         self.pool.close()
@@ -449,10 +505,28 @@ class TMpcPlanner(Planner):
         return jobs, paths, assign
 
     def plan(self, request: PlanRequest) -> Trajectory:
+        c0 = time.process_time()
+        self._marks: dict[str, float] = {}
+        out = self._plan(request)
+        m = self._marks
+        slots = [j.slot for j in self._jobs]
+        self.cycle_cpu.append(
+            {
+                "prepare": m["early"] - c0,
+                "guidance": m["guided"] - m["early"],
+                "choice": time.process_time() - m["collected"],
+                "jobs": [self.pool.job_cpu.get(i, 0.0) for i in slots],
+                "early": [i == self.tmpc.n_guided and self.tmpc.unguided for i in slots],
+            }
+        )
+        return out
+
+    def _plan(self, request: PlanRequest) -> Trajectory:
         t0 = time.perf_counter()
         cfg = self.settings
         cyc = self._cycle(request)
         t_solve = time.perf_counter()
+        self._marks["early"] = time.process_time()
         early = None
         if self.tmpc.unguided:  # needs no guidance: its worker solves while the guidance runs
             early = Job(
@@ -464,8 +538,11 @@ class TMpcPlanner(Planner):
         except BaseException:
             self.pool.collect()  # the unguided answer, so the next cycle does not read it
             raise
+        self._marks["guided"] = time.process_time()
         self.pool.submit([j for j in jobs if j is not early])
         results = self.pool.collect()
+        self._marks["collected"] = time.process_time()
+        self._jobs = jobs
         plans = [results[j.slot] for j in jobs]
         solve_wall = time.perf_counter() - t_solve
         self.slot_label = {}
