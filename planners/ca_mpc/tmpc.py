@@ -23,6 +23,7 @@ start from their guidance path (its speeds and lateral offsets) instead of a war
 from __future__ import annotations
 
 import dataclasses
+import math
 import multiprocessing as mp
 import multiprocessing.connection as mp_connection
 import os
@@ -242,7 +243,7 @@ def pool_size() -> int:
 class SharedPool:
     """Local planners solved by fewer worker processes than planners (issue 22: 5 processes on
     2 cores wait for each other): `n` workers, each with its own solver, take the cycle's jobs
-    as they come free (the first free worker the next job, in slot order). The slots' warm
+    as they come free (the first free worker the next job, longest first). The slots' warm
     starts live here and travel with the jobs (a slot's previous plan, as the worker of a
     `WorkerPool` keeps it), so which worker solves a job does not change its plan."""
 
@@ -263,6 +264,8 @@ class SharedPool:
         self._results: dict[int, LocalPlan] = {}
         self.job_cpu: dict[int, float] = {}
         """Slot -> CPU time of its last job in its worker [s]."""
+        self.dispatched: list[int] = []
+        """Slots in the order their jobs went to the workers (the caller may clear it)."""
         self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
 
     def _dispatch(self) -> None:
@@ -274,10 +277,13 @@ class SharedPool:
                 slim = dataclasses.replace(job, cycle=job_cycle(job.cycle, job.retry))
                 self.conns[i].send(("solve", slim, self.previous.get(job.slot)))
                 self._busy[i] = job
+                self.dispatched.append(job.slot)
 
     def submit(self, jobs: list[Job]) -> None:
-        """Queue jobs and start them on the free workers (answers in `collect`)."""
-        self._queue += jobs
+        """Queue jobs and start them on the free workers (answers in `collect`), the longest
+        first by their slot's last CPU time (a slot new to the pool first of all): the last
+        job to finish then is a short one. The order does not change a plan."""
+        self._queue += sorted(jobs, key=lambda j: (-self.job_cpu.get(j.slot, math.inf), j.slot))
         self._dispatch()
 
     def collect(self) -> dict[int, LocalPlan]:
@@ -510,6 +516,10 @@ class TMpcPlanner(Planner):
         out = self._plan(request)
         m = self._marks
         slots = [j.slot for j in self._jobs]
+        order = getattr(self.pool, "dispatched", None)
+        slots = [i for i in order if i in slots] if order else slots
+        if order is not None:
+            order.clear()
         self.cycle_cpu.append(
             {
                 "prepare": m["early"] - c0,
