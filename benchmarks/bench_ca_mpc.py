@@ -22,8 +22,9 @@
 Before and after issue 22, same run (`--baseline`, on by default; `--no-baseline` skips the
 "before" runs): the default planner runs once more with the code path before issue 22
 (`CaMpcPlanner(legacy=True)`: the cycle prepared twice, the warm start and the rollout computed
-again where reused), and T-MPC once more as before (`TMpcPlanner(legacy=True)`: one worker
-process per local planner, 5 on this machine's cores, and the guidance a candidate at a time,
+again where reused, the parameters converted to CasADi per call; `predict.LEGACY`: a track at
+a time), and T-MPC once more as before (`TMpcPlanner(legacy=True)`: one worker process per
+local planner, 5 on this machine's cores, and the guidance a candidate at a time,
 `guidance.LEGACY`) beside the shared pool of as many workers as cores. Both print CPU-time
 figures beside the wall clock (a loaded machine stretches the wall clock, not the CPU time):
 for one planner, plan() and its solver calls in CPU time and their ratio (issue 22's targets:
@@ -55,7 +56,7 @@ from cosim.features.vru.variants import zebra_variants
 from cosim.links import InProcessLink
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
-from planners.ca_mpc import guidance
+from planners.ca_mpc import guidance, predict
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
@@ -291,7 +292,11 @@ def main(argv=None) -> int:
     if single is not None and args.baseline:
         before = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), legacy=True)
         cpus_b: list = []
-        _, walls_b, coll_b, failed_b = closed_loop(before, scenarios, cpus_b)
+        predict.LEGACY = True
+        try:
+            _, walls_b, coll_b, failed_b = closed_loop(before, scenarios, cpus_b)
+        finally:
+            predict.LEGACY = False
         print(
             f"\none local planner ({default_name}), before / after issue 22 (same run; "
             f"before = CaMpcPlanner(legacy=True)), load average {os.getloadavg()[0]:.1f}:"
@@ -344,7 +349,7 @@ def main(argv=None) -> int:
         tm_out = {}
         for run in runs:
             legacy = run == "before"
-            guidance.LEGACY = legacy
+            guidance.LEGACY = predict.LEGACY = legacy
             t0 = time.perf_counter()
             tm = TMpcPlanner(
                 CaMpcSettings(v_ref_from_target=URBAN),
@@ -356,7 +361,7 @@ def main(argv=None) -> int:
                 solve, walls, coll, failed = closed_loop(tm, scenarios)
             finally:
                 tm.close()
-                guidance.LEGACY = False
+                guidance.LEGACY = predict.LEGACY = False
             n_proc = len(tm.pool.procs)
             idle = np.array([idle_cycle(c, args.cores, n_proc) for c in tm.cycle_cpu])
             tm_out[run] = (tm, n_proc, build, solve, walls, coll, failed, idle)

@@ -12,9 +12,10 @@ import pytest
 from exp1_helpers import arc_reference, closed_loop, cpm, ego_state, request
 
 from planners.ca_mpc import guidance
+from planners.ca_mpc import predict as predict_module
 from planners.ca_mpc.cycle import prepare, reference_top, reference_velocity
 from planners.ca_mpc.planner import CaMpcPlanner
-from planners.ca_mpc.predict import ObstacleTracker, predict
+from planners.ca_mpc.predict import ObstacleTracker, Track, predict
 from planners.ca_mpc.problem import Layout
 from planners.ca_mpc.settings import CaMpcSettings, CaMpcWeights, TMpcSettings
 from planners.ca_mpc.spline import hermite
@@ -68,6 +69,33 @@ def test_reference_velocity_preview_is_the_largest_curvature_ahead():
     want = np.minimum.reduce([top, ref.speed_limit, v_curve, v_stop])
     assert np.array_equal(got, want)
     assert np.any(got == v_curve) and not np.array_equal(k_ahead, k_abs)
+
+
+def test_predictions_of_all_tracks_at_once_equal_track_by_track():
+    """Static, standing, slow and moving road users of every class, reports of various ages:
+    the same means and covariances as one track at a time."""
+    rng = np.random.default_rng(0)
+    classes = [ObjectClass.STATIC, ObjectClass.PEDESTRIAN, ObjectClass.VEHICLE, ObjectClass.CYCLIST]
+    tracks = []
+    for i in range(40):
+        v = rng.normal(size=2) * (0.0 if i % 7 == 0 else (0.1 if i % 5 == 0 else 2.0))
+        var = (rng.uniform(0.01, 1.0), rng.normal() * 0.1, rng.uniform(0.01, 1.0))
+        xy = rng.normal(size=2) * 30.0
+        tracks.append(
+            Track(("cpm", 1, i), classes[i % 4], rng.uniform(-1.0, 0.5), *xy, *v, 1.0, 0.5, var)
+        )
+    for args in ((0.3, 35, 0.2, 0.3), (0.0, 10, 0.1, 0.5, 1.0, 0.8, 2.0)):
+        predict_module.LEGACY = True
+        try:
+            old = predict(tracks, *args)
+        finally:
+            predict_module.LEGACY = False
+        new = predict(tracks, *args)
+        assert len(old) == len(new) == 40
+        for a, b in zip(old, new):
+            assert a.track is b.track and a.radius == b.radius
+            assert np.array_equal(a.mu, b.mu) and np.array_equal(a.sigma, b.sigma)
+    assert predict([], 0.0, 35, 0.2, 0.3) == []
 
 
 def test_spline_window_channels_at_once_equal_one_by_one():

@@ -186,8 +186,10 @@ def predict(
     """
     sigma_along = sigma_speed if sigma_along is None else sigma_along
     sigma_along_max = sigma_max if sigma_along_max is None else sigma_along_max
-    out = []
     tau = dt * np.arange(n_stages + 1)
+    if not LEGACY:
+        return _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_along_max)
+    out = []
     for tr in tracks:
         age = max(t - tr.t, 0.0)
         h = age + tau
@@ -208,3 +210,45 @@ def predict(
         sigma = np.stack([sxx, sxy, syy], axis=1)
         out.append(Prediction(track=tr, mu=mu, sigma=sigma, radius=tr.radius))
     return out
+
+
+LEGACY = False
+"""`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
+
+
+def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_along_max):
+    """`predict` of every track at once: the same expressions, element by element, on
+    (tracks, N+1) arrays (the speeds and directions per track as before, with `math`)."""
+    if not tracks:
+        return []
+    col = lambda vals: np.array(vals, dtype=float)[:, None]  # noqa: E731
+    h = col([max(t - tr.t, 0.0) for tr in tracks]) + tau
+    mu = np.stack(
+        [
+            col([tr.x for tr in tracks]) + col([tr.vx for tr in tracks]) * h,
+            col([tr.y for tr in tracks]) + col([tr.vy for tr in tracks]) * h,
+        ],
+        axis=2,
+    )
+    static = np.array([tr.cls is ObjectClass.STATIC for tr in tracks])[:, None]
+    cs = []
+    for tr in tracks:
+        speed = math.hypot(tr.vx, tr.vy)
+        moving = tr.cls is not ObjectClass.STATIC and speed > 0.2
+        cs.append((tr.vx / speed, tr.vy / speed, True) if moving else (1.0, 0.0, False))
+    c, s = col([a for a, _, _ in cs]), col([b for _, b, _ in cs])
+    moving = np.array([m for _, _, m in cs])[:, None]
+    cross = np.minimum((sigma_speed * h) ** 2, sigma_max**2)
+    along = np.where(moving, np.minimum((sigma_along * h) ** 2, sigma_along_max**2), cross)
+    zero = np.zeros_like(h)
+    along = np.where(static, zero, along)
+    cross = np.where(static, zero, cross)
+    var = np.array([tr.var for tr in tracks], dtype=float)
+    sxx = var[:, 0:1] + along * c * c + cross * s * s
+    syy = var[:, 2:3] + along * s * s + cross * c * c
+    sxy = var[:, 1:2] + (along - cross) * c * s
+    sigma = np.stack([sxx, sxy, syy], axis=2)
+    return [
+        Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=tr.radius)
+        for i, tr in enumerate(tracks)
+    ]
