@@ -244,9 +244,13 @@ def candidates(
         free &= ~np.any(gap[:, 1:] < pr.radius + disc_radius, axis=1)
     v_ref = np.interp(s_all, cycle.s_ref, cycle.v_ref)
     sigs = classify_many(cycle, s_all, d_all, cycle.predictions)
+    # row means: each row reduced on its own, as np.mean of the row (contiguous rows)
+    costs = np.mean((v_all - v_ref) ** 2, axis=1) + 0.5 * np.mean(d_all**2, axis=1)
+    labels: dict[tuple, str] = {}
     out = []
     for i, sig in enumerate(sigs):
-        cost = float(np.mean((v_all[i] - v_ref[i]) ** 2) + 0.5 * np.mean(d_all[i] ** 2))
+        if sig not in labels:
+            labels[sig] = signature_label(sig, cycle.predictions)
         out.append(
             GuidancePath(
                 signature=sig,
@@ -254,9 +258,9 @@ def candidates(
                 d=d_all[i],
                 speed=v_all[i],
                 xy=xy_all[i],
-                cost=cost,
+                cost=float(costs[i]),
                 collision_free=bool(free[i]),
-                label=signature_label(sig, cycle.predictions),
+                label=labels[sig],
             )
         )
     return out
