@@ -3,8 +3,12 @@ al.'s T-MPC).
 
 Each cycle, the guidance (`guidance.guidance_paths`) gives up to `n_guided` homotopy-distinct
 paths; each guides one local planner through its homotopy half-spaces, and one more local
-planner runs without them. The local planners are solved at the same time, one per worker
-process (each holding its own solver, built once, and its own warm start). The feasible plan
+planner runs without them. The local planners are solved at the same time by a pool of worker
+processes sized to the cores (`SharedPool`; `workers = -1`: as many as cores, at most one per
+local planner; each worker holds its own solver, built once; the warm starts travel with the
+jobs, so a worker may solve any slot). Before issue 22 (`legacy=True`, `WorkerPool`): one
+process per local planner, each keeping its slot's warm start; 5 processes on 2 cores wait
+for each other. The feasible plan
 of lowest cost is executed (none feasible: emergency braking, as in `ca-mpc`); the plan of the class executed last cycle has its cost scaled by
 (1 - consistency_bonus) in that comparison, so the car does not flip between near-equal
 manoeuvres. With `workers = 0` the same local planners are solved one after another in this
@@ -12,7 +16,7 @@ process (one solver, separate warm starts): the choice is the same, which a test
 
 Order of work in a cycle: the unguided local planner needs no guidance, so it is sent to its
 worker before the guidance is computed, and solves while this process searches the guidance
-paths; the guided ones follow (`WorkerPool.submit`, then `collect`). The cycle's "solve" time
+paths; the guided ones follow (`submit`, then `collect`). The cycle's "solve" time
 (`stats.solve_times`) runs from the first dispatch to the last answer.
 
 Slots. Local planner i keeps the guidance class it had last cycle when that class is offered
