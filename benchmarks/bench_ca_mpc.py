@@ -53,7 +53,7 @@ import numpy as np
 from verdict import Verdicts, add_arguments
 
 from cosim.features.vru.variants import zebra_variants
-from cosim.links import InProcessLink
+from cosim.links import InProcessLink, with_planner_time
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
 from planners.ca_mpc import guidance, predict
@@ -86,6 +86,60 @@ class _Timed(InProcessLink):
 
     def close(self):
         pass
+
+
+TRAJECTORY_FIELDS = ("t", "x", "y", "heading", "speed", "accel", "curvature")
+
+
+class _Paired(InProcessLink):
+    """Both planners ("after", which drives the car, and "before", the code before issue 22 with
+    the legacy module switches on while it plans) plan every request, the order alternating
+    cycle by cycle, so that both see the same load; the wall clock and CPU time of each plan(),
+    and whether the two trajectories are the same bit for bit."""
+
+    def __init__(self, after, before, rec):
+        super().__init__(after)
+        self.before, self.rec, self.k = before, rec, 0
+
+    def result(self, req):
+        order = [("after", self.planner), ("before", self.before)]
+        if self.k % 2:
+            order.reverse()
+        self.k += 1
+        outs = {}
+        for name, planner in order:
+            guidance.LEGACY = predict.LEGACY = name == "before"
+            try:
+                t0, c0 = time.perf_counter(), time.process_time()
+                outs[name] = planner.plan(req)
+                self.rec[name]["cpu"].append(time.process_time() - c0)
+                self.rec[name]["wall"].append(time.perf_counter() - t0)
+            finally:
+                guidance.LEGACY = predict.LEGACY = False
+        a, b = outs["after"], outs["before"]
+        same = all(np.array_equal(getattr(a, f), getattr(b, f)) for f in TRAJECTORY_FIELDS)
+        same = same and np.array_equal(a.controls["steer"], b.controls["steer"])
+        self.rec["same"].append(same and a.status == b.status)
+        return with_planner_time(a, self.rec["after"]["wall"][-1])
+
+    def close(self):
+        pass
+
+
+def paired_loop(after, before, scenarios) -> dict:
+    """`closed_loop` with `_Paired`: name -> {"cpu", "wall"} lists, "same" (per cycle), and the
+    collisions and failed cycles of the runs."""
+    rec = {"after": {"cpu": [], "wall": []}, "before": {"cpu": [], "wall": []}, "same": []}
+    collisions = failed = 0
+    for scen in scenarios:
+        after.reset()
+        before.reset()
+        res = CoSimulation(scen, link_factory=lambda spec: _Paired(after, before, rec)).run()
+        e = run_metrics(res)["run"]["vru"]["EGO"]
+        collisions += e["collisions"]
+        failed += e["failed_cycles"]
+    rec["collisions"], rec["failed"] = collisions, failed
+    return rec
 
 
 def closed_loop(planner, scenarios, cpus=None):
@@ -265,7 +319,6 @@ def main(argv=None) -> int:
         medians[solver] = (pmed, pp99)
         if solver in (default_name, default.solver) and single is None and not jit:
             single = (med, p99, mx, stats_ms(walls), stats_ms(cpus))
-            single += (walls, cpus, planner.stats.solve_cpus, coll, failed)
             problems, default_solver = recorder.problems, planner.solver
     for solver in list(medians):
         if solver.endswith("+vm") and solver[:-3] in medians:
@@ -276,7 +329,7 @@ def main(argv=None) -> int:
             )
     fig = f"EXP1 one local planner ({default_name})"
     if single is not None:
-        med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single[:5]
+        med, p99, mx, (wmed, _, wp99, wmx), (cmed, _, cp99, cmx) = single
         print(
             f"\none local planner ({default_name}): planner time (whole plan()) median "
             f"{wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms (targets 10 / 30 ms: "
@@ -290,39 +343,40 @@ def main(argv=None) -> int:
         for what, target in (("median", "<= 10 ms"), ("p99", "<= 30 ms")):
             v.unreached(f"{fig}: planner time {what}", target, "the default planner did not run")
     if single is not None and args.baseline:
+        after = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
         before = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), legacy=True)
-        cpus_b: list = []
-        predict.LEGACY = True
-        try:
-            _, walls_b, coll_b, failed_b = closed_loop(before, scenarios, cpus_b)
-        finally:
-            predict.LEGACY = False
+        rec = paired_loop(after, before, scenarios)
+        same = rec["same"]
         print(
-            f"\none local planner ({default_name}), before / after issue 22 (same run; "
-            f"before = CaMpcPlanner(legacy=True)), load average {os.getloadavg()[0]:.1f}:"
+            f"\none local planner ({default_name}), before / after issue 22, paired: both plan "
+            f"every request of the same closed loop, in alternating order (before = "
+            f"CaMpcPlanner(legacy=True), predict.LEGACY); load average "
+            f"{os.getloadavg()[0]:.1f}; identical trajectories in {sum(same)} of {len(same)} "
+            f"cycles; collisions {rec['collisions']}, failed cycles {rec['failed']}:"
         )
-        rows = {
-            "before": (walls_b, cpus_b, before.stats.solve_cpus, coll_b, failed_b),
-            "after": (single[5], single[6], single[7], single[8], single[9]),
-        }
-        for name, (w, c, sc, coll, failed) in rows.items():
+        figs = {}
+        for name, planner in (("before", before), ("after", after)):
+            w, c, sc = rec[name]["wall"], rec[name]["cpu"], planner.stats.solve_cpus
             wm, _, wp, _ = stats_ms(w)
             cm, _, cp, _ = stats_ms(c)
             sm, _, sp, _ = stats_ms(sc)
             over = (np.asarray(c) - np.asarray(sc)) * 1e3
+            figs[name] = (cm, cp, sm, sp, float(np.mean(over)))
             print(
                 f"  {name:<7} plan() wall median {wm:.1f} p99 {wp:.1f} ms; CPU: plan() median "
                 f"{cm:.1f} p99 {cp:.1f} ms, solver calls median {sm:.1f} p99 {sp:.1f} ms, plan() / "
                 f"solver {cm / sm:.2f}x (median), {cp / sp:.2f}x (p99), outside the solver mean "
-                f"{np.mean(over):.1f} ms; collisions {coll}, failed cycles {failed}"
+                f"{np.mean(over):.2f} ms, median {np.median(over):.2f} ms"
             )
-        cm, cp = np.median(single[6]) * 1e3, np.percentile(single[6], 99) * 1e3
-        sm, sp = np.median(single[7]) * 1e3, np.percentile(single[7], 99) * 1e3
+        (_, _, _, _, ob), (cm, cp, sm, sp, oa) = figs["before"], figs["after"]
+        print(f"  outside the solver: {ob:.2f} -> {oa:.2f} ms a cycle (mean CPU time)")
         fig22 = f"issue 22, one local planner ({default_name}), CPU time"
         v.check(f"{fig22}: plan() / solver (medians)", "<= 1.3", cm / sm, "x", cm / sm <= 1.3)
         v.check(f"{fig22}: plan() p99", "<= 15 ms", cp, "ms", cp <= 15)
         v.check(f"{fig22}: solver median", "<= 5 ms", sm, "ms", sm <= 5)
         v.check(f"{fig22}: solver p99", "<= 10 ms", sp, "ms", sp <= 10)
+        if not all(same):
+            v.unreached(f"{fig22}: same plans", "identical", "the two paths planned differently")
     if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
         vm = LocalSolver(CaMpcSettings(codegen=False, v_ref_from_target=URBAN))
         rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
@@ -345,28 +399,43 @@ def main(argv=None) -> int:
     if args.no_tmpc:
         v.unreached("T-MPC 4 + 1: cycle p99", "<= 100 ms", "not run (--no-tmpc)")
     else:
-        runs = (["before"] if args.baseline else []) + ["after"]
-        tm_out = {}
-        for run in runs:
-            legacy = run == "before"
-            guidance.LEGACY = predict.LEGACY = legacy
+        cfg = CaMpcSettings(v_ref_from_target=URBAN)
+        t0 = time.perf_counter()
+        tms = {"after": TMpcPlanner(cfg, tmpc=TMpcSettings(workers=-1))}
+        builds = {"after": time.perf_counter() - t0}
+        if args.baseline:
             t0 = time.perf_counter()
-            tm = TMpcPlanner(
-                CaMpcSettings(v_ref_from_target=URBAN),
-                tmpc=TMpcSettings(workers=-1),
-                legacy=legacy,
-            )
-            build = time.perf_counter() - t0
-            try:
-                solve, walls, coll, failed = closed_loop(tm, scenarios)
-            finally:
+            tms["before"] = TMpcPlanner(cfg, tmpc=TMpcSettings(workers=-1), legacy=True)
+            builds["before"] = time.perf_counter() - t0
+        try:
+            if args.baseline:
+                rec = paired_loop(tms["after"], tms["before"], scenarios)
+                walls_of = {k: np.array(rec[k]["wall"]) for k in tms}
+                coll, failed, same = rec["collisions"], rec["failed"], rec["same"]
+            else:
+                _, w, coll, failed = closed_loop(tms["after"], scenarios)
+                walls_of, same = {"after": w}, []
+        finally:
+            for tm in tms.values():
                 tm.close()
-                guidance.LEGACY = predict.LEGACY = False
-            n_proc = len(tm.pool.procs)
+        paired = (
+            f"; before / after paired (both plan every request, in alternating order; identical "
+            f"trajectories in {sum(same)} of {len(same)} cycles)"
+            if args.baseline
+            else ""
+        )
+        print(
+            f"\nT-MPC 4 + 1, load average {os.getloadavg()[0]:.1f}{paired}; collisions {coll}, "
+            f"failed cycles {failed}:"
+        )
+        tm_out = {}
+        for run in [k for k in ("before", "after") if k in tms]:
+            tm = tms[run]
+            n_proc, walls = len(tm.pool.procs), walls_of[run]
             idle = np.array([idle_cycle(c, args.cores, n_proc) for c in tm.cycle_cpu])
-            tm_out[run] = (tm, n_proc, build, solve, walls, coll, failed, idle)
-        print(f"\nT-MPC 4 + 1, load average {os.getloadavg()[0]:.1f}:")
-        for run, (tm, n_proc, build, solve, walls, coll, failed, idle) in tm_out.items():
+            solve = np.array(tm.stats.solve_times)
+            tm_out[run] = (tm, n_proc, builds[run], solve, walls, coll, failed, idle)
+        for run, (tm, n_proc, build, solve, walls, _, _, idle) in tm_out.items():
             _, _, sp99, _ = stats_ms(solve)
             wmed, _, wp99, wmx = stats_ms(walls)
             imed, _, ip99, imx = stats_ms(idle)
@@ -385,8 +454,7 @@ def main(argv=None) -> int:
                 f"{imx:.1f} ms; CPU per cycle: this process median {np.median(mains) * 1e3:.1f} "
                 f"ms (prepare {phase['prepare']:.1f}, guidance {phase['guidance']:.1f}, choice "
                 f"{phase['choice']:.1f}), the 5 solves together median "
-                f"{np.median(jobs) * 1e3:.1f} ms; collisions "
-                f"{coll}, failed cycles {failed}; classes executed "
+                f"{np.median(jobs) * 1e3:.1f} ms; classes executed "
                 f"{dict(tm.stats.chosen.most_common(3))}"
             )
         tm, n_proc, build, solve, walls, coll, failed, idle = tm_out["after"]
