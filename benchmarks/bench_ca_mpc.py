@@ -15,16 +15,31 @@
    `--replay N` re-solves that planner's recorded problems N times each, alternating the
    compiled and the virtual-machine derivatives, and keeps the fastest: the cost of a solve
    without the machine's other load, and the ratio of the two measured side by side.
-3. T-MPC: the full cycle with 4 guided + 1 unguided local planners in 5 worker processes
-   (`plan` wall time, guidance included) and the parallel solve alone: p99. Target: p99 <= 100 ms
-   (t_loop). Printed with its ratio to one local planner's whole `plan()` p99, same run.
+3. T-MPC: the full cycle with 4 guided + 1 unguided local planners (`plan` wall time,
+   guidance included) and the parallel solve alone: p99. Target: p99 <= 100 ms (t_loop).
+   Printed with its ratio to one local planner's whole `plan()` p99, same run.
+
+Before and after issue 22, same run (`--baseline`, on by default; `--no-baseline` skips the
+"before" runs): the default planner runs once more with the code path before issue 22
+(`CaMpcPlanner(legacy=True)`: the cycle prepared twice, the warm start and the rollout computed
+again where reused, the parameters converted to CasADi per call; `predict.LEGACY`: a track at
+a time), and T-MPC once more as before (`TMpcPlanner(legacy=True)`: one worker process per
+local planner, 5 on this machine's cores, and the guidance a candidate at a time,
+`guidance.LEGACY`) beside the shared pool of as many workers as cores. Both print CPU-time
+figures beside the wall clock (a loaded machine stretches the wall clock, not the CPU time):
+for one planner, plan() and its solver calls in CPU time and their ratio (issue 22's targets:
+plan() <= 1.3x the solver, plan() p99 <= 15 ms, solver median <= 5 ms, p99 <= 10 ms); for
+T-MPC, the cycle a schedule of the measured CPU times gives on idle cores (each process's CPU
+time of its part: this process's prepare, guidance and choice, each local planner's solve in
+its worker; run on the cores as the pool runs them: a free worker takes the next job, the
+processes share the cores evenly; target p99 <= 30 ms on 2 cores).
 
 A verdict that cannot be reached (the default planner failed, T-MPC not run) is said and the
 script exits 1. `--quick`: 1 variant x 4 s, the default and its +vm baseline, replay 1.
 
 Usage:
 
-    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--replay 3] [--quick] [--json FILE]
+    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--no-baseline] [--cores 2] [--replay 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -38,9 +53,10 @@ import numpy as np
 from verdict import Verdicts, add_arguments
 
 from cosim.features.vru.variants import zebra_variants
-from cosim.links import InProcessLink
+from cosim.links import InProcessLink, with_planner_time
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
+from planners.ca_mpc import guidance, predict
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
@@ -70,6 +86,60 @@ class _Timed(InProcessLink):
 
     def close(self):
         pass
+
+
+TRAJECTORY_FIELDS = ("t", "x", "y", "heading", "speed", "accel", "curvature")
+
+
+class _Paired(InProcessLink):
+    """Both planners ("after", which drives the car, and "before", the code before issue 22 with
+    the legacy module switches on while it plans) plan every request, the order alternating
+    cycle by cycle, so that both see the same load; the wall clock and CPU time of each plan(),
+    and whether the two trajectories are the same bit for bit."""
+
+    def __init__(self, after, before, rec):
+        super().__init__(after)
+        self.before, self.rec, self.k = before, rec, 0
+
+    def result(self, req):
+        order = [("after", self.planner), ("before", self.before)]
+        if self.k % 2:
+            order.reverse()
+        self.k += 1
+        outs = {}
+        for name, planner in order:
+            guidance.LEGACY = predict.LEGACY = name == "before"
+            try:
+                t0, c0 = time.perf_counter(), time.process_time()
+                outs[name] = planner.plan(req)
+                self.rec[name]["cpu"].append(time.process_time() - c0)
+                self.rec[name]["wall"].append(time.perf_counter() - t0)
+            finally:
+                guidance.LEGACY = predict.LEGACY = False
+        a, b = outs["after"], outs["before"]
+        same = all(np.array_equal(getattr(a, f), getattr(b, f)) for f in TRAJECTORY_FIELDS)
+        same = same and np.array_equal(a.controls["steer"], b.controls["steer"])
+        self.rec["same"].append(same and a.status == b.status)
+        return with_planner_time(a, self.rec["after"]["wall"][-1])
+
+    def close(self):
+        pass
+
+
+def paired_loop(after, before, scenarios) -> dict:
+    """`closed_loop` with `_Paired`: name -> {"cpu", "wall"} lists, "same" (per cycle), and the
+    collisions and failed cycles of the runs."""
+    rec = {"after": {"cpu": [], "wall": []}, "before": {"cpu": [], "wall": []}, "same": []}
+    collisions = failed = 0
+    for scen in scenarios:
+        after.reset()
+        before.reset()
+        res = CoSimulation(scen, link_factory=lambda spec: _Paired(after, before, rec)).run()
+        e = run_metrics(res)["run"]["vru"]["EGO"]
+        collisions += e["collisions"]
+        failed += e["failed_cycles"]
+    rec["collisions"], rec["failed"] = collisions, failed
+    return rec
 
 
 def closed_loop(planner, scenarios, cpus=None):
@@ -129,6 +199,38 @@ def stats_ms(a):
     return np.median(a), np.percentile(a, 95), np.percentile(a, 99), a.max()
 
 
+def idle_cycle(c: dict, cores: int, workers: int) -> float:
+    """The wall clock of one T-MPC cycle on `cores` idle cores from its CPU times (`c`: an entry
+    of `TMpcPlanner.cycle_cpu`) [s]: this process prepares, then guides while the unguided job
+    (released after the prepare) runs, the guided jobs are released when the guidance ends; at
+    most `workers` jobs run at once (the others wait in order for a free worker); the runnable
+    processes share the cores evenly; the choice follows the last answer."""
+    t, main_left = c["prepare"], c["guidance"]
+    waiting = [[cpu] for cpu, early in zip(c["jobs"], c["early"]) if early]  # the unguided
+    guided = [[cpu] for cpu, early in zip(c["jobs"], c["early"]) if not early]
+    if main_left <= 0.0:
+        waiting += guided
+    running: list = []
+    while True:
+        while waiting and len(running) < workers:
+            running.append(waiting.pop(0))
+        n = len(running) + (1 if main_left > 0.0 else 0)
+        if n == 0:
+            break
+        rate = min(1.0, cores / n)
+        step = min([j[0] for j in running] + ([main_left] if main_left > 0.0 else [])) / rate
+        t += step
+        for j in running:
+            j[0] -= step * rate
+        if main_left > 0.0:
+            main_left -= step * rate
+            if main_left <= 1e-12:
+                main_left = 0.0
+                waiting += guided  # the guided jobs, in slot order
+        running = [j for j in running if j[0] > 1e-12]
+    return t + c["choice"]
+
+
 def default_solver_name() -> str:
     """The planner's shipped solver as a `--solvers` entry (sqp-hpipm:N for N SQP iterations)."""
     d = CaMpcSettings()
@@ -147,6 +249,16 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--jit", action="store_true")
     ap.add_argument("--no-tmpc", action="store_true")
+    ap.add_argument(
+        "--baseline",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also run the code before issue 22 (one planner: CaMpcPlanner(legacy=True); "
+        "T-MPC: one process per planner, legacy guidance) and print both, same run",
+    )
+    ap.add_argument(
+        "--cores", type=int, default=2, help="cores of T-MPC's idle-machine cycle estimate"
+    )
     ap.add_argument(
         "--replay",
         type=int,
@@ -230,6 +342,41 @@ def main(argv=None) -> int:
     else:
         for what, target in (("median", "<= 10 ms"), ("p99", "<= 30 ms")):
             v.unreached(f"{fig}: planner time {what}", target, "the default planner did not run")
+    if single is not None and args.baseline:
+        after = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+        before = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), legacy=True)
+        rec = paired_loop(after, before, scenarios)
+        same = rec["same"]
+        print(
+            f"\none local planner ({default_name}), before / after issue 22, paired: both plan "
+            f"every request of the same closed loop, in alternating order (before = "
+            f"CaMpcPlanner(legacy=True), predict.LEGACY); load average "
+            f"{os.getloadavg()[0]:.1f}; identical trajectories in {sum(same)} of {len(same)} "
+            f"cycles; collisions {rec['collisions']}, failed cycles {rec['failed']}:"
+        )
+        figs = {}
+        for name, planner in (("before", before), ("after", after)):
+            w, c, sc = rec[name]["wall"], rec[name]["cpu"], planner.stats.solve_cpus
+            wm, _, wp, _ = stats_ms(w)
+            cm, _, cp, _ = stats_ms(c)
+            sm, _, sp, _ = stats_ms(sc)
+            over = (np.asarray(c) - np.asarray(sc)) * 1e3
+            figs[name] = (cm, cp, sm, sp, float(np.mean(over)))
+            print(
+                f"  {name:<7} plan() wall median {wm:.1f} p99 {wp:.1f} ms; CPU: plan() median "
+                f"{cm:.1f} p99 {cp:.1f} ms, solver calls median {sm:.1f} p99 {sp:.1f} ms, plan() / "
+                f"solver {cm / sm:.2f}x (median), {cp / sp:.2f}x (p99), outside the solver mean "
+                f"{np.mean(over):.2f} ms, median {np.median(over):.2f} ms"
+            )
+        (_, _, _, _, ob), (cm, cp, sm, sp, oa) = figs["before"], figs["after"]
+        print(f"  outside the solver: {ob:.2f} -> {oa:.2f} ms a cycle (mean CPU time)")
+        fig22 = f"issue 22, one local planner ({default_name}), CPU time"
+        v.check(f"{fig22}: plan() / solver (medians)", "<= 1.3", cm / sm, "x", cm / sm <= 1.3)
+        v.check(f"{fig22}: plan() p99", "<= 15 ms", cp, "ms", cp <= 15)
+        v.check(f"{fig22}: solver median", "<= 5 ms", sm, "ms", sm <= 5)
+        v.check(f"{fig22}: solver p99", "<= 10 ms", sp, "ms", sp <= 10)
+        if not all(same):
+            v.unreached(f"{fig22}: same plans", "identical", "the two paths planned differently")
     if single is not None and args.replay > 0 and default.solver == "sqp-hpipm":
         vm = LocalSolver(CaMpcSettings(codegen=False, v_ref_from_target=URBAN))
         rep = replay({"compiled": default_solver, "vm": vm}, problems, args.replay)
@@ -252,24 +399,76 @@ def main(argv=None) -> int:
     if args.no_tmpc:
         v.unreached("T-MPC 4 + 1: cycle p99", "<= 100 ms", "not run (--no-tmpc)")
     else:
+        cfg = CaMpcSettings(v_ref_from_target=URBAN)
         t0 = time.perf_counter()
-        tm = TMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN), tmpc=TMpcSettings(workers=-1))
-        build = time.perf_counter() - t0
+        tms = {"after": TMpcPlanner(cfg, tmpc=TMpcSettings(workers=-1))}
+        builds = {"after": time.perf_counter() - t0}
+        if args.baseline:
+            t0 = time.perf_counter()
+            tms["before"] = TMpcPlanner(cfg, tmpc=TMpcSettings(workers=-1), legacy=True)
+            builds["before"] = time.perf_counter() - t0
         try:
-            solve, walls, coll, failed = closed_loop(tm, scenarios)
+            if args.baseline:
+                rec = paired_loop(tms["after"], tms["before"], scenarios)
+                walls_of = {k: np.array(rec[k]["wall"]) for k in tms}
+                coll, failed, same = rec["collisions"], rec["failed"], rec["same"]
+            else:
+                _, w, coll, failed = closed_loop(tms["after"], scenarios)
+                walls_of, same = {"after": w}, []
         finally:
-            tm.close()
-        _, _, sp99, smx = stats_ms(solve)
-        wmed, _, wp99, wmx = stats_ms(walls)
-        ratio = f", {wp99 / single[3][2]:.1f}x one planner's whole plan() p99" if single else ""
-        print(
-            f"\nT-MPC 4 + 1 in {len(tm.pool.procs)} processes (start {build:.1f} s): planner time "
-            f"(whole plan() cycle) median {wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms "
-            f"(target p99 <= 100 ms: {'met' if wp99 <= 100 else 'missed'}{ratio}); the parallel "
-            f"solve's share p99 {sp99:.1f} ms; collisions {coll}, failed cycles {failed}; classes "
-            f"executed {dict(tm.stats.chosen.most_common(3))}"
+            for tm in tms.values():
+                tm.close()
+        paired = (
+            f"; before / after paired (both plan every request, in alternating order; identical "
+            f"trajectories in {sum(same)} of {len(same)} cycles)"
+            if args.baseline
+            else ""
         )
+        print(
+            f"\nT-MPC 4 + 1, load average {os.getloadavg()[0]:.1f}{paired}; collisions {coll}, "
+            f"failed cycles {failed}:"
+        )
+        tm_out = {}
+        for run in [k for k in ("before", "after") if k in tms]:
+            tm = tms[run]
+            n_proc, walls = len(tm.pool.procs), walls_of[run]
+            idle = np.array([idle_cycle(c, args.cores, n_proc) for c in tm.cycle_cpu])
+            solve = np.array(tm.stats.solve_times)
+            tm_out[run] = (tm, n_proc, builds[run], solve, walls, coll, failed, idle)
+        for run, (tm, n_proc, build, solve, walls, _, _, idle) in tm_out.items():
+            _, _, sp99, _ = stats_ms(solve)
+            wmed, _, wp99, wmx = stats_ms(walls)
+            imed, _, ip99, imx = stats_ms(idle)
+            ratio = f", {wp99 / single[3][2]:.1f}x one planner's whole plan() p99" if single else ""
+            phase = {
+                k: np.median([c[k] for c in tm.cycle_cpu]) * 1e3
+                for k in ("prepare", "guidance", "choice")
+            }
+            mains = np.array([c["prepare"] + c["guidance"] + c["choice"] for c in tm.cycle_cpu])
+            jobs = np.array([sum(c["jobs"]) for c in tm.cycle_cpu])
+            print(
+                f"  {run:<7}{n_proc} worker processes (start {build:.1f} s): planner time "
+                f"(whole plan() cycle) median {wmed:.1f} ms, p99 {wp99:.1f} ms, max {wmx:.1f} ms"
+                f"{ratio}; the parallel solve's share p99 {sp99:.1f} ms; on {args.cores} idle "
+                f"cores (schedule of the CPU times) median {imed:.1f} p99 {ip99:.1f} max "
+                f"{imx:.1f} ms; CPU per cycle: this process median {np.median(mains) * 1e3:.1f} "
+                f"ms (prepare {phase['prepare']:.1f}, guidance {phase['guidance']:.1f}, choice "
+                f"{phase['choice']:.1f}), the 5 solves together median "
+                f"{np.median(jobs) * 1e3:.1f} ms; classes executed "
+                f"{dict(tm.stats.chosen.most_common(3))}"
+            )
+        tm, n_proc, build, solve, walls, coll, failed, idle = tm_out["after"]
+        wp99 = stats_ms(walls)[2]
+        ip99 = stats_ms(idle)[2]
         v.check("T-MPC 4 + 1: planner time p99", "<= 100 ms", wp99, "ms", wp99 <= 100)
+        v.check(
+            f"issue 22, T-MPC 4 + 1 ({n_proc} workers): cycle p99 on {args.cores} idle cores "
+            "(schedule of the CPU times)",
+            "<= 30 ms",
+            ip99,
+            "ms",
+            ip99 <= 30,
+        )
     return v.finish(args.json)
 
 

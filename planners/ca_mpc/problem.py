@@ -82,6 +82,8 @@ class SolveResult:
     """Wall clock of the solver call [s]."""
     converged: bool = False
     """The solver reported success (not merely an acceptable point)."""
+    solve_cpu: float = 0.0
+    """This process's CPU time of the solver call [s] (without the waits for a core)."""
 
 
 class Layout:
@@ -165,6 +167,11 @@ class LocalSolver:
     def __init__(self, cfg: CaMpcSettings) -> None:
         self.cfg = cfg
         self.layout = Layout(cfg)
+        self.cpu_total = 0.0
+        """CPU time of every solver call so far [s] (`SolveResult.solve_cpu` summed)."""
+        self.legacy = False
+        """The code before issue 22 (`CaMpcPlanner(legacy=True)`, the benchmark's baseline):
+        the rollout check rolls the inputs out twice."""
         t0 = time.perf_counter()
         self._build()
         self.build_time = time.perf_counter() - t0
@@ -316,6 +323,8 @@ class LocalSolver:
         self.equality = np.array(equality, dtype=bool)
         self.lbg = np.array(lbg)
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
+        self._lbg_dm, self._ubg_dm = ca.DM(self.lbg), ca.DM(self.ubg)
+        self._p_dm: tuple | None = None
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
         self._rollout = StageRollout(
@@ -393,20 +402,26 @@ class LocalSolver:
         lbx[:nx] = x_init
         ubx[:nx] = x_init
         w0 = np.clip(np.asarray(w0, dtype=float), lbx, ubx)
-        args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
+        if self.legacy:
+            args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
+        else:  # the constant bounds and the cycle's parameters converted to CasADi once
+            p_in = self._params(p)
+            args = {"x0": w0, "p": p_in, "lbx": lbx, "ubx": ubx}
+            args |= {"lbg": self._lbg_dm, "ubg": self._ubg_dm}
         if self.cfg.solver != "fatrop":
             if lam_g0 is not None:
                 args["lam_g0"] = lam_g0
             if lam_x0 is not None:
                 args["lam_x0"] = lam_x0
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             sol = self.solver(**args)
             failed_hard = False
         except RuntimeError as exc:  # a solver that raises instead of returning a status
             failed_hard = True
             err = str(exc)
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+        self.cpu_total += cpu
         if failed_hard:
             return SolveResult(
                 w=w0,
@@ -418,6 +433,7 @@ class LocalSolver:
                 violation=float("inf"),
                 iterations=0,
                 solve_time=dt,
+                solve_cpu=cpu,
             )
         try:
             stats = self.solver.stats()
@@ -460,7 +476,22 @@ class LocalSolver:
             iterations=_iterations(stats),
             solve_time=dt,
             converged=bool(stats.get("success", False)),
+            solve_cpu=cpu,
         )
+
+    def _params(self, p: np.ndarray):
+        """The parameter vector as a CasADi DM, converted once for the calls of one cycle (the
+        solve, its rollout check, the guesses' row checks): numpy -> DM costs 0.1 us a number,
+        p has over a thousand. The last one is kept with a copy to compare with."""
+        if self.legacy:
+            return p
+        key = np.asarray(p, dtype=float).tobytes()  # bit for bit (a -0.0 is not a 0.0)
+        got = self._p_dm
+        if got is not None and got[0] == key:
+            return got[1]
+        dm = ca.DM(p)
+        self._p_dm = (key, dm)
+        return dm
 
     def rollout(self, w: np.ndarray, p: np.ndarray, x_init: np.ndarray) -> np.ndarray:
         """The variable vector with its states replaced by the inputs of `w` rolled out from
@@ -479,9 +510,15 @@ class LocalSolver:
         us = np.clip(
             us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
         )
-        viol = self._inequality_violation(self._rollout.rows(x_init, us, p))
+        g, states = self._rollout.rows_states(x_init, us, self._params(p))
+        viol = self._inequality_violation(g)
         if np.isfinite(viol) and s_max < x_init[model.NX - 1] + self.cfg.v_max * self.cfg.horizon:
-            s_roll = self._rollout(x_init, us, p)[:, model.NX - 1]  # a stop line within reach
+            # a stop line within reach: the progress of the same rollout
+            if states is None or self.legacy:
+                states = self._rollout(x_init, us, p)
+            else:
+                states = np.vstack([np.asarray(x_init, dtype=float).reshape(1, -1), states])
+            s_roll = states[:, model.NX - 1]
             viol = (
                 max(viol, float(np.max(s_roll)) - s_max)
                 if np.all(np.isfinite(s_roll))
@@ -492,7 +529,7 @@ class LocalSolver:
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:
         """Largest violation of the inequality rows at the variable vector `w` as it is (its
         slacks included) [m]; inf when not finite."""
-        return self._inequality_violation(np.asarray(self._rows(w, p)).ravel())
+        return self._inequality_violation(np.asarray(self._rows(w, self._params(p))).ravel())
 
     def _inequality_violation(self, g: np.ndarray) -> float:
         if not np.all(np.isfinite(g)):

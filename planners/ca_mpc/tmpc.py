@@ -3,8 +3,12 @@ al.'s T-MPC).
 
 Each cycle, the guidance (`guidance.guidance_paths`) gives up to `n_guided` homotopy-distinct
 paths; each guides one local planner through its homotopy half-spaces, and one more local
-planner runs without them. The local planners are solved at the same time, one per worker
-process (each holding its own solver, built once, and its own warm start). The feasible plan
+planner runs without them. The local planners are solved at the same time by a pool of worker
+processes sized to the cores (`SharedPool`; `workers = -1`: as many as cores, at most one per
+local planner; each worker holds its own solver, built once; the warm starts travel with the
+jobs, so a worker may solve any slot). Before issue 22 (`legacy=True`, `WorkerPool`): one
+process per local planner, each keeping its slot's warm start; 5 processes on 2 cores wait
+for each other. The feasible plan
 of lowest cost is executed (none feasible: emergency braking, as in `ca-mpc`); the plan of the class executed last cycle has its cost scaled by
 (1 - consistency_bonus) in that comparison, so the car does not flip between near-equal
 manoeuvres. With `workers = 0` the same local planners are solved one after another in this
@@ -12,7 +16,7 @@ process (one solver, separate warm starts): the choice is the same, which a test
 
 Order of work in a cycle: the unguided local planner needs no guidance, so it is sent to its
 worker before the guidance is computed, and solves while this process searches the guidance
-paths; the guided ones follow (`WorkerPool.submit`, then `collect`). The cycle's "solve" time
+paths; the guided ones follow (`submit`, then `collect`). The cycle's "solve" time
 (`stats.solve_times`) runs from the first dispatch to the last answer.
 
 Slots. Local planner i keeps the guidance class it had last cycle when that class is offered
@@ -22,7 +26,11 @@ start from their guidance path (its speeds and lateral offsets) instead of a war
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import multiprocessing as mp
+import multiprocessing.connection as mp_connection
+import os
 import time
 import weakref
 from dataclasses import dataclass
@@ -73,14 +81,22 @@ def run_job(slots: dict, solver: LocalSolver, job: Job) -> LocalPlan:
     return plan
 
 
+def timed_job(slots: dict, solver: LocalSolver, job: Job) -> tuple[LocalPlan, float]:
+    """`run_job` and its CPU time in the process that solves it [s]."""
+    c0 = time.process_time()
+    plan = run_job(slots, solver, job)
+    return plan, time.process_time() - c0
+
+
 def reset_slots(slots: dict, which) -> None:
     for i in which:
         if i in slots:
             slots[i].reset()
 
 
-def _worker(conn, cfg: CaMpcSettings) -> None:
+def _worker(conn, cfg: CaMpcSettings, legacy: bool = False) -> None:
     solver = LocalSolver(cfg)
+    solver.legacy = legacy
     slots: dict[int, LocalPlanner] = {}
     conn.send(("ready", solver.build_time))
     while True:
@@ -95,7 +111,7 @@ def _worker(conn, cfg: CaMpcSettings) -> None:
             reset_slots(slots, msg[1])
             conn.send(("ok",))
         elif kind == "solve":
-            out = [run_job(slots, solver, job) for job in msg[1]]
+            out = [timed_job(slots, solver, job) for job in msg[1]]
             conn.send(("done", out))
 
 
@@ -103,18 +119,20 @@ class WorkerPool:
     """Worker processes, each with its own solver; local planner slot i lives in worker
     i % n."""
 
-    def __init__(self, cfg: CaMpcSettings, n: int) -> None:
+    def __init__(self, cfg: CaMpcSettings, n: int, legacy: bool = False) -> None:
         ctx = mp.get_context("spawn")
         self.conns, self.procs = [], []
         for _ in range(n):
             a, b = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(b, cfg), daemon=True)
+            p = ctx.Process(target=_worker, args=(b, cfg, legacy), daemon=True)
             p.start()
             b.close()
             self.conns.append(a)
             self.procs.append(p)
         self.build_times = [c.recv()[1] for c in self.conns]
         self._pending: list[list[list[Job]]] = [[] for _ in self.conns]
+        self.job_cpu: dict[int, float] = {}
+        """Slot -> CPU time of its last job in its worker [s]."""
         self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
 
     def submit(self, jobs: list[Job]) -> None:
@@ -135,8 +153,9 @@ class WorkerPool:
             while pending:
                 js = pending.pop(0)
                 _, plans = conn.recv()
-                for job, plan in zip(js, plans):
+                for job, (plan, cpu) in zip(js, plans):
                     results[job.slot] = plan
+                    self.job_cpu[job.slot] = cpu
         return results
 
     def solve(self, jobs: list[Job]) -> list[LocalPlan]:
@@ -167,6 +186,138 @@ class WorkerPool:
                 p.terminate()
 
 
+@dataclass(frozen=True, eq=False)
+class JobCycle:
+    """What a worker's solve needs of a `Cycle` (the warm start's frame, the stop bound and,
+    for a job that may retry from a yielding guess, the cycle's parameters): a `SharedPool`
+    sends this instead of the whole cycle (its predictions, window and zebra pickle ten times
+    slower than these arrays)."""
+
+    t: float
+    x_init: np.ndarray
+    s_ref: np.ndarray
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    heading_ref: np.ndarray
+    d0: float
+    s_max: float
+    params: np.ndarray | None
+
+
+def job_cycle(cyc: Cycle, retry: bool) -> JobCycle:
+    return JobCycle(
+        t=cyc.t,
+        x_init=cyc.x_init,
+        s_ref=cyc.s_ref,
+        x_ref=cyc.x_ref,
+        y_ref=cyc.y_ref,
+        heading_ref=cyc.heading_ref,
+        d0=cyc.d0,
+        s_max=cyc.s_max,
+        params=cyc.params if retry else None,
+    )
+
+
+def _shared_worker(conn, cfg: CaMpcSettings) -> None:
+    """A worker of a `SharedPool`: one solver, no slots of its own (each job brings its slot's
+    previous plan, the warm start)."""
+    solver = LocalSolver(cfg)
+    conn.send(("ready", solver.build_time))
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        if msg[0] == "stop":
+            return
+        _, job, previous = msg
+        lp = LocalPlanner(solver)
+        lp.previous = previous
+        conn.send(("done", job.slot) + timed_job({job.slot: lp}, solver, job))
+
+
+def pool_size() -> int:
+    """The cores this process may run on (a `SharedPool`'s default size)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+class SharedPool:
+    """Local planners solved by fewer worker processes than planners (issue 22: 5 processes on
+    2 cores wait for each other): `n` workers, each with its own solver, take the cycle's jobs
+    as they come free (the first free worker the next job, longest first). The slots' warm
+    starts live here and travel with the jobs (a slot's previous plan, as the worker of a
+    `WorkerPool` keeps it), so which worker solves a job does not change its plan."""
+
+    def __init__(self, cfg: CaMpcSettings, n: int) -> None:
+        ctx = mp.get_context("spawn")
+        self.conns, self.procs = [], []
+        for _ in range(n):
+            a, b = ctx.Pipe()
+            p = ctx.Process(target=_shared_worker, args=(b, cfg), daemon=True)
+            p.start()
+            b.close()
+            self.conns.append(a)
+            self.procs.append(p)
+        self.build_times = [c.recv()[1] for c in self.conns]
+        self.previous: dict[int, LocalPlan | None] = {}
+        self._queue: list[Job] = []
+        self._busy: dict[int, Job] = {}
+        self._results: dict[int, LocalPlan] = {}
+        self.job_cpu: dict[int, float] = {}
+        """Slot -> CPU time of its last job in its worker [s]."""
+        self.dispatched: list[int] = []
+        """Slots in the order their jobs went to the workers (the caller may clear it)."""
+        self._finalizer = weakref.finalize(self, WorkerPool._shutdown, self.conns, self.procs)
+
+    def _dispatch(self) -> None:
+        for i in range(len(self.conns)):
+            if not self._queue:
+                return
+            if i not in self._busy:
+                job = self._queue.pop(0)
+                slim = dataclasses.replace(job, cycle=job_cycle(job.cycle, job.retry))
+                self.conns[i].send(("solve", slim, self.previous.get(job.slot)))
+                self._busy[i] = job
+                self.dispatched.append(job.slot)
+
+    def submit(self, jobs: list[Job]) -> None:
+        """Queue jobs and start them on the free workers (answers in `collect`), the longest
+        first by their slot's last CPU time (a slot new to the pool first of all): the last
+        job to finish then is a short one. The order does not change a plan."""
+        self._queue += sorted(jobs, key=lambda j: (-self.job_cpu.get(j.slot, math.inf), j.slot))
+        self._dispatch()
+
+    def collect(self) -> dict[int, LocalPlan]:
+        """Slot -> plan of every submitted job, each worker given the next job when it answers."""
+        while self._busy:
+            index = {id(self.conns[i]): i for i in self._busy}
+            for conn in mp_connection.wait([self.conns[i] for i in self._busy]):
+                i = index[id(conn)]
+                _, slot, plan, cpu = conn.recv()
+                self.job_cpu[slot] = cpu
+                del self._busy[i]
+                self._results[slot] = plan
+                self.previous[slot] = plan
+            self._dispatch()
+        results, self._results = self._results, {}
+        return results
+
+    def solve(self, jobs: list[Job]) -> list[LocalPlan]:
+        self.submit(jobs)
+        results = self.collect()
+        return [results[j.slot] for j in jobs]
+
+    def reset(self, slots) -> None:
+        for i in slots:
+            self.previous.pop(i, None)
+
+    def close(self) -> None:
+        self._finalizer()
+
+
 class SequentialPool:
     """The same local planners, one after another in this process, sharing one solver."""
 
@@ -174,13 +325,17 @@ class SequentialPool:
         self.solver = LocalSolver(cfg)
         self.slots: dict[int, LocalPlanner] = {}
         self._pending: list[Job] = []
+        self.job_cpu: dict[int, float] = {}
 
     def submit(self, jobs: list[Job]) -> None:
         self._pending += jobs
 
     def collect(self) -> dict[int, LocalPlan]:
         jobs, self._pending = self._pending, []
-        return {job.slot: run_job(self.slots, self.solver, job) for job in jobs}
+        out = {}
+        for job in jobs:
+            out[job.slot], self.job_cpu[job.slot] = timed_job(self.slots, self.solver, job)
+        return out
 
     def solve(self, jobs: list[Job]) -> list[LocalPlan]:
         return [run_job(self.slots, self.solver, job) for job in jobs]
@@ -210,18 +365,25 @@ class TMpcPlanner(Planner):
         settings: CaMpcSettings | None = None,
         weights: CaMpcWeights | None = None,
         tmpc: TMpcSettings | None = None,
+        legacy: bool = False,
     ) -> None:
         self.settings = settings or CaMpcSettings()
         self.weights = weights or CaMpcWeights()
         self.tmpc = tmpc or TMpcSettings()
         self.layout = Layout(self.settings)
         self.n_slots = self.tmpc.n_guided + (1 if self.tmpc.unguided else 0)
-        workers = self.n_slots if self.tmpc.workers == -1 else self.tmpc.workers
-        self.pool = (
-            SequentialPool(self.settings)
-            if workers == 0
-            else WorkerPool(self.settings, min(workers, self.n_slots))
-        )
+        self.legacy = legacy
+        """Before issue 22 (the benchmark's baseline): one worker process per local planner
+        (`workers = -1`), each keeping its slot's warm start, and the guidance a candidate
+        at a time (`guidance.LEGACY`, module-wide)."""
+        if self.tmpc.workers == 0:
+            self.pool = SequentialPool(self.settings)
+        elif legacy:
+            workers = self.n_slots if self.tmpc.workers == -1 else self.tmpc.workers
+            self.pool = WorkerPool(self.settings, min(workers, self.n_slots), legacy=True)
+        else:  # -1: as many workers as cores, at most one per local planner
+            workers = pool_size() if self.tmpc.workers == -1 else self.tmpc.workers
+            self.pool = SharedPool(self.settings, min(workers, self.n_slots))
         cfg = self.settings
         self.tracker = ObstacleTracker(cfg.track_timeout, cfg.sigma_pos_min)
         self.stats = PlannerStats()
@@ -232,6 +394,11 @@ class TMpcPlanner(Planner):
         self.last_candidates: list[Candidate] = []
         self.last_guidance: list[GuidancePath] = []
         self.last_cycle: Cycle | None = None
+        self.cycle_cpu: list[dict] = []
+        """Per cycle, this process's CPU time of its phases (prepare, guidance, choice) and
+        each job's in the process that solved it [s]: what a cycle would take on idle cores
+        (`bench_ca_mpc.py`), where the wall clock of a loaded machine says little."""
+        self._jobs: list[Job] = []
 
     def close(self) -> None:
         self.pool.close()
@@ -348,10 +515,32 @@ class TMpcPlanner(Planner):
         return jobs, paths, assign
 
     def plan(self, request: PlanRequest) -> Trajectory:
+        c0 = time.process_time()
+        self._marks: dict[str, float] = {}
+        out = self._plan(request)
+        m = self._marks
+        slots = [j.slot for j in self._jobs]
+        order = getattr(self.pool, "dispatched", None)
+        slots = [i for i in order if i in slots] if order else slots
+        if order is not None:
+            order.clear()
+        self.cycle_cpu.append(
+            {
+                "prepare": m["early"] - c0,
+                "guidance": m["guided"] - m["early"],
+                "choice": time.process_time() - m["collected"],
+                "jobs": [self.pool.job_cpu.get(i, 0.0) for i in slots],
+                "early": [i == self.tmpc.n_guided and self.tmpc.unguided for i in slots],
+            }
+        )
+        return out
+
+    def _plan(self, request: PlanRequest) -> Trajectory:
         t0 = time.perf_counter()
         cfg = self.settings
         cyc = self._cycle(request)
         t_solve = time.perf_counter()
+        self._marks["early"] = time.process_time()
         early = None
         if self.tmpc.unguided:  # needs no guidance: its worker solves while the guidance runs
             early = Job(
@@ -363,8 +552,11 @@ class TMpcPlanner(Planner):
         except BaseException:
             self.pool.collect()  # the unguided answer, so the next cycle does not read it
             raise
+        self._marks["guided"] = time.process_time()
         self.pool.submit([j for j in jobs if j is not early])
         results = self.pool.collect()
+        self._marks["collected"] = time.process_time()
+        self._jobs = jobs
         plans = [results[j.slot] for j in jobs]
         solve_wall = time.perf_counter() - t_solve
         self.slot_label = {}
@@ -411,4 +603,4 @@ class TMpcPlanner(Planner):
         return s, d
 
 
-__all__ = ["TMpcPlanner", "WorkerPool", "SequentialPool"]
+__all__ = ["TMpcPlanner", "WorkerPool", "SharedPool", "SequentialPool"]
