@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hdmap.errors import MapError
-from v2x.cam_service import CamService, StationState
+from v2x.cam_service import CamFleet, CamService, StationState
 from v2x.channel import Channel, ChannelSettings, Mailbox
 from v2x.codec import quantize
 from v2x.cpm_service import CpmService
@@ -31,9 +31,11 @@ from v2x.denm_service import DenmService
 from v2x.messages import (
     STATION_ROLES,
     Cam,
+    CamLowFrequency,
     CauseCode,
     Cpm,
     Delivery,
+    DriveDirection,
     SensorType,
     StationType,
 )
@@ -93,10 +95,20 @@ class V2xLayer:
     :param publish: callable(kind, station, message) putting a message on Zenoh, or None
     :param tap: callable(t, kind, station, message, latitude, longitude) seeing every message
         as it is sent, with the sender's position (e.g. `cosim.v2x_capture.V2xCapture`), or None
+    :param vectorised: the connected vehicles' CAMs by `CamFleet` (all stations at once, a CAM
+        built only when it reaches an ego or a publisher / tap sees it); False: one
+        `CamService` per vehicle, each CAM built and sent alone (the reference the tests compare
+        with: the same messages, draws and deliveries)
     """
 
     def __init__(
-        self, scenario: Scenario, network, rng: np.random.Generator, publish=None, tap=None
+        self,
+        scenario: Scenario,
+        network,
+        rng: np.random.Generator,
+        publish=None,
+        tap=None,
+        vectorised: bool = True,
     ) -> None:
         self.settings = scenario.v2x
         s = self.settings
@@ -127,6 +139,13 @@ class V2xLayer:
                 role=STATION_ROLES[e.role],
             )
         self._vehicle_station: dict[str, int] = {}
+        self.vectorised = vectorised
+        self.fleet = CamFleet()
+        """The connected vehicles' CA services (slot i: station VEHICLE_STATION_BASE + i)."""
+        self._slot_of_uid = np.full(0, -1, dtype=np.int64)
+        """World uid (`ActorArrays.uid`) -> fleet slot; -1: none (not yet, or not connected)."""
+        self._vehicle_ids: list[str] = []
+        """Fleet slot -> SUMO vehicle id."""
         self.sensor = SensorSpec(
             sensor_id=1,
             sensor_type=SensorType.FUSION,
@@ -188,7 +207,10 @@ class V2xLayer:
                 cam = self.cams[e].update(st)
                 if cam is not None:
                     self._send(cam, self.ego_station[e], (st.x, st.y), ego_xy, exclude=e, t=t)
-            self._vehicle_cams(t, snap, connected, ego_xy)
+            if self.vectorised:
+                self._fleet_cams(t, snap, connected, ego_xy)
+            else:
+                self._vehicle_cams(t, snap, connected, ego_xy)
         if self.settings.cpm and _on_grid(t, 0.1):
             for e, st in ego_states.items():
                 cpm = self._ego_cpm(e, st, snap)
@@ -272,6 +294,132 @@ class V2xLayer:
             cam = self.cams[oid].update(st)
             if cam is not None:
                 self._send(cam, sid, (x, y), ego_xy, exclude=None, t=t)
+
+    def _fleet_slots(self, a, connected) -> tuple[np.ndarray, np.ndarray]:
+        """(actor indices, fleet slots) of the connected SUMO vehicles in the snapshot, in its
+        order; a vehicle seen for the first time gets the next slot (and station id)."""
+        uid = getattr(a, "uid", None)
+        if uid is None:  # a snapshot not made by SumoWorld: look the ids up one by one
+            slots = np.array([self._slot_of_id(oid, connected) for oid in a.ids], dtype=np.int64)
+        else:
+            if len(uid) and uid.max() >= len(self._slot_of_uid):
+                grown = np.full(max(2 * len(self._slot_of_uid), int(uid.max()) + 1), -2)
+                grown[: len(self._slot_of_uid)] = self._slot_of_uid
+                self._slot_of_uid = grown
+            slots = self._slot_of_uid[uid] if len(uid) else np.zeros(0, dtype=np.int64)
+            for j in np.flatnonzero(slots == -2):  # not seen yet (-1: seen, not a station)
+                slots[j] = self._slot_of_uid[uid[j]] = self._slot_of_id(a.ids[j], connected)
+        idx = np.flatnonzero(slots >= 0)
+        return idx, slots[idx]
+
+    def _slot_of_id(self, oid: str, connected) -> int:
+        sid = self._vehicle_station.get(oid)
+        if sid is not None:
+            return sid - VEHICLE_STATION_BASE
+        if not connected.get(oid, False) or oid in self.ego_station:
+            return -1
+        (slot,) = self.fleet.add(1)
+        self._vehicle_station[oid] = VEHICLE_STATION_BASE + int(slot)
+        self._vehicle_ids.append(oid)
+        return int(slot)
+
+    def _fleet_cams(self, t, snap: WorldSnapshot, connected, ego_xy) -> None:
+        """`_vehicle_cams` for all connected vehicles at once (the same CAMs, draws and
+        deliveries): the rules by `CamFleet.check`; the channel drawn per CAM in snapshot order,
+        as `Channel.deliver` draws, the distances and outcomes as arrays; a CAM built (and
+        quantised) only when an ego receives it or a publisher / tap is there to see it."""
+        a = snap.actors
+        idx, slots = self._fleet_slots(a, connected)
+        if not len(idx):
+            return
+        fleet = self.fleet
+        x, y, heading, speed = a.x[idx], a.y[idx], a.heading[idx], a.speed[idx]
+        due, low = fleet.check(t, slots, x, y, heading, speed)
+        sending = np.flatnonzero(due)
+        if len(sending):
+            self.stats.sent["cam"] += len(sending)
+            receivers = list(ego_xy)
+            arrivals = np.zeros((len(sending), 0))
+            if receivers:
+                arrivals = self._draw(t, x[sending], y[sending], ego_xy, receivers)
+            see_all = self.publish is not None or self.tap is not None
+            reached = np.isfinite(arrivals).any(axis=1)
+            for m in np.flatnonzero(reached) if not see_all else range(len(sending)):
+                j = sending[m]
+                i = idx[j]
+                cam = self._fleet_cam(t, a, int(i), int(slots[j]), bool(low[j]))
+                cam = quantize(cam)
+                xy = (float(a.x[i]), float(a.y[i]))
+                if self.publish is not None:
+                    self.publish("cam", cam.station_id, cam)
+                if self.tap is not None:
+                    self.tap(t, "cam", cam.station_id, cam, *self.project(*xy))
+                if reached[m]:
+                    for e, t_arr in zip(receivers, arrivals[m].tolist()):
+                        if t_arr == t_arr:  # not NaN
+                            self.stats.delivered += 1
+                            self.mailboxes[e].post(
+                                Delivery(
+                                    message=cam, sender=cam.station_id, t_sent=t, t_received=t_arr
+                                )
+                            )
+        fleet.record(t, slots, x, y, heading)
+
+    def _draw(
+        self, t: float, sx: np.ndarray, sy: np.ndarray, ego_xy: dict, receivers
+    ) -> np.ndarray:
+        """Arrival times [s] (NaN: lost or out of range) of CAMs sent at t from (sx, sy) at
+        each receiver, shape (messages, receivers): `Channel.deliver`'s draws, message after
+        message (uniforms, then latencies), so the generator advances exactly as it would."""
+        ch = self.channel
+        cs = ch.settings
+        n = len(receivers)
+        pts = np.array([ego_xy[e] for e in receivers], dtype=float)
+        m = len(sx)
+        u = np.empty((m, n))
+        rand, gamma = ch.rng.random, ch.rng.gamma
+        if ch._shape > 0.0:
+            lat = np.empty((m, n))
+            shape, scale = ch._shape, ch._scale
+            for q in range(m):
+                u[q] = rand(n)
+                lat[q] = gamma(shape, scale, n)
+        else:
+            for q in range(m):
+                u[q] = rand(n)
+            lat = np.full((m, n), cs.latency)
+        d = np.hypot(pts[None, :, 0] - sx[:, None], pts[None, :, 1] - sy[:, None])
+        in_range = d <= cs.range
+        self.stats.attempts += int(in_range.sum())
+        ok = in_range & (u >= cs.loss_probability(d))
+        return np.where(ok, t + lat, np.nan)
+
+    def _fleet_cam(self, t: float, a, i: int, slot: int, low: bool) -> Cam:
+        """The CAM `CamService` generates for actor i (fleet slot `slot`) at t."""
+        x, y = float(a.x[i]), float(a.y[i])
+        heading, speed = float(a.heading[i]), float(a.speed[i])
+        lat, lon = self.project(x, y)
+        lf = None
+        if low:
+            lf = CamLowFrequency(path_history=self.fleet.path_points(slot, t, x, y))
+        return Cam(
+            station_id=VEHICLE_STATION_BASE + slot,
+            station_type=StationType.PASSENGER_CAR,
+            generation_time=t,
+            x=x,
+            y=y,
+            latitude=lat,
+            longitude=lon,
+            heading=heading % (2.0 * math.pi),
+            speed=abs(speed),
+            drive_direction=DriveDirection.BACKWARD if speed < 0.0 else DriveDirection.FORWARD,
+            length=float(a.length[i]),
+            width=float(a.width[i]),
+            longitudinal_acceleration=float(a.accel[i]),
+            curvature=0.0,
+            yaw_rate=0.0,
+            low_frequency=lf,
+        )
 
     def _ego_cpm(self, ego: str, st: StationState, snap: WorldSnapshot) -> Cpm | None:
         if ego not in self.cpms:

@@ -60,6 +60,9 @@ class ActorArrays:
     """[m]."""
     is_vru: np.ndarray
     """bool per actor."""
+    uid: np.ndarray | None = None
+    """`SumoWorld`'s integer id of each actor (int64, unique in a run, never reused; index into
+    per-actor tables of a consumer, e.g. the V2X stations); None: a snapshot not from SumoWorld."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,6 +164,11 @@ class SumoWorld:
         self.arrived_egos: set[str] = set()
         """Egos SUMO removed because they reached the end of their SUMO route."""
         self._live: set[str] = set()
+        self._uid: dict[str, int] = {}
+        """Road user id -> its uid (in order of departure, egos and persons included)."""
+        self._table = np.zeros((0, 3))
+        """uid -> (length [m], width [m], ObjectClass code) of every road user so far."""
+        self._cls_of_uid: list[ObjectClass] = []
         self.connected: dict[str, bool] = {}
         """SUMO vehicle id -> whether its vType declares it connected (param v2x = "true")."""
 
@@ -342,6 +350,7 @@ class SumoWorld:
                 vclass = s.vehicle.getVehicleClass(vid)
                 cls = ObjectClass.CYCLIST if vclass in ("bicycle", "moped") else ObjectClass.VEHICLE
                 self._dims[vid] = (s.vehicle.getLength(vid), s.vehicle.getWidth(vid), cls)
+            self._register(vid)
         for pid in s.simulation.getDepartedPersonIDList():
             s.person.subscribe(pid, _VARS[:3])  # persons have no acceleration variable
             self._live.add(pid)
@@ -350,6 +359,7 @@ class SumoWorld:
                 s.person.getWidth(pid),
                 ObjectClass.PEDESTRIAN,
             )
+            self._register(pid)
         for pid in s.simulation.getArrivedPersonIDList():
             self._live.discard(pid)
         for vid in s.simulation.getArrivedIDList():
@@ -362,8 +372,96 @@ class SumoWorld:
             cols.append(Collision(t=t, collider=c.collider, victim=c.victim, kind=c.type))
         self._collisions = tuple(cols)
 
+    def _register(self, oid: str) -> None:
+        """Give a road user that departed its uid and its row of the dimension table (the
+        dimensions SUMO had when it departed, or the ego's own)."""
+        length, width, c = self._dims[oid]
+        uid = self._uid.get(oid)
+        if uid is None:
+            uid = self._uid[oid] = len(self._uid)
+            self._cls_of_uid.append(c)
+            if uid >= len(self._table):
+                grown = np.zeros((max(64, 2 * len(self._table)), 3))
+                grown[: len(self._table)] = self._table
+                self._table = grown
+        self._cls_of_uid[uid] = c
+        self._table[uid] = (length, width, _CLASS_CODE[c])
+
     def snapshot(self) -> WorldSnapshot:
-        """Ground truth now: every vehicle and person, static objects, this step's collisions."""
+        """Ground truth now: every vehicle and person, static objects, this step's collisions.
+
+        One read of each domain's subscription results, turned into columns (one list
+        comprehension per variable, the footprint centres as array arithmetic)."""
+        s = self.sumo
+        pos_k, ang_k, spd_k, acc_k = _VARS
+        ids: list[str] = []
+        cols = [[], [], [], []]  # position, angle, speed, acceleration
+        for results, has_acc in (
+            (s.vehicle.getAllSubscriptionResults(), True),
+            (s.person.getAllSubscriptionResults(), False),
+        ):
+            if not results:
+                continue
+            live = self._live
+            if all(oid in live for oid in results):
+                rid, rows = list(results), list(results.values())
+            else:  # libsumo keeps results of an earlier simulation in this process
+                rid = [oid for oid in results if oid in live]
+                rows = [results[oid] for oid in rid]
+            ids += rid
+            cols[0] += [r[pos_k] for r in rows]
+            cols[1] += [r[ang_k] for r in rows]
+            cols[2] += [r[spd_k] for r in rows]
+            cols[3] += [r[acc_k] for r in rows] if has_acc else [0.0] * len(rows)
+        n = len(ids)
+        uid_of = self._uid
+        uid = np.fromiter((uid_of[oid] for oid in ids), dtype=np.int64, count=n)
+        table = self._table[uid]
+        length, width, code = table[:, 0], table[:, 1], table[:, 2]
+        pos = np.array(cols[0], dtype=float).reshape(n, 2)
+        # nav_to_math as array arithmetic (the same two IEEE operations as math.radians); cos
+        # and sin by the math module, element by element: numpy's SIMD cos / sin may differ
+        # from libm in the last bit, and the snapshot stays bit for bit what it always was
+        psi = (90.0 - np.array(cols[1], dtype=float)) * _DEG
+        psi_list = psi.tolist()
+        cos = np.array([math.cos(p) for p in psi_list], dtype=float)
+        sin = np.array([math.sin(p) for p in psi_list], dtype=float)
+        ped = code == _CLASS_CODE[ObjectClass.PEDESTRIAN]
+        # a vehicle's position is its front-bumper centre, a person's its centre
+        half = 0.5 * length
+        cx = np.where(ped, pos[:, 0], pos[:, 0] - half * cos)
+        cy = np.where(ped, pos[:, 1], pos[:, 1] - half * sin)
+        cls_of = self._cls_of_uid
+        cls = tuple([cls_of[u] for u in uid.tolist()])
+        front = {}
+        for e in self._egos:
+            j = _index(ids, e)
+            if j is not None:
+                front[e] = (float(pos[j, 0]), float(pos[j, 1]))
+        actors = ActorArrays(
+            ids=tuple(ids),
+            cls=cls,
+            x=cx,
+            y=cy,
+            heading=psi,
+            speed=np.array(cols[2], dtype=float),
+            accel=np.array(cols[3], dtype=float),
+            length=length.copy(),
+            width=width.copy(),
+            is_vru=np.isin(code, _VRU_CODES),
+            uid=uid,
+        )
+        return WorldSnapshot(
+            t=s.simulation.getTime(),
+            actors=actors,
+            statics=self._statics,
+            collisions=self._collisions,
+            ego_front=front,
+        )
+
+    def snapshot_per_actor(self) -> WorldSnapshot:
+        """`snapshot` as it was built before, one actor after the other (the reference the
+        tests compare `snapshot` with)."""
         s = self.sumo
         pos_k, ang_k, spd_k, acc_k = _VARS
         ids, cls, rows = [], [], []
@@ -469,6 +567,19 @@ class _Quiet:
         if self._null >= 0:
             os.close(self._null)
             self._null = -1
+
+
+_DEG = math.pi / 180.0
+_CLASSES = tuple(ObjectClass)
+_CLASS_CODE = {c: float(i) for i, c in enumerate(_CLASSES)}
+_VRU_CODES = np.array([_CLASS_CODE[c] for c in _CLASSES if c.is_vru])
+
+
+def _index(ids: list[str], oid: str) -> int | None:
+    try:
+        return ids.index(oid)
+    except ValueError:
+        return None
 
 
 def _one_line(exc: BaseException) -> str:

@@ -39,7 +39,9 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from .angles import wrap_angle
+import numpy as np
+
+from .angles import wrap_angle, wrap_angles
 from .messages import Cam, CamLowFrequency, DriveDirection, PathPoint, PlatoonRole, StationType
 
 EPS = 1e-6
@@ -267,3 +269,196 @@ class CamService:
             for pt, px, py, _ in reversed(self._history)
             if EPS < s.t - pt <= max_age
         )
+
+
+class CamFleet:
+    """The CA basic services of many stations at once: `CamService`'s rules as array operations.
+
+    Each station has a slot (`add`); `check` runs the generation rules of every station given
+    at one time t, `path_points` reads a due station's path history for its CAM, and `record`
+    then records the path points of that time, as `CamService.update` does for one station (the
+    same comparisons on the same float64 values: a station's decisions are bit for bit
+    `CamService`'s; a comparison within 1e-9 of its threshold is recomputed with the scalar
+    formula, so that numpy's hypot and modulo cannot flip one).
+
+    :param settings: the generation rules' parameters, shared by every station
+    """
+
+    def __init__(self, settings: CamSettings = CamSettings()) -> None:
+        self.settings = settings
+        self.size = 0
+        self._alloc(64)
+
+    def _alloc(self, cap: int) -> None:
+        L = max(self.settings.path_history_length, 1)
+        old = getattr(self, "_cap", 0)
+
+        def grow(name: str, fill, dtype, shape=()) -> None:
+            a = np.full((cap,) + shape, fill, dtype=dtype)
+            if old:
+                a[:old] = getattr(self, name)
+            setattr(self, name, a)
+
+        grow("t0", np.nan, float)
+        grow("k", 0, np.int64)
+        grow("has_last", False, bool)
+        grow("last", np.nan, float, (4,))  # t, x, y, heading
+        grow("last_speed", np.nan, float)
+        grow("t_gen_cam", self.settings.t_gen_max, float)
+        grow("n_left", 0, np.int64)
+        grow("t_last_lf", np.nan, float)  # NaN: never
+        grow("hist", np.nan, float, (L, 4))  # ring of (t, x, y, heading)
+        grow("head", 0, np.int64)
+        grow("count", 0, np.int64)
+        self._cap = cap
+
+    def add(self, n: int = 1) -> np.ndarray:
+        """Slots for n new stations (their first `check` generates a CAM)."""
+        if self.size + n > self._cap:
+            self._alloc(max(2 * self._cap, self.size + n))
+        slots = np.arange(self.size, self.size + n)
+        self.size += n
+        return slots
+
+    def check(
+        self, t: float, slots: np.ndarray, x, y, heading, speed
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Run the generation rules of the stations `slots` at time t [s] with their states.
+
+        :returns: (due, low): bool per station: a CAM is generated now; it carries the
+            low-frequency container
+        """
+        cfg = self.settings
+        n = len(slots)
+        due = np.zeros(n, dtype=bool)
+        low = np.zeros(n, dtype=bool)
+        if n == 0:
+            return due, low
+        t0 = self.t0[slots]
+        fresh = np.isnan(t0)
+        if fresh.any():
+            self.t0[slots[fresh]] = t
+            t0 = np.where(fresh, t, t0)
+        k = self.k[slots]
+        on = t >= t0 + k * cfg.t_check - EPS
+        if not on.any():
+            return due, low
+        i = np.flatnonzero(on)
+        s = slots[i]
+        self.k[s] = np.floor((t - t0[i]) / cfg.t_check + EPS).astype(np.int64) + 1
+        first = ~self.has_last[s]
+        last = self.last[s]
+        elapsed = t - last[:, 0]
+        ok = first | ~(elapsed < cfg.t_gen_min - EPS)
+        hx, hy, hh = x[i], y[i], heading[i]
+        dist = np.hypot(hx - last[:, 1], hy - last[:, 2])
+        turn = np.abs(wrap_angles(hh - last[:, 3]))
+        dv = np.abs(speed[i] - self.last_speed[s])
+        d_head = turn > cfg.heading_threshold
+        d_pos = dist > cfg.position_threshold
+        near = (
+            ~first
+            & ok
+            & (
+                (np.abs(turn - cfg.heading_threshold) < 1e-9)
+                | (np.abs(dist - cfg.position_threshold) < 1e-9)
+            )
+        )
+        for j in np.flatnonzero(near):  # the scalar formulas where a threshold is that close
+            lx, ly, lh = last[j, 1], last[j, 2], last[j, 3]
+            d_head[j] = abs(wrap_angle(float(hh[j]) - float(lh))) > cfg.heading_threshold
+            d_pos[j] = math.hypot(float(hx[j]) - lx, float(hy[j]) - ly) > cfg.position_threshold
+        dyn = ~first & ok & (d_head | d_pos | (dv > cfg.speed_threshold))
+        tg = self.t_gen_cam[s]
+        nl = self.n_left[s]
+        if dyn.any():
+            if cfg.n_gen_cam == 0:
+                tg = np.where(dyn, cfg.t_gen_max, tg)
+            else:
+                tg = np.where(
+                    dyn, np.minimum(np.maximum(elapsed, cfg.t_gen_min), cfg.t_gen_max), tg
+                )
+            nl = np.where(dyn, cfg.n_gen_cam, nl)
+        timed = ~first & ok & ~dyn & (elapsed >= self.t_gen_cam[s] - EPS)
+        if timed.any():
+            dec = timed & (nl > 0)
+            nl = np.where(dec, nl - 1, nl)
+            tg = np.where(dec & (nl == 0), cfg.t_gen_max, tg)
+        self.t_gen_cam[s] = tg
+        self.n_left[s] = nl
+        gen = first | dyn | timed
+        if not gen.any():
+            return due, low
+        g = s[gen]
+        tl = self.t_last_lf[g]
+        lf = np.isnan(tl) | (t - tl >= cfg.t_low_frequency - EPS)
+        self.t_last_lf[g[lf]] = t
+        self.has_last[g] = True
+        self.last[g, 0] = t
+        self.last[g, 1] = hx[gen]
+        self.last[g, 2] = hy[gen]
+        self.last[g, 3] = hh[gen]
+        self.last_speed[g] = speed[i][gen]
+        due[i[gen]] = True
+        low[i[np.flatnonzero(gen)[lf]]] = True
+        return due, low
+
+    def path_points(self, slot: int, t: float, x: float, y: float) -> tuple[PathPoint, ...]:
+        """The path history of station `slot` in a CAM generated at t from (x, y), newest first
+        (read before `record` of that time, as `CamService` builds it)."""
+        cfg = self.settings
+        max_age = cfg.path_history_max_age + EPS
+        L = self.hist.shape[1]
+        h, c = int(self.head[slot]), int(self.count[slot])
+        out = []
+        for q in range(c - 1, -1, -1):
+            pt, px, py, _ = self.hist[slot, (h + q) % L].tolist()
+            if EPS < t - pt <= max_age:
+                out.append(PathPoint(dx=px - x, dy=py - y, dt=t - pt))
+        return tuple(out)
+
+    def record(self, t: float, slots: np.ndarray, x, y, heading) -> None:
+        """Record the path points of time t (after `check` and the CAMs of t)."""
+        cfg = self.settings
+        if cfg.path_history_length == 0 or len(slots) == 0:
+            return
+        L = self.hist.shape[1]
+        limit = cfg.path_history_max_age + EPS
+        while True:  # age out, oldest first
+            c = self.count[slots]
+            old = self.hist[slots, self.head[slots], 0]
+            drop = (c > 0) & (t - old > limit)
+            if not drop.any():
+                break
+            d = slots[drop]
+            self.head[d] = (self.head[d] + 1) % L
+            self.count[d] -= 1
+        c = self.count[slots]
+        head = self.head[slots]
+        last = self.hist[slots, (head + c - 1) % L]
+        dist = np.hypot(x - last[:, 1], y - last[:, 2])
+        turn = np.abs(wrap_angles(heading - last[:, 3]))
+        stay = (dist < cfg.path_history_spacing) & (turn < cfg.path_history_turn)
+        near = (c > 0) & (
+            (np.abs(dist - cfg.path_history_spacing) < 1e-9)
+            | (np.abs(turn - cfg.path_history_turn) < 1e-9)
+        )
+        for j in np.flatnonzero(near):
+            _, px, py, ph = last[j].tolist()
+            stay[j] = (
+                math.hypot(float(x[j]) - px, float(y[j]) - py) < cfg.path_history_spacing
+                and abs(wrap_angle(float(heading[j]) - ph)) < cfg.path_history_turn
+            )
+        add = (c == 0) | ~stay
+        if not add.any():
+            return
+        a = slots[add]
+        ca, ha = c[add], head[add]
+        pos = (ha + ca) % L
+        self.hist[a, pos, 0] = t
+        self.hist[a, pos, 1] = x[add]
+        self.hist[a, pos, 2] = y[add]
+        self.hist[a, pos, 3] = heading[add]
+        full = ca == L
+        self.head[a[full]] = (ha[full] + 1) % L
+        self.count[a[~full]] += 1

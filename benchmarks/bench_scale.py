@@ -1,0 +1,362 @@
+"""City-size connected traffic (issue 17): the co-simulator's cost against bare libsumo as the
+traffic grows, and its own overhead per ego-step on a small net against the TraCI floor.
+
+1. A 10 x 10 grid (`netgenerate --grid`, 150 m blocks, 2 lanes) and, for each N in
+   (100, 300, 1000, 3000), N cars from `randomTrips.py` + `duarouter` (the wheel's tools, through
+   `cosim.traffic.generate_traffic`, the `cosim run --net --traffic-period --connected-share 1`
+   path), every one a V2X station (vType param v2x="true"), departing over the first
+   `--window` s. For each N, in a fresh child process each (peak memory is the process's
+   ru_maxrss):
+
+   - bare libsumo stepping the same net and routes, the ego inserted as an ordinary vehicle;
+   - the co-simulation: one lane-follow ego in process (`cosim.loop.CoSimulation`, the library
+     side of `cosim run --net ... --traffic ...`), V2X on (every car sends CAMs, the ego CPMs),
+     no run directory written;
+
+   both over the same simulated time, timed in CPU seconds (time.process_time) from the end of
+   the first step to the end of the last (SUMO's start is outside the clock). Prints CPU time,
+   the ratio, the peak memory, the mean and largest number of vehicles in the net, and the
+   growth: the log-log slope of the co-simulation's time against vehicle-steps (1 = linear).
+2. roundabout-platoon (`benchmarks/bench_cosim.py`'s method): bare libsumo, the TraCI floor
+   (bare + reading every road user's subscription + moveToXY/setSpeed of the egos, no Python
+   logic), and the co-simulation with lane-follow egos in process, V2X on. The overhead per
+   ego-step is (co-sim - bare - planner time) / (steps x egos), the planner time being the
+   log's solve_time (the whole plan() call); the floor is (floor - bare) / steps.
+
+Targets (issue 17): co-sim / bare <= 1.5x at N = 1000, <= 1.3x at N = 3000, linear growth,
+overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CPU time is
+measured, so the figures depend less on the machine's load, printed with them. `--quick`:
+N = 100, 300, 20 s simulated, roundabout-platoon 10 s. Usage:
+
+    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000]
+        [--work DIR] [--quick] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from verdict import Verdicts, add_arguments  # noqa: E402
+
+GRID = dict(number=10, length=150.0, lanes=2)
+"""The issue's grid: 10 x 10 junctions, 150 m blocks, 2 lanes."""
+SEED = 42
+
+
+def _sumo_home() -> Path:
+    import sumo
+
+    return Path(sumo.SUMO_HOME)
+
+
+def make_grid(folder: Path) -> Path:
+    """`netgenerate --grid` into folder/grid.net.xml (kept when it is there)."""
+    net = folder / "grid.net.xml"
+    if net.is_file():
+        return net
+    folder.mkdir(parents=True, exist_ok=True)
+    subprocess.run(
+        [
+            str(_sumo_home() / "bin" / "netgenerate"),
+            "--grid",
+            "--grid.number",
+            str(GRID["number"]),
+            "--grid.length",
+            f"{GRID['length']:g}",
+            "--default.lanenumber",
+            str(GRID["lanes"]),
+            "--seed",
+            str(SEED),
+            "-o",
+            str(net),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    return net
+
+
+def make_case(net_file: Path, n: int, window: float, duration: float, folder: Path) -> Path:
+    """The scenario of one N (a JSON file: net, route, traffic), its traffic generated once."""
+    from cosim.routes import random_route, read_sumo_net
+    from cosim.traffic import generate_traffic
+
+    case = folder / f"n{n}" / "case.json"
+    if case.is_file():
+        return case
+    net = read_sumo_net(net_file)
+    route = random_route(net, SEED, 500.0)
+    files, _ = generate_traffic(
+        net_file,
+        net,
+        case.parent / "traffic",
+        period=window / n,
+        seed=SEED,
+        end=window,
+        connected_share=1.0,
+        keep_clear=(route[0],),
+    )
+    case.write_text(
+        json.dumps(
+            {
+                "net": str(net_file),
+                "route": list(route),
+                "traffic": [str(f) for f in files],
+                "duration": duration,
+            }
+        )
+    )
+    return case
+
+
+def _scenario(case: dict):
+    import dataclasses
+
+    from cosim.scenario import custom_scenario
+
+    scen = custom_scenario(
+        Path(case["net"]),
+        tuple(case["route"]),
+        tuple(Path(t) for t in case["traffic"]),
+        duration=case["duration"],
+        seed=SEED,
+    )
+    return dataclasses.replace(
+        scen.with_overrides(v2x=True),
+        sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
+    )
+
+
+def child_bare(case: dict) -> dict:
+    """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1."""
+    import libsumo
+
+    from cosim.world import SumoWorld
+
+    scen = _scenario(case)
+    world = SumoWorld(
+        scen.net_file, scen.route_files, step_length=scen.sim.step_length, seed=scen.info.seed
+    )
+    libsumo.start(world.command_line())
+    try:
+        ego = scen.egos[0]
+        libsumo.route.add("r_ego", list(ego.route))
+        libsumo.vehicle.add(ego.id, "r_ego", depart="0")
+        steps = int(math.floor(scen.info.duration / scen.sim.step_length + 1e-9))
+        counts = []
+        t0 = None
+        for _ in range(steps):
+            libsumo.simulationStep()
+            counts.append(libsumo.vehicle.getIDCount())
+            if t0 is None:
+                t0 = time.process_time()
+        cpu = time.process_time() - t0
+    finally:
+        libsumo.close()
+    return {
+        "cpu": cpu,
+        "steps": steps,
+        "mean_vehicles": sum(counts) / len(counts),
+        "max": max(counts),
+    }
+
+
+def child_cosim(case: dict, profile: str | None = None) -> dict:
+    """The co-simulation of the case (one lane-follow ego in process, V2X on)."""
+    from cosim.loop import CoSimulation
+
+    scen = _scenario(case)
+    clock = {"first": None, "last": None, "n": 0}
+
+    def progress(t: float) -> None:
+        clock["last"] = time.process_time()
+        clock["n"] += 1
+        if clock["first"] is None:
+            clock["first"] = clock["last"]
+
+    sim = CoSimulation(scen)
+    if profile:
+        from pyinstrument import Profiler
+
+        prof = Profiler(interval=0.005)
+        prof.start()
+    result = sim.run(progress=progress)
+    if profile:
+        prof.stop()
+        Path(profile).write_text(prof.output_text(unicode=False, color=False, show_all=False))
+    v2x = result.v2x
+    return {
+        "cpu": clock["last"] - clock["first"],
+        "steps": clock["n"],
+        "sent": v2x["sent"],
+        "delivered": v2x["delivered"],
+    }
+
+
+def _child(kind: str, case: Path, profile: str | None = None) -> dict:
+    cmd = [sys.executable, __file__, "--child", kind, str(case)]
+    if profile:
+        cmd += ["--profile", profile]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def platoon(duration: float) -> dict:
+    """roundabout-platoon: bare, floor and co-sim (lane-follow, in process, V2X on) in CPU s."""
+    import dataclasses
+
+    from bench_cosim import bare_sumo, lane_follow
+
+    from cosim.loop import CoSimulation
+    from cosim.scenario import load_scenario
+
+    scen = load_scenario("roundabout-platoon")
+    clock_fn = time.perf_counter
+    time.perf_counter = time.process_time  # bench_cosim's clocks, in CPU time here
+    try:
+        bare = min(bare_sumo(scen, duration) for _ in range(3))
+        floor = min(bare_sumo(scen, duration, floor=True) for _ in range(3))
+    finally:
+        time.perf_counter = clock_fn
+    sc = lane_follow(scen)
+    sc = dataclasses.replace(
+        sc.with_overrides(duration=duration, v2x=True),
+        sim=dataclasses.replace(sc.sim, end_when_egos_done=False),
+    )
+    best = None
+    for _ in range(3):
+        marks = []
+        result = CoSimulation(sc).run(progress=lambda t: marks.append(time.process_time()))
+        log = result.log
+        first_t = sc.sim.step_length  # the first step is outside the clock, as in bench_cosim
+        solve = log.loc[log["t"] >= first_t - 1e-9, "solve_time"].fillna(0.0).sum()
+        wall = marks[-1] - marks[0]
+        if best is None or wall - solve < best[0] - best[1]:
+            best = (wall, float(solve))
+    steps = duration / scen.sim.step_length - 1
+    return {
+        "bare": bare,
+        "floor": floor,
+        "cosim": best[0],
+        "planner": best[1],
+        "steps": steps,
+        "egos": len(scen.egos),
+    }
+
+
+def slope(xs, ys) -> float:
+    """Least-squares slope of log(y) against log(x)."""
+    lx = [math.log(x) for x in xs]
+    ly = [math.log(y) for y in ys]
+    mx, my = sum(lx) / len(lx), sum(ly) / len(ly)
+    return sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sum((a - mx) ** 2 for a in lx)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=90.0, help="simulated time per run [s]")
+    ap.add_argument("--window", type=float, default=45.0, help="departures over [0, W] s")
+    ap.add_argument("--n", default="100,300,1000,3000", help="the numbers of cars")
+    ap.add_argument("--work", default=None, help="folder for the nets and traffic (kept)")
+    ap.add_argument("--platoon-duration", type=float, default=60.0)
+    ap.add_argument("--profile", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--child", nargs=2, default=None, help=argparse.SUPPRESS)
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.child:
+        kind, case = args.child
+        c = json.loads(Path(case).read_text())
+        got = child_bare(c) if kind == "bare" else child_cosim(c, args.profile)
+        got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        print(json.dumps(got))
+        return 0
+    if args.quick:
+        args.duration, args.window, args.n, args.platoon_duration = 20.0, 10.0, "100,300", 10.0
+    ns = [int(x) for x in args.n.split(",")]
+    v = Verdicts("bench_scale")
+    print(f"load (uptime): {os.getloadavg()}")
+    work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix="bench-scale-"))
+    net = make_grid(work)
+    tag = f"d{args.duration:g}-w{args.window:g}"
+    print(
+        f"grid {GRID['number']}x{GRID['number']}, {GRID['length']:g} m blocks, {GRID['lanes']} "
+        f"lanes; {args.duration:g} s simulated, departures over {args.window:g} s; CPU seconds"
+    )
+    print(
+        f"{'N':>5} {'mean veh':>8} {'max':>5} {'bare s':>8} {'co-sim s':>9} {'ratio':>6} "
+        f"{'bare MB':>8} {'co-sim MB':>9}  CAMs sent"
+    )
+    rows = {}
+    for n in ns:
+        case = make_case(net, n, args.window, args.duration, work / tag)
+        bare = _child("bare", case)
+        co = _child("cosim", case)
+        rows[n] = (bare, co)
+        print(
+            f"{n:>5} {bare['mean_vehicles']:>8.0f} {bare['max']:>5} {bare['cpu']:>8.2f} "
+            f"{co['cpu']:>9.2f} {co['cpu'] / bare['cpu']:>5.2f}x {bare['peak_mb']:>8.0f} "
+            f"{co['peak_mb']:>9.0f}  {co['sent'].get('cam', 0)}",
+            flush=True,
+        )
+    for n, target in ((1000, 1.5), (3000, 1.3)):
+        if n in rows:
+            r = rows[n][1]["cpu"] / rows[n][0]["cpu"]
+            v.check(f"co-sim / bare libsumo, N = {n}", f"<= {target}x", r, "x", r <= target)
+        else:
+            v.unreached(f"co-sim / bare libsumo, N = {n}", f"<= {target}x", "N not run")
+    big = [n for n in ns if n >= 300] if len([n for n in ns if n >= 300]) >= 2 else ns
+    if len(big) >= 2:
+        vsteps = [rows[n][0]["mean_vehicles"] * rows[n][0]["steps"] for n in big]
+        s_co = slope(vsteps, [rows[n][1]["cpu"] for n in big])
+        s_bare = slope(vsteps, [rows[n][0]["cpu"] for n in big])
+        over = [max(rows[n][1]["cpu"] - rows[n][0]["cpu"], 1e-9) for n in big]
+        s_over = slope(vsteps, over)
+        print(
+            f"growth, log-log slope against vehicle-steps over N = {big}: co-sim {s_co:.2f}, "
+            f"bare {s_bare:.2f}, co-sim minus bare {s_over:.2f} (1 = linear)"
+        )
+        v.check(
+            "growth of the co-sim's own cost (co-sim - bare) with vehicle-steps, log-log slope",
+            "<= 1.1 (linear)",
+            s_over,
+            "",
+            s_over <= 1.1,
+        )
+    if 3000 in rows:
+        mb = max(rows[3000][1]["peak_mb"], rows[3000][0]["peak_mb"])
+        v.check("peak memory, co-sim, N = 3000", "<= 2048 MB", mb, "MB", mb <= 2048)
+    else:
+        v.unreached("peak memory, co-sim, N = 3000", "<= 2048 MB", "N = 3000 not run")
+    p = platoon(args.platoon_duration)
+    floor = (p["floor"] - p["bare"]) / p["steps"]
+    over = (p["cosim"] - p["bare"] - p["planner"]) / (p["steps"] * p["egos"])
+    print(
+        f"roundabout-platoon ({p['egos']} egos), {args.platoon_duration:g} s, CPU, best of 3: "
+        f"bare {p['bare'] * 1e3 / p['steps']:.4f} ms/step, TraCI floor +{floor * 1e3:.4f} ms/step, "
+        f"co-sim (lane-follow, V2X on) {p['cosim'] * 1e3 / p['steps']:.4f} ms/step of which planner "
+        f"{p['planner'] * 1e3 / p['steps']:.4f} ms/step; overhead {over * 1e3:.4f} ms per ego-step "
+        f"= {over / floor:.1f}x the floor"
+    )
+    v.check(
+        "co-sim overhead per ego-step (planner excluded) / TraCI floor per step",
+        "<= 3x",
+        over / floor,
+        "x",
+        over / floor <= 3.0,
+    )
+    print(f"load (uptime) at the end: {os.getloadavg()}")
+    return v.finish(args.json)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

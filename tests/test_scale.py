@@ -1,0 +1,159 @@
+"""Issue 17: the array paths give what the per-station / per-actor paths gave, bit for bit.
+
+- `CamFleet` (all stations' CAM rules as array operations) against one `CamService` per station,
+  on random motion (straight, turning, stopping, reversing, stations that come and go);
+- `SumoWorld.snapshot` (columns from one subscription read) against `snapshot_per_actor`;
+- a run with `V2xLayer(vectorised=True)` against the per-station path: the same messages, the
+  same channel draws (the generator's state at the end), deliveries and log.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from v2x.cam_service import CamFleet, CamService, CamSettings, StationState
+from v2x.messages import StationType
+
+
+def _fleet_cams(fleet, t, slots, st):
+    """What the fleet generates at t: {slot: (low, path points)}."""
+    x, y, h, v = (np.array(c, dtype=float) for c in zip(*st))
+    due, low = fleet.check(t, slots, x, y, h, v)
+    out = {}
+    for j in np.flatnonzero(due):
+        pts = fleet.path_points(int(slots[j]), t, float(x[j]), float(y[j])) if low[j] else None
+        out[int(slots[j])] = pts
+    fleet.record(t, slots, x, y, h)
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize(
+    "settings", [CamSettings(), CamSettings(n_gen_cam=0, path_history_length=5)]
+)
+def test_cam_fleet_decides_as_cam_services(seed, settings):
+    rng = np.random.default_rng(seed)
+    n, steps, dt = 40, 900, 0.05
+    fleet = CamFleet(settings)
+    slots = fleet.add(n)
+    services = [CamService(100 + i, StationType.PASSENGER_CAR, settings) for i in range(n)]
+    x, y = rng.uniform(-200, 200, n), rng.uniform(-200, 200, n)
+    h, v = rng.uniform(-math.pi, math.pi, n), rng.uniform(-2, 20, n)
+    mode = rng.integers(0, 4, n)  # 0 straight, 1 turning, 2 stop-and-go, 3 reversing
+    present = np.ones(n, dtype=bool)
+    compared = 0
+    for k in range(steps):
+        t = round(k * dt, 9)
+        present ^= rng.random(n) < 0.01  # stations leave and come back
+        turn = np.where(mode == 1, rng.normal(0.3, 0.2, n), rng.normal(0, 0.01, n))
+        h = h + turn * dt
+        acc = np.where(mode == 2, 3.0 * np.sin(0.3 * t + np.arange(n)), rng.normal(0, 0.2, n))
+        v = np.where(mode == 3, -np.abs(v), v + acc * dt)
+        v = np.where(mode == 2, np.maximum(v, 0.0), v)
+        x, y = x + v * np.cos(h) * dt, y + v * np.sin(h) * dt
+        idx = np.flatnonzero(present)
+        st = [(x[i], y[i], h[i], v[i]) for i in idx]
+        got = _fleet_cams(fleet, t, slots[idx], st) if len(idx) else {}
+        want = {}
+        for i in idx:
+            s = StationState(
+                t=t, x=float(x[i]), y=float(y[i]), latitude=0.0, longitude=0.0,
+                heading=float(h[i]), speed=float(v[i]),
+            )  # fmt: skip
+            cam = services[i].update(s)
+            if cam is not None:
+                lf = cam.low_frequency
+                want[int(i)] = None if lf is None else lf.path_history
+        assert got == want, f"t={t}"
+        compared += len(want)
+    assert compared > 2000  # the rules fired, often
+    assert all(fleet.t_gen_cam[i] == services[i].t_gen_cam for i in range(n))
+
+
+def _grid_scenario(folder: Path):
+    """A 5 x 5 grid of 150 m blocks with generated traffic, every car a V2X station (most of
+    them out of the ego's range: CAMs never built on the vectorised path)."""
+    import sumo
+
+    from cosim.routes import random_route, read_sumo_net
+    from cosim.scenario import custom_scenario
+    from cosim.traffic import generate_traffic
+
+    net_file = folder / "grid.net.xml"
+    subprocess.run(
+        [
+            str(Path(sumo.SUMO_HOME) / "bin" / "netgenerate"),
+            "--grid",
+            "--grid.number=5",
+            "--grid.length=150",
+            "--default.lanenumber=2",
+            "-o",
+            str(net_file),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    net = read_sumo_net(net_file)
+    route = random_route(net, 3, 400.0)
+    files, _ = generate_traffic(
+        net_file, net, folder / "traffic", period=0.25, seed=3, end=10.0, connected_share=1.0,
+        keep_clear=(route[0],),
+    )  # fmt: skip
+    return custom_scenario(net_file, route, files, duration=12.0, seed=3, net=net)
+
+
+def _run(scen, vectorised: bool, tap: bool):
+    from cosim.loop import CoSimulation
+    from cosim.v2x_layer import V2xLayer
+
+    seen: list = []
+    sim = CoSimulation(scen)
+    rng = np.random.default_rng([scen.info.seed, 1])
+    sim.v2x = V2xLayer(
+        scen,
+        sim.network,
+        rng,
+        tap=(lambda *m: seen.append(m)) if tap else None,
+        vectorised=vectorised,
+    )
+    got: list = []
+    collect = sim.v2x.collect
+
+    def collecting(ego, t):
+        out = collect(ego, t)
+        got.append((ego, t, out))
+        return out
+
+    sim.v2x.collect = collecting
+    result = sim.run()
+    return result, rng.bit_generator.state, got, seen
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize(
+    "name, loss", [("roundabout-platoon", None), ("roundabout-platoon", 0.4), ("grid", 0.2)]
+)
+def test_vectorised_v2x_is_the_per_station_path(name, loss, tmp_path):
+    """Same messages, draws, deliveries and log on the scenario's seed; with a tap (which sees
+    every message, so every CAM is built) and without (a CAM built only where it arrives)."""
+    from cosim.scenario import load_scenario
+
+    scen = _grid_scenario(tmp_path) if name == "grid" else load_scenario(name)
+    scen = scen.with_overrides(duration=12.0, v2x_loss=loss)
+    ref, ref_state, ref_got, ref_seen = _run(scen, False, True)
+    assert ref.v2x["sent"].get("cam", 0) > 100 and ref.v2x["delivered"] > 50
+    for tap in (True, False):
+        res, state, got, seen = _run(scen, True, tap)
+        assert state == ref_state  # the channel drew the same variates, in the same order
+        assert res.v2x == ref.v2x
+        assert got == ref_got  # every delivery, message and arrival time
+        if tap:
+            assert seen == ref_seen
+        cols = [c for c in ref.log.columns if c not in ("solve_time", "solver_time")]
+        assert ref.log[cols].equals(res.log[cols])
+        assert ref.traffic.equals(res.traffic)
