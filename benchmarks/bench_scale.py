@@ -137,8 +137,10 @@ def _scenario(case: dict):
     )
 
 
-def child_bare(case: dict) -> dict:
-    """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1."""
+def child_bare(case: dict, floor: bool = False) -> dict:
+    """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1.
+    With `floor`: plus what any TraCI co-simulation needs, every road user's position, angle,
+    speed and acceleration subscribed and read every step (no Python logic on them)."""
     import libsumo
 
     from cosim.world import SumoWorld
@@ -154,10 +156,16 @@ def child_bare(case: dict) -> dict:
         libsumo.vehicle.add(ego.id, "r_ego", depart="0")
         steps = int(math.floor(scen.info.duration / scen.sim.step_length + 1e-9))
         counts = []
+        c = libsumo.constants
+        wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
         t0 = None
         for _ in range(steps):
             libsumo.simulationStep()
             counts.append(libsumo.vehicle.getIDCount())
+            if floor:
+                for vid in libsumo.simulation.getDepartedIDList():
+                    libsumo.vehicle.subscribe(vid, wanted)
+                libsumo.vehicle.getAllSubscriptionResults()
             if t0 is None:
                 t0 = time.process_time()
         cpu = time.process_time() - t0
@@ -276,7 +284,10 @@ def main(argv=None) -> int:
     if args.child:
         kind, case = args.child
         c = json.loads(Path(case).read_text())
-        got = child_bare(c) if kind == "bare" else child_cosim(c, args.profile)
+        if kind == "cosim":
+            got = child_cosim(c, args.profile)
+        else:
+            got = child_bare(c, floor=kind == "floor")
         got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         print(json.dumps(got))
         return 0

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import criticality as crit
+from .area_filter import NearAreas
 from .chance_audit import ChanceAudit
 from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
 from .world import StaticObject, WorldSnapshot
@@ -56,6 +57,7 @@ class ClearanceMonitor:
             [np.vstack([v, np.repeat(v[-1:], k - len(v), axis=0)]) for v in verts]
         ).reshape(len(verts), k, 2)
         self.occupancy = crit.Occupancy(list(areas), dt)
+        self._near_areas = NearAreas(g for _, g in areas)
         self._occupancy_t: float | None = None
         self.audit = ChanceAudit(dict(planners or {}))
         """The planners' beliefs against realised positions (`cosim.chance_audit`)."""
@@ -83,9 +85,11 @@ class ClearanceMonitor:
             self._occupancy_t = t
             # every road user once per step (the egos as SUMO places them; each ego's own
             # footprint below adds to the same intervals)
+            k = np.flatnonzero(self._near_areas(a.x, a.y, bounding_radius(a.length, a.width)))
             self.occupancy.observe(
-                t, list(a.ids), rectangles(a.x, a.y, a.heading, a.length, a.width)
-            )
+                t, [a.ids[i] for i in k.tolist()],
+                rectangles(a.x[k], a.y[k], a.heading[k], a.length[k], a.width[k]),
+            )  # fmt: skip
         poly = rectangles(cx, cy, heading, length, width)
         self.occupancy.observe(t, [ego], poly)
         self.audit.observe_ego(ego, t, cx, cy, snap)

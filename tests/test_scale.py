@@ -157,3 +157,39 @@ def test_vectorised_v2x_is_the_per_station_path(name, loss, tmp_path):
         cols = [c for c in ref.log.columns if c not in ("solve_time", "solver_time")]
         assert ref.log[cols].equals(res.log[cols])
         assert ref.traffic.equals(res.traffic)
+
+
+def test_near_areas_is_an_exact_prefilter_of_the_occupancy():
+    """Observing only the road users the raster keeps records the same intervals as observing
+    every road user (random cars, buses and walkers over urban-vru's conflict areas)."""
+    from cosim.area_filter import NearAreas
+    from cosim.criticality import Occupancy, conflict_areas
+    from cosim.geometry import bounding_radius, rectangles
+    from cosim.scenario import load_scenario
+    from hdmap.network import RoadNetwork
+
+    areas = conflict_areas(RoadNetwork.from_file(load_scenario("urban-vru").net_file))
+    assert len(areas) > 5
+    near = NearAreas(g for _, g in areas)
+    full, part = Occupancy(list(areas)), Occupancy(list(areas))
+    rng = np.random.default_rng(5)
+    x0, y0, x1, y1 = np.array([g.bounds for _, g in areas]).T
+    n = 400
+    x = rng.uniform(x0.min() - 40, x1.max() + 40, n)
+    y = rng.uniform(y0.min() - 40, y1.max() + 40, n)
+    ids = [f"v{i}" for i in range(n)]
+    kept = 0
+    for k in range(60):
+        t = round(k * 0.05, 9)
+        x, y = x + rng.normal(0, 1.0, n), y + rng.normal(0, 1.0, n)
+        h = rng.uniform(-np.pi, np.pi, n)
+        length = rng.choice([0.5, 4.5, 12.0, 18.0], n)
+        width = np.where(length < 1, 0.5, 2.5)
+        full.observe(t, ids, rectangles(x, y, h, length, width))
+        sel = np.flatnonzero(near(x, y, bounding_radius(length, width)))
+        kept += len(sel)
+        part.observe(
+            t, [ids[i] for i in sel], rectangles(x[sel], y[sel], h[sel], length[sel], width[sel])
+        )
+    assert full.intervals and list(full.intervals.items()) == list(part.intervals.items())
+    assert kept < 0.8 * 60 * n  # it does filter
