@@ -9,13 +9,15 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
    ru_maxrss):
 
    - bare libsumo stepping the same net and routes, the ego inserted as an ordinary vehicle;
+   - the TraCI floor: bare plus every road user's position, angle, speed and acceleration
+     subscribed and read each step (what any TraCI co-simulation pays; no Python logic);
    - the co-simulation: one lane-follow ego in process (`cosim.loop.CoSimulation`, the library
      side of `cosim run --net ... --traffic ...`), V2X on (every car sends CAMs, the ego CPMs),
      no run directory written;
 
    both over the same simulated time, timed in CPU seconds (time.process_time) from the end of
    the first step to the end of the last (SUMO's start is outside the clock). Prints CPU time,
-   the ratio, the peak memory, the mean and largest number of vehicles in the net, and the
+   the ratios to bare, the peak memory, the mean and largest number of vehicles in the net, and the
    growth: the log-log slope of the co-simulation's time against vehicle-steps (1 = linear).
 2. roundabout-platoon (`benchmarks/bench_cosim.py`'s method): bare libsumo, the TraCI floor
    (bare + reading every road user's subscription + moveToXY/setSpeed of the egos, no Python
@@ -219,8 +221,9 @@ def _child(kind: str, case: Path, profile: str | None = None) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def platoon(duration: float) -> dict:
-    """roundabout-platoon: bare, floor and co-sim (lane-follow, in process, V2X on) in CPU s."""
+def child_platoon(kind: str, duration: float) -> dict:
+    """One roundabout-platoon measurement in CPU s: "bare", "floor" (bench_cosim's `bare_sumo`)
+    or "cosim" (lane-follow egos in process, V2X on; with the planners' own time)."""
     import dataclasses
 
     from bench_cosim import bare_sumo, lane_follow
@@ -229,36 +232,44 @@ def platoon(duration: float) -> dict:
     from cosim.scenario import load_scenario
 
     scen = load_scenario("roundabout-platoon")
-    clock_fn = time.perf_counter
-    time.perf_counter = time.process_time  # bench_cosim's clocks, in CPU time here
-    try:
-        bare = min(bare_sumo(scen, duration) for _ in range(3))
-        floor = min(bare_sumo(scen, duration, floor=True) for _ in range(3))
-    finally:
-        time.perf_counter = clock_fn
+    steps = duration / scen.sim.step_length - 1  # timed: the steps after the first
+    out = {"steps": steps, "egos": len(scen.egos), "planner": 0.0}
+    if kind in ("bare", "floor"):
+        clock_fn = time.perf_counter
+        time.perf_counter = time.process_time  # bench_cosim's clock, in CPU time here
+        try:
+            out["cpu"] = bare_sumo(scen, duration, floor=kind == "floor")
+        finally:
+            time.perf_counter = clock_fn
+        return out
     sc = lane_follow(scen)
     sc = dataclasses.replace(
         sc.with_overrides(duration=duration, v2x=True),
         sim=dataclasses.replace(sc.sim, end_when_egos_done=False),
     )
-    best = None
-    for _ in range(3):
-        marks = []
-        result = CoSimulation(sc).run(progress=lambda t: marks.append(time.process_time()))
-        log = result.log
-        first_t = sc.sim.step_length  # the first step is outside the clock, as in bench_cosim
-        solve = log.loc[log["t"] >= first_t - 1e-9, "solve_time"].fillna(0.0).sum()
-        wall = marks[-1] - marks[0]
-        if best is None or wall - solve < best[0] - best[1]:
-            best = (wall, float(solve))
-    steps = duration / scen.sim.step_length - 1
+    marks = []
+    result = CoSimulation(sc).run(progress=lambda t: marks.append(time.process_time()))
+    log = result.log
+    # the planner time of the timed steps (the first step is outside the clock)
+    solve = log.loc[log["t"] >= sc.sim.step_length - 1e-9, "solve_time"].fillna(0.0).sum()
+    out.update(cpu=marks[-1] - marks[0], planner=float(solve))
+    return out
+
+
+def platoon(duration: float, repeat: int = 3) -> dict:
+    """roundabout-platoon: bare, floor, co-sim, each the best of `repeat` child processes."""
+    got = {}
+    for kind in ("bare", "floor", "cosim"):
+        runs = [_child(f"platoon-{kind}", Path(f"{duration}")) for _ in range(repeat)]
+        got[kind] = min(runs, key=lambda r: r["cpu"] - r["planner"])
+    c = got["cosim"]
     return {
-        "bare": bare,
-        "floor": floor,
-        "cosim": best[0],
-        "planner": best[1],
-        "steps": steps,
-        "egos": len(scen.egos),
+        "bare": got["bare"]["cpu"],
+        "floor": got["floor"]["cpu"],
+        "cosim": c["cpu"],
+        "planner": c["planner"],
+        "steps": c["steps"],
+        "egos": c["egos"],
     }
 
 
@@ -283,8 +294,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.child:
         kind, case = args.child
-        c = json.loads(Path(case).read_text())
-        if kind == "cosim":
+        c = None if kind.startswith("platoon-") else json.loads(Path(case).read_text())
+        if kind.startswith("platoon-"):
+            got = child_platoon(kind.split("-", 1)[1], float(case))
+        elif kind == "cosim":
             got = child_cosim(c, args.profile)
         else:
             got = child_bare(c, floor=kind == "floor")
@@ -304,19 +317,21 @@ def main(argv=None) -> int:
         f"lanes; {args.duration:g} s simulated, departures over {args.window:g} s; CPU seconds"
     )
     print(
-        f"{'N':>5} {'mean veh':>8} {'max':>5} {'bare s':>8} {'co-sim s':>9} {'ratio':>6} "
-        f"{'bare MB':>8} {'co-sim MB':>9}  CAMs sent"
+        f"{'N':>5} {'mean veh':>8} {'max':>5} {'bare s':>8} {'floor s':>8} {'co-sim s':>9} "
+        f"{'floor':>6} {'co-sim':>6} {'bare MB':>8} {'co-sim MB':>9}  CAMs sent, delivered"
     )
     rows = {}
     for n in ns:
         case = make_case(net, n, args.window, args.duration, work / tag)
         bare = _child("bare", case)
+        floor = _child("floor", case)
         co = _child("cosim", case)
         rows[n] = (bare, co)
         print(
             f"{n:>5} {bare['mean_vehicles']:>8.0f} {bare['max']:>5} {bare['cpu']:>8.2f} "
-            f"{co['cpu']:>9.2f} {co['cpu'] / bare['cpu']:>5.2f}x {bare['peak_mb']:>8.0f} "
-            f"{co['peak_mb']:>9.0f}  {co['sent'].get('cam', 0)}",
+            f"{floor['cpu']:>8.2f} {co['cpu']:>9.2f} {floor['cpu'] / bare['cpu']:>5.2f}x "
+            f"{co['cpu'] / bare['cpu']:>5.2f}x {bare['peak_mb']:>8.0f} {co['peak_mb']:>9.0f}  "
+            f"{co['sent'].get('cam', 0)}, {co['delivered']}   (load {os.getloadavg()[0]:.2f})",
             flush=True,
         )
     for n, target in ((1000, 1.5), (3000, 1.3)):
