@@ -26,6 +26,7 @@ from hdmap.errors import MapError
 from v2x.cam_service import CamFleet, CamService, StationState
 from v2x.channel import Channel, ChannelSettings, Mailbox
 from v2x.codec import quantize
+from v2x.codec_convert import quantize_cam
 from v2x.cpm_service import CpmService
 from v2x.denm_service import DenmService
 from v2x.messages import (
@@ -347,8 +348,7 @@ class V2xLayer:
             for m in np.flatnonzero(reached) if not see_all else range(len(sending)):
                 j = sending[m]
                 i = idx[j]
-                cam = self._fleet_cam(t, a, int(i), int(slots[j]), bool(low[j]))
-                cam = quantize(cam)
+                cam = quantize_cam(self._fleet_cam(t, a, int(i), int(slots[j]), bool(low[j])))
                 xy = (float(a.x[i]), float(a.y[i]))
                 if self.publish is not None:
                     self.publish("cam", cam.station_id, cam)

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 from pathlib import Path
@@ -193,3 +194,89 @@ def test_near_areas_is_an_exact_prefilter_of_the_occupancy():
         )
     assert full.intervals and list(full.intervals.items()) == list(part.intervals.items())
     assert kept < 0.8 * 60 * n  # it does filter
+
+
+def _random_cam(rng, with_lf: bool):
+    from v2x.messages import Cam, CamLowFrequency, DriveDirection, PathPoint, PlatoonRole
+
+    def val(lo, hi):
+        r = rng.random()
+        if r < 0.03:
+            return math.nan
+        if r < 0.06:
+            return hi * 10.0  # beyond the element's range: saturates
+        if r < 0.09:
+            return lo * 10.0 - 1.0
+        return float(rng.uniform(lo, hi))
+
+    lf = None
+    if with_lf:
+        k = int(rng.integers(0, 41))
+        pts = tuple(
+            PathPoint(dx=float(dx), dy=float(dy), dt=float(dt))
+            for dx, dy, dt in zip(
+                rng.normal(0, 30, k) * rng.choice([1, 100], k),
+                rng.normal(0, 30, k),
+                np.sort(rng.uniform(0.01, 40, k)),
+            )
+        )
+        lf = CamLowFrequency(
+            path_history=pts, platoon_role=list(PlatoonRole)[int(rng.integers(0, len(PlatoonRole)))]
+        )
+    return Cam(
+        station_id=int(rng.integers(0, 2**32)),
+        station_type=StationType.PASSENGER_CAR,
+        generation_time=float(rng.uniform(0, 1e4)),
+        x=float(rng.uniform(-1e4, 1e4)),
+        y=float(rng.uniform(-1e4, 1e4)),
+        latitude=val(-90, 90) if rng.random() < 0.5 else float(rng.uniform(40, 60)),
+        longitude=val(-180, 180),
+        heading=val(-10, 10),
+        speed=val(0, 200),
+        drive_direction=DriveDirection(int(rng.integers(0, 2))),
+        length=val(0, 50),
+        width=val(0, 5),
+        longitudinal_acceleration=val(-20, 20),
+        curvature=val(-1, 1),
+        yaw_rate=val(-5, 5),
+        low_frequency=lf,
+    )
+
+
+def test_quantize_cam_is_the_codecs_quantize():
+    """The fused quantiser gives what the wire round trip gives (or the same error)."""
+    from v2x.codec import CodecError, quantize
+    from v2x.codec_convert import quantize_cam
+    from v2x.messages import PathPoint
+
+    rng = np.random.default_rng(11)
+    same = errors = 0
+    for i in range(3000):
+        cam = _random_cam(rng, with_lf=i % 3 != 0)
+        try:
+            want = quantize(cam)
+        except CodecError as exc:
+            with pytest.raises(CodecError) as got:
+                quantize_cam(cam)
+            assert type(got.value) is type(exc)
+            errors += 1
+            continue
+        got = quantize_cam(cam)
+        # NaN != NaN: compare the reprs (every float spelled exactly)
+        assert repr(got) == repr(want)
+        same += 1
+    assert same == 3000 and errors == 0
+    cam = _random_cam(rng, with_lf=True)
+    lf = cam.low_frequency
+    for bad in (
+        dataclasses.replace(cam, station_id=2**32),
+        dataclasses.replace(cam, generation_time=math.nan),
+        dataclasses.replace(lf, path_history=lf.path_history[:1] * 41),
+        dataclasses.replace(lf, path_history=(PathPoint(dx=math.nan, dy=0.0, dt=1.0),)),
+    ):
+        if not isinstance(bad, type(cam)):
+            bad = dataclasses.replace(cam, low_frequency=bad)
+        with pytest.raises(CodecError):
+            quantize(bad)
+        with pytest.raises(CodecError):
+            quantize_cam(bad)

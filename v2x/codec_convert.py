@@ -324,6 +324,69 @@ def cam_from_wire(w: Any) -> Cam:
     )
 
 
+def quantize_cam(m: Cam) -> Cam:
+    """``cam_from_wire(cam_to_wire(m, W))`` without the wire structs in between: each element's
+    code computed and decoded at once, the path history's running offsets in one loop (the same
+    converters in the same order, so the same values bit for bit; the same CodecError for what the
+    wire cannot carry). What `v2x.codec.quantize` does to a CAM, for the co-simulator's hot path
+    (`cosim.v2x_layer`)."""
+    t_ms = _TIMESTAMP(m.generation_time)
+    latitude = _LAT(m.latitude)
+    lf = m.low_frequency
+    if lf is not None:
+        points = lf.path_history
+        if len(points) > 40:
+            raise CodecError(f"a PathHistory has at most 40 points, got {len(points)}")
+        vehicle_role = _check_ident(lf.vehicle_role, 15, "CamLowFrequency.vehicle_role")
+        lights = _check_ident(lf.exterior_lights, 255, "CamLowFrequency.exterior_lights")
+        out = []
+        if points:
+            k_north, k_east = etsi.path_units(latitude)
+            delta_lat, delta_lon, delta_t = _DELTA_LAT, _DELTA_LON, _PATH_DT
+            n = e = t = 0
+            for p in points:
+                if p.dx != p.dx or p.dy != p.dy:
+                    raise CodecError(
+                        "a PathPoint offset is NaN (DeltaLatitude/-Longitude need a value)"
+                    )
+                n += delta_lat(p.dy / k_north - n)
+                e += delta_lon(p.dx / k_east - e)
+                t += delta_t(p.dt * 100.0 - t)
+                out.append(_PathPoint(dx=e * k_east, dy=n * k_north, dt=t / 100.0))
+        lf = _CamLowFrequency(
+            vehicle_role=vehicle_role,
+            exterior_lights=lights,
+            path_history=tuple(out),
+            platoon_role=_check_enum(lf.platoon_role, PlatoonRole, "CamLowFrequency.platoon_role"),
+        )
+    return _Cam(
+        station_id=_check_ident(m.station_id, _SID, "Cam.station_id"),
+        station_type=_check_enum(m.station_type, StationType, "Cam.station_type"),
+        generation_time=_TIMESTAMP_SI(t_ms),
+        x=_NET_SI(_NET(m.x)),
+        y=_NET_SI(_NET(m.y)),
+        latitude=_LAT_SI(latitude),
+        longitude=_LON_SI(_LON(m.longitude)),
+        pos_confidence=_SEMI_AXIS_SI(_SEMI_AXIS(m.pos_confidence)),
+        heading=_HEADING_SI(_HEADING(m.heading)),
+        heading_confidence=_HEADING_CONF_SI(_HEADING_CONF(m.heading_confidence)),
+        speed=_SPEED_SI(_SPEED(m.speed)),
+        speed_confidence=_SPEED_CONF_SI(_SPEED_CONF(m.speed_confidence)),
+        drive_direction=_check_enum(m.drive_direction, DriveDirection, "Cam.drive_direction"),
+        length=_LENGTH_SI(_LENGTH(m.length)),
+        width=_WIDTH_SI(_WIDTH(m.width)),
+        longitudinal_acceleration=_ACCEL_SI(_ACCEL(m.longitudinal_acceleration)),
+        curvature=_CURVATURE_SI(_CURVATURE(m.curvature)),
+        yaw_rate=_YAW_RATE_SI(_YAW_RATE(m.yaw_rate)),
+        low_frequency=lf,
+    )
+
+
+_DELTA_LAT = etsi.DELTA_LATITUDE.encode
+_DELTA_LON = etsi.DELTA_LONGITUDE.encode
+_PATH_DT = etsi.PATH_DELTA_TIME.encode
+
+
 # --- CPM --------------------------------------------------------------------------------------
 
 _OFFSET = etsi.CARTESIAN_COORDINATE_LARGE.encode
