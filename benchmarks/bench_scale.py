@@ -30,8 +30,7 @@ overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CP
 measured, so the figures depend less on the machine's load, printed with them. `--quick`:
 N = 100, 300, 20 s simulated, roundabout-platoon 10 s. Usage:
 
-    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000]
-        [--work DIR] [--quick] [--json FILE]
+    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -214,9 +213,9 @@ def child_cosim(case: dict, profile: str | None = None) -> dict:
 
 
 def _child(kind: str, case: Path, profile: str | None = None) -> dict:
-    cmd = [sys.executable, __file__, "--child", kind, str(case)]
+    cmd = [sys.executable, __file__, CHILD, kind, str(case)]
     if profile:
-        cmd += ["--profile", profile]
+        cmd += [profile]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -273,6 +272,22 @@ def platoon(duration: float, repeat: int = 3) -> dict:
     }
 
 
+CHILD = "__child__"
+"""First argument of the script's own child processes: KIND CASE [PROFILE] (one measurement, its
+figures as one JSON line on stdout, the process's peak memory with them)."""
+
+
+def child_main(kind: str, case: str, profile: str | None = None) -> int:
+    if kind.startswith("platoon-"):
+        got = child_platoon(kind.split("-", 1)[1], float(case))
+    else:
+        c = json.loads(Path(case).read_text())
+        got = child_cosim(c, profile) if kind == "cosim" else child_bare(c, kind == "floor")
+    got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps(got))
+    return 0
+
+
 def slope(xs, ys) -> float:
     """Least-squares slope of log(y) against log(x)."""
     lx = [math.log(x) for x in xs]
@@ -287,23 +302,14 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=45.0, help="departures over [0, W] s")
     ap.add_argument("--n", default="100,300,1000,3000", help="the numbers of cars")
     ap.add_argument("--work", default=None, help="folder for the nets and traffic (kept)")
-    ap.add_argument("--platoon-duration", type=float, default=60.0)
-    ap.add_argument("--profile", default=None, help=argparse.SUPPRESS)
-    ap.add_argument("--child", nargs=2, default=None, help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--platoon-duration", type=float, default=60.0, help="roundabout-platoon's time [s]"
+    )
     add_arguments(ap)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == [CHILD]:
+        return child_main(*argv[1:])
     args = ap.parse_args(argv)
-    if args.child:
-        kind, case = args.child
-        c = None if kind.startswith("platoon-") else json.loads(Path(case).read_text())
-        if kind.startswith("platoon-"):
-            got = child_platoon(kind.split("-", 1)[1], float(case))
-        elif kind == "cosim":
-            got = child_cosim(c, args.profile)
-        else:
-            got = child_bare(c, floor=kind == "floor")
-        got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-        print(json.dumps(got))
-        return 0
     if args.quick:
         args.duration, args.window, args.n, args.platoon_duration = 20.0, 10.0, "100,300", 10.0
     ns = [int(x) for x in args.n.split(",")]
