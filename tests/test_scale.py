@@ -280,3 +280,31 @@ def test_quantize_cam_is_the_codecs_quantize():
             quantize(bad)
         with pytest.raises(CodecError):
             quantize_cam(bad)
+
+
+@pytest.mark.sumo
+def test_snapshot_columns_are_the_per_actor_snapshot():
+    """urban-vru (cars, cyclists, walkers; an ego placed by moveToXY): every step's snapshot
+    from columns equals the per-actor one, bit for bit."""
+    from cosim.scenario import load_scenario
+    from cosim.world import SumoWorld
+
+    scen = load_scenario("urban-vru")
+    ego = scen.egos[0]
+    fields = ("x", "y", "heading", "speed", "accel", "length", "width", "is_vru")
+    with SumoWorld(scen.net_file, scen.route_files, scen.additional_files, seed=3) as w:
+        w.add_ego(ego.id, ego.route, scen.vehicle)
+        kinds = set()
+        for k in range(400):
+            w.step()
+            a, b = w.snapshot(), w.snapshot_per_actor()
+            assert a.actors.ids == b.actors.ids and a.actors.cls == b.actors.cls
+            for f in fields:
+                assert np.array_equal(getattr(a.actors, f), getattr(b.actors, f)), (k, f)
+            assert a.ego_front == b.ego_front and a.t == b.t
+            assert len(set(a.actors.uid.tolist())) == len(a.actors.ids)
+            kinds |= set(a.actors.cls)
+            if ego.id in a.ego_front:
+                fx, fy = a.ego_front[ego.id]
+                w.move_ego(ego.id, fx + 0.4, fy, 0.0, 8.0)
+    assert len(kinds) >= 2  # vehicles and VRUs were compared
