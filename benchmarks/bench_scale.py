@@ -22,8 +22,8 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
 2. roundabout-platoon (`benchmarks/bench_cosim.py`'s method): bare libsumo, the TraCI floor
    (bare + reading every road user's subscription + moveToXY/setSpeed of the egos, no Python
    logic), and the co-simulation with lane-follow egos in process, V2X on. The overhead per
-   ego-step is (co-sim - bare - planner time) / (steps x egos), the planner time being the
-   log's solve_time (the whole plan() call); the floor is (floor - bare) / steps.
+   ego-step is (co-sim - bare - planner time) / (steps x egos), the planner time being the CPU
+   time of the planners' plan() calls; the floor is (floor - bare) / steps.
 
 Targets (issue 17): co-sim / bare <= 1.5x at N = 1000, <= 1.3x at N = 3000, linear growth,
 overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CPU time is
@@ -246,12 +246,30 @@ def child_platoon(kind: str, duration: float) -> dict:
         sc.with_overrides(duration=duration, v2x=True),
         sim=dataclasses.replace(sc.sim, end_when_egos_done=False),
     )
-    marks = []
-    result = CoSimulation(sc).run(progress=lambda t: marks.append(time.process_time()))
-    log = result.log
-    # the planner time of the timed steps (the first step is outside the clock)
-    solve = log.loc[log["t"] >= sc.sim.step_length - 1e-9, "solve_time"].fillna(0.0).sum()
-    out.update(cpu=marks[-1] - marks[0], planner=float(solve))
+    from cosim.loop import in_process_links
+
+    marks: list[float] = []
+    planner = [0.0]
+
+    def links(spec):
+        """The in-process link, its planner's plan() timed in CPU s once the clock runs (each
+        plan counted once; the log's solve_time repeats a plan's time on every step it is used)."""
+        link = in_process_links(spec)
+        plan = link.planner.plan
+
+        def timed(req):
+            t0 = time.process_time()
+            try:
+                return plan(req)
+            finally:
+                if marks:
+                    planner[0] += time.process_time() - t0
+
+        link.planner.plan = timed
+        return link
+
+    CoSimulation(sc, link_factory=links).run(progress=lambda t: marks.append(time.process_time()))
+    out.update(cpu=marks[-1] - marks[0], planner=planner[0])
     return out
 
 
@@ -286,6 +304,26 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
     got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps(got))
     return 0
+
+
+def report_platoon(v: Verdicts, p: dict, duration: float) -> None:
+    """Print roundabout-platoon's figures and give the per-ego-step verdict."""
+    floor = (p["floor"] - p["bare"]) / p["steps"]
+    over = (p["cosim"] - p["bare"] - p["planner"]) / (p["steps"] * p["egos"])
+    print(
+        f"roundabout-platoon ({p['egos']} egos), {duration:g} s, CPU, best of 3: "
+        f"bare {p['bare'] * 1e3 / p['steps']:.4f} ms/step, TraCI floor +{floor * 1e3:.4f} ms/step, "
+        f"co-sim (lane-follow, V2X on) {p['cosim'] * 1e3 / p['steps']:.4f} ms/step of which planner "
+        f"{p['planner'] * 1e3 / p['steps']:.4f} ms/step; overhead {over * 1e3:.4f} ms per ego-step "
+        f"= {over / floor:.1f}x the floor"
+    )
+    v.check(
+        "co-sim overhead per ego-step (planner excluded) / TraCI floor per step",
+        "<= 3x",
+        over / floor,
+        "x",
+        over / floor <= 3.0,
+    )
 
 
 def slope(xs, ys) -> float:
@@ -369,23 +407,7 @@ def main(argv=None) -> int:
         v.check("peak memory, co-sim, N = 3000", "<= 2048 MB", mb, "MB", mb <= 2048)
     else:
         v.unreached("peak memory, co-sim, N = 3000", "<= 2048 MB", "N = 3000 not run")
-    p = platoon(args.platoon_duration)
-    floor = (p["floor"] - p["bare"]) / p["steps"]
-    over = (p["cosim"] - p["bare"] - p["planner"]) / (p["steps"] * p["egos"])
-    print(
-        f"roundabout-platoon ({p['egos']} egos), {args.platoon_duration:g} s, CPU, best of 3: "
-        f"bare {p['bare'] * 1e3 / p['steps']:.4f} ms/step, TraCI floor +{floor * 1e3:.4f} ms/step, "
-        f"co-sim (lane-follow, V2X on) {p['cosim'] * 1e3 / p['steps']:.4f} ms/step of which planner "
-        f"{p['planner'] * 1e3 / p['steps']:.4f} ms/step; overhead {over * 1e3:.4f} ms per ego-step "
-        f"= {over / floor:.1f}x the floor"
-    )
-    v.check(
-        "co-sim overhead per ego-step (planner excluded) / TraCI floor per step",
-        "<= 3x",
-        over / floor,
-        "x",
-        over / floor <= 3.0,
-    )
+    report_platoon(v, platoon(args.platoon_duration), args.platoon_duration)
     print(f"load (uptime) at the end: {os.getloadavg()}")
     return v.finish(args.json)
 
