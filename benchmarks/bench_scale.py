@@ -27,8 +27,8 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
 
 Targets (issue 17): co-sim / bare <= 1.5x at N = 1000, <= 1.3x at N = 3000, linear growth,
 overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CPU time is
-measured, so the figures depend less on the machine's load, printed with them. `--quick`:
-N = 100, 300, 20 s simulated, roundabout-platoon 10 s. Usage:
+measured (the figures still move with the machine's load, printed with them). `--quick`:
+N = 100, 300, 20 s simulated, roundabout-platoon 10 s (no verdicts on N = 1000 and 3000). Usage:
 
     python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--quick] [--json FILE]
 """
@@ -382,6 +382,8 @@ def main(argv=None) -> int:
         if n in rows:
             r = rows[n][1]["cpu"] / rows[n][0]["cpu"]
             v.check(f"co-sim / bare libsumo, N = {n}", f"<= {target}x", r, "x", r <= target)
+        elif args.quick:
+            print(f"--quick: N = {n} not run, no verdict on it")
         else:
             v.unreached(f"co-sim / bare libsumo, N = {n}", f"<= {target}x", "N not run")
     big = [n for n in ns if n >= 300] if len([n for n in ns if n >= 300]) >= 2 else ns
@@ -405,6 +407,8 @@ def main(argv=None) -> int:
     if 3000 in rows:
         mb = max(rows[3000][1]["peak_mb"], rows[3000][0]["peak_mb"])
         v.check("peak memory, co-sim, N = 3000", "<= 2048 MB", mb, "MB", mb <= 2048)
+    elif args.quick:
+        print("--quick: N = 3000 not run, no verdict on its memory")
     else:
         v.unreached("peak memory, co-sim, N = 3000", "<= 2048 MB", "N = 3000 not run")
     report_platoon(v, platoon(args.platoon_duration), args.platoon_duration)
