@@ -45,6 +45,20 @@ class ServerStats:
     """V2X messages decoded from the run's V2X keys (with `v2x_codec`)."""
 
 
+def answered(traj: Trajectory, req: PlanRequest, solve_time: float, cycle) -> Trajectory:
+    """`traj` as the answer to `req`: its seq and ego_id, the planner time and the cycle's
+    counters. A `Trajectory` is copied without its ``__post_init__`` (its arrays are checked and
+    read-only already: a copy of each would cost more than the rest of the answer); anything else
+    goes through `dataclasses.replace`."""
+    changes = dict(seq=req.seq, ego_id=req.ego_id, solve_time=solve_time, cycle=cycle)
+    if traj.__class__ is not Trajectory:
+        return replace(traj, **changes)
+    out = object.__new__(Trajectory)
+    out.__dict__.update(traj.__dict__)
+    out.__dict__.update(changes)
+    return out
+
+
 def failed_trajectory(req: PlanRequest, planner_id: str) -> Trajectory:
     """A FAILED answer: two samples at the ego, so it is well-formed but never followed."""
     e = req.ego
@@ -169,13 +183,7 @@ class PlannerServer:
             self.stats.planner_errors += 1
             log.error("planner %s failed on request %d: %s", self.planner.name, req.seq, exc)
             traj, cycle = failed_trajectory(req, self.planner.name), None
-        traj = replace(
-            traj,
-            seq=req.seq,
-            ego_id=req.ego_id,
-            solve_time=time.perf_counter() - t0,
-            cycle=cycle,
-        )
+        traj = answered(traj, req, time.perf_counter() - t0, cycle)
         payload = encode(traj, codec)
         self.stats.answered += 1  # counted before it leaves: the answer can beat the counter
         self._pub.put(payload, encoding=ENCODINGS[codec])

@@ -35,6 +35,7 @@ import msgspec
 from . import codec_convert as conv
 from . import codec_wire as wire
 from .codec_errors import CodecError, WireVersionError
+from .codec_fast import _Family
 from .messages import Cam, Cpm, Denm
 from .plan import WIRE_VERSION, PlanRequest, Trajectory
 
@@ -89,13 +90,20 @@ class _Codec:
         }
         self.decoders[None] = decoder(Union[tuple(structs.values())])
         self.peek = decoder(peek)
-        self.from_wire = {
+        self.fast = _Family(family, leaves, json=name == "json")
+        self.reference_from_wire = {
             family.Cam: conv.cam_from_wire,
             family.Cpm: conv.cpm_from_wire,
             family.Denm: conv.denm_from_wire,
             family.PlanRequest: partial(conv.plan_request_from_wire, L=leaves),
             family.Trajectory: partial(conv.trajectory_from_wire, L=leaves),
         }
+        self.fast_from_wire = {
+            **self.reference_from_wire,
+            family.PlanRequest: self.fast.plan_request_from_wire,
+            family.Trajectory: self.fast.trajectory_from_wire,
+        }
+        self.from_wire = self.fast_from_wire
 
 
 class _PeekArray(msgspec.Struct, array_like=True):
@@ -139,18 +147,37 @@ def _codec(name: str) -> _Codec:
         raise ValueError(f"unknown codec {name!r}; the codecs are {', '.join(CODECS)}") from None
 
 
+_REFERENCE = False
+"""Convert PlanRequests and Trajectories with `v2x.codec_convert`'s reference converters
+(`use_reference_converters`) instead of `v2x.codec_fast`'s."""
+
+
+def use_reference_converters(on: bool) -> None:
+    """Switch the PlanRequest / Trajectory converters: `v2x.codec_convert`'s reference ones
+    (on=True; what the codec used before `v2x.codec_fast`) or the fast ones (the default). Both
+    give the same bytes and the same objects; `benchmarks/bench_transport.py` times both."""
+    global _REFERENCE
+    _REFERENCE = bool(on)
+    for c in _CODECS.values():
+        c.from_wire = c.reference_from_wire if _REFERENCE else c.fast_from_wire
+
+
 def _to_wire(obj: Any, c: _Codec) -> Any:
     cls = obj.__class__
+    if cls is PlanRequest:
+        if _REFERENCE:
+            return conv.plan_request_to_wire(obj, c.W, c.L)
+        return c.fast.plan_request_to_wire(obj)
+    if cls is Trajectory:
+        if _REFERENCE:
+            return conv.trajectory_to_wire(obj, c.W, c.L)
+        return c.fast.trajectory_to_wire(obj)
     if cls is Cam:
         return conv.cam_to_wire(obj, c.W)
     if cls is Cpm:
         return conv.cpm_to_wire(obj, c.W)
     if cls is Denm:
         return conv.denm_to_wire(obj, c.W)
-    if cls is PlanRequest:
-        return conv.plan_request_to_wire(obj, c.W, c.L)
-    if cls is Trajectory:
-        return conv.trajectory_to_wire(obj, c.W, c.L)
     raise TypeError(
         f"the codecs carry Cam, Cpm, Denm, PlanRequest and Trajectory, not {cls.__name__}"
     )
