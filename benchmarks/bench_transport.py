@@ -3,23 +3,30 @@
 1. Two peer sessions on loopback (a free port, multicast scouting off); a `PlannerServer` with a
    trivial planner (answers a fixed 2-sample trajectory) in a thread of this process, the
    co-simulator's `ZenohPlannerLink` in another: p50 / p99 / max of the round trip over N
-   requests (the real PlanRequest of a scenario, about 13 kB with msgpack). Targets: p50 <= 0.5 ms.
-   The same round trip in secure mode, in the same run: usrpwd + the per-run ACL on TCP (what
-   a spawned planner gets by default), and mTLS + usrpwd + ACL on TLS (`cosim certs`).
+   requests (the real PlanRequest of a scenario, about 14 kB with msgpack). Target (issue 17):
+   p50 <= 0.3 ms. Each codec is timed with the reference converters of `v2x.codec_convert` (the
+   codec before `v2x.codec_fast`, "before") and with the fast ones ("after"), alternately, in
+   the same run, beside a bare Zenoh echo of the same bytes (no codec, no planner); the CPU time
+   of one encode + decode of the request and of the answer is printed for both. The same round
+   trip in secure mode: usrpwd + the per-run ACL on TCP (what a spawned planner gets by
+   default), and mTLS + usrpwd + ACL on TLS (`cosim certs`).
 2. A separate-process planner (`cosim planner serve` with lane-follow) for comparison.
 3. roundabout-platoon, in-process lane-follow planners, with V2X on and off: wall-time ratio
    (target <= 1.3x).
 
-    python benchmarks/bench_transport.py [--requests 2000] [--round-trip-only] [--quick] [--json FILE]
+    python benchmarks/bench_transport.py [--requests 2000] [--converters both] [--round-trip-only] [--quick] [--json FILE]
 
-The round-trip target is judged on msgpack, plain; `--round-trip-only` leaves the V2X verdict
-unreached (said, exit 1). `--quick`: 300 requests, V2X ratio over 20 s, 1 run each.
+`--converters` is both, fast or reference. The round-trip target is judged on msgpack, plain,
+with the fast converters (unless `--converters reference`); `--round-trip-only` leaves the V2X
+verdict unreached (said, exit 1).
+`--quick`: 300 requests, V2X ratio over 20 s, 1 run each.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import tempfile
 import threading
@@ -29,13 +36,15 @@ from pathlib import Path
 import numpy as np
 from verdict import Verdicts, add_arguments
 
+import planners.server as server_module
 from cosim.loop import CoSimulation
 from cosim.remote_planners import remote_planners
 from cosim.scenario import load_scenario
 from cosim.zenoh_link import ZenohPlannerLink
 from planners.base import Planner
 from planners.server import PlannerServer
-from v2x.plan import Trajectory
+from v2x import codec as codec_module
+from v2x.plan import PlanRequest, Trajectory
 from v2x.security import RunCredentials, load_credentials, make_certs, run_acl
 from v2x.transport import (
     Keys,
@@ -68,6 +77,43 @@ class Trivial(Planner):
             ego_id=req.ego_id,
             seq=req.seq,
         )
+
+
+def _replaced_answer(traj, req, solve_time, cycle):
+    """The server's answer as it was made before `planners.server.answered`."""
+    return dataclasses.replace(
+        traj, seq=req.seq, ego_id=req.ego_id, solve_time=solve_time, cycle=cycle
+    )
+
+
+_FAST_ANSWER = server_module.answered
+
+
+def converters(which: str) -> None:
+    """Select the codec's converters: "reference" (the codec before v2x.codec_fast, and the
+    server's answer by `dataclasses.replace`) or "fast"."""
+    reference = which == "reference"
+    codec_module.use_reference_converters(reference)
+    server_module.answered = _replaced_answer if reference else _FAST_ANSWER
+
+
+def codec_cpu(codec: str, n: int = 2000) -> float:
+    """CPU time of one encode + decode of the request and of a trivial answer [us]."""
+    from v2x.codec import decode, encode
+
+    req = base_request()
+    traj = Trivial().plan(req)
+    for _ in range(50):
+        decode(encode(req, codec), codec, expect=PlanRequest)
+    c0 = time.process_time()
+    for _ in range(n):
+        decode(encode(req, codec), codec, expect=PlanRequest)
+        decode(encode(traj, codec), codec, expect=Trajectory)
+    return (time.process_time() - c0) / n * 1e6
+
+
+def base_request():
+    return request(objects=[obstacle(10.0 + i, oid=f"o{i}") for i in range(20)])
 
 
 def percentiles(samples):
@@ -112,7 +158,7 @@ def round_trip(n: int, codec: str, how: str = "plain") -> tuple:
     mon = LivelinessMonitor(a, keys)
     mon.wait_for(["EGO"], 5.0)
     link = ZenohPlannerLink(a, keys, "EGO", mon, deadline=1.0, codec=codec)
-    base = request(objects=[obstacle(10.0 + i, oid=f"o{i}") for i in range(20)])
+    base = base_request()
     lat = []
     for seq in range(n + 50):
         req = dataclasses.replace(base, seq=seq)
@@ -199,30 +245,52 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--round-trip-only", action="store_true", help="only part 1 (plain and secure round trips)"
     )
+    ap.add_argument(
+        "--converters",
+        choices=("both", "fast", "reference"),
+        default="both",
+        help="the codec's PlanRequest / Trajectory converters to time: before (reference), "
+        "after (fast) or both, alternately in this run (default)",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
         args.requests = 300
     v = Verdicts("bench_transport")
+    impls = ("reference", "fast") if args.converters == "both" else (args.converters,)
+    judged = impls[-1]
     for codec in ("msgpack", "json"):
-        (p50, p99, mx), size = round_trip(args.requests, codec)
-        b50, b99, _ = bare_echo(args.requests, size)
-        print(
-            f"round trip, trivial planner in a thread, {codec:7s} ({size} B request): "
-            f"p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {mx:.3f} ms  over {args.requests}  (target p50 <= 0.5 ms)"
-        )
-        print(
-            f"    baseline in the same run, bare Zenoh echo of {size} B: p50 {b50:.3f} ms  "
-            f"p99 {b99:.3f} ms; PlanRequest/Trajectory overhead x{p50 / b50:.2f} at p50"
-        )
+        fast = {}
+        for impl in impls:
+            converters(impl)
+            (p50, p99, mx), size = round_trip(args.requests, codec)
+            b50, b99, _ = bare_echo(args.requests, size)
+            cpu = codec_cpu(codec)
+            fast[impl] = p50
+            label = "before (reference converters)" if impl == "reference" else "after (fast)"
+            print(
+                f"round trip, trivial planner in a thread, {codec:7s} ({size} B request), "
+                f"{label}: p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {mx:.3f} ms  over "
+                f"{args.requests}  (target p50 <= 0.3 ms)"
+            )
+            print(
+                f"    bare Zenoh echo of {size} B, same run: p50 {b50:.3f} ms  p99 {b99:.3f} ms; "
+                f"round trip x{p50 / b50:.2f} of the echo at p50; codec CPU per round trip "
+                f"(encode + decode of request and answer) {cpu:.1f} us"
+            )
+        if len(impls) == 2:
+            print(f"    {codec}: after / before at p50 {fast['fast'] / fast['reference']:.2f}")
+        converters(judged)
         if codec == "msgpack":
             v.check(
-                "PlanRequest -> Trajectory round trip, msgpack: p50",
-                "<= 0.5 ms",
-                p50,
+                f"PlanRequest -> Trajectory round trip, msgpack ({judged} converters): p50",
+                "<= 0.3 ms",
+                fast[judged],
                 "ms",
-                p50 <= 0.5,
+                fast[judged] <= 0.3,
+                note=f"load {os.getloadavg()[0]:.2f}",
             )
+        p50 = fast[judged]
         for how in ("usrpwd+acl", "mtls+usrpwd+acl"):
             (s50, s99, smx), _ = round_trip(args.requests, codec, how)
             print(

@@ -47,6 +47,7 @@ from .plan import (
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 _LE_F8 = np.dtype("<f8")
 _FLOAT = float
+_NP_F64 = np.float64
 _new = object.__new__
 _Delivery = conv._Delivery
 
@@ -122,6 +123,18 @@ class _Family:
     def _floats_ok(self, values) -> bool:
         return _plain_floats(values) and (not self.json or _finite_sum(values))
 
+    def _as_floats(self, values: tuple) -> tuple | None:
+        """`values` as plain floats if each is a float or a NumPy float64 (which the reference
+        converters turn into its float, as here), and for JSON finite; else None."""
+        if not _plain_floats(values):
+            for v in values:
+                if v.__class__ is not _FLOAT and v.__class__ is not _NP_F64:
+                    return None
+            values = tuple(map(_FLOAT, values))
+        if self.json and not _finite_sum(values):
+            return None
+        return values
+
     def plan_request_to_wire(self, r: PlanRequest) -> Any:
         try:
             return self._plan_request_to_wire(r)
@@ -133,12 +146,13 @@ class _Family:
         if r.__class__ is not PlanRequest or r.version != WIRE_VERSION:
             return conv.plan_request_to_wire(r, W, L)
         e, ref = r.ego, r.reference
-        ego_values = _EGO_GET(e)
+        ego_values = self._as_floats(_EGO_GET(e))
         rows = [_OBJ_GET(o) for o in r.objects]
         if (
-            e.__class__ is not EgoState
+            ego_values is None
+            or e.__class__ is not EgoState
             or ref.__class__ is not ReferenceWindow
-            or not self._floats_ok(list(chain(ego_values, *(row[2:] for row in rows))))
+            or not self._floats_ok(list(chain.from_iterable(row[2:] for row in rows)))
             or r.run.__class__ is not str
             or r.ego_id.__class__ is not str
             or not _int64(r.seq)

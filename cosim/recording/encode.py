@@ -46,13 +46,13 @@ _LEAVES = {
 }
 
 
-class _WithoutV2x:
-    """A PlanRequest seen without its deliveries (they are spliced in as bytes): its fields
-    copied, v2x empty."""
-
-    def __init__(self, req: PlanRequest) -> None:
-        self.__dict__.update(req.__dict__)
-        self.v2x = ()
+def _without_v2x(req: PlanRequest) -> PlanRequest:
+    """The PlanRequest without its deliveries (they are spliced in as bytes): its fields copied
+    (no ``__init__``: they are the request's own, checked already), v2x empty."""
+    out = object.__new__(PlanRequest)
+    out.__dict__.update(req.__dict__)
+    out.__dict__["v2x"] = ()
+    return out
 
 
 class WireEncoder:
@@ -96,7 +96,10 @@ class WireEncoder:
         c = _CODECS[codec]
         W, L = c.W, _LEAVES[codec]
         try:
-            wire = conv.plan_request_to_wire(_WithoutV2x(req), W, L)
+            if req.__class__ is PlanRequest:
+                wire = c.fast.plan_request_to_wire(_without_v2x(req))
+            else:
+                wire = conv.plan_request_to_wire(req, W, L)
             if req.v2x:
                 f = L.f
                 wire.v2x = [
@@ -117,7 +120,7 @@ class WireEncoder:
         """`v2x.codec.encode(traj, codec)`."""
         c = _CODECS[codec]
         try:
-            data = c.encoder.encode(conv.trajectory_to_wire(traj, c.W, _LEAVES[codec]))
+            data = c.encoder.encode(c.fast.trajectory_to_wire(traj))
         except CodecError as exc:
             raise CodecError(f"cannot encode a Trajectory: {exc}") from None
         return _checked(data, "Trajectory")

@@ -105,9 +105,13 @@ class RunRecorder(RunObserver):
         """Messages logged per topic."""
         self.cpu_time = 0.0
         """CPU time spent in the hooks and in `close` [s] (the calling thread's: the MCAP writer
-        compresses and writes in it; `benchmarks/bench_recording.py` reports it)."""
+        compresses and writes in it; `benchmarks/bench_recording.py` reports it). The V2X
+        messages, requests and answers are encoded and logged in the next `step` (or `close`)
+        and counted there; their own hooks only append a tuple to a list (not clocked: a clock
+        read costs more than that append)."""
         self._closed = False
         self._pending: list = []
+        self._later: list = []  # (handler, args) queued by v2x, request, answer
         self._channels: dict[str, object] = {}
         self._info = dict(info or {})
         self._ego_index: dict[str, int] = {}
@@ -236,6 +240,10 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def step(self, t: float, snap, active) -> None:
+        if self._later:
+            self._drain()
+            if self.failure is not None:
+                return
         scene = self._scene
         self._last_ns = scene.nanoseconds(t)
         skip = self._ego_index
@@ -276,13 +284,37 @@ class RunRecorder(RunObserver):
     def _project(self, x: float, y: float) -> tuple[float, float]:
         return self.project(x, y)
 
-    @_guarded
+    # V2X messages, requests and answers are queued as they come (a tuple append: no clock,
+    # no encoding) and encoded in the next `step` (or `close`), in the order they came, inside
+    # that hook's measured CPU time: one pair of clock reads per step instead of one per message.
     def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
+        if self.failure is None and not self._closed:
+            self._later.append((self._v2x, (t, kind, station, msg)))
+
+    def request(self, ego: str, req) -> None:
+        if self.failure is None and not self._closed:
+            self._later.append((self._request, (ego, req)))
+
+    def answer(self, ego: str, req, traj) -> None:
+        if traj is not None and self.failure is None and not self._closed:
+            self._later.append((self._answer, (ego, req, traj)))
+
+    def _drain(self) -> None:
+        """Encode and queue for logging what `v2x`, `request` and `answer` queued; the first
+        failure stops the recording, named after the hook that queued it."""
+        later, self._later = self._later, []
+        for handler, args in later:
+            try:
+                handler(*args)
+            except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
+                self._fail(handler.__name__.lstrip("_"), exc)
+                return
+
+    def _v2x(self, t: float, kind: str, station: int, msg) -> None:
         ch, topic = self._route("v2x", (kind, station), topics.v2x, lambda x: self._json(x, kind))
         self._log(ch, topic, self._encoder.message(t, msg), t)
 
-    @_guarded
-    def request(self, ego: str, req) -> None:
+    def _request(self, ego: str, req) -> None:
         ch, topic = self._route("request", ego, topics.plan_request, self._request_channel)
         self._log(ch, topic, self._encoder.request(req, "json"), req.t)
         ch, topic = self._route("reference", ego, topics.ego_reference, self._encoded)
@@ -294,10 +326,7 @@ class RunRecorder(RunObserver):
     def _trajectory_channel(self, topic: str):
         return self._json(topic, "trajectory")
 
-    @_guarded
-    def answer(self, ego: str, req, traj) -> None:
-        if traj is None:
-            return
+    def _answer(self, ego: str, req, traj) -> None:
         ch, topic = self._route("trajectory", ego, topics.trajectory, self._trajectory_channel)
         self._log(ch, topic, self._encoder.trajectory(traj, "json"), req.t)
 
@@ -326,6 +355,8 @@ class RunRecorder(RunObserver):
             self.cpu_time += thread_time() - c0
 
     def _close(self, keep: bool) -> None:
+        if self.failure is None and self._later:
+            self._drain()
         if self.failure is None:
             self._flush()
         for ch in self._channels.values():
