@@ -106,12 +106,13 @@ class RunRecorder(RunObserver):
         self.cpu_time = 0.0
         """CPU time spent in the hooks and in `close` [s] (the calling thread's: the MCAP writer
         compresses and writes in it; `benchmarks/bench_recording.py` reports it). The V2X
-        messages, requests and answers are encoded and logged in the next `step` (or `close`)
-        and counted there; their own hooks only append a tuple to a list (not clocked: a clock
-        read costs more than that append)."""
+        messages, requests and answers are encoded and logged in a flush of `step` (or in
+        `close`) and counted there; their own hooks only append a tuple to a list (not clocked:
+        a clock read costs more than that append)."""
         self._closed = False
-        self._pending: list = []
-        self._later: list = []  # (handler, args) queued by v2x, request, answer
+        self._pending: list = []  # (channel, bytes, ns) to log, (handler, args) to encode
+        self._flushing = False
+        self._steps = 0  # steps since the last flush
         self._channels: dict[str, object] = {}
         self._info = dict(info or {})
         self._ego_index: dict[str, int] = {}
@@ -186,19 +187,38 @@ class RunRecorder(RunObserver):
         return ch
 
     def _log(self, ch, topic: str, msg, t: float) -> None:
-        """Log `msg` on `ch` at t when the step is flushed (`_flush`)."""
-        self._pending.append((ch, msg, int(round(t * 1e9))))  # scene.nanoseconds
+        """Log `msg` on `ch` at t when the step is flushed (`_flush`), or now while flushing."""
+        ns = int(round(t * 1e9))  # scene.nanoseconds
+        if self._flushing:
+            ch.log(msg, log_time=ns)
+        else:
+            self._pending.append((ch, msg, ns))
         counts = self.counts
         counts[topic] = counts.get(topic, 0) + 1
 
     def _flush(self) -> None:
-        """Log what the step gave (its V2X messages, requests, answers, scene), in the order
-        it came: the SDK's logging then runs back to back, in this thread, which measured
-        cheaper than interleaving each call with the simulation (the live view gets a step's
-        messages at its end)."""
+        """Encode what `v2x`, `request` and `answer` queued and log everything queued, in the
+        order it came (the log times of the messages are their own): the SDK's logging then
+        runs back to back, in this thread, which measured cheaper than interleaving each call
+        with the simulation. Without a live server this happens every `flush_every` steps (and
+        in `close`), with one at every step (the live view gets a step's messages at its end).
+        The first failure of a queued hook's work stops the recording, named after that hook."""
         pending, self._pending = self._pending, []
-        for ch, msg, ns in pending:
-            ch.log(msg, log_time=ns)
+        self._flushing = True
+        try:
+            for item in pending:
+                if len(item) == 2:  # (handler, args) queued by a hook
+                    handler, args = item
+                    try:
+                        handler(*args)
+                    except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
+                        self._fail(handler.__name__.lstrip("_"), exc)
+                        return
+                else:
+                    ch, msg, ns = item
+                    ch.log(msg, log_time=ns)
+        finally:
+            self._flushing = False
 
     def _fail(self, hook: str, exc: Exception) -> None:
         first = str(exc).splitlines()[0] if str(exc) else ""
@@ -229,6 +249,8 @@ class RunRecorder(RunObserver):
             self._typed(topics.MAP, "SceneUpdateChannel").log(self._map, log_time=self._last_ns)
 
     _last_ns = 0
+    flush_every = 10
+    """Steps between two flushes without a live server (0.5 s of a 50 ms step)."""
 
     def _route(self, hook: str, key, topic_of, make) -> tuple:
         """(channel, topic) of a per-ego or per-station topic, made once."""
@@ -240,10 +262,6 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def step(self, t: float, snap, active) -> None:
-        if self._later:
-            self._drain()
-            if self.failure is not None:
-                return
         scene = self._scene
         self._last_ns = scene.nanoseconds(t)
         skip = self._ego_index
@@ -264,7 +282,10 @@ class RunRecorder(RunObserver):
                 self._log(ch, topic, msg, t)
         egos = scene.egos_update_bytes(t, rows)
         self._log(self._encoded(topics.EGOS), topics.EGOS, egos, t)
-        self._flush()
+        self._steps += 1
+        if self.live is not None or self._steps >= self.flush_every:
+            self._steps = 0
+            self._flush()
 
     def _location(self, t: float, ego: str, st) -> None:
         lat, lon = self._project(st.x, st.y)
@@ -285,30 +306,20 @@ class RunRecorder(RunObserver):
         return self.project(x, y)
 
     # V2X messages, requests and answers are queued as they come (a tuple append: no clock,
-    # no encoding) and encoded in the next `step` (or `close`), in the order they came, inside
-    # that hook's measured CPU time: one pair of clock reads per step instead of one per message.
+    # no encoding) and encoded in the next flush (`_flush`, in `step` or `close`), in the order
+    # they came, inside that hook's measured CPU time: one pair of clock reads per step instead
+    # of one per message, and the encoders run back to back.
     def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
         if self.failure is None and not self._closed:
-            self._later.append((self._v2x, (t, kind, station, msg)))
+            self._pending.append((self._v2x, (t, kind, station, msg)))
 
     def request(self, ego: str, req) -> None:
         if self.failure is None and not self._closed:
-            self._later.append((self._request, (ego, req)))
+            self._pending.append((self._request, (ego, req)))
 
     def answer(self, ego: str, req, traj) -> None:
         if traj is not None and self.failure is None and not self._closed:
-            self._later.append((self._answer, (ego, req, traj)))
-
-    def _drain(self) -> None:
-        """Encode and queue for logging what `v2x`, `request` and `answer` queued; the first
-        failure stops the recording, named after the hook that queued it."""
-        later, self._later = self._later, []
-        for handler, args in later:
-            try:
-                handler(*args)
-            except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
-                self._fail(handler.__name__.lstrip("_"), exc)
-                return
+            self._pending.append((self._answer, (ego, req, traj)))
 
     def _v2x(self, t: float, kind: str, station: int, msg) -> None:
         ch, topic = self._route("v2x", (kind, station), topics.v2x, lambda x: self._json(x, kind))
@@ -355,8 +366,6 @@ class RunRecorder(RunObserver):
             self.cpu_time += thread_time() - c0
 
     def _close(self, keep: bool) -> None:
-        if self.failure is None and self._later:
-            self._drain()
         if self.failure is None:
             self._flush()
         for ch in self._channels.values():
