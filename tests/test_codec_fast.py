@@ -166,3 +166,28 @@ def test_decoded_arrays_do_not_share_the_callers_buffer():
     assert np.array_equal(back.x, x) and not back.x.flags.writeable
     with pytest.raises(ValueError):
         back.x.setflags(write=True)
+
+
+@pytest.mark.parametrize(
+    "values",
+    [
+        [13.89] * 77,
+        [0.0] * 6,
+        [-0.0] * 5,
+        [0.0, -0.0, 0.0, 0.0],
+        [-0.0, 0.0, 0.0, 0.0],
+        [math.inf] * 5,
+        [math.nan] * 5,
+        [1e300] * 4,
+        [5e-324] * 4,
+        [1.0, 1.0, 1.0, 2.0],
+    ],
+)
+def test_json_arrays_of_one_value_give_the_reference_bytes(values):
+    """The JSON text of an array of one finite value is written once and repeated."""
+    tr = traj(**{k: values for k in ("t", "x", "y", "heading", "speed", "accel", "curvature")})
+    ref, fast = both(lambda: encode(tr, "json"))
+    assert fast == ref
+    back = decode(fast, "json", expect=Trajectory)
+    assert np.array_equal(back.accel, values, equal_nan=True)
+    assert list(np.signbit(back.accel)) == list(np.signbit(values))

@@ -27,6 +27,7 @@ from itertools import chain
 from operator import attrgetter
 from typing import Any
 
+import msgspec
 import numpy as np
 from msgspec.structs import astuple
 
@@ -101,15 +102,33 @@ def _msgpack_array(arr: np.ndarray) -> bytes:
     return conv._array_to_bytes(arr)
 
 
-def _json_array(arr: np.ndarray) -> list:
+def _json_array(arr: np.ndarray) -> list | msgspec.Raw:
     if arr.__class__ is np.ndarray and arr.dtype == _LE_F8 and arr.ndim == 1:
         values = arr.tolist()
     else:
         values = np.asarray(arr, dtype=np.float64).tolist()
+    n = len(values)
+    if n > 3:
+        first = values[0]
+        if values.count(first) == n and first - first == 0.0:
+            # one finite value throughout (a speed limit, a corridor bound, zero curvature):
+            # its JSON text once, repeated -- the bytes msgspec gives for the list
+            if first != 0.0 or not np.signbit(arr).any():  # (0.0 == -0.0 for count)
+                text = _JSON_FLOAT_TEXT.get(first)
+                if text is None:
+                    text = _JSON_FLOAT_TEXT[first] = _json_encode(first)
+                    if len(_JSON_FLOAT_TEXT) > 4096:
+                        _JSON_FLOAT_TEXT.clear()
+                return msgspec.Raw(b"[" + b",".join([text] * n) + b"]")
     total = sum(values)
     if total - total == 0.0:
         return values
     return [conv._json_float(v) for v in values]
+
+
+_JSON_FLOAT_TEXT: dict[float, bytes] = {}
+"""float -> its JSON text (msgspec's), for the arrays of one value."""
+_json_encode = msgspec.json.Encoder().encode
 
 
 class _Family:
