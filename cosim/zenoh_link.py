@@ -72,7 +72,7 @@ class ZenohPlannerLink(PlannerLink):
         self.stats = LinkStats()
         self.failure_kind = ""
         """Event kind of the last None answer (`cosim.fallback`: missed-answer, planner-down)."""
-        self._answers: queue.Queue = queue.Queue()
+        self._answers: queue.SimpleQueue = queue.SimpleQueue()  # C: cheaper put and wake-up
         self._submitted: tuple[int, float] = (-1, 0.0)
         # a request is never dropped on a full transmit queue (Zenoh's default for a put): in
         # lockstep a dropped request or answer is a missed answer, a fallback, another log

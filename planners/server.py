@@ -102,7 +102,7 @@ class PlannerServer:
         self.session, self.keys, self.ego_id, self.planner = session, keys, ego_id, planner
         self.codec = codec
         self.stats = ServerStats()
-        self._inbox: queue.Queue = queue.Queue()
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()  # C: cheaper put and wake-up
         self._stop = threading.Event()
         # an answer is never dropped on a full transmit queue (`cosim.zenoh_link`)
         self._pub = session.declare_publisher(
