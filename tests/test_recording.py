@@ -568,3 +568,29 @@ def test_the_layout_shows_topics_the_recording_has():
     named |= {s["value"].split(".")[0] for s in panels["Plot!speed"]["paths"]}
     named |= {panels["RosOut!events"]["topicToRender"], panels["map!geo"]["followTopic"]}
     assert all(known.match(t) for t in named), [t for t in named if not known.match(t)]
+
+
+@pytest.mark.sumo
+def test_a_queued_hook_that_fails_stops_the_recording_under_its_name(tmp_path, monkeypatch):
+    """Requests are encoded when the recorder flushes (every `flush_every` steps); one that
+    fails there stops the recording as its own hook would have, and the run goes on."""
+    from cosim.recording import encode
+    from cosim.runner import run_scenario
+    from cosim.scenario import load_scenario
+
+    seen = []
+
+    def broken(self, req, codec):
+        seen.append(req.t)
+        if req.t >= 1.0:
+            raise ValueError("no JSON today")
+        return real(self, req, codec)
+
+    real = encode.WireEncoder.request
+    monkeypatch.setattr(encode.WireEncoder, "request", broken)
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
+    run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process", mcap=True)
+    assert min(seen) < 1.0 <= max(seen) < 1.1  # the first failing request ended it
+    assert not (run_dir / MCAP_NAME).exists() and result.t_end == pytest.approx(2.0)
+    (failed,) = [e for e in result.events if e.kind == "artefact-failed"]
+    assert "request: ValueError: no JSON today" in failed.detail
