@@ -308,11 +308,17 @@ class _Family:
         ego = _new(EgoState)
         ego.__dict__.update(zip(_EGO_FIELDS, self._floats(astuple(w.ego))))
         objects = []
-        for o in w.objects:
-            obj = _new(ObjectState)
-            values = astuple(o)
-            obj.__dict__.update(zip(_OBJ_FIELDS, values[:2] + self._floats(values[2:])))
-            objects.append(obj)
+        if self.json:
+            for o in w.objects:
+                obj = _new(ObjectState)
+                values = astuple(o)
+                obj.__dict__.update(zip(_OBJ_FIELDS, values[:2] + self._floats(values[2:])))
+                objects.append(obj)
+        else:  # msgspec gave floats already
+            for o in w.objects:
+                obj = _new(ObjectState)
+                obj.__dict__.update(zip(_OBJ_FIELDS, astuple(o)))
+                objects.append(obj)
         req = _new(PlanRequest)
         req.__dict__.update(
             run=w.run,
