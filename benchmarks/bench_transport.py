@@ -7,7 +7,8 @@
    p50 <= 0.3 ms. Each codec is timed with the reference converters of `v2x.codec_convert` (the
    codec before `v2x.codec_fast`, "before") and with the fast ones ("after"), alternately, in
    the same run, beside a bare Zenoh echo of the same bytes (no codec, no planner); the CPU time
-   of one encode + decode of the request and of the answer is printed for both. The same round
+   of one encode + decode of the request and of the answer (this thread's, best of rounds,
+   both converters alternately) is printed for both. The same round
    trip in secure mode: usrpwd + the per-run ACL on TCP (what a spawned planner gets by
    default), and mTLS + usrpwd + ACL on TLS (`cosim certs`).
 2. A separate-process planner (`cosim planner serve` with lane-follow) for comparison.
@@ -97,19 +98,23 @@ def converters(which: str) -> None:
     server_module.answered = _replaced_answer if reference else _FAST_ANSWER
 
 
-def codec_cpu(codec: str, n: int = 2000) -> float:
-    """CPU time of one encode + decode of the request and of a trivial answer [us]."""
+def codec_cpu(codec: str, n: int = 500, rounds: int = 5) -> float:
+    """CPU time of this thread for one encode + decode of the request and of a trivial answer
+    [us], the best of `rounds` rounds of n (thread time: Zenoh's own threads left out)."""
     from v2x.codec import decode, encode
 
     req = base_request()
     traj = Trivial().plan(req)
     for _ in range(50):
         decode(encode(req, codec), codec, expect=PlanRequest)
-    c0 = time.process_time()
-    for _ in range(n):
-        decode(encode(req, codec), codec, expect=PlanRequest)
-        decode(encode(traj, codec), codec, expect=Trajectory)
-    return (time.process_time() - c0) / n * 1e6
+    best = float("inf")
+    for _ in range(rounds):
+        c0 = time.thread_time()
+        for _ in range(n):
+            decode(encode(req, codec), codec, expect=PlanRequest)
+            decode(encode(traj, codec), codec, expect=Trajectory)
+        best = min(best, (time.thread_time() - c0) / n * 1e6)
+    return best
 
 
 def base_request():
@@ -279,7 +284,16 @@ def main(argv=None) -> int:
                 f"(encode + decode of request and answer) {cpu:.1f} us"
             )
         if len(impls) == 2:
-            print(f"    {codec}: after / before at p50 {fast['fast'] / fast['reference']:.2f}")
+            cpu = {}
+            for _ in range(3):  # alternately: a change of the machine's speed hits both
+                for impl in impls:
+                    converters(impl)
+                    cpu[impl] = min(cpu.get(impl, float("inf")), codec_cpu(codec))
+            print(
+                f"    {codec}: after / before at p50 {fast['fast'] / fast['reference']:.2f}; "
+                f"codec CPU per round trip, alternately: before {cpu['reference']:.1f} us, "
+                f"after {cpu['fast']:.1f} us (x{cpu['fast'] / cpu['reference']:.2f})"
+            )
         converters(judged)
         if codec == "msgpack":
             v.check(
