@@ -18,8 +18,9 @@ from .zenoh_link import LOCKSTEP_DEADLINE
 
 EXIT_ERROR = 2
 MCAP_BY_DEFAULT = False
-"""`cosim run` records run.mcap only with --mcap: the recording costs about its 10 % target of
-a run's time (`benchmarks/bench_recording.py`; figures in docs/recording.md)."""
+"""`cosim run` records run.mcap only with --mcap: the recorder's own share of a run is 9-10 %
+on this shared machine, not clearly under its 10 % target (`benchmarks/bench_recording.py`;
+figures in docs/recording.md)."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 
