@@ -19,13 +19,18 @@ uncertainty in the solver's problem (`chance`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
+import shapely
+from shapely.geometry import Polygon
 
+from hdmap.polyline import project_on_polyline
 from v2x.plan import ObjectClass, PlanRequest
 
 from ..vehicle.footprint import cog_to_centre
+from .chance import erfinv_factor
 from .predict import Prediction
 
 VRU_CLASSES = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
@@ -134,3 +139,90 @@ def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     h = h.copy()
     h[0] = cycle.x_init[2]
     return x, y, h
+
+
+MOVE_OVER_TAPER = 12.0
+"""The lateral shift of `move_over` builds up and eases off over this length of path [m]
+(0.6 m over 12 m: a lateral acceleration below 0.2 m/s^2 at 8 m/s)."""
+
+
+def move_over(request: PlanRequest, predictions, cfg) -> PlanRequest:
+    """The request with its reference path moved over within the lane, away from the
+    pedestrians and cyclists beside it, as a careful driver passes a walker at the kerb.
+
+    A VRU counts whose predicted disc stays at the lane's edge or beyond it (its centre within
+    its radius of the edge, or farther out) over the whole prediction and off the route's
+    crossings: one walking into the lane, or on the stripes, is for braking to yield to (the
+    solver's constraints, the zebra rule, `conflicts`). At each stage k of its prediction at
+    which the car can be beside it -- its arc length within the footprint's reach of the car
+    anywhere between standing where it is and the quickest comfortable pull-away
+    (`pull_away`) at that time -- the path is shifted so that the car's side keeps
+    `cfg.vru_clearance` from the disc beyond the chance back-off of the prediction's lateral
+    uncertainty at that stage (erfinv(1 - 2 epsilon) sqrt(2) sigma_k: the margin holds with
+    the probability the chance constraints give). The shift is full along the stretch where
+    the footprint overlaps the disc lengthwise (plus the margin), eases in and out over
+    `MOVE_OVER_TAPER`, and is at most the lane's room (its corridor less the car's half width
+    and `road_margin`); VRUs on both sides share it. The corridor edges, the curvature (so the
+    speed profile) and `s` stay the lane's. Returns the request itself when nothing moves."""
+    ref, ego = request.reference, request.ego
+    margin = cfg.vru_clearance
+    vrus = [pr for pr in predictions if pr.track.cls in VRU_CLASSES]
+    if margin <= 0.0 or not vrus:
+        return request
+    half_w = 0.5 * ego.width
+    kfac = erfinv_factor(cfg.epsilon) * math.sqrt(2.0)
+    front = ego.cog_to_front
+    rear = ego.length - ego.cog_to_front
+    (s0,), _ = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+    n = min(len(pr.mu) for pr in vrus) - 1
+    v_cap = max(request.target_speed, ego.speed, cfg.v_ref)
+    _, reach = pull_away(ego.speed, ego.accel, v_cap, n, cfg.dt, cfg.a_max, cfg.jerk_max)
+    stripes = [Polygon(np.column_stack([c.x, c.y])) for c in ref.crossings]
+    want_left = np.zeros(ref.s.size)
+    want_right = np.zeros(ref.s.size)
+    for pr in vrus:
+        radius = _capsule(pr)[3]
+        mu, sig = pr.mu[: n + 1], pr.sigma[: n + 1]
+        sk, dk = project_on_polyline(ref.x, ref.y, ref.s, mu[:, 0], mu[:, 1])
+        edge = np.where(
+            dk < 0.0, np.interp(sk, ref.s, ref.b_right), np.interp(sk, ref.s, ref.b_left)
+        )
+        if np.any(np.abs(dk) < edge - radius):
+            continue  # its path enters the lane: a crossing VRU
+        if any(np.any(shapely.contains_xy(poly, mu[:, 0], mu[:, 1])) for poly in stripes):
+            continue  # on a crossing
+        h = np.interp(sk, ref.s, ref.heading)
+        nx, ny = -np.sin(h), np.cos(h)
+        var = np.maximum(nx * nx * sig[:, 0] + 2.0 * nx * ny * sig[:, 1] + ny * ny * sig[:, 2], 0.0)
+        shift = margin + radius + half_w + kfac * np.sqrt(var) - np.abs(dk)
+        # the car's reference point at arc length s is beside the disc of stage k for s in
+        # [sk - front - r - margin, sk + rear + r + margin]; it can be in [s0, s0 + reach_k]
+        lo = sk - front - radius - margin
+        hi = sk + rear + radius + margin
+        k = np.flatnonzero((shift > 0.0) & (hi >= s0) & (lo <= s0 + reach))
+        if k.size == 0:
+            continue
+        dist = np.maximum(
+            np.maximum(lo[k, None] - ref.s[None, :], ref.s[None, :] - hi[k, None]), 0.0
+        )
+        ease = 0.5 * (1.0 + np.cos(np.pi * np.minimum(dist / MOVE_OVER_TAPER, 1.0)))
+        wanted = np.max(shift[k, None] * ease, axis=0)
+        target = want_left if dk[k[0]] < 0.0 else want_right
+        np.maximum(target, wanted, out=target)
+    if not (np.any(want_left > 0.0) or np.any(want_right > 0.0)):
+        return request
+    room_left = np.maximum(ref.b_left - half_w - cfg.road_margin, 0.0)
+    room_right = np.maximum(ref.b_right - half_w - cfg.road_margin, 0.0)
+    off = np.minimum(want_left, room_left) - np.minimum(want_right, room_right)
+    if not np.any(np.abs(off) > 1e-3):
+        return request
+    slope = np.gradient(off, ref.s) if ref.s.size > 1 else np.zeros_like(off)
+    moved = dataclasses.replace(
+        ref,
+        x=ref.x - off * np.sin(ref.heading),
+        y=ref.y + off * np.cos(ref.heading),
+        heading=ref.heading + np.arctan(slope),
+        b_left=ref.b_left - off,
+        b_right=ref.b_right + off,
+    )
+    return dataclasses.replace(request, reference=moved)

@@ -34,7 +34,7 @@ from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from ..base import Planner
 from .cycle import Cycle, prepare
-from .keepout import VRU_CLASSES, along_reference, conflicts, pull_away
+from .keepout import VRU_CLASSES, along_reference, conflicts, move_over, pull_away
 from .local import LocalPlan, LocalPlanner, braking_speeds, plan_samples, profile_guess
 from .predict import ObstacleTracker, predict
 from .problem import LocalSolver
@@ -262,6 +262,8 @@ class CaMpcPlanner(Planner):
             cfg.sigma_along_max,
         )
         self.last_predictions = preds
+        if cfg.vru_move_over:  # issue 21: move over within the lane, away from VRUs beside it
+            request = move_over(request, preds, cfg)
         lay = self.solver.layout
         # the nominal motion: the warm start, needing the window first (a cycle without
         # obstacles gives it)

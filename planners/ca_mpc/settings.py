@@ -178,6 +178,9 @@ class CaMpcSettings:
     """... counting a pedestrian this close to the crossing, standing or walking towards it [m] ..."""
     zebra_approach_time: float = 2.0
     """... or walking towards it and reaching it within this time [s] ..."""
+    zebra_clear_window: bool = True
+    """... or before the car could clear the crossing, pulling away at `a_max` and `jerk_max`,
+    if that takes longer (`zebra.clear_time`) ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
     vru_clearance: float = 0.5
@@ -185,7 +188,11 @@ class CaMpcSettings:
     away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
     over the next `vru_sweep_time` seconds (0: off) [m] ..."""
     vru_sweep_time: float = 3.0
-    """... [s]."""
+    """... [s] ..."""
+    vru_move_over: bool = True
+    """... and a car passing a VRU at the lane's edge or beyond it moves over within its lane
+    to keep that margin beyond the chance back-off of the VRU's lateral uncertainty, as far as
+    the lane allows (`keepout.move_over`)."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
@@ -242,6 +249,9 @@ class CaMpcSettings:
             approach=self.zebra_approach,
             decel_max=self.zebra_decel_max,
             approach_time=self.zebra_approach_time,
+            clear_window=self.zebra_clear_window,
+            clear_accel=self.a_max,
+            clear_jerk=self.jerk_max,
         )
 
 

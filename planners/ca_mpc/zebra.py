@@ -11,8 +11,13 @@ near edge while a pedestrian (from the V2X deliveries, as every obstacle) is
 - on the crossing's surface (within `on_tolerance` of it), unless it has passed the car's path
   and walks away from it, or
 - within `approach` of the surface, standing (waiting to cross) or walking towards it, or
-  walking towards it and due to reach it within `approach_time` (a brisk walker 5 m away
-  reaches the stripes before a car pulling away from the stop line has cleared them).
+  walking towards it and due to reach it before the car has cleared the crossing: within
+  `approach_time`, or within the time the car needs to clear it (its rear past the far edge)
+  pulling away as quickly as its comfort limits allow from its current speed (`clear_accel`,
+  `clear_jerk`), whichever is longer, for a walker on the car's side of the road (within
+  `approach` of its lane's edge). A driver does not drive onto a zebra that a walker on
+  the pavement will reach before the car is off it: she would stand at the kerb beside the
+  car, which hides her from the roadside unit, until it has gone (issue 21).
 
 The stop applies only where the car can still make it braking at no more than `decel_max`; a
 car past the stop line that can still stop before the stripes (one creeping up to them) stops
@@ -59,7 +64,13 @@ class ZebraRule:
     """The stop applies where braking at this deceleration still makes it [m/s^2]."""
     approach_time: float = 2.0
     """A pedestrian walking towards the surface who reaches it within this time is about to
-    cross [s]."""
+    cross [s] ..."""
+    clear_window: bool = True
+    """... or before the car has cleared the crossing, if that takes longer."""
+    clear_accel: float = 2.5
+    """The car's quickest comfortable acceleration when it clears a crossing [m/s^2] ..."""
+    clear_jerk: float = 4.0
+    """... and its jerk [m/s^3]."""
 
 
 @dataclass(frozen=True)
@@ -98,15 +109,53 @@ def zebra_stop(
             s_cog = s0 + min(v * v / (2.0 * CREEP_DECEL), max(edge - 0.05, 0.0))
         elif v * v > 2.0 * rule.decel_max * room:
             continue  # too late to stop before it: drive on (over it)
-        who = _yield_to(c, walkers, ref, ego.width, rule)
+        window = rule.approach_time
+        if rule.clear_window:
+            clear = c.s_out - s_front + ego.length
+            window = max(window, clear_time(v, ego.accel, request.target_speed, clear, rule))
+        who = _yield_to(c, walkers, ref, ego.width, rule, window)
         if who:
             return ZebraStop(s_cog=s_cog, crossing=c, who=who)
     return None
 
 
+def clear_time(v0: float, a0: float, v_cap: float, dist: float, rule: ZebraRule) -> float:
+    """Time [s] the car needs to cover `dist` [m] pulling away from (v0, a0) as quickly as
+    `rule.clear_accel` and `rule.clear_jerk` allow, up to `v_cap` (at least its speed)."""
+    from .keepout import pull_away
+
+    if dist <= 0.0:
+        return 0.0
+    dt, n = 0.1, 100
+    _, d = pull_away(v0, a0, max(v_cap, v0, 1.0), n, dt, rule.clear_accel, rule.clear_jerk)
+    k = int(np.searchsorted(d, dist))
+    if k > n:
+        return n * dt + (dist - d[-1]) / max(v_cap, v0, 1.0)
+    return k * dt
+
+
+def _window(ref, px: float, py: float, rule: ZebraRule, window: float) -> float:
+    """The time window for a walker at (px, py): `window` on the car's side of the road, where
+    its lane's edge is within `rule.approach` of her (she would wait at the kerb end beside
+    the car's lane), else `rule.approach_time` (the far kerb: the other lane lies between)."""
+    if window <= rule.approach_time:
+        return rule.approach_time
+    (s,), (d,) = project_on_polyline(ref.x, ref.y, ref.s, [px], [py])
+    edge = float(np.interp(s, ref.s, ref.b_left if d > 0.0 else ref.b_right))
+    return window if abs(d) <= edge + rule.approach else rule.approach_time
+
+
 def _yield_to(
-    c: Crossing, walkers: list[Prediction], ref, ego_width: float, rule: ZebraRule
+    c: Crossing,
+    walkers: list[Prediction],
+    ref,
+    ego_width: float,
+    rule: ZebraRule,
+    window: float | None = None,
 ) -> tuple:
+    """Keys of the walkers the car yields to at `c`; `window`: the time within which a walker
+    walking towards it who reaches it counts [s] (default `rule.approach_time`)."""
+    window = rule.approach_time if window is None else window
     poly = Polygon(np.column_stack([c.x, c.y]))
     out = []
     for p in walkers:
@@ -126,7 +175,7 @@ def _yield_to(
             )
             if not passed:
                 out.append(p.track.key)
-        elif dist <= max(rule.approach, speed * rule.approach_time):
+        elif dist <= max(rule.approach, speed * _window(ref, px, py, rule, window)):
             if speed < rule.toward_speed:
                 if dist <= rule.approach:
                     out.append(p.track.key)  # waiting at the kerb
@@ -136,7 +185,7 @@ def _yield_to(
             norm = math.hypot(nx, ny)
             toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
             if toward > rule.toward_speed and (
-                dist <= rule.approach or dist <= toward * rule.approach_time
+                dist <= rule.approach or dist <= toward * _window(ref, px, py, rule, window)
             ):
                 out.append(p.track.key)
     return tuple(sorted(out))
