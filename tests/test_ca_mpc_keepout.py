@@ -14,7 +14,7 @@ from exp1_helpers import arc_reference, closed_loop, ego_state, request
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.ca_mpc.keepout import clearances, conflicts, pull_away
+from planners.ca_mpc.keepout import clearances, conflicts, move_over, pull_away
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
@@ -132,6 +132,78 @@ def test_an_unreported_walker_heading_for_the_zebra_waits_at_its_kerb():
     assert pin_lost_walkers([stroll], request(3.0, ego, ref, 8.0), 2.5, 6.0, rule) == []
 
 
+# -- moving over within the lane -----------------------------------------------------------------
+MOVE_CFG = CaMpcSettings(v_ref_from_target=True)
+ROOM = 1.6 - HALF_W - MOVE_CFG.road_margin
+"""The helpers' lane (1.6 m each side of the reference) leaves the car this much room [m]."""
+
+
+def _moved(ego, preds, ref=None):
+    """The lateral shift of the reference [m] (positive left) on its samples, and the request."""
+    ref = arc_reference(None) if ref is None else ref
+    req = request(0.0, ego, ref, 8.3)
+    got = move_over(req, preds, MOVE_CFG)
+    assert np.array_equal(got.reference.s, ref.s)
+    return got.reference.y - ref.y, got
+
+
+def test_the_car_moves_over_for_a_walker_at_the_lane_edge_as_far_as_the_lane_allows():
+    """A walker standing on the kerb line 30 m ahead (her centre at the lane's right edge: a
+    car in the lane's centre would pass her at 0.34 m): the reference moves left by the lane's
+    room beside her, eases in and out over 12 m, and the corridor moves with it."""
+    ego = ego_state(0.0, 0.0, 0.0, 8.0)
+    off, got = _moved(ego, [_pred(30.0, -1.6)])
+    s = got.reference.s
+    beside = (s >= 30.0 - FRONT - 1.0) & (s <= 30.0 - REAR + 1.0)
+    assert np.allclose(off[beside], ROOM)
+    assert np.all(off >= -1e-12) and np.all(off <= ROOM + 1e-12)
+    assert np.allclose(off[(s < 10.0) | (s > 50.0)], 0.0)
+    assert np.allclose(got.reference.b_left, 1.6 - off)
+    assert np.allclose(got.reference.b_right, 1.6 + off)
+    # a car on the moved reference passes her at the margin and more; in the lane's centre
+    # it would not
+    pr = _pred(30.0, -1.6)
+    xs = np.array([30.0])
+    on_moved = clearances(got, xs, np.array([ROOM]), np.zeros(1), pr)[0]
+    in_centre = clearances(got, xs, np.zeros(1), np.zeros(1), pr)[0]
+    assert in_centre < MOVE_CFG.vru_clearance <= on_moved
+    # on a walker at the left edge, to the right
+    off_r, _ = _moved(ego, [_pred(30.0, 1.6)])
+    assert np.allclose(off_r, -off)
+
+
+@pytest.mark.parametrize(
+    "walker",
+    [
+        (30.0, -3.6, 0.0, 0.0),  # on the pavement, 2 m beyond the lane's edge: far enough
+        (30.0, -1.8, 0.0, 1.2),  # at the kerb, stepping into the lane: for braking to yield
+        (30.0, -0.5, 0.0, 0.0),  # in the lane
+        (-20.0, -1.6, 0.0, 0.0),  # at the kerb, behind the car
+    ],
+)
+def test_no_move_over_for_walkers_the_car_does_not_pass_beside(walker):
+    ego = ego_state(0.0, 0.0, 0.0, 8.0)
+    req = request(0.0, ego, arc_reference(None), 8.3)
+    assert move_over(req, [_pred(*walker)], MOVE_CFG) is req
+
+
+def test_no_move_over_for_a_walker_on_a_crossing_nor_for_a_standing_car_far_from_her():
+    ref = dataclasses.replace(arc_reference(None, b_left=4.8, b_right=1.6), crossings=(ZEBRA,))
+    ego = ego_state(0.0, 0.0, 0.0, 8.0)
+    req = request(0.0, ego, ref, 8.3)
+    # on the stripes in the other lane (4.8 m corridor to the left: she is beside the lane)
+    assert move_over(req, [_pred(42.0, 2.5, 0.0, 0.5)], MOVE_CFG) is req
+    # a standing car cannot reach a walker 60 m ahead within the 7 s prediction: no shift
+    standing = request(0.0, ego_state(0.0, 0.0, 0.0, 0.0), arc_reference(None), 8.3)
+    assert move_over(standing, [_pred(60.0, -1.6)], MOVE_CFG) is standing
+
+
+def test_walkers_at_both_edges_share_the_room():
+    ego = ego_state(0.0, 0.0, 0.0, 8.0)
+    off, _ = _moved(ego, [_pred(30.0, -1.6), _pred(30.0, 1.6, key=2)])
+    assert np.allclose(off, 0.0)
+
+
 # -- the planner ---------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def ca_mpc():
@@ -178,3 +250,28 @@ def test_a_standing_car_without_a_feasible_plan_stays_put_without_an_emergency()
     assert max(e.speed for e in egos) < 0.1
     assert planner.stats.statuses["emergency-braking"] == 0
     assert all(tr.status is not TrajectoryStatus.FAILED for tr in trajs)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("move", [True, False])
+def test_a_moving_car_moves_over_to_pass_a_walker_at_the_kerb_line_at_the_margin(move):
+    """Issue 21, stress variant 46: at 8 m/s the car passes a walker standing on the kerb line
+    (her centre on the lane's right edge, 30 m ahead) whose reports put her 0.4 m farther out,
+    on the pavement. Moving over within the lane, it passes her at the margin or more, at
+    speed; in the lane's centre (without moving over) it passes within the margin."""
+    planner = CaMpcPlanner(CaMpcSettings(v_ref_from_target=True, vru_move_over=move))
+    reported = lambda t: [(7, ObjectClass.PEDESTRIAN, 30.0, -2.0, 0.0, 0.0, 0.3, 0.6)]
+    _, _, egos = closed_loop(
+        planner, arc_reference(None), ego_state(0.0, 0.0, 0.0, 8.0), 8.3, 70, objects_at=reported
+    )
+    truth = _pred(30.0, -1.6)
+    req = request(0.0, EGO, arc_reference(None), 8.3)
+    one = lambda e: np.array([e])
+    gap = np.array([clearances(req, one(e.x), one(e.y), one(e.heading), truth)[0] for e in egos])
+    v = np.array([e.speed for e in egos])
+    assert egos[-1].x > 30.0 - REAR + 5.0 and v.min() > 7.0  # passed at speed
+    assert planner.stats.statuses["emergency-braking"] == 0
+    if move:
+        assert gap.min() >= planner.settings.vru_clearance
+    else:
+        assert gap.min() < planner.settings.vru_clearance

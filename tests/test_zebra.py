@@ -4,6 +4,7 @@ request's reference window, and the EXP1 planner yielding at them (planners.ca_m
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from hdmap.network import RoadNetwork
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
-from planners.ca_mpc.zebra import ZebraRule, zebra_stop
+from planners.ca_mpc.zebra import ZebraRule, clear_time, zebra_stop
 from sumo_nets import scenario_dir
 from v2x.plan import Crossing, ObjectClass
 
@@ -133,6 +134,44 @@ def test_no_stop_where_the_car_cannot_make_it_or_is_on_the_zebra():
     assert (
         zebra_stop(request(0.0, ego_state(0.0, 0.0, 0.0, 8.0), ref, 8.0), [bike], rule, 0.0) is None
     )
+
+
+ROAD_ZEBRA = Crossing(s_in=40.0, s_out=44.0, x=[40.0, 44.0, 44.0, 40.0], y=[-1.6, -1.6, 4.8, 4.8])
+"""A zebra over the whole road, kerb to kerb: the car's lane (y -1.6 .. 1.6) and the other lane,
+as urban-vru's (whose request corridor is the car's lane)."""
+
+
+def test_clear_time_is_the_quickest_comfortable_pull_away_over_the_distance():
+    rule = ZebraRule()
+    # from standing: 9.5 m (stop line, stripes, car length) at 2.5 m/s^2 and 4 m/s^3
+    t0 = clear_time(0.0, 0.0, 8.3, 9.5, rule)
+    assert math.sqrt(2.0 * 9.5 / 2.5) < t0 < math.sqrt(2.0 * 9.5 / 2.5) + 0.6
+    # faster cars clear the same distance sooner; at a constant 8.3 m/s, distance / speed
+    assert clear_time(4.0, 0.0, 8.3, 9.5, rule) < t0
+    assert clear_time(8.3, 0.0, 8.3, 16.6, rule) == pytest.approx(2.0, abs=0.1)
+    assert clear_time(3.0, 0.0, 8.3, 0.0, rule) == 0.0
+
+
+def test_a_walker_reaching_the_near_kerb_before_the_car_has_cleared_the_zebra_is_yielded_to():
+    """Issue 21 (stress variants 25, 34): a walker on the pavement beside the car's lane heads
+    for the zebra's kerb end, 2.6 s away; the car, 8 m before the stripes at 4 m/s, would need
+    2.7 s to clear them. With the rule's 2 s alone it drove on, stood on the stripes, and
+    she waited at the kerb end beside it, hidden by it. Now it yields; not to the same walker
+    on the far pavement (the other lane lies between her and the car)."""
+    ref = dataclasses.replace(arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA,))
+    ego = ego_state(40.0 - 8.0 - 1.95, 0.0, 0.0, 4.0)
+    s0 = ego.x
+    near = _walker(35.5, -2.6, 1.8, 0.0)
+    dist = math.hypot(4.5, 1.0)
+    arrive = dist / (1.8 * 4.5 / dist)
+    clear = clear_time(4.0, 0.0, 8.3, ROAD_ZEBRA.s_out - (s0 + 1.95) + ego.length, ZebraRule())
+    assert ZebraRule().approach_time < arrive < clear
+    req = request(0.0, ego, ref, 8.3)
+    got = zebra_stop(req, [near], ZebraRule(), s0)
+    assert got is not None and got.who == (near.track.key,)
+    assert zebra_stop(req, [near], ZebraRule(clear_window=False), s0) is None  # as before
+    far = _walker(35.5, 5.8, 1.8, 0.0)
+    assert zebra_stop(req, [far], ZebraRule(), s0) is None
 
 
 def _crossing_walker(t):
