@@ -167,11 +167,13 @@ def test_a_walker_reaching_the_near_kerb_before_the_car_has_cleared_the_zebra_is
     clear = clear_time(4.0, 0.0, 8.3, ROAD_ZEBRA.s_out - (s0 + 1.95) + ego.length, ZebraRule())
     assert ZebraRule().approach_time < arrive < clear
     req = request(0.0, ego, ref, 8.3)
-    got = zebra_stop(req, [near], ZebraRule(), s0)
+    rule = ZebraRule(clear_window=True)
+    got = zebra_stop(req, [near], rule, s0)
     assert got is not None and got.who == (near.track.key,)
-    assert zebra_stop(req, [near], ZebraRule(clear_window=False), s0) is None  # as before
+    assert zebra_stop(req, [near], ZebraRule(), s0) is None  # the default: 2 s, as before
     far = _walker(35.5, 5.8, 1.8, 0.0)
-    assert zebra_stop(req, [far], ZebraRule(), s0) is None
+    assert zebra_stop(req, [far], rule, s0) is None
+    assert CaMpcSettings(zebra_clear_window=True).zebra_rule.clear_window
 
 
 def _crossing_walker(t):

@@ -148,7 +148,8 @@ MOVE_OVER_TAPER = 12.0
 
 def move_over(request: PlanRequest, predictions, cfg) -> PlanRequest:
     """The request with its reference path moved over within the lane, away from the
-    pedestrians and cyclists beside it, as a careful driver passes a walker at the kerb.
+    pedestrians and cyclists beside it, as a careful driver passes a walker at the kerb (the
+    planner setting `vru_move_over`, off by default).
 
     A VRU counts whose predicted disc stays at the lane's edge or beyond it (its centre within
     its radius of the edge, or farther out) over the whole prediction and off the route's

@@ -178,9 +178,11 @@ class CaMpcSettings:
     """... counting a pedestrian this close to the crossing, standing or walking towards it [m] ..."""
     zebra_approach_time: float = 2.0
     """... or walking towards it and reaching it within this time [s] ..."""
-    zebra_clear_window: bool = True
+    zebra_clear_window: bool = False
     """... or before the car could clear the crossing, pulling away at `a_max` and `jerk_max`,
-    if that takes longer (`zebra.clear_time`) ..."""
+    if that takes longer (`zebra.clear_time`; off by default: over issue 21's 50 stress
+    variants, with `vru_move_over`, it fixed the five misses of main and brought new ones,
+    7 collisions and a time to pass p95 of 27.6 s, see the EXP1 doc's "Under stress") ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
     vru_clearance: float = 0.5
@@ -189,10 +191,10 @@ class CaMpcSettings:
     over the next `vru_sweep_time` seconds (0: off) [m] ..."""
     vru_sweep_time: float = 3.0
     """... [s] ..."""
-    vru_move_over: bool = True
+    vru_move_over: bool = False
     """... and a car passing a VRU at the lane's edge or beyond it moves over within its lane
     to keep that margin beyond the chance back-off of the VRU's lateral uncertainty, as far as
-    the lane allows (`keepout.move_over`)."""
+    the lane allows (`keepout.move_over`; off by default, as `zebra_clear_window`)."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is

@@ -11,12 +11,12 @@ near edge while a pedestrian (from the V2X deliveries, as every obstacle) is
 - on the crossing's surface (within `on_tolerance` of it), unless it has passed the car's path
   and walks away from it, or
 - within `approach` of the surface, standing (waiting to cross) or walking towards it, or
-  walking towards it and due to reach it before the car has cleared the crossing: within
-  `approach_time`, or within the time the car needs to clear it (its rear past the far edge)
+  walking towards it and due to reach it within `approach_time`; with `clear_window` (off by
+  default), a walker on the car's side of the road (within `approach` of its lane's edge) also
+  while she reaches it within the time the car needs to clear it (its rear past the far edge)
   pulling away as quickly as its comfort limits allow from its current speed (`clear_accel`,
-  `clear_jerk`), whichever is longer, for a walker on the car's side of the road (within
-  `approach` of its lane's edge). A driver does not drive onto a zebra that a walker on
-  the pavement will reach before the car is off it: she would stand at the kerb beside the
+  `clear_jerk`), if that is longer: a driver does not drive onto a zebra that a walker on the
+  pavement will reach before the car is off it, as she would stand at the kerb beside the
   car, which hides her from the roadside unit, until it has gone (issue 21).
 
 The stop applies only where the car can still make it braking at no more than `decel_max`; a
@@ -65,8 +65,9 @@ class ZebraRule:
     approach_time: float = 2.0
     """A pedestrian walking towards the surface who reaches it within this time is about to
     cross [s] ..."""
-    clear_window: bool = True
-    """... or before the car has cleared the crossing, if that takes longer."""
+    clear_window: bool = False
+    """... or before the car has cleared the crossing, if that takes longer (off by default:
+    the planner setting `zebra_clear_window`)."""
     clear_accel: float = 2.5
     """The car's quickest comfortable acceleration when it clears a crossing [m/s^2] ..."""
     clear_jerk: float = 4.0
