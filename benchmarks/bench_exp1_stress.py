@@ -20,7 +20,7 @@ and one verdict line per target: 0 collisions; clearance while moving >= the pla
 standing. Exit status (benchmarks/verdict.py): 0 once every verdict was reached, met or missed;
 1 when one could not be (a variant failed to run). `--quick`: 2 variants.
 
-    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--out runs/bench-exp1-stress] [--resume] [--quick] [--json FILE]
+    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--out runs/bench-exp1-stress] [--resume] [--quick] [--json FILE] [--planner-option KEY=VALUE ...]
 
 `--resume` completes a batch directory that was interrupted (the finished variants are kept).
 Wall-clock figures depend on the machine's load, printed with them.
@@ -138,6 +138,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="runs/bench-exp1-stress")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument(
+        "--planner-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a ca-mpc option over the scenario's (VALUE as JSON: true, 0.5, ...); repeatable",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
@@ -147,8 +154,18 @@ def main(argv: list[str] | None = None) -> int:
     from cosim.batch.run import BatchConfig, run_batch
     from planners.ca_mpc.settings import CaMpcSettings
 
+    options = {}
+    for item in args.planner_option:
+        key, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--planner-option needs KEY=VALUE, got '{item}'")
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key] = value
     cfg = BatchConfig(
         scenario="urban-vru",
+        planner_options=options,
         variants=args.variants,
         out=Path(args.out),
         seed=args.seed,
@@ -170,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = summary(per, CaMpcSettings().vru_clearance, verdicts)
     print(
         f"bench_exp1_stress: urban-vru --space stress, {args.variants} variants (seed "
-        f"{args.seed}), {args.jobs} jobs: wall {wall:.0f} s (per variant: median "
+        f"{args.seed}), {args.jobs} jobs{f', planner options {options}' if options else ''}: wall {wall:.0f} s (per variant: median "
         f"{_median(runs):.0f} s, max {max(runs, default=float('nan')):.0f} s); load "
         f"{load0[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end"
     )
