@@ -250,10 +250,10 @@ def main(argv=None) -> int:
     ap.add_argument("--jit", action="store_true")
     ap.add_argument("--no-tmpc", action="store_true")
     ap.add_argument(
-        "--baseline",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="also run the code before issue 22 (one planner: CaMpcPlanner(legacy=True); "
+        "--no-baseline",
+        dest="baseline",
+        action="store_false",
+        help="skip the baseline; by default the script also runs the code before issue 22 (one planner: CaMpcPlanner(legacy=True); "
         "T-MPC: one process per planner, legacy guidance) and print both, same run",
     )
     ap.add_argument(
