@@ -141,7 +141,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--planner-option",
         action="append",
-        default=[],
         metavar="KEY=VALUE",
         help="a ca-mpc option over the scenario's (VALUE as JSON: true, 0.5, ...); repeatable",
     )
@@ -155,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     from planners.ca_mpc.settings import CaMpcSettings
 
     options = {}
-    for item in args.planner_option:
+    for item in args.planner_option or ():
         key, sep, value = item.partition("=")
         if not sep:
             ap.error(f"--planner-option needs KEY=VALUE, got '{item}'")
