@@ -266,8 +266,9 @@ class TMpcSettings:
     unguided: bool = True
     """Also run one local planner without homotopy constraints."""
     workers: int = -1
-    """Worker processes solving the local planners at the same time: -1 = one per local
-    planner, 0 = solve them one after another in this process."""
+    """Worker processes solving the local planners at the same time, one shared pool: -1 = as
+    many as cores, at most one per local planner; N = N workers; 0 = solve them one after
+    another in this process."""
     consistency_bonus: float = 0.15
     """The local planner of last cycle's executed homotopy class has its cost scaled by
     (1 - consistency_bonus) when choosing [-]."""
