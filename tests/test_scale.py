@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -285,7 +286,20 @@ def test_quantize_cam_is_the_codecs_quantize():
 @pytest.mark.sumo
 def test_snapshot_columns_are_the_per_actor_snapshot():
     """urban-vru (cars, cyclists, walkers; an ego placed by moveToXY): every step's snapshot
-    from columns equals the per-actor one, bit for bit."""
+    from columns equals the per-actor one, bit for bit.
+
+    In a child process: with libsumo 1.28, a simulation with walkers and a moveToXY ego, closed,
+    makes the next moveToXY simulation of the same process crash in simulationStep (measured:
+    urban-vru then urban-vru or wet-evasion, exit 139), and this test's worker would take its
+    next module's tests down with it. The batch runs each variant in its own process anyway."""
+    done = subprocess.run(
+        [sys.executable, __file__, "snapshot"], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.strip() == "snapshots equal", done.stdout
+
+
+def _compare_snapshots() -> None:
     from cosim.scenario import load_scenario
     from cosim.world import SumoWorld
 
@@ -308,3 +322,9 @@ def test_snapshot_columns_are_the_per_actor_snapshot():
                 fx, fy = a.ego_front[ego.id]
                 w.move_ego(ego.id, fx + 0.4, fy, 0.0, 8.0)
     assert len(kinds) >= 2  # vehicles and VRUs were compared
+    print("snapshots equal")
+
+
+if __name__ == "__main__" and sys.argv[1:] == ["snapshot"]:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    _compare_snapshots()
