@@ -1,10 +1,10 @@
-"""Chance-constraint audit (EXP1, EXP8): how often the realised position of a road user fell
+"""Chance-constraint audit: how often the realised position of a road user fell
 outside the region the ego's planner believed it kept clear, against the risk it declares.
 
 The belief is the planner's own, rebuilt from the PlanRequests it was sent (after the features
-shaped them) with the planner's own code (`planners.belief.chance_belief`: the CA-MPC and T-MPC's
-tracker, Gaussian prediction and back-off, eq. 2.7; the MPCC's constant-velocity circles, eq.
-5.11); the core names no planner.
+shaped them) with the planner's own code (`planners.belief.chance_belief(name, options)`: the
+planners package knows which planner believes what);
+the core names no planner and no experiment.
 
 Each request is checked AUDIT_TAUS ahead (the stages of the planner's horizon nearest to them,
 within it), for the road users (not static objects) within AUDIT_RANGE of the ego. A track is
@@ -26,8 +26,8 @@ AUDIT_TAUS = (0.5, 1.0, 1.5, 2.0)
 AUDIT_RANGE = 60.0
 """Road users within this centre distance of the ego at the request are audited [m]."""
 MATCH_GATE = 1.5
-"""A track is the road user nearest to its reported position within this [m] (the CA-MPC
-tracker's own merge gate)."""
+"""A track is the road user nearest to its reported position within this [m] (the merge gate
+of the planners' trackers)."""
 HISTORY = 5.0
 """Ground truth kept for matching reports to road users [s] (reports are younger than the
 track timeout plus the V2X latency)."""
@@ -52,7 +52,7 @@ class _Pending:
     vru: bool
     mu: tuple[float, float]
     sigma: tuple[float, float, float]
-    """(s_xx, s_xy, s_yy) [m^2]; the MPCC's isotropic var as (var, 0, var)."""
+    """(s_xx, s_xy, s_yy) [m^2]; an isotropic variance var as (var, 0, var)."""
 
 
 @dataclass
