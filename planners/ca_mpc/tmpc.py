@@ -40,7 +40,7 @@ import numpy as np
 from v2x.plan import PlanRequest, Trajectory
 
 from ..base import Planner
-from .cycle import Cycle, prepare
+from .cycle import Cycle, Frame, prepare
 from .guidance import (
     GuidancePath,
     classify,
@@ -187,19 +187,12 @@ class WorkerPool:
 
 
 @dataclass(frozen=True, eq=False)
-class JobCycle:
+class JobCycle(Frame):
     """What a worker's solve needs of a `Cycle` (the warm start's frame, the stop bound and,
     for a job that may retry from a yielding guess, the cycle's parameters): a `SharedPool`
     sends this instead of the whole cycle (its predictions, window and zebra pickle ten times
     slower than these arrays)."""
 
-    t: float
-    x_init: np.ndarray
-    s_ref: np.ndarray
-    x_ref: np.ndarray
-    y_ref: np.ndarray
-    heading_ref: np.ndarray
-    d0: float
     s_max: float
     params: np.ndarray | None
 
