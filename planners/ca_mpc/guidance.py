@@ -218,9 +218,7 @@ def candidates(
     tau = dt * np.arange(n + 1)
     s0, d0, v0 = cycle.x_init[6], cycle.d0, cycle.x_init[3]
     b_l, b_r = road_bounds(cycle)
-    offsets = sorted(
-        {min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets}
-    )
+    offsets = _lateral_offsets(tcfg, (b_l, b_r), half_width)
     factors = np.asarray(tcfg.speed_factors, dtype=float)
     nf, no = factors.size, len(offsets)
     v = np.empty((nf, n + 1))
@@ -272,6 +270,12 @@ def _to_xy_many(cycle: Cycle, s: np.ndarray, d: np.ndarray) -> np.ndarray:
     return _to_xy(cycle, s.ravel(), d.ravel()).reshape(shape + (2,))
 
 
+def _lateral_offsets(tcfg: TMpcSettings, bounds: tuple[float, float], half_width: float):
+    """The candidates' end offsets, each kept within the road bounds (left, right), sorted."""
+    b_l, b_r = bounds
+    return sorted({min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets})
+
+
 def _candidates_one_by_one(
     cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float, half_width: float
 ) -> list[GuidancePath]:
@@ -279,9 +283,7 @@ def _candidates_one_by_one(
     tau = dt * np.arange(n + 1)
     s0, d0, v0 = cycle.x_init[6], cycle.d0, cycle.x_init[3]
     b_l, b_r = road_bounds(cycle)
-    offsets = sorted(
-        {min(max(o, -b_r + half_width), b_l - half_width) for o in tcfg.lateral_offsets}
-    )
+    offsets = _lateral_offsets(tcfg, (b_l, b_r), half_width)
     frenet = obstacles_frenet(cycle, cycle.predictions)
     out = []
     for f in tcfg.speed_factors:
