@@ -59,6 +59,31 @@ def _deterministic(section, wall: frozenset):
     return section
 
 
+def _differences(a, b, path=""):
+    """The paths (and values) at which two nested metric sections differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [
+            d
+            for k in sorted(set(a) | set(b), key=str)
+            for d in _differences(a.get(k), b.get(k), f"{path}/{k}")
+        ]
+    return [] if a == b else [(path, a, b)]
+
+
+def _log_differences(a: pd.DataFrame, b: pd.DataFrame):
+    """The shapes, or per differing column its first differing row and values."""
+    if a.shape != b.shape or list(a.columns) != list(b.columns):
+        return (a.shape, b.shape, list(a.columns), list(b.columns))
+    out = []
+    for c in a.columns:
+        x, y = a[c].to_numpy(), b[c].to_numpy()
+        same = (x == y) | (pd.isna(x) & pd.isna(y))
+        if not same.all():
+            i = int((~same).argmax())
+            out.append((c, int((~same).sum()), a["t"].iloc[i], x[i], y[i]))
+    return out
+
+
 def test_every_feature_is_registered_once_with_its_own_label():
     labels = [f.experiment for f in FEATURES.values() if f.experiment]
     assert len(labels) == len(set(labels))
@@ -99,9 +124,11 @@ def test_feature_contract(feature_runs, tmp_path):
     assert all(isinstance(row[c], float) for c in cols)
     # deterministic: the same scenario twice gives the same section and the same log
     wall = f.wall_clock_metrics
-    assert _deterministic(m["run"][name], wall) == _deterministic(m2["run"][name], wall)
+    a, b = _deterministic(m["run"][name], wall), _deterministic(m2["run"][name], wall)
+    assert a == b, f"{name}: the section differs between two runs: {_differences(a, b)}"
     cols_nd = list(NONDETERMINISTIC_COLUMNS)
-    assert res.log.drop(columns=cols_nd).equals(res2.log.drop(columns=cols_nd))
+    la, lb = res.log.drop(columns=cols_nd), res2.log.drop(columns=cols_nd)
+    assert la.equals(lb), f"{name}: the log differs between two runs: {_log_differences(la, lb)}"
     # its tables and artefacts are written, and metrics.json takes them
     for stem, frame in res.features[name].frames().items():
         frame.to_parquet(tmp_path / f"{stem}.parquet")

@@ -47,9 +47,17 @@ def _corners(rows: pd.DataFrame, params) -> np.ndarray:
 
 
 def evasion_ego_metrics(
-    rows: pd.DataFrame, base: dict, friction: float, params, road, tolerance: float
+    rows: pd.DataFrame,
+    base: dict,
+    friction: float,
+    params,
+    road,
+    tolerance: float,
+    solves: int | None = None,
 ) -> dict:
-    """EXP8 figures of one ego from its log rows and its general metrics `base`."""
+    """EXP8 figures of one ego from its log rows and its general metrics `base`; `solves`: the
+    solver calls its planner reported (None: the answers in the log, told apart by their wall
+    clock, which is not deterministic)."""
     a_lat = np.abs(rows["a_lat"].to_numpy(dtype=float))
     beta = np.abs(rows["beta"].to_numpy(dtype=float))
     yaw = np.abs(rows["yaw_rate"].to_numpy(dtype=float))
@@ -81,11 +89,18 @@ def evasion_ego_metrics(
         out["solve_time_median"] = float(np.median(st))
         out["solve_time_p99"] = float(np.percentile(st, 99))
         out["solve_time_max"] = float(st.max())
-        out["solves"] = int(st.size)
+        out["solves"] = int(st.size) if solves is None else solves
     else:
         out["solve_time_median"] = out["solve_time_p99"] = out["solve_time_max"] = None
-        out["solves"] = 0
+        out["solves"] = 0 if solves is None else solves
     return out
+
+
+def _solver_calls(result, eid: str) -> int | None:
+    """The solver calls the ego's planner reported (in process or from its process alike)."""
+    ego = result.egos.get(eid)
+    reported = getattr(ego, "reported", None)
+    return len(reported.solve_times) if reported is not None else None
 
 
 def evasion_metrics(result, egos: dict, tolerance: float = DEPARTURE_TOLERANCE) -> dict:
@@ -95,7 +110,13 @@ def evasion_metrics(result, egos: dict, tolerance: float = DEPARTURE_TOLERANCE) 
     params = result.scenario.vehicle
     return {
         eid: evasion_ego_metrics(
-            result.log[result.log["ego"] == eid], egos[eid], friction, params, road, tolerance
+            result.log[result.log["ego"] == eid],
+            egos[eid],
+            friction,
+            params,
+            road,
+            tolerance,
+            _solver_calls(result, eid),
         )
         for eid in egos
     }
