@@ -121,7 +121,7 @@ def run_scenario(
     :param pcap: write the run's V2X traffic to this pcap file (ETSI UPER in GeoNetworking /
         BTP-B, `cosim.v2x_capture`); its frame count goes to metrics["run"]["v2x"]["pcap_frames"]
         (and the messages left out to "pcap_encode_errors"; the Zenoh publisher's counts to
-        "published" and "publish_encode_errors")
+        "published", "unheard" (not encoded: no subscriber) and "publish_encode_errors")
     :param generated: a folder of files made for this run (generated traffic): moved into the
         run directory as `generated/`, and every path into it in settings.json rewritten to
         the run directory's copy, so the run reproduces from its own directory
@@ -199,6 +199,7 @@ def run_scenario(
             metrics["run"]["v2x"]["pcap_encode_errors"] = capture.encode_errors
         if publish is not None:
             metrics["run"]["v2x"]["published"] = publish.published
+            metrics["run"]["v2x"]["unheard"] = publish.unheard
             metrics["run"]["v2x"]["publish_encode_errors"] = publish.encode_errors
         write_json(scratch / "metrics.json", metrics)
         plain = to_plain(scenario)

@@ -93,7 +93,8 @@ class V2xLayer:
     :param scenario: the scenario (its `[v2x]` and `[[rsu]]` tables)
     :param network: the run's RoadNetwork (for lat/lon)
     :param rng: the run's generator for the channel and the sensors
-    :param publish: callable(kind, station, message) putting a message on Zenoh, or None
+    :param publish: callable(kind, station, message) putting a message on Zenoh, or None; its
+        `listened` (if it has one) False while nobody subscribes, so unreached CAMs are not built
     :param tap: callable(t, kind, station, message, latitude, longitude) seeing every message
         as it is sent, with the sender's position (e.g. `cosim.v2x_capture.V2xCapture`), or None
     :param vectorised: the connected vehicles' CAMs by `CamFleet` (all stations at once, a CAM
@@ -343,7 +344,9 @@ class V2xLayer:
             arrivals = np.zeros((len(sending), 0))
             if receivers:
                 arrivals = self._draw(t, x[sending], y[sending], ego_xy, receivers)
-            see_all = self.publish is not None or self.tap is not None
+            see_all = self.tap is not None or (
+                self.publish is not None and getattr(self.publish, "listened", True)
+            )
             reached = np.isfinite(arrivals).any(axis=1)
             for m in np.flatnonzero(reached) if not see_all else range(len(sending)):
                 j = sending[m]

@@ -145,7 +145,13 @@ class V2xPublisher:
     """Puts every V2X message the run generates on `events/RUN/v2x/{cam,cpm,denm}/STATION`, in
     a V2X codec (`v2x.v2x_codec`: "etsi-uper", "msgpack" or "json") announced in the sample's
     encoding. A message the codec cannot carry is counted (`encode_errors`) and not sent: a
-    run never stops on it."""
+    run never stops on it.
+
+    Only what someone hears is encoded and put: Zenoh's matching status tells whether any
+    subscriber matches a key (`listened`: any of the run's V2X keys, kept by a matching listener
+    on `events/RUN/v2x/**`; then each message's own key), so a run nobody monitors spends
+    nothing on its messages (`unheard` counts them). What the egos receive does not depend on
+    it: their messages go through the V2X layer, not through this publisher."""
 
     def __init__(self, session, keys: Keys, codec: str = "msgpack") -> None:
         self.session, self.keys, self.codec = session, keys, check_codec(codec)
@@ -154,15 +160,30 @@ class V2xPublisher:
             codec_uper.spec()  # compiled before the run, not in its first step
         self._pubs: dict[str, object] = {}
         self.published = 0
+        self.unheard = 0
+        """Messages not encoded: no subscriber matched their key."""
         self.encode_errors = 0
+        self._probe = session.declare_publisher(keys.v2x_all())
+        self.listened = bool(self._probe.matching_status.matching)
+        """Whether any subscriber matches one of the run's V2X keys (kept up to date)."""
+        self._listener = self._probe.declare_matching_listener(self._on_matching)
         self.lane_count = None
         """edge id -> number of lanes, for the DENMs' closed lanes in etsi-uper (None: not sent)."""
 
+    def _on_matching(self, status) -> None:
+        self.listened = bool(status.matching)
+
     def __call__(self, kind: str, station: int, message) -> None:
+        if not self.listened:
+            self.unheard += 1
+            return
         key = self.keys.v2x(kind, station)
         pub = self._pubs.get(key)
         if pub is None:
             pub = self._pubs[key] = self.session.declare_publisher(key)
+        if not pub.matching_status.matching:
+            self.unheard += 1
+            return
         try:
             payload = encode_message(message, self.codec, lane_count=self.lane_count)
         except CodecError as exc:
@@ -173,8 +194,8 @@ class V2xPublisher:
         self.published += 1
 
     def close(self) -> None:
-        for pub in self._pubs.values():
+        for handle in (self._listener, self._probe, *self._pubs.values()):
             try:
-                pub.undeclare()
+                handle.undeclare()
             except Exception:
                 pass

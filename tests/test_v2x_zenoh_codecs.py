@@ -82,6 +82,31 @@ def test_each_codec_is_announced_and_read_by_its_announcement(pair, codec):
         sub.close()
 
 
+def test_only_messages_someone_subscribes_to_are_encoded_and_put(pair):
+    a, b = pair
+    keys = Keys("monitored")
+    pub = V2xPublisher(a, keys, "msgpack")
+    other = DENM  # station 1001
+    try:
+        assert not pub.listened
+        pub("cam", KNOWN.station_id, KNOWN)
+        assert (pub.published, pub.unheard) == (0, 1)
+        # a monitor of one station's CAMs: its messages are put, the others' are not
+        got = []
+        one = b.declare_subscriber(keys.v2x("cam", KNOWN.station_id), got.append)
+        assert wait_for(lambda: pub.listened)
+        pub("cam", KNOWN.station_id, KNOWN)
+        pub("denm", other.station_id, other)
+        assert (pub.published, pub.unheard) == (1, 2)
+        assert wait_for(lambda: len(got) == 1)
+        one.undeclare()
+        assert wait_for(lambda: not pub.listened)
+        pub("cam", KNOWN.station_id, KNOWN)
+        assert (pub.published, pub.unheard) == (1, 3)
+    finally:
+        pub.close()
+
+
 def test_undecodable_payloads_are_dropped_and_counted(pair):
     a, b = pair
     keys = Keys("hostile")
