@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
 LOG_COLUMNS = (
@@ -50,30 +51,49 @@ NONDETERMINISTIC_COLUMNS = ("solve_time",)
 and Dask; `tests/test_determinism.py`). The one place that names them."""
 
 
+TRAFFIC_COLUMNS = ("t", "id", "cls", "x", "y", "speed")
+"""The traffic log's columns: one row per road user and recorded step."""
+
+
 @dataclass
 class Recorder:
     """Accumulates rows column-wise and turns them into DataFrames at the end."""
 
     _log: dict[str, list] = field(default_factory=lambda: {c: [] for c, _ in LOG_COLUMNS})
-    _traffic: dict[str, list] = field(
-        default_factory=lambda: {c: [] for c in ("t", "id", "cls", "x", "y", "speed")}
-    )
+    _traffic: list[tuple] = field(default_factory=list)
+    """Per recorded step: (t, ids, classes, x, y, speed), the snapshot's columns as they are."""
 
     def ego_row(self, **values) -> None:
         for c, _ in LOG_COLUMNS:
             self._log[c].append(values[c])
 
     def traffic(self, t: float, ids, classes, xs, ys, speeds) -> None:
-        n = len(ids)
-        self._traffic["t"].extend([t] * n)
-        self._traffic["id"].extend(ids)
-        self._traffic["cls"].extend(c.value for c in classes)
-        self._traffic["x"].extend(xs.tolist())
-        self._traffic["y"].extend(ys.tolist())
-        self._traffic["speed"].extend(speeds.tolist())
+        """The road users of one step, kept as the snapshot's columns (copied: a snapshot may
+        reuse its buffers) and joined into one frame at the end."""
+        self._traffic.append(
+            (t, tuple(ids), tuple(classes), np.array(xs), np.array(ys), np.array(speeds))
+        )
 
     def log_frame(self) -> pd.DataFrame:
         return pd.DataFrame(self._log)
 
     def traffic_frame(self) -> pd.DataFrame:
-        return pd.DataFrame(self._traffic)
+        steps = self._traffic
+        if not steps:
+            return pd.DataFrame({c: [] for c in TRAFFIC_COLUMNS})
+        n = np.array([len(s[1]) for s in steps], dtype=np.int64)
+        value = {c: c.value for c in {c for s in steps for c in set(s[2])}}
+
+        def column(i: int) -> np.ndarray:
+            return np.concatenate([s[i] for s in steps])
+
+        return pd.DataFrame(
+            {
+                "t": np.repeat(np.array([s[0] for s in steps], dtype=float), n),
+                "id": [vid for s in steps for vid in s[1]],
+                "cls": [value[c] for s in steps for c in s[2]],
+                "x": column(3),
+                "y": column(4),
+                "speed": column(5),
+            }
+        )
