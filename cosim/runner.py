@@ -127,7 +127,7 @@ def run_scenario(
         the run directory's copy, so the run reproduces from its own directory
     :param provenance: how a user's route and traffic were made (settings.json "provenance")
     :param mcap: record the run to `run.mcap` in the run directory (`cosim.recording`; `cosim
-        run` does unless --no-mcap, batch variants do not); a recording that fails mid-run is an
+        run` does with --mcap, `cosim.cli.MCAP_BY_DEFAULT`; batch variants do not); a recording that fails mid-run is an
         `artefact-failed` event, never a lost run
     :param foxglove: (host, port): serve the recording's channels live over the Foxglove
         WebSocket protocol while the run goes (started before anything else, so that a port in
