@@ -62,7 +62,7 @@ class TimedPlanner:
         traj = self.inner.plan(req)
         self.times.append(time.perf_counter() - t0)
         self.cpu.append(time.process_time() - c0)
-        st = self.inner._solver.stats()
+        st = self.inner.solver_stats()
         self.iters.append(int(st.get("iter_count", 0)))
         pieces = sum(v for k, v in st.items() if k.startswith("t_wall_"))
         self.solver.append(float(st.get("t_wall_total", pieces)))

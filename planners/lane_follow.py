@@ -81,13 +81,79 @@ def _interp1(x: float, xs: list[float], ys: list[float]) -> float:
     return ys[i - 1] + w * (ys[i] - ys[i - 1])
 
 
+class ReferenceProjector:
+    """`hdmap.polyline.project_on_polyline` onto one reference window with its per-segment
+    terms (differences, squared lengths) computed once: the same operations in the same order,
+    so the results are bit-identical. `of(ref)` keeps the last window's projector, so that the
+    planners of one cycle (the MPCC and its given trajectory) share it; single points are
+    memoised (the MPCC and lane-follow both project the ego)."""
+
+    _last: ReferenceProjector | None = None
+
+    def __init__(self, ref) -> None:
+        self.ref = ref
+        self._xs, self._ys, self._ss = ref.x, ref.y, ref.s
+        self._dx, self._dy = np.diff(ref.x), np.diff(ref.y)
+        self._seg2 = np.maximum(self._dx * self._dx + self._dy * self._dy, 1e-12)
+        self._points: dict[tuple[float, float], tuple[float, float]] = {}
+
+    @classmethod
+    def of(cls, ref) -> ReferenceProjector:
+        last = cls._last
+        if last is None or last.ref is not ref:
+            last = cls(ref)
+            cls._last = last
+        return last
+
+    def project(self, px, py) -> tuple[np.ndarray, np.ndarray]:
+        """(s [m], signed lateral offset d [m], positive left), one per point."""
+        xs, ys, ss, dx, dy = self._xs, self._ys, self._ss, self._dx, self._dy
+        px = np.atleast_1d(np.asarray(px, dtype=float))
+        py = np.atleast_1d(np.asarray(py, dtype=float))
+        rx = px[:, None] - xs[None, :-1]
+        ry = py[:, None] - ys[None, :-1]
+        u = np.clip((rx * dx + ry * dy) / self._seg2, 0.0, 1.0)
+        ex, ey = rx - u * dx, ry - u * dy
+        d2 = ex * ex + ey * ey
+        i = np.argmin(d2, axis=1)
+        rows = np.arange(px.size)
+        ui = u[rows, i]
+        s = ss[i] + ui * (ss[i + 1] - ss[i])
+        cross = dx[i] * ry[rows, i] - dy[i] * rx[rows, i]
+        d = np.sqrt(d2[rows, i]) * np.where(cross >= 0.0, 1.0, -1.0)
+        return s, d
+
+    def point(self, x: float, y: float) -> tuple[float, float]:
+        """(s, d) of one point as Python floats (memoised per window)."""
+        key = (float(x), float(y))
+        got = self._points.get(key)
+        if got is None:
+            (s,), (d,) = self.project([key[0]], [key[1]])
+            got = self._points[key] = (float(s), float(d))
+        return got
+
+
+def _median(a: np.ndarray) -> float:
+    """float(np.median(a)) of a finite 1-D array, without numpy's per-call overhead."""
+    if a.size == 0 or not np.isfinite(a).all():
+        return float(np.median(a))
+    v = sorted(a.tolist())
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
+
+
 class LaneFollowPlanner(Planner):
     """Reference-path follower with curve speed and IDM car following."""
 
     name = "lane-follow"
 
-    def __init__(self, settings: LaneFollowSettings | None = None) -> None:
+    def __init__(self, settings: LaneFollowSettings | None = None, legacy: bool = False) -> None:
         self.settings = settings or LaneFollowSettings()
+        self.legacy = legacy
+        """True: the implementation before issue #22's overhead work (numpy scalars in the
+        speed loop, a numpy op per preview shift, every projection from scratch); the same
+        trajectories bit for bit (tests/test_mpcc_speed.py), kept for bench_mpcc's before and
+        after."""
         self._previous: Trajectory | None = None
 
     def plan(self, request: PlanRequest) -> Trajectory:
@@ -95,23 +161,18 @@ class LaneFollowPlanner(Planner):
         cfg = self.settings
         ref = request.reference
         x0, y0, v0 = self._start(request)
-        (s_ego,), (d_ego,) = project_on_polyline(ref.x, ref.y, ref.s, [x0], [y0])
-        s_ego, d_ego = float(s_ego), float(d_ego)
-        leaders = self._leaders(request, s_ego)
-        n = int(round(cfg.horizon / cfg.dt)) + 1
+        if self.legacy:
+            (s_ego,), (d_ego,) = project_on_polyline(ref.x, ref.y, ref.s, [x0], [y0])
+            s_ego, d_ego = float(s_ego), float(d_ego)
+            leaders = self._leaders(request, s_ego)
+            s, v, a = self._speed_profile_legacy(request, s_ego, v0, leaders)
+        else:
+            proj = ReferenceProjector.of(ref)
+            s_ego, d_ego = proj.point(x0, y0)
+            leaders = self._leaders(request, s_ego, proj.project)
+            s, v, a = self._speed_profile(request, s_ego, v0, leaders)
+        n = s.size
         ts = request.t + cfg.dt * np.arange(n)
-        s = np.empty(n)
-        v = np.empty(n)
-        a = np.empty(n)
-        s[0], v[0] = s_ego, max(v0, 0.0)
-        v_des = self._v_desired_profile(request)
-        ws = ref.s.tolist()
-        for k in range(n):
-            a[k] = self._accel(_interp1(s[k], ws, v_des), s[k], v[k], k * cfg.dt, leaders)
-            if k + 1 < n:
-                v_next = max(v[k] + a[k] * cfg.dt, 0.0)
-                s[k + 1] = s[k] + 0.5 * (v[k] + v_next) * cfg.dt
-                v[k + 1] = v_next
         # Past the window's end (the route's end) the path goes on straight.
         beyond = np.maximum(s - ref.s[-1], 0.0)
         heading_ref = np.interp(s, ref.s, ref.heading)
@@ -148,6 +209,77 @@ class LaneFollowPlanner(Planner):
     def reset(self) -> None:
         self._previous = None
 
+    def _speed_profile_legacy(self, request, s_ego: float, v0: float, leaders):
+        """(s, v, a) over the horizon: IDM and the desired speed (the loop before #22)."""
+        cfg, ref = self.settings, request.reference
+        n = int(round(cfg.horizon / cfg.dt)) + 1
+        s = np.empty(n)
+        v = np.empty(n)
+        a = np.empty(n)
+        s[0], v[0] = s_ego, max(v0, 0.0)
+        v_des = self._v_desired_profile_legacy(request)
+        ws = ref.s.tolist()
+        for k in range(n):
+            a[k] = self._accel(_interp1(s[k], ws, v_des), s[k], v[k], k * cfg.dt, leaders)
+            if k + 1 < n:
+                v_next = max(v[k] + a[k] * cfg.dt, 0.0)
+                s[k + 1] = s[k] + 0.5 * (v[k] + v_next) * cfg.dt
+                v[k + 1] = v_next
+        return s, v, a
+
+    def _speed_profile(self, request, s_ego: float, v0: float, leaders):
+        """`_speed_profile_legacy` in Python floats (the same IEEE operations in the same
+        order, lane-follow's `_accel` inlined): a numpy scalar costs more than its
+        arithmetic."""
+        cfg, ref = self.settings, request.reference
+        n = int(round(cfg.horizon / cfg.dt)) + 1
+        dt = cfg.dt
+        v_des = self._v_desired_profile(request)
+        ws = ref.s.tolist()
+        a_max, b, s0, T, d_max = (
+            cfg.idm_accel,
+            cfg.idm_decel,
+            cfg.min_gap,
+            cfg.idm_time_gap,
+            cfg.max_decel,
+        )
+        root = 2.0 * math.sqrt(a_max * b)
+        sk, vk = s_ego, max(v0, 0.0)
+        s_out, v_out, a_out = [sk], [vk], []
+        # a subclass's own `_accel` (the platoon follower's) is called; lane-follow's is inlined
+        own = type(self)._accel is not LaneFollowPlanner._accel
+        for k in range(n):
+            v0k = _interp1(sk, ws, v_des)
+            tau = k * dt
+            if own:
+                acc = self._accel(v0k, sk, vk, tau, leaders)
+                a_out.append(acc)
+                if k + 1 < n:
+                    v_next = max(vk + acc * dt, 0.0)
+                    sk = sk + 0.5 * (vk + v_next) * dt
+                    vk = v_next
+                    s_out.append(sk)
+                    v_out.append(vk)
+                continue
+            acc = a_max * (1.0 - (vk / v0k) ** 4)
+            for s_lead, v_lead in leaders:
+                gap = s_lead + v_lead * tau - sk
+                if gap <= 0.1:
+                    acc = -d_max
+                    break
+                star = s0 + max(vk * T + vk * (vk - v_lead) / root, 0.0)
+                acc = min(acc, a_max * (1.0 - (vk / v0k) ** 4 - (star / gap) ** 2))
+            else:
+                acc = max(acc, -d_max)
+            a_out.append(acc)
+            if k + 1 < n:
+                v_next = max(vk + acc * dt, 0.0)
+                sk = sk + 0.5 * (vk + v_next) * dt
+                vk = v_next
+                s_out.append(sk)
+                v_out.append(vk)
+        return np.array(s_out), np.array(v_out), np.array(a_out)
+
     def _start(self, request: PlanRequest) -> tuple[float, float, float]:
         """Where the new trajectory starts: on the previous one at the request time if the ego
         is still within `stitch_distance` and `stitch_speed` of it (so that re-planning does not
@@ -176,9 +308,8 @@ class LaneFollowPlanner(Planner):
         return ego.x, ego.y, ego.speed
 
     # -- speed profile ------------------------------------------------------------------------
-    def _v_desired_profile(self, request: PlanRequest) -> list[float]:
-        """Desired speed at each reference sample [m/s]: target, speed limit, and the curve
-        speed sqrt(a_lat_comfort / max|kappa|) over the preview ahead of the sample."""
+    def _v_desired_profile_legacy(self, request: PlanRequest) -> list[float]:
+        """`_v_desired_profile` as before #22: one numpy op per preview shift."""
         cfg, ref = self.settings, request.reference
         look = cfg.curve_preview * request.target_speed + 5.0
         ds = float(np.median(np.diff(ref.s))) if ref.s.size > 1 else 1.0
@@ -188,6 +319,29 @@ class LaneFollowPlanner(Planner):
             if shift >= k_abs.size:
                 break
             np.maximum(k_ahead[:-shift], k_abs[shift:], out=k_ahead[:-shift])
+        return self._v_from_curvature(request, k_ahead)
+
+    def _v_desired_profile(self, request: PlanRequest) -> list[float]:
+        """Desired speed at each reference sample [m/s]: target, speed limit, and the curve
+        speed sqrt(a_lat_comfort / max|kappa|) over the preview ahead of the sample."""
+        cfg, ref = self.settings, request.reference
+        look = cfg.curve_preview * request.target_speed + 5.0
+        ds = _median(np.diff(ref.s)) if ref.s.size > 1 else 1.0
+        k_abs = np.abs(ref.curvature)
+        # the largest |kappa| over samples i .. i + shifts (clipped at the window's end), as one
+        # sliding-window maximum; |kappa| >= 0, so the zero padding changes no maximum
+        shifts = min(max(int(math.ceil(look / max(ds, 1e-3))), 1), k_abs.size - 1)
+        # (maxima of power-of-two windows, doubled, then two overlapping ones per sample)
+        n, span = k_abs.size, shifts + 1
+        m, p = np.concatenate([k_abs, np.zeros(shifts)]), 1
+        while 2 * p <= span:
+            m = np.maximum(m[:-p], m[p:])  # m[i] = max(padded[i : i + 2p])
+            p *= 2
+        k_ahead = np.maximum(m[:n], m[span - p : span - p + n])
+        return self._v_from_curvature(request, k_ahead)
+
+    def _v_from_curvature(self, request: PlanRequest, k_ahead: np.ndarray) -> list[float]:
+        cfg, ref = self.settings, request.reference
         with np.errstate(divide="ignore"):
             v_curve = np.where(
                 k_ahead > 1e-6, np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-12)), np.inf
@@ -208,8 +362,12 @@ class LaneFollowPlanner(Planner):
             acc = min(acc, cfg.idm_accel * (1.0 - (v / v0) ** 4 - (star / gap) ** 2))
         return max(acc, -cfg.max_decel)
 
-    def _leaders(self, request: PlanRequest, s_ego: float) -> list[tuple[float, float]]:
-        """(s of the obstacle's rear along the path [m], its speed along the path [m/s])."""
+    def _leaders(
+        self, request: PlanRequest, s_ego: float, project=None
+    ) -> list[tuple[float, float]]:
+        """(s of the obstacle's rear along the path [m], its speed along the path [m/s]).
+        `project`: (px, py) -> (s, d) on the request's reference (default
+        `project_on_polyline`)."""
         cfg, ref, ego = self.settings, request.reference, request.ego
         if not request.objects:
             return []
@@ -223,7 +381,10 @@ class LaneFollowPlanner(Planner):
         half_w = np.array([0.5 * o.width for o in objs])
         px = ox[:, None] + ov[:, None] * np.cos(oh)[:, None] * taus[None, :]
         py = oy[:, None] + ov[:, None] * np.sin(oh)[:, None] * taus[None, :]
-        sp, dp = project_on_polyline(ref.x, ref.y, ref.s, px.ravel(), py.ravel())
+        if project is None:
+            sp, dp = project_on_polyline(ref.x, ref.y, ref.s, px.ravel(), py.ravel())
+        else:
+            sp, dp = project(px.ravel(), py.ravel())
         sp = sp.reshape(px.shape)
         dp = dp.reshape(px.shape)
         # Off the window's ends a projection clamps to the end vertex: not in the band.

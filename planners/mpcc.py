@@ -52,7 +52,7 @@ from v2x.plan import ObjectClass, PlanRequest, Trajectory, TrajectoryStatus
 
 from . import nlp_options
 from .base import Planner
-from .lane_follow import LaneFollowPlanner, LaneFollowSettings
+from .lane_follow import LaneFollowPlanner, LaneFollowSettings, ReferenceProjector
 from .mpcc_settings import MpccSettings, MpccSolver
 from .vehicle import SingleTrackModel, SingleTrackParams, TyreParams
 from .vehicle.footprint import cog_to_centre, corner_offsets
@@ -80,7 +80,13 @@ class MpccPlanner(Planner):
         vehicle: SingleTrackParams | None = None,
         tyres: TyreParams | None = None,
         lane: LaneFollowSettings | None = None,
+        legacy: bool = False,
     ) -> None:
+        self.legacy = legacy
+        """True: each cycle's work outside the solver as before issue #22's overhead work
+        (per-stage Python loops on numpy scalars, every projection from scratch, the solver
+        called through CasADi's dict interface, lane-follow's `legacy` path); the same plans
+        bit for bit (tests/test_mpcc_speed.py), kept for bench_mpcc's before and after."""
         self.settings = s = settings or MpccSettings()
         if s.steps < 2 or s.dt <= 0.0 or s.substeps < 1:
             raise ValueError("MPCC needs steps >= 2, dt > 0 and substeps >= 1")
@@ -99,7 +105,8 @@ class MpccPlanner(Planner):
             )
         self.model = SingleTrackModel(vehicle, tyres)
         self.given = LaneFollowPlanner(
-            replace(lane or LaneFollowSettings(), horizon=max(s.steps * s.dt + 0.5, 3.0))
+            replace(lane or LaneFollowSettings(), horizon=max(s.steps * s.dt + 0.5, 3.0)),
+            legacy=legacy,
         )
         self._geometry: tuple | None = None
         self._solver = None
@@ -474,10 +481,17 @@ class MpccPlanner(Planner):
         self._ubw = np.array(ubw, dtype=float) / self._scale
         self._lbg, self._ubg = np.array(lbg, dtype=float), np.array(ubg, dtype=float)
         self._nw = self._lbw.size
-        self._stride = NX + nu
+        self._stride = stride = NX + nu
         self._npk = npk
         self._r_disc = r_disc
         self._geometry = (length, width, cog_to_centre)
+        self._call = _Buffered(self._solver)
+        self._step = _Buffered(self._F_num)
+        self._theta_idx = slice(stride + 6, N * stride + 7, stride)
+
+    def solver_stats(self) -> dict:
+        """The last cycle's main solver statistics (CasADi's `stats()`)."""
+        return self._call.stats() if not self.legacy else self._solver.stats()
 
     def _hpipm_layout(self) -> bool:
         sol = self.solver_settings
@@ -485,6 +499,8 @@ class MpccPlanner(Planner):
 
     # -- one cycle ----------------------------------------------------------------------------
     def plan(self, request: PlanRequest) -> Trajectory:
+        if self.legacy:
+            return self._plan_legacy(request)
         t0 = time.perf_counter()
         s, p = self.settings, self.model.params
         ego = request.ego
@@ -494,9 +510,10 @@ class MpccPlanner(Planner):
             self._warm = None
         N, stride = s.steps, self._stride
         ref = request.reference
+        proj = ReferenceProjector.of(ref)  # shared with lane-follow's plan of this request
         vy = ego.lateral_speed
         vx = math.sqrt(max(ego.speed**2 - vy**2, 0.0))
-        (s0,), (_d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+        s0, _d0 = proj.point(ego.x, ego.y)
         fx0 = p.m * ego.accel + float(drag_force(vx, p))
         mu = request.friction
         x0 = np.array(
@@ -506,7 +523,7 @@ class MpccPlanner(Planner):
         x0[8] = min(max(x0[8], -2.0 * p.m * G), p.m * s.max_accel)
         given = self.given.plan(request)
         taus = request.t + s.dt * np.arange(1, N + 1)
-        obstacles = self._obstacles(request, taus)
+        obstacles = self._obstacles(request, taus, proj)
         replan = self._needs_replan(request, given, obstacles, taus)
         self.mode = "replan" if replan else "track"
         self.stats["replans"] += int(replan)
@@ -515,9 +532,10 @@ class MpccPlanner(Planner):
             w0 = self._shifted_warm(x0, mu)
         else:
             w0 = self._initial_guess(x0, given, taus)
-        theta = w0[[(k + 1) * stride + 6 for k in range(N)]]
+        theta = w0[self._theta_idx].copy()
         Pm = self._stage_params(request, given, taus, theta, obstacles, replan)
-        if replan and self.solver_settings.plugin == "sqpmethod":
+        plugin = self.solver_settings.plugin
+        if replan and plugin == "sqpmethod":
             self._break_symmetry(w0, Pm)
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
         w0[:NX] = x0
@@ -532,12 +550,11 @@ class MpccPlanner(Planner):
             ubg=self._ubg,
             p=np.concatenate([x0, [mu], Pm.reshape(-1, order="F")]),
         )
-        plugin = self.solver_settings.plugin
         if self._lam_g is not None and plugin in ("ipopt", "sqpmethod"):
             args["lam_g0"] = self._lam_g
         self._last_p = args["p"]
-        sol = self._solver(**args)
-        st = self._solver.stats()
+        sol = self._call(**args)  # numpy in and out (CasADi's dict call converts to DM)
+        st = self._call.stats()
         self.stats["solves"] += 1
         self.stats["iterations"] += int(st.get("iter_count", 0))
         sset = self.solver_settings
@@ -545,7 +562,7 @@ class MpccPlanner(Planner):
             # a real-time iteration is not converged by construction: its step is `ok` when the
             # new point keeps every constraint within rti_tolerance, usable (degraded, the next
             # cycle continues from it) up to rti_max_violation, rejected beyond
-            w_new = np.array(sol["x"]).ravel()
+            w_new = sol["x"]
             viol = self._step_violation(w_new, args["p"], sol["g"])
             slack = (
                 float(np.max(w_new[NX + NU : self._stages * stride : stride])) * self._u_scale[NU]
@@ -560,14 +577,13 @@ class MpccPlanner(Planner):
             fb = dict(args)
             if sset.fallback == "ipopt":
                 fb.pop("lam_g0", None)  # the RTI's multipliers are no warm start for ipopt
-            sol = self._fallback(**fb)
+            sol = {k: v.full().ravel() for k, v in self._fallback(**fb).items()}
             fst = self._fallback.stats()
             self.stats["iterations"] += int(fst.get("iter_count", 0))
             ok = fst["success"] or fst.get("return_status") == "Solved_To_Acceptable_Level"
             if sset.fallback == "sqp" and not ok:
-                w_new = np.array(sol["x"]).ravel()
-                ok = self._step_violation(w_new, args["p"], sol["g"]) <= sset.rti_tolerance
-        wopt = np.array(sol["x"]).ravel() * self._scale
+                ok = self._step_violation(sol["x"], args["p"], sol["g"]) <= sset.rti_tolerance
+        wopt = sol["x"] * self._scale
         if not np.all(np.isfinite(wopt)):
             self.stats["failures"] += 1
             self._warm = self._lam_g = None
@@ -575,7 +591,7 @@ class MpccPlanner(Planner):
         if not ok:
             self.stats["failures"] += 1
         self._warm = wopt
-        self._lam_g = np.array(sol["lam_g"]).ravel()
+        self._lam_g = sol["lam_g"]
         return self._trajectory(request, wopt, ok, t0)
 
     def _break_symmetry(self, w: np.ndarray, Pm: np.ndarray) -> None:
@@ -583,26 +599,33 @@ class MpccPlanner(Planner):
         centre move to the circle's left edge (the side the replanning corridor opens), in
         place. A Newton-type step linearises the distance at the guess: through the centre of
         an obstacle standing on the path the lateral gradient vanishes, and one SQP step brakes
-        into the softened constraint rather than going round; off-centre guesses keep theirs."""
+        into the softened constraint rather than going round; off-centre guesses keep theirs.
+        (In Python floats: the same IEEE operations as on numpy scalars, at a fraction of
+        their cost.)"""
         s, band = self.settings, self.solver_settings.sym_band
         stride, need = self._stride, self._r_disc + s.d_safe
+        cols = Pm.T.tolist()
+        xy = list(zip(w[stride::stride][: s.steps].tolist(), w[stride + 1 :: stride].tolist()))
         moved = False
         for k in range(1, s.steps + 1):
-            pk = Pm[:, k - 1]
-            c, sn = pk[2], pk[3]
-            i0 = k * stride
-            X, Y = w[i0], w[i0 + 1]
+            pk = cols[k - 1]
+            xr, yr, c, sn, edge = pk[0], pk[1], pk[2], pk[3], pk[5] - s.road_margin
+            X, Y = xy[k - 1]
+            hit = False
             for i in range(s.obstacles):
                 ox, oy, R = pk[11 + 3 * i], pk[12 + 3 * i], pk[13 + 3 * i]
-                lat_o = -sn * (ox - pk[0]) + c * (oy - pk[1])
-                lat = -sn * (X - pk[0]) + c * (Y - pk[1])
+                lat_o = -sn * (ox - xr) + c * (oy - yr)
+                lat = -sn * (X - xr) + c * (Y - yr)
                 if math.hypot(X - ox, Y - oy) >= R + need or abs(lat - lat_o) > band:
                     continue
-                lat = min(lat_o + R + need, pk[5] - s.road_margin)
-                lon = c * (X - pk[0]) + sn * (Y - pk[1])
-                X, Y = pk[0] + lon * c - lat * sn, pk[1] + lon * sn + lat * c
+                lat = min(lat_o + R + need, edge)
+                lon = c * (X - xr) + sn * (Y - yr)
+                X, Y = xr + lon * c - lat * sn, yr + lon * sn + lat * c
+                hit = True
+            if hit:
+                i0 = k * stride
+                w[i0], w[i0 + 1] = X, Y
                 moved = True
-            w[i0], w[i0 + 1] = X, Y
         if moved:
             self.stats["symmetry_breaks"] += 1
         if self._stages > s.steps:
@@ -622,15 +645,17 @@ class MpccPlanner(Planner):
 
     # -- pieces -------------------------------------------------------------------------------
     def _obstacles(
-        self, request: PlanRequest, taus: np.ndarray
+        self, request: PlanRequest, taus: np.ndarray, proj: ReferenceProjector | None = None
     ) -> list[tuple[np.ndarray, np.ndarray, float]]:
-        """The nearest relevant objects as predicted circles (x_k, y_k, R) over the horizon."""
+        """The nearest relevant objects as predicted circles (x_k, y_k, R) over the horizon
+        (the candidates' first and last predicted centres projected in one call)."""
         s = self.settings
         ego, ref = request.ego, request.reference
-        out = []
+        proj = proj or ReferenceProjector.of(ref)
         ch, sh = math.cos(ego.heading), math.sin(ego.heading)
         reach = max(ego.speed, 1.0) * s.steps * s.dt + 10.0
         dt_rel = taus - request.t
+        cand = []
         for o in request.objects:
             dx, dy = o.x - ego.x, o.y - ego.y
             dist = math.hypot(dx, dy)
@@ -638,17 +663,26 @@ class MpccPlanner(Planner):
                 continue
             ox = o.x + o.speed * math.cos(o.heading) * dt_rel
             oy = o.y + o.speed * math.sin(o.heading) * dt_rel
-            # relevant when within the widened corridor somewhere along the horizon
-            _, (d_min, d_end) = project_on_polyline(
-                ref.x, ref.y, ref.s, [float(ox[0]), float(ox[-1])], [float(oy[0]), float(oy[-1])]
-            )
+            cand.append((o, dist, ox, oy))
+        if not cand:
+            return []
+        # relevant when within the widened corridor somewhere along the horizon
+        _, d_ends = proj.project(
+            [float(e) for _, _, ox, _ in cand for e in (ox[0], ox[-1])],
+            [float(e) for _, _, _, oy in cand for e in (oy[0], oy[-1])],
+        )
+        d_ends = d_ends.tolist()
+        bl_max, br_max = float(np.max(ref.b_left)), float(np.max(ref.b_right))
+        out = []
+        for j, (o, dist, ox, oy) in enumerate(cand):
+            d_min, d_end = d_ends[2 * j], d_ends[2 * j + 1]
             half = 0.5 * math.hypot(o.length, o.width)
-            band_l = float(np.max(ref.b_left)) + s.evasion_left + half + 1.0
-            band_r = float(np.max(ref.b_right)) + half + 1.0
-            inside = lambda d: -band_r <= d <= band_l
-            if o.cls is ObjectClass.STATIC and not (inside(d_min) or inside(d_end)):
+            band_l = bl_max + s.evasion_left + half + 1.0
+            band_r = br_max + half + 1.0
+            in_min, in_end = -band_r <= d_min <= band_l, -band_r <= d_end <= band_l
+            if o.cls is ObjectClass.STATIC and not (in_min or in_end):
                 continue
-            if not (inside(d_min) or inside(d_end) or (d_min < -band_r) != (d_end < -band_r)):
+            if not (in_min or in_end or (d_min < -band_r) != (d_end < -band_r)):
                 continue
             var = o.pos_var if o.pos_var > 0.0 else s.pos_var + s.pos_var_per_m * dist
             out.append((dist, ox, oy, obstacle_radius(o.length, o.width, var)))
@@ -708,12 +742,10 @@ class MpccPlanner(Planner):
         u_last = old[(N - 1) * stride + NX : N * stride]
         w[(N - 1) * stride + NX : N * stride] = u_last
         x_n = old[N * stride : N * stride + NX]
-        w[N * stride : N * stride + NX] = np.array(self._F_num(x_n, u_last[:NU], mu, s.dt)).ravel()
+        w[N * stride : N * stride + NX] = self._step(x_n, u_last[:NU], mu, s.dt)[0]
         if self._stages > N:  # the hpipm layout's dummy stage: u_N = [0, 0, slack], x_{N+1} = x_N
             w[(N + 1) * stride :] = w[N * stride : N * stride + NX]
-        shift = x0[6] - w[6]
-        for k in range(self._stages + 1):
-            w[k * stride + 6] += shift
+        w[6::stride] += x0[6] - w[6]  # every stage's theta, x_0 .. the terminal state
         return w
 
     def _stage_params(self, request, given, taus, theta, obstacles, replan) -> np.ndarray:
@@ -746,11 +778,12 @@ class MpccPlanner(Planner):
     def _trajectory(self, request: PlanRequest, w: np.ndarray, ok: bool, t0: float) -> Trajectory:
         s, p = self.settings, self.model.params
         N, stride = s.steps, self._stride
-        X = np.array([w[k * stride : k * stride + NX] for k in range(N + 1)])
-        U = np.array([w[k * stride + NX : k * stride + NX + NU] for k in range(N)])
+        stages = w[: N * stride].reshape(N, stride)
+        X = np.vstack([stages[:, :NX], w[N * stride : N * stride + NX]])
+        U = stages[:, NX : NX + NU]
         U = np.vstack([U, U[-1:]])
         speed = np.hypot(X[:, 3], X[:, 4])
-        drag = np.array([float(drag_force(v, p)) for v in X[:, 3]])
+        drag = np.array([_drag(v, p) for v in X[:, 3].tolist()])
         accel = (X[:, 8] - drag) / p.m
         curv = np.where(speed > 0.5, X[:, 5] / np.maximum(speed, 0.5), 0.0)
         return Trajectory(
@@ -784,6 +817,269 @@ class MpccPlanner(Planner):
             ego_id=request.ego_id,
             seq=request.seq,
         )
+
+    # -- the cycle before issue #22's overhead work (legacy=True) ------------------------------
+    # -- one cycle ----------------------------------------------------------------------------
+    def _plan_legacy(self, request: PlanRequest) -> Trajectory:
+        """`plan` as before issue #22's overhead work (`legacy=True`)."""
+        t0 = time.perf_counter()
+        s, p = self.settings, self.model.params
+        ego = request.ego
+        geom = (ego.length, ego.width, cog_to_centre(ego.cog_to_front, ego.length))
+        if self._solver is None or geom != self._geometry:
+            self._build(*geom)
+            self._warm = None
+        N, stride = s.steps, self._stride
+        ref = request.reference
+        vy = ego.lateral_speed
+        vx = math.sqrt(max(ego.speed**2 - vy**2, 0.0))
+        (s0,), (_d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+        fx0 = p.m * ego.accel + float(drag_force(vx, p))
+        mu = request.friction
+        x0 = np.array(
+            [ego.x, ego.y, ego.heading, vx, vy, ego.yaw_rate, s0, ego.steer, fx0], dtype=float
+        )
+        x0[7] = min(max(x0[7], -s.max_steer), s.max_steer)
+        x0[8] = min(max(x0[8], -2.0 * p.m * G), p.m * s.max_accel)
+        given = self.given.plan(request)
+        taus = request.t + s.dt * np.arange(1, N + 1)
+        obstacles = self._obstacles_legacy(request, taus)
+        replan = self._needs_replan(request, given, obstacles, taus)
+        self.mode = "replan" if replan else "track"
+        self.stats["replans"] += int(replan)
+        # arc-length guesses per stage from the warm start (or the given trajectory)
+        if self._warm is not None:
+            w0 = self._shifted_warm_legacy(x0, mu)
+        else:
+            w0 = self._initial_guess(x0, given, taus)
+        theta = w0[[(k + 1) * stride + 6 for k in range(N)]]
+        Pm = self._stage_params(request, given, taus, theta, obstacles, replan)
+        if replan and self.solver_settings.plugin == "sqpmethod":
+            self._break_symmetry_legacy(w0, Pm)
+        lbw, ubw = self._lbw.copy(), self._ubw.copy()
+        w0[:NX] = x0
+        w0 = w0 / self._scale
+        lbw[:NX] = ubw[:NX] = w0[:NX]
+        w0 = np.clip(w0, lbw, ubw)
+        args = dict(
+            x0=w0,
+            lbx=lbw,
+            ubx=ubw,
+            lbg=self._lbg,
+            ubg=self._ubg,
+            p=np.concatenate([x0, [mu], Pm.reshape(-1, order="F")]),
+        )
+        plugin = self.solver_settings.plugin
+        if self._lam_g is not None and plugin in ("ipopt", "sqpmethod"):
+            args["lam_g0"] = self._lam_g
+        self._last_p = args["p"]
+        sol = self._solver(**args)
+        st = self._solver.stats()
+        self.stats["solves"] += 1
+        self.stats["iterations"] += int(st.get("iter_count", 0))
+        sset = self.solver_settings
+        if plugin == "sqpmethod" and sset.sqp_iterations is not None:
+            # a real-time iteration is not converged by construction: its step is `ok` when the
+            # new point keeps every constraint within rti_tolerance, usable (degraded, the next
+            # cycle continues from it) up to rti_max_violation, rejected beyond
+            w_new = np.array(sol["x"]).ravel()
+            viol = self._step_violation(w_new, args["p"], sol["g"])
+            slack = (
+                float(np.max(w_new[NX + NU : self._stages * stride : stride])) * self._u_scale[NU]
+            )
+            ok = viol <= sset.rti_tolerance and slack <= sset.rti_max_slack
+            reject = viol > sset.rti_max_violation or slack > sset.rti_max_slack
+        else:
+            ok = st["success"] or st.get("return_status") == "Solved_To_Acceptable_Level"
+            reject = False
+        if reject and self._fallback is not None:
+            self.stats["fallbacks"] += 1
+            fb = dict(args)
+            if sset.fallback == "ipopt":
+                fb.pop("lam_g0", None)  # the RTI's multipliers are no warm start for ipopt
+            sol = self._fallback(**fb)
+            fst = self._fallback.stats()
+            self.stats["iterations"] += int(fst.get("iter_count", 0))
+            ok = fst["success"] or fst.get("return_status") == "Solved_To_Acceptable_Level"
+            if sset.fallback == "sqp" and not ok:
+                w_new = np.array(sol["x"]).ravel()
+                ok = self._step_violation(w_new, args["p"], sol["g"]) <= sset.rti_tolerance
+        wopt = np.array(sol["x"]).ravel() * self._scale
+        if not np.all(np.isfinite(wopt)):
+            self.stats["failures"] += 1
+            self._warm = self._lam_g = None
+            return self._failed(request, given, t0)
+        if not ok:
+            self.stats["failures"] += 1
+        self._warm = wopt
+        self._lam_g = np.array(sol["lam_g"]).ravel()
+        return self._trajectory_legacy(request, wopt, ok, t0)
+
+    def _break_symmetry_legacy(self, w: np.ndarray, Pm: np.ndarray) -> None:
+        """Guessed positions inside an obstacle's circle and laterally within `sym_band` of its
+        centre move to the circle's left edge (the side the replanning corridor opens), in
+        place. A Newton-type step linearises the distance at the guess: through the centre of
+        an obstacle standing on the path the lateral gradient vanishes, and one SQP step brakes
+        into the softened constraint rather than going round; off-centre guesses keep theirs."""
+        s, band = self.settings, self.solver_settings.sym_band
+        stride, need = self._stride, self._r_disc + s.d_safe
+        moved = False
+        for k in range(1, s.steps + 1):
+            pk = Pm[:, k - 1]
+            c, sn = pk[2], pk[3]
+            i0 = k * stride
+            X, Y = w[i0], w[i0 + 1]
+            for i in range(s.obstacles):
+                ox, oy, R = pk[11 + 3 * i], pk[12 + 3 * i], pk[13 + 3 * i]
+                lat_o = -sn * (ox - pk[0]) + c * (oy - pk[1])
+                lat = -sn * (X - pk[0]) + c * (Y - pk[1])
+                if math.hypot(X - ox, Y - oy) >= R + need or abs(lat - lat_o) > band:
+                    continue
+                lat = min(lat_o + R + need, pk[5] - s.road_margin)
+                lon = c * (X - pk[0]) + sn * (Y - pk[1])
+                X, Y = pk[0] + lon * c - lat * sn, pk[1] + lon * sn + lat * c
+                moved = True
+            w[i0], w[i0 + 1] = X, Y
+        if moved:
+            self.stats["symmetry_breaks"] += 1
+        if self._stages > s.steps:
+            j = (s.steps + 1) * stride
+            w[j : j + 2] = w[s.steps * stride : s.steps * stride + 2]
+
+    def _obstacles_legacy(
+        self, request: PlanRequest, taus: np.ndarray
+    ) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """The nearest relevant objects as predicted circles (x_k, y_k, R) over the horizon."""
+        s = self.settings
+        ego, ref = request.ego, request.reference
+        out = []
+        ch, sh = math.cos(ego.heading), math.sin(ego.heading)
+        reach = max(ego.speed, 1.0) * s.steps * s.dt + 10.0
+        dt_rel = taus - request.t
+        for o in request.objects:
+            dx, dy = o.x - ego.x, o.y - ego.y
+            dist = math.hypot(dx, dy)
+            if dist > reach + 20.0 or dx * ch + dy * sh < -ego.length:
+                continue
+            ox = o.x + o.speed * math.cos(o.heading) * dt_rel
+            oy = o.y + o.speed * math.sin(o.heading) * dt_rel
+            # relevant when within the widened corridor somewhere along the horizon
+            _, (d_min, d_end) = project_on_polyline(
+                ref.x, ref.y, ref.s, [float(ox[0]), float(ox[-1])], [float(oy[0]), float(oy[-1])]
+            )
+            half = 0.5 * math.hypot(o.length, o.width)
+            band_l = float(np.max(ref.b_left)) + s.evasion_left + half + 1.0
+            band_r = float(np.max(ref.b_right)) + half + 1.0
+            inside = lambda d: -band_r <= d <= band_l
+            if o.cls is ObjectClass.STATIC and not (inside(d_min) or inside(d_end)):
+                continue
+            if not (inside(d_min) or inside(d_end) or (d_min < -band_r) != (d_end < -band_r)):
+                continue
+            var = o.pos_var if o.pos_var > 0.0 else s.pos_var + s.pos_var_per_m * dist
+            out.append((dist, ox, oy, obstacle_radius(o.length, o.width, var)))
+        out.sort(key=lambda e: e[0])
+        return [(ox, oy, R) for _, ox, oy, R in out[: s.obstacles]]
+
+    def _shifted_warm_legacy(self, x0: np.ndarray, mu: float) -> np.ndarray:
+        """The previous solution one stage on: x_k <- x_{k+1}, u_k <- u_{k+1}, the last input
+        held and the last state simulated one stage further with it (so the shifted guess
+        keeps the dynamics but for x_0's prediction error); theta re-anchored to x0's."""
+        s = self.settings
+        N, stride = s.steps, self._stride
+        old = self._warm
+        w = old.copy()
+        w[: (N - 1) * stride + NX] = old[stride : N * stride + NX]  # x_0..x_{N-1}, u_0..u_{N-2}
+        u_last = old[(N - 1) * stride + NX : N * stride]
+        w[(N - 1) * stride + NX : N * stride] = u_last
+        x_n = old[N * stride : N * stride + NX]
+        w[N * stride : N * stride + NX] = np.array(self._F_num(x_n, u_last[:NU], mu, s.dt)).ravel()
+        if self._stages > N:  # the hpipm layout's dummy stage: u_N = [0, 0, slack], x_{N+1} = x_N
+            w[(N + 1) * stride :] = w[N * stride : N * stride + NX]
+        shift = x0[6] - w[6]
+        for k in range(self._stages + 1):
+            w[k * stride + 6] += shift
+        return w
+
+    def _trajectory_legacy(
+        self, request: PlanRequest, w: np.ndarray, ok: bool, t0: float
+    ) -> Trajectory:
+        s, p = self.settings, self.model.params
+        N, stride = s.steps, self._stride
+        X = np.array([w[k * stride : k * stride + NX] for k in range(N + 1)])
+        U = np.array([w[k * stride + NX : k * stride + NX + NU] for k in range(N)])
+        U = np.vstack([U, U[-1:]])
+        speed = np.hypot(X[:, 3], X[:, 4])
+        drag = np.array([float(drag_force(v, p)) for v in X[:, 3]])
+        accel = (X[:, 8] - drag) / p.m
+        curv = np.where(speed > 0.5, X[:, 5] / np.maximum(speed, 0.5), 0.0)
+        return Trajectory(
+            t=request.t + s.dt * np.arange(N + 1),
+            x=X[:, 0],
+            y=X[:, 1],
+            heading=X[:, 2],
+            speed=speed,
+            accel=np.clip(accel, -9.5, 9.5),
+            curvature=curv,
+            controls={"steer": X[:, 7], "fx": X[:, 8], "steer_rate": U[:, 0], "fx_rate": U[:, 1]},
+            planner_id=self.name,
+            solve_time=time.perf_counter() - t0,
+            status=TrajectoryStatus.OK if ok else TrajectoryStatus.DEGRADED,
+            ego_id=request.ego_id,
+            seq=request.seq,
+        )
+
+
+def _drag(vx: float, p: SingleTrackParams) -> float:
+    """`drag_force` for one float: the same expression with math.tanh (CasADi's tanh of a
+    float is the C library's, as math's; tests/test_mpcc_speed.py compares them)."""
+    return p.c_d0 * math.tanh(vx / p.rolling_speed) + 0.5 * p.rho * p.c_d1 * p.a_f * vx**2
+
+
+class _Buffered:
+    """A CasADi Function called through its zero-copy buffer (`Function.buffer`): the numpy
+    inputs are copied into fixed arrays, nothing is converted to DM; the same function on the
+    same numbers (its own memory: `stats()` here, not the Function's). Inputs not given take
+    the Function's defaults; outputs are copies. The buffer's memory does not reset CasADi's
+    call counters and timers between calls (`n_call_*`, `t_proc_*`, `t_wall_*` add up):
+    `stats()` gives the last call's increments, as a dict call's stats would."""
+
+    _CUMULATIVE = ("n_call_", "t_proc_", "t_wall_")
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.fn = fn
+        self._names_in = fn.name_in()
+        self._names_out = fn.name_out()
+        self._in = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._out = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._defaults = [float(fn.default_in(i)) for i in range(fn.n_in())]
+        self._buf, self._trigger = fn.buffer()
+        self._total: dict = {}
+        self._last: dict = {}
+        for i, a in enumerate(self._in):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._out):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args, **kwargs):
+        """Positional arguments: the outputs as a list; keyword ones: as a name -> array dict."""
+        for i, name in enumerate(self._names_in):
+            v = args[i] if args else kwargs.get(name)
+            self._in[i][:] = self._defaults[i] if v is None else v
+        self._trigger()
+        out = [a.copy() for a in self._out]
+        if kwargs:  # an nlpsol: its statistics (a plain Function keeps none)
+            st = dict(self._buf.stats())
+            for k, v in st.items():
+                if k.startswith(self._CUMULATIVE):
+                    before = self._total.get(k, 0)
+                    self._total[k] = v
+                    st[k] = v - before if v >= before else v
+            self._last = st
+        return out if args else dict(zip(self._names_out, out))
+
+    def stats(self) -> dict:
+        """The last call's statistics (CasADi's `stats()`, counters and timers per call)."""
+        return self._last
 
 
 class _StageLayout:
