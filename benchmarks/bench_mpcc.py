@@ -19,9 +19,14 @@ by more than `rti_tolerance`, or a solve failed), fallbacks, collisions and the 
 to the pedestrian, and the ratio of each median to the default's and to ipopt-gn's; then the
 cost of one evaluation of the model functions (blended right-hand side, one RK4 stage, its
 Jacobian) and of the NLP pieces per solver iteration. `--quick`: 1 variant, the default, the
-before-#22 RTI and the ipopt-gn baseline. Usage:
+before-#22 RTI and the ipopt-gn baseline. The default is also timed with its cycle outside the
+solver as before #22's overhead work (`rti-cycle-before`, `MpccPlanner(legacy=True)`), on the
+same requests in the same closed loop (the two alternate per call; their plans compared bit for
+bit; `--no-legacy-cycle`: not), with the time outside the solver (plan - solver wall) and what
+the slowest 5 % of the default's calls have in common (iterations, fallbacks, replanning,
+solver / outside split). Usage:
 
-    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--quick] [--json FILE]
+    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--no-legacy-cycle] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -45,34 +50,79 @@ from cosim.scenario import load_scenario
 from planners.mpcc import MpccPlanner
 from planners.mpcc_settings import MpccSettings, MpccSolver
 
+FIELDS = ("t", "x", "y", "heading", "speed", "accel", "curvature", "status")
+
+
+def same_plan(a, b) -> bool:
+    """Two trajectories equal bit for bit (solve_time aside)."""
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        if isinstance(getattr(a, f), np.ndarray)
+        else getattr(a, f) == getattr(b, f)
+        for f in FIELDS
+    ) and all(np.array_equal(a.controls[k], b.controls.get(k)) for k in a.controls)
+
 
 class TimedPlanner:
-    """Wraps a planner and records the wall time and iterations of every call."""
+    """Wraps a planner and records the wall time, iterations, fallbacks and solver time of
+    every call. `shadow`: a second planner (the same solver with `legacy=True`) fed the same
+    requests, timed alike, its plans compared with the inner one's (the order of the two
+    alternates per call, so that neither always runs with the other's data in the cache)."""
 
-    def __init__(self, inner: MpccPlanner) -> None:
-        self.inner = inner
+    def __init__(self, inner: MpccPlanner, shadow: MpccPlanner | None = None) -> None:
+        self.inner, self.shadow = inner, shadow
         self.times: list[float] = []
         self.cpu: list[float] = []
         self.iters: list[int] = []
         self.solver: list[float] = []
+        self.qp: list[float] = []
+        self.fallback: list[int] = []
+        self.replan: list[bool] = []
         self.t_nlp: dict[str, float] = {}
+        self.shadow_times: list[float] = []
+        self.shadow_cpu: list[float] = []
+        self.shadow_solver: list[float] = []
+        self.mismatches = 0
+
+    @staticmethod
+    def _timed(planner, req):
+        t0, c0 = time.perf_counter(), time.process_time()
+        traj = planner.plan(req)
+        return traj, time.perf_counter() - t0, time.process_time() - c0
 
     def plan(self, req):
-        t0, c0 = time.perf_counter(), time.process_time()
-        traj = self.inner.plan(req)
-        self.times.append(time.perf_counter() - t0)
-        self.cpu.append(time.process_time() - c0)
+        fb0 = self.inner.stats["fallbacks"]
+        if self.shadow is not None and len(self.times) % 2:
+            other, ts, cs = self._timed(self.shadow, req)
+            traj, t, c = self._timed(self.inner, req)
+        else:
+            traj, t, c = self._timed(self.inner, req)
+            if self.shadow is not None:
+                other, ts, cs = self._timed(self.shadow, req)
+        self.times.append(t)
+        self.cpu.append(c)
+        self.fallback.append(self.inner.stats["fallbacks"] - fb0)
+        self.replan.append(self.inner.mode == "replan")
         st = self.inner.solver_stats()
         self.iters.append(int(st.get("iter_count", 0)))
         pieces = sum(v for k, v in st.items() if k.startswith("t_wall_"))
         self.solver.append(float(st.get("t_wall_total", pieces)))
+        self.qp.append(float(st.get("t_wall_QP", 0.0)))
         for k, v in st.items():
             if k.startswith("t_wall_nlp"):
                 self.t_nlp[k] = self.t_nlp.get(k, 0.0) + v
+        if self.shadow is not None:
+            self.shadow_times.append(ts)
+            self.shadow_cpu.append(cs)
+            sst = self.shadow.solver_stats()
+            self.shadow_solver.append(sum(v for k, v in sst.items() if k.startswith("t_wall_")))
+            self.mismatches += not same_plan(traj, other)
         return traj
 
     def reset(self):
         self.inner.reset()
+        if self.shadow is not None:
+            self.shadow.reset()
 
 
 BEFORE_22 = MpccSolver(
@@ -102,8 +152,18 @@ assert CANDIDATES[DEFAULT] == MpccSolver()
 BEFORE = "rti-before-22"
 
 
-def closed_loop(name: str, scenarios) -> dict:
-    planner = TimedPlanner(MpccPlanner(MpccSettings(), CANDIDATES[name]))
+LEGACY = "rti-cycle-before"
+"""The default's row with the cycle's work outside the solver as before issue #22's overhead
+commit (`MpccPlanner(legacy=True)`: lane-follow's and the MPCC's numpy-scalar loops, every
+projection from scratch, CasADi's dict call), timed on the default's own requests."""
+
+
+def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
+    sol = CANDIDATES[name]
+    planner = TimedPlanner(
+        MpccPlanner(MpccSettings(), sol),
+        MpccPlanner(MpccSettings(), sol, legacy=True) if shadow else None,
+    )
     collisions, min_vru = 0, float("inf")
     for scen in scenarios:
         planner.reset()
@@ -124,8 +184,12 @@ def closed_loop(name: str, scenarios) -> dict:
         cap = s.max_iter
     else:
         cap = sol.sqp_iterations + sol.rti_extra_iterations
-    return {
+    solver = np.array(planner.solver) * 1e3
+    row = {
         "name": name,
+        "outside_median": float(np.median(t - solver)),
+        "outside_p99": float(np.percentile(t - solver, 99)),
+        "slow": slow_calls(planner, t, solver),
         "calls": t.size,
         "fallbacks": st["fallbacks"],
         "failures": st["failures"],
@@ -143,6 +207,55 @@ def closed_loop(name: str, scenarios) -> dict:
         "per_iter": per_iter,
         "N": s.steps,
         "dt": s.dt,
+    }
+    if shadow:
+        ts = np.array(planner.shadow_times) * 1e3
+        cs = np.array(planner.shadow_cpu) * 1e3
+        ss = np.array(planner.shadow_solver) * 1e3
+        row["legacy"] = dict(
+            row,
+            name=LEGACY,
+            median=float(np.median(ts)),
+            p99=float(np.percentile(ts, 99)),
+            max=float(ts.max()),
+            cpu_median=float(np.median(cs)),
+            cpu_p99=float(np.percentile(cs, 99)),
+            solver_median=float(np.median(ss)),
+            outside_median=float(np.median(ts - ss)),
+            outside_p99=float(np.percentile(ts - ss, 99)),
+            slow=None,
+            mismatches=planner.mismatches,
+        )
+    return row
+
+
+def slow_calls(planner: TimedPlanner, t: np.ndarray, solver: np.ndarray) -> dict:
+    """What the calls above the 95th percentile of wall time have in common: their solver
+    iterations, fallbacks, replanning share and their solver / outside split, beside all
+    calls'; and the median wall time by iteration count."""
+    it, fb = np.array(planner.iters), np.array(planner.fallback)
+    rp, qp = np.array(planner.replan), np.array(planner.qp) * 1e3
+    slow = t >= np.percentile(t, 95)
+
+    def pick(m):
+        return {
+            "calls": int(m.sum()),
+            "iters": float(it[m].mean()),
+            "fallbacks": int(fb[m].sum()),
+            "replan": float(rp[m].mean()),
+            "wall": float(np.median(t[m])),
+            "solver": float(np.median(solver[m])),
+            "qp": float(np.median(qp[m])),
+            "outside": float(np.median(t[m] - solver[m])),
+        }
+
+    by_iter = {int(k): (int((it == k).sum()), float(np.median(t[it == k]))) for k in np.unique(it)}
+    fbm = fb > 0
+    return {
+        "slow": pick(slow),
+        "all": pick(np.ones_like(slow)),
+        "by_iter": by_iter,
+        "fallback_wall": float(np.median(t[fbm])) if fbm.any() else float("nan"),
     }
 
 
@@ -174,6 +287,13 @@ def main(argv=None) -> int:
     ap.add_argument("--variants", type=int, default=5, help="seeded wet-evasion variants")
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--only", nargs="+", choices=list(CANDIDATES), help="candidates to run")
+    ap.add_argument(
+        "--no-legacy-cycle",
+        dest="legacy_cycle",
+        action="store_false",
+        help=f"do not time the default's cycle as before #22's overhead work ({LEGACY}) "
+        "beside it on the same requests",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
@@ -189,7 +309,11 @@ def main(argv=None) -> int:
             print(f"{must} is not in --only: added first")
             names = [must, *names]
     load = os.getloadavg()
-    rows = [closed_loop(n, scenarios) for n in names]
+    rows = []
+    for n in names:
+        rows.append(closed_loop(n, scenarios, shadow=args.legacy_cycle and n == DEFAULT))
+        if "legacy" in rows[-1]:
+            rows.append(rows[-1].pop("legacy"))
     load_after = os.getloadavg()
     r0 = rows[0]
     print(
@@ -217,6 +341,37 @@ def main(argv=None) -> int:
         f"{rb['cpu_median']:.1f} -> {r0['cpu_median']:.1f} ms (x{rb['cpu_median'] / r0['cpu_median']:.2f}), "
         f"degraded {rb['degraded']:.0%} -> {r0['degraded']:.0%}, fallbacks "
         f"{rb['fallbacks']} -> {r0['fallbacks']} of {r0['calls']} calls"
+    )
+    rl = next((r for r in rows if r["name"] == LEGACY), None)
+    if rl is not None:
+        print(
+            f"before -> after #22's cycle overhead ({LEGACY} -> {DEFAULT}, the same requests, "
+            f"plans bit for bit the same in {r0['calls'] - rl['mismatches']} of {r0['calls']} "
+            f"calls): median {rl['median']:.1f} -> {r0['median']:.1f} ms, p99 {rl['p99']:.1f} "
+            f"-> {r0['p99']:.1f} ms, CPU median {rl['cpu_median']:.1f} -> "
+            f"{r0['cpu_median']:.1f} ms (x{rl['cpu_median'] / r0['cpu_median']:.2f}), outside "
+            f"the solver (plan - solver wall) median {rl['outside_median']:.2f} -> "
+            f"{r0['outside_median']:.2f} ms, p99 {rl['outside_p99']:.2f} -> "
+            f"{r0['outside_p99']:.2f} ms"
+        )
+    for r in rows:
+        print(
+            f"{r['name']}: solver median {r['solver_median']:.2f} ms, outside the solver median "
+            f"{r['outside_median']:.2f} ms, p99 {r['outside_p99']:.2f} ms"
+        )
+    sc = r0["slow"]
+    for part in ("all", "slow"):
+        g = sc[part]
+        print(
+            f"{DEFAULT} {'slowest 5 %' if part == 'slow' else 'all calls'} ({g['calls']}): "
+            f"iterations {g['iters']:.2f}/call, fallbacks {g['fallbacks']}, replanning "
+            f"{g['replan']:.0%}; median wall {g['wall']:.1f} ms = solver {g['solver']:.1f} "
+            f"(QP {g['qp']:.1f}) + outside {g['outside']:.1f}"
+        )
+    print(
+        f"{DEFAULT} median wall by iterations per call: "
+        + ", ".join(f"{k} it: {n} calls, {m:.1f} ms" for k, (n, m) in sc["by_iter"].items())
+        + f"; calls with a fallback: {sc['fallback_wall']:.1f} ms"
     )
     for r in rows:
         print(f"CPU median {r['name']} / {DEFAULT}: {r['cpu_median'] / r0['cpu_median']:.2f}")
