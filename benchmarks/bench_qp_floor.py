@@ -1,0 +1,263 @@
+"""EXP1's QP floor (issue #22): how much of a CA-MPC solve is hpipm's QP, measured alone on the
+QPs of real cycles, and what that implies for the targets without changing the problem.
+
+1. The default CA-MPC planner (`CaMpcSettings()`, sqp-hpipm, compiled stage-wise derivatives,
+   urban-vru's target speed) drives `--variants` urban-vru zebra variants in closed loop (real
+   SUMO, in-process); every problem its local planner solves is recorded (bench_ca_mpc's
+   `_Recorder`).
+2. Each recorded problem is solved again `--repeats` times by the same `LocalSolver`, with its
+   nlpsol behind a timing proxy: per call the nlpsol's CPU and wall time, and CasADi's own
+   per-function timings (`stats()`: t_proc_QP, the hpipm QPs of all its SQP iterations,
+   n_call_QP of them; t_proc_nlp_jac_fg, t_proc_nlp_hess_l, t_proc_nlp_fg, t_proc_linesearch).
+   The fastest repeat of each figure is kept (what a solve costs without the machine's other
+   load). A cycle is its solve, plus the retry from the yielding guess when the warm-started
+   solve failed (as bench_ca_mpc's replay counts it).
+3. Printed: per cycle the nlpsol's CPU time, the QPs' (t_proc_QP) and the rest (derivatives,
+   line search, the SQP's own work), median and p99, the QP's share of the solve, the time per
+   QP; the verdicts "CA-MPC solver median <= 5 ms, p99 <= 10 ms" on the nlpsol and whether the
+   QPs alone already exceed them (then no speed-up outside hpipm can reach them without
+   changing the problem); and the lower bound on T-MPC's cycle wall time that `--planners`
+   solves on `--cores` cores imply: each cycle needs at least max(sum / cores, largest) of its
+   solves' CPU time (processes sharing the cores evenly; a pool of `--cores` workers without
+   preemption needs at least as long), everything else in the cycle (prepare, guidance, the
+   choice, the transport) taken as free. The planners' solves of one cycle are taken as
+   the recorded cycle's, all alike (the 4 guided planners solve the same problem with other
+   homotopy rows: the same sizes) and, for comparison, as independent draws from the recorded
+   cycles (seeded). For the solves and for the QPs alone, against the target
+   "T-MPC cycle p99 <= 30 ms".
+
+`--quick`: 1 variant x 4 s, 1 repeat. Usage:
+
+    python benchmarks/bench_qp_floor.py [--variants 3] [--drive-time 6] [--repeats 3] [--cores 2] [--planners 5] [--quick] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+from bench_ca_mpc import URBAN, _Recorder, closed_loop
+from verdict import Verdicts, add_arguments
+
+from cosim.features.vru.variants import zebra_variants
+from planners.ca_mpc.planner import CaMpcPlanner
+from planners.ca_mpc.settings import CaMpcSettings
+
+PIECES = ("QP", "nlp_jac_fg", "nlp_hess_l", "nlp_fg", "linesearch")
+"""sqpmethod's timed functions (t_proc_<name> in its stats)."""
+
+
+class _TimedNlp:
+    """Stands in for `LocalSolver.solver` (the nlpsol): times every call (CPU, wall) and keeps
+    its stats (stats() raises as the nlpsol's did, so that LocalSolver handles it as before)."""
+
+    def __init__(self, fn) -> None:
+        self.fn, self.calls = fn, []
+        self._stats: dict | None = None
+        self._error: RuntimeError | None = None
+
+    def __call__(self, **kwargs):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = self.fn(**kwargs)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+        try:
+            self._stats, self._error = self.fn.stats(), None
+        except RuntimeError as exc:  # sqpmethod + hpipm: an unset status string
+            self._stats, self._error = None, exc
+        st = self._stats or {}
+        rec = {"cpu": cpu, "wall": wall, "n_QP": int(st.get("n_call_QP", 0))}
+        rec |= {p: float(st.get(f"t_proc_{p}", np.nan)) for p in PIECES}
+        self.calls.append(rec)
+        return out
+
+    def stats(self) -> dict:
+        if self._error is not None:
+            raise self._error
+        return self._stats
+
+    def __getattr__(self, name):
+        return getattr(self.fn, name)
+
+
+def replay(solver, problems, repeats: int) -> list[dict]:
+    """Every recorded problem solved `repeats` times by `solver` (a `LocalSolver`); per problem
+    the smallest of each figure over the repeats, and whether it was a retry."""
+    timed = _TimedNlp(solver.solver)
+    solver.solver = timed
+    out = []
+    try:
+        for args, _, retry in problems:
+            runs = []
+            for _ in range(repeats):
+                n = len(timed.calls)
+                solver.solve(*args)
+                assert len(timed.calls) == n + 1, "one nlpsol call per LocalSolver.solve"
+                runs.append(timed.calls[-1])
+            best = {k: min(r[k] for r in runs) for k in runs[0]}
+            best["retry"] = retry
+            out.append(best)
+    finally:
+        solver.solver = timed.fn
+    return out
+
+
+def cycles(per_solve: list[dict], problems) -> dict[str, np.ndarray]:
+    """Per cycle (a failed warm-started solve and its retry together) [ms]: the nlpsol's CPU,
+    the QPs', the rest, and the QP count."""
+    keys = ("cpu", "QP", "n_QP")
+    rows, i = [], 0
+    while i < len(per_solve):
+        retry = not problems[i][1] and i + 1 < len(per_solve) and problems[i + 1][2]
+        take = per_solve[i : i + (2 if retry else 1)]
+        rows.append([sum(r[k] for r in take) for k in keys])
+        i += len(take)
+    a = np.array(rows, dtype=float)
+    return {
+        "cpu": a[:, 0] * 1e3,
+        "QP": a[:, 1] * 1e3,
+        "rest": (a[:, 0] - a[:, 1]) * 1e3,
+        "n_QP": a[:, 2],
+    }
+
+
+def floor(jobs: np.ndarray, cores: int) -> np.ndarray:
+    """Per row of `jobs` (a cycle's solves' CPU times): max(sum / cores, largest)."""
+    return np.maximum(jobs.sum(axis=1) / cores, jobs.max(axis=1))
+
+
+def med_p99(a) -> tuple[float, float]:
+    return float(np.median(a)), float(np.percentile(a, 99))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variants", type=int, default=3)
+    ap.add_argument("--drive-time", type=float, default=6.0)
+    ap.add_argument("--repeats", type=int, default=3, help="solves per recorded problem")
+    ap.add_argument("--cores", type=int, default=2)
+    ap.add_argument("--planners", type=int, default=5, help="T-MPC's local planners (4 + 1)")
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.variants, args.drive_time, args.repeats = 1, 4.0, 1
+    v = Verdicts("bench_qp_floor")
+    load0 = os.getloadavg()
+    cfg = CaMpcSettings(v_ref_from_target=URBAN)
+    planner = CaMpcPlanner(cfg)
+    if cfg.solver != "sqp-hpipm":
+        v.unreached("CA-MPC QP floor", "hpipm", f"the default solver is {cfg.solver}")
+        return v.finish(args.json)
+    recorder = planner.local.solver = _Recorder(planner.solver)
+    scenarios = zebra_variants(
+        args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc", options={}
+    )
+    solve, walls, coll, failed = closed_loop(planner, scenarios)
+    problems = recorder.problems
+    c_loop = time.process_time()
+    per = replay(recorder.inner, problems, args.repeats)
+    c_replay = time.process_time() - c_loop
+    load1 = os.getloadavg()
+    cyc = cycles(per, problems)
+    print(
+        f"EXP1 CA-MPC ({cfg.solver}:{cfg.sqp_iters}, compiled derivatives: "
+        f"{recorder.inner.compiled}): {len(problems)} problems of {cyc['cpu'].size} cycles "
+        f"({args.variants} urban-vru variants x {args.drive_time:g} s; collisions {coll}, failed "
+        f"cycles {failed}), each solved {args.repeats}x, fastest kept ({c_replay:.1f} s CPU); "
+        f"load average {load0[0]:.2f} before, {load1[0]:.2f} after"
+    )
+    cm, cp = med_p99(cyc["cpu"])
+    qm, qp = med_p99(cyc["QP"])
+    rm, rp = med_p99(cyc["rest"])
+    share = cyc["QP"] / cyc["cpu"]
+    n_qp = cyc["n_QP"]
+    per_qp = np.array([r["QP"] / r["n_QP"] for r in per if r["n_QP"] > 0]) * 1e3
+    print(
+        f"per cycle, CPU: the solve (nlpsol) median {cm:.2f} p99 {cp:.2f} ms; its QPs (hpipm, "
+        f"t_proc_QP) median {qm:.2f} p99 {qp:.2f} ms ({np.median(n_qp):.0f} QPs per cycle, "
+        f"median; one QP median {np.median(per_qp):.2f} p99 {np.percentile(per_qp, 99):.2f} ms); "
+        f"the rest (derivatives, line search, SQP) median {rm:.2f} p99 {rp:.2f} ms"
+    )
+    print(
+        f"the QP's share of the solve: median {np.median(share):.0%}, at the p99 cycle "
+        f"{qp / cp:.0%}; pieces per cycle (median of the solves, ms): "
+        + ", ".join(f"{p} {np.nanmedian([r[p] for r in per]) * 1e3:.2f}" for p in PIECES)
+        + f", the rest of the call (CasADi's Python call and its DM conversions, the SQP's own "
+        f"work) {np.median([r['cpu'] - sum(r[p] for p in PIECES) for r in per]) * 1e3:.2f}"
+    )
+    top = cyc["cpu"] >= np.percentile(cyc["cpu"], 95)
+    print(
+        f"the slowest 5 % of cycles ({int(top.sum())}): QPs per cycle {cyc['n_QP'][top].mean():.1f} "
+        f"(all cycles {n_qp.mean():.1f}), solve median {np.median(cyc['cpu'][top]):.2f} ms of "
+        f"which QPs {np.median(cyc['QP'][top]):.2f} ms"
+    )
+    print(
+        f"closed loop for comparison (wall, the load included): solver share median "
+        f"{np.median(solve) * 1e3:.2f} p99 {np.percentile(solve, 99) * 1e3:.2f} ms, whole "
+        f"plan() median {np.median(walls) * 1e3:.2f} p99 {np.percentile(walls, 99) * 1e3:.2f} ms"
+    )
+    reach = qm <= 5.0 and qp <= 10.0
+    print(
+        f"'CA-MPC solver median <= 5 ms, p99 <= 10 ms': the solve measures {cm:.2f} / {cp:.2f} "
+        f"ms; the QPs alone {qm:.2f} / {qp:.2f} ms: "
+        + (
+            "reachable in principle (the QPs leave room), by cutting the rest"
+            if reach
+            else "not reachable without changing the problem (or hpipm): the QPs alone exceed it"
+        )
+    )
+    v.check("EXP1 CA-MPC solver (CPU, replayed) median", "<= 5 ms", cm, "ms", cm <= 5.0)
+    v.check("EXP1 CA-MPC solver (CPU, replayed) p99", "<= 10 ms", cp, "ms", cp <= 10.0)
+    v.check("EXP1 CA-MPC QPs alone median (floor of the solver)", "<= 5 ms", qm, "ms", qm <= 5.0)
+    v.check("EXP1 CA-MPC QPs alone p99 (floor of the solver)", "<= 10 ms", qp, "ms", qp <= 10.0)
+    k, cores = args.planners, args.cores
+    rng = np.random.default_rng(2026)
+    draws = rng.integers(0, cyc["cpu"].size, size=(20000, k))
+    print(
+        f"T-MPC lower bound ({k} solves per cycle on {cores} cores, max(sum / {cores}, largest); "
+        f"prepare, guidance, choice and transport free):"
+    )
+    bounds = {}
+    for what in ("cpu", "QP"):
+        t = cyc[what]
+        alike = floor(np.repeat(t[:, None], k, axis=1), cores)  # every planner as the recorded one
+        indep = floor(t[draws], cores)  # independent draws from the recorded cycles
+        (am, ap_), (im, ip) = med_p99(alike), med_p99(indep)
+        bounds[what] = (am, ap_, im, ip)
+        label = "the solves" if what == "cpu" else "the QPs alone"
+        print(
+            f"  {label}: the cycle's {k} alike median {am:.1f} p99 {ap_:.1f} ms; "
+            f"independent draws median {im:.1f} p99 {ip:.1f} ms"
+        )
+    am, ap_, _, ip = bounds["cpu"]
+    print(
+        f"'T-MPC cycle p99 <= 30 ms on {cores} cores with 4 + 1 planners': at least "
+        f"{min(ap_, ip):.1f} ms from the solves alone ("
+        + (
+            "reachable only if everything else in the cycle fits in the rest"
+            if min(ap_, ip) <= 30
+            else "not reachable without changing the problem"
+        )
+        + f"); from the QPs alone at least {min(bounds['QP'][1], bounds['QP'][3]):.1f} ms"
+    )
+    v.check(
+        f"T-MPC cycle p99 floor, {k} solves on {cores} cores (alike)",
+        "<= 30 ms",
+        ap_,
+        "ms",
+        ap_ <= 30,
+    )
+    v.check(
+        f"T-MPC cycle p99 floor, {k} QPs-only solves on {cores} cores (alike)",
+        "<= 30 ms",
+        bounds["QP"][1],
+        "ms",
+        bounds["QP"][1] <= 30,
+    )
+    return v.finish(args.json)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
