@@ -342,10 +342,10 @@ class LaneFollowPlanner(Planner):
 
     def _v_from_curvature(self, request: PlanRequest, k_ahead: np.ndarray) -> list[float]:
         cfg, ref = self.settings, request.reference
-        with np.errstate(divide="ignore"):
-            v_curve = np.where(
-                k_ahead > 1e-6, np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-12)), np.inf
-            )
+        # (the divisor is at least 1e-12: no division by zero to silence)
+        v_curve = np.where(
+            k_ahead > 1e-6, np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-12)), np.inf
+        )
         v = np.minimum(np.minimum(v_curve, ref.speed_limit), request.target_speed)
         return np.maximum(v, 0.5).tolist()
 
