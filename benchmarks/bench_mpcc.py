@@ -24,9 +24,12 @@ solver as before #22's overhead work (`rti-cycle-before`, `MpccPlanner(legacy=Tr
 same requests in the same closed loop (the two alternate per call; their plans compared bit for
 bit; `--no-legacy-cycle`: not), with the time outside the solver (plan - solver wall) and what
 the slowest 5 % of the default's calls have in common (iterations, fallbacks, replanning,
-solver / outside split). Usage:
+solver / outside split). `--replay N`: the default's recorded requests planned N times more
+by both cycles, alternating, the fastest CPU time of each call kept (plan() and its solver's
+t_proc pieces): the before / after of the cycle's overhead without the machine's other load.
+Usage:
 
-    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--no-legacy-cycle] [--quick] [--json FILE]
+    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--replay 3] [--no-legacy-cycle] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -83,6 +86,8 @@ class TimedPlanner:
         self.shadow_cpu: list[float] = []
         self.shadow_solver: list[float] = []
         self.mismatches = 0
+        self.requests: list = []
+        """Every request in order, None where the planner was reset (for `replay`)."""
 
     @staticmethod
     def _timed(planner, req):
@@ -91,6 +96,7 @@ class TimedPlanner:
         return traj, time.perf_counter() - t0, time.process_time() - c0
 
     def plan(self, req):
+        self.requests.append(req)
         fb0 = self.inner.stats["fallbacks"]
         if self.shadow is not None and len(self.times) % 2:
             other, ts, cs = self._timed(self.shadow, req)
@@ -120,6 +126,7 @@ class TimedPlanner:
         return traj
 
     def reset(self):
+        self.requests.append(None)
         self.inner.reset()
         if self.shadow is not None:
             self.shadow.reset()
@@ -187,6 +194,7 @@ def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
     solver = np.array(planner.solver) * 1e3
     row = {
         "name": name,
+        "requests": planner.requests,
         "outside_median": float(np.median(t - solver)),
         "outside_p99": float(np.percentile(t - solver, 99)),
         "slow": slow_calls(planner, t, solver),
@@ -213,7 +221,7 @@ def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
         cs = np.array(planner.shadow_cpu) * 1e3
         ss = np.array(planner.shadow_solver) * 1e3
         row["legacy"] = dict(
-            row,
+            {k: v for k, v in row.items() if k != "requests"},
             name=LEGACY,
             median=float(np.median(ts)),
             p99=float(np.percentile(ts, 99)),
@@ -227,6 +235,41 @@ def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
             mismatches=planner.mismatches,
         )
     return row
+
+
+def replay(requests, repeats: int) -> dict:
+    """The default's recorded requests planned again `repeats` times, in order, by a new
+    default planner and a `legacy=True` one, the two alternating call by call; per call the
+    smallest CPU time (`time.process_time`) of the whole plan() and of its solver (CasADi's
+    t_proc_* pieces) over the repeats: what a cycle costs without the machine's other load.
+    name -> (plan, solver) arrays [ms]."""
+    sol = CANDIDATES[DEFAULT]
+    planners = {
+        DEFAULT: MpccPlanner(MpccSettings(), sol),
+        LEGACY: MpccPlanner(MpccSettings(), sol, legacy=True),
+    }
+    n = sum(r is not None for r in requests)
+    best = {k: (np.full(n, np.inf), np.full(n, np.inf)) for k in planners}
+    for _ in range(repeats):
+        i = 0
+        for req in requests:
+            if req is None:
+                for p in planners.values():
+                    p.reset()
+                continue
+            order = list(planners.items())
+            if i % 2:
+                order.reverse()
+            for name, p in order:
+                c0 = time.process_time()
+                p.plan(req)
+                c = time.process_time() - c0
+                st = p.solver_stats()
+                s = sum(v for k, v in st.items() if k.startswith("t_proc_"))
+                best[name][0][i] = min(best[name][0][i], c)
+                best[name][1][i] = min(best[name][1][i], s)
+            i += 1
+    return {k: (a * 1e3, s * 1e3) for k, (a, s) in best.items()}
 
 
 def slow_calls(planner: TimedPlanner, t: np.ndarray, solver: np.ndarray) -> dict:
@@ -288,6 +331,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--only", nargs="+", choices=list(CANDIDATES), help="candidates to run")
     ap.add_argument(
+        "--replay",
+        type=int,
+        default=3,
+        help="plan the default's recorded requests N times more with the new and the legacy "
+        "cycle, fastest CPU time per call kept (0: skip)",
+    )
+    ap.add_argument(
         "--no-legacy-cycle",
         dest="legacy_cycle",
         action="store_false",
@@ -297,7 +347,7 @@ def main(argv=None) -> int:
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
-        args.variants, args.only = 1, [DEFAULT, BEFORE, "ipopt-gn"]
+        args.variants, args.only, args.replay = 1, [DEFAULT, BEFORE, "ipopt-gn"], 1
     v = Verdicts("bench_mpcc", planner_time=True)
     base = load_scenario("wet-evasion")
     with tempfile.TemporaryDirectory() as tmp:  # wet-evasion's [spaces.step-out]
@@ -314,6 +364,10 @@ def main(argv=None) -> int:
         rows.append(closed_loop(n, scenarios, shadow=args.legacy_cycle and n == DEFAULT))
         if "legacy" in rows[-1]:
             rows.append(rows[-1].pop("legacy"))
+        got = [r.pop("requests") for r in rows if "requests" in r]
+        if n == DEFAULT:
+            requests = got[0]
+    replayed = replay(requests, args.replay) if args.replay > 0 else None
     load_after = os.getloadavg()
     r0 = rows[0]
     print(
@@ -358,6 +412,24 @@ def main(argv=None) -> int:
         print(
             f"{r['name']}: solver median {r['solver_median']:.2f} ms, outside the solver median "
             f"{r['outside_median']:.2f} ms, p99 {r['outside_p99']:.2f} ms"
+        )
+    if replayed is not None:
+        print(
+            f"replay of the default's {replayed[DEFAULT][0].size} requests, {args.replay}x each "
+            f"in order, {DEFAULT} and {LEGACY} alternating, fastest CPU time per call kept "
+            f"(load average {os.getloadavg()[0]:.2f}):"
+        )
+        for name, (a, s) in replayed.items():
+            print(
+                f"  {name:>18}: plan() CPU median {np.median(a):.2f} p99 "
+                f"{np.percentile(a, 99):.2f} ms; solver (t_proc) median {np.median(s):.2f} p99 "
+                f"{np.percentile(s, 99):.2f} ms; outside the solver median "
+                f"{np.median(a - s):.2f} p99 {np.percentile(a - s, 99):.2f} ms"
+            )
+        (a1, s1), (a0, s0) = replayed[DEFAULT], replayed[LEGACY]
+        print(
+            f"  {LEGACY} / {DEFAULT}: plan() CPU median x{np.median(a0) / np.median(a1):.2f}, "
+            f"outside the solver median x{np.median(a0 - s0) / np.median(a1 - s1):.2f}"
         )
     sc = r0["slow"]
     for part in ("all", "slow"):
