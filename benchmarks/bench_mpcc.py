@@ -20,13 +20,14 @@ to the pedestrian, and the ratio of each median to the default's and to ipopt-gn
 cost of one evaluation of the model functions (blended right-hand side, one RK4 stage, its
 Jacobian) and of the NLP pieces per solver iteration. `--quick`: 1 variant, the default, the
 before-#22 RTI and the ipopt-gn baseline. The default is also timed with its cycle outside the
-solver as before #22's overhead work (`rti-cycle-before`, `MpccPlanner(legacy=True)`), on the
-same requests in the same closed loop (the two alternate per call; their plans compared bit for
-bit; `--no-legacy-cycle`: not), with the time outside the solver (plan - solver wall) and what
-the slowest 5 % of the default's calls have in common (iterations, fallbacks, replanning,
-solver / outside split). `--replay N`: the default's recorded requests planned N times more
-by both cycles, alternating, the fastest CPU time of each call kept (plan() and its solver's
-t_proc pieces): the before / after of the cycle's overhead without the machine's other load.
+solver as before #22's overhead work (`rti-cycle-before`, `MpccPlanner(legacy=True)`) in its own
+closed loops right after the default's (the plans are compared bit for bit, so the requests are
+the same; `--no-legacy-cycle`: not run; the default's own loop has no second planner in it),
+with the time outside the solver (plan - solver wall) and what the slowest 5 % of the default's
+calls have in common (iterations, fallbacks, replanning, solver / outside split). `--replay N`:
+the default's recorded requests planned N times more by both cycles, alternating, the fastest
+CPU time of each call kept (plan() and its solver's t_proc pieces): the before / after of the
+cycle's overhead without the machine's other load.
 Usage:
 
     python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--replay 3] [--no-legacy-cycle] [--quick] [--json FILE]
@@ -68,12 +69,10 @@ def same_plan(a, b) -> bool:
 
 class TimedPlanner:
     """Wraps a planner and records the wall time, iterations, fallbacks and solver time of
-    every call. `shadow`: a second planner (the same solver with `legacy=True`) fed the same
-    requests, timed alike, its plans compared with the inner one's (the order of the two
-    alternates per call, so that neither always runs with the other's data in the cache)."""
+    every call, and its requests and trajectories."""
 
-    def __init__(self, inner: MpccPlanner, shadow: MpccPlanner | None = None) -> None:
-        self.inner, self.shadow = inner, shadow
+    def __init__(self, inner: MpccPlanner) -> None:
+        self.inner = inner
         self.times: list[float] = []
         self.cpu: list[float] = []
         self.iters: list[int] = []
@@ -82,31 +81,18 @@ class TimedPlanner:
         self.fallback: list[int] = []
         self.replan: list[bool] = []
         self.t_nlp: dict[str, float] = {}
-        self.shadow_times: list[float] = []
-        self.shadow_cpu: list[float] = []
-        self.shadow_solver: list[float] = []
-        self.mismatches = 0
+        self.trajectories: list = []
         self.requests: list = []
         """Every request in order, None where the planner was reset (for `replay`)."""
-
-    @staticmethod
-    def _timed(planner, req):
-        t0, c0 = time.perf_counter(), time.process_time()
-        traj = planner.plan(req)
-        return traj, time.perf_counter() - t0, time.process_time() - c0
 
     def plan(self, req):
         self.requests.append(req)
         fb0 = self.inner.stats["fallbacks"]
-        if self.shadow is not None and len(self.times) % 2:
-            other, ts, cs = self._timed(self.shadow, req)
-            traj, t, c = self._timed(self.inner, req)
-        else:
-            traj, t, c = self._timed(self.inner, req)
-            if self.shadow is not None:
-                other, ts, cs = self._timed(self.shadow, req)
-        self.times.append(t)
-        self.cpu.append(c)
+        t0, c0 = time.perf_counter(), time.process_time()
+        traj = self.inner.plan(req)
+        self.times.append(time.perf_counter() - t0)
+        self.cpu.append(time.process_time() - c0)
+        self.trajectories.append(traj)
         self.fallback.append(self.inner.stats["fallbacks"] - fb0)
         self.replan.append(self.inner.mode == "replan")
         st = self.inner.solver_stats()
@@ -117,19 +103,11 @@ class TimedPlanner:
         for k, v in st.items():
             if k.startswith("t_wall_nlp"):
                 self.t_nlp[k] = self.t_nlp.get(k, 0.0) + v
-        if self.shadow is not None:
-            self.shadow_times.append(ts)
-            self.shadow_cpu.append(cs)
-            sst = self.shadow.solver_stats()
-            self.shadow_solver.append(sum(v for k, v in sst.items() if k.startswith("t_wall_")))
-            self.mismatches += not same_plan(traj, other)
         return traj
 
     def reset(self):
         self.requests.append(None)
         self.inner.reset()
-        if self.shadow is not None:
-            self.shadow.reset()
 
 
 BEFORE_22 = MpccSolver(
@@ -165,12 +143,8 @@ commit (`MpccPlanner(legacy=True)`: lane-follow's and the MPCC's numpy-scalar lo
 projection from scratch, CasADi's dict call), timed on the default's own requests."""
 
 
-def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
-    sol = CANDIDATES[name]
-    planner = TimedPlanner(
-        MpccPlanner(MpccSettings(), sol),
-        MpccPlanner(MpccSettings(), sol, legacy=True) if shadow else None,
-    )
+def closed_loop(name: str, scenarios, legacy: bool = False) -> dict:
+    planner = TimedPlanner(MpccPlanner(MpccSettings(), CANDIDATES[name], legacy=legacy))
     collisions, min_vru = 0, float("inf")
     for scen in scenarios:
         planner.reset()
@@ -195,6 +169,7 @@ def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
     row = {
         "name": name,
         "requests": planner.requests,
+        "trajectories": planner.trajectories,
         "outside_median": float(np.median(t - solver)),
         "outside_p99": float(np.percentile(t - solver, 99)),
         "slow": slow_calls(planner, t, solver),
@@ -216,24 +191,6 @@ def closed_loop(name: str, scenarios, shadow: bool = False) -> dict:
         "N": s.steps,
         "dt": s.dt,
     }
-    if shadow:
-        ts = np.array(planner.shadow_times) * 1e3
-        cs = np.array(planner.shadow_cpu) * 1e3
-        ss = np.array(planner.shadow_solver) * 1e3
-        row["legacy"] = dict(
-            {k: v for k, v in row.items() if k != "requests"},
-            name=LEGACY,
-            median=float(np.median(ts)),
-            p99=float(np.percentile(ts, 99)),
-            max=float(ts.max()),
-            cpu_median=float(np.median(cs)),
-            cpu_p99=float(np.percentile(cs, 99)),
-            solver_median=float(np.median(ss)),
-            outside_median=float(np.median(ts - ss)),
-            outside_p99=float(np.percentile(ts - ss, 99)),
-            slow=None,
-            mismatches=planner.mismatches,
-        )
     return row
 
 
@@ -361,12 +318,20 @@ def main(argv=None) -> int:
     load = os.getloadavg()
     rows = []
     for n in names:
-        rows.append(closed_loop(n, scenarios, shadow=args.legacy_cycle and n == DEFAULT))
-        if "legacy" in rows[-1]:
-            rows.append(rows[-1].pop("legacy"))
-        got = [r.pop("requests") for r in rows if "requests" in r]
+        row = closed_loop(n, scenarios)
+        rows.append(row)
         if n == DEFAULT:
-            requests = got[0]
+            requests = row["requests"]
+            if args.legacy_cycle:  # its own closed loop, right after the default's
+                rl = dict(closed_loop(n, scenarios, legacy=True), name=LEGACY)
+                a, b = row["trajectories"], rl["trajectories"]
+                rl["mismatches"] = abs(len(a) - len(b)) + sum(
+                    not same_plan(x, y) for x, y in zip(a, b)
+                )
+                rows.append(rl)
+        for r in rows:
+            r.pop("requests", None)
+            r.pop("trajectories", None)
     replayed = replay(requests, args.replay) if args.replay > 0 else None
     load_after = os.getloadavg()
     r0 = rows[0]
@@ -399,9 +364,9 @@ def main(argv=None) -> int:
     rl = next((r for r in rows if r["name"] == LEGACY), None)
     if rl is not None:
         print(
-            f"before -> after #22's cycle overhead ({LEGACY} -> {DEFAULT}, the same requests, "
-            f"plans bit for bit the same in {r0['calls'] - rl['mismatches']} of {r0['calls']} "
-            f"calls): median {rl['median']:.1f} -> {r0['median']:.1f} ms, p99 {rl['p99']:.1f} "
+            f"before -> after #22's cycle overhead ({LEGACY} -> {DEFAULT}, the same closed "
+            f"loops one after the other, plans bit for bit the same in "
+            f"{r0['calls'] - rl['mismatches']} of {r0['calls']} calls): median {rl['median']:.1f} -> {r0['median']:.1f} ms, p99 {rl['p99']:.1f} "
             f"-> {r0['p99']:.1f} ms, CPU median {rl['cpu_median']:.1f} -> "
             f"{r0['cpu_median']:.1f} ms (x{rl['cpu_median'] / r0['cpu_median']:.2f}), outside "
             f"the solver (plan - solver wall) median {rl['outside_median']:.2f} -> "
