@@ -19,9 +19,18 @@ by more than `rti_tolerance`, or a solve failed), fallbacks, collisions and the 
 to the pedestrian, and the ratio of each median to the default's and to ipopt-gn's; then the
 cost of one evaluation of the model functions (blended right-hand side, one RK4 stage, its
 Jacobian) and of the NLP pieces per solver iteration. `--quick`: 1 variant, the default, the
-before-#22 RTI and the ipopt-gn baseline. Usage:
+before-#22 RTI and the ipopt-gn baseline. The default is also timed with its cycle outside the
+solver as before #22's overhead work (`rti-cycle-before`, `MpccPlanner(legacy=True)`) in its own
+closed loops right after the default's (the plans are compared bit for bit, so the requests are
+the same; `--no-legacy-cycle`: not run; the default's own loop has no second planner in it),
+with the time outside the solver (plan - solver wall) and what the slowest 5 % of the default's
+calls have in common (iterations, fallbacks, replanning, solver / outside split). `--replay N`:
+the default's recorded requests planned N times more by both cycles, alternating, the fastest
+CPU time of each call kept (plan() and its solver's t_proc pieces): the before / after of the
+cycle's overhead without the machine's other load.
+Usage:
 
-    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--quick] [--json FILE]
+    python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--replay 3] [--no-legacy-cycle] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -45,9 +54,22 @@ from cosim.scenario import load_scenario
 from planners.mpcc import MpccPlanner
 from planners.mpcc_settings import MpccSettings, MpccSolver
 
+FIELDS = ("t", "x", "y", "heading", "speed", "accel", "curvature", "status")
+
+
+def same_plan(a, b) -> bool:
+    """Two trajectories equal bit for bit (solve_time aside)."""
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        if isinstance(getattr(a, f), np.ndarray)
+        else getattr(a, f) == getattr(b, f)
+        for f in FIELDS
+    ) and all(np.array_equal(a.controls[k], b.controls.get(k)) for k in a.controls)
+
 
 class TimedPlanner:
-    """Wraps a planner and records the wall time and iterations of every call."""
+    """Wraps a planner and records the wall time, iterations, fallbacks and solver time of
+    every call, and its requests and trajectories."""
 
     def __init__(self, inner: MpccPlanner) -> None:
         self.inner = inner
@@ -55,23 +77,36 @@ class TimedPlanner:
         self.cpu: list[float] = []
         self.iters: list[int] = []
         self.solver: list[float] = []
+        self.qp: list[float] = []
+        self.fallback: list[int] = []
+        self.replan: list[bool] = []
         self.t_nlp: dict[str, float] = {}
+        self.trajectories: list = []
+        self.requests: list = []
+        """Every request in order, None where the planner was reset (for `replay`)."""
 
     def plan(self, req):
+        self.requests.append(req)
+        fb0 = self.inner.stats["fallbacks"]
         t0, c0 = time.perf_counter(), time.process_time()
         traj = self.inner.plan(req)
         self.times.append(time.perf_counter() - t0)
         self.cpu.append(time.process_time() - c0)
-        st = self.inner._solver.stats()
+        self.trajectories.append(traj)
+        self.fallback.append(self.inner.stats["fallbacks"] - fb0)
+        self.replan.append(self.inner.mode == "replan")
+        st = self.inner.solver_stats()
         self.iters.append(int(st.get("iter_count", 0)))
         pieces = sum(v for k, v in st.items() if k.startswith("t_wall_"))
         self.solver.append(float(st.get("t_wall_total", pieces)))
+        self.qp.append(float(st.get("t_wall_QP", 0.0)))
         for k, v in st.items():
             if k.startswith("t_wall_nlp"):
                 self.t_nlp[k] = self.t_nlp.get(k, 0.0) + v
         return traj
 
     def reset(self):
+        self.requests.append(None)
         self.inner.reset()
 
 
@@ -102,8 +137,14 @@ assert CANDIDATES[DEFAULT] == MpccSolver()
 BEFORE = "rti-before-22"
 
 
-def closed_loop(name: str, scenarios) -> dict:
-    planner = TimedPlanner(MpccPlanner(MpccSettings(), CANDIDATES[name]))
+LEGACY = "rti-cycle-before"
+"""The default's row with the cycle's work outside the solver as before issue #22's overhead
+commit (`MpccPlanner(legacy=True)`: lane-follow's and the MPCC's numpy-scalar loops, every
+projection from scratch, CasADi's dict call), timed on the default's own requests."""
+
+
+def closed_loop(name: str, scenarios, legacy: bool = False) -> dict:
+    planner = TimedPlanner(MpccPlanner(MpccSettings(), CANDIDATES[name], legacy=legacy))
     collisions, min_vru = 0, float("inf")
     for scen in scenarios:
         planner.reset()
@@ -124,8 +165,14 @@ def closed_loop(name: str, scenarios) -> dict:
         cap = s.max_iter
     else:
         cap = sol.sqp_iterations + sol.rti_extra_iterations
-    return {
+    solver = np.array(planner.solver) * 1e3
+    row = {
         "name": name,
+        "requests": planner.requests,
+        "trajectories": planner.trajectories,
+        "outside_median": float(np.median(t - solver)),
+        "outside_p99": float(np.percentile(t - solver, 99)),
+        "slow": slow_calls(planner, t, solver),
         "calls": t.size,
         "fallbacks": st["fallbacks"],
         "failures": st["failures"],
@@ -143,6 +190,72 @@ def closed_loop(name: str, scenarios) -> dict:
         "per_iter": per_iter,
         "N": s.steps,
         "dt": s.dt,
+    }
+    return row
+
+
+def replay(requests, repeats: int) -> dict:
+    """The default's recorded requests planned again `repeats` times, in order, by a new
+    default planner and a `legacy=True` one, the two alternating call by call; per call the
+    smallest CPU time (`time.process_time`) of the whole plan() and of its solver (CasADi's
+    t_proc_* pieces) over the repeats: what a cycle costs without the machine's other load.
+    name -> (plan, solver) arrays [ms]."""
+    sol = CANDIDATES[DEFAULT]
+    planners = {
+        DEFAULT: MpccPlanner(MpccSettings(), sol),
+        LEGACY: MpccPlanner(MpccSettings(), sol, legacy=True),
+    }
+    n = sum(r is not None for r in requests)
+    best = {k: (np.full(n, np.inf), np.full(n, np.inf)) for k in planners}
+    for _ in range(repeats):
+        i = 0
+        for req in requests:
+            if req is None:
+                for p in planners.values():
+                    p.reset()
+                continue
+            order = list(planners.items())
+            if i % 2:
+                order.reverse()
+            for name, p in order:
+                c0 = time.process_time()
+                p.plan(req)
+                c = time.process_time() - c0
+                st = p.solver_stats()
+                s = sum(v for k, v in st.items() if k.startswith("t_proc_"))
+                best[name][0][i] = min(best[name][0][i], c)
+                best[name][1][i] = min(best[name][1][i], s)
+            i += 1
+    return {k: (a * 1e3, s * 1e3) for k, (a, s) in best.items()}
+
+
+def slow_calls(planner: TimedPlanner, t: np.ndarray, solver: np.ndarray) -> dict:
+    """What the calls above the 95th percentile of wall time have in common: their solver
+    iterations, fallbacks, replanning share and their solver / outside split, beside all
+    calls'; and the median wall time by iteration count."""
+    it, fb = np.array(planner.iters), np.array(planner.fallback)
+    rp, qp = np.array(planner.replan), np.array(planner.qp) * 1e3
+    slow = t >= np.percentile(t, 95)
+
+    def pick(m):
+        return {
+            "calls": int(m.sum()),
+            "iters": float(it[m].mean()),
+            "fallbacks": int(fb[m].sum()),
+            "replan": float(rp[m].mean()),
+            "wall": float(np.median(t[m])),
+            "solver": float(np.median(solver[m])),
+            "qp": float(np.median(qp[m])),
+            "outside": float(np.median(t[m] - solver[m])),
+        }
+
+    by_iter = {int(k): (int((it == k).sum()), float(np.median(t[it == k]))) for k in np.unique(it)}
+    fbm = fb > 0
+    return {
+        "slow": pick(slow),
+        "all": pick(np.ones_like(slow)),
+        "by_iter": by_iter,
+        "fallback_wall": float(np.median(t[fbm])) if fbm.any() else float("nan"),
     }
 
 
@@ -174,10 +287,24 @@ def main(argv=None) -> int:
     ap.add_argument("--variants", type=int, default=5, help="seeded wet-evasion variants")
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--only", nargs="+", choices=list(CANDIDATES), help="candidates to run")
+    ap.add_argument(
+        "--replay",
+        type=int,
+        default=3,
+        help="plan the default's recorded requests N times more with the new and the legacy "
+        "cycle, fastest CPU time per call kept (0: skip)",
+    )
+    ap.add_argument(
+        "--no-legacy-cycle",
+        dest="legacy_cycle",
+        action="store_false",
+        help=f"do not time the default's cycle as before #22's overhead work ({LEGACY}) "
+        "beside it on the same requests",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
-        args.variants, args.only = 1, [DEFAULT, BEFORE, "ipopt-gn"]
+        args.variants, args.only, args.replay = 1, [DEFAULT, BEFORE, "ipopt-gn"], 1
     v = Verdicts("bench_mpcc", planner_time=True)
     base = load_scenario("wet-evasion")
     with tempfile.TemporaryDirectory() as tmp:  # wet-evasion's [spaces.step-out]
@@ -189,7 +316,23 @@ def main(argv=None) -> int:
             print(f"{must} is not in --only: added first")
             names = [must, *names]
     load = os.getloadavg()
-    rows = [closed_loop(n, scenarios) for n in names]
+    rows = []
+    for n in names:
+        row = closed_loop(n, scenarios)
+        rows.append(row)
+        if n == DEFAULT:
+            requests = row["requests"]
+            if args.legacy_cycle:  # its own closed loop, right after the default's
+                rl = dict(closed_loop(n, scenarios, legacy=True), name=LEGACY)
+                a, b = row["trajectories"], rl["trajectories"]
+                rl["mismatches"] = abs(len(a) - len(b)) + sum(
+                    not same_plan(x, y) for x, y in zip(a, b)
+                )
+                rows.append(rl)
+        for r in rows:
+            r.pop("requests", None)
+            r.pop("trajectories", None)
+    replayed = replay(requests, args.replay) if args.replay > 0 else None
     load_after = os.getloadavg()
     r0 = rows[0]
     print(
@@ -217,6 +360,55 @@ def main(argv=None) -> int:
         f"{rb['cpu_median']:.1f} -> {r0['cpu_median']:.1f} ms (x{rb['cpu_median'] / r0['cpu_median']:.2f}), "
         f"degraded {rb['degraded']:.0%} -> {r0['degraded']:.0%}, fallbacks "
         f"{rb['fallbacks']} -> {r0['fallbacks']} of {r0['calls']} calls"
+    )
+    rl = next((r for r in rows if r["name"] == LEGACY), None)
+    if rl is not None:
+        print(
+            f"before -> after #22's cycle overhead ({LEGACY} -> {DEFAULT}, the same closed "
+            f"loops one after the other, plans bit for bit the same in "
+            f"{r0['calls'] - rl['mismatches']} of {r0['calls']} calls): median {rl['median']:.1f} -> {r0['median']:.1f} ms, p99 {rl['p99']:.1f} "
+            f"-> {r0['p99']:.1f} ms, CPU median {rl['cpu_median']:.1f} -> "
+            f"{r0['cpu_median']:.1f} ms (x{rl['cpu_median'] / r0['cpu_median']:.2f}), outside "
+            f"the solver (plan - solver wall) median {rl['outside_median']:.2f} -> "
+            f"{r0['outside_median']:.2f} ms, p99 {rl['outside_p99']:.2f} -> "
+            f"{r0['outside_p99']:.2f} ms"
+        )
+    for r in rows:
+        print(
+            f"{r['name']}: solver median {r['solver_median']:.2f} ms, outside the solver median "
+            f"{r['outside_median']:.2f} ms, p99 {r['outside_p99']:.2f} ms"
+        )
+    if replayed is not None:
+        print(
+            f"replay of the default's {replayed[DEFAULT][0].size} requests, {args.replay}x each "
+            f"in order, {DEFAULT} and {LEGACY} alternating, fastest CPU time per call kept "
+            f"(load average {os.getloadavg()[0]:.2f}):"
+        )
+        for name, (a, s) in replayed.items():
+            print(
+                f"  {name:>18}: plan() CPU median {np.median(a):.2f} p99 "
+                f"{np.percentile(a, 99):.2f} ms; solver (t_proc) median {np.median(s):.2f} p99 "
+                f"{np.percentile(s, 99):.2f} ms; outside the solver median "
+                f"{np.median(a - s):.2f} p99 {np.percentile(a - s, 99):.2f} ms"
+            )
+        (a1, s1), (a0, s0) = replayed[DEFAULT], replayed[LEGACY]
+        print(
+            f"  {LEGACY} / {DEFAULT}: plan() CPU median x{np.median(a0) / np.median(a1):.2f}, "
+            f"outside the solver median x{np.median(a0 - s0) / np.median(a1 - s1):.2f}"
+        )
+    sc = r0["slow"]
+    for part in ("all", "slow"):
+        g = sc[part]
+        print(
+            f"{DEFAULT} {'slowest 5 %' if part == 'slow' else 'all calls'} ({g['calls']}): "
+            f"iterations {g['iters']:.2f}/call, fallbacks {g['fallbacks']}, replanning "
+            f"{g['replan']:.0%}; median wall {g['wall']:.1f} ms = solver {g['solver']:.1f} "
+            f"(QP {g['qp']:.1f}) + outside {g['outside']:.1f}"
+        )
+    print(
+        f"{DEFAULT} median wall by iterations per call: "
+        + ", ".join(f"{k} it: {n} calls, {m:.1f} ms" for k, (n, m) in sc["by_iter"].items())
+        + f"; calls with a fallback: {sc['fallback_wall']:.1f} ms"
     )
     for r in rows:
         print(f"CPU median {r['name']} / {DEFAULT}: {r['cpu_median'] / r0['cpu_median']:.2f}")
