@@ -60,10 +60,14 @@ class WireEncoder:
     each V2X message's bytes (per codec) for the requests that deliver it.
 
     :param keep: how long [s of simulation time] a sent message's bytes are kept (a delivery
-        older than this is encoded afresh: same bytes, more time)
+        older than this is encoded afresh: same bytes, more time). A message is delivered
+        within its latency and the next planner cycle (no miss at 0.5 s on roundabout-platoon);
+        kept longer, the messages and their entries outlive the garbage collector's young
+        generations and make it collect more often (10 s: 34-39 young collections in a 30 s
+        recorded run instead of 22-26)
     """
 
-    def __init__(self, keep: float = 10.0) -> None:
+    def __init__(self, keep: float = 1.0) -> None:
         self.keep = keep
         self._sent: dict[int, list] = {}  # id(msg) -> [msg, {codec: bytes}]
         self._order: deque = deque()  # (t, id(msg)) in sending order

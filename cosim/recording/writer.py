@@ -42,6 +42,8 @@ EVENT_LEVELS = {
 def _guarded(hook):
     """A hook that never raises into the loop: its first failure stops the recording."""
 
+    name = hook.__name__
+
     @wraps(hook)
     def run(self, *args):
         if self.failure is not None or self._closed:
@@ -50,10 +52,13 @@ def _guarded(hook):
         try:
             return hook(self, *args)
         except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
-            self._fail(hook.__name__, exc)
+            self._fail(name, exc)
             return None
         finally:
-            self.cpu_time += thread_time() - c0
+            dt = thread_time() - c0
+            self.cpu_time += dt
+            parts = self.cpu_parts
+            parts[name] = parts.get(name, 0.0) + dt
 
     return run
 
@@ -109,8 +114,13 @@ class RunRecorder(RunObserver):
         messages, requests and answers are encoded and logged in a flush of `step` (or in
         `close`) and counted there; their own hooks only append a tuple to a list (not clocked:
         a clock read costs more than that append)."""
+        self.cpu_parts: dict[str, float] = {}
+        """`cpu_time` by hook ("start", "step", "event", "close") and, within those, "flush":
+        the flushes' encoding of the queued V2X messages, requests and answers and the SDK's
+        logging of everything queued (its chunk compression included) [s]."""
         self._closed = False
-        self._pending: list = []  # (channel, bytes, ns) to log, (handler, args) to encode
+        self._pending: list = []  # flat, 5 slots an item: None, channel, bytes, ns, None to
+        # log; handler, 4 args to encode (no tuple per item: see `flush_every`)
         self._flushing = False
         self._steps = 0  # steps since the last flush
         self._channels: dict[str, object] = {}
@@ -192,33 +202,35 @@ class RunRecorder(RunObserver):
         if self._flushing:
             ch.log(msg, log_time=ns)
         else:
-            self._pending.append((ch, msg, ns))
+            self._pending.extend((None, ch, msg, ns, None))
         counts = self.counts
         counts[topic] = counts.get(topic, 0) + 1
 
     def _flush(self) -> None:
         """Encode what `v2x`, `request` and `answer` queued and log everything queued, in the
         order it came (the log times of the messages are their own): the SDK's logging then
-        runs back to back, in this thread, which measured cheaper than interleaving each call
-        with the simulation. Without a live server this happens every `flush_every` steps (and
-        in `close`), with one at every step (the live view gets a step's messages at its end).
-        The first failure of a queued hook's work stops the recording, named after that hook."""
+        runs back to back, in this thread. This happens every `flush_every` steps (and in
+        `close`), with a live server at every step (the live view gets a step's messages at
+        its end). The first failure of a queued hook's work stops the recording, named after
+        that hook."""
         pending, self._pending = self._pending, []
         self._flushing = True
+        c0 = thread_time()
         try:
-            for item in pending:
-                if len(item) == 2:  # (handler, args) queued by a hook
-                    handler, args = item
-                    try:
-                        handler(*args)
-                    except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
-                        self._fail(handler.__name__.lstrip("_"), exc)
-                        return
-                else:
-                    ch, msg, ns = item
-                    ch.log(msg, log_time=ns)
+            for i in range(0, len(pending), 5):
+                handler = pending[i]
+                if handler is None:  # a message to log
+                    pending[i + 1].log(pending[i + 2], log_time=pending[i + 3])
+                    continue
+                try:  # a hook's work: handler(4 args)
+                    handler(pending[i + 1], pending[i + 2], pending[i + 3], pending[i + 4])
+                except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
+                    self._fail(handler.__name__.lstrip("_"), exc)
+                    return
         finally:
             self._flushing = False
+            parts = self.cpu_parts
+            parts["flush"] = parts.get("flush", 0.0) + thread_time() - c0
 
     def _fail(self, hook: str, exc: Exception) -> None:
         first = str(exc).splitlines()[0] if str(exc) else ""
@@ -250,7 +262,14 @@ class RunRecorder(RunObserver):
 
     _last_ns = 0
     flush_every = 10
-    """Steps between two flushes without a live server (0.5 s of a 50 ms step)."""
+    """Steps between two flushes without a live server (0.5 s of a 50 ms step): flushing at
+    every step measured 1.4 points of the run dearer (own CPU 10.7 % against 9.4 % of the rest,
+    20 s roundabout-platoon runs alternated in one process). The queue is a flat list, not a
+    tuple per item: tuples that outlive the garbage collector's young collections no longer
+    take back their count when freed, and queued 10 steps they made a 30 s recorded run
+    collect 42-43 times young and 4 times middle instead of the plain run's 6-9 and 0-1, and
+    fully (about 0.1 s, 1-2 % of the run) every second or third run (`bench_recording.py`
+    prints the collections)."""
 
     def _route(self, hook: str, key, topic_of, make) -> tuple:
         """(channel, topic) of a per-ego or per-station topic, made once."""
@@ -311,21 +330,21 @@ class RunRecorder(RunObserver):
     # of one per message, and the encoders run back to back.
     def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
         if self.failure is None and not self._closed:
-            self._pending.append((self._v2x, (t, kind, station, msg)))
+            self._pending.extend((self._v2x, t, kind, station, msg))
 
     def request(self, ego: str, req) -> None:
         if self.failure is None and not self._closed:
-            self._pending.append((self._request, (ego, req)))
+            self._pending.extend((self._request, ego, req, None, None))
 
     def answer(self, ego: str, req, traj) -> None:
         if traj is not None and self.failure is None and not self._closed:
-            self._pending.append((self._answer, (ego, req, traj)))
+            self._pending.extend((self._answer, ego, req, traj, None))
 
     def _v2x(self, t: float, kind: str, station: int, msg) -> None:
         ch, topic = self._route("v2x", (kind, station), topics.v2x, lambda x: self._json(x, kind))
         self._log(ch, topic, self._encoder.message(t, msg), t)
 
-    def _request(self, ego: str, req) -> None:
+    def _request(self, ego: str, req, _unused=None, _unused_too=None) -> None:
         ch, topic = self._route("request", ego, topics.plan_request, self._request_channel)
         self._log(ch, topic, self._encoder.request(req, "json"), req.t)
         ch, topic = self._route("reference", ego, topics.ego_reference, self._encoded)
@@ -337,7 +356,7 @@ class RunRecorder(RunObserver):
     def _trajectory_channel(self, topic: str):
         return self._json(topic, "trajectory")
 
-    def _answer(self, ego: str, req, traj) -> None:
+    def _answer(self, ego: str, req, traj, _unused=None) -> None:
         ch, topic = self._route("trajectory", ego, topics.trajectory, self._trajectory_channel)
         self._log(ch, topic, self._encoder.trajectory(traj, "json"), req.t)
 
@@ -363,7 +382,9 @@ class RunRecorder(RunObserver):
         try:
             self._close(keep)
         finally:
-            self.cpu_time += thread_time() - c0
+            dt = thread_time() - c0
+            self.cpu_time += dt
+            self.cpu_parts["close"] = self.cpu_parts.get("close", 0.0) + dt
 
     def _close(self, keep: bool) -> None:
         if self.failure is None:
