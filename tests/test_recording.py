@@ -594,3 +594,28 @@ def test_a_queued_hook_that_fails_stops_the_recording_under_its_name(tmp_path, m
     assert not (run_dir / MCAP_NAME).exists() and result.t_end == pytest.approx(2.0)
     (failed,) = [e for e in result.events if e.kind == "artefact-failed"]
     assert "request: ValueError: no JSON today" in failed.detail
+
+
+@pytest.mark.sumo
+def test_the_recorders_cpu_time_is_accounted_by_hook(tmp_path):
+    """`RunRecorder.cpu_parts` splits `cpu_time` by hook (what bench_recording.py prints): the
+    hooks' parts add up to it, the flushes lie within the steps and the close, and the
+    scenes queued by the last steps are logged by `close` (one road-user update a step)."""
+    from cosim.loop import CoSimulation
+    from cosim.scenario import load_scenario
+
+    scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
+    rec = RunRecorder(tmp_path / MCAP_NAME)
+    sim = CoSimulation(scen, observer=rec)
+    rec.project = sim.v2x.project
+    result = sim.run()
+    rec.close()
+    parts = dict(rec.cpu_parts)
+    assert rec.failure is None and {"start", "step", "flush", "close"} <= set(parts)
+    flush = parts.pop("flush")
+    assert sum(parts.values()) == pytest.approx(rec.cpu_time, rel=1e-9, abs=1e-12)
+    assert 0.0 < flush <= parts["step"] + parts["close"]
+    steps = round(result.t_end / 0.05)
+    assert rec.counts[T.ROAD_USERS] == rec.counts[T.EGOS] == steps
+    _, messages = _read(tmp_path / MCAP_NAME)
+    assert sum(ch.topic == T.ROAD_USERS for ch, _ in messages) == steps

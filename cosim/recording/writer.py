@@ -112,8 +112,10 @@ class RunRecorder(RunObserver):
         """CPU time spent in the hooks and in `close` [s] (the calling thread's: the MCAP writer
         compresses and writes in it; `benchmarks/bench_recording.py` reports it). The V2X
         messages, requests and answers are encoded and logged in a flush of `step` (or in
-        `close`) and counted there; their own hooks only append a tuple to a list (not clocked:
-        a clock read costs more than that append)."""
+        `close`) and counted there; their own hooks only extend a list (not clocked: a clock
+        read costs more than that). Not in it: the loop's calls of those hooks and of
+        `ObservedLink` (`benchmarks/bench_recording.py` finds no cost outside `cpu_time` but the
+        garbage collector's, within the spread between runs)."""
         self.cpu_parts: dict[str, float] = {}
         """`cpu_time` by hook ("start", "step", "event", "close") and, within those, "flush":
         the flushes' encoding of the queued V2X messages, requests and answers and the SDK's
@@ -337,10 +339,10 @@ class RunRecorder(RunObserver):
     def _project(self, x: float, y: float) -> tuple[float, float]:
         return self.project(x, y)
 
-    # V2X messages, requests and answers are queued as they come (a tuple append: no clock,
+    # V2X messages, requests and answers are queued as they come (a list extended: no clock,
     # no encoding) and encoded in the next flush (`_flush`, in `step` or `close`), in the order
-    # they came, inside that hook's measured CPU time: one pair of clock reads per step instead
-    # of one per message, and the encoders run back to back.
+    # they came, inside that hook's measured CPU time: the encoders run back to back (encoding
+    # each at its hook measured 1.3 points of the run dearer: 10.7 % against 9.4 %).
     def v2x(self, t: float, kind: str, station: int, msg, latitude: float, longitude: float):
         if self.failure is None and not self._closed:
             self._pending.extend((self._v2x, t, kind, station, msg))
