@@ -63,8 +63,8 @@ class WireEncoder:
         older than this is encoded afresh: same bytes, more time). A message is delivered
         within its latency and the next planner cycle (no miss at 0.5 s on roundabout-platoon);
         kept longer, the messages and their entries outlive the garbage collector's young
-        generations and make it collect more often (10 s: 34-39 young collections in a 30 s
-        recorded run instead of 22-26)
+        generations and make it collect more often (10 s: 42-43 young collections in a 30 s
+        recorded run instead of 34-39)
     """
 
     def __init__(self, keep: float = 1.0) -> None:

@@ -264,14 +264,15 @@ class RunRecorder(RunObserver):
 
     _last_ns = 0
     flush_every = 10
-    """Steps between two flushes without a live server (0.5 s of a 50 ms step): flushing at
-    every step measured 1.4 points of the run dearer (own CPU 10.7 % against 9.4 % of the rest,
-    20 s roundabout-platoon runs alternated in one process). The queue is a flat list, not a
-    tuple per item: tuples that outlive the garbage collector's young collections no longer
-    take back their count when freed, and queued 10 steps they made a 30 s recorded run
-    collect 42-43 times young and 4 times middle instead of the plain run's 6-9 and 0-1, and
-    fully (about 0.1 s, 1-2 % of the run) every second or third run (`bench_recording.py`
-    prints the collections)."""
+    """Steps between two flushes without a live server (0.5 s of a 50 ms step). Flushing at
+    every step measured 1.4 points of the run dearer (own CPU 10.7 % against 9.4 % of the
+    rest, 20 s roundabout-platoon runs alternated in one process), though the garbage
+    collector then runs as in a plain run: what the queue holds (the requests and trajectories
+    with their objects) outlives young collections and, freed later, no longer takes back its
+    count, so that a 30 s recorded run collects 32-35 times young and 3 times middle (plain:
+    6-9 and 0-1; flushing at every step: 6-9 and 1) and fully (about 0.1 s) about every third
+    run. `benchmarks/bench_recording.py` prints the collections and their time (0.2-2 % of a
+    run). The queue is a flat list: no tuple per item."""
 
     def _route(self, hook: str, key, topic_of, make) -> tuple:
         """(channel, topic) of a per-ego or per-station topic, made once."""
