@@ -284,36 +284,49 @@ class RunRecorder(RunObserver):
 
     @_guarded
     def step(self, t: float, snap, active) -> None:
-        scene = self._scene
-        self._last_ns = scene.nanoseconds(t)
-        skip = self._ego_index
-        ru = scene.road_users_update_bytes(t, snap.actors, skip)
-        self._log(self._encoded(topics.ROAD_USERS), topics.ROAD_USERS, ru, t)
+        """Take the step's numbers (the egos' states are replaced, not changed, from step to
+        step; the snapshot is the step's own) and queue their scenes for the next flush
+        (`_scenes`): the encoders then run back to back, as for the V2X messages."""
+        self._last_ns = self._scene.nanoseconds(t)
+        index, shown = self._ego_index, self._shown
         rows = []
         for agent in active:
             ego = agent.spec.id
             st, p = agent.plant.state, agent.plant.params
             cx, cy = agent.plant.footprint_centre()
-            rows.append((ego, self._ego_index.get(ego, 0), cx, cy, st.psi, st.v, p.length, p.width))
-            self._location(t, ego, st)
             traj = agent.trajectory
-            if traj is not None and self._shown.get(ego) is not traj:
-                self._shown[ego] = traj  # held, so that a new one is never taken for it
-                ch, topic = self._route("path", ego, topics.ego_planned_path, self._encoded)
-                msg = scene.trajectory_update_bytes(t, ego, traj, agent.on_fallback)
-                self._log(ch, topic, msg, t)
-        egos = scene.egos_update_bytes(t, rows)
-        self._log(self._encoded(topics.EGOS), topics.EGOS, egos, t)
+            if traj is not None and shown.get(ego) is not traj:
+                shown[ego] = traj  # held, so that a new one is never taken for it
+            else:
+                traj = None  # drawn already
+            rows.append(
+                (ego, index.get(ego, 0), cx, cy, st.psi, st.v, p.length, p.width)
+                + (st.x, st.y, traj, agent.on_fallback)
+            )
+        self._pending.extend((self._scenes, t, snap.actors, rows, None))
         self._steps += 1
         if self.live is not None or self._steps >= self.flush_every:
             self._steps = 0
             self._flush()
 
-    def _location(self, t: float, ego: str, st) -> None:
-        lat, lon = self._project(st.x, st.y)
+    def _scenes(self, t: float, actors, rows: list, _unused=None) -> None:
+        """A step's road users, location fixes, new planned paths and egos, logged."""
+        scene = self._scene
+        ru = scene.road_users_update_bytes(t, actors, self._ego_index)
+        self._log(self._encoded(topics.ROAD_USERS), topics.ROAD_USERS, ru, t)
+        for ego, _, _, _, psi, _, _, _, x, y, traj, fallback in rows:
+            self._location(t, ego, x, y, psi)
+            if traj is not None:
+                ch, topic = self._route("path", ego, topics.ego_planned_path, self._encoded)
+                self._log(ch, topic, scene.trajectory_update_bytes(t, ego, traj, fallback), t)
+        egos = scene.egos_update_bytes(t, [r[:8] for r in rows])
+        self._log(self._encoded(topics.EGOS), topics.EGOS, egos, t)
+
+    def _location(self, t: float, ego: str, x: float, y: float, psi: float) -> None:
+        lat, lon = self._project(x, y)
         # LocationFix.heading: degrees clockwise from north (the net's psi is counter-clockwise
         # from east)
-        heading = (90.0 - math.degrees(st.psi)) % 360.0
+        heading = (90.0 - math.degrees(psi)) % 360.0
         fix = self._scene.location_fix_bytes(t, lat, lon, heading)  # covariance: Unknown
         ch, topic = self._route("loc", ego, topics.ego_location, self._location_channel)
         self._log(ch, topic, fix, t)
