@@ -269,7 +269,7 @@ class RunRecorder(RunObserver):
     rest, 20 s roundabout-platoon runs alternated in one process), though the garbage
     collector then runs as in a plain run: what the queue holds (the requests and trajectories
     with their objects) outlives young collections and, freed later, no longer takes back its
-    count, so that a 30 s recorded run collects 32-35 times young and 3 times middle (plain:
+    count, so that a 30 s recorded run collects 32-38 times young and 3-4 middle (plain:
     6-9 and 0-1; flushing at every step: 6-9 and 1) and fully (about 0.1 s) about every third
     run. `benchmarks/bench_recording.py` prints the collections and their time (0.2-2 % of a
     run). The queue is a flat list: no tuple per item."""
