@@ -15,10 +15,7 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
      side of `cosim run --net ... --traffic ...`), V2X on (every car sends CAMs, the ego CPMs),
      no run directory written;
 
-   - with `--floors`, the floors of fewer variables: position, angle and speed (what a CAM
-     needs at the least), and the position alone (what serving a vehicle as a station needs);
-
-   all over the same simulated time, timed in CPU seconds (time.process_time) from the end of
+   both over the same simulated time, timed in CPU seconds (time.process_time) from the end of
    the first step to the end of the last (SUMO's start is outside the clock). Prints CPU time,
    the ratios to bare, the peak memory, the mean and largest number of vehicles in the net, and the
    growth: the log-log slope of the co-simulation's time against vehicle-steps (1 = linear).
@@ -33,7 +30,7 @@ overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CP
 measured (the figures still move with the machine's load, printed with them). `--quick`:
 N = 100, 300, 20 s simulated, roundabout-platoon 10 s (no verdicts on N = 1000 and 3000). Usage:
 
-    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--floors] [--quick] [--json FILE]
+    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -141,17 +138,10 @@ def _scenario(case: dict):
     )
 
 
-FLOOR_VARIABLES = {"floor": 4, "floor3": 3, "floor1": 1}
-"""The floors by the variables read of every road user: position, angle, speed, acceleration
-(`floor`, what the co-simulation reads), the first three (`floor3`: what a CAM needs at
-the least), the position alone (`floor1`: what any station needs)."""
-
-
-def child_bare(case: dict, floor: bool | int = False) -> dict:
+def child_bare(case: dict, floor: bool = False) -> dict:
     """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1.
     With `floor`: plus what any TraCI co-simulation needs, every road user's position, angle,
-    speed and acceleration subscribed and read every step (no Python logic on them); an int:
-    the first `floor` of those variables."""
+    speed and acceleration subscribed and read every step (no Python logic on them)."""
     import libsumo
 
     from cosim.world import SumoWorld
@@ -169,7 +159,6 @@ def child_bare(case: dict, floor: bool | int = False) -> dict:
         counts = []
         c = libsumo.constants
         wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
-        wanted = wanted[: 4 if floor is True else int(floor)]
         t0 = None
         for _ in range(steps):
             libsumo.simulationStep()
@@ -311,11 +300,7 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
         got = child_platoon(kind.split("-", 1)[1], float(case))
     else:
         c = json.loads(Path(case).read_text())
-        got = (
-            child_cosim(c, profile)
-            if kind == "cosim"
-            else child_bare(c, FLOOR_VARIABLES.get(kind, 0))
-        )
+        got = child_cosim(c, profile) if kind == "cosim" else child_bare(c, kind == "floor")
     got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps(got))
     return 0
@@ -358,12 +343,6 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--platoon-duration", type=float, default=60.0, help="roundabout-platoon's time [s]"
     )
-    ap.add_argument(
-        "--floors",
-        action="store_true",
-        help="also the floors of reading fewer variables (position, angle, speed; position "
-        "alone), to show where a ratio target lies against what reading the stations costs",
-    )
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == [CHILD]:
@@ -385,16 +364,13 @@ def main(argv=None) -> int:
         f"{'N':>5} {'mean veh':>8} {'max':>5} {'bare s':>8} {'floor s':>8} {'co-sim s':>9} "
         f"{'floor':>6} {'co-sim':>6} {'bare MB':>8} {'co-sim MB':>9}  CAMs sent, delivered"
     )
-    rows, fewer = {}, {}
+    rows = {}
     for n in ns:
         case = make_case(net, n, args.window, args.duration, work / tag)
         bare = _child("bare", case)
         floor = _child("floor", case)
         co = _child("cosim", case)
         rows[n] = (bare, co)
-        if args.floors:
-            fewer[n] = {k: _child(k, case)["cpu"] for k in ("floor3", "floor1")}
-            fewer[n]["floor"] = floor["cpu"]
         print(
             f"{n:>5} {bare['mean_vehicles']:>8.0f} {bare['max']:>5} {bare['cpu']:>8.2f} "
             f"{floor['cpu']:>8.2f} {co['cpu']:>9.2f} {floor['cpu'] / bare['cpu']:>5.2f}x "
@@ -402,22 +378,7 @@ def main(argv=None) -> int:
             f"{co['sent'].get('cam', 0)}, {co['delivered']}   (load {os.getloadavg()[0]:.2f})",
             flush=True,
         )
-    for n, f in fewer.items():
-        b = rows[n][0]["cpu"]
-        print(
-            f"N = {n}: the floor / bare by the variables read of every road user: position "
-            f"{f['floor1'] / b:.3f}x, + angle, speed {f['floor3'] / b:.3f}x, + acceleration "
-            f"{f['floor'] / b:.3f}x (any co-simulation serving every vehicle as a station reads "
-            f"at least its position each step)"
-        )
     for n, target in ((1000, 1.5), (3000, 1.3)):
-        if n in fewer:
-            least = fewer[n]["floor1"] / rows[n][0]["cpu"]
-            if least > target:
-                print(
-                    f"  N = {n}: reading only every road user's position already costs "
-                    f"{least:.3f}x bare > {target}x: the target is below the TraCI floor"
-                )
         if n in rows:
             r = rows[n][1]["cpu"] / rows[n][0]["cpu"]
             v.check(f"co-sim / bare libsumo, N = {n}", f"<= {target}x", r, "x", r <= target)
