@@ -138,7 +138,12 @@ def _run(scen, vectorised: bool, tap: bool):
 
 @pytest.mark.sumo
 @pytest.mark.parametrize(
-    "name, loss", [("roundabout-platoon", None), ("roundabout-platoon", 0.4), ("grid", 0.2)]
+    "name, loss",
+    [
+        pytest.param("roundabout-platoon", None, marks=pytest.mark.slow),
+        ("roundabout-platoon", 0.4),
+        pytest.param("grid", 0.2, marks=pytest.mark.slow),
+    ],
 )
 def test_vectorised_v2x_is_the_per_station_path(name, loss, tmp_path):
     """Same messages, draws, deliveries and log on the scenario's seed; with a tap (which sees
