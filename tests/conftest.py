@@ -10,6 +10,7 @@ module- and session-scoped ones included, whichever test set the fixture up. Chi
 import functools
 import importlib
 import os
+import signal
 
 import pytest
 from hypothesis import settings
@@ -42,6 +43,13 @@ def folder(tmp_path):
 
 
 def pytest_configure(config):
+    # The Ctrl-C tests send SIGINT to `cosim` processes as a terminal would to a foreground job.
+    # A test run started in the background of a non-interactive shell (`cmd &`) inherits SIGINT
+    # ignored, and so would every process it starts (an ignored signal stays ignored across
+    # exec, and Python then installs no KeyboardInterrupt handler): handled here, it is reset to
+    # the default in the processes the tests start.
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if os.environ.get("COSIM_CHECK_MARKERS") == "1":
         config.pluginmanager.register(MarkerCheck(), MarkerCheck.NAME)
 
