@@ -32,10 +32,20 @@ def project_on_polyline(
 
     :returns: (s [m], signed lateral offset d [m], positive left), one per point
     """
+    dx, dy = np.diff(xs), np.diff(ys)
+    return project_on_segments(xs, ys, ss, dx, dy, segment_lengths2(dx, dy), px, py)
+
+
+def segment_lengths2(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """Squared segment lengths of a polyline from its vertex differences (at least 1e-12)."""
+    return np.maximum(dx * dx + dy * dy, 1e-12)
+
+
+def project_on_segments(xs, ys, ss, dx, dy, seg2, px, py) -> tuple[np.ndarray, np.ndarray]:
+    """`project_on_polyline` with the polyline's vertex differences (dx, dy) and squared
+    segment lengths `seg2` given, for callers that project onto one polyline many times."""
     px = np.atleast_1d(np.asarray(px, dtype=float))
     py = np.atleast_1d(np.asarray(py, dtype=float))
-    dx, dy = np.diff(xs), np.diff(ys)
-    seg2 = np.maximum(dx * dx + dy * dy, 1e-12)
     rx = px[:, None] - xs[None, :-1]
     ry = py[:, None] - ys[None, :-1]
     u = np.clip((rx * dx + ry * dy) / seg2, 0.0, 1.0)

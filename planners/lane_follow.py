@@ -29,7 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdmap.geometry import smoothstep
-from hdmap.polyline import closest_on_polyline, project_on_polyline
+from hdmap.polyline import (
+    closest_on_polyline,
+    project_on_polyline,
+    project_on_segments,
+    segment_lengths2,
+)
 from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from .base import Planner
@@ -94,7 +99,7 @@ class ReferenceProjector:
         self.ref = ref
         self._xs, self._ys, self._ss = ref.x, ref.y, ref.s
         self._dx, self._dy = np.diff(ref.x), np.diff(ref.y)
-        self._seg2 = np.maximum(self._dx * self._dx + self._dy * self._dy, 1e-12)
+        self._seg2 = segment_lengths2(self._dx, self._dy)
         self._points: dict[tuple[float, float], tuple[float, float]] = {}
 
     @classmethod
@@ -107,21 +112,9 @@ class ReferenceProjector:
 
     def project(self, px, py) -> tuple[np.ndarray, np.ndarray]:
         """(s [m], signed lateral offset d [m], positive left), one per point."""
-        xs, ys, ss, dx, dy = self._xs, self._ys, self._ss, self._dx, self._dy
-        px = np.atleast_1d(np.asarray(px, dtype=float))
-        py = np.atleast_1d(np.asarray(py, dtype=float))
-        rx = px[:, None] - xs[None, :-1]
-        ry = py[:, None] - ys[None, :-1]
-        u = np.clip((rx * dx + ry * dy) / self._seg2, 0.0, 1.0)
-        ex, ey = rx - u * dx, ry - u * dy
-        d2 = ex * ex + ey * ey
-        i = np.argmin(d2, axis=1)
-        rows = np.arange(px.size)
-        ui = u[rows, i]
-        s = ss[i] + ui * (ss[i + 1] - ss[i])
-        cross = dx[i] * ry[rows, i] - dy[i] * rx[rows, i]
-        d = np.sqrt(d2[rows, i]) * np.where(cross >= 0.0, 1.0, -1.0)
-        return s, d
+        return project_on_segments(
+            self._xs, self._ys, self._ss, self._dx, self._dy, self._seg2, px, py
+        )
 
     def point(self, x: float, y: float) -> tuple[float, float]:
         """(s, d) of one point as Python floats (memoised per window)."""
@@ -253,24 +246,17 @@ class LaneFollowPlanner(Planner):
             tau = k * dt
             if own:
                 acc = self._accel(v0k, sk, vk, tau, leaders)
-                a_out.append(acc)
-                if k + 1 < n:
-                    v_next = max(vk + acc * dt, 0.0)
-                    sk = sk + 0.5 * (vk + v_next) * dt
-                    vk = v_next
-                    s_out.append(sk)
-                    v_out.append(vk)
-                continue
-            acc = a_max * (1.0 - (vk / v0k) ** 4)
-            for s_lead, v_lead in leaders:
-                gap = s_lead + v_lead * tau - sk
-                if gap <= 0.1:
-                    acc = -d_max
-                    break
-                star = s0 + max(vk * T + vk * (vk - v_lead) / root, 0.0)
-                acc = min(acc, a_max * (1.0 - (vk / v0k) ** 4 - (star / gap) ** 2))
             else:
-                acc = max(acc, -d_max)
+                acc = a_max * (1.0 - (vk / v0k) ** 4)
+                for s_lead, v_lead in leaders:
+                    gap = s_lead + v_lead * tau - sk
+                    if gap <= 0.1:
+                        acc = -d_max
+                        break
+                    star = s0 + max(vk * T + vk * (vk - v_lead) / root, 0.0)
+                    acc = min(acc, a_max * (1.0 - (vk / v0k) ** 4 - (star / gap) ** 2))
+                else:
+                    acc = max(acc, -d_max)
             a_out.append(acc)
             if k + 1 < n:
                 v_next = max(vk + acc * dt, 0.0)

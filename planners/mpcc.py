@@ -782,8 +782,23 @@ class MpccPlanner(Planner):
         X = np.vstack([stages[:, :NX], w[N * stride : N * stride + NX]])
         U = stages[:, NX : NX + NU]
         U = np.vstack([U, U[-1:]])
-        speed = np.hypot(X[:, 3], X[:, 4])
         drag = np.array([_drag(v, p) for v in X[:, 3].tolist()])
+        return self._trajectory_of(request, X, U, drag, ok, t0)
+
+    def _trajectory_of(
+        self,
+        request: PlanRequest,
+        X: np.ndarray,
+        U: np.ndarray,
+        drag: np.ndarray,
+        ok: bool,
+        t0: float,
+    ) -> Trajectory:
+        """The Trajectory of the stage states X (N + 1, NX), inputs U (N + 1, NU: the last
+        repeated) and the drag force at each state [N]."""
+        s, p = self.settings, self.model.params
+        N = s.steps
+        speed = np.hypot(X[:, 3], X[:, 4])
         accel = (X[:, 8] - drag) / p.m
         curv = np.where(speed > 0.5, X[:, 5] / np.maximum(speed, 0.5), 0.0)
         return Trajectory(
@@ -1008,25 +1023,8 @@ class MpccPlanner(Planner):
         X = np.array([w[k * stride : k * stride + NX] for k in range(N + 1)])
         U = np.array([w[k * stride + NX : k * stride + NX + NU] for k in range(N)])
         U = np.vstack([U, U[-1:]])
-        speed = np.hypot(X[:, 3], X[:, 4])
         drag = np.array([float(drag_force(v, p)) for v in X[:, 3]])
-        accel = (X[:, 8] - drag) / p.m
-        curv = np.where(speed > 0.5, X[:, 5] / np.maximum(speed, 0.5), 0.0)
-        return Trajectory(
-            t=request.t + s.dt * np.arange(N + 1),
-            x=X[:, 0],
-            y=X[:, 1],
-            heading=X[:, 2],
-            speed=speed,
-            accel=np.clip(accel, -9.5, 9.5),
-            curvature=curv,
-            controls={"steer": X[:, 7], "fx": X[:, 8], "steer_rate": U[:, 0], "fx_rate": U[:, 1]},
-            planner_id=self.name,
-            solve_time=time.perf_counter() - t0,
-            status=TrajectoryStatus.OK if ok else TrajectoryStatus.DEGRADED,
-            ego_id=request.ego_id,
-            seq=request.seq,
-        )
+        return self._trajectory_of(request, X, U, drag, ok, t0)
 
 
 def _drag(vx: float, p: SingleTrackParams) -> float:
