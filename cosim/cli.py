@@ -14,7 +14,7 @@ from v2x.transport import TransportError
 
 from . import cli_batch, cli_replay, cli_search
 from .errors import CosimError, ScenarioError
-from .zenoh_link import LOCKSTEP_DEADLINE
+from .links import LOCKSTEP_DEADLINE
 
 EXIT_ERROR = 2
 MCAP_BY_DEFAULT = False
@@ -147,17 +147,12 @@ def _remove(folder: Path) -> None:
 
 
 def _cmd_run(args) -> int:
-    from tqdm import tqdm
-
-    from .features import FEATURES
-    from .metrics import summary_table
-    from .recording import MCAP_NAME
     from .recording.live import check_free, parse_address
     from .rundir import check_writable
-    from .runner import EXIT_ARTEFACT_FAILED, run_scenario
     from .scenario import load_scenario
 
-    # bad output or live-view input: one line before anything is built or started
+    # bad output, live-view or scenario input: one line before anything is built or started,
+    # and before the plug-ins, planners and solvers are imported (about 2 s)
     check_writable(Path(args.out))
     live = None if args.foxglove is None else parse_address(args.foxglove)
     if live is not None and live[1]:
@@ -178,6 +173,13 @@ def _cmd_run(args) -> int:
             if val is not None:
                 raise ScenarioError(f"{opt} needs --net")
         scen = load_scenario(args.scenario)
+    from tqdm import tqdm
+
+    from .features import FEATURES
+    from .metrics import summary_table
+    from .recording import MCAP_NAME
+    from .runner import EXIT_ARTEFACT_FAILED, run_scenario
+
     scen = scen.with_overrides(
         duration=args.duration if args.net is None else None,
         seed=args.seed if args.net is None else None,

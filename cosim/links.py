@@ -20,6 +20,10 @@ from dataclasses import replace
 from planners.base import Planner, cycle_mark, cycle_of
 from v2x.plan import PlanRequest, Trajectory
 
+LOCKSTEP_DEADLINE = 30.0
+"""Default lockstep wait for one trajectory [s, wall clock]: only a hung planner reaches it
+(`cosim.zenoh_link`; here so that the CLI reads it without importing Zenoh and the codecs)."""
+
 
 class PlannerLink(ABC):
     """The co-simulator's side of one ego's planner.

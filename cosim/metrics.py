@@ -6,9 +6,12 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas only in annotations: importing the metrics costs no pandas
+    import pandas as pd
 
 METRIC_UNITS = {
     "a_lat_max": "m/s^2",

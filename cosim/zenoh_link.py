@@ -26,12 +26,10 @@ from v2x.plan import PlanRequest, Trajectory
 from v2x.transport import ENCODINGS, Keys, LivelinessMonitor
 from v2x.v2x_codec import check_codec, encode_message
 
-from .links import PlannerLink
+from .links import LOCKSTEP_DEADLINE, PlannerLink
 
 log = logging.getLogger("cosim.zenoh_link")
 
-LOCKSTEP_DEADLINE = 30.0
-"""Default lockstep wait for one trajectory [s, wall clock]: only a hung planner reaches it."""
 LIVELINESS_POLL = 0.05
 """While waiting, how often the planner's liveliness is checked [s, wall clock]."""
 

@@ -55,9 +55,6 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
-from scipy.linalg import solveh_banded
-from scipy.spatial import cKDTree
 
 from .errors import PathError
 from .geometry import turn_offset
@@ -232,6 +229,8 @@ def _whittaker(
     ab[:, :] *= lam
     ab[0, :2] = 0.0
     ab[1, 0] = 0.0
+    from scipy.linalg import solveh_banded  # here: scipy.linalg costs about 0.3 s to import
+
     if weights is None:
         ab[2] += 1.0
         return solveh_banded(ab, pts, check_finite=False)
@@ -383,6 +382,8 @@ class ReferencePath:
             raise PathError("knot arc lengths must be a strictly increasing array of 2 or more")
         self._s = s
         self._xy = np.asarray(xy, dtype=float)
+        from scipy.interpolate import CubicSpline  # here: its import is about 1 s
+
         self._spline = CubicSpline(s, self._xy, axis=0)
         # PPoly coefficients, shape (4, n-1, 2); evaluated by hand so that value, first and
         # second derivative come from one interval search.
@@ -404,6 +405,8 @@ class ReferencePath:
             raise PathError("bound_steps needs one flag per knot interval")
         _, d1, _ = self._eval(s)
         self._heading_k = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
+        from scipy.spatial import cKDTree
+
         self._tree = cKDTree(self._xy)
         self._spans = self._make_spans()
         for arr in (
@@ -560,6 +563,8 @@ class ReferencePath:
                     smooth = capped[0]
         else:
             smooth = raw
+        from scipy.interpolate import CubicSpline
+
         curve = CubicSpline(t, smooth, axis=0)
 
         # 4. true arc length of the smoothed curve

@@ -1,6 +1,8 @@
 """The `cosim` CLI: a run directory end to end, and bad input as one-line errors with exit 2."""
 
 import json
+import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -80,6 +82,39 @@ def test_unknown_scenario(tmp_path, capsys):
     line = one_line_error(*run_cli(capsys, "run", "nope", "--out", str(tmp_path))[::2])
     assert "unknown scenario 'nope'" in line and "roundabout-platoon" in line
     assert not any(tmp_path.iterdir())
+
+
+HEAVY = ("pandas", "scipy.interpolate", "asn1tools", "libsumo", "matplotlib", "optuna", "dask")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "no-such-scenario"],
+        ["run", "roundabout-platoon", "--out", "/proc/no-such-dir"],
+        ["--help"],
+    ],
+)
+def test_bad_input_fails_before_the_heavy_imports(tmp_path, argv):
+    # a typo is answered at once: the scenario name and the output folder are checked before
+    # the plug-ins' planners, solvers, SUMO and the codecs are imported (about 2 s of a bad call)
+    probe = (
+        "import sys\n"
+        "from cosim.cli import main\n"
+        "try:\n"
+        f"    code = main({argv!r})\n"
+        "except SystemExit as exc:\n"
+        "    code = exc.code\n"
+        f"print('LOADED', [m for m in {HEAVY!r} if m in sys.modules], code)\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path, timeout=60
+    )
+    line = [l for l in res.stdout.splitlines() if l.startswith("LOADED")][0]
+    assert line.startswith("LOADED [] "), (line, res.stderr[-500:])
+    assert line.split()[-1] == ("0" if argv == ["--help"] else "2"), (line, res.stderr[-500:])
+    if argv != ["--help"]:
+        assert len(res.stderr.strip().splitlines()) == 1, res.stderr
 
 
 def test_malformed_scenario_file(tmp_path, capsys):

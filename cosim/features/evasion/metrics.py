@@ -10,8 +10,9 @@ left that surface [m]; 0 when it never did.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
 import shapely
 from shapely.ops import unary_union
 
@@ -19,6 +20,9 @@ from planners.vehicle.footprint import cog_to_centre, footprint_corners
 from planners.vehicle.params import G
 
 from ...metrics import answer_solve_times
+
+if TYPE_CHECKING:  # pandas only in annotations: the plug-in imports light, for the CLI
+    import pandas as pd
 
 DEPARTURE_TOLERANCE = 0.05
 """A corner this far off the carriageway [m] or less does not count as a road departure

@@ -10,12 +10,14 @@ benchmark of the trajectory generators (`bench_trajectories`).
 from __future__ import annotations
 
 import dataclasses
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from ...errors import ScenarioError
 from ..base import Feature
 from .monitor import PlatoonMonitor, PlatoonSpec
+
+if TYPE_CHECKING:  # pandas imported where it is used: the plug-in imports light, for the CLI
+    import pandas as pd
 
 
 class PlatoonFeature(Feature):
@@ -85,4 +87,6 @@ class PlatoonFeature(Feature):
         return self.monitor.metrics()
 
     def frames(self) -> dict[str, pd.DataFrame]:
+        import pandas as pd
+
         return {"platoon": pd.DataFrame(self.monitor.rows)}
