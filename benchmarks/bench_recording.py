@@ -27,11 +27,19 @@ Figures, all on CPU time (time.process_time: the machine is shared):
 3. the recorder's own CPU over the rest of its run (median; the second verdict): measured
    inside one run, so not subject to the spread between runs.
 
+4. the main job as the README runs it, `cosim run roundabout-platoon` (its embedded default:
+   the whole scenario, each ego's planner a separate process over loopback Zenoh), without and
+   with `--mcap`, as child processes in ABBA pairs after one warm-up: the wall time and the CPU
+   time of the whole process tree (the co-simulator and its planners: RUSAGE_CHILDREN) of each
+   run, and the medians of the pairs' with / without ratios (`--cli-pairs N`, 0 to skip). This
+   is the run a user times; figures 1-3 are the worst case, where the cheapest planners share
+   the recorder's process and the recording is the largest share of the run.
+
 Exit status (`benchmarks/verdict.py`): 0 when the verdicts were reached (target met or missed),
 1 when not (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated, 2 pairs.
 Usage:
 
-    python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--quick] [--json FILE]
+    python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--cli-pairs 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -40,7 +48,10 @@ import argparse
 import dataclasses
 import gc
 import os
+import resource
+import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -142,6 +153,72 @@ def one_run(scen, record: Path | None, gclock: GcClock) -> Run:
     return run
 
 
+@dataclasses.dataclass
+class CliRun:
+    wall: float
+    """Wall time of the `cosim run` process [s]."""
+    cpu: float
+    """CPU time of it and its planner processes (user + system) [s]."""
+
+
+def cli_run(out: Path, mcap: bool) -> CliRun:
+    """`cosim run roundabout-platoon` as a child process (the README's main job), with or
+    without `--mcap`; its run directory is removed afterwards."""
+    exe = Path(sys.executable).with_name("cosim")
+    cmd = [str(exe) if exe.exists() else "cosim", "run", "roundabout-platoon", "--out", str(out)]
+    cmd += ["--quiet"] + (["--mcap"] if mcap else [])
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w0 = time.perf_counter()
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - w0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if res.returncode != 0:
+        tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["(no output)"]
+        raise RuntimeError(f"`{' '.join(cmd[1:])}` exited {res.returncode}: {tail[0]}")
+    (run_dir,) = list(out.iterdir())
+    if mcap and not (run_dir / "run.mcap").is_file():
+        raise RuntimeError(f"`{' '.join(cmd[1:])}` wrote no run.mcap")
+    shutil.rmtree(run_dir)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return CliRun(wall, cpu)
+
+
+def cli_pairs(v: Verdicts, pairs: int, tmp: Path) -> None:
+    """Figure 4: the main job without / with `--mcap`, ABBA pairs after a warm-up."""
+    out = tmp / "cli"
+    out.mkdir()
+    print(
+        f"the main job, `cosim run roundabout-platoon` (planners as processes over loopback "
+        f"Zenoh), without / with --mcap: {pairs} pairs in ABBA order after a warm-up, "
+        f"load {os.getloadavg()[0]:.2f}",
+        flush=True,
+    )
+    figure = "recording overhead of the main job (wall time, median of pairs)"
+    try:
+        cli_run(out, False)  # warm-up: the planners' first start, the OS caches
+        got = []
+        for i in range(pairs):
+            order = (False, True) if i % 2 == 0 else (True, False)
+            runs = {m: cli_run(out, m) for m in order}
+            got.append((runs[False], runs[True]))
+            p, r = runs[False], runs[True]
+            print(
+                f"  pair {i + 1}: plain {p.wall:6.2f} s wall / {p.cpu:6.2f} s CPU, recorded "
+                f"{r.wall:6.2f} s / {r.cpu:6.2f} s: wall {r.wall / p.wall - 1.0:+.1%}, CPU "
+                f"{r.cpu / p.cpu - 1.0:+.1%}, load {os.getloadavg()[0]:.2f}",
+                flush=True,
+            )
+    except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
+        v.unreached(figure, f"<= {TARGET:.0%}", f"{type(exc).__name__}: {exc}")
+        return
+    med = statistics.median
+    wall = med(r.wall / p.wall - 1.0 for p, r in got)
+    cpu = med(r.cpu / p.cpu - 1.0 for p, r in got)
+    print(f"  median of the pairs: wall {wall:+.1%}, CPU of the process tree {cpu:+.1%}")
+    note = f"CPU of the process tree {cpu:+.1%}; load {os.getloadavg()[0]:.2f}"
+    v.check(figure, f"<= {TARGET:.0%}", 100.0 * wall, "%", wall <= TARGET, note=note)
+
+
 def _pct(xs) -> str:
     return ", ".join(f"{x:+.1%}" for x in xs)
 
@@ -150,10 +227,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=30.0, help="simulated time per run [s]")
     ap.add_argument("--repeat", type=int, default=4, help="pairs of runs (plain, recorded)")
+    ap.add_argument(
+        "--cli-pairs",
+        type=int,
+        default=3,
+        help="pairs of the main job, `cosim run roundabout-platoon` without / with --mcap (0: skip)",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
-        args.duration, args.repeat = 20.0, 2
+        args.duration, args.repeat, args.cli_pairs = 20.0, 2, 0
     v = Verdicts("bench_recording")
     load0 = v.load0
     scen = load_scenario("roundabout-platoon")
@@ -266,6 +349,9 @@ def main(argv=None) -> int:
         own_med <= TARGET,
         note=f"{load}; same-run measure, insensitive to the run-to-run spread",
     )
+    if args.cli_pairs > 0:
+        with tempfile.TemporaryDirectory() as tmp:
+            cli_pairs(v, args.cli_pairs, Path(tmp))
     return v.finish(args.json)
 
 
