@@ -43,6 +43,7 @@ from bench_ca_mpc import URBAN, _Recorder, closed_loop
 from verdict import Verdicts, add_arguments
 
 from cosim.features.vru.variants import zebra_variants
+from planners.ca_mpc import problem
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.settings import CaMpcSettings
 
@@ -51,42 +52,27 @@ PIECES = ("QP", "nlp_jac_fg", "nlp_hess_l", "nlp_fg", "linesearch")
 
 
 class _TimedNlp:
-    """Stands in for `LocalSolver.solver` (the nlpsol): times every call (CPU, wall) and keeps
-    its stats (stats() raises as the nlpsol's did, so that LocalSolver handles it as before)."""
+    """Stands in for `LocalSolver._call` (one nlpsol evaluation, the buffered or the dict one):
+    times every call (CPU, wall) and keeps CasADi's stats of it."""
 
     def __init__(self, fn) -> None:
         self.fn, self.calls = fn, []
-        self._stats: dict | None = None
-        self._error: RuntimeError | None = None
 
-    def __call__(self, **kwargs):
+    def __call__(self, args):
         t0, c0 = time.perf_counter(), time.process_time()
-        out = self.fn(**kwargs)
+        out, st = self.fn(args)
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
-        try:
-            self._stats, self._error = self.fn.stats(), None
-        except RuntimeError as exc:  # sqpmethod + hpipm: an unset status string
-            self._stats, self._error = None, exc
-        st = self._stats or {}
         rec = {"cpu": cpu, "wall": wall, "n_QP": int(st.get("n_call_QP", 0))}
         rec |= {p: float(st.get(f"t_proc_{p}", np.nan)) for p in PIECES}
         self.calls.append(rec)
-        return out
-
-    def stats(self) -> dict:
-        if self._error is not None:
-            raise self._error
-        return self._stats
-
-    def __getattr__(self, name):
-        return getattr(self.fn, name)
+        return out, st
 
 
 def replay(solver, problems, repeats: int) -> list[dict]:
     """Every recorded problem solved `repeats` times by `solver` (a `LocalSolver`); per problem
     the smallest of each figure over the repeats, and whether it was a retry."""
-    timed = _TimedNlp(solver.solver)
-    solver.solver = timed
+    timed = _TimedNlp(solver._call)
+    solver._call = timed
     out = []
     try:
         for args, _, retry in problems:
@@ -100,7 +86,7 @@ def replay(solver, problems, repeats: int) -> list[dict]:
             best["retry"] = retry
             out.append(best)
     finally:
-        solver.solver = timed.fn
+        del solver._call  # the method again
     return out
 
 
@@ -123,6 +109,68 @@ def cycles(per_solve: list[dict], problems) -> dict[str, np.ndarray]:
     }
 
 
+def measured(name: str, cfg: CaMpcSettings, scenarios, repeats: int) -> tuple:
+    """The closed loop of the planner `name` ("after": the current code; "before": the code
+    before issue 22's QP work, `CaMpcPlanner(legacy=True)` with `problem.QP_LEGACY`: hpipm's
+    old options, the multipliers always warm-started, the dict call), its problems recorded and
+    replayed by its own solver: (solve times, plan() walls, collisions, failed cycles, problems,
+    per solve, per cycle, replay CPU [s], the solver)."""
+    legacy = name == "before"
+    problem.QP_LEGACY = legacy
+    try:
+        planner = CaMpcPlanner(cfg, legacy=legacy)
+    finally:
+        problem.QP_LEGACY = False
+    recorder = planner.local.solver = _Recorder(planner.solver)
+    solve, walls, coll, failed = closed_loop(planner, scenarios)
+    problems = recorder.problems
+    c0 = time.process_time()
+    per = replay(recorder.inner, problems, repeats)
+    c_replay = time.process_time() - c0
+    return (
+        solve,
+        walls,
+        coll,
+        failed,
+        problems,
+        per,
+        cycles(per, problems),
+        c_replay,
+        recorder.inner,
+    )
+
+
+def _summary(cyc: dict, per: list) -> str:
+    (cm, cp), (qm, qp) = med_p99(cyc["cpu"]), med_p99(cyc["QP"])
+    per_qp = np.array([r["QP"] / r["n_QP"] for r in per if r["n_QP"] > 0]) * 1e3
+    rest = np.median([r["cpu"] - sum(r[p] for p in PIECES) for r in per]) * 1e3
+    return (
+        f"solve median {cm:.2f} p99 {cp:.2f} ms; QPs median {qm:.2f} p99 {qp:.2f} ms "
+        f"({cyc['n_QP'].mean():.2f} QPs a cycle, one QP median {np.median(per_qp):.2f} p99 "
+        f"{np.percentile(per_qp, 99):.2f} ms); the call outside CasADi's timed pieces median "
+        f"{rest:.2f} ms"
+    )
+
+
+def _before_after(runs: dict, repeats: int) -> None:
+    """Before / after issue 22's QP work: each planner's own closed loop replayed by its own
+    solver, and the after loop's problems replayed by both solvers (the same problems)."""
+    print("before / after issue 22's QP work (CPU time, fastest of the repeats):")
+    for name in ("before", "after"):
+        _, _, coll, failed, problems, per, cyc, _, _ = runs[name]
+        print(
+            f"  {name:<6} own closed loop ({len(problems)} problems, collisions {coll}, failed "
+            f"cycles {failed}): {_summary(cyc, per)}"
+        )
+    problems = runs["after"][4]
+    for name in ("before", "after"):
+        solver = runs[name][8]
+        per = replay(solver, problems, repeats)
+        print(
+            f"  {name:<6} solver on the after loop's problems: {_summary(cycles(per, problems), per)}"
+        )
+
+
 def floor(jobs: np.ndarray, cores: int) -> np.ndarray:
     """Per row of `jobs` (a cycle's solves' CPU times): max(sum / cores, largest)."""
     return np.maximum(jobs.sum(axis=1) / cores, jobs.max(axis=1))
@@ -139,6 +187,12 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="solves per recorded problem")
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--planners", type=int, default=5, help="T-MPC's local planners (4 + 1)")
+    ap.add_argument(
+        "--no-baseline",
+        dest="baseline",
+        action="store_false",
+        help="skip the code before issue 22's QP work (by default both run, the same run)",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
@@ -146,24 +200,22 @@ def main(argv=None) -> int:
     v = Verdicts("bench_qp_floor")
     load0 = os.getloadavg()
     cfg = CaMpcSettings(v_ref_from_target=URBAN)
-    planner = CaMpcPlanner(cfg)
     if cfg.solver != "sqp-hpipm":
         v.unreached("CA-MPC QP floor", "hpipm", f"the default solver is {cfg.solver}")
         return v.finish(args.json)
-    recorder = planner.local.solver = _Recorder(planner.solver)
     scenarios = zebra_variants(
         args.variants, seed=0, drive_time=args.drive_time, planner="ca-mpc", options={}
     )
-    solve, walls, coll, failed = closed_loop(planner, scenarios)
-    problems = recorder.problems
-    c_loop = time.process_time()
-    per = replay(recorder.inner, problems, args.repeats)
-    c_replay = time.process_time() - c_loop
+    runs = {}
+    for name in ("before", "after") if args.baseline else ("after",):
+        runs[name] = measured(name, cfg, scenarios, args.repeats)
+    if args.baseline:
+        _before_after(runs, args.repeats)
+    solve, walls, coll, failed, problems, per, cyc, c_replay, solver = runs["after"]
     load1 = os.getloadavg()
-    cyc = cycles(per, problems)
     print(
-        f"EXP1 CA-MPC ({cfg.solver}:{cfg.sqp_iters}, compiled derivatives: "
-        f"{recorder.inner.compiled}): {len(problems)} problems of {cyc['cpu'].size} cycles "
+        f"\nEXP1 CA-MPC after ({cfg.solver}:{cfg.sqp_iters}, compiled derivatives: "
+        f"{solver.compiled}): {len(problems)} problems of {cyc['cpu'].size} cycles "
         f"({args.variants} urban-vru variants x {args.drive_time:g} s; collisions {coll}, failed "
         f"cycles {failed}), each solved {args.repeats}x, fastest kept ({c_replay:.1f} s CPU); "
         f"load average {load0[0]:.2f} before, {load1[0]:.2f} after"

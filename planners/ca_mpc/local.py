@@ -20,6 +20,14 @@ from .cycle import Cycle
 from .problem import Layout, LocalSolver, SolveResult
 from .rollout import sample_rollout
 
+LAM_WARM_MAX = 1.0e6
+"""Largest multiplier a warm start reuses (issue 22). EXP1's multipliers are of order 1-10; a
+QP that hpipm could not solve (at a stop line the linearised bounds can be infeasible: hpipm
+stops at its minimum step length) leaves multipliers of 1e17 to 1e59 behind. Warm-started, they
+made the next cycles' QPs fail as well (their Hessian and the line search's penalty carry them)
+and each such cycle hit hpipm's iteration cap twice. A previous solution with such multipliers
+warm-starts the primal variables only (the duals from zero, as after a cold start)."""
+
 
 @dataclass(frozen=True, eq=False)
 class LocalPlan:
@@ -132,6 +140,8 @@ class LocalPlanner:
         shift = cycle.t - prev.t
         lam_g = prev.result.lam_g if abs(shift) < cfg.dt + 1e-9 else None
         lam_x = prev.result.lam_x if lam_g is not None else None
+        if lam_g is not None and not self.solver.qp_legacy and not _usable(lam_g, lam_x):
+            lam_g = lam_x = None
         return self.layout.join(xs, us), lam_g, lam_x
 
     def nominal_xy(self, cycle: Cycle) -> np.ndarray:
@@ -158,6 +168,14 @@ class LocalPlanner:
         plan = LocalPlan(states=xs, inputs=us, result=res, t=cycle.t)
         self.previous = plan
         return plan
+
+
+def _usable(lam_g: np.ndarray, lam_x: np.ndarray | None) -> bool:
+    """Multipliers fit for a warm start: finite and at most `LAM_WARM_MAX` in size."""
+    for lam in (lam_g, lam_x):
+        if lam is not None and lam.size and not np.max(np.abs(lam)) <= LAM_WARM_MAX:
+            return False  # (also a NaN)
+    return True
 
 
 def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> dict:

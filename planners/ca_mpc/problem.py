@@ -46,6 +46,7 @@ import casadi as ca
 import numpy as np
 
 from .. import nlp_options
+from ..mpcc import _Buffered
 from ..stagewise import StageDerivatives
 from . import model, spline
 from .chance import erfinv_factor
@@ -56,6 +57,18 @@ OBS_FIELDS = 6
 HOM_FIELDS = 3
 FAR = 1.0e3
 """Where an unused obstacle slot sits, relative to nothing in particular [m]."""
+
+HPIPM_OPTIONS: dict = {"mode": "speed", "warm_start": 1, "iter_max": 15}
+"""hpipm's options in sqp-hpipm (issue 22). A QP of EXP1 takes 5-23 interior-point iterations
+when it converges (median 11); the ones that reach 15 are almost all QPs that hpipm does not
+solve at all (the linearisation is infeasible at a stop line: "minimum step length", or the
+Hessian carries the multipliers of such a QP), and with the cap at 30 each of those cost twice
+as long for a step that is no better."""
+HPIPM_OPTIONS_BEFORE: dict = {"mode": "speed", "warm_start": 1, "iter_max": 30}
+"""hpipm's options before issue 22 (`QP_LEGACY`)."""
+QP_LEGACY = False
+"""Module switch, read when a `LocalSolver` is built: hpipm's options before issue 22
+(`HPIPM_OPTIONS_BEFORE`); the benchmarks' baseline."""
 
 
 def pseudo_huber(r, delta):
@@ -171,7 +184,12 @@ class LocalSolver:
         """CPU time of every solver call so far [s] (`SolveResult.solve_cpu` summed)."""
         self.legacy = False
         """The code before issue 22 (`CaMpcPlanner(legacy=True)`, the benchmark's baseline):
-        the rollout check rolls the inputs out twice."""
+        the rollout check rolls the inputs out twice, the solver is called with a dict of
+        arguments (converted to and from CasADi's DM on every call)."""
+        self.qp_legacy = QP_LEGACY
+        """Built with hpipm's options before issue 22 (`QP_LEGACY`)."""
+        self._buf: _Buffered | None = None
+        """The solver's zero-copy call, made on the first buffered solve."""
         t0 = time.perf_counter()
         self._build()
         self.build_time = time.perf_counter() - t0
@@ -323,7 +341,6 @@ class LocalSolver:
         self.equality = np.array(equality, dtype=bool)
         self.lbg = np.array(lbg)
         self.ubg = np.array([np.inf if not np.isfinite(float(u)) else float(u) for u in ubg])
-        self._lbg_dm, self._ubg_dm = ca.DM(self.lbg), ca.DM(self.ubg)
         self._p_dm: tuple | None = None
         self._nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*g)}
         self._rows = ca.Function("ca_mpc_rows", [self._nlp["x"], P], [self._nlp["g"]])
@@ -366,9 +383,10 @@ class LocalSolver:
         elif cfg.solver == "fatrop":
             opts |= nlp_options.fatrop(cfg.max_iter, equality, debug=False)
         else:  # sqp-hpipm: a few SQP iterations (merit line search) per cycle
+            hpipm = HPIPM_OPTIONS_BEFORE if self.qp_legacy else HPIPM_OPTIONS
             opts |= nlp_options.sqpmethod(
                 "hpipm",
-                {"hpipm": {"mode": "speed", "warm_start": 1, "iter_max": 30}},
+                {"hpipm": dict(hpipm)},
                 cfg.sqp_iters,
                 max_iter_ls=3 if cfg.sqp_iters > 1 else 0,
                 tol_pr=1e-4,
@@ -404,10 +422,8 @@ class LocalSolver:
         w0 = np.clip(np.asarray(w0, dtype=float), lbx, ubx)
         if self.legacy:
             args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
-        else:  # the constant bounds and the cycle's parameters converted to CasADi once
-            p_in = self._params(p)
-            args = {"x0": w0, "p": p_in, "lbx": lbx, "ubx": ubx}
-            args |= {"lbg": self._lbg_dm, "ubg": self._ubg_dm}
+        else:
+            args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx}
         if self.cfg.solver != "fatrop":
             if lam_g0 is not None:
                 args["lam_g0"] = lam_g0
@@ -415,7 +431,7 @@ class LocalSolver:
                 args["lam_x0"] = lam_x0
         t0, c0 = time.perf_counter(), time.process_time()
         try:
-            sol = self.solver(**args)
+            sol, stats = self._call(args)
             failed_hard = False
         except RuntimeError as exc:  # a solver that raises instead of returning a status
             failed_hard = True
@@ -435,12 +451,8 @@ class LocalSolver:
                 solve_time=dt,
                 solve_cpu=cpu,
             )
-        try:
-            stats = self.solver.stats()
-        except RuntimeError:  # sqpmethod + hpipm: stats() can fail on an unset status string
-            stats = {"return_status": "rti" if self.cfg.solver == "sqp-hpipm" else "unknown"}
-        w = np.asarray(sol["x"]).ravel()
-        gv = np.asarray(sol["g"]).ravel()
+        w = sol["x"]
+        gv = sol["g"]
         viol = float(
             max(
                 np.max(np.maximum(self.lbg - gv, 0.0)),
@@ -467,9 +479,9 @@ class LocalSolver:
             ok = finite and viol < 1e-3
         return SolveResult(
             w=w,
-            lam_g=np.asarray(sol["lam_g"]).ravel(),
-            lam_x=np.asarray(sol["lam_x"]).ravel(),
-            cost=float(sol["f"]),
+            lam_g=sol["lam_g"],
+            lam_x=sol["lam_x"],
+            cost=float(sol["f"][0]),
             status=status,
             success=ok and finite,
             violation=viol,
@@ -478,6 +490,39 @@ class LocalSolver:
             converged=bool(stats.get("success", False)),
             solve_cpu=cpu,
         )
+
+    def _call(self, args: dict) -> tuple[dict, dict]:
+        """One call of the nlpsol: (its outputs x, f, g, lam_x, lam_g as new 1-d numpy arrays,
+        the call's stats). `args` as for the nlpsol, numpy arrays (lbg / ubg the problem's
+        own); a missing lam_x0 / lam_g0 is zero (the nlpsol's default).
+
+        Not `legacy`: through the solver's zero-copy buffer (`mpcc._Buffered`, the MPCC's): the
+        inputs copied into arrays the solver reads in place and its outputs taken from arrays
+        it writes, so that nothing is converted to or from CasADi's DM (about 0.1 us a number;
+        a call passes some 2300 numbers in and 3800 out, lam_p included). The same numbers as
+        the dict call (a test)."""
+        full = {"lbg": self.lbg, "ubg": self.ubg} | args
+        if self.legacy:
+            sol = self.solver(**full)
+            try:
+                stats = self.solver.stats()
+            except RuntimeError:  # sqpmethod + hpipm: an unset status string
+                stats = self._no_stats()
+            return {k: np.asarray(sol[k]).ravel() for k in _OUTPUTS}, stats
+        if self._buf is None:
+            self._buf = _Buffered(self.solver)
+        try:
+            out = self._buf(**full)
+            stats = self._buf.stats()
+        except RuntimeError:
+            out, stats = self._buf_out(), self._no_stats()
+        return {k: out[k].ravel() for k in _OUTPUTS}, stats
+
+    def _buf_out(self) -> dict:
+        return dict(zip(self._buf._names_out, (a.copy() for a in self._buf._out)))
+
+    def _no_stats(self) -> dict:
+        return {"return_status": "rti" if self.cfg.solver == "sqp-hpipm" else "unknown"}
 
     def _params(self, p: np.ndarray):
         """The parameter vector as a CasADi DM, converted once for the calls of one cycle (the
@@ -541,6 +586,10 @@ class LocalSolver:
                 np.max(np.maximum(g[ineq] - self.ubg[ineq], 0.0), initial=0.0),
             )
         )
+
+
+_OUTPUTS = ("x", "f", "g", "lam_x", "lam_g")
+"""The nlpsol outputs a solve uses (not lam_p)."""
 
 
 def _iterations(stats: dict) -> int:

@@ -40,6 +40,7 @@ import numpy as np
 from v2x.plan import PlanRequest, Trajectory
 
 from ..base import Planner
+from . import problem
 from .cycle import Cycle, Frame, prepare
 from .guidance import (
     GuidancePath,
@@ -95,6 +96,7 @@ def reset_slots(slots: dict, which) -> None:
 
 
 def _worker(conn, cfg: CaMpcSettings, legacy: bool = False) -> None:
+    problem.QP_LEGACY = legacy  # a spawned process: the switch as the parent's legacy planner
     solver = LocalSolver(cfg)
     solver.legacy = legacy
     slots: dict[int, LocalPlanner] = {}
