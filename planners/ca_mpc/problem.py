@@ -59,11 +59,13 @@ FAR = 1.0e3
 """Where an unused obstacle slot sits, relative to nothing in particular [m]."""
 
 HPIPM_OPTIONS: dict = {"mode": "speed", "warm_start": 1, "iter_max": 15}
-"""hpipm's options in sqp-hpipm (issue 22). A QP of EXP1 takes 5-23 interior-point iterations
-when it converges (median 11); the ones that reach 15 are almost all QPs that hpipm does not
-solve at all (the linearisation is infeasible at a stop line: "minimum step length", or the
-Hessian carries the multipliers of such a QP), and with the cap at 30 each of those cost twice
-as long for a step that is no better."""
+"""hpipm's options in sqp-hpipm (issue 22: iter_max 30 -> 15). Replaying 184 problems of EXP1
+(347 QPs) with the cap at 30: 5-23 interior-point iterations when a QP converges (median 11);
+49 converged in 15-23, 13 stopped at 30 without converging and 25 at hpipm's minimum step
+length (at a stop line the linearised bounds can be infeasible). Stopped at 15, the QPs that
+would have needed more are near their solution (largest residual median 1e-5, three quarters
+below 1e-4, against the SQP's tol_pr 1e-4 and tol_du 1e-3): the replayed plans are the same to
+5e-6 in 90 % of the problems, and a non-converging QP costs half as much."""
 HPIPM_OPTIONS_BEFORE: dict = {"mode": "speed", "warm_start": 1, "iter_max": 30}
 """hpipm's options before issue 22 (`QP_LEGACY`)."""
 QP_LEGACY = False
