@@ -22,9 +22,11 @@
 Before and after issue 22, same run (`--baseline`, on by default; `--no-baseline` skips the
 "before" runs): the default planner runs once more with the code path before issue 22
 (`CaMpcPlanner(legacy=True)`: the cycle prepared twice, the warm start and the rollout computed
-again where reused, the parameters converted to CasADi per call; `predict.LEGACY`: a track at
-a time), and T-MPC once more as before (`TMpcPlanner(legacy=True)`: one worker process per
-local planner, 5 on this machine's cores, and the guidance a candidate at a time,
+again where reused, the parameters converted to CasADi per call, the nlpsol called with a
+dict; built under `problem.QP_LEGACY`: hpipm's iteration cap 30 and the multipliers
+warm-started whatever their size; `predict.LEGACY`: a track at a time), and T-MPC once more as
+before (`TMpcPlanner(legacy=True)`: one worker process per local planner, 5 on this machine's
+cores, each solver with `problem.QP_LEGACY`, and the guidance a candidate at a time,
 `guidance.LEGACY`) beside the shared pool of as many workers as cores. Both print CPU-time
 figures beside the wall clock (a loaded machine stretches the wall clock, not the CPU time):
 for one planner, plan() and its solver calls in CPU time and their ratio (issue 22's targets:

@@ -26,9 +26,15 @@ QPs of real cycles, and what that implies for the targets without changing the p
    cycles (seeded). For the solves and for the QPs alone, against the target
    "T-MPC cycle p99 <= 30 ms".
 
+Before / after issue 22's QP work (by default; `--no-baseline` skips it): the planner before
+(`CaMpcPlanner(legacy=True)` built under `problem.QP_LEGACY`: hpipm's iteration cap 30, the
+multipliers warm-started whatever their size, the nlpsol called with a dict) drives its own
+closed loop, recorded and replayed by its own solver, and both solvers replay the after loop's
+problems (the same problems).
+
 `--quick`: 1 variant x 4 s, 1 repeat. Usage:
 
-    python benchmarks/bench_qp_floor.py [--variants 3] [--drive-time 6] [--repeats 3] [--cores 2] [--planners 5] [--quick] [--json FILE]
+    python benchmarks/bench_qp_floor.py [--variants 3] [--drive-time 6] [--repeats 3] [--cores 2] [--planners 5] [--no-baseline] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
