@@ -126,7 +126,7 @@ class ClearanceMonitor:
             if vru.size:
                 decel_vru = float(
                     crit.decel_to_vru_path(
-                        front[0], front[1], heading, width, speed,
+                        front[0], front[1], heading, width, length, speed,
                         a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
                     ).max()
                 )  # fmt: skip

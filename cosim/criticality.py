@@ -8,9 +8,11 @@
   is within 45 degrees and whose footprint overlaps the ego's lateral band) over the ego's speed.
 - DRAC (deceleration rate to avoid a crash): the relative deceleration that brings the closing
   speed |v_B - v_A| to zero in the distance left to contact, |v_B - v_A| / (2 TTC).
-- Deceleration to stop before a VRU's path: v^2 / (2 s) with s the ego front's distance along
-  its heading to the band a moving pedestrian or cyclist sweeps, for VRUs on or walking towards
-  the ego's path.
+- Deceleration to stop before a VRU's path (a required deceleration, DST with safety time 0):
+  v^2 / (2 d) with d the ego front's distance along its heading to the zone where a moving
+  pedestrian's or cyclist's path strip cuts the ego's, for VRUs in conflict in time too (their
+  predicted post-encroachment time with the ego under VRU_CONFLICT_MARGIN), bounded by
+  DECEL_UNAVOIDABLE (1 g: cannot stop before the path).
 - PET (post-encroachment time) at conflict areas (zebra crossings cut into 2 m cells along
   the walking direction, the overlaps of junction-internal lanes of different connections:
   crossing and merging paths): the time between one
@@ -45,6 +47,16 @@ VRU_PATH_RANGE = 100.0
 """VRU paths further ahead than this are ignored [m]."""
 CLOSEST_RANGE = 50.0
 """Closest approach per VRU is tracked within this centre distance [m]."""
+VRU_CONFLICT_MARGIN = 1.5
+"""Time margin of a VRU conflict [s]: a VRU counts for `decel_to_vru_path` when its predicted
+post-encroachment time with the ego (constant velocities) is below this. 1.5 s is the usual
+PET threshold of a serious conflict and the default TTC threshold here; it also absorbs the
+error of a constant-velocity walker (1.5 s at 1.3 m/s ~ 2 m, a half lane)."""
+DECEL_UNAVOIDABLE = 9.81
+"""Largest reported deceleration to stop before a VRU's path [m/s^2], 1 g: more than a
+passenger car brakes (tyres on dry asphalt: mu ~ 1; emergency braking from ~6 m/s^2), so a value
+at this bound means "cannot stop before the path" (unavoidable by braking), not a figure to
+read (v^2 / (2 d) grows without bound as d -> 0)."""
 
 
 def corners(cx, cy, heading, length, width) -> np.ndarray:
@@ -108,11 +120,31 @@ def headway(
 
 
 def decel_to_vru_path(
-    fx, fy, heading, width, speed, vx, vy, vheading, vspeed, vwidth
-) -> np.ndarray:
-    """Deceleration the ego (front bumper (fx, fy), heading, width, speed) needs to stop before
-    the path band of each VRU (position, heading, speed, width) [m/s^2]; 0 for VRUs that stand,
-    walk parallel, walk away from the ego's path, or whose path is behind the front."""
+    fx, fy, heading, width, length, speed, vx, vy, vheading, vspeed, vwidth,
+    margin=VRU_CONFLICT_MARGIN,
+) -> np.ndarray:  # fmt: skip
+    """Deceleration the ego (front bumper (fx, fy), heading, width, length, speed) needs to stop
+    before the conflict zone of each VRU (position, heading, speed, width) [m/s^2], for VRUs in
+    conflict with it in space and time; min(v^2 / (2 d), DECEL_UNAVOIDABLE).
+
+    In the ego's frame (front at the origin, x along the heading) a VRU at (lon, lat) walks at
+    angle a to the ego's heading, laterally at w = vspeed sin a. Its path strip (its width) cuts
+    the ego's strip (the ego's width) in a parallelogram, the conflict zone, from
+    d = c - vwidth / (2 |sin a|) - width |cot a| / 2 to d_far = c + (the same), with
+    c = lon - lat cot a where its path crosses the ego's centreline. The ego at its current
+    speed v occupies the zone in [d / v, (d_far + length) / v]; the VRU is in the ego's band
+    |y| <= (width + vwidth) / 2 in [t_in, t_out]. The VRU counts when the zone is ahead of the
+    front (0 < d < VRU_PATH_RANGE) and the two occupancies overlap or miss each other by less
+    than `margin` (a predicted PET below it):
+    t_in < (d_far + length) / v + margin and t_out > d / v - margin; then the result is
+    v^2 / (2 d), bounded by DECEL_UNAVOIDABLE (a value at the bound: stopping before the zone
+    is not possible). A VRU inside the band ahead of the front has t_in = 0.
+
+    0 for VRUs that stand (speed <= VRU_MIN_SPEED), walk parallel (|sin a| <= VRU_MIN_SIN),
+    walk away from the ego's path (outside the band, moving away: t_out <= 0), whose zone is
+    behind the front or beyond VRU_PATH_RANGE, that will have left the band more than `margin`
+    before the ego reaches the zone, or that reach it more than `margin` after the ego has
+    left it; 0 at speed 0."""
     out = np.zeros(len(vx))
     if len(vx) == 0 or speed <= 0.0:
         return out
@@ -120,17 +152,21 @@ def decel_to_vru_path(
     dx, dy = vx - fx, vy - fy
     lon, lat = dx * c + dy * s, -dx * s + dy * c
     rel = vheading - heading
-    sin_a = np.sin(rel)
-    lat_rate = vspeed * sin_a
-    towards = (np.abs(lat) < 0.5 * (width + vwidth)) | (lat * lat_rate < 0)
-    ok = (vspeed > VRU_MIN_SPEED) & (np.abs(sin_a) > VRU_MIN_SIN) & towards
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # where the VRU's line crosses the ego's centreline, ahead of the front
-        cross = lon - lat * np.cos(rel) / sin_a
-        stop = cross - 0.5 * vwidth / np.abs(sin_a)
-        a = speed**2 / (2.0 * stop)
-    ok &= (stop > 0) & (stop < VRU_PATH_RANGE)
-    out[ok] = a[ok]
+    sin_a, cos_a = np.sin(rel), np.cos(rel)
+    w = vspeed * sin_a
+    ok = (vspeed > VRU_MIN_SPEED) & (np.abs(sin_a) > VRU_MIN_SIN)
+    half = 0.5 * (width + vwidth)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        cross = lon - lat * cos_a / sin_a
+        depth = 0.5 * vwidth / np.abs(sin_a) + 0.5 * width * np.abs(cos_a / sin_a)
+        near, far = cross - depth, cross + depth
+        t1, t2 = (-half - lat) / w, (half - lat) / w
+        t_in = np.maximum(np.minimum(t1, t2), 0.0)
+        t_out = np.maximum(t1, t2)
+        a = speed**2 / (2.0 * near)
+    ok &= (near > 0) & (near < VRU_PATH_RANGE) & (t_out > 0)
+    ok &= (t_in < (far + length) / speed + margin) & (t_out > near / speed - margin)
+    out[ok] = np.minimum(a[ok], DECEL_UNAVOIDABLE)
     return out
 
 

@@ -65,17 +65,106 @@ def test_headway_to_the_leader():
     assert crit.headway(0, 0, 0, 4, 1.8, 0.0, *[np.zeros(1)] * 5)[0] == math.inf
 
 
+W, L, HALF = 1.8, 4.5, 0.5 * (1.8 + 0.6)  # ego width, length; band half width with a 0.6 m VRU
+
+
+def _decel(v, *peds, width=W, length=L):
+    """decel_to_vru_path of an ego with its front at the origin heading +x at v [m/s] against
+    pedestrians (x, y, heading, speed[, width 0.6])."""
+    p = np.array([(*q, 0.6) if len(q) == 4 else q for q in peds], dtype=float).reshape(-1, 5)
+    return crit.decel_to_vru_path(
+        0.0, 0.0, 0.0, width, length, v, p[:, 0], p[:, 1], p[:, 2], p[:, 3], p[:, 4]
+    )
+
+
+def _zone(x, y, heading, vwidth=0.6, width=W):
+    """(near, far) edge of the zone where a VRU's path strip at (x, y) cuts the ego's strip."""
+    c = x - y / math.tan(heading)
+    depth = 0.5 * vwidth / abs(math.sin(heading)) + 0.5 * width / abs(math.tan(heading))
+    return c - depth, c + depth
+
+
 def test_deceleration_to_stop_before_a_pedestrians_path():
-    # ego front at the origin heading +x at 10 m/s; a 0.6 m wide pedestrian 25.3 m ahead, 4 m
-    # to the left, walking right (towards the ego's path): the band starts 25 m ahead
-    a = crit.decel_to_vru_path(
-        0.0, 0.0, 0.0, 1.8, 10.0,
-        np.array([25.3, 25.3, 25.3]), np.array([4.0, 4.0, -4.0]),
-        np.array([-math.pi / 2, math.pi / 2, -math.pi / 2]), np.array([1.2, 1.2, 1.2]),
-        np.array([0.6, 0.6, 0.6]),
-    )  # fmt: skip
-    assert a[0] == pytest.approx(100.0 / 50.0)  # v^2 / (2 s) = 100 / 50
+    # a 0.6 m wide pedestrian 25.3 m ahead, 4 m to the left, walking right at 1.2 m/s: the zone
+    # starts 25 m ahead (ego there at 2.5 s), the pedestrian is in the band in [2.33, 4.33] s
+    a = _decel(10.0, (25.3, 4.0, -math.pi / 2, 1.2), (25.3, 4.0, math.pi / 2, 1.2),
+               (25.3, -4.0, -math.pi / 2, 1.2))  # fmt: skip
+    assert a[0] == 100.0 / 50.0  # v^2 / (2 d) = 100 / 50
     assert a[1] == 0.0 and a[2] == 0.0  # walking away from the path
+
+
+def test_oblique_walker_the_front_corner_reaches_the_zone_first():
+    # walking at 60 degrees across the ego's heading: the zone's near edge is
+    # c - w_vru / (2 |sin a|) - w_ego |cot a| / 2 (the front corner meets the strip first)
+    h = -math.pi / 3
+    near, _ = _zone(30.0, 3.0, h)
+    assert near == pytest.approx(31.7320508 - 0.3464102 - 0.5196152, abs=1e-6)
+    assert _decel(10.0, (30.0, 3.0, h, 1.2))[0] == pytest.approx(100.0 / (2.0 * near), rel=1e-12)
+
+
+def test_walker_who_reaches_the_band_after_the_car_has_passed_does_not_count():
+    # zone 20 .. 20.6 m ahead: the ego (4.5 m long, 10 m/s) has left it at 2.51 s; a walker
+    # 8 m off reaches the band at (8 - 1.2) / 1.2 = 5.67 s > 2.51 + margin
+    assert _decel(10.0, (20.3, 8.0, -math.pi / 2, 1.2))[0] == 0.0
+    # the boundary: entering the band exactly at margin after the ego leaves the zone
+    t_leave = (20.6 + L) / 10.0 + crit.VRU_CONFLICT_MARGIN
+    for eps, counted in ((-1e-6, True), (1e-6, False)):
+        y = HALF + 1.2 * (t_leave + eps)
+        assert bool(_decel(10.0, (20.3, y, -math.pi / 2, 1.2))[0] > 0.0) is counted
+    edge = (20.3, HALF + 1.2 * (t_leave - 1e-6), -math.pi / 2, 1.2)
+    assert _decel(10.0, edge)[0] == pytest.approx(100.0 / 40.0)
+    # the wet-evasion case: the walker's line crosses 5 cm ahead of the front but she is 6 m
+    # off (in the band at 4 s, the ego has passed at 0.5 s): no conflict, not 1000 m/s^2
+    assert _decel(10.0, (0.35, 6.0, -math.pi / 2, 1.2))[0] == 0.0
+
+
+def test_walker_already_past_does_not_count():
+    # in the band 50 m ahead but leaving it in 0.25 s; the ego reaches the zone at 5 s
+    assert _decel(10.0, (50.3, -0.9, -math.pi / 2, 1.2))[0] == 0.0
+    # the boundary: leaving the band exactly at margin before the ego reaches the zone
+    t_reach = 50.0 / 10.0 - crit.VRU_CONFLICT_MARGIN
+    for eps, counted in ((1e-6, True), (-1e-6, False)):
+        y = -HALF + 1.2 * (t_reach + eps)
+        assert bool(_decel(10.0, (50.3, y, -math.pi / 2, 1.2))[0] > 0.0) is counted
+    # past and walking away from the ego's path; behind the front
+    assert _decel(10.0, (30.3, -3.0, -math.pi / 2, 1.2), (-2.0, 1.5, -math.pi / 2, 1.2)).max() == 0
+
+
+def test_walker_inside_the_band_ahead_gives_the_stop_before_the_zone_value():
+    # 0.2 m left of the centreline, walking at 45 degrees; leaves the band after
+    # (1.2 - 0.2) / (1.2 sin 45) = 1.18 s > 1.5 s (ego at the zone) - margin
+    h = math.pi / 4
+    near, _ = _zone(16.5, 0.2, h)
+    assert _decel(10.0, (16.5, 0.2, h, 1.2))[0] == pytest.approx(100.0 / (2.0 * near), rel=1e-12)
+    # the same walker standing (or slower than VRU_MIN_SPEED) has no path: 0 (TTC covers her)
+    assert _decel(10.0, (16.5, 0.2, h, 0.1))[0] == 0.0
+
+
+def test_a_conflict_too_close_to_stop_for_is_reported_at_the_bound():
+    # the zone 10 cm ahead at 10 m/s with the walker in the band in 0.25 s: v^2 / (2 d) = 500
+    assert _decel(10.0, (0.4, 1.5, -math.pi / 2, 1.2))[0] == crit.DECEL_UNAVOIDABLE
+
+
+_ped = st.tuples(
+    st.floats(-10.0, 120.0), st.floats(-15.0, 15.0), st.floats(-math.pi, math.pi),
+    st.floats(0.0, 3.0), st.floats(0.3, 1.0),
+)  # fmt: skip
+
+
+@given(ped=_ped, v=st.floats(0.0, 30.0), v2=st.floats(0.0, 30.0))
+@settings(max_examples=300, deadline=None)
+def test_deceleration_invariants(ped, v, v2):
+    x, y, h, s, w = ped
+    a = _decel(v, ped)[0]
+    assert 0.0 <= a <= crit.DECEL_UNAVOIDABLE
+    assert _decel(0.0, ped)[0] == 0.0
+    assert _decel(v, (x, -y, -h, s, w))[0] == a  # mirror image about the ego's heading
+    lo, hi = sorted((v, v2))
+    a_lo, a_hi = _decel(lo, ped)[0], _decel(hi, ped)[0]
+    if a_lo > 0.0 and a_hi > 0.0:  # a conflicting walker: monotone in the ego's speed
+        assert a_lo <= a_hi
+    if a_lo > 0.0 and abs(y) < HALF - 1e-9:  # in the band: faster only reaches her sooner
+        assert a_hi >= a_lo
 
 
 def test_pet_of_a_pedestrian_crossing_then_a_car():
