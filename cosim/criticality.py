@@ -164,8 +164,8 @@ def decel_to_vru_path(
         t_in = np.maximum(np.minimum(t1, t2), 0.0)
         t_out = np.maximum(t1, t2)
         a = speed**2 / (2.0 * near)
-    ok &= (near > 0) & (near < VRU_PATH_RANGE) & (t_out > 0)
-    ok &= (t_in < (far + length) / speed + margin) & (t_out > near / speed - margin)
+        ok &= (near > 0) & (near < VRU_PATH_RANGE) & (t_out > 0)
+        ok &= (t_in < (far + length) / speed + margin) & (t_out > near / speed - margin)
     out[ok] = np.minimum(a[ok], DECEL_UNAVOIDABLE)
     return out
 

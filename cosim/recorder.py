@@ -41,7 +41,11 @@ LOG_COLUMNS = (
     ("ttc_other", "id of the road user or obstacle that TTC is measured against"),
     ("thw", "time headway to the leader [s]"),
     ("drac", "relative deceleration to avoid the TTC conflict [m/s^2]"),
-    ("decel_vru", "deceleration needed to stop before a VRU's path [m/s^2]"),
+    (
+        "decel_vru",
+        "deceleration needed to stop before the path of a VRU in conflict in time (predicted "
+        "PET < 1.5 s), at most 9.81 (= unavoidable by braking) [m/s^2]",
+    ),
 )
 """Columns of `log.parquet`, with units."""
 

@@ -43,7 +43,9 @@ METRIC_COLUMNS: dict[str, str] = {
     "ttc_below_time": "longest time any ego spent under the TTC threshold [s]",
     "thw_min": "smallest time headway of any ego to its leader [s]",
     "drac_max": "largest deceleration rate to avoid a crash of any ego [m/s^2]",
-    "decel_vru_max": "largest deceleration any ego needed to stop before a VRU's path [m/s^2]",
+    "decel_vru_max": "largest deceleration any ego needed to stop before the path of a VRU in "
+    "conflict with it in time (predicted PET < 1.5 s); 9.81 (1 g, the bound) = unavoidable by "
+    "braking [m/s^2]",
     "pet_min": "smallest post-encroachment time of any ego at a conflict area [s]",
     "chance_outside_rate": "largest share of realised positions outside the region a planner "
     "believed it kept clear (its declared risk: metrics.json chance_audit) [-]",
