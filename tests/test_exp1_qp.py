@@ -116,7 +116,7 @@ def test_hpipm_options_new_and_before():
     opts = new._solver_options([True])
     assert opts["qpsol"] == "hpipm"
     assert opts["qpsol_options"]["hpipm"] == problem.HPIPM_OPTIONS
-    assert problem.HPIPM_OPTIONS["iter_max"] == 15
+    assert problem.HPIPM_OPTIONS["iter_max"] == 25
     new.qp_legacy = True
     assert new._solver_options([True])["qpsol_options"]["hpipm"]["iter_max"] == 30
     problem.QP_LEGACY = True
@@ -126,3 +126,26 @@ def test_hpipm_options_new_and_before():
         problem.QP_LEGACY = False
     assert s.qp_legacy
     assert not LocalSolver(CaMpcSettings(horizon_steps=5)).qp_legacy
+
+
+@pytest.mark.slow
+@pytest.mark.sumo
+def test_the_qp_cap_keeps_the_stress_variant_46_free_of_collisions(tmp_path):
+    """Stress variant 46 (seed 0): the mid-block walker is passed, not hit, with the shipped
+    hpipm cap (25); caps of 15 and 20 iterations stopped QPs that would converge, and the car
+    hit her (`problem.HPIPM_OPTIONS`)."""
+    from cosim.batch.apply import apply_variant
+    from cosim.links import InProcessLink
+    from cosim.loop import CoSimulation
+    from cosim.metrics import run_metrics
+    from cosim.scenario import load_scenario
+    from planners.registry import make_planner
+
+    base = load_scenario("urban-vru")
+    space = base.space("stress").with_fixed(drive_time=45.0)
+    scen = apply_variant(base, space.draw(0, 46), tmp_path, space)
+    planner = make_planner("ca-mpc", dict(base.egos[0].planner_options))
+    res = CoSimulation(scen, link_factory=lambda spec: InProcessLink(planner)).run()
+    e = run_metrics(res)["run"]["vru"]["EGO"]
+    assert e["collisions"] == 0
+    assert e["time_to_pass"] is not None and e["time_to_pass"] <= 30.0
