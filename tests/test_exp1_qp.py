@@ -77,10 +77,14 @@ def test_buffered_call_is_the_dict_call_bit_for_bit(solvers):
     assert 0.0 < st["t_proc_QP"] < 1.0
 
 
-def test_diverged_multipliers_are_not_warm_started(solvers):
-    """The warm start reuses the previous solution's multipliers when they are finite and at
-    most LAM_WARM_MAX, else only its primal variables; before issue 22 (`qp_legacy`) always."""
+def test_diverged_multipliers_are_not_warm_started(solvers, monkeypatch):
+    """With `local.DROP_DIVERGED` the warm start reuses the previous solution's multipliers
+    when they are finite and at most LAM_WARM_MAX, else only its primal variables; without it
+    (the default) and before issue 22 (`qp_legacy`) always."""
+    from planners.ca_mpc import local as local_module
+
     new, _ = solvers
+    monkeypatch.setattr(local_module, "DROP_DIVERGED", True)
     cyc = _cycle(new)
     res = new.solve(cyc.params, cyc.x_init, cold_start(cyc, new.layout), s_max=cyc.s_max)
     assert res.success
@@ -107,6 +111,9 @@ def test_diverged_multipliers_are_not_warm_started(solvers):
         np.testing.assert_array_equal(w2, w)  # the primal warm start as before
         _, lg3, _ = guess_with(diverged, legacy=True)
         assert lg3 is diverged
+    monkeypatch.setattr(local_module, "DROP_DIVERGED", False)
+    _, lg4, _ = guess_with(diverged)
+    assert lg4 is diverged
 
 
 def test_hpipm_options_new_and_before():
@@ -116,7 +123,7 @@ def test_hpipm_options_new_and_before():
     opts = new._solver_options([True])
     assert opts["qpsol"] == "hpipm"
     assert opts["qpsol_options"]["hpipm"] == problem.HPIPM_OPTIONS
-    assert problem.HPIPM_OPTIONS["iter_max"] == 25
+    assert problem.HPIPM_OPTIONS["iter_max"] == 30
     new.qp_legacy = True
     assert new._solver_options([True])["qpsol_options"]["hpipm"]["iter_max"] == 30
     problem.QP_LEGACY = True
@@ -132,7 +139,7 @@ def test_hpipm_options_new_and_before():
 @pytest.mark.sumo
 def test_the_qp_cap_keeps_the_stress_variant_46_free_of_collisions(tmp_path):
     """Stress variant 46 (seed 0): the mid-block walker is passed, not hit, with the shipped
-    hpipm cap (25); caps of 15 and 20 iterations stopped QPs that would converge, and the car
+    hpipm cap (30); caps of 15 and 20 iterations stopped QPs that would converge, and the car
     hit her (`problem.HPIPM_OPTIONS`)."""
     from cosim.batch.apply import apply_variant
     from cosim.links import InProcessLink

@@ -26,7 +26,12 @@ QP that hpipm could not solve (at a stop line the linearised bounds can be infea
 stops at its minimum step length) leaves multipliers of 1e17 to 1e59 behind. Warm-started, they
 made the next cycles' QPs fail as well (their Hessian and the line search's penalty carry them)
 and each such cycle hit hpipm's iteration cap twice. A previous solution with such multipliers
-warm-starts the primal variables only (the duals from zero, as after a cold start)."""
+warm-starts the primal variables only (the duals from zero, as after a cold start), when
+`DROP_DIVERGED` is set."""
+DROP_DIVERGED = False
+"""Drop diverged multipliers (above `LAM_WARM_MAX`, or NaN) from the warm start. Off: with it,
+stress variant 39 of seed 0 collided (see `problem.HPIPM_OPTIONS`); the solver's p99 gain it
+brings is measured by `benchmarks/bench_qp_floor.py`."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,7 +145,12 @@ class LocalPlanner:
         shift = cycle.t - prev.t
         lam_g = prev.result.lam_g if abs(shift) < cfg.dt + 1e-9 else None
         lam_x = prev.result.lam_x if lam_g is not None else None
-        if lam_g is not None and not self.solver.qp_legacy and not _usable(lam_g, lam_x):
+        if (
+            DROP_DIVERGED
+            and lam_g is not None
+            and not self.solver.qp_legacy
+            and not _usable(lam_g, lam_x)
+        ):
             lam_g = lam_x = None
         return self.layout.join(xs, us), lam_g, lam_x
 

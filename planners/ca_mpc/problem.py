@@ -58,17 +58,17 @@ HOM_FIELDS = 3
 FAR = 1.0e3
 """Where an unused obstacle slot sits, relative to nothing in particular [m]."""
 
-HPIPM_OPTIONS: dict = {"mode": "speed", "warm_start": 1, "iter_max": 25}
-"""hpipm's options in sqp-hpipm (issue 22: iter_max 30 -> 25). Replaying 184 problems of EXP1
-(347 QPs) with the cap at 30: 5-23 interior-point iterations when a QP converges (median 11);
-49 converged in 15-23, 13 stopped at 30 without converging and 25 at hpipm's minimum step
-length (at a stop line the linearised bounds can be infeasible). A cap of 25 keeps every QP
-that converges as it was and stops the ones that do not 5 iterations earlier. A cap of 15 cut
-the solve p99 further (10.9 -> 7.2 ms on those problems) and left 90 % of the replayed plans
-the same to 5e-6, but the QPs it stops before convergence are not harmless: on the stress
-space's variant 46 (`cosim batch urban-vru --space stress`, seed 0) it, and a cap of 20, turned
-a pass at 0.371 m into a collision with the mid-block walker, while 25 and 30 give the same
-run (0.371 m, time to pass 7.65 s)."""
+HPIPM_OPTIONS: dict = {"mode": "speed", "warm_start": 1, "iter_max": 30}
+"""hpipm's options in sqp-hpipm. Issue 22 measured lower caps and kept 30. Replaying 184
+problems of EXP1 (347 QPs) with the cap at 30: 5-23 interior-point iterations when a QP
+converges (median 11); 49 converged in 15-23, 13 stopped at 30 without converging and 25 at
+hpipm's minimum step length (at a stop line the linearised bounds can be infeasible). A cap of
+15 cut the replayed solve p99 from 10.9 to 7.2 ms and left 90 % of the plans the same to 5e-6,
+but on the stress space (`cosim batch urban-vru --space stress`, seed 0) it, and a cap of 20,
+turned variant 46's pass of the mid-block walker (0.371 m) into a collision; 25 gave variant 46
+the run of 30 but, with `local.DROP_DIVERGED`, variant 39 collided (50 variants of seed 0 and 50
+of seed 1: 1 collision and 11 variants below the 0.5 m margin, against 0 and 8 with these
+options). So the caps stay selectable here and the shipped options are the ones before."""
 HPIPM_OPTIONS_BEFORE: dict = {"mode": "speed", "warm_start": 1, "iter_max": 30}
 """hpipm's options before issue 22 (`QP_LEGACY`)."""
 QP_LEGACY = False
