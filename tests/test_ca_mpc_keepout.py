@@ -14,7 +14,7 @@ from exp1_helpers import arc_reference, closed_loop, ego_state, request
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.ca_mpc.keepout import clearances, conflicts, move_over, pull_away
+from planners.ca_mpc.keepout import ahead, clearances, conflicts, move_over, pull_away
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
@@ -202,6 +202,24 @@ def test_walkers_at_both_edges_share_the_room():
     ego = ego_state(0.0, 0.0, 0.0, 8.0)
     off, _ = _moved(ego, [_pred(30.0, -1.6), _pred(30.0, 1.6, key=2)])
     assert np.allclose(off, 0.0)
+
+
+def test_a_car_clearing_a_committed_zebra_holds_only_for_vrus_ahead_of_its_front():
+    """zebra_commit: a walker 0.3 m beside the car's front corner (behind the bumper line) and
+    one 0.3 m ahead of the bumper. Clearing a committed crossing, the hold and guard count only
+    the one ahead; otherwise both."""
+    req = request(0.0, EGO, arc_reference(None), 8.3)
+    r = 0.5 * math.hypot(0.3, 0.6)
+    beside = _pred(FRONT - 0.3, -(HALF_W + r + 0.3), key=1)
+    front = _pred(FRONT + r + 0.3, 0.0, key=2)
+    assert not ahead(req, beside) and ahead(req, front)
+    planner = CaMpcPlanner(CaMpcSettings(zebra_commit=True))
+    planner.last_predictions = [beside, front]
+    assert planner._vrus(req) == [beside, front]
+    planner.clearing = True
+    assert planner._vrus(req) == [front]
+    planner.reset()
+    assert not planner.clearing and planner.committed is None
 
 
 # -- the planner ---------------------------------------------------------------------------------

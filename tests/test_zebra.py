@@ -18,7 +18,13 @@ from hdmap.network import RoadNetwork
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
-from planners.ca_mpc.zebra import ZebraRule, clear_time, zebra_stop
+from planners.ca_mpc.zebra import (
+    ZebraRule,
+    clear_time,
+    commit_state,
+    committed_past_line,
+    zebra_stop,
+)
 from sumo_nets import scenario_dir
 from v2x.plan import Crossing, ObjectClass
 
@@ -174,6 +180,80 @@ def test_a_walker_reaching_the_near_kerb_before_the_car_has_cleared_the_zebra_is
     far = _walker(35.5, 5.8, 1.8, 0.0)
     assert zebra_stop(req, [far], rule, s0) is None
     assert CaMpcSettings(zebra_clear_window=True).zebra_rule.clear_window
+
+
+# -- commit to clear (zebra_commit) -----------------------------------------------------------
+def _at_line(ref, speed=0.0, past=0.0):
+    """A request with the car's front bumper `past` metres beyond the stop line of ROAD_ZEBRA."""
+    s0 = ROAD_ZEBRA.s_in - ZebraRule().margin - 1.95 + past
+    return request(0.0, ego_state(s0, 0.0, 0.0, speed), ref, 8.3), s0
+
+
+def _road_ref():
+    return dataclasses.replace(
+        arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA,)
+    )
+
+
+def test_commit_leaves_the_stop_line_only_if_no_walker_reaches_the_zebra_before_it_is_clear():
+    """Standing at the stop line, the car needs 3.3 s to clear the zebra (9.7 m). A walker on
+    the far pavement, 4 m from it at 1.5 m/s (2.7 s), would be on the stripes before that:
+    with the commit rule the car stays; the default rule (2 s) and `clear_window` (the car's
+    side only) let it go. A walker 7 m away (4.7 s) lets it go."""
+    ref = _road_ref()
+    req, s0 = _at_line(ref)
+    clear = clear_time(0.0, 0.0, 8.3, ROAD_ZEBRA.s_out - (s0 + 1.95) + 4.69, ZebraRule())
+    assert 3.0 < clear < 3.6
+    far = _walker(42.0, 4.8 + 4.0, 0.0, -1.5)
+    commit = ZebraRule(commit=True)
+    got = zebra_stop(req, [far], commit, s0)
+    assert got is not None and got.who == (far.track.key,)
+    assert zebra_stop(req, [far], ZebraRule(), s0) is None
+    assert zebra_stop(req, [far], ZebraRule(clear_window=True), s0) is None
+    farther = _walker(42.0, 4.8 + 7.0, 0.0, -1.5)
+    assert zebra_stop(req, [farther], commit, s0) is None
+    assert CaMpcSettings(zebra_commit=True).zebra_rule.commit
+    assert not CaMpcSettings().zebra_rule.commit
+
+
+def test_a_committed_car_past_the_stop_line_clears_the_zebra_without_yielding_beside_it():
+    """Front 0.6 m past the stop line at 1 m/s, a walker arrives at the kerb end beside the
+    car's lane. Committed, the car no longer yields at this zebra (it drives over it rather
+    than standing on the stripes beside her); not committed, it stops where it is (short of
+    the stripes), with or without the commit rule; committed to another crossing, it stops."""
+    ref = _road_ref()
+    req, s0 = _at_line(ref, speed=1.0, past=0.6)
+    kerb = _walker(42.0, -2.4)
+    commit = ZebraRule(commit=True)
+    assert zebra_stop(req, [kerb], commit, s0, committed=ROAD_ZEBRA.s_in) is None
+    for rule, committed in ((commit, None), (commit, 99.0), (ZebraRule(), ROAD_ZEBRA.s_in)):
+        got = zebra_stop(req, [kerb], rule, s0, committed=committed)
+        assert got is not None
+        assert s0 <= got.s_cog and got.s_cog + 1.95 < ROAD_ZEBRA.s_in
+    # before the stop line the commitment is decided again: the walker makes it stop
+    req, s0 = _at_line(ref, speed=1.0, past=-0.5)
+    assert zebra_stop(req, [kerb], commit, s0, committed=ROAD_ZEBRA.s_in) is not None
+
+
+def test_the_commitment_is_made_while_the_zebra_is_free_and_kept_until_the_car_has_cleared_it():
+    ref = _road_ref()
+    rule = ZebraRule(commit=True)
+    req, s0 = _at_line(ref)
+    kerb = _walker(42.0, -2.4)
+    stop = zebra_stop(req, [kerb], rule, s0)
+    assert commit_state(req, s0, stop, None) is None  # yields: no commitment
+    assert commit_state(req, s0, None, None) == ROAD_ZEBRA.s_in  # free: committed
+    # at the line it is not yet past it; 0.1 m beyond it, it is (and clears the zebra)
+    assert not committed_past_line(req, s0, ROAD_ZEBRA.s_in, rule)
+    req, s0 = _at_line(ref, 2.0, past=0.1)
+    assert committed_past_line(req, s0, ROAD_ZEBRA.s_in, rule)
+    assert not committed_past_line(req, s0, None, rule)
+    assert not committed_past_line(req, s0, ROAD_ZEBRA.s_in, ZebraRule())
+    # the rear bumper past the far edge: cleared, no commitment left
+    s0 = ROAD_ZEBRA.s_out + 4.69 - 1.95 + 0.1
+    req = request(0.0, ego_state(s0, 0.0, 0.0, 5.0), ref, 8.3)
+    assert commit_state(req, s0, None, ROAD_ZEBRA.s_in) is None
+    assert not committed_past_line(req, s0, ROAD_ZEBRA.s_in, rule)
 
 
 def _crossing_walker(t):

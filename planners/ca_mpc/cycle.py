@@ -161,10 +161,12 @@ def prepare(
     layout: Layout,
     predictions: list[Prediction],
     nominal_xy,
+    committed: float | None = None,
 ) -> Cycle:
     """The shared data of one cycle. `nominal_xy` (N+1, 2): the warm start's positions, or a
     function of the cycle's `Frame` giving them (the warm start needs the initial state only:
-    the cycle is prepared once), or None."""
+    the cycle is prepared once), or None. `committed`: the near edge's arc length of the crossing
+    the car has committed to clear (`zebra.commit_state`), or None."""
     ref, ego = request.reference, request.ego
     fr = frame(request, cfg)
     s0, d0, x_init = float(fr.x_init[6]), fr.d0, fr.x_init
@@ -172,7 +174,7 @@ def prepare(
         nominal_xy = nominal_xy(fr) if predictions else None
     v_ref = reference_velocity(request, cfg)
     rule = cfg.zebra_rule
-    zebra = zebra_stop(request, predictions, rule, s0) if rule is not None else None
+    zebra = zebra_stop(request, predictions, rule, s0, committed) if rule is not None else None
     if zebra is not None:  # stop before the crossing, as for the route's end
         v_ref = np.minimum(v_ref, np.sqrt(2.0 * cfg.a_stop * np.maximum(zebra.s_cog - ref.s, 0.0)))
     reach = max(float(np.max(v_ref)), ego.speed, 1.0) * cfg.horizon * 1.15 + 5.0

@@ -100,6 +100,16 @@ def behind(request: PlanRequest, pr: Prediction) -> bool:
     return lon < rear
 
 
+def ahead(request: PlanRequest, pr: Prediction) -> bool:
+    """The VRU (its predicted mean now) is ahead of the car's front bumper: in front of it, not
+    beside it (`zebra_commit`: a car clearing a crossing holds only for those)."""
+    ego = request.ego
+    lon = (pr.mu[0, 0] - ego.x) * math.cos(ego.heading) + (pr.mu[0, 1] - ego.y) * math.sin(
+        ego.heading
+    )
+    return lon > ego.cog_to_front
+
+
 def conflicts(
     request: PlanRequest,
     predictions,

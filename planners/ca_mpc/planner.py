@@ -34,12 +34,12 @@ from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from ..base import Planner
 from .cycle import Cycle, prepare
-from .keepout import VRU_CLASSES, along_reference, conflicts, move_over, pull_away
+from .keepout import VRU_CLASSES, ahead, along_reference, conflicts, move_over, pull_away
 from .local import LocalPlan, LocalPlanner, braking_speeds, plan_samples, profile_guess
 from .predict import ObstacleTracker, predict
 from .problem import LocalSolver
 from .settings import CaMpcSettings, CaMpcWeights
-from .zebra import pin_lost_walkers
+from .zebra import commit_state, committed_past_line, pin_lost_walkers
 
 
 @dataclass
@@ -242,10 +242,17 @@ class CaMpcPlanner(Planner):
         self.stats = PlannerStats()
         self.last_cycle: Cycle | None = None
         self.last_predictions: list = []
+        self.committed: float | None = None
+        """`zebra_commit`: the near edge of the crossing the car has committed to clear."""
+        self.clearing = False
+        """`zebra_commit`: this cycle the car clears a crossing it committed to, its front past
+        the stop line (the VRU hold and guard count only VRUs ahead of its front)."""
 
     def reset(self) -> None:
         self.local.reset()
         self.tracker.reset()
+        self.committed = None
+        self.clearing = False
 
     def cycle(self, request: PlanRequest, nominal_from: LocalPlanner) -> Cycle:
         """Tracks, predictions and the shared problem data of this request (every prediction,
@@ -280,7 +287,13 @@ class CaMpcPlanner(Planner):
             nominal = nominal_from.nominal_xy(base) if preds else None
             cyc = prepare(request, cfg, self.weights, lay, preds, nominal) if preds else base
         else:  # the nominal motion (the warm start) needs the cycle's frame only
-            cyc = prepare(request, cfg, self.weights, lay, preds, nominal_from.nominal_xy)
+            cyc = prepare(
+                request, cfg, self.weights, lay, preds, nominal_from.nominal_xy, self.committed
+            )
+        if rule is not None and rule.commit:
+            s0 = float(cyc.x_init[6])
+            self.committed = commit_state(request, s0, cyc.zebra, self.committed)
+            self.clearing = committed_past_line(request, s0, self.committed, rule)
         self.last_cycle = cyc
         return cyc
 
@@ -312,6 +325,13 @@ class CaMpcPlanner(Planner):
         v_cap = float(np.min(cyc.v_ref[ahead])) if np.any(ahead) else float(cyc.v_ref[-1])
         return pull_away(cyc.x_init[3], cyc.x_init[4], v_cap, n, cfg.dt, cfg.a_max, cfg.jerk_max)
 
+    def _vrus(self, request: PlanRequest) -> list:
+        """The predictions the VRU hold and guard count: all, or while clearing a committed
+        crossing only those ahead of the front bumper (`keepout.ahead`)."""
+        if not self.clearing:
+            return self.last_predictions
+        return [p for p in self.last_predictions if ahead(request, p)]
+
     def _brushes(self, request: PlanRequest, states: np.ndarray, n: int) -> tuple:
         """VRUs the motion `states` (stages 0..n-1) brings within the margin while moving."""
         cfg = self.settings
@@ -319,7 +339,7 @@ class CaMpcPlanner(Planner):
         moving[0] = request.ego.speed > cfg.stand_speed
         return conflicts(
             request,
-            self.last_predictions,
+            self._vrus(request),
             states[:n, 0],
             states[:n, 1],
             states[:n, 2],
@@ -357,7 +377,7 @@ class CaMpcPlanner(Planner):
             x, y, h = along_reference(cyc, dist)
             moving = v > cfg.stand_speed
             moving[0] = True  # the footprint where it stands: a VRU at its corner counts
-            if conflicts(request, self.last_predictions, x, y, h, cfg.vru_clearance, moving):
+            if conflicts(request, self._vrus(request), x, y, h, cfg.vru_clearance, moving):
                 return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
         v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
         if guess is not None and keep:

@@ -185,6 +185,14 @@ class CaMpcSettings:
     7 collisions and a time to pass p95 of 27.6 s, see the EXP1 doc's "Under stress") ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
+    zebra_commit: bool = False
+    """Commit to clear (issue 21; `zebra.ZebraRule.commit`): the car leaves the stop line only
+    while no pedestrian, on either side, is on the crossing or reaches it within the time the
+    car needs to clear it from its current state (`zebra.clear_time`, at `a_max` and
+    `jerk_max`); a car past the stop line that has not committed stays where it stands (it
+    never creeps onto the stripes); once it has committed and its front is past the stop line,
+    it no longer yields at that crossing and the VRU hold and guard (`keepout`) count only VRUs
+    ahead of its front bumper, not beside it."""
     vru_clearance: float = 0.5
     """Clearance margin to pedestrians and cyclists (`keepout`): the car neither moves nor pulls
     away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
@@ -252,6 +260,7 @@ class CaMpcSettings:
             decel_max=self.zebra_decel_max,
             approach_time=self.zebra_approach_time,
             clear_window=self.zebra_clear_window,
+            commit=self.zebra_commit,
             clear_accel=self.a_max,
             clear_jerk=self.jerk_max,
         )

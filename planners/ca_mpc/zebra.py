@@ -41,6 +41,8 @@ from .predict import Prediction
 
 CREEP_DECEL = 2.0
 """A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
+STAND_SPEED = 0.1
+"""Below this speed the car stands [m/s] (the planner's `stand_speed`)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,15 @@ class ZebraRule:
     clear_window: bool = False
     """... or before the car has cleared the crossing, if that takes longer (off by default:
     the planner setting `zebra_clear_window`)."""
+    commit: bool = False
+    """Commit to clear (the planner setting `zebra_commit`, off by default): the window of
+    `clear_window` for every walker, on either side of the road; a car past the stop line that
+    has not committed stops where it stands; a car that has committed (`commit_state`) and
+    whose front is past the stop line no longer yields at that crossing."""
+    stand_room: float = 3.0
+    """With `commit`: a car standing less than this before the stop line while it yields stays
+    where it stands rather than creeping up to the line (a walker it held for may still be
+    beside it, unreported) [m]."""
     clear_accel: float = 2.5
     """The car's quickest comfortable acceleration when it clears a crossing [m/s^2] ..."""
     clear_jerk: float = 4.0
@@ -86,10 +97,15 @@ class ZebraStop:
 
 
 def zebra_stop(
-    request: PlanRequest, predictions: list[Prediction], rule: ZebraRule, s0: float
+    request: PlanRequest,
+    predictions: list[Prediction],
+    rule: ZebraRule,
+    s0: float,
+    committed: float | None = None,
 ) -> ZebraStop | None:
     """The stop of this cycle, or None (no crossing ahead with a pedestrian to yield to, or too
-    late to stop before it). `s0`: the car's arc length on the reference [m]."""
+    late to stop before it). `s0`: the car's arc length on the reference [m]; `committed` (with
+    `rule.commit`): the near edge `s_in` of the crossing the car has committed to clear."""
     ref, ego = request.reference, request.ego
     walkers = [p for p in predictions if p.track.cls is ObjectClass.PEDESTRIAN]
     if not ref.crossings or not walkers:
@@ -101,6 +117,8 @@ def zebra_stop(
             continue  # on it or past it
         s_cog = c.s_in - rule.margin - ego.cog_to_front
         room = s_cog - s0
+        if rule.commit and room < 0.0 and _same(c, committed):
+            continue  # committed, front past the stop line: clear it
         if room < 0.0:
             # past the stop line, not on the stripes: a car that can still stop before them
             # (one creeping up to the zebra) stops there, as close as it comfortably can
@@ -110,14 +128,55 @@ def zebra_stop(
             s_cog = s0 + min(v * v / (2.0 * CREEP_DECEL), max(edge - 0.05, 0.0))
         elif v * v > 2.0 * rule.decel_max * room:
             continue  # too late to stop before it: drive on (over it)
+        elif rule.commit and v < STAND_SPEED and room < rule.stand_room:
+            s_cog = s0  # standing near the line (held short of it): no creeping up to it
         window = rule.approach_time
-        if rule.clear_window:
+        if rule.clear_window or rule.commit:
             clear = c.s_out - s_front + ego.length
             window = max(window, clear_time(v, ego.accel, request.target_speed, clear, rule))
-        who = _yield_to(c, walkers, ref, ego.width, rule, window)
+        who = _yield_to(c, walkers, ref, ego.width, rule, window, everywhere=rule.commit)
         if who:
             return ZebraStop(s_cog=s_cog, crossing=c, who=who)
     return None
+
+
+def _same(c: Crossing, s_in: float | None) -> bool:
+    return s_in is not None and abs(c.s_in - s_in) < 1e-6
+
+
+def commit_state(
+    request: PlanRequest, s0: float, stop: ZebraStop | None, committed: float | None
+) -> float | None:
+    """The crossing (its near edge `s_in`) the car is committed to clear after this cycle, or
+    None: the first crossing of the route the car has not cleared yet (its rear bumper not
+    past the far edge), unless this cycle's `stop` yields at it. A commitment made before the
+    stop line is decided again every cycle; once the front is past the stop line,
+    `zebra_stop` keeps it (it no longer yields there) until the car has cleared the crossing.
+    `s0`: the car's arc length [m]."""
+    ego = request.ego
+    s_rear = s0 + ego.cog_to_front - ego.length
+    for c in request.reference.crossings:
+        if s_rear > c.s_out:
+            continue  # cleared
+        if stop is not None and _same(c, stop.crossing.s_in):
+            return None  # yields at it
+        return c.s_in  # free, or too late to stop before it: clear it
+    return None
+
+
+def committed_past_line(
+    request: PlanRequest, s0: float, committed: float | None, rule: ZebraRule
+) -> bool:
+    """The car has committed to a crossing and its front is past that crossing's stop line (its
+    rear not yet past the far edge): it clears it, holding only for VRUs ahead of it."""
+    if committed is None or not rule.commit:
+        return False
+    ego = request.ego
+    s_front = s0 + ego.cog_to_front
+    for c in request.reference.crossings:
+        if _same(c, committed):
+            return s_front > c.s_in - rule.margin and s_front - ego.length <= c.s_out
+    return False
 
 
 def clear_time(v0: float, a0: float, v_cap: float, dist: float, rule: ZebraRule) -> float:
@@ -153,10 +212,16 @@ def _yield_to(
     ego_width: float,
     rule: ZebraRule,
     window: float | None = None,
+    everywhere: bool = False,
 ) -> tuple:
     """Keys of the walkers the car yields to at `c`; `window`: the time within which a walker
-    walking towards it who reaches it counts [s] (default `rule.approach_time`)."""
+    walking towards it who reaches it counts [s] (default `rule.approach_time`), on the car's
+    side of the road only unless `everywhere`."""
     window = rule.approach_time if window is None else window
+
+    def side(px: float, py: float) -> float:
+        return window if everywhere else _window(ref, px, py, rule, window)
+
     poly = Polygon(np.column_stack([c.x, c.y]))
     out = []
     for p in walkers:
@@ -176,7 +241,7 @@ def _yield_to(
             )
             if not passed:
                 out.append(p.track.key)
-        elif dist <= max(rule.approach, speed * _window(ref, px, py, rule, window)):
+        elif dist <= max(rule.approach, speed * side(px, py)):
             if speed < rule.toward_speed:
                 if dist <= rule.approach:
                     out.append(p.track.key)  # waiting at the kerb
@@ -186,7 +251,7 @@ def _yield_to(
             norm = math.hypot(nx, ny)
             toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
             if toward > rule.toward_speed and (
-                dist <= rule.approach or dist <= toward * _window(ref, px, py, rule, window)
+                dist <= rule.approach or dist <= toward * side(px, py)
             ):
                 out.append(p.track.key)
     return tuple(sorted(out))
