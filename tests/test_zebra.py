@@ -217,22 +217,27 @@ def test_commit_leaves_the_stop_line_only_if_no_walker_reaches_the_zebra_before_
 
 
 def test_a_committed_car_past_the_stop_line_clears_the_zebra_without_yielding_beside_it():
-    """Front 0.6 m past the stop line at 1 m/s, a walker arrives at the kerb end beside the
-    car's lane. Committed, the car no longer yields at this zebra (it drives over it rather
-    than standing on the stripes beside her); not committed, it stops where it is (short of
-    the stripes), with or without the commit rule; committed to another crossing, it stops."""
+    """Front 0.6 m past the stop line at 1 m/s, a walker waits at the kerb end beside the
+    car's front, 0.5 m behind its bumper. Committed, the car does not yield to her (it drives
+    over the zebra rather than standing on the stripes beside her), but it still yields to a
+    walker stepping onto the stripes ahead of it; not committed, it stops for her where it is
+    (short of the stripes), with or without the commit rule; committed to another crossing,
+    it stops."""
     ref = _road_ref()
     req, s0 = _at_line(ref, speed=1.0, past=0.6)
-    kerb = _walker(42.0, -2.4)
+    beside = _walker(s0 + 1.95 - 0.5, -2.4)
     commit = ZebraRule(commit=True)
-    assert zebra_stop(req, [kerb], commit, s0, committed=ROAD_ZEBRA.s_in) is None
+    assert zebra_stop(req, [beside], commit, s0, committed=ROAD_ZEBRA.s_in) is None
+    ahead = _walker(42.0, -1.0, 0.0, 1.2, key=2)
+    got = zebra_stop(req, [beside, ahead], commit, s0, committed=ROAD_ZEBRA.s_in)
+    assert got is not None and got.who == (ahead.track.key,)
     for rule, committed in ((commit, None), (commit, 99.0), (ZebraRule(), ROAD_ZEBRA.s_in)):
-        got = zebra_stop(req, [kerb], rule, s0, committed=committed)
+        got = zebra_stop(req, [beside], rule, s0, committed=committed)
         assert got is not None
         assert s0 <= got.s_cog and got.s_cog + 1.95 < ROAD_ZEBRA.s_in
     # before the stop line the commitment is decided again: the walker makes it stop
     req, s0 = _at_line(ref, speed=1.0, past=-0.5)
-    assert zebra_stop(req, [kerb], commit, s0, committed=ROAD_ZEBRA.s_in) is not None
+    assert zebra_stop(req, [beside], commit, s0, committed=ROAD_ZEBRA.s_in) is not None
 
 
 def test_the_commitment_is_made_while_the_zebra_is_free_and_kept_until_the_car_has_cleared_it():

@@ -245,8 +245,8 @@ class CaMpcPlanner(Planner):
         self.committed: float | None = None
         """`zebra_commit`: the near edge of the crossing the car has committed to clear."""
         self.clearing = False
-        """`zebra_commit`: this cycle the car clears a crossing it committed to, its front past
-        the stop line (the VRU hold and guard count only VRUs ahead of its front)."""
+        """`zebra_commit`: this cycle the car clears a crossing it committed to, its front on
+        the stripes (the VRU hold and guard count only VRUs ahead of its front)."""
 
     def reset(self) -> None:
         self.local.reset()
@@ -293,7 +293,7 @@ class CaMpcPlanner(Planner):
         if rule is not None and rule.commit:
             s0 = float(cyc.x_init[6])
             self.committed = commit_state(request, s0, cyc.zebra, self.committed)
-            self.clearing = committed_past_line(request, s0, self.committed, rule)
+            self.clearing = committed_past_line(request, s0, self.committed, rule, 0.0)
         self.last_cycle = cyc
         return cyc
 
@@ -377,7 +377,10 @@ class CaMpcPlanner(Planner):
             x, y, h = along_reference(cyc, dist)
             moving = v > cfg.stand_speed
             moving[0] = True  # the footprint where it stands: a VRU at its corner counts
-            if conflicts(request, self._vrus(request), x, y, h, cfg.vru_clearance, moving):
+            margin = cfg.vru_clearance
+            if v0 < cfg.stand_speed + cfg.vru_start_speed:  # starting needs a little more
+                margin += cfg.vru_start_buffer
+            if conflicts(request, self._vrus(request), x, y, h, margin, moving):
                 return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
         v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
         if guess is not None and keep:

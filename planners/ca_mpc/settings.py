@@ -183,6 +183,9 @@ class CaMpcSettings:
     if that takes longer (`zebra.clear_time`; off by default: over issue 21's 50 stress
     variants, with `vru_move_over`, it fixed the five misses of main and brought new ones,
     7 collisions and a time to pass p95 of 27.6 s, see the EXP1 doc's "Under stress") ..."""
+    zebra_commit_gap: float = 0.0
+    """... and commits to clear crossings this close after one another together
+    (`zebra.ZebraRule.group_gap`; 0: each on its own) [m] ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
     zebra_commit: bool = False
@@ -191,8 +194,8 @@ class CaMpcSettings:
     car needs to clear it from its current state (`zebra.clear_time`, at `a_max` and
     `jerk_max`); a car past the stop line that has not committed stays where it stands (it
     never creeps onto the stripes); once it has committed and its front is past the stop line,
-    it no longer yields at that crossing and the VRU hold and guard (`keepout`) count only VRUs
-    ahead of its front bumper, not beside it."""
+    it no longer yields at that crossing, and once its front is on the stripes the VRU hold and
+    guard (`keepout`) count only VRUs ahead of its front bumper, not beside it."""
     vru_clearance: float = 0.5
     """Clearance margin to pedestrians and cyclists (`keepout`): the car neither moves nor pulls
     away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
@@ -203,6 +206,12 @@ class CaMpcSettings:
     """... and a car passing a VRU at the lane's edge or beyond it moves over within its lane
     to keep that margin beyond the chance back-off of the VRU's lateral uncertainty, as far as
     the lane allows (`keepout.move_over`; off by default, as `zebra_clear_window`)."""
+    vru_start_buffer: float = 0.0
+    """... and a standing car (or one creeping below `stand_speed` + `vru_start_speed`) pulls
+    away only while its pull-away keeps this much more than `vru_clearance` (hysteresis: the
+    noise of a walker's reported position beside the car does not start it; 0: off) [m] ..."""
+    vru_start_speed: float = 0.2
+    """... [m/s] ..."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
@@ -261,6 +270,7 @@ class CaMpcSettings:
             approach_time=self.zebra_approach_time,
             clear_window=self.zebra_clear_window,
             commit=self.zebra_commit,
+            group_gap=self.zebra_commit_gap,
             clear_accel=self.a_max,
             clear_jerk=self.jerk_max,
         )

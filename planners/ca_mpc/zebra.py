@@ -79,6 +79,11 @@ class ZebraRule:
     """With `commit`: a car standing less than this before the stop line while it yields stays
     where it stands rather than creeping up to the line (a walker it held for may still be
     beside it, unreported) [m]."""
+    group_gap: float = 0.0
+    """With `commit`: crossings this close after one another (the two zebras of a junction)
+    are committed to together: the car leaves the first's stop line only while all of them are
+    free for the time it needs to clear the last; a car slowed between them for the second
+    would dawdle over the first beside its kerb ends (0: each on its own) [m]."""
     clear_accel: float = 2.5
     """The car's quickest comfortable acceleration when it clears a crossing [m/s^2] ..."""
     clear_jerk: float = 4.0
@@ -112,13 +117,21 @@ def zebra_stop(
         return None
     s_front = s0 + ego.cog_to_front
     v = max(ego.speed, 0.0)
+    # clearing a crossing it committed to, the car decides on the next one by the plain rule
+    # (a walker on it or about to step on it): the commit window from there would slow it down
+    # over the stripes it is clearing, beside their kerb ends
+    busy = rule.commit and any(
+        _same(c, committed) and s_front > c.s_in - rule.margin and s_front - ego.length <= c.s_out
+        for c in ref.crossings
+    )
     for c in ref.crossings:
         if s_front > c.s_in + rule.on_tolerance:
             continue  # on it or past it
         s_cog = c.s_in - rule.margin - ego.cog_to_front
         room = s_cog - s0
-        if rule.commit and room < 0.0 and _same(c, committed):
-            continue  # committed, front past the stop line: clear it
+        # committed, front past the stop line: it clears the crossing, yielding by the plain
+        # rule only to walkers ahead of its front bumper (not to one beside it at the kerb)
+        cleared = rule.commit and room < 0.0 and _same(c, committed)
         if room < 0.0:
             # past the stop line, not on the stripes: a car that can still stop before them
             # (one creeping up to the zebra) stops there, as close as it comfortably can
@@ -130,14 +143,50 @@ def zebra_stop(
             continue  # too late to stop before it: drive on (over it)
         elif rule.commit and v < STAND_SPEED and room < rule.stand_room:
             s_cog = s0  # standing near the line (held short of it): no creeping up to it
+        commit = rule.commit and not busy and not cleared
+        group = _group(ref.crossings, c, rule) if commit else [c]
+        ahead = _ahead(walkers, ref, s_front) if cleared else walkers
         window = rule.approach_time
-        if rule.clear_window or rule.commit:
-            clear = c.s_out - s_front + ego.length
+        if rule.clear_window or commit:
+            clear = group[-1].s_out - s_front + ego.length
             window = max(window, clear_time(v, ego.accel, request.target_speed, clear, rule))
-        who = _yield_to(c, walkers, ref, ego.width, rule, window, everywhere=rule.commit)
+        who = tuple(
+            sorted(
+                {
+                    k
+                    for g in group
+                    for k in _yield_to(g, ahead, ref, ego.width, rule, window, commit)
+                }
+            )
+        )
         if who:
             return ZebraStop(s_cog=s_cog, crossing=c, who=who)
     return None
+
+
+def _ahead(walkers: list[Prediction], ref, s_front: float) -> list[Prediction]:
+    """The walkers whose (predicted) position now lies ahead of the front bumper along the
+    reference."""
+    if not walkers:
+        return walkers
+    s, _ = project_on_polyline(
+        ref.x,
+        ref.y,
+        ref.s,
+        [float(p.mu[0, 0]) for p in walkers],
+        [float(p.mu[0, 1]) for p in walkers],
+    )
+    return [p for p, sk in zip(walkers, s, strict=True) if sk > s_front]
+
+
+def _group(crossings, c: Crossing, rule: ZebraRule) -> list:
+    """`c` and the crossings that follow it within `rule.group_gap` of each other (the two
+    zebras of a junction): committing to clear `c` commits to clear them all."""
+    out = [c]
+    for c2 in crossings:
+        if c2.s_in > out[-1].s_in and c2.s_in - out[-1].s_out <= rule.group_gap:
+            out.append(c2)
+    return out
 
 
 def _same(c: Crossing, s_in: float | None) -> bool:
@@ -165,17 +214,23 @@ def commit_state(
 
 
 def committed_past_line(
-    request: PlanRequest, s0: float, committed: float | None, rule: ZebraRule
+    request: PlanRequest,
+    s0: float,
+    committed: float | None,
+    rule: ZebraRule,
+    before: float | None = None,
 ) -> bool:
     """The car has committed to a crossing and its front is past that crossing's stop line (its
-    rear not yet past the far edge): it clears it, holding only for VRUs ahead of it."""
+    rear not yet past the far edge): it clears it. `before`: the line this far before the near
+    edge (default `rule.margin`, the stop line; 0: the stripes) [m]."""
+    before = rule.margin if before is None else before
     if committed is None or not rule.commit:
         return False
     ego = request.ego
     s_front = s0 + ego.cog_to_front
     for c in request.reference.crossings:
         if _same(c, committed):
-            return s_front > c.s_in - rule.margin and s_front - ego.length <= c.s_out
+            return s_front > c.s_in - before and s_front - ego.length <= c.s_out
     return False
 
 
