@@ -223,6 +223,18 @@ def test_a_car_clearing_a_committed_zebra_holds_only_for_vrus_ahead_of_its_front
 
 
 # -- the planner ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("buffer, holds", [(0.0, False), (0.2, True)])
+def test_a_standing_car_starts_only_with_the_start_buffer_beyond_the_margin(buffer, holds):
+    """vru_start_buffer: a walker standing 0.6 m beside the standing car's front corner is
+    beyond the 0.5 m margin: without the buffer the car pulls away, with 0.2 m it holds."""
+    planner = CaMpcPlanner(CaMpcSettings(v_ref_from_target=True, vru_start_buffer=buffer))
+    r = 0.5 * math.hypot(0.3, 0.6)
+    y0 = -(HALF_W + r + 0.6)
+    at = lambda t: [(7, ObjectClass.PEDESTRIAN, FRONT - 0.5, y0, 0.0, 0.0, 0.3, 0.6)]
+    closed_loop(planner, arc_reference(None), EGO, 8.3, 2, objects_at=at)
+    assert (planner.stats.statuses["vru-hold"] == 2) == holds
+
+
 @pytest.fixture(scope="module")
 def ca_mpc():
     return CaMpcPlanner(CaMpcSettings(v_ref_from_target=True))

@@ -330,3 +330,24 @@ def test_the_cosimulator_sends_the_crossings_ahead_in_the_request():
         want = [w for w in want if w[1] >= ref.s[0] and w[0] <= ref.s[-1]]
         assert got == want
     assert len(seen[0].reference.crossings) == 2
+
+
+def test_with_a_commit_gap_the_car_commits_to_a_junctions_two_zebras_together():
+    """Two zebras 6 m apart (a junction's). A walker steps onto the second: with
+    `zebra_commit_gap` the car, standing at the first's stop line, stays there (it would
+    otherwise cross the first slowly, to stop 1 m before the second, beside the first's kerb
+    ends); without it, it plans its stop at the second's line."""
+    second = Crossing(s_in=50.0, s_out=54.0, x=[50.0, 54.0, 54.0, 50.0], y=[-1.6, -1.6, 4.8, 4.8])
+    ref = dataclasses.replace(
+        arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA, second)
+    )
+    req, s0 = _at_line(ref)
+    on_second = _walker(52.0, -1.0, 0.0, 1.2)
+    got = zebra_stop(req, [on_second], ZebraRule(commit=True, group_gap=8.0), s0)
+    assert got is not None and got.crossing == ROAD_ZEBRA and got.who == (on_second.track.key,)
+    got = zebra_stop(req, [on_second], ZebraRule(commit=True), s0)
+    assert got is not None and got.crossing == second
+    assert (
+        zebra_stop(req, [on_second], ZebraRule(commit=True, group_gap=5.0), s0).crossing == second
+    )
+    assert CaMpcSettings(zebra_commit_gap=8.0).zebra_rule.group_gap == 8.0
