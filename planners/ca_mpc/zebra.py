@@ -82,7 +82,8 @@ class ZebraRule:
     group_gap: float = 0.0
     """With `commit`: crossings this close after one another (the two zebras of a junction)
     are committed to together: the car leaves the first's stop line only while all of them are
-    free for the time it needs to clear the last; a car slowed between them for the second
+    free for the time it needs to clear the last (the ones after the first: of walkers on the
+    car's side of the road, as `clear_window`); a car slowed between them for the second
     would dawdle over the first beside its kerb ends (0: each on its own) [m]."""
     clear_accel: float = 2.5
     """The car's quickest comfortable acceleration when it clears a crossing [m/s^2] ..."""
@@ -155,7 +156,7 @@ def zebra_stop(
                 {
                     k
                     for g in group
-                    for k in _yield_to(g, ahead, ref, ego.width, rule, window, commit)
+                    for k in _yield_to(g, ahead, ref, ego.width, rule, window, commit and g is c)
                 }
             )
         )
