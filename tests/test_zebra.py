@@ -351,3 +351,19 @@ def test_with_a_commit_gap_the_car_commits_to_a_junctions_two_zebras_together():
         zebra_stop(req, [on_second], ZebraRule(commit=True, group_gap=5.0), s0).crossing == second
     )
     assert CaMpcSettings(zebra_commit_gap=8.0).zebra_rule.group_gap == 8.0
+
+
+def test_a_sticky_commitment_is_kept_before_the_stop_line_once_the_car_moves():
+    """zebra_commit_sticky: 1 m before the stop line at 1 m/s, committed, a walker on the far
+    pavement heading for the zebra within the commit window (not the plain 2 s). Sticky, the
+    car keeps going (the plain rule decides, and she is not about to step on); not sticky, the
+    commitment is decided again and it stops; sticky but standing, it is decided again too."""
+    ref = _road_ref()
+    req, s0 = _at_line(ref, speed=1.0, past=-1.0)
+    far = _walker(42.0, 4.8 + 4.0, 0.0, -1.5)
+    sticky = ZebraRule(commit=True, sticky=True)
+    assert zebra_stop(req, [far], sticky, s0, committed=ROAD_ZEBRA.s_in) is None
+    assert zebra_stop(req, [far], ZebraRule(commit=True), s0, committed=ROAD_ZEBRA.s_in)
+    req, s0 = _at_line(ref, speed=0.0, past=-1.0)
+    assert zebra_stop(req, [far], sticky, s0, committed=ROAD_ZEBRA.s_in) is not None
+    assert CaMpcSettings(zebra_commit_sticky=True).zebra_rule.sticky

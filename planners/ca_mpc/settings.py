@@ -186,6 +186,8 @@ class CaMpcSettings:
     zebra_commit_gap: float = 0.0
     """... and commits to clear crossings this close after one another together
     (`zebra.ZebraRule.group_gap`; 0: each on its own) [m] ..."""
+    zebra_commit_sticky: bool = False
+    """... and keeps a commitment once it has started moving (`zebra.ZebraRule.sticky`) ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
     zebra_commit: bool = False
@@ -195,7 +197,10 @@ class CaMpcSettings:
     `jerk_max`); a car past the stop line that has not committed stays where it stands (it
     never creeps onto the stripes); once it has committed and its front is past the stop line,
     it no longer yields at that crossing, and once its front is on the stripes the VRU hold and
-    guard (`keepout`) count only VRUs ahead of its front bumper, not beside it."""
+    guard (`keepout`) count only VRUs ahead of its front bumper, not beside it. Off by default:
+    over issue 21's 50 stress variants, with `zebra_commit_gap` 8 m and `vru_start_buffer`
+    0.2 m, it fixed main's five misses but gave 5 collisions, 9 variants below 0.5 m and a
+    time to pass p95 of 38.5 s (main: 0, 5, 19.7 s)."""
     vru_clearance: float = 0.5
     """Clearance margin to pedestrians and cyclists (`keepout`): the car neither moves nor pulls
     away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
@@ -271,6 +276,7 @@ class CaMpcSettings:
             clear_window=self.zebra_clear_window,
             commit=self.zebra_commit,
             group_gap=self.zebra_commit_gap,
+            sticky=self.zebra_commit_sticky,
             clear_accel=self.a_max,
             clear_jerk=self.jerk_max,
         )

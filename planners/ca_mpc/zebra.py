@@ -75,6 +75,10 @@ class ZebraRule:
     `clear_window` for every walker, on either side of the road; a car past the stop line that
     has not committed stops where it stands; a car that has committed (`commit_state`) and
     whose front is past the stop line no longer yields at that crossing."""
+    sticky: bool = False
+    """With `commit`: a committed car that has started moving keeps its commitment before the
+    stop line too (the plain rule for walkers ahead, not the commit window, decides whether it
+    stops), so that reports coming and going do not make it pull away and hold by turns."""
     stand_room: float = 3.0
     """With `commit`: a car standing less than this before the stop line while it yields stays
     where it stands rather than creeping up to the line (a walker it held for may still be
@@ -132,7 +136,11 @@ def zebra_stop(
         room = s_cog - s0
         # committed, front past the stop line: it clears the crossing, yielding by the plain
         # rule only to walkers ahead of its front bumper (not to one beside it at the kerb)
-        cleared = rule.commit and room < 0.0 and _same(c, committed)
+        cleared = (
+            rule.commit
+            and _same(c, committed)
+            and (room < 0.0 or (rule.sticky and v > STAND_SPEED))
+        )
         if room < 0.0:
             # past the stop line, not on the stripes: a car that can still stop before them
             # (one creeping up to the zebra) stops there, as close as it comfortably can
