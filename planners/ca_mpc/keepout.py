@@ -67,19 +67,60 @@ def _capsule(pr: Prediction) -> tuple[float, float, float, float]:
     return tr.vx / speed, tr.vy / speed, 0.5 * (length - width), 0.5 * width
 
 
+@dataclasses.dataclass(frozen=True)
+class Stale:
+    """How the keep-out counts a VRU whose last report is old (`vru_stale_speed`): from
+    `after` seconds of age on, it may have stopped anywhere between where it was reported and
+    its constant-velocity prediction, and be up to `speed` (age - after) [m], at most `cap`,
+    off that path in any direction (a walker who turned onto the pavement, or stopped)."""
+
+    after: float
+    speed: float
+    cap: float
+
+    def reach(self, age: float) -> float:
+        """The extra radius [m] at a report age [s]."""
+        return min(self.speed * max(age - self.after, 0.0), self.cap)
+
+    def stale(self, age: float) -> bool:
+        return self.speed > 0.0 and age > self.after
+
+
+STALE_SAMPLES = 6
+"""Points along the path from a stale report to its prediction (`Stale`)."""
+
+
 def clearances(
-    request: PlanRequest, xs: np.ndarray, ys: np.ndarray, hs: np.ndarray, pr: Prediction
+    request: PlanRequest,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    hs: np.ndarray,
+    pr: Prediction,
+    stale: Stale | None = None,
 ) -> np.ndarray:
     """Clearance [m] of the VRU `pr` (its predicted means) to the car's footprint with its
-    reference point at (xs, ys) and heading hs at the stages 0..len(xs)-1."""
+    reference point at (xs, ys) and heading hs at the stages 0..len(xs)-1; with `stale` and
+    an old report, of the set `Stale` describes."""
     ego = request.ego
     centre = cog_to_centre(ego.cog_to_front, ego.length)
     k = len(xs)
     ux, uy, half, radius = _capsule(pr)
     # the capsule's axis sampled at 5 points (its ends and between): point-to-rectangle each
     f = np.linspace(-half, half, 5) if half > 0.0 else np.zeros(1)
-    px = pr.mu[:k, 0:1] + f[None, :] * ux
-    py = pr.mu[:k, 1:2] + f[None, :] * uy
+    mx, my = pr.mu[:k, 0:1], pr.mu[:k, 1:2]
+    tr = pr.track
+    age = float(request.t) - tr.t
+    if stale is not None and stale.stale(age):
+        # from the reported position (stopped there) to the prediction (walked on)
+        g = np.linspace(0.0, 1.0, STALE_SAMPLES)[None, :]
+        mx = (tr.x + g * (mx - tr.x))[:, :, None]
+        my = (tr.y + g * (my - tr.y))[:, :, None]
+        radius += stale.reach(age)
+        px = (mx + f[None, None, :] * ux).reshape(k, -1)
+        py = (my + f[None, None, :] * uy).reshape(k, -1)
+    else:
+        px = mx + f[None, :] * ux
+        py = my + f[None, :] * uy
     c, s = np.cos(hs)[:, None], np.sin(hs)[:, None]
     cx = xs[:, None] + centre * c
     cy = ys[:, None] + centre * s
@@ -118,14 +159,16 @@ def conflicts(
     hs: np.ndarray,
     margin: float,
     moving: np.ndarray | None = None,
+    stale: Stale | None = None,
 ) -> tuple:
     """Keys of the VRUs closer than `margin` to the footprint at some stage of the motion
-    (xs, ys, hs); with `moving` (bool per stage), only at the stages where the car moves."""
+    (xs, ys, hs); with `moving` (bool per stage), only at the stages where the car moves; with
+    `stale`, a VRU of an old report by the set `Stale` describes."""
     out = []
     for pr in predictions:
         if pr.track.cls not in VRU_CLASSES or behind(request, pr):
             continue
-        gap = clearances(request, xs, ys, hs, pr)
+        gap = clearances(request, xs, ys, hs, pr, stale)
         hit = gap < margin
         if moving is not None:
             hit &= moving

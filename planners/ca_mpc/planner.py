@@ -34,7 +34,15 @@ from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from ..base import Planner
 from .cycle import Cycle, prepare
-from .keepout import VRU_CLASSES, ahead, along_reference, conflicts, move_over, pull_away
+from .keepout import (
+    VRU_CLASSES,
+    Stale,
+    ahead,
+    along_reference,
+    conflicts,
+    move_over,
+    pull_away,
+)
 from .local import LocalPlan, LocalPlanner, braking_speeds, plan_samples, profile_guess
 from .predict import ObstacleTracker, predict
 from .problem import LocalSolver
@@ -244,6 +252,15 @@ class CaMpcPlanner(Planner):
         self.last_predictions: list = []
         self.committed: float | None = None
         """`zebra_commit`: the near edge of the crossing the car has committed to clear."""
+        self.stale = (
+            Stale(cfg.vru_stale_after, cfg.vru_stale_speed, cfg.vru_stale_max)
+            if cfg.vru_stale_speed > 0.0
+            else None
+        )
+        """`vru_stale_speed`: how the hold and the guard count a VRU of an old report."""
+        self.lost_predictions: list = []
+        """`vru_stale_keep`: VRUs the tracker still holds but the problem no longer counts (older
+        than `vru_track_timeout`), for the hold and the guard only."""
         self.clearing = False
         """`zebra_commit`: this cycle the car clears a crossing it committed to, its front on
         the stripes (the VRU hold and guard count only VRUs ahead of its front)."""
@@ -252,22 +269,43 @@ class CaMpcPlanner(Planner):
         self.local.reset()
         self.tracker.reset()
         self.committed = None
+        self.lost_predictions = []
         self.clearing = False
 
     def cycle(self, request: PlanRequest, nominal_from: LocalPlanner) -> Cycle:
         """Tracks, predictions and the shared problem data of this request (every prediction,
         not only the problem's: `last_predictions`)."""
         cfg = self.settings
-        tracks = self.tracker.update(request)
+        full = self.tracker.update(request)
         rule = cfg.zebra_rule
         if rule is not None:
-            tracks = pin_lost_walkers(tracks, request, cfg.vru_track_timeout, cfg.kerb_memory, rule)
+            tracks = pin_lost_walkers(full, request, cfg.vru_track_timeout, cfg.kerb_memory, rule)
         else:
             tracks = [
                 tr
-                for tr in tracks
+                for tr in full
                 if tr.cls not in VRU_CLASSES or request.t - tr.t <= cfg.vru_track_timeout
             ]
+        self.lost_predictions = []
+        if self.stale is not None and cfg.vru_stale_keep > 0.0:
+            kept = {tr.key for tr in tracks}
+            lost = [
+                tr
+                for tr in full
+                if tr.key not in kept
+                and tr.cls in VRU_CLASSES
+                and request.t - tr.t <= cfg.vru_stale_keep
+            ]
+            self.lost_predictions = predict(
+                lost,
+                request.t,
+                cfg.horizon_steps,
+                cfg.dt,
+                cfg.sigma_speed,
+                cfg.sigma_max,
+                cfg.sigma_along,
+                cfg.sigma_along_max,
+            )
         preds = predict(
             tracks,
             request.t,
@@ -327,14 +365,21 @@ class CaMpcPlanner(Planner):
 
     def _vrus(self, request: PlanRequest) -> list:
         """The predictions the VRU hold and guard count: all, or while clearing a committed
-        crossing only those ahead of the front bumper (`keepout.ahead`)."""
+        crossing only those ahead of the front bumper (`keepout.ahead`); with `vru_stale_keep`,
+        the lost ones too."""
+        preds = self.last_predictions + self.lost_predictions
         if not self.clearing:
-            return self.last_predictions
-        return [p for p in self.last_predictions if ahead(request, p)]
+            return preds
+        return [p for p in preds if ahead(request, p)]
 
-    def _brushes(self, request: PlanRequest, states: np.ndarray, n: int) -> tuple:
-        """VRUs the motion `states` (stages 0..n-1) brings within the margin while moving."""
+    def _brushes(
+        self, request: PlanRequest, states: np.ndarray, n: int, start: bool = False
+    ) -> tuple:
+        """VRUs the motion `states` (stages 0..n-1) brings within the margin while moving;
+        `start`: a pull-away (a VRU of an old report by `stale`), else a moving car's plan
+        (by `stale` only with `vru_stale_moving`)."""
         cfg = self.settings
+        stale = self.stale if (start or cfg.vru_stale_moving) else None
         moving = states[:n, 3] > cfg.stand_speed
         moving[0] = request.ego.speed > cfg.stand_speed
         return conflicts(
@@ -345,6 +390,7 @@ class CaMpcPlanner(Planner):
             states[:n, 2],
             cfg.vru_clearance,
             moving,
+            stale,
         )
 
     def _pull_away_bound(self, cyc: Cycle) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -380,12 +426,12 @@ class CaMpcPlanner(Planner):
             margin = cfg.vru_clearance
             if v0 < cfg.stand_speed + cfg.vru_start_speed:  # starting needs a little more
                 margin += cfg.vru_start_buffer
-            if conflicts(request, self._vrus(request), x, y, h, margin, moving):
+            if conflicts(request, self._vrus(request), x, y, h, margin, moving, self.stale):
                 return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
         v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
         if guess is not None and keep:
             xs = self.solver.layout.split(guess)[0]
-            if self._brushes(request, xs, n_sweep):
+            if self._brushes(request, xs, n_sweep, start=True):
                 v_min, guess = None, None
         solve_time, cpu0 = 0.0, self.solver.cpu_total
         plan = None

@@ -217,6 +217,22 @@ class CaMpcSettings:
     noise of a walker's reported position beside the car does not start it; 0: off) [m] ..."""
     vru_start_speed: float = 0.2
     """... [m/s] ..."""
+    vru_stale_speed: float = 0.0
+    """... and a VRU whose last report is older than `vru_stale_after` counts, in the hold and
+    the guard, as anywhere between where it was reported (stopped there) and its
+    constant-velocity prediction (walked on), widened by this speed times its age beyond
+    `vru_stale_after` (turned; at most `vru_stale_max`) (`keepout.Stale`; 0: off, the
+    prediction's mean alone) [m/s] ..."""
+    vru_stale_after: float = 0.5
+    """... [s] ..."""
+    vru_stale_max: float = 1.0
+    """... [m]; such a VRU, lost to the tracker, still counts so until `vru_stale_keep` seconds
+    after its report ..."""
+    vru_stale_keep: float = 0.0
+    """... [s] (0: only the tracked ones). The set counts where the car stands or
+    pulls away; for the plan of a moving car only with `vru_stale_moving` ..."""
+    vru_stale_moving: bool = False
+    """... (a moving car's guard against the widened set brakes it as an emergency) ."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
