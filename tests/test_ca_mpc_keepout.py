@@ -14,7 +14,7 @@ from exp1_helpers import arc_reference, closed_loop, ego_state, request
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.ca_mpc.keepout import ahead, clearances, conflicts, move_over, pull_away
+from planners.ca_mpc.keepout import Stale, ahead, clearances, conflicts, move_over, pull_away
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
@@ -220,6 +220,52 @@ def test_a_car_clearing_a_committed_zebra_holds_only_for_vrus_ahead_of_its_front
     assert planner._vrus(req) == [front]
     planner.reset()
     assert not planner.clearing and planner.committed is None
+
+
+@pytest.mark.parametrize("age, counts", [(0.3, False), (3.0, True)])
+def test_a_walker_of_an_old_report_counts_between_her_report_and_her_prediction(age, counts):
+    """vru_stale_speed: a walker reported 0.3 m beside the front corner, walking away from the
+    car at 1 m/s. Predicted by constant velocity she is 0.3 m + age further off. With `Stale`
+    (from 0.5 s on, 0.5 m/s, at most 1 m) a report 3 s old counts as anywhere between the
+    reported point and the prediction, widened by 1 m: in conflict, 0.3 - 1.0 m. A report
+    0.3 s old counts as its prediction."""
+    r = 0.5 * math.hypot(0.3, 0.6)
+    y0 = -(HALF_W + r + 0.3)
+    tr = _track(FRONT - 0.5, y0, 0.0, -1.0, t=0.0)
+    pr = predict([tr], age, 35, 0.2, 0.15)[0]
+    req = request(age, EGO, arc_reference(None), 8.3)
+    zeros = (np.zeros(1),) * 3
+    stale = Stale(0.5, 0.5, 1.0)
+    plain = clearances(req, *zeros, pr)[0]
+    assert plain == pytest.approx(0.3 + age, abs=1e-6)
+    assert conflicts(req, [pr], *zeros, 0.5) == ()
+    got = clearances(req, *zeros, pr, stale)[0]
+    if counts:
+        assert got == pytest.approx(0.3 - 1.0, abs=1e-6)
+        assert conflicts(req, [pr], *zeros, 0.5, None, stale) == (tr.key,)
+    else:
+        assert got == pytest.approx(plain, abs=1e-9)
+        assert conflicts(req, [pr], *zeros, 0.5, None, stale) == ()
+    assert Stale(0.5, 0.5, 1.0).reach(1.5) == pytest.approx(0.5)
+    assert Stale(0.5, 0.0, 1.0).stale(3.0) is False
+
+
+@pytest.mark.parametrize("keep, holds", [(0.0, 3), (6.0, 4)])
+def test_a_standing_car_holds_for_a_lost_walker_beside_it_with_stale_keep(keep, holds):
+    """vru_stale_keep: a walker standing 0.3 m beside the standing car's front corner is
+    reported once, at t = 0; the car plans at 0, 1, 2 and 3 s. At 3 s her report is older than
+    `vru_track_timeout` (2.5 s): the problem forgets her and the car pulls away, unless the
+    hold and the guard keep her (6 s) as a VRU of an old report."""
+    planner = CaMpcPlanner(
+        CaMpcSettings(v_ref_from_target=True, vru_stale_speed=0.5, vru_stale_keep=keep)
+    )
+    r = 0.5 * math.hypot(0.3, 0.6)
+    y0 = -(HALF_W + r + 0.3)
+    walker = [(7, ObjectClass.PEDESTRIAN, FRONT - 0.5, y0, 0.0, 0.0, 0.3, 0.6)]
+    at = lambda t: walker if t < 0.05 else []  # noqa: E731
+    closed_loop(planner, arc_reference(None), EGO, 8.3, 4, objects_at=at, period=1.0)
+    assert planner.stats.statuses["vru-hold"] == holds
+    assert bool(planner.lost_predictions) == (keep > 0.0)
 
 
 # -- the planner ---------------------------------------------------------------------------------
