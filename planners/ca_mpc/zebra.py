@@ -150,8 +150,10 @@ def zebra_stop(
             s_cog = s0 + min(v * v / (2.0 * CREEP_DECEL), max(edge - 0.05, 0.0))
         elif v * v > 2.0 * rule.decel_max * room:
             continue  # too late to stop before it: drive on (over it)
-        elif rule.commit and v < STAND_SPEED and room < rule.stand_room:
-            s_cog = s0  # standing near the line (held short of it): no creeping up to it
+        elif rule.commit and v < STAND_SPEED and room < rule.stand_room and not busy:
+            # standing near the line (held short of it): no creeping up to it; but a car that
+            # stands over the stripes of the crossing it clears creeps on to this line
+            s_cog = s0
         commit = rule.commit and not busy and not cleared
         group = _group(ref.crossings, c, rule) if commit else [c]
         ahead = _ahead(walkers, ref, s_front) if cleared else walkers
