@@ -367,3 +367,26 @@ def test_a_sticky_commitment_is_kept_before_the_stop_line_once_the_car_moves():
     req, s0 = _at_line(ref, speed=0.0, past=-1.0)
     assert zebra_stop(req, [far], sticky, s0, committed=ROAD_ZEBRA.s_in) is not None
     assert CaMpcSettings(zebra_commit_sticky=True).zebra_rule.sticky
+
+
+def test_a_car_standing_over_the_zebra_it_clears_creeps_on_to_the_next_stop_line():
+    """zebra_commit: standing with its rear over the stripes of the zebra it committed to
+    clear (s_out 44 m; rear at 43 m) and its front 2.1 m before the next one's stop line, a
+    walker on that one. It creeps on to the stop line (the rear off the stripes it clears,
+    where walkers pass behind it), where a car not clearing a zebra stays where it stands
+    (`stand_room`: no creeping up to a line it was held short of)."""
+    second = Crossing(s_in=50.0, s_out=54.0, x=[50.0, 54.0, 54.0, 50.0], y=[-1.6, -1.6, 4.8, 4.8])
+    ref = dataclasses.replace(
+        arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA, second)
+    )
+    rule = ZebraRule(commit=True, sticky=True)
+    line = second.s_in - rule.margin - 1.95
+    s0 = line - 2.1
+    assert s0 + 1.95 - 4.69 < ROAD_ZEBRA.s_out  # its rear on the first zebra's stripes
+    req = request(0.0, ego_state(s0, 0.0, 0.0, 0.0), ref, 8.3)
+    on_second = _walker(52.0, -1.0, 0.0, 1.2)
+    got = zebra_stop(req, [on_second], rule, s0, committed=ROAD_ZEBRA.s_in)
+    assert got is not None and got.crossing == second
+    assert got.s_cog == pytest.approx(line)
+    got = zebra_stop(req, [on_second], rule, s0, committed=None)
+    assert got is not None and got.s_cog == pytest.approx(s0)
