@@ -200,7 +200,12 @@ class CaMpcSettings:
     guard (`keepout`) count only VRUs ahead of its front bumper, not beside it. Off by default:
     over issue 21's 50 stress variants, with `zebra_commit_gap` 8 m and `vru_start_buffer`
     0.2 m, it fixed main's five misses but gave 5 collisions, 9 variants below 0.5 m and a
-    time to pass p95 of 38.5 s (main: 0, 5, 19.7 s)."""
+    time to pass p95 of 38.5 s (main: 0, 5, 19.7 s). With `zebra_commit_sticky` alone: 1
+    collision, 4 variants below 0.5 m, p95 26.7 s; with `zebra_commit_sticky`,
+    `vru_stale_speed` 0.5 m/s and `vru_move_over`: 1 collision (v12: a walker walking along
+    the kerb line into the front corner of the car standing at the west zebra's stop line,
+    yawed 0.27 rad after the solver's weave), 1 variant below 0.5 m (v28, 0.460 m), p95
+    20.4 s (the stress6 report)."""
     vru_clearance: float = 0.5
     """Clearance margin to pedestrians and cyclists (`keepout`): the car neither moves nor pulls
     away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
@@ -222,7 +227,8 @@ class CaMpcSettings:
     the guard, as anywhere between where it was reported (stopped there) and its
     constant-velocity prediction (walked on), widened by this speed times its age beyond
     `vru_stale_after` (turned; at most `vru_stale_max`) (`keepout.Stale`; 0: off, the
-    prediction's mean alone) [m/s] ..."""
+    prediction's mean alone; alone at 0.5 m/s, over issue 21's 50 stress variants: 0
+    collisions, 6 variants below 0.5 m, p95 20.0 s, against main's 0, 5, 19.7 s) [m/s] ..."""
     vru_stale_after: float = 0.5
     """... [s] ..."""
     vru_stale_max: float = 1.0
