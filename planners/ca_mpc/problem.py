@@ -249,11 +249,20 @@ class LocalSolver:
             s + cfg.dt * s_dot,
         )
 
-        def path_rows(px, py, psi, s, e_c, d) -> list:
+        def path_rows(px, py, psi, s, e_c, d, psi_p) -> list:
             """Road (eq. 2.8), chance (eq. 2.7) and half-space rows at one stage, slack d."""
             b_l = spline.evaluate(knots, coeffs["b_left"], s, 0, "hold", ca)
             b_r = spline.evaluate(knots, coeffs["b_right"], s, 0, "hold", ca)
             rows = [b_l - half_w - e_c + d, e_c + b_r - half_w + d]
+            if cfg.road_corners:  # the footprint's corners (front and rear bumper)
+                seg = offsets[1] - offsets[0] if nd > 1 else 0.0
+                sin_e, cos_e = ca.sin(psi - psi_p), ca.cos(psi - psi_p)
+                for ell in (offsets[nd - 1] + 0.5 * seg, offsets[0] - 0.5 * seg):
+                    b_lc = spline.evaluate(knots, coeffs["b_left"], s + ell, 0, "hold", ca)
+                    b_rc = spline.evaluate(knots, coeffs["b_right"], s + ell, 0, "hold", ca)
+                    lat = e_c + ell * sin_e
+                    half = half_w * cos_e + cfg.road_corner_margin
+                    rows += [b_lc - half - lat + d, lat + b_rc - half + d]
             cos_psi, sin_psi = ca.cos(psi), ca.sin(psi)  # once per stage, not per disc/obstacle
             centres = [(px + offsets[q] * cos_psi, py + offsets[q] * sin_psi) for q in range(nd)]
             for j in range(m):
@@ -272,7 +281,7 @@ class LocalSolver:
             return rows
 
         # path constraints (x_k, u_k only)
-        rows = path_rows(px, py, psi, s, e_c, d)
+        rows = path_rows(px, py, psi, s, e_c, d, psi_p)
         stage = ca.Function(
             "ca_mpc_stage",
             [xk, uk, pc, ob_in, hm_in],
@@ -286,7 +295,7 @@ class LocalSolver:
             1.0 - ca.cos(xn[2] - psi_p)
         )
         term_rows = (
-            ca.vertcat(*path_rows(xn[0], xn[1], xn[2], xn[6], e_c, cfg.slack_max))
+            ca.vertcat(*path_rows(xn[0], xn[1], xn[2], xn[6], e_c, cfg.slack_max, psi_p))
             if cfg.terminal_constraints
             else ca.SX(0, 1)
         )

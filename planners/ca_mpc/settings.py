@@ -120,6 +120,17 @@ class CaMpcSettings:
     """The reference velocity stops the front bumper this far before the route's end [m]."""
     road_margin: float = 0.1
     """Extra margin from the road edges, beyond the vehicle's half width [m]."""
+    road_corners: bool = False
+    """Road rows on the footprint's four corners too (issue 21, off by default): with the
+    heading error dpsi = psi - psi_p, a corner l along the heading (the front and the rear
+    bumper, from the discs) and w/2 across lies at e_c + l sin(dpsi) +- (w/2) cos(dpsi) from
+    the path; it must stay within b_l / b_r (at s + l) less `road_corner_margin`. The cog's
+    rows alone let a car that weaves while braking for a zebra stand yawed 0.27 rad with its
+    front corner over the kerb line (stress variant 12), and SUMO, which draws the vehicle
+    along its lane at the front's lateral offset, sees the rear of a yawed car over the kerb
+    end (variant 49)."""
+    road_corner_margin: float = 0.0
+    """Extra margin of the corner rows (`road_corners`) [m]."""
     obstacle_margin: float = 0.1
     """Added to every obstacle's radius [m] (the plant moves between the 0.2 s stages)."""
     radius_recovery: float = 0.5
