@@ -21,9 +21,7 @@ HALF_LANE = 1.6
 
 @pytest.fixture(scope="module")
 def solvers():
-    return {
-        on: LocalSolver(CaMpcSettings(road_corners=on, codegen=False)) for on in (False, True)
-    }
+    return {on: LocalSolver(CaMpcSettings(road_corners=on, codegen=False)) for on in (False, True)}
 
 
 def _standing_violation(solver: LocalSolver, d: float, heading: float) -> float:
