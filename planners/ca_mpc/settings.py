@@ -128,7 +128,10 @@ class CaMpcSettings:
     rows alone let a car that weaves while braking for a zebra stand yawed 0.27 rad with its
     front corner over the kerb line (stress variant 12), and SUMO, which draws the vehicle
     along its lane at the front's lateral offset, sees the rear of a yawed car over the kerb
-    end (variant 49)."""
+    end (variant 49). Over issue 21's 50 stress variants with `zebra_commit`,
+    `zebra_commit_sticky`, `vru_stale_speed` 0.5 and `vru_move_over`: 0 collisions (without:
+    2), 2 variants below 0.5 m (v9 0.387 m, v38 0.473 m; without: v28 0.484 m), time to pass
+    p95 26.4 s (without: 24.4 s), 0 emergency cycles while standing (the stress7 report)."""
     road_corner_margin: float = 0.0
     """Extra margin of the corner rows (`road_corners`) [m]."""
     obstacle_margin: float = 0.1
