@@ -249,8 +249,10 @@ class CaMpcSettings:
     """... [m]; such a VRU, lost to the tracker, still counts so until `vru_stale_keep` seconds
     after its report ..."""
     vru_stale_keep: float = 0.0
-    """... [s] (0: only the tracked ones). The set counts where the car stands or
-    pulls away; for the plan of a moving car only with `vru_stale_moving` ..."""
+    """... [s] (0: only the tracked ones; the age of the report, so only a value above
+    `vru_track_timeout` keeps any: on single stress reruns with `road_corners`, 3.5 s fixed
+    v9 and v38 but gave v39 52.7 s to pass, 3.0 s v13 0.427 m). The set counts where the car
+    stands or pulls away; for the plan of a moving car only with `vru_stale_moving` ..."""
     vru_stale_moving: bool = False
     """... (a moving car's guard against the widened set brakes it as an emergency) ."""
     hold_speed: float = 1.0
