@@ -18,7 +18,13 @@ from hdmap.network import RoadNetwork
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
-from planners.ca_mpc.zebra import ZebraRule, clear_time, zebra_stop
+from planners.ca_mpc.zebra import (
+    ZebraRule,
+    clear_time,
+    commit_state,
+    committed_past_line,
+    zebra_stop,
+)
 from sumo_nets import scenario_dir
 from v2x.plan import Crossing, ObjectClass
 
@@ -176,6 +182,85 @@ def test_a_walker_reaching_the_near_kerb_before_the_car_has_cleared_the_zebra_is
     assert CaMpcSettings(zebra_clear_window=True).zebra_rule.clear_window
 
 
+# -- commit to clear (zebra_commit) -----------------------------------------------------------
+def _at_line(ref, speed=0.0, past=0.0):
+    """A request with the car's front bumper `past` metres beyond the stop line of ROAD_ZEBRA."""
+    s0 = ROAD_ZEBRA.s_in - ZebraRule().margin - 1.95 + past
+    return request(0.0, ego_state(s0, 0.0, 0.0, speed), ref, 8.3), s0
+
+
+def _road_ref():
+    return dataclasses.replace(
+        arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA,)
+    )
+
+
+def test_commit_leaves_the_stop_line_only_if_no_walker_reaches_the_zebra_before_it_is_clear():
+    """Standing at the stop line, the car needs 3.3 s to clear the zebra (9.7 m). A walker on
+    the far pavement, 4 m from it at 1.5 m/s (2.7 s), would be on the stripes before that:
+    with the commit rule the car stays; the default rule (2 s) and `clear_window` (the car's
+    side only) let it go. A walker 7 m away (4.7 s) lets it go."""
+    ref = _road_ref()
+    req, s0 = _at_line(ref)
+    clear = clear_time(0.0, 0.0, 8.3, ROAD_ZEBRA.s_out - (s0 + 1.95) + 4.69, ZebraRule())
+    assert 3.0 < clear < 3.6
+    far = _walker(42.0, 4.8 + 4.0, 0.0, -1.5)
+    commit = ZebraRule(commit=True)
+    got = zebra_stop(req, [far], commit, s0)
+    assert got is not None and got.who == (far.track.key,)
+    assert zebra_stop(req, [far], ZebraRule(), s0) is None
+    assert zebra_stop(req, [far], ZebraRule(clear_window=True), s0) is None
+    farther = _walker(42.0, 4.8 + 7.0, 0.0, -1.5)
+    assert zebra_stop(req, [farther], commit, s0) is None
+    assert CaMpcSettings(zebra_commit=True).zebra_rule.commit
+    assert not CaMpcSettings().zebra_rule.commit
+
+
+def test_a_committed_car_past_the_stop_line_clears_the_zebra_without_yielding_beside_it():
+    """Front 0.6 m past the stop line at 1 m/s, a walker waits at the kerb end beside the
+    car's front, 0.5 m behind its bumper. Committed, the car does not yield to her (it drives
+    over the zebra rather than standing on the stripes beside her), but it still yields to a
+    walker stepping onto the stripes ahead of it; not committed, it stops for her where it is
+    (short of the stripes), with or without the commit rule; committed to another crossing,
+    it stops."""
+    ref = _road_ref()
+    req, s0 = _at_line(ref, speed=1.0, past=0.6)
+    beside = _walker(s0 + 1.95 - 0.5, -2.4)
+    commit = ZebraRule(commit=True)
+    assert zebra_stop(req, [beside], commit, s0, committed=ROAD_ZEBRA.s_in) is None
+    ahead = _walker(42.0, -1.0, 0.0, 1.2, key=2)
+    got = zebra_stop(req, [beside, ahead], commit, s0, committed=ROAD_ZEBRA.s_in)
+    assert got is not None and got.who == (ahead.track.key,)
+    for rule, committed in ((commit, None), (commit, 99.0), (ZebraRule(), ROAD_ZEBRA.s_in)):
+        got = zebra_stop(req, [beside], rule, s0, committed=committed)
+        assert got is not None
+        assert s0 <= got.s_cog and got.s_cog + 1.95 < ROAD_ZEBRA.s_in
+    # before the stop line the commitment is decided again: the walker makes it stop
+    req, s0 = _at_line(ref, speed=1.0, past=-0.5)
+    assert zebra_stop(req, [beside], commit, s0, committed=ROAD_ZEBRA.s_in) is not None
+
+
+def test_the_commitment_is_made_while_the_zebra_is_free_and_kept_until_the_car_has_cleared_it():
+    ref = _road_ref()
+    rule = ZebraRule(commit=True)
+    req, s0 = _at_line(ref)
+    kerb = _walker(42.0, -2.4)
+    stop = zebra_stop(req, [kerb], rule, s0)
+    assert commit_state(req, s0, stop, None) is None  # yields: no commitment
+    assert commit_state(req, s0, None, None) == ROAD_ZEBRA.s_in  # free: committed
+    # at the line it is not yet past it; 0.1 m beyond it, it is (and clears the zebra)
+    assert not committed_past_line(req, s0, ROAD_ZEBRA.s_in, rule)
+    req, s0 = _at_line(ref, 2.0, past=0.1)
+    assert committed_past_line(req, s0, ROAD_ZEBRA.s_in, rule)
+    assert not committed_past_line(req, s0, None, rule)
+    assert not committed_past_line(req, s0, ROAD_ZEBRA.s_in, ZebraRule())
+    # the rear bumper past the far edge: cleared, no commitment left
+    s0 = ROAD_ZEBRA.s_out + 4.69 - 1.95 + 0.1
+    req = request(0.0, ego_state(s0, 0.0, 0.0, 5.0), ref, 8.3)
+    assert commit_state(req, s0, None, ROAD_ZEBRA.s_in) is None
+    assert not committed_past_line(req, s0, ROAD_ZEBRA.s_in, rule)
+
+
 def _crossing_walker(t):
     """A pedestrian waiting at the kerb of the zebra until t = 3 s, then crossing at 1.3 m/s
     from y = -4.5 to y = 4.5 (off the far kerb at t ~ 9.9 s)."""
@@ -245,3 +330,63 @@ def test_the_cosimulator_sends_the_crossings_ahead_in_the_request():
         want = [w for w in want if w[1] >= ref.s[0] and w[0] <= ref.s[-1]]
         assert got == want
     assert len(seen[0].reference.crossings) == 2
+
+
+def test_with_a_commit_gap_the_car_commits_to_a_junctions_two_zebras_together():
+    """Two zebras 6 m apart (a junction's). A walker steps onto the second: with
+    `zebra_commit_gap` the car, standing at the first's stop line, stays there (it would
+    otherwise cross the first slowly, to stop 1 m before the second, beside the first's kerb
+    ends); without it, it plans its stop at the second's line."""
+    second = Crossing(s_in=50.0, s_out=54.0, x=[50.0, 54.0, 54.0, 50.0], y=[-1.6, -1.6, 4.8, 4.8])
+    ref = dataclasses.replace(
+        arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA, second)
+    )
+    req, s0 = _at_line(ref)
+    on_second = _walker(52.0, -1.0, 0.0, 1.2)
+    got = zebra_stop(req, [on_second], ZebraRule(commit=True, group_gap=8.0), s0)
+    assert got is not None and got.crossing == ROAD_ZEBRA and got.who == (on_second.track.key,)
+    got = zebra_stop(req, [on_second], ZebraRule(commit=True), s0)
+    assert got is not None and got.crossing == second
+    assert (
+        zebra_stop(req, [on_second], ZebraRule(commit=True, group_gap=5.0), s0).crossing == second
+    )
+    assert CaMpcSettings(zebra_commit_gap=8.0).zebra_rule.group_gap == 8.0
+
+
+def test_a_sticky_commitment_is_kept_before_the_stop_line_once_the_car_moves():
+    """zebra_commit_sticky: 1 m before the stop line at 1 m/s, committed, a walker on the far
+    pavement heading for the zebra within the commit window (not the plain 2 s). Sticky, the
+    car keeps going (the plain rule decides, and she is not about to step on); not sticky, the
+    commitment is decided again and it stops; sticky but standing, it is decided again too."""
+    ref = _road_ref()
+    req, s0 = _at_line(ref, speed=1.0, past=-1.0)
+    far = _walker(42.0, 4.8 + 4.0, 0.0, -1.5)
+    sticky = ZebraRule(commit=True, sticky=True)
+    assert zebra_stop(req, [far], sticky, s0, committed=ROAD_ZEBRA.s_in) is None
+    assert zebra_stop(req, [far], ZebraRule(commit=True), s0, committed=ROAD_ZEBRA.s_in)
+    req, s0 = _at_line(ref, speed=0.0, past=-1.0)
+    assert zebra_stop(req, [far], sticky, s0, committed=ROAD_ZEBRA.s_in) is not None
+    assert CaMpcSettings(zebra_commit_sticky=True).zebra_rule.sticky
+
+
+def test_a_car_standing_over_the_zebra_it_clears_creeps_on_to_the_next_stop_line():
+    """zebra_commit: standing with its rear over the stripes of the zebra it committed to
+    clear (s_out 44 m; rear at 43 m) and its front 2.1 m before the next one's stop line, a
+    walker on that one. It creeps on to the stop line (the rear off the stripes it clears,
+    where walkers pass behind it), where a car not clearing a zebra stays where it stands
+    (`stand_room`: no creeping up to a line it was held short of)."""
+    second = Crossing(s_in=50.0, s_out=54.0, x=[50.0, 54.0, 54.0, 50.0], y=[-1.6, -1.6, 4.8, 4.8])
+    ref = dataclasses.replace(
+        arc_reference(None, b_left=1.6, b_right=1.6), crossings=(ROAD_ZEBRA, second)
+    )
+    rule = ZebraRule(commit=True, sticky=True)
+    line = second.s_in - rule.margin - 1.95
+    s0 = line - 2.1
+    assert s0 + 1.95 - 4.69 < ROAD_ZEBRA.s_out  # its rear on the first zebra's stripes
+    req = request(0.0, ego_state(s0, 0.0, 0.0, 0.0), ref, 8.3)
+    on_second = _walker(52.0, -1.0, 0.0, 1.2)
+    got = zebra_stop(req, [on_second], rule, s0, committed=ROAD_ZEBRA.s_in)
+    assert got is not None and got.crossing == second
+    assert got.s_cog == pytest.approx(line)
+    got = zebra_stop(req, [on_second], rule, s0, committed=None)
+    assert got is not None and got.s_cog == pytest.approx(s0)

@@ -34,12 +34,20 @@ from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from ..base import Planner
 from .cycle import Cycle, prepare
-from .keepout import VRU_CLASSES, along_reference, conflicts, move_over, pull_away
+from .keepout import (
+    VRU_CLASSES,
+    Stale,
+    ahead,
+    along_reference,
+    conflicts,
+    move_over,
+    pull_away,
+)
 from .local import LocalPlan, LocalPlanner, braking_speeds, plan_samples, profile_guess
 from .predict import ObstacleTracker, predict
 from .problem import LocalSolver
 from .settings import CaMpcSettings, CaMpcWeights
-from .zebra import pin_lost_walkers
+from .zebra import commit_state, committed_past_line, pin_lost_walkers
 
 
 @dataclass
@@ -242,25 +250,62 @@ class CaMpcPlanner(Planner):
         self.stats = PlannerStats()
         self.last_cycle: Cycle | None = None
         self.last_predictions: list = []
+        self.committed: float | None = None
+        """`zebra_commit`: the near edge of the crossing the car has committed to clear."""
+        self.stale = (
+            Stale(cfg.vru_stale_after, cfg.vru_stale_speed, cfg.vru_stale_max)
+            if cfg.vru_stale_speed > 0.0
+            else None
+        )
+        """`vru_stale_speed`: how the hold and the guard count a VRU of an old report."""
+        self.lost_predictions: list = []
+        """`vru_stale_keep`: VRUs the tracker still holds but the problem no longer counts (older
+        than `vru_track_timeout`), for the hold and the guard only."""
+        self.clearing = False
+        """`zebra_commit`: this cycle the car clears a crossing it committed to, its front on
+        the stripes (the VRU hold and guard count only VRUs ahead of its front)."""
 
     def reset(self) -> None:
         self.local.reset()
         self.tracker.reset()
+        self.committed = None
+        self.lost_predictions = []
+        self.clearing = False
 
     def cycle(self, request: PlanRequest, nominal_from: LocalPlanner) -> Cycle:
         """Tracks, predictions and the shared problem data of this request (every prediction,
         not only the problem's: `last_predictions`)."""
         cfg = self.settings
-        tracks = self.tracker.update(request)
+        full = self.tracker.update(request)
         rule = cfg.zebra_rule
         if rule is not None:
-            tracks = pin_lost_walkers(tracks, request, cfg.vru_track_timeout, cfg.kerb_memory, rule)
+            tracks = pin_lost_walkers(full, request, cfg.vru_track_timeout, cfg.kerb_memory, rule)
         else:
             tracks = [
                 tr
-                for tr in tracks
+                for tr in full
                 if tr.cls not in VRU_CLASSES or request.t - tr.t <= cfg.vru_track_timeout
             ]
+        self.lost_predictions = []
+        if self.stale is not None and cfg.vru_stale_keep > 0.0:
+            kept = {tr.key for tr in tracks}
+            lost = [
+                tr
+                for tr in full
+                if tr.key not in kept
+                and tr.cls in VRU_CLASSES
+                and request.t - tr.t <= cfg.vru_stale_keep
+            ]
+            self.lost_predictions = predict(
+                lost,
+                request.t,
+                cfg.horizon_steps,
+                cfg.dt,
+                cfg.sigma_speed,
+                cfg.sigma_max,
+                cfg.sigma_along,
+                cfg.sigma_along_max,
+            )
         preds = predict(
             tracks,
             request.t,
@@ -280,7 +325,13 @@ class CaMpcPlanner(Planner):
             nominal = nominal_from.nominal_xy(base) if preds else None
             cyc = prepare(request, cfg, self.weights, lay, preds, nominal) if preds else base
         else:  # the nominal motion (the warm start) needs the cycle's frame only
-            cyc = prepare(request, cfg, self.weights, lay, preds, nominal_from.nominal_xy)
+            cyc = prepare(
+                request, cfg, self.weights, lay, preds, nominal_from.nominal_xy, self.committed
+            )
+        if rule is not None and rule.commit:
+            s0 = float(cyc.x_init[6])
+            self.committed = commit_state(request, s0, cyc.zebra, self.committed)
+            self.clearing = committed_past_line(request, s0, self.committed, rule, 0.0)
         self.last_cycle = cyc
         return cyc
 
@@ -312,19 +363,34 @@ class CaMpcPlanner(Planner):
         v_cap = float(np.min(cyc.v_ref[ahead])) if np.any(ahead) else float(cyc.v_ref[-1])
         return pull_away(cyc.x_init[3], cyc.x_init[4], v_cap, n, cfg.dt, cfg.a_max, cfg.jerk_max)
 
-    def _brushes(self, request: PlanRequest, states: np.ndarray, n: int) -> tuple:
-        """VRUs the motion `states` (stages 0..n-1) brings within the margin while moving."""
+    def _vrus(self, request: PlanRequest) -> list:
+        """The predictions the VRU hold and guard count: all, or while clearing a committed
+        crossing only those ahead of the front bumper (`keepout.ahead`); with `vru_stale_keep`,
+        the lost ones too."""
+        preds = self.last_predictions + self.lost_predictions
+        if not self.clearing:
+            return preds
+        return [p for p in preds if ahead(request, p)]
+
+    def _brushes(
+        self, request: PlanRequest, states: np.ndarray, n: int, start: bool = False
+    ) -> tuple:
+        """VRUs the motion `states` (stages 0..n-1) brings within the margin while moving;
+        `start`: a pull-away (a VRU of an old report by `stale`), else a moving car's plan
+        (by `stale` only with `vru_stale_moving`)."""
         cfg = self.settings
+        stale = self.stale if (start or cfg.vru_stale_moving) else None
         moving = states[:n, 3] > cfg.stand_speed
         moving[0] = request.ego.speed > cfg.stand_speed
         return conflicts(
             request,
-            self.last_predictions,
+            self._vrus(request),
             states[:n, 0],
             states[:n, 1],
             states[:n, 2],
             cfg.vru_clearance,
             moving,
+            stale,
         )
 
     def _pull_away_bound(self, cyc: Cycle) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -357,12 +423,15 @@ class CaMpcPlanner(Planner):
             x, y, h = along_reference(cyc, dist)
             moving = v > cfg.stand_speed
             moving[0] = True  # the footprint where it stands: a VRU at its corner counts
-            if conflicts(request, self.last_predictions, x, y, h, cfg.vru_clearance, moving):
+            margin = cfg.vru_clearance
+            if v0 < cfg.stand_speed + cfg.vru_start_speed:  # starting needs a little more
+                margin += cfg.vru_start_buffer
+            if conflicts(request, self._vrus(request), x, y, h, margin, moving, self.stale):
                 return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
         v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
         if guess is not None and keep:
             xs = self.solver.layout.split(guess)[0]
-            if self._brushes(request, xs, n_sweep):
+            if self._brushes(request, xs, n_sweep, start=True):
                 v_min, guess = None, None
         solve_time, cpu0 = 0.0, self.solver.cpu_total
         plan = None

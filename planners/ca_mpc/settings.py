@@ -120,6 +120,20 @@ class CaMpcSettings:
     """The reference velocity stops the front bumper this far before the route's end [m]."""
     road_margin: float = 0.1
     """Extra margin from the road edges, beyond the vehicle's half width [m]."""
+    road_corners: bool = False
+    """Road rows on the footprint's four corners too (issue 21, off by default): with the
+    heading error dpsi = psi - psi_p, a corner l along the heading (the front and the rear
+    bumper, from the discs) and w/2 across lies at e_c + l sin(dpsi) +- (w/2) cos(dpsi) from
+    the path; it must stay within b_l / b_r (at s + l) less `road_corner_margin`. The cog's
+    rows alone let a car that weaves while braking for a zebra stand yawed 0.27 rad with its
+    front corner over the kerb line (stress variant 12), and SUMO, which draws the vehicle
+    along its lane at the front's lateral offset, sees the rear of a yawed car over the kerb
+    end (variant 49). Over issue 21's 50 stress variants with `zebra_commit`,
+    `zebra_commit_sticky`, `vru_stale_speed` 0.5 and `vru_move_over`: 0 collisions (without:
+    2), 2 variants below 0.5 m (v9 0.387 m, v38 0.473 m; without: v28 0.484 m), time to pass
+    p95 26.4 s (without: 24.4 s), 0 emergency cycles while standing (the stress7 report)."""
+    road_corner_margin: float = 0.0
+    """Extra margin of the corner rows (`road_corners`) [m]."""
     obstacle_margin: float = 0.1
     """Added to every obstacle's radius [m] (the plant moves between the 0.2 s stages)."""
     radius_recovery: float = 0.5
@@ -183,8 +197,29 @@ class CaMpcSettings:
     if that takes longer (`zebra.clear_time`; off by default: over issue 21's 50 stress
     variants, with `vru_move_over`, it fixed the five misses of main and brought new ones,
     7 collisions and a time to pass p95 of 27.6 s, see the EXP1 doc's "Under stress") ..."""
+    zebra_commit_gap: float = 0.0
+    """... and commits to clear crossings this close after one another together
+    (`zebra.ZebraRule.group_gap`; 0: each on its own) [m] ..."""
+    zebra_commit_sticky: bool = False
+    """... and keeps a commitment once it has started moving (`zebra.ZebraRule.sticky`) ..."""
     zebra_decel_max: float = 4.0
     """... where braking at no more than this still makes the stop [m/s^2]."""
+    zebra_commit: bool = False
+    """Commit to clear (issue 21; `zebra.ZebraRule.commit`): the car leaves the stop line only
+    while no pedestrian, on either side, is on the crossing or reaches it within the time the
+    car needs to clear it from its current state (`zebra.clear_time`, at `a_max` and
+    `jerk_max`); a car past the stop line that has not committed stays where it stands (it
+    never creeps onto the stripes); once it has committed and its front is past the stop line,
+    it no longer yields at that crossing, and once its front is on the stripes the VRU hold and
+    guard (`keepout`) count only VRUs ahead of its front bumper, not beside it. Off by default:
+    over issue 21's 50 stress variants, with `zebra_commit_gap` 8 m and `vru_start_buffer`
+    0.2 m, it fixed main's five misses but gave 5 collisions, 9 variants below 0.5 m and a
+    time to pass p95 of 38.5 s (main: 0, 5, 19.7 s). With `zebra_commit_sticky` alone: 1
+    collision, 4 variants below 0.5 m, p95 26.7 s; with `zebra_commit_sticky`,
+    `vru_stale_speed` 0.5 m/s and `vru_move_over`: 1 collision (v12: a walker walking along
+    the kerb line into the front corner of the car standing at the west zebra's stop line,
+    yawed 0.27 rad after the solver's weave), 1 variant below 0.5 m (v28, 0.460 m), p95
+    20.4 s (the stress6 report)."""
     vru_clearance: float = 0.5
     """Clearance margin to pedestrians and cyclists (`keepout`): the car neither moves nor pulls
     away while a VRU is, or is predicted to be, closer than this to the footprint it sweeps
@@ -195,6 +230,31 @@ class CaMpcSettings:
     """... and a car passing a VRU at the lane's edge or beyond it moves over within its lane
     to keep that margin beyond the chance back-off of the VRU's lateral uncertainty, as far as
     the lane allows (`keepout.move_over`; off by default, as `zebra_clear_window`)."""
+    vru_start_buffer: float = 0.0
+    """... and a standing car (or one creeping below `stand_speed` + `vru_start_speed`) pulls
+    away only while its pull-away keeps this much more than `vru_clearance` (hysteresis: the
+    noise of a walker's reported position beside the car does not start it; 0: off) [m] ..."""
+    vru_start_speed: float = 0.2
+    """... [m/s] ..."""
+    vru_stale_speed: float = 0.0
+    """... and a VRU whose last report is older than `vru_stale_after` counts, in the hold and
+    the guard, as anywhere between where it was reported (stopped there) and its
+    constant-velocity prediction (walked on), widened by this speed times its age beyond
+    `vru_stale_after` (turned; at most `vru_stale_max`) (`keepout.Stale`; 0: off, the
+    prediction's mean alone; alone at 0.5 m/s, over issue 21's 50 stress variants: 0
+    collisions, 6 variants below 0.5 m, p95 20.0 s, against main's 0, 5, 19.7 s) [m/s] ..."""
+    vru_stale_after: float = 0.5
+    """... [s] ..."""
+    vru_stale_max: float = 1.0
+    """... [m]; such a VRU, lost to the tracker, still counts so until `vru_stale_keep` seconds
+    after its report ..."""
+    vru_stale_keep: float = 0.0
+    """... [s] (0: only the tracked ones; the age of the report, so only a value above
+    `vru_track_timeout` keeps any: on single stress reruns with `road_corners`, 3.5 s fixed
+    v9 and v38 but gave v39 52.7 s to pass, 3.0 s v13 0.427 m). The set counts where the car
+    stands or pulls away; for the plan of a moving car only with `vru_stale_moving` ..."""
+    vru_stale_moving: bool = False
+    """... (a moving car's guard against the widened set brakes it as an emergency) ."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
@@ -252,6 +312,9 @@ class CaMpcSettings:
             decel_max=self.zebra_decel_max,
             approach_time=self.zebra_approach_time,
             clear_window=self.zebra_clear_window,
+            commit=self.zebra_commit,
+            group_gap=self.zebra_commit_gap,
+            sticky=self.zebra_commit_sticky,
             clear_accel=self.a_max,
             clear_jerk=self.jerk_max,
         )

@@ -41,6 +41,8 @@ from .predict import Prediction
 
 CREEP_DECEL = 2.0
 """A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
+STAND_SPEED = 0.1
+"""Below this speed the car stands [m/s] (the planner's `stand_speed`)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,25 @@ class ZebraRule:
     clear_window: bool = False
     """... or before the car has cleared the crossing, if that takes longer (off by default:
     the planner setting `zebra_clear_window`)."""
+    commit: bool = False
+    """Commit to clear (the planner setting `zebra_commit`, off by default): the window of
+    `clear_window` for every walker, on either side of the road; a car past the stop line that
+    has not committed stops where it stands; a car that has committed (`commit_state`) and
+    whose front is past the stop line no longer yields at that crossing."""
+    sticky: bool = False
+    """With `commit`: a committed car that has started moving keeps its commitment before the
+    stop line too (the plain rule for walkers ahead, not the commit window, decides whether it
+    stops), so that reports coming and going do not make it pull away and hold by turns."""
+    stand_room: float = 3.0
+    """With `commit`: a car standing less than this before the stop line while it yields stays
+    where it stands rather than creeping up to the line (a walker it held for may still be
+    beside it, unreported) [m]."""
+    group_gap: float = 0.0
+    """With `commit`: crossings this close after one another (the two zebras of a junction)
+    are committed to together: the car leaves the first's stop line only while all of them are
+    free for the time it needs to clear the last (the ones after the first: of walkers on the
+    car's side of the road, as `clear_window`); a car slowed between them for the second
+    would dawdle over the first beside its kerb ends (0: each on its own) [m]."""
     clear_accel: float = 2.5
     """The car's quickest comfortable acceleration when it clears a crossing [m/s^2] ..."""
     clear_jerk: float = 4.0
@@ -86,21 +107,40 @@ class ZebraStop:
 
 
 def zebra_stop(
-    request: PlanRequest, predictions: list[Prediction], rule: ZebraRule, s0: float
+    request: PlanRequest,
+    predictions: list[Prediction],
+    rule: ZebraRule,
+    s0: float,
+    committed: float | None = None,
 ) -> ZebraStop | None:
     """The stop of this cycle, or None (no crossing ahead with a pedestrian to yield to, or too
-    late to stop before it). `s0`: the car's arc length on the reference [m]."""
+    late to stop before it). `s0`: the car's arc length on the reference [m]; `committed` (with
+    `rule.commit`): the near edge `s_in` of the crossing the car has committed to clear."""
     ref, ego = request.reference, request.ego
     walkers = [p for p in predictions if p.track.cls is ObjectClass.PEDESTRIAN]
     if not ref.crossings or not walkers:
         return None
     s_front = s0 + ego.cog_to_front
     v = max(ego.speed, 0.0)
+    # clearing a crossing it committed to, the car decides on the next one by the plain rule
+    # (a walker on it or about to step on it): the commit window from there would slow it down
+    # over the stripes it is clearing, beside their kerb ends
+    busy = rule.commit and any(
+        _same(c, committed) and s_front > c.s_in - rule.margin and s_front - ego.length <= c.s_out
+        for c in ref.crossings
+    )
     for c in ref.crossings:
         if s_front > c.s_in + rule.on_tolerance:
             continue  # on it or past it
         s_cog = c.s_in - rule.margin - ego.cog_to_front
         room = s_cog - s0
+        # committed, front past the stop line: it clears the crossing, yielding by the plain
+        # rule only to walkers ahead of its front bumper (not to one beside it at the kerb)
+        cleared = (
+            rule.commit
+            and _same(c, committed)
+            and (room < 0.0 or (rule.sticky and v > STAND_SPEED))
+        )
         if room < 0.0:
             # past the stop line, not on the stripes: a car that can still stop before them
             # (one creeping up to the zebra) stops there, as close as it comfortably can
@@ -110,14 +150,99 @@ def zebra_stop(
             s_cog = s0 + min(v * v / (2.0 * CREEP_DECEL), max(edge - 0.05, 0.0))
         elif v * v > 2.0 * rule.decel_max * room:
             continue  # too late to stop before it: drive on (over it)
+        elif rule.commit and v < STAND_SPEED and room < rule.stand_room and not busy:
+            # standing near the line (held short of it): no creeping up to it; but a car that
+            # stands over the stripes of the crossing it clears creeps on to this line
+            s_cog = s0
+        commit = rule.commit and not busy and not cleared
+        group = _group(ref.crossings, c, rule) if commit else [c]
+        ahead = _ahead(walkers, ref, s_front) if cleared else walkers
         window = rule.approach_time
-        if rule.clear_window:
-            clear = c.s_out - s_front + ego.length
+        if rule.clear_window or commit:
+            clear = group[-1].s_out - s_front + ego.length
             window = max(window, clear_time(v, ego.accel, request.target_speed, clear, rule))
-        who = _yield_to(c, walkers, ref, ego.width, rule, window)
+        who = tuple(
+            sorted(
+                {
+                    k
+                    for g in group
+                    for k in _yield_to(g, ahead, ref, ego.width, rule, window, commit and g is c)
+                }
+            )
+        )
         if who:
             return ZebraStop(s_cog=s_cog, crossing=c, who=who)
     return None
+
+
+def _ahead(walkers: list[Prediction], ref, s_front: float) -> list[Prediction]:
+    """The walkers whose (predicted) position now lies ahead of the front bumper along the
+    reference."""
+    if not walkers:
+        return walkers
+    s, _ = project_on_polyline(
+        ref.x,
+        ref.y,
+        ref.s,
+        [float(p.mu[0, 0]) for p in walkers],
+        [float(p.mu[0, 1]) for p in walkers],
+    )
+    return [p for p, sk in zip(walkers, s, strict=True) if sk > s_front]
+
+
+def _group(crossings, c: Crossing, rule: ZebraRule) -> list:
+    """`c` and the crossings that follow it within `rule.group_gap` of each other (the two
+    zebras of a junction): committing to clear `c` commits to clear them all."""
+    out = [c]
+    for c2 in crossings:
+        if c2.s_in > out[-1].s_in and c2.s_in - out[-1].s_out <= rule.group_gap:
+            out.append(c2)
+    return out
+
+
+def _same(c: Crossing, s_in: float | None) -> bool:
+    return s_in is not None and abs(c.s_in - s_in) < 1e-6
+
+
+def commit_state(
+    request: PlanRequest, s0: float, stop: ZebraStop | None, committed: float | None
+) -> float | None:
+    """The crossing (its near edge `s_in`) the car is committed to clear after this cycle, or
+    None: the first crossing of the route the car has not cleared yet (its rear bumper not
+    past the far edge), unless this cycle's `stop` yields at it. A commitment made before the
+    stop line is decided again every cycle; once the front is past the stop line,
+    `zebra_stop` keeps it (it no longer yields there) until the car has cleared the crossing.
+    `s0`: the car's arc length [m]."""
+    ego = request.ego
+    s_rear = s0 + ego.cog_to_front - ego.length
+    for c in request.reference.crossings:
+        if s_rear > c.s_out:
+            continue  # cleared
+        if stop is not None and _same(c, stop.crossing.s_in):
+            return None  # yields at it
+        return c.s_in  # free, or too late to stop before it: clear it
+    return None
+
+
+def committed_past_line(
+    request: PlanRequest,
+    s0: float,
+    committed: float | None,
+    rule: ZebraRule,
+    before: float | None = None,
+) -> bool:
+    """The car has committed to a crossing and its front is past that crossing's stop line (its
+    rear not yet past the far edge): it clears it. `before`: the line this far before the near
+    edge (default `rule.margin`, the stop line; 0: the stripes) [m]."""
+    before = rule.margin if before is None else before
+    if committed is None or not rule.commit:
+        return False
+    ego = request.ego
+    s_front = s0 + ego.cog_to_front
+    for c in request.reference.crossings:
+        if _same(c, committed):
+            return s_front > c.s_in - before and s_front - ego.length <= c.s_out
+    return False
 
 
 def clear_time(v0: float, a0: float, v_cap: float, dist: float, rule: ZebraRule) -> float:
@@ -153,10 +278,16 @@ def _yield_to(
     ego_width: float,
     rule: ZebraRule,
     window: float | None = None,
+    everywhere: bool = False,
 ) -> tuple:
     """Keys of the walkers the car yields to at `c`; `window`: the time within which a walker
-    walking towards it who reaches it counts [s] (default `rule.approach_time`)."""
+    walking towards it who reaches it counts [s] (default `rule.approach_time`), on the car's
+    side of the road only unless `everywhere`."""
     window = rule.approach_time if window is None else window
+
+    def side(px: float, py: float) -> float:
+        return window if everywhere else _window(ref, px, py, rule, window)
+
     poly = Polygon(np.column_stack([c.x, c.y]))
     out = []
     for p in walkers:
@@ -176,7 +307,7 @@ def _yield_to(
             )
             if not passed:
                 out.append(p.track.key)
-        elif dist <= max(rule.approach, speed * _window(ref, px, py, rule, window)):
+        elif dist <= max(rule.approach, speed * side(px, py)):
             if speed < rule.toward_speed:
                 if dist <= rule.approach:
                     out.append(p.track.key)  # waiting at the kerb
@@ -186,7 +317,7 @@ def _yield_to(
             norm = math.hypot(nx, ny)
             toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
             if toward > rule.toward_speed and (
-                dist <= rule.approach or dist <= toward * _window(ref, px, py, rule, window)
+                dist <= rule.approach or dist <= toward * side(px, py)
             ):
                 out.append(p.track.key)
     return tuple(sorted(out))
