@@ -21,7 +21,7 @@ from v2x.plan import ObjectClass
 
 from ..belief import settings_from
 from .chance import backoff
-from .predict import ObstacleTracker, predict
+from .predict import ObstacleTracker, predict_for
 from .settings import CaMpcSettings
 
 VRU = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
@@ -46,10 +46,7 @@ class CaMpcBelief:
 
     def beliefs(self, request, taus, max_range: float, match):
         cfg, ego = self.cfg, request.ego
-        preds = predict(
-            self.tracker.update(request), request.t, cfg.horizon_steps, cfg.dt,
-            cfg.sigma_speed, cfg.sigma_max, cfg.sigma_along, cfg.sigma_along_max,
-        )  # fmt: skip
+        preds = predict_for(cfg, self.tracker.update(request), request.t)
         out = []
         for pr in preds:
             tr = pr.track

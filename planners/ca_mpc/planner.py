@@ -44,7 +44,7 @@ from .keepout import (
     pull_away,
 )
 from .local import LocalPlan, LocalPlanner, braking_speeds, plan_samples, profile_guess
-from .predict import ObstacleTracker, predict
+from .predict import ObstacleTracker, predict_for
 from .problem import LocalSolver
 from .settings import CaMpcSettings, CaMpcWeights
 from .zebra import commit_state, committed_past_line, pin_lost_walkers
@@ -296,26 +296,8 @@ class CaMpcPlanner(Planner):
                 and tr.cls in VRU_CLASSES
                 and request.t - tr.t <= cfg.vru_stale_keep
             ]
-            self.lost_predictions = predict(
-                lost,
-                request.t,
-                cfg.horizon_steps,
-                cfg.dt,
-                cfg.sigma_speed,
-                cfg.sigma_max,
-                cfg.sigma_along,
-                cfg.sigma_along_max,
-            )
-        preds = predict(
-            tracks,
-            request.t,
-            cfg.horizon_steps,
-            cfg.dt,
-            cfg.sigma_speed,
-            cfg.sigma_max,
-            cfg.sigma_along,
-            cfg.sigma_along_max,
-        )
+            self.lost_predictions = predict_for(cfg, lost, request.t)
+        preds = predict_for(cfg, tracks, request.t)
         self.last_predictions = preds
         if cfg.vru_move_over:  # issue 21: move over within the lane, away from VRUs beside it
             request = move_over(request, preds, cfg)

@@ -216,6 +216,14 @@ LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
 
 
+def predict_for(cfg, tracks: list[Track], t: float) -> list[Prediction]:
+    """`predict` over the horizon of a `CaMpcSettings` (its stages, step and growth)."""
+    return predict(
+        tracks, t, cfg.horizon_steps, cfg.dt,
+        cfg.sigma_speed, cfg.sigma_max, cfg.sigma_along, cfg.sigma_along_max,
+    )  # fmt: skip
+
+
 def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_along_max):
     """`predict` of every track at once: the same expressions, element by element, on
     (tracks, N+1) arrays (the speeds and directions per track as before, with `math`)."""

@@ -52,7 +52,7 @@ from .guidance import (
 )
 from .local import LocalPlan, LocalPlanner, profile_guess
 from .planner import PlannerStats, emergency_trajectory, trajectory_from, yield_guess
-from .predict import ObstacleTracker, predict
+from .predict import ObstacleTracker, predict_for
 from .problem import Layout, LocalSolver
 from .settings import CaMpcSettings, CaMpcWeights, TMpcSettings
 
@@ -433,16 +433,7 @@ class TMpcPlanner(Planner):
     def _cycle(self, request: PlanRequest) -> Cycle:
         cfg = self.settings
         tracks = self.tracker.update(request)
-        preds = predict(
-            tracks,
-            request.t,
-            cfg.horizon_steps,
-            cfg.dt,
-            cfg.sigma_speed,
-            cfg.sigma_max,
-            cfg.sigma_along,
-            cfg.sigma_along_max,
-        )
+        preds = predict_for(cfg, tracks, request.t)
         nominal = self._nominal()
         if nominal is not None:  # the executed plan, re-timed: a stage is dt, a cycle less
             shift = request.t - next(p.t for p in self.slot_plan.values())
