@@ -153,6 +153,16 @@ def one_run(scen, record: Path | None, gclock: GcClock) -> Run:
     return run
 
 
+def abba(i: int, plain, recorded) -> tuple:
+    """Pair i of an ABBA sequence: (plain(), recorded()), run plain first in even pairs and
+    recorded first in odd ones, so that a drift of the machine's speed hits both alike."""
+    if i % 2 == 0:
+        p = plain()
+        return p, recorded()
+    r = recorded()
+    return plain(), r
+
+
 @dataclasses.dataclass
 class CliRun:
     wall: float
@@ -198,10 +208,8 @@ def cli_pairs(v: Verdicts, pairs: int, tmp: Path) -> None:
         cli_run(out, False)  # warm-up: the planners' first start, the OS caches
         got = []
         for i in range(pairs):
-            order = (False, True) if i % 2 == 0 else (True, False)
-            runs = {m: cli_run(out, m) for m in order}
-            got.append((runs[False], runs[True]))
-            p, r = runs[False], runs[True]
+            p, r = abba(i, lambda: cli_run(out, False), lambda: cli_run(out, True))
+            got.append((p, r))
             print(
                 f"  pair {i + 1}: plain {p.wall:6.2f} s wall / {p.cpu:6.2f} s CPU, recorded "
                 f"{r.wall:6.2f} s / {r.cpu:6.2f} s: wall {r.wall / p.wall - 1.0:+.1%}, CPU "
@@ -260,12 +268,9 @@ def main(argv=None) -> int:
             one_run(scen, Path(tmp) / "warm-up.mcap", gclock)  # the recorder's first use
             for i in range(args.repeat):
                 path = Path(tmp) / f"run-{i}.mcap"
-                if i % 2 == 0:
-                    plain = one_run(scen, None, gclock)
-                    rec = one_run(scen, path, gclock)
-                else:
-                    rec = one_run(scen, path, gclock)
-                    plain = one_run(scen, None, gclock)
+                plain, rec = abba(
+                    i, lambda: one_run(scen, None, gclock), lambda: one_run(scen, path, gclock)
+                )
                 pairs.append((plain, rec))
                 print(
                     f"  pair {i + 1}: plain {plain.cpu:6.2f} s, recorded {rec.cpu:6.2f} s "
