@@ -36,12 +36,20 @@ class ClearanceMonitor:
     """Measures clearances per ego and step; built once per run over the static objects."""
 
     def __init__(
-        self, statics: tuple[StaticObject, ...], areas=(), dt: float = 0.05, planners=None
+        self,
+        statics: tuple[StaticObject, ...],
+        areas=(),
+        dt: float = 0.05,
+        planners=None,
+        vru_margin: float = crit.VRU_CONFLICT_MARGIN,
     ) -> None:
         """:param areas: conflict areas for PET, (id, polygon) (`criticality.conflict_areas`)
         :param dt: the step [s] (occupancy samples closer than 1.5 dt are one interval)
-        :param planners: ego id -> (planner, options), for the chance-constraint audit"""
+        :param planners: ego id -> (planner, options), for the chance-constraint audit
+        :param vru_margin: the predicted PET under which a VRU is in conflict for `decel_vru`
+            ([sim] vru_conflict_margin) [s]"""
         self.statics = statics
+        self.vru_margin = vru_margin
         self._geoms = static_geometries(statics)
         self._xy = (np.array([o.x for o in statics]), np.array([o.y for o in statics]))
         self._radius = np.array(
@@ -128,6 +136,7 @@ class ClearanceMonitor:
                     crit.decel_to_vru_path(
                         front[0], front[1], heading, width, length, speed,
                         a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
+                        self.vru_margin,
                     ).max()
                 )  # fmt: skip
                 close = vru[np.hypot(a.x[vru] - cx, a.y[vru] - cy) < crit.CLOSEST_RANGE]

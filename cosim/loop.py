@@ -179,6 +179,7 @@ class CoSimulation:
                     areas,
                     dt,
                     {e.id: (e.planner, dict(e.planner_options)) for e in scen.egos},
+                    scen.sim.vru_conflict_margin,
                 )
                 for f in self.features.values():
                     f.start()

@@ -42,6 +42,7 @@ METRIC_UNITS = {
     "thw_min": "s",
     "drac_max": "m/s^2",
     "decel_vru_max": "m/s^2",
+    "decel_vru_unavoidable_time": "s",
     "pet_min": "s",
     "vru_closest": "m (clearance), s (t)",
     "chance_audit": "- (rates and risks), counts",
@@ -95,7 +96,7 @@ def criticality_metrics(rows: pd.DataFrame, dt: float, threshold: float, monitor
     """Criticality of one ego (`cosim.criticality`): smallest TTC [s], when [s] and against
     whom, time with a TTC under `threshold` [s], smallest THW [s], largest DRAC and
     deceleration to stop before a VRU's path [m/s^2] (finite values; 0 without conflict),
-    smallest PET at a conflict area [s] with the area and the other road user, and the
+    the time that deceleration was at its bound (unavoidable by braking) [s], smallest PET at a conflict area [s] with the area and the other road user, and the
     closest approach to each VRU (footprint clearance [m], time [s])."""
     m: dict = {}
     ttc = rows["ttc"].to_numpy(dtype=float) if len(rows) else np.empty(0)
@@ -110,6 +111,10 @@ def criticality_metrics(rows: pd.DataFrame, dt: float, threshold: float, monitor
         v = rows[col].to_numpy(dtype=float)
         v = v[np.isfinite(v)]
         m[key] = float(v.max()) if v.size else None
+    from .criticality import DECEL_UNAVOIDABLE  # shapely: not on the CLI's early path
+
+    unavoidable = rows["decel_vru"].to_numpy(dtype=float) >= DECEL_UNAVOIDABLE
+    m["decel_vru_unavoidable_time"] = float(np.count_nonzero(unavoidable) * dt)
     pet, area, other = (math.inf, "", "") if monitor is None else monitor.occupancy.pet(ego)
     m["pet_min"] = _finite_or_none(pet)
     m["pet_area"] = area or None
@@ -229,6 +234,7 @@ def run_metrics(result) -> dict:
         "thw_min": agg("thw_min", min),
         "drac_max": agg("drac_max", max),
         "decel_vru_max": agg("decel_vru_max", max),
+        "decel_vru_unavoidable_time": agg("decel_vru_unavoidable_time", max),
         "pet_min": agg("pet_min", min),
         "chance_outside_rate": agg(
             "chance_audit",

@@ -121,6 +121,9 @@ class SimSettings:
     route's end [m] (SUMO lets a vehicle arrive a little before the lane's geometric end)."""
     ttc_threshold: float = 1.5
     """metrics.json `ttc_below_time`: the time an ego spends with a TTC under this [s]."""
+    vru_conflict_margin: float = 1.5
+    """metrics.json `decel_vru_max`: a VRU counts as in conflict when the ego and it are
+    predicted to occupy the conflict zone less than this apart in time (a PET) [s]."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.step_length <= 1.0:
@@ -128,6 +131,8 @@ class SimSettings:
         ratio = self.planner_period / self.step_length
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError("planner_period must be a whole multiple of step_length")
+        if not self.vru_conflict_margin >= 0.0:
+            raise ValueError(f"vru_conflict_margin must be >= 0 s, got {self.vru_conflict_margin}")
 
     @property
     def steps_per_plan(self) -> int:

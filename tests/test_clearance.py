@@ -102,3 +102,61 @@ def test_a_blind_ego_hits_the_pedestrian_and_the_run_says_so():
     m = run_metrics(res)
     assert m["egos"]["EGO"]["collisions"] >= 1 and m["run"]["collisions"] >= 1
     assert m["egos"]["EGO"]["min_dist_vru"] == 0.0
+
+
+def _walker_snapshot(y: float) -> WorldSnapshot:
+    """The ego (4 x 2 m) at the origin heading +x, and a 0.5 m walker 22.3 m ahead of its
+    centre, y to its left, walking right (-y) at 1.2 m/s."""
+    snap = snapshot(
+        [
+            ("EGO", ObjectClass.VEHICLE, 0, 0, 0, 4, 2),
+            ("P", ObjectClass.PEDESTRIAN, 22.3, y, -math.pi / 2, 0.5, 0.5),
+        ]
+    )
+    speed = np.array([10.0, 1.2])
+    return dataclasses.replace(snap, actors=dataclasses.replace(snap.actors, speed=speed))
+
+
+@pytest.mark.parametrize("margin", [0.0, 1.5, 3.0, 3.5])
+def test_the_vru_conflict_margin_decides_which_walker_is_in_conflict(margin):
+    # the zone is 20.05 .. 20.55 m ahead of the front (2, 0); the ego at 10 m/s has left it at
+    # (20.55 + 4) / 10 = 2.455 s; the walker, 8 m off, enters the band |y| <= 1.25 m at
+    # (8 - 1.25) / 1.2 = 5.625 s: a predicted PET of 3.17 s, in conflict for a margin above it
+    snap = _walker_snapshot(8.0)
+    c = ClearanceMonitor((), vru_margin=margin).criticality(
+        "EGO", 0.0, 0.0, 0.0, 0.0, 10.0, 4.0, 2.0, (2.0, 0.0), snap
+    )
+    pet = (8.0 - 1.25) / 1.2 - (20.55 + 4.0) / 10.0
+    expected = 100.0 / (2.0 * 20.05) if margin > pet else 0.0
+    assert c.decel_vru == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_scenario_names_the_vru_conflict_margin():
+    from cosim.scenario import SimSettings
+
+    assert SimSettings().vru_conflict_margin == 1.5
+    with pytest.raises(ValueError, match="vru_conflict_margin"):
+        SimSettings(vru_conflict_margin=-0.1)
+
+
+def test_unavoidable_time_counts_the_steps_at_the_bound():
+    import pandas as pd
+
+    from cosim.criticality import DECEL_UNAVOIDABLE
+    from cosim.metrics import criticality_metrics
+
+    decel = [0.0, DECEL_UNAVOIDABLE, DECEL_UNAVOIDABLE, 9.8, float("nan"), DECEL_UNAVOIDABLE]
+    n = len(decel)
+    rows = pd.DataFrame(
+        {
+            "t": np.arange(n) * 0.05,
+            "ttc": np.full(n, np.inf),
+            "ttc_other": [""] * n,
+            "thw": np.full(n, np.inf),
+            "drac": np.zeros(n),
+            "decel_vru": decel,
+        }
+    )
+    m = criticality_metrics(rows, 0.05, 1.5, None, "EGO")
+    assert m["decel_vru_unavoidable_time"] == pytest.approx(3 * 0.05)
+    assert m["decel_vru_max"] == DECEL_UNAVOIDABLE

@@ -46,6 +46,8 @@ METRIC_COLUMNS: dict[str, str] = {
     "decel_vru_max": "largest deceleration any ego needed to stop before the path of a VRU in "
     "conflict with it in time (predicted PET < 1.5 s); 9.81 (1 g, the bound) = unavoidable by "
     "braking [m/s^2]",
+    "decel_vru_unavoidable_time": "longest time any ego spent in a VRU conflict it could not "
+    "brake out of (decel_vru at its 9.81 bound) [s]",
     "pet_min": "smallest post-encroachment time of any ego at a conflict area [s]",
     "chance_outside_rate": "largest share of realised positions outside the region a planner "
     "believed it kept clear (its declared risk: metrics.json chance_audit) [-]",
@@ -153,6 +155,7 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
             "thw_min",
             "drac_max",
             "decel_vru_max",
+            "decel_vru_unavoidable_time",
             "pet_min",
             "chance_outside_rate",
         )
