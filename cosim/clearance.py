@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from . import criticality as crit
 from .area_filter import NearAreas
@@ -30,6 +31,15 @@ class Clearance:
     """Clearance to the nearest pedestrian or cyclist [m] (inf: none)."""
     new_overlaps: tuple[tuple[str, str], ...]
     """(id, "road user" | "static obstacle") of each overlap that started now."""
+
+
+def _hull_corners(geom) -> np.ndarray:
+    """The corners of a geometry's convex hull, in order (k, 2): what `ttc_footprints` takes of
+    a static object (a degenerate hull, a segment or a point, gives its 2 or 1 points)."""
+    hull = shapely.convex_hull(geom)
+    if hull.geom_type == "Polygon":
+        return np.asarray(hull.exterior.coords)[:-1]
+    return np.asarray(hull.coords)
 
 
 class ClearanceMonitor:
@@ -59,7 +69,7 @@ class ClearanceMonitor:
             ]
         )
         self._overlaps: set[tuple[str, str, bool]] = set()
-        verts = [np.asarray(g.exterior.coords)[:-1] for g in self._geoms]
+        verts = [_hull_corners(g) for g in self._geoms]
         k = max((len(v) for v in verts), default=0)
         self._static_verts = np.array(
             [np.vstack([v, np.repeat(v[-1:], k - len(v), axis=0)]) for v in verts]

@@ -73,8 +73,54 @@ def ttc_footprints(
     horizon=TTC_HORIZON,
 ) -> np.ndarray:
     """TTC [s] of the ego footprint `ego` (4, 2) moving at `v_ego` (2,) [m/s] against each of
-    `others` (n, k, 2: k corners each, a convex outline) moving at `v_others` (n, 2): 0 where
-    they overlap now, inf where they do not touch within `horizon`."""
+    `others` (n, k, 2: k corners each, in order around a convex outline; a repeated corner is
+    allowed) moving at `v_others` (n, 2): 0 where they overlap now, inf where they do not touch
+    within `horizon`.
+
+    The separating-axis test swept in time: two convex outlines overlap exactly when their
+    projections overlap on the normal of every edge of either. On a normal n the other's
+    projection moves at u = (v_other - v_ego) . n, so it overlaps the ego's in one interval of
+    time (all of it, or none, when u = 0); the outlines are in contact in the intersection of
+    those intervals, and the TTC is its start, clipped at 0, if it starts within the horizon.
+    The same first contact as the ray from the origin along the relative velocity into the
+    Minkowski difference ego - other (`ttc_footprints_hull`, the definition the tests compare
+    with), in array operations only."""
+    n = len(others)
+    if n == 0:
+        return np.empty(0)
+    ego = np.asarray(ego, dtype=float)
+    others = np.asarray(others, dtype=float)
+    k = others.shape[1]
+    # every edge's normal (unnormalised), the ego's 4 then the other's k: axes (n, 4 + k, 2)
+    edges = np.empty((n, 4 + k, 2))
+    edges[:, :4] = ego[[1, 2, 3, 0]] - ego
+    edges[:, 4:-1] = others[:, 1:] - others[:, :-1]
+    edges[:, -1] = others[:, 0] - others[:, -1]
+    nx, ny = edges[..., 1], -edges[..., 0]
+    pe = nx[..., None] * ego[:, 0] + ny[..., None] * ego[:, 1]  # (n, A, 4)
+    po = nx[..., None] * others[:, None, :, 0] + ny[..., None] * others[:, None, :, 1]
+    w = np.asarray(v_others, dtype=float) - np.asarray(v_ego, dtype=float)
+    u = nx * w[:, 0:1] + ny * w[:, 1:2]  # (n, A): how fast the other's projection moves
+    lo_gap = pe.min(axis=2) - po.max(axis=2)  # its shift must lie in [lo_gap, hi_gap]
+    hi_gap = pe.max(axis=2) - po.min(axis=2)
+    still = u == 0.0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t1, t2 = lo_gap / u, hi_gap / u
+    t_lo, t_hi = np.minimum(t1, t2), np.maximum(t1, t2)
+    if still.any():  # a projection that does not move: always overlapping, or never
+        apart = still & ((lo_gap > 0.0) | (hi_gap < 0.0))
+        t_lo[still], t_hi[still] = -np.inf, np.inf
+        t_lo[apart], t_hi[apart] = np.inf, -np.inf
+    enter, leave = t_lo.max(axis=1), t_hi.min(axis=1)
+    touch = (enter <= leave) & (leave >= 0.0) & (enter <= horizon)
+    return np.where(touch, np.maximum(enter, 0.0), np.inf)
+
+
+def ttc_footprints_hull(ego, v_ego, others, v_others, horizon=TTC_HORIZON) -> np.ndarray:
+    """`ttc_footprints` by geometry (shapely): the ray from the origin along the relative
+    velocity (for `horizon`) into the convex hull of the corner differences ego - other (the
+    Minkowski difference), its first point's distance over the relative speed. The reference
+    the array version is tested against (and the code before it)."""
     n = len(others)
     if n == 0:
         return np.empty(0)

@@ -193,3 +193,75 @@ def test_crossing_cells_tile_the_crossing():
     cells = crit.crossing_cells("c", line, poly)
     assert [c for c, _ in cells] == ["c#0", "c#1", "c#2", "c#3"]
     assert sum(g.area for _, g in cells) == pytest.approx(poly.area)
+
+
+def _convex(rng_points) -> np.ndarray:
+    """The corners of the convex hull of some points, in order, with one repeated (k, 2)."""
+    hull = shapely.convex_hull(shapely.multipoints(rng_points))
+    if hull.geom_type != "Polygon":
+        return np.asarray(hull.coords)
+    c = np.asarray(hull.exterior.coords)[:-1]
+    return np.vstack([c, c[-1:]])
+
+
+_coord = st.floats(-30.0, 30.0, allow_nan=False)
+_vel = st.floats(-20.0, 20.0, allow_nan=False)
+
+
+@given(
+    ego=st.tuples(_coord, _coord, st.floats(-4, 4), st.floats(2.0, 6.0), st.floats(1.0, 2.5)),
+    cars=st.lists(
+        st.tuples(_coord, _coord, st.floats(-4, 4), st.floats(0.3, 8.0), st.floats(0.3, 3.0)),
+        min_size=1,
+        max_size=6,
+    ),
+    v_ego=st.tuples(_vel, _vel),
+    v=st.lists(st.tuples(_vel, _vel), min_size=6, max_size=6),
+    same=st.booleans(),
+)
+@settings(max_examples=300, deadline=None)
+def test_swept_axes_ttc_equals_the_minkowski_ray(ego, cars, v_ego, v, same):
+    """The array TTC (swept separating axes) equals the geometric one (the ray into the
+    Minkowski difference, shapely) on random footprints and velocities; `same`: the first
+    other moves with the ego (no relative motion: 0 or inf)."""
+    e = crit.corners(*ego)[0]
+    c = np.array(cars)
+    others = crit.corners(c[:, 0], c[:, 1], c[:, 2], c[:, 3], c[:, 4])
+    ve = np.array(v_ego)
+    vo = np.array(v[: len(cars)])
+    if same:
+        vo[0] = ve
+    got = crit.ttc_footprints(e, ve, others, vo)
+    want = crit.ttc_footprints_hull(e, ve, others, vo)
+    assert np.array_equal(np.isfinite(got), np.isfinite(want))
+    fin = np.isfinite(want)
+    assert np.allclose(got[fin], want[fin], rtol=1e-9, atol=1e-9)
+
+
+@given(
+    pts=st.lists(st.tuples(_coord, _coord), min_size=1, max_size=9),
+    v=st.tuples(_vel, _vel),
+)
+@settings(max_examples=200, deadline=None)
+def test_swept_axes_ttc_against_a_convex_outline_with_a_repeated_corner(pts, v):
+    """A static outline (a bollard's polygon, a segment, a point; one corner repeated, as the
+    monitor pads outlines to one length) moving at -v against a standing ego."""
+    poly = _convex(np.array(pts))
+    e = crit.corners(0.0, 0.0, 0.3, 4.5, 1.8)[0]
+    vo = np.array([v])
+    got = crit.ttc_footprints(e, np.zeros(2), poly[None], vo)
+    want = crit.ttc_footprints_hull(e, np.zeros(2), poly[None], vo)
+    assert np.isfinite(got[0]) == np.isfinite(want[0])
+    if np.isfinite(want[0]):
+        assert got[0] == pytest.approx(want[0], rel=1e-9, abs=1e-9)
+
+
+def test_swept_axes_ttc_at_the_horizon_and_touching():
+    e = crit.corners(0.0, 0.0, 0.0, 4.0, 2.0)[0]
+    o = crit.corners(np.array([14.0]), np.array([0.0]), np.array([0.0]), 4.0, 2.0)
+    # bumper gap 10 m: 1 m/s closing touches at 10 s (the horizon), 0.99 m/s after it
+    assert crit.ttc_footprints(e, np.array([1.0, 0.0]), o, np.zeros((1, 2)))[0] == 10.0
+    assert crit.ttc_footprints(e, np.array([0.99, 0.0]), o, np.zeros((1, 2)))[0] == math.inf
+    # corners touching now (gap 0, no motion) count as contact
+    t = crit.corners(np.array([4.0]), np.array([2.0]), np.array([0.0]), 4.0, 2.0)
+    assert crit.ttc_footprints(e, np.zeros(2), t, np.zeros((1, 2)))[0] == 0.0
