@@ -131,8 +131,8 @@ def ttc_footprints_hull(ego, v_ego, others, v_others, horizon=TTC_HORIZON) -> np
     inside = shapely.intersects_xy(hull, 0.0, 0.0)
     rays = shapely.linestrings(np.stack([np.zeros_like(w), w * horizon], axis=1))
     hit = shapely.intersection(rays, hull)
-    dist = shapely.distance(shapely.points(np.zeros((n, 2))), hit)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # an empty hit: distance nan
+        dist = shapely.distance(shapely.points(np.zeros((n, 2))), hit)
         ttc = np.where(np.isfinite(dist) & (speed > 1e-9), dist / speed, np.inf)
     return np.where(inside, 0.0, ttc)
 
