@@ -20,9 +20,19 @@ and one verdict line per target: 0 collisions; clearance while moving >= the pla
 standing. Exit status (benchmarks/verdict.py): 0 once every verdict was reached, met or missed;
 1 when one could not be (a variant failed to run). `--quick`: 2 variants.
 
-    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--out runs/bench-exp1-stress] [--resume] [--quick] [--json FILE] [--planner-option KEY=VALUE ...]
+    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--out runs/bench-exp1-stress] [--resume] [--no-audit] [--quick] [--json FILE] [--planner-option KEY=VALUE ...]
 
 `--resume` completes a batch directory that was interrupted (the finished variants are kept).
+
+Then an audit of every variant below the margin (`--no-audit`: none): the variant runs again in
+process (the batch's own preparation and options: the same run), recording the planner's cycles,
+and at the instant of its smallest clearance while moving the benchmark prints the VRU (SUMO id),
+the ego's speed, the age of the newest report of her the planner held, the error of its
+prediction, the planner's decision, and a class: K (known: a report no older than
+`vru_track_timeout` put her within the margin of the executed motion, a planner defect), S
+(stale: the tracker held a report of her, but its prediction kept her outside the margin or it
+was too old to count: holding the margin needs an age-inflated reachable set), U (unseen: no
+report of her in the tracker: no V2X-only planner holds the margin by construction).
 Wall-clock figures depend on the machine's load, printed with them.
 """
 
@@ -43,6 +53,170 @@ from verdict import Verdicts, add_arguments  # noqa: E402
 
 TTP_TARGET = 30.0
 """Time to pass, p95 over the variants, at most [s]."""
+
+AUDIT_WINDOW = 2.0
+"""The audit looks at the planner's cycles over this long before a miss's instant [s]."""
+MATCH_GATE = 1.5
+"""A report is of the road user nearest to its position at its measurement time, within this
+distance of it [m] (the sensors' noise is 0.2 m, clipped at 0.6 m)."""
+
+
+def _footprint(ego):
+    """The ego's footprint (shapely) from its EgoState (its reference point is the cog)."""
+    from cosim.geometry import rectangles
+    from planners.vehicle.footprint import cog_to_centre
+
+    c = cog_to_centre(ego.cog_to_front, ego.length)
+    cx, cy = ego.x + c * math.cos(ego.heading), ego.y + c * math.sin(ego.heading)
+    return rectangles(np.array([cx]), np.array([cy]), np.array([ego.heading]),
+                      np.array([ego.length]), np.array([ego.width]))[0]  # fmt: skip
+
+
+def _record(request, planner, trajectory, events_before: int) -> dict:
+    """What the audit keeps of one cycle: the ego, the VRUs' truth (the request's `objects`,
+    which the planner never reads), every VRU report the tracker holds, the predictions the
+    VRU hold and guard counted with the planner's own clearance of the executed motion to
+    each (`keepout.clearances` of the prediction's mean over `vru_sweep_time`, at the stages
+    the motion moves), and the planner's decision."""
+    from planners.ca_mpc.keepout import VRU_CLASSES, clearances
+
+    cfg = planner.settings
+    n = planner._sweep_stages()
+    k = np.minimum(np.arange(n) * int(round(cfg.dt / cfg.output_dt)), len(trajectory.t) - 1)
+    xs, ys, hs = (
+        np.asarray(a, dtype=float)[k] for a in (trajectory.x, trajectory.y, trajectory.heading)
+    )
+    moving = np.asarray(trajectory.speed, dtype=float)[k] > cfg.stand_speed
+    moving[0] = request.ego.speed > cfg.stand_speed
+    counted = {}
+    for pr in planner.last_predictions + planner.lost_predictions:
+        if pr.track.cls in VRU_CLASSES:
+            gap = clearances(request, xs, ys, hs, pr)
+            planned = float(np.min(gap[moving])) if np.any(moving) else math.inf
+            tr = pr.track
+            counted[tr.key] = (tr.t, tr.x, tr.y, float(pr.mu[0, 0]), float(pr.mu[0, 1]), planned)
+    held = {
+        key: (tr.t, tr.x, tr.y)
+        for key, tr in planner.tracker.tracks.items()
+        if tr.cls in VRU_CLASSES
+    }
+    truth = {o.id: o for o in request.objects if o.cls.is_vru}
+    events = [e for _, e in planner.stats.events[events_before:]]
+    return dict(t=float(request.t), ego=request.ego, truth=truth, held=held, counted=counted,
+                decision=",".join(events) or "solve", status=trajectory.status.value)  # fmt: skip
+
+
+def classify(cycles: list[dict], t_miss: float, margin: float, track_timeout: float) -> dict:
+    """The audit of one miss from the recorded cycles (`_record`): at the cycle of the miss
+    (the last at or before `t_miss`), the VRU nearest the footprint, and over the
+    `AUDIT_WINDOW` before it, what the planner knew of her. Class K (known): a counted report
+    no older than `track_timeout` whose prediction the executed motion (not an emergency
+    stop) brings within `margin` while moving -- the planner's own check should have caught
+    it; S (stale): the tracker held a report of her, but its prediction kept her outside the
+    margin (or it was too old to be counted); U (unseen): no report of her in the tracker."""
+    times = np.array([c["t"] for c in cycles])
+    j = int(np.searchsorted(times, t_miss + 1e-9)) - 1
+    c = cycles[max(j, 0)]
+    foot = _footprint(c["ego"])
+    from cosim.geometry import rectangles
+
+    def dist(o, poly):
+        return float(poly.distance(rectangles(np.array([o.x]), np.array([o.y]), np.array([o.heading]),
+                                              np.array([max(o.length, 0.3)]), np.array([max(o.width, 0.3)]))[0]))  # fmt: skip
+
+    vid = min(c["truth"], key=lambda i: dist(c["truth"][i], foot))
+
+    def who(t_report, x, y):
+        k = int(np.argmin(np.abs(times - t_report)))
+        truth = cycles[k]["truth"]
+        if not truth:
+            return None
+        best = min(truth, key=lambda i: math.hypot(truth[i].x - x, truth[i].y - y))
+        return best if math.hypot(truth[best].x - x, truth[best].y - y) <= MATCH_GATE else None
+
+    known = False
+    for cy in cycles:
+        if not (t_miss - AUDIT_WINDOW <= cy["t"] <= c["t"]) or "emergency" in cy["decision"]:
+            continue
+        for t_rep, x, y, _, _, planned in cy["counted"].values():
+            if who(t_rep, x, y) == vid and cy["t"] - t_rep <= track_timeout and planned < margin:
+                known = True
+    mine = [
+        (c["t"] - t_rep, mx, my)
+        for t_rep, x, y, mx, my, _ in c["counted"].values()
+        if who(t_rep, x, y) == vid
+    ]
+    held = [
+        (c["t"] - t_rep, key) for key, (t_rep, x, y) in c["held"].items() if who(t_rep, x, y) == vid
+    ]
+    last = None
+    for cy in cycles[: max(j, 0) + 1]:
+        for t_rep, x, y in cy["held"].values():
+            if (last is None or t_rep > last) and who(t_rep, x, y) == vid:
+                last = t_rep
+    truth = c["truth"][vid]
+    out = dict(vru=vid, t=c["t"], speed=float(c["ego"].speed), decision=c["decision"],
+               last_report=None if last is None else c["t"] - last)  # fmt: skip
+    if mine:
+        age, mx, my = min(mine)
+        out.update(age=age, error=math.hypot(mx - truth.x, my - truth.y), counted=True)
+    elif held:
+        out.update(age=min(held)[0], error=None, counted=False)
+    else:
+        out.update(age=None, error=None, counted=False)
+    out["class"] = "K" if known else ("S" if (mine or held) else "U")
+    return out
+
+
+def audit_variant(seed: int, index: int, options: dict, margin: float, workdir: Path) -> dict:
+    """Run stress variant `index` of the batch seeded `seed` again in process (the batch's own
+    scenario preparation, the same planner options), recording the planner's cycles, and
+    `classify` its smallest clearance while moving. The rerun is the batch's run (lockstep,
+    deterministic); its figure is returned beside the class to show it."""
+    from cosim.batch.task import VariantTask, prepare_scenario
+    from cosim.features.vru.metrics import MOVING_SPEED
+    from cosim.links import InProcessLink
+    from cosim.loop import CoSimulation
+    from cosim.scenario import load_scenario
+    from planners.registry import make_planner
+
+    base = load_scenario("urban-vru")
+    task = VariantTask(scenario="urban-vru", index=index, params=base.space("stress").draw(seed, index),
+                       planner_options=dict(options), space="stress")  # fmt: skip
+    scen = prepare_scenario(base, task, workdir)
+    spec = scen.egos[0]
+    planner = make_planner(spec.planner, spec.planner_options)
+    cycles: list[dict] = []
+    plan = planner.plan
+
+    def recorded(request):
+        before = len(planner.stats.events)
+        trajectory = plan(request)
+        cycles.append(_record(request, planner, trajectory, before))
+        return trajectory
+
+    planner.plan = recorded
+    res = CoSimulation(scen, link_factory=lambda _spec: InProcessLink(planner)).run()
+    log = res.log[res.log["ego"] == spec.id]
+    moving = log[log.speed > MOVING_SPEED]
+    i = int(np.argmin(moving.d_vru.to_numpy(float)))
+    out = classify(cycles, float(moving.t.iloc[i]), margin, planner.settings.vru_track_timeout)
+    out["rerun_clearance"] = float(moving.d_vru.iloc[i])
+    return out
+
+
+def audit_line(index: int, batch_clearance: float, a: dict) -> str:
+    """One printed line of a miss's audit."""
+    age = "no report" if a["age"] is None else f"newest report {a['age']:.2f} s old"
+    if a["age"] is not None and not a["counted"]:
+        age += " (held by the tracker, not counted)"
+    if a["age"] is None and a["last_report"] is not None:
+        age += f" (last {a['last_report']:.1f} s before)"
+    err = "" if a["error"] is None else f", prediction error {a['error']:.2f} m"
+    same = "" if abs(a["rerun_clearance"] - batch_clearance) < 1e-6 else (
+        f" (rerun {a['rerun_clearance']:.3f} m: not the batch's run)")  # fmt: skip
+    return (f"  v{index} {batch_clearance:.3f} m{same}: {a['class']} {a['vru']} at t {a['t']:.1f} s, "
+            f"ego {a['speed']:.2f} m/s, {age}{err}; planner: {a['decision']}")  # fmt: skip
 
 
 def _metrics(directory: Path) -> dict[int, dict]:
@@ -131,6 +305,24 @@ def summary(per: dict[int, dict], margin: float, verdicts: Verdicts | None = Non
     return lines
 
 
+def audit_header(margin: float) -> str:
+    return (
+        f"audit of the variants below {margin:g} m (each run again in process; class K: a "
+        "fresh report put her within the margin of the executed motion, S: only a report whose "
+        "prediction missed her or too old to count, U: no report in the tracker):"
+    )
+
+
+def audit_misses(per: dict[int, dict], margin: float, seed: int, options: dict, workdir: Path):
+    """The audit line of every variant below the margin (`audit_variant`), in order."""
+    for i in sorted(per):
+        m = per[i]
+        if m is None or m["min_dist_vru_moving"] is None or m["min_dist_vru_moving"] >= margin:
+            continue
+        a = audit_variant(seed, i, options, margin, workdir / f"v{i:05d}")
+        yield audit_line(i, float(m["min_dist_vru_moving"]), a)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", type=int, default=50)
@@ -138,6 +330,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="runs/bench-exp1-stress")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument(
+        "--no-audit",
+        dest="audit",
+        action="store_false",
+        help="skip the audit of the variants below the margin (each run again in process)",
+    )
     ap.add_argument(
         "--planner-option",
         action="append",
@@ -183,7 +381,8 @@ def main(argv: list[str] | None = None) -> int:
     per = _metrics(Path(args.out))
     runs = _run_walls(Path(args.out))
     verdicts = Verdicts("bench_exp1_stress", planner_time=True)
-    lines = summary(per, CaMpcSettings().vru_clearance, verdicts)
+    margin = CaMpcSettings().vru_clearance
+    lines = summary(per, margin, verdicts)
     print(
         f"bench_exp1_stress: urban-vru --space stress, {args.variants} variants (seed "
         f"{args.seed}), {args.jobs} jobs{f', planner options {options}' if options else ''}: wall {wall:.0f} s (per variant: median "
@@ -192,6 +391,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     for line in lines:
         print(line)
+    if args.audit:
+        print(audit_header(margin))
+        for line in audit_misses(per, margin, args.seed, options, Path(args.out) / "audit"):
+            print(line, flush=True)
     return verdicts.finish(args.json)
 
 

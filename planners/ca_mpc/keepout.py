@@ -77,6 +77,10 @@ class Stale:
     after: float
     speed: float
     cap: float
+    strict: bool = False
+    """The reachable-set guard (`vru_reach_speed`): a VRU counts as behind the car only when
+    its whole set (its reported position and its prediction now, widened by the reach) lies
+    behind the rear bumper by more than the margin (`conflicts`); otherwise by its mean."""
 
     def reach(self, age: float) -> float:
         """The extra radius [m] at a report age [s]."""
@@ -131,14 +135,22 @@ def clearances(
     return np.min(np.hypot(dx, dy), axis=1) - radius
 
 
-def behind(request: PlanRequest, pr: Prediction) -> bool:
-    """The VRU is behind the car's rear bumper now."""
+def behind(
+    request: PlanRequest, pr: Prediction, by: float = 0.0, set_of: Stale | None = None
+) -> bool:
+    """The VRU is behind the car's rear bumper now (by more than `by` [m]); with `set_of`
+    (`Stale.strict`), its whole age-inflated set: its reported position and its prediction
+    now, each by more than `by` plus the reach at the report's age."""
     ego = request.ego
     rear = ego.cog_to_front - ego.length
-    lon = (pr.mu[0, 0] - ego.x) * math.cos(ego.heading) + (pr.mu[0, 1] - ego.y) * math.sin(
-        ego.heading
-    )
-    return lon < rear
+    c, s = math.cos(ego.heading), math.sin(ego.heading)
+    lon = (pr.mu[0, 0] - ego.x) * c + (pr.mu[0, 1] - ego.y) * s
+    if set_of is None:
+        return lon < rear - by
+    tr = pr.track
+    reach = set_of.reach(float(request.t) - tr.t) if set_of.stale(float(request.t) - tr.t) else 0.0
+    lon_reported = (tr.x - ego.x) * c + (tr.y - ego.y) * s
+    return max(lon, lon_reported) + reach < rear - by
 
 
 def ahead(request: PlanRequest, pr: Prediction) -> bool:
@@ -163,10 +175,14 @@ def conflicts(
 ) -> tuple:
     """Keys of the VRUs closer than `margin` to the footprint at some stage of the motion
     (xs, ys, hs); with `moving` (bool per stage), only at the stages where the car moves; with
-    `stale`, a VRU of an old report by the set `Stale` describes."""
+    `stale`, a VRU of an old report by the set `Stale` describes (with `Stale.strict`, a VRU
+    behind the rear bumper counts unless its whole set is behind it by more than `margin`)."""
     out = []
+    strict = stale if stale is not None and stale.strict else None
     for pr in predictions:
-        if pr.track.cls not in VRU_CLASSES or behind(request, pr):
+        if pr.track.cls not in VRU_CLASSES:
+            continue
+        if behind(request, pr, margin if strict else 0.0, strict):
             continue
         gap = clearances(request, xs, ys, hs, pr, stale)
         hit = gap < margin

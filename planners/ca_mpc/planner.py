@@ -252,12 +252,14 @@ class CaMpcPlanner(Planner):
         self.last_predictions: list = []
         self.committed: float | None = None
         """`zebra_commit`: the near edge of the crossing the car has committed to clear."""
-        self.stale = (
-            Stale(cfg.vru_stale_after, cfg.vru_stale_speed, cfg.vru_stale_max)
-            if cfg.vru_stale_speed > 0.0
-            else None
-        )
-        """`vru_stale_speed`: how the hold and the guard count a VRU of an old report."""
+        if cfg.vru_reach_speed > 0.0:  # the reachable set: no delay, no cap
+            self.stale = Stale(0.0, cfg.vru_reach_speed, math.inf, strict=True)
+        elif cfg.vru_stale_speed > 0.0:
+            self.stale = Stale(cfg.vru_stale_after, cfg.vru_stale_speed, cfg.vru_stale_max)
+        else:
+            self.stale = None
+        """`vru_stale_speed` / `vru_reach_speed`: how the hold and the guard count a VRU of an
+        old report."""
         self.lost_predictions: list = []
         """`vru_stale_keep`: VRUs the tracker still holds but the problem no longer counts (older
         than `vru_track_timeout`), for the hold and the guard only."""
@@ -287,14 +289,13 @@ class CaMpcPlanner(Planner):
                 if tr.cls not in VRU_CLASSES or request.t - tr.t <= cfg.vru_track_timeout
             ]
         self.lost_predictions = []
-        if self.stale is not None and cfg.vru_stale_keep > 0.0:
+        keep = math.inf if cfg.vru_reach_speed > 0.0 else cfg.vru_stale_keep
+        if self.stale is not None and keep > 0.0:
             kept = {tr.key for tr in tracks}
             lost = [
                 tr
                 for tr in full
-                if tr.key not in kept
-                and tr.cls in VRU_CLASSES
-                and request.t - tr.t <= cfg.vru_stale_keep
+                if tr.key not in kept and tr.cls in VRU_CLASSES and request.t - tr.t <= keep
             ]
             self.lost_predictions = predict_for(cfg, lost, request.t)
         preds = predict_for(cfg, tracks, request.t)
@@ -361,7 +362,8 @@ class CaMpcPlanner(Planner):
         `start`: a pull-away (a VRU of an old report by `stale`), else a moving car's plan
         (by `stale` only with `vru_stale_moving`)."""
         cfg = self.settings
-        stale = self.stale if (start or cfg.vru_stale_moving) else None
+        moving_too = cfg.vru_stale_moving or cfg.vru_reach_speed > 0.0
+        stale = self.stale if (start or moving_too) else None
         moving = states[:n, 3] > cfg.stand_speed
         moving[0] = request.ego.speed > cfg.stand_speed
         return conflicts(

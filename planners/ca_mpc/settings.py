@@ -255,6 +255,17 @@ class CaMpcSettings:
     stands or pulls away; for the plan of a moving car only with `vru_stale_moving` ..."""
     vru_stale_moving: bool = False
     """... (a moving car's guard against the widened set brakes it as an emergency) ."""
+    vru_reach_speed: float = 0.0
+    """The by-construction guard (issue 21; 0: off): every pedestrian and cyclist the tracker
+    still holds (up to its memory, `kerb_memory`, not only `vru_track_timeout`) counts, in the
+    hold, the pull-away check and the moving plan's guard, as anywhere in its age-inflated
+    reachable set: between where it was reported (stopped there) and its constant-velocity
+    prediction (walked on), widened by this speed times the report's age, with no delay and no
+    cap (`keepout.Stale` with `strict`: behind the car only when the whole set is behind the
+    rear bumper by more than the margin). A moving plan that brushes the set is replaced by a
+    yielding one that must keep the margin itself, else the car brakes as an emergency
+    (`vru_stale_after`, `vru_stale_max`, `vru_stale_keep` and `vru_stale_moving` do not apply)
+    [m/s]."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
@@ -290,6 +301,8 @@ class CaMpcSettings:
             raise ValueError("sqp_iters must be >= 1 and feas_tol > 0")
         if not (self.vru_clearance >= 0.0 and self.vru_sweep_time > 0.0):
             raise ValueError("vru_clearance must be >= 0 m and vru_sweep_time > 0 s")
+        if not self.vru_reach_speed >= 0.0:
+            raise ValueError(f"vru_reach_speed must be >= 0 m/s, got {self.vru_reach_speed}")
         if not (self.hold_speed >= 0.0 and self.hold_decel > 0.0 and self.stand_speed >= 0.0):
             raise ValueError("hold_speed and stand_speed must be >= 0, hold_decel > 0")
 
