@@ -140,7 +140,8 @@ def behind(
 ) -> bool:
     """The VRU is behind the car's rear bumper now (by more than `by` [m]); with `set_of`
     (`Stale.strict`), its whole age-inflated set: its reported position and its prediction
-    now, each by more than `by` plus the reach at the report's age."""
+    now, each by more than `by` plus the reach at the report's age and the VRU's half
+    diagonal."""
     ego = request.ego
     rear = ego.cog_to_front - ego.length
     c, s = math.cos(ego.heading), math.sin(ego.heading)
@@ -150,7 +151,7 @@ def behind(
     tr = pr.track
     reach = set_of.reach(float(request.t) - tr.t) if set_of.stale(float(request.t) - tr.t) else 0.0
     lon_reported = (tr.x - ego.x) * c + (tr.y - ego.y) * s
-    return max(lon, lon_reported) + reach < rear - by
+    return max(lon, lon_reported) + reach + tr.radius < rear - by
 
 
 def ahead(request: PlanRequest, pr: Prediction) -> bool:
