@@ -168,11 +168,19 @@ def classify(cycles: list[dict], t_miss: float, margin: float, track_timeout: fl
     return out
 
 
-def audit_variant(seed: int, index: int, options: dict, margin: float, workdir: Path) -> dict:
+def audit_variant(
+    seed: int,
+    index: int,
+    options: dict,
+    margin: float,
+    workdir: Path,
+    drive_time: float | None = None,
+) -> dict:
     """Run stress variant `index` of the batch seeded `seed` again in process (the batch's own
     scenario preparation, the same planner options), recording the planner's cycles, and
     `classify` its smallest clearance while moving. The rerun is the batch's run (lockstep,
-    deterministic); its figure is returned beside the class to show it."""
+    deterministic); its figure is returned beside the class to show it. `drive_time`: a
+    shorter run (the same up to its end)."""
     from cosim.batch.task import VariantTask, prepare_scenario
     from cosim.features.vru.metrics import MOVING_SPEED
     from cosim.links import InProcessLink
@@ -181,7 +189,10 @@ def audit_variant(seed: int, index: int, options: dict, margin: float, workdir: 
     from planners.registry import make_planner
 
     base = load_scenario("urban-vru")
-    task = VariantTask(scenario="urban-vru", index=index, params=base.space("stress").draw(seed, index),
+    params = base.space("stress").draw(seed, index)
+    if drive_time is not None:
+        params["drive_time"] = drive_time
+    task = VariantTask(scenario="urban-vru", index=index, params=params,
                        planner_options=dict(options), space="stress")  # fmt: skip
     scen = prepare_scenario(base, task, workdir)
     spec = scen.egos[0]
