@@ -105,3 +105,24 @@ def test_a_standing_car_holds_for_a_lost_walker_with_the_reach_guard(reach, hold
 def test_the_reach_speed_is_checked():
     with pytest.raises(ValueError, match="vru_reach_speed"):
         CaMpcSettings(vru_reach_speed=-1.0)
+
+
+@pytest.mark.parametrize("reach, outcome", [(0.0, "vru-hold"), (0.5, "emergency-braking")])
+def test_a_rolling_car_holding_for_a_walker_within_the_margin_brakes_at_once(reach, outcome):
+    """The car rolls at 0.5 m/s (below `hold_speed`) with a walker reported standing 0.3 m
+    beside its front corner, within the margin now. Its hold is a gentle stop (2 m/s^2 and the
+    jerk limit: 0.1 s and a few cm more of rolling beside her); with the reachable-set guard
+    the stop must keep the margin itself while it moves, which no stop does here, so the car
+    brakes as an emergency at `emergency_decel` (5 m/s^2) at once."""
+    planner = CaMpcPlanner(CaMpcSettings(v_ref_from_target=True, vru_reach_speed=reach))
+    y0 = -(HALF_W + R + 0.3)
+    walker = [(7, ObjectClass.PEDESTRIAN, FRONT - 0.5, y0, 0.0, 0.0, 0.3, 0.6)]
+    ego = ego_state(0.0, 0.0, 0.0, 0.5)
+    _, trajs, _ = closed_loop(
+        planner, arc_reference(None), ego, 8.3, 1, objects_at=lambda t: walker
+    )
+    assert planner.stats.statuses[outcome] == 1
+    if reach > 0.0:
+        assert trajs[0].accel[0] == pytest.approx(-5.0)
+    else:
+        assert trajs[0].accel[0] > -2.0 - 1e-9  # the gentle stop starts from the current accel

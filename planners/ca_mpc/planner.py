@@ -334,6 +334,24 @@ class CaMpcPlanner(Planner):
             jerk=self.settings.jerk_max,
         )
 
+    def _verified_hold(self, cyc, request, t0, n: int) -> Trajectory:
+        """`vru_reach_speed`: the hold of a car still rolling is a stop that keeps the margin
+        itself while it moves (the gentle one, at `hold_decel` and the jerk limit), else it
+        brakes as an emergency (at `emergency_decel` at once)."""
+        cfg = self.settings
+        traj = emergency_trajectory(cyc, cfg, request, self.name, 0.0, decel=cfg.hold_decel,
+                                    status=TrajectoryStatus.OK, jerk=cfg.jerk_max)  # fmt: skip
+        k = np.minimum(np.arange(n) * int(round(cfg.dt / cfg.output_dt)), len(traj.t) - 1)
+        moving = traj.speed[k] > cfg.stand_speed
+        moving[0] = True
+        if not conflicts(request, self._vrus(request), traj.x[k], traj.y[k], traj.heading[k],
+                         cfg.vru_clearance, moving, self.stale):  # fmt: skip
+            return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
+        self.stats.statuses["emergency-braking"] += 1
+        self.stats.events.append((float(request.t), "emergency-braking"))
+        self.local.reset()
+        return emergency_trajectory(cyc, cfg, request, self.name, time.perf_counter() - t0)
+
     def _sweep_stages(self) -> int:
         cfg = self.settings
         return min(int(math.ceil(cfg.vru_sweep_time / cfg.dt)), cfg.horizon_steps) + 1
@@ -411,6 +429,8 @@ class CaMpcPlanner(Planner):
             if v0 < cfg.stand_speed + cfg.vru_start_speed:  # starting needs a little more
                 margin += cfg.vru_start_buffer
             if conflicts(request, self._vrus(request), x, y, h, margin, moving, self.stale):
+                if cfg.vru_reach_speed > 0.0 and v0 > cfg.stand_speed:
+                    return self._verified_hold(cyc, request, t0, n_sweep)
                 return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
         v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
         if guess is not None and keep:
