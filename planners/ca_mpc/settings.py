@@ -264,8 +264,14 @@ class CaMpcSettings:
     cap (`keepout.Stale` with `strict`: behind the car only when the whole set is behind the
     rear bumper by more than the margin). A moving plan that brushes the set is replaced by a
     yielding one that must keep the margin itself, else the car brakes as an emergency
-    (`vru_stale_after`, `vru_stale_max`, `vru_stale_keep` and `vru_stale_moving` do not apply)
-    [m/s]."""
+    (`vru_stale_after`, `vru_stale_max`, `vru_stale_keep` and `vru_stale_moving` do not apply);
+    a rolling car's hold is then a stop that keeps the margin itself, else emergency braking.
+    Off by default: over issue 21's 50 stress variants (seed 0) at 0.3 m/s, 0 collisions, 6
+    variants below 0.5 m (worst 0.015 m), 19 never passed the zebra; at 1.0 m/s, 20 collisions
+    (19 of them walkers walking into the car frozen on the crossing), 5 below, 35 never passed;
+    at 2.0 m/s (the walkers' speed: the true reachable set), 0 collisions, none below (1.27 m),
+    but none of the 50 passed the west zebra (main: 0, 5, 0); see the EXP1 doc's "Under
+    stress" [m/s]."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
