@@ -124,6 +124,8 @@ def classify(cycles: list[dict], t_miss: float, margin: float, track_timeout: fl
         return float(poly.distance(rectangles(np.array([o.x]), np.array([o.y]), np.array([o.heading]),
                                               np.array([max(o.length, 0.3)]), np.array([max(o.width, 0.3)]))[0]))  # fmt: skip
 
+    if not c["truth"]:
+        raise ValueError(f"no VRU in the world at t = {c['t']:.2f} s")
     vid = min(c["truth"], key=lambda i: dist(c["truth"][i], foot))
 
     def who(t_report, x, y):
@@ -330,7 +332,11 @@ def audit_misses(per: dict[int, dict], margin: float, seed: int, options: dict, 
         m = per[i]
         if m is None or m["min_dist_vru_moving"] is None or m["min_dist_vru_moving"] >= margin:
             continue
-        a = audit_variant(seed, i, options, margin, workdir / f"v{i:05d}")
+        try:
+            a = audit_variant(seed, i, options, margin, workdir / f"v{i:05d}")
+        except Exception as exc:  # the audit is a measurement beside the verdicts: keep them
+            yield f"  v{i}: the audit failed: {type(exc).__name__}: {exc}"
+            continue
         yield audit_line(i, float(m["min_dist_vru_moving"]), a)
 
 
