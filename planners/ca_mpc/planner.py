@@ -252,12 +252,14 @@ class CaMpcPlanner(Planner):
         self.last_predictions: list = []
         self.committed: float | None = None
         """`zebra_commit`: the near edge of the crossing the car has committed to clear."""
-        self.stale = (
-            Stale(cfg.vru_stale_after, cfg.vru_stale_speed, cfg.vru_stale_max)
-            if cfg.vru_stale_speed > 0.0
-            else None
-        )
-        """`vru_stale_speed`: how the hold and the guard count a VRU of an old report."""
+        if cfg.vru_reach_speed > 0.0:  # the reachable set: no delay, no cap
+            self.stale = Stale(0.0, cfg.vru_reach_speed, math.inf, strict=True)
+        elif cfg.vru_stale_speed > 0.0:
+            self.stale = Stale(cfg.vru_stale_after, cfg.vru_stale_speed, cfg.vru_stale_max)
+        else:
+            self.stale = None
+        """`vru_stale_speed` / `vru_reach_speed`: how the hold and the guard count a VRU of an
+        old report."""
         self.lost_predictions: list = []
         """`vru_stale_keep`: VRUs the tracker still holds but the problem no longer counts (older
         than `vru_track_timeout`), for the hold and the guard only."""
@@ -287,14 +289,13 @@ class CaMpcPlanner(Planner):
                 if tr.cls not in VRU_CLASSES or request.t - tr.t <= cfg.vru_track_timeout
             ]
         self.lost_predictions = []
-        if self.stale is not None and cfg.vru_stale_keep > 0.0:
+        keep = math.inf if cfg.vru_reach_speed > 0.0 else cfg.vru_stale_keep
+        if self.stale is not None and keep > 0.0:
             kept = {tr.key for tr in tracks}
             lost = [
                 tr
                 for tr in full
-                if tr.key not in kept
-                and tr.cls in VRU_CLASSES
-                and request.t - tr.t <= cfg.vru_stale_keep
+                if tr.key not in kept and tr.cls in VRU_CLASSES and request.t - tr.t <= keep
             ]
             self.lost_predictions = predict_for(cfg, lost, request.t)
         preds = predict_for(cfg, tracks, request.t)
@@ -333,6 +334,24 @@ class CaMpcPlanner(Planner):
             jerk=self.settings.jerk_max,
         )
 
+    def _verified_hold(self, cyc, request, t0, n: int) -> Trajectory:
+        """`vru_reach_speed`: the hold of a car still rolling is a stop that keeps the margin
+        itself while it moves (the gentle one, at `hold_decel` and the jerk limit), else it
+        brakes as an emergency (at `emergency_decel` at once)."""
+        cfg = self.settings
+        traj = emergency_trajectory(cyc, cfg, request, self.name, 0.0, decel=cfg.hold_decel,
+                                    status=TrajectoryStatus.OK, jerk=cfg.jerk_max)  # fmt: skip
+        k = np.minimum(np.arange(n) * int(round(cfg.dt / cfg.output_dt)), len(traj.t) - 1)
+        moving = traj.speed[k] > cfg.stand_speed
+        moving[0] = True
+        if not conflicts(request, self._vrus(request), traj.x[k], traj.y[k], traj.heading[k],
+                         cfg.vru_clearance, moving, self.stale):  # fmt: skip
+            return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
+        self.stats.statuses["emergency-braking"] += 1
+        self.stats.events.append((float(request.t), "emergency-braking"))
+        self.local.reset()
+        return emergency_trajectory(cyc, cfg, request, self.name, time.perf_counter() - t0)
+
     def _sweep_stages(self) -> int:
         cfg = self.settings
         return min(int(math.ceil(cfg.vru_sweep_time / cfg.dt)), cfg.horizon_steps) + 1
@@ -361,7 +380,8 @@ class CaMpcPlanner(Planner):
         `start`: a pull-away (a VRU of an old report by `stale`), else a moving car's plan
         (by `stale` only with `vru_stale_moving`)."""
         cfg = self.settings
-        stale = self.stale if (start or cfg.vru_stale_moving) else None
+        moving_too = cfg.vru_stale_moving or cfg.vru_reach_speed > 0.0
+        stale = self.stale if (start or moving_too) else None
         moving = states[:n, 3] > cfg.stand_speed
         moving[0] = request.ego.speed > cfg.stand_speed
         return conflicts(
@@ -409,6 +429,8 @@ class CaMpcPlanner(Planner):
             if v0 < cfg.stand_speed + cfg.vru_start_speed:  # starting needs a little more
                 margin += cfg.vru_start_buffer
             if conflicts(request, self._vrus(request), x, y, h, margin, moving, self.stale):
+                if cfg.vru_reach_speed > 0.0 and v0 > cfg.stand_speed:
+                    return self._verified_hold(cyc, request, t0, n_sweep)
                 return self._stop(cyc, request, t0, "vru-hold", cfg.hold_decel)
         v_min, guess = self._pull_away_bound(cyc) if cfg.pull_away else (None, None)
         if guess is not None and keep:

@@ -255,6 +255,23 @@ class CaMpcSettings:
     stands or pulls away; for the plan of a moving car only with `vru_stale_moving` ..."""
     vru_stale_moving: bool = False
     """... (a moving car's guard against the widened set brakes it as an emergency) ."""
+    vru_reach_speed: float = 0.0
+    """The by-construction guard (issue 21; 0: off): every pedestrian and cyclist the tracker
+    still holds (up to its memory, `kerb_memory`, not only `vru_track_timeout`) counts, in the
+    hold, the pull-away check and the moving plan's guard, as anywhere in its age-inflated
+    reachable set: between where it was reported (stopped there) and its constant-velocity
+    prediction (walked on), widened by this speed times the report's age, with no delay and no
+    cap (`keepout.Stale` with `strict`: behind the car only when the whole set is behind the
+    rear bumper by more than the margin). A moving plan that brushes the set is replaced by a
+    yielding one that must keep the margin itself, else the car brakes as an emergency
+    (`vru_stale_after`, `vru_stale_max`, `vru_stale_keep` and `vru_stale_moving` do not apply);
+    a rolling car's hold is then a stop that keeps the margin itself, else emergency braking.
+    Off by default: over issue 21's 50 stress variants (seed 0) at 0.3 m/s, 0 collisions, 6
+    variants below 0.5 m (worst 0.015 m), 19 never passed the zebra; at 1.0 m/s, 20 collisions
+    (19 of them walkers walking into the car frozen on the crossing), 5 below, 35 never passed;
+    at 2.0 m/s (the walkers' speed: the true reachable set), 0 collisions, none below (1.27 m),
+    but none of the 50 passed the west zebra (main: 0, 5, 0); see the EXP1 doc's "Under
+    stress" [m/s]."""
     hold_speed: float = 1.0
     """Below this speed a car with a VRU within the margin of its pull-away stops (at
     `hold_decel`) and stands ("vru-hold") instead of solving [m/s]; above it the plan itself is
@@ -290,6 +307,8 @@ class CaMpcSettings:
             raise ValueError("sqp_iters must be >= 1 and feas_tol > 0")
         if not (self.vru_clearance >= 0.0 and self.vru_sweep_time > 0.0):
             raise ValueError("vru_clearance must be >= 0 m and vru_sweep_time > 0 s")
+        if not self.vru_reach_speed >= 0.0:
+            raise ValueError(f"vru_reach_speed must be >= 0 m/s, got {self.vru_reach_speed}")
         if not (self.hold_speed >= 0.0 and self.hold_decel > 0.0 and self.stand_speed >= 0.0):
             raise ValueError("hold_speed and stand_speed must be >= 0, hold_decel > 0")
 
