@@ -195,6 +195,9 @@ class LocalSolver:
         """Built with hpipm's options before issue 22 (`QP_LEGACY`)."""
         self._buf: _Buffered | None = None
         """The solver's zero-copy call, made on the first buffered solve."""
+        self._rows_buf: _Buffered | None = None
+        """`row_violation`'s zero-copy call of the rows, made on first use."""
+        self._ineq: tuple | None = None
         t0 = time.perf_counter()
         self._build()
         self.build_time = time.perf_counter() - t0
@@ -467,18 +470,14 @@ class LocalSolver:
             )
         w = sol["x"]
         gv = sol["g"]
-        viol = float(
-            max(
-                np.max(np.maximum(self.lbg - gv, 0.0)),
-                np.max(np.maximum(gv - self.ubg, 0.0)),
-                np.max(np.maximum(lbx - w, 0.0)),
-                np.max(np.maximum(w - ubx, 0.0)),
-            )
-        )
         status = str(stats.get("return_status", "unknown"))
         ok = bool(stats.get("success", False))
         finite = bool(np.all(np.isfinite(w)))
-        if self.cfg.solver == "sqp-hpipm":
+        rti = self.cfg.solver == "sqp-hpipm"
+        # sqp-hpipm judges the rollout instead (below): the returned point's violation is
+        # not needed there (before issue 22 it was computed and dropped)
+        viol = self._point_violation(gv, w, lbx, ubx) if self.legacy or not rti else 0.0
+        if rti:
             # a few SQP iterations leave dynamics defects, and the softened rows are priced,
             # not fatal: judge what the car would do, the inputs rolled out from x_init,
             # on the collision, road and half-space rows after the slack, in metres
@@ -503,6 +502,17 @@ class LocalSolver:
             solve_time=dt,
             converged=bool(stats.get("success", False)),
             solve_cpu=cpu,
+        )
+
+    def _point_violation(self, gv, w, lbx, ubx) -> float:
+        """Largest constraint / bound violation of the returned point."""
+        return float(
+            max(
+                np.max(np.maximum(self.lbg - gv, 0.0)),
+                np.max(np.maximum(gv - self.ubg, 0.0)),
+                np.max(np.maximum(lbx - w, 0.0)),
+                np.max(np.maximum(w - ubx, 0.0)),
+            )
         )
 
     def _call(self, args: dict) -> tuple[dict, dict]:
@@ -569,11 +579,14 @@ class LocalSolver:
         us = np.clip(
             us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
         )
-        g, states = self._rollout.rows_states(x_init, us, self._params(p))
+        if self.legacy:
+            g, states = self._rollout.rows_states(x_init, us, self._params(p))
+        else:  # numpy in and out through the functions' buffers (no DM)
+            g, states = self._rollout.fast_rows_states(x_init, us, np.asarray(p, dtype=float))
         viol = self._inequality_violation(g)
         if np.isfinite(viol) and s_max < x_init[model.NX - 1] + self.cfg.v_max * self.cfg.horizon:
             # a stop line within reach: the progress of the same rollout
-            if states is None or self.legacy:
+            if self.legacy:
                 states = self._rollout(x_init, us, p)
             else:
                 states = np.vstack([np.asarray(x_init, dtype=float).reshape(1, -1), states])
@@ -588,16 +601,25 @@ class LocalSolver:
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:
         """Largest violation of the inequality rows at the variable vector `w` as it is (its
         slacks included) [m]; inf when not finite."""
-        return self._inequality_violation(np.asarray(self._rows(w, self._params(p))).ravel())
+        if self.legacy:
+            return self._inequality_violation(np.asarray(self._rows(w, self._params(p))).ravel())
+        if self._rows_buf is None:
+            self._rows_buf = _Buffered(self._rows)
+        w = np.asarray(w, dtype=float)
+        return self._inequality_violation(self._rows_buf(w, np.asarray(p, dtype=float))[0])
 
     def _inequality_violation(self, g: np.ndarray) -> float:
         if not np.all(np.isfinite(g)):
             return float("inf")
-        ineq = ~self.equality
+        if self._ineq is None:  # the inequality rows' bounds, taken once
+            ineq = ~self.equality
+            self._ineq = (ineq, self.lbg[ineq], self.ubg[ineq])
+        ineq, lb, ub = self._ineq
+        gi = g[ineq]
         return float(
             max(
-                np.max(np.maximum(self.lbg[ineq] - g[ineq], 0.0), initial=0.0),
-                np.max(np.maximum(g[ineq] - self.ubg[ineq], 0.0), initial=0.0),
+                np.max(np.maximum(lb - gi, 0.0), initial=0.0),
+                np.max(np.maximum(gi - ub, 0.0), initial=0.0),
             )
         )
 

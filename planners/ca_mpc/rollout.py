@@ -8,16 +8,30 @@ stages (the loops cost more per cycle than the solver).
   trajectory) with the same `model.step` built once as a CasADi SX function per (segments,
   samples). Same expressions as the float code, so the same numbers up to
   rounding (a test compares them).
+
+Both are called through CasADi's zero-copy buffer (`mpcc._Buffered`: numpy in and out, no
+conversion to and from DM, which cost more than the evaluation). `sample_rollout` steps a
+compiled `model.step` (`stagewise.compiled`, one small function per window size, cached on
+disk) with a `mapaccum`: the same step, on the same numbers, as the inlined SX function (a
+test; the virtual machine's step without a C compiler). `LEGACY`: the calls as before
+(issue 22's baseline).
 """
 
 from __future__ import annotations
 
+import threading
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from ..mpcc import _Buffered
 from . import model
+
+LEGACY = False
+"""`sample_rollout` and `StageRollout.fast_rows_states` as before issue 22's work outside
+the solver (a Function call converting every argument to DM; the whole unrolled rollout in
+the virtual machine): the benchmark's baseline, the same numbers."""
 
 
 class StageRollout:
@@ -49,6 +63,10 @@ class StageRollout:
         if rows is not None:
             w = ca.vertcat(*[ca.vertcat(xs[k], us[:, k]) for k in range(n)], xs[n])
             self._rows = ca.Function("ca_mpc_rollout_rows", [x0, us, p], [rows(w, p)])
+        self._roll_buf: _Buffered | None = None
+        self._rows_buf: _Buffered | None = None
+        """The rollout (and its rows) through their zero-copy buffers (`fast_rows_states`),
+        made on first use."""
         self._fast = None
         """With `stage` (`LocalSolver.stage`) and `compile`: the states and path rows along the
         rollout from the stage function, compiled (`stagewise.compiled`); `rows` puts them
@@ -92,6 +110,31 @@ class StageRollout:
         g[~self._eq] = path.T.ravel()
         return g, states.T
 
+    def fast_rows_states(
+        self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`rows_states` with numpy arguments (`p` the parameter vector as an array) through
+        the function's zero-copy buffer, and the states x_1 .. x_n always ((n, 7); without the
+        compiled function from the rollout's own buffer): the same numbers, nothing converted
+        to DM."""
+        x_init = np.asarray(x_init, dtype=float)
+        u = np.asarray(us, dtype=float).ravel()  # (n, 3) row by row: us.T column by column
+        nx = x_init.size
+        if self._fast is None:
+            if self._rows_buf is None:
+                self._rows_buf = _Buffered(self._rows)
+                self._roll_buf = _Buffered(self._roll)
+            (g,) = self._rows_buf(x_init, u, p)
+            (states,) = self._roll_buf(x_init, u, p)
+            return g, states.reshape(self.n, nx)
+        if self._rows_buf is None:
+            self._rows_buf = _Buffered(self._fast)
+        states, path = self._rows_buf(x_init, u, p)  # column-major: stage after stage
+        g = np.empty(self._eq.size)
+        g[self._eq] = states - states  # x_{k+1} - F(x_k, u_k) at the rollout: 0, or nan
+        g[~self._eq] = path
+        return g, states.reshape(self.n, nx)
+
 
 def _rollout_rows(stage: ca.Function, layout, terminal: ca.Function | None = None) -> ca.Function:
     """(x_init, us (3 x n), p) -> (states x_1 .. x_n (7 x n), path rows of stages 1 .. n-1 and,
@@ -114,7 +157,9 @@ def _rollout_rows(stage: ca.Function, layout, terminal: ca.Function | None = Non
 
 
 @lru_cache(maxsize=16)
-def _sampler(n_segments: int, n_samples: int) -> ca.Function:
+def _step(n_segments: int) -> ca.Function:
+    """`model.step` of a window of `n_segments` as an SX function (z, u, h, l_r, wheelbase,
+    knots, cx, cy) -> z_next."""
     z = ca.SX.sym("z", model.NX)
     u = ca.SX.sym("u", 2)
     h, l_r, wheelbase = ca.SX.sym("h"), ca.SX.sym("l_r"), ca.SX.sym("wheelbase")
@@ -135,9 +180,19 @@ def _sampler(n_segments: int, n_samples: int) -> ca.Function:
         coeffs,
         ca,
     )
-    f = ca.Function(
+    return ca.Function(
         "ca_mpc_sample_step", [z, u, h, l_r, wheelbase, knots, cx, cy], [ca.vertcat(*nxt)]
     )
+
+
+@lru_cache(maxsize=16)
+def _sampler(n_segments: int, n_samples: int) -> ca.Function:
+    f = _step(n_segments)
+    z = ca.SX.sym("z", model.NX)
+    h, l_r, wheelbase = ca.SX.sym("h"), ca.SX.sym("l_r"), ca.SX.sym("wheelbase")
+    knots = ca.SX.sym("knots", n_segments + 1)
+    cx = ca.SX.sym("cx", 4 * n_segments)
+    cy = ca.SX.sym("cy", 4 * n_segments)
     us = ca.SX.sym("us", 2, n_samples)
     zs = [z]
     for k in range(n_samples):
@@ -145,6 +200,30 @@ def _sampler(n_segments: int, n_samples: int) -> ca.Function:
     return ca.Function(
         "ca_mpc_sample_rollout", [z, us, h, l_r, wheelbase, knots, cx, cy], [ca.horzcat(*zs[1:])]
     )
+
+
+@lru_cache(maxsize=4)
+def _compiled_step(n_segments: int) -> ca.Function:
+    """`_step` compiled to C (`stagewise.compiled`; the virtual machine's without a compiler)."""
+    from ..stagewise import compiled
+
+    return compiled(_step(n_segments))[0]
+
+
+@lru_cache(maxsize=16)
+def _fast_sampler(n_segments: int, n_samples: int) -> _Buffered:
+    """`_sampler` as a `mapaccum` of the compiled step, through its zero-copy buffer."""
+    f = _compiled_step(n_segments)
+    acc = f.mapaccum("ca_mpc_sample_steps", n_samples)
+    z = ca.MX.sym("z", model.NX)
+    us = ca.MX.sym("us", 2, n_samples)
+    rest = [ca.MX.sym(f.name_in(i), f.size1_in(i)) for i in range(2, f.n_in())]
+    out = acc(z, us, *[ca.repmat(r, 1, n_samples) for r in rest])
+    return _Buffered(ca.Function("ca_mpc_sample_rollout_acc", [z, us, *rest], [out]))
+
+
+_FAST_LOCK = threading.Lock()
+"""The module's buffers are shared: one call at a time (planners on several threads)."""
 
 
 def sample_rollout(
@@ -159,6 +238,14 @@ def sample_rollout(
     x0 = np.asarray(x0, dtype=float)
     if n_samples == 0:
         return x0.reshape(1, -1).copy()
+    if not LEGACY:
+        fast = _fast_sampler(n_seg, n_samples)
+        us = np.repeat(inputs, substeps, axis=0).ravel()  # column by column of its transpose
+        cx = np.asarray(coeffs["x"], dtype=float).ravel()
+        cy = np.asarray(coeffs["y"], dtype=float).ravel()
+        with _FAST_LOCK:
+            (out,) = fast(x0, us, dt / substeps, l_r, wheelbase, knots, cx, cy)
+        return np.vstack([x0.reshape(1, -1), out.reshape(n_samples, x0.size)])
     f = _sampler(n_seg, n_samples)
     us = np.repeat(inputs, substeps, axis=0).T
     out = np.asarray(
