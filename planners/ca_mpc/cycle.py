@@ -41,6 +41,10 @@ from .settings import CaMpcSettings, CaMpcWeights
 from .spline import SplineWindow, fit_window
 from .zebra import ZebraStop, zebra_stop
 
+LEGACY = False
+"""`prepare` as before issue 22's work outside the solver: the benchmark's baseline, the same
+cycle."""
+
 
 @dataclass(frozen=True)
 class VehicleDiscs:

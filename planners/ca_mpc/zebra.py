@@ -284,6 +284,8 @@ def _yield_to(
     walking towards it who reaches it counts [s] (default `rule.approach_time`), on the car's
     side of the road only unless `everywhere`."""
     window = rule.approach_time if window is None else window
+    if not LEGACY:
+        return _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere)
 
     def side(px: float, py: float) -> float:
         return window if everywhere else _window(ref, px, py, rule, window)
@@ -320,6 +322,108 @@ def _yield_to(
                 dist <= rule.approach or dist <= toward * side(px, py)
             ):
                 out.append(p.track.key)
+    return tuple(sorted(out))
+
+
+LEGACY = False
+"""`_yield_to` and `pin_lost_walkers` as before issue 22's work outside the solver (a walker
+at a time, the crossing's polygon built at every call): the benchmark's baseline; the same
+answers."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Outline:
+    """What the zebra rules use of a crossing's outline, made once per outline: its polygon
+    and bounding box."""
+
+    poly: Polygon
+    box: tuple[float, float, float, float]
+    """(x min, x max, y min, y max) [m]."""
+
+
+_OUTLINES: dict = {}
+OUTLINE_CACHE = 64
+"""Outlines kept (a route has a few crossings; every request sends them anew)."""
+
+
+def _outline(c: Crossing) -> _Outline:
+    """The crossing's polygon and box, by its outline's coordinates (bit for bit)."""
+    key = (c.x.tobytes(), c.y.tobytes())
+    got = _OUTLINES.get(key)
+    if got is None:
+        if len(_OUTLINES) >= OUTLINE_CACHE:
+            _OUTLINES.clear()
+        box = (float(np.min(c.x)), float(np.max(c.x)), float(np.min(c.y)), float(np.max(c.y)))
+        got = _OUTLINES[key] = _Outline(Polygon(np.column_stack([c.x, c.y])), box)
+    return got
+
+
+def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple:
+    """`_yield_to` with the crossing's polygon made once (`_outline`) and every walker's
+    distance to it, and projection onto the reference, in one call each (point by point the
+    same numbers as one walker at a time)."""
+    if not walkers:
+        return ()
+    poly = _outline(c).poly
+    px = np.array([float(p.mu[0, 0]) for p in walkers])
+    py = np.array([float(p.mu[0, 1]) for p in walkers])
+    dist = shapely.distance(poly, shapely.points(px, py))
+    speeds = [math.hypot(p.track.vx, p.track.vy) for p in walkers]
+    # the largest time window a walker's side of the road can give it; beyond what a walker
+    # covers in it (a standing one: beyond `approach`), it is not yielded to
+    widest = window if everywhere else max(window, rule.approach_time)
+    reach = [
+        rule.approach if sp < rule.toward_speed else max(rule.approach, sp * widest)
+        for sp in speeds
+    ]
+    on = dist <= rule.on_tolerance
+    near = ~on & (dist <= np.array(reach))
+    if not np.any(on | near):
+        return ()
+    proj = np.flatnonzero(on | (near if not everywhere and window > rule.approach_time else on))
+    s_all = d_all = None
+    if proj.size:
+        s_all, d_all = np.empty(px.size), np.empty(px.size)
+        s_all[proj], d_all[proj] = project_on_polyline(ref.x, ref.y, ref.s, px[proj], py[proj])
+    heading = None
+    out = []
+    for i, p in enumerate(walkers):
+        if not (on[i] or near[i]):
+            continue
+        vx, vy = p.track.vx, p.track.vy
+        speed = speeds[i]
+        if on[i]:
+            d = float(d_all[i])
+            if heading is None:
+                heading = float(np.interp(c.s_in, ref.s, ref.heading))
+            v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
+            passed = (
+                abs(d) > 0.5 * ego_width + rule.clear_offset
+                and d * v_lat > 0.0
+                and abs(v_lat) > rule.toward_speed
+            )
+            if not passed:
+                out.append(p.track.key)
+            continue
+        if everywhere or window <= rule.approach_time:
+            side = rule.approach_time if not everywhere and window <= rule.approach_time else window
+        else:
+            d = float(d_all[i])
+            edge = float(np.interp(s_all[i], ref.s, ref.b_left if d > 0.0 else ref.b_right))
+            side = window if abs(d) <= edge + rule.approach else rule.approach_time
+        if not dist[i] <= max(rule.approach, speed * side):
+            continue
+        if speed < rule.toward_speed:
+            if dist[i] <= rule.approach:
+                out.append(p.track.key)  # waiting at the kerb
+            continue
+        pt = Point(px[i], py[i])
+        near_pt = poly.exterior.interpolate(poly.exterior.project(pt))
+        nx, ny = near_pt.x - px[i], near_pt.y - py[i]
+        norm = math.hypot(nx, ny)
+        toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
+        if toward > rule.toward_speed and (dist[i] <= rule.approach or dist[i] <= toward * side):
+            out.append(p.track.key)
     return tuple(sorted(out))
 
 
@@ -360,6 +464,8 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
     n = max(int(math.ceil(memory * speed / 0.2)), 1)
     h = np.linspace(0.0, memory, n + 1)
     px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
+    if not LEGACY:
+        return _kerb_fast(tr, age, h, px, py, crossings, rule)
     for c in crossings:
         x0, x1, y0, y1 = (
             float(np.min(c.x)),
@@ -374,6 +480,38 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
             continue  # its path never comes near this crossing's box
         poly = Polygon(np.column_stack([c.x, c.y]))
         dist = shapely.distance(poly, shapely.points(px, py))
+        if dist[0] <= rule.approach:
+            continue  # already at or on it: the zebra rule sees it as reported
+        near = np.flatnonzero(dist <= rule.approach)
+        if near.size == 0:
+            continue
+        k = int(near[0])
+        while k + 1 < dist.size and dist[k + 1] < dist[k]:
+            k += 1  # on to where the path comes closest: the kerb
+        if age < h[k]:
+            return tr  # still walking up to it
+        return dataclasses.replace(
+            tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+        )
+    return None
+
+
+def _kerb_fast(tr, age: float, h, px, py, crossings, rule: ZebraRule):
+    """`_kerb`'s search with the path's box taken once and the crossings' polygons and boxes
+    from `_outline` (the same numbers)."""
+    import dataclasses
+
+    a = rule.approach
+    # h rises from 0: px = x + vx h is monotone (rounding is), so its extremes are its ends
+    pxa, pxb, pya, pyb = float(px[0]), float(px[-1]), float(py[0]), float(py[-1])
+    px_min, px_max = min(pxa, pxb), max(pxa, pxb)
+    py_min, py_max = min(pya, pyb), max(pya, pyb)
+    for c in crossings:
+        ol = _outline(c)
+        x0, x1, y0, y1 = ol.box
+        if max(px_min, x0 - a) > min(px_max, x1 + a) or max(py_min, y0 - a) > min(py_max, y1 + a):
+            continue  # its path never comes near this crossing's box
+        dist = shapely.distance(ol.poly, shapely.points(px, py))
         if dist[0] <= rule.approach:
             continue  # already at or on it: the zebra rule sees it as reported
         near = np.flatnonzero(dist <= rule.approach)
