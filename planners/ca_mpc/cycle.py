@@ -107,7 +107,12 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     within 2.5 s + 5 m ahead, and by braking at a_stop to the route's end."""
     ref = request.reference
     v_top = reference_top(request, cfg)
-    ds = float(np.median(np.diff(ref.s))) if ref.s.size > 1 else 1.0
+    if ref.s.size <= 1:
+        ds = 1.0
+    elif LEGACY:
+        ds = float(np.median(np.diff(ref.s)))
+    else:
+        ds = _median(np.diff(ref.s))
     look = 2.5 * v_top + 5.0
     k_abs = np.abs(ref.curvature)
     # the largest curvature of the samples i .. i + span (those there are): one sliding
@@ -122,6 +127,17 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
     return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+
+
+def _median(a: np.ndarray) -> float:
+    """`np.median` of a 1-d array, bit for bit (the middle of the sorted values, or the mean
+    of the two middle ones as numpy takes it, (a + b) / 2; nan if any is), without its
+    overhead."""
+    srt = np.sort(a)
+    if np.isnan(srt[-1]):
+        return float("nan")
+    k = srt.size // 2
+    return float(srt[k]) if srt.size % 2 else float((srt[k - 1] + srt[k]) / 2.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,12 +211,12 @@ def prepare(
     obstacles = layout.empty_obstacles()
     kfac = erfinv_factor(cfg.epsilon)
     tau = cfg.dt * np.arange(cfg.horizon_steps + 1)
+    now = _radii_now(x_init, discs, chosen, kfac) if not LEGACY and chosen else None
     for j, pr in enumerate(chosen):
         obstacles[:, j, 0:2] = pr.mu
         r_full = pr.radius + discs.radius + cfg.obstacle_margin
-        obstacles[:, j, 2] = np.minimum(
-            r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
-        )
+        r_now = now[j] if now is not None else _radius_now(x_init, discs, pr, kfac)
+        obstacles[:, j, 2] = np.minimum(r_full, r_now + cfg.radius_recovery * tau)
         obstacles[:, j, 3:6] = pr.sigma
     s_max = max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1)
     if zebra is not None:  # never beyond the stop line, unless braking at 5 m/s^2 would be
@@ -247,6 +263,20 @@ def _radius_now(x_init: np.ndarray, discs: VehicleDiscs, pr: Prediction, kfac: f
     return float(max(np.min(dist - back) - 0.05, 0.0))
 
 
+def _radii_now(x_init: np.ndarray, discs: VehicleDiscs, preds, kfac: float) -> list[float]:
+    """`_radius_now` of every prediction of `preds` at once (the same expressions on
+    (predictions, discs) arrays: element by element the same numbers)."""
+    mu0 = np.array([pr.mu[0] for pr in preds])
+    s0 = np.array([pr.sigma[0] for pr in preds])
+    cx = (x_init[0] + discs.offsets * math.cos(x_init[2]))[None, :] - mu0[:, 0:1]
+    cy = (x_init[1] + discs.offsets * math.sin(x_init[2]))[None, :] - mu0[:, 1:2]
+    dist = np.hypot(cx, cy)
+    ax, ay = cx / np.maximum(dist, 1e-9), cy / np.maximum(dist, 1e-9)
+    sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
+    back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
+    return [float(max(m - 0.05, 0.0)) for m in np.min(dist - back, axis=1)]
+
+
 def select_obstacles(
     request: PlanRequest,
     predictions: list[Prediction],
@@ -268,6 +298,8 @@ def select_obstacles(
     s_near, d_near = project_on_polyline(
         ref.x, ref.y, ref.s, [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
     )
+    if not LEGACY:
+        return _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear)
     for pr, so, do in zip(near, s_near, d_near):
         if pr.track.cls is ObjectClass.VEHICLE:
             path_heading = float(np.interp(so, ref.s, ref.heading))
@@ -284,6 +316,37 @@ def select_obstacles(
         else:
             dist = math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y)
         scored.append((dist - pr.radius, pr.track.key, pr))
+    scored.sort(key=lambda r: (r[0], r[1]))
+    # slot order by identity, not by distance: a slot keeps its obstacle while it stays chosen
+    return sorted((pr for _, _, pr in scored[: cfg.n_obstacles]), key=lambda pr: pr.track.key)
+
+
+def _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear) -> list[Prediction]:
+    """`select_obstacles`' scoring with every kept prediction's distance to the nominal
+    motion in one call ((predictions, stages) arrays: element by element the same)."""
+    kept = []
+    for pr, so, do in zip(near, s_near, d_near):
+        if pr.track.cls is ObjectClass.VEHICLE:
+            path_heading = float(np.interp(so, ref.s, ref.heading))
+            heading = math.atan2(pr.track.vy, pr.track.vx)
+            moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
+            if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
+                continue  # oncoming, in the other half of the road
+        if so < s_rear:
+            continue  # behind the rear bumper: the follower keeps its distance, not the ego
+        kept.append(pr)
+    if not kept:
+        return []
+    if nominal_xy is not None:
+        mu = np.array([pr.mu for pr in kept])
+        nom = np.asarray(nominal_xy)
+        dists = np.min(np.hypot(mu[:, :, 0] - nom[:, 0], mu[:, :, 1] - nom[:, 1]), axis=1)
+        scored = [(float(d) - pr.radius, pr.track.key, pr) for d, pr in zip(dists, kept)]
+    else:
+        scored = [
+            (math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) - pr.radius, pr.track.key, pr)
+            for pr in kept
+        ]
     scored.sort(key=lambda r: (r[0], r[1]))
     # slot order by identity, not by distance: a slot keeps its obstacle while it stays chosen
     return sorted((pr for _, _, pr in scored[: cfg.n_obstacles]), key=lambda pr: pr.track.key)

@@ -47,6 +47,33 @@ def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.nda
     return np.stack([p0, m0, c, d], axis=-1)
 
 
+LEGACY = False
+"""`fit_window` with `np.gradient` (before issue 22's work outside the solver; the same
+numbers as `gradient`): the benchmark's baseline."""
+
+
+def gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """`np.gradient(f, x, axis=-1)` (first-order edges) for x of 3 or more increasing points,
+    bit for bit: numpy's expressions (its uniform-spacing case where every step is equal),
+    without its argument handling."""
+    dx = np.diff(x)
+    out = np.empty_like(f, dtype=float)
+    if (dx == dx[0]).all():
+        h = dx[0]
+        out[..., 1:-1] = (f[..., 2:] - f[..., :-2]) / (2.0 * h)
+        out[..., 0] = (f[..., 1] - f[..., 0]) / h
+        out[..., -1] = (f[..., -1] - f[..., -2]) / h
+        return out
+    dx1, dx2 = dx[0:-1], dx[1:]
+    a = -(dx2) / (dx1 * (dx1 + dx2))
+    b = (dx2 - dx1) / (dx1 * dx2)
+    c = dx1 / (dx2 * (dx1 + dx2))
+    out[..., 1:-1] = a * f[..., :-2] + b * f[..., 1:-1] + c * f[..., 2:]
+    out[..., 0] = (f[..., 1] - f[..., 0]) / dx[0]
+    out[..., -1] = (f[..., -1] - f[..., -2]) / dx[-1]
+    return out
+
+
 def fit_window(
     s_ref,
     x_ref,
@@ -70,7 +97,12 @@ def fit_window(
     yk = np.interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
     # the five channels in one call each (elementwise the same as channel by channel)
     vals = np.stack([np.interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
-    slopes = np.gradient(vals, knots, axis=1) if knots.size > 2 else np.zeros_like(vals)
+    if knots.size <= 2:
+        slopes = np.zeros_like(vals)
+    elif LEGACY:
+        slopes = np.gradient(vals, knots, axis=1)
+    else:
+        slopes = gradient(vals, knots)
     c = hermite(
         np.concatenate([np.stack([xk, yk]), vals]),
         np.concatenate([np.stack([np.cos(head), np.sin(head)]), slopes]),

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import shapely
@@ -439,6 +440,8 @@ def pin_lost_walkers(
     seconds after its last report; any other pedestrian or cyclist unreported for more than
     `timeout` seconds is dropped."""
     crossings = request.reference.crossings
+    if not LEGACY:
+        return _pin_all(tracks, request, timeout, memory, rule)
     out = []
     for tr in tracks:
         age = request.t - tr.t
@@ -464,8 +467,6 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
     n = max(int(math.ceil(memory * speed / 0.2)), 1)
     h = np.linspace(0.0, memory, n + 1)
     px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
-    if not LEGACY:
-        return _kerb_fast(tr, age, h, px, py, crossings, rule)
     for c in crossings:
         x0, x1, y0, y1 = (
             float(np.min(c.x)),
@@ -496,33 +497,87 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
     return None
 
 
-def _kerb_fast(tr, age: float, h, px, py, crossings, rule: ZebraRule):
-    """`_kerb`'s search with the path's box taken once and the crossings' polygons and boxes
-    from `_outline` (the same numbers)."""
+@lru_cache(maxsize=64)
+def _times(memory: float, n: int) -> np.ndarray:
+    """`np.linspace(0, memory, n + 1)`, made once (read-only)."""
+    h = np.linspace(0.0, memory, n + 1)
+    h.flags.writeable = False
+    return h
+
+
+def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, rule: ZebraRule):
+    """`pin_lost_walkers` with every walking pedestrian's straight path measured against a
+    crossing in one call (the paths whose box comes near its box), the crossings' polygons and
+    boxes from `_outline`: point by point the same distances, so the same tracks."""
     import dataclasses
 
+    crossings = request.reference.crossings
     a = rule.approach
-    # h rises from 0: px = x + vx h is monotone (rounding is), so its extremes are its ends
-    pxa, pxb, pya, pyb = float(px[0]), float(px[-1]), float(py[0]), float(py[-1])
-    px_min, px_max = min(pxa, pxb), max(pxa, pxb)
-    py_min, py_max = min(pya, pyb), max(pya, pyb)
-    for c in crossings:
+    paths = {}  # track index -> (age, h, px, py, path box)
+    if crossings:
+        for i, tr in enumerate(tracks):
+            age = request.t - tr.t
+            if tr.cls is not ObjectClass.PEDESTRIAN or not age > 0.0:
+                continue
+            speed = math.hypot(tr.vx, tr.vy)
+            if speed < rule.toward_speed:
+                continue  # `_kerb`: not walking towards a crossing
+            h = _times(memory, max(int(math.ceil(memory * speed / 0.2)), 1))
+            px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
+            # h rises from 0: x + vx h is monotone (rounding is), its extremes are its ends
+            xa, xb, ya, yb = float(px[0]), float(px[-1]), float(py[0]), float(py[-1])
+            paths[i] = (age, h, px, py, (min(xa, xb), max(xa, xb), min(ya, yb), max(ya, yb)))
+    dist = {}  # (track index, crossing index) -> distances of the path's points
+    for j, c in enumerate(crossings):
+        if not paths:
+            break
         ol = _outline(c)
         x0, x1, y0, y1 = ol.box
-        if max(px_min, x0 - a) > min(px_max, x1 + a) or max(py_min, y0 - a) > min(py_max, y1 + a):
-            continue  # its path never comes near this crossing's box
-        dist = shapely.distance(ol.poly, shapely.points(px, py))
-        if dist[0] <= rule.approach:
-            continue  # already at or on it: the zebra rule sees it as reported
-        near = np.flatnonzero(dist <= rule.approach)
-        if near.size == 0:
+        near = [
+            i
+            for i, (_, _, _, _, (p0, p1, q0, q1)) in paths.items()
+            if not (max(p0, x0 - a) > min(p1, x1 + a) or max(q0, y0 - a) > min(q1, y1 + a))
+        ]
+        if not near:
             continue
-        k = int(near[0])
-        while k + 1 < dist.size and dist[k + 1] < dist[k]:
-            k += 1  # on to where the path comes closest: the kerb
-        if age < h[k]:
-            return tr  # still walking up to it
-        return dataclasses.replace(
-            tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+        got = shapely.distance(
+            ol.poly,
+            shapely.points(
+                np.concatenate([paths[i][2] for i in near]),
+                np.concatenate([paths[i][3] for i in near]),
+            ),
         )
-    return None
+        k = 0
+        for i in near:
+            m = paths[i][1].size
+            dist[i, j] = got[k : k + m]
+            k += m
+    out = []
+    for i, tr in enumerate(tracks):
+        if i in paths:
+            age, h, px, py, _ = paths[i]
+            kept = None
+            for j in range(len(crossings)):
+                dj = dist.get((i, j))
+                if dj is None or dj[0] <= rule.approach:
+                    continue  # never near its box; or already at or on it (seen as reported)
+                near = np.flatnonzero(dj <= rule.approach)
+                if near.size == 0:
+                    continue
+                k = int(near[0])
+                while k + 1 < dj.size and dj[k + 1] < dj[k]:
+                    k += 1  # on to where the path comes closest: the kerb
+                if age < h[k]:
+                    kept = tr  # still walking up to it
+                else:
+                    kept = dataclasses.replace(
+                        tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+                    )
+                break
+            if kept is not None:
+                out.append(kept)
+                continue
+        if tr.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST) and request.t - tr.t > timeout:
+            continue
+        out.append(tr)
+    return out
