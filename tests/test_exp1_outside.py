@@ -20,7 +20,7 @@ from planners.ca_mpc.rollout import sample_rollout
 from planners.ca_mpc.settings import CaMpcSettings
 from v2x.plan import Crossing, ObjectClass
 
-LEGACY_MODULES = (zebra, rollout, cycle_module, predict_module)
+LEGACY_MODULES = (zebra, rollout, cycle_module, spline, predict_module)
 """The modules whose `LEGACY` switch selects the code before issue 22's outside-solver work."""
 
 
@@ -183,3 +183,80 @@ def test_cycle_planner_past_a_zebra_plans_the_same_bit_for_bit():
         assert np.array_equal(a.controls["steer"], b.controls["steer"]) and a.status == b.status
     assert old.stats.statuses == new.stats.statuses
     assert stops > 0  # the car yields at the zebra in some cycles
+
+
+def test_median_and_gradient_without_numpys_overhead_are_numpys():
+    """`cycle._median` is `np.median` (odd and even sizes, repeated values, nan) and
+    `spline.gradient` is `np.gradient` along the last axis (equal and unequal steps)."""
+    rng = np.random.default_rng(1)
+    for n in (1, 2, 3, 8, 75, 76):
+        for a in (rng.normal(size=n), np.round(rng.normal(size=n), 1), np.ones(n)):
+            assert cycle_module._median(a) == float(np.median(a))
+    a = rng.normal(size=9)
+    a[4] = np.nan
+    assert np.isnan(cycle_module._median(a)) and np.isnan(np.median(a))
+    for x in (np.linspace(3.0, 70.0, 6), 111.3 + 68.4 * np.arange(6) / 5, np.arange(6.0)):
+        f = rng.normal(size=(3, x.size))
+        want = np.gradient(f, x, axis=1)
+        assert np.array_equal(spline.gradient(f, x), want)
+        assert np.array_equal(spline.gradient(f[0], x), np.gradient(f[0], x))
+    x = np.cumsum(rng.uniform(0.5, 2.0, 7))
+    f = rng.normal(size=(5, 7))
+    assert np.array_equal(spline.gradient(f, x), np.gradient(f, x, axis=1))
+
+
+def test_projections_kept_per_reference_are_the_polylines():
+    """Points projected with others, again, alone, with signed zeros: each the numbers of
+    `project_on_polyline`; a new reference starts afresh."""
+    from hdmap.polyline import project_on_polyline
+
+    rng = np.random.default_rng(4)
+    for radius in (None, 25.0):
+        ref = arc_reference(radius)
+        px, py = rng.uniform(-5, 60, 30), rng.uniform(-8, 8, 30)
+        px[:3], py[:3] = 0.0, -0.0
+        px[3] = -0.0
+        for sel in (slice(0, 30), slice(0, 5), slice(10, 12), slice(0, 30)):
+            s, d = spline.project_on_reference(ref, px[sel], py[sel])
+            for i, k in enumerate(range(30)[sel]):
+                (s1,), (d1,) = project_on_polyline(ref.x, ref.y, ref.s, [px[k]], [py[k]])
+                assert s[i].tobytes() == s1.tobytes() and d[i].tobytes() == d1.tobytes()
+
+
+def test_tmpc_shared_parameters_plan_the_same_bit_for_bit():
+    """T-MPC (its local planners one after another in this process) with the guided planners'
+    parameters made from the cycle's (`legacy`: packed per planner) and the legacy switches
+    on: the same trajectories, candidates and choices."""
+    from exp1_helpers import cpm, request
+
+    from planners.ca_mpc.settings import TMpcSettings
+    from planners.ca_mpc.tmpc import TMpcPlanner
+
+    ref = arc_reference(None, b_left=4.8, b_right=1.6)
+    walker = lambda t: [  # noqa: E731
+        (5, ObjectClass.STATIC, 30.0, 0.6, 0.0, 0.0, 1.0, 1.0),
+        (7, ObjectClass.PEDESTRIAN, 40.0, -4.0 + 1.3 * t, 0.0, 1.3, 0.3, 0.6),
+    ]
+    reqs = [
+        request(
+            0.1 * k, ego_state(0.6 * k, 0.0, 0.0, 6.0), ref, 6.0, [cpm(0.1 * k, walker(0.1 * k))], k
+        )
+        for k in range(8)
+    ]
+    cfg = CaMpcSettings(v_ref_from_target=True)
+    new = TMpcPlanner(cfg, tmpc=TMpcSettings(workers=0))
+    old = TMpcPlanner(cfg, tmpc=TMpcSettings(workers=0), legacy=True)
+    for r in reqs:
+        b = new.plan(r)
+        _legacy(True)
+        try:
+            a = old.plan(r)
+        finally:
+            _legacy(False)
+        for name in ("t", "x", "y", "heading", "speed", "accel", "curvature"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a.status == b.status and old.chosen_label == new.chosen_label
+        assert [(c.slot, c.label, c.score) for c in old.last_candidates] == [
+            (c.slot, c.label, c.score) for c in new.last_candidates
+        ]
+    assert len(new.last_candidates) >= 2

@@ -38,7 +38,7 @@ from .chance import erfinv_factor
 from .predict import Prediction
 from .problem import Layout
 from .settings import CaMpcSettings, CaMpcWeights
-from .spline import SplineWindow, fit_window
+from .spline import SplineWindow, fit_window, project_on_reference
 from .zebra import ZebraStop, zebra_stop
 
 LEGACY = False
@@ -158,7 +158,10 @@ class Frame:
 def frame(request: PlanRequest, cfg: CaMpcSettings) -> Frame:
     """The ego on the reference: its initial state (x, y, psi, v, a, delta, s) and offset."""
     ref, ego = request.reference, request.ego
-    (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+    if LEGACY:
+        (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+    else:
+        (s0,), (d0,) = project_on_reference(ref, [ego.x], [ego.y])
     s0, d0 = float(s0), float(d0)
     x_init = np.array(
         [
@@ -188,6 +191,12 @@ def prepare(
     the cycle is prepared once), or None. `committed`: the near edge's arc length of the crossing
     the car has committed to clear (`zebra.commit_state`), or None."""
     ref, ego = request.reference, request.ego
+    if not LEGACY and predictions:  # the ego and every prediction now, in one projection
+        project_on_reference(
+            ref,
+            [ego.x] + [pr.mu[0, 0] for pr in predictions],
+            [ego.y] + [pr.mu[0, 1] for pr in predictions],
+        )
     fr = frame(request, cfg)
     s0, d0, x_init = float(fr.x_init[6]), fr.d0, fr.x_init
     if callable(nominal_xy):
@@ -295,9 +304,11 @@ def select_obstacles(
     if not near:
         return []
     # every relevant prediction's first point projected in one call (row by row the same)
-    s_near, d_near = project_on_polyline(
-        ref.x, ref.y, ref.s, [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
-    )
+    px, py = [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
+    if LEGACY:
+        s_near, d_near = project_on_polyline(ref.x, ref.y, ref.s, px, py)
+    else:  # projected with the frame's (`prepare`)
+        s_near, d_near = project_on_reference(ref, px, py)
     if not LEGACY:
         return _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear)
     for pr, so, do in zip(near, s_near, d_near):

@@ -12,9 +12,13 @@ last value; before the first knot the first segment is used.
 
 from __future__ import annotations
 
+import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
+
+from hdmap.polyline import project_on_segments, segment_lengths2
 
 CHANNELS = ("x", "y", "b_left", "b_right", "v_ref")
 """Channels of a window, in parameter order."""
@@ -170,3 +174,46 @@ def evaluate_many(knots, coeffs, s, derivatives=(0, 1, 2), extend: str = "hold",
         lib.if_else(beyond, _tail(knots, coeffs, s, d, extend), (_poly, _dpoly, _ddpoly)[d](c, u))
         for d in derivatives
     )
+
+
+class _Projections:
+    """The projections onto one reference's polyline asked for so far (a cycle asks for the
+    ego's and the predictions' several times: the frame, the obstacle choice, the zebra
+    rules), and its segments' differences, computed once."""
+
+    def __init__(self, ref) -> None:
+        self.ref = ref
+        dx, dy = np.diff(ref.x), np.diff(ref.y)
+        self.seg = (dx, dy, segment_lengths2(dx, dy))
+        self.memo: dict = {}
+
+
+_PROJ = threading.local()
+
+
+def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
+    """`hdmap.polyline.project_on_polyline(ref.x, ref.y, ref.s, px, py)` of the request's
+    reference window `ref`, each point computed once per reference (the last reference, per
+    thread): `project_on_segments` row by row is the same numbers whichever points it is given
+    with, so a point's (s, d) is the same as projected alone."""
+    got = getattr(_PROJ, "last", None)
+    if got is None or got.ref is not ref:
+        got = _PROJ.last = _Projections(ref)
+    px = [float(v) for v in np.atleast_1d(px)]
+    py = [float(v) for v in np.atleast_1d(py)]
+    memo = got.memo
+    # the signs of zeros in the key: -0.0 and 0.0 may project differently (in the last bit)
+    keys = [(x, y, math.copysign(1.0, x), math.copysign(1.0, y)) for x, y in zip(px, py)]
+    todo = [i for i, k in enumerate(keys) if k not in memo]
+    if todo:
+        dx, dy, seg2 = got.seg
+        s_new, d_new = project_on_segments(
+            ref.x, ref.y, ref.s, dx, dy, seg2, [px[i] for i in todo], [py[i] for i in todo]
+        )
+        for i, sv, dv in zip(todo, s_new, d_new):
+            memo[keys[i]] = (sv, dv)
+    s = np.empty(len(keys))
+    d = np.empty(len(keys))
+    for i, k in enumerate(keys):
+        s[i], d[i] = memo.get(k, (np.nan, np.nan))
+    return s, d

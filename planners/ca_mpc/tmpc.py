@@ -481,16 +481,20 @@ class TMpcPlanner(Planner):
             if g is None:
                 jobs.append(early)
                 continue
-            params = lay.pack(
-                cyc.window,
-                cyc.l_r,
-                cyc.wheelbase,
-                half_w,
-                cyc.discs.offsets,
-                self.weights,
-                cyc.obstacles,
-                homotopy_params(g, cyc.predictions, lay),
-            )
+            if self.legacy:
+                params = lay.pack(
+                    cyc.window,
+                    cyc.l_r,
+                    cyc.wheelbase,
+                    half_w,
+                    cyc.discs.offsets,
+                    self.weights,
+                    cyc.obstacles,
+                    homotopy_params(g, cyc.predictions, lay),
+                )
+            else:  # the cycle's parameters (packed once, `prepare`) with this path's half-spaces
+                params = cyc.params.copy()
+                params[lay.np - lay.n_hom :] = homotopy_params(g, cyc.predictions, lay).ravel()
             same = (
                 self.slot_label.get(slot) == g.label
                 and slot in self.slot_plan

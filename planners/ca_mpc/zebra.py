@@ -39,6 +39,7 @@ from hdmap.polyline import project_on_polyline
 from v2x.plan import Crossing, ObjectClass, PlanRequest
 
 from .predict import Prediction
+from .spline import project_on_reference
 
 CREEP_DECEL = 2.0
 """A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
@@ -181,6 +182,11 @@ def _ahead(walkers: list[Prediction], ref, s_front: float) -> list[Prediction]:
     reference."""
     if not walkers:
         return walkers
+    if not LEGACY:
+        s, _ = project_on_reference(
+            ref, [float(p.mu[0, 0]) for p in walkers], [float(p.mu[0, 1]) for p in walkers]
+        )
+        return [p for p, sk in zip(walkers, s, strict=True) if sk > s_front]
     s, _ = project_on_polyline(
         ref.x,
         ref.y,
@@ -385,7 +391,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
     s_all = d_all = None
     if proj.size:
         s_all, d_all = np.empty(px.size), np.empty(px.size)
-        s_all[proj], d_all[proj] = project_on_polyline(ref.x, ref.y, ref.s, px[proj], py[proj])
+        s_all[proj], d_all[proj] = project_on_reference(ref, px[proj], py[proj])
     heading = None
     out = []
     for i, p in enumerate(walkers):
