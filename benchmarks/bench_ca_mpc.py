@@ -24,7 +24,8 @@ Before and after issue 22, same run (`--baseline`, on by default; `--no-baseline
 (`CaMpcPlanner(legacy=True)`: the cycle prepared twice, the warm start and the rollout computed
 again where reused, the parameters converted to CasADi per call, the nlpsol called with a
 dict; built under `problem.QP_LEGACY`: hpipm's iteration cap 30 and the multipliers
-warm-started whatever their size; `predict.LEGACY`: a track at a time), and T-MPC once more as
+warm-started whatever their size; the `LEGACY` switches of `LEGACY_MODULES`: the predictions a
+track at a time, the cycle's projections, zebra rules and rollouts as before), and T-MPC once more as
 before (`TMpcPlanner(legacy=True)`: one worker process per local planner, 5 on this machine's
 cores, each solver with `problem.QP_LEGACY`, and the guidance a candidate at a time,
 `guidance.LEGACY`) beside the shared pool of as many workers as cores. Both print CPU-time
@@ -58,11 +59,18 @@ from cosim.features.vru.variants import zebra_variants
 from cosim.links import InProcessLink, with_planner_time
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
-from planners.ca_mpc import guidance, predict, problem
+from planners.ca_mpc import cycle, guidance, predict, problem, rollout, spline, zebra
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
+
+LEGACY_MODULES = (guidance, predict, cycle, spline, zebra, rollout)
+"""The modules whose `LEGACY` switch the "before" planner plans with (the code before issue 22:
+the guidance a candidate at a time, the predictions a track at a time, and the work outside the
+solver before it: `prepare`'s projections, radii, obstacle distances, median and gradient one
+by one; the zebra rules' polygons built per call and their walkers one at a time; the rollouts
+converted to and from CasADi's DM and the sampler in the virtual machine)."""
 
 URBAN = True
 """Plan at the request's target speed, as urban-vru's scenario.toml sets (`v_ref_from_target`;
@@ -110,14 +118,16 @@ class _Paired(InProcessLink):
         self.k += 1
         outs = {}
         for name, planner in order:
-            guidance.LEGACY = predict.LEGACY = name == "before"
+            for m in LEGACY_MODULES:
+                m.LEGACY = name == "before"
             try:
                 t0, c0 = time.perf_counter(), time.process_time()
                 outs[name] = planner.plan(req)
                 self.rec[name]["cpu"].append(time.process_time() - c0)
                 self.rec[name]["wall"].append(time.perf_counter() - t0)
             finally:
-                guidance.LEGACY = predict.LEGACY = False
+                for m in LEGACY_MODULES:
+                    m.LEGACY = False
         a, b = outs["after"], outs["before"]
         same = all(np.array_equal(getattr(a, f), getattr(b, f)) for f in TRAJECTORY_FIELDS)
         same = same and np.array_equal(a.controls["steer"], b.controls["steer"])
@@ -356,7 +366,7 @@ def main(argv=None) -> int:
         print(
             f"\none local planner ({default_name}), before / after issue 22, paired: both plan "
             f"every request of the same closed loop, in alternating order (before = "
-            f"CaMpcPlanner(legacy=True), predict.LEGACY, problem.QP_LEGACY); load average "
+            f"CaMpcPlanner(legacy=True), the LEGACY switches, problem.QP_LEGACY); load average "
             f"{os.getloadavg()[0]:.1f}; identical trajectories in {sum(same)} of {len(same)} "
             f"cycles; collisions {rec['collisions']}, failed cycles {rec['failed']}:"
         )
