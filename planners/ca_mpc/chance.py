@@ -14,12 +14,14 @@ floats and CasADi symbols alike.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 from scipy.special import erfinv
 
 
+@lru_cache(maxsize=32)
 def erfinv_factor(epsilon: float) -> float:
-    """erfinv(1 - 2 epsilon) [-]; 1.1631 for epsilon = 0.05."""
+    """erfinv(1 - 2 epsilon) [-]; 1.1631 for epsilon = 0.05 (kept per epsilon: every cycle asks)."""
     if not 0.0 < epsilon < 0.5:
         raise ValueError(f"epsilon must be in (0, 0.5), got {epsilon}")
     return float(erfinv(1.0 - 2.0 * epsilon))

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -91,6 +92,14 @@ class Cycle:
     stop point (or as far as a stop at 5 m/s^2 takes the car) [m]."""
     zebra: "ZebraStop | None" = None
     """The zebra stop of this cycle, if any."""
+
+
+@lru_cache(maxsize=32)
+def _cover(length: float, width: float, cog_to_front: float, n: int) -> VehicleDiscs:
+    """`VehicleDiscs.cover`, made once per vehicle (its offsets read-only)."""
+    discs = VehicleDiscs.cover(length, width, cog_to_front, n)
+    discs.offsets.flags.writeable = False
+    return discs
 
 
 def reference_top(request: PlanRequest, cfg: CaMpcSettings) -> float:
@@ -214,7 +223,10 @@ def prepare(
     window = fit_window(
         ref.s, ref.x, ref.y, ref.heading, b_left, b_right, v_ref, s0 - 2.0, reach, cfg.n_segments
     )
-    discs = VehicleDiscs.cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
+    if LEGACY:
+        discs = VehicleDiscs.cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
+    else:
+        discs = _cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
     s_stop = ref.route_length - ego.cog_to_front - cfg.stop_margin
     chosen = select_obstacles(request, predictions, nominal_xy, cfg, s0)
     obstacles = layout.empty_obstacles()

@@ -36,6 +36,7 @@ from hdmap.geometry import smoothstep
 from .cycle import Cycle
 from .predict import Prediction
 from .settings import CaMpcSettings, TMpcSettings
+from .spline import interp
 
 LATERAL_TIME = 3.0
 """Time the guidance paths take to reach their lateral offset [s]."""
@@ -88,10 +89,10 @@ def _frenet(cycle: Cycle, x, y):
 def _to_xy(cycle: Cycle, s, d):
     s_end = cycle.s_ref[-1]
     sc = np.minimum(s, s_end)
-    h = np.interp(sc, cycle.s_ref, cycle.heading_ref)
+    h = interp(sc, cycle.s_ref, cycle.heading_ref)
     extra = np.maximum(s - s_end, 0.0)
-    x = np.interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - d * np.sin(h)
-    y = np.interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
+    x = interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - d * np.sin(h)
+    y = interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
     return np.stack([x, y], axis=1)
 
 
@@ -225,7 +226,7 @@ def candidates(
     sp = np.empty((nf, n + 1))
     v[:, 0], sp[:, 0] = v0, s0
     for k in range(n):  # every speed profile's step k at once
-        vt = factors * np.interp(sp[:, k], cycle.s_ref, cycle.v_ref)
+        vt = factors * interp(sp[:, k], cycle.s_ref, cycle.v_ref)
         a = np.minimum(np.maximum((vt - v[:, k]) / 1.0, -DECEL), ACCEL)
         v[:, k + 1] = np.maximum(v[:, k] + a * dt, 0.0)
         sp[:, k + 1] = sp[:, k] + 0.5 * (v[:, k] + v[:, k + 1]) * dt
@@ -240,7 +241,7 @@ def candidates(
     for pr in cycle.predictions:
         gap = np.hypot(xy_all[:, :, 0] - pr.mu[:, 0], xy_all[:, :, 1] - pr.mu[:, 1])
         free &= ~np.any(gap[:, 1:] < pr.radius + disc_radius, axis=1)
-    v_ref = np.interp(s_all, cycle.s_ref, cycle.v_ref)
+    v_ref = interp(s_all, cycle.s_ref, cycle.v_ref)
     sigs = classify_many(cycle, s_all, d_all, cycle.predictions)
     # row means: each row reduced on its own, as np.mean of the row (contiguous rows)
     costs = np.mean((v_all - v_ref) ** 2, axis=1) + 0.5 * np.mean(d_all**2, axis=1)

@@ -19,6 +19,7 @@ from . import model
 from .cycle import Cycle
 from .problem import Layout, LocalSolver, SolveResult
 from .rollout import sample_rollout
+from .spline import interp
 
 LAM_WARM_MAX = 1.0e6
 """Largest multiplier a warm start reuses (issue 22). EXP1's multipliers are of order 1-10; a
@@ -77,19 +78,12 @@ def profile_guess(
     s = cycle.x_init[6] + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * cfg.dt)])
     d = np.asarray(offsets, dtype=float)
     s_end = cycle.s_ref[-1]
-    h = np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.heading_ref)
+    sc = np.minimum(s, s_end)
+    h = interp(sc, cycle.s_ref, cycle.heading_ref)
     extra = np.maximum(s - s_end, 0.0)
     xs = np.zeros((n + 1, model.NX))
-    xs[:, 0] = (
-        np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.x_ref)
-        + extra * np.cos(h)
-        - d * np.sin(h)
-    )
-    xs[:, 1] = (
-        np.interp(np.minimum(s, s_end), cycle.s_ref, cycle.y_ref)
-        + extra * np.sin(h)
-        + d * np.cos(h)
-    )
+    xs[:, 0] = interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - d * np.sin(h)
+    xs[:, 1] = interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
     xs[:, 2] = h
     xs[:, 3] = v
     xs[:, 4] = np.concatenate([np.diff(v) / cfg.dt, [0.0]])
@@ -137,9 +131,9 @@ class LocalPlanner:
         n = cfg.horizon_steps
         tk = prev.t + cfg.dt * np.arange(n + 1)
         tn = cycle.t + cfg.dt * np.arange(n + 1)
-        xs = np.stack([np.interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
+        xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
         us = np.stack(
-            [np.interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
+            [interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
         )
         xs[0] = cycle.x_init
         shift = cycle.t - prev.t

@@ -51,6 +51,20 @@ def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.nda
     return np.stack([p0, m0, c, d], axis=-1)
 
 
+try:  # the C function np.interp calls for real values
+    from numpy._core.multiarray import interp as _c_interp
+except ImportError:  # pragma: no cover - another numpy layout: np.interp itself
+    _c_interp = None
+
+
+def interp(x, xp, fp):
+    """`np.interp(x, xp, fp)` of real values: the same C function without the wrapper's checks
+    (`LEGACY`: np.interp)."""
+    if LEGACY or _c_interp is None:
+        return np.interp(x, xp, fp)
+    return _c_interp(x, xp, fp, None, None)
+
+
 LEGACY = False
 """`fit_window` with `np.gradient` (before issue 22's work outside the solver; the same
 numbers as `gradient`): the benchmark's baseline."""
@@ -96,11 +110,11 @@ def fit_window(
     h_end = float(heading_ref[-1])
     inside = np.minimum(knots, s_end)
     beyond = np.maximum(knots - s_end, 0.0)
-    head = np.interp(inside, s_ref, heading_ref)
-    xk = np.interp(inside, s_ref, x_ref) + beyond * np.cos(h_end)
-    yk = np.interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
+    head = interp(inside, s_ref, heading_ref)
+    xk = interp(inside, s_ref, x_ref) + beyond * np.cos(h_end)
+    yk = interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
     # the five channels in one call each (elementwise the same as channel by channel)
-    vals = np.stack([np.interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
+    vals = np.stack([interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
     if knots.size <= 2:
         slopes = np.zeros_like(vals)
     elif LEGACY:
