@@ -186,6 +186,8 @@ def classify_many(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions) -> li
     m = s.shape[0]
     b_l, b_r = road_bounds(cycle)
     frenet = obstacles_frenet(cycle, predictions)
+    if frenet and len({so.shape for so, _ in frenet}) == 1:
+        return _classify_all(s, d, predictions, frenet, b_l, b_r)
     rows = np.arange(m)
     cols = []
     for pr, (so, do) in zip(predictions, frenet):
@@ -205,6 +207,33 @@ def classify_many(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions) -> li
         col = np.where(crosses, order, col)
         cols.append(np.where(on_road, col, "clear").tolist())
     return [tuple(c[i] for c in cols) for i in range(m)]
+
+
+_CLASSES = ("clear", "short", "left", "right", "before", "after")
+
+
+def _classify_all(s, d, predictions, frenet, b_l: float, b_r: float) -> list[tuple[str, ...]]:
+    """`classify_many` of every obstacle at once: (paths, obstacles, stages) arrays of the same
+    numbers and comparisons, the classes as codes into `_CLASSES` until the end."""
+    so = np.stack([f[0] for f in frenet])  # (P, N+1)
+    do = np.stack([f[1] for f in frenet])
+    radius = np.array([pr.radius for pr in predictions], dtype=float)[:, None]
+    s3, d3 = s[:, None, :], d[:, None, :]  # (M, 1, N+1)
+    on_road = np.any((do < b_l + radius) & (do > -b_r - radius) & (so > s3[:, :, :1] - 5.0), axis=2)
+    sign = np.sign(do - d3)
+    flips = sign != sign[:, :, :1]
+    crosses = (abs(do[:, -1] - do[:, 0]) > CROSSING_MOTION) & np.any(flips, axis=2)
+    kc = np.argmax(flips, axis=2)[:, :, None]  # the first flip (where there is one)
+    ds = s3 - so
+    short = np.all(ds < 0.0, axis=2)
+    k = np.argmin(np.abs(ds), axis=2)[:, :, None]
+    pk = np.arange(so.shape[0])[None, :, None]
+    left = np.take_along_axis(d3, k, axis=2) > do[pk, k]  # d[m, k] > do[p, k]
+    before = np.take_along_axis(s3, kc, axis=2) > so[pk, kc]
+    code = np.where(short, 1, np.where(left[:, :, 0], 2, 3))
+    code = np.where(crosses, np.where(before[:, :, 0], 4, 5), code)
+    code = np.where(on_road, code, 0)
+    return [tuple(_CLASSES[c] for c in row) for row in code.tolist()]
 
 
 def candidates(
