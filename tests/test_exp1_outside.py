@@ -260,3 +260,18 @@ def test_tmpc_shared_parameters_plan_the_same_bit_for_bit():
             (c.slot, c.label, c.score) for c in new.last_candidates
         ]
     assert len(new.last_candidates) >= 2
+
+
+def test_curvature_preview_by_doubling_windows_is_the_sliding_maximum():
+    """`cycle._max_ahead` (windows doubling in width) is the sliding window's max of the
+    padded curvatures, nan included, for every size and width."""
+    rng = np.random.default_rng(5)
+    for n in range(1, 30):
+        for width in range(1, 36):
+            a = np.abs(rng.normal(size=n))
+            if n > 4 and width % 5 == 0:
+                a[rng.integers(n)] = np.nan
+            pad = np.concatenate([a, np.full(width - 1, -np.inf)])
+            want = np.lib.stride_tricks.sliding_window_view(pad, width).max(axis=1)
+            got = cycle_module._max_ahead(a, width)
+            assert got.shape == want.shape and np.array_equal(got, want, equal_nan=True)

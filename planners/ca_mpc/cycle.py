@@ -127,7 +127,9 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     # the largest curvature of the samples i .. i + span (those there are): one sliding
     # window (a max is exact: the same numbers as shifting one sample at a time)
     span = min(max(int(math.ceil(look / max(ds, 1e-3))), 1), max(k_abs.size - 1, 0))
-    if span > 0:
+    if span > 0 and not LEGACY:
+        k_ahead = _max_ahead(k_abs, span + 1)
+    elif span > 0:
         padded = np.concatenate([k_abs, np.full(span, -np.inf)])
         k_ahead = np.lib.stride_tricks.sliding_window_view(padded, span + 1).max(axis=1)
     else:
@@ -136,6 +138,26 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
     return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+
+
+def _max_ahead(a: np.ndarray, width: int) -> np.ndarray:
+    """max(a[i : i + width]) for every i (the samples there are): maxima of windows doubling
+    in width, then of two overlapping ones (a max is exact: the numbers of a sliding window's
+    max, nan where one is in the window)."""
+    m = a.copy()
+    w = 1
+    while 2 * w <= width:
+        # m[i] = max(a[i : i + 2 w]); past the end the shorter windows stay as they are
+        if w < m.size:
+            np.maximum(m[:-w], m[w:], out=m[:-w])
+        w *= 2
+    if w < width:  # two windows of w cover [i, i + width)
+        r = width - w
+        if r < m.size:
+            out = m.copy()
+            np.maximum(m[:-r], m[r:], out=out[:-r])
+            return out
+    return m
 
 
 def _median(a: np.ndarray) -> float:
@@ -232,13 +254,23 @@ def prepare(
     obstacles = layout.empty_obstacles()
     kfac = erfinv_factor(cfg.epsilon)
     tau = cfg.dt * np.arange(cfg.horizon_steps + 1)
-    now = _radii_now(x_init, discs, chosen, kfac) if not LEGACY and chosen else None
-    for j, pr in enumerate(chosen):
-        obstacles[:, j, 0:2] = pr.mu
-        r_full = pr.radius + discs.radius + cfg.obstacle_margin
-        r_now = now[j] if now is not None else _radius_now(x_init, discs, pr, kfac)
-        obstacles[:, j, 2] = np.minimum(r_full, r_now + cfg.radius_recovery * tau)
-        obstacles[:, j, 3:6] = pr.sigma
+    if LEGACY:
+        for j, pr in enumerate(chosen):
+            obstacles[:, j, 0:2] = pr.mu
+            r_full = pr.radius + discs.radius + cfg.obstacle_margin
+            obstacles[:, j, 2] = np.minimum(
+                r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
+            )
+            obstacles[:, j, 3:6] = pr.sigma
+    elif chosen:  # every chosen obstacle at once (element by element the same numbers)
+        k = len(chosen)
+        now = np.array(_radii_now(x_init, discs, chosen, kfac))[:, None]
+        r_full = (np.array([pr.radius for pr in chosen]) + discs.radius + cfg.obstacle_margin)[
+            :, None
+        ]
+        obstacles[:, :k, 0:2] = np.stack([pr.mu for pr in chosen], axis=1)
+        obstacles[:, :k, 2] = np.minimum(r_full, now + cfg.radius_recovery * tau).T
+        obstacles[:, :k, 3:6] = np.stack([pr.sigma for pr in chosen], axis=1)
     s_max = max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1)
     if zebra is not None:  # never beyond the stop line, unless braking at 5 m/s^2 would be
         s_max = min(s_max, max(zebra.s_cog, s0 + x_init[3] ** 2 / 10.0 + 0.1))

@@ -229,23 +229,20 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
     (tracks, N+1) arrays (the speeds and directions per track as before, with `math`)."""
     if not tracks:
         return []
-    col = lambda vals: np.array(vals, dtype=float)[:, None]  # noqa: E731
-    h = col([max(t - tr.t, 0.0) for tr in tracks]) + tau
-    mu = np.stack(
-        [
-            col([tr.x for tr in tracks]) + col([tr.vx for tr in tracks]) * h,
-            col([tr.y for tr in tracks]) + col([tr.vy for tr in tracks]) * h,
-        ],
-        axis=2,
-    )
-    static = np.array([tr.cls is ObjectClass.STATIC for tr in tracks])[:, None]
-    cs = []
-    for tr in tracks:
+    rows = []
+    for tr in tracks:  # per track: (age, x, vx, y, vy, direction, static, moving)
         speed = math.hypot(tr.vx, tr.vy)
-        moving = tr.cls is not ObjectClass.STATIC and speed > 0.2
-        cs.append((tr.vx / speed, tr.vy / speed, True) if moving else (1.0, 0.0, False))
-    c, s = col([a for a, _, _ in cs]), col([b for _, b, _ in cs])
-    moving = np.array([m for _, _, m in cs])[:, None]
+        static = tr.cls is ObjectClass.STATIC
+        go = not static and speed > 0.2
+        c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
+        rows.append((max(t - tr.t, 0.0), tr.x, tr.vx, tr.y, tr.vy, c, s, static, go))
+    tab = np.array(rows, dtype=float)  # the columns: the numbers of the lists before
+    h = tab[:, 0:1] + tau
+    mu = np.empty((len(tracks), tau.size, 2))
+    mu[:, :, 0] = tab[:, 1:2] + tab[:, 2:3] * h
+    mu[:, :, 1] = tab[:, 3:4] + tab[:, 4:5] * h
+    c, s = tab[:, 5:6], tab[:, 6:7]
+    static, moving = tab[:, 7:8] > 0.0, tab[:, 8:9] > 0.0
     cross = np.minimum((sigma_speed * h) ** 2, sigma_max**2)
     along = np.where(moving, np.minimum((sigma_along * h) ** 2, sigma_along_max**2), cross)
     zero = np.zeros_like(h)
