@@ -251,14 +251,16 @@ def candidates(
     offsets = _lateral_offsets(tcfg, (b_l, b_r), half_width)
     factors = np.asarray(tcfg.speed_factors, dtype=float)
     nf, no = factors.size, len(offsets)
-    v = np.empty((nf, n + 1))
-    sp = np.empty((nf, n + 1))
-    v[:, 0], sp[:, 0] = v0, s0
+    vt_, st_ = np.empty((n + 1, nf)), np.empty((n + 1, nf))  # stage-major: contiguous steps
+    vt_[0], st_[0] = v0, s0
+    s_ref, v_ref_s = cycle.s_ref, cycle.v_ref
     for k in range(n):  # every speed profile's step k at once
-        vt = factors * interp(sp[:, k], cycle.s_ref, cycle.v_ref)
-        a = np.minimum(np.maximum((vt - v[:, k]) / 1.0, -DECEL), ACCEL)
-        v[:, k + 1] = np.maximum(v[:, k] + a * dt, 0.0)
-        sp[:, k + 1] = sp[:, k] + 0.5 * (v[:, k] + v[:, k + 1]) * dt
+        vk, sk = vt_[k], st_[k]
+        a = np.minimum(np.maximum(factors * interp(sk, s_ref, v_ref_s) - vk, -DECEL), ACCEL)
+        vn = vt_[k + 1]
+        np.maximum(vk + a * dt, 0.0, out=vn)
+        st_[k + 1] = sk + 0.5 * (vk + vn) * dt
+    v, sp = vt_.T, st_.T
     blend = smoothstep(tau / LATERAL_TIME)
     dd = np.stack([d0 + (off - d0) * blend for off in offsets])  # (no, N+1)
     # candidate i = (factor i // no, offset i % no), as the loops of the legacy order

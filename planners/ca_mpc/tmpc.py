@@ -55,6 +55,7 @@ from .planner import PlannerStats, emergency_trajectory, trajectory_from, yield_
 from .predict import ObstacleTracker, predict_for
 from .problem import Layout, LocalSolver
 from .settings import CaMpcSettings, CaMpcWeights, TMpcSettings
+from .spline import interp
 
 UNGUIDED = "unguided"
 
@@ -415,7 +416,7 @@ class TMpcPlanner(Planner):
                 tk = plan.t + self.settings.dt * np.arange(plan.states.shape[0])
                 tn = cyc.t + self.settings.dt * np.arange(plan.states.shape[0])
                 xs = np.stack(
-                    [np.interp(tn, tk, plan.states[:, i]) for i in range(plan.states.shape[1])],
+                    [interp(tn, tk, plan.states[:, i]) for i in range(plan.states.shape[1])],
                     axis=1,
                 )
                 xs[0, :2] = cyc.x_init[:2]
@@ -438,7 +439,7 @@ class TMpcPlanner(Planner):
         if nominal is not None:  # the executed plan, re-timed: a stage is dt, a cycle less
             shift = request.t - next(p.t for p in self.slot_plan.values())
             tk = cfg.dt * np.arange(cfg.horizon_steps + 1)
-            nominal = np.stack([np.interp(tk + shift, tk, nominal[:, i]) for i in range(2)], axis=1)
+            nominal = np.stack([interp(tk + shift, tk, nominal[:, i]) for i in range(2)], axis=1)
         return prepare(request, cfg, self.weights, self.layout, preds, nominal)
 
     def _assign(self, paths: list[GuidancePath]) -> dict[int, GuidancePath | None]:
