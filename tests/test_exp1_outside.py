@@ -146,6 +146,9 @@ def test_sampler_through_the_compiled_step_equals_the_unrolled_function(seed):
         )
         assert new.shape == (n * sub + 1, 7)
         assert np.array_equal(old, new)
+        if (n, sub) == (35, 2):  # the planner's size: the loop compiled too
+            got = sample_rollout(x0, inputs, 0.2, sub, 1.651, 2.701, w.knots, w.coeffs, True)
+            assert np.array_equal(old, got)
 
 
 def test_cycle_planner_past_a_zebra_plans_the_same_bit_for_bit():

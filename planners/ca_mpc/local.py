@@ -188,7 +188,15 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
     sub = max(int(round(dt / output_dt)), 1)
     w = cycle.window
     states = sample_rollout(
-        plan.states[0], plan.inputs[:, :2], dt, sub, cycle.l_r, cycle.wheelbase, w.knots, w.coeffs
+        plan.states[0],
+        plan.inputs[:, :2],
+        dt,
+        sub,
+        cycle.l_r,
+        cycle.wheelbase,
+        w.knots,
+        w.coeffs,
+        whole=True,
     )
     beta = np.arctan(cycle.l_r / cycle.wheelbase * np.tan(states[:, 5]))
     return {

@@ -211,15 +211,24 @@ def _compiled_step(n_segments: int) -> ca.Function:
 
 
 @lru_cache(maxsize=16)
-def _fast_sampler(n_segments: int, n_samples: int) -> _Buffered:
-    """`_sampler` as a `mapaccum` of the compiled step, through its zero-copy buffer."""
-    f = _compiled_step(n_segments)
+def _fast_sampler(n_segments: int, n_samples: int, whole: bool = False) -> _Buffered:
+    """`_sampler` as a `mapaccum` of the compiled step, through its zero-copy buffer; `whole`:
+    the mapaccum itself compiled (its loop in C; one library per number of samples, so for
+    the planner's own trajectory, `plan_samples`)."""
+    f = _step(n_segments) if whole else _compiled_step(n_segments)
     acc = f.mapaccum("ca_mpc_sample_steps", n_samples)
     z = ca.MX.sym("z", model.NX)
     us = ca.MX.sym("us", 2, n_samples)
     rest = [ca.MX.sym(f.name_in(i), f.size1_in(i)) for i in range(2, f.n_in())]
     out = acc(z, us, *[ca.repmat(r, 1, n_samples) for r in rest])
-    return _Buffered(ca.Function("ca_mpc_sample_rollout_acc", [z, us, *rest], [out]))
+    fn = ca.Function(f"ca_mpc_sample_rollout_{n_samples}", [z, us, *rest], [out])
+    if whole:
+        from ..stagewise import compiled
+
+        fn, ok = compiled(fn)
+        if not ok:  # no compiler: the mapaccum of the (virtual machine's) step
+            return _fast_sampler(n_segments, n_samples)
+    return _Buffered(fn)
 
 
 _FAST_LOCK = threading.Lock()
@@ -227,10 +236,19 @@ _FAST_LOCK = threading.Lock()
 
 
 def sample_rollout(
-    x0, inputs, dt: float, substeps: int, l_r: float, wheelbase: float, knots, coeffs
+    x0,
+    inputs,
+    dt: float,
+    substeps: int,
+    l_r: float,
+    wheelbase: float,
+    knots,
+    coeffs,
+    whole: bool = False,
 ) -> np.ndarray:
     """`model.rollout` in one call: states at every dt / substeps of the inputs (N, >= 2) held
-    per stage, (N substeps + 1, 7)."""
+    per stage, (N substeps + 1, 7). `whole`: its loop compiled too (`_fast_sampler`; a
+    library per number of samples, built once: for a size called every cycle)."""
     inputs = np.asarray(inputs, dtype=float)[:, :2]
     knots = np.asarray(knots, dtype=float)
     n_seg = knots.size - 1
@@ -239,7 +257,7 @@ def sample_rollout(
     if n_samples == 0:
         return x0.reshape(1, -1).copy()
     if not LEGACY:
-        fast = _fast_sampler(n_seg, n_samples)
+        fast = _fast_sampler(n_seg, n_samples, whole)
         us = np.repeat(inputs, substeps, axis=0).ravel()  # column by column of its transpose
         cx = np.asarray(coeffs["x"], dtype=float).ravel()
         cy = np.asarray(coeffs["y"], dtype=float).ravel()
