@@ -50,7 +50,7 @@ from ..mpcc import _Buffered
 from ..stagewise import StageDerivatives
 from . import model, spline
 from .chance import erfinv_factor
-from .rollout import StageRollout
+from .rollout import StageRollout, build_sampler
 from .settings import WEIGHT_NAMES, CaMpcSettings
 
 OBS_FIELDS = 6
@@ -364,6 +364,7 @@ class LocalSolver:
         self._rollout = StageRollout(
             self._step, n, self._rows, stage, lay, compile=cfg.codegen, terminal=terminal
         )
+        build_sampler(cfg)  # the returned trajectory's rollout, compiled with the planner
         opts = self._solver_options(equality)
         self.compiled = False
         """The NLP and its derivatives come from compiled stage functions (`stagewise`)."""

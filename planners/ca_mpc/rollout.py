@@ -231,6 +231,14 @@ def _fast_sampler(n_segments: int, n_samples: int, whole: bool = False) -> _Buff
     return _Buffered(fn)
 
 
+def build_sampler(cfg) -> None:
+    """Build (or load) the compiled sampler of a planner's trajectory (`plan_samples`: the
+    horizon's stages split every `output_dt`) now, with the planner, rather than in its first
+    cycle: a cold cache compiles for a second or two."""
+    sub = max(int(round(cfg.dt / cfg.output_dt)), 1)
+    _fast_sampler(cfg.n_segments, cfg.horizon_steps * sub, True)
+
+
 _FAST_LOCK = threading.Lock()
 """The module's buffers are shared: one call at a time (planners on several threads)."""
 

@@ -54,6 +54,7 @@ from .local import LocalPlan, LocalPlanner, profile_guess
 from .planner import PlannerStats, emergency_trajectory, trajectory_from, yield_guess
 from .predict import ObstacleTracker, predict_for
 from .problem import Layout, LocalSolver
+from .rollout import build_sampler
 from .settings import CaMpcSettings, CaMpcWeights, TMpcSettings
 from .spline import interp
 
@@ -367,6 +368,7 @@ class TMpcPlanner(Planner):
         self.weights = weights or CaMpcWeights()
         self.tmpc = tmpc or TMpcSettings()
         self.layout = Layout(self.settings)
+        build_sampler(self.settings)  # the executed plan's rollout (`trajectory_from`), here
         self.n_slots = self.tmpc.n_guided + (1 if self.tmpc.unguided else 0)
         self.legacy = legacy
         """Before issue 22 (the benchmark's baseline): one worker process per local planner
