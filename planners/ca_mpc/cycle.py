@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -38,8 +39,12 @@ from .chance import erfinv_factor
 from .predict import Prediction
 from .problem import Layout
 from .settings import CaMpcSettings, CaMpcWeights
-from .spline import SplineWindow, fit_window
+from .spline import SplineWindow, fit_window, project_on_reference
 from .zebra import ZebraStop, zebra_stop
+
+LEGACY = False
+"""`prepare` as before issue 22's work outside the solver: the benchmark's baseline, the same
+cycle."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,14 @@ class Cycle:
     """The zebra stop of this cycle, if any."""
 
 
+@lru_cache(maxsize=32)
+def _cover(length: float, width: float, cog_to_front: float, n: int) -> VehicleDiscs:
+    """`VehicleDiscs.cover`, made once per vehicle (its offsets read-only)."""
+    discs = VehicleDiscs.cover(length, width, cog_to_front, n)
+    discs.offsets.flags.writeable = False
+    return discs
+
+
 def reference_top(request: PlanRequest, cfg: CaMpcSettings) -> float:
     """The top of the adaptive reference velocity [m/s]: Table 1's v_ref (`cfg.v_ref`, 2.5 m/s)
     capped by the request's target speed, or the target speed with `cfg.v_ref_from_target`."""
@@ -103,13 +116,20 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     within 2.5 s + 5 m ahead, and by braking at a_stop to the route's end."""
     ref = request.reference
     v_top = reference_top(request, cfg)
-    ds = float(np.median(np.diff(ref.s))) if ref.s.size > 1 else 1.0
+    if ref.s.size <= 1:
+        ds = 1.0
+    elif LEGACY:
+        ds = float(np.median(np.diff(ref.s)))
+    else:
+        ds = _median(np.diff(ref.s))
     look = 2.5 * v_top + 5.0
     k_abs = np.abs(ref.curvature)
     # the largest curvature of the samples i .. i + span (those there are): one sliding
     # window (a max is exact: the same numbers as shifting one sample at a time)
     span = min(max(int(math.ceil(look / max(ds, 1e-3))), 1), max(k_abs.size - 1, 0))
-    if span > 0:
+    if span > 0 and not LEGACY:
+        k_ahead = _max_ahead(k_abs, span + 1)
+    elif span > 0:
         padded = np.concatenate([k_abs, np.full(span, -np.inf)])
         k_ahead = np.lib.stride_tricks.sliding_window_view(padded, span + 1).max(axis=1)
     else:
@@ -118,6 +138,37 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
     return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+
+
+def _max_ahead(a: np.ndarray, width: int) -> np.ndarray:
+    """max(a[i : i + width]) for every i (the samples there are): maxima of windows doubling
+    in width, then of two overlapping ones (a max is exact: the numbers of a sliding window's
+    max, nan where one is in the window)."""
+    m = a.copy()
+    w = 1
+    while 2 * w <= width:
+        # m[i] = max(a[i : i + 2 w]); past the end the shorter windows stay as they are
+        if w < m.size:
+            np.maximum(m[:-w], m[w:], out=m[:-w])
+        w *= 2
+    if w < width:  # two windows of w cover [i, i + width)
+        r = width - w
+        if r < m.size:
+            out = m.copy()
+            np.maximum(m[:-r], m[r:], out=out[:-r])
+            return out
+    return m
+
+
+def _median(a: np.ndarray) -> float:
+    """`np.median` of a 1-d array, bit for bit (the middle of the sorted values, or the mean
+    of the two middle ones as numpy takes it, (a + b) / 2; nan if any is), without its
+    overhead."""
+    srt = np.sort(a)
+    if np.isnan(srt[-1]):
+        return float("nan")
+    k = srt.size // 2
+    return float(srt[k]) if srt.size % 2 else float((srt[k - 1] + srt[k]) / 2.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +189,10 @@ class Frame:
 def frame(request: PlanRequest, cfg: CaMpcSettings) -> Frame:
     """The ego on the reference: its initial state (x, y, psi, v, a, delta, s) and offset."""
     ref, ego = request.reference, request.ego
-    (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+    if LEGACY:
+        (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
+    else:
+        (s0,), (d0,) = project_on_reference(ref, [ego.x], [ego.y])
     s0, d0 = float(s0), float(d0)
     x_init = np.array(
         [
@@ -168,6 +222,12 @@ def prepare(
     the cycle is prepared once), or None. `committed`: the near edge's arc length of the crossing
     the car has committed to clear (`zebra.commit_state`), or None."""
     ref, ego = request.reference, request.ego
+    if not LEGACY and predictions:  # the ego and every prediction now, in one projection
+        project_on_reference(
+            ref,
+            [ego.x] + [pr.mu[0, 0] for pr in predictions],
+            [ego.y] + [pr.mu[0, 1] for pr in predictions],
+        )
     fr = frame(request, cfg)
     s0, d0, x_init = float(fr.x_init[6]), fr.d0, fr.x_init
     if callable(nominal_xy):
@@ -185,19 +245,32 @@ def prepare(
     window = fit_window(
         ref.s, ref.x, ref.y, ref.heading, b_left, b_right, v_ref, s0 - 2.0, reach, cfg.n_segments
     )
-    discs = VehicleDiscs.cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
+    if LEGACY:
+        discs = VehicleDiscs.cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
+    else:
+        discs = _cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
     s_stop = ref.route_length - ego.cog_to_front - cfg.stop_margin
     chosen = select_obstacles(request, predictions, nominal_xy, cfg, s0)
     obstacles = layout.empty_obstacles()
     kfac = erfinv_factor(cfg.epsilon)
     tau = cfg.dt * np.arange(cfg.horizon_steps + 1)
-    for j, pr in enumerate(chosen):
-        obstacles[:, j, 0:2] = pr.mu
-        r_full = pr.radius + discs.radius + cfg.obstacle_margin
-        obstacles[:, j, 2] = np.minimum(
-            r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
-        )
-        obstacles[:, j, 3:6] = pr.sigma
+    if LEGACY:
+        for j, pr in enumerate(chosen):
+            obstacles[:, j, 0:2] = pr.mu
+            r_full = pr.radius + discs.radius + cfg.obstacle_margin
+            obstacles[:, j, 2] = np.minimum(
+                r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
+            )
+            obstacles[:, j, 3:6] = pr.sigma
+    elif chosen:  # every chosen obstacle at once (element by element the same numbers)
+        k = len(chosen)
+        now = np.array(_radii_now(x_init, discs, chosen, kfac))[:, None]
+        r_full = (np.array([pr.radius for pr in chosen]) + discs.radius + cfg.obstacle_margin)[
+            :, None
+        ]
+        obstacles[:, :k, 0:2] = np.stack([pr.mu for pr in chosen], axis=1)
+        obstacles[:, :k, 2] = np.minimum(r_full, now + cfg.radius_recovery * tau).T
+        obstacles[:, :k, 3:6] = np.stack([pr.sigma for pr in chosen], axis=1)
     s_max = max(s_stop + 0.5, s0 + x_init[3] ** 2 / 8.0 + 0.1)
     if zebra is not None:  # never beyond the stop line, unless braking at 5 m/s^2 would be
         s_max = min(s_max, max(zebra.s_cog, s0 + x_init[3] ** 2 / 10.0 + 0.1))
@@ -243,6 +316,20 @@ def _radius_now(x_init: np.ndarray, discs: VehicleDiscs, pr: Prediction, kfac: f
     return float(max(np.min(dist - back) - 0.05, 0.0))
 
 
+def _radii_now(x_init: np.ndarray, discs: VehicleDiscs, preds, kfac: float) -> list[float]:
+    """`_radius_now` of every prediction of `preds` at once (the same expressions on
+    (predictions, discs) arrays: element by element the same numbers)."""
+    mu0 = np.array([pr.mu[0] for pr in preds])
+    s0 = np.array([pr.sigma[0] for pr in preds])
+    cx = (x_init[0] + discs.offsets * math.cos(x_init[2]))[None, :] - mu0[:, 0:1]
+    cy = (x_init[1] + discs.offsets * math.sin(x_init[2]))[None, :] - mu0[:, 1:2]
+    dist = np.hypot(cx, cy)
+    ax, ay = cx / np.maximum(dist, 1e-9), cy / np.maximum(dist, 1e-9)
+    sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
+    back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
+    return [float(max(m - 0.05, 0.0)) for m in np.min(dist - back, axis=1)]
+
+
 def select_obstacles(
     request: PlanRequest,
     predictions: list[Prediction],
@@ -261,9 +348,13 @@ def select_obstacles(
     if not near:
         return []
     # every relevant prediction's first point projected in one call (row by row the same)
-    s_near, d_near = project_on_polyline(
-        ref.x, ref.y, ref.s, [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
-    )
+    px, py = [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
+    if LEGACY:
+        s_near, d_near = project_on_polyline(ref.x, ref.y, ref.s, px, py)
+    else:  # projected with the frame's (`prepare`)
+        s_near, d_near = project_on_reference(ref, px, py)
+    if not LEGACY:
+        return _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear)
     for pr, so, do in zip(near, s_near, d_near):
         if pr.track.cls is ObjectClass.VEHICLE:
             path_heading = float(np.interp(so, ref.s, ref.heading))
@@ -280,6 +371,37 @@ def select_obstacles(
         else:
             dist = math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y)
         scored.append((dist - pr.radius, pr.track.key, pr))
+    scored.sort(key=lambda r: (r[0], r[1]))
+    # slot order by identity, not by distance: a slot keeps its obstacle while it stays chosen
+    return sorted((pr for _, _, pr in scored[: cfg.n_obstacles]), key=lambda pr: pr.track.key)
+
+
+def _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear) -> list[Prediction]:
+    """`select_obstacles`' scoring with every kept prediction's distance to the nominal
+    motion in one call ((predictions, stages) arrays: element by element the same)."""
+    kept = []
+    for pr, so, do in zip(near, s_near, d_near):
+        if pr.track.cls is ObjectClass.VEHICLE:
+            path_heading = float(np.interp(so, ref.s, ref.heading))
+            heading = math.atan2(pr.track.vy, pr.track.vx)
+            moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
+            if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
+                continue  # oncoming, in the other half of the road
+        if so < s_rear:
+            continue  # behind the rear bumper: the follower keeps its distance, not the ego
+        kept.append(pr)
+    if not kept:
+        return []
+    if nominal_xy is not None:
+        mu = np.array([pr.mu for pr in kept])
+        nom = np.asarray(nominal_xy)
+        dists = np.min(np.hypot(mu[:, :, 0] - nom[:, 0], mu[:, :, 1] - nom[:, 1]), axis=1)
+        scored = [(float(d) - pr.radius, pr.track.key, pr) for d, pr in zip(dists, kept)]
+    else:
+        scored = [
+            (math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) - pr.radius, pr.track.key, pr)
+            for pr in kept
+        ]
     scored.sort(key=lambda r: (r[0], r[1]))
     # slot order by identity, not by distance: a slot keeps its obstacle while it stays chosen
     return sorted((pr for _, _, pr in scored[: cfg.n_obstacles]), key=lambda pr: pr.track.key)

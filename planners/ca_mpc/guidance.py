@@ -36,6 +36,7 @@ from hdmap.geometry import smoothstep
 from .cycle import Cycle
 from .predict import Prediction
 from .settings import CaMpcSettings, TMpcSettings
+from .spline import interp
 
 LATERAL_TIME = 3.0
 """Time the guidance paths take to reach their lateral offset [s]."""
@@ -88,10 +89,10 @@ def _frenet(cycle: Cycle, x, y):
 def _to_xy(cycle: Cycle, s, d):
     s_end = cycle.s_ref[-1]
     sc = np.minimum(s, s_end)
-    h = np.interp(sc, cycle.s_ref, cycle.heading_ref)
+    h = interp(sc, cycle.s_ref, cycle.heading_ref)
     extra = np.maximum(s - s_end, 0.0)
-    x = np.interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - d * np.sin(h)
-    y = np.interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
+    x = interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - d * np.sin(h)
+    y = interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
     return np.stack([x, y], axis=1)
 
 
@@ -185,6 +186,8 @@ def classify_many(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions) -> li
     m = s.shape[0]
     b_l, b_r = road_bounds(cycle)
     frenet = obstacles_frenet(cycle, predictions)
+    if frenet and len({so.shape for so, _ in frenet}) == 1:
+        return _classify_all(s, d, predictions, frenet, b_l, b_r)
     rows = np.arange(m)
     cols = []
     for pr, (so, do) in zip(predictions, frenet):
@@ -206,6 +209,33 @@ def classify_many(cycle: Cycle, s: np.ndarray, d: np.ndarray, predictions) -> li
     return [tuple(c[i] for c in cols) for i in range(m)]
 
 
+_CLASSES = ("clear", "short", "left", "right", "before", "after")
+
+
+def _classify_all(s, d, predictions, frenet, b_l: float, b_r: float) -> list[tuple[str, ...]]:
+    """`classify_many` of every obstacle at once: (paths, obstacles, stages) arrays of the same
+    numbers and comparisons, the classes as codes into `_CLASSES` until the end."""
+    so = np.stack([f[0] for f in frenet])  # (P, N+1)
+    do = np.stack([f[1] for f in frenet])
+    radius = np.array([pr.radius for pr in predictions], dtype=float)[:, None]
+    s3, d3 = s[:, None, :], d[:, None, :]  # (M, 1, N+1)
+    on_road = np.any((do < b_l + radius) & (do > -b_r - radius) & (so > s3[:, :, :1] - 5.0), axis=2)
+    sign = np.sign(do - d3)
+    flips = sign != sign[:, :, :1]
+    crosses = (abs(do[:, -1] - do[:, 0]) > CROSSING_MOTION) & np.any(flips, axis=2)
+    kc = np.argmax(flips, axis=2)[:, :, None]  # the first flip (where there is one)
+    ds = s3 - so
+    short = np.all(ds < 0.0, axis=2)
+    k = np.argmin(np.abs(ds), axis=2)[:, :, None]
+    pk = np.arange(so.shape[0])[None, :, None]
+    left = np.take_along_axis(d3, k, axis=2) > do[pk, k]  # d[m, k] > do[p, k]
+    before = np.take_along_axis(s3, kc, axis=2) > so[pk, kc]
+    code = np.where(short, 1, np.where(left[:, :, 0], 2, 3))
+    code = np.where(crosses, np.where(before[:, :, 0], 4, 5), code)
+    code = np.where(on_road, code, 0)
+    return [tuple(_CLASSES[c] for c in row) for row in code.tolist()]
+
+
 def candidates(
     cycle: Cycle, cfg: CaMpcSettings, tcfg: TMpcSettings, disc_radius: float, half_width: float
 ) -> list[GuidancePath]:
@@ -221,14 +251,16 @@ def candidates(
     offsets = _lateral_offsets(tcfg, (b_l, b_r), half_width)
     factors = np.asarray(tcfg.speed_factors, dtype=float)
     nf, no = factors.size, len(offsets)
-    v = np.empty((nf, n + 1))
-    sp = np.empty((nf, n + 1))
-    v[:, 0], sp[:, 0] = v0, s0
+    vt_, st_ = np.empty((n + 1, nf)), np.empty((n + 1, nf))  # stage-major: contiguous steps
+    vt_[0], st_[0] = v0, s0
+    s_ref, v_ref_s = cycle.s_ref, cycle.v_ref
     for k in range(n):  # every speed profile's step k at once
-        vt = factors * np.interp(sp[:, k], cycle.s_ref, cycle.v_ref)
-        a = np.minimum(np.maximum((vt - v[:, k]) / 1.0, -DECEL), ACCEL)
-        v[:, k + 1] = np.maximum(v[:, k] + a * dt, 0.0)
-        sp[:, k + 1] = sp[:, k] + 0.5 * (v[:, k] + v[:, k + 1]) * dt
+        vk, sk = vt_[k], st_[k]
+        a = np.minimum(np.maximum(factors * interp(sk, s_ref, v_ref_s) - vk, -DECEL), ACCEL)
+        vn = vt_[k + 1]
+        np.maximum(vk + a * dt, 0.0, out=vn)
+        st_[k + 1] = sk + 0.5 * (vk + vn) * dt
+    v, sp = vt_.T, st_.T
     blend = smoothstep(tau / LATERAL_TIME)
     dd = np.stack([d0 + (off - d0) * blend for off in offsets])  # (no, N+1)
     # candidate i = (factor i // no, offset i % no), as the loops of the legacy order
@@ -240,7 +272,7 @@ def candidates(
     for pr in cycle.predictions:
         gap = np.hypot(xy_all[:, :, 0] - pr.mu[:, 0], xy_all[:, :, 1] - pr.mu[:, 1])
         free &= ~np.any(gap[:, 1:] < pr.radius + disc_radius, axis=1)
-    v_ref = np.interp(s_all, cycle.s_ref, cycle.v_ref)
+    v_ref = interp(s_all, cycle.s_ref, cycle.v_ref)
     sigs = classify_many(cycle, s_all, d_all, cycle.predictions)
     # row means: each row reduced on its own, as np.mean of the row (contiguous rows)
     costs = np.mean((v_all - v_ref) ** 2, axis=1) + 0.5 * np.mean(d_all**2, axis=1)

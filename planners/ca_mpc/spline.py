@@ -12,9 +12,13 @@ last value; before the first knot the first segment is used.
 
 from __future__ import annotations
 
+import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
+
+from hdmap.polyline import project_on_segments, segment_lengths2
 
 CHANNELS = ("x", "y", "b_left", "b_right", "v_ref")
 """Channels of a window, in parameter order."""
@@ -47,6 +51,47 @@ def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.nda
     return np.stack([p0, m0, c, d], axis=-1)
 
 
+try:  # the C function np.interp calls for real values
+    from numpy._core.multiarray import interp as _c_interp
+except ImportError:  # pragma: no cover - another numpy layout: np.interp itself
+    _c_interp = None
+
+
+def interp(x, xp, fp):
+    """`np.interp(x, xp, fp)` of real values: the same C function without the wrapper's checks
+    (`LEGACY`: np.interp)."""
+    if LEGACY or _c_interp is None:
+        return np.interp(x, xp, fp)
+    return _c_interp(x, xp, fp, None, None)
+
+
+LEGACY = False
+"""`fit_window` with `np.gradient` (before issue 22's work outside the solver; the same
+numbers as `gradient`): the benchmark's baseline."""
+
+
+def gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """`np.gradient(f, x, axis=-1)` (first-order edges) for x of 3 or more increasing points,
+    bit for bit: numpy's expressions (its uniform-spacing case where every step is equal),
+    without its argument handling."""
+    dx = np.diff(x)
+    out = np.empty_like(f, dtype=float)
+    if (dx == dx[0]).all():
+        h = dx[0]
+        out[..., 1:-1] = (f[..., 2:] - f[..., :-2]) / (2.0 * h)
+        out[..., 0] = (f[..., 1] - f[..., 0]) / h
+        out[..., -1] = (f[..., -1] - f[..., -2]) / h
+        return out
+    dx1, dx2 = dx[0:-1], dx[1:]
+    a = -(dx2) / (dx1 * (dx1 + dx2))
+    b = (dx2 - dx1) / (dx1 * dx2)
+    c = dx1 / (dx2 * (dx1 + dx2))
+    out[..., 1:-1] = a * f[..., :-2] + b * f[..., 1:-1] + c * f[..., 2:]
+    out[..., 0] = (f[..., 1] - f[..., 0]) / dx[0]
+    out[..., -1] = (f[..., -1] - f[..., -2]) / dx[-1]
+    return out
+
+
 def fit_window(
     s_ref,
     x_ref,
@@ -65,12 +110,17 @@ def fit_window(
     h_end = float(heading_ref[-1])
     inside = np.minimum(knots, s_end)
     beyond = np.maximum(knots - s_end, 0.0)
-    head = np.interp(inside, s_ref, heading_ref)
-    xk = np.interp(inside, s_ref, x_ref) + beyond * np.cos(h_end)
-    yk = np.interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
+    head = interp(inside, s_ref, heading_ref)
+    xk = interp(inside, s_ref, x_ref) + beyond * np.cos(h_end)
+    yk = interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
     # the five channels in one call each (elementwise the same as channel by channel)
-    vals = np.stack([np.interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
-    slopes = np.gradient(vals, knots, axis=1) if knots.size > 2 else np.zeros_like(vals)
+    vals = np.stack([interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
+    if knots.size <= 2:
+        slopes = np.zeros_like(vals)
+    elif LEGACY:
+        slopes = np.gradient(vals, knots, axis=1)
+    else:
+        slopes = gradient(vals, knots)
     c = hermite(
         np.concatenate([np.stack([xk, yk]), vals]),
         np.concatenate([np.stack([np.cos(head), np.sin(head)]), slopes]),
@@ -138,3 +188,46 @@ def evaluate_many(knots, coeffs, s, derivatives=(0, 1, 2), extend: str = "hold",
         lib.if_else(beyond, _tail(knots, coeffs, s, d, extend), (_poly, _dpoly, _ddpoly)[d](c, u))
         for d in derivatives
     )
+
+
+class _Projections:
+    """The projections onto one reference's polyline asked for so far (a cycle asks for the
+    ego's and the predictions' several times: the frame, the obstacle choice, the zebra
+    rules), and its segments' differences, computed once."""
+
+    def __init__(self, ref) -> None:
+        self.ref = ref
+        dx, dy = np.diff(ref.x), np.diff(ref.y)
+        self.seg = (dx, dy, segment_lengths2(dx, dy))
+        self.memo: dict = {}
+
+
+_PROJ = threading.local()
+
+
+def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
+    """`hdmap.polyline.project_on_polyline(ref.x, ref.y, ref.s, px, py)` of the request's
+    reference window `ref`, each point computed once per reference (the last reference, per
+    thread): `project_on_segments` row by row is the same numbers whichever points it is given
+    with, so a point's (s, d) is the same as projected alone."""
+    got = getattr(_PROJ, "last", None)
+    if got is None or got.ref is not ref:
+        got = _PROJ.last = _Projections(ref)
+    px = [float(v) for v in np.atleast_1d(px)]
+    py = [float(v) for v in np.atleast_1d(py)]
+    memo = got.memo
+    # the signs of zeros in the key: -0.0 and 0.0 may project differently (in the last bit)
+    keys = [(x, y, math.copysign(1.0, x), math.copysign(1.0, y)) for x, y in zip(px, py)]
+    todo = [i for i, k in enumerate(keys) if k not in memo]
+    if todo:
+        dx, dy, seg2 = got.seg
+        s_new, d_new = project_on_segments(
+            ref.x, ref.y, ref.s, dx, dy, seg2, [px[i] for i in todo], [py[i] for i in todo]
+        )
+        for i, sv, dv in zip(todo, s_new, d_new):
+            memo[keys[i]] = (sv, dv)
+    s = np.empty(len(keys))
+    d = np.empty(len(keys))
+    for i, k in enumerate(keys):
+        s[i], d[i] = memo.get(k, (np.nan, np.nan))
+    return s, d

@@ -54,7 +54,9 @@ from .local import LocalPlan, LocalPlanner, profile_guess
 from .planner import PlannerStats, emergency_trajectory, trajectory_from, yield_guess
 from .predict import ObstacleTracker, predict_for
 from .problem import Layout, LocalSolver
+from .rollout import build_sampler
 from .settings import CaMpcSettings, CaMpcWeights, TMpcSettings
+from .spline import interp
 
 UNGUIDED = "unguided"
 
@@ -366,6 +368,7 @@ class TMpcPlanner(Planner):
         self.weights = weights or CaMpcWeights()
         self.tmpc = tmpc or TMpcSettings()
         self.layout = Layout(self.settings)
+        build_sampler(self.settings)  # the executed plan's rollout (`trajectory_from`), here
         self.n_slots = self.tmpc.n_guided + (1 if self.tmpc.unguided else 0)
         self.legacy = legacy
         """Before issue 22 (the benchmark's baseline): one worker process per local planner
@@ -415,7 +418,7 @@ class TMpcPlanner(Planner):
                 tk = plan.t + self.settings.dt * np.arange(plan.states.shape[0])
                 tn = cyc.t + self.settings.dt * np.arange(plan.states.shape[0])
                 xs = np.stack(
-                    [np.interp(tn, tk, plan.states[:, i]) for i in range(plan.states.shape[1])],
+                    [interp(tn, tk, plan.states[:, i]) for i in range(plan.states.shape[1])],
                     axis=1,
                 )
                 xs[0, :2] = cyc.x_init[:2]
@@ -438,7 +441,7 @@ class TMpcPlanner(Planner):
         if nominal is not None:  # the executed plan, re-timed: a stage is dt, a cycle less
             shift = request.t - next(p.t for p in self.slot_plan.values())
             tk = cfg.dt * np.arange(cfg.horizon_steps + 1)
-            nominal = np.stack([np.interp(tk + shift, tk, nominal[:, i]) for i in range(2)], axis=1)
+            nominal = np.stack([interp(tk + shift, tk, nominal[:, i]) for i in range(2)], axis=1)
         return prepare(request, cfg, self.weights, self.layout, preds, nominal)
 
     def _assign(self, paths: list[GuidancePath]) -> dict[int, GuidancePath | None]:
@@ -481,16 +484,20 @@ class TMpcPlanner(Planner):
             if g is None:
                 jobs.append(early)
                 continue
-            params = lay.pack(
-                cyc.window,
-                cyc.l_r,
-                cyc.wheelbase,
-                half_w,
-                cyc.discs.offsets,
-                self.weights,
-                cyc.obstacles,
-                homotopy_params(g, cyc.predictions, lay),
-            )
+            if self.legacy:
+                params = lay.pack(
+                    cyc.window,
+                    cyc.l_r,
+                    cyc.wheelbase,
+                    half_w,
+                    cyc.discs.offsets,
+                    self.weights,
+                    cyc.obstacles,
+                    homotopy_params(g, cyc.predictions, lay),
+                )
+            else:  # the cycle's parameters (packed once, `prepare`) with this path's half-spaces
+                params = cyc.params.copy()
+                params[lay.np - lay.n_hom :] = homotopy_params(g, cyc.predictions, lay).ravel()
             same = (
                 self.slot_label.get(slot) == g.label
                 and slot in self.slot_plan

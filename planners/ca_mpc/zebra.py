@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import shapely
@@ -38,6 +39,7 @@ from hdmap.polyline import project_on_polyline
 from v2x.plan import Crossing, ObjectClass, PlanRequest
 
 from .predict import Prediction
+from .spline import project_on_reference
 
 CREEP_DECEL = 2.0
 """A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
@@ -180,6 +182,11 @@ def _ahead(walkers: list[Prediction], ref, s_front: float) -> list[Prediction]:
     reference."""
     if not walkers:
         return walkers
+    if not LEGACY:
+        s, _ = project_on_reference(
+            ref, [float(p.mu[0, 0]) for p in walkers], [float(p.mu[0, 1]) for p in walkers]
+        )
+        return [p for p, sk in zip(walkers, s, strict=True) if sk > s_front]
     s, _ = project_on_polyline(
         ref.x,
         ref.y,
@@ -284,6 +291,8 @@ def _yield_to(
     walking towards it who reaches it counts [s] (default `rule.approach_time`), on the car's
     side of the road only unless `everywhere`."""
     window = rule.approach_time if window is None else window
+    if not LEGACY:
+        return _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere)
 
     def side(px: float, py: float) -> float:
         return window if everywhere else _window(ref, px, py, rule, window)
@@ -323,6 +332,108 @@ def _yield_to(
     return tuple(sorted(out))
 
 
+LEGACY = False
+"""`_yield_to` and `pin_lost_walkers` as before issue 22's work outside the solver (a walker
+at a time, the crossing's polygon built at every call): the benchmark's baseline; the same
+answers."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Outline:
+    """What the zebra rules use of a crossing's outline, made once per outline: its polygon
+    and bounding box."""
+
+    poly: Polygon
+    box: tuple[float, float, float, float]
+    """(x min, x max, y min, y max) [m]."""
+
+
+_OUTLINES: dict = {}
+OUTLINE_CACHE = 64
+"""Outlines kept (a route has a few crossings; every request sends them anew)."""
+
+
+def _outline(c: Crossing) -> _Outline:
+    """The crossing's polygon and box, by its outline's coordinates (bit for bit)."""
+    key = (c.x.tobytes(), c.y.tobytes())
+    got = _OUTLINES.get(key)
+    if got is None:
+        if len(_OUTLINES) >= OUTLINE_CACHE:
+            _OUTLINES.clear()
+        box = (float(np.min(c.x)), float(np.max(c.x)), float(np.min(c.y)), float(np.max(c.y)))
+        got = _OUTLINES[key] = _Outline(Polygon(np.column_stack([c.x, c.y])), box)
+    return got
+
+
+def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple:
+    """`_yield_to` with the crossing's polygon made once (`_outline`) and every walker's
+    distance to it, and projection onto the reference, in one call each (point by point the
+    same numbers as one walker at a time)."""
+    if not walkers:
+        return ()
+    poly = _outline(c).poly
+    px = np.array([float(p.mu[0, 0]) for p in walkers])
+    py = np.array([float(p.mu[0, 1]) for p in walkers])
+    dist = shapely.distance(poly, shapely.points(px, py))
+    speeds = [math.hypot(p.track.vx, p.track.vy) for p in walkers]
+    # the largest time window a walker's side of the road can give it; beyond what a walker
+    # covers in it (a standing one: beyond `approach`), it is not yielded to
+    widest = window if everywhere else max(window, rule.approach_time)
+    reach = [
+        rule.approach if sp < rule.toward_speed else max(rule.approach, sp * widest)
+        for sp in speeds
+    ]
+    on = dist <= rule.on_tolerance
+    near = ~on & (dist <= np.array(reach))
+    if not np.any(on | near):
+        return ()
+    proj = np.flatnonzero(on | (near if not everywhere and window > rule.approach_time else on))
+    s_all = d_all = None
+    if proj.size:
+        s_all, d_all = np.empty(px.size), np.empty(px.size)
+        s_all[proj], d_all[proj] = project_on_reference(ref, px[proj], py[proj])
+    heading = None
+    out = []
+    for i, p in enumerate(walkers):
+        if not (on[i] or near[i]):
+            continue
+        vx, vy = p.track.vx, p.track.vy
+        speed = speeds[i]
+        if on[i]:
+            d = float(d_all[i])
+            if heading is None:
+                heading = float(np.interp(c.s_in, ref.s, ref.heading))
+            v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
+            passed = (
+                abs(d) > 0.5 * ego_width + rule.clear_offset
+                and d * v_lat > 0.0
+                and abs(v_lat) > rule.toward_speed
+            )
+            if not passed:
+                out.append(p.track.key)
+            continue
+        if everywhere or window <= rule.approach_time:
+            side = rule.approach_time if not everywhere and window <= rule.approach_time else window
+        else:
+            d = float(d_all[i])
+            edge = float(np.interp(s_all[i], ref.s, ref.b_left if d > 0.0 else ref.b_right))
+            side = window if abs(d) <= edge + rule.approach else rule.approach_time
+        if not dist[i] <= max(rule.approach, speed * side):
+            continue
+        if speed < rule.toward_speed:
+            if dist[i] <= rule.approach:
+                out.append(p.track.key)  # waiting at the kerb
+            continue
+        pt = Point(px[i], py[i])
+        near_pt = poly.exterior.interpolate(poly.exterior.project(pt))
+        nx, ny = near_pt.x - px[i], near_pt.y - py[i]
+        norm = math.hypot(nx, ny)
+        toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
+        if toward > rule.toward_speed and (dist[i] <= rule.approach or dist[i] <= toward * side):
+            out.append(p.track.key)
+    return tuple(sorted(out))
+
+
 def pin_lost_walkers(
     tracks: list, request: PlanRequest, timeout: float, memory: float, rule: ZebraRule
 ) -> list:
@@ -335,6 +446,8 @@ def pin_lost_walkers(
     seconds after its last report; any other pedestrian or cyclist unreported for more than
     `timeout` seconds is dropped."""
     crossings = request.reference.crossings
+    if not LEGACY:
+        return _pin_all(tracks, request, timeout, memory, rule)
     out = []
     for tr in tracks:
         age = request.t - tr.t
@@ -388,3 +501,89 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
             tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
         )
     return None
+
+
+@lru_cache(maxsize=64)
+def _times(memory: float, n: int) -> np.ndarray:
+    """`np.linspace(0, memory, n + 1)`, made once (read-only)."""
+    h = np.linspace(0.0, memory, n + 1)
+    h.flags.writeable = False
+    return h
+
+
+def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, rule: ZebraRule):
+    """`pin_lost_walkers` with every walking pedestrian's straight path measured against a
+    crossing in one call (the paths whose box comes near its box), the crossings' polygons and
+    boxes from `_outline`: point by point the same distances, so the same tracks."""
+    import dataclasses
+
+    crossings = request.reference.crossings
+    a = rule.approach
+    paths = {}  # track index -> (age, h, px, py, path box)
+    if crossings:
+        for i, tr in enumerate(tracks):
+            age = request.t - tr.t
+            if tr.cls is not ObjectClass.PEDESTRIAN or not age > 0.0:
+                continue
+            speed = math.hypot(tr.vx, tr.vy)
+            if speed < rule.toward_speed:
+                continue  # `_kerb`: not walking towards a crossing
+            h = _times(memory, max(int(math.ceil(memory * speed / 0.2)), 1))
+            px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
+            # h rises from 0: x + vx h is monotone (rounding is), its extremes are its ends
+            xa, xb, ya, yb = float(px[0]), float(px[-1]), float(py[0]), float(py[-1])
+            paths[i] = (age, h, px, py, (min(xa, xb), max(xa, xb), min(ya, yb), max(ya, yb)))
+    dist = {}  # (track index, crossing index) -> distances of the path's points
+    for j, c in enumerate(crossings):
+        if not paths:
+            break
+        ol = _outline(c)
+        x0, x1, y0, y1 = ol.box
+        near = [
+            i
+            for i, (_, _, _, _, (p0, p1, q0, q1)) in paths.items()
+            if not (max(p0, x0 - a) > min(p1, x1 + a) or max(q0, y0 - a) > min(q1, y1 + a))
+        ]
+        if not near:
+            continue
+        got = shapely.distance(
+            ol.poly,
+            shapely.points(
+                np.concatenate([paths[i][2] for i in near]),
+                np.concatenate([paths[i][3] for i in near]),
+            ),
+        )
+        k = 0
+        for i in near:
+            m = paths[i][1].size
+            dist[i, j] = got[k : k + m]
+            k += m
+    out = []
+    for i, tr in enumerate(tracks):
+        if i in paths:
+            age, h, px, py, _ = paths[i]
+            kept = None
+            for j in range(len(crossings)):
+                dj = dist.get((i, j))
+                if dj is None or dj[0] <= rule.approach:
+                    continue  # never near its box; or already at or on it (seen as reported)
+                near = np.flatnonzero(dj <= rule.approach)
+                if near.size == 0:
+                    continue
+                k = int(near[0])
+                while k + 1 < dj.size and dj[k + 1] < dj[k]:
+                    k += 1  # on to where the path comes closest: the kerb
+                if age < h[k]:
+                    kept = tr  # still walking up to it
+                else:
+                    kept = dataclasses.replace(
+                        tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+                    )
+                break
+            if kept is not None:
+                out.append(kept)
+                continue
+        if tr.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST) and request.t - tr.t > timeout:
+            continue
+        out.append(tr)
+    return out
