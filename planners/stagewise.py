@@ -40,8 +40,10 @@ from pathlib import Path
 
 import casadi as ca
 
-CFLAGS = ("-O2", "-fPIC", "-shared")
-"""Compiler flags of the stage functions."""
+CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
+"""Compiler flags of the stage functions. `-ffp-contract=off`: no fused multiply-adds, so the
+compiled values are CasADi's virtual machine's bit for bit on every architecture (x86-64's
+baseline has no FMA; on aarch64 gcc would fuse by default and move the last bits)."""
 
 
 def cache_dir() -> Path:
