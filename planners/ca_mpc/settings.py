@@ -15,6 +15,7 @@ Weights file: TOML with one `[weights]` table whose keys are the fields of `CaMp
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -317,10 +318,10 @@ class CaMpcSettings:
         """T = N dt [s]."""
         return self.horizon_steps * self.dt
 
-    @property
+    @functools.cached_property
     def zebra_rule(self):
         """The `zebra.ZebraRule` of these settings, or None when the planner does not yield at
-        crossings by rule."""
+        crossings by rule (made once per settings object: both are frozen)."""
         from .zebra import ZebraRule
 
         if not self.zebra_yield:
