@@ -356,14 +356,8 @@ def select_obstacles(
     if not LEGACY:
         return _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear)
     for pr, so, do in zip(near, s_near, d_near):
-        if pr.track.cls is ObjectClass.VEHICLE:
-            path_heading = float(np.interp(so, ref.s, ref.heading))
-            heading = math.atan2(pr.track.vy, pr.track.vx)
-            moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
-            if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
-                continue  # oncoming, in the other half of the road
-        if so < s_rear:
-            continue  # behind the rear bumper: the follower keeps its distance, not the ego
+        if not _counts(pr, so, do, ref, ego, s_rear):
+            continue
         if nominal_xy is not None:
             dist = float(
                 np.min(np.hypot(pr.mu[:, 0] - nominal_xy[:, 0], pr.mu[:, 1] - nominal_xy[:, 1]))
@@ -376,20 +370,26 @@ def select_obstacles(
     return sorted((pr for _, _, pr in scored[: cfg.n_obstacles]), key=lambda pr: pr.track.key)
 
 
+def _counts(pr, so: float, do: float, ref, ego, s_rear: float) -> bool:
+    """Whether `select_obstacles` scores a prediction whose first point projects to (so, do)
+    on the reference: not an oncoming vehicle in the other half of the road, not behind the
+    rear bumper (the follower keeps its distance, not the ego)."""
+    if pr.track.cls is ObjectClass.VEHICLE:
+        path_heading = float(np.interp(so, ref.s, ref.heading))
+        heading = math.atan2(pr.track.vy, pr.track.vx)
+        moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
+        if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
+            return False
+    return so >= s_rear
+
+
 def _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear) -> list[Prediction]:
     """`select_obstacles`' scoring with every kept prediction's distance to the nominal
     motion in one call ((predictions, stages) arrays: element by element the same)."""
     kept = []
     for pr, so, do in zip(near, s_near, d_near):
-        if pr.track.cls is ObjectClass.VEHICLE:
-            path_heading = float(np.interp(so, ref.s, ref.heading))
-            heading = math.atan2(pr.track.vy, pr.track.vx)
-            moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
-            if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
-                continue  # oncoming, in the other half of the road
-        if so < s_rear:
-            continue  # behind the rear bumper: the follower keeps its distance, not the ego
-        kept.append(pr)
+        if _counts(pr, so, do, ref, ego, s_rear):
+            kept.append(pr)
     if not kept:
         return []
     if nominal_xy is not None:

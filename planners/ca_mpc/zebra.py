@@ -278,6 +278,18 @@ def _window(ref, px: float, py: float, rule: ZebraRule, window: float) -> float:
     return window if abs(d) <= edge + rule.approach else rule.approach_time
 
 
+def _walked_past(d: float, vx: float, vy: float, heading: float, ego_width: float, rule) -> bool:
+    """A walker on the stripes, `d` off the route (heading `heading` at the crossing), moving
+    at (vx, vy): past the car's path (beyond half its width and `rule.clear_offset`) and
+    walking away from it faster than `rule.toward_speed`."""
+    v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
+    return (
+        abs(d) > 0.5 * ego_width + rule.clear_offset
+        and d * v_lat > 0.0
+        and abs(v_lat) > rule.toward_speed
+    )
+
+
 def _yield_to(
     c: Crossing,
     walkers: list[Prediction],
@@ -308,13 +320,7 @@ def _yield_to(
         if dist <= rule.on_tolerance:
             (_,), (d,) = project_on_polyline(ref.x, ref.y, ref.s, [px], [py])
             heading = float(np.interp(c.s_in, ref.s, ref.heading))
-            v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
-            passed = (
-                abs(d) > 0.5 * ego_width + rule.clear_offset
-                and d * v_lat > 0.0
-                and abs(v_lat) > rule.toward_speed
-            )
-            if not passed:
+            if not _walked_past(d, vx, vy, heading, ego_width, rule):
                 out.append(p.track.key)
         elif dist <= max(rule.approach, speed * side(px, py)):
             if speed < rule.toward_speed:
@@ -403,13 +409,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
             d = float(d_all[i])
             if heading is None:
                 heading = float(np.interp(c.s_in, ref.s, ref.heading))
-            v_lat = -vx * math.sin(heading) + vy * math.cos(heading)
-            passed = (
-                abs(d) > 0.5 * ego_width + rule.clear_offset
-                and d * v_lat > 0.0
-                and abs(v_lat) > rule.toward_speed
-            )
-            if not passed:
+            if not _walked_past(d, vx, vy, heading, ego_width, rule):
                 out.append(p.track.key)
             continue
         if everywhere or window <= rule.approach_time:
