@@ -351,3 +351,35 @@ def test_a_moving_car_moves_over_to_pass_a_walker_at_the_kerb_line_at_the_margin
         assert gap.min() >= planner.settings.vru_clearance
     else:
         assert gap.min() < planner.settings.vru_clearance
+
+
+# -- the walker who may wait unreported at a crossing's kerb end (`kerb_prior`) ------------------
+def test_the_kerb_prior_moves_the_car_away_from_the_near_kerb_end_of_a_crossing():
+    """A crossing from the lane's right edge (1.6 m right of the reference) across the other
+    lane to 4.8 m left, and no VRU reported at all. A walker of KERB_WALKER_RADIUS waiting on
+    the near end line and stepping KERB_STEP onto the road is kept at the margin: the reference
+    moves left by margin + radius + step + half width - 1.6 while the footprint is beside the
+    crossing (plus radius and margin), eases off over 12 m, and moves nothing for the far end."""
+    from planners.ca_mpc.keepout import KERB_STEP, KERB_WALKER_RADIUS
+
+    xs, ys = np.array([40.0, 44.0, 44.0, 40.0]), np.array([-1.6, -1.6, 4.8, 4.8])
+    zebra = Crossing(s_in=40.0, s_out=44.0, x=xs, y=ys)
+    ref = dataclasses.replace(arc_reference(None), crossings=(zebra,))
+    req = request(0.0, ego_state(0.0, 0.0, 0.0, 8.0), ref, 8.3)
+    assert move_over(req, [], MOVE_CFG) is req  # without the prior nothing moves
+    got = move_over(req, [], dataclasses.replace(MOVE_CFG, kerb_prior=True))
+    off, s = got.reference.y - ref.y, ref.s
+    margin = MOVE_CFG.vru_clearance
+    want = margin + KERB_WALKER_RADIUS + KERB_STEP + HALF_W - 1.6
+    reach = margin + KERB_WALKER_RADIUS
+    beside = (s >= 40.0 - FRONT - reach) & (s <= 44.0 - REAR + reach)
+    assert 0.0 < want < ROOM and np.allclose(off[beside], want)
+    assert np.all(off >= -1e-12)  # only to the left
+    assert np.allclose(
+        off[(s < 40.0 - FRONT - reach - 12.0) | (s > 44.0 - REAR + reach + 12.0)], 0.0
+    )
+    # her near edge 1.6 - KERB_STEP - radius right of the reference: the moved car's side keeps
+    # the margin from it, a car in the lane's centre would not
+    edge = -1.6 + KERB_STEP + KERB_WALKER_RADIUS
+    assert (-HALF_W + want) - edge == pytest.approx(margin)
+    assert -HALF_W - edge < margin

@@ -211,6 +211,11 @@ def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     return x, y, h
 
 
+KERB_WALKER_RADIUS = 0.35
+"""`kerb_prior`: the half size of the walker who may wait at a crossing's kerb end [m]."""
+KERB_STEP = 0.2
+"""`kerb_prior`: how far she may step onto the road from the end line [m] (SUMO's walkers
+stand on the crossing's end line and step 0.17 m beyond it as they start)."""
 MOVE_OVER_TAPER = 12.0
 """The lateral shift of `move_over` builds up and eases off over this length of path [m]
 (0.6 m over 12 m: a lateral acceleration below 0.2 m/s^2 at 8 m/s)."""
@@ -238,9 +243,13 @@ def move_over(request: PlanRequest, predictions, cfg) -> PlanRequest:
     ref, ego = request.reference, request.ego
     margin = cfg.vru_clearance
     vrus = [pr for pr in predictions if pr.track.cls in VRU_CLASSES]
-    if margin <= 0.0 or not vrus:
+    kerb = cfg.kerb_prior and bool(ref.crossings)
+    if margin <= 0.0 or not (vrus or kerb):
         return request
     half_w = 0.5 * ego.width
+    if not vrus:
+        want_left, want_right = kerb_shift(ref, margin, half_w, ego.cog_to_front, ego.length)
+        return _moved(request, want_left, want_right, half_w, cfg.road_margin)
     kfac = erfinv_factor(cfg.epsilon) * math.sqrt(2.0)
     front = ego.cog_to_front
     rear = ego.length - ego.cog_to_front
@@ -249,8 +258,10 @@ def move_over(request: PlanRequest, predictions, cfg) -> PlanRequest:
     v_cap = max(request.target_speed, ego.speed, cfg.v_ref)
     _, reach = pull_away(ego.speed, ego.accel, v_cap, n, cfg.dt, cfg.a_max, cfg.jerk_max)
     stripes = [Polygon(np.column_stack([c.x, c.y])) for c in ref.crossings]
-    want_left = np.zeros(ref.s.size)
-    want_right = np.zeros(ref.s.size)
+    if kerb:
+        want_left, want_right = kerb_shift(ref, margin, half_w, front, ego.length)
+    else:
+        want_left, want_right = np.zeros(ref.s.size), np.zeros(ref.s.size)
     for pr in vrus:
         radius = _capsule(pr)[3]
         mu, sig = pr.mu[: n + 1], pr.sigma[: n + 1]
@@ -280,10 +291,44 @@ def move_over(request: PlanRequest, predictions, cfg) -> PlanRequest:
         wanted = np.max(shift[k, None] * ease, axis=0)
         target = want_left if dk[k[0]] < 0.0 else want_right
         np.maximum(target, wanted, out=target)
+    return _moved(request, want_left, want_right, half_w, cfg.road_margin)
+
+
+def kerb_shift(ref, margin: float, half_w: float, front: float, length: float):
+    """(want_left, want_right) [m] along the reference for `kerb_prior`: at each crossing of
+    the route, a walker of KERB_WALKER_RADIUS may wait on the end line of the crossing on
+    either side of the lane (the outline's outermost point that side) and step KERB_STEP onto
+    the road; the car's side keeps `margin` from her while its footprint is beside the
+    crossing lengthwise (plus her radius and the margin), the shift easing in and out over
+    MOVE_OVER_TAPER. An end farther out than that needs no shift (the far kerb across the
+    other lane)."""
+    want_left, want_right = np.zeros(ref.s.size), np.zeros(ref.s.size)
+    reach = margin + KERB_WALKER_RADIUS
+    for c in ref.crossings:
+        sk, dk = project_on_polyline(ref.x, ref.y, ref.s, c.x, c.y)
+        lo = float(np.min(sk)) - front - reach
+        hi = float(np.max(sk)) + (length - front) + reach
+        dist = np.maximum(np.maximum(lo - ref.s, ref.s - hi), 0.0)
+        ease = 0.5 * (1.0 + np.cos(np.pi * np.minimum(dist / MOVE_OVER_TAPER, 1.0)))
+        for end, target in ((float(np.min(dk)), want_left), (float(np.max(dk)), want_right)):
+            # the right end (d < 0) pushes the car left, the left end right
+            if (end < 0.0) is not (target is want_left):
+                continue
+            shift = reach + KERB_STEP + half_w - abs(end)
+            if shift > 0.0:
+                np.maximum(target, shift * ease, out=target)
+    return want_left, want_right
+
+
+def _moved(request: PlanRequest, want_left, want_right, half_w: float, road_margin: float):
+    """The request with its reference moved left by `want_left` and right by `want_right`
+    [m along ref.s], each at most the lane's room that side (its corridor less the car's half
+    width and `road_margin`); the corridor edges follow, `s` and the curvature stay."""
+    ref = request.reference
     if not (np.any(want_left > 0.0) or np.any(want_right > 0.0)):
         return request
-    room_left = np.maximum(ref.b_left - half_w - cfg.road_margin, 0.0)
-    room_right = np.maximum(ref.b_right - half_w - cfg.road_margin, 0.0)
+    room_left = np.maximum(ref.b_left - half_w - road_margin, 0.0)
+    room_right = np.maximum(ref.b_right - half_w - road_margin, 0.0)
     off = np.minimum(want_left, room_left) - np.minimum(want_right, room_right)
     if not np.any(np.abs(off) > 1e-3):
         return request

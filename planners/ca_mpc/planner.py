@@ -300,8 +300,8 @@ class CaMpcPlanner(Planner):
             self.lost_predictions = predict_for(cfg, lost, request.t)
         preds = predict_for(cfg, tracks, request.t)
         self.last_predictions = preds
-        if cfg.vru_move_over:  # issue 21: move over within the lane, away from VRUs beside it
-            request = move_over(request, preds, cfg)
+        if cfg.vru_move_over or cfg.kerb_prior:  # issue 21: move over within the lane
+            request = move_over(request, preds if cfg.vru_move_over else [], cfg)
         lay = self.solver.layout
         if self.legacy:  # before issue 22: a cycle without obstacles first, for the window
             base = prepare(request, cfg, self.weights, lay, [], None)

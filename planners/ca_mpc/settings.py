@@ -231,6 +231,13 @@ class CaMpcSettings:
     """... and a car passing a VRU at the lane's edge or beyond it moves over within its lane
     to keep that margin beyond the chance back-off of the VRU's lateral uncertainty, as far as
     the lane allows (`keepout.move_over`; off by default, as `zebra_clear_window`)."""
+    kerb_prior: bool = False
+    """... and near each crossing of the route the car keeps that margin from a walker who
+    may wait unreported at the crossing's kerb end (`keepout.kerb_shift`: a walker of
+    `KERB_WALKER_RADIUS` on the end line, stepping `KERB_STEP` onto the road), moving over
+    within its lane as `vru_move_over` does, whether or not V2X reports anyone there: the
+    stress space's walkers who wait there beside the car are hidden by its body from the
+    roadside unit and lie outside its sensor's view ahead (off by default) ..."""
     vru_start_buffer: float = 0.0
     """... and a standing car (or one creeping below `stand_speed` + `vru_start_speed`) pulls
     away only while its pull-away keeps this much more than `vru_clearance` (hysteresis: the
