@@ -125,3 +125,24 @@ def closed_loop(planner, ref, ego, target_speed, n_cycles, objects_at=None, peri
         egos.append(ego)
         t = round(t1, 9)
     return reqs, trajs, egos
+
+
+def walker_prediction(x, y, vx=0.0, vy=0.0, key=1, age=0.0):
+    """The CA-MPC's prediction of a reported pedestrian (0.3 x 0.6 m, CPM station 900, object
+    `key`) at (x, y) walking at (vx, vy), `age` [s] after her report (35 stages of 0.2 s)."""
+    from planners.ca_mpc.predict import Track, predict
+    from v2x.plan import ObjectClass
+
+    tr = Track(
+        key=("cpm", 900, key),
+        cls=ObjectClass.PEDESTRIAN,
+        t=0.0,
+        x=x,
+        y=y,
+        vx=vx,
+        vy=vy,
+        length=0.3,
+        width=0.6,
+        var=(0.01, 0.0, 0.01),
+    )
+    return predict([tr], age, 35, 0.2, 0.15)[0]

@@ -10,11 +10,10 @@ import math
 
 import numpy as np
 import pytest
-from exp1_helpers import arc_reference, closed_loop, ego_state, request
+from exp1_helpers import arc_reference, closed_loop, ego_state, request, walker_prediction
 
 from planners.ca_mpc.keepout import Stale, behind, clearances, conflicts
 from planners.ca_mpc.planner import CaMpcPlanner
-from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
 from v2x.plan import ObjectClass
 
@@ -28,19 +27,7 @@ ZEROS = (np.zeros(1),) * 3
 
 
 def _pred(x, y, vx=0.0, vy=0.0, age=0.0):
-    tr = Track(
-        key=("cpm", 900, 1),
-        cls=ObjectClass.PEDESTRIAN,
-        t=0.0,
-        x=x,
-        y=y,
-        vx=vx,
-        vy=vy,
-        length=0.3,
-        width=0.6,
-        var=(0.01, 0.0, 0.01),
-    )
-    return predict([tr], age, 35, 0.2, 0.15)[0]
+    return walker_prediction(x, y, vx, vy, age=age)
 
 
 def test_the_reach_grows_with_the_age_from_zero_without_a_cap():

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from exp1_helpers import arc_reference, closed_loop, ego_state, request
+from exp1_helpers import arc_reference, closed_loop, ego_state, request, walker_prediction
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point
@@ -16,7 +16,6 @@ from shapely.geometry import Point
 from hdmap.crossings import route_crossings
 from hdmap.network import RoadNetwork
 from planners.ca_mpc.planner import CaMpcPlanner
-from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
 from planners.ca_mpc.zebra import (
     ZebraRule,
@@ -82,19 +81,7 @@ def _ref_with_zebra():
 
 
 def _walker(x, y, vx=0.0, vy=0.0, key=1):
-    tr = Track(
-        key=("cpm", 900, key),
-        cls=ObjectClass.PEDESTRIAN,
-        t=0.0,
-        x=x,
-        y=y,
-        vx=vx,
-        vy=vy,
-        length=0.3,
-        width=0.6,
-        var=(0.01, 0.0, 0.01),
-    )
-    return predict([tr], 0.0, 35, 0.2, 0.15)[0]
+    return walker_prediction(x, y, vx, vy, key)
 
 
 @pytest.mark.parametrize(

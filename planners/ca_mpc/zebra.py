@@ -434,6 +434,19 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
     return tuple(sorted(out))
 
 
+def _kerb_stage(dist: np.ndarray, approach: float) -> int | None:
+    """The stage of a walker's straight path (its distances to a crossing, stage by stage) at
+    which she reaches the kerb: the first within `approach`, then on to where the path comes
+    closest; None when it never comes within `approach`."""
+    near = np.flatnonzero(dist <= approach)
+    if near.size == 0:
+        return None
+    k = int(near[0])
+    while k + 1 < dist.size and dist[k + 1] < dist[k]:
+        k += 1
+    return k
+
+
 def pin_lost_walkers(
     tracks: list, request: PlanRequest, timeout: float, memory: float, rule: ZebraRule
 ) -> list:
@@ -489,12 +502,9 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
         dist = shapely.distance(poly, shapely.points(px, py))
         if dist[0] <= rule.approach:
             continue  # already at or on it: the zebra rule sees it as reported
-        near = np.flatnonzero(dist <= rule.approach)
-        if near.size == 0:
+        k = _kerb_stage(dist, rule.approach)
+        if k is None:
             continue
-        k = int(near[0])
-        while k + 1 < dist.size and dist[k + 1] < dist[k]:
-            k += 1  # on to where the path comes closest: the kerb
         if age < h[k]:
             return tr  # still walking up to it
         return dataclasses.replace(
@@ -567,12 +577,9 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
                 dj = dist.get((i, j))
                 if dj is None or dj[0] <= rule.approach:
                     continue  # never near its box; or already at or on it (seen as reported)
-                near = np.flatnonzero(dj <= rule.approach)
-                if near.size == 0:
+                k = _kerb_stage(dj, rule.approach)
+                if k is None:
                     continue
-                k = int(near[0])
-                while k + 1 < dj.size and dj[k + 1] < dj[k]:
-                    k += 1  # on to where the path comes closest: the kerb
                 if age < h[k]:
                     kept = tr  # still walking up to it
                 else:
