@@ -20,7 +20,7 @@ and one verdict line per target: 0 collisions; clearance while moving >= the pla
 standing. Exit status (benchmarks/verdict.py): 0 once every verdict was reached, met or missed;
 1 when one could not be (a variant failed to run). `--quick`: 2 variants.
 
-    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--out runs/bench-exp1-stress] [--resume] [--no-audit] [--quick] [--json FILE] [--planner-option KEY=VALUE ...]
+    python benchmarks/bench_exp1_stress.py [--variants 50] [--jobs 2] [--seed 0] [--seeds S,S,...] [--out runs/bench-exp1-stress] [--resume] [--no-audit] [--quick] [--json FILE] [--planner-option KEY=VALUE ...] [--versus KEY=VALUE ...]
 
 `--resume` completes a batch directory that was interrupted (the finished variants are kept).
 
@@ -34,6 +34,17 @@ prediction, the planner's decision, and a class: K (known: a report no older tha
 was too old to count: holding the margin needs an age-inflated reachable set), U (unseen: no
 report of her in the tracker: no V2X-only planner holds the margin by construction).
 Wall-clock figures depend on the machine's load, printed with them.
+
+Rates, and a change judged on the same variants. The planner's outcomes on this space are
+chaotic: a change to any rule moves most variants, fixes some misses and brings others. So the
+benchmark also prints each miss's rate over the variants with its 95 % Wilson interval (a miss:
+a collision, a clearance while moving below the margin, a zebra never passed); `--seeds 0,1`
+runs 50 variants of each seed (the verdicts over all of them). `--versus KEY=VALUE`
+(repeatable) runs a second configuration, the same options plus these, on the same variants,
+and prints its figures and the paired table per miss: variants where only the first misses,
+only the second, both, neither, with the exact two-sided McNemar p-value (the binomial test of
+the discordant pairs): a small p says the two configurations differ by more than the
+variants' chaos would give; a large one that these variants cannot tell them apart.
 """
 
 from __future__ import annotations
@@ -255,6 +266,90 @@ def _run_walls(directory: Path) -> list[float]:
     return out
 
 
+def _label(key) -> str:
+    """A variant's name: its index, or s<seed>:v<index> in a run of several seeds."""
+    return f"s{key[0]}:v{key[1]}" if isinstance(key, tuple) else str(key)
+
+
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion k / n (95 % by default)."""
+    if n <= 0:
+        return (math.nan, math.nan)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    lo = 0.0 if k == 0 else max(centre - half, 0.0)  # exact at the ends (no rounding past them)
+    hi = 1.0 if k == n else min(centre + half, 1.0)
+    return (lo, hi)
+
+
+def mcnemar(only_a: int, only_b: int) -> float:
+    """Exact two-sided McNemar p-value: the binomial test (p = 1/2) of the discordant pairs."""
+    n = only_a + only_b
+    if n == 0:
+        return 1.0
+    k = min(only_a, only_b)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
+    return min(1.0, 2.0 * tail)
+
+
+MISSES = ("collision", "below margin", "never passed")
+"""The per-variant misses whose rates the benchmark prints."""
+
+
+def misses(m: dict | None, margin: float) -> dict[str, bool]:
+    """Which misses a variant's metrics (`run.vru.EGO`) show; a variant that failed to run
+    misses all."""
+    if m is None:
+        return {k: True for k in MISSES}
+    clear = m["min_dist_vru_moving"]
+    return {
+        "collision": int(m["collisions"]) > 0,
+        "below margin": clear is not None and clear < margin,
+        "never passed": m["time_to_pass"] is None,
+    }
+
+
+def rate_lines(per: dict, margin: float) -> list[str]:
+    """Each miss's rate over the variants, with its 95 % Wilson interval."""
+    n = len(per)
+    out = [f"rates over {n} variants (95 % Wilson interval):"]
+    for kind in MISSES:
+        k = sum(misses(m, margin)[kind] for m in per.values())
+        lo, hi = wilson(k, n)
+        out.append(
+            f"  {kind}: {k} of {n}, {100 * k / max(n, 1):.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+        )
+    k = sum(any(misses(m, margin).values()) for m in per.values())
+    lo, hi = wilson(k, n)
+    out.append(
+        f"  any of them: {k} of {n}, {100 * k / max(n, 1):.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+    )
+    return out
+
+
+def paired_lines(a: dict, b: dict, margin: float, name_a: str, name_b: str) -> list[str]:
+    """The paired table of two configurations on the same variants, per miss."""
+    keys = sorted(set(a) & set(b), key=lambda k: k if isinstance(k, tuple) else (0, k))
+    out = [f"paired on {len(keys)} variants: {name_a} (A) against {name_b} (B):"]
+    for kind in (*MISSES, "any"):
+
+        def hit(m, kind=kind):
+            got = misses(m, margin)
+            return any(got.values()) if kind == "any" else got[kind]
+
+        only_a = [k for k in keys if hit(a[k]) and not hit(b[k])]
+        only_b = [k for k in keys if hit(b[k]) and not hit(a[k])]
+        both = sum(hit(a[k]) and hit(b[k]) for k in keys)
+        out.append(
+            f"  {kind}: both {both}, only A {len(only_a)} {[_label(k) for k in only_a]}, "
+            f"only B {len(only_b)} {[_label(k) for k in only_b]}, neither "
+            f"{len(keys) - both - len(only_a) - len(only_b)}; McNemar p = "
+            f"{mcnemar(len(only_a), len(only_b)):.3f}"
+        )
+    return out
+
+
 def _s(v: float) -> str:
     return "inf" if v >= 1e9 else f"{v:.1f} s"
 
@@ -284,12 +379,12 @@ def summary(per: dict[int, dict], margin: float, verdicts: Verdicts | None = Non
     pct = {q: float(np.percentile(finite, q, method="higher")) for q in (50, 95)}
     p95 = pct[95] if ttp.size else math.nan
     lines = [
-        f"variants: {len(per)} ({len(failed)} failed to run{': ' + str(failed) if failed else ''})",
+        f"variants: {len(per)} ({len(failed)} failed to run{': ' + str([_label(k) for k in failed]) if failed else ''})",
         f"collisions: {coll}",
-        f"min VRU clearance while moving: {clear[worst]:.3f} m (variant {worst}); "
-        f"variants below {margin:g} m: {len(below)} {below if below else ''}".rstrip(),
+        f"min VRU clearance while moving: {clear[worst]:.3f} m (variant {_label(worst)}); "
+        f"variants below {margin:g} m: {len(below)} {[_label(k) for k in below] if below else ''}".rstrip(),
         f"time to pass: median {_s(pct[50])}, p95 {_s(p95)}, max {_s(float(np.max(finite)))}"
-        f" (never passed: {sorted(i for i, m in ok_runs.items() if m['time_to_pass'] is None)})",
+        f" (never passed: {[_label(i) for i in sorted(i for i, m in ok_runs.items() if m['time_to_pass'] is None)]})",
         f"emergency-braking cycles: {em_mov} while moving, {em_std} while standing",
         f"hold cycles (vru-hold, standing-hold): {sum(int(m['hold_cycles'] or 0) for m in ok_runs.values())}",
         "planner time = the whole plan() call's wall clock per cycle; solver = its NLP solves "
@@ -314,7 +409,9 @@ def summary(per: dict[int, dict], margin: float, verdicts: Verdicts | None = Non
         v.check("time to pass p95", f"<= {TTP_TARGET:g} s", min(p95, 1e9), "s", p95 <= TTP_TARGET)
         v.check("emergency cycles while standing", "0", em_std, "", em_std == 0)
         if failed:
-            v.unreached("every variant ran", "all", f"variants {failed} failed to run")
+            v.unreached(
+                "every variant ran", "all", f"variants {[_label(k) for k in failed]} failed to run"
+            )
     return lines
 
 
@@ -326,18 +423,60 @@ def audit_header(margin: float) -> str:
     )
 
 
-def audit_misses(per: dict[int, dict], margin: float, seed: int, options: dict, workdir: Path):
-    """The audit line of every variant below the margin (`audit_variant`), in order."""
-    for i in sorted(per):
-        m = per[i]
+def audit_misses(per: dict, margin: float, seed: int, options: dict, workdir: Path):
+    """The audit line of every variant below the margin (`audit_variant`), in order. `per`'s
+    keys: variant indices of `seed`, or (seed, index) pairs."""
+    for key in sorted(per, key=lambda k: k if isinstance(k, tuple) else (seed, k)):
+        m = per[key]
         if m is None or m["min_dist_vru_moving"] is None or m["min_dist_vru_moving"] >= margin:
             continue
+        s, i = key if isinstance(key, tuple) else (seed, key)
+        where = workdir / (f"s{s}-v{i:05d}" if isinstance(key, tuple) else f"v{i:05d}")
         try:
-            a = audit_variant(seed, i, options, margin, workdir / f"v{i:05d}")
+            a = audit_variant(s, i, options, margin, where)
         except Exception as exc:  # the audit is a measurement beside the verdicts: keep them
             yield f"  v{i}: the audit failed: {type(exc).__name__}: {exc}"
             continue
-        yield audit_line(i, float(m["min_dist_vru_moving"]), a)
+        line = audit_line(i, float(m["min_dist_vru_moving"]), a)
+        yield line.replace(f"  v{i} ", f"  {_label(key)} ", 1) if isinstance(key, tuple) else line
+
+
+def _options(ap, items) -> dict:
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--planner-option / --versus need KEY=VALUE, got '{item}'")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def _batches(options: dict, seeds: list[int], variants: int, out: Path, jobs: int, resume: bool):
+    """Run the stress batch of each seed (its own directory under `out` when there are several)
+    and return ({variant key: run.vru.EGO or None}, per-variant walls, wall [s])."""
+    from cosim.batch.execute import LocalPool
+    from cosim.batch.run import BatchConfig, run_batch
+
+    per: dict = {}
+    walls: list[float] = []
+    wall0 = time.perf_counter()
+    pool = LocalPool(jobs)
+    try:
+        for seed in seeds:
+            where = out if len(seeds) == 1 else out / f"seed{seed}"
+            cfg = BatchConfig(scenario="urban-vru", planner_options=options, variants=variants,
+                              out=where, seed=seed, space="stress", keep_runs=True,
+                              resume=resume)  # fmt: skip
+            run_batch(cfg, pool)
+            got = _metrics(where)
+            per.update(got if len(seeds) == 1 else {(seed, i): m for i, m in got.items()})
+            walls += _run_walls(where)
+    finally:
+        pool.close()
+    return per, walls, time.perf_counter() - wall0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -345,6 +484,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", type=int, default=50)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--seeds",
+        default=None,
+        metavar="S,S,...",
+        help="several batch seeds, --variants each (overrides --seed); the verdicts over all",
+    )
     ap.add_argument("--out", default="runs/bench-exp1-stress")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument(
@@ -359,59 +504,60 @@ def main(argv: list[str] | None = None) -> int:
         metavar="KEY=VALUE",
         help="a ca-mpc option over the scenario's (VALUE as JSON: true, 0.5, ...); repeatable",
     )
+    ap.add_argument(
+        "--versus",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a second configuration: the --planner-option set plus these; run on the same "
+        "variants and compared pair by pair (McNemar); repeatable",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
         args.variants = 2
+    try:
+        seeds = [args.seed] if args.seeds is None else [int(x) for x in args.seeds.split(",")]
+    except ValueError:
+        ap.error(f"--seeds needs integers separated by commas, got '{args.seeds}'")
+    if not seeds or len(set(seeds)) != len(seeds):
+        ap.error(f"--seeds needs distinct integers, got '{args.seeds}'")
 
-    from cosim.batch.execute import LocalPool
-    from cosim.batch.run import BatchConfig, run_batch
     from planners.ca_mpc.settings import CaMpcSettings
 
-    options = {}
-    for item in args.planner_option or ():
-        key, sep, value = item.partition("=")
-        if not sep:
-            ap.error(f"--planner-option needs KEY=VALUE, got '{item}'")
-        try:
-            options[key] = json.loads(value)
-        except json.JSONDecodeError:
-            options[key] = value
-    cfg = BatchConfig(
-        scenario="urban-vru",
-        planner_options=options,
-        variants=args.variants,
-        out=Path(args.out),
-        seed=args.seed,
-        space="stress",
-        keep_runs=True,
-        resume=args.resume,
-    )
+    options = _options(ap, args.planner_option)
+    versus = {**options, **_options(ap, args.versus)} if args.versus else None
     load0 = os.getloadavg()
-    wall0 = time.perf_counter()
-    pool = LocalPool(args.jobs)
-    try:
-        run_batch(cfg, pool)
-    finally:
-        pool.close()
-    wall = time.perf_counter() - wall0
-    per = _metrics(Path(args.out))
-    runs = _run_walls(Path(args.out))
+    per, runs, wall = _batches(options, seeds, args.variants, Path(args.out), args.jobs,
+                               args.resume)  # fmt: skip
     verdicts = Verdicts("bench_exp1_stress", planner_time=True)
     margin = CaMpcSettings().vru_clearance
     lines = summary(per, margin, verdicts)
+    seed_text = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {','.join(map(str, seeds))}"
     print(
-        f"bench_exp1_stress: urban-vru --space stress, {args.variants} variants (seed "
-        f"{args.seed}), {args.jobs} jobs{f', planner options {options}' if options else ''}: wall {wall:.0f} s (per variant: median "
+        f"bench_exp1_stress: urban-vru --space stress, {args.variants} variants ({seed_text}), "
+        f"{args.jobs} jobs{f', planner options {options}' if options else ''}: wall {wall:.0f} s (per variant: median "
         f"{_median(runs):.0f} s, max {max(runs, default=float('nan')):.0f} s); load "
         f"{load0[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end"
     )
-    for line in lines:
+    for line in lines + rate_lines(per, margin):
         print(line)
     if args.audit:
         print(audit_header(margin))
-        for line in audit_misses(per, margin, args.seed, options, Path(args.out) / "audit"):
+        for line in audit_misses(per, margin, seeds[0], options, Path(args.out) / "audit"):
             print(line, flush=True)
+    if versus is not None:
+        load1 = os.getloadavg()
+        per_b, runs_b, wall_b = _batches(versus, seeds, args.variants,
+                                         Path(str(args.out) + "-versus"), args.jobs, args.resume)  # fmt: skip
+        print(
+            f"versus: planner options {versus}, the same variants: wall {wall_b:.0f} s; load "
+            f"{load1[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end (not judged: the "
+            "verdicts are the first configuration's)"
+        )
+        for line in summary(per_b, margin) + rate_lines(per_b, margin):
+            print(line)
+        for line in paired_lines(per, per_b, margin, f"options {options}", f"options {versus}"):
+            print(line)
     return verdicts.finish(args.json)
 
 

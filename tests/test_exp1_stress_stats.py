@@ -1,0 +1,82 @@
+"""The rates and the paired comparison of `benchmarks/bench_exp1_stress.py` (issue 21) against
+closed forms: the Wilson interval, the exact McNemar test, the per-variant misses."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from bench_exp1_stress import mcnemar, misses, paired_lines, rate_lines, wilson  # noqa: E402
+
+Z = 1.959963984540054
+
+
+def test_wilson_closed_forms():
+    # no miss in n: the upper end is z^2 / (n + z^2)
+    lo, hi = wilson(0, 50)
+    assert lo == 0.0
+    assert hi == pytest.approx(Z * Z / (50 + Z * Z), rel=1e-12)
+    # all missed: symmetric
+    lo, hi = wilson(50, 50)
+    assert hi == 1.0 and lo == pytest.approx(50 / (50 + Z * Z), rel=1e-12)
+    # half: centred at 1/2
+    lo, hi = wilson(25, 50)
+    assert 0.5 - lo == pytest.approx(hi - 0.5, rel=1e-12)
+    assert all(math.isnan(v) for v in wilson(0, 0))
+
+
+@given(st.integers(1, 400), st.data())
+def test_wilson_contains_the_rate_and_shrinks(n, data):
+    k = data.draw(st.integers(0, n))
+    lo, hi = wilson(k, n)
+    assert 0.0 <= lo <= k / n <= hi <= 1.0
+    lo4, hi4 = wilson(4 * k, 4 * n)  # four times the variants, the same rate: narrower
+    assert hi4 - lo4 < hi - lo + 1e-12
+
+
+def test_mcnemar_exact():
+    assert mcnemar(0, 0) == 1.0
+    assert mcnemar(5, 0) == pytest.approx(2 / 32)  # 2 * (1/2)^5
+    assert mcnemar(0, 5) == mcnemar(5, 0)
+    assert mcnemar(3, 3) == 1.0
+    # 7 against 1: 2 * (C(8,0) + C(8,1)) / 2^8
+    assert mcnemar(7, 1) == pytest.approx(2 * (1 + 8) / 256)
+
+
+@given(st.integers(0, 60), st.integers(0, 60))
+def test_mcnemar_is_a_probability_and_symmetric(a, b):
+    p = mcnemar(a, b)
+    assert 0.0 < p <= 1.0
+    assert p == mcnemar(b, a)
+
+
+def _m(coll=0, clear=1.0, ttp=12.0):
+    return {"collisions": coll, "min_dist_vru_moving": clear, "time_to_pass": ttp}
+
+
+def test_misses_and_tables():
+    assert misses(_m(), 0.5) == {"collision": False, "below margin": False, "never passed": False}
+    assert misses(_m(coll=2, clear=0.3, ttp=None), 0.5) == dict.fromkeys(
+        ("collision", "below margin", "never passed"), True
+    )
+    assert misses(_m(clear=None), 0.5)["below margin"] is False  # never moved near a VRU
+    assert all(misses(None, 0.5).values())  # failed to run: a miss of every kind
+    a = {0: _m(clear=0.3), 1: _m(), 2: _m(coll=1), 3: _m()}
+    b = {0: _m(), 1: _m(clear=0.2), 2: _m(coll=1), 3: _m()}
+    lines = rate_lines(a, 0.5)
+    assert "below margin: 1 of 4, 25.0 %" in lines[2]
+    assert "any of them: 2 of 4, 50.0 %" in lines[-1]
+    paired = paired_lines(a, b, 0.5, "A", "B")
+    below = next(line for line in paired if line.startswith("  below margin"))
+    assert "both 0, only A 1 ['0'], only B 1 ['1'], neither 2; McNemar p = 1.000" in below
+    coll = next(line for line in paired if line.startswith("  collision"))
+    assert "both 1, only A 0 [], only B 0 []" in coll
+    # keys of several seeds are labelled s<seed>:v<index>
+    two = paired_lines({(1, 7): _m(clear=0.1)}, {(1, 7): _m()}, 0.5, "A", "B")
+    assert "only A 1 ['s1:v7']" in two[2]
