@@ -3,6 +3,12 @@
 Exact polygon distances (shapely) are computed only for the candidates that bounding circles
 cannot rule out (`geometry.candidate_mask`), so the cost stays flat with traffic. An overlap
 starts a collision episode, reported once, that ends when the footprints separate.
+
+`ClearanceMonitor.assess` gives an ego's clearances and criticality in one call (issue 17): the
+road users' footprints (corners, polygons), bounding radii and velocities are built once per
+snapshot and shared by every ego, the clearance, TTC, DRAC, decel_vru and occupancy code; each
+ego's footprint and its centre distances to everyone are built once per ego-step. The results
+are bit for bit those of `measure` then `criticality`, which stay as the reference (`LEGACY`).
 """
 
 from __future__ import annotations
@@ -13,11 +19,18 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from planners.vehicle.footprint import footprint_corners
+
 from . import criticality as crit
 from .area_filter import NearAreas
 from .chance_audit import ChanceAudit
 from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
 from .world import StaticObject, WorldSnapshot
+
+LEGACY = False
+"""True: `cosim.cycle` measures each ego with `measure` then `criticality`, every footprint and
+mask built again per ego and per call (the code before `assess`; the reference tests and
+bench_scale compare with)."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +53,33 @@ def _hull_corners(geom) -> np.ndarray:
     if hull.geom_type == "Polygon":
         return np.asarray(hull.exterior.coords)[:-1]
     return np.asarray(hull.coords)
+
+
+class _Shared:
+    """The road users of one snapshot as every ego's measures need them, built once: closed
+    footprint rings (n, 5, 2) by `footprint_corners` (the first 4 corners are `corners`', the
+    ring is `rectangles`'), bounding radii, velocities, and the polygons, each built the first
+    time a measure asks for it."""
+
+    __slots__ = ("snap", "ring", "radius", "v", "_polys", "_built")
+
+    def __init__(self, snap: WorldSnapshot) -> None:
+        a = snap.actors
+        self.snap = snap
+        px, py = footprint_corners(a.x, a.y, a.heading, a.length, a.width, closed=True)
+        self.ring = np.stack([px, py], axis=-1)
+        self.radius = bounding_radius(a.length, a.width)
+        self.v = np.stack([a.speed * np.cos(a.heading), a.speed * np.sin(a.heading)], axis=-1)
+        self._polys = np.empty(len(a.ids), dtype=object)
+        self._built = np.zeros(len(a.ids), dtype=bool)
+
+    def polys(self, k: np.ndarray) -> np.ndarray:
+        """The footprint polygons of road users `k` (indices)."""
+        missing = k[~self._built[k]]
+        if missing.size:
+            self._polys[missing] = shapely.polygons(self.ring[missing])
+            self._built[missing] = True
+        return self._polys[k]
 
 
 class ClearanceMonitor:
@@ -81,6 +121,135 @@ class ClearanceMonitor:
         """The planners' beliefs against realised positions (`cosim.chance_audit`)."""
         self.vru_closest: dict[str, dict[str, tuple[float, float]]] = {}
         """ego -> VRU id -> (smallest footprint clearance [m], time [s])."""
+        self._shared: _Shared | None = None
+
+    def _of(self, snap: WorldSnapshot) -> _Shared:
+        """The snapshot's shared footprints (built on its first ego)."""
+        if self._shared is None or self._shared.snap is not snap:
+            self._shared = _Shared(snap)
+        return self._shared
+
+    def _observe_all(self, t: float, a, polys) -> None:
+        """Every road user once per step into the conflict-area occupancy (the egos as SUMO
+        places them; each ego's own footprint adds to the same intervals); `polys(k)` gives
+        the footprints of road users k."""
+        if self._occupancy_t != t and a.ids:
+            self._occupancy_t = t
+            k = np.flatnonzero(self._near_areas(a.x, a.y, bounding_radius(a.length, a.width)))
+            self.occupancy.observe(t, [a.ids[i] for i in k.tolist()], polys(k))
+
+    def assess(
+        self,
+        ego: str,
+        t: float,
+        cx: float,
+        cy: float,
+        heading: float,
+        speed: float,
+        length: float,
+        width: float,
+        front: tuple[float, float],
+        snap: WorldSnapshot,
+    ) -> tuple[Clearance, crit.Criticality]:
+        """`measure` and `criticality` of one ego-step at once (the same arguments, the same
+        results and records, bit for bit), from the snapshot's shared footprints."""
+        a = snap.actors
+        n = len(a.ids)
+        ring = np.stack(footprint_corners(cx, cy, heading, length, width, closed=True), axis=-1)
+        poly = shapely.polygons(ring)
+        mine = ring[0, :4]
+        r_ego = float(bounding_radius(length, width))
+        v_ego = np.array([speed * math.cos(heading), speed * math.sin(heading)])
+        nearest, nearest_id, vru_clear = math.inf, "", math.inf
+        started: list[tuple[str, str]] = []
+        ttc, other, rel = math.inf, "", np.zeros(2)
+        thw, decel_vru = math.inf, 0.0
+        if n:
+            sh = self._of(snap)
+            self._observe_all(t, a, sh.polys)
+        self.occupancy.observe(t, [ego], poly)
+        self.audit.observe_ego(ego, t, cx, cy, snap)
+        try:
+            j = a.ids.index(ego)
+        except ValueError:
+            j = -1
+        idx = np.arange(n) if j < 0 else np.delete(np.arange(n), j)
+        if idx.size:
+            centre = np.hypot(a.x[idx] - cx, a.y[idx] - cy)
+            lower = centre - r_ego - sh.radius[idx]
+            # clearances: the bounding-circle candidates, all road users then the VRUs
+            is_vru = a.is_vru[idx]
+            for vru_only in (False, True):
+                sel = np.flatnonzero(is_vru) if vru_only else None
+                if sel is not None and not sel.size:
+                    continue
+                c_sel = centre if sel is None else centre[sel]
+                l_sel = lower if sel is None else lower[sel]
+                near = (idx if sel is None else idx[sel])[l_sel <= max(float(c_sel.min()), 0.0)]
+                dist = clearances(poly[0], sh.polys(near))
+                m = int(np.argmin(dist))
+                if vru_only:
+                    vru_clear = float(dist[m])
+                else:
+                    nearest, nearest_id = float(dist[m]), a.ids[near[m]]
+                    started += self._episodes(ego, [a.ids[i] for i in near], dist, static=False)
+            # TTC: the road users that can close the gap within the horizon
+            v = sh.v
+            w = np.hypot(*(v[idx] - v_ego).T)
+            near = idx[lower <= w * crit.TTC_HORIZON]
+            if near.size:
+                tt = crit.ttc_footprints(mine, v_ego, sh.ring[near, :4], v[near])
+                m = int(np.argmin(tt))
+                if math.isfinite(tt[m]):
+                    ttc, other, rel = float(tt[m]), a.ids[near[m]], v[near[m]]
+            thw, _ = crit.headway(
+                cx, cy, heading, length, width, speed,
+                a.x[idx], a.y[idx], a.heading[idx], a.length[idx], a.width[idx],
+            )  # fmt: skip
+            vru = idx[is_vru]
+            if vru.size:
+                decel_vru = float(
+                    crit.decel_to_vru_path(
+                        front[0], front[1], heading, width, length, speed,
+                        a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
+                        self.vru_margin,
+                    ).max()
+                )  # fmt: skip
+                close = vru[centre[is_vru] < crit.CLOSEST_RANGE]
+                if close.size:
+                    d = clearances(poly[0], sh.polys(close))
+                    book = self.vru_closest.setdefault(ego, {})
+                    for i, di in zip(close.tolist(), d.tolist()):
+                        if a.ids[i] not in book or di < book[a.ids[i]][0]:
+                            book[a.ids[i]] = (di, t)
+        if self._geoms.size:
+            centre = np.hypot(self._xy[0] - cx, self._xy[1] - cy)
+            lower = centre - r_ego - self._radius
+            near = np.flatnonzero(lower <= max(float(centre.min()), 0.0))
+            dist = clearances(poly[0], self._geoms[near])
+            m = int(np.argmin(dist))
+            if dist[m] < nearest:
+                nearest, nearest_id = float(dist[m]), self.statics[near[m]].id
+            started += self._episodes(ego, [self.statics[i].id for i in near], dist, static=True)
+            if self._static_verts.size and speed > 0.0:
+                near = np.flatnonzero(lower <= speed * crit.TTC_HORIZON)
+                if near.size:
+                    tt = crit.ttc_footprints(
+                        mine, v_ego, self._static_verts[near], np.zeros((near.size, 2))
+                    )
+                    m = int(np.argmin(tt))
+                    if tt[m] < ttc:
+                        ttc, other, rel = float(tt[m]), self.statics[near[m]].id, np.zeros(2)
+        clear = Clearance(
+            nearest=nearest, nearest_id=nearest_id, vru=vru_clear, new_overlaps=tuple(started)
+        )
+        return clear, crit.Criticality(
+            ttc=ttc,
+            ttc_other=other,
+            thw=thw,
+            drac=crit.drac(v_ego, rel, ttc),
+            decel_vru=decel_vru,
+        )
 
     def criticality(
         self,

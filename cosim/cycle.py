@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from . import clearance as _clearance
 from .agent import EgoAgent
 from .control import wrap_angle
 from .recorder import Recorder
@@ -21,13 +22,18 @@ def track_and_record(
     accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
     cx, cy = plant.footprint_centre()  # clearances at time t
     p = plant.params
-    clear = clearance.measure(spec.id, cx, cy, st.psi, p.length, p.width, snap)
+    fx, fy = plant.front_bumper()
+    if _clearance.LEGACY:
+        clear = clearance.measure(spec.id, cx, cy, st.psi, p.length, p.width, snap)
+        crit = clearance.criticality(
+            spec.id, t, cx, cy, st.psi, st.v, p.length, p.width, (fx, fy), snap
+        )
+    else:
+        clear, crit = clearance.assess(
+            spec.id, t, cx, cy, st.psi, st.v, p.length, p.width, (fx, fy), snap
+        )
     for other, kind in clear.new_overlaps:
         emit(t, spec.id, "collision-overlap", f"{other} ({kind})")
-    fx, fy = plant.front_bumper()
-    crit = clearance.criticality(
-        spec.id, t, cx, cy, st.psi, st.v, p.length, p.width, (fx, fy), snap
-    )
     sumo_front = snap.ego_front.get(spec.id)
     offset = math.hypot(sumo_front[0] - fx, sumo_front[1] - fy) if sumo_front else math.nan
     (href,) = agent.ref.heading(np.array([agent.s]))
