@@ -23,6 +23,9 @@ from v2x.plan import Trajectory
 
 from .plant import PlantState
 
+LEGACY = False
+"""True: the closest trajectory point by `hdmap.polyline.closest_on_polyline` on every call
+(the code before the per-trajectory segment cache; the reference tests compare with)."""
 STANDSTILL_SPEED = 0.01
 """A speed set-point at or below this means "stand still" [m/s]."""
 HOLD_SPEED = 0.5
@@ -172,6 +175,8 @@ class TrackingController:
         self.lat_pid.reset()
         self._prev: tuple[float, PlantState] | None = None
         self._prev_traj: Trajectory | None = None
+        self._seg_traj: Trajectory | None = None
+        self._seg: tuple = ()
 
     def _errors(self, traj: Trajectory, state: PlantState, t: float) -> tuple[float, float, float]:
         """(speed error [m/s], lateral error of the control point [m], heading error [rad])."""
@@ -179,7 +184,11 @@ class TrackingController:
         v_ref = float(np.interp(t, traj.t, traj.speed))
         ahead = c.control_point - p.l_r
         cx, cy = state.x + ahead * math.cos(state.psi), state.y + ahead * math.sin(state.psi)
-        i, frac, _ = closest_on_polyline(traj.x, traj.y, cx, cy)
+        i, frac = (
+            closest_on_polyline(traj.x, traj.y, cx, cy)[:2]
+            if LEGACY
+            else self._closest(traj, cx, cy)
+        )
         if traj.heading.size > 1:
             h0, h1 = traj.heading[i], traj.heading[i + 1]
             href = h0 + frac * wrap_angle(h1 - h0)
@@ -192,6 +201,22 @@ class TrackingController:
         # the trajectory's end and on the zero-length segments of a standing trajectory.
         e_lat = -(cx - px) * math.sin(href) + (cy - py) * math.cos(href)
         return v_ref, e_lat, wrap_angle(state.psi - href)
+
+    def _closest(self, traj: Trajectory, px: float, py: float) -> tuple[int, float]:
+        """(segment, fraction) of `closest_on_polyline` on the trajectory, its segments'
+        differences and squared lengths computed once per trajectory (the same arithmetic)."""
+        xs, ys = traj.x, traj.y
+        if xs.size == 1:
+            return 0, 0.0
+        if self._seg_traj is not traj:
+            dx, dy = np.diff(xs), np.diff(ys)
+            self._seg = (xs[:-1], ys[:-1], dx, dy, np.maximum(dx * dx + dy * dy, 1e-12))
+            self._seg_traj = traj
+        x0, y0, dx, dy, seg2 = self._seg
+        u = np.clip(((px - x0) * dx + (py - y0) * dy) / seg2, 0.0, 1.0)
+        d2 = (px - (x0 + u * dx)) ** 2 + (py - (y0 + u * dy)) ** 2
+        i = int(np.argmin(d2))
+        return i, float(u[i])
 
     def command(self, traj: Trajectory, state: PlantState, t: float, dt: float):
         """Commands for the next step.

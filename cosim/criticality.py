@@ -33,6 +33,10 @@ from shapely.strtree import STRtree
 
 from planners.vehicle.footprint import footprint_corners
 
+LEGACY = False
+"""True: `headway` tests the heading of every road user and `Occupancy.observe` queries its
+tree with the intersects predicate (the code before issue 17's loop-cost work; the reference
+the tests and bench_scale compare with)."""
 TTC_HORIZON = 10.0
 """Largest TTC looked for [s]; beyond it the TTC is inf (no conflict)."""
 TTC_THRESHOLD = 1.5
@@ -156,6 +160,17 @@ def headway(
     c, s = math.cos(heading), math.sin(heading)
     dx, dy = ox - cx, oy - cy
     lon, lat = dx * c + dy * s, -dx * s + dy * c
+    if not LEGACY:  # the heading test only for the road users ahead in the band
+        n = lon.shape
+        olength, owidth, oheading = (np.broadcast_to(np.asarray(v, dtype=float), n) for v in (olength, owidth, oheading))  # fmt: skip
+        k = np.flatnonzero((lon > 0) & (np.abs(lat) < 0.5 * (width + owidth)))
+        if k.size:
+            k = k[np.abs(np.angle(np.exp(1j * (oheading[k] - heading)))) < LEADER_MAX_ANGLE]
+        if not k.size:
+            return math.inf, -1
+        gap = lon[k] - 0.5 * (length + olength[k])
+        m = int(np.argmin(gap))
+        return max(float(gap[m]), 0.0) / speed, int(k[m])
     dpsi = np.abs(np.angle(np.exp(1j * (oheading - heading))))
     gap = lon - 0.5 * (length + olength)
     lead = (lon > 0) & (np.abs(lat) < 0.5 * (width + owidth)) & (dpsi < LEADER_MAX_ANGLE)

@@ -74,3 +74,14 @@ def track_and_record(
     plant.step(accel, steer, dt)
     fx, fy = plant.front_bumper()
     world.move_ego(spec.id, fx, fy, plant.state.psi, plant.state.v)
+
+
+def set_legacy(on: bool) -> None:
+    """Every loop-cost switch at once (issue 17; `LEGACY` of `cosim.clearance`, `.criticality`,
+    `.control`, `.v2x_layer`): True runs the per-step code as it was before, False (the
+    default) the shared and cached paths. Same logs either way; bench_scale and
+    tests/test_loopcost.py compare the two."""
+    from . import clearance, control, criticality, v2x_layer
+
+    for m in (clearance, control, criticality, v2x_layer):
+        m.LEGACY = on

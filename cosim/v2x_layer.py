@@ -45,6 +45,9 @@ from .scenario import Scenario
 from .sensors import Perception, SensorSpec, sensor_info
 from .world import WorldSnapshot
 
+LEGACY = False
+"""True: `_send` quantises an ego's CAM through the wire structs (`codec.quantize`) as before;
+False: by `codec_convert.quantize_cam`, the same values bit for bit without them."""
 EARTH_RADIUS = 6_371_008.8
 """Mean Earth radius [m]."""
 EGO_STATION_BASE = 1
@@ -446,7 +449,7 @@ class V2xLayer:
     def _send(self, msg, sender: int, xy, ego_xy: dict, exclude, t: float) -> None:
         # what goes on the air is the encoded message: receivers get it at ETSI resolution,
         # whether their planner runs in this process or behind Zenoh (same log either way)
-        msg = quantize(msg)
+        msg = quantize_cam(msg) if isinstance(msg, Cam) and not LEGACY else quantize(msg)
         kind = _kind(msg)
         self.stats.sent[kind] += 1
         if self.publish is not None:
