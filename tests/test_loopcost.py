@@ -1,0 +1,184 @@
+"""The co-simulator's per-step paths of issue 17's loop-cost work against the code they replace
+(`cosim.cycle.set_legacy`): the same logs, events, metrics and records, bit for bit, on real
+runs, and the pieces (clearances and criticality, headway, the controller's closest point) on
+random inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from golden_runs import strip_wall_clock
+
+from cosim import control, criticality
+from cosim.clearance import ClearanceMonitor
+from cosim.cycle import set_legacy
+from cosim.recorder import NONDETERMINISTIC_COLUMNS
+from cosim.world import ActorArrays, StaticObject, WorldSnapshot
+from hdmap.polyline import closest_on_polyline
+from v2x.plan import ObjectClass
+
+
+def _run(scen, legacy: bool):
+    from cosim.loop import CoSimulation
+
+    set_legacy(legacy)
+    try:
+        return CoSimulation(scen).run()
+    finally:
+        set_legacy(False)
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize(
+    "name, duration",
+    [
+        ("urban-vru", 20.0),
+        pytest.param("roundabout-platoon", 30.0, marks=pytest.mark.slow),
+        pytest.param("roadworks", 20.0, marks=pytest.mark.slow),
+        pytest.param("grid", 12.0, marks=pytest.mark.slow),
+    ],
+)
+def test_shared_paths_give_the_legacy_run(name, duration, tmp_path):
+    """Log (without its wall-clock columns), events, metrics, occupancy intervals, closest
+    approaches, V2X figures and traffic: identical with the shared paths and without."""
+    from cosim.metrics import run_metrics
+    from cosim.scenario import load_scenario
+
+    if name == "grid":
+        from test_scale import _grid_scenario
+
+        scen = _grid_scenario(tmp_path)
+    else:
+        scen = load_scenario(name)
+    scen = scen.with_overrides(duration=duration)
+    ref, new = _run(scen, True), _run(scen, False)
+    wall = (*NONDETERMINISTIC_COLUMNS, "solver_time")
+    cols = [c for c in ref.log.columns if c not in wall]
+    assert len(ref.log) > 100
+    assert ref.log[cols].equals(new.log[cols])
+    assert ref.events == new.events
+    assert ref.traffic.equals(new.traffic)
+    assert ref.v2x == new.v2x
+    assert ref.clearance.occupancy.intervals == new.clearance.occupancy.intervals
+    assert ref.clearance.vru_closest == new.clearance.vru_closest
+    assert strip_wall_clock(run_metrics(ref)) == strip_wall_clock(run_metrics(new))
+    # the run exercises what is compared
+    assert np.isfinite(ref.log["d_nearest"]).any()
+    if name != "grid":
+        assert np.isfinite(ref.log["ttc"]).any()
+    else:
+        assert ref.traffic.groupby("t").size().max() > 30
+    if name == "urban-vru":
+        assert (ref.log["decel_vru"] > 0).any() and ref.clearance.vru_closest
+    if name in ("urban-vru", "grid"):
+        assert ref.clearance.occupancy.intervals
+    if name == "roadworks":
+        assert ref.statics
+
+
+def _snapshot(rng, n: int, ego: str | None, t: float) -> WorldSnapshot:
+    ids = [f"v{i}" for i in range(n)]
+    if ego is not None and n:
+        ids[rng.integers(n)] = ego
+    vru = rng.random(n) < 0.3
+    cls = tuple(ObjectClass.PEDESTRIAN if v else ObjectClass.VEHICLE for v in vru)
+    return WorldSnapshot(
+        t=t,
+        actors=ActorArrays(
+            ids=tuple(ids),
+            cls=cls,
+            x=rng.uniform(-30, 30, n),
+            y=rng.uniform(-30, 30, n),
+            heading=rng.uniform(-math.pi, math.pi, n),
+            speed=np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0, 12, n)),
+            accel=np.zeros(n),
+            length=np.where(vru, 0.5, rng.uniform(3.5, 12.0, n)),
+            width=np.where(vru, 0.6, rng.uniform(1.6, 2.5, n)),
+            is_vru=vru,
+        ),
+        statics=(),
+        collisions=(),
+        ego_front={},
+    )
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_assess_is_measure_then_criticality(seed):
+    """On random crowded snapshots (overlaps, VRUs, standing cars, statics, areas; the ego in
+    the snapshot or not, empty snapshots), two monitors fed the same steps agree on every
+    value and record."""
+    rng = np.random.default_rng(seed)
+    statics = (
+        StaticObject("b1", "bollard", 3.0, 1.0, 0.3, ()),
+        StaticObject("o1", "occluder", -6.0, 4.0, 0.0, ((-8, 3), (-4, 3), (-4, 5), (-8, 5))),
+    )
+    areas = [(f"a{i}", shapely.box(x, y, x + 6, y + 3)) for i, (x, y) in enumerate(
+        rng.uniform(-25, 20, (6, 2)).tolist()
+    )]  # fmt: skip
+    ref = ClearanceMonitor(statics, areas, 0.05)
+    new = ClearanceMonitor(statics, areas, 0.05)
+    seen = {"overlap": 0, "ttc": 0, "decel": 0}
+    for k in range(60):
+        t = round(0.05 * k, 9)
+        n = int(rng.choice([0, 1, 3, 12, 40]))
+        snap = _snapshot(rng, n, "EGO" if rng.random() < 0.7 else None, t)
+        for ego in ("EGO", "E2"):
+            cx, cy = rng.uniform(-10, 10, 2)
+            args = (ego, t, cx, cy, rng.uniform(-3, 3), rng.uniform(0, 15), 4.5, 1.9)
+            front = (cx + 2.0, cy)
+            c_ref = ref.measure(ego, *args[2:5], *args[6:8], snap)
+            k_ref = ref.criticality(*args, front, snap)
+            c_new, k_new = new.assess(*args, front, snap)
+            assert c_new == c_ref and k_new == k_ref
+            seen["overlap"] += bool(c_ref.new_overlaps)
+            seen["ttc"] += math.isfinite(k_ref.ttc)
+            seen["decel"] += k_ref.decel_vru > 0
+    assert new.occupancy.intervals == ref.occupancy.intervals and ref.occupancy.intervals
+    assert new.vru_closest == ref.vru_closest and ref.vru_closest
+    assert new._overlaps == ref._overlaps
+    assert min(seen.values()) > 0, seen
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_headway_is_the_legacy_headway(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(300):
+        n = int(rng.integers(0, 30))
+        o = [rng.uniform(-40, 40, n), rng.uniform(-8, 8, n), rng.uniform(-4, 4, n)]
+        size = [rng.uniform(3, 12, n), rng.uniform(1.5, 2.6, n)]
+        args = (rng.uniform(-5, 5), rng.uniform(-2, 2), rng.uniform(-1, 1), 4.5, 1.9)
+        speed = float(rng.choice([0.0, 0.05, rng.uniform(0.1, 20)]))
+        got = criticality.headway(*args, speed, o[0], o[1], o[2], *size)
+        criticality.LEGACY = True
+        try:
+            want = criticality.headway(*args, speed, o[0], o[1], o[2], *size)
+        finally:
+            criticality.LEGACY = False
+        assert got == want
+
+
+def test_controller_closest_point_is_closest_on_polyline():
+    """The cached segments give `closest_on_polyline`'s segment and fraction exactly, also on
+    zero-length segments (a standing trajectory) and a one-point trajectory."""
+    from cosim.control import TrackingController
+    from cosim.scenario import load_scenario
+
+    scen = load_scenario("urban-vru")
+    ctrl = TrackingController(scen.vehicle, scen.control)
+    rng = np.random.default_rng(7)
+
+    class Traj:
+        def __init__(self, x, y):
+            self.x, self.y = x, y
+
+    for m in (1, 2, 5, 40):
+        xs = np.cumsum(rng.uniform(0, 2, m) * (rng.random(m) < 0.8))
+        ys = np.cumsum(rng.normal(0, 0.3, m))
+        traj = Traj(xs, ys)
+        for _ in range(50):
+            px, py = rng.uniform(-5, xs[-1] + 5), rng.uniform(-5, 5)
+            assert ctrl._closest(traj, px, py) == closest_on_polyline(xs, ys, px, py)[:2]
+    assert control.LEGACY is False
