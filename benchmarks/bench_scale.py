@@ -25,12 +25,17 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
    ego-step is (co-sim - bare - planner time) / (steps x egos), the planner time being the CPU
    time of the planners' plan() calls; the floor is (floor - bare) / steps.
 
+Before and after (issue 17's loop-cost work): each co-simulation runs twice, in separate child
+processes, with the per-step paths as they are and with `cosim.cycle.set_legacy(True)` (the
+code they replaced: every footprint and mask built per ego and call); the logs are the same
+(tests/test_loopcost.py), only the cost differs. `--no-before` runs only the current paths.
+
 Targets (issue 17): co-sim / bare <= 1.5x at N = 1000, <= 1.3x at N = 3000, linear growth,
 overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CPU time is
 measured (the figures still move with the machine's load, printed with them). `--quick`:
 N = 100, 300, 20 s simulated, roundabout-platoon 10 s (no verdicts on N = 1000 and 3000). Usage:
 
-    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--quick] [--json FILE]
+    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--no-before] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -273,14 +278,18 @@ def child_platoon(kind: str, duration: float) -> dict:
     return out
 
 
-def platoon(duration: float, repeat: int = 3) -> dict:
-    """roundabout-platoon: bare, floor, co-sim, each the best of `repeat` child processes."""
-    got = {}
-    for kind in ("bare", "floor", "cosim"):
-        runs = [_child(f"platoon-{kind}", Path(f"{duration}")) for _ in range(repeat)]
-        got[kind] = min(runs, key=lambda r: r["cpu"] - r["planner"])
+def platoon(duration: float, repeat: int = 3, before: bool = False) -> dict:
+    """roundabout-platoon: bare, floor, co-sim (and with `before` the co-sim on the legacy
+    paths, key "before"), each the best of `repeat` child processes; the co-sim runs alternate
+    with the legacy ones so that both see the same load."""
+    kinds = ["bare", "floor", "cosim"] + (["cosim-legacy"] if before else [])
+    runs: dict[str, list] = {k: [] for k in kinds}
+    for _ in range(repeat):
+        for kind in kinds:
+            runs[kind].append(_child(f"platoon-{kind}", Path(f"{duration}")))
+    got = {k: min(r, key=lambda r: r["cpu"] - r["planner"]) for k, r in runs.items()}
     c = got["cosim"]
-    return {
+    out = {
         "bare": got["bare"]["cpu"],
         "floor": got["floor"]["cpu"],
         "cosim": c["cpu"],
@@ -288,6 +297,12 @@ def platoon(duration: float, repeat: int = 3) -> dict:
         "steps": c["steps"],
         "egos": c["egos"],
     }
+    if before:
+        out["before"] = {
+            "cosim": got["cosim-legacy"]["cpu"],
+            "planner": got["cosim-legacy"]["planner"],
+        }
+    return out
 
 
 CHILD = "__child__"
@@ -296,6 +311,11 @@ figures as one JSON line on stdout, the process's peak memory with them)."""
 
 
 def child_main(kind: str, case: str, profile: str | None = None) -> int:
+    if kind.endswith("-legacy"):  # the per-step code before the loop-cost work
+        from cosim.cycle import set_legacy
+
+        set_legacy(True)
+        kind = kind[: -len("-legacy")]
     if kind.startswith("platoon-"):
         got = child_platoon(kind.split("-", 1)[1], float(case))
     else:
@@ -310,6 +330,16 @@ def report_platoon(v: Verdicts, p: dict, duration: float) -> None:
     """Print roundabout-platoon's figures and give the per-ego-step verdict."""
     floor = (p["floor"] - p["bare"]) / p["steps"]
     over = (p["cosim"] - p["bare"] - p["planner"]) / (p["steps"] * p["egos"])
+    if "before" in p:
+        b = p["before"]
+        was = (b["cosim"] - p["bare"] - b["planner"]) / (p["steps"] * p["egos"])
+        print(
+            f"roundabout-platoon before (cosim.cycle.set_legacy(True)), the same runs: co-sim "
+            f"{b['cosim'] * 1e3 / p['steps']:.4f} ms/step of which planner "
+            f"{b['planner'] * 1e3 / p['steps']:.4f} ms/step; overhead {was * 1e3:.4f} ms per "
+            f"ego-step = {was / floor:.1f}x the floor; before -> after: {was * 1e3:.4f} -> "
+            f"{over * 1e3:.4f} ms per ego-step ({was / over:.2f}x less)"
+        )
     print(
         f"roundabout-platoon ({p['egos']} egos), {duration:g} s, CPU, best of 3: "
         f"bare {p['bare'] * 1e3 / p['steps']:.4f} ms/step, TraCI floor +{floor * 1e3:.4f} ms/step, "
@@ -342,6 +372,11 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default=None, help="folder for the nets and traffic (kept)")
     ap.add_argument(
         "--platoon-duration", type=float, default=60.0, help="roundabout-platoon's time [s]"
+    )
+    ap.add_argument(
+        "--no-before",
+        action="store_true",
+        help="do not also run the co-simulations on the legacy per-step paths",
     )
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -378,6 +413,15 @@ def main(argv=None) -> int:
             f"{co['sent'].get('cam', 0)}, {co['delivered']}   (load {os.getloadavg()[0]:.2f})",
             flush=True,
         )
+        if not args.no_before:
+            was = _child("cosim-legacy", case)
+            print(
+                f"{'':>5} before (cosim.cycle.set_legacy(True)): co-sim {was['cpu']:.2f} s = "
+                f"{was['cpu'] / bare['cpu']:.2f}x bare; co-sim minus floor "
+                f"{was['cpu'] - floor['cpu']:.2f} -> {co['cpu'] - floor['cpu']:.2f} s   "
+                f"(load {os.getloadavg()[0]:.2f})",
+                flush=True,
+            )
     for n, target in ((1000, 1.5), (3000, 1.3)):
         if n in rows:
             r = rows[n][1]["cpu"] / rows[n][0]["cpu"]
@@ -411,7 +455,9 @@ def main(argv=None) -> int:
         print("--quick: N = 3000 not run, no verdict on its memory")
     else:
         v.unreached("peak memory, co-sim, N = 3000", "<= 2048 MB", "N = 3000 not run")
-    report_platoon(v, platoon(args.platoon_duration), args.platoon_duration)
+    report_platoon(
+        v, platoon(args.platoon_duration, before=not args.no_before), args.platoon_duration
+    )
     print(f"load (uptime) at the end: {os.getloadavg()}")
     return v.finish(args.json)
 
