@@ -24,7 +24,14 @@ from planners.vehicle.footprint import footprint_corners
 from . import criticality as crit
 from .area_filter import NearAreas
 from .chance_audit import ChanceAudit
-from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
+from .geometry import (
+    bounding_radius,
+    candidate_mask,
+    clearances,
+    clearances_pairs,
+    rectangles,
+    static_geometries,
+)
 from .world import StaticObject, WorldSnapshot
 
 LEGACY = False
@@ -74,8 +81,8 @@ class _Shared:
         self._built = np.zeros(len(a.ids), dtype=bool)
 
     def polys(self, k: np.ndarray) -> np.ndarray:
-        """The footprint polygons of road users `k` (indices)."""
-        missing = k[~self._built[k]]
+        """The footprint polygons of road users `k` (indices; repeats allowed)."""
+        missing = np.unique(k[~self._built[k]])
         if missing.size:
             self._polys[missing] = shapely.polygons(self.ring[missing])
             self._built[missing] = True
@@ -153,103 +160,159 @@ class ClearanceMonitor:
     ) -> tuple[Clearance, crit.Criticality]:
         """`measure` and `criticality` of one ego-step at once (the same arguments, the same
         results and records, bit for bit), from the snapshot's shared footprints."""
+        ((clear, k),) = self.assess_all(
+            t, [(ego, cx, cy, heading, speed, length, width, front)], snap
+        )
+        return clear, k
+
+    def assess_all(self, t: float, egos, snap: WorldSnapshot):
+        """`assess` of several egos at time t in one pass: `egos` holds (ego, cx, cy, heading,
+        speed, length, width, front) each; one (Clearance, Criticality) per ego, in order.
+        Every ego-road user pair's distance, bounding-circle and TTC range test is one array
+        operation over all egos; the exact geometry (clearances, TTC) runs once over the
+        candidate pairs of all egos. The same values and records as one `measure` then
+        `criticality` per ego, in order."""
         a = snap.actors
-        n = len(a.ids)
-        ring = np.stack(footprint_corners(cx, cy, heading, length, width, closed=True), axis=-1)
+        n, E = len(a.ids), len(egos)
+        if E == 0:
+            return []
+        names = [e[0] for e in egos]
+        cx, cy, hd, sp, ln, wd = (np.array([e[q] for e in egos], dtype=float) for q in range(1, 7))
+        ring = np.stack(footprint_corners(cx, cy, hd, ln, wd, closed=True), axis=-1)
         poly = shapely.polygons(ring)
-        mine = ring[0, :4]
-        r_ego = float(bounding_radius(length, width))
-        v_ego = np.array([speed * math.cos(heading), speed * math.sin(heading)])
-        nearest, nearest_id, vru_clear = math.inf, "", math.inf
-        started: list[tuple[str, str]] = []
-        ttc, other, rel = math.inf, "", np.zeros(2)
-        thw, decel_vru = math.inf, 0.0
+        mine = ring[:, :4]
+        r_ego = bounding_radius(ln, wd)
+        v_ego = np.array([[e[4] * math.cos(e[3]), e[4] * math.sin(e[3])] for e in egos])
+        nearest = [math.inf] * E
+        nearest_id = [""] * E
+        vru_clear = [math.inf] * E
+        started: list[list[tuple[str, str]]] = [[] for _ in range(E)]
+        ttc, other, rel = [math.inf] * E, [""] * E, [np.zeros(2) for _ in range(E)]
+        thw, decel_vru = [math.inf] * E, [0.0] * E
         if n:
             sh = self._of(snap)
             self._observe_all(t, a, sh.polys)
-        self.occupancy.observe(t, [ego], poly)
-        self.audit.observe_ego(ego, t, cx, cy, snap)
-        try:
-            j = a.ids.index(ego)
-        except ValueError:
-            j = -1
-        idx = np.arange(n) if j < 0 else np.delete(np.arange(n), j)
-        if idx.size:
-            centre = np.hypot(a.x[idx] - cx, a.y[idx] - cy)
-            lower = centre - r_ego - sh.radius[idx]
+        self.occupancy.observe(t, names, poly)
+        for e in egos:
+            self.audit.observe_ego(e[0], t, e[1], e[2], snap)
+        others = np.ones((E, n), dtype=bool)
+        for q, name in enumerate(names):
+            try:
+                others[q, a.ids.index(name)] = False
+            except ValueError:
+                pass
+        if n:
+            centre = np.hypot(a.x[None, :] - cx[:, None], a.y[None, :] - cy[:, None])
+            lower = centre - r_ego[:, None] - sh.radius[None, :]
+            is_vru = a.is_vru
             # clearances: the bounding-circle candidates, all road users then the VRUs
-            is_vru = a.is_vru[idx]
             for vru_only in (False, True):
-                sel = np.flatnonzero(is_vru) if vru_only else None
-                if sel is not None and not sel.size:
-                    continue
-                c_sel = centre if sel is None else centre[sel]
-                l_sel = lower if sel is None else lower[sel]
-                near = (idx if sel is None else idx[sel])[l_sel <= max(float(c_sel.min()), 0.0)]
-                dist = clearances(poly[0], sh.polys(near))
-                m = int(np.argmin(dist))
-                if vru_only:
-                    vru_clear = float(dist[m])
-                else:
-                    nearest, nearest_id = float(dist[m]), a.ids[near[m]]
-                    started += self._episodes(ego, [a.ids[i] for i in near], dist, static=False)
-            # TTC: the road users that can close the gap within the horizon
+                sel = others & is_vru[None, :] if vru_only else others
+                has = sel.any(axis=1)
+                bound = np.maximum(np.where(sel, centre, np.inf).min(axis=1), 0.0)
+                pe, pi = np.nonzero(sel & (lower <= bound[:, None]))
+                dist = clearances_pairs(sh.polys(pi), poly[pe])
+                cut = np.searchsorted(pe, np.arange(E + 1))
+                for q in np.flatnonzero(has).tolist():
+                    d, near = dist[cut[q] : cut[q + 1]], pi[cut[q] : cut[q + 1]]
+                    m = int(np.argmin(d))
+                    if vru_only:
+                        vru_clear[q] = float(d[m])
+                    else:
+                        nearest[q], nearest_id[q] = float(d[m]), a.ids[near[m]]
+                        ids = [a.ids[i] for i in near]
+                        started[q] += self._episodes(names[q], ids, d, static=False)
+            # TTC: the pairs that can close their gap within the horizon
             v = sh.v
-            w = np.hypot(*(v[idx] - v_ego).T)
-            near = idx[lower <= w * crit.TTC_HORIZON]
-            if near.size:
-                tt = crit.ttc_footprints(mine, v_ego, sh.ring[near, :4], v[near])
-                m = int(np.argmin(tt))
-                if math.isfinite(tt[m]):
-                    ttc, other, rel = float(tt[m]), a.ids[near[m]], v[near[m]]
-            thw, _ = crit.headway(
-                cx, cy, heading, length, width, speed,
-                a.x[idx], a.y[idx], a.heading[idx], a.length[idx], a.width[idx],
-            )  # fmt: skip
-            vru = idx[is_vru]
-            if vru.size:
-                decel_vru = float(
-                    crit.decel_to_vru_path(
-                        front[0], front[1], heading, width, length, speed,
-                        a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
-                        self.vru_margin,
-                    ).max()
+            w = np.hypot(v[None, :, 0] - v_ego[:, None, 0], v[None, :, 1] - v_ego[:, None, 1])
+            pe, pi = np.nonzero(others & (lower <= w * crit.TTC_HORIZON))
+            tt = crit.ttc_pairs(mine[pe], v_ego[pe], sh.ring[pi, :4], v[pi])
+            cut = np.searchsorted(pe, np.arange(E + 1))
+            for q in range(E):
+                if cut[q] < cut[q + 1]:
+                    seg = tt[cut[q] : cut[q + 1]]
+                    m = int(np.argmin(seg))
+                    if math.isfinite(seg[m]):
+                        j = pi[cut[q] + m]
+                        ttc[q], other[q], rel[q] = float(seg[m]), a.ids[j], v[j]
+            close_e, close_i = [], []
+            for q, (_, x, y, heading, speed, length, width, front) in enumerate(egos):
+                idx = np.flatnonzero(others[q])
+                thw[q], _ = crit.headway(
+                    x, y, heading, length, width, speed,
+                    a.x[idx], a.y[idx], a.heading[idx], a.length[idx], a.width[idx],
                 )  # fmt: skip
-                close = vru[centre[is_vru] < crit.CLOSEST_RANGE]
-                if close.size:
-                    d = clearances(poly[0], sh.polys(close))
-                    book = self.vru_closest.setdefault(ego, {})
-                    for i, di in zip(close.tolist(), d.tolist()):
-                        if a.ids[i] not in book or di < book[a.ids[i]][0]:
-                            book[a.ids[i]] = (di, t)
+                vru = np.flatnonzero(others[q] & is_vru)
+                if vru.size:
+                    decel_vru[q] = float(
+                        crit.decel_to_vru_path(
+                            front[0], front[1], heading, width, length, speed,
+                            a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
+                            self.vru_margin,
+                        ).max()
+                    )  # fmt: skip
+                    close = vru[centre[q, vru] < crit.CLOSEST_RANGE]
+                    close_e += [q] * close.size
+                    close_i.append(close)
+            if close_e:
+                ci = np.concatenate(close_i)
+                d = clearances_pairs(sh.polys(ci), poly[np.array(close_e)])
+                for q, i, di in zip(close_e, ci.tolist(), d.tolist()):
+                    book = self.vru_closest.setdefault(names[q], {})
+                    if a.ids[i] not in book or di < book[a.ids[i]][0]:
+                        book[a.ids[i]] = (di, t)
         if self._geoms.size:
-            centre = np.hypot(self._xy[0] - cx, self._xy[1] - cy)
-            lower = centre - r_ego - self._radius
-            near = np.flatnonzero(lower <= max(float(centre.min()), 0.0))
-            dist = clearances(poly[0], self._geoms[near])
-            m = int(np.argmin(dist))
-            if dist[m] < nearest:
-                nearest, nearest_id = float(dist[m]), self.statics[near[m]].id
-            started += self._episodes(ego, [self.statics[i].id for i in near], dist, static=True)
-            if self._static_verts.size and speed > 0.0:
-                near = np.flatnonzero(lower <= speed * crit.TTC_HORIZON)
-                if near.size:
-                    tt = crit.ttc_footprints(
-                        mine, v_ego, self._static_verts[near], np.zeros((near.size, 2))
-                    )
-                    m = int(np.argmin(tt))
-                    if tt[m] < ttc:
-                        ttc, other, rel = float(tt[m]), self.statics[near[m]].id, np.zeros(2)
-        clear = Clearance(
-            nearest=nearest, nearest_id=nearest_id, vru=vru_clear, new_overlaps=tuple(started)
-        )
-        return clear, crit.Criticality(
-            ttc=ttc,
-            ttc_other=other,
-            thw=thw,
-            drac=crit.drac(v_ego, rel, ttc),
-            decel_vru=decel_vru,
-        )
+            centre = np.hypot(
+                self._xy[0][None, :] - cx[:, None], self._xy[1][None, :] - cy[:, None]
+            )
+            lower = centre - r_ego[:, None] - self._radius[None, :]
+            bound = np.maximum(centre.min(axis=1), 0.0)
+            pe, pi = np.nonzero(lower <= bound[:, None])
+            dist = clearances_pairs(self._geoms[pi], poly[pe])
+            cut = np.searchsorted(pe, np.arange(E + 1))
+            for q in range(E):
+                d, near = dist[cut[q] : cut[q + 1]], pi[cut[q] : cut[q + 1]]
+                m = int(np.argmin(d))
+                if d[m] < nearest[q]:
+                    nearest[q], nearest_id[q] = float(d[m]), self.statics[near[m]].id
+                ids = [self.statics[i].id for i in near]
+                started[q] += self._episodes(names[q], ids, d, static=True)
+            if self._static_verts.size:
+                moving = (sp > 0.0)[:, None]
+                pe, pi = np.nonzero(moving & (lower <= (sp * crit.TTC_HORIZON)[:, None]))
+                tt = crit.ttc_pairs(
+                    mine[pe], v_ego[pe], self._static_verts[pi], np.zeros((pi.size, 2))
+                )
+                cut = np.searchsorted(pe, np.arange(E + 1))
+                for q in range(E):
+                    if cut[q] < cut[q + 1]:
+                        seg = tt[cut[q] : cut[q + 1]]
+                        m = int(np.argmin(seg))
+                        if seg[m] < ttc[q]:
+                            j = pi[cut[q] + m]
+                            ttc[q], other[q], rel[q] = (
+                                float(seg[m]),
+                                self.statics[j].id,
+                                np.zeros(2),
+                            )
+        return [
+            (
+                Clearance(
+                    nearest=nearest[q],
+                    nearest_id=nearest_id[q],
+                    vru=vru_clear[q],
+                    new_overlaps=tuple(started[q]),
+                ),
+                crit.Criticality(
+                    ttc=ttc[q],
+                    ttc_other=other[q],
+                    thw=thw[q],
+                    drac=crit.drac(v_ego[q], rel[q], ttc[q]),
+                    decel_vru=decel_vru[q],
+                ),
+            )
+            for q in range(E)
+        ]
 
     def criticality(
         self,

@@ -104,6 +104,40 @@ def ttc_footprints(
     pe = nx[..., None] * ego[:, 0] + ny[..., None] * ego[:, 1]  # (n, A, 4)
     po = nx[..., None] * others[:, None, :, 0] + ny[..., None] * others[:, None, :, 1]
     w = np.asarray(v_others, dtype=float) - np.asarray(v_ego, dtype=float)
+    return _first_contact(nx, ny, pe, po, w, horizon)
+
+
+def ttc_pairs(
+    egos: np.ndarray,
+    v_egos: np.ndarray,
+    others: np.ndarray,
+    v_others: np.ndarray,
+    horizon=TTC_HORIZON,
+) -> np.ndarray:
+    """`ttc_footprints` of n pairs at once, each its own ego: ego footprint `egos[m]` (n, 4, 2)
+    moving at `v_egos[m]` (n, 2) against `others[m]` (n, k, 2) moving at `v_others[m]`; the
+    same arithmetic element by element, so the same TTC bit for bit as one `ttc_footprints`
+    call per ego (several egos' candidates in one call)."""
+    n = len(others)
+    if n == 0:
+        return np.empty(0)
+    ego = np.asarray(egos, dtype=float)
+    others = np.asarray(others, dtype=float)
+    k = others.shape[1]
+    edges = np.empty((n, 4 + k, 2))
+    edges[:, :4] = ego[:, [1, 2, 3, 0]] - ego
+    edges[:, 4:-1] = others[:, 1:] - others[:, :-1]
+    edges[:, -1] = others[:, 0] - others[:, -1]
+    nx, ny = edges[..., 1], -edges[..., 0]
+    pe = nx[..., None] * ego[:, None, :, 0] + ny[..., None] * ego[:, None, :, 1]
+    po = nx[..., None] * others[:, None, :, 0] + ny[..., None] * others[:, None, :, 1]
+    w = np.asarray(v_others, dtype=float) - np.asarray(v_egos, dtype=float)
+    return _first_contact(nx, ny, pe, po, w, horizon)
+
+
+def _first_contact(nx, ny, pe, po, w, horizon) -> np.ndarray:
+    """The swept separating-axis test of `ttc_footprints` from the axes (n, A), both outlines'
+    projections on them (n, A, corners) and the relative velocities w (n, 2)."""
     u = nx * w[:, 0:1] + ny * w[:, 1:2]  # (n, A): how fast the other's projection moves
     lo_gap = pe.min(axis=2) - po.max(axis=2)  # its shift must lie in [lo_gap, hi_gap]
     hi_gap = pe.max(axis=2) - po.min(axis=2)
@@ -161,14 +195,12 @@ def headway(
     dx, dy = ox - cx, oy - cy
     lon, lat = dx * c + dy * s, -dx * s + dy * c
     if not LEGACY:  # the heading test only for the road users ahead in the band
-        n = lon.shape
-        olength, owidth, oheading = (np.broadcast_to(np.asarray(v, dtype=float), n) for v in (olength, owidth, oheading))  # fmt: skip
         k = np.flatnonzero((lon > 0) & (np.abs(lat) < 0.5 * (width + owidth)))
         if k.size:
-            k = k[np.abs(np.angle(np.exp(1j * (oheading[k] - heading)))) < LEADER_MAX_ANGLE]
+            k = k[np.abs(np.angle(np.exp(1j * (_at(oheading, k) - heading)))) < LEADER_MAX_ANGLE]
         if not k.size:
             return math.inf, -1
-        gap = lon[k] - 0.5 * (length + olength[k])
+        gap = lon[k] - 0.5 * (length + _at(olength, k))
         m = int(np.argmin(gap))
         return max(float(gap[m]), 0.0) / speed, int(k[m])
     dpsi = np.abs(np.angle(np.exp(1j * (oheading - heading))))
@@ -178,6 +210,12 @@ def headway(
         return math.inf, -1
     i = int(np.flatnonzero(lead)[np.argmin(gap[lead])])
     return max(float(gap[i]), 0.0) / speed, i
+
+
+def _at(v, k: np.ndarray):
+    """v[k] of a per-road-user array; a scalar (the same for all) as it is."""
+    v = np.asarray(v, dtype=float)
+    return v[k] if v.ndim else v
 
 
 def decel_to_vru_path(

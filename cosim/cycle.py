@@ -13,25 +13,53 @@ from .control import wrap_angle
 from .recorder import Recorder
 
 
+def track_and_record_all(
+    world, agents, snap, clearance, rec: Recorder, k: int, t: float, dt: float, emit
+) -> None:
+    """`track_and_record` of every ego in `agents`, in their order: the clearances and the
+    criticality of all of them in one `ClearanceMonitor.assess_all` (`clearance.LEGACY`: one
+    ego after the other, `measure` then `criticality`). The same rows, events and placements:
+    an ego's commands and measures depend only on its own plant and the snapshot."""
+    if _clearance.LEGACY:
+        for agent in agents:
+            track_and_record(world, agent, snap, clearance, rec, k, t, dt, emit)
+        return
+    commands = [a.controller.command(a.trajectory, a.plant.state, t, dt) for a in agents]
+    poses = [_pose(a) for a in agents]
+    measured = clearance.assess_all(t, poses, snap)
+    for agent, command, pose, (clear, crit) in zip(agents, commands, poses, measured):
+        _record_and_step(world, agent, snap, rec, k, t, dt, emit, command, pose[7], clear, crit)
+
+
+def _pose(agent: EgoAgent) -> tuple:
+    """(id, footprint centre x, y, heading, speed, length, width, front bumper) at time t."""
+    plant = agent.plant
+    st, p = plant.state, plant.params
+    cx, cy = plant.footprint_centre()
+    return (agent.spec.id, cx, cy, st.psi, st.v, p.length, p.width, plant.front_bumper())
+
+
 def track_and_record(
     world, agent: EgoAgent, snap, clearance, rec: Recorder, k: int, t: float, dt: float, emit
 ) -> None:
     """Step `agent` from t to t + dt (step k); `emit(t, ego, kind, detail)` records collisions."""
+    command = agent.controller.command(agent.trajectory, agent.plant.state, t, dt)
+    pose = _pose(agent)
+    if _clearance.LEGACY:
+        ego, cx, cy, psi, v, length, width, front = pose
+        clear = clearance.measure(ego, cx, cy, psi, length, width, snap)
+        crit = clearance.criticality(ego, t, cx, cy, psi, v, length, width, front, snap)
+    else:
+        clear, crit = clearance.assess(pose[0], t, *pose[1:], snap)
+    _record_and_step(world, agent, snap, rec, k, t, dt, emit, command, pose[7], clear, crit)
+
+
+def _record_and_step(world, agent, snap, rec, k, t, dt, emit, command, front, clear, crit) -> None:
+    """The log row at time t from the measures, then the plant over the step, placed in SUMO."""
     spec, plant = agent.spec, agent.plant
     st = plant.state
-    accel, steer, err = agent.controller.command(agent.trajectory, st, t, dt)
-    cx, cy = plant.footprint_centre()  # clearances at time t
-    p = plant.params
-    fx, fy = plant.front_bumper()
-    if _clearance.LEGACY:
-        clear = clearance.measure(spec.id, cx, cy, st.psi, p.length, p.width, snap)
-        crit = clearance.criticality(
-            spec.id, t, cx, cy, st.psi, st.v, p.length, p.width, (fx, fy), snap
-        )
-    else:
-        clear, crit = clearance.assess(
-            spec.id, t, cx, cy, st.psi, st.v, p.length, p.width, (fx, fy), snap
-        )
+    accel, steer, err = command
+    fx, fy = front
     for other, kind in clear.new_overlaps:
         emit(t, spec.id, "collision-overlap", f"{other} ({kind})")
     sumo_front = snap.ego_front.get(spec.id)

@@ -33,6 +33,13 @@ def clearances(ego_poly, geoms: np.ndarray) -> np.ndarray:
     return shapely.distance(geoms, ego_poly)
 
 
+def clearances_pairs(geoms: np.ndarray, ego_polys: np.ndarray) -> np.ndarray:
+    """`clearances` of pairs: the distance between geometry m and ego footprint m [m]."""
+    if geoms.size == 0:
+        return np.empty(0)
+    return shapely.distance(geoms, ego_polys)
+
+
 def candidate_mask(
     ex: float, ey: float, ego_radius: float, xs: np.ndarray, ys: np.ndarray, radii: np.ndarray
 ) -> np.ndarray:

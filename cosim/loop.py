@@ -35,7 +35,7 @@ from .agent import EgoAgent, dense_path, path_crossings
 from .clearance import ClearanceMonitor
 from .control_feedthrough import make_controller
 from .criticality import conflict_areas
-from .cycle import track_and_record
+from .cycle import track_and_record_all
 from .errors import ScenarioError
 from .fallback import take_answer
 from .features import FEATURES, FeatureContext, ZenohContext
@@ -219,10 +219,9 @@ class CoSimulation:
                         take_answer(a, requests[a.spec.id], t, sim.planner_period, self._emit)
                     if self.observer is not None:  # the egos' plants at t, their plans made
                         self.observer.step(t, snap, active)
-                    for agent in active:
-                        track_and_record(
-                            world, agent, snap, self._clearance, rec, k, t, dt, self._emit
-                        )
+                    track_and_record_all(
+                        world, active, snap, self._clearance, rec, k, t, dt, self._emit
+                    )
                     world.step()
                     if self.sync == "realtime":
                         lag = wall0 + world.time - time.perf_counter()

@@ -79,37 +79,57 @@ def test_shared_paths_give_the_legacy_run(name, duration, tmp_path):
         assert ref.statics
 
 
-def _snapshot(rng, n: int, ego: str | None, t: float) -> WorldSnapshot:
-    ids = [f"v{i}" for i in range(n)]
-    if ego is not None and n:
-        ids[rng.integers(n)] = ego
-    vru = rng.random(n) < 0.3
-    cls = tuple(ObjectClass.PEDESTRIAN if v else ObjectClass.VEHICLE for v in vru)
-    return WorldSnapshot(
-        t=t,
-        actors=ActorArrays(
-            ids=tuple(ids),
-            cls=cls,
-            x=rng.uniform(-30, 30, n),
-            y=rng.uniform(-30, 30, n),
-            heading=rng.uniform(-math.pi, math.pi, n),
-            speed=np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0, 12, n)),
-            accel=np.zeros(n),
-            length=np.where(vru, 0.5, rng.uniform(3.5, 12.0, n)),
-            width=np.where(vru, 0.6, rng.uniform(1.6, 2.5, n)),
-            is_vru=vru,
-        ),
-        statics=(),
-        collisions=(),
-        ego_front={},
-    )
+class _Crowd:
+    """A population of road users with uids; each step some move, some stand still (the
+    occupancy's look-up of moved footprints only), some are absent, and the ego may be one of
+    them."""
+
+    def __init__(self, rng, m: int = 60) -> None:
+        self.rng = rng
+        self.ids = [f"v{i}" for i in range(m)]
+        self.ids[0] = "EGO"
+        self.vru = rng.random(m) < 0.3
+        self.pose = np.column_stack(
+            [rng.uniform(-30, 30, (m, 2)), rng.uniform(-math.pi, math.pi, m)]
+        )
+        self.length = np.where(self.vru, 0.5, rng.uniform(3.5, 12.0, m))
+        self.width = np.where(self.vru, 0.6, rng.uniform(1.6, 2.5, m))
+
+    def snapshot(self, t: float, uid: bool) -> WorldSnapshot:
+        rng, m = self.rng, len(self.ids)
+        move = rng.random(m) < 0.5
+        self.pose[move] += rng.normal(0, [1.0, 1.0, 0.2], (int(move.sum()), 3))
+        n = int(rng.choice([0, 1, 3, 12, 40, m]))
+        k = np.sort(rng.choice(m, n, replace=False))
+        vru = self.vru[k]
+        return WorldSnapshot(
+            t=t,
+            actors=ActorArrays(
+                ids=tuple(self.ids[i] for i in k),
+                cls=tuple(ObjectClass.PEDESTRIAN if v else ObjectClass.VEHICLE for v in vru),
+                x=self.pose[k, 0].copy(),
+                y=self.pose[k, 1].copy(),
+                heading=self.pose[k, 2].copy(),
+                speed=np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0, 12, n)),
+                accel=np.zeros(n),
+                length=self.length[k],
+                width=self.width[k],
+                is_vru=vru,
+                uid=k.astype(np.int64) if uid else None,
+            ),
+            statics=(),
+            collisions=(),
+            ego_front={},
+        )
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_assess_is_measure_then_criticality(seed):
+@pytest.mark.parametrize("uid", [True, False])
+@pytest.mark.parametrize("seed", range(3))
+def test_assess_is_measure_then_criticality(seed, uid):
     """On random crowded snapshots (overlaps, VRUs, standing cars, statics, areas; the ego in
     the snapshot or not, empty snapshots), two monitors fed the same steps agree on every
-    value and record."""
+    value and record: one ego after the other by `measure` and `criticality`, and by `assess`
+    (one ego) or `assess_all` (two or three at once)."""
     rng = np.random.default_rng(seed)
     statics = (
         StaticObject("b1", "bollard", 3.0, 1.0, 0.3, ()),
@@ -121,21 +141,26 @@ def test_assess_is_measure_then_criticality(seed):
     ref = ClearanceMonitor(statics, areas, 0.05)
     new = ClearanceMonitor(statics, areas, 0.05)
     seen = {"overlap": 0, "ttc": 0, "decel": 0}
-    for k in range(60):
+    crowd = _Crowd(rng)
+    for k in range(80):
         t = round(0.05 * k, 9)
-        n = int(rng.choice([0, 1, 3, 12, 40]))
-        snap = _snapshot(rng, n, "EGO" if rng.random() < 0.7 else None, t)
-        for ego in ("EGO", "E2"):
+        snap = crowd.snapshot(t, uid)
+        want, poses = [], []
+        for ego in ("EGO", "E2", "E3")[: 1 + k % 3]:  # one, two or three egos at once
             cx, cy = rng.uniform(-10, 10, 2)
             args = (ego, t, cx, cy, rng.uniform(-3, 3), rng.uniform(0, 15), 4.5, 1.9)
             front = (cx + 2.0, cy)
             c_ref = ref.measure(ego, *args[2:5], *args[6:8], snap)
             k_ref = ref.criticality(*args, front, snap)
-            c_new, k_new = new.assess(*args, front, snap)
-            assert c_new == c_ref and k_new == k_ref
+            want.append((c_ref, k_ref))
+            poses.append((ego, *args[2:], front))
             seen["overlap"] += bool(c_ref.new_overlaps)
             seen["ttc"] += math.isfinite(k_ref.ttc)
             seen["decel"] += k_ref.decel_vru > 0
+        if len(poses) == 1:
+            assert [new.assess(poses[0][0], t, *poses[0][1:], snap)] == want
+        else:
+            assert new.assess_all(t, poses, snap) == want
     assert new.occupancy.intervals == ref.occupancy.intervals and ref.occupancy.intervals
     assert new.vru_closest == ref.vru_closest and ref.vru_closest
     assert new._overlaps == ref._overlaps
