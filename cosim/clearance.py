@@ -4,11 +4,12 @@ Exact polygon distances (shapely) are computed only for the candidates that boun
 cannot rule out (`geometry.candidate_mask`), so the cost stays flat with traffic. An overlap
 starts a collision episode, reported once, that ends when the footprints separate.
 
-`ClearanceMonitor.assess` gives an ego's clearances and criticality in one call (issue 17): the
-road users' footprints (corners, polygons), bounding radii and velocities are built once per
-snapshot and shared by every ego, the clearance, TTC, DRAC, decel_vru and occupancy code; each
-ego's footprint and its centre distances to everyone are built once per ego-step. The results
-are bit for bit those of `measure` then `criticality`, which stay as the reference (`LEGACY`).
+`ClearanceMonitor.assess_all` gives the clearances and criticality of all active egos in one
+call (issue 17; `assess` of one): the road users' footprints (corners, polygons), bounding radii
+and velocities are built once per snapshot and shared by every ego, the clearance, TTC, DRAC,
+decel_vru and occupancy code; the range tests of every ego-road user pair are arrays, and the
+exact geometry runs once over all egos' candidate pairs. The results are bit for bit those of
+`measure` then `criticality` per ego, which stay as the reference (`LEGACY`).
 """
 
 from __future__ import annotations

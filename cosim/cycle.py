@@ -1,5 +1,6 @@
-"""One ego's step after planning: the controller's commands, the clearances and the log row at
-time t, then the plant's integration over the step and the ego placed in SUMO."""
+"""The egos' step after planning: the controller's commands, the clearances and the log row at
+time t, then the plant's integration over the step and the ego placed in SUMO
+(`track_and_record_all`: every active ego, their measures in one pass; `track_and_record`: one)."""
 
 from __future__ import annotations
 
