@@ -3,6 +3,13 @@
 Exact polygon distances (shapely) are computed only for the candidates that bounding circles
 cannot rule out (`geometry.candidate_mask`), so the cost stays flat with traffic. An overlap
 starts a collision episode, reported once, that ends when the footprints separate.
+
+`ClearanceMonitor.assess_all` gives the clearances and criticality of all active egos in one
+call (issue 17; `assess` of one): the road users' footprints (corners, polygons), bounding radii
+and velocities are built once per snapshot and shared by every ego, the clearance, TTC, DRAC,
+decel_vru and occupancy code; the range tests of every ego-road user pair are arrays, and the
+exact geometry runs once over all egos' candidate pairs. The results are bit for bit those of
+`measure` then `criticality` per ego, which stay as the reference (`LEGACY`).
 """
 
 from __future__ import annotations
@@ -13,11 +20,25 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from planners.vehicle.footprint import footprint_corners
+
 from . import criticality as crit
 from .area_filter import NearAreas
 from .chance_audit import ChanceAudit
-from .geometry import bounding_radius, candidate_mask, clearances, rectangles, static_geometries
+from .geometry import (
+    bounding_radius,
+    candidate_mask,
+    clearances,
+    clearances_pairs,
+    rectangles,
+    static_geometries,
+)
 from .world import StaticObject, WorldSnapshot
+
+LEGACY = False
+"""True: `cosim.cycle` measures each ego with `measure` then `criticality`, every footprint and
+mask built again per ego and per call (the code before `assess`; the reference tests and
+bench_scale compare with)."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +61,33 @@ def _hull_corners(geom) -> np.ndarray:
     if hull.geom_type == "Polygon":
         return np.asarray(hull.exterior.coords)[:-1]
     return np.asarray(hull.coords)
+
+
+class _Shared:
+    """The road users of one snapshot as every ego's measures need them, built once: closed
+    footprint rings (n, 5, 2) by `footprint_corners` (the first 4 corners are `corners`', the
+    ring is `rectangles`'), bounding radii, velocities, and the polygons, each built the first
+    time a measure asks for it."""
+
+    __slots__ = ("snap", "ring", "radius", "v", "_polys", "_built")
+
+    def __init__(self, snap: WorldSnapshot) -> None:
+        a = snap.actors
+        self.snap = snap
+        px, py = footprint_corners(a.x, a.y, a.heading, a.length, a.width, closed=True)
+        self.ring = np.stack([px, py], axis=-1)
+        self.radius = bounding_radius(a.length, a.width)
+        self.v = np.stack([a.speed * np.cos(a.heading), a.speed * np.sin(a.heading)], axis=-1)
+        self._polys = np.empty(len(a.ids), dtype=object)
+        self._built = np.zeros(len(a.ids), dtype=bool)
+
+    def polys(self, k: np.ndarray) -> np.ndarray:
+        """The footprint polygons of road users `k` (indices; repeats allowed)."""
+        missing = np.unique(k[~self._built[k]])
+        if missing.size:
+            self._polys[missing] = shapely.polygons(self.ring[missing])
+            self._built[missing] = True
+        return self._polys[k]
 
 
 class ClearanceMonitor:
@@ -81,6 +129,191 @@ class ClearanceMonitor:
         """The planners' beliefs against realised positions (`cosim.chance_audit`)."""
         self.vru_closest: dict[str, dict[str, tuple[float, float]]] = {}
         """ego -> VRU id -> (smallest footprint clearance [m], time [s])."""
+        self._shared: _Shared | None = None
+
+    def _of(self, snap: WorldSnapshot) -> _Shared:
+        """The snapshot's shared footprints (built on its first ego)."""
+        if self._shared is None or self._shared.snap is not snap:
+            self._shared = _Shared(snap)
+        return self._shared
+
+    def _observe_all(self, t: float, a, polys) -> None:
+        """Every road user once per step into the conflict-area occupancy (the egos as SUMO
+        places them; each ego's own footprint adds to the same intervals); `polys(k)` gives
+        the footprints of road users k."""
+        if self._occupancy_t != t and a.ids:
+            self._occupancy_t = t
+            k = np.flatnonzero(self._near_areas(a.x, a.y, bounding_radius(a.length, a.width)))
+            self.occupancy.observe(t, [a.ids[i] for i in k.tolist()], polys(k))
+
+    def assess(
+        self,
+        ego: str,
+        t: float,
+        cx: float,
+        cy: float,
+        heading: float,
+        speed: float,
+        length: float,
+        width: float,
+        front: tuple[float, float],
+        snap: WorldSnapshot,
+    ) -> tuple[Clearance, crit.Criticality]:
+        """`measure` and `criticality` of one ego-step at once (the same arguments, the same
+        results and records, bit for bit), from the snapshot's shared footprints."""
+        ((clear, k),) = self.assess_all(
+            t, [(ego, cx, cy, heading, speed, length, width, front)], snap
+        )
+        return clear, k
+
+    def assess_all(self, t: float, egos, snap: WorldSnapshot):
+        """`assess` of several egos at time t in one pass: `egos` holds (ego, cx, cy, heading,
+        speed, length, width, front) each; one (Clearance, Criticality) per ego, in order.
+        Every ego-road user pair's distance, bounding-circle and TTC range test is one array
+        operation over all egos; the exact geometry (clearances, TTC) runs once over the
+        candidate pairs of all egos. The same values and records as one `measure` then
+        `criticality` per ego, in order."""
+        a = snap.actors
+        n, E = len(a.ids), len(egos)
+        if E == 0:
+            return []
+        names = [e[0] for e in egos]
+        cx, cy, hd, sp, ln, wd = (np.array([e[q] for e in egos], dtype=float) for q in range(1, 7))
+        ring = np.stack(footprint_corners(cx, cy, hd, ln, wd, closed=True), axis=-1)
+        poly = shapely.polygons(ring)
+        mine = ring[:, :4]
+        r_ego = bounding_radius(ln, wd)
+        v_ego = np.array([[e[4] * math.cos(e[3]), e[4] * math.sin(e[3])] for e in egos])
+        nearest = [math.inf] * E
+        nearest_id = [""] * E
+        vru_clear = [math.inf] * E
+        started: list[list[tuple[str, str]]] = [[] for _ in range(E)]
+        ttc, other, rel = [math.inf] * E, [""] * E, [np.zeros(2) for _ in range(E)]
+        thw, decel_vru = [math.inf] * E, [0.0] * E
+        if n:
+            sh = self._of(snap)
+            self._observe_all(t, a, sh.polys)
+        self.occupancy.observe(t, names, poly)
+        for e in egos:
+            self.audit.observe_ego(e[0], t, e[1], e[2], snap)
+        others = np.ones((E, n), dtype=bool)
+        for q, name in enumerate(names):
+            try:
+                others[q, a.ids.index(name)] = False
+            except ValueError:
+                pass
+        if n:
+            centre = np.hypot(a.x[None, :] - cx[:, None], a.y[None, :] - cy[:, None])
+            lower = centre - r_ego[:, None] - sh.radius[None, :]
+            is_vru = a.is_vru
+            # clearances: the bounding-circle candidates, all road users then the VRUs
+            for vru_only in (False, True):
+                sel = others & is_vru[None, :] if vru_only else others
+                has = sel.any(axis=1)
+                bound = np.maximum(np.where(sel, centre, np.inf).min(axis=1), 0.0)
+                pe, pi = np.nonzero(sel & (lower <= bound[:, None]))
+                dist = clearances_pairs(sh.polys(pi), poly[pe])
+                cut = np.searchsorted(pe, np.arange(E + 1))
+                for q in np.flatnonzero(has).tolist():
+                    d, near = dist[cut[q] : cut[q + 1]], pi[cut[q] : cut[q + 1]]
+                    m = int(np.argmin(d))
+                    if vru_only:
+                        vru_clear[q] = float(d[m])
+                    else:
+                        nearest[q], nearest_id[q] = float(d[m]), a.ids[near[m]]
+                        ids = [a.ids[i] for i in near]
+                        started[q] += self._episodes(names[q], ids, d, static=False)
+            # TTC: the pairs that can close their gap within the horizon
+            v = sh.v
+            w = np.hypot(v[None, :, 0] - v_ego[:, None, 0], v[None, :, 1] - v_ego[:, None, 1])
+            pe, pi = np.nonzero(others & (lower <= w * crit.TTC_HORIZON))
+            tt = crit.ttc_pairs(mine[pe], v_ego[pe], sh.ring[pi, :4], v[pi])
+            cut = np.searchsorted(pe, np.arange(E + 1))
+            for q in range(E):
+                if cut[q] < cut[q + 1]:
+                    seg = tt[cut[q] : cut[q + 1]]
+                    m = int(np.argmin(seg))
+                    if math.isfinite(seg[m]):
+                        j = pi[cut[q] + m]
+                        ttc[q], other[q], rel[q] = float(seg[m]), a.ids[j], v[j]
+            close_e, close_i = [], []
+            for q, (_, x, y, heading, speed, length, width, front) in enumerate(egos):
+                idx = np.flatnonzero(others[q])
+                thw[q], _ = crit.headway(
+                    x, y, heading, length, width, speed,
+                    a.x[idx], a.y[idx], a.heading[idx], a.length[idx], a.width[idx],
+                )  # fmt: skip
+                vru = np.flatnonzero(others[q] & is_vru)
+                if vru.size:
+                    decel_vru[q] = float(
+                        crit.decel_to_vru_path(
+                            front[0], front[1], heading, width, length, speed,
+                            a.x[vru], a.y[vru], a.heading[vru], a.speed[vru], a.width[vru],
+                            self.vru_margin,
+                        ).max()
+                    )  # fmt: skip
+                    close = vru[centre[q, vru] < crit.CLOSEST_RANGE]
+                    close_e += [q] * close.size
+                    close_i.append(close)
+            if close_e:
+                ci = np.concatenate(close_i)
+                d = clearances_pairs(sh.polys(ci), poly[np.array(close_e)])
+                for q, i, di in zip(close_e, ci.tolist(), d.tolist()):
+                    book = self.vru_closest.setdefault(names[q], {})
+                    if a.ids[i] not in book or di < book[a.ids[i]][0]:
+                        book[a.ids[i]] = (di, t)
+        if self._geoms.size:
+            centre = np.hypot(
+                self._xy[0][None, :] - cx[:, None], self._xy[1][None, :] - cy[:, None]
+            )
+            lower = centre - r_ego[:, None] - self._radius[None, :]
+            bound = np.maximum(centre.min(axis=1), 0.0)
+            pe, pi = np.nonzero(lower <= bound[:, None])
+            dist = clearances_pairs(self._geoms[pi], poly[pe])
+            cut = np.searchsorted(pe, np.arange(E + 1))
+            for q in range(E):
+                d, near = dist[cut[q] : cut[q + 1]], pi[cut[q] : cut[q + 1]]
+                m = int(np.argmin(d))
+                if d[m] < nearest[q]:
+                    nearest[q], nearest_id[q] = float(d[m]), self.statics[near[m]].id
+                ids = [self.statics[i].id for i in near]
+                started[q] += self._episodes(names[q], ids, d, static=True)
+            if self._static_verts.size:
+                moving = (sp > 0.0)[:, None]
+                pe, pi = np.nonzero(moving & (lower <= (sp * crit.TTC_HORIZON)[:, None]))
+                tt = crit.ttc_pairs(
+                    mine[pe], v_ego[pe], self._static_verts[pi], np.zeros((pi.size, 2))
+                )
+                cut = np.searchsorted(pe, np.arange(E + 1))
+                for q in range(E):
+                    if cut[q] < cut[q + 1]:
+                        seg = tt[cut[q] : cut[q + 1]]
+                        m = int(np.argmin(seg))
+                        if seg[m] < ttc[q]:
+                            j = pi[cut[q] + m]
+                            ttc[q], other[q], rel[q] = (
+                                float(seg[m]),
+                                self.statics[j].id,
+                                np.zeros(2),
+                            )
+        return [
+            (
+                Clearance(
+                    nearest=nearest[q],
+                    nearest_id=nearest_id[q],
+                    vru=vru_clear[q],
+                    new_overlaps=tuple(started[q]),
+                ),
+                crit.Criticality(
+                    ttc=ttc[q],
+                    ttc_other=other[q],
+                    thw=thw[q],
+                    drac=crit.drac(v_ego[q], rel[q], ttc[q]),
+                    decel_vru=decel_vru[q],
+                ),
+            )
+            for q in range(E)
+        ]
 
     def criticality(
         self,
