@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import platform
 import shutil
 from contextlib import ExitStack
@@ -70,9 +71,8 @@ def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, cod
     """The run's RunRecorder (None: neither `mcap` nor `live`), its live server started first."""
     if not mcap and live is None:
         return None
-    from .recording import LiveServer, RunRecorder
+    from .recording import LiveServer, ProcessRecorder, RunRecorder
 
-    server = None if live is None else stack.enter_context(LiveServer(*live))
     info = {
         "scenario": scenario.name,
         "seed": scenario.info.seed,
@@ -84,7 +84,12 @@ def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, cod
             for e in scenario.egos
         },
     }
-    rec = RunRecorder(scratch / MCAP_NAME if mcap else None, info=info, live=server)
+    path = scratch / MCAP_NAME if mcap else None
+    if os.environ.get("COSIM_RECORDER", "process") == "thread":  # the in-thread baseline
+        server = None if live is None else stack.enter_context(LiveServer(*live))
+        rec = RunRecorder(path, info=info, live=server)
+    else:  # its own process: off the loop's critical path (docs/recording.md)
+        rec = ProcessRecorder(path, info=info, live=live)
     stack.enter_context(rec)
     return rec
 

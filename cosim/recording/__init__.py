@@ -3,6 +3,7 @@ topics they share (docs/recording.md)."""
 
 from .errors import LiveServerError, RecordingError, ReplayError
 from .live import LiveServer, parse_address
+from .process import ProcessRecorder
 from .writer import RunRecorder
 
 MCAP_NAME = "run.mcap"
@@ -12,6 +13,7 @@ __all__ = [
     "MCAP_NAME",
     "LiveServer",
     "LiveServerError",
+    "ProcessRecorder",
     "RecordingError",
     "ReplayError",
     "RunRecorder",

@@ -244,23 +244,31 @@ class RunRecorder(RunObserver):
     def start(self, network, statics, egos) -> None:
         from .scene import map_update
 
+        native = getattr(self.project, "_native", None)
+        self._begin(list(egos), native, map_update(network, statics).encode())
+
+    def _begin(self, egos: list, native, map_bytes: bytes) -> None:
+        """`start` with the map encoded (`scene.map_update(...).encode()`: the process recorder's
+        child gets it so, `cosim.recording.child`)."""
         self._ego_index = {e: i for i, e in enumerate(egos)}
         info = dict(self._info)
         info.setdefault("egos", list(egos))
-        native = getattr(self.project, "_native", None)
         info["projection"] = (
             "the net's own (sumolib)" if native else "equirectangular around the [v2x] origin"
         )
         ch = self._json(topics.RUN_INFO, None)
         self._log(ch, topics.RUN_INFO, json.dumps(info, sort_keys=True, default=str).encode(), 0.0)
-        self._map = map_update(network, statics)
-        self._log(self._typed(topics.MAP, "SceneUpdateChannel"), topics.MAP, self._map, 0.0)
+        self._map = map_bytes  # on a channel of the SDK's SceneUpdate schema: what its typed
+        # channel writes, byte for byte
+        self._log(self._encoded(topics.MAP), topics.MAP, self._map, 0.0)
+
+    begin = _guarded(_begin)
 
     def _resend_map(self) -> None:
         """A live viewer subscribed to the map after it went out: send it once more (the MCAP
         file then holds it once more too, at the current time)."""
         if self._map is not None and not self._closed and self.failure is None:
-            self._typed(topics.MAP, "SceneUpdateChannel").log(self._map, log_time=self._last_ns)
+            self._encoded(topics.MAP).log(self._map, log_time=self._last_ns)
 
     _last_ns = 0
     flush_every = 10
@@ -287,7 +295,6 @@ class RunRecorder(RunObserver):
         """Take the step's numbers (the egos' states are replaced, not changed, from step to
         step; the snapshot is the step's own) and queue their scenes for the next flush
         (`_scenes`): the encoders then run back to back, as for the V2X messages."""
-        self._last_ns = self._scene.nanoseconds(t)
         index, shown = self._ego_index, self._shown
         rows = []
         for agent in active:
@@ -303,11 +310,19 @@ class RunRecorder(RunObserver):
                 (ego, index.get(ego, 0), cx, cy, st.psi, st.v, p.length, p.width)
                 + (st.x, st.y, traj, agent.on_fallback)
             )
-        self._pending.extend((self._scenes, t, snap.actors, rows, None))
+        self._queue_scenes(t, snap.actors, rows)
+
+    def _queue_scenes(self, t: float, actors, rows: list) -> None:
+        """Queue a step's scenes (rows as `step` makes them) and flush when it is time."""
+        self._last_ns = self._scene.nanoseconds(t)
+        self._pending.extend((self._scenes, t, actors, rows, None))
         self._steps += 1
         if self.live is not None or self._steps >= self.flush_every:
             self._steps = 0
             self._flush()
+
+    scenes = _guarded(_queue_scenes)
+    """`step` with the rows made (the process recorder's child: `cosim.recording.child`)."""
 
     def _scenes(self, t: float, actors, rows: list, _unused=None) -> None:
         """A step's road users, location fixes, new planned paths and egos, logged."""
