@@ -391,6 +391,7 @@ def test_a_recording_that_fails_mid_run_costs_no_run(tmp_path, monkeypatch):
 
     real = scene.road_users_update_bytes
     monkeypatch.setattr(scene, "road_users_update_bytes", broken)
+    monkeypatch.setenv("COSIM_RECORDER", "thread")  # the patch is in this process's recorder
     scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
     run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process", mcap=True)
     assert max(calls) == pytest.approx(1.0)  # stopped at the first failure
@@ -588,6 +589,7 @@ def test_a_queued_hook_that_fails_stops_the_recording_under_its_name(tmp_path, m
 
     real = encode.WireEncoder.request
     monkeypatch.setattr(encode.WireEncoder, "request", broken)
+    monkeypatch.setenv("COSIM_RECORDER", "thread")  # the patch is in this process's recorder
     scen = load_scenario("roundabout-platoon").with_overrides(duration=2.0)
     run_dir, result, _ = run_scenario(scen, tmp_path, planners="in-process", mcap=True)
     assert min(seen) < 1.0 <= max(seen) < 1.1  # the first failing request ended it
