@@ -1,43 +1,41 @@
 """Recording overhead (issue 19: target <= 10 % of the run's time).
 
-Runs `roundabout-platoon` in this process with its own platoon planners in-process, the same
-simulated time each run, without and with the MCAP recording (`cosim.recording`, the
-`RunRecorder` observer writing run.mcap into a temporary folder); the run directory's other
-files are not written in either. After a warm-up run of each, the pairs alternate in ABBA order
-(plain-recorded, recorded-plain, ...), so that a drift of the machine's speed hits both alike.
-The timed region of a run is `CoSimulation.run()` and, when recording, `RunRecorder.close()`
-(the last flush, the last chunk's compression, the summary); the recorder's construction
-(opening the file) is timed apart and printed as setup.
+Three ways to run `roundabout-platoon`, the same simulated time each: without a recording
+("plain"), recorded by `ProcessRecorder` ("process": the recording in a child process, the
+default of `cosim run --mcap`), and recorded by the in-thread `RunRecorder` ("thread": the
+baseline, `COSIM_RECORDER=thread`). After a warm-up of each, rounds of the three alternate their
+order (plain, process, thread; then thread, process, plain; ...: ABBA for each pair), so that a
+drift of the machine's speed hits them alike; each recorded run is compared with the plain run
+of its round.
 
-Figures, all on CPU time (time.process_time: the machine is shared):
+1. The in-process worst case: the loop in this process with its own platoon planners in-process
+   (the cheapest planners, so the recording's largest share); the run directory's other files
+   are not written. The timed region is `CoSimulation.run()` and the recorder's `close()` (for
+   the process recorder: until the child has finished the file and exited); making the
+   recorder (for the process recorder: starting the child, which opens run.mcap) is timed
+   apart and printed as setup. For each round: the wall time, the CPU time of this process
+   (time.process_time: the co-simulator, SUMO in it, and the recorder's hooks), the recorder's
+   own CPU in this process (`cpu_time`: for the process recorder its hooks' packing and the
+   pipe writes), and the process recorder's child's whole CPU time (its start-up included).
+   Figures: the medians of the pairs' with / without ratios of the wall time (the issue's
+   figure: the first verdict, for the process recorder) and of the CPU time (this process;
+   and this process + the child: the honest total), and the recorder's CPU in the loop's
+   process over the rest of its run (the second verdict: a same-run share, insensitive to the
+   run-to-run spread, which on this shared 2-core machine is 10-50 % of a run's CPU time).
 
-1. the overhead of each pair, recorded / plain - 1, and their median: the issue's figure and
-   the first verdict. On this shared 2-core machine the CPU time of the same run spreads by
-   10-50 % from run to run (printed as the plain runs' spread), so one pair, or the ratio of
-   the best of three of each, moves by more than the recording costs; the median of the paired
-   ratios does not follow one outlier;
-2. the account of that overhead, each a share of the paired plain run, medians over the pairs:
-   the recorder's own CPU (`RunRecorder.cpu_time`, every hook and `close`, in the one thread
-   where the SDK's writer also compresses and writes; by part: `cpu_parts`), the garbage
-   collector's time outside the recorder's hooks (gc.callbacks; inside them it is already in
-   the own CPU) beyond the plain run's, and the residual: what the recorded run spent besides
-   both, over the plain run (indirect costs -- the loop's observer calls, caches, allocator --
-   plus the run-to-run spread; zero when the recorder's own CPU is the whole cost). own + gc
-   + residual = the pair's overhead;
-3. the recorder's own CPU over the rest of its run (median; the second verdict): measured
-   inside one run, so not subject to the spread between runs.
-
-4. the main job as the README runs it, `cosim run roundabout-platoon` (its embedded default:
-   the whole scenario, each ego's planner a separate process over loopback Zenoh), without and
-   with `--mcap`, as child processes in ABBA pairs after one warm-up: the wall time and the CPU
-   time of the whole process tree (the co-simulator and its planners: RUSAGE_CHILDREN) of each
-   run, and the medians of the pairs' with / without ratios (`--cli-pairs N`, 0 to skip). This
-   is the run a user times; figures 1-3 are the worst case, where the cheapest planners share
-   the recorder's process and the recording is the largest share of the run.
+2. The main job as the README runs it, `cosim run roundabout-platoon` (the whole scenario,
+   each ego's planner a separate process over loopback Zenoh), plain / `--mcap` (process) /
+   `--mcap` with COSIM_RECORDER=thread, as child processes, rounds in the same alternating
+   order after one warm-up (`--cli-pairs N` rounds, 0 to skip). Each is started through a
+   small launcher that runs `cosim.cli.main` and, at its exit, writes the co-simulator's own
+   CPU time (RUSAGE_SELF), its children's (the planners and the recording process) and the
+   recording process's own (`ProcessRecorder.child_cpu`). Figures: the medians of the pairs'
+   wall-time ratios (the third verdict, for the process recorder) and CPU ratios (the
+   co-simulator's process; the whole process tree).
 
 Exit status (`benchmarks/verdict.py`): 0 when the verdicts were reached (target met or missed),
-1 when not (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated, 2 pairs.
-Usage:
+1 when not (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated, 2 rounds,
+no main job. Usage:
 
     python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--cli-pairs 3] [--quick] [--json FILE]
 """
@@ -47,8 +45,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import gc
+import json
 import os
-import resource
 import shutil
 import statistics
 import subprocess
@@ -112,29 +110,36 @@ def _in_recorder(frame) -> bool:
 
 @dataclasses.dataclass
 class Run:
+    kind: str
+    """"plain", "process" or "thread"."""
     cpu: float
-    """CPU time of the timed region [s]."""
+    """CPU time of this process in the timed region [s]."""
     wall: float
     gc_outside: float
     """GC CPU time outside the recorder's code [s]."""
-    gc_inside: float
     collections: list
     own: float = 0.0
-    """The recorder's CPU time (`RunRecorder.cpu_time`) [s]."""
-    parts: dict = dataclasses.field(default_factory=dict)
-    setup: float = 0.0
-    """CPU time of making the recorder (opening run.mcap), outside the timed region [s]."""
+    """The recorder's CPU time in this process (`cpu_time`) [s]."""
+    child: float = 0.0
+    """The process recorder's child's whole CPU time [s] (0: none)."""
+    setup_wall: float = 0.0
+    """Wall time of making the recorder, outside the timed region [s]."""
     bytes: int = 0
     messages: int = 0
 
 
-def one_run(scen, record: Path | None, gclock: GcClock) -> Run:
-    """One run of the loop; with a recording at `record`."""
-    from cosim.recording import RunRecorder
+KINDS = ("plain", "process", "thread")
 
-    s0 = time.process_time()
-    rec = None if record is None else RunRecorder(record)
-    setup = time.process_time() - s0
+
+def one_run(scen, kind: str, record: Path, gclock: GcClock) -> Run:
+    """One run of the loop in this process; recorded to `record` unless plain."""
+    from cosim.recording import ProcessRecorder, RunRecorder
+
+    record.unlink(missing_ok=True)
+    w0 = time.perf_counter()
+    rec = {"plain": None, "process": ProcessRecorder, "thread": RunRecorder}[kind]
+    rec = None if rec is None else rec(record)
+    setup = time.perf_counter() - w0
     sim = CoSimulation(scen, observer=rec)
     if rec is not None:
         rec.project = sim.v2x.project
@@ -144,86 +149,154 @@ def one_run(scen, record: Path | None, gclock: GcClock) -> Run:
     if rec is not None:
         rec.close()
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-    run = Run(cpu, wall, gclock.outside, gclock.inside, list(gclock.collections))
+    run = Run(kind, cpu, wall, gclock.outside, list(gclock.collections))
     if rec is not None:
         if rec.failure is not None:
             raise RuntimeError(f"the recording stopped: {rec.failure}")
-        run.own, run.parts, run.setup = rec.cpu_time, dict(rec.cpu_parts), setup
+        run.own, run.setup_wall = rec.cpu_time, setup
+        run.child = getattr(rec, "child_cpu", None) or 0.0
         run.bytes, run.messages = record.stat().st_size, sum(rec.counts.values())
     return run
 
 
-def abba(i: int, plain, recorded) -> tuple:
-    """Pair i of an ABBA sequence: (plain(), recorded()), run plain first in even pairs and
-    recorded first in odd ones, so that a drift of the machine's speed hits both alike."""
-    if i % 2 == 0:
-        p = plain()
-        return p, recorded()
-    r = recorded()
-    return plain(), r
+def rounds(i: int, make) -> dict:
+    """Round i: each kind once, in the order plain, process, thread in even rounds and the
+    reverse in odd ones (ABBA for each pair with plain)."""
+    order = KINDS if i % 2 == 0 else KINDS[::-1]
+    return {kind: make(kind) for kind in order}
+
+
+LAUNCHER = """
+import atexit, json, os, resource, sys
+from cosim.recording import process, writer
+stats = {}
+def wrap(cls, key):
+    real = cls.close
+    def close(self, keep=True):
+        real(self, keep)
+        stats[key] = self.cpu_time
+        if getattr(self, "child_cpu", None) is not None:
+            stats["recording_process_cpu"] = self.child_cpu
+    cls.close = close
+wrap(process.ProcessRecorder, "recorder_hooks_cpu")
+wrap(writer.RunRecorder, "recorder_hooks_cpu")
+def dump():
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    stats["self_cpu"] = me.ru_utime + me.ru_stime
+    stats["children_cpu"] = kids.ru_utime + kids.ru_stime
+    with open(os.environ["BENCH_RECORDING_STATS"], "w") as f:
+        json.dump(stats, f)
+atexit.register(dump)
+from cosim.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+"""Runs `cosim run ...` in its process and writes its CPU figures at exit (figure 2)."""
 
 
 @dataclasses.dataclass
 class CliRun:
+    kind: str
     wall: float
     """Wall time of the `cosim run` process [s]."""
     cpu: float
-    """CPU time of it and its planner processes (user + system) [s]."""
+    """CPU time of the co-simulator's process (user + system) [s]."""
+    tree: float
+    """CPU time of it and its children: the planners, the recording process [s]."""
+    child: float
+    """The recording process's own CPU time [s] (0: none)."""
+    hooks: float
+    """The recorder's CPU time in the co-simulator's process [s]."""
 
 
-def cli_run(out: Path, mcap: bool) -> CliRun:
-    """`cosim run roundabout-platoon` as a child process (the README's main job), with or
-    without `--mcap`; its run directory is removed afterwards."""
-    exe = Path(sys.executable).with_name("cosim")
-    cmd = [str(exe) if exe.exists() else "cosim", "run", "roundabout-platoon", "--out", str(out)]
-    cmd += ["--quiet"] + (["--mcap"] if mcap else [])
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+def cli_run(out: Path, kind: str) -> CliRun:
+    """`cosim run roundabout-platoon` as a child process (the README's main job): plain, with
+    `--mcap` (the process recorder), or with `--mcap` and COSIM_RECORDER=thread; its run
+    directory is removed afterwards."""
+    stats = out.parent / "stats.json"
+    stats.unlink(missing_ok=True)
+    cmd = [sys.executable, "-c", LAUNCHER, "run", "roundabout-platoon", "--out", str(out)]
+    cmd += ["--quiet"] + (["--mcap"] if kind != "plain" else [])
+    env = dict(os.environ, BENCH_RECORDING_STATS=str(stats))
+    env["COSIM_RECORDER"] = "thread" if kind == "thread" else "process"
     w0 = time.perf_counter()
-    res = subprocess.run(cmd, capture_output=True, text=True)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - w0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if res.returncode != 0:
         tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["(no output)"]
-        raise RuntimeError(f"`{' '.join(cmd[1:])}` exited {res.returncode}: {tail[0]}")
+        raise RuntimeError(f"`cosim {' '.join(cmd[3:])}` exited {res.returncode}: {tail[0]}")
     (run_dir,) = list(out.iterdir())
-    if mcap and not (run_dir / "run.mcap").is_file():
-        raise RuntimeError(f"`{' '.join(cmd[1:])}` wrote no run.mcap")
+    if kind != "plain" and not (run_dir / "run.mcap").is_file():
+        raise RuntimeError(f"`cosim {' '.join(cmd[3:])}` wrote no run.mcap")
     shutil.rmtree(run_dir)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return CliRun(wall, cpu)
+    st = json.loads(stats.read_text())
+    return CliRun(
+        kind,
+        wall,
+        st["self_cpu"],
+        st["self_cpu"] + st["children_cpu"],
+        st.get("recording_process_cpu", 0.0),
+        st.get("recorder_hooks_cpu", 0.0),
+    )
 
 
 def cli_pairs(v: Verdicts, pairs: int, tmp: Path) -> None:
-    """Figure 4: the main job without / with `--mcap`, ABBA pairs after a warm-up."""
-    out = tmp / "cli"
-    out.mkdir()
+    """Figure 2: the main job plain / process / thread, alternating rounds after a warm-up."""
+    out = tmp / "cli" / "runs"
+    out.mkdir(parents=True)
     print(
-        f"the main job, `cosim run roundabout-platoon` (planners as processes over loopback "
-        f"Zenoh), without / with --mcap: {pairs} pairs in ABBA order after a warm-up, "
-        f"load {os.getloadavg()[0]:.2f}",
+        f"\nthe main job, `cosim run roundabout-platoon` (planners as processes over loopback "
+        f"Zenoh), plain / --mcap (process recorder) / --mcap with COSIM_RECORDER=thread: "
+        f"{pairs} rounds after a warm-up, load {os.getloadavg()[0]:.2f}",
         flush=True,
     )
-    figure = "recording overhead of the main job (wall time, median of pairs)"
+    figure = "recording overhead of the main job, process recorder (wall time, median of pairs)"
     try:
-        cli_run(out, False)  # warm-up: the planners' first start, the OS caches
+        cli_run(out, "plain")  # warm-up: the planners' first start, the OS caches
         got = []
         for i in range(pairs):
-            p, r = abba(i, lambda: cli_run(out, False), lambda: cli_run(out, True))
-            got.append((p, r))
+            r = rounds(i, lambda kind: cli_run(out, kind))
+            got.append(r)
+            p = r["plain"]
             print(
-                f"  pair {i + 1}: plain {p.wall:6.2f} s wall / {p.cpu:6.2f} s CPU, recorded "
-                f"{r.wall:6.2f} s / {r.cpu:6.2f} s: wall {r.wall / p.wall - 1.0:+.1%}, CPU "
-                f"{r.cpu / p.cpu - 1.0:+.1%}, load {os.getloadavg()[0]:.2f}",
+                f"  round {i + 1}: plain {p.wall:6.2f} s wall, {p.cpu:6.2f} s CPU (tree "
+                f"{p.tree:6.2f} s); load {os.getloadavg()[0]:.2f}",
                 flush=True,
             )
+            for kind in ("process", "thread"):
+                x = r[kind]
+                print(
+                    f"    {kind:<7}: {x.wall:6.2f} s wall ({x.wall / p.wall - 1.0:+.1%}), "
+                    f"co-simulator CPU {x.cpu:6.2f} s ({x.cpu / p.cpu - 1.0:+.1%}; recorder's "
+                    f"hooks {x.hooks:5.2f} s), recording process {x.child:5.2f} s, tree "
+                    f"{x.tree:6.2f} s ({x.tree / p.tree - 1.0:+.1%})",
+                    flush=True,
+                )
     except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
         v.unreached(figure, f"<= {TARGET:.0%}", f"{type(exc).__name__}: {exc}")
         return
     med = statistics.median
-    wall = med(r.wall / p.wall - 1.0 for p, r in got)
-    cpu = med(r.cpu / p.cpu - 1.0 for p, r in got)
-    print(f"  median of the pairs: wall {wall:+.1%}, CPU of the process tree {cpu:+.1%}")
-    note = f"CPU of the process tree {cpu:+.1%}; load {os.getloadavg()[0]:.2f}"
+    fig = {}
+    for kind in ("process", "thread"):
+        wall = med(r[kind].wall / r["plain"].wall - 1.0 for r in got)
+        cpu = med(r[kind].cpu / r["plain"].cpu - 1.0 for r in got)
+        tree = med(r[kind].tree / r["plain"].tree - 1.0 for r in got)
+        child = med(r[kind].child / r["plain"].cpu for r in got)
+        fig[kind] = (wall, cpu, tree)
+        print(
+            f"  {kind:<7} median of the pairs: wall {wall:+.1%}, CPU of the co-simulator's "
+            f"process {cpu:+.1%}, of the process tree {tree:+.1%}"
+            + (
+                f"; the recording process's CPU {child:.1%} of the plain co-simulator's"
+                if kind == "process"
+                else ""
+            )
+        )
+    wall, cpu, tree = fig["process"]
+    note = (
+        f"co-simulator CPU {cpu:+.1%}, process tree CPU {tree:+.1%}; in-thread recorder: "
+        f"wall {fig['thread'][0]:+.1%}, co-simulator CPU {fig['thread'][1]:+.1%}; load "
+        f"{os.getloadavg()[0]:.2f}"
+    )
     v.check(figure, f"<= {TARGET:.0%}", 100.0 * wall, "%", wall <= TARGET, note=note)
 
 
@@ -234,12 +307,12 @@ def _pct(xs) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=30.0, help="simulated time per run [s]")
-    ap.add_argument("--repeat", type=int, default=4, help="pairs of runs (plain, recorded)")
+    ap.add_argument("--repeat", type=int, default=4, help="rounds of runs (plain, process, thread)")
     ap.add_argument(
         "--cli-pairs",
         type=int,
         default=3,
-        help="pairs of the main job, `cosim run roundabout-platoon` without / with --mcap (0: skip)",
+        help="rounds of the main job, `cosim run roundabout-platoon` plain / --mcap (0: skip)",
     )
     add_arguments(ap)
     args = ap.parse_args(argv)
@@ -254,105 +327,105 @@ def main(argv=None) -> int:
     )
     print(
         f"scenario roundabout-platoon ({len(scen.egos)} egos, platoon planners in-process), "
-        f"{args.duration:.0f} s simulated, {args.repeat} pairs in ABBA order, "
+        f"{args.duration:.0f} s simulated, {args.repeat} rounds of plain / process / thread, "
         f"load {load0[0]:.2f} on {os.cpu_count()} cores"
     )
-    figure, target = (
-        "recording overhead (CPU time, median of pairs), roundabout-platoon",
-        (f"<= {TARGET:.0%}"),
+    figure = (
+        "recording overhead, process recorder, in-process worst case (wall time, median of pairs)"
     )
+    target = f"<= {TARGET:.0%}"
     try:
-        pairs: list[tuple[Run, Run]] = []
+        got: list[dict] = []
         with tempfile.TemporaryDirectory() as tmp, GcClock() as gclock:
-            one_run(scen, None, gclock)  # warm-up: imports, SUMO's first start
-            one_run(scen, Path(tmp) / "warm-up.mcap", gclock)  # the recorder's first use
+            path = Path(tmp) / "run.mcap"
+            for kind in KINDS:  # warm-up: imports, SUMO's first start, each recorder's first use
+                one_run(scen, kind, path, gclock)
             for i in range(args.repeat):
-                path = Path(tmp) / f"run-{i}.mcap"
-                plain, rec = abba(
-                    i, lambda: one_run(scen, None, gclock), lambda: one_run(scen, path, gclock)
-                )
-                pairs.append((plain, rec))
+                r = rounds(i, lambda kind: one_run(scen, kind, path, gclock))
+                got.append(r)
+                p = r["plain"]
                 print(
-                    f"  pair {i + 1}: plain {plain.cpu:6.2f} s, recorded {rec.cpu:6.2f} s "
-                    f"(own {rec.own:.2f} s), {rec.cpu / plain.cpu - 1.0:+.1%}, "
+                    f"  round {i + 1}: plain {p.wall:6.2f} s wall, {p.cpu:6.2f} s CPU; "
                     f"load {os.getloadavg()[0]:.2f}",
                     flush=True,
                 )
+                for kind in ("process", "thread"):
+                    x = r[kind]
+                    extra = (
+                        f", child {x.child:5.2f} s CPU, total {x.cpu + x.child:6.2f} s "
+                        f"({(x.cpu + x.child) / p.cpu - 1.0:+.1%})"
+                        if kind == "process"
+                        else ""
+                    )
+                    print(
+                        f"    {kind:<7}: {x.wall:6.2f} s wall ({x.wall / p.wall - 1.0:+.1%}), "
+                        f"{x.cpu:6.2f} s CPU ({x.cpu / p.cpu - 1.0:+.1%}; recorder's {x.own:5.2f} s)"
+                        + extra,
+                        flush=True,
+                    )
     except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
         v.unreached(figure, target, f"{type(exc).__name__}: {exc}")
         return v.finish(args.json)
-    plains, recs = [p for p, _ in pairs], [r for _, r in pairs]
     med = statistics.median
-    base_cpu, rec_cpu = min(r.cpu for r in plains), min(r.cpu for r in recs)
-    print(
-        f"{'without recording':<22}: CPU best {base_cpu:7.2f} s, median "
-        f"{med(r.cpu for r in plains):7.2f} s; wall best {min(r.wall for r in plains):7.2f} s"
-    )
-    print(
-        f"{'with run.mcap':<22}: CPU best {rec_cpu:7.2f} s, median "
-        f"{med(r.cpu for r in recs):7.2f} s; wall best {min(r.wall for r in recs):7.2f} s"
-    )
-    last = recs[-1]
+    plains = [r["plain"] for r in got]
+    spread = max(r.cpu for r in plains) / min(r.cpu for r in plains) - 1.0
+    print(f"spread of the plain runs' CPU time (worst / best - 1): {spread:+.1%}")
+    last = got[-1]["process"]
     print(
         f"recording: {last.bytes / 1e6:.2f} MB, {last.messages} messages "
         f"({last.bytes / args.duration / 1e3:.0f} kB per simulated s)"
     )
-    spread = max(r.cpu for r in plains) / base_cpu - 1.0
-    print(f"spread of the plain runs' CPU time (worst / best - 1): {spread:+.1%}")
-    overheads = [r.cpu / p.cpu - 1.0 for p, r in pairs]
-    overhead = med(overheads)
-    print(f"overhead of each pair: {_pct(overheads)}")
-    print(f"ratio of the best CPU times (the earlier figure): {rec_cpu / base_cpu - 1.0:+.1%}")
-    # the account, each a share of the pair's plain run: own + gc + residual = overhead
-    own = [r.own / p.cpu for p, r in pairs]
-    gcx = [(r.gc_outside - p.gc_outside) / p.cpu for p, r in pairs]
-    residual = [o - a - b for o, a, b in zip(overheads, own, gcx)]
-    print("account of each pair's overhead, shares of its plain run (own + gc + residual):")
-    print(f"  recorder's own CPU (hooks and close) {_pct(own)}")
-    print(f"  extra GC outside the recorder        {_pct(gcx)}")
-    print(f"  residual (indirect + run-to-run)     {_pct(residual)}")
-    parts: dict[str, list[float]] = {}
-    for p, r in pairs:
-        for name, cpu in r.parts.items():
-            parts.setdefault(name, []).append(cpu / p.cpu)
-    flush = parts.pop("flush", [0.0] * len(pairs))
-    step = parts.pop("step", [0.0] * len(pairs))
-    print(
-        "  own CPU by part (median share of the plain run): "
-        f"per-step scenes / fixes / paths {med(s - f for s, f in zip(step, flush)):.2%}, "
-        f"flushes (V2X / request / trajectory encoding and every SDK log call) {med(flush):.2%}, "
-        + ", ".join(f"{name} {med(xs):.2%}" for name, xs in sorted(parts.items()))
-    )
-    print(
-        f"  setup outside the timed region (making the recorder, opening run.mcap): "
-        f"{med(r.setup for r in recs) * 1e3:.1f} ms"
-    )
-    print(
-        "  GC: plain runs "
-        + ", ".join(f"{r.gc_outside:.3f} s {r.collections}" for r in plains)
-        + "; recorded runs outside / inside the recorder "
-        + ", ".join(f"{r.gc_outside:.3f} / {r.gc_inside:.3f} s {r.collections}" for r in recs)
-    )
-    print(
-        f"median overhead {overhead:+.1%} = own {med(own):+.1%} + gc {med(gcx):+.1%} + "
-        f"residual {med(residual):+.1%} (medians of each; they add up pair by pair)"
-    )
-    own_rest = [r.own / (r.cpu - r.own) for r in recs]
-    own_med = med(own_rest)
-    print(
-        "the recorder's own CPU over the rest of its run: "
-        + ", ".join(f"{x:.1%}" for x in own_rest)
-    )
+    fig = {}
+    for kind in ("process", "thread"):
+        wall = [r[kind].wall / r["plain"].wall - 1.0 for r in got]
+        cpu = [r[kind].cpu / r["plain"].cpu - 1.0 for r in got]
+        total = [(r[kind].cpu + r[kind].child) / r["plain"].cpu - 1.0 for r in got]
+        own = [r[kind].own / (r[kind].cpu - r[kind].own) for r in got]
+        fig[kind] = (med(wall), med(cpu), med(total), med(own))
+        print(f"{kind} recorder:")
+        print(f"  wall time overhead of each pair   {_pct(wall)}: median {med(wall):+.1%}")
+        print(f"  CPU of this process, each pair    {_pct(cpu)}: median {med(cpu):+.1%}")
+        if kind == "process":
+            print(f"  CPU of this process + the child   {_pct(total)}: median {med(total):+.1%}")
+            print(
+                "  the child's CPU (start-up included) "
+                + ", ".join(f"{r[kind].child:.2f} s" for r in got)
+                + "; making the recorder (starting the child, opening the file) "
+                + ", ".join(f"{r[kind].setup_wall * 1e3:.0f} ms" for r in got)
+                + " wall, outside the timed region"
+            )
+        print(
+            "  the recorder's CPU in the loop's process over the rest of its run "
+            + ", ".join(f"{x:.1%}" for x in own)
+            + f": median {med(own):.1%}"
+        )
+        print(
+            "  GC collections (young, middle, full): "
+            + " ".join(str(r[kind].collections) for r in got)
+            + "; plain "
+            + " ".join(str(r["plain"].collections) for r in got)
+        )
     load = f"load {load0[0]:.2f} -> {os.getloadavg()[0]:.2f}"
     print(load)
-    v.check(figure, target, 100.0 * overhead, "%", overhead <= TARGET, note=load)
+    wall, cpu, total, own = fig["process"]
     v.check(
-        "recorder's own CPU over the rest of its run (median), roundabout-platoon",
+        figure,
         target,
-        100.0 * own_med,
+        100.0 * wall,
         "%",
-        own_med <= TARGET,
-        note=f"{load}; same-run measure, insensitive to the run-to-run spread",
+        wall <= TARGET,
+        note=(
+            f"{load}; CPU of the loop's process {cpu:+.1%}, with the child's {total:+.1%}; "
+            f"in-thread recorder: wall {fig['thread'][0]:+.1%}, CPU {fig['thread'][1]:+.1%}"
+        ),
+    )
+    v.check(
+        "process recorder's CPU in the loop's process over the rest of its run (median)",
+        target,
+        100.0 * own,
+        "%",
+        own <= TARGET,
+        note=f"{load}; same-run measure; in-thread recorder: {fig['thread'][3]:.1%}",
     )
     if args.cli_pairs > 0:
         with tempfile.TemporaryDirectory() as tmp:

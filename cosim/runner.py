@@ -89,7 +89,7 @@ def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, cod
         server = None if live is None else stack.enter_context(LiveServer(*live))
         rec = RunRecorder(path, info=info, live=server)
     else:  # its own process: off the loop's critical path (docs/recording.md)
-        rec = ProcessRecorder(path, info=info, live=live)
+        rec = ProcessRecorder(path, info=info, live=live, wait=False)  # starts meanwhile
     stack.enter_context(rec)
     return rec
 
@@ -165,6 +165,8 @@ def run_scenario(
                 publish = V2xPublisher(session, keys, v2x_codec)
                 stack.callback(publish.close)
                 zenoh = ZenohContext(session, keys, codec)
+            if recorder is not None:
+                recorder.ready()  # the recording's file and server open: else an error now
             if pcap is not None:
                 capture = stack.enter_context(V2xCapture(pcap))
             sim = CoSimulation(

@@ -136,6 +136,19 @@ def serve(data_fd: int, result_fd: int) -> int:
                     rec.answer(ego, _At(t), decode(wire, "msgpack", expect=Trajectory))
                 elif what == "e":
                     rec.event(*item[1:])
+                elif what == "m":  # the map from the net file the run read
+                    _, egos, native, source, statics = item
+                    try:
+                        from hdmap.network import RoadNetwork
+
+                        from .scene import map_update
+
+                        net = RoadNetwork.from_file(source)
+                        map_bytes = map_update(net, statics).encode()
+                    except Exception as exc:  # noqa: BLE001 - stops the recording, as a hook
+                        rec._fail("start", exc)
+                    else:
+                        rec.begin(egos, native, map_bytes)
                 elif what == "b":
                     rec.begin(*item[1:])
                 elif what == "close":
@@ -148,12 +161,9 @@ def serve(data_fd: int, result_fd: int) -> int:
             if done:
                 break
     finally:
-        c0 = time.process_time()
         rec.close(keep=keep)
         if live is not None:
             live.stop()
-        dt = time.process_time() - c0
-        del dt
         try:
             write_frame(
                 result_fd,
@@ -177,4 +187,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)  # the file is finished and told: no interpreter teardown to wait for

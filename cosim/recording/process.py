@@ -43,6 +43,8 @@ class ProcessRecorder(RunObserver):
     :param path: the MCAP file (None: live only)
     :param info: JSON-able facts of the run for the `/run` topic
     :param live: (host, port) of a live Foxglove server the child serves, or None
+    :param wait: wait here until the child has opened the file and the server (False: the
+        caller calls `ready` before the run, and the child starts meanwhile)
     :raises RecordingError: the child cannot write `path` (or cannot start)
     :raises LiveServerError: it cannot serve on `live`
     """
@@ -51,7 +53,9 @@ class ProcessRecorder(RunObserver):
     """Longest wait for the child to finish the file in `close` [s] (then it is killed and the
     unfinished file removed)."""
 
-    def __init__(self, path: Path | None, *, info: dict | None = None, live=None) -> None:
+    def __init__(
+        self, path: Path | None, *, info: dict | None = None, live=None, wait: bool = True
+    ) -> None:
         from v2x.plan import ObjectClass
 
         from .encode import WireEncoder
@@ -104,9 +108,21 @@ class ProcessRecorder(RunObserver):
         }
         try:
             write_frame(self._data, settings)
-            answer = read_frame_fd(self._result, START_TIMEOUT)
         except OSError:
-            answer = None
+            pass  # the child has gone: `ready` says so
+        self._ready = False
+        if wait:
+            self.ready()
+
+    def ready(self) -> None:
+        """Wait until the child has opened the file and the server (at most `START_TIMEOUT`).
+
+        :raises RecordingError: it could not write the file (or did not start)
+        :raises LiveServerError: it could not serve on the address
+        """
+        if self._ready:
+            return
+        answer = read_frame_fd(self._result, START_TIMEOUT) if self._result is not None else None
         if answer is None or not answer.get("ok"):
             self.path = None  # not ours to remove: the child could not make it
             self._end(keep=False, kill=answer is None, timeout=5.0)
@@ -115,6 +131,7 @@ class ProcessRecorder(RunObserver):
             cls = LiveServerError if answer["error"] == "LiveServerError" else RecordingError
             raise cls(answer["message"])
         self.port = answer.get("port")
+        self._ready = True
 
     # -- the hooks: pack and queue; one frame a step -------------------------------------------
     def _live(self) -> bool:
@@ -124,12 +141,24 @@ class ProcessRecorder(RunObserver):
         if not self._live():
             return
         c0 = thread_time()
+        if not self._ready:  # nobody called `ready`: a failure now stops the recording
+            try:
+                self.ready()
+            except RecordingError as exc:
+                self.failure = f"start: {type(exc).__name__}: {exc}"
+                self._account("start", c0)
+                return
         try:
-            from .scene import map_update
-
             self._ego_index = {e: i for i, e in enumerate(egos)}
             native = getattr(self.project, "_native", None)
-            self._queue.append(("b", list(egos), native, map_update(network, statics).encode()))
+            source = getattr(network, "_source", None)  # the net file it was read from
+            if isinstance(source, str) and os.path.isfile(source):  # the child reads it too
+                self._queue.append(("m", list(egos), native, source, tuple(statics)))
+            else:
+                from .scene import map_update
+
+                item = ("b", list(egos), native, map_update(network, statics).encode())
+                self._queue.append(item)
         except Exception as exc:  # noqa: BLE001 - a recording must not cost the run
             self._fail("start", exc)
         self._account("start", c0)

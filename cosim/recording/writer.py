@@ -154,6 +154,9 @@ class RunRecorder(RunObserver):
         if live is not None:
             live.on_map_subscribe = self._resend_map
 
+    def ready(self) -> None:
+        """Nothing to wait for: the file and the server are open (`ProcessRecorder.ready`)."""
+
     # -- channels ---------------------------------------------------------------------------
     def _channel(self, topic: str, make):
         ch = self._channels.get(topic)
