@@ -18,11 +18,16 @@ import os
 import signal
 import sys
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
 
 from .frames import read_frame, write_frame
+
+KEEP = 2.0
+"""How long [s of simulation time] a sent V2X message is kept for the requests that name it by
+its number (the parent names it so for `ProcessRecorder.keep`, 1 s)."""
 
 
 class _Given:
@@ -97,9 +102,12 @@ def serve(data_fd: int, result_fd: int) -> int:
         return 0
     write_frame(result_fd, {"ok": True, "port": None if live is None else live.port})
     from v2x.codec import decode
+    from v2x.messages import Delivery
     from v2x.plan import ObjectClass, PlanRequest, Trajectory
 
     classes = tuple(ObjectClass)
+    sent: dict[int, object] = {}  # number -> a sent V2X message, decoded
+    sent_order: deque = deque()
     keep, reported = True, False
     last_t = 0.0
     try:
@@ -127,10 +135,24 @@ def serve(data_fd: int, result_fd: int) -> int:
                     rec.scenes(t, actors, out)
                     last_t = t
                 elif what == "v":
-                    _, t, kind, station, wire = item
-                    rec.v2x(t, kind, station, decode(wire, "msgpack"), 0.0, 0.0)
+                    _, t, kind, station, n, wire = item
+                    msg = decode(wire, "msgpack")
+                    while sent_order and sent_order[0][0] < t - KEEP:
+                        sent.pop(sent_order.popleft()[1], None)
+                    sent[n] = msg
+                    sent_order.append((t, n))
+                    rec.v2x(t, kind, station, msg, 0.0, 0.0)
                 elif what == "q":
-                    rec.request(item[1], decode(item[2], "msgpack", expect=PlanRequest))
+                    _, ego, wire, refs = item
+                    req = decode(wire, "msgpack", expect=PlanRequest)
+                    if refs:  # the very messages the V2X topics got: their JSON spliced in
+                        req.__dict__["v2x"] = tuple(
+                            Delivery(
+                                sent[m] if m.__class__ is int else decode(m, "msgpack"), s, ts, tr
+                            )
+                            for m, s, ts, tr in refs
+                        )
+                    rec.request(ego, req)
                 elif what == "a":
                     _, ego, t, wire = item
                     rec.answer(ego, _At(t), decode(wire, "msgpack", expect=Trajectory))

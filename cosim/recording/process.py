@@ -22,16 +22,22 @@ import os
 import subprocess
 import sys
 import time
+from collections import deque
 from pathlib import Path
 from time import thread_time
 
 import numpy as np
 
+from v2x.codec import encode
+
 from ..observer import RunObserver
+from .encode import _without_v2x
 from .errors import LiveServerError, RecordingError
 from .frames import read_frame_fd, widen, write_frame
 
 log = logging.getLogger("cosim.recording")
+MP = "msgpack"
+"""The codec of the V2X messages, requests and trajectories on the pipe (the planner wire's)."""
 
 START_TIMEOUT = 60.0
 """Longest wait for the child to open the file and the server [s]."""
@@ -82,6 +88,9 @@ class ProcessRecorder(RunObserver):
         self._shown: dict[str, object] = {}
         self._ego_index: dict[str, int] = {}
         self._encoder = WireEncoder()
+        self._sent: dict[int, tuple] = {}  # id(msg) -> (msg, its number)
+        self._sent_order: deque = deque()  # (t, id(msg)) in sending order
+        self._sent_count = 0
         self._class_index = {c: i for i, c in enumerate(ObjectClass)}
         self._data = self._result = None
         self._proc = None
@@ -232,9 +241,14 @@ class ProcessRecorder(RunObserver):
             try:
                 if what == "v":
                     _, t, kind, station, msg = item
-                    out.append(("v", t, kind, station, enc.message(t, msg, "msgpack")))
+                    out.append(("v", t, kind, station, self._sent_now(t, msg), encode(msg, MP)))
                 elif what == "q":
-                    out.append(("q", item[1], enc.request(item[2], "msgpack")))
+                    req = item[2]
+                    refs = tuple(
+                        (self._sent_ref(d.message), d.sender, d.t_sent, d.t_received)
+                        for d in req.v2x
+                    )
+                    out.append(("q", item[1], encode(_without_v2x(req), MP), refs))
                 elif what == "a":
                     out.append(("a", item[1], item[2], enc.trajectory(item[3], "msgpack")))
                 else:
@@ -243,6 +257,29 @@ class ProcessRecorder(RunObserver):
                 hook = {"v": "v2x", "q": "request", "a": "answer"}[what]
                 raise _HookFailed(hook, exc) from None
         return out
+
+    def _sent_now(self, t: float, msg) -> int:
+        """The number of a V2X message sent at t (the child keeps its decoded message under it,
+        for the requests that deliver it; kept here `keep` s, the message held)."""
+        order, sent = self._sent_order, self._sent
+        while order and order[0][0] < t - self.keep:
+            sent.pop(order.popleft()[1], None)
+        n = self._sent_count = self._sent_count + 1
+        key = id(msg)
+        sent[key] = (msg, n)
+        order.append((t, key))
+        return n
+
+    def _sent_ref(self, msg):
+        """A delivered message: its number (sent within `keep`) or its msgpack bytes."""
+        entry = self._sent.get(id(msg))
+        if entry is not None and entry[0] is msg:
+            return entry[1]
+        return encode(msg, MP)
+
+    keep = 1.0
+    """How long [s of simulation time] a sent V2X message is referred to by its number (as
+    `WireEncoder.keep`: a delivery is within its latency and the next planner cycle)."""
 
     def finish(self, t_end: float) -> None:
         """Nothing: `close` sends what is left."""
