@@ -122,6 +122,10 @@ class Run:
     """The recorder's CPU time in this process (`cpu_time`) [s]."""
     child: float = 0.0
     """The process recorder's child's whole CPU time [s] (0: none)."""
+    write_wall: float = 0.0
+    """The process recorder's wall time in its pipe writes (pickling, waits included) [s]."""
+    close_wall: float = 0.0
+    """Wall time of the recorder's `close` (the process recorder: waiting for the child) [s]."""
     setup_wall: float = 0.0
     """Wall time of making the recorder, outside the timed region [s]."""
     bytes: int = 0
@@ -155,6 +159,10 @@ def one_run(scen, kind: str, record: Path, gclock: GcClock) -> Run:
             raise RuntimeError(f"the recording stopped: {rec.failure}")
         run.own, run.setup_wall = rec.cpu_time, setup
         run.child = getattr(rec, "child_cpu", None) or 0.0
+        run.write_wall, run.close_wall = (
+            getattr(rec, "write_wall", 0.0),
+            getattr(rec, "close_wall", 0.0),
+        )
         run.bytes, run.messages = record.stat().st_size, sum(rec.counts.values())
     return run
 
@@ -393,6 +401,12 @@ def main(argv=None) -> int:
                 + "; making the recorder (starting the child, opening the file) "
                 + ", ".join(f"{r[kind].setup_wall * 1e3:.0f} ms" for r in got)
                 + " wall, outside the timed region"
+            )
+            print(
+                "  the loop's wall time in the pipe writes (pickling and any wait for the child) "
+                + ", ".join(f"{r[kind].write_wall:.2f} s" for r in got)
+                + "; in close (the last frame, the child finishing the file) "
+                + ", ".join(f"{r[kind].close_wall:.2f} s" for r in got)
             )
         print(
             "  the recorder's CPU in the loop's process over the rest of its run "

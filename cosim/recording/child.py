@@ -96,6 +96,16 @@ def serve(data_fd: int, result_fd: int) -> int:
         return 1
     try:
         rec, live = _open(settings)
+        # what the frames need, imported before the answer: while the run sets up, not in it
+        import hdmap.network  # noqa: F401 - the map's net file
+        import v2x.codec  # noqa: F401
+        import v2x.messages  # noqa: F401
+
+        from . import scene  # noqa: F401
+        from .writer import schema
+
+        for kind in ("cam", "cpm", "denm", "plan_request", "trajectory"):
+            schema(kind)  # the JSON Schemas, made once
     except Exception as exc:  # noqa: BLE001 - told to the parent, which raises it
         first = str(exc).splitlines()[0] if str(exc) else ""
         write_frame(result_fd, {"ok": False, "error": type(exc).__name__, "message": first})

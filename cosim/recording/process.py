@@ -24,7 +24,7 @@ import sys
 import time
 from collections import deque
 from pathlib import Path
-from time import thread_time
+from time import perf_counter, thread_time
 
 import numpy as np
 
@@ -79,6 +79,11 @@ class ProcessRecorder(RunObserver):
         """The child's whole CPU time [s] (its start-up included), known after `close`."""
         self.child_parts: dict[str, float] = {}
         """The child's `RunRecorder.cpu_time` and `cpu_parts` (after `close`)."""
+        self.write_wall = 0.0
+        """Wall time of the step frames' pickling and writing [s]: what the loop waited for the
+        pipe (a full pipe blocks) and did there; a figure for the benchmark, never a decision."""
+        self.close_wall = 0.0
+        """Wall time of `close` [s]: the last frame and the wait for the child to finish."""
         self.port: int | None = None
         """The live server's port (None: no live server)."""
         self.project = None
@@ -229,7 +234,9 @@ class ProcessRecorder(RunObserver):
         cls = bytes(map(self._class_index.__getitem__, a.cls))
         batch = self._packed()
         batch.append(("s", t, a.ids, cls, arrays, rows))
+        w0 = perf_counter()
         write_frame(self._data, batch)
+        self.write_wall += perf_counter() - w0
 
     def _packed(self) -> list:
         """The queued hooks' items with their objects encoded (msgpack, the planner wire's)."""
@@ -358,7 +365,7 @@ class ProcessRecorder(RunObserver):
         if self._closed:
             return
         self._closed = True
-        c0 = thread_time()
+        c0, w0 = thread_time(), perf_counter()
         try:
             if self._data is not None and self.failure is None and keep:
                 try:
@@ -383,6 +390,7 @@ class ProcessRecorder(RunObserver):
                     self.child_parts["cpu_time"] = answer.get("cpu_time", 0.0)
         finally:
             self._account("close", c0)
+            self.close_wall = perf_counter() - w0
 
     def __enter__(self) -> "ProcessRecorder":
         return self
