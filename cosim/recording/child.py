@@ -88,6 +88,12 @@ def _open(settings: dict):
 
 def serve(data_fd: int, result_fd: int) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent's Ctrl-C is the parent's
+    if hasattr(os, "SCHED_BATCH"):  # woken by a frame, it does not preempt the loop: the
+        # loop's wall time in its pipe writes went from 0.14 to 0.015 s in a 20 s run
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except OSError:
+            pass
     if hasattr(signal, "SIGXFSZ"):  # a file size limit: an error of the write, not a death
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     data = os.fdopen(data_fd, "rb", buffering=1 << 20)

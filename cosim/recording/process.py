@@ -39,6 +39,13 @@ log = logging.getLogger("cosim.recording")
 MP = "msgpack"
 """The codec of the V2X messages, requests and trajectories on the pipe (the planner wire's)."""
 
+WRITE_EVERY = 10
+"""Steps packed into one frame without a live server (0.5 s of a 50 ms step; with one: every
+step, so that the viewer sees each step at its end): one write and one wake-up of the child per
+ten steps. Measured about the same as a frame a step (the loop's wall time in the writes of a
+20 s roundabout-platoon run 0.015 s either way, 0.136 against 0.148 s before the child ran as
+SCHED_BATCH: `cosim.recording.child`)."""
+
 START_TIMEOUT = 60.0
 """Longest wait for the child to open the file and the server [s]."""
 
@@ -96,6 +103,9 @@ class ProcessRecorder(RunObserver):
         self._sent: dict[int, tuple] = {}  # id(msg) -> (msg, its number)
         self._sent_order: deque = deque()  # (t, id(msg)) in sending order
         self._sent_count = 0
+        self._batch: list = []  # the packed steps not written yet
+        self._steps = 0
+        self.write_every = 1 if live is not None else WRITE_EVERY
         self._class_index = {c: i for i, c in enumerate(ObjectClass)}
         self._data = self._result = None
         self._proc = None
@@ -232,8 +242,16 @@ class ProcessRecorder(RunObserver):
             (a.x, a.y, a.heading, a.speed, a.length, a.width), dtype=np.float64
         ).tobytes()
         cls = bytes(map(self._class_index.__getitem__, a.cls))
-        batch = self._packed()
+        batch = self._batch
+        batch += self._packed()
         batch.append(("s", t, a.ids, cls, arrays, rows))
+        self._steps += 1
+        if self._steps >= self.write_every:
+            self._write()
+
+    def _write(self) -> None:
+        """The steps packed since the last write, as one frame."""
+        batch, self._batch, self._steps = self._batch, [], 0
         w0 = perf_counter()
         write_frame(self._data, batch)
         self.write_wall += perf_counter() - w0
@@ -303,7 +321,7 @@ class ProcessRecorder(RunObserver):
         first = str(exc).splitlines()[0] if str(exc) else ""
         self.failure = f"{hook}: {type(exc).__name__}: {first}"
         log.warning("recording stopped: %s", self.failure)
-        self._queue = []
+        self._queue, self._batch = [], []
         self._end(keep=False, kill=False, timeout=5.0)
 
     def _lost(self) -> None:
@@ -318,7 +336,7 @@ class ProcessRecorder(RunObserver):
                 code = "none: it hangs"
             self.failure = f"child: the recording process died (exit status {code})"
         log.warning("recording stopped: %s", self.failure)
-        self._queue = []
+        self._queue, self._batch = [], []
         self._end(keep=False, kill=True, timeout=0.0)
 
     def _end(self, keep: bool, kill: bool, timeout: float) -> dict | None:
@@ -369,7 +387,8 @@ class ProcessRecorder(RunObserver):
         try:
             if self._data is not None and self.failure is None and keep:
                 try:
-                    write_frame(self._data, self._packed())
+                    self._batch += self._packed()
+                    self._write()
                 except BrokenPipeError:
                     self._lost()
                 except Exception as exc:  # noqa: BLE001
