@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import platform
 import shutil
 from contextlib import ExitStack
@@ -70,9 +71,8 @@ def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, cod
     """The run's RunRecorder (None: neither `mcap` nor `live`), its live server started first."""
     if not mcap and live is None:
         return None
-    from .recording import LiveServer, RunRecorder
+    from .recording import LiveServer, ProcessRecorder, RunRecorder
 
-    server = None if live is None else stack.enter_context(LiveServer(*live))
     info = {
         "scenario": scenario.name,
         "seed": scenario.info.seed,
@@ -84,7 +84,12 @@ def _recorder(stack: ExitStack, scratch: Path, scenario: Scenario, run: str, cod
             for e in scenario.egos
         },
     }
-    rec = RunRecorder(scratch / MCAP_NAME if mcap else None, info=info, live=server)
+    path = scratch / MCAP_NAME if mcap else None
+    if os.environ.get("COSIM_RECORDER", "process") == "thread":  # the in-thread baseline
+        server = None if live is None else stack.enter_context(LiveServer(*live))
+        rec = RunRecorder(path, info=info, live=server)
+    else:  # its own process: off the loop's critical path (docs/recording.md)
+        rec = ProcessRecorder(path, info=info, live=live, wait=False)  # starts meanwhile
     stack.enter_context(rec)
     return rec
 
@@ -160,6 +165,8 @@ def run_scenario(
                 publish = V2xPublisher(session, keys, v2x_codec)
                 stack.callback(publish.close)
                 zenoh = ZenohContext(session, keys, codec)
+            if recorder is not None:
+                recorder.ready()  # the recording's file and server open: else an error now
             if pcap is not None:
                 capture = stack.enter_context(V2xCapture(pcap))
             sim = CoSimulation(
