@@ -18,9 +18,11 @@ from .links import LOCKSTEP_DEADLINE
 
 EXIT_ERROR = 2
 MCAP_BY_DEFAULT = False
-"""`cosim run` records run.mcap only with --mcap: the recorder's own share of a run is 9-10 %
-on this shared machine, not clearly under its 10 % target (`benchmarks/bench_recording.py`;
-figures in docs/recording.md)."""
+"""`cosim run` records run.mcap only with --mcap. The recording runs in a child process
+(`cosim.recording.ProcessRecorder`): its hooks cost the loop's process about 3.5 % of a run,
+but the child adds about 30 % of the run's CPU elsewhere, so on a 2-core machine the wall time
+grows by 6-15 % (`benchmarks/bench_recording.py`; figures in docs/recording.md and
+docs/benchmarks.md): not clearly under the 10 % target, so not by default."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 
