@@ -92,19 +92,9 @@ def ttc_footprints(
     n = len(others)
     if n == 0:
         return np.empty(0)
-    ego = np.asarray(ego, dtype=float)
-    others = np.asarray(others, dtype=float)
-    k = others.shape[1]
-    # every edge's normal (unnormalised), the ego's 4 then the other's k: axes (n, 4 + k, 2)
-    edges = np.empty((n, 4 + k, 2))
-    edges[:, :4] = ego[[1, 2, 3, 0]] - ego
-    edges[:, 4:-1] = others[:, 1:] - others[:, :-1]
-    edges[:, -1] = others[:, 0] - others[:, -1]
-    nx, ny = edges[..., 1], -edges[..., 0]
-    pe = nx[..., None] * ego[:, 0] + ny[..., None] * ego[:, 1]  # (n, A, 4)
-    po = nx[..., None] * others[:, None, :, 0] + ny[..., None] * others[:, None, :, 1]
-    w = np.asarray(v_others, dtype=float) - np.asarray(v_ego, dtype=float)
-    return _first_contact(nx, ny, pe, po, w, horizon)
+    ego = np.broadcast_to(np.asarray(ego, dtype=float), (n, 4, 2))  # one ego for every pair
+    v = np.broadcast_to(np.asarray(v_ego, dtype=float), (n, 2))
+    return ttc_pairs(ego, v, others, v_others, horizon)
 
 
 def ttc_pairs(
@@ -124,6 +114,7 @@ def ttc_pairs(
     ego = np.asarray(egos, dtype=float)
     others = np.asarray(others, dtype=float)
     k = others.shape[1]
+    # every edge's normal (unnormalised), the ego's 4 then the other's k: axes (n, 4 + k, 2)
     edges = np.empty((n, 4 + k, 2))
     edges[:, :4] = ego[:, [1, 2, 3, 0]] - ego
     edges[:, 4:-1] = others[:, 1:] - others[:, :-1]

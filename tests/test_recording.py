@@ -6,13 +6,13 @@ import json
 import socket
 import subprocess
 import sys
-import threading
 from collections import Counter
 from pathlib import Path
 
 import jsonschema
 import numpy as np
 import pytest
+from live_helpers import watch_live
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -412,7 +412,6 @@ def test_live_server_advertises_the_channels_and_sends_messages():
     """A Foxglove WebSocket protocol client connected before the run gets the channel advertisements,
     subscribes to each, and receives message data on them while the run goes."""
     import dataclasses
-    import struct
 
     from websockets.sync.client import connect
 
@@ -435,40 +434,7 @@ def test_live_server_advertises_the_channels_and_sends_messages():
             assert hello["op"] == "serverInfo"
             sim = CoSimulation(scen, observer=rec, sync="realtime")  # 3 s of wall time
             rec.project = sim.v2x.project
-            errors = []
-
-            def run():
-                try:
-                    sim.run()
-                except BaseException as exc:  # noqa: BLE001 - reported by the test
-                    errors.append(exc)
-
-            thread = threading.Thread(target=run)
-            thread.start()
-            channels, got, channel_of = {}, Counter(), {}
-            sub = 0
-            while thread.is_alive():
-                try:
-                    frame = ws.recv(timeout=1.0)
-                except TimeoutError:
-                    continue
-                if isinstance(frame, str):
-                    msg = json.loads(frame)
-                    if msg["op"] == "advertise":
-                        subs = []
-                        for ch in msg["channels"]:
-                            channels[ch["id"]] = ch
-                            sub += 1
-                            subs.append({"id": sub, "channelId": ch["id"]})
-                            channel_of[sub] = ch["id"]
-                        ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-                    continue
-                assert frame[0] == 0x01  # message data: sub id (u32), log time (u64), payload
-                sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
-                got[sub_id] += 1
-                assert log_time <= 3_000_000_000
-            thread.join()
-            assert not errors
+            channels, got, channel_of = watch_live(ws, sim)
     topics = {ch["topic"] for ch in channels.values()}
     assert {T.MAP, T.EGOS, T.ROAD_USERS, T.EVENTS, T.ego_location("P1")} <= topics
     assert any(t.startswith("/v2x/cam/") for t in topics)

@@ -9,12 +9,10 @@ import re
 import resource
 import signal
 import socket
-import struct
 import subprocess
-import threading
-from collections import Counter
 
 import pytest
+from live_helpers import watch_live
 from mcap.reader import make_reader
 
 from cosim.recording import (
@@ -268,39 +266,7 @@ def test_the_live_server_served_by_the_child_advertises_and_sends():
         assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
         sim = CoSimulation(scen, observer=rec, sync="realtime")  # 3 s of wall time
         rec.project = sim.v2x.project
-        errors = []
-
-        def run():
-            try:
-                sim.run()
-            except BaseException as exc:  # noqa: BLE001 - reported by the test
-                errors.append(exc)
-
-        thread = threading.Thread(target=run)
-        thread.start()
-        channels, got, channel_of, sub = {}, Counter(), {}, 0
-        while thread.is_alive():
-            try:
-                frame = ws.recv(timeout=1.0)
-            except TimeoutError:
-                continue
-            if isinstance(frame, str):
-                msg = json.loads(frame)
-                if msg["op"] == "advertise":
-                    subs = []
-                    for ch in msg["channels"]:
-                        channels[ch["id"]] = ch
-                        sub += 1
-                        subs.append({"id": sub, "channelId": ch["id"]})
-                        channel_of[sub] = ch["id"]
-                    ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-                continue
-            assert frame[0] == 0x01  # message data: sub id (u32), log time (u64), payload
-            sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
-            got[sub_id] += 1
-            assert log_time <= 3_000_000_000
-        thread.join()
-        assert not errors
+        channels, got, channel_of = watch_live(ws, sim)
     assert rec.failure is None
     topics = {ch["topic"] for ch in channels.values()}
     assert {T.MAP, T.EGOS, T.ROAD_USERS, T.EVENTS, T.ego_location("P1")} <= topics
