@@ -121,6 +121,8 @@ def generate_traffic(
     :raises RouteInputError: a bad option or a net without passenger edges
     :raises TrafficGenerationError: a tool failed
     """
+    # the tools run in `folder`: every path they get must not be relative to this process's cwd
+    net_file, folder = Path(net_file).resolve(), Path(folder).resolve()
     if not (math.isfinite(period) and period > 0):
         raise RouteInputError(f"--traffic-period must be > 0 s, got {period}")
     if not 0.0 <= connected_share <= 1.0:

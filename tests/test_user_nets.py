@@ -11,6 +11,7 @@ import json
 import math
 import os
 import re
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -227,6 +228,22 @@ def test_generated_traffic_is_seeded_and_kept_in_the_run_directory(tmp_path, cap
     traffic = pd.read_parquet(a / "traffic.parquet")
     others = traffic[traffic["id"] != "EGO"]
     assert (others["cls"] == "vehicle").any() and (others["cls"] == "pedestrian").any()
+
+
+@pytest.mark.slow
+def test_generated_traffic_with_relative_paths(tmp_path, capsys, monkeypatch):
+    """A user's usual call, `cosim run --net my.net.xml --traffic-period 2` from the net's
+    folder: the net and the run directory relative to the cwd (the tools run in the generated
+    folder, so every path they get is resolved first)."""
+    shutil.copy(load_scenario("urban-vru").net_file, tmp_path / "my.net.xml")
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", "--net", "my.net.xml", "--route", "main_WC,main_CE", "--traffic-period", "2"]
+    argv += ["--duration", "6", "--seed", "3", "--in-process", "--quiet", "--out", "runs"]
+    assert main(argv) == 0, capsys.readouterr().err
+    (run_dir,) = [p for p in Path("runs").iterdir() if not p.name.startswith(".")]
+    assert (run_dir / "generated" / "traffic.rou.xml").is_file()
+    traffic = pd.read_parquet(run_dir / "traffic.parquet")
+    assert (traffic["id"] != "EGO").any()
 
 
 @pytest.mark.slow
