@@ -22,6 +22,11 @@ of its round.
    and this process + the child: the honest total), and the recorder's CPU in the loop's
    process over the rest of its run (the second verdict: a same-run share, insensitive to the
    run-to-run spread, which on this shared 2-core machine is 10-50 % of a run's CPU time).
+   `--fresh`: each of these runs in an interpreter of its own (`python bench_recording.py
+   __child__ KIND DURATION`, one run, its figures as JSON), so that no run inherits the heap,
+   the caches or the garbage of the one before (in one process a run after the in-thread
+   recorder's starts with its garbage); the same rounds and figures; each child first runs
+   `WARM_UP` s plain (imports and first-call caches, alike for every kind), then the timed run.
 
 2. The main job as the README runs it, `cosim run roundabout-platoon` (the whole scenario,
    each ego's planner a separate process over loopback Zenoh), plain / `--mcap` (process) /
@@ -37,7 +42,7 @@ Exit status (`benchmarks/verdict.py`): 0 when the verdicts were reached (target 
 1 when not (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated, 2 rounds,
 no main job. Usage:
 
-    python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--cli-pairs 3] [--quick] [--json FILE]
+    python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--cli-pairs 3] [--fresh] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -165,6 +170,47 @@ def one_run(scen, kind: str, record: Path, gclock: GcClock) -> Run:
         )
         run.bytes, run.messages = record.stat().st_size, sum(rec.counts.values())
     return run
+
+
+CHILD = "__child__"
+"""First argument of the script's own child processes (`--fresh`): KIND DURATION."""
+
+
+def _scenario(duration: float):
+    scen = load_scenario("roundabout-platoon")
+    return dataclasses.replace(
+        scen.with_overrides(duration=duration),
+        sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
+    )
+
+
+WARM_UP = 2.0
+"""Simulated time of the plain warm-up run before a fresh interpreter's timed run [s]."""
+
+
+def child_main(kind: str, duration: str) -> int:
+    """One run of `kind` in this fresh interpreter, after a short plain warm-up run (imports,
+    SUMO's first start, the first-call caches, paid alike by every kind); its `Run` as one
+    JSON line on stdout."""
+    with tempfile.TemporaryDirectory() as tmp, GcClock() as gclock:
+        one_run(_scenario(WARM_UP), "plain", Path(tmp) / "run.mcap", gclock)
+        run = one_run(_scenario(float(duration)), kind, Path(tmp) / "run.mcap", gclock)
+    print(json.dumps(dataclasses.asdict(run)))
+    return 0
+
+
+def fresh_run(kind: str, duration: float) -> Run:
+    """`one_run` of `kind` in an interpreter of its own."""
+    proc = subprocess.run(
+        [sys.executable, str(Path(__file__).resolve()), CHILD, kind, str(duration)],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    if proc.returncode != 0:
+        tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"the {kind} run failed ({proc.returncode}): {tail}")
+    return Run(**json.loads(proc.stdout.strip().splitlines()[-1]))
 
 
 def rounds(i: int, make) -> dict:
@@ -322,20 +368,22 @@ def main(argv=None) -> int:
         default=3,
         help="rounds of the main job, `cosim run roundabout-platoon` plain / --mcap (0: skip)",
     )
+    ap.add_argument(
+        "--fresh",
+        action="store_true",
+        help="each in-process run in an interpreter of its own (no run inherits another's heap)",
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
         args.duration, args.repeat, args.cli_pairs = 20.0, 2, 0
     v = Verdicts("bench_recording")
     load0 = v.load0
-    scen = load_scenario("roundabout-platoon")
-    scen = dataclasses.replace(
-        scen.with_overrides(duration=args.duration),
-        sim=dataclasses.replace(scen.sim, end_when_egos_done=False),
-    )
+    scen = _scenario(args.duration)
     print(
         f"scenario roundabout-platoon ({len(scen.egos)} egos, platoon planners in-process), "
-        f"{args.duration:.0f} s simulated, {args.repeat} rounds of plain / process / thread, "
+        f"{args.duration:.0f} s simulated, {args.repeat} rounds of plain / process / thread"
+        f"{', each run in a fresh interpreter' if args.fresh else ''}, "
         f"load {load0[0]:.2f} on {os.cpu_count()} cores"
     )
     figure = (
@@ -346,10 +394,14 @@ def main(argv=None) -> int:
         got: list[dict] = []
         with tempfile.TemporaryDirectory() as tmp, GcClock() as gclock:
             path = Path(tmp) / "run.mcap"
-            for kind in KINDS:  # warm-up: imports, SUMO's first start, each recorder's first use
-                one_run(scen, kind, path, gclock)
+            if args.fresh:
+                make = lambda kind: fresh_run(kind, args.duration)  # noqa: E731
+            else:
+                for kind in KINDS:  # warm-up: imports, SUMO's first start, each recorder's use
+                    one_run(scen, kind, path, gclock)
+                make = lambda kind: one_run(scen, kind, path, gclock)  # noqa: E731
             for i in range(args.repeat):
-                r = rounds(i, lambda kind: one_run(scen, kind, path, gclock))
+                r = rounds(i, make)
                 got.append(r)
                 p = r["plain"]
                 print(
@@ -448,4 +500,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == CHILD:
+        sys.exit(child_main(*sys.argv[2:]))
     sys.exit(main())
