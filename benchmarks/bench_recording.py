@@ -3,7 +3,7 @@
 Three ways to run `roundabout-platoon`, the same simulated time each: without a recording
 ("plain"), recorded by `ProcessRecorder` ("process": the recording in a child process, the
 default of `cosim run --mcap`), and recorded by the in-thread `RunRecorder` ("thread": the
-baseline, `COSIM_RECORDER=thread`). After a warm-up of each, rounds of the three alternate their
+baseline, `COSIM_RECORDER=thread`). Rounds of the three alternate their
 order (plain, process, thread; then thread, process, plain; ...: ABBA for each pair), so that a
 drift of the machine's speed hits them alike; each recorded run is compared with the plain run
 of its round.
@@ -22,11 +22,13 @@ of its round.
    and this process + the child: the honest total), and the recorder's CPU in the loop's
    process over the rest of its run (the second verdict: a same-run share, insensitive to the
    run-to-run spread, which on this shared 2-core machine is 10-50 % of a run's CPU time).
-   `--fresh`: each of these runs in an interpreter of its own (`python bench_recording.py
-   __child__ KIND DURATION`, one run, its figures as JSON), so that no run inherits the heap,
-   the caches or the garbage of the one before (in one process a run after the in-thread
-   recorder's starts with its garbage); the same rounds and figures; each child first runs
-   `WARM_UP` s plain (imports and first-call caches, alike for every kind), then the timed run.
+   Each of these runs in an interpreter of its own (`python bench_recording.py __child__ KIND
+   DURATION`, one run, its figures as JSON), so that no run inherits the heap, the caches or the
+   garbage of the one before: in one process a run after the in-thread recorder's starts with
+   its garbage, which cost the next run about 11 points (2026-12-18); with fresh interpreters
+   each recorder costs what its own clock says. Each child first runs `WARM_UP` s plain
+   (imports and first-call caches, alike for every kind), then the timed run.
+   `--same-process`: all runs in this process after one warm-up of each (the earlier method).
 
 2. The main job as the README runs it, `cosim run roundabout-platoon` (the whole scenario,
    each ego's planner a separate process over loopback Zenoh), plain / `--mcap` (process) /
@@ -42,7 +44,7 @@ Exit status (`benchmarks/verdict.py`): 0 when the verdicts were reached (target 
 1 when not (a run failed, or the recording stopped mid-run). `--quick`: 20 s simulated, 2 rounds,
 no main job. Usage:
 
-    python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--cli-pairs 3] [--fresh] [--quick] [--json FILE]
+    python benchmarks/bench_recording.py [--duration 30] [--repeat 4] [--cli-pairs 3] [--same-process] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -369,9 +371,10 @@ def main(argv=None) -> int:
         help="rounds of the main job, `cosim run roundabout-platoon` plain / --mcap (0: skip)",
     )
     ap.add_argument(
-        "--fresh",
-        action="store_true",
-        help="each in-process run in an interpreter of its own (no run inherits another's heap)",
+        "--same-process",
+        dest="fresh",
+        action="store_false",
+        help="every in-process run in this process (each inherits the heap of the one before)",
     )
     add_arguments(ap)
     args = ap.parse_args(argv)
