@@ -51,3 +51,19 @@ def watch_live(ws, sim) -> tuple[dict, Counter, dict]:
     if errors:
         raise errors[0]
     return channels, got, channel_of
+
+
+def check_channels(channels: dict, got: Counter, channel_of: dict) -> None:
+    """What a live viewer of a 3 s roundabout-platoon run must see: the map, the scenes, the
+    events, the egos' locations and the CAMs advertised with their schemas, over a hundred
+    messages on at least five subscriptions, the map among them (sent once more on subscribe:
+    it went out before the viewer subscribed)."""
+    from cosim.recording import topics as T
+
+    topics = {ch["topic"] for ch in channels.values()}
+    assert {T.MAP, T.EGOS, T.ROAD_USERS, T.EVENTS, T.ego_location("P1")} <= topics
+    assert any(t.startswith("/v2x/cam/") for t in topics)
+    assert {channels[c]["schemaName"] for c in channels} >= {"foxglove.SceneUpdate", "events.cam"}
+    assert sum(got.values()) > 100 and len(got) >= 5
+    received = {channels[channel_of[s]]["topic"] for s in got}
+    assert {T.EGOS, T.ROAD_USERS, T.ego_location("P1"), T.MAP} <= received

@@ -12,7 +12,7 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
-from live_helpers import watch_live
+from live_helpers import check_channels, watch_live
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -435,15 +435,7 @@ def test_live_server_advertises_the_channels_and_sends_messages():
             sim = CoSimulation(scen, observer=rec, sync="realtime")  # 3 s of wall time
             rec.project = sim.v2x.project
             channels, got, channel_of = watch_live(ws, sim)
-    topics = {ch["topic"] for ch in channels.values()}
-    assert {T.MAP, T.EGOS, T.ROAD_USERS, T.EVENTS, T.ego_location("P1")} <= topics
-    assert any(t.startswith("/v2x/cam/") for t in topics)
-    assert {channels[c]["schemaName"] for c in channels} >= {"foxglove.SceneUpdate", "events.cam"}
-    assert sum(got.values()) > 100 and len(got) >= 5
-    received = {channels[channel_of[s]]["topic"] for s in got}
-    assert {T.EGOS, T.ROAD_USERS, T.ego_location("P1")} <= received
-    # the map went out before the viewer subscribed to it: it was sent once more on subscribe
-    assert T.MAP in received
+    check_channels(channels, got, channel_of)
 
 
 def test_foxglove_address_parsing():

@@ -12,7 +12,7 @@ import socket
 import subprocess
 
 import pytest
-from live_helpers import watch_live
+from live_helpers import check_channels, watch_live
 from mcap.reader import make_reader
 
 from cosim.recording import (
@@ -23,7 +23,6 @@ from cosim.recording import (
     RunRecorder,
 )
 from cosim.recording import process as process_module
-from cosim.recording import topics as T
 
 _SOLVE_TIME = re.compile(rb'"solve_time":[-+0-9.eE]+')
 _SOLVER_TIMES = re.compile(rb'"solver_times":\[[-+0-9.eE,]*\]')
@@ -268,10 +267,4 @@ def test_the_live_server_served_by_the_child_advertises_and_sends():
         rec.project = sim.v2x.project
         channels, got, channel_of = watch_live(ws, sim)
     assert rec.failure is None
-    topics = {ch["topic"] for ch in channels.values()}
-    assert {T.MAP, T.EGOS, T.ROAD_USERS, T.EVENTS, T.ego_location("P1")} <= topics
-    assert any(t.startswith("/v2x/cam/") for t in topics)
-    assert {channels[c]["schemaName"] for c in channels} >= {"foxglove.SceneUpdate", "events.cam"}
-    assert sum(got.values()) > 100 and len(got) >= 5
-    received = {channels[channel_of[s]]["topic"] for s in got}
-    assert {T.EGOS, T.ROAD_USERS, T.ego_location("P1"), T.MAP} <= received
+    check_channels(channels, got, channel_of)
