@@ -53,6 +53,7 @@ import argparse
 import dataclasses
 import gc
 import json
+import math
 import os
 import shutil
 import statistics
@@ -333,13 +334,14 @@ def cli_pairs(v: Verdicts, pairs: int, tmp: Path) -> None:
     med = statistics.median
     fig = {}
     for kind in ("process", "thread"):
-        wall = med(r[kind].wall / r["plain"].wall - 1.0 for r in got)
+        walls = [r[kind].wall / r["plain"].wall - 1.0 for r in got]
+        wall = med(walls)
         cpu = med(r[kind].cpu / r["plain"].cpu - 1.0 for r in got)
         tree = med(r[kind].tree / r["plain"].tree - 1.0 for r in got)
         child = med(r[kind].child / r["plain"].cpu for r in got)
-        fig[kind] = (wall, cpu, tree)
+        fig[kind] = (wall, cpu, tree, _interval(walls))
         print(
-            f"  {kind:<7} median of the pairs: wall {wall:+.1%}, CPU of the co-simulator's "
+            f"  {kind:<7} median of the pairs: wall {wall:+.1%} ({_interval(walls)}), CPU of the co-simulator's "
             f"process {cpu:+.1%}, of the process tree {tree:+.1%}"
             + (
                 f"; the recording process's CPU {child:.1%} of the plain co-simulator's"
@@ -347,40 +349,41 @@ def cli_pairs(v: Verdicts, pairs: int, tmp: Path) -> None:
                 else ""
             )
         )
-    wall, cpu, tree = fig["process"]
+    wall, cpu, tree, interval = fig["process"]
     note = (
-        f"co-simulator CPU {cpu:+.1%}, process tree CPU {tree:+.1%}; in-thread recorder: "
+        f"wall: {interval}; co-simulator CPU {cpu:+.1%}, process tree CPU {tree:+.1%}; in-thread recorder: "
         f"wall {fig['thread'][0]:+.1%}, co-simulator CPU {fig['thread'][1]:+.1%}; load "
         f"{os.getloadavg()[0]:.2f}"
     )
     v.check(figure, f"<= {TARGET:.0%}", 100.0 * wall, "%", wall <= TARGET, note=note)
 
 
+def median_interval(xs, level: float = 0.95):
+    """A distribution-free interval of the median of xs: the order statistics x_(k), x_(n+1-k)
+    for the largest k whose coverage, 1 - 2 P(Binomial(n, 1/2) <= k - 1), is at least `level`.
+    (low, high, coverage), or None when n is too small for the level."""
+    xs, n, best = sorted(xs), len(xs), None
+    for k in range(1, n // 2 + 1):
+        cover = 1.0 - 2.0 * sum(math.comb(n, i) for i in range(k)) / 2.0**n
+        if cover >= level:
+            best = (xs[k - 1], xs[n - k], cover)
+    return best
+
+
+def _interval(xs) -> str:
+    got = median_interval(xs)
+    if got is None:
+        return "too few pairs for a 95 % interval of the median"
+    lo, hi, cover = got
+    return f"{cover:.1%} interval of the median [{lo:+.1%}, {hi:+.1%}] (order statistics)"
+
+
 def _pct(xs) -> str:
     return ", ".join(f"{x:+.1%}" for x in xs)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=30.0, help="simulated time per run [s]")
-    ap.add_argument("--repeat", type=int, default=4, help="rounds of runs (plain, process, thread)")
-    ap.add_argument(
-        "--cli-pairs",
-        type=int,
-        default=3,
-        help="rounds of the main job, `cosim run roundabout-platoon` plain / --mcap (0: skip)",
-    )
-    ap.add_argument(
-        "--same-process",
-        dest="fresh",
-        action="store_false",
-        help="every in-process run in this process (each inherits the heap of the one before)",
-    )
-    add_arguments(ap)
-    args = ap.parse_args(argv)
-    if args.quick:
-        args.duration, args.repeat, args.cli_pairs = 20.0, 2, 0
-    v = Verdicts("bench_recording")
+def in_process(v: Verdicts, args) -> bool:
+    """Figure 1: the in-process rounds (the worst case); False if they failed."""
     load0 = v.load0
     scen = _scenario(args.duration)
     print(
@@ -428,7 +431,7 @@ def main(argv=None) -> int:
                     )
     except Exception as exc:  # noqa: BLE001 - a benchmark reports, never hides, a failure
         v.unreached(figure, target, f"{type(exc).__name__}: {exc}")
-        return v.finish(args.json)
+        return False
     med = statistics.median
     plains = [r["plain"] for r in got]
     spread = max(r.cpu for r in plains) / min(r.cpu for r in plains) - 1.0
@@ -444,9 +447,12 @@ def main(argv=None) -> int:
         cpu = [r[kind].cpu / r["plain"].cpu - 1.0 for r in got]
         total = [(r[kind].cpu + r[kind].child) / r["plain"].cpu - 1.0 for r in got]
         own = [r[kind].own / (r[kind].cpu - r[kind].own) for r in got]
-        fig[kind] = (med(wall), med(cpu), med(total), med(own))
+        fig[kind] = (med(wall), med(cpu), med(total), med(own), _interval(wall))
         print(f"{kind} recorder:")
-        print(f"  wall time overhead of each pair   {_pct(wall)}: median {med(wall):+.1%}")
+        print(
+            f"  wall time overhead of each pair   {_pct(wall)}: median {med(wall):+.1%}; "
+            f"{_interval(wall)}"
+        )
         print(f"  CPU of this process, each pair    {_pct(cpu)}: median {med(cpu):+.1%}")
         if kind == "process":
             print(f"  CPU of this process + the child   {_pct(total)}: median {med(total):+.1%}")
@@ -476,7 +482,7 @@ def main(argv=None) -> int:
         )
     load = f"load {load0[0]:.2f} -> {os.getloadavg()[0]:.2f}"
     print(load)
-    wall, cpu, total, own = fig["process"]
+    wall, cpu, total, own, interval = fig["process"]
     v.check(
         figure,
         target,
@@ -484,7 +490,7 @@ def main(argv=None) -> int:
         "%",
         wall <= TARGET,
         note=(
-            f"{load}; CPU of the loop's process {cpu:+.1%}, with the child's {total:+.1%}; "
+            f"{load}; wall: {interval}; CPU of the loop's process {cpu:+.1%}, with the child's {total:+.1%}; "
             f"in-thread recorder: wall {fig['thread'][0]:+.1%}, CPU {fig['thread'][1]:+.1%}"
         ),
     )
@@ -496,6 +502,34 @@ def main(argv=None) -> int:
         own <= TARGET,
         note=f"{load}; same-run measure; in-thread recorder: {fig['thread'][3]:.1%}",
     )
+    return True
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=30.0, help="simulated time per run [s]")
+    ap.add_argument("--repeat", type=int, default=4, help="rounds of runs (plain, process, thread)")
+    ap.add_argument(
+        "--cli-pairs",
+        type=int,
+        default=3,
+        help="rounds of the main job, `cosim run roundabout-platoon` plain / --mcap (0: skip)",
+    )
+    ap.add_argument(
+        "--same-process",
+        dest="fresh",
+        action="store_false",
+        help="every in-process run in this process (each inherits the heap of the one before)",
+    )
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.duration, args.repeat, args.cli_pairs = 20.0, 2, 0
+    v = Verdicts("bench_recording")
+    if args.repeat <= 0:
+        print("no in-process rounds (--repeat 0)")
+    elif not in_process(v, args):
+        return v.finish(args.json)
     if args.cli_pairs > 0:
         with tempfile.TemporaryDirectory() as tmp:
             cli_pairs(v, args.cli_pairs, Path(tmp))
