@@ -67,6 +67,8 @@ TTP_TARGET = 30.0
 
 AUDIT_WINDOW = 2.0
 """The audit looks at the planner's cycles over this long before a miss's instant [s]."""
+CLOSING = 0.05
+"""The car's own motion closes the gap to a VRU when it shortens it faster than this [m/s]."""
 MATCH_GATE = 1.5
 """A report is of the road user nearest to its position at its measurement time, within this
 distance of it [m] (the sensors' noise is 0.2 m, clipped at 0.6 m)."""
@@ -115,6 +117,35 @@ def _record(request, planner, trajectory, events_before: int) -> dict:
     events = [e for _, e in planner.stats.events[events_before:]]
     return dict(t=float(request.t), ego=request.ego, truth=truth, held=held, counted=counted,
                 decision=",".join(events) or "solve", status=trajectory.status.value)  # fmt: skip
+
+
+def relative_position(ego, vru, foot) -> dict:
+    """Where the VRU is against the ego's footprint at a miss: `side` ahead (beyond the front
+    bumper's line), behind (beyond the rear's) or beside (between them, left or right), and
+    `closing`, the speed [m/s] at which the car's own motion shortens the gap between their
+    nearest points (negative: the car moves away from her; what she does is not in it)."""
+    from shapely import ops
+    from shapely.geometry import Point
+
+    h = ego.heading
+    centre = foot.centroid
+    dx, dy = vru.x - centre.x, vru.y - centre.y
+    lon = dx * math.cos(h) + dy * math.sin(h)
+    lat = -dx * math.sin(h) + dy * math.cos(h)
+    half = ego.length / 2.0
+    if lon > half:
+        side = "ahead"
+    elif lon < -half:
+        side = "behind"
+    else:
+        side = ("beside left" if lat > 0 else "beside right") + (
+            ", rear half" if lon < 0 else ", front half"
+        )
+    p_car, _ = ops.nearest_points(foot, Point(vru.x, vru.y))
+    ux, uy = vru.x - p_car.x, vru.y - p_car.y
+    norm = math.hypot(ux, uy)
+    closing = 0.0 if norm < 1e-9 else ego.speed * (math.cos(h) * ux + math.sin(h) * uy) / norm
+    return dict(side=side, lon=lon, lat=lat, closing=closing)
 
 
 def classify(cycles: list[dict], t_miss: float, margin: float, track_timeout: float) -> dict:
@@ -170,6 +201,7 @@ def classify(cycles: list[dict], t_miss: float, margin: float, track_timeout: fl
     truth = c["truth"][vid]
     out = dict(vru=vid, t=c["t"], speed=float(c["ego"].speed), decision=c["decision"],
                last_report=None if last is None else c["t"] - last)  # fmt: skip
+    out.update(relative_position(c["ego"], truth, foot))
     if mine:
         age, mx, my = min(mine)
         out.update(age=age, error=math.hypot(mx - truth.x, my - truth.y), counted=True)
@@ -239,8 +271,10 @@ def audit_line(index: int, batch_clearance: float, a: dict) -> str:
     err = "" if a["error"] is None else f", prediction error {a['error']:.2f} m"
     same = "" if abs(a["rerun_clearance"] - batch_clearance) < 1e-6 else (
         f" (rerun {a['rerun_clearance']:.3f} m: not the batch's run)")  # fmt: skip
+    where = (f"; {a['side']} (lon {a['lon']:+.2f} m, lat {a['lat']:+.2f} m from the footprint's centre), "
+             f"the car's motion closing {a['closing']:+.2f} m/s")  # fmt: skip
     return (f"  v{index} {batch_clearance:.3f} m{same}: {a['class']} {a['vru']} at t {a['t']:.1f} s, "
-            f"ego {a['speed']:.2f} m/s, {age}{err}; planner: {a['decision']}")  # fmt: skip
+            f"ego {a['speed']:.2f} m/s, {age}{err}; planner: {a['decision']}{where}")  # fmt: skip
 
 
 def _metrics(directory: Path) -> dict[int, dict]:
@@ -426,6 +460,7 @@ def audit_header(margin: float) -> str:
 def audit_misses(per: dict, margin: float, seed: int, options: dict, workdir: Path):
     """The audit line of every variant below the margin (`audit_variant`), in order. `per`'s
     keys: variant indices of `seed`, or (seed, index) pairs."""
+    audited = []
     for key in sorted(per, key=lambda k: k if isinstance(k, tuple) else (seed, k)):
         m = per[key]
         if m is None or m["min_dist_vru_moving"] is None or m["min_dist_vru_moving"] >= margin:
@@ -437,8 +472,24 @@ def audit_misses(per: dict, margin: float, seed: int, options: dict, workdir: Pa
         except Exception as exc:  # the audit is a measurement beside the verdicts: keep them
             yield f"  v{i}: the audit failed: {type(exc).__name__}: {exc}"
             continue
+        audited.append(a)
         line = audit_line(i, float(m["min_dist_vru_moving"]), a)
         yield line.replace(f"  v{i} ", f"  {_label(key)} ", 1) if isinstance(key, tuple) else line
+    if audited:
+        yield where_line(audited)
+
+
+def where_line(audited: list[dict]) -> str:
+    """How many of the audited misses had the car moving towards the VRU, and where she was."""
+    away = sum(1 for a in audited if a["closing"] <= CLOSING)
+    sides: dict[str, int] = {}
+    for a in audited:
+        sides[a["side"]] = sides.get(a["side"], 0) + 1
+    return (
+        f"  where: of {len(audited)} misses, the car's own motion closed the gap in "
+        f"{len(audited) - away} (faster than {CLOSING:g} m/s) and not in {away}; the VRU "
+        + ", ".join(f"{side} {n}" for side, n in sorted(sides.items()))
+    )
 
 
 def _options(ap, items) -> dict:

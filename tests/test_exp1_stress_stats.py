@@ -80,3 +80,51 @@ def test_misses_and_tables():
     # keys of several seeds are labelled s<seed>:v<index>
     two = paired_lines({(1, 7): _m(clear=0.1)}, {(1, 7): _m()}, 0.5, "A", "B")
     assert "only A 1 ['s1:v7']" in two[2]
+
+
+def _ego(x=0.0, y=0.0, heading=0.0, speed=2.0):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(x=x, y=y, heading=heading, speed=speed, length=4.0, width=2.0)
+
+
+def _foot(e):
+    from shapely.geometry import Polygon
+
+    c, s, hl, hw = math.cos(e.heading), math.sin(e.heading), e.length / 2, e.width / 2
+    pts = [
+        (e.x + c * a - s * b, e.y + s * a + c * b)
+        for a, b in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+    ]
+    return Polygon(pts)
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.7, -2.5])
+def test_relative_position_sides_and_closing_speed(heading):
+    """A VRU ahead is closed on at the car's speed, one behind is left at it, one beside is
+    neither; the sides follow the car's frame whatever its heading."""
+    from types import SimpleNamespace
+
+    from bench_exp1_stress import relative_position
+
+    e = _ego(3.0, -1.0, heading, speed=2.0)
+    foot = _foot(e)
+    c, s = math.cos(heading), math.sin(heading)
+
+    def at(lon, lat):
+        return SimpleNamespace(x=e.x + c * lon - s * lat, y=e.y + s * lon + c * lat)
+
+    ahead = relative_position(e, at(3.0, 0.0), foot)
+    assert ahead["side"] == "ahead" and ahead["closing"] == pytest.approx(2.0)
+    behind = relative_position(e, at(-3.0, 0.0), foot)
+    assert behind["side"] == "behind" and behind["closing"] == pytest.approx(-2.0)
+    right = relative_position(e, at(-1.5, -1.6), foot)
+    assert right["side"] == "beside right, rear half" and right["closing"] == pytest.approx(
+        0.0, abs=1e-9
+    )
+    left = relative_position(e, at(1.0, 1.6), foot)
+    assert left["side"] == "beside left, front half"
+    assert left["lon"] == pytest.approx(1.0) and left["lat"] == pytest.approx(1.6)
+    # diagonally off the front-left corner: closed on at the speed's share along the diagonal
+    corner = relative_position(e, at(2.0 + 0.3, 1.0 + 0.4), foot)
+    assert corner["closing"] == pytest.approx(2.0 * 0.3 / 0.5)
