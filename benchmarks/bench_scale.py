@@ -35,7 +35,7 @@ overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CP
 measured (the figures still move with the machine's load, printed with them). `--quick`:
 N = 100, 300, 20 s simulated, roundabout-platoon 10 s (no verdicts on N = 1000 and 3000). Usage:
 
-    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--work DIR] [--platoon-duration 60] [--no-before] [--quick] [--json FILE]
+    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--repeat 1] [--work DIR] [--platoon-duration 60] [--no-before] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -378,11 +378,19 @@ def main(argv=None) -> int:
         action="store_true",
         help="do not also run the co-simulations on the legacy per-step paths",
     )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="rounds of bare / floor / co-sim at each N, alternating (each kind's best is kept)",
+    )
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == [CHILD]:
         return child_main(*argv[1:])
     args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error(f"--repeat needs at least 1, got {args.repeat}")
     if args.quick:
         args.duration, args.window, args.n, args.platoon_duration = 20.0, 10.0, "100,300", 10.0
     ns = [int(x) for x in args.n.split(",")]
@@ -394,6 +402,7 @@ def main(argv=None) -> int:
     print(
         f"grid {GRID['number']}x{GRID['number']}, {GRID['length']:g} m blocks, {GRID['lanes']} "
         f"lanes; {args.duration:g} s simulated, departures over {args.window:g} s; CPU seconds"
+        + (f", best of {args.repeat} alternating rounds" if args.repeat > 1 else "")
     )
     print(
         f"{'N':>5} {'mean veh':>8} {'max':>5} {'bare s':>8} {'floor s':>8} {'co-sim s':>9} "
@@ -402,10 +411,12 @@ def main(argv=None) -> int:
     rows = {}
     for n in ns:
         case = make_case(net, n, args.window, args.duration, work / tag)
-        bare = _child("bare", case)
-        floor = _child("floor", case)
-        co = _child("cosim", case)
-        rows[n] = (bare, co)
+        runs: dict[str, list] = {"bare": [], "floor": [], "cosim": []}
+        for _ in range(args.repeat):  # alternating, so that each kind sees the same load
+            for kind in runs:
+                runs[kind].append(_child(kind, case))
+        bare, floor, co = (min(runs[k], key=lambda r: r["cpu"]) for k in runs)
+        rows[n] = (bare, co, floor)
         print(
             f"{n:>5} {bare['mean_vehicles']:>8.0f} {bare['max']:>5} {bare['cpu']:>8.2f} "
             f"{floor['cpu']:>8.2f} {co['cpu']:>9.2f} {floor['cpu'] / bare['cpu']:>5.2f}x "
@@ -425,7 +436,16 @@ def main(argv=None) -> int:
     for n, target in ((1000, 1.5), (3000, 1.3)):
         if n in rows:
             r = rows[n][1]["cpu"] / rows[n][0]["cpu"]
-            v.check(f"co-sim / bare libsumo, N = {n}", f"<= {target}x", r, "x", r <= target)
+            f = rows[n][2]["cpu"] / rows[n][0]["cpu"]
+            note = (
+                f"the TraCI floor alone (reading every station's state, no Python logic) is "
+                f"{f:.2f}x bare in this run: the target is "
+                + ("below it" if f > target else f"{target - f:.2f}x above it")
+            )
+            print(f"N = {n}: {note}")
+            v.check(
+                f"co-sim / bare libsumo, N = {n}", f"<= {target}x", r, "x", r <= target, note=note
+            )
         elif args.quick:
             print(f"--quick: N = {n} not run, no verdict on it")
         else:
