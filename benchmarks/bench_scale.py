@@ -273,9 +273,49 @@ def child_platoon(kind: str, duration: float) -> dict:
         link.planner.plan = timed
         return link
 
+    parts = _time_parts(marks) if kind == "parts" else None
     CoSimulation(sc, link_factory=links).run(progress=lambda t: marks.append(time.process_time()))
     out.update(cpu=marks[-1] - marks[0], planner=planner[0])
+    if parts is not None:
+        out["parts"] = {k: v for k, v in parts.items()}
     return out
+
+
+PARTS = (
+    ("cosim.world", "SumoWorld", "snapshot", "snapshot (the subscriptions read, columns made)"),
+    ("cosim.world", "SumoWorld", "step", "SUMO's step"),
+    ("cosim.v2x_layer", "V2xLayer", "step", "V2X (CAMs, CPMs, channel, deliveries)"),
+    ("cosim.loop", "CoSimulation", "_request", "building the PlanRequests"),
+    ("cosim.loop", None, "take_answer", "taking the answers (the planner's own time excluded)"),
+    ("cosim.loop", None, "track_and_record_all", "control, plant, log row, moveToXY"),
+    ("cosim.clearance", "ClearanceMonitor", "assess_all", "safety measures (clearance, TTC, PET)"),
+)
+"""The parts of a co-simulation step that `--parts`'s extra run times (CPU s, the calls
+wrapped in that run only: the verdict's runs are never wrapped)."""
+
+
+def _time_parts(marks: list) -> dict:
+    """Wrap the `PARTS` (once the clock runs: after the first step) to sum their CPU time."""
+    import importlib
+
+    got: dict[str, float] = {}
+    for module, cls, name, label in PARTS:
+        owner = importlib.import_module(module)
+        owner = getattr(owner, cls) if cls else owner
+        real = getattr(owner, name)
+        got[label] = 0.0
+
+        def timed(*a, _real=real, _label=label, **kw):
+            if not marks:
+                return _real(*a, **kw)
+            c0 = time.process_time()
+            try:
+                return _real(*a, **kw)
+            finally:
+                got[_label] += time.process_time() - c0
+
+        setattr(owner, name, timed)
+    return got
 
 
 def platoon(duration: float, repeat: int = 3, before: bool = False) -> dict:
@@ -302,6 +342,29 @@ def platoon(duration: float, repeat: int = 3, before: bool = False) -> dict:
             "cosim": got["cosim-legacy"]["cpu"],
             "planner": got["cosim-legacy"]["planner"],
         }
+    out["parts_run"] = _child("platoon-parts", Path(f"{duration}"))  # apart from the verdict's
+    return out
+
+
+def parts_lines(p: dict, floor: float) -> list[str]:
+    """The extra run's parts per ego-step [us] (`PARTS`; nested calls subtracted: the planner
+    from the answers, the safety measures from the control), beside 3x the TraCI floor."""
+    r = p["parts_run"]
+    per = r["steps"] * r["egos"]
+    parts = dict(r["parts"])
+    labels = [label for *_, label in PARTS]
+    answers, control, safety = labels[4], labels[5], labels[6]
+    parts[answers] -= r["planner"]
+    parts[control] -= parts[safety]
+    rest = r["cpu"] - r["planner"] - sum(parts.values())
+    out = [
+        f"  where a co-simulation step goes (one more run, these calls timed; {r['cpu']:.2f} s "
+        f"CPU of which planner {r['planner']:.2f} s), per ego-step, against the target's budget "
+        f"of 3x the floor = {3e6 * floor:.1f} us (the floor itself {1e6 * floor:.1f} us per step):"
+    ]
+    for label in labels:
+        out.append(f"    {1e6 * parts[label] / per:8.1f} us  {label}")
+    out.append(f"    {1e6 * rest / per:8.1f} us  the rest of the loop (features, observers, glue)")
     return out
 
 
@@ -347,6 +410,9 @@ def report_platoon(v: Verdicts, p: dict, duration: float) -> None:
         f"{p['planner'] * 1e3 / p['steps']:.4f} ms/step; overhead {over * 1e3:.4f} ms per ego-step "
         f"= {over / floor:.1f}x the floor"
     )
+    if "parts_run" in p:
+        for line in parts_lines(p, floor):
+            print(line)
     v.check(
         "co-sim overhead per ego-step (planner excluded) / TraCI floor per step",
         "<= 3x",
