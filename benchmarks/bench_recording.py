@@ -224,9 +224,19 @@ def rounds(i: int, make) -> dict:
 
 
 LAUNCHER = """
-import atexit, json, os, resource, sys
+import atexit, json, os, resource, sys, time
+t_start = time.perf_counter()
+from cosim import loop
 from cosim.recording import process, writer
 stats = {}
+real_run = loop.CoSimulation.run
+def run(self, *args, **kw):
+    stats["t_run0"] = time.perf_counter() - t_start
+    try:
+        return real_run(self, *args, **kw)
+    finally:
+        stats["t_run1"] = time.perf_counter() - t_start
+loop.CoSimulation.run = run
 def wrap(cls, key):
     real = cls.close
     def close(self, keep=True):
@@ -241,6 +251,7 @@ def dump():
     me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     stats["self_cpu"] = me.ru_utime + me.ru_stime
     stats["children_cpu"] = kids.ru_utime + kids.ru_stime
+    stats["t_exit"] = time.perf_counter() - t_start
     with open(os.environ["BENCH_RECORDING_STATS"], "w") as f:
         json.dump(stats, f)
 atexit.register(dump)
@@ -263,6 +274,10 @@ class CliRun:
     """The recording process's own CPU time [s] (0: none)."""
     hooks: float
     """The recorder's CPU time in the co-simulator's process [s]."""
+    phases: tuple = (0.0, 0.0, 0.0)
+    """Wall time [s] before the loop (imports, SUMO's and the planners' start, the recorder's
+    child), of the loop (`CoSimulation.run`), and after it (the run's files, the recorder's
+    close, the planners' end), as the `cosim run` process measured them."""
 
 
 def cli_run(out: Path, kind: str) -> CliRun:
@@ -293,6 +308,7 @@ def cli_run(out: Path, kind: str) -> CliRun:
         st["self_cpu"] + st["children_cpu"],
         st.get("recording_process_cpu", 0.0),
         st.get("recorder_hooks_cpu", 0.0),
+        (st["t_run0"], st["t_run1"] - st["t_run0"], st["t_exit"] - st["t_run1"]),
     )
 
 
@@ -348,6 +364,19 @@ def cli_pairs(v: Verdicts, pairs: int, tmp: Path) -> None:
                 if kind == "process"
                 else ""
             )
+        )
+    for kind in ("process", "thread"):
+        d = [
+            statistics.median(r[kind].phases[j] - r["plain"].phases[j] for r in got)
+            for j in range(3)
+        ]
+        print(
+            f"  {kind:<7} where the wall time went, median difference to plain: before the "
+            f"loop {d[0]:+.2f} s, the loop {d[1]:+.2f} s, after it {d[2]:+.2f} s (plain: "
+            + ", ".join(
+                f"{statistics.median(r['plain'].phases[j] for r in got):.2f}" for j in range(3)
+            )
+            + " s)"
         )
     wall, cpu, tree, interval = fig["process"]
     note = (
