@@ -20,6 +20,7 @@ uncertainty in the solver's problem (`chance`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -35,6 +36,11 @@ from .predict import Prediction
 
 VRU_CLASSES = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
 
+LEGACY = False
+"""`pull_away` and `conflicts` as before issue 22's second round outside the solver (the
+recurrence on numpy scalars, the clearances a VRU at a time): the benchmark's baseline, the
+same numbers."""
+
 
 def pull_away(
     v0: float, a0: float, v_cap: np.ndarray | float, n: int, dt: float, a_max: float, jerk: float
@@ -43,6 +49,8 @@ def pull_away(
     acceleration rises from a0 at `jerk` to `a_max` and eases off at `jerk` so that the speed
     reaches `v_cap` (a number, or per stage) without overshoot [m/s], [m]."""
     cap = np.broadcast_to(np.asarray(v_cap, dtype=float), (n + 1,))
+    if not LEGACY:
+        return _pull_away_floats(v0, a0, cap, n, dt, a_max, jerk)
     v = np.empty(n + 1)
     dist = np.zeros(n + 1)
     v[0], a = max(v0, 0.0), min(a0, a_max)
@@ -55,6 +63,26 @@ def pull_away(
         a = a_next
         dist[k + 1] = dist[k] + 0.5 * (v[k] + v[k + 1]) * dt
     return v, dist
+
+
+def _pull_away_floats(v0, a0, cap: np.ndarray, n: int, dt: float, a_max: float, jerk: float):
+    """`pull_away`'s recurrence on Python floats (the same operations in the same order on
+    the same doubles as on numpy's scalars: the same numbers, a fifth of the time)."""
+    caps = cap[1:].tolist()
+    vk, a = float(max(v0, 0.0)), float(min(a0, a_max))
+    jd, tj, a_max = jerk * dt, 2.0 * jerk, float(a_max)
+    v, dist = [vk], [0.0]
+    dk = 0.0
+    for ck in caps:
+        room = max(ck - vk, 0.0)
+        a_next = min(a + jd, a_max, math.sqrt(tj * room))
+        nxt = min(max(vk + 0.5 * (a + a_next) * dt, 0.0), max(ck, vk))
+        a = a_next
+        dk = dk + 0.5 * (vk + nxt) * dt
+        vk = nxt
+        v.append(vk)
+        dist.append(dk)
+    return np.array(v), np.array(dist)
 
 
 def _capsule(pr: Prediction) -> tuple[float, float, float, float]:
@@ -180,6 +208,8 @@ def conflicts(
     behind the rear bumper counts unless its whole set is behind it by more than `margin`)."""
     out = []
     strict = stale if stale is not None and stale.strict else None
+    if not LEGACY:
+        return _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale)
     for pr in predictions:
         if pr.track.cls not in VRU_CLASSES:
             continue
@@ -191,6 +221,68 @@ def conflicts(
             hit &= moving
         if np.any(hit):
             out.append(pr.track.key)
+    return tuple(sorted(out))
+
+
+_AXIS_POINTS = 5
+"""Points a capsule's axis is sampled at (`clearances`)."""
+
+
+@functools.lru_cache(maxsize=256)
+def _axis(half: float) -> np.ndarray:
+    """`clearances`' points along a capsule's axis, padded to `_AXIS_POINTS` (a disc's one
+    point repeated: the same minimum); made once per half length (read-only)."""
+    f = np.linspace(-half, half, _AXIS_POINTS) if half > 0.0 else np.zeros(_AXIS_POINTS)
+    f.flags.writeable = False
+    return f
+
+
+def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) -> tuple:
+    """`conflicts` with every VRU of a fresh report at once: `clearances`' expressions on
+    (VRUs, stages, points) arrays, each VRU's axis padded to the same number of points by
+    repeating its one point (a disc): element by element the same numbers, so the same keys;
+    a VRU of a stale report (`Stale`) a VRU at a time as before."""
+    strict = stale if stale is not None and stale.strict else None
+    k = len(xs)
+    out, batch = [], []
+    t = float(request.t)
+    for pr in predictions:
+        if pr.track.cls not in VRU_CLASSES:
+            continue
+        if behind(request, pr, margin if strict else 0.0, strict):
+            continue
+        if (stale is not None and stale.stale(t - pr.track.t)) or len(pr.mu) < k:
+            gap = clearances(request, xs, ys, hs, pr, stale)  # (a short one raises there)
+            hit = gap < margin
+            if moving is not None:
+                hit &= moving
+            if np.any(hit):
+                out.append(pr.track.key)
+        else:
+            batch.append(pr)
+    if batch:
+        ego = request.ego
+        centre = cog_to_centre(ego.cog_to_front, ego.length)
+        caps = [_capsule(pr) for pr in batch]
+        ux = np.array([c[0] for c in caps])[:, None, None]
+        uy = np.array([c[1] for c in caps])[:, None, None]
+        f = np.stack([_axis(c[2]) for c in caps])[:, None, :]
+        radius = np.array([c[3] for c in caps])[:, None]
+        mu = np.stack([pr.mu[:k] for pr in batch])
+        px = mu[:, :, 0:1] + f * ux
+        py = mu[:, :, 1:2] + f * uy
+        c, s = np.cos(hs)[:, None], np.sin(hs)[:, None]
+        cx = xs[:, None] + centre * c
+        cy = ys[:, None] + centre * s
+        ddx, ddy = px - cx, py - cy
+        lon = ddx * c + ddy * s
+        lat = -ddx * s + ddy * c
+        dx = np.maximum(np.abs(lon) - 0.5 * ego.length, 0.0)
+        dy = np.maximum(np.abs(lat) - 0.5 * ego.width, 0.0)
+        hit = np.min(np.hypot(dx, dy), axis=2) - radius < margin
+        if moving is not None:
+            hit &= moving
+        out += [pr.track.key for pr, h in zip(batch, np.any(hit, axis=1)) if h]
     return tuple(sorted(out))
 
 

@@ -103,6 +103,10 @@ def trajectory_from(
     )
 
 
+LEGACY = False
+"""`plan` as before issue 22's second round outside the solver (the pull-away computed before
+the zebra check that discards it, ...): the benchmark's baseline, the same plans."""
+
 PULL_AWAY_TOLERANCE = 0.02
 """The pull-away bound lies this far below the quickest pull-away's speeds [m/s] (each cycle
 starts it again from the measured state: a larger one would compound into a slower start)."""
@@ -402,6 +406,8 @@ class CaMpcPlanner(Planner):
         lane) and no VRU within the margin."""
         cfg = self.settings
         n = cfg.horizon_steps
+        if cyc.zebra is not None and not LEGACY:  # no pull-away to a zebra stop: none needed
+            return None, None
         v, dist = self._pull_away(cyc, n)
         if cyc.zebra is not None or v[-1] - v[0] < 0.2:
             return None, None
