@@ -37,12 +37,17 @@ time of its part: this process's prepare, guidance and choice, each local planne
 its worker; run on the cores as the pool runs them: a free worker takes the next job, the
 processes share the cores evenly; target p99 <= 30 ms on 2 cores).
 
+Issue 22's second round outside the solver (`--baseline-round2`, on with `--baseline`): one more
+paired run of the shipped planner against itself with the `LEGACY` switches of `ROUND2_MODULES`
+on (the code of main e6d6111), and the slowest cycles of the "after" planner (plan()'s p99: its
+solver CPU beside the time outside it).
+
 A verdict that cannot be reached (the default planner failed, T-MPC not run) is said and the
 script exits 1. `--quick`: 1 variant x 4 s, the default and its +vm baseline, replay 1.
 
 Usage:
 
-    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--no-baseline] [--cores 2] [--replay 3] [--quick] [--json FILE]
+    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--no-baseline] [--no-baseline-round2] [--cores 2] [--replay 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -59,13 +64,29 @@ from cosim.features.vru.variants import zebra_variants
 from cosim.links import InProcessLink, with_planner_time
 from cosim.loop import CoSimulation
 from cosim.metrics import run_metrics
-from planners.ca_mpc import cycle, guidance, predict, problem, rollout, spline, zebra
+from planners.ca_mpc import (
+    cycle,
+    guidance,
+    keepout,
+    local,
+    predict,
+    problem,
+    rollout,
+    spline,
+    zebra,
+)
+from planners.ca_mpc import planner as planner_module
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
 
-LEGACY_MODULES = (guidance, predict, cycle, spline, zebra, rollout)
+ROUND2_MODULES = (planner_module, keepout, problem, local)
+"""The modules whose `LEGACY` switch selects the code before issue 22's second round outside the
+solver (main e6d6111: the pull-away recurrence on numpy scalars and computed before the zebra
+check, the VRU clearances one at a time, the rollout check's row vector assembled, the steering
+tangent taken twice): `--baseline-round2`'s "before"."""
+LEGACY_MODULES = (guidance, predict, cycle, spline, zebra, rollout) + ROUND2_MODULES
 """The modules whose `LEGACY` switch the "before" planner plans with (the code before issue 22:
 the guidance a candidate at a time, the predictions a track at a time, and the work outside the
 solver before it: `prepare`'s projections, radii, obstacle distances, median and gradient one
@@ -107,9 +128,10 @@ class _Paired(InProcessLink):
     cycle by cycle, so that both see the same load; the wall clock and CPU time of each plan(),
     and whether the two trajectories are the same bit for bit."""
 
-    def __init__(self, after, before, rec):
+    def __init__(self, after, before, rec, modules=LEGACY_MODULES):
         super().__init__(after)
         self.before, self.rec, self.k = before, rec, 0
+        self.modules = modules
 
     def result(self, req):
         order = [("after", self.planner), ("before", self.before)]
@@ -118,7 +140,7 @@ class _Paired(InProcessLink):
         self.k += 1
         outs = {}
         for name, planner in order:
-            for m in LEGACY_MODULES:
+            for m in self.modules:
                 m.LEGACY = name == "before"
             try:
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -126,7 +148,7 @@ class _Paired(InProcessLink):
                 self.rec[name]["cpu"].append(time.process_time() - c0)
                 self.rec[name]["wall"].append(time.perf_counter() - t0)
             finally:
-                for m in LEGACY_MODULES:
+                for m in self.modules:
                     m.LEGACY = False
         a, b = outs["after"], outs["before"]
         same = all(np.array_equal(getattr(a, f), getattr(b, f)) for f in TRAJECTORY_FIELDS)
@@ -138,20 +160,58 @@ class _Paired(InProcessLink):
         pass
 
 
-def paired_loop(after, before, scenarios) -> dict:
-    """`closed_loop` with `_Paired`: name -> {"cpu", "wall"} lists, "same" (per cycle), and the
-    collisions and failed cycles of the runs."""
+def paired_loop(after, before, scenarios, modules=LEGACY_MODULES) -> dict:
+    """`closed_loop` with `_Paired` (the "before" planner with the `LEGACY` switches of
+    `modules` on): name -> {"cpu", "wall"} lists, "same" (per cycle), and the collisions and
+    failed cycles of the runs."""
     rec = {"after": {"cpu": [], "wall": []}, "before": {"cpu": [], "wall": []}, "same": []}
     collisions = failed = 0
     for scen in scenarios:
         after.reset()
         before.reset()
-        res = CoSimulation(scen, link_factory=lambda spec: _Paired(after, before, rec)).run()
+        res = CoSimulation(
+            scen, link_factory=lambda spec: _Paired(after, before, rec, modules)
+        ).run()
         e = run_metrics(res)["run"]["vru"]["EGO"]
         collisions += e["collisions"]
         failed += e["failed_cycles"]
     rec["collisions"], rec["failed"] = collisions, failed
     return rec
+
+
+def _print_pair(rec: dict, before, after) -> dict:
+    """Print a paired run's figures, before and after: name -> (plan() CPU median, p99, solver
+    CPU median, p99 [ms], mean CPU outside the solver [ms])."""
+    figs = {}
+    for name, planner in (("before", before), ("after", after)):
+        w, c, sc = rec[name]["wall"], rec[name]["cpu"], planner.stats.solve_cpus
+        wm, _, wp, _ = stats_ms(w)
+        cm, _, cp, _ = stats_ms(c)
+        sm, _, sp, _ = stats_ms(sc)
+        over = (np.asarray(c) - np.asarray(sc)) * 1e3
+        figs[name] = (cm, cp, sm, sp, float(np.mean(over)))
+        print(
+            f"  {name:<7} plan() wall median {wm:.1f} p99 {wp:.1f} ms; CPU: plan() median "
+            f"{cm:.1f} p99 {cp:.1f} ms, solver calls median {sm:.1f} p99 {sp:.1f} ms, plan() / "
+            f"solver {cm / sm:.2f}x (median), {cp / sp:.2f}x (p99), outside the solver mean "
+            f"{np.mean(over):.2f} ms, median {np.median(over):.2f} ms"
+        )
+    return figs
+
+
+def _print_slowest(cpus, planner, k: int = 4) -> None:
+    """Which cycles make plan()'s p99: the `k` slowest cycles' plan() and solver CPU times
+    (when every cycle solved, so that the two lists align)."""
+    sc = planner.stats.solve_cpus
+    if len(sc) != len(cpus):
+        return
+    c, s = np.asarray(cpus) * 1e3, np.asarray(sc) * 1e3
+    top = np.argsort(-c)[:k]
+    print(
+        f"  after: the {k} slowest cycles (plan()'s p99 lies among them), plan() / solver / "
+        "outside CPU [ms]: "
+        + "; ".join(f"{c[i]:.1f} / {s[i]:.1f} / {c[i] - s[i]:.1f}" for i in top)
+    )
 
 
 def closed_loop(planner, scenarios, cpus=None):
@@ -269,6 +329,13 @@ def main(argv=None) -> int:
         "T-MPC: one process per planner, legacy guidance) and print both, same run",
     )
     ap.add_argument(
+        "--no-baseline-round2",
+        dest="baseline_round2",
+        action="store_false",
+        help="skip the second paired run (before = the shipped planner with the LEGACY switches "
+        "of issue 22's second round outside the solver, main e6d6111's code)",
+    )
+    ap.add_argument(
         "--cores", type=int, default=2, help="cores of T-MPC's idle-machine cycle estimate"
     )
     ap.add_argument(
@@ -370,22 +437,28 @@ def main(argv=None) -> int:
             f"{os.getloadavg()[0]:.1f}; identical trajectories in {sum(same)} of {len(same)} "
             f"cycles; collisions {rec['collisions']}, failed cycles {rec['failed']}:"
         )
-        figs = {}
-        for name, planner in (("before", before), ("after", after)):
-            w, c, sc = rec[name]["wall"], rec[name]["cpu"], planner.stats.solve_cpus
-            wm, _, wp, _ = stats_ms(w)
-            cm, _, cp, _ = stats_ms(c)
-            sm, _, sp, _ = stats_ms(sc)
-            over = (np.asarray(c) - np.asarray(sc)) * 1e3
-            figs[name] = (cm, cp, sm, sp, float(np.mean(over)))
-            print(
-                f"  {name:<7} plan() wall median {wm:.1f} p99 {wp:.1f} ms; CPU: plan() median "
-                f"{cm:.1f} p99 {cp:.1f} ms, solver calls median {sm:.1f} p99 {sp:.1f} ms, plan() / "
-                f"solver {cm / sm:.2f}x (median), {cp / sp:.2f}x (p99), outside the solver mean "
-                f"{np.mean(over):.2f} ms, median {np.median(over):.2f} ms"
-            )
+        figs = _print_pair(rec, before, after)
         (_, _, _, _, ob), (cm, cp, sm, sp, oa) = figs["before"], figs["after"]
         print(f"  outside the solver: {ob:.2f} -> {oa:.2f} ms a cycle (mean CPU time)")
+        _print_slowest(rec["after"]["cpu"], after)
+        if args.baseline_round2:
+            after2 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+            before2 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+            rec2 = paired_loop(after2, before2, scenarios, ROUND2_MODULES)
+            same2 = rec2["same"]
+            print(
+                f"\none local planner ({default_name}), before / after issue 22's second round "
+                f"outside the solver, paired (before = the shipped planner with the LEGACY "
+                f"switches of {', '.join(m.__name__.split('.')[-1] for m in ROUND2_MODULES)}: "
+                f"main e6d6111's code); load average {os.getloadavg()[0]:.1f}; identical "
+                f"trajectories in {sum(same2)} of {len(same2)} cycles; collisions "
+                f"{rec2['collisions']}, failed cycles {rec2['failed']}:"
+            )
+            figs2 = _print_pair(rec2, before2, after2)
+            print(
+                f"  outside the solver: {figs2['before'][4]:.2f} -> {figs2['after'][4]:.2f} ms "
+                "a cycle (mean CPU time)"
+            )
         fig22 = f"issue 22, one local planner ({default_name}), CPU time"
         v.check(f"{fig22}: plan() / solver (medians)", "<= 1.3", cm / sm, "x", cm / sm <= 1.3)
         v.check(f"{fig22}: plan() p99", "<= 15 ms", cp, "ms", cp <= 15)

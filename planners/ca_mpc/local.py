@@ -29,6 +29,9 @@ made the next cycles' QPs fail as well (their Hessian and the line search's pena
 and each such cycle hit hpipm's iteration cap twice. A previous solution with such multipliers
 warm-starts the primal variables only (the duals from zero, as after a cold start), when
 `DROP_DIVERGED` is set."""
+LEGACY = False
+"""`plan_samples` as before issue 22's second round outside the solver (the steering angle's
+tangent taken twice): the benchmark's baseline, the same numbers."""
 DROP_DIVERGED = False
 """Drop diverged multipliers (above `LAM_WARM_MAX`, or NaN) from the warm start. Off: with it,
 stress variant 39 of seed 0 collided (see `problem.HPIPM_OPTIONS`); the solver's p99 gain it
@@ -198,7 +201,8 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
         w.coeffs,
         whole=True,
     )
-    beta = np.arctan(cycle.l_r / cycle.wheelbase * np.tan(states[:, 5]))
+    tan = np.tan(states[:, 5])
+    beta = np.arctan(cycle.l_r / cycle.wheelbase * tan)
     return {
         "t": plan.t + (dt / sub) * np.arange(states.shape[0]),
         "x": states[:, 0],
@@ -206,6 +210,6 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
         "heading": states[:, 2],
         "speed": np.maximum(states[:, 3], 0.0),
         "accel": states[:, 4],
-        "curvature": np.cos(beta) * np.tan(states[:, 5]) / cycle.wheelbase,
+        "curvature": np.cos(beta) * (np.tan(states[:, 5]) if LEGACY else tan) / cycle.wheelbase,
         "steer": states[:, 5],
     }

@@ -148,7 +148,9 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
         return None  # the route's end: the warm start is fine (the stop is planned from afar)
     lay = local.layout
     w0, _, _ = local.guess(cycle)
-    if lay.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
+    # the last stage's progress: the last number of the stage-ordered vector (`Layout.split`)
+    s_end = lay.split(w0)[0][-1, 6] if LEGACY else w0[-1]
+    if s_end <= cycle.s_max + 0.5:
         return None
     # first: braking evenly to stop right at the line
     v0, room = cycle.x_init[3], cycle.s_max - cycle.x_init[6] - 0.3

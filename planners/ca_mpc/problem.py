@@ -74,6 +74,10 @@ HPIPM_OPTIONS_BEFORE: dict = {"mode": "speed", "warm_start": 1, "iter_max": 30}
 QP_LEGACY = False
 """Module switch, read when a `LocalSolver` is built: hpipm's options before issue 22
 (`HPIPM_OPTIONS_BEFORE`); the benchmarks' baseline."""
+LEGACY = False
+"""`LocalSolver.rollout_violation` as before issue 22's second round outside the solver (the
+whole row vector assembled, its inequality rows picked out again): the benchmark's baseline,
+the same violation."""
 
 
 def pseudo_huber(r, delta):
@@ -576,6 +580,8 @@ class LocalSolver:
         half-spaces, each with its stage's slack, which the bounds keep in [0, d_max]) and of
         the progress bound `s_max` (a stop line) along the rolled-out inputs [m]; inf when the
         rollout is not finite."""
+        if not (LEGACY or self.legacy) and self._rollout.compiled and self._plain_rows():
+            return self._fast_rollout_violation(w, p, x_init, s_max)
         us = self.layout.split(w)[1]
         us = np.clip(
             us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
@@ -597,6 +603,40 @@ class LocalSolver:
                 if np.all(np.isfinite(s_roll))
                 else float("inf")
             )
+        return viol
+
+    def _plain_rows(self) -> bool:
+        """Every inequality row is `g >= 0` (lbg 0, ubg inf), as many as the compiled rollout's
+        path rows: then `_fast_rollout_violation` gives `rollout_violation`'s number."""
+        got = getattr(self, "_plain", None)
+        if got is None:
+            ineq = ~self.equality
+            eq = self._rollout._eq
+            got = self._plain = bool(
+                np.all(self.lbg[ineq] == 0.0)
+                and np.all(self.ubg[ineq] == np.inf)
+                and np.array_equal(eq, self.equality)
+            )
+        return got
+
+    def _fast_rollout_violation(self, w, p, x_init, s_max: float) -> float:
+        """`rollout_violation` straight from the compiled rollout's states and path rows (no row
+        vector assembled: its dynamics rows are states - states, not finite exactly when the
+        states are not; its inequality rows are the path rows, bounded below by 0 only): the
+        same number."""
+        n, nx, nu = self.cfg.horizon_steps, model.NX, model.NU
+        w = np.asarray(w, dtype=float)
+        us = w[: n * (nx + nu)].reshape(n, nx + nu)[:, nx:]
+        us = us.clip(self.lbx[nx : nx + nu], self.ubx[nx : nx + nu])
+        x_init = np.asarray(x_init, dtype=float)
+        states, path = self._rollout.fast_states_path(x_init, us, np.asarray(p, dtype=float))
+        if not (np.isfinite(states).all() and np.isfinite(path).all()):
+            return float("inf")
+        viol = float(max(np.max(np.maximum(0.0 - path, 0.0), initial=0.0), 0.0))
+        if s_max < x_init[nx - 1] + self.cfg.v_max * self.cfg.horizon:
+            # a stop line within reach: the progress of the same rollout
+            s_roll = states.reshape(n, nx)[:, nx - 1]
+            viol = max(viol, float(max(x_init[nx - 1], np.max(s_roll))) - s_max)
         return viol
 
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:

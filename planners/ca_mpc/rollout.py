@@ -135,6 +135,16 @@ class StageRollout:
         g[~self._eq] = path
         return g, states.reshape(self.n, nx)
 
+    def fast_states_path(
+        self, x_init: np.ndarray, us: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled function's own outputs through its zero-copy buffer: the states
+        x_1 .. x_n stage after stage (7 n) and the path rows (`rows` without its dynamics
+        rows), as flat arrays (`compiled` only)."""
+        if self._rows_buf is None:
+            self._rows_buf = _Buffered(self._fast)
+        return self._rows_buf(x_init, np.asarray(us, dtype=float).ravel(), p)
+
 
 def _rollout_rows(stage: ca.Function, layout, terminal: ca.Function | None = None) -> ca.Function:
     """(x_init, us (3 x n), p) -> (states x_1 .. x_n (7 x n), path rows of stages 1 .. n-1 and,
