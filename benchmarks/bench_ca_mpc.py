@@ -81,7 +81,25 @@ from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
 from planners.ca_mpc.tmpc import TMpcPlanner
 
-ROUND2_MODULES = (planner_module, keepout, problem, local)
+
+class _Switch:
+    """A module's switch under another name, set as `LEGACY` (`zebra.PATHS_LEGACY`: the
+    module's own `LEGACY` is the first round's)."""
+
+    def __init__(self, module, name: str) -> None:
+        self.module, self.attr = module, name
+        self.__name__ = f"{module.__name__}.{name}"
+
+    @property
+    def LEGACY(self) -> bool:  # noqa: N802 - the modules' name
+        return getattr(self.module, self.attr)
+
+    @LEGACY.setter
+    def LEGACY(self, on: bool) -> None:  # noqa: N802
+        setattr(self.module, self.attr, on)
+
+
+ROUND2_MODULES = (planner_module, keepout, problem, local, _Switch(zebra, "PATHS_LEGACY"))
 """The modules whose `LEGACY` switch selects the code before issue 22's second round outside the
 solver (main e6d6111: the pull-away recurrence on numpy scalars and computed before the zebra
 check, the VRU clearances one at a time, the rollout check's row vector assembled, the steering

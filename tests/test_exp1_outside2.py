@@ -13,14 +13,27 @@ import numpy as np
 import pytest
 from exp1_helpers import arc_reference, closed_loop, ego_state, request
 
-from planners.ca_mpc import keepout, local, problem
+from planners.ca_mpc import keepout, local, problem, zebra
 from planners.ca_mpc import planner as planner_module
 from planners.ca_mpc.keepout import Stale, conflicts, pull_away
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
 from v2x.plan import Crossing, ObjectClass
 
-ROUND2 = (planner_module, keepout, problem, local)
+
+class _Switch:
+    """`zebra.PATHS_LEGACY` set as `LEGACY` (as `bench_ca_mpc._Switch`)."""
+
+    @property
+    def LEGACY(self) -> bool:  # noqa: N802 - the modules' name
+        return zebra.PATHS_LEGACY
+
+    @LEGACY.setter
+    def LEGACY(self, on: bool) -> None:  # noqa: N802
+        zebra.PATHS_LEGACY = on
+
+
+ROUND2 = (planner_module, keepout, problem, local, _Switch())
 """The modules whose `LEGACY` switch selects main e6d6111's code (`bench_ca_mpc.ROUND2_MODULES`)."""
 
 

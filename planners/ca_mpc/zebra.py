@@ -28,7 +28,7 @@ chance constraints. Only the first crossing ahead with a pedestrian to yield to 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -352,6 +352,10 @@ class _Outline:
     poly: Polygon
     box: tuple[float, float, float, float]
     """(x min, x max, y min, y max) [m]."""
+    paths: dict = field(default_factory=dict)
+    """`pin_lost_walkers`: a walker's straight path (its report's numbers and the time grid)
+    -> the distances of its points to this outline (a report stays the same for several
+    cycles: measured once)."""
 
 
 _OUTLINES: dict = {}
@@ -513,6 +517,39 @@ def _kerb(tr, age: float, memory: float, crossings, rule: ZebraRule):
     return None
 
 
+PATHS_LEGACY = False
+"""`pin_lost_walkers` measuring every walker's path anew each cycle (before issue 22's second
+round outside the solver; the same distances): set with `LEGACY` by the benchmark."""
+PATH_CACHE = 1024
+"""Walker paths kept per outline (`_Outline.paths`)."""
+
+
+def _path_key(tr, memory: float, n: int) -> tuple:
+    """A walker's straight path by its report's numbers (the signs of zeros too: -0.0 and 0.0
+    may give points that differ in the last bit) and its time grid."""
+    v = (tr.x, tr.y, tr.vx, tr.vy)
+    return v + tuple(math.copysign(1.0, q) for q in v) + (memory, n)
+
+
+def _distances(ol: "_Outline", paths: dict, near: list) -> dict:
+    """Track index -> its path's points' distances to the outline, in one shapely call."""
+    if not near:
+        return {}
+    got = shapely.distance(
+        ol.poly,
+        shapely.points(
+            np.concatenate([paths[i][2] for i in near]),
+            np.concatenate([paths[i][3] for i in near]),
+        ),
+    )
+    out, k = {}, 0
+    for i in near:
+        m = paths[i][1].size
+        out[i] = got[k : k + m]
+        k += m
+    return out
+
+
 @lru_cache(maxsize=64)
 def _times(memory: float, n: int) -> np.ndarray:
     """`np.linspace(0, memory, n + 1)`, made once (read-only)."""
@@ -555,6 +592,21 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
             if not (max(p0, x0 - a) > min(p1, x1 + a) or max(q0, y0 - a) > min(q1, y1 + a))
         ]
         if not near:
+            continue
+        if not PATHS_LEGACY:  # the paths measured in an earlier cycle: their distances again
+            keys = {i: _path_key(tracks[i], memory, paths[i][1].size) for i in near}
+            todo = []
+            for i in near:
+                got = ol.paths.get(keys[i])
+                if got is None:
+                    todo.append(i)
+                else:
+                    dist[i, j] = got
+            if len(ol.paths) > PATH_CACHE:
+                ol.paths.clear()
+            for i, dj in _distances(ol, paths, todo).items():
+                dj.flags.writeable = False
+                dist[i, j] = ol.paths[keys[i]] = dj
             continue
         got = shapely.distance(
             ol.poly,
