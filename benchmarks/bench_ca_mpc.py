@@ -99,7 +99,14 @@ class _Switch:
         setattr(self.module, self.attr, on)
 
 
-ROUND2_MODULES = (planner_module, keepout, problem, local, _Switch(zebra, "PATHS_LEGACY"))
+ROUND2_MODULES = (
+    planner_module,
+    keepout,
+    problem,
+    local,
+    _Switch(zebra, "PATHS_LEGACY"),
+    _Switch(cycle, "LEGACY2"),
+)
 """The modules whose `LEGACY` switch selects the code before issue 22's second round outside the
 solver (main e6d6111: the pull-away recurrence on numpy scalars and computed before the zebra
 check, the VRU clearances one at a time, the rollout check's row vector assembled, the steering

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from exp1_helpers import arc_reference, closed_loop, ego_state, request
 
+from planners.ca_mpc import cycle as cycle_module
 from planners.ca_mpc import keepout, local, problem, zebra
 from planners.ca_mpc import planner as planner_module
 from planners.ca_mpc.keepout import Stale, conflicts, pull_away
@@ -22,18 +23,28 @@ from v2x.plan import Crossing, ObjectClass
 
 
 class _Switch:
-    """`zebra.PATHS_LEGACY` set as `LEGACY` (as `bench_ca_mpc._Switch`)."""
+    """A module's switch under another name, set as `LEGACY` (as `bench_ca_mpc._Switch`)."""
+
+    def __init__(self, module, name: str) -> None:
+        self.module, self.attr = module, name
 
     @property
     def LEGACY(self) -> bool:  # noqa: N802 - the modules' name
-        return zebra.PATHS_LEGACY
+        return getattr(self.module, self.attr)
 
     @LEGACY.setter
     def LEGACY(self, on: bool) -> None:  # noqa: N802
-        zebra.PATHS_LEGACY = on
+        setattr(self.module, self.attr, on)
 
 
-ROUND2 = (planner_module, keepout, problem, local, _Switch())
+ROUND2 = (
+    planner_module,
+    keepout,
+    problem,
+    local,
+    _Switch(zebra, "PATHS_LEGACY"),
+    _Switch(cycle_module, "LEGACY2"),
+)
 """The modules whose `LEGACY` switch selects main e6d6111's code (`bench_ca_mpc.ROUND2_MODULES`)."""
 
 

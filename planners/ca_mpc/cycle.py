@@ -45,6 +45,10 @@ from .zebra import ZebraStop, zebra_stop
 LEGACY = False
 """`prepare` as before issue 22's work outside the solver: the benchmark's baseline, the same
 cycle."""
+LEGACY2 = False
+"""`prepare` as before issue 22's second round outside the solver (the frame and the obstacle
+choice looking up the projections `prepare` made; the horizon's times and the empty obstacle
+slots made anew): the benchmark's baseline, the same cycle."""
 
 
 @dataclass(frozen=True)
@@ -186,10 +190,13 @@ class Frame:
     d0: float
 
 
-def frame(request: PlanRequest, cfg: CaMpcSettings) -> Frame:
-    """The ego on the reference: its initial state (x, y, psi, v, a, delta, s) and offset."""
+def frame(request: PlanRequest, cfg: CaMpcSettings, projected=None) -> Frame:
+    """The ego on the reference: its initial state (x, y, psi, v, a, delta, s) and offset;
+    `projected`: the ego's (s, d) on the reference, as `spline.project_on_reference` gave it."""
     ref, ego = request.reference, request.ego
-    if LEGACY:
+    if projected is not None:
+        s0, d0 = projected
+    elif LEGACY:
         (s0,), (d0,) = project_on_polyline(ref.x, ref.y, ref.s, [ego.x], [ego.y])
     else:
         (s0,), (d0,) = project_on_reference(ref, [ego.x], [ego.y])
@@ -222,13 +229,16 @@ def prepare(
     the cycle is prepared once), or None. `committed`: the near edge's arc length of the crossing
     the car has committed to clear (`zebra.commit_state`), or None."""
     ref, ego = request.reference, request.ego
+    proj = None
     if not LEGACY and predictions:  # the ego and every prediction now, in one projection
-        project_on_reference(
+        proj = project_on_reference(
             ref,
             [ego.x] + [pr.mu[0, 0] for pr in predictions],
             [ego.y] + [pr.mu[0, 1] for pr in predictions],
         )
-    fr = frame(request, cfg)
+        if LEGACY2:  # the frame and the choice look them up again
+            proj = None
+    fr = frame(request, cfg, None if proj is None else (proj[0][0], proj[1][0]))
     s0, d0, x_init = float(fr.x_init[6]), fr.d0, fr.x_init
     if callable(nominal_xy):
         nominal_xy = nominal_xy(fr) if predictions else None
@@ -250,10 +260,14 @@ def prepare(
     else:
         discs = _cover(ego.length, ego.width, ego.cog_to_front, cfg.n_discs)
     s_stop = ref.route_length - ego.cog_to_front - cfg.stop_margin
-    chosen = select_obstacles(request, predictions, nominal_xy, cfg, s0)
-    obstacles = layout.empty_obstacles()
+    chosen = select_obstacles(request, predictions, nominal_xy, cfg, s0, proj)
     kfac = erfinv_factor(cfg.epsilon)
-    tau = cfg.dt * np.arange(cfg.horizon_steps + 1)
+    if LEGACY or LEGACY2:
+        obstacles = layout.empty_obstacles()
+        tau = cfg.dt * np.arange(cfg.horizon_steps + 1)
+    else:  # the same numbers, made once
+        obstacles = layout.empty_obstacles_template().copy()
+        tau = _tau(cfg.dt, cfg.horizon_steps)
     if LEGACY:
         for j, pr in enumerate(chosen):
             obstacles[:, j, 0:2] = pr.mu
@@ -282,7 +296,7 @@ def prepare(
         discs.offsets,
         weights,
         obstacles,
-        layout.empty_homotopy(),
+        layout.empty_homotopy() if LEGACY or LEGACY2 else layout.empty_homotopy_template(),
     )
     return Cycle(
         t=request.t,
@@ -330,26 +344,41 @@ def _radii_now(x_init: np.ndarray, discs: VehicleDiscs, preds, kfac: float) -> l
     return [float(max(m - 0.05, 0.0)) for m in np.min(dist - back, axis=1)]
 
 
+@lru_cache(maxsize=8)
+def _tau(dt: float, n: int) -> np.ndarray:
+    """`dt * np.arange(n + 1)`, made once (read-only)."""
+    tau = dt * np.arange(n + 1)
+    tau.flags.writeable = False
+    return tau
+
+
 def select_obstacles(
     request: PlanRequest,
     predictions: list[Prediction],
     nominal_xy: np.ndarray | None,
     cfg: CaMpcSettings,
     s0: float,
+    projected=None,
 ) -> list[Prediction]:
+    """`projected`: (s, d) of the ego and then of every prediction's first point on the
+    reference, as `spline.project_on_reference` gave them (`prepare`), or None."""
     ref, ego = request.reference, request.ego
     s_rear = s0 - (ego.length - ego.cog_to_front)
     scored = []
-    near = [
-        pr
-        for pr in predictions
+    idx = [
+        i
+        for i, pr in enumerate(predictions)
         if not math.hypot(pr.mu[0, 0] - ego.x, pr.mu[0, 1] - ego.y) > cfg.relevance_distance
     ]
+    near = [predictions[i] for i in idx]
     if not near:
         return []
     # every relevant prediction's first point projected in one call (row by row the same)
     px, py = [pr.mu[0, 0] for pr in near], [pr.mu[0, 1] for pr in near]
-    if LEGACY:
+    if projected is not None and not LEGACY:
+        s_near = [projected[0][1 + i] for i in idx]
+        d_near = [projected[1][1 + i] for i in idx]
+    elif LEGACY:
         s_near, d_near = project_on_polyline(ref.x, ref.y, ref.s, px, py)
     else:  # projected with the frame's (`prepare`)
         s_near, d_near = project_on_reference(ref, px, py)

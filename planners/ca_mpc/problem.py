@@ -140,7 +140,7 @@ class Layout:
                 window.vector(),
                 [l_r, wheelbase, half_width],
                 np.asarray(disc_offsets),
-                np.asarray(weights.vector()),
+                self._weights(weights),
                 np.asarray(obstacles).ravel(),
                 np.asarray(homotopy).ravel(),
             ]
@@ -148,6 +148,25 @@ class Layout:
         if p.size != self.np:
             raise ValueError(f"parameter vector has {p.size} entries, the problem {self.np}")
         return p
+
+    def _weights(self, weights) -> np.ndarray:
+        """`weights.vector()` as an array, kept for the last weights object (frozen)."""
+        if LEGACY:
+            return np.asarray(weights.vector())
+        got = getattr(self, "_w", None)
+        if got is None or got[0] is not weights:
+            vec = np.asarray(weights.vector())
+            vec.flags.writeable = False
+            got = self._w = (weights, vec)
+        return got[1]
+
+    def empty_homotopy_template(self) -> np.ndarray:
+        """`empty_homotopy`, made once (read-only: copy it to fill it)."""
+        got = getattr(self, "_empty_hom", None)
+        if got is None:
+            got = self._empty_hom = self.empty_homotopy()
+            got.flags.writeable = False
+        return got
 
     def stage_params(self, p):
         """(p_c, obs, hom) of a parameter vector (symbols or numbers): the parameters every
@@ -165,6 +184,14 @@ class Layout:
         o[:, :, 0] = FAR
         o[:, :, 1] = FAR
         return o
+
+    def empty_obstacles_template(self) -> np.ndarray:
+        """`empty_obstacles`, made once (read-only: copy it to fill it)."""
+        got = getattr(self, "_empty_obs", None)
+        if got is None:
+            got = self._empty_obs = self.empty_obstacles()
+            got.flags.writeable = False
+        return got
 
     def empty_homotopy(self) -> np.ndarray:
         h = np.zeros((self.cfg.horizon_steps + 1, self.cfg.n_obstacles, HOM_FIELDS))
