@@ -106,6 +106,8 @@ ROUND2_MODULES = (
     local,
     _Switch(zebra, "PATHS_LEGACY"),
     _Switch(cycle, "LEGACY2"),
+    _Switch(spline, "LEGACY2"),
+    _Switch(predict, "LEGACY2"),
 )
 """The modules whose `LEGACY` switch selects the code before issue 22's second round outside the
 solver (main e6d6111: the pull-away recurrence on numpy scalars and computed before the zebra

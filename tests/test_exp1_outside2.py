@@ -14,8 +14,9 @@ import pytest
 from exp1_helpers import arc_reference, closed_loop, ego_state, request
 
 from planners.ca_mpc import cycle as cycle_module
-from planners.ca_mpc import keepout, local, problem, zebra
+from planners.ca_mpc import keepout, local, problem, spline, zebra
 from planners.ca_mpc import planner as planner_module
+from planners.ca_mpc import predict as predict_module
 from planners.ca_mpc.keepout import Stale, conflicts, pull_away
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
@@ -44,6 +45,8 @@ ROUND2 = (
     local,
     _Switch(zebra, "PATHS_LEGACY"),
     _Switch(cycle_module, "LEGACY2"),
+    _Switch(spline, "LEGACY2"),
+    _Switch(predict_module, "LEGACY2"),
 )
 """The modules whose `LEGACY` switch selects main e6d6111's code (`bench_ca_mpc.ROUND2_MODULES`)."""
 

@@ -124,8 +124,8 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
         ds = 1.0
     elif LEGACY:
         ds = float(np.median(np.diff(ref.s)))
-    else:
-        ds = _median(np.diff(ref.s))
+    else:  # np.diff's subtraction without its wrapper (`LEGACY2`: with it)
+        ds = _median(np.diff(ref.s) if LEGACY2 else ref.s[1:] - ref.s[:-1])
     look = 2.5 * v_top + 5.0
     k_abs = np.abs(ref.curvature)
     # the largest curvature of the samples i .. i + span (those there are): one sliding

@@ -89,7 +89,11 @@ def profile_guess(
     xs[:, 1] = interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
     xs[:, 2] = h
     xs[:, 3] = v
-    xs[:, 4] = np.concatenate([np.diff(v) / cfg.dt, [0.0]])
+    if LEGACY:
+        xs[:, 4] = np.concatenate([np.diff(v) / cfg.dt, [0.0]])
+    else:  # np.diff's subtraction, in place
+        xs[:-1, 4] = (v[1:] - v[:-1]) / cfg.dt
+        xs[-1, 4] = 0.0
     xs[:, 6] = s
     xs[0] = cycle.x_init
     return layout.join(xs, np.zeros((n, model.NU)))
@@ -134,10 +138,19 @@ class LocalPlanner:
         n = cfg.horizon_steps
         tk = prev.t + cfg.dt * np.arange(n + 1)
         tn = cycle.t + cfg.dt * np.arange(n + 1)
-        xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
-        us = np.stack(
-            [interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
-        )
+        if LEGACY:
+            xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
+            us = np.stack(
+                [interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
+            )
+        else:  # the same columns, filled in place
+            xs = np.empty((n + 1, model.NX))
+            for i in range(model.NX):
+                xs[:, i] = interp(tn, tk, prev.states[:, i])
+            us = np.empty((n, model.NU))
+            t_in, k_in = tn[:-1], tk[:-1]
+            for i in range(model.NU):
+                us[:, i] = interp(t_in, k_in, prev.inputs[:, i])
         xs[0] = cycle.x_init
         shift = cycle.t - prev.t
         lam_g = prev.result.lam_g if abs(shift) < cfg.dt + 1e-9 else None

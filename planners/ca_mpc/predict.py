@@ -214,6 +214,9 @@ def predict(
 
 LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
+LEGACY2 = False
+"""`predict`'s covariances stacked by `np.stack` (before issue 22's second round outside the
+solver; the same numbers): the benchmark's baseline."""
 
 
 def predict_for(cfg, tracks: list[Track], t: float) -> list[Prediction]:
@@ -252,7 +255,11 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
     sxx = var[:, 0:1] + along * c * c + cross * s * s
     syy = var[:, 2:3] + along * s * s + cross * c * c
     sxy = var[:, 1:2] + (along - cross) * c * s
-    sigma = np.stack([sxx, sxy, syy], axis=2)
+    if LEGACY2:
+        sigma = np.stack([sxx, sxy, syy], axis=2)
+    else:  # the same columns, filled in place
+        sigma = np.empty(sxx.shape + (3,))
+        sigma[:, :, 0], sigma[:, :, 1], sigma[:, :, 2] = sxx, sxy, syy
     return [
         Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=tr.radius)
         for i, tr in enumerate(tracks)

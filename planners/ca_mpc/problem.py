@@ -202,7 +202,12 @@ class Layout:
         """(states (N+1, 7), inputs (N, 3)) of a stage-ordered variable vector."""
         n, nx, nu = self.cfg.horizon_steps, model.NX, model.NU
         body = np.asarray(w[: n * (nx + nu)]).reshape(n, nx + nu)
-        xs = np.vstack([body[:, :nx], np.asarray(w[n * (nx + nu) :]).reshape(1, nx)])
+        if LEGACY:
+            xs = np.vstack([body[:, :nx], np.asarray(w[n * (nx + nu) :]).reshape(1, nx)])
+        else:  # the same rows, copied in place
+            xs = np.empty((n + 1, nx), np.result_type(body))
+            xs[:n] = body[:, :nx]
+            xs[n] = np.asarray(w[n * (nx + nu) :]).reshape(nx)
         return xs, body[:, nx:]
 
     def join(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:

@@ -44,11 +44,18 @@ class SplineWindow:
 def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.ndarray:
     """Coefficients (n, 4) of the cubic Hermite segments through `values` with `slopes`
     (or (..., n, 4) for several channels at once, values and slopes (..., n + 1))."""
-    h = np.diff(knots)
+    if LEGACY or LEGACY2:
+        h = np.diff(knots)
+    else:  # np.diff's subtraction without its wrapper
+        h = knots[1:] - knots[:-1]
     p0, p1, m0, m1 = values[..., :-1], values[..., 1:], slopes[..., :-1], slopes[..., 1:]
     c = (3.0 * (p1 - p0) / h - 2.0 * m0 - m1) / h
     d = (2.0 * (p0 - p1) / h + m0 + m1) / h**2
-    return np.stack([p0, m0, c, d], axis=-1)
+    if LEGACY or LEGACY2:
+        return np.stack([p0, m0, c, d], axis=-1)
+    out = np.empty(np.broadcast_shapes(p0.shape, c.shape) + (4,), np.result_type(p0, m0, c, d))
+    out[..., 0], out[..., 1], out[..., 2], out[..., 3] = p0, m0, c, d
+    return out
 
 
 try:  # the C function np.interp calls for real values
@@ -68,13 +75,16 @@ def interp(x, xp, fp):
 LEGACY = False
 """`fit_window` with `np.gradient` (before issue 22's work outside the solver; the same
 numbers as `gradient`): the benchmark's baseline."""
+LEGACY2 = False
+"""`fit_window`, `hermite` and `gradient` as before issue 22's second round outside the solver
+(`np.diff` and `np.stack` with their wrappers; the same numbers): the benchmark's baseline."""
 
 
 def gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
     """`np.gradient(f, x, axis=-1)` (first-order edges) for x of 3 or more increasing points,
     bit for bit: numpy's expressions (its uniform-spacing case where every step is equal),
     without its argument handling."""
-    dx = np.diff(x)
+    dx = np.diff(x) if LEGACY2 else x[1:] - x[:-1]
     out = np.empty_like(f, dtype=float)
     if (dx == dx[0]).all():
         h = dx[0]
@@ -114,18 +124,29 @@ def fit_window(
     xk = interp(inside, s_ref, x_ref) + beyond * np.cos(h_end)
     yk = interp(inside, s_ref, y_ref) + beyond * np.sin(h_end)
     # the five channels in one call each (elementwise the same as channel by channel)
-    vals = np.stack([interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
+    if LEGACY or LEGACY2:
+        vals = np.stack([interp(knots, s_ref, arr) for arr in (b_left, b_right, v_ref)])
+    else:  # the same rows, filled in place
+        vals5 = np.empty((5, knots.size))
+        vals5[0], vals5[1] = xk, yk
+        vals5[2], vals5[3], vals5[4] = (interp(knots, s_ref, a) for a in (b_left, b_right, v_ref))
+        vals = vals5[2:]
     if knots.size <= 2:
         slopes = np.zeros_like(vals)
     elif LEGACY:
         slopes = np.gradient(vals, knots, axis=1)
     else:
         slopes = gradient(vals, knots)
-    c = hermite(
-        np.concatenate([np.stack([xk, yk]), vals]),
-        np.concatenate([np.stack([np.cos(head), np.sin(head)]), slopes]),
-        knots,
-    )
+    if LEGACY or LEGACY2:
+        c = hermite(
+            np.concatenate([np.stack([xk, yk]), vals]),
+            np.concatenate([np.stack([np.cos(head), np.sin(head)]), slopes]),
+            knots,
+        )
+    else:
+        slopes5 = np.empty((5, knots.size))
+        slopes5[0], slopes5[1], slopes5[2:] = np.cos(head), np.sin(head), slopes
+        c = hermite(vals5, slopes5, knots)
     return SplineWindow(knots=knots, coeffs=dict(zip(CHANNELS, c)))
 
 
@@ -197,7 +218,10 @@ class _Projections:
 
     def __init__(self, ref) -> None:
         self.ref = ref
-        dx, dy = np.diff(ref.x), np.diff(ref.y)
+        if LEGACY2:
+            dx, dy = np.diff(ref.x), np.diff(ref.y)
+        else:  # np.diff's subtraction without its wrapper
+            dx, dy = ref.x[1:] - ref.x[:-1], ref.y[1:] - ref.y[:-1]
         self.seg = (dx, dy, segment_lengths2(dx, dy))
         self.memo: dict = {}
 
