@@ -237,6 +237,30 @@ def _axis(half: float) -> np.ndarray:
     return f
 
 
+NEAR_SLACK = 1.0e-3
+"""`_near` drops a VRU only when a lower bound of its clearance exceeds the margin by this much
+[m] (rounding moves the clearances by some 1e-13 m: the same keys)."""
+
+
+def _near(batch: list, caps: list, xs, ys, hs, centre: float, ego, margin: float):
+    """The VRUs of `batch` (and their `_capsule`s) that may come within `margin` of the
+    footprint: a VRU whose predicted mean stays farther from the footprint's centre than the
+    footprint's half diagonal, its capsule's half length and radius and the margin (plus
+    `NEAR_SLACK`) at every stage has a clearance above the margin at every stage (the triangle
+    inequality), so `clearances` cannot make it a conflict."""
+    k = len(xs)
+    cx = xs + centre * np.cos(hs)
+    cy = ys + centre * np.sin(hs)
+    mu = np.stack([pr.mu[:k] for pr in batch])
+    reach = 0.5 * math.hypot(ego.length, ego.width) + np.array([c[2] + c[3] for c in caps])
+    lower = np.min(np.hypot(mu[:, :, 0] - cx, mu[:, :, 1] - cy), axis=1) - reach
+    keep = lower <= margin + NEAR_SLACK
+    if keep.all():
+        return batch, caps
+    idx = np.flatnonzero(keep)
+    return [batch[i] for i in idx], [caps[i] for i in idx]
+
+
 def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) -> tuple:
     """`conflicts` with every VRU of a fresh report at once: `clearances`' expressions on
     (VRUs, stages, points) arrays, each VRU's axis padded to the same number of points by
@@ -264,6 +288,8 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
         ego = request.ego
         centre = cog_to_centre(ego.cog_to_front, ego.length)
         caps = [_capsule(pr) for pr in batch]
+        batch, caps = _near(batch, caps, xs, ys, hs, centre, ego, margin)
+    if batch:
         ux = np.array([c[0] for c in caps])[:, None, None]
         uy = np.array([c[1] for c in caps])[:, None, None]
         f = np.stack([_axis(c[2]) for c in caps])[:, None, :]
