@@ -88,7 +88,7 @@ class _Switch:
 
     def __init__(self, module, name: str) -> None:
         self.module, self.attr = module, name
-        self.__name__ = f"{module.__name__}.{name}"
+        self.__name__ = f"{module.__name__.split('.')[-1]}.{name}"
 
     @property
     def LEGACY(self) -> bool:  # noqa: N802 - the modules' name
@@ -97,6 +97,11 @@ class _Switch:
     @LEGACY.setter
     def LEGACY(self, on: bool) -> None:  # noqa: N802
         setattr(self.module, self.attr, on)
+
+
+def _label(m) -> str:
+    """A switch's name as printed: `planner`, `zebra.PATHS_LEGACY`."""
+    return m.__name__ if isinstance(m, _Switch) else m.__name__.split(".")[-1]
 
 
 ROUND2_MODULES = (
@@ -109,10 +114,13 @@ ROUND2_MODULES = (
     _Switch(spline, "LEGACY2"),
     _Switch(predict, "LEGACY2"),
 )
-"""The modules whose `LEGACY` switch selects the code before issue 22's second round outside the
-solver (main e6d6111: the pull-away recurrence on numpy scalars and computed before the zebra
-check, the VRU clearances one at a time, the rollout check's row vector assembled, the steering
-tangent taken twice): `--baseline-round2`'s "before"."""
+"""The switches that select the code before issue 22's second round outside the solver (main
+e6d6111): the pull-away recurrence on numpy scalars and computed before the zebra check discards
+it; the VRU clearances a VRU at a time, none skipped by a lower bound; the rollout check's row
+vector assembled; the steering tangent taken twice; a lost walker's path measured every cycle;
+the frame and the obstacle choice looking their projections up again; the horizon's times, the
+empty slots and the weights vector made anew; np.diff, np.stack and np.vstack with their
+wrappers. `--baseline-round2`'s "before" (the shipped planner with these on)."""
 LEGACY_MODULES = (guidance, predict, cycle, spline, zebra, rollout) + ROUND2_MODULES
 """The modules whose `LEGACY` switch the "before" planner plans with (the code before issue 22:
 the guidance a candidate at a time, the predictions a track at a time, and the work outside the
@@ -476,7 +484,7 @@ def main(argv=None) -> int:
             print(
                 f"\none local planner ({default_name}), before / after issue 22's second round "
                 f"outside the solver, paired (before = the shipped planner with the LEGACY "
-                f"switches of {', '.join(m.__name__.split('.')[-1] for m in ROUND2_MODULES)}: "
+                f"switches of {', '.join(_label(m) for m in ROUND2_MODULES)}: "
                 f"main e6d6111's code); load average {os.getloadavg()[0]:.1f}; identical "
                 f"trajectories in {sum(same2)} of {len(same2)} cycles; collisions "
                 f"{rec2['collisions']}, failed cycles {rec2['failed']}:"
