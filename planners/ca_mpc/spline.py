@@ -237,8 +237,12 @@ def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
     got = getattr(_PROJ, "last", None)
     if got is None or got.ref is not ref:
         got = _PROJ.last = _Projections(ref)
-    px = [float(v) for v in np.atleast_1d(px)]
-    py = [float(v) for v in np.atleast_1d(py)]
+    if LEGACY2:
+        px = [float(v) for v in np.atleast_1d(px)]
+        py = [float(v) for v in np.atleast_1d(py)]
+    else:  # the same Python floats (signed zeros kept), without a call per number
+        px = np.asarray(px, dtype=float).ravel().tolist()
+        py = np.asarray(py, dtype=float).ravel().tolist()
     memo = got.memo
     # the signs of zeros in the key: -0.0 and 0.0 may project differently (in the last bit)
     keys = [(x, y, math.copysign(1.0, x), math.copysign(1.0, y)) for x, y in zip(px, py)]
@@ -250,8 +254,15 @@ def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
         )
         for i, sv, dv in zip(todo, s_new, d_new):
             memo[keys[i]] = (sv, dv)
+    if not LEGACY2:  # the same numbers in one array call
+        sd = np.array([memo.get(k, _NO_PROJECTION) for k in keys], dtype=float)
+        sd = sd.reshape(len(keys), 2).T.copy()
+        return sd[0], sd[1]
     s = np.empty(len(keys))
     d = np.empty(len(keys))
     for i, k in enumerate(keys):
         s[i], d[i] = memo.get(k, (np.nan, np.nan))
     return s, d
+
+
+_NO_PROJECTION = (np.nan, np.nan)
