@@ -8,6 +8,7 @@ no SUMO."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -190,3 +191,62 @@ def test_planner_past_a_zebra_with_walkers_at_the_kerbs_plans_the_same_bit_for_b
         assert np.array_equal(a.controls["steer"], b.controls["steer"]) and a.status == b.status
     assert old.stats.statuses == new.stats.statuses
     assert stops > 0  # the car yields at the zebra in some cycles
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_projections_hermite_and_split_without_wrappers_are_the_same(seed):
+    """`project_on_reference` (signed zeros, repeated points, a memo hit), `hermite` on one
+    and on five channels, `gradient`, `Layout.split` and `profile_guess`: with the wrappers
+    (LEGACY2 / LEGACY) and without, the same numbers."""
+    from planners.ca_mpc.problem import Layout
+
+    rng = np.random.default_rng(seed)
+    ref = arc_reference(1.0 / rng.uniform(30.0, 80.0))
+    px = [0.0, -0.0, 5.0, 5.0, *rng.uniform(-5.0, 60.0, 6)]
+    py = [-0.0, 0.0, 1.0, 1.0, *rng.uniform(-4.0, 4.0, 6)]
+    for _ in range(2):  # the second time from the memo
+        (so, do), (sn, dn) = _both(lambda: spline.project_on_reference(ref, px, py))
+        assert np.array_equal(so, sn) and np.array_equal(do, dn)
+        assert [math.copysign(1, v) for v in do] == [math.copysign(1, v) for v in dn]
+    knots = np.sort(rng.uniform(0.0, 50.0, 6))
+    for shape in ((6,), (5, 6)):
+        vals, slopes = rng.normal(size=shape), rng.normal(size=shape)
+        old, new = _both(lambda: spline.hermite(vals, slopes, knots))
+        assert old.shape == new.shape and np.array_equal(old, new)
+        old, new = _both(lambda: spline.gradient(vals, knots))
+        assert np.array_equal(old, new)
+    lay = Layout(CaMpcSettings())
+    w = rng.normal(size=lay.nw)
+    (xo, uo), (xn, un) = _both(lambda: lay.split(w))
+    assert np.array_equal(xo, xn) and np.array_equal(uo, un)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_lost_walkers_paths_kept_per_report_pin_the_same(seed):
+    """Walkers near two crossings, reports of several ages, asked again and again (the paths'
+    distances from the memo): the same tracks as measuring every path every time."""
+    rng = np.random.default_rng(seed)
+    crossings = tuple(
+        Crossing(
+            s_in=s0,
+            s_out=s0 + 4.0,
+            x=np.array([s0, s0 + 4.0, s0 + 4.0, s0]),
+            y=np.array([-6.0, -6.0, 6.0, 6.0]),
+        )
+        for s0 in (30.0, 60.0)
+    )
+    ref = dataclasses.replace(arc_reference(None), crossings=crossings)
+    tracks = []
+    for i in range(20):
+        x, y = rng.uniform(20.0, 70.0), rng.choice([-1, 1]) * rng.uniform(6.5, 12.0)
+        v = rng.normal(size=2) * 1.3
+        tracks.append(Track(("cpm", 1, i), ObjectClass.PEDESTRIAN, -rng.uniform(0, 4), x, y,
+                            *v, 0.3, 0.6, (0.04, 0.0, 0.04)))  # fmt: skip
+    rule = zebra.ZebraRule()
+    kept = 0
+    for t in (0.0, 0.5, 1.0, 2.5, 0.5):
+        req = request(t, ego_state(0.0, 0.0, 0.0, 5.0), ref, 6.0, [])
+        old, new = _both(lambda r=req: zebra.pin_lost_walkers(tracks, r, 2.5, 6.0, rule))
+        assert old == new
+        kept += sum(all(a is not tr for tr in tracks) for a in new)  # pinned copies
+    assert kept > 0  # some walkers are pinned at a kerb
