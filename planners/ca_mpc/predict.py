@@ -145,12 +145,23 @@ class ObstacleTracker:
         centre = cog_to_centre(ego.cog_to_front, ego.length)
         cx, cy = ego.x + centre * math.cos(ego.heading), ego.y + centre * math.sin(ego.heading)
         out: list[Track] = []
+        at: list[tuple] = []  # (class, x, y) of out's tracks now (not LEGACY2)
         # most precise first, then merge the rest into it; a merged object is named by the
         # smallest key of its reports, so that its identity does not flip between sources
         for tr in sorted(self.tracks.values(), key=lambda r: (r.var[0] + r.var[2], -r.t, r.key)):
             px, py = tr.x + tr.vx * (t - tr.t), tr.y + tr.vy * (t - tr.t)
             if tr.cls is ObjectClass.VEHICLE and math.hypot(px - cx, py - cy) < 0.4 * ego.length:
                 continue  # the ego itself, as someone else perceives it
+            if not LEGACY2:  # the kept tracks' positions now taken once (the same numbers)
+                for i, (kc, kx, ky) in enumerate(at):
+                    if kc == tr.cls and math.hypot(kx - px, ky - py) < self.merge_gate:
+                        if tr.key < out[i].key:
+                            out[i] = dataclasses.replace(out[i], key=tr.key)
+                        break
+                else:
+                    out.append(tr)
+                    at.append((tr.cls, px, py))
+                continue
             for i, kept in enumerate(out):
                 kx, ky = kept.x + kept.vx * (t - kept.t), kept.y + kept.vy * (t - kept.t)
                 if kept.cls == tr.cls and math.hypot(kx - px, ky - py) < self.merge_gate:
