@@ -250,3 +250,30 @@ def test_lost_walkers_paths_kept_per_report_pin_the_same(seed):
         assert old == new
         kept += sum(all(a is not tr for tr in tracks) for a in new)  # pinned copies
     assert kept > 0  # some walkers are pinned at a kerb
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_tracker_merge_with_positions_taken_once_keeps_the_same_tracks(seed):
+    """Two roadside units reporting the same road users a little apart (merged, named by the
+    smaller key), others apart, a vehicle where the ego is: the same tracks."""
+    from exp1_helpers import cpm
+
+    from planners.ca_mpc.predict import ObstacleTracker
+
+    rng = np.random.default_rng(seed)
+    classes = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST, ObjectClass.VEHICLE)
+    objs = [
+        (i, classes[i % 3], *rng.uniform(-20.0, 40.0, 2), *rng.normal(size=2), 1.0, 0.6)
+        for i in range(12)
+    ]
+    objs.append((50, ObjectClass.VEHICLE, 0.3, 0.1, 5.0, 0.0, 4.5, 1.8))  # the ego
+    twin = [(o[0] + 100, o[1], o[2] + 0.3, o[3] - 0.2, *o[4:]) for o in objs[:6]]
+    a, b = cpm(0.0, objs), cpm(0.05, twin)
+    b = dataclasses.replace(b, message=dataclasses.replace(b.message, station_id=7))
+    req = request(0.1, ego_state(0.0, 0.0, 0.0, 5.0), arc_reference(None), 6.0, [a, b])
+
+    def run():
+        return ObstacleTracker(1.0, 0.2).update(req)
+
+    old, new = _both(run)
+    assert old == new and len(new) < len(objs) + len(twin) - 1  # some merged
