@@ -29,6 +29,9 @@ made the next cycles' QPs fail as well (their Hessian and the line search's pena
 and each such cycle hit hpipm's iteration cap twice. A previous solution with such multipliers
 warm-starts the primal variables only (the duals from zero, as after a cold start), when
 `DROP_DIVERGED` is set."""
+LEGACY = False
+"""`plan_samples` as before issue 22's second round outside the solver (the steering angle's
+tangent taken twice): the benchmark's baseline, the same numbers."""
 DROP_DIVERGED = False
 """Drop diverged multipliers (above `LAM_WARM_MAX`, or NaN) from the warm start. Off: with it,
 stress variant 39 of seed 0 collided (see `problem.HPIPM_OPTIONS`); the solver's p99 gain it
@@ -86,7 +89,11 @@ def profile_guess(
     xs[:, 1] = interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + d * np.cos(h)
     xs[:, 2] = h
     xs[:, 3] = v
-    xs[:, 4] = np.concatenate([np.diff(v) / cfg.dt, [0.0]])
+    if LEGACY:
+        xs[:, 4] = np.concatenate([np.diff(v) / cfg.dt, [0.0]])
+    else:  # np.diff's subtraction, in place
+        xs[:-1, 4] = (v[1:] - v[:-1]) / cfg.dt
+        xs[-1, 4] = 0.0
     xs[:, 6] = s
     xs[0] = cycle.x_init
     return layout.join(xs, np.zeros((n, model.NU)))
@@ -131,10 +138,19 @@ class LocalPlanner:
         n = cfg.horizon_steps
         tk = prev.t + cfg.dt * np.arange(n + 1)
         tn = cycle.t + cfg.dt * np.arange(n + 1)
-        xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
-        us = np.stack(
-            [interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
-        )
+        if LEGACY:
+            xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
+            us = np.stack(
+                [interp(tn[:-1], tk[:-1], prev.inputs[:, i]) for i in range(model.NU)], axis=1
+            )
+        else:  # the same columns, filled in place
+            xs = np.empty((n + 1, model.NX))
+            for i in range(model.NX):
+                xs[:, i] = interp(tn, tk, prev.states[:, i])
+            us = np.empty((n, model.NU))
+            t_in, k_in = tn[:-1], tk[:-1]
+            for i in range(model.NU):
+                us[:, i] = interp(t_in, k_in, prev.inputs[:, i])
         xs[0] = cycle.x_init
         shift = cycle.t - prev.t
         lam_g = prev.result.lam_g if abs(shift) < cfg.dt + 1e-9 else None
@@ -198,7 +214,8 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
         w.coeffs,
         whole=True,
     )
-    beta = np.arctan(cycle.l_r / cycle.wheelbase * np.tan(states[:, 5]))
+    tan = np.tan(states[:, 5])
+    beta = np.arctan(cycle.l_r / cycle.wheelbase * tan)
     return {
         "t": plan.t + (dt / sub) * np.arange(states.shape[0]),
         "x": states[:, 0],
@@ -206,6 +223,6 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
         "heading": states[:, 2],
         "speed": np.maximum(states[:, 3], 0.0),
         "accel": states[:, 4],
-        "curvature": np.cos(beta) * np.tan(states[:, 5]) / cycle.wheelbase,
+        "curvature": np.cos(beta) * (np.tan(states[:, 5]) if LEGACY else tan) / cycle.wheelbase,
         "steer": states[:, 5],
     }

@@ -103,6 +103,10 @@ def trajectory_from(
     )
 
 
+LEGACY = False
+"""`plan` as before issue 22's second round outside the solver (the pull-away computed before
+the zebra check that discards it, ...): the benchmark's baseline, the same plans."""
+
 PULL_AWAY_TOLERANCE = 0.02
 """The pull-away bound lies this far below the quickest pull-away's speeds [m/s] (each cycle
 starts it again from the measured state: a larger one would compound into a slower start)."""
@@ -144,7 +148,9 @@ def stop_line_guess(local: LocalPlanner, cycle: Cycle) -> np.ndarray | None:
         return None  # the route's end: the warm start is fine (the stop is planned from afar)
     lay = local.layout
     w0, _, _ = local.guess(cycle)
-    if lay.split(w0)[0][-1, 6] <= cycle.s_max + 0.5:
+    # the last stage's progress: the last number of the stage-ordered vector (`Layout.split`)
+    s_end = lay.split(w0)[0][-1, 6] if LEGACY else w0[-1]
+    if s_end <= cycle.s_max + 0.5:
         return None
     # first: braking evenly to stop right at the line
     v0, room = cycle.x_init[3], cycle.s_max - cycle.x_init[6] - 0.3
@@ -402,6 +408,8 @@ class CaMpcPlanner(Planner):
         lane) and no VRU within the margin."""
         cfg = self.settings
         n = cfg.horizon_steps
+        if cyc.zebra is not None and not LEGACY:  # no pull-away to a zebra stop: none needed
+            return None, None
         v, dist = self._pull_away(cyc, n)
         if cyc.zebra is not None or v[-1] - v[0] < 0.2:
             return None, None

@@ -145,12 +145,23 @@ class ObstacleTracker:
         centre = cog_to_centre(ego.cog_to_front, ego.length)
         cx, cy = ego.x + centre * math.cos(ego.heading), ego.y + centre * math.sin(ego.heading)
         out: list[Track] = []
+        at: list[tuple] = []  # (class, x, y) of out's tracks now (not LEGACY2)
         # most precise first, then merge the rest into it; a merged object is named by the
         # smallest key of its reports, so that its identity does not flip between sources
         for tr in sorted(self.tracks.values(), key=lambda r: (r.var[0] + r.var[2], -r.t, r.key)):
             px, py = tr.x + tr.vx * (t - tr.t), tr.y + tr.vy * (t - tr.t)
             if tr.cls is ObjectClass.VEHICLE and math.hypot(px - cx, py - cy) < 0.4 * ego.length:
                 continue  # the ego itself, as someone else perceives it
+            if not LEGACY2:  # the kept tracks' positions now taken once (the same numbers)
+                for i, (kc, kx, ky) in enumerate(at):
+                    if kc == tr.cls and math.hypot(kx - px, ky - py) < self.merge_gate:
+                        if tr.key < out[i].key:
+                            out[i] = dataclasses.replace(out[i], key=tr.key)
+                        break
+                else:
+                    out.append(tr)
+                    at.append((tr.cls, px, py))
+                continue
             for i, kept in enumerate(out):
                 kx, ky = kept.x + kept.vx * (t - kept.t), kept.y + kept.vy * (t - kept.t)
                 if kept.cls == tr.cls and math.hypot(kx - px, ky - py) < self.merge_gate:
@@ -214,6 +225,9 @@ def predict(
 
 LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
+LEGACY2 = False
+"""`predict`'s covariances stacked by `np.stack` (before issue 22's second round outside the
+solver; the same numbers): the benchmark's baseline."""
 
 
 def predict_for(cfg, tracks: list[Track], t: float) -> list[Prediction]:
@@ -252,7 +266,11 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
     sxx = var[:, 0:1] + along * c * c + cross * s * s
     syy = var[:, 2:3] + along * s * s + cross * c * c
     sxy = var[:, 1:2] + (along - cross) * c * s
-    sigma = np.stack([sxx, sxy, syy], axis=2)
+    if LEGACY2:
+        sigma = np.stack([sxx, sxy, syy], axis=2)
+    else:  # the same columns, filled in place
+        sigma = np.empty(sxx.shape + (3,))
+        sigma[:, :, 0], sigma[:, :, 1], sigma[:, :, 2] = sxx, sxy, syy
     return [
         Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=tr.radius)
         for i, tr in enumerate(tracks)

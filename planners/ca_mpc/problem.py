@@ -74,6 +74,10 @@ HPIPM_OPTIONS_BEFORE: dict = {"mode": "speed", "warm_start": 1, "iter_max": 30}
 QP_LEGACY = False
 """Module switch, read when a `LocalSolver` is built: hpipm's options before issue 22
 (`HPIPM_OPTIONS_BEFORE`); the benchmarks' baseline."""
+LEGACY = False
+"""`LocalSolver.rollout_violation` as before issue 22's second round outside the solver (the
+whole row vector assembled, its inequality rows picked out again): the benchmark's baseline,
+the same violation."""
 
 
 def pseudo_huber(r, delta):
@@ -136,7 +140,7 @@ class Layout:
                 window.vector(),
                 [l_r, wheelbase, half_width],
                 np.asarray(disc_offsets),
-                np.asarray(weights.vector()),
+                self._weights(weights),
                 np.asarray(obstacles).ravel(),
                 np.asarray(homotopy).ravel(),
             ]
@@ -144,6 +148,25 @@ class Layout:
         if p.size != self.np:
             raise ValueError(f"parameter vector has {p.size} entries, the problem {self.np}")
         return p
+
+    def _weights(self, weights) -> np.ndarray:
+        """`weights.vector()` as an array, kept for the last weights object (frozen)."""
+        if LEGACY:
+            return np.asarray(weights.vector())
+        got = getattr(self, "_w", None)
+        if got is None or got[0] is not weights:
+            vec = np.asarray(weights.vector())
+            vec.flags.writeable = False
+            got = self._w = (weights, vec)
+        return got[1]
+
+    def empty_homotopy_template(self) -> np.ndarray:
+        """`empty_homotopy`, made once (read-only: copy it to fill it)."""
+        got = getattr(self, "_empty_hom", None)
+        if got is None:
+            got = self._empty_hom = self.empty_homotopy()
+            got.flags.writeable = False
+        return got
 
     def stage_params(self, p):
         """(p_c, obs, hom) of a parameter vector (symbols or numbers): the parameters every
@@ -162,6 +185,14 @@ class Layout:
         o[:, :, 1] = FAR
         return o
 
+    def empty_obstacles_template(self) -> np.ndarray:
+        """`empty_obstacles`, made once (read-only: copy it to fill it)."""
+        got = getattr(self, "_empty_obs", None)
+        if got is None:
+            got = self._empty_obs = self.empty_obstacles()
+            got.flags.writeable = False
+        return got
+
     def empty_homotopy(self) -> np.ndarray:
         h = np.zeros((self.cfg.horizon_steps + 1, self.cfg.n_obstacles, HOM_FIELDS))
         h[:, :, 2] = -1.0
@@ -171,7 +202,12 @@ class Layout:
         """(states (N+1, 7), inputs (N, 3)) of a stage-ordered variable vector."""
         n, nx, nu = self.cfg.horizon_steps, model.NX, model.NU
         body = np.asarray(w[: n * (nx + nu)]).reshape(n, nx + nu)
-        xs = np.vstack([body[:, :nx], np.asarray(w[n * (nx + nu) :]).reshape(1, nx)])
+        if LEGACY:
+            xs = np.vstack([body[:, :nx], np.asarray(w[n * (nx + nu) :]).reshape(1, nx)])
+        else:  # the same rows, copied in place
+            xs = np.empty((n + 1, nx), np.result_type(body))
+            xs[:n] = body[:, :nx]
+            xs[n] = np.asarray(w[n * (nx + nu) :]).reshape(nx)
         return xs, body[:, nx:]
 
     def join(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
@@ -576,6 +612,8 @@ class LocalSolver:
         half-spaces, each with its stage's slack, which the bounds keep in [0, d_max]) and of
         the progress bound `s_max` (a stop line) along the rolled-out inputs [m]; inf when the
         rollout is not finite."""
+        if not (LEGACY or self.legacy) and self._rollout.compiled and self._plain_rows():
+            return self._fast_rollout_violation(w, p, x_init, s_max)
         us = self.layout.split(w)[1]
         us = np.clip(
             us, self.lbx[model.NX : model.NX + model.NU], self.ubx[model.NX : model.NX + model.NU]
@@ -597,6 +635,40 @@ class LocalSolver:
                 if np.all(np.isfinite(s_roll))
                 else float("inf")
             )
+        return viol
+
+    def _plain_rows(self) -> bool:
+        """Every inequality row is `g >= 0` (lbg 0, ubg inf), as many as the compiled rollout's
+        path rows: then `_fast_rollout_violation` gives `rollout_violation`'s number."""
+        got = getattr(self, "_plain", None)
+        if got is None:
+            ineq = ~self.equality
+            eq = self._rollout._eq
+            got = self._plain = bool(
+                np.all(self.lbg[ineq] == 0.0)
+                and np.all(self.ubg[ineq] == np.inf)
+                and np.array_equal(eq, self.equality)
+            )
+        return got
+
+    def _fast_rollout_violation(self, w, p, x_init, s_max: float) -> float:
+        """`rollout_violation` straight from the compiled rollout's states and path rows (no row
+        vector assembled: its dynamics rows are states - states, not finite exactly when the
+        states are not; its inequality rows are the path rows, bounded below by 0 only): the
+        same number."""
+        n, nx, nu = self.cfg.horizon_steps, model.NX, model.NU
+        w = np.asarray(w, dtype=float)
+        us = w[: n * (nx + nu)].reshape(n, nx + nu)[:, nx:]
+        us = us.clip(self.lbx[nx : nx + nu], self.ubx[nx : nx + nu])
+        x_init = np.asarray(x_init, dtype=float)
+        states, path = self._rollout.fast_states_path(x_init, us, np.asarray(p, dtype=float))
+        if not (np.isfinite(states).all() and np.isfinite(path).all()):
+            return float("inf")
+        viol = float(max(np.max(np.maximum(0.0 - path, 0.0), initial=0.0), 0.0))
+        if s_max < x_init[nx - 1] + self.cfg.v_max * self.cfg.horizon:
+            # a stop line within reach: the progress of the same rollout
+            s_roll = states.reshape(n, nx)[:, nx - 1]
+            viol = max(viol, float(max(x_init[nx - 1], np.max(s_roll))) - s_max)
         return viol
 
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:
