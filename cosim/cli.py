@@ -20,9 +20,10 @@ EXIT_ERROR = 2
 MCAP_BY_DEFAULT = False
 """`cosim run` records run.mcap only with --mcap. The recording runs in a child process
 (`cosim.recording.ProcessRecorder`): its hooks cost the loop's process about 3.5 % of a run,
-but the child adds about 30 % of the run's CPU elsewhere, so on a 2-core machine the wall time
-grows by 6-15 % (`benchmarks/bench_recording.py`; figures in docs/recording.md and
-docs/benchmarks.md): not clearly under the 10 % target, so not by default."""
+but the child adds about 30 % of the run's CPU elsewhere, so on a 2-core machine the main job's
+wall time grows by a median of 4-12 % (12 pairs: +4.0 %, interval -1.1 to +14.2 %;
+`benchmarks/bench_recording.py`, figures in docs/recording.md and docs/benchmarks.md), and a
+recording takes 430 kB per simulated second: not by default."""
 V2X_CODEC_CHOICES = ("etsi-uper", "msgpack", "json")
 """`--v2x-codec` choices (`v2x.v2x_codec.V2X_CODECS`, spelled here to keep `--help` import-light)."""
 
