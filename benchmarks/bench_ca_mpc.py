@@ -67,60 +67,28 @@ from cosim.metrics import run_metrics
 from planners.ca_mpc import (
     cycle,
     guidance,
-    keepout,
-    local,
     predict,
     problem,
     rollout,
     spline,
     zebra,
 )
-from planners.ca_mpc import planner as planner_module
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
+from planners.ca_mpc.switches import ROUND2, Switch
 from planners.ca_mpc.tmpc import TMpcPlanner
-
-
-class _Switch:
-    """A module's switch under another name, set as `LEGACY` (`zebra.PATHS_LEGACY`: the
-    module's own `LEGACY` is the first round's)."""
-
-    def __init__(self, module, name: str) -> None:
-        self.module, self.attr = module, name
-        self.__name__ = f"{module.__name__.split('.')[-1]}.{name}"
-
-    @property
-    def LEGACY(self) -> bool:  # noqa: N802 - the modules' name
-        return getattr(self.module, self.attr)
-
-    @LEGACY.setter
-    def LEGACY(self, on: bool) -> None:  # noqa: N802
-        setattr(self.module, self.attr, on)
 
 
 def _label(m) -> str:
     """A switch's name as printed: `planner`, `zebra.PATHS_LEGACY`."""
-    return m.__name__ if isinstance(m, _Switch) else m.__name__.split(".")[-1]
+    return m.__name__ if isinstance(m, Switch) else m.__name__.split(".")[-1]
 
 
-ROUND2_MODULES = (
-    planner_module,
-    keepout,
-    problem,
-    local,
-    _Switch(zebra, "PATHS_LEGACY"),
-    _Switch(cycle, "LEGACY2"),
-    _Switch(spline, "LEGACY2"),
-    _Switch(predict, "LEGACY2"),
-)
+ROUND2_MODULES = ROUND2
 """The switches that select the code before issue 22's second round outside the solver (main
-e6d6111): the pull-away recurrence on numpy scalars and computed before the zebra check discards
-it; the VRU clearances a VRU at a time, none skipped by a lower bound; the rollout check's row
-vector assembled; the steering tangent taken twice; a lost walker's path measured every cycle;
-the frame and the obstacle choice looking their projections up again; the horizon's times, the
-empty slots and the weights vector made anew; np.diff, np.stack and np.vstack with their
-wrappers. `--baseline-round2`'s "before" (the shipped planner with these on)."""
+e6d6111; `planners.ca_mpc.switches.ROUND2`): `--baseline-round2`'s "before" (the shipped
+planner with these on)."""
 LEGACY_MODULES = (guidance, predict, cycle, spline, zebra, rollout) + ROUND2_MODULES
 """The modules whose `LEGACY` switch the "before" planner plans with (the code before issue 22:
 the guidance a candidate at a time, the predictions a track at a time, and the work outside the

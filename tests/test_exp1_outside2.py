@@ -14,42 +14,12 @@ import numpy as np
 import pytest
 from exp1_helpers import arc_reference, closed_loop, ego_state, request
 
-from planners.ca_mpc import cycle as cycle_module
-from planners.ca_mpc import keepout, local, problem, spline, zebra
-from planners.ca_mpc import planner as planner_module
-from planners.ca_mpc import predict as predict_module
+from planners.ca_mpc import spline, zebra
 from planners.ca_mpc.keepout import Stale, conflicts, pull_away
 from planners.ca_mpc.predict import Track, predict
 from planners.ca_mpc.settings import CaMpcSettings
+from planners.ca_mpc.switches import ROUND2
 from v2x.plan import Crossing, ObjectClass
-
-
-class _Switch:
-    """A module's switch under another name, set as `LEGACY` (as `bench_ca_mpc._Switch`)."""
-
-    def __init__(self, module, name: str) -> None:
-        self.module, self.attr = module, name
-
-    @property
-    def LEGACY(self) -> bool:  # noqa: N802 - the modules' name
-        return getattr(self.module, self.attr)
-
-    @LEGACY.setter
-    def LEGACY(self, on: bool) -> None:  # noqa: N802
-        setattr(self.module, self.attr, on)
-
-
-ROUND2 = (
-    planner_module,
-    keepout,
-    problem,
-    local,
-    _Switch(zebra, "PATHS_LEGACY"),
-    _Switch(cycle_module, "LEGACY2"),
-    _Switch(spline, "LEGACY2"),
-    _Switch(predict_module, "LEGACY2"),
-)
-"""The modules whose `LEGACY` switch selects main e6d6111's code (`bench_ca_mpc.ROUND2_MODULES`)."""
 
 
 def _both(fn):
