@@ -277,7 +277,7 @@ def child_platoon(kind: str, duration: float) -> dict:
     CoSimulation(sc, link_factory=links).run(progress=lambda t: marks.append(time.process_time()))
     out.update(cpu=marks[-1] - marks[0], planner=planner[0])
     if parts is not None:
-        out["parts"] = {k: v for k, v in parts.items()}
+        out["parts"] = dict(parts)
     return out
 
 

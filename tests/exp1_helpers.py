@@ -146,3 +146,25 @@ def walker_prediction(x, y, vx=0.0, vy=0.0, key=1, age=0.0):
         var=(0.01, 0.0, 0.01),
     )
     return predict([tr], age, 35, 0.2, 0.15)[0]
+
+
+def replan_with_switches(planner, requests, set_legacy) -> tuple[list, int]:
+    """`planner`'s plans of `requests` with `set_legacy(True)` (the code before), switched back
+    off whatever happens; also the number of cycles in which it yielded at a zebra."""
+    got, stops = [], 0
+    set_legacy(True)
+    try:
+        for r in requests:
+            got.append(planner.plan(r))
+            stops += planner.last_cycle.zebra is not None
+    finally:
+        set_legacy(False)
+    return got, stops
+
+
+def assert_same_plans(got, want) -> None:
+    """Every trajectory of `got` equals `want`'s, array for array, with the same status."""
+    for a, b in zip(got, want, strict=True):
+        for name in ("t", "x", "y", "heading", "speed", "accel", "curvature"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert np.array_equal(a.controls["steer"], b.controls["steer"]) and a.status == b.status

@@ -10,7 +10,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-from exp1_helpers import arc_reference, closed_loop, ego_state
+from exp1_helpers import (
+    arc_reference,
+    assert_same_plans,
+    closed_loop,
+    ego_state,
+    replan_with_switches,
+)
 
 from planners.ca_mpc import cycle as cycle_module
 from planners.ca_mpc import predict as predict_module
@@ -172,18 +178,8 @@ def test_cycle_planner_past_a_zebra_plans_the_same_bit_for_bit():
     new = CaMpcPlanner(cfg)
     reqs, trajs, _ = closed_loop(new, ref, ego_state(0.0, 0.0, 0.0, 6.0), 6.0, 30, objects)
     old = CaMpcPlanner(cfg, legacy=True)
-    _legacy(True)
-    got, stops = [], 0
-    try:
-        for r in reqs:
-            got.append(old.plan(r))
-            stops += old.last_cycle.zebra is not None
-    finally:
-        _legacy(False)
-    for a, b in zip(got, trajs):
-        for name in ("t", "x", "y", "heading", "speed", "accel", "curvature"):
-            assert np.array_equal(getattr(a, name), getattr(b, name)), name
-        assert np.array_equal(a.controls["steer"], b.controls["steer"]) and a.status == b.status
+    got, stops = replan_with_switches(old, reqs, _legacy)
+    assert_same_plans(got, trajs)
     assert old.stats.statuses == new.stats.statuses
     assert stops > 0  # the car yields at the zebra in some cycles
 

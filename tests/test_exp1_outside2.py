@@ -12,7 +12,14 @@ import math
 
 import numpy as np
 import pytest
-from exp1_helpers import arc_reference, closed_loop, ego_state, request
+from exp1_helpers import (
+    arc_reference,
+    assert_same_plans,
+    closed_loop,
+    ego_state,
+    replan_with_switches,
+    request,
+)
 
 from planners.ca_mpc import spline, zebra
 from planners.ca_mpc.keepout import Stale, conflicts, pull_away
@@ -145,20 +152,13 @@ def test_planner_past_a_zebra_with_walkers_at_the_kerbs_plans_the_same_bit_for_b
     new = CaMpcPlanner(cfg)
     reqs, trajs, _ = closed_loop(new, ref, ego_state(0.0, 0.0, 0.0, 6.0), 6.0, 40, objects)
     old = CaMpcPlanner(cfg)
-    for m in ROUND2:
-        m.LEGACY = True
-    got, stops = [], 0
-    try:
-        for r in reqs:
-            got.append(old.plan(r))
-            stops += old.last_cycle.zebra is not None
-    finally:
+
+    def set_legacy(on: bool) -> None:
         for m in ROUND2:
-            m.LEGACY = False
-    for a, b in zip(got, trajs, strict=True):
-        for name in ("t", "x", "y", "heading", "speed", "accel", "curvature"):
-            assert np.array_equal(getattr(a, name), getattr(b, name)), name
-        assert np.array_equal(a.controls["steer"], b.controls["steer"]) and a.status == b.status
+            m.LEGACY = on
+
+    got, stops = replan_with_switches(old, reqs, set_legacy)
+    assert_same_plans(got, trajs)
     assert old.stats.statuses == new.stats.statuses
     assert stops > 0  # the car yields at the zebra in some cycles
 

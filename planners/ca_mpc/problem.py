@@ -160,13 +160,18 @@ class Layout:
             got = self._w = (weights, vec)
         return got[1]
 
+    def _frozen_once(self, attr: str, make) -> np.ndarray:
+        """`make()`, made once and kept read-only under `attr` (copy it to fill it)."""
+        got = getattr(self, attr, None)
+        if got is None:
+            got = make()
+            got.flags.writeable = False
+            setattr(self, attr, got)
+        return got
+
     def empty_homotopy_template(self) -> np.ndarray:
         """`empty_homotopy`, made once (read-only: copy it to fill it)."""
-        got = getattr(self, "_empty_hom", None)
-        if got is None:
-            got = self._empty_hom = self.empty_homotopy()
-            got.flags.writeable = False
-        return got
+        return self._frozen_once("_empty_hom", self.empty_homotopy)
 
     def stage_params(self, p):
         """(p_c, obs, hom) of a parameter vector (symbols or numbers): the parameters every
@@ -187,11 +192,7 @@ class Layout:
 
     def empty_obstacles_template(self) -> np.ndarray:
         """`empty_obstacles`, made once (read-only: copy it to fill it)."""
-        got = getattr(self, "_empty_obs", None)
-        if got is None:
-            got = self._empty_obs = self.empty_obstacles()
-            got.flags.writeable = False
-        return got
+        return self._frozen_once("_empty_obs", self.empty_obstacles)
 
     def empty_homotopy(self) -> np.ndarray:
         h = np.zeros((self.cfg.horizon_steps + 1, self.cfg.n_obstacles, HOM_FIELDS))
