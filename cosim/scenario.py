@@ -22,6 +22,7 @@ experiment, and that feature's table must be present.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -139,6 +140,11 @@ class SimSettings:
         return int(round(self.planner_period / self.step_length))
 
 
+def _check_height(height: float | None) -> None:
+    if height is not None and not (math.isfinite(height) and height > 0.0):
+        raise ValueError(f"sensor_height must be a finite height > 0 m, got {height}")
+
+
 @dataclass(frozen=True)
 class V2xSettings:
     """The `[v2x]` table: which services run and the channel between stations."""
@@ -165,6 +171,9 @@ class V2xSettings:
     """Opening angle of each ego's perception sensor [rad] (default 120 deg, facing forward)."""
     sensor_noise: float = 0.2
     """Position noise of the perception sensors, 1 sigma per axis [m]."""
+    sensor_height: float | None = None
+    """Mounting height of each ego's perception sensor above the road [m]; unset: the 2-D
+    occlusion model (heights ignored; `cosim.sensors`)."""
     self_perception: bool = False
     """Each ego's own sensor CPM also reaches its own planner (on board: at once, no channel),
     so that a planner that knows the world only from V2X sees what its car sees."""
@@ -172,6 +181,9 @@ class V2xSettings:
     """Latitude of the net's origin when the net has no geo projection [deg]."""
     origin_longitude: float = -3.7038
     """Longitude of the net's origin when the net has no geo projection [deg]."""
+
+    def __post_init__(self) -> None:
+        _check_height(self.sensor_height)
 
 
 @dataclass(frozen=True)
@@ -190,6 +202,9 @@ class RsuSpec:
     """Perception range [m]; 0 = no sensor."""
     sensor_fov: float = 6.283185307179586
     """Opening angle [rad]."""
+    sensor_height: float | None = None
+    """Mounting height of the sensor above the road [m] (a pole: the 2.5-D occlusion model sees
+    over cars); unset: the 2-D model (heights ignored; `cosim.sensors`)."""
     denm_cause: int = 0
     """DENM cause code to announce (3 = road works); 0 = none."""
     denm_time: float = 0.0
@@ -206,6 +221,9 @@ class RsuSpec:
     """[m]."""
     validity_duration: float = 600.0
     """[s]."""
+
+    def __post_init__(self) -> None:
+        _check_height(self.sensor_height)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,16 @@ bollard, the centre and four points on its rim) -- is not blocked. Rays are bloc
   actors in `exclude`, and an actor whose footprint contains the sensor (its carrier) never
   block. Pedestrians and cyclists do not occlude; bollards neither.
 
-The model is 2-D (heights are ignored). A visible candidate is detected with probability
+By default the model is 2-D (heights are ignored). A sensor with a mounting height
+(`SensorSpec.mount_z`) is 2.5-D: every occluder is a prism (an actor's footprint up to its
+height, `ActorArrays.height`, or `DEFAULT_HEIGHT` of its class when the snapshot has none; an
+occluder polygon up to its `height` parameter), the visibility points of a candidate are at
+`VISIBLE_FRACTION` of its height (its top quarter must be in view), and a ray is blocked by a
+prism only where it runs at or below the prism's top inside its outline. So a roadside unit on a
+5 m pole sees a walker over a car that stands between them, but not over a van beside her;
+a bumper-height sensor sees nothing over a car.
+
+A visible candidate is detected with probability
 `p_detect`; the detection's position and velocity carry independent Gaussian noise per axis
 (`noise_std`, `velocity_noise_std`) and its `pos_cov` the matching covariance (std^2, std^2, 0).
 Heading, size and acceleration are the ground truth. All randomness comes from the Generator
@@ -47,6 +56,14 @@ _UNIT_CORNERS = np.vstack(([0.0, 0.0], CORNERS))
 _RIM = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 """Visibility points of a bollard in units of its radius: centre, then four rim points."""
 _N_POINTS = 5
+VISIBLE_FRACTION = 0.75
+"""2.5-D model: the visibility points are at this fraction of the candidate's height [-]."""
+DEFAULT_HEIGHT = {
+    ObjectClass.PEDESTRIAN: 1.7,
+    ObjectClass.CYCLIST: 1.7,
+    ObjectClass.VEHICLE: 1.5,
+}
+"""2.5-D model: the height of an actor of a snapshot without heights, by class [m]."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +90,8 @@ class SensorSpec:
     """Velocity noise, standard deviation per axis [m/s]."""
     p_detect: float = 1.0
     """Probability of detecting a visible object at one call [-]."""
+    mount_z: float | None = None
+    """Mounting height above the road [m]; None: the 2-D model (heights ignored)."""
 
     def __post_init__(self) -> None:
         if not 0 <= self.sensor_id <= 255:
@@ -85,6 +104,8 @@ class SensorSpec:
             raise ValueError("noise_std and velocity_noise_std must be >= 0")
         if not 0.0 <= self.p_detect <= 1.0:
             raise ValueError(f"p_detect must be in [0, 1], got {self.p_detect}")
+        if self.mount_z is not None and not (math.isfinite(self.mount_z) and self.mount_z > 0.0):
+            raise ValueError(f"mount_z must be a finite height > 0 m or None, got {self.mount_z}")
 
 
 def sensor_pose(
@@ -119,18 +140,53 @@ class OccluderIndex:
     """The static occluder polygons of a world, with an STRtree built once."""
 
     def __init__(self, statics: Iterable[StaticObject]) -> None:
-        polys = [shapely.Polygon(o.shape) for o in statics if o.kind == "occluder" and o.shape]
-        self.polygons = np.array(polys, dtype=object)
+        occ = [o for o in statics if o.kind == "occluder" and o.shape]
+        self.polygons = np.array([shapely.Polygon(o.shape) for o in occ], dtype=object)
         """Occluder outlines [m]."""
+        self.heights = np.array([o.height for o in occ], dtype=float)
+        """Occluder heights (the polygons' `height` parameter) [m]; used by the 2.5-D model."""
         self.tree = shapely.STRtree(self.polygons)
 
-    def blocked(self, rays: np.ndarray) -> np.ndarray:
-        """Whether each ray (LineString) crosses or touches an occluder."""
+    def blocked(self, rays: np.ndarray, heights: RayHeights | None = None) -> np.ndarray:
+        """Whether each ray (LineString) crosses or touches an occluder (2.5-D with `heights`:
+        at or below its top)."""
         out = np.zeros(len(rays), dtype=bool)
         if len(rays) and len(self.polygons):
-            hit = self.tree.query(rays, predicate="intersects")
-            out[hit[0]] = True
+            ray_i, poly_j = self.tree.query(rays, predicate="intersects")
+            if heights is not None and ray_i.size:
+                low = heights.lowest_over(rays, ray_i, self.polygons[poly_j])
+                keep = low <= self.heights[poly_j]
+                ray_i = ray_i[keep]
+            out[ray_i] = True
         return out
+
+
+@dataclass(frozen=True)
+class RayHeights:
+    """The heights along rays of the 2.5-D model: from the sensor at `sensor_z` at the start of
+    every ray to its target point at `target_z[i]` at its end, linear in between [m]."""
+
+    sensor_z: float
+    target_z: np.ndarray
+
+    def lowest_over(self, rays: np.ndarray, ray_i: np.ndarray, geoms: np.ndarray) -> np.ndarray:
+        """The lowest height of ray `ray_i[k]` where it runs over `geoms[k]` (they intersect) [m].
+
+        The height is linear along a ray, so its lowest over an outline is at one of the points
+        where the ray enters, leaves or touches it: the coordinates of their intersection."""
+        if ray_i.size == 0:
+            return np.empty(0)
+        pieces = shapely.intersection(rays[ray_i], geoms)
+        pts, k = shapely.get_coordinates(pieces, return_index=True)
+        ends = shapely.get_coordinates(rays[ray_i]).reshape(-1, 2, 2)
+        a, d = ends[:, 0], ends[:, 1] - ends[:, 0]
+        dd = np.einsum("ij,ij->i", d, d)
+        u = np.einsum("ij,ij->i", pts - a[k], d[k]) / np.where(dd[k] > 0.0, dd[k], 1.0)
+        z = self.sensor_z + (self.target_z[ray_i][k] - self.sensor_z) * np.clip(u, 0.0, 1.0)
+        low = np.full(ray_i.size, np.inf)
+        np.minimum.at(low, k, z)
+        # an intersection without coordinates (numerically empty): the 2-D verdict, blocked
+        return np.where(np.isfinite(low), low, -np.inf)
 
 
 class ObjectIds:
@@ -202,8 +258,14 @@ def perceive(
     m = cand.size
     starts = np.broadcast_to(np.array([sx, sy]), (m, _N_POINTS, 2))
     rays = shapely.linestrings(np.stack([starts, points], axis=2).reshape(-1, 2, 2))
-    blocked = occluders.blocked(rays)
-    blocked |= _blocked_by_actors(a, rays, np.repeat(cand, _N_POINTS), sx, sy, spec.range, exclude)
+    heights = None
+    if spec.mount_z is not None:
+        tops = np.concatenate([actor_heights(a), [b.height for b in bollards]])
+        heights = RayHeights(spec.mount_z, np.repeat(VISIBLE_FRACTION * tops[cand], _N_POINTS))
+    blocked = occluders.blocked(rays, heights)
+    blocked |= _blocked_by_actors(
+        a, rays, np.repeat(cand, _N_POINTS), sx, sy, spec.range, exclude, heights
+    )
     visible = cand[~blocked.reshape(m, _N_POINTS).all(axis=1)]
     if visible.size == 0:
         return []
@@ -269,10 +331,26 @@ def _visibility_points(
     return pts
 
 
+def actor_heights(a) -> np.ndarray:
+    """The height of each actor of an `ActorArrays` [m]: its own, or `DEFAULT_HEIGHT` of its
+    class when the snapshot has none."""
+    if a.height is not None:
+        return np.asarray(a.height, dtype=float)
+    return np.array([DEFAULT_HEIGHT.get(c, DEFAULT_HEIGHT[ObjectClass.VEHICLE]) for c in a.cls])
+
+
 def _blocked_by_actors(
-    a, rays: np.ndarray, ray_target: np.ndarray, sx: float, sy: float, max_range: float, exclude
+    a,
+    rays: np.ndarray,
+    ray_target: np.ndarray,
+    sx: float,
+    sy: float,
+    max_range: float,
+    exclude,
+    heights: RayHeights | None = None,
 ) -> np.ndarray:
-    """Whether each ray crosses the footprint of an actor other than its target."""
+    """Whether each ray crosses the footprint of an actor other than its target (2.5-D with
+    `heights`: at or below the actor's top)."""
     out = np.zeros(len(rays), dtype=bool)
     if len(a.ids) == 0:
         return out
@@ -290,7 +368,11 @@ def _blocked_by_actors(
         return out
     ray_i, rect_j = shapely.STRtree(rects).query(rays, predicate="intersects")
     hits = idx[rect_j] != ray_target[ray_i]
-    out[ray_i[hits]] = True
+    ray_i, rect_j = ray_i[hits], rect_j[hits]
+    if heights is not None and ray_i.size:
+        low = heights.lowest_over(rays, ray_i, rects[rect_j])
+        ray_i = ray_i[low <= actor_heights(a)[idx[rect_j]]]
+    out[ray_i] = True
     return out
 
 

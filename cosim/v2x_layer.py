@@ -161,6 +161,7 @@ class V2xLayer:
             mount_yaw=0.0,
             noise_std=s.sensor_noise,
             velocity_noise_std=0.1 * s.sensor_noise,
+            mount_z=s.sensor_height,
         )
         self.perception: dict[str, Perception] = {e: Perception((self.sensor,)) for e in self.egos}
         self.cpms: dict[str, CpmService] = {}
@@ -182,6 +183,7 @@ class V2xLayer:
                     mount_yaw=0.0,
                     noise_std=s.sensor_noise,
                     velocity_noise_std=0.1 * s.sensor_noise,
+                    mount_z=r.sensor_height,
                 )
                 self.rsu_sensor[r.id] = spec
                 self.rsu_perception[r.id] = Perception((spec,))

@@ -63,6 +63,8 @@ class ActorArrays:
     uid: np.ndarray | None = None
     """`SumoWorld`'s integer id of each actor (int64, unique in a run, never reused; index into
     per-actor tables of a consumer, e.g. the V2X stations); None: a snapshot not from SumoWorld."""
+    height: np.ndarray | None = None
+    """[m] (SUMO's vType height); None: unknown (a snapshot not from SumoWorld)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,8 +168,11 @@ class SumoWorld:
         self._live: set[str] = set()
         self._uid: dict[str, int] = {}
         """Road user id -> its uid (in order of departure, egos and persons included)."""
-        self._table = np.zeros((0, 3))
-        """uid -> (length [m], width [m], ObjectClass code) of every road user so far."""
+        self._table = np.zeros((0, 4))
+        """uid -> (length [m], width [m], ObjectClass code, height [m]) of every road user so
+        far."""
+        self._height: dict[str, float] = {}
+        """Road user id -> its height when it departed [m]."""
         self._cls_of_uid: list[ObjectClass] = []
         self.connected: dict[str, bool] = {}
         """SUMO vehicle id -> whether its vType declares it connected (param v2x = "true")."""
@@ -346,6 +351,7 @@ class SumoWorld:
             if vid not in self._egos:
                 flag = s.vehicletype.getParameter(s.vehicle.getTypeID(vid), "v2x")
                 self.connected[vid] = flag.strip().lower() == "true"
+            self._height[vid] = s.vehicle.getHeight(vid)
             if vid not in self._dims:
                 vclass = s.vehicle.getVehicleClass(vid)
                 cls = ObjectClass.CYCLIST if vclass in ("bicycle", "moped") else ObjectClass.VEHICLE
@@ -354,6 +360,7 @@ class SumoWorld:
         for pid in s.simulation.getDepartedPersonIDList():
             s.person.subscribe(pid, _VARS[:3])  # persons have no acceleration variable
             self._live.add(pid)
+            self._height[pid] = s.person.getHeight(pid)
             self._dims[pid] = (
                 s.person.getLength(pid),
                 s.person.getWidth(pid),
@@ -381,11 +388,11 @@ class SumoWorld:
             uid = self._uid[oid] = len(self._uid)
             self._cls_of_uid.append(c)
             if uid >= len(self._table):
-                grown = np.zeros((max(64, 2 * len(self._table)), 3))
+                grown = np.zeros((max(64, 2 * len(self._table)), 4))
                 grown[: len(self._table)] = self._table
                 self._table = grown
         self._cls_of_uid[uid] = c
-        self._table[uid] = (length, width, _CLASS_CODE[c])
+        self._table[uid] = (length, width, _CLASS_CODE[c], self._height[oid])
 
     def snapshot(self) -> WorldSnapshot:
         """Ground truth now: every vehicle and person, static objects, this step's collisions.
@@ -450,6 +457,7 @@ class SumoWorld:
             width=width.copy(),
             is_vru=np.isin(code, _VRU_CODES),
             uid=uid,
+            height=table[:, 3].copy(),
         )
         return WorldSnapshot(
             t=s.simulation.getTime(),
