@@ -45,6 +45,9 @@ from .zebra import ZebraStop, zebra_stop
 LEGACY = False
 """`prepare` as before issue 22's work outside the solver: the benchmark's baseline, the same
 cycle."""
+LEGACY3 = False
+"""`prepare` as before issue 22's third round outside the solver (the obstacles' radii now
+from lists of their first means and covariances): the benchmark's baseline, the same cycle."""
 LEGACY2 = False
 """`prepare` as before issue 22's second round outside the solver (the frame and the obstacle
 choice looking up the projections `prepare` made; the horizon's times and the empty obstacle
@@ -276,6 +279,15 @@ def prepare(
                 r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
             )
             obstacles[:, j, 3:6] = pr.sigma
+    elif chosen and not LEGACY3:  # as below, the radii now from the stacked means
+        k = len(chosen)
+        obstacles[:, :k, 0:2] = np.stack([pr.mu for pr in chosen], axis=1)
+        obstacles[:, :k, 3:6] = np.stack([pr.sigma for pr in chosen], axis=1)
+        now = _radii_now_of(x_init, discs, obstacles[0, :k, 0:2], obstacles[0, :k, 3:6], kfac)
+        r_full = (np.array([pr.radius for pr in chosen]) + discs.radius + cfg.obstacle_margin)[
+            :, None
+        ]
+        obstacles[:, :k, 2] = np.minimum(r_full, now[:, None] + cfg.radius_recovery * tau).T
     elif chosen:  # every chosen obstacle at once (element by element the same numbers)
         k = len(chosen)
         now = np.array(_radii_now(x_init, discs, chosen, kfac))[:, None]
@@ -342,6 +354,24 @@ def _radii_now(x_init: np.ndarray, discs: VehicleDiscs, preds, kfac: float) -> l
     sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
     back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
     return [float(max(m - 0.05, 0.0)) for m in np.min(dist - back, axis=1)]
+
+
+def _radii_now_of(x_init, discs: VehicleDiscs, mu0, s0, kfac: float) -> np.ndarray:
+    """`_radii_now` of the means `mu0` (k, 2) and covariances `s0` (k, 3) now: the same
+    expressions (the same numbers), as an array."""
+    cx = (x_init[0] + discs.offsets * math.cos(x_init[2]))[None, :] - mu0[:, 0:1]
+    cy = (x_init[1] + discs.offsets * math.sin(x_init[2]))[None, :] - mu0[:, 1:2]
+    dist = np.hypot(cx, cy)
+    ax, ay = cx / np.maximum(dist, 1e-9), cy / np.maximum(dist, 1e-9)
+    sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
+    back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
+    # max(m - 0.05, 0.0) of each row's minimum, as floats (a NaN row stays NaN's max)
+    return np.array([max(m - 0.05, 0.0) for m in _min_rows(dist - back).tolist()])
+
+
+def _min_rows(a: np.ndarray) -> np.ndarray:
+    """`np.min(a, axis=1)` without its wrapper."""
+    return np.minimum.reduce(a, axis=1)
 
 
 @lru_cache(maxsize=8)

@@ -284,6 +284,9 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
                 out.append(pr.track.key)
         else:
             batch.append(pr)
+    if batch and not LEGACY3:
+        out += _batch_hits(request, batch, xs, ys, hs, margin, moving)
+        return tuple(sorted(out))
     if batch:
         ego = request.ego
         centre = cog_to_centre(ego.cog_to_front, ego.length)
@@ -310,6 +313,51 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
             hit &= moving
         out += [pr.track.key for pr, h in zip(batch, np.any(hit, axis=1)) if h]
     return tuple(sorted(out))
+
+
+LEGACY3 = False
+"""`conflicts` as before issue 22's third round outside the solver (the headings' cosines and
+sines, the footprint's centres and the VRUs' means stacked twice: for `_near` and for the
+batch): the benchmark's baseline, the same keys."""
+
+
+def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
+    """The keys of the VRUs of `batch` (fresh reports) that conflict: `_near`'s bound and the
+    batch's clearances of `_conflicts_batched` with the cosines and sines of the headings,
+    the footprint's centres and the stacked means made once (the same arrays: the same
+    numbers, so the same keys)."""
+    ego = request.ego
+    centre = cog_to_centre(ego.cog_to_front, ego.length)
+    caps = [_capsule(pr) for pr in batch]
+    k = len(xs)
+    c1, s1 = np.cos(hs), np.sin(hs)
+    cx1 = xs + centre * c1
+    cy1 = ys + centre * s1
+    mu = np.stack([pr.mu[:k] for pr in batch])
+    reach = 0.5 * math.hypot(ego.length, ego.width) + np.array([c[2] + c[3] for c in caps])
+    lower = np.min(np.hypot(mu[:, :, 0] - cx1, mu[:, :, 1] - cy1), axis=1) - reach
+    keep = lower <= margin + NEAR_SLACK
+    if not keep.all():
+        idx = np.flatnonzero(keep)
+        if not idx.size:
+            return []
+        batch, caps, mu = [batch[i] for i in idx], [caps[i] for i in idx], mu[idx]
+    ux = np.array([c[0] for c in caps])[:, None, None]
+    uy = np.array([c[1] for c in caps])[:, None, None]
+    f = np.stack([_axis(c[2]) for c in caps])[:, None, :]
+    radius = np.array([c[3] for c in caps])[:, None]
+    px = mu[:, :, 0:1] + f * ux
+    py = mu[:, :, 1:2] + f * uy
+    c, s = c1[:, None], s1[:, None]
+    ddx, ddy = px - cx1[:, None], py - cy1[:, None]
+    lon = ddx * c + ddy * s
+    lat = -ddx * s + ddy * c
+    dx = np.maximum(np.abs(lon) - 0.5 * ego.length, 0.0)
+    dy = np.maximum(np.abs(lat) - 0.5 * ego.width, 0.0)
+    hit = np.min(np.hypot(dx, dy), axis=2) - radius < margin
+    if moving is not None:
+        hit &= moving
+    return [pr.track.key for pr, h in zip(batch, np.any(hit, axis=1)) if h]
 
 
 def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -225,6 +225,10 @@ def predict(
 
 LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
+LEGACY3 = False
+"""`predict` with `np.where` over the static and moving tracks also when all or none are
+(before issue 22's third round outside the solver; the same numbers): the benchmark's
+baseline."""
 LEGACY2 = False
 """`predict`'s covariances stacked by `np.stack` (before issue 22's second round outside the
 solver; the same numbers): the benchmark's baseline."""
@@ -256,12 +260,19 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
     mu[:, :, 0] = tab[:, 1:2] + tab[:, 2:3] * h
     mu[:, :, 1] = tab[:, 3:4] + tab[:, 4:5] * h
     c, s = tab[:, 5:6], tab[:, 6:7]
-    static, moving = tab[:, 7:8] > 0.0, tab[:, 8:9] > 0.0
     cross = np.minimum((sigma_speed * h) ** 2, sigma_max**2)
-    along = np.where(moving, np.minimum((sigma_along * h) ** 2, sigma_along_max**2), cross)
-    zero = np.zeros_like(h)
-    along = np.where(static, zero, along)
-    cross = np.where(static, zero, cross)
+    n_static = sum(row[7] for row in rows)
+    n_moving = sum(row[8] for row in rows)
+    if LEGACY3 or n_static or 0 < n_moving < len(rows):
+        static, moving = tab[:, 7:8] > 0.0, tab[:, 8:9] > 0.0
+        along = np.where(moving, np.minimum((sigma_along * h) ** 2, sigma_along_max**2), cross)
+        zero = np.zeros_like(h)
+        along = np.where(static, zero, along)
+        cross = np.where(static, zero, cross)
+    elif n_moving:  # every track moving, none static: the branches `np.where` picks
+        along = np.minimum((sigma_along * h) ** 2, sigma_along_max**2)
+    else:  # every track standing, none static
+        along = cross
     var = np.array([tr.var for tr in tracks], dtype=float)
     sxx = var[:, 0:1] + along * c * c + cross * s * s
     syy = var[:, 2:3] + along * s * s + cross * c * c

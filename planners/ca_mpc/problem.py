@@ -80,6 +80,18 @@ whole row vector assembled, its inequality rows picked out again): the benchmark
 the same violation."""
 
 
+LEGACY3 = False
+"""`LocalSolver.solve` and its rollout check as before issue 22's third round outside the
+solver (`np.clip` / `ndarray.clip` and `np.max` through numpy's wrappers): the benchmark's
+baseline, the same numbers (the wrappers call the same ufuncs)."""
+
+try:  # the ufuncs np.clip / np.max call for float arrays, without their Python wrappers
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - another numpy layout: np.clip itself
+    _clip = np.clip
+_max_reduce = np.maximum.reduce
+
+
 def pseudo_huber(r, delta):
     """2 delta^2 (sqrt(1 + (r / delta)^2) - 1): r^2 near 0, 2 delta |r| far out."""
     return 2.0 * delta**2 * (ca.sqrt(1.0 + (r / delta) ** 2) - 1.0)
@@ -235,6 +247,8 @@ class LocalSolver:
         self._rows_buf: _Buffered | None = None
         """`row_violation`'s zero-copy call of the rows, made on first use."""
         self._ineq: tuple | None = None
+        self._u_bounds: tuple | None = None
+        """The inputs' bounds (views of lbx / ubx) of the rollout check, sliced once."""
         t0 = time.perf_counter()
         self._build()
         self.build_time = time.perf_counter() - t0
@@ -474,7 +488,7 @@ class LocalSolver:
             lbx[3 :: nx + model.NU] = np.maximum(lbx[3 :: nx + model.NU], v_min)
         lbx[:nx] = x_init
         ubx[:nx] = x_init
-        w0 = np.clip(np.asarray(w0, dtype=float), lbx, ubx)
+        w0 = (np.clip if LEGACY3 else _clip)(np.asarray(w0, dtype=float), lbx, ubx)
         if self.legacy:
             args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg}
         else:
@@ -660,16 +674,26 @@ class LocalSolver:
         n, nx, nu = self.cfg.horizon_steps, model.NX, model.NU
         w = np.asarray(w, dtype=float)
         us = w[: n * (nx + nu)].reshape(n, nx + nu)[:, nx:]
-        us = us.clip(self.lbx[nx : nx + nu], self.ubx[nx : nx + nu])
+        if LEGACY3:
+            us = us.clip(self.lbx[nx : nx + nu], self.ubx[nx : nx + nu])
+        else:  # the same ufunc without ndarray.clip's wrapper; its bounds sliced once
+            bounds = self._u_bounds
+            if bounds is None:
+                bounds = self._u_bounds = (self.lbx[nx : nx + nu], self.ubx[nx : nx + nu])
+            us = _clip(us, *bounds)
         x_init = np.asarray(x_init, dtype=float)
         states, path = self._rollout.fast_states_path(x_init, us, np.asarray(p, dtype=float))
         if not (np.isfinite(states).all() and np.isfinite(path).all()):
             return float("inf")
-        viol = float(max(np.max(np.maximum(0.0 - path, 0.0), initial=0.0), 0.0))
+        if LEGACY3:
+            viol = float(max(np.max(np.maximum(0.0 - path, 0.0), initial=0.0), 0.0))
+        else:  # np.max's reduction without its wrapper (axis None: every element)
+            viol = float(max(_max_reduce(np.maximum(0.0 - path, 0.0), None, initial=0.0), 0.0))
         if s_max < x_init[nx - 1] + self.cfg.v_max * self.cfg.horizon:
             # a stop line within reach: the progress of the same rollout
             s_roll = states.reshape(n, nx)[:, nx - 1]
-            viol = max(viol, float(max(x_init[nx - 1], np.max(s_roll))) - s_max)
+            top = np.max(s_roll) if LEGACY3 else _max_reduce(s_roll, None)
+            viol = max(viol, float(max(x_init[nx - 1], top)) - s_max)
         return viol
 
     def row_violation(self, w: np.ndarray, p: np.ndarray) -> float:

@@ -75,6 +75,9 @@ def interp(x, xp, fp):
 LEGACY = False
 """`fit_window` with `np.gradient` (before issue 22's work outside the solver; the same
 numbers as `gradient`): the benchmark's baseline."""
+LEGACY3 = False
+"""`project_on_reference` with `hdmap.polyline.project_on_segments` (before issue 22's third
+round outside the solver; the same numbers): the benchmark's baseline."""
 LEGACY2 = False
 """`fit_window`, `hermite` and `gradient` as before issue 22's second round outside the solver
 (`np.diff` and `np.stack` with their wrappers; the same numbers): the benchmark's baseline."""
@@ -224,6 +227,20 @@ class _Projections:
             dx, dy = ref.x[1:] - ref.x[:-1], ref.y[1:] - ref.y[:-1]
         self.seg = (dx, dy, segment_lengths2(dx, dy))
         self.memo: dict = {}
+        self._fast = None
+        """`_project`'s vertex slices and arc-length steps, taken on first use."""
+
+    def project(self, px: list, py: list) -> tuple[np.ndarray, np.ndarray]:
+        """`project_on_segments` of the points (px, py) onto this reference (`LEGACY3`: the
+        function itself)."""
+        ref = self.ref
+        dx, dy, seg2 = self.seg
+        if LEGACY3:
+            return project_on_segments(ref.x, ref.y, ref.s, dx, dy, seg2, px, py)
+        if self._fast is None:
+            ss = np.asarray(ref.s, dtype=float)
+            self._fast = (ref.x[:-1], ref.y[:-1], ss[:-1], ss[1:] - ss[:-1])
+        return _project(*self._fast, dx, dy, seg2, px, py)
 
 
 _PROJ = threading.local()
@@ -248,10 +265,7 @@ def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
     keys = [(x, y, math.copysign(1.0, x), math.copysign(1.0, y)) for x, y in zip(px, py)]
     todo = [i for i, k in enumerate(keys) if k not in memo]
     if todo:
-        dx, dy, seg2 = got.seg
-        s_new, d_new = project_on_segments(
-            ref.x, ref.y, ref.s, dx, dy, seg2, [px[i] for i in todo], [py[i] for i in todo]
-        )
+        s_new, d_new = got.project([px[i] for i in todo], [py[i] for i in todo])
         for i, sv, dv in zip(todo, s_new, d_new):
             memo[keys[i]] = (sv, dv)
     if not LEGACY2:  # the same numbers in one array call
@@ -266,3 +280,40 @@ def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
 
 
 _NO_PROJECTION = (np.nan, np.nan)
+
+try:  # the ufunc np.clip calls for float arrays, without its Python wrapper
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - another numpy layout: np.clip itself
+    _clip = np.clip
+
+
+def _project(x0, y0, s0, ds, dx, dy, seg2, px, py) -> tuple[np.ndarray, np.ndarray]:
+    """`hdmap.polyline.project_on_segments(xs, ys, ss, dx, dy, seg2, px, py)` of the points
+    (px, py) (Python floats) with the vertices but the last x0 = xs[:-1], y0 = ys[:-1], their
+    arc lengths s0 = ss[:-1] and steps ds = ss[1:] - ss[:-1]: its expressions, in place where
+    it makes temporaries (the same numbers, NaNs' bits included; ss[i + 1] - ss[i] is ds[i])."""
+    pa = np.array(px, dtype=float)
+    pb = np.array(py, dtype=float)
+    rx = np.subtract.outer(pa, x0)
+    ry = np.subtract.outer(pb, y0)
+    u = rx * dx
+    t = ry * dy
+    u += t
+    u /= seg2
+    _clip(u, 0.0, 1.0, out=u)
+    ex = np.multiply(u, dx, out=t)
+    np.subtract(rx, ex, out=ex)
+    ey = u * dy
+    np.subtract(ry, ey, out=ey)
+    ex *= ex
+    ey *= ey
+    ex += ey
+    d2 = ex
+    i = d2.argmin(axis=1)
+    flat = i + np.arange(0, pa.size * x0.size, x0.size)
+    ui = u.take(flat)
+    s = s0[i] + ui * ds[i]
+    cross = dx[i] * ry.take(flat) - dy[i] * rx.take(flat)
+    d = np.sqrt(d2.take(flat))
+    d *= np.where(cross >= 0.0, 1.0, -1.0)
+    return s, d

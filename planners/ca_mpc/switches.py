@@ -40,3 +40,16 @@ bound; the rollout check's row vector assembled; the steering tangent taken twic
 walker's path measured every cycle; the frame and the obstacle choice looking their projections
 up again; the horizon's times, the empty slots and the weights vector made anew; np.diff,
 np.stack and np.vstack with their wrappers."""
+
+ROUND3 = (
+    Switch(keepout, "LEGACY3"),
+    Switch(predict, "LEGACY3"),
+    Switch(problem, "LEGACY3"),
+    Switch(cycle, "LEGACY3"),
+    Switch(zebra, "LEGACY3"),
+    Switch(spline, "LEGACY3"),
+)
+"""The third round's switches (main b79744f's code when all are on): on, the VRU keep-out's
+cosines, sines, footprint centres and stacked means made twice; the predictions' `np.where`
+over static and moving tracks also when all or none are; numpy's `clip` / `max` wrappers in
+the solve and its rollout check."""

@@ -338,6 +338,11 @@ def _yield_to(
     return tuple(sorted(out))
 
 
+LEGACY3 = False
+"""`_yield_to_all` as before issue 22's third round outside the solver (the walkers' points
+from two coordinate lists, a new point and the outline's ring twice for each walker walking
+towards the crossing): the benchmark's baseline, the same answers."""
+
 LEGACY = False
 """`_yield_to` and `pin_lost_walkers` as before issue 22's work outside the solver (a walker
 at a time, the crossing's polygon built at every call): the benchmark's baseline; the same
@@ -382,9 +387,15 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
     if not walkers:
         return ()
     poly = _outline(c).poly
-    px = np.array([float(p.mu[0, 0]) for p in walkers])
-    py = np.array([float(p.mu[0, 1]) for p in walkers])
-    dist = shapely.distance(poly, shapely.points(px, py))
+    if LEGACY3:
+        px = np.array([float(p.mu[0, 0]) for p in walkers])
+        py = np.array([float(p.mu[0, 1]) for p in walkers])
+        pts = shapely.points(px, py)
+    else:  # the same points from one (walkers, 2) array, kept for the projections below
+        xy = np.array([(float(p.mu[0, 0]), float(p.mu[0, 1])) for p in walkers])
+        px, py = xy[:, 0], xy[:, 1]
+        pts = shapely.points(xy)
+    dist = shapely.distance(poly, pts)
     speeds = [math.hypot(p.track.vx, p.track.vy) for p in walkers]
     # the largest time window a walker's side of the road can give it; beyond what a walker
     # covers in it (a standing one: beyond `approach`), it is not yielded to
@@ -428,8 +439,12 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
             if dist[i] <= rule.approach:
                 out.append(p.track.key)  # waiting at the kerb
             continue
-        pt = Point(px[i], py[i])
-        near_pt = poly.exterior.interpolate(poly.exterior.project(pt))
+        if LEGACY3:
+            pt = Point(px[i], py[i])
+            near_pt = poly.exterior.interpolate(poly.exterior.project(pt))
+        else:  # the point made above; the outline's ring taken once
+            ring = poly.exterior
+            near_pt = ring.interpolate(ring.project(pts[i]))
         nx, ny = near_pt.x - px[i], near_pt.y - py[i]
         norm = math.hypot(nx, ny)
         toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
