@@ -144,7 +144,12 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     v_curve = np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-9))
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
-    return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+    if LEGACY3:
+        return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+    # the reduction's pairwise minima in its order, without stacking the rows (the same numbers)
+    out = np.minimum(np.full(ref.s.size, v_top), ref.speed_limit)
+    np.minimum(out, v_curve, out=out)
+    return np.minimum(out, v_stop, out=out)
 
 
 def _max_ahead(a: np.ndarray, width: int) -> np.ndarray:
@@ -250,7 +255,8 @@ def prepare(
     zebra = zebra_stop(request, predictions, rule, s0, committed) if rule is not None else None
     if zebra is not None:  # stop before the crossing, as for the route's end
         v_ref = np.minimum(v_ref, np.sqrt(2.0 * cfg.a_stop * np.maximum(zebra.s_cog - ref.s, 0.0)))
-    reach = max(float(np.max(v_ref)), ego.speed, 1.0) * cfg.horizon * 1.15 + 5.0
+    top = np.max(v_ref) if LEGACY3 else np.maximum.reduce(v_ref)  # (the same ufunc)
+    reach = max(float(top), ego.speed, 1.0) * cfg.horizon * 1.15 + 5.0
     half_w = 0.5 * ego.width + cfg.road_margin
     # a car already outside its corridor gets it widened to contain it
     b_left = np.maximum(ref.b_left, d0 + half_w + 0.05)

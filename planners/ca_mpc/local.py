@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import model
-from .cycle import Cycle
+from .cycle import Cycle, _tau
 from .problem import Layout, LocalSolver, SolveResult
 from .rollout import sample_rollout
 from .spline import interp
@@ -29,6 +29,10 @@ made the next cycles' QPs fail as well (their Hessian and the line search's pena
 and each such cycle hit hpipm's iteration cap twice. A previous solution with such multipliers
 warm-starts the primal variables only (the duals from zero, as after a cold start), when
 `DROP_DIVERGED` is set."""
+LEGACY3 = False
+"""The warm start's time grids made anew, and the trajectory's samples stacked by
+`np.vstack` (before issue 22's third round outside the solver; the same numbers): the
+benchmark's baseline."""
 LEGACY = False
 """`plan_samples` as before issue 22's second round outside the solver (the steering angle's
 tangent taken twice): the benchmark's baseline, the same numbers."""
@@ -136,8 +140,12 @@ class LocalPlanner:
             return cold_start(cycle, self.layout), None, None
         cfg = self.layout.cfg
         n = cfg.horizon_steps
-        tk = prev.t + cfg.dt * np.arange(n + 1)
-        tn = cycle.t + cfg.dt * np.arange(n + 1)
+        if LEGACY3:
+            tk = prev.t + cfg.dt * np.arange(n + 1)
+            tn = cycle.t + cfg.dt * np.arange(n + 1)
+        else:  # the same grid, dt * arange(n + 1) made once
+            tau = _tau(cfg.dt, n)
+            tk, tn = prev.t + tau, cycle.t + tau
         if LEGACY:
             xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
             us = np.stack(

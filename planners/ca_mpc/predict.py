@@ -90,9 +90,11 @@ class ObstacleTracker:
         self.sigma_pos_min = sigma_pos_min
         self.merge_gate = merge_gate
         self.tracks: dict[tuple, Track] = {}
+        self._renames: dict = {}
 
     def reset(self) -> None:
         self.tracks.clear()
+        self._renames.clear()
 
     def update(self, request: PlanRequest) -> list[Track]:
         """Take the request's deliveries in; the live, merged tracks at the request time."""
@@ -156,7 +158,7 @@ class ObstacleTracker:
                 for i, (kc, kx, ky) in enumerate(at):
                     if kc == tr.cls and math.hypot(kx - px, ky - py) < self.merge_gate:
                         if tr.key < out[i].key:
-                            out[i] = dataclasses.replace(out[i], key=tr.key)
+                            out[i] = self._renamed(out[i], tr.key)
                         break
                 else:
                     out.append(tr)
@@ -171,6 +173,22 @@ class ObstacleTracker:
             else:
                 out.append(tr)
         return sorted(out, key=lambda r: r.key)
+
+    def _renamed(self, tr: Track, key: tuple) -> Track:
+        """`dataclasses.replace(tr, key=key)`; not `LEGACY3`: the one made in an earlier cycle
+        for the same track object and key (a merged report stays the same for several cycles;
+        a track is immutable, so an equal one)."""
+        if LEGACY3:
+            return dataclasses.replace(tr, key=key)
+        memo = self._renames
+        got = memo.get(id(tr))
+        if got is not None and got[0] is tr and got[1] == key:
+            return got[2]
+        if len(memo) > 256:
+            memo.clear()
+        new = dataclasses.replace(tr, key=key)
+        memo[id(tr)] = (tr, key, new)  # tr kept alive: its id is not reused while here
+        return new
 
     def _put(self, tr: Track) -> None:
         old = self.tracks.get(tr.key)
@@ -226,9 +244,9 @@ def predict(
 LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
 LEGACY3 = False
-"""`predict` with `np.where` over the static and moving tracks also when all or none are
-(before issue 22's third round outside the solver; the same numbers): the benchmark's
-baseline."""
+"""`predict` with `np.where` over the static and moving tracks also when all or none are,
+and the tracker renaming a merged track anew every cycle (before issue 22's third round outside
+the solver; the same numbers and tracks): the benchmark's baseline."""
 LEGACY2 = False
 """`predict`'s covariances stacked by `np.stack` (before issue 22's second round outside the
 solver; the same numbers): the benchmark's baseline."""

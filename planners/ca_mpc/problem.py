@@ -225,7 +225,17 @@ class Layout:
 
     def join(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
         n = self.cfg.horizon_steps
-        return np.concatenate([np.hstack([xs[:n], us]).ravel(), xs[n]])
+        if LEGACY3:
+            return np.concatenate([np.hstack([xs[:n], us]).ravel(), xs[n]])
+        # the same numbers copied in place (np.hstack / np.concatenate without their wrappers)
+        xs, us = np.asarray(xs), np.asarray(us)
+        nx, nu = xs.shape[1], us.shape[1]
+        w = np.empty(n * (nx + nu) + nx, np.result_type(xs, us))
+        body = w[: n * (nx + nu)].reshape(n, nx + nu)
+        body[:, :nx] = xs[:n]
+        body[:, nx:] = us
+        w[n * (nx + nu) :] = xs[n]
+        return w
 
 
 class LocalSolver:

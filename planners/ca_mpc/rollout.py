@@ -33,6 +33,10 @@ LEGACY = False
 the solver (a Function call converting every argument to DM; the whole unrolled rollout in
 the virtual machine): the benchmark's baseline, the same numbers."""
 
+LEGACY3 = False
+"""`sample_rollout`'s states stacked by `np.vstack` (before issue 22's third round outside the
+solver; the same numbers): the benchmark's baseline."""
+
 
 class StageRollout:
     """x_{k+1} = step(x_k, u_k, p) for k = 0 .. n-1 in one call; `step` a Function
@@ -281,7 +285,12 @@ def sample_rollout(
         cy = np.asarray(coeffs["y"], dtype=float).ravel()
         with _FAST_LOCK:
             (out,) = fast(x0, us, dt / substeps, l_r, wheelbase, knots, cx, cy)
-        return np.vstack([x0.reshape(1, -1), out.reshape(n_samples, x0.size)])
+        if LEGACY3:
+            return np.vstack([x0.reshape(1, -1), out.reshape(n_samples, x0.size)])
+        states = np.empty((n_samples + 1, x0.size), np.result_type(x0, out))
+        states[0] = x0  # the same rows, copied in place (np.vstack without its wrapper)
+        states[1:] = out.reshape(n_samples, x0.size)
+        return states
     f = _sampler(n_seg, n_samples)
     us = np.repeat(inputs, substeps, axis=0).T
     out = np.asarray(

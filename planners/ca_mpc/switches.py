@@ -4,7 +4,7 @@ has a settable `LEGACY` (a module, or `Switch`: a module's switch under another 
 
 from __future__ import annotations
 
-from . import cycle, keepout, local, planner, predict, problem, spline, zebra
+from . import cycle, keepout, local, planner, predict, problem, rollout, spline, zebra
 
 
 class Switch:
@@ -48,6 +48,8 @@ ROUND3 = (
     Switch(cycle, "LEGACY3"),
     Switch(zebra, "LEGACY3"),
     Switch(spline, "LEGACY3"),
+    Switch(local, "LEGACY3"),
+    Switch(rollout, "LEGACY3"),
 )
 """The third round's switches (main b79744f's code when all are on): on, the VRU keep-out's
 cosines, sines, footprint centres and stacked means made twice; the predictions' `np.where`
