@@ -286,9 +286,9 @@ def prepare(
             )
             obstacles[:, j, 3:6] = pr.sigma
     elif chosen and not LEGACY3:  # as below, the radii now from the stacked means
-        k = len(chosen)
-        obstacles[:, :k, 0:2] = np.stack([pr.mu for pr in chosen], axis=1)
-        obstacles[:, :k, 3:6] = np.stack([pr.sigma for pr in chosen], axis=1)
+        k = len(chosen)  # (np.stack's rows: an array of the list, its first two axes swapped)
+        obstacles[:, :k, 0:2] = np.array([pr.mu for pr in chosen], dtype=float).swapaxes(0, 1)
+        obstacles[:, :k, 3:6] = np.array([pr.sigma for pr in chosen], dtype=float).swapaxes(0, 1)
         now = _radii_now_of(x_init, discs, obstacles[0, :k, 0:2], obstacles[0, :k, 3:6], kfac)
         r_full = (np.array([pr.radius for pr in chosen]) + discs.radius + cfg.obstacle_margin)[
             :, None
@@ -460,7 +460,8 @@ def _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear) -> list[Pre
     if nominal_xy is not None:
         mu = np.array([pr.mu for pr in kept])
         nom = np.asarray(nominal_xy)
-        dists = np.min(np.hypot(mu[:, :, 0] - nom[:, 0], mu[:, :, 1] - nom[:, 1]), axis=1)
+        dists = np.hypot(mu[:, :, 0] - nom[:, 0], mu[:, :, 1] - nom[:, 1])
+        dists = np.min(dists, axis=1) if LEGACY3 else _min_rows(dists)
         scored = [(float(d) - pr.radius, pr.track.key, pr) for d, pr in zip(dists, kept)]
     else:
         scored = [

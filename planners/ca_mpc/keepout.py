@@ -318,7 +318,8 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
 LEGACY3 = False
 """`conflicts` as before issue 22's third round outside the solver (the headings' cosines and
 sines, the footprint's centres and the VRUs' means stacked twice: for `_near` and for the
-batch): the benchmark's baseline, the same keys."""
+batch; numpy's `stack`, `min` and `any` through their wrappers): the benchmark's baseline, the
+same keys."""
 
 
 def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
@@ -333,9 +334,9 @@ def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
     c1, s1 = np.cos(hs), np.sin(hs)
     cx1 = xs + centre * c1
     cy1 = ys + centre * s1
-    mu = np.stack([pr.mu[:k] for pr in batch])
+    mu = np.array([pr.mu[:k] for pr in batch], dtype=float)  # (np.stack's rows)
     reach = 0.5 * math.hypot(ego.length, ego.width) + np.array([c[2] + c[3] for c in caps])
-    lower = np.min(np.hypot(mu[:, :, 0] - cx1, mu[:, :, 1] - cy1), axis=1) - reach
+    lower = _min(np.hypot(mu[:, :, 0] - cx1, mu[:, :, 1] - cy1), 1) - reach
     keep = lower <= margin + NEAR_SLACK
     if not keep.all():
         idx = np.flatnonzero(keep)
@@ -344,7 +345,7 @@ def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
         batch, caps, mu = [batch[i] for i in idx], [caps[i] for i in idx], mu[idx]
     ux = np.array([c[0] for c in caps])[:, None, None]
     uy = np.array([c[1] for c in caps])[:, None, None]
-    f = np.stack([_axis(c[2]) for c in caps])[:, None, :]
+    f = np.array([_axis(c[2]) for c in caps])[:, None, :]
     radius = np.array([c[3] for c in caps])[:, None]
     px = mu[:, :, 0:1] + f * ux
     py = mu[:, :, 1:2] + f * uy
@@ -354,10 +355,16 @@ def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
     lat = -ddx * s + ddy * c
     dx = np.maximum(np.abs(lon) - 0.5 * ego.length, 0.0)
     dy = np.maximum(np.abs(lat) - 0.5 * ego.width, 0.0)
-    hit = np.min(np.hypot(dx, dy), axis=2) - radius < margin
+    hit = _min(np.hypot(dx, dy), 2) - radius < margin
     if moving is not None:
         hit &= moving
-    return [pr.track.key for pr, h in zip(batch, np.any(hit, axis=1)) if h]
+    return [pr.track.key for pr, h in zip(batch, _any(hit, 1)) if h]
+
+
+_min = np.minimum.reduce
+"""`np.min(a, axis)` without its wrapper (the same reduction)."""
+_any = np.logical_or.reduce
+"""`np.any(a, axis)` of a bool array without its wrapper (the same reduction)."""
 
 
 def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

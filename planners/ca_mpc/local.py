@@ -198,10 +198,15 @@ class LocalPlanner:
         return plan
 
 
+def _max(a: np.ndarray):
+    """`np.max(a)` (`LEGACY3`), or its reduction without the wrapper (the same number)."""
+    return np.max(a) if LEGACY3 else np.maximum.reduce(a, None)
+
+
 def _usable(lam_g: np.ndarray, lam_x: np.ndarray | None) -> bool:
     """Multipliers fit for a warm start: finite and at most `LAM_WARM_MAX` in size."""
     for lam in (lam_g, lam_x):
-        if lam is not None and lam.size and not np.max(np.abs(lam)) <= LAM_WARM_MAX:
+        if lam is not None and lam.size and not _max(np.abs(lam)) <= LAM_WARM_MAX:
             return False  # (also a NaN)
     return True
 

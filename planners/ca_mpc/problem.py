@@ -534,7 +534,7 @@ class LocalSolver:
         gv = sol["g"]
         status = str(stats.get("return_status", "unknown"))
         ok = bool(stats.get("success", False))
-        finite = bool(np.all(np.isfinite(w)))
+        finite = bool(np.all(np.isfinite(w)) if LEGACY3 else np.isfinite(w).all())
         rti = self.cfg.solver == "sqp-hpipm"
         # sqp-hpipm judges the rollout instead (below): the returned point's violation is
         # not needed there (before issue 22 it was computed and dropped)

@@ -406,7 +406,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
     ]
     on = dist <= rule.on_tolerance
     near = ~on & (dist <= np.array(reach))
-    if not np.any(on | near):
+    if not (np.any(on | near) if LEGACY3 else (on | near).any()):
         return ()
     proj = np.flatnonzero(on | (near if not everywhere and window > rule.approach_time else on))
     s_all = d_all = None
