@@ -40,14 +40,16 @@ processes share the cores evenly; target p99 <= 30 ms on 2 cores).
 Issue 22's second round outside the solver (`--baseline-round2`, on with `--baseline`): one more
 paired run of the shipped planner against itself with the `LEGACY` switches of `ROUND2_MODULES`
 on (the code of main e6d6111), and the slowest cycles of the "after" planner (plan()'s p99: its
-solver CPU beside the time outside it).
+solver CPU beside the time outside it). Its third round (`--baseline-round3`, on with
+`--baseline`): the same with the `LEGACY` switches of `ROUND3_MODULES` (the code of main
+b79744f).
 
 A verdict that cannot be reached (the default planner failed, T-MPC not run) is said and the
 script exits 1. `--quick`: 1 variant x 4 s, the default and its +vm baseline, replay 1.
 
 Usage:
 
-    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--no-baseline] [--no-baseline-round2] [--cores 2] [--replay 3] [--quick] [--json FILE]
+    python benchmarks/bench_ca_mpc.py [--variants 3] [--drive-time 6] [--solvers sqp-hpipm:2,sqp-hpipm:2+vm,ipopt,fatrop] [--jit] [--no-tmpc] [--no-baseline] [--no-baseline-round2] [--no-baseline-round3] [--cores 2] [--replay 3] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ from planners.ca_mpc import (
 from planners.ca_mpc.planner import CaMpcPlanner
 from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings, TMpcSettings
-from planners.ca_mpc.switches import ROUND2, Switch
+from planners.ca_mpc.switches import ROUND2, ROUND3, Switch
 from planners.ca_mpc.tmpc import TMpcPlanner
 
 
@@ -85,10 +87,14 @@ def _label(m) -> str:
     return m.__name__ if isinstance(m, Switch) else m.__name__.split(".")[-1]
 
 
-ROUND2_MODULES = ROUND2
-"""The switches that select the code before issue 22's second round outside the solver (main
-e6d6111; `planners.ca_mpc.switches.ROUND2`): `--baseline-round2`'s "before" (the shipped
+ROUND3_MODULES = ROUND3
+"""The switches that select the code before issue 22's third round outside the solver (main
+b79744f; `planners.ca_mpc.switches.ROUND3`): `--baseline-round3`'s "before" (the shipped
 planner with these on)."""
+ROUND2_MODULES = ROUND2 + ROUND3_MODULES
+"""The switches that select the code before issue 22's second round outside the solver (main
+e6d6111; `planners.ca_mpc.switches.ROUND2`, and the third round's, which came after it):
+`--baseline-round2`'s "before" (the shipped planner with these on)."""
 LEGACY_MODULES = (guidance, predict, cycle, spline, zebra, rollout) + ROUND2_MODULES
 """The modules whose `LEGACY` switch the "before" planner plans with (the code before issue 22:
 the guidance a candidate at a time, the predictions a track at a time, and the work outside the
@@ -339,6 +345,13 @@ def main(argv=None) -> int:
         "of issue 22's second round outside the solver, main e6d6111's code)",
     )
     ap.add_argument(
+        "--no-baseline-round3",
+        dest="baseline_round3",
+        action="store_false",
+        help="skip the third paired run (before = the shipped planner with the LEGACY switches "
+        "of issue 22's third round outside the solver, main b79744f's code)",
+    )
+    ap.add_argument(
         "--cores", type=int, default=2, help="cores of T-MPC's idle-machine cycle estimate"
     )
     ap.add_argument(
@@ -462,6 +475,26 @@ def main(argv=None) -> int:
                 f"  outside the solver: {figs2['before'][4]:.2f} -> {figs2['after'][4]:.2f} ms "
                 "a cycle (mean CPU time)"
             )
+        if args.baseline_round3:
+            after3 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+            before3 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+            rec3 = paired_loop(after3, before3, scenarios, ROUND3_MODULES)
+            same3 = rec3["same"]
+            print(
+                f"\none local planner ({default_name}), before / after issue 22's third round "
+                f"outside the solver, paired (before = the shipped planner with the LEGACY "
+                f"switches of {', '.join(_label(m) for m in ROUND3_MODULES)}: "
+                f"main b79744f's code); load average {os.getloadavg()[0]:.1f}; identical "
+                f"trajectories in {sum(same3)} of {len(same3)} cycles; collisions "
+                f"{rec3['collisions']}, failed cycles {rec3['failed']}:"
+            )
+            figs3 = _print_pair(rec3, before3, after3)
+            (b_cm, _, b_sm, _, b_o), (a_cm, _, a_sm, _, a_o) = figs3["before"], figs3["after"]
+            print(
+                f"  outside the solver: {b_o:.2f} -> {a_o:.2f} ms a cycle (mean CPU time); "
+                f"plan() / solver (medians): {b_cm / b_sm:.3f}x -> {a_cm / a_sm:.3f}x"
+            )
+            _print_slowest(rec3["after"]["cpu"], after3)
         fig22 = f"issue 22, one local planner ({default_name}), CPU time"
         v.check(f"{fig22}: plan() / solver (medians)", "<= 1.3", cm / sm, "x", cm / sm <= 1.3)
         v.check(f"{fig22}: plan() p99", "<= 15 ms", cp, "ms", cp <= 15)
