@@ -12,6 +12,7 @@ so the returned samples satisfy the model exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -211,6 +212,14 @@ def _usable(lam_g: np.ndarray, lam_x: np.ndarray | None) -> bool:
     return True
 
 
+@lru_cache(maxsize=16)
+def _grid(step: float, n: int) -> np.ndarray:
+    """`step * np.arange(n)`, made once (read-only)."""
+    g = step * np.arange(n)
+    g.flags.writeable = False
+    return g
+
+
 def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> dict:
     """The plan as trajectory samples every `output_dt`: t, x, y, heading, speed, accel,
     curvature, steer (arrays)."""
@@ -229,8 +238,12 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
     )
     tan = np.tan(states[:, 5])
     beta = np.arctan(cycle.l_r / cycle.wheelbase * tan)
+    if LEGACY3:
+        times = plan.t + (dt / sub) * np.arange(states.shape[0])
+    else:  # the same grid: (dt / sub) * arange made once
+        times = plan.t + _grid(dt / sub, states.shape[0])
     return {
-        "t": plan.t + (dt / sub) * np.arange(states.shape[0]),
+        "t": times,
         "x": states[:, 0],
         "y": states[:, 1],
         "heading": states[:, 2],

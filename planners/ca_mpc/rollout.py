@@ -280,7 +280,10 @@ def sample_rollout(
         return x0.reshape(1, -1).copy()
     if not LEGACY:
         fast = _fast_sampler(n_seg, n_samples, whole)
-        us = np.repeat(inputs, substeps, axis=0).ravel()  # column by column of its transpose
+        # column by column of its transpose (`LEGACY3`: through np.repeat's wrapper)
+        us = (
+            np.repeat(inputs, substeps, axis=0) if LEGACY3 else inputs.repeat(substeps, 0)
+        ).ravel()
         cx = np.asarray(coeffs["x"], dtype=float).ravel()
         cy = np.asarray(coeffs["y"], dtype=float).ravel()
         with _FAST_LOCK:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -53,7 +54,11 @@ def hermite(values: np.ndarray, slopes: np.ndarray, knots: np.ndarray) -> np.nda
     d = (2.0 * (p0 - p1) / h + m0 + m1) / h**2
     if LEGACY or LEGACY2:
         return np.stack([p0, m0, c, d], axis=-1)
-    out = np.empty(np.broadcast_shapes(p0.shape, c.shape) + (4,), np.result_type(p0, m0, c, d))
+    if not LEGACY3 and p0.shape == c.shape and p0.dtype == c.dtype == m0.dtype == d.dtype:
+        out = np.empty(p0.shape + (4,), p0.dtype)  # (the shape and type below, known here)
+    else:
+        shape = np.broadcast_shapes(p0.shape, c.shape)
+        out = np.empty(shape + (4,), np.result_type(p0, m0, c, d))
     out[..., 0], out[..., 1], out[..., 2], out[..., 3] = p0, m0, c, d
     return out
 
@@ -76,8 +81,10 @@ LEGACY = False
 """`fit_window` with `np.gradient` (before issue 22's work outside the solver; the same
 numbers as `gradient`): the benchmark's baseline."""
 LEGACY3 = False
-"""`project_on_reference` with `hdmap.polyline.project_on_segments` (before issue 22's third
-round outside the solver; the same numbers): the benchmark's baseline."""
+"""`project_on_reference` with `hdmap.polyline.project_on_segments`, `hermite`'s output shape
+and type by `np.broadcast_shapes` / `np.result_type`, `fit_window`'s knot steps made anew
+(before issue 22's third round outside the solver; the same numbers): the benchmark's
+baseline."""
 LEGACY2 = False
 """`fit_window`, `hermite` and `gradient` as before issue 22's second round outside the solver
 (`np.diff` and `np.stack` with their wrappers; the same numbers): the benchmark's baseline."""
@@ -105,6 +112,14 @@ def gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=16)
+def _steps(n: int) -> np.ndarray:
+    """`np.arange(n + 1)`, made once (read-only)."""
+    a = np.arange(n + 1)
+    a.flags.writeable = False
+    return a
+
+
 def fit_window(
     s_ref,
     x_ref,
@@ -118,7 +133,8 @@ def fit_window(
     n_segments: int,
 ) -> SplineWindow:
     """Fit the window [s_start, s_start + length] of a sampled path (arrays over `s_ref`)."""
-    knots = s_start + length * np.arange(n_segments + 1) / n_segments
+    steps = np.arange(n_segments + 1) if LEGACY3 else _steps(n_segments)
+    knots = s_start + length * steps / n_segments
     s_end = float(s_ref[-1])
     h_end = float(heading_ref[-1])
     inside = np.minimum(knots, s_end)
