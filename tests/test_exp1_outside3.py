@@ -280,3 +280,35 @@ def test_planner_past_a_zebra_plans_the_same_bit_for_bit():
     assert_same_plans(got, trajs)
     assert old.stats.statuses == new.stats.statuses
     assert stops > 0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_lost_walkers_paths_and_kerbs_kept_per_report_pin_the_same(seed):
+    """Walkers near two crossings, reports of several ages, asked again and again (the paths,
+    their kerb stages and the pinned copies from the memos): the same tracks as before."""
+    rng = np.random.default_rng(seed)
+    crossings = tuple(
+        Crossing(
+            s_in=s0,
+            s_out=s0 + 4.0,
+            x=np.array([s0, s0 + 4.0, s0 + 4.0, s0]),
+            y=np.array([-6.0, -6.0, 6.0, 6.0]),
+        )
+        for s0 in (30.0, 60.0)
+    )
+    ref = dataclasses.replace(arc_reference(None), crossings=crossings)
+    tracks = []
+    for i in range(20):
+        x, y = rng.uniform(20.0, 70.0), rng.choice([-1, 1]) * rng.uniform(6.5, 12.0)
+        v = rng.normal(size=2) * 1.3
+        tracks.append(Track(("cpm", 1, i), ObjectClass.PEDESTRIAN, -rng.uniform(0, 4), x, y,
+                            *v, 0.3, 0.6, (0.04, 0.0, 0.04)))  # fmt: skip
+    kept = 0
+    for approach in (2.0, 1.0):
+        rule = zebra.ZebraRule(approach=approach)
+        for t in (0.0, 0.5, 1.0, 2.5, 0.5, 2.5):
+            req = request(t, ego_state(0.0, 0.0, 0.0, 5.0), ref, 6.0, [])
+            old, new = _both(lambda r=req, u=rule: zebra.pin_lost_walkers(tracks, r, 2.5, 6.0, u))
+            assert old == new
+            kept += sum(all(a is not tr for tr in tracks) for a in new)  # pinned copies
+    assert kept > 0

@@ -361,6 +361,9 @@ class _Outline:
     """`pin_lost_walkers`: a walker's straight path (its report's numbers and the time grid)
     -> the distances of its points to this outline (a report stays the same for several
     cycles: measured once)."""
+    kerbs: dict = field(default_factory=dict)
+    """Not `LEGACY3`: as `paths`, the path -> (its distances, the stage at which it reaches
+    the kerb (`_kerb_stage` at `approach`), `approach`)."""
 
 
 _OUTLINES: dict = {}
@@ -581,6 +584,8 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
 
     crossings = request.reference.crossings
     a = rule.approach
+    if not (LEGACY3 or PATHS_LEGACY):
+        return _pin_all_memo(tracks, request, timeout, memory, rule)
     paths = {}  # track index -> (age, h, px, py, path box)
     if crossings:
         for i, tr in enumerate(tracks):
@@ -653,6 +658,120 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
                     kept = dataclasses.replace(
                         tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
                     )
+                break
+            if kept is not None:
+                out.append(kept)
+                continue
+        if tr.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST) and request.t - tr.t > timeout:
+            continue
+        out.append(tr)
+    return out
+
+
+_PATHS: dict = {}
+"""`_pin_all_memo`: a walker's path key (`_path_key`) -> (h, px, py, its box), made once."""
+_PINNED: dict = {}
+"""`_pin_all_memo`: id of a track -> (the track, (its kerb stage, its path key), the pinned
+copy)."""
+
+
+def _pin_all_memo(tracks: list, request: PlanRequest, timeout: float, memory: float, rule):
+    """`_pin_all` with each walker's path (its points and box), its distances to a crossing
+    and the stage where it reaches the kerb made once per report (`_PATHS`, `_Outline.kerbs`),
+    and a pinned walker's copy once per track and stage (`_PINNED`): the same numbers, so the
+    same tracks (a track is immutable: an equal copy)."""
+    import dataclasses
+
+    crossings = request.reference.crossings
+    a = rule.approach
+    paths = {}  # track index -> (age, path key, h, px, py, path box)
+    if crossings:
+        if len(_PATHS) > PATH_CACHE:
+            _PATHS.clear()
+        for i, tr in enumerate(tracks):
+            age = request.t - tr.t
+            if tr.cls is not ObjectClass.PEDESTRIAN or not age > 0.0:
+                continue
+            speed = math.hypot(tr.vx, tr.vy)
+            if speed < rule.toward_speed:
+                continue  # `_kerb`: not walking towards a crossing
+            n = max(int(math.ceil(memory * speed / 0.2)), 1)
+            key = _path_key(tr, memory, n)
+            got = _PATHS.get(key)
+            if got is None:
+                h = _times(memory, n)
+                px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
+                # h rises from 0: x + vx h is monotone (rounding is), its extremes are its ends
+                xa, xb, ya, yb = float(px[0]), float(px[-1]), float(py[0]), float(py[-1])
+                got = _PATHS[key] = (
+                    h,
+                    px,
+                    py,
+                    (min(xa, xb), max(xa, xb), min(ya, yb), max(ya, yb)),
+                )
+            paths[i] = (age, key) + got
+    kerb = {}  # (track index, crossing index) -> (distances, kerb stage)
+    for j, c in enumerate(crossings):
+        if not paths:
+            break
+        ol = _outline(c)
+        x0, x1, y0, y1 = ol.box
+        near = [
+            i
+            for i, (_, _, _, _, _, (p0, p1, q0, q1)) in paths.items()
+            if not (max(p0, x0 - a) > min(p1, x1 + a) or max(q0, y0 - a) > min(q1, y1 + a))
+        ]
+        if not near:
+            continue
+        todo = []
+        for i in near:
+            got = ol.kerbs.get(paths[i][1])
+            if got is None or got[2] != a:
+                todo.append(i)
+            else:
+                kerb[i, j] = got
+        if len(ol.kerbs) > PATH_CACHE:
+            ol.kerbs.clear()
+        if todo:
+            got = shapely.distance(
+                ol.poly,
+                shapely.points(
+                    np.concatenate([paths[i][3] for i in todo]),
+                    np.concatenate([paths[i][4] for i in todo]),
+                ),
+            )
+            m0 = 0
+            for i in todo:
+                m = paths[i][2].size
+                dj = got[m0 : m0 + m]
+                dj.flags.writeable = False
+                m0 += m
+                k = None if dj[0] <= a else _kerb_stage(dj, a)
+                kerb[i, j] = ol.kerbs[paths[i][1]] = (dj, k, a)
+    if len(_PINNED) > PATH_CACHE:
+        _PINNED.clear()
+    out = []
+    for i, tr in enumerate(tracks):
+        if i in paths:
+            age, key, h, px, py, _ = paths[i]
+            kept = None
+            for j in range(len(crossings)):
+                got = kerb.get((i, j))
+                if got is None or got[0][0] <= rule.approach:
+                    continue  # never near its box; or already at or on it (seen as reported)
+                k = got[1]
+                if k is None:
+                    continue
+                if age < h[k]:
+                    kept = tr  # still walking up to it
+                else:
+                    pin = _PINNED.get(id(tr))
+                    if pin is None or pin[0] is not tr or pin[1] != (k, key):
+                        new = dataclasses.replace(
+                            tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+                        )
+                        pin = _PINNED[id(tr)] = (tr, (k, key), new)  # tr kept: id not reused
+                    kept = pin[2]
                 break
             if kept is not None:
                 out.append(kept)
