@@ -39,7 +39,7 @@ from .chance import erfinv_factor
 from .predict import Prediction
 from .problem import Layout
 from .settings import CaMpcSettings, CaMpcWeights
-from .spline import SplineWindow, fit_window, project_on_reference
+from .spline import SplineWindow, fit_window, interp, project_on_reference
 from .zebra import ZebraStop, zebra_stop
 
 LEGACY = False
@@ -440,7 +440,7 @@ def _counts(pr, so: float, do: float, ref, ego, s_rear: float) -> bool:
     on the reference: not an oncoming vehicle in the other half of the road, not behind the
     rear bumper (the follower keeps its distance, not the ego)."""
     if pr.track.cls is ObjectClass.VEHICLE:
-        path_heading = float(np.interp(so, ref.s, ref.heading))
+        path_heading = float((np.interp if LEGACY3 else interp)(so, ref.s, ref.heading))
         heading = math.atan2(pr.track.vy, pr.track.vx)
         moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
         if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:

@@ -33,6 +33,7 @@ from v2x.plan import ObjectClass, PlanRequest
 from ..vehicle.footprint import cog_to_centre
 from .chance import erfinv_factor
 from .predict import Prediction
+from .spline import interp
 
 VRU_CLASSES = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
 
@@ -270,11 +271,27 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
     k = len(xs)
     out, batch = [], []
     t = float(request.t)
+    if strict is None and not LEGACY3:  # `behind` by the mean, its cosine and sine taken once
+        ego = request.ego
+        rear = ego.cog_to_front - ego.length - 0.0
+        ch, sh = math.cos(ego.heading), math.sin(ego.heading)
+        ex, ey = ego.x, ego.y
+        front = []
+        for pr in predictions:
+            if pr.track.cls not in VRU_CLASSES:
+                continue
+            mu = pr.mu
+            if not (mu[0, 0] - ex) * ch + (mu[0, 1] - ey) * sh < rear:
+                front.append(pr)
+        predictions, strict_skip = front, True
+    else:
+        strict_skip = False
     for pr in predictions:
-        if pr.track.cls not in VRU_CLASSES:
-            continue
-        if behind(request, pr, margin if strict else 0.0, strict):
-            continue
+        if not strict_skip:
+            if pr.track.cls not in VRU_CLASSES:
+                continue
+            if behind(request, pr, margin if strict else 0.0, strict):
+                continue
         if (stale is not None and stale.stale(t - pr.track.t)) or len(pr.mu) < k:
             gap = clearances(request, xs, ys, hs, pr, stale)  # (a short one raises there)
             hit = gap < margin
@@ -373,10 +390,11 @@ def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     s = cycle.x_init[6] + dist
     s_end = cycle.s_ref[-1]
     sc = np.minimum(s, s_end)
-    h = np.interp(sc, cycle.s_ref, cycle.heading_ref)
+    ip = np.interp if LEGACY3 else interp  # (the C function np.interp calls for real values)
+    h = ip(sc, cycle.s_ref, cycle.heading_ref)
     extra = np.maximum(s - s_end, 0.0)
-    x = np.interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - cycle.d0 * np.sin(h)
-    y = np.interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + cycle.d0 * np.cos(h)
+    x = ip(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - cycle.d0 * np.sin(h)
+    y = ip(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + cycle.d0 * np.cos(h)
     x += cycle.x_init[0] - x[0]
     y += cycle.x_init[1] - y[0]
     h = h.copy()

@@ -39,7 +39,7 @@ from hdmap.polyline import project_on_polyline
 from v2x.plan import Crossing, ObjectClass, PlanRequest
 
 from .predict import Prediction
-from .spline import project_on_reference
+from .spline import interp, project_on_reference
 
 CREEP_DECEL = 2.0
 """A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
@@ -426,7 +426,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
         if on[i]:
             d = float(d_all[i])
             if heading is None:
-                heading = float(np.interp(c.s_in, ref.s, ref.heading))
+                heading = float(_interp()(c.s_in, ref.s, ref.heading))
             if not _walked_past(d, vx, vy, heading, ego_width, rule):
                 out.append(p.track.key)
             continue
@@ -434,7 +434,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
             side = rule.approach_time if not everywhere and window <= rule.approach_time else window
         else:
             d = float(d_all[i])
-            edge = float(np.interp(s_all[i], ref.s, ref.b_left if d > 0.0 else ref.b_right))
+            edge = float(_interp()(s_all[i], ref.s, ref.b_left if d > 0.0 else ref.b_right))
             side = window if abs(d) <= edge + rule.approach else rule.approach_time
         if not dist[i] <= max(rule.approach, speed * side):
             continue
@@ -454,6 +454,11 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
         if toward > rule.toward_speed and (dist[i] <= rule.approach or dist[i] <= toward * side):
             out.append(p.track.key)
     return tuple(sorted(out))
+
+
+def _interp():
+    """np.interp (`LEGACY3`), or the C function it calls for real values (`spline.interp`)."""
+    return np.interp if LEGACY3 else interp
 
 
 def _kerb_stage(dist: np.ndarray, approach: float) -> int | None:
