@@ -252,7 +252,12 @@ def prepare(
         nominal_xy = nominal_xy(fr) if predictions else None
     v_ref = reference_velocity(request, cfg)
     rule = cfg.zebra_rule
-    zebra = zebra_stop(request, predictions, rule, s0, committed) if rule is not None else None
+    if rule is None:
+        zebra = None
+    elif proj is None or LEGACY3:
+        zebra = zebra_stop(request, predictions, rule, s0, committed)
+    else:  # the walkers' projections of the one above
+        zebra = zebra_stop(request, predictions, rule, s0, committed, (proj[0][1:], proj[1][1:]))
     if zebra is not None:  # stop before the crossing, as for the route's end
         v_ref = np.minimum(v_ref, np.sqrt(2.0 * cfg.a_stop * np.maximum(zebra.s_cog - ref.s, 0.0)))
     top = np.max(v_ref) if LEGACY3 else np.maximum.reduce(v_ref)  # (the same ufunc)

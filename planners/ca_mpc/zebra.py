@@ -114,14 +114,20 @@ def zebra_stop(
     rule: ZebraRule,
     s0: float,
     committed: float | None = None,
+    projected=None,
 ) -> ZebraStop | None:
     """The stop of this cycle, or None (no crossing ahead with a pedestrian to yield to, or too
     late to stop before it). `s0`: the car's arc length on the reference [m]; `committed` (with
-    `rule.commit`): the near edge `s_in` of the crossing the car has committed to clear."""
+    `rule.commit`): the near edge `s_in` of the crossing the car has committed to clear;
+    `projected`: (s, d) of every prediction's first point on the reference, as
+    `spline.project_on_reference` gave them (`cycle.prepare`), or None."""
     ref, ego = request.reference, request.ego
     walkers = [p for p in predictions if p.track.cls is ObjectClass.PEDESTRIAN]
     if not ref.crossings or not walkers:
         return None
+    sd = None
+    if projected is not None and not LEGACY3:  # a walker's projection by its prediction
+        sd = {id(p): (s, d) for p, s, d in zip(predictions, *projected, strict=True)}
     s_front = s0 + ego.cog_to_front
     v = max(ego.speed, 0.0)
     # clearing a crossing it committed to, the car decides on the next one by the plain rule
@@ -168,7 +174,9 @@ def zebra_stop(
                 {
                     k
                     for g in group
-                    for k in _yield_to(g, ahead, ref, ego.width, rule, window, commit and g is c)
+                    for k in _yield_to(
+                        g, ahead, ref, ego.width, rule, window, commit and g is c, sd
+                    )
                 }
             )
         )
@@ -298,13 +306,14 @@ def _yield_to(
     rule: ZebraRule,
     window: float | None = None,
     everywhere: bool = False,
+    sd: dict | None = None,
 ) -> tuple:
     """Keys of the walkers the car yields to at `c`; `window`: the time within which a walker
     walking towards it who reaches it counts [s] (default `rule.approach_time`), on the car's
     side of the road only unless `everywhere`."""
     window = rule.approach_time if window is None else window
     if not LEGACY:
-        return _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere)
+        return _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere, sd)
 
     def side(px: float, py: float) -> float:
         return window if everywhere else _window(ref, px, py, rule, window)
@@ -383,10 +392,11 @@ def _outline(c: Crossing) -> _Outline:
     return got
 
 
-def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple:
+def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere, sd=None) -> tuple:
     """`_yield_to` with the crossing's polygon made once (`_outline`) and every walker's
     distance to it, and projection onto the reference, in one call each (point by point the
-    same numbers as one walker at a time)."""
+    same numbers as one walker at a time); `sd`: id of a prediction -> its (s, d) on the
+    reference from `spline.project_on_reference` (the same numbers as projecting it here)."""
     if not walkers:
         return ()
     poly = _outline(c).poly
@@ -415,7 +425,11 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
     s_all = d_all = None
     if proj.size:
         s_all, d_all = np.empty(px.size), np.empty(px.size)
-        s_all[proj], d_all[proj] = project_on_reference(ref, px[proj], py[proj])
+        if sd is None:
+            s_all[proj], d_all[proj] = project_on_reference(ref, px[proj], py[proj])
+        else:
+            for i in proj.tolist():
+                s_all[i], d_all[i] = sd[id(walkers[i])]
     heading = None
     out = []
     for i, p in enumerate(walkers):
