@@ -88,7 +88,11 @@ def _pull_away_floats(v0, a0, cap: np.ndarray, n: int, dt: float, a_max: float, 
 
 def _capsule(pr: Prediction) -> tuple[float, float, float, float]:
     """(unit x, unit y, half length, radius) of a VRU's capsule along its velocity [m]."""
-    tr = pr.track
+    return _track_capsule(pr.track)
+
+
+def _track_capsule(tr) -> tuple[float, float, float, float]:
+    """`_capsule` of a prediction of the track `tr`."""
     speed = math.hypot(tr.vx, tr.vy)
     length, width = max(tr.length, 0.3), max(tr.width, 0.3)
     if speed < 0.2 or length <= width:
@@ -346,7 +350,7 @@ def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
     numbers, so the same keys)."""
     ego = request.ego
     centre = cog_to_centre(ego.cog_to_front, ego.length)
-    caps = [_capsule(pr) for pr in batch]
+    caps = [_capsule_of(pr.track) for pr in batch]
     k = len(xs)
     c1, s1 = np.cos(hs), np.sin(hs)
     cx1 = xs + centre * c1
@@ -376,6 +380,23 @@ def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
     if moving is not None:
         hit &= moving
     return [pr.track.key for pr, h in zip(batch, _any(hit, 1)) if h]
+
+
+_CAPSULES: dict = {}
+"""`_capsule_of`: id of a track -> (the track, its capsule)."""
+
+
+def _capsule_of(tr) -> tuple[float, float, float, float]:
+    """`_capsule` of a prediction of the track `tr`, made once per track object (a track is
+    immutable; a cycle asks for its VRUs' capsules once or twice, the next one again)."""
+    got = _CAPSULES.get(id(tr))
+    if got is not None and got[0] is tr:
+        return got[1]
+    if len(_CAPSULES) > 512:
+        _CAPSULES.clear()
+    cap = _track_capsule(tr)
+    _CAPSULES[id(tr)] = (tr, cap)  # tr kept: its id is not reused while here
+    return cap
 
 
 _min = np.minimum.reduce

@@ -266,13 +266,28 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
     if not tracks:
         return []
     rows = []
-    for tr in tracks:  # per track: (age, x, vx, y, vy, direction, static, moving)
-        speed = math.hypot(tr.vx, tr.vy)
-        static = tr.cls is ObjectClass.STATIC
-        go = not static and speed > 0.2
-        c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
-        rows.append((max(t - tr.t, 0.0), tr.x, tr.vx, tr.y, tr.vy, c, s, static, go))
-    tab = np.array(rows, dtype=float)  # the columns: the numbers of the lists before
+    if not LEGACY3:  # a track's row but its age made once per track object (`_ROWS`)
+        if len(_ROWS) > 1024:
+            _ROWS.clear()
+        radii = []
+        for tr in tracks:
+            got = _ROWS.get(id(tr))
+            if got is None or got[0] is not tr:
+                got = _ROWS[id(tr)] = (tr, _track_row(tr), tr.radius)  # tr kept: id not reused
+            rows.append((max(t - tr.t, 0.0),) + got[1])
+            radii.append(got[2])
+        tab = np.array(rows, dtype=float)
+        var = tab[:, 9:12]
+    else:
+        for tr in tracks:  # per track: (age, x, vx, y, vy, direction, static, moving)
+            speed = math.hypot(tr.vx, tr.vy)
+            static = tr.cls is ObjectClass.STATIC
+            go = not static and speed > 0.2
+            c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
+            rows.append((max(t - tr.t, 0.0), tr.x, tr.vx, tr.y, tr.vy, c, s, static, go))
+        tab = np.array(rows, dtype=float)  # the columns: the numbers of the lists before
+        var = np.array([tr.var for tr in tracks], dtype=float)
+        radii = [tr.radius for tr in tracks]
     h = tab[:, 0:1] + tau
     mu = np.empty((len(tracks), tau.size, 2))
     mu[:, :, 0] = tab[:, 1:2] + tab[:, 2:3] * h
@@ -291,7 +306,6 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
         along = np.minimum((sigma_along * h) ** 2, sigma_along_max**2)
     else:  # every track standing, none static
         along = cross
-    var = np.array([tr.var for tr in tracks], dtype=float)
     sxx = var[:, 0:1] + along * c * c + cross * s * s
     syy = var[:, 2:3] + along * s * s + cross * c * c
     sxy = var[:, 1:2] + (along - cross) * c * s
@@ -301,6 +315,20 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
         sigma = np.empty(sxx.shape + (3,))
         sigma[:, :, 0], sigma[:, :, 1], sigma[:, :, 2] = sxx, sxy, syy
     return [
-        Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=tr.radius)
+        Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=radii[i])
         for i, tr in enumerate(tracks)
     ]
+
+
+_ROWS: dict = {}
+"""`_predict_all`: id of a track -> (the track, `_track_row`, its radius)."""
+
+
+def _track_row(tr: Track) -> tuple:
+    """`_predict_all`'s row of a track but its age: (x, vx, y, vy, direction, static, moving,
+    s_xx, s_xy, s_yy), the numbers its lists take (a track is immutable)."""
+    speed = math.hypot(tr.vx, tr.vy)
+    static = tr.cls is ObjectClass.STATIC
+    go = not static and speed > 0.2
+    c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
+    return (tr.x, tr.vx, tr.y, tr.vy, c, s, static, go) + tuple(tr.var)
