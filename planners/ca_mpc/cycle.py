@@ -47,7 +47,10 @@ LEGACY = False
 cycle."""
 LEGACY3 = False
 """`prepare` as before issue 22's third round outside the solver (the obstacles' radii now
-from lists of their first means and covariances): the benchmark's baseline, the same cycle."""
+from lists of their first means and covariances, the obstacles stacked by `np.stack`, the
+zebra rules projecting the walkers again, `np.max` / `np.min` / `np.interp` through their
+wrappers, the reference velocity's minima of stacked rows): the benchmark's baseline, the same
+cycle."""
 LEGACY2 = False
 """`prepare` as before issue 22's second round outside the solver (the frame and the obstacle
 choice looking up the projections `prepare` made; the horizon's times and the empty obstacle

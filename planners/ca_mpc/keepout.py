@@ -339,8 +339,9 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
 LEGACY3 = False
 """`conflicts` as before issue 22's third round outside the solver (the headings' cosines and
 sines, the footprint's centres and the VRUs' means stacked twice: for `_near` and for the
-batch; numpy's `stack`, `min` and `any` through their wrappers): the benchmark's baseline, the
-same keys."""
+batch; the behind-the-car check taking the heading's cosine and sine per VRU; the capsules
+made at every call; numpy's `stack`, `min`, `any` and `interp` through their wrappers): the
+benchmark's baseline, the same keys."""
 
 
 def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:

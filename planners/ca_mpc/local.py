@@ -31,9 +31,9 @@ and each such cycle hit hpipm's iteration cap twice. A previous solution with su
 warm-starts the primal variables only (the duals from zero, as after a cold start), when
 `DROP_DIVERGED` is set."""
 LEGACY3 = False
-"""The warm start's time grids made anew, and the trajectory's samples stacked by
-`np.vstack` (before issue 22's third round outside the solver; the same numbers): the
-benchmark's baseline."""
+"""The warm start's and the samples' time grids made anew, `np.max` through its wrapper
+(before issue 22's third round outside the solver; the same numbers): the benchmark's
+baseline."""
 LEGACY = False
 """`plan_samples` as before issue 22's second round outside the solver (the steering angle's
 tangent taken twice): the benchmark's baseline, the same numbers."""

@@ -244,9 +244,10 @@ def predict(
 LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
 LEGACY3 = False
-"""`predict` with `np.where` over the static and moving tracks also when all or none are,
-and the tracker renaming a merged track anew every cycle (before issue 22's third round outside
-the solver; the same numbers and tracks): the benchmark's baseline."""
+"""`predict` with `np.where` over the static and moving tracks also when all or none are and
+every track's row made anew, and the tracker renaming a merged track anew every cycle (before
+issue 22's third round outside the solver; the same numbers and tracks): the benchmark's
+baseline."""
 LEGACY2 = False
 """`predict`'s covariances stacked by `np.stack` (before issue 22's second round outside the
 solver; the same numbers): the benchmark's baseline."""

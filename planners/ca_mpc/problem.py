@@ -81,9 +81,10 @@ the same violation."""
 
 
 LEGACY3 = False
-"""`LocalSolver.solve` and its rollout check as before issue 22's third round outside the
-solver (`np.clip` / `ndarray.clip` and `np.max` through numpy's wrappers): the benchmark's
-baseline, the same numbers (the wrappers call the same ufuncs)."""
+"""`LocalSolver.solve`, its rollout check and `Layout.join` as before issue 22's third round
+outside the solver (`np.clip` / `ndarray.clip`, `np.max`, `np.all`, `np.hstack` and
+`np.concatenate` through numpy's wrappers): the benchmark's baseline, the same numbers (the
+wrappers call the same ufuncs and copies)."""
 
 try:  # the ufuncs np.clip / np.max call for float arrays, without their Python wrappers
     from numpy._core.umath import clip as _clip

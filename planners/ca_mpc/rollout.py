@@ -34,8 +34,9 @@ the solver (a Function call converting every argument to DM; the whole unrolled 
 the virtual machine): the benchmark's baseline, the same numbers."""
 
 LEGACY3 = False
-"""`sample_rollout`'s states stacked by `np.vstack` (before issue 22's third round outside the
-solver; the same numbers): the benchmark's baseline."""
+"""`sample_rollout`'s states stacked by `np.vstack` and its inputs repeated by `np.repeat`
+(before issue 22's third round outside the solver; the same numbers): the benchmark's
+baseline."""
 
 
 class StageRollout:

@@ -51,7 +51,10 @@ ROUND3 = (
     Switch(local, "LEGACY3"),
     Switch(rollout, "LEGACY3"),
 )
-"""The third round's switches (main b79744f's code when all are on): on, the VRU keep-out's
-cosines, sines, footprint centres and stacked means made twice; the predictions' `np.where`
-over static and moving tracks also when all or none are; numpy's `clip` / `max` wrappers in
-the solve and its rollout check."""
+"""The third round's switches (main b79744f's code when all are on). On: the VRU keep-out's
+cosines, sines, footprint centres and stacked means made twice, its capsules at every call;
+the predictions' `np.where` over static and moving tracks also when all or none are, their
+rows and the tracker's renamed tracks made anew; `project_on_reference` through
+`project_on_segments`; the zebra rules projecting the walkers again; lost walkers' paths,
+kerb stages and pinned copies every cycle; and numpy's `stack`, `vstack`, `hstack`, `clip`,
+`max`, `min`, `any`, `all`, `repeat`, `interp`, `broadcast_shapes` with their wrappers."""

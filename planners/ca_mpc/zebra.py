@@ -348,9 +348,11 @@ def _yield_to(
 
 
 LEGACY3 = False
-"""`_yield_to_all` as before issue 22's third round outside the solver (the walkers' points
-from two coordinate lists, a new point and the outline's ring twice for each walker walking
-towards the crossing): the benchmark's baseline, the same answers."""
+"""`_yield_to_all` and `pin_lost_walkers` as before issue 22's third round outside the solver
+(the walkers' points from two coordinate lists, projected again, a new point and the outline's
+ring twice for each walker walking towards the crossing, `np.interp` through its wrapper; a
+lost walker's path, its kerb stage and its pinned copy made every cycle): the benchmark's
+baseline, the same answers."""
 
 LEGACY = False
 """`_yield_to` and `pin_lost_walkers` as before issue 22's work outside the solver (a walker
