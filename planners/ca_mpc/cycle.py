@@ -39,11 +39,17 @@ from .chance import erfinv_factor
 from .predict import Prediction
 from .problem import Layout
 from .settings import CaMpcSettings, CaMpcWeights
-from .spline import SplineWindow, fit_window, project_on_reference
+from .spline import SplineWindow, fit_window, interp, project_on_reference
 from .zebra import ZebraStop, zebra_stop
 
 LEGACY = False
 """`prepare` as before issue 22's work outside the solver: the benchmark's baseline, the same
+cycle."""
+LEGACY3 = False
+"""`prepare` as before issue 22's third round outside the solver (the obstacles' radii now
+from lists of their first means and covariances, the obstacles stacked by `np.stack`, the
+zebra rules projecting the walkers again, `np.max` / `np.min` / `np.interp` through their
+wrappers, the reference velocity's minima of stacked rows): the benchmark's baseline, the same
 cycle."""
 LEGACY2 = False
 """`prepare` as before issue 22's second round outside the solver (the frame and the obstacle
@@ -141,7 +147,12 @@ def reference_velocity(request: PlanRequest, cfg: CaMpcSettings) -> np.ndarray:
     v_curve = np.sqrt(cfg.a_lat_comfort / np.maximum(k_ahead, 1e-9))
     s_stop = ref.route_length - request.ego.cog_to_front - cfg.stop_margin
     v_stop = np.sqrt(2.0 * cfg.a_stop * np.maximum(s_stop - ref.s, 0.0))
-    return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+    if LEGACY3:
+        return np.minimum.reduce([np.full(ref.s.size, v_top), ref.speed_limit, v_curve, v_stop])
+    # the reduction's pairwise minima in its order, without stacking the rows (the same numbers)
+    out = np.minimum(np.full(ref.s.size, v_top), ref.speed_limit)
+    np.minimum(out, v_curve, out=out)
+    return np.minimum(out, v_stop, out=out)
 
 
 def _max_ahead(a: np.ndarray, width: int) -> np.ndarray:
@@ -244,10 +255,16 @@ def prepare(
         nominal_xy = nominal_xy(fr) if predictions else None
     v_ref = reference_velocity(request, cfg)
     rule = cfg.zebra_rule
-    zebra = zebra_stop(request, predictions, rule, s0, committed) if rule is not None else None
+    if rule is None:
+        zebra = None
+    elif proj is None or LEGACY3:
+        zebra = zebra_stop(request, predictions, rule, s0, committed)
+    else:  # the walkers' projections of the one above
+        zebra = zebra_stop(request, predictions, rule, s0, committed, (proj[0][1:], proj[1][1:]))
     if zebra is not None:  # stop before the crossing, as for the route's end
         v_ref = np.minimum(v_ref, np.sqrt(2.0 * cfg.a_stop * np.maximum(zebra.s_cog - ref.s, 0.0)))
-    reach = max(float(np.max(v_ref)), ego.speed, 1.0) * cfg.horizon * 1.15 + 5.0
+    top = np.max(v_ref) if LEGACY3 else np.maximum.reduce(v_ref)  # (the same ufunc)
+    reach = max(float(top), ego.speed, 1.0) * cfg.horizon * 1.15 + 5.0
     half_w = 0.5 * ego.width + cfg.road_margin
     # a car already outside its corridor gets it widened to contain it
     b_left = np.maximum(ref.b_left, d0 + half_w + 0.05)
@@ -276,6 +293,15 @@ def prepare(
                 r_full, _radius_now(x_init, discs, pr, kfac) + cfg.radius_recovery * tau
             )
             obstacles[:, j, 3:6] = pr.sigma
+    elif chosen and not LEGACY3:  # as below, the radii now from the stacked means
+        k = len(chosen)  # (np.stack's rows: an array of the list, its first two axes swapped)
+        obstacles[:, :k, 0:2] = np.array([pr.mu for pr in chosen], dtype=float).swapaxes(0, 1)
+        obstacles[:, :k, 3:6] = np.array([pr.sigma for pr in chosen], dtype=float).swapaxes(0, 1)
+        now = _radii_now_of(x_init, discs, obstacles[0, :k, 0:2], obstacles[0, :k, 3:6], kfac)
+        r_full = (np.array([pr.radius for pr in chosen]) + discs.radius + cfg.obstacle_margin)[
+            :, None
+        ]
+        obstacles[:, :k, 2] = np.minimum(r_full, now[:, None] + cfg.radius_recovery * tau).T
     elif chosen:  # every chosen obstacle at once (element by element the same numbers)
         k = len(chosen)
         now = np.array(_radii_now(x_init, discs, chosen, kfac))[:, None]
@@ -344,6 +370,24 @@ def _radii_now(x_init: np.ndarray, discs: VehicleDiscs, preds, kfac: float) -> l
     return [float(max(m - 0.05, 0.0)) for m in np.min(dist - back, axis=1)]
 
 
+def _radii_now_of(x_init, discs: VehicleDiscs, mu0, s0, kfac: float) -> np.ndarray:
+    """`_radii_now` of the means `mu0` (k, 2) and covariances `s0` (k, 3) now: the same
+    expressions (the same numbers), as an array."""
+    cx = (x_init[0] + discs.offsets * math.cos(x_init[2]))[None, :] - mu0[:, 0:1]
+    cy = (x_init[1] + discs.offsets * math.sin(x_init[2]))[None, :] - mu0[:, 1:2]
+    dist = np.hypot(cx, cy)
+    ax, ay = cx / np.maximum(dist, 1e-9), cy / np.maximum(dist, 1e-9)
+    sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
+    back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
+    # max(m - 0.05, 0.0) of each row's minimum, as floats (a NaN row stays NaN's max)
+    return np.array([max(m - 0.05, 0.0) for m in _min_rows(dist - back).tolist()])
+
+
+def _min_rows(a: np.ndarray) -> np.ndarray:
+    """`np.min(a, axis=1)` without its wrapper."""
+    return np.minimum.reduce(a, axis=1)
+
+
 @lru_cache(maxsize=8)
 def _tau(dt: float, n: int) -> np.ndarray:
     """`dt * np.arange(n + 1)`, made once (read-only)."""
@@ -404,7 +448,7 @@ def _counts(pr, so: float, do: float, ref, ego, s_rear: float) -> bool:
     on the reference: not an oncoming vehicle in the other half of the road, not behind the
     rear bumper (the follower keeps its distance, not the ego)."""
     if pr.track.cls is ObjectClass.VEHICLE:
-        path_heading = float(np.interp(so, ref.s, ref.heading))
+        path_heading = float((np.interp if LEGACY3 else interp)(so, ref.s, ref.heading))
         heading = math.atan2(pr.track.vy, pr.track.vx)
         moving = math.hypot(pr.track.vx, pr.track.vy) > 1.0
         if moving and math.cos(heading - path_heading) < -0.7 and do > 0.5 * ego.width:
@@ -424,7 +468,8 @@ def _select(near, s_near, d_near, nominal_xy, cfg, ref, ego, s_rear) -> list[Pre
     if nominal_xy is not None:
         mu = np.array([pr.mu for pr in kept])
         nom = np.asarray(nominal_xy)
-        dists = np.min(np.hypot(mu[:, :, 0] - nom[:, 0], mu[:, :, 1] - nom[:, 1]), axis=1)
+        dists = np.hypot(mu[:, :, 0] - nom[:, 0], mu[:, :, 1] - nom[:, 1])
+        dists = np.min(dists, axis=1) if LEGACY3 else _min_rows(dists)
         scored = [(float(d) - pr.radius, pr.track.key, pr) for d, pr in zip(dists, kept)]
     else:
         scored = [

@@ -33,6 +33,7 @@ from v2x.plan import ObjectClass, PlanRequest
 from ..vehicle.footprint import cog_to_centre
 from .chance import erfinv_factor
 from .predict import Prediction
+from .spline import interp
 
 VRU_CLASSES = (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST)
 
@@ -87,7 +88,11 @@ def _pull_away_floats(v0, a0, cap: np.ndarray, n: int, dt: float, a_max: float, 
 
 def _capsule(pr: Prediction) -> tuple[float, float, float, float]:
     """(unit x, unit y, half length, radius) of a VRU's capsule along its velocity [m]."""
-    tr = pr.track
+    return _track_capsule(pr.track)
+
+
+def _track_capsule(tr) -> tuple[float, float, float, float]:
+    """`_capsule` of a prediction of the track `tr`."""
     speed = math.hypot(tr.vx, tr.vy)
     length, width = max(tr.length, 0.3), max(tr.width, 0.3)
     if speed < 0.2 or length <= width:
@@ -270,11 +275,27 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
     k = len(xs)
     out, batch = [], []
     t = float(request.t)
+    if strict is None and not LEGACY3:  # `behind` by the mean, its cosine and sine taken once
+        ego = request.ego
+        rear = ego.cog_to_front - ego.length - 0.0
+        ch, sh = math.cos(ego.heading), math.sin(ego.heading)
+        ex, ey = ego.x, ego.y
+        front = []
+        for pr in predictions:
+            if pr.track.cls not in VRU_CLASSES:
+                continue
+            mu = pr.mu
+            if not (mu[0, 0] - ex) * ch + (mu[0, 1] - ey) * sh < rear:
+                front.append(pr)
+        predictions, strict_skip = front, True
+    else:
+        strict_skip = False
     for pr in predictions:
-        if pr.track.cls not in VRU_CLASSES:
-            continue
-        if behind(request, pr, margin if strict else 0.0, strict):
-            continue
+        if not strict_skip:
+            if pr.track.cls not in VRU_CLASSES:
+                continue
+            if behind(request, pr, margin if strict else 0.0, strict):
+                continue
         if (stale is not None and stale.stale(t - pr.track.t)) or len(pr.mu) < k:
             gap = clearances(request, xs, ys, hs, pr, stale)  # (a short one raises there)
             hit = gap < margin
@@ -284,6 +305,9 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
                 out.append(pr.track.key)
         else:
             batch.append(pr)
+    if batch and not LEGACY3:
+        out += _batch_hits(request, batch, xs, ys, hs, margin, moving)
+        return tuple(sorted(out))
     if batch:
         ego = request.ego
         centre = cog_to_centre(ego.cog_to_front, ego.length)
@@ -312,16 +336,87 @@ def _conflicts_batched(request, predictions, xs, ys, hs, margin, moving, stale) 
     return tuple(sorted(out))
 
 
+LEGACY3 = False
+"""`conflicts` as before issue 22's third round outside the solver (the headings' cosines and
+sines, the footprint's centres and the VRUs' means stacked twice: for `_near` and for the
+batch; the behind-the-car check taking the heading's cosine and sine per VRU; the capsules
+made at every call; numpy's `stack`, `min`, `any` and `interp` through their wrappers): the
+benchmark's baseline, the same keys."""
+
+
+def _batch_hits(request, batch, xs, ys, hs, margin, moving) -> list:
+    """The keys of the VRUs of `batch` (fresh reports) that conflict: `_near`'s bound and the
+    batch's clearances of `_conflicts_batched` with the cosines and sines of the headings,
+    the footprint's centres and the stacked means made once (the same arrays: the same
+    numbers, so the same keys)."""
+    ego = request.ego
+    centre = cog_to_centre(ego.cog_to_front, ego.length)
+    caps = [_capsule_of(pr.track) for pr in batch]
+    k = len(xs)
+    c1, s1 = np.cos(hs), np.sin(hs)
+    cx1 = xs + centre * c1
+    cy1 = ys + centre * s1
+    mu = np.array([pr.mu[:k] for pr in batch], dtype=float)  # (np.stack's rows)
+    reach = 0.5 * math.hypot(ego.length, ego.width) + np.array([c[2] + c[3] for c in caps])
+    lower = _min(np.hypot(mu[:, :, 0] - cx1, mu[:, :, 1] - cy1), 1) - reach
+    keep = lower <= margin + NEAR_SLACK
+    if not keep.all():
+        idx = np.flatnonzero(keep)
+        if not idx.size:
+            return []
+        batch, caps, mu = [batch[i] for i in idx], [caps[i] for i in idx], mu[idx]
+    ux = np.array([c[0] for c in caps])[:, None, None]
+    uy = np.array([c[1] for c in caps])[:, None, None]
+    f = np.array([_axis(c[2]) for c in caps])[:, None, :]
+    radius = np.array([c[3] for c in caps])[:, None]
+    px = mu[:, :, 0:1] + f * ux
+    py = mu[:, :, 1:2] + f * uy
+    c, s = c1[:, None], s1[:, None]
+    ddx, ddy = px - cx1[:, None], py - cy1[:, None]
+    lon = ddx * c + ddy * s
+    lat = -ddx * s + ddy * c
+    dx = np.maximum(np.abs(lon) - 0.5 * ego.length, 0.0)
+    dy = np.maximum(np.abs(lat) - 0.5 * ego.width, 0.0)
+    hit = _min(np.hypot(dx, dy), 2) - radius < margin
+    if moving is not None:
+        hit &= moving
+    return [pr.track.key for pr, h in zip(batch, _any(hit, 1)) if h]
+
+
+_CAPSULES: dict = {}
+"""`_capsule_of`: id of a track -> (the track, its capsule)."""
+
+
+def _capsule_of(tr) -> tuple[float, float, float, float]:
+    """`_capsule` of a prediction of the track `tr`, made once per track object (a track is
+    immutable; a cycle asks for its VRUs' capsules once or twice, the next one again)."""
+    got = _CAPSULES.get(id(tr))
+    if got is not None and got[0] is tr:
+        return got[1]
+    if len(_CAPSULES) > 512:
+        _CAPSULES.clear()
+    cap = _track_capsule(tr)
+    _CAPSULES[id(tr)] = (tr, cap)  # tr kept: its id is not reused while here
+    return cap
+
+
+_min = np.minimum.reduce
+"""`np.min(a, axis)` without its wrapper (the same reduction)."""
+_any = np.logical_or.reduce
+"""`np.any(a, axis)` of a bool array without its wrapper (the same reduction)."""
+
+
 def along_reference(cycle, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, y, heading) of the reference point moved `dist` [m] along the reference from the
     car's position, on its lateral offset (the heading of the car at stage 0)."""
     s = cycle.x_init[6] + dist
     s_end = cycle.s_ref[-1]
     sc = np.minimum(s, s_end)
-    h = np.interp(sc, cycle.s_ref, cycle.heading_ref)
+    ip = np.interp if LEGACY3 else interp  # (the C function np.interp calls for real values)
+    h = ip(sc, cycle.s_ref, cycle.heading_ref)
     extra = np.maximum(s - s_end, 0.0)
-    x = np.interp(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - cycle.d0 * np.sin(h)
-    y = np.interp(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + cycle.d0 * np.cos(h)
+    x = ip(sc, cycle.s_ref, cycle.x_ref) + extra * np.cos(h) - cycle.d0 * np.sin(h)
+    y = ip(sc, cycle.s_ref, cycle.y_ref) + extra * np.sin(h) + cycle.d0 * np.cos(h)
     x += cycle.x_init[0] - x[0]
     y += cycle.x_init[1] - y[0]
     h = h.copy()

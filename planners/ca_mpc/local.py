@@ -12,11 +12,12 @@ so the returned samples satisfy the model exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from . import model
-from .cycle import Cycle
+from .cycle import Cycle, _tau
 from .problem import Layout, LocalSolver, SolveResult
 from .rollout import sample_rollout
 from .spline import interp
@@ -29,6 +30,10 @@ made the next cycles' QPs fail as well (their Hessian and the line search's pena
 and each such cycle hit hpipm's iteration cap twice. A previous solution with such multipliers
 warm-starts the primal variables only (the duals from zero, as after a cold start), when
 `DROP_DIVERGED` is set."""
+LEGACY3 = False
+"""The warm start's and the samples' time grids made anew, `np.max` through its wrapper
+(before issue 22's third round outside the solver; the same numbers): the benchmark's
+baseline."""
 LEGACY = False
 """`plan_samples` as before issue 22's second round outside the solver (the steering angle's
 tangent taken twice): the benchmark's baseline, the same numbers."""
@@ -136,8 +141,12 @@ class LocalPlanner:
             return cold_start(cycle, self.layout), None, None
         cfg = self.layout.cfg
         n = cfg.horizon_steps
-        tk = prev.t + cfg.dt * np.arange(n + 1)
-        tn = cycle.t + cfg.dt * np.arange(n + 1)
+        if LEGACY3:
+            tk = prev.t + cfg.dt * np.arange(n + 1)
+            tn = cycle.t + cfg.dt * np.arange(n + 1)
+        else:  # the same grid, dt * arange(n + 1) made once
+            tau = _tau(cfg.dt, n)
+            tk, tn = prev.t + tau, cycle.t + tau
         if LEGACY:
             xs = np.stack([interp(tn, tk, prev.states[:, i]) for i in range(model.NX)], axis=1)
             us = np.stack(
@@ -190,12 +199,25 @@ class LocalPlanner:
         return plan
 
 
+def _max(a: np.ndarray):
+    """`np.max(a)` (`LEGACY3`), or its reduction without the wrapper (the same number)."""
+    return np.max(a) if LEGACY3 else np.maximum.reduce(a, None)
+
+
 def _usable(lam_g: np.ndarray, lam_x: np.ndarray | None) -> bool:
     """Multipliers fit for a warm start: finite and at most `LAM_WARM_MAX` in size."""
     for lam in (lam_g, lam_x):
-        if lam is not None and lam.size and not np.max(np.abs(lam)) <= LAM_WARM_MAX:
+        if lam is not None and lam.size and not _max(np.abs(lam)) <= LAM_WARM_MAX:
             return False  # (also a NaN)
     return True
+
+
+@lru_cache(maxsize=16)
+def _grid(step: float, n: int) -> np.ndarray:
+    """`step * np.arange(n)`, made once (read-only)."""
+    g = step * np.arange(n)
+    g.flags.writeable = False
+    return g
 
 
 def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> dict:
@@ -216,8 +238,12 @@ def plan_samples(plan: LocalPlan, cycle: Cycle, dt: float, output_dt: float) -> 
     )
     tan = np.tan(states[:, 5])
     beta = np.arctan(cycle.l_r / cycle.wheelbase * tan)
+    if LEGACY3:
+        times = plan.t + (dt / sub) * np.arange(states.shape[0])
+    else:  # the same grid: (dt / sub) * arange made once
+        times = plan.t + _grid(dt / sub, states.shape[0])
     return {
-        "t": plan.t + (dt / sub) * np.arange(states.shape[0]),
+        "t": times,
         "x": states[:, 0],
         "y": states[:, 1],
         "heading": states[:, 2],

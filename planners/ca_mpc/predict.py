@@ -90,9 +90,11 @@ class ObstacleTracker:
         self.sigma_pos_min = sigma_pos_min
         self.merge_gate = merge_gate
         self.tracks: dict[tuple, Track] = {}
+        self._renames: dict = {}
 
     def reset(self) -> None:
         self.tracks.clear()
+        self._renames.clear()
 
     def update(self, request: PlanRequest) -> list[Track]:
         """Take the request's deliveries in; the live, merged tracks at the request time."""
@@ -156,7 +158,7 @@ class ObstacleTracker:
                 for i, (kc, kx, ky) in enumerate(at):
                     if kc == tr.cls and math.hypot(kx - px, ky - py) < self.merge_gate:
                         if tr.key < out[i].key:
-                            out[i] = dataclasses.replace(out[i], key=tr.key)
+                            out[i] = self._renamed(out[i], tr.key)
                         break
                 else:
                     out.append(tr)
@@ -171,6 +173,22 @@ class ObstacleTracker:
             else:
                 out.append(tr)
         return sorted(out, key=lambda r: r.key)
+
+    def _renamed(self, tr: Track, key: tuple) -> Track:
+        """`dataclasses.replace(tr, key=key)`; not `LEGACY3`: the one made in an earlier cycle
+        for the same track object and key (a merged report stays the same for several cycles;
+        a track is immutable, so an equal one)."""
+        if LEGACY3:
+            return dataclasses.replace(tr, key=key)
+        memo = self._renames
+        got = memo.get(id(tr))
+        if got is not None and got[0] is tr and got[1] == key:
+            return got[2]
+        if len(memo) > 256:
+            memo.clear()
+        new = dataclasses.replace(tr, key=key)
+        memo[id(tr)] = (tr, key, new)  # tr kept alive: its id is not reused while here
+        return new
 
     def _put(self, tr: Track) -> None:
         old = self.tracks.get(tr.key)
@@ -225,6 +243,11 @@ def predict(
 
 LEGACY = False
 """`predict` a track at a time (before issue 22; the same numbers): the benchmark's baseline."""
+LEGACY3 = False
+"""`predict` with `np.where` over the static and moving tracks also when all or none are and
+every track's row made anew, and the tracker renaming a merged track anew every cycle (before
+issue 22's third round outside the solver; the same numbers and tracks): the benchmark's
+baseline."""
 LEGACY2 = False
 """`predict`'s covariances stacked by `np.stack` (before issue 22's second round outside the
 solver; the same numbers): the benchmark's baseline."""
@@ -244,25 +267,46 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
     if not tracks:
         return []
     rows = []
-    for tr in tracks:  # per track: (age, x, vx, y, vy, direction, static, moving)
-        speed = math.hypot(tr.vx, tr.vy)
-        static = tr.cls is ObjectClass.STATIC
-        go = not static and speed > 0.2
-        c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
-        rows.append((max(t - tr.t, 0.0), tr.x, tr.vx, tr.y, tr.vy, c, s, static, go))
-    tab = np.array(rows, dtype=float)  # the columns: the numbers of the lists before
+    if not LEGACY3:  # a track's row but its age made once per track object (`_ROWS`)
+        if len(_ROWS) > 1024:
+            _ROWS.clear()
+        radii = []
+        for tr in tracks:
+            got = _ROWS.get(id(tr))
+            if got is None or got[0] is not tr:
+                got = _ROWS[id(tr)] = (tr, _track_row(tr), tr.radius)  # tr kept: id not reused
+            rows.append((max(t - tr.t, 0.0),) + got[1])
+            radii.append(got[2])
+        tab = np.array(rows, dtype=float)
+        var = tab[:, 9:12]
+    else:
+        for tr in tracks:  # per track: (age, x, vx, y, vy, direction, static, moving)
+            speed = math.hypot(tr.vx, tr.vy)
+            static = tr.cls is ObjectClass.STATIC
+            go = not static and speed > 0.2
+            c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
+            rows.append((max(t - tr.t, 0.0), tr.x, tr.vx, tr.y, tr.vy, c, s, static, go))
+        tab = np.array(rows, dtype=float)  # the columns: the numbers of the lists before
+        var = np.array([tr.var for tr in tracks], dtype=float)
+        radii = [tr.radius for tr in tracks]
     h = tab[:, 0:1] + tau
     mu = np.empty((len(tracks), tau.size, 2))
     mu[:, :, 0] = tab[:, 1:2] + tab[:, 2:3] * h
     mu[:, :, 1] = tab[:, 3:4] + tab[:, 4:5] * h
     c, s = tab[:, 5:6], tab[:, 6:7]
-    static, moving = tab[:, 7:8] > 0.0, tab[:, 8:9] > 0.0
     cross = np.minimum((sigma_speed * h) ** 2, sigma_max**2)
-    along = np.where(moving, np.minimum((sigma_along * h) ** 2, sigma_along_max**2), cross)
-    zero = np.zeros_like(h)
-    along = np.where(static, zero, along)
-    cross = np.where(static, zero, cross)
-    var = np.array([tr.var for tr in tracks], dtype=float)
+    n_static = sum(row[7] for row in rows)
+    n_moving = sum(row[8] for row in rows)
+    if LEGACY3 or n_static or 0 < n_moving < len(rows):
+        static, moving = tab[:, 7:8] > 0.0, tab[:, 8:9] > 0.0
+        along = np.where(moving, np.minimum((sigma_along * h) ** 2, sigma_along_max**2), cross)
+        zero = np.zeros_like(h)
+        along = np.where(static, zero, along)
+        cross = np.where(static, zero, cross)
+    elif n_moving:  # every track moving, none static: the branches `np.where` picks
+        along = np.minimum((sigma_along * h) ** 2, sigma_along_max**2)
+    else:  # every track standing, none static
+        along = cross
     sxx = var[:, 0:1] + along * c * c + cross * s * s
     syy = var[:, 2:3] + along * s * s + cross * c * c
     sxy = var[:, 1:2] + (along - cross) * c * s
@@ -272,6 +316,20 @@ def _predict_all(tracks, t, tau, sigma_speed, sigma_max, sigma_along, sigma_alon
         sigma = np.empty(sxx.shape + (3,))
         sigma[:, :, 0], sigma[:, :, 1], sigma[:, :, 2] = sxx, sxy, syy
     return [
-        Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=tr.radius)
+        Prediction(track=tr, mu=mu[i], sigma=sigma[i], radius=radii[i])
         for i, tr in enumerate(tracks)
     ]
+
+
+_ROWS: dict = {}
+"""`_predict_all`: id of a track -> (the track, `_track_row`, its radius)."""
+
+
+def _track_row(tr: Track) -> tuple:
+    """`_predict_all`'s row of a track but its age: (x, vx, y, vy, direction, static, moving,
+    s_xx, s_xy, s_yy), the numbers its lists take (a track is immutable)."""
+    speed = math.hypot(tr.vx, tr.vy)
+    static = tr.cls is ObjectClass.STATIC
+    go = not static and speed > 0.2
+    c, s = (tr.vx / speed, tr.vy / speed) if go else (1.0, 0.0)
+    return (tr.x, tr.vx, tr.y, tr.vy, c, s, static, go) + tuple(tr.var)

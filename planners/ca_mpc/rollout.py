@@ -33,6 +33,11 @@ LEGACY = False
 the solver (a Function call converting every argument to DM; the whole unrolled rollout in
 the virtual machine): the benchmark's baseline, the same numbers."""
 
+LEGACY3 = False
+"""`sample_rollout`'s states stacked by `np.vstack` and its inputs repeated by `np.repeat`
+(before issue 22's third round outside the solver; the same numbers): the benchmark's
+baseline."""
+
 
 class StageRollout:
     """x_{k+1} = step(x_k, u_k, p) for k = 0 .. n-1 in one call; `step` a Function
@@ -276,12 +281,20 @@ def sample_rollout(
         return x0.reshape(1, -1).copy()
     if not LEGACY:
         fast = _fast_sampler(n_seg, n_samples, whole)
-        us = np.repeat(inputs, substeps, axis=0).ravel()  # column by column of its transpose
+        # column by column of its transpose (`LEGACY3`: through np.repeat's wrapper)
+        us = (
+            np.repeat(inputs, substeps, axis=0) if LEGACY3 else inputs.repeat(substeps, 0)
+        ).ravel()
         cx = np.asarray(coeffs["x"], dtype=float).ravel()
         cy = np.asarray(coeffs["y"], dtype=float).ravel()
         with _FAST_LOCK:
             (out,) = fast(x0, us, dt / substeps, l_r, wheelbase, knots, cx, cy)
-        return np.vstack([x0.reshape(1, -1), out.reshape(n_samples, x0.size)])
+        if LEGACY3:
+            return np.vstack([x0.reshape(1, -1), out.reshape(n_samples, x0.size)])
+        states = np.empty((n_samples + 1, x0.size), np.result_type(x0, out))
+        states[0] = x0  # the same rows, copied in place (np.vstack without its wrapper)
+        states[1:] = out.reshape(n_samples, x0.size)
+        return states
     f = _sampler(n_seg, n_samples)
     us = np.repeat(inputs, substeps, axis=0).T
     out = np.asarray(

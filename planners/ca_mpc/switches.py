@@ -4,7 +4,7 @@ has a settable `LEGACY` (a module, or `Switch`: a module's switch under another 
 
 from __future__ import annotations
 
-from . import cycle, keepout, local, planner, predict, problem, spline, zebra
+from . import cycle, keepout, local, planner, predict, problem, rollout, spline, zebra
 
 
 class Switch:
@@ -40,3 +40,21 @@ bound; the rollout check's row vector assembled; the steering tangent taken twic
 walker's path measured every cycle; the frame and the obstacle choice looking their projections
 up again; the horizon's times, the empty slots and the weights vector made anew; np.diff,
 np.stack and np.vstack with their wrappers."""
+
+ROUND3 = (
+    Switch(keepout, "LEGACY3"),
+    Switch(predict, "LEGACY3"),
+    Switch(problem, "LEGACY3"),
+    Switch(cycle, "LEGACY3"),
+    Switch(zebra, "LEGACY3"),
+    Switch(spline, "LEGACY3"),
+    Switch(local, "LEGACY3"),
+    Switch(rollout, "LEGACY3"),
+)
+"""The third round's switches (main b79744f's code when all are on). On: the VRU keep-out's
+cosines, sines, footprint centres and stacked means made twice, its capsules at every call;
+the predictions' `np.where` over static and moving tracks also when all or none are, their
+rows and the tracker's renamed tracks made anew; `project_on_reference` through
+`project_on_segments`; the zebra rules projecting the walkers again; lost walkers' paths,
+kerb stages and pinned copies every cycle; and numpy's `stack`, `vstack`, `hstack`, `clip`,
+`max`, `min`, `any`, `all`, `repeat`, `interp`, `broadcast_shapes` with their wrappers."""

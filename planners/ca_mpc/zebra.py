@@ -39,7 +39,7 @@ from hdmap.polyline import project_on_polyline
 from v2x.plan import Crossing, ObjectClass, PlanRequest
 
 from .predict import Prediction
-from .spline import project_on_reference
+from .spline import interp, project_on_reference
 
 CREEP_DECEL = 2.0
 """A car past the stop line but not yet on the stripes stops at this deceleration [m/s^2]."""
@@ -114,14 +114,20 @@ def zebra_stop(
     rule: ZebraRule,
     s0: float,
     committed: float | None = None,
+    projected=None,
 ) -> ZebraStop | None:
     """The stop of this cycle, or None (no crossing ahead with a pedestrian to yield to, or too
     late to stop before it). `s0`: the car's arc length on the reference [m]; `committed` (with
-    `rule.commit`): the near edge `s_in` of the crossing the car has committed to clear."""
+    `rule.commit`): the near edge `s_in` of the crossing the car has committed to clear;
+    `projected`: (s, d) of every prediction's first point on the reference, as
+    `spline.project_on_reference` gave them (`cycle.prepare`), or None."""
     ref, ego = request.reference, request.ego
     walkers = [p for p in predictions if p.track.cls is ObjectClass.PEDESTRIAN]
     if not ref.crossings or not walkers:
         return None
+    sd = None
+    if projected is not None and not LEGACY3:  # a walker's projection by its prediction
+        sd = {id(p): (s, d) for p, s, d in zip(predictions, *projected, strict=True)}
     s_front = s0 + ego.cog_to_front
     v = max(ego.speed, 0.0)
     # clearing a crossing it committed to, the car decides on the next one by the plain rule
@@ -168,7 +174,9 @@ def zebra_stop(
                 {
                     k
                     for g in group
-                    for k in _yield_to(g, ahead, ref, ego.width, rule, window, commit and g is c)
+                    for k in _yield_to(
+                        g, ahead, ref, ego.width, rule, window, commit and g is c, sd
+                    )
                 }
             )
         )
@@ -298,13 +306,14 @@ def _yield_to(
     rule: ZebraRule,
     window: float | None = None,
     everywhere: bool = False,
+    sd: dict | None = None,
 ) -> tuple:
     """Keys of the walkers the car yields to at `c`; `window`: the time within which a walker
     walking towards it who reaches it counts [s] (default `rule.approach_time`), on the car's
     side of the road only unless `everywhere`."""
     window = rule.approach_time if window is None else window
     if not LEGACY:
-        return _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere)
+        return _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere, sd)
 
     def side(px: float, py: float) -> float:
         return window if everywhere else _window(ref, px, py, rule, window)
@@ -338,6 +347,13 @@ def _yield_to(
     return tuple(sorted(out))
 
 
+LEGACY3 = False
+"""`_yield_to_all` and `pin_lost_walkers` as before issue 22's third round outside the solver
+(the walkers' points from two coordinate lists, projected again, a new point and the outline's
+ring twice for each walker walking towards the crossing, `np.interp` through its wrapper; a
+lost walker's path, its kerb stage and its pinned copy made every cycle): the benchmark's
+baseline, the same answers."""
+
 LEGACY = False
 """`_yield_to` and `pin_lost_walkers` as before issue 22's work outside the solver (a walker
 at a time, the crossing's polygon built at every call): the benchmark's baseline; the same
@@ -356,6 +372,9 @@ class _Outline:
     """`pin_lost_walkers`: a walker's straight path (its report's numbers and the time grid)
     -> the distances of its points to this outline (a report stays the same for several
     cycles: measured once)."""
+    kerbs: dict = field(default_factory=dict)
+    """Not `LEGACY3`: as `paths`, the path -> (its distances, the stage at which it reaches
+    the kerb (`_kerb_stage` at `approach`), `approach`)."""
 
 
 _OUTLINES: dict = {}
@@ -375,16 +394,23 @@ def _outline(c: Crossing) -> _Outline:
     return got
 
 
-def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple:
+def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere, sd=None) -> tuple:
     """`_yield_to` with the crossing's polygon made once (`_outline`) and every walker's
     distance to it, and projection onto the reference, in one call each (point by point the
-    same numbers as one walker at a time)."""
+    same numbers as one walker at a time); `sd`: id of a prediction -> its (s, d) on the
+    reference from `spline.project_on_reference` (the same numbers as projecting it here)."""
     if not walkers:
         return ()
     poly = _outline(c).poly
-    px = np.array([float(p.mu[0, 0]) for p in walkers])
-    py = np.array([float(p.mu[0, 1]) for p in walkers])
-    dist = shapely.distance(poly, shapely.points(px, py))
+    if LEGACY3:
+        px = np.array([float(p.mu[0, 0]) for p in walkers])
+        py = np.array([float(p.mu[0, 1]) for p in walkers])
+        pts = shapely.points(px, py)
+    else:  # the same points from one (walkers, 2) array, kept for the projections below
+        xy = np.array([(float(p.mu[0, 0]), float(p.mu[0, 1])) for p in walkers])
+        px, py = xy[:, 0], xy[:, 1]
+        pts = shapely.points(xy)
+    dist = shapely.distance(poly, pts)
     speeds = [math.hypot(p.track.vx, p.track.vy) for p in walkers]
     # the largest time window a walker's side of the road can give it; beyond what a walker
     # covers in it (a standing one: beyond `approach`), it is not yielded to
@@ -395,13 +421,17 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
     ]
     on = dist <= rule.on_tolerance
     near = ~on & (dist <= np.array(reach))
-    if not np.any(on | near):
+    if not (np.any(on | near) if LEGACY3 else (on | near).any()):
         return ()
     proj = np.flatnonzero(on | (near if not everywhere and window > rule.approach_time else on))
     s_all = d_all = None
     if proj.size:
         s_all, d_all = np.empty(px.size), np.empty(px.size)
-        s_all[proj], d_all[proj] = project_on_reference(ref, px[proj], py[proj])
+        if sd is None:
+            s_all[proj], d_all[proj] = project_on_reference(ref, px[proj], py[proj])
+        else:
+            for i in proj.tolist():
+                s_all[i], d_all[i] = sd[id(walkers[i])]
     heading = None
     out = []
     for i, p in enumerate(walkers):
@@ -412,7 +442,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
         if on[i]:
             d = float(d_all[i])
             if heading is None:
-                heading = float(np.interp(c.s_in, ref.s, ref.heading))
+                heading = float(_interp()(c.s_in, ref.s, ref.heading))
             if not _walked_past(d, vx, vy, heading, ego_width, rule):
                 out.append(p.track.key)
             continue
@@ -420,7 +450,7 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
             side = rule.approach_time if not everywhere and window <= rule.approach_time else window
         else:
             d = float(d_all[i])
-            edge = float(np.interp(s_all[i], ref.s, ref.b_left if d > 0.0 else ref.b_right))
+            edge = float(_interp()(s_all[i], ref.s, ref.b_left if d > 0.0 else ref.b_right))
             side = window if abs(d) <= edge + rule.approach else rule.approach_time
         if not dist[i] <= max(rule.approach, speed * side):
             continue
@@ -428,14 +458,23 @@ def _yield_to_all(c, walkers, ref, ego_width, rule, window, everywhere) -> tuple
             if dist[i] <= rule.approach:
                 out.append(p.track.key)  # waiting at the kerb
             continue
-        pt = Point(px[i], py[i])
-        near_pt = poly.exterior.interpolate(poly.exterior.project(pt))
+        if LEGACY3:
+            pt = Point(px[i], py[i])
+            near_pt = poly.exterior.interpolate(poly.exterior.project(pt))
+        else:  # the point made above; the outline's ring taken once
+            ring = poly.exterior
+            near_pt = ring.interpolate(ring.project(pts[i]))
         nx, ny = near_pt.x - px[i], near_pt.y - py[i]
         norm = math.hypot(nx, ny)
         toward = (vx * nx + vy * ny) / norm if norm > 0.0 else 0.0
         if toward > rule.toward_speed and (dist[i] <= rule.approach or dist[i] <= toward * side):
             out.append(p.track.key)
     return tuple(sorted(out))
+
+
+def _interp():
+    """np.interp (`LEGACY3`), or the C function it calls for real values (`spline.interp`)."""
+    return np.interp if LEGACY3 else interp
 
 
 def _kerb_stage(dist: np.ndarray, approach: float) -> int | None:
@@ -566,6 +605,8 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
 
     crossings = request.reference.crossings
     a = rule.approach
+    if not (LEGACY3 or PATHS_LEGACY):
+        return _pin_all_memo(tracks, request, timeout, memory, rule)
     paths = {}  # track index -> (age, h, px, py, path box)
     if crossings:
         for i, tr in enumerate(tracks):
@@ -638,6 +679,120 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
                     kept = dataclasses.replace(
                         tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
                     )
+                break
+            if kept is not None:
+                out.append(kept)
+                continue
+        if tr.cls in (ObjectClass.PEDESTRIAN, ObjectClass.CYCLIST) and request.t - tr.t > timeout:
+            continue
+        out.append(tr)
+    return out
+
+
+_PATHS: dict = {}
+"""`_pin_all_memo`: a walker's path key (`_path_key`) -> (h, px, py, its box), made once."""
+_PINNED: dict = {}
+"""`_pin_all_memo`: id of a track -> (the track, (its kerb stage, its path key), the pinned
+copy)."""
+
+
+def _pin_all_memo(tracks: list, request: PlanRequest, timeout: float, memory: float, rule):
+    """`_pin_all` with each walker's path (its points and box), its distances to a crossing
+    and the stage where it reaches the kerb made once per report (`_PATHS`, `_Outline.kerbs`),
+    and a pinned walker's copy once per track and stage (`_PINNED`): the same numbers, so the
+    same tracks (a track is immutable: an equal copy)."""
+    import dataclasses
+
+    crossings = request.reference.crossings
+    a = rule.approach
+    paths = {}  # track index -> (age, path key, h, px, py, path box)
+    if crossings:
+        if len(_PATHS) > PATH_CACHE:
+            _PATHS.clear()
+        for i, tr in enumerate(tracks):
+            age = request.t - tr.t
+            if tr.cls is not ObjectClass.PEDESTRIAN or not age > 0.0:
+                continue
+            speed = math.hypot(tr.vx, tr.vy)
+            if speed < rule.toward_speed:
+                continue  # `_kerb`: not walking towards a crossing
+            n = max(int(math.ceil(memory * speed / 0.2)), 1)
+            key = _path_key(tr, memory, n)
+            got = _PATHS.get(key)
+            if got is None:
+                h = _times(memory, n)
+                px, py = tr.x + tr.vx * h, tr.y + tr.vy * h
+                # h rises from 0: x + vx h is monotone (rounding is), its extremes are its ends
+                xa, xb, ya, yb = float(px[0]), float(px[-1]), float(py[0]), float(py[-1])
+                got = _PATHS[key] = (
+                    h,
+                    px,
+                    py,
+                    (min(xa, xb), max(xa, xb), min(ya, yb), max(ya, yb)),
+                )
+            paths[i] = (age, key) + got
+    kerb = {}  # (track index, crossing index) -> (distances, kerb stage)
+    for j, c in enumerate(crossings):
+        if not paths:
+            break
+        ol = _outline(c)
+        x0, x1, y0, y1 = ol.box
+        near = [
+            i
+            for i, (_, _, _, _, _, (p0, p1, q0, q1)) in paths.items()
+            if not (max(p0, x0 - a) > min(p1, x1 + a) or max(q0, y0 - a) > min(q1, y1 + a))
+        ]
+        if not near:
+            continue
+        todo = []
+        for i in near:
+            got = ol.kerbs.get(paths[i][1])
+            if got is None or got[2] != a:
+                todo.append(i)
+            else:
+                kerb[i, j] = got
+        if len(ol.kerbs) > PATH_CACHE:
+            ol.kerbs.clear()
+        if todo:
+            got = shapely.distance(
+                ol.poly,
+                shapely.points(
+                    np.concatenate([paths[i][3] for i in todo]),
+                    np.concatenate([paths[i][4] for i in todo]),
+                ),
+            )
+            m0 = 0
+            for i in todo:
+                m = paths[i][2].size
+                dj = got[m0 : m0 + m]
+                dj.flags.writeable = False
+                m0 += m
+                k = None if dj[0] <= a else _kerb_stage(dj, a)
+                kerb[i, j] = ol.kerbs[paths[i][1]] = (dj, k, a)
+    if len(_PINNED) > PATH_CACHE:
+        _PINNED.clear()
+    out = []
+    for i, tr in enumerate(tracks):
+        if i in paths:
+            age, key, h, px, py, _ = paths[i]
+            kept = None
+            for j in range(len(crossings)):
+                got = kerb.get((i, j))
+                if got is None or got[0][0] <= rule.approach:
+                    continue  # never near its box; or already at or on it (seen as reported)
+                k = got[1]
+                if k is None:
+                    continue
+                if age < h[k]:
+                    kept = tr  # still walking up to it
+                else:
+                    pin = _PINNED.get(id(tr))
+                    if pin is None or pin[0] is not tr or pin[1] != (k, key):
+                        new = dataclasses.replace(
+                            tr, x=float(px[k]), y=float(py[k]), vx=0.0, vy=0.0, t=tr.t + float(h[k])
+                        )
+                        pin = _PINNED[id(tr)] = (tr, (k, key), new)  # tr kept: id not reused
+                    kept = pin[2]
                 break
             if kept is not None:
                 out.append(kept)
