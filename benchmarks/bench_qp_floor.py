@@ -32,17 +32,32 @@ multipliers warm-started whatever their size, the nlpsol called with a dict) dri
 closed loop, recorded and replayed by its own solver, and both solvers replay the after loop's
 problems (the same problems).
 
+The wheel's BLASFEO against one built for this CPU (`--blasfeo PREFIX`, opt-in): the casadi
+wheel's BLASFEO is the GENERIC target (portable C kernels); `scripts/build_blasfeo.sh PREFIX`
+builds the same BLASFEO commit for this CPU (AVX2 + FMA kernels), ABI-compatible with the
+wheel's hpipm plugin. The after loop's problems are then replayed by the after solver in child
+processes, alternately with the wheel's library and with LD_LIBRARY_PATH=PREFIX/lib (which the
+plugin's RUNPATH $ORIGIN does not override), `--ab-rounds` rounds in alternating order, each
+child `--repeats` solves a problem, the fastest of all kept. Printed per library: the loaded
+libblasfeo / libhpipm (read from the child's /proc/self/maps, checked), the solve and QP figures
+as above, the ratios, and whether the solutions are bit for bit the same (FMA rounds once where
+the generic kernels round twice: close, not identical, is the expected outcome).
+
 `--quick`: 1 variant x 4 s, 1 repeat. Usage:
 
-    python benchmarks/bench_qp_floor.py [--variants 3] [--drive-time 6] [--repeats 3] [--cores 2] [--planners 5] [--no-baseline] [--quick] [--json FILE]
+    python benchmarks/bench_qp_floor.py [--variants 3] [--drive-time 6] [--repeats 3] [--cores 2] [--planners 5] [--no-baseline] [--blasfeo PREFIX] [--ab-rounds 2] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import pickle
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from bench_ca_mpc import URBAN, _Recorder, closed_loop
@@ -51,6 +66,7 @@ from verdict import Verdicts, add_arguments
 from cosim.features.vru.variants import zebra_variants
 from planners.ca_mpc import problem
 from planners.ca_mpc.planner import CaMpcPlanner
+from planners.ca_mpc.problem import LocalSolver
 from planners.ca_mpc.settings import CaMpcSettings
 
 PIECES = ("QP", "nlp_jac_fg", "nlp_hess_l", "nlp_fg", "linesearch")
@@ -74,9 +90,10 @@ class _TimedNlp:
         return out, st
 
 
-def replay(solver, problems, repeats: int) -> list[dict]:
+def replay(solver, problems, repeats: int, results: list | None = None) -> list[dict]:
     """Every recorded problem solved `repeats` times by `solver` (a `LocalSolver`); per problem
-    the smallest of each figure over the repeats, and whether it was a retry."""
+    the smallest of each figure over the repeats, and whether it was a retry. With `results`
+    (a list): per problem the last repeat's (w, lam_g, status) appended to it."""
     timed = _TimedNlp(solver._call)
     solver._call = timed
     out = []
@@ -85,9 +102,11 @@ def replay(solver, problems, repeats: int) -> list[dict]:
             runs = []
             for _ in range(repeats):
                 n = len(timed.calls)
-                solver.solve(*args)
+                res = solver.solve(*args)
                 assert len(timed.calls) == n + 1, "one nlpsol call per LocalSolver.solve"
                 runs.append(timed.calls[-1])
+            if results is not None:
+                results.append((np.asarray(res.w).copy(), np.asarray(res.lam_g).copy(), res.status))
             best = {k: min(r[k] for r in runs) for k in runs[0]}
             best["retry"] = retry
             out.append(best)
@@ -177,6 +196,209 @@ def _before_after(runs: dict, repeats: int) -> None:
         )
 
 
+LIBS = ("libblasfeo", "libhpipm")
+"""The shared libraries of casadi's hpipm plugin that `--blasfeo` swaps (libhpipm only when
+PREFIX/lib has one)."""
+
+
+class LibraryError(RuntimeError):
+    """The `--blasfeo` comparison cannot be made (no library, or a child loaded another one)."""
+
+
+def mapped(names=LIBS) -> dict[str, list[str]]:
+    """The files (resolved) of this process's loaded shared libraries whose names start with one
+    of `names` + ".", from /proc/self/maps."""
+    found: dict[str, set] = {n: set() for n in names}
+    with open("/proc/self/maps") as f:
+        for line in f:
+            parts = line.split()
+            if len(parts) < 6:
+                continue
+            base = os.path.basename(parts[5])
+            for n in names:
+                if base.startswith(n + "."):
+                    found[n].add(os.path.realpath(parts[5]))
+    return {n: sorted(v) for n, v in found.items()}
+
+
+def _child(job_file: str, out_file: str) -> None:
+    """A child of `compare_libraries`: the job's problems replayed by a new after solver (the
+    libraries this process loaded, whatever LD_LIBRARY_PATH chose); its figures, solutions and
+    loaded libraries pickled to `out_file`."""
+    with open(job_file, "rb") as f:
+        job = pickle.load(f)
+    load0 = os.getloadavg()[0]
+    solver = LocalSolver(job["cfg"])
+    results: list = []
+    c0 = time.process_time()
+    per = replay(solver, job["problems"], job["repeats"], results)
+    cpu = time.process_time() - c0
+    out = {"per": per, "results": results, "maps": mapped(), "cpu": cpu}
+    out["load"] = (load0, os.getloadavg()[0])
+    with open(out_file, "wb") as f:
+        pickle.dump(out, f)
+
+
+def library_env(prefix: str | None) -> dict[str, str]:
+    """The environment of a child: the parent's, with PREFIX/lib first on LD_LIBRARY_PATH (a
+    built BLASFEO) or, for None, with no LD_LIBRARY_PATH entry holding a libblasfeo (the
+    wheel's own, found through the plugin's RUNPATH)."""
+    env = dict(os.environ)
+    old = [d for d in env.get("LD_LIBRARY_PATH", "").split(":") if d]
+    if prefix is None:
+        keep = [d for d in old if not any(Path(d).glob("libblasfeo.so*"))]
+    else:
+        keep = [str(Path(prefix, "lib").resolve())] + old
+    if keep:
+        env["LD_LIBRARY_PATH"] = ":".join(keep)
+    else:
+        env.pop("LD_LIBRARY_PATH", None)
+    return env
+
+
+def compare_libraries(cfg, problems, prefix: str, repeats: int, rounds: int) -> dict:
+    """The `problems` replayed by a new after solver in child processes, with the wheel's
+    BLASFEO ("wheel") and with PREFIX/lib's ("built"), `rounds` rounds in alternating order;
+    per library the per-solve figures (the fastest over the rounds), the solutions of its first
+    round, every round's loaded libraries, loads and CPU; whether each library's rounds gave the
+    same solutions. Raises `LibraryError` when PREFIX has no libblasfeo.so.0 or a child did not
+    load the intended one."""
+    lib = Path(prefix, "lib").resolve()
+    if not (lib / "libblasfeo.so.0").exists():
+        raise LibraryError(f"{lib / 'libblasfeo.so.0'} not found (scripts/build_blasfeo.sh)")
+    swapped = [n for n in LIBS if any(lib.glob(n + ".so*"))]
+    names = {"wheel": None, "built": prefix}
+    runs: dict[str, list] = {n: [] for n in names}
+    here = str(Path(__file__).resolve().parent)
+    code = f"import sys; sys.path.insert(0, {here!r}); import bench_qp_floor as b; b._child(*sys.argv[1:3])"
+    with tempfile.TemporaryDirectory(prefix="bench_qp_floor_") as tmp:
+        job = Path(tmp, "job.pkl")
+        with open(job, "wb") as f:
+            pickle.dump({"cfg": cfg, "problems": problems, "repeats": repeats}, f)
+        for r in range(rounds):
+            for name in names if r % 2 == 0 else reversed(list(names)):
+                out = Path(tmp, f"{name}{r}.pkl")
+                subprocess.run(
+                    [sys.executable, "-c", code, str(job), str(out)],
+                    env=library_env(names[name]),
+                    check=True,
+                )
+                with open(out, "rb") as f:
+                    got = pickle.load(f)
+                for n in LIBS:
+                    files = got["maps"][n]
+                    want_built = name == "built" and n in swapped
+                    ok = len(files) == 1 and (Path(files[0]).parent == lib) == want_built
+                    if n == "libblasfeo" and not ok or n in swapped and not ok:
+                        raise LibraryError(f"the {name} child loaded {n} {files}")
+                runs[name].append(got)
+    out = {}
+    for name, rs in runs.items():
+        per = [
+            {
+                k: (min(r["per"][i][k] for r in rs) if k != "retry" else rs[0]["per"][i][k])
+                for k in rs[0]["per"][i]
+            }
+            for i in range(len(problems))
+        ]
+        same_rounds = all(
+            _identical(rs[0]["results"][i], r["results"][i])
+            for r in rs[1:]
+            for i in range(len(problems))
+        )
+        out[name] = {
+            "per": per,
+            "results": rs[0]["results"],
+            "maps": [r["maps"] for r in rs],
+            "loads": [r["load"] for r in rs],
+            "cpu": [r["cpu"] for r in rs],
+            "same_rounds": same_rounds,
+        }
+    return out
+
+
+def _identical(a, b) -> bool:
+    """Two replay results (w, lam_g, status) bit for bit equal."""
+    return a[2] == b[2] and all(x.tobytes() == y.tobytes() for x, y in zip(a[:2], b[:2]))
+
+
+def closeness(a: list, b: list) -> dict:
+    """Two libraries' replay results of the same problems: how many bit for bit identical, the
+    largest |dw| (median over the problems and the largest), how many statuses differ."""
+    same = sum(_identical(x, y) for x, y in zip(a, b))
+    dw = np.array(
+        [np.max(np.abs(x[0] - y[0])) if x[0].shape == y[0].shape else np.inf for x, y in zip(a, b)]
+    )
+    dl = np.array(
+        [np.max(np.abs(x[1] - y[1])) if x[1].shape == y[1].shape else np.inf for x, y in zip(a, b)]
+    )
+    return {
+        "identical": same,
+        "n": len(a),
+        "dw_median": float(np.median(dw)),
+        "dw_p90": float(np.percentile(dw, 90)),
+        "dw_max": float(np.max(dw)),
+        "dlam_max": float(np.max(dl)),
+        "status_differs": sum(x[2] != y[2] for x, y in zip(a, b)),
+    }
+
+
+def _libraries(cfg, problems, args, v) -> None:
+    """`--blasfeo`: the wheel's BLASFEO against the built one, on the after loop's problems."""
+    info = Path(args.blasfeo, "BUILD_INFO")
+    built = (
+        ", ".join(ln for ln in info.read_text().split() if ln.startswith(("blasfeo_t", "hpipm_c")))
+        if info.exists()
+        else "no BUILD_INFO"
+    )
+    load0 = os.getloadavg()
+    res = compare_libraries(cfg, problems, args.blasfeo, args.repeats, args.ab_rounds)
+    load1 = os.getloadavg()
+    print(
+        f"\nBLASFEO, the wheel's against {args.blasfeo} ({built}): the after loop's "
+        f"{len(problems)} problems replayed by the after solver in child processes, "
+        f"{args.ab_rounds} rounds in alternating order, {args.repeats} solves a problem in each, "
+        f"the fastest kept (CPU time); load average {load0[0]:.2f} before, {load1[0]:.2f} after"
+    )
+    figs = {}
+    for name in ("wheel", "built"):
+        r = res[name]
+        cyc = cycles(r["per"], problems)
+        figs[name] = (cyc, r["per"])
+        libs = "; ".join(f"{n} {', '.join(f)}" for n, f in r["maps"][0].items())
+        print(f"  {name:<5} ({libs})")
+        print(
+            f"        {_summary(cyc, r['per'])}; CPU per round "
+            + ", ".join(f"{c:.1f}" for c in r["cpu"])
+            + " s; its rounds gave "
+            + ("the same solutions" if r["same_rounds"] else "DIFFERENT solutions")
+        )
+    cw, cb = figs["wheel"][0], figs["built"][0]
+
+    def ratio(key, q):
+        return np.percentile(cb[key], q) / np.percentile(cw[key], q)
+
+    per_qp = {
+        n: np.median([r["QP"] / r["n_QP"] for r in p if r["n_QP"] > 0])
+        for n, (_, p) in figs.items()
+    }
+    print(
+        f"  built / wheel: solve median {ratio('cpu', 50):.2f}x p99 {ratio('cpu', 99):.2f}x; "
+        f"QPs median {ratio('QP', 50):.2f}x p99 {ratio('QP', 99):.2f}x; one QP median "
+        f"{per_qp['built'] / per_qp['wheel']:.2f}x; QPs a cycle {cw['n_QP'].mean():.2f} -> "
+        f"{cb['n_QP'].mean():.2f}"
+    )
+    c = closeness(res["wheel"]["results"], res["built"]["results"])
+    print(
+        f"  solutions: bit for bit identical in {c['identical']} of {c['n']} solves; max |dw| "
+        f"median {c['dw_median']:.1e} p90 {c['dw_p90']:.1e} max {c['dw_max']:.1e}; max |dlam_g| "
+        f"{c['dlam_max']:.1e}; statuses differ in {c['status_differs']}"
+    )
+    bp, qp = med_p99(cb["cpu"])[1], med_p99(cb["QP"])[1]
+    v.check("EXP1 CA-MPC solver (CPU, replayed) p99, built BLASFEO", "<= 10 ms", bp, "ms", bp <= 10)
+    v.check("EXP1 CA-MPC QPs alone p99, built BLASFEO", "<= 10 ms", qp, "ms", qp <= 10)
+
+
 def floor(jobs: np.ndarray, cores: int) -> np.ndarray:
     """Per row of `jobs` (a cycle's solves' CPU times): max(sum / cores, largest)."""
     return np.maximum(jobs.sum(axis=1) / cores, jobs.max(axis=1))
@@ -199,6 +421,14 @@ def main(argv=None) -> int:
         action="store_false",
         help="skip the code before issue 22's QP work (by default both run, the same run)",
     )
+    ap.add_argument(
+        "--blasfeo",
+        default=None,
+        metavar="PREFIX",
+        help="also compare the wheel's BLASFEO with PREFIX/lib's (scripts/build_blasfeo.sh), "
+        "in child processes on the after loop's problems",
+    )
+    ap.add_argument("--ab-rounds", type=int, default=2, help="--blasfeo: child rounds per library")
     add_arguments(ap)
     args = ap.parse_args(argv)
     if args.quick:
@@ -314,6 +544,11 @@ def main(argv=None) -> int:
         "ms",
         bounds["QP"][1] <= 30,
     )
+    if args.blasfeo:
+        try:
+            _libraries(cfg, problems, args, v)
+        except LibraryError as exc:
+            v.unreached("BLASFEO comparison", "--blasfeo", str(exc))
     return v.finish(args.json)
 
 
