@@ -12,15 +12,19 @@
 # with casadi's blasfeo_alloc_guard.patch and casadi's flags (Release, -std=c99
 # -Wno-implicit-function-declaration -Wno-incompatible-pointer-types, shared), EXT_DEP on (the
 # wheel's library exports the EXT_DEP print functions) and LA=HIGH_PERFORMANCE (the wheel's:
-# panel-major lib4). TARGET=GENERIC, X64_INTEL_HASWELL and X64_AMD_BULLDOZER all use a
+# panel-major lib4). TARGET=GENERIC, X64_INTEL_HASWELL and X64_INTEL_SANDY_BRIDGE all use a
 # panel size of 4 (D_PS 4, D_PLD 4, 64-byte cache line), so the matrices' memory layout and
 # sizes, which hpipm computes through BLASFEO's own functions and macros, are the same.
+# Measured on the EXP1 CA-MPC QPs (bench_qp_floor --blasfeo, 184 problems): HASWELL and
+# SANDY_BRIDGE give the wheel's solutions up to rounding (the same statuses); X64_AMD_BULLDOZER
+# (also panel size 4) gave other solutions (26 of 184 statuses differ, |dw| median 1.6) and is
+# refused; X64_INTEL_SKYLAKE_X (panel size 8) is not layout-compatible.
 #
 # Usage:
 #   scripts/build_blasfeo.sh PREFIX [--target X64_INTEL_HASWELL] [--hpipm] [--jobs 2]
 #       [--blasfeo-src GIT_URL_OR_DIR] [--hpipm-src GIT_URL_OR_DIR] [--work DIR]
-#   --target      BLASFEO TARGET (X64_INTEL_HASWELL: AVX2 + FMA, also AMD Zen; X64_AMD_BULLDOZER:
-#                 AVX + FMA; GENERIC: the wheel's, as a control)
+#   --target      BLASFEO TARGET (X64_INTEL_HASWELL: AVX2 + FMA, also AMD Zen; X64_INTEL_SANDY_BRIDGE:
+#                 AVX; GENERIC: the wheel's, as a control)
 #   --hpipm       also build HPIPM (TARGET=AVX, as the wheel's) against this BLASFEO
 #   --*-src       a git URL or a local clone / mirror (default: github)
 #   --work        where the sources and build trees go (default PREFIX/.build)
@@ -53,10 +57,10 @@ while [ $# -gt 0 ]; do
 done
 case $TARGET in
 X64_INTEL_HASWELL) FLAGS_NEEDED="avx2 fma" ;;
-X64_AMD_BULLDOZER) FLAGS_NEEDED="avx fma" ;;
 X64_INTEL_SANDY_BRIDGE) FLAGS_NEEDED="avx" ;;
 GENERIC) FLAGS_NEEDED="" ;;
-*) die "unsupported --target $TARGET (X64_INTEL_HASWELL, X64_AMD_BULLDOZER, X64_INTEL_SANDY_BRIDGE, GENERIC)" ;;
+X64_AMD_BULLDOZER) die "--target X64_AMD_BULLDOZER gave wrong hpipm solutions on the EXP1 QPs (see the header)" ;;
+*) die "unsupported --target $TARGET (X64_INTEL_HASWELL, X64_INTEL_SANDY_BRIDGE, GENERIC)" ;;
 esac
 for f in $FLAGS_NEEDED; do
     grep -q -w "$f" /proc/cpuinfo || die "this CPU lacks $f, needed by TARGET=$TARGET"

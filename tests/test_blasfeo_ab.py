@@ -132,13 +132,14 @@ def test_closeness_counts_differences():
 
 
 def test_the_build_script_refuses_what_it_cannot_build(tmp_path):
-    """Syntax, a missing PREFIX, an unknown argument, an unsupported TARGET: exit 2 with one
-    line, nothing built."""
+    """Syntax, a missing PREFIX, an unknown argument, an unsupported TARGET, the TARGET measured
+    to give wrong solutions (X64_AMD_BULLDOZER): exit 2 with one line, nothing built."""
     assert subprocess.run(["bash", "-n", str(SCRIPT)]).returncode == 0
     for argv, msg in (
         ([], "usage"),
         ([str(tmp_path / "p"), "--nope"], "unknown argument --nope"),
         ([str(tmp_path / "p"), "--target", "ARMV8A_APPLE_M1"], "unsupported --target"),
+        ([str(tmp_path / "p"), "--target", "X64_AMD_BULLDOZER"], "wrong hpipm solutions"),
     ):
         r = subprocess.run(["bash", str(SCRIPT), *argv], capture_output=True, text=True)
         assert r.returncode == 2 and msg in r.stderr, (argv, r.stderr)
