@@ -153,3 +153,4 @@ cflags=$CFLAGS_CASADI
 gcc=$(gcc -dumpfullversion)
 EOF
 echo "done: LD_LIBRARY_PATH=$PREFIX/lib makes casadi's hpipm plugin use it"
+echo "check its kernels first: python scripts/check_blasfeo.py $PREFIX"

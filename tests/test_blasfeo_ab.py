@@ -28,6 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_qp_floor as bq  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "scripts"))
+import check_blasfeo  # noqa: E402
+
 WHEEL = Path(casadi.__file__).resolve().parent
 SCRIPT = ROOT / "scripts" / "build_blasfeo.sh"
 
@@ -146,6 +149,21 @@ def test_the_build_script_refuses_what_it_cannot_build(tmp_path):
     assert not (tmp_path / "p").exists()
 
 
+def test_the_kernel_check_of_a_copy_of_the_wheels_library(tmp_path):
+    """scripts/check_blasfeo.py on a copy of the wheel's libblasfeo (its own ctypes handle):
+    every routine errs exactly as the wheel's does, and the numpy references are right (the
+    products, the Cholesky factorisations and the solves within 1e-12 on the wheel's)."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    shutil.copy(WHEEL / "libblasfeo.so.0", lib / "libblasfeo.so.0")
+    res = check_blasfeo.compare(lib / "libblasfeo.so.0")
+    assert set(res) == set(check_blasfeo.ROUTINES)
+    for name, r in res.items():
+        assert r["built"] == r["wheel"], name
+    for name in ("dgemm_nt", "dgemm_nn", "dsyrk_dpotrf_ln_mn", "dpotrf_l_mn", "dtrsm_rltn"):
+        assert res[name]["wheel"][0] < 1e-12, (name, res[name]["wheel"])
+
+
 @pytest.mark.slow
 def test_a_built_library_is_loaded_and_close_to_the_wheels(cfg, problems):
     """With BLASFEO_PREFIX (a `scripts/build_blasfeo.sh` build): the children load PREFIX's
@@ -160,3 +178,4 @@ def test_a_built_library_is_loaded_and_close_to_the_wheels(cfg, problems):
     c = bq.closeness(res["wheel"]["results"], res["built"]["results"])
     assert c["status_differs"] == 0
     assert c["dw_max"] < 1e-6, c
+    assert check_blasfeo.main([prefix]) == 0  # right at the shapes hpipm calls
