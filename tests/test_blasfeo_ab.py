@@ -2,9 +2,10 @@
 `scripts/build_blasfeo.sh`): the wheel's library is the one loaded by default; a child started
 with PREFIX/lib on LD_LIBRARY_PATH loads PREFIX's (the plugin's RUNPATH does not override it),
 which the comparison checks in every child; the same library gives the same solutions bit for
-bit; the build script refuses what it cannot build. With `BLASFEO_PREFIX` set to a build of
-`scripts/build_blasfeo.sh`, the built library is loaded and its solutions are close to the
-wheel's (slow)."""
+bit; the build script refuses what it cannot build. A build itself (it needs BLASFEO's source,
+which CI cannot fetch) is checked where it is made: `scripts/check_blasfeo.py PREFIX` (the
+kernels hpipm calls, against numpy) and `bench_qp_floor.py --blasfeo PREFIX` (the library each
+child loaded, the statuses and the solutions' closeness)."""
 
 from __future__ import annotations
 
@@ -162,20 +163,3 @@ def test_the_kernel_check_of_a_copy_of_the_wheels_library(tmp_path):
         assert r["built"] == r["wheel"], name
     for name in ("dgemm_nt", "dgemm_nn", "dsyrk_dpotrf_ln_mn", "dpotrf_l_mn", "dtrsm_rltn"):
         assert res[name]["wheel"][0] < 1e-12, (name, res[name]["wheel"])
-
-
-@pytest.mark.slow
-def test_a_built_library_is_loaded_and_close_to_the_wheels(cfg, problems):
-    """With BLASFEO_PREFIX (a `scripts/build_blasfeo.sh` build): the children load PREFIX's
-    library, and its solutions are close to the wheel's (FMA rounds differently: bit for bit
-    identity is not expected), with the same statuses."""
-    prefix = os.environ.get("BLASFEO_PREFIX")
-    if not prefix:
-        pytest.skip("BLASFEO_PREFIX not set (scripts/build_blasfeo.sh PREFIX builds one)")
-    res = bq.compare_libraries(cfg, problems, prefix, repeats=1, rounds=1)
-    lib = Path(prefix, "lib").resolve()
-    assert [Path(f).parent for f in res["built"]["maps"][0]["libblasfeo"]] == [lib]
-    c = bq.closeness(res["wheel"]["results"], res["built"]["results"])
-    assert c["status_differs"] == 0
-    assert c["dw_max"] < 1e-6, c
-    assert check_blasfeo.main([prefix]) == 0  # right at the shapes hpipm calls
