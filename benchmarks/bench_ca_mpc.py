@@ -318,6 +318,25 @@ def default_solver_name() -> str:
     return d.solver + (f":{d.sqp_iters}" if d.solver == "sqp-hpipm" else "")
 
 
+def _round_pair(scenarios, name: str, which: str, modules, commit: str):
+    """One round's paired run outside the solver: the shipped planner against itself with the
+    round's `LEGACY` switches (`modules`, main `commit`'s code), printed; returns the record, the
+    "after" planner and `_print_pair`'s figures."""
+    after = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+    before = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
+    rec = paired_loop(after, before, scenarios, modules)
+    same = rec["same"]
+    print(
+        f"\none local planner ({name}), before / after issue 22's {which} round "
+        f"outside the solver, paired (before = the shipped planner with the LEGACY "
+        f"switches of {', '.join(_label(m) for m in modules)}: "
+        f"main {commit}'s code); load average {os.getloadavg()[0]:.1f}; identical "
+        f"trajectories in {sum(same)} of {len(same)} cycles; collisions "
+        f"{rec['collisions']}, failed cycles {rec['failed']}:"
+    )
+    return rec, after, _print_pair(rec, before, after)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", type=int, default=3)
@@ -458,37 +477,15 @@ def main(argv=None) -> int:
         print(f"  outside the solver: {ob:.2f} -> {oa:.2f} ms a cycle (mean CPU time)")
         _print_slowest(rec["after"]["cpu"], after)
         if args.baseline_round2:
-            after2 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
-            before2 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
-            rec2 = paired_loop(after2, before2, scenarios, ROUND2_MODULES)
-            same2 = rec2["same"]
-            print(
-                f"\none local planner ({default_name}), before / after issue 22's second round "
-                f"outside the solver, paired (before = the shipped planner with the LEGACY "
-                f"switches of {', '.join(_label(m) for m in ROUND2_MODULES)}: "
-                f"main e6d6111's code); load average {os.getloadavg()[0]:.1f}; identical "
-                f"trajectories in {sum(same2)} of {len(same2)} cycles; collisions "
-                f"{rec2['collisions']}, failed cycles {rec2['failed']}:"
-            )
-            figs2 = _print_pair(rec2, before2, after2)
+            rec2, _, figs2 = _round_pair(scenarios, default_name, "second", ROUND2_MODULES,
+                                         "e6d6111")  # fmt: skip
             print(
                 f"  outside the solver: {figs2['before'][4]:.2f} -> {figs2['after'][4]:.2f} ms "
                 "a cycle (mean CPU time)"
             )
         if args.baseline_round3:
-            after3 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
-            before3 = CaMpcPlanner(CaMpcSettings(v_ref_from_target=URBAN))
-            rec3 = paired_loop(after3, before3, scenarios, ROUND3_MODULES)
-            same3 = rec3["same"]
-            print(
-                f"\none local planner ({default_name}), before / after issue 22's third round "
-                f"outside the solver, paired (before = the shipped planner with the LEGACY "
-                f"switches of {', '.join(_label(m) for m in ROUND3_MODULES)}: "
-                f"main b79744f's code); load average {os.getloadavg()[0]:.1f}; identical "
-                f"trajectories in {sum(same3)} of {len(same3)} cycles; collisions "
-                f"{rec3['collisions']}, failed cycles {rec3['failed']}:"
-            )
-            figs3 = _print_pair(rec3, before3, after3)
+            rec3, after3, figs3 = _round_pair(scenarios, default_name, "third", ROUND3_MODULES,
+                                              "b79744f")  # fmt: skip
             (b_cm, _, b_sm, _, b_o), (a_cm, _, a_sm, _, a_o) = figs3["before"], figs3["after"]
             print(
                 f"  outside the solver: {b_o:.2f} -> {a_o:.2f} ms a cycle (mean CPU time); "

@@ -168,3 +168,16 @@ def assert_same_plans(got, want) -> None:
         for name in ("t", "x", "y", "heading", "speed", "accel", "curvature"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
         assert np.array_equal(a.controls["steer"], b.controls["steer"]) and a.status == b.status
+
+
+def legacy_and_fast(switches, fn) -> tuple:
+    """(fn() with the `LEGACY` paths of `switches` (a round's `planners.ca_mpc.switches`
+    tuple), fn() with the fast ones); the switches are off again afterwards."""
+    for m in switches:
+        m.LEGACY = True
+    try:
+        old = fn()
+    finally:
+        for m in switches:
+            m.LEGACY = False
+    return old, fn()

@@ -17,6 +17,7 @@ from exp1_helpers import (
     assert_same_plans,
     closed_loop,
     ego_state,
+    legacy_and_fast,
     replan_with_switches,
     request,
 )
@@ -31,14 +32,7 @@ from v2x.plan import Crossing, ObjectClass
 
 def _both(fn):
     """(fn() with the legacy paths, fn() with the fast ones)."""
-    for m in ROUND2:
-        m.LEGACY = True
-    try:
-        old = fn()
-    finally:
-        for m in ROUND2:
-            m.LEGACY = False
-    return old, fn()
+    return legacy_and_fast(ROUND2, fn)
 
 
 @pytest.mark.parametrize("seed", range(4))

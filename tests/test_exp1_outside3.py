@@ -15,6 +15,7 @@ from exp1_helpers import (
     closed_loop,
     cpm,
     ego_state,
+    legacy_and_fast,
     replan_with_switches,
     request,
 )
@@ -32,14 +33,7 @@ from v2x.plan import Crossing, ObjectClass
 
 def _both(fn):
     """(fn() with the third round's legacy paths, fn() with the fast ones)."""
-    for m in ROUND3:
-        m.LEGACY = True
-    try:
-        old = fn()
-    finally:
-        for m in ROUND3:
-            m.LEGACY = False
-    return old, fn()
+    return legacy_and_fast(ROUND3, fn)
 
 
 def _same(a, b) -> bool:
