@@ -149,7 +149,7 @@ def dask_batches(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("dask")
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0"
     ) as cluster:
         ex = DaskCluster(cluster.scheduler_address)
         try:

@@ -112,7 +112,7 @@ def _executor(cache, kind: str):
                 threads_per_worker=1,
                 processes=True,
                 host="127.0.0.1",
-                dashboard_address=None,
+                dashboard_address=":0",
             )
             cache["_dask"] = (cluster, DaskCluster(cluster.scheduler_address))
         return cache["_dask"][1]

@@ -20,7 +20,7 @@ def test_search_on_a_dask_cluster_matches_the_local_pool(tmp_path, capsys):
     local, dask = tmp_path / "local", tmp_path / "dask"
     assert cli.main([*ARGS, "--jobs", "2", "--out", str(local)]) == 0
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0"
     ) as cluster:
         code = cli.main(
             [
