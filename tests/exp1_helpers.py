@@ -3,12 +3,13 @@ V2X deliveries of CPM objects, and a perfect-tracking closed loop."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from v2x.messages import Cpm, Delivery, PerceivedObject, StationType
-from v2x.plan import EgoState, PlanRequest, ReferenceWindow
+from v2x.plan import Crossing, EgoState, ObjectClass, PlanRequest, ReferenceWindow
 
 RSU = 900
 
@@ -181,3 +182,28 @@ def legacy_and_fast(switches, fn) -> tuple:
         for m in switches:
             m.LEGACY = False
     return old, fn()
+
+
+def lost_walkers_near_two_crossings(seed: int) -> tuple:
+    """(reference, tracks): `arc_reference` with two crossings (s 30-34 and 60-64 m) and 20
+    seeded walkers' reports of ages 0-4 s on the pavements beside them, walking anywhere."""
+    from planners.ca_mpc.predict import Track
+
+    rng = np.random.default_rng(seed)
+    crossings = tuple(
+        Crossing(
+            s_in=s0,
+            s_out=s0 + 4.0,
+            x=np.array([s0, s0 + 4.0, s0 + 4.0, s0]),
+            y=np.array([-6.0, -6.0, 6.0, 6.0]),
+        )
+        for s0 in (30.0, 60.0)
+    )
+    ref = dataclasses.replace(arc_reference(None), crossings=crossings)
+    tracks = []
+    for i in range(20):
+        x, y = rng.uniform(20.0, 70.0), rng.choice([-1, 1]) * rng.uniform(6.5, 12.0)
+        v = rng.normal(size=2) * 1.3
+        tracks.append(Track(("cpm", 1, i), ObjectClass.PEDESTRIAN, -rng.uniform(0, 4), x, y,
+                            *v, 0.3, 0.6, (0.04, 0.0, 0.04)))  # fmt: skip
+    return ref, tracks

@@ -18,6 +18,7 @@ from exp1_helpers import (
     closed_loop,
     ego_state,
     legacy_and_fast,
+    lost_walkers_near_two_crossings,
     replan_with_switches,
     request,
 )
@@ -189,23 +190,7 @@ def test_projections_hermite_and_split_without_wrappers_are_the_same(seed):
 def test_lost_walkers_paths_kept_per_report_pin_the_same(seed):
     """Walkers near two crossings, reports of several ages, asked again and again (the paths'
     distances from the memo): the same tracks as measuring every path every time."""
-    rng = np.random.default_rng(seed)
-    crossings = tuple(
-        Crossing(
-            s_in=s0,
-            s_out=s0 + 4.0,
-            x=np.array([s0, s0 + 4.0, s0 + 4.0, s0]),
-            y=np.array([-6.0, -6.0, 6.0, 6.0]),
-        )
-        for s0 in (30.0, 60.0)
-    )
-    ref = dataclasses.replace(arc_reference(None), crossings=crossings)
-    tracks = []
-    for i in range(20):
-        x, y = rng.uniform(20.0, 70.0), rng.choice([-1, 1]) * rng.uniform(6.5, 12.0)
-        v = rng.normal(size=2) * 1.3
-        tracks.append(Track(("cpm", 1, i), ObjectClass.PEDESTRIAN, -rng.uniform(0, 4), x, y,
-                            *v, 0.3, 0.6, (0.04, 0.0, 0.04)))  # fmt: skip
+    ref, tracks = lost_walkers_near_two_crossings(seed)
     rule = zebra.ZebraRule()
     kept = 0
     for t in (0.0, 0.5, 1.0, 2.5, 0.5):

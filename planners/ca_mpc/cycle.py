@@ -361,26 +361,28 @@ def _radii_now(x_init: np.ndarray, discs: VehicleDiscs, preds, kfac: float) -> l
     (predictions, discs) arrays: element by element the same numbers)."""
     mu0 = np.array([pr.mu[0] for pr in preds])
     s0 = np.array([pr.sigma[0] for pr in preds])
+    gaps = _disc_gaps(x_init, discs, mu0, s0, kfac)
+    return [float(max(m - 0.05, 0.0)) for m in np.min(gaps, axis=1)]
+
+
+def _disc_gaps(x_init, discs: VehicleDiscs, mu0, s0, kfac: float) -> np.ndarray:
+    """Each prediction's distance (rows: means `mu0` (k, 2), covariances `s0` (k, 3)) from each
+    of the car's discs now, less its chance back-off along that direction [m]."""
     cx = (x_init[0] + discs.offsets * math.cos(x_init[2]))[None, :] - mu0[:, 0:1]
     cy = (x_init[1] + discs.offsets * math.sin(x_init[2]))[None, :] - mu0[:, 1:2]
     dist = np.hypot(cx, cy)
     ax, ay = cx / np.maximum(dist, 1e-9), cy / np.maximum(dist, 1e-9)
     sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
     back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
-    return [float(max(m - 0.05, 0.0)) for m in np.min(dist - back, axis=1)]
+    return dist - back
 
 
 def _radii_now_of(x_init, discs: VehicleDiscs, mu0, s0, kfac: float) -> np.ndarray:
     """`_radii_now` of the means `mu0` (k, 2) and covariances `s0` (k, 3) now: the same
     expressions (the same numbers), as an array."""
-    cx = (x_init[0] + discs.offsets * math.cos(x_init[2]))[None, :] - mu0[:, 0:1]
-    cy = (x_init[1] + discs.offsets * math.sin(x_init[2]))[None, :] - mu0[:, 1:2]
-    dist = np.hypot(cx, cy)
-    ax, ay = cx / np.maximum(dist, 1e-9), cy / np.maximum(dist, 1e-9)
-    sxx, sxy, syy = s0[:, 0:1], s0[:, 1:2], s0[:, 2:3]
-    back = kfac * np.sqrt(2.0 * (ax * ax * sxx + 2 * ax * ay * sxy + ay * ay * syy))
+    gaps = _disc_gaps(x_init, discs, mu0, s0, kfac)
     # max(m - 0.05, 0.0) of each row's minimum, as floats (a NaN row stays NaN's max)
-    return np.array([max(m - 0.05, 0.0) for m in _min_rows(dist - back).tolist()])
+    return np.array([max(m - 0.05, 0.0) for m in _min_rows(gaps).tolist()])
 
 
 def _min_rows(a: np.ndarray) -> np.ndarray:

@@ -570,23 +570,19 @@ def _path_key(tr, memory: float, n: int) -> tuple:
     return v + tuple(math.copysign(1.0, q) for q in v) + (memory, n)
 
 
+def _point_distances(poly, xs: list, ys: list) -> list:
+    """The distances to `poly` of each path's points (`xs[k]`, `ys[k]`), in one shapely call,
+    split back per path (views of one array)."""
+    got = shapely.distance(poly, shapely.points(np.concatenate(xs), np.concatenate(ys)))
+    return np.split(got, np.cumsum([len(x) for x in xs])[:-1])
+
+
 def _distances(ol: "_Outline", paths: dict, near: list) -> dict:
     """Track index -> its path's points' distances to the outline, in one shapely call."""
     if not near:
         return {}
-    got = shapely.distance(
-        ol.poly,
-        shapely.points(
-            np.concatenate([paths[i][2] for i in near]),
-            np.concatenate([paths[i][3] for i in near]),
-        ),
-    )
-    out, k = {}, 0
-    for i in near:
-        m = paths[i][1].size
-        out[i] = got[k : k + m]
-        k += m
-    return out
+    got = _point_distances(ol.poly, [paths[i][2] for i in near], [paths[i][3] for i in near])
+    return dict(zip(near, got))
 
 
 @lru_cache(maxsize=64)
@@ -649,18 +645,8 @@ def _pin_all(tracks: list, request: PlanRequest, timeout: float, memory: float, 
                 dj.flags.writeable = False
                 dist[i, j] = ol.paths[keys[i]] = dj
             continue
-        got = shapely.distance(
-            ol.poly,
-            shapely.points(
-                np.concatenate([paths[i][2] for i in near]),
-                np.concatenate([paths[i][3] for i in near]),
-            ),
-        )
-        k = 0
-        for i in near:
-            m = paths[i][1].size
-            dist[i, j] = got[k : k + m]
-            k += m
+        for i, dj in _distances(ol, paths, near).items():
+            dist[i, j] = dj
     out = []
     for i, tr in enumerate(tracks):
         if i in paths:
@@ -754,19 +740,11 @@ def _pin_all_memo(tracks: list, request: PlanRequest, timeout: float, memory: fl
         if len(ol.kerbs) > PATH_CACHE:
             ol.kerbs.clear()
         if todo:
-            got = shapely.distance(
-                ol.poly,
-                shapely.points(
-                    np.concatenate([paths[i][3] for i in todo]),
-                    np.concatenate([paths[i][4] for i in todo]),
-                ),
+            got = _point_distances(
+                ol.poly, [paths[i][3] for i in todo], [paths[i][4] for i in todo]
             )
-            m0 = 0
-            for i in todo:
-                m = paths[i][2].size
-                dj = got[m0 : m0 + m]
+            for i, dj in zip(todo, got):
                 dj.flags.writeable = False
-                m0 += m
                 k = None if dj[0] <= a else _kerb_stage(dj, a)
                 kerb[i, j] = ol.kerbs[paths[i][1]] = (dj, k, a)
     if len(_PINNED) > PATH_CACHE:
