@@ -164,10 +164,12 @@ class OccluderIndex:
 @dataclass(frozen=True)
 class RayHeights:
     """The heights along rays of the 2.5-D model: from the sensor at `sensor_z` at the start of
-    every ray to its target point at `target_z[i]` at its end, linear in between [m]."""
+    every ray to its target point at `target_z[i]` at its end, linear in between [m]; and the
+    heights of the snapshot's actors as occluders, `actor_z` [m]."""
 
     sensor_z: float
     target_z: np.ndarray
+    actor_z: np.ndarray
 
     def lowest_over(self, rays: np.ndarray, ray_i: np.ndarray, geoms: np.ndarray) -> np.ndarray:
         """The lowest height of ray `ray_i[k]` where it runs over `geoms[k]` (they intersect) [m].
@@ -260,8 +262,10 @@ def perceive(
     rays = shapely.linestrings(np.stack([starts, points], axis=2).reshape(-1, 2, 2))
     heights = None
     if spec.mount_z is not None:
-        tops = np.concatenate([actor_heights(a), [b.height for b in bollards]])
-        heights = RayHeights(spec.mount_z, np.repeat(VISIBLE_FRACTION * tops[cand], _N_POINTS))
+        actor_z = actor_heights(a)
+        tops = np.concatenate([actor_z, [b.height for b in bollards]])
+        target_z = np.repeat(VISIBLE_FRACTION * tops[cand], _N_POINTS)
+        heights = RayHeights(spec.mount_z, target_z, actor_z)
     blocked = occluders.blocked(rays, heights)
     blocked |= _blocked_by_actors(
         a, rays, np.repeat(cand, _N_POINTS), sx, sy, spec.range, exclude, heights
@@ -371,7 +375,7 @@ def _blocked_by_actors(
     ray_i, rect_j = ray_i[hits], rect_j[hits]
     if heights is not None and ray_i.size:
         low = heights.lowest_over(rays, ray_i, rects[rect_j])
-        ray_i = ray_i[low <= actor_heights(a)[idx[rect_j]]]
+        ray_i = ray_i[low <= heights.actor_z[idx[rect_j]]]
     out[ray_i] = True
     return out
 

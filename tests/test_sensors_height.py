@@ -132,7 +132,7 @@ def test_lowest_over_is_the_minimum_along_the_ray():
         poly = shapely.Point(*rng.uniform(2, 20, 2)).buffer(rng.uniform(0.5, 4.0), quad_segs=8)
         if not shapely.intersects(ray, poly):
             continue
-        h = RayHeights(sensor_z=float(rng.uniform(0.5, 6)), target_z=np.array([rng.uniform(0, 3)]))
+        h = RayHeights(float(rng.uniform(0.5, 6)), np.array([rng.uniform(0, 3)]), np.empty(0))
         (low,) = h.lowest_over(np.array([ray]), np.array([0]), np.array([poly]))
         u = np.linspace(0.0, 1.0, 20001)
         inside = shapely.contains_xy(poly, u * tx, u * ty) | shapely.intersects_xy(
