@@ -128,3 +128,78 @@ def test_relative_position_sides_and_closing_speed(heading):
     # diagonally off the front-left corner: closed on at the speed's share along the diagonal
     corner = relative_position(e, at(2.0 + 0.3, 1.0 + 0.4), foot)
     assert corner["closing"] == pytest.approx(2.0 * 0.3 / 0.5)
+
+
+class _Raising:
+    """A planner link whose planner raises every cycle (as a planner of code that does not
+    match its settings did, mid-batch): the co-simulator stops the car as its fallback."""
+
+    def submit(self, req):
+        pass
+
+    def result(self, req):
+        self.failure_kind, self.last_error = "", "AttributeError: no attribute 'x'"
+        return None
+
+    def close(self):
+        pass
+
+
+def _clean_vru() -> dict:
+    """`run.vru.EGO` of a variant without a miss, every figure `summary` reads."""
+    times = dict.fromkeys(("solve_time_p50", "solve_time_p99", "solver_time_p50"), 0.004)
+    return (
+        _m()
+        | times
+        | {"solver_time_p99": 0.008, "hold_cycles": 0}
+        | dict.fromkeys(("emergency_moving", "emergency_standing"), 0)
+    )
+
+
+def _batch_dir(tmp_path, runs: dict) -> Path:
+    """A batch directory as `cosim batch` writes it: a row per variant naming its run's
+    directory, where its metrics.json lies."""
+    import json
+
+    from cosim.metrics import run_metrics
+
+    rows = tmp_path / "rows"
+    rows.mkdir()
+    for i, res in runs.items():
+        run_dir = tmp_path / f"run{i}"
+        run_dir.mkdir()
+        m = run_metrics(res)
+        m["run"]["vru"] = {"EGO": _clean_vru()}  # the VRU figures of a clean variant
+        (run_dir / "metrics.json").write_text(json.dumps(m, default=float), encoding="utf-8")
+        row = {"variant": i, "status": "ok", "run_dir": str(run_dir)}
+        (rows / f"v{i:05d}.json").write_text(json.dumps(row), encoding="utf-8")
+    return tmp_path
+
+
+@pytest.mark.sumo
+def test_a_planner_that_raises_fails_its_variant(tmp_path):
+    """Its run stands still with 0 collisions and no clearance below the margin; the benchmark
+    counts it as failed to run, not as a safe variant."""
+    from bench_exp1_stress import _metrics, planner_faults, summary
+    from verdict import Verdicts
+
+    from cosim.links import InProcessLink
+    from cosim.loop import CoSimulation
+    from cosim.scenario import custom_scenario, load_scenario
+    from planners.lane_follow import LaneFollowPlanner
+
+    base = load_scenario("wet-evasion")
+    scen = custom_scenario(base.net_file, base.egos[0].route, duration=2.0, target_speed=8.3)
+    bad = CoSimulation(scen, link_factory=lambda spec: _Raising()).run()
+    good = CoSimulation(scen, link_factory=lambda spec: InProcessLink(LaneFollowPlanner())).run()
+    from cosim.metrics import run_metrics
+
+    assert planner_faults(run_metrics(good)["run"]) == {}
+    assert planner_faults(run_metrics(bad)["run"])["no_trajectories"] == 20
+    per = _metrics(_batch_dir(tmp_path, {0: bad, 1: good}))
+    assert per[0] is None and per[1] is not None
+    v = Verdicts("bench_exp1_stress")
+    lines = summary(per, 0.5, v)
+    assert lines[0] == "variants: 2 (1 failed to run: ['0'])"
+    assert [r.figure for r in v.rows if r.met is None] == ["every variant ran"]
+    assert v.finish(None) == 1  # the benchmark's exit status
