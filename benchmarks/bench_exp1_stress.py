@@ -59,6 +59,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.batch.table import planner_faults
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from verdict import Verdicts, add_arguments  # noqa: E402
 
@@ -277,26 +279,10 @@ def audit_line(index: int, batch_clearance: float, a: dict) -> str:
             f"ego {a['speed']:.2f} m/s, {age}{err}; planner: {a['decision']}{where}")  # fmt: skip
 
 
-PLANNER_FAULTS = (
-    "no_trajectories",
-    "invalid_trajectories",
-    "missed_answers",
-    "planner_down_cycles",
-)
-"""Run figures that are 0 when the planner answered every cycle with a valid trajectory. A run
-with any of them is a variant that failed: a planner that raised every cycle leaves the car
-standing under the co-simulator's fallback stop, with 0 collisions and no clearance below the
-margin, which must not count as a safe run."""
-
-
-def planner_faults(run: dict) -> dict[str, int]:
-    """The `PLANNER_FAULTS` of a run's metrics (`run`) that are not 0."""
-    return {k: int(run.get(k) or 0) for k in PLANNER_FAULTS if int(run.get(k) or 0) > 0}
-
-
 def _metrics(directory: Path) -> dict[int, dict]:
     """{variant: run.vru.EGO of its metrics.json} of the batch's kept runs; None for a variant
-    that failed to run or whose planner did not answer every cycle (`planner_faults`)."""
+    that failed to run or whose planner did not answer every cycle (`cosim.batch.table.
+    planner_faults`: a planner that raised leaves the car standing, which is no safe run)."""
     out = {}
     for row in sorted((directory / "rows").glob("v*.json")):
         r = json.loads(row.read_text(encoding="utf-8"))

@@ -11,7 +11,9 @@ results when they come back, so the order of the trials is fixed for a given (se
 
 The objective is minimised when the column's worse side is its smaller value
 (`batch.table.smaller_is_worse`), else maximised. A run that fails or cannot measure the column
-(NaN) is a failed trial and does not count as found.
+(NaN), or whose planner did not answer every cycle (`batch.table.planner_faults`: a planner that
+raises leaves the car standing, which would look benign), is a failed trial and does not count
+as found.
 
 Output (OUT): `search.csv` and `random.csv` (one row per run: index, params, objective, best so
 far), `search.png` (best so far against runs, both curves), `report.md`, and `worst/NN-TAG/`:
@@ -33,7 +35,7 @@ from typing import Callable
 
 from .batch.errors import BatchError, VariantSpaceError
 from .batch.execute import Executor
-from .batch.table import metric_columns, smaller_is_worse
+from .batch.table import metric_columns, planner_faults, smaller_is_worse
 from .batch.task import VariantTask, prepare_scenario
 from .scenario import Scenario, load_scenario
 from .settings_io import to_plain
@@ -158,8 +160,13 @@ def _task(cfg: SearchConfig, scen_ref: str, index: int, params: dict) -> Variant
 
 
 def _value(row: dict, objective: str) -> tuple[float, str, str]:
+    """(objective, status, error) of a batch row: a run whose planner did not answer every
+    cycle (`table.planner_faults`) is a failed trial ("planner-fault"), not a benign one."""
     if row.get("status") != "ok":
         return math.nan, "error", str(row.get("error", ""))
+    faults = planner_faults(row.get("metrics") or {})
+    if faults:
+        return math.nan, "planner-fault", f"the planner did not answer every cycle: {faults}"
     v = (row.get("metrics") or {}).get(objective)
     v = math.nan if v is None else float(v)
     return v, "ok", ""

@@ -91,6 +91,35 @@ def test_search_finds_the_minimum_and_writes_its_outputs(tmp_path):
     assert [t.params for t in again.trials] == [t.params for t in res.trials]
 
 
+class FaultyPlannerExecutor(FakeExecutor):
+    """As FakeExecutor, but in the variants that depart before 13 s the planner raised every
+    cycle: the car stood under the fallback stop, so no TTC was ever low (inf)."""
+
+    def run(self, tasks, on_done):
+        for t in tasks:
+            self.tasks.append(t)
+            if t.params["ego_depart"] < 13.0:
+                m = {"ttc_min": math.inf, "no_trajectories": 70.0, "fallback_stops": 1.0}
+            else:
+                m = {"ttc_min": abs(t.params["ego_depart"] - 14.0) + 0.1, "no_trajectories": 0.0}
+            on_done(t, {"status": "ok", "metrics": m})
+
+
+def test_a_run_whose_planner_raised_is_a_failed_trial(tmp_path):
+    cfg = SearchConfig("urban-vru", "ttc_min", 12, tmp_path / "s", space="zebra", jobs=2)
+    res = run_search(cfg, FaultyPlannerExecutor())
+    faulty = [t for t in res.trials if t.params["ego_depart"] < 13.0]
+    assert faulty, "the seeded draws include early departures"
+    assert all(t.status == "planner-fault" and math.isnan(t.value) for t in faulty)
+    assert all("no_trajectories" in t.error for t in faulty)
+    clean = [t for t in res.trials if t.params["ego_depart"] >= 13.0]
+    assert all(t.status == "ok" and math.isfinite(t.value) for t in clean)
+    report = (tmp_path / "s" / "report.md").read_text(encoding="utf-8")
+    for method in ("search", "random"):
+        n = sum(t.status != "ok" for t in res.trials if t.method == method)
+        assert f"| {method} | 12 | {n} |" in report
+
+
 @pytest.mark.sumo
 @pytest.mark.slow
 @pytest.mark.parametrize("name,space", [("wet-evasion", None), ("urban-vru", "zebra")])

@@ -126,6 +126,28 @@ def _num(v) -> float:
     return float(v)
 
 
+PLANNER_FAULTS = (
+    "no_trajectories",
+    "invalid_trajectories",
+    "missed_answers",
+    "planner_down_cycles",
+)
+"""Run figures that are 0 when every planner answered every cycle with a valid trajectory (the
+same names in a run's metrics.json `run` and in the table's row). A planner that raises every
+cycle leaves its car standing under the co-simulator's fallback stop: 0 collisions and a large
+clearance, which must not pass for a safe or benign run."""
+
+
+def planner_faults(figures: dict) -> dict[str, int]:
+    """The `PLANNER_FAULTS` above 0 of a run's figures (metrics.json's `run`, or a table row)."""
+    out = {}
+    for k in PLANNER_FAULTS:
+        v = figures.get(k)
+        if v is not None and not (isinstance(v, float) and math.isnan(v)) and v > 0:
+            out[k] = int(v)
+    return out
+
+
 def flatten_metrics(metrics: dict) -> dict[str, float]:
     """The table's metric columns from a run's metrics.json content."""
     run, egos = metrics["run"], metrics["egos"]
