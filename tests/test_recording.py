@@ -579,3 +579,37 @@ def test_the_recorders_cpu_time_is_accounted_by_hook(tmp_path):
     assert rec.counts[T.ROAD_USERS] == rec.counts[T.EGOS] == steps
     _, messages = _read(tmp_path / MCAP_NAME)
     assert sum(ch.topic == T.ROAD_USERS for ch, _ in messages) == steps
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("recorder", ["process", "thread"])
+def test_road_user_cubes_have_sumos_heights(tmp_path, monkeypatch, recorder):
+    """The road users' cubes stand as tall as SUMO's vType heights (urban-vru's walkers 1.719 m,
+    not the class default), with either recorder."""
+    from cosim.recording.scene import CLASS_HEIGHT
+    from cosim.runner import run_scenario
+    from cosim.scenario import load_scenario
+    from cosim.world import SumoWorld
+    from v2x.plan import ObjectClass
+
+    scen = load_scenario("urban-vru")
+    with SumoWorld(scen.net_file, scen.route_files, scen.additional_files, seed=1) as world:
+        world.add_ego(scen.egos[0].id, scen.egos[0].route, scen.vehicle)
+        for _ in range(100):
+            world.step()
+        a = world.snapshot().actors
+        sumo = {c.value: h for c, h in zip(a.cls, a.height.tolist())}
+    assert sumo["pedestrian"] != CLASS_HEIGHT[ObjectClass.PEDESTRIAN]  # the test can tell
+    monkeypatch.setenv("COSIM_RECORDER", recorder)
+    run_dir, _, _ = run_scenario(
+        scen.with_overrides(duration=5.0), tmp_path, planners="in-process", mcap=True
+    )
+    seen = Counter()
+    with (run_dir / MCAP_NAME).open("rb") as f:
+        for *_, proto in _reader(f).iter_decoded_messages(topics=[T.ROAD_USERS]):
+            for e in proto.entities:
+                cls = next(kv.value for kv in e.metadata if kv.key == "class")
+                assert e.cubes[0].size.z == pytest.approx(sumo[cls], abs=1e-12), (e.id, cls)
+                assert e.cubes[0].pose.position.z == pytest.approx(0.5 * sumo[cls], abs=1e-12)
+                seen[cls] += 1
+    assert seen["pedestrian"] > 0 and seen["vehicle"] > 0

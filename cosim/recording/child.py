@@ -41,11 +41,11 @@ class _Given:
 class _Actors:
     """The road users of a step as `scene.road_users_update_bytes` reads them."""
 
-    __slots__ = ("ids", "cls", "x", "y", "heading", "speed", "length", "width")
+    __slots__ = ("ids", "cls", "x", "y", "heading", "speed", "length", "width", "height")
 
     def __init__(self, ids, cls, arrays) -> None:
         self.ids, self.cls = ids, cls
-        self.x, self.y, self.heading, self.speed, self.length, self.width = arrays
+        self.x, self.y, self.heading, self.speed, self.length, self.width, self.height = arrays
 
 
 class _Path:
@@ -138,7 +138,7 @@ def serve(data_fd: int, result_fd: int) -> int:
                 if what == "s":
                     _, t, ids, cls, arrays, rows = item
                     n = len(ids)
-                    a = np.frombuffer(arrays, dtype=np.float64).reshape(6, n)
+                    a = np.frombuffer(arrays, dtype=np.float64).reshape(7, n)
                     actors = _Actors(ids, tuple(classes[i] for i in cls), a)
                     out = []
                     for row in rows:

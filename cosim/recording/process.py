@@ -238,8 +238,9 @@ class ProcessRecorder(RunObserver):
                 + (path, agent.on_fallback)
             )
         a = snap.actors
+        height = a.height if a.height is not None else np.full(len(a.ids), np.nan)
         arrays = np.concatenate(
-            (a.x, a.y, a.heading, a.speed, a.length, a.width), dtype=np.float64
+            (a.x, a.y, a.heading, a.speed, a.length, a.width, height), dtype=np.float64
         ).tobytes()
         cls = bytes(map(self._class_index.__getitem__, a.cls))
         batch = self._batch
