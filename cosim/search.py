@@ -12,8 +12,8 @@ results when they come back, so the order of the trials is fixed for a given (se
 The objective is minimised when the column's worse side is its smaller value
 (`batch.table.smaller_is_worse`), else maximised. A run that fails or cannot measure the column
 (NaN), or whose planner did not answer every cycle (`batch.table.planner_faults`: a planner that
-raises leaves the car standing, which would look benign), is a failed trial and does not count
-as found.
+raises leaves the car standing, which would look benign; unless those counts are the objective),
+is a failed trial and does not count as found.
 
 Output (OUT): `search.csv` and `random.csv` (one row per run: index, params, objective, best so
 far), `search.png` (best so far against runs, both curves), `report.md`, and `worst/NN-TAG/`:
@@ -35,7 +35,7 @@ from typing import Callable
 
 from .batch.errors import BatchError, VariantSpaceError
 from .batch.execute import Executor
-from .batch.table import metric_columns, planner_faults, smaller_is_worse
+from .batch.table import PLANNER_FAULTS, metric_columns, planner_faults, smaller_is_worse
 from .batch.task import VariantTask, prepare_scenario
 from .scenario import Scenario, load_scenario
 from .settings_io import to_plain
@@ -161,10 +161,11 @@ def _task(cfg: SearchConfig, scen_ref: str, index: int, params: dict) -> Variant
 
 def _value(row: dict, objective: str) -> tuple[float, str, str]:
     """(objective, status, error) of a batch row: a run whose planner did not answer every
-    cycle (`table.planner_faults`) is a failed trial ("planner-fault"), not a benign one."""
+    cycle (`table.planner_faults`) is a failed trial ("planner-fault"), not a benign one,
+    unless the objective is one of those counts (a search for them)."""
     if row.get("status") != "ok":
         return math.nan, "error", str(row.get("error", ""))
-    faults = planner_faults(row.get("metrics") or {})
+    faults = {} if objective in PLANNER_FAULTS else planner_faults(row.get("metrics") or {})
     if faults:
         return math.nan, "planner-fault", f"the planner did not answer every cycle: {faults}"
     v = (row.get("metrics") or {}).get(objective)

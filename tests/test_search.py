@@ -118,6 +118,11 @@ def test_a_run_whose_planner_raised_is_a_failed_trial(tmp_path):
     for method in ("search", "random"):
         n = sum(t.status != "ok" for t in res.trials if t.method == method)
         assert f"| {method} | 12 | {n} |" in report
+    # searching for the faults themselves: they are what it finds
+    cfg = SearchConfig("urban-vru", "no_trajectories", 12, tmp_path / "f", space="zebra", jobs=2)
+    found = run_search(cfg, FaultyPlannerExecutor())
+    assert all(t.status == "ok" for t in found.trials)
+    assert max(t.value for t in found.trials) == 70.0
 
 
 @pytest.mark.sumo
