@@ -14,7 +14,7 @@ bollard, the centre and four points on its rim) -- is not blocked. Rays are bloc
 
 By default the model is 2-D (heights are ignored). A sensor with a mounting height
 (`SensorSpec.mount_z`) is 2.5-D: every occluder is a prism (an actor's footprint up to its
-height, `ActorArrays.height`, or `DEFAULT_HEIGHT` of its class when the snapshot has none; an
+height, `ActorArrays.height`, or `world.DEFAULT_HEIGHT` of its class when the snapshot has none; an
 occluder polygon up to its `height` parameter), the visibility points of a candidate are at
 `VISIBLE_FRACTION` of its height (its top quarter must be in view), and a ray is blocked by a
 prism only where it runs at or below the prism's top inside its outline. So a roadside unit on a
@@ -48,7 +48,7 @@ from v2x.messages import SensorInfo, SensorType
 from v2x.plan import ObjectClass
 
 from .geometry import rectangles
-from .world import StaticObject, WorldSnapshot
+from .world import StaticObject, WorldSnapshot, actor_heights
 
 _UNIT_CORNERS = np.vstack(([0.0, 0.0], CORNERS))
 """Visibility points of a footprint in units of (length, width): centre, then the corners
@@ -58,12 +58,6 @@ _RIM = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 _N_POINTS = 5
 VISIBLE_FRACTION = 0.75
 """2.5-D model: the visibility points are at this fraction of the candidate's height [-]."""
-DEFAULT_HEIGHT = {
-    ObjectClass.PEDESTRIAN: 1.7,
-    ObjectClass.CYCLIST: 1.7,
-    ObjectClass.VEHICLE: 1.5,
-}
-"""2.5-D model: the height of an actor of a snapshot without heights, by class [m]."""
 
 
 @dataclass(frozen=True)
@@ -333,14 +327,6 @@ def _visibility_points(
         pts[~is_act, :, 0] = bx + _RIM[None, :, 0] * br
         pts[~is_act, :, 1] = by + _RIM[None, :, 1] * br
     return pts
-
-
-def actor_heights(a) -> np.ndarray:
-    """The height of each actor of an `ActorArrays` [m]: its own, or `DEFAULT_HEIGHT` of its
-    class when the snapshot has none."""
-    if a.height is not None:
-        return np.asarray(a.height, dtype=float)
-    return np.array([DEFAULT_HEIGHT.get(c, DEFAULT_HEIGHT[ObjectClass.VEHICLE]) for c in a.cls])
 
 
 def _blocked_by_actors(

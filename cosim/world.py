@@ -38,6 +38,23 @@ def math_to_nav(psi: float) -> float:
     return (90.0 - math.degrees(psi)) % 360.0
 
 
+DEFAULT_HEIGHT = {
+    ObjectClass.PEDESTRIAN: 1.7,
+    ObjectClass.CYCLIST: 1.7,
+    ObjectClass.VEHICLE: 1.5,
+}
+"""The height of an actor of a snapshot without heights (`ActorArrays.height` None), by class
+[m]: the 2.5-D sensors' occluders and the recording's cubes."""
+
+
+def actor_heights(a) -> np.ndarray:
+    """The height of each actor of an `ActorArrays` [m]: its own, or `DEFAULT_HEIGHT` of its
+    class when the snapshot has none."""
+    if a.height is not None:
+        return np.asarray(a.height, dtype=float)
+    return np.array([DEFAULT_HEIGHT.get(c, DEFAULT_HEIGHT[ObjectClass.VEHICLE]) for c in a.cls])
+
+
 @dataclass(frozen=True, eq=False)
 class ActorArrays:
     """Moving road users at one instant, one entry per actor (footprint centres)."""

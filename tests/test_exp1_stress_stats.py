@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from bench_exp1_stress import mcnemar, misses, paired_lines, rate_lines, wilson  # noqa: E402
 
+from cosim.metrics import run_metrics  # noqa: E402
+
 Z = 1.959963984540054
 
 
@@ -161,8 +163,6 @@ def _batch_dir(tmp_path, runs: dict) -> Path:
     directory, where its metrics.json lies."""
     import json
 
-    from cosim.metrics import run_metrics
-
     rows = tmp_path / "rows"
     rows.mkdir()
     for i, res in runs.items():
@@ -192,8 +192,6 @@ def test_a_planner_that_raises_fails_its_variant(tmp_path):
     scen = custom_scenario(base.net_file, base.egos[0].route, duration=2.0, target_speed=8.3)
     bad = CoSimulation(scen, link_factory=lambda spec: _Raising()).run()
     good = CoSimulation(scen, link_factory=lambda spec: InProcessLink(LaneFollowPlanner())).run()
-    from cosim.metrics import run_metrics
-
     assert planner_faults(run_metrics(good)["run"]) == {}
     assert planner_faults(run_metrics(bad)["run"])["no_trajectories"] == 20
     per = _metrics(_batch_dir(tmp_path, {0: bad, 1: good}))

@@ -586,10 +586,9 @@ def test_the_recorders_cpu_time_is_accounted_by_hook(tmp_path):
 def test_road_user_cubes_have_sumos_heights(tmp_path, monkeypatch, recorder):
     """The road users' cubes stand as tall as SUMO's vType heights (urban-vru's walkers 1.719 m,
     not the class default), with either recorder."""
-    from cosim.recording.scene import CLASS_HEIGHT
     from cosim.runner import run_scenario
     from cosim.scenario import load_scenario
-    from cosim.world import SumoWorld
+    from cosim.world import DEFAULT_HEIGHT, SumoWorld
     from v2x.plan import ObjectClass
 
     scen = load_scenario("urban-vru")
@@ -599,7 +598,7 @@ def test_road_user_cubes_have_sumos_heights(tmp_path, monkeypatch, recorder):
             world.step()
         a = world.snapshot().actors
         sumo = {c.value: h for c, h in zip(a.cls, a.height.tolist())}
-    assert sumo["pedestrian"] != CLASS_HEIGHT[ObjectClass.PEDESTRIAN]  # the test can tell
+    assert sumo["pedestrian"] != DEFAULT_HEIGHT[ObjectClass.PEDESTRIAN]  # the test can tell
     monkeypatch.setenv("COSIM_RECORDER", recorder)
     run_dir, _, _ = run_scenario(
         scen.with_overrides(duration=5.0), tmp_path, planners="in-process", mcap=True

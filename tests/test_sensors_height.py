@@ -9,16 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim.sensors import (
-    DEFAULT_HEIGHT,
-    VISIBLE_FRACTION,
-    OccluderIndex,
-    RayHeights,
-    SensorSpec,
-    actor_heights,
-    perceive,
-)
-from cosim.world import ActorArrays, StaticObject, WorldSnapshot
+from cosim.sensors import VISIBLE_FRACTION, OccluderIndex, RayHeights, SensorSpec, perceive
+from cosim.world import DEFAULT_HEIGHT, ActorArrays, StaticObject, WorldSnapshot, actor_heights
 from v2x.messages import SensorType
 from v2x.plan import ObjectClass
 

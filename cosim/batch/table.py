@@ -143,7 +143,7 @@ def planner_faults(figures: dict) -> dict[str, int]:
     out = {}
     for k in PLANNER_FAULTS:
         v = figures.get(k)
-        if v is not None and not (isinstance(v, float) and math.isnan(v)) and v > 0:
+        if v is not None and v > 0:  # (NaN > 0 is False)
             out[k] = int(v)
     return out
 

@@ -31,6 +31,7 @@ import numpy as np
 from v2x.codec import encode
 
 from ..observer import RunObserver
+from ..world import actor_heights
 from .encode import _without_v2x
 from .errors import LiveServerError, RecordingError
 from .frames import read_frame_fd, widen, write_frame
@@ -238,9 +239,8 @@ class ProcessRecorder(RunObserver):
                 + (path, agent.on_fallback)
             )
         a = snap.actors
-        height = a.height if a.height is not None else np.full(len(a.ids), np.nan)
         arrays = np.concatenate(
-            (a.x, a.y, a.heading, a.speed, a.length, a.width, height), dtype=np.float64
+            (a.x, a.y, a.heading, a.speed, a.length, a.width, actor_heights(a)), dtype=np.float64
         ).tobytes()
         cls = bytes(map(self._class_index.__getitem__, a.cls))
         batch = self._batch

@@ -30,6 +30,7 @@ from foxglove.messages import (
 
 from v2x.plan import ObjectClass, ReferenceWindow, Trajectory
 
+from ..world import actor_heights
 from .topics import FRAME
 
 LANE = Color(r=0.55, g=0.55, b=0.6, a=1.0)
@@ -47,8 +48,6 @@ CLASS_RGBA = {
     ObjectClass.CYCLIST: (0.95, 0.4, 0.8, 1.0),
 }
 CLASS_COLOUR = {k: Color(r=r, g=g, b=b, a=a) for k, (r, g, b, a) in CLASS_RGBA.items()}
-CLASS_HEIGHT = {ObjectClass.VEHICLE: 1.5, ObjectClass.PEDESTRIAN: 1.8, ObjectClass.CYCLIST: 1.7}
-"""A road user's cube height where the snapshot has no vType height (`heights`) [m]."""
 EGO_RGBA = ((0.1, 0.6, 1.0, 1.0), (0.0, 0.8, 0.7, 1.0), (0.6, 0.4, 1.0, 1.0), (0.2, 0.9, 0.3, 1.0))
 EGO_COLOURS = tuple(Color(r=r, g=g, b=b, a=a) for r, g, b, a in EGO_RGBA)
 EGO_HEIGHT = 1.5
@@ -197,26 +196,13 @@ def map_update(network, statics) -> SceneUpdate:
 _CLEAR = SceneEntityDeletion(type=SceneEntityDeletionType.All)
 
 
-def heights(actors) -> list[float]:
-    """Each road user's cube height [m]: SUMO's vType height the snapshot carries
-    (`ActorArrays.height`), or its class's (`CLASS_HEIGHT`) where that is unknown (None, NaN or
-    not positive)."""
-    known = getattr(actors, "height", None)
-    if known is None:
-        return [CLASS_HEIGHT.get(c, 1.5) for c in actors.cls]
-    return [
-        h if h > 0.0 else CLASS_HEIGHT.get(c, 1.5)  # NaN > 0 is False
-        for h, c in zip(np.asarray(known, dtype=float).tolist(), actors.cls, strict=True)
-    ]
-
-
 def road_users_update(t: float, actors, skip) -> SceneUpdate:
     """The road users at t (all but the ids in `skip`) as cubes; the previous ones deleted."""
     ts = stamp(t)
     entities = []
     xs, ys, psis = actors.x.tolist(), actors.y.tolist(), actors.heading.tolist()
     speeds, lengths, widths = actors.speed.tolist(), actors.length.tolist(), actors.width.tolist()
-    hs = heights(actors)
+    hs = actor_heights(actors).tolist()
     for i, oid in enumerate(actors.ids):
         if oid in skip:
             continue
@@ -576,7 +562,7 @@ def road_users_update_bytes(t: float, actors, skip) -> bytes:
     xs, ys, psis = actors.x.tolist(), actors.y.tolist(), actors.heading.tolist()
     speeds, lengths, widths = actors.speed.tolist(), actors.length.tolist(), actors.width.tolist()
     vehicle = ObjectClass.VEHICLE
-    hs = heights(actors)
+    hs = actor_heights(actors).tolist()
     parts = [_CLEARED]
     for i, oid in enumerate(actors.ids):
         if oid in skip:
