@@ -28,7 +28,10 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
 Before and after (issue 17's loop-cost work): each co-simulation runs twice, in separate child
 processes, with the per-step paths as they are and with `cosim.cycle.set_legacy(True)` (the
 code they replaced: every footprint and mask built per ego and call); the logs are the same
-(tests/test_loopcost.py), only the cost differs. `--no-before` runs only the current paths.
+(tests/test_loopcost.py), only the cost differs. On the grid, a third co-simulation, in the
+alternating rounds, watches every conflict area of the net for PET (`criticality.WATCH_ALL`,
+before `route_watch`; the same PET, tests/test_pet_watch.py). `--no-before` runs only the
+current paths.
 
 Targets (issue 17): co-sim / bare <= 1.5x at N = 1000, <= 1.3x at N = 3000, linear growth,
 overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CPU time is
@@ -379,6 +382,11 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
 
         set_legacy(True)
         kind = kind[: -len("-legacy")]
+    if kind.endswith("-allareas"):  # PET's occupancy in every conflict area of the net
+        from cosim import criticality
+
+        criticality.WATCH_ALL = True
+        kind = kind[: -len("-allareas")]
     if kind.startswith("platoon-"):
         got = child_platoon(kind.split("-", 1)[1], float(case))
     else:
@@ -478,10 +486,13 @@ def main(argv=None) -> int:
     for n in ns:
         case = make_case(net, n, args.window, args.duration, work / tag)
         runs: dict[str, list] = {"bare": [], "floor": [], "cosim": []}
+        if not args.no_before:
+            runs["cosim-allareas"] = []
         for _ in range(args.repeat):  # alternating, so that each kind sees the same load
             for kind in runs:
                 runs[kind].append(_child(kind, case))
-        bare, floor, co = (min(runs[k], key=lambda r: r["cpu"]) for k in runs)
+        best = {k: min(r, key=lambda r: r["cpu"]) for k, r in runs.items()}
+        bare, floor, co = best["bare"], best["floor"], best["cosim"]
         rows[n] = (bare, co, floor)
         print(
             f"{n:>5} {bare['mean_vehicles']:>8.0f} {bare['max']:>5} {bare['cpu']:>8.2f} "
@@ -491,6 +502,15 @@ def main(argv=None) -> int:
             flush=True,
         )
         if not args.no_before:
+            every = best["cosim-allareas"]
+            print(
+                f"{'':>5} before the route watch (criticality.WATCH_ALL: every road user in "
+                f"every conflict area of the net): co-sim {every['cpu']:.2f} s = "
+                f"{every['cpu'] / bare['cpu']:.2f}x bare; before -> after {every['cpu']:.2f} -> "
+                f"{co['cpu']:.2f} s ({every['cpu'] / co['cpu']:.2f}x less)   "
+                f"(load {os.getloadavg()[0]:.2f})",
+                flush=True,
+            )
             was = _child("cosim-legacy", case)
             print(
                 f"{'':>5} before (cosim.cycle.set_legacy(True)): co-sim {was['cpu']:.2f} s = "

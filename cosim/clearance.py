@@ -100,12 +100,15 @@ class ClearanceMonitor:
         dt: float = 0.05,
         planners=None,
         vru_margin: float = crit.VRU_CONFLICT_MARGIN,
+        watch=None,
     ) -> None:
         """:param areas: conflict areas for PET, (id, polygon) (`criticality.conflict_areas`)
         :param dt: the step [s] (occupancy samples closer than 1.5 dt are one interval)
         :param planners: ego id -> (planner, options), for the chance-constraint audit
         :param vru_margin: the predicted PET under which a VRU is in conflict for `decel_vru`
-            ([sim] vru_conflict_margin) [s]"""
+            ([sim] vru_conflict_margin) [s]
+        :param watch: indices of the areas every road user is observed in for PET (None: all;
+            `criticality.route_watch`: those along the egos' routes); the egos in all"""
         self.statics = statics
         self.vru_margin = vru_margin
         self._geoms = static_geometries(statics)
@@ -122,8 +125,9 @@ class ClearanceMonitor:
         self._static_verts = np.array(
             [np.vstack([v, np.repeat(v[-1:], k - len(v), axis=0)]) for v in verts]
         ).reshape(len(verts), k, 2)
-        self.occupancy = crit.Occupancy(list(areas), dt)
-        self._near_areas = NearAreas(g for _, g in areas)
+        self.occupancy = crit.Occupancy(list(areas), dt, watch)
+        self._near_areas = NearAreas(self.occupancy.watched_geometries())
+        self._near_version = self.occupancy.version
         self._occupancy_t: float | None = None
         self.audit = ChanceAudit(dict(planners or {}))
         """The planners' beliefs against realised positions (`cosim.chance_audit`)."""
@@ -143,8 +147,15 @@ class ClearanceMonitor:
         the footprints of road users k."""
         if self._occupancy_t != t and a.ids:
             self._occupancy_t = t
-            k = np.flatnonzero(self._near_areas(a.x, a.y, bounding_radius(a.length, a.width)))
+            k = np.flatnonzero(self._near(a.x, a.y, bounding_radius(a.length, a.width)))
             self.occupancy.observe(t, [a.ids[i] for i in k.tolist()], polys(k))
+
+    def _near(self, x, y, r) -> np.ndarray:
+        """`NearAreas` of the watched areas (rebuilt when an ego's entry watches one more)."""
+        if self._near_version != self.occupancy.version:
+            self._near_areas = NearAreas(self.occupancy.watched_geometries())
+            self._near_version = self.occupancy.version
+        return self._near_areas(x, y, r)
 
     def assess(
         self,
@@ -193,7 +204,7 @@ class ClearanceMonitor:
         if n:
             sh = self._of(snap)
             self._observe_all(t, a, sh.polys)
-        self.occupancy.observe(t, names, poly)
+        self.occupancy.observe(t, names, poly, everywhere=True)
         for e in egos:
             self.audit.observe_ego(e[0], t, e[1], e[2], snap)
         others = np.ones((E, n), dtype=bool)
@@ -336,13 +347,13 @@ class ClearanceMonitor:
             self._occupancy_t = t
             # every road user once per step (the egos as SUMO places them; each ego's own
             # footprint below adds to the same intervals)
-            k = np.flatnonzero(self._near_areas(a.x, a.y, bounding_radius(a.length, a.width)))
+            k = np.flatnonzero(self._near(a.x, a.y, bounding_radius(a.length, a.width)))
             self.occupancy.observe(
                 t, [a.ids[i] for i in k.tolist()],
                 rectangles(a.x[k], a.y[k], a.heading[k], a.length[k], a.width[k]),
             )  # fmt: skip
         poly = rectangles(cx, cy, heading, length, width)
-        self.occupancy.observe(t, [ego], poly)
+        self.occupancy.observe(t, [ego], poly, everywhere=True)
         self.audit.observe_ego(ego, t, cx, cy, snap)
         mine = crit.corners(cx, cy, heading, length, width)[0]
         v_ego = np.array([speed * math.cos(heading), speed * math.sin(heading)])

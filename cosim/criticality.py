@@ -292,6 +292,27 @@ def crossing_cells(lane_id: str, centreline, polygon) -> list[tuple[str, shapely
     return out
 
 
+WATCH_MARGIN = 15.0
+"""`route_watch`: how far beyond its route's lanes and junctions an ego's footprint may reach
+[m] (a car's half diagonal, a lane change and an evasive swerve to spare)."""
+
+
+WATCH_ALL = False
+"""`route_watch` gives None, every area watched for every road user (as before issue 17's
+route watch; the same PET): bench_scale's baseline."""
+
+
+def route_watch(areas, network, routes, margin: float = WATCH_MARGIN) -> np.ndarray | None:
+    """Indices of the conflict `areas` within `margin` of the outline of any of the egos'
+    `routes` (edge id sequences; `RoadNetwork.route_outline`): the areas whose occupancy PET
+    can need. None (every area) without a network or a route."""
+    if WATCH_ALL or network is None or not areas or not routes:
+        return None
+    outline = shapely.union_all([network.route_outline(r) for r in routes])
+    near = shapely.dwithin(np.array([g for _, g in areas], dtype=object), outline, margin)
+    return np.flatnonzero(near)
+
+
 def conflict_areas(network) -> list[tuple[str, shapely.Geometry]]:
     """Conflict areas of a road network: its zebra crossings and the overlaps (> 1 m^2) of the
     junction-internal lanes of different incoming lanes of one junction (crossing and merging
@@ -322,26 +343,74 @@ def conflict_areas(network) -> list[tuple[str, shapely.Geometry]]:
 
 @dataclass
 class Occupancy:
-    """Who occupied each conflict area when: (area, road user) -> [t_in, t_out] intervals."""
+    """Who occupied each conflict area when: (area, road user) -> [t_in, t_out] intervals.
+
+    `watched` (indices into `areas`; None: all) are the areas every road user is observed in;
+    an ego (`observe(..., everywhere=True)`) is observed in all of them. PET is an ego's
+    measure, so only the areas an ego can reach need the others' history: `route_watch` picks
+    those along the egos' routes. An ego that enters an area outside them makes it watched from
+    then on (`late`: area -> the time): its PET there lacks the others' earlier occupancy, and
+    `late_entries` counts such areas per road user."""
 
     areas: list[tuple[str, shapely.Geometry]]
     dt: float = 0.05
+    watched: np.ndarray | None = None
     intervals: dict[tuple[int, str], list[list[float]]] = field(default_factory=dict)
+    late: dict[int, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self._tree = STRtree([g for _, g in self.areas]) if self.areas else None
+        self._is_watched = np.ones(len(self.areas), dtype=bool)
+        if self.watched is not None:
+            self._is_watched[:] = False
+            self._is_watched[np.asarray(self.watched, dtype=int)] = True
+        self._watch_tree()
 
-    def observe(self, t: float, ids: list[str], polys: np.ndarray) -> None:
-        """Record which of `ids` (footprints `polys`) occupy an area at time t."""
+    def _watch_tree(self) -> None:
+        """The tree of the watched areas and its indices into `areas` (None: no area)."""
+        idx = np.flatnonzero(self._is_watched)
+        self._watched_idx = idx
+        if idx.size == len(self.areas):
+            self._wtree = self._tree
+        else:
+            self._wtree = STRtree([self.areas[i][1] for i in idx.tolist()]) if idx.size else None
+        self.version = getattr(self, "version", -1) + 1
+        """Changes whenever the watched areas do (`watched_geometries` to filter by)."""
+
+    def watched_geometries(self) -> list[shapely.Geometry]:
+        return [self.areas[i][1] for i in self._watched_idx.tolist()]
+
+    def observe(
+        self, t: float, ids: list[str], polys: np.ndarray, everywhere: bool = False
+    ) -> None:
+        """Record which of `ids` (footprints `polys`) occupy an area at time t: the watched areas,
+        or with `everywhere` (an ego) all of them, an unwatched one it enters watched from t."""
         if self._tree is None or not len(ids):
             return
-        user_idx, area_idx = self._tree.query(polys, predicate="intersects")
+        if everywhere:
+            user_idx, area_idx = self._tree.query(polys, predicate="intersects")
+            new = sorted({a for a in area_idx.tolist() if not self._is_watched[a]})
+            if new:
+                for a in new:
+                    self._is_watched[a] = True
+                    self.late[a] = t
+                self._watch_tree()
+        elif self._wtree is None:
+            return
+        else:
+            user_idx, area_idx = self._wtree.query(polys, predicate="intersects")
+            if self._wtree is not self._tree:
+                area_idx = self._watched_idx[area_idx]
         for u, a in zip(user_idx.tolist(), area_idx.tolist()):
             ivs = self.intervals.setdefault((a, ids[u]), [])
             if ivs and t - ivs[-1][1] <= 1.5 * self.dt:
                 ivs[-1][1] = t
             elif not ivs or ivs[-1][1] != t:
                 ivs.append([t, t])
+
+    def late_entries(self, user: str) -> int:
+        """How many of the areas `user` occupied were watched only from an ego's late entry."""
+        return sum(1 for a in self.late if (a, user) in self.intervals)
 
     def pet(self, user: str) -> tuple[float, str, str]:
         """(smallest PET of `user` against any other road user [s], area id, other id)."""

@@ -114,3 +114,4 @@ def set_legacy(on: bool) -> None:
 
     for m in (clearance, control, criticality, v2x_layer):
         m.LEGACY = on
+    criticality.WATCH_ALL = on  # PET's occupancy in every conflict area (before route_watch)

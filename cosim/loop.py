@@ -34,7 +34,7 @@ from planners.registry import make_planner
 from .agent import EgoAgent, dense_path, path_crossings
 from .clearance import ClearanceMonitor
 from .control_feedthrough import make_controller
-from .criticality import conflict_areas
+from .criticality import conflict_areas, route_watch
 from .cycle import track_and_record_all
 from .errors import ScenarioError
 from .fallback import take_answer
@@ -180,6 +180,7 @@ class CoSimulation:
                     dt,
                     {e.id: (e.planner, dict(e.planner_options)) for e in scen.egos},
                     scen.sim.vru_conflict_margin,
+                    route_watch(areas, self.network, [e.route for e in scen.egos]),
                 )
                 for f in self.features.values():
                     f.start()

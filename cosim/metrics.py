@@ -119,6 +119,7 @@ def criticality_metrics(rows: pd.DataFrame, dt: float, threshold: float, monitor
     m["pet_min"] = _finite_or_none(pet)
     m["pet_area"] = area or None
     m["pet_other"] = other or None
+    m["pet_unwatched"] = 0 if monitor is None else monitor.occupancy.late_entries(ego)
     closest = {} if monitor is None else monitor.vru_closest.get(ego, {})
     m["vru_closest"] = {
         v: {"clearance": float(d), "t": float(tt)} for v, (d, tt) in sorted(closest.items())

@@ -275,6 +275,28 @@ class RoadNetwork:
             raise RouteError(f"unknown edge '{edge_id}'")
         return tuple(self._lanes[ln.getID()] for ln in self._net.getEdge(edge_id).getLanes())
 
+    def route_outline(self, edges: Sequence[str]) -> shapely.Geometry:
+        """The surface a vehicle on the route `edges` drives over: the surfaces of the edges'
+        lanes, and at both ends of each edge the junction (SUMO's junction shape, where it has
+        three or more points) with its internal lanes. One shapely geometry, net coordinates.
+
+        :raises RouteError: an unknown edge
+        """
+        parts: list = []
+        nodes: dict[str, Any] = {}
+        for edge_id in edges:
+            parts += [ln.polygon for ln in self.edge_lanes(edge_id)]
+            edge = self._net.getEdge(edge_id)
+            for node in (edge.getFromNode(), edge.getToNode()):
+                nodes[node.getID()] = node
+        for node_id in sorted(nodes):
+            node = nodes[node_id]
+            shape = node.getShape()
+            if len(shape) >= 3:
+                parts.append(Polygon([(float(p[0]), float(p[1])) for p in shape]).buffer(0))
+            parts += [self._lanes[i].polygon for i in node.getInternal() if i in self._lanes]
+        return shapely.union_all(parts)
+
     def lanes_near(self, x: float, y: float, radius: float) -> list[Lane]:
         """Lanes whose surface comes within ``radius`` of a point, nearest first.
 
