@@ -39,6 +39,7 @@ measured (the figures still move with the machine's load, printed with them). `-
 N = 100, 300, 20 s simulated, roundabout-platoon 10 s (no verdicts on N = 1000 and 3000). Usage:
 
     python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--repeat 1] [--work DIR] [--platoon-duration 60] [--no-before] [--quick] [--json FILE]
+    python benchmarks/bench_scale.py --floors [--n ...] [--repeat R]   # the floor's alternatives
 """
 
 from __future__ import annotations
@@ -146,10 +147,20 @@ def _scenario(case: dict):
     )
 
 
-def child_bare(case: dict, floor: bool = False) -> dict:
+FLOORS = {
+    "ids": "every vehicle's id list read (getIDList)",
+    "pos": "every vehicle's position alone, by subscription",
+    "cam": "position, angle, speed, acceleration by subscription (the floor)",
+    "ctx": "the same four by one context subscription on the ego over the whole net",
+}
+"""`--floors`: ways of reading the stations' state, each timed like the floor."""
+
+
+def child_bare(case: dict, floor: bool | str = False) -> dict:
     """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1.
     With `floor`: plus what any TraCI co-simulation needs, every road user's position, angle,
-    speed and acceleration subscribed and read every step (no Python logic on them)."""
+    speed and acceleration subscribed and read every step (no Python logic on them); a key of
+    `FLOORS` instead reads the state that way."""
     import libsumo
 
     from cosim.world import SumoWorld
@@ -167,14 +178,25 @@ def child_bare(case: dict, floor: bool = False) -> dict:
         counts = []
         c = libsumo.constants
         wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
+        how = "cam" if floor is True else floor
+        if how == "pos":
+            wanted = (c.VAR_POSITION,)
         t0 = None
-        for _ in range(steps):
+        for k in range(steps):
             libsumo.simulationStep()
             counts.append(libsumo.vehicle.getIDCount())
-            if floor:
+            if how in ("cam", "pos"):
                 for vid in libsumo.simulation.getDepartedIDList():
                     libsumo.vehicle.subscribe(vid, wanted)
                 libsumo.vehicle.getAllSubscriptionResults()
+            elif how == "ctx":
+                if k == 0:
+                    libsumo.vehicle.subscribeContext(
+                        ego.id, c.CMD_GET_VEHICLE_VARIABLE, 1.0e6, wanted
+                    )
+                libsumo.vehicle.getContextSubscriptionResults(ego.id)
+            elif how == "ids":
+                libsumo.vehicle.getIDList()
             if t0 is None:
                 t0 = time.process_time()
         cpu = time.process_time() - t0
@@ -391,7 +413,12 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
         got = child_platoon(kind.split("-", 1)[1], float(case))
     else:
         c = json.loads(Path(case).read_text())
-        got = child_cosim(c, profile) if kind == "cosim" else child_bare(c, kind == "floor")
+        if kind == "cosim":
+            got = child_cosim(c, profile)
+        elif kind.startswith("floor-"):
+            got = child_bare(c, kind[len("floor-") :])
+        else:
+            got = child_bare(c, kind == "floor")
     got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps(got))
     return 0
@@ -438,6 +465,24 @@ def slope(xs, ys) -> float:
     return sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sum((a - mx) ** 2 for a in lx)
 
 
+def floors(ns: list[int], args, net: Path, folder: Path) -> int:
+    """`--floors`: bare libsumo and each of `FLOORS` at each N, CPU s, best of the rounds."""
+    for n in ns:
+        case = make_case(net, n, args.window, args.duration, folder)
+        kinds = ["bare"] + [f"floor-{k}" for k in FLOORS]
+        runs: dict[str, list] = {k: [] for k in kinds}
+        for _ in range(args.repeat):
+            for kind in kinds:
+                runs[kind].append(_child(kind, case)["cpu"])
+        bare = min(runs["bare"])
+        print(f"N = {n}: bare libsumo {bare:.2f} s (rounds {[round(x, 2) for x in runs['bare']]})")
+        for k, text in FLOORS.items():
+            got = min(runs[f"floor-{k}"])
+            print(f"  {got:8.2f} s = {got / bare:.2f}x bare  {text}")
+        print(f"  (load {os.getloadavg()[0]:.2f})", flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=90.0, help="simulated time per run [s]")
@@ -457,6 +502,12 @@ def main(argv=None) -> int:
         type=int,
         default=1,
         help="rounds of bare / floor / co-sim at each N, alternating (each kind's best is kept)",
+    )
+    ap.add_argument(
+        "--floors",
+        action="store_true",
+        help="only the ways of reading the stations' state against bare libsumo, at each N "
+        "(best of --repeat alternating rounds; no co-simulation, no verdict)",
     )
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -478,6 +529,8 @@ def main(argv=None) -> int:
         f"lanes; {args.duration:g} s simulated, departures over {args.window:g} s; CPU seconds"
         + (f", best of {args.repeat} alternating rounds" if args.repeat > 1 else "")
     )
+    if args.floors:
+        return floors(ns, args, net, work / tag)
     print(
         f"{'N':>5} {'mean veh':>8} {'max':>5} {'bare s':>8} {'floor s':>8} {'co-sim s':>9} "
         f"{'floor':>6} {'co-sim':>6} {'bare MB':>8} {'co-sim MB':>9}  CAMs sent, delivered"
