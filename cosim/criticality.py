@@ -349,8 +349,9 @@ class Occupancy:
     an ego (`observe(..., everywhere=True)`) is observed in all of them. PET is an ego's
     measure, so only the areas an ego can reach need the others' history: `route_watch` picks
     those along the egos' routes. An ego that enters an area outside them makes it watched from
-    then on (`late`: area -> the time): its PET there lacks the others' earlier occupancy, and
-    `late_entries` counts such areas per road user."""
+    then on (`late`: area -> the time), as do the areas along a route given at run time
+    (`watch`): PET there lacks the others' earlier occupancy, and `late_entries` counts such
+    areas per road user."""
 
     areas: list[tuple[str, shapely.Geometry]]
     dt: float = 0.05
@@ -364,6 +365,8 @@ class Occupancy:
         if self.watched is not None:
             self._is_watched[:] = False
             self._is_watched[np.asarray(self.watched, dtype=int)] = True
+        self.version = 0
+        """Counts the changes of the watched areas (`watched_geometries` to filter by)."""
         self._watch_tree()
 
     def _watch_tree(self) -> None:
@@ -374,10 +377,19 @@ class Occupancy:
             self._wtree = self._tree
         else:
             self._wtree = STRtree([self.areas[i][1] for i in idx.tolist()]) if idx.size else None
-        self.version = getattr(self, "version", -1) + 1
-        """Changes whenever the watched areas do (`watched_geometries` to filter by)."""
+        self.version += 1
+
+    def watch(self, indices, t: float) -> None:
+        """Watch the areas `indices` from time t (those not watched yet become `late`)."""
+        new = sorted({int(a) for a in indices if not self._is_watched[a]})
+        if new:
+            for a in new:
+                self._is_watched[a] = True
+                self.late[a] = t
+            self._watch_tree()
 
     def watched_geometries(self) -> list[shapely.Geometry]:
+        """The geometries of the areas every road user is observed in."""
         return [self.areas[i][1] for i in self._watched_idx.tolist()]
 
     def observe(
@@ -389,12 +401,7 @@ class Occupancy:
             return
         if everywhere:
             user_idx, area_idx = self._tree.query(polys, predicate="intersects")
-            new = sorted({a for a in area_idx.tolist() if not self._is_watched[a]})
-            if new:
-                for a in new:
-                    self._is_watched[a] = True
-                    self.late[a] = t
-                self._watch_tree()
+            self.watch(area_idx.tolist(), t)
         elif self._wtree is None:
             return
         else:

@@ -307,6 +307,11 @@ class CoSimulation:
     def reroute(self, ego: str, edges: tuple[str, ...], t: float) -> None:
         """Give an ego a new route at run time (its driven part must be the same)."""
         self.egos[ego].set_path(self.network, self._path(edges), edges)
+        if self._clearance is not None:  # PET's occupancy along the new route, from now on
+            occ = self._clearance.occupancy
+            kept = route_watch(occ.areas, self.network, [edges])
+            if kept is not None:
+                occ.watch(kept.tolist(), t)
         self._emit(t, ego, "reroute", " ".join(edges))
 
     def _arrived(self, world: SumoWorld, agent: EgoAgent, t: float) -> bool:

@@ -90,3 +90,15 @@ def test_pet_along_the_routes_is_pet_over_every_area(tmp_path, monkeypatch):
         assert here == there and len(there) >= 1
     assert m == ref_m
     assert m["egos"][ego]["pet_unwatched"] == 0
+
+
+def test_watching_areas_at_run_time_makes_them_late_from_then():
+    """`watch` (a route given at run time): the areas not yet watched are watched from t on."""
+    occ = Occupancy(_squares(), 0.1, np.array([0]))
+    one = np.ones(1)
+    occ.observe(0.0, ["car"], rectangles(12.0 * one, 2.0 * one, 0.0 * one, one, one))
+    occ.watch([0, 2], 0.5)
+    occ.observe(0.6, ["car"], rectangles(22.0 * one, 2.0 * one, 0.0 * one, one, one))
+    assert occ.late == {2: 0.5}  # a0 was watched already, a1 is not asked for
+    assert (1, "car") not in occ.intervals and occ.intervals[(2, "car")] == [[0.6, 0.6]]
+    assert occ.late_entries("car") == 1 and occ.version == 2
