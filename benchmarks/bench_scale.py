@@ -38,8 +38,9 @@ overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CP
 measured (the figures still move with the machine's load, printed with them). `--quick`:
 N = 100, 300, 20 s simulated, roundabout-platoon 10 s (no verdicts on N = 1000 and 3000). Usage:
 
-    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--repeat 1] [--work DIR] [--platoon-duration 60] [--no-before] [--quick] [--json FILE]
-    python benchmarks/bench_scale.py --floors [--n ...] [--repeat R]   # the floor's alternatives
+    python benchmarks/bench_scale.py [--duration 90] [--window 45] [--n 100,300,1000,3000] [--repeat 1] [--work DIR] [--platoon-duration 60] [--no-before] [--floors] [--quick] [--json FILE]
+
+`--floors` prints only the ways of reading the stations' state against bare libsumo at each N.
 """
 
 from __future__ import annotations
