@@ -24,8 +24,8 @@ def test_an_ego_entering_an_unwatched_area_watches_it_from_then_and_is_counted()
 
     for k in range(60):
         t = round(0.1 * k, 9)
-        x_car = 2.0 + 0.5 * k  # through a0 (t < 0.4), a1 (t 1.5-2.4), a2 (t 3.5-4.4)
-        x_ego = -8.0 + 0.5 * k  # 2 s behind it
+        x_car = 2.0 + 0.5 * k  # in a0 at t 0-0.5, a1 at 1.5-2.5, a2 at 3.5-4.5
+        x_ego = -8.0 + 0.5 * k  # 10 m (2 s) behind it
         for o in (occ, full):
             o.observe(t, ["car"], car(x_car))
             o.observe(t, ["ego"], car(x_ego), everywhere=True)
