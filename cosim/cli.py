@@ -4,6 +4,7 @@ library errors into one-line messages and exit codes."""
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 from pathlib import Path
@@ -17,6 +18,8 @@ from .errors import CosimError, ScenarioError
 from .links import LOCKSTEP_DEADLINE
 
 EXIT_ERROR = 2
+EXIT_BROKEN_PIPE = 141
+"""Exit status when the reader of the output went away (128 + SIGPIPE, as a shell reports it)."""
 MCAP_BY_DEFAULT = False
 """`cosim run` records run.mcap only with --mcap. The recording runs in a child process
 (`cosim.recording.ProcessRecorder`): its hooks cost the loop's process about 3.5 % of a run,
@@ -709,13 +712,18 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader that left fails here, inside the handlers below
+        return code
     except (CosimError, MapError, PlannerError, TransportError) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `cosim scenarios | head`: the reader left; no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":

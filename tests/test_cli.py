@@ -117,6 +117,24 @@ def test_bad_input_fails_before_the_heavy_imports(tmp_path, argv):
         assert len(res.stderr.strip().splitlines()) == 1, res.stderr
 
 
+def test_a_reader_that_left_is_no_traceback(tmp_path):
+    """`cosim scenarios | head -0`: the pipe's reader is gone before the output is written;
+    the CLI exits with 128 + SIGPIPE and nothing on stderr (no BrokenPipeError traceback)."""
+    import os
+
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        res = subprocess.run(
+            [sys.executable, "-m", "cosim.cli", "scenarios"],
+            stdout=write, stderr=subprocess.PIPE, text=True, cwd=tmp_path, timeout=60,
+        )  # fmt: skip
+    finally:
+        os.close(write)
+    assert res.returncode == 141, res.stderr
+    assert res.stderr == ""
+
+
 def test_malformed_scenario_file(tmp_path, capsys):
     folder = tmp_path / "bad"
     folder.mkdir()
