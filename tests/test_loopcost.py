@@ -42,8 +42,9 @@ def _run(scen, legacy: bool):
     ],
 )
 def test_shared_paths_give_the_legacy_run(name, duration, tmp_path):
-    """Log (without its wall-clock columns), events, metrics, occupancy intervals, closest
-    approaches, V2X figures and traffic: identical with the shared paths and without."""
+    """Log (without its wall-clock columns), events, metrics, occupancy intervals (of the areas
+    the egos entered), closest approaches, V2X figures and traffic: identical with the shared
+    paths and without."""
     from cosim.metrics import run_metrics
     from cosim.scenario import load_scenario
 
@@ -62,7 +63,16 @@ def test_shared_paths_give_the_legacy_run(name, duration, tmp_path):
     assert ref.events == new.events
     assert ref.traffic.equals(new.traffic)
     assert ref.v2x == new.v2x
-    assert ref.clearance.occupancy.intervals == new.clearance.occupancy.intervals
+    # the legacy run watches every conflict area (criticality.WATCH_ALL), the shared one those
+    # along the egos' routes: the same intervals in every area an ego entered (all PET reads)
+    egos = {e.id for e in scen.egos}
+    occ_ref, occ_new = ref.clearance.occupancy, new.clearance.occupancy
+    entered = {a for a, u in occ_ref.intervals if u in egos}
+    assert entered == {a for a, u in occ_new.intervals if u in egos}
+    assert {k: v for k, v in occ_ref.intervals.items() if k[0] in entered} == {
+        k: v for k, v in occ_new.intervals.items() if k[0] in entered
+    }
+    assert all(occ_ref.intervals[k] == v for k, v in occ_new.intervals.items())
     assert ref.clearance.vru_closest == new.clearance.vru_closest
     assert strip_wall_clock(run_metrics(ref)) == strip_wall_clock(run_metrics(new))
     # the run exercises what is compared
