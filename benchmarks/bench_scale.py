@@ -157,11 +157,11 @@ FLOORS = {
 """`--floors`: ways of reading the stations' state, each timed like the floor."""
 
 
-def child_bare(case: dict, floor: bool | str = False) -> dict:
+def child_bare(case: dict, floor: str | None = None) -> dict:
     """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1.
-    With `floor`: plus what any TraCI co-simulation needs, every road user's position, angle,
-    speed and acceleration subscribed and read every step (no Python logic on them); a key of
-    `FLOORS` instead reads the state that way."""
+    With `floor` "cam": plus what any TraCI co-simulation needs, every road user's position,
+    angle, speed and acceleration subscribed and read every step (no Python logic on them);
+    another key of `FLOORS` reads the state that way."""
     import libsumo
 
     from cosim.world import SumoWorld
@@ -179,24 +179,23 @@ def child_bare(case: dict, floor: bool | str = False) -> dict:
         counts = []
         c = libsumo.constants
         wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
-        how = "cam" if floor is True else floor
-        if how == "pos":
+        if floor == "pos":
             wanted = (c.VAR_POSITION,)
         t0 = None
         for k in range(steps):
             libsumo.simulationStep()
             counts.append(libsumo.vehicle.getIDCount())
-            if how in ("cam", "pos"):
+            if floor in ("cam", "pos"):
                 for vid in libsumo.simulation.getDepartedIDList():
                     libsumo.vehicle.subscribe(vid, wanted)
                 libsumo.vehicle.getAllSubscriptionResults()
-            elif how == "ctx":
+            elif floor == "ctx":
                 if k == 0:
                     libsumo.vehicle.subscribeContext(
                         ego.id, c.CMD_GET_VEHICLE_VARIABLE, 1.0e6, wanted
                     )
                 libsumo.vehicle.getContextSubscriptionResults(ego.id)
-            elif how == "ids":
+            elif floor == "ids":
                 libsumo.vehicle.getIDList()
             if t0 is None:
                 t0 = time.process_time()
@@ -416,10 +415,9 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
         c = json.loads(Path(case).read_text())
         if kind == "cosim":
             got = child_cosim(c, profile)
-        elif kind.startswith("floor-"):
-            got = child_bare(c, kind[len("floor-") :])
-        else:
-            got = child_bare(c, kind == "floor")
+        else:  # "bare", "floor" (= "floor-cam") or "floor-KEY"
+            floor = "cam" if kind == "floor" else kind.partition("-")[2] or None
+            got = child_bare(c, floor)
     got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps(got))
     return 0
