@@ -10,7 +10,8 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
 
    - bare libsumo stepping the same net and routes, the ego inserted as an ordinary vehicle;
    - the TraCI floor: bare plus every road user's position, angle, speed and acceleration
-     subscribed and read each step (what any TraCI co-simulation pays; no Python logic);
+     read each step by libsumo's getters, as the co-simulation reads them (`cosim.world`; the
+     cheapest way measured, `--floors`; no Python logic);
    - the co-simulation: one lane-follow ego in process (`cosim.loop.CoSimulation`, the library
      side of `cosim run --net ... --traffic ...`), V2X on (every car sends CAMs, the ego CPMs),
      no run directory written;
@@ -30,8 +31,9 @@ processes, with the per-step paths as they are and with `cosim.cycle.set_legacy(
 code they replaced: every footprint and mask built per ego and call); the logs are the same
 (tests/test_loopcost.py), only the cost differs. On the grid, a third co-simulation, in the
 alternating rounds, watches every conflict area of the net for PET (`criticality.WATCH_ALL`,
-before `route_watch`; the same PET, tests/test_pet_watch.py). `--no-before` runs only the
-current paths.
+before `route_watch`; the same PET, tests/test_pet_watch.py), and a fourth reads the road users'
+state by subscription (`cosim.world.READ_BY_SUBSCRIPTION`, before the getters; the same
+snapshots, tests/test_scale.py). `--no-before` runs only the current paths.
 
 Targets (issue 17): co-sim / bare <= 1.5x at N = 1000, <= 1.3x at N = 3000, linear growth,
 overhead per ego-step <= 3x the TraCI floor, peak memory at N = 3000 <= 2 GB. CPU time is
@@ -151,7 +153,8 @@ def _scenario(case: dict):
 FLOORS = {
     "ids": "every vehicle's id list read (getIDList)",
     "pos": "every vehicle's position alone, by subscription",
-    "cam": "position, angle, speed, acceleration by subscription (the floor)",
+    "get": "position, angle, speed, acceleration by libsumo's getters (the floor)",
+    "cam": "the same four by subscription (the floor before the getters)",
     "ctx": "the same four by one context subscription on the ego over the whole net",
 }
 """`--floors`: ways of reading the stations' state, each timed like the floor."""
@@ -159,12 +162,12 @@ FLOORS = {
 
 def child_bare(case: dict, floor: str | None = None) -> dict:
     """Bare libsumo on the case's routes, the ego an ordinary vehicle; CPU time after step 1.
-    With `floor` "cam": plus what any TraCI co-simulation needs, every road user's position,
-    angle, speed and acceleration subscribed and read every step (no Python logic on them);
-    another key of `FLOORS` reads the state that way."""
+    With `floor` "get": plus what any TraCI co-simulation needs, every road user's position,
+    angle, speed and acceleration read every step by the getters the co-simulation uses (no
+    Python logic on them); another key of `FLOORS` reads the state that way."""
     import libsumo
 
-    from cosim.world import SumoWorld
+    from cosim.world import SumoWorld, _getters
 
     scen = _scenario(case)
     world = SumoWorld(
@@ -177,6 +180,7 @@ def child_bare(case: dict, floor: str | None = None) -> dict:
         libsumo.vehicle.add(ego.id, "r_ego", depart="0")
         steps = int(math.floor(scen.info.duration / scen.sim.step_length + 1e-9))
         counts = []
+        getters = _getters(libsumo)
         c = libsumo.constants
         wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
         if floor == "pos":
@@ -197,6 +201,12 @@ def child_bare(case: dict, floor: str | None = None) -> dict:
                 libsumo.vehicle.getContextSubscriptionResults(ego.id)
             elif floor == "ids":
                 libsumo.vehicle.getIDList()
+            elif floor == "get":
+                for g in getters:
+                    rid = g.ids()
+                    for read in (g.position, g.angle, g.speed, g.accel):
+                        if read is not None:
+                            list(map(read, rid))
             if t0 is None:
                 t0 = time.process_time()
         cpu = time.process_time() - t0
@@ -404,6 +414,11 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
 
         set_legacy(True)
         kind = kind[: -len("-legacy")]
+    if kind.endswith("-subscribed"):  # the road users' state by subscription
+        from cosim import world
+
+        world.READ_BY_SUBSCRIPTION = True
+        kind = kind[: -len("-subscribed")]
     if kind.endswith("-allareas"):  # PET's occupancy in every conflict area of the net
         from cosim import criticality
 
@@ -415,8 +430,8 @@ def child_main(kind: str, case: str, profile: str | None = None) -> int:
         c = json.loads(Path(case).read_text())
         if kind == "cosim":
             got = child_cosim(c, profile)
-        else:  # "bare", "floor" (= "floor-cam") or "floor-KEY"
-            floor = "cam" if kind == "floor" else kind.partition("-")[2] or None
+        else:  # "bare", "floor" (= "floor-get") or "floor-KEY"
+            floor = "get" if kind == "floor" else kind.partition("-")[2] or None
             got = child_bare(c, floor)
     got["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps(got))
@@ -540,6 +555,7 @@ def main(argv=None) -> int:
         runs: dict[str, list] = {"bare": [], "floor": [], "cosim": []}
         if not args.no_before:
             runs["cosim-allareas"] = []
+            runs["cosim-subscribed"] = []
         for _ in range(args.repeat):  # alternating, so that each kind sees the same load
             for kind in runs:
                 runs[kind].append(_child(kind, case))
@@ -554,6 +570,14 @@ def main(argv=None) -> int:
             flush=True,
         )
         if not args.no_before:
+            sub = best["cosim-subscribed"]
+            print(
+                f"{'':>5} before the getters (cosim.world.READ_BY_SUBSCRIPTION: the state by "
+                f"subscription): co-sim {sub['cpu']:.2f} s = {sub['cpu'] / bare['cpu']:.2f}x "
+                f"bare; before -> after {sub['cpu']:.2f} -> {co['cpu']:.2f} s "
+                f"({sub['cpu'] / co['cpu']:.2f}x less)   (load {os.getloadavg()[0]:.2f})",
+                flush=True,
+            )
             every = best["cosim-allareas"]
             print(
                 f"{'':>5} before the route watch (criticality.WATCH_ALL: every road user in "

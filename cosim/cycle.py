@@ -110,8 +110,9 @@ def set_legacy(on: bool) -> None:
     `.control`, `.v2x_layer`): True runs the per-step code as it was before, False (the
     default) the shared and cached paths. Same logs either way; bench_scale and
     tests/test_loopcost.py compare the two."""
-    from . import clearance, control, criticality, v2x_layer
+    from . import clearance, control, criticality, v2x_layer, world
 
     for m in (clearance, control, criticality, v2x_layer):
         m.LEGACY = on
     criticality.WATCH_ALL = on  # PET's occupancy in every conflict area (before route_watch)
+    world.READ_BY_SUBSCRIPTION = on  # the road users' state by subscription (before getters)

@@ -4,6 +4,14 @@ Nothing else in the project calls SUMO. The world starts a simulation in a conte
 and moves the ego vehicles (`moveToXY` with keepRoute=2 every step, so SUMO traffic reacts to
 them), and turns each step into a `WorldSnapshot` of ground truth in SI units.
 
+With libsumo, the road users' state is read by getters each step (libsumo's compiled getter
+functions, one call per variable and road user): that costs about half of what the same
+variables cost by subscription, whose results SUMO computes inside every step whether they are
+read or not (`benchmarks/bench_scale.py --floors`). The values are the same doubles and the road
+users come in the same order (SUMO's id order, what a subscription read gives too), so a run's
+log is the same either way. Under sumo-gui (TraCI, a socket per call) and with
+`READ_BY_SUBSCRIPTION`, the state is read by subscription.
+
 libsumo runs one simulation per process and is not thread-safe: a process has one `SumoWorld` at
 a time (the constructor refuses a second one).
 """
@@ -26,6 +34,49 @@ from v2x.plan import ObjectClass
 from .errors import DisplayError, SimulationError
 
 _VARS = None  # filled lazily with the libsumo constants
+
+READ_BY_SUBSCRIPTION = False
+"""Read the road users' state by subscription, as before the getters (issue 17): the
+benchmarks' "before", and the tests that compare both. TraCI (sumo-gui) always subscribes."""
+
+
+@dataclass(frozen=True)
+class _Getters:
+    """One domain's state getters: the id list, and per road user position, angle, speed and
+    (vehicles) acceleration."""
+
+    ids: object
+    position: object
+    angle: object
+    speed: object
+    accel: object | None
+
+
+def _getters(module) -> tuple[_Getters, _Getters]:
+    """The vehicle and person getters of libsumo: its compiled functions where the Python
+    wrappers only forward to them (one Python frame less per call), else the wrappers."""
+    compiled = getattr(getattr(module, "libsumo", None), "_libsumo", None)
+    v, p = module.vehicle, module.person
+
+    def pick(domain, name, wrapper):
+        fn = getattr(compiled, f"{domain}_{name}", None)
+        return wrapper if fn is None else fn
+
+    vehicles = _Getters(
+        ids=v.getIDList,
+        position=pick("vehicle", "getPosition", v.getPosition),  # 2-D: includeZ's default
+        angle=pick("vehicle", "getAngle", v.getAngle),
+        speed=pick("vehicle", "getSpeed", v.getSpeed),
+        accel=pick("vehicle", "getAcceleration", v.getAcceleration),
+    )
+    persons = _Getters(
+        ids=p.getIDList,
+        position=pick("person", "getPosition", p.getPosition),
+        angle=pick("person", "getAngle", p.getAngle),
+        speed=pick("person", "getSpeed", p.getSpeed),
+        accel=None,  # persons have no acceleration variable
+    )
+    return vehicles, persons
 
 
 def nav_to_math(angle_deg: float) -> float:
@@ -183,6 +234,10 @@ class SumoWorld:
         self.arrived_egos: set[str] = set()
         """Egos SUMO removed because they reached the end of their SUMO route."""
         self._live: set[str] = set()
+        self._subscribed = True
+        """Whether the state is read by subscription (`READ_BY_SUBSCRIPTION`, TraCI) or by
+        getters (libsumo)."""
+        self._getters: tuple[_Getters, _Getters] | None = None
         self._uid: dict[str, int] = {}
         """Road user id -> its uid (in order of departure, egos and persons included)."""
         self._table = np.zeros((0, 4))
@@ -255,6 +310,8 @@ class SumoWorld:
                 f"SUMO did not start on {self.net.name}: {_one_line(exc)}"
             ) from None
         self._sumo = module
+        self._subscribed = READ_BY_SUBSCRIPTION or self.gui
+        self._getters = None if self._subscribed else _getters(module)
         SumoWorld._active = True
         self._statics = self._read_statics()
         return self
@@ -337,15 +394,18 @@ class SumoWorld:
         """Take an ego out of the simulation (it reached its goal)."""
         if ego_id in self._egos:
             try:
-                self.sumo.vehicle.unsubscribe(ego_id)
+                if self._subscribed:
+                    self.sumo.vehicle.unsubscribe(ego_id)
                 self.sumo.vehicle.remove(ego_id)
             except Exception:
                 pass  # already gone
             del self._egos[ego_id]
+            self._live.discard(ego_id)
 
     # -- stepping ---------------------------------------------------------------------------
     def step(self) -> None:
-        """Advance SUMO by one step; subscribe to every road user that departed in it."""
+        """Advance SUMO by one step; register (and when reading by subscription, subscribe
+        to) every road user that departed in it."""
         s = self.sumo
         try:
             with self._quiet:
@@ -362,8 +422,10 @@ class SumoWorld:
                 del self._egos[g]
                 self.arrived_egos.add(g)
         t = s.simulation.getTime()
+        subscribed = self._subscribed
         for vid in s.simulation.getDepartedIDList():
-            s.vehicle.subscribe(vid, _VARS)
+            if subscribed:
+                s.vehicle.subscribe(vid, _VARS)
             self._live.add(vid)
             if vid not in self._egos:
                 flag = s.vehicletype.getParameter(s.vehicle.getTypeID(vid), "v2x")
@@ -375,7 +437,8 @@ class SumoWorld:
                 self._dims[vid] = (s.vehicle.getLength(vid), s.vehicle.getWidth(vid), cls)
             self._register(vid)
         for pid in s.simulation.getDepartedPersonIDList():
-            s.person.subscribe(pid, _VARS[:3])  # persons have no acceleration variable
+            if subscribed:
+                s.person.subscribe(pid, _VARS[:3])  # persons have no acceleration variable
             self._live.add(pid)
             self._height[pid] = s.person.getHeight(pid)
             self._dims[pid] = (
@@ -414,29 +477,11 @@ class SumoWorld:
     def snapshot(self) -> WorldSnapshot:
         """Ground truth now: every vehicle and person, static objects, this step's collisions.
 
-        One read of each domain's subscription results, turned into columns (one list
-        comprehension per variable, the footprint centres as array arithmetic)."""
+        Each domain's state read in one pass (`read_state`: getters, or one read of the
+        subscription results), turned into columns (the footprint centres as array
+        arithmetic)."""
         s = self.sumo
-        pos_k, ang_k, spd_k, acc_k = _VARS
-        ids: list[str] = []
-        cols = [[], [], [], []]  # position, angle, speed, acceleration
-        for results, has_acc in (
-            (s.vehicle.getAllSubscriptionResults(), True),
-            (s.person.getAllSubscriptionResults(), False),
-        ):
-            if not results:
-                continue
-            live = self._live
-            if all(oid in live for oid in results):
-                rid, rows = list(results), list(results.values())
-            else:  # libsumo keeps results of an earlier simulation in this process
-                rid = [oid for oid in results if oid in live]
-                rows = [results[oid] for oid in rid]
-            ids += rid
-            cols[0] += [r[pos_k] for r in rows]
-            cols[1] += [r[ang_k] for r in rows]
-            cols[2] += [r[spd_k] for r in rows]
-            cols[3] += [r[acc_k] for r in rows] if has_acc else [0.0] * len(rows)
+        ids, cols = self.read_state()
         n = len(ids)
         uid_of = self._uid
         uid = np.fromiter((uid_of[oid] for oid in ids), dtype=np.int64, count=n)
@@ -483,6 +528,51 @@ class SumoWorld:
             collisions=self._collisions,
             ego_front=front,
         )
+
+    def read_state(self, subscribed: bool | None = None) -> tuple[list[str], list[list]]:
+        """Every vehicle's, then every person's id, and the columns of their position,
+        angle, speed and acceleration (0.0 for persons), as SUMO gives them.
+
+        :param subscribed: read the subscription results (True) or by getters (False);
+            None: the world's way (the tests read both ways in one world, subscribing
+            themselves)
+        """
+        if subscribed is None:
+            subscribed = self._subscribed
+        ids: list[str] = []
+        cols: list[list] = [[], [], [], []]  # position, angle, speed, acceleration
+        if subscribed:
+            s = self.sumo
+            pos_k, ang_k, spd_k, acc_k = _VARS
+            for results, has_acc in (
+                (s.vehicle.getAllSubscriptionResults(), True),
+                (s.person.getAllSubscriptionResults(), False),
+            ):
+                if not results:
+                    continue
+                live = self._live
+                if all(oid in live for oid in results):
+                    rid, rows = list(results), list(results.values())
+                else:  # libsumo keeps results of an earlier simulation in this process
+                    rid = [oid for oid in results if oid in live]
+                    rows = [results[oid] for oid in rid]
+                ids += rid
+                cols[0] += [r[pos_k] for r in rows]
+                cols[1] += [r[ang_k] for r in rows]
+                cols[2] += [r[spd_k] for r in rows]
+                cols[3] += [r[acc_k] for r in rows] if has_acc else [0.0] * len(rows)
+            return ids, cols
+        getters = self._getters or _getters(self.sumo)
+        for g in getters:
+            rid = g.ids()  # an ego taken out (`remove_ego`) is no more listed
+            if not rid:
+                continue
+            ids += rid
+            cols[0] += map(g.position, rid)
+            cols[1] += map(g.angle, rid)
+            cols[2] += map(g.speed, rid)
+            cols[3] += [0.0] * len(rid) if g.accel is None else map(g.accel, rid)
+        return ids, cols
 
     def snapshot_per_actor(self) -> WorldSnapshot:
         """`snapshot` as it was built before, one actor after the other (the reference the

@@ -2,7 +2,8 @@
 
 - `CamFleet` (all stations' CAM rules as array operations) against one `CamService` per station,
   on random motion (straight, turning, stopping, reversing, stations that come and go);
-- `SumoWorld.snapshot` (columns from one subscription read) against `snapshot_per_actor`;
+- `SumoWorld.snapshot` (columns from the getters) against `snapshot_per_actor` (one actor after
+  the other, from subscription results), and the getters' state against the subscriptions';
 - a run with `V2xLayer(vectorised=True)` against the per-station path: the same messages, the
   same channel draws (the generator's state at the end), deliveries and log.
 """
@@ -290,8 +291,10 @@ def test_quantize_cam_is_the_codecs_quantize():
 
 @pytest.mark.sumo
 def test_snapshot_columns_are_the_per_actor_snapshot():
-    """urban-vru (cars, cyclists, walkers; an ego placed by moveToXY): every step's snapshot
-    from columns equals the per-actor one, bit for bit.
+    """urban-vru (cars, cyclists, walkers; an ego placed by moveToXY, then taken out): every
+    step's snapshot from columns equals the per-actor one, bit for bit, and the state read by
+    getters (the world's way) is the one read by subscription (the test subscribes every road
+    user itself): the same ids in the same order, the same values.
 
     In a child process: with libsumo 1.28, a simulation with walkers and a moveToXY ego, closed,
     makes the next moveToXY simulation of the same process crash in simulationStep (measured:
@@ -312,10 +315,25 @@ def _compare_snapshots() -> None:
     ego = scen.egos[0]
     fields = ("x", "y", "heading", "speed", "accel", "length", "width", "is_vru")
     with SumoWorld(scen.net_file, scen.route_files, scen.additional_files, seed=3) as w:
+        assert not w._subscribed  # libsumo: the world reads by getters
+        s = w.sumo
+        c = s.constants
+        wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION)
         w.add_ego(ego.id, ego.route, scen.vehicle)
         kinds = set()
+        removed = False
         for k in range(400):
             w.step()
+            for vid in s.simulation.getDepartedIDList():
+                s.vehicle.subscribe(vid, wanted)
+            for pid in s.simulation.getDepartedPersonIDList():
+                s.person.subscribe(pid, wanted[:3])
+            if k == 300 and ego.id in w.snapshot().ego_front:
+                s.vehicle.unsubscribe(ego.id)  # this test's subscription (SUMO fails on it)
+                w.remove_ego(ego.id)  # in neither state from now on
+                removed = True
+            got, want = w.read_state(subscribed=False), w.read_state(subscribed=True)
+            assert got == want, k
             a, b = w.snapshot(), w.snapshot_per_actor()
             assert a.actors.ids == b.actors.ids and a.actors.cls == b.actors.cls
             for f in fields:
@@ -327,6 +345,7 @@ def _compare_snapshots() -> None:
                 fx, fy = a.ego_front[ego.id]
                 w.move_ego(ego.id, fx + 0.4, fy, 0.0, 8.0)
     assert len(kinds) >= 2  # vehicles and VRUs were compared
+    assert removed and ego.id not in a.actors.ids
     print("snapshots equal")
 
 
