@@ -5,7 +5,9 @@ Runs `roundabout-platoon` in this process, each run for the same simulated time:
 1. bare libsumo stepping the scenario's network and routes, the egos inserted as ordinary SUMO
    vehicles on their routes (same traffic, no external control, no snapshots): the baseline;
 2. the floor of any TraCI co-simulation: bare libsumo plus, every step, reading every road user's
-   subscribed state and placing each ego with moveToXY + setSpeed, with no Python logic at all;
+   position, angle, speed and acceleration by libsumo's getters (as `cosim.world` reads them;
+   cheaper than subscriptions) and placing each ego with moveToXY + setSpeed, with no Python
+   logic at all;
 3. the co-simulation with lane-follow egos (the issue's configuration), then with the scenario's
    own platoon planners, in-process and as planner processes over Zenoh (plant, PID, planner,
    V2X, recorder, clearances), without writing the run directory.
@@ -30,7 +32,7 @@ from verdict import Verdicts, add_arguments
 
 from cosim.loop import CoSimulation
 from cosim.scenario import load_scenario
-from cosim.world import SumoWorld
+from cosim.world import SumoWorld, _getters
 
 
 def bare_sumo(scen, duration: float, floor: bool = False) -> float:
@@ -57,12 +59,7 @@ def bare_sumo(scen, duration: float, floor: bool = False) -> float:
             )
         steps = int(round(duration / scen.sim.step_length))
         egos = [e.id for e in scen.egos]
-        pos, ang, spd = (
-            libsumo.constants.VAR_POSITION,
-            libsumo.constants.VAR_ANGLE,
-            libsumo.constants.VAR_SPEED,
-        )
-        acc = libsumo.constants.VAR_ACCELERATION
+        getters = _getters(libsumo)
         t0 = None
         for _ in range(steps):
             libsumo.simulationStep()
@@ -70,15 +67,19 @@ def bare_sumo(scen, duration: float, floor: bool = False) -> float:
                 t0 = time.perf_counter()
             if not floor:
                 continue
-            for vid in libsumo.simulation.getDepartedIDList():
-                libsumo.vehicle.subscribe(vid, (pos, ang, spd, acc))
-            res = libsumo.vehicle.getAllSubscriptionResults()
+            res = {}
+            for g in getters:
+                rid = g.ids()
+                cols = [list(map(read, rid)) for read in (g.position, g.angle, g.speed)]
+                if g.accel is not None:
+                    list(map(g.accel, rid))
+                res.update(zip(rid, zip(*cols)))
             for ego in egos:
                 r = res.get(ego)
                 if r is not None:
-                    x, y = r[pos]
-                    libsumo.vehicle.moveToXY(ego, "", 0, x, y, r[ang], 2)
-                    libsumo.vehicle.setSpeed(ego, r[spd])
+                    (x, y), angle, speed = r
+                    libsumo.vehicle.moveToXY(ego, "", 0, x, y, angle, 2)
+                    libsumo.vehicle.setSpeed(ego, speed)
         return time.perf_counter() - t0
     finally:
         libsumo.close()

@@ -21,7 +21,7 @@ traffic grows, and its own overhead per ego-step on a small net against the TraC
    the ratios to bare, the peak memory, the mean and largest number of vehicles in the net, and the
    growth: the log-log slope of the co-simulation's time against vehicle-steps (1 = linear).
 2. roundabout-platoon (`benchmarks/bench_cosim.py`'s method): bare libsumo, the TraCI floor
-   (bare + reading every road user's subscription + moveToXY/setSpeed of the egos, no Python
+   (bare + reading every road user's state by the getters + moveToXY/setSpeed of the egos, no Python
    logic), and the co-simulation with lane-follow egos in process, V2X on. The overhead per
    ego-step is (co-sim - bare - planner time) / (steps x egos), the planner time being the CPU
    time of the planners' plan() calls; the floor is (floor - bare) / steps.
@@ -317,7 +317,7 @@ def child_platoon(kind: str, duration: float) -> dict:
 
 
 PARTS = (
-    ("cosim.world", "SumoWorld", "snapshot", "snapshot (the subscriptions read, columns made)"),
+    ("cosim.world", "SumoWorld", "snapshot", "snapshot (the state read, columns made)"),
     ("cosim.world", "SumoWorld", "step", "SUMO's step"),
     ("cosim.v2x_layer", "V2xLayer", "step", "V2X (CAMs, CPMs, channel, deliveries)"),
     ("cosim.loop", "CoSimulation", "_request", "building the PlanRequests"),
