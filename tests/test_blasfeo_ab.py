@@ -103,6 +103,7 @@ def test_a_prefix_without_a_library_is_refused(cfg, problems, tmp_path):
         bq.compare_libraries(cfg, problems, str(tmp_path), repeats=1, rounds=1)
 
 
+@pytest.mark.slow
 def test_a_copy_of_the_wheels_library_is_loaded_and_gives_the_same_solutions(
     cfg, problems, tmp_path
 ):
@@ -150,6 +151,7 @@ def test_the_build_script_refuses_what_it_cannot_build(tmp_path):
     assert not (tmp_path / "p").exists()
 
 
+@pytest.mark.slow
 def test_the_kernel_check_of_a_copy_of_the_wheels_library(tmp_path):
     """scripts/check_blasfeo.py on a copy of the wheel's libblasfeo (its own ctypes handle):
     every routine errs exactly as the wheel's does, and the numpy references are right (the

@@ -35,7 +35,7 @@ def _run(scen, legacy: bool):
 @pytest.mark.parametrize(
     "name, duration",
     [
-        ("urban-vru", 20.0),
+        pytest.param("urban-vru", 20.0, marks=pytest.mark.slow),
         pytest.param("roundabout-platoon", 30.0, marks=pytest.mark.slow),
         pytest.param("roadworks", 20.0, marks=pytest.mark.slow),
         pytest.param("grid", 12.0, marks=pytest.mark.slow),

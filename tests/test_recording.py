@@ -581,6 +581,7 @@ def test_the_recorders_cpu_time_is_accounted_by_hook(tmp_path):
     assert sum(ch.topic == T.ROAD_USERS for ch, _ in messages) == steps
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 @pytest.mark.parametrize("recorder", ["process", "thread"])
 def test_road_user_cubes_have_sumos_heights(tmp_path, monkeypatch, recorder):

@@ -63,6 +63,7 @@ def _record(scen, recorder, path):
     return rec
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 @pytest.mark.parametrize("name", ["roundabout-platoon", "urban-vru", "roadworks"])
 def test_the_process_recorder_writes_the_in_thread_recorders_messages(tmp_path, name):
@@ -139,6 +140,7 @@ def _artefact_failed(result):
     return [e for e in result.events if e.kind == "artefact-failed"]
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_a_child_that_dies_mid_run_costs_no_run(tmp_path, monkeypatch):
     """The recording process killed at t = 1 s: the recording stops, its file is removed, the
@@ -161,6 +163,7 @@ def test_a_child_that_dies_mid_run_costs_no_run(tmp_path, monkeypatch):
     assert len(spawned.procs) == 1 and spawned.all_reaped()
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_a_full_disk_in_the_child_costs_no_run(tmp_path, monkeypatch):
     """The child may write no more than 64 kB (RLIMIT_FSIZE: its writes fail as on a full
@@ -181,6 +184,7 @@ def test_a_full_disk_in_the_child_costs_no_run(tmp_path, monkeypatch):
     assert len(spawned.procs) == 1 and spawned.all_reaped()
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_a_child_that_hangs_at_close_is_killed_and_its_file_removed(tmp_path, monkeypatch):
     """A child stopped (SIGSTOP) before the close: `close` waits `close_timeout`, kills it,

@@ -149,6 +149,7 @@ def test_replay_without_a_recording_says_so_in_one_line(tmp_path):
         replay_run(tmp_path / "run")
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_replay_with_an_unknown_planner_says_which_in_one_line(tmp_path):
     run_dir, _ = _run(tmp_path, "roundabout-platoon", 1.0, planner="lane-follow")

@@ -203,6 +203,7 @@ def _ink(png: bytes) -> tuple[float, float, float]:
     return float((grey < 230).mean()), float(grey.std()), float(blue.mean())
 
 
+@pytest.mark.slow
 def test_batch_report_renders_in_chromium_with_its_plots(tmp_path, browser):
     report = _report(tmp_path / "batch")
     browser.open(report)
@@ -229,6 +230,7 @@ def test_batch_report_renders_in_chromium_with_its_plots(tmp_path, browser):
     assert _ink(page)[2] > 0.001  # the plot is on the page's screenshot too
 
 
+@pytest.mark.slow
 def test_a_broken_report_shows_as_a_console_error(tmp_path, browser):
     """The check above can fail: the same report without its plot file logs an error."""
     report = _report(tmp_path / "batch")
