@@ -5,9 +5,10 @@ and moves the ego vehicles (`moveToXY` with keepRoute=2 every step, so SUMO traf
 them), and turns each step into a `WorldSnapshot` of ground truth in SI units.
 
 With libsumo, the road users' state is read by getters each step (libsumo's compiled getter
-functions, one call per variable and road user): that costs about half of what the same
-variables cost by subscription, whose results SUMO computes inside every step whether they are
-read or not (`benchmarks/bench_scale.py --floors`). The values are the same doubles and the road
+functions, one call per variable and road user): on the 10 x 10 grid with 1000 cars that added
+0.09x to bare SUMO's time, against 0.45x for the same variables by subscription, whose results
+SUMO computes inside every step whether they are read or not (`benchmarks/bench_scale.py
+--floors`, docs/scale.md). The values are the same doubles and the road
 users come in the same order (SUMO's id order, what a subscription read gives too), so a run's
 log is the same either way. Under sumo-gui (TraCI, a socket per call) and with
 `READ_BY_SUBSCRIPTION`, the state is read by subscription.
