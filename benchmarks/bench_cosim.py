@@ -32,7 +32,7 @@ from verdict import Verdicts, add_arguments
 
 from cosim.loop import CoSimulation
 from cosim.scenario import load_scenario
-from cosim.world import SumoWorld, _getters
+from cosim.world import SumoWorld, _getters, read_by_getters
 
 
 def bare_sumo(scen, duration: float, floor: bool = False) -> float:
@@ -67,19 +67,14 @@ def bare_sumo(scen, duration: float, floor: bool = False) -> float:
                 t0 = time.perf_counter()
             if not floor:
                 continue
-            res = {}
-            for g in getters:
-                rid = g.ids()
-                cols = [list(map(read, rid)) for read in (g.position, g.angle, g.speed)]
-                if g.accel is not None:
-                    list(map(g.accel, rid))
-                res.update(zip(rid, zip(*cols)))
+            ids, (pos, angle, speed, _) = read_by_getters(getters)
+            row = {oid: j for j, oid in enumerate(ids)}
             for ego in egos:
-                r = res.get(ego)
-                if r is not None:
-                    (x, y), angle, speed = r
-                    libsumo.vehicle.moveToXY(ego, "", 0, x, y, angle, 2)
-                    libsumo.vehicle.setSpeed(ego, speed)
+                j = row.get(ego)
+                if j is not None:
+                    x, y = pos[j]
+                    libsumo.vehicle.moveToXY(ego, "", 0, x, y, angle[j], 2)
+                    libsumo.vehicle.setSpeed(ego, speed[j])
         return time.perf_counter() - t0
     finally:
         libsumo.close()

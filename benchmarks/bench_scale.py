@@ -167,7 +167,7 @@ def child_bare(case: dict, floor: str | None = None) -> dict:
     Python logic on them); another key of `FLOORS` reads the state that way."""
     import libsumo
 
-    from cosim.world import SumoWorld, _getters
+    from cosim.world import SumoWorld, _getters, read_by_getters
 
     scen = _scenario(case)
     world = SumoWorld(
@@ -202,11 +202,7 @@ def child_bare(case: dict, floor: str | None = None) -> dict:
             elif floor == "ids":
                 libsumo.vehicle.getIDList()
             elif floor == "get":
-                for g in getters:
-                    rid = g.ids()
-                    for read in (g.position, g.angle, g.speed, g.accel):
-                        if read is not None:
-                            list(map(read, rid))
+                read_by_getters(getters)
             if t0 is None:
                 t0 = time.process_time()
         cpu = time.process_time() - t0

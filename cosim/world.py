@@ -80,6 +80,24 @@ def _getters(module) -> tuple[_Getters, _Getters]:
     return vehicles, persons
 
 
+def read_by_getters(getters: tuple[_Getters, _Getters]) -> tuple[list[str], list[list]]:
+    """Every vehicle's, then every person's id, and the columns of their position, angle,
+    speed and acceleration (0.0 for persons), by `getters` (`_getters`): what `SumoWorld`
+    reads each step, and the benchmarks' TraCI floor."""
+    ids: list[str] = []
+    cols: list[list] = [[], [], [], []]  # position, angle, speed, acceleration
+    for g in getters:
+        rid = g.ids()  # an ego taken out (`SumoWorld.remove_ego`) is no more listed
+        if not rid:
+            continue
+        ids += rid
+        cols[0] += map(g.position, rid)
+        cols[1] += map(g.angle, rid)
+        cols[2] += map(g.speed, rid)
+        cols[3] += [0.0] * len(rid) if g.accel is None else map(g.accel, rid)
+    return ids, cols
+
+
 def nav_to_math(angle_deg: float) -> float:
     """SUMO's navigational angle (deg, 0 = north, clockwise) to a math yaw (rad, 0 = east, ccw)."""
     return math.radians(90.0 - angle_deg)
@@ -238,7 +256,7 @@ class SumoWorld:
         self._subscribed = True
         """Whether the state is read by subscription (`READ_BY_SUBSCRIPTION`, TraCI) or by
         getters (libsumo)."""
-        self._getters: tuple[_Getters, _Getters] | None = None
+        self._getters: tuple[_Getters, _Getters] = ()
         self._uid: dict[str, int] = {}
         """Road user id -> its uid (in order of departure, egos and persons included)."""
         self._table = np.zeros((0, 4))
@@ -312,7 +330,7 @@ class SumoWorld:
             ) from None
         self._sumo = module
         self._subscribed = READ_BY_SUBSCRIPTION or self.gui
-        self._getters = None if self._subscribed else _getters(module)
+        self._getters = _getters(module)
         SumoWorld._active = True
         self._statics = self._read_statics()
         return self
@@ -540,39 +558,31 @@ class SumoWorld:
         """
         if subscribed is None:
             subscribed = self._subscribed
+        return self._read_subscribed() if subscribed else read_by_getters(self._getters)
+
+    def _read_subscribed(self) -> tuple[list[str], list[list]]:
+        """`read_state` from one read of each domain's subscription results."""
+        s = self.sumo
+        pos_k, ang_k, spd_k, acc_k = _VARS
         ids: list[str] = []
-        cols: list[list] = [[], [], [], []]  # position, angle, speed, acceleration
-        if subscribed:
-            s = self.sumo
-            pos_k, ang_k, spd_k, acc_k = _VARS
-            for results, has_acc in (
-                (s.vehicle.getAllSubscriptionResults(), True),
-                (s.person.getAllSubscriptionResults(), False),
-            ):
-                if not results:
-                    continue
-                live = self._live
-                if all(oid in live for oid in results):
-                    rid, rows = list(results), list(results.values())
-                else:  # libsumo keeps results of an earlier simulation in this process
-                    rid = [oid for oid in results if oid in live]
-                    rows = [results[oid] for oid in rid]
-                ids += rid
-                cols[0] += [r[pos_k] for r in rows]
-                cols[1] += [r[ang_k] for r in rows]
-                cols[2] += [r[spd_k] for r in rows]
-                cols[3] += [r[acc_k] for r in rows] if has_acc else [0.0] * len(rows)
-            return ids, cols
-        getters = self._getters or _getters(self.sumo)
-        for g in getters:
-            rid = g.ids()  # an ego taken out (`remove_ego`) is no more listed
-            if not rid:
+        cols: list[list] = [[], [], [], []]
+        live = self._live
+        for results, has_acc in (
+            (s.vehicle.getAllSubscriptionResults(), True),
+            (s.person.getAllSubscriptionResults(), False),
+        ):
+            if not results:
                 continue
+            if all(oid in live for oid in results):
+                rid, rows = list(results), list(results.values())
+            else:  # libsumo keeps results of an earlier simulation in this process
+                rid = [oid for oid in results if oid in live]
+                rows = [results[oid] for oid in rid]
             ids += rid
-            cols[0] += map(g.position, rid)
-            cols[1] += map(g.angle, rid)
-            cols[2] += map(g.speed, rid)
-            cols[3] += [0.0] * len(rid) if g.accel is None else map(g.accel, rid)
+            cols[0] += [r[pos_k] for r in rows]
+            cols[1] += [r[ang_k] for r in rows]
+            cols[2] += [r[spd_k] for r in rows]
+            cols[3] += [r[acc_k] for r in rows] if has_acc else [0.0] * len(rows)
         return ids, cols
 
     def snapshot_per_actor(self) -> WorldSnapshot:
