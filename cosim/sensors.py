@@ -232,14 +232,15 @@ def perceive(
     n_act = len(a.ids)
     bollards = [o for o in snapshot.statics if o.kind == "bollard" and o.id not in exclude]
 
-    keys: list[tuple[str, str]] = [("actor", i) for i in a.ids] + [
-        ("static", b.id) for b in bollards
-    ]
     tx = np.concatenate([a.x, [b.x for b in bollards]])
     ty = np.concatenate([a.y, [b.y for b in bollards]])
     keep = np.ones(tx.size, dtype=bool)
     if exclude:
-        keep[:n_act] = [i not in exclude for i in a.ids]
+        for oid in exclude:  # ids are unique in a snapshot: one position each at most
+            try:
+                keep[a.ids.index(oid)] = False
+            except ValueError:
+                pass
     dx, dy = tx - sx, ty - sy
     dist = np.hypot(dx, dy)
     keep &= dist <= spec.range
@@ -287,7 +288,9 @@ def perceive(
             cls = ObjectClass.STATIC
         out.append(
             Detection(
-                object_id=ids.get(keys[idx]),
+                object_id=ids.get(
+                    ("actor", a.ids[idx]) if idx < n_act else ("static", bollards[idx - n_act].id)
+                ),
                 t=snapshot.t,
                 x=float(tx[idx] + pos_noise[j, 0]),
                 y=float(ty[idx] + pos_noise[j, 1]),

@@ -50,6 +50,8 @@ LEGACY = False
 False: by `codec_convert.quantize_cam`, the same values bit for bit without them."""
 EARTH_RADIUS = 6_371_008.8
 """Mean Earth radius [m]."""
+_NO_PATH = CamLowFrequency(path_history=())
+"""A fleet CAM's low-frequency container before `quantize_cam` fills its path history."""
 EGO_STATION_BASE = 1
 VEHICLE_STATION_BASE = 100
 
@@ -356,7 +358,7 @@ class V2xLayer:
             for m in np.flatnonzero(reached) if not see_all else range(len(sending)):
                 j = sending[m]
                 i = idx[j]
-                cam = quantize_cam(self._fleet_cam(t, a, int(i), int(slots[j]), bool(low[j])))
+                cam = quantize_cam(*self._fleet_cam(t, a, int(i), int(slots[j]), bool(low[j])))
                 xy = (float(a.x[i]), float(a.y[i]))
                 if self.publish is not None:
                     self.publish("cam", cam.station_id, cam)
@@ -384,15 +386,24 @@ class V2xLayer:
         n = len(receivers)
         pts = np.array([ego_xy[e] for e in receivers], dtype=float)
         m = len(sx)
-        u = np.empty((m, n))
         rand, gamma = ch.rng.random, ch.rng.gamma
-        if ch._shape > 0.0:
+        if n == 1:  # scalar draws: the variates of size-1 draws, in their order, without arrays
+            if ch._shape > 0.0:
+                shape, scale = ch._shape, ch._scale
+                ul = np.array([(rand(), gamma(shape, scale)) for _ in range(m)]).reshape(m, 2)
+                u, lat = ul[:, :1], ul[:, 1:]
+            else:
+                u = np.array([rand() for _ in range(m)]).reshape(m, 1)
+                lat = np.full((m, n), cs.latency)
+        elif ch._shape > 0.0:
+            u = np.empty((m, n))
             lat = np.empty((m, n))
             shape, scale = ch._shape, ch._scale
             for q in range(m):
                 u[q] = rand(n)
                 lat[q] = gamma(shape, scale, n)
         else:
+            u = np.empty((m, n))
             for q in range(m):
                 u[q] = rand(n)
             lat = np.full((m, n), cs.latency)
@@ -402,15 +413,18 @@ class V2xLayer:
         ok = in_range & (u >= cs.loss_probability(d))
         return np.where(ok, t + lat, np.nan)
 
-    def _fleet_cam(self, t: float, a, i: int, slot: int, low: bool) -> Cam:
-        """The CAM `CamService` generates for actor i (fleet slot `slot`) at t."""
+    def _fleet_cam(self, t: float, a, i: int, slot: int, low: bool) -> tuple[Cam, list | None]:
+        """The CAM `CamService` generates for actor i (fleet slot `slot`) at t, as `quantize_cam`
+        takes it: the CAM, its low-frequency container's path history left empty, and that
+        path history as (dx, dy, dt) tuples (None without the container)."""
         x, y = float(a.x[i]), float(a.y[i])
         heading, speed = float(a.heading[i]), float(a.speed[i])
         lat, lon = self.project(x, y)
-        lf = None
+        lf = path = None
         if low:
-            lf = CamLowFrequency(path_history=self.fleet.path_points(slot, t, x, y))
-        return Cam(
+            lf = _NO_PATH
+            path = self.fleet.path_offsets(slot, t, x, y)
+        cam = Cam(
             station_id=VEHICLE_STATION_BASE + slot,
             station_type=StationType.PASSENGER_CAR,
             generation_time=t,
@@ -428,6 +442,7 @@ class V2xLayer:
             yaw_rate=0.0,
             low_frequency=lf,
         )
+        return cam, path
 
     def _ego_cpm(self, ego: str, st: StationState, snap: WorldSnapshot) -> Cpm | None:
         if ego not in self.cpms:

@@ -24,6 +24,7 @@ import os
 import shutil
 import sys
 from dataclasses import dataclass
+from itertools import chain
 from pathlib import Path
 from typing import Sequence
 
@@ -502,25 +503,24 @@ class SumoWorld:
         s = self.sumo
         ids, cols = self.read_state()
         n = len(ids)
-        uid_of = self._uid
-        uid = np.fromiter((uid_of[oid] for oid in ids), dtype=np.int64, count=n)
+        uid = np.fromiter(map(self._uid.__getitem__, ids), dtype=np.int64, count=n)
         table = self._table[uid]
         length, width, code = table[:, 0], table[:, 1], table[:, 2]
-        pos = np.array(cols[0], dtype=float).reshape(n, 2)
+        # the (x, y) tuples flattened by iteration: the same floats as np.array of the list
+        pos = np.fromiter(_chain(cols[0]), dtype=float, count=2 * n).reshape(n, 2)
         # nav_to_math as array arithmetic (the same two IEEE operations as math.radians); cos
         # and sin by the math module, element by element: numpy's SIMD cos / sin may differ
         # from libm in the last bit, and the snapshot stays bit for bit what it always was
         psi = (90.0 - np.array(cols[1], dtype=float)) * _DEG
         psi_list = psi.tolist()
-        cos = np.array([math.cos(p) for p in psi_list], dtype=float)
-        sin = np.array([math.sin(p) for p in psi_list], dtype=float)
+        cos = np.fromiter(map(math.cos, psi_list), dtype=float, count=n)
+        sin = np.fromiter(map(math.sin, psi_list), dtype=float, count=n)
         ped = code == _CLASS_CODE[ObjectClass.PEDESTRIAN]
         # a vehicle's position is its front-bumper centre, a person's its centre
         half = 0.5 * length
         cx = np.where(ped, pos[:, 0], pos[:, 0] - half * cos)
         cy = np.where(ped, pos[:, 1], pos[:, 1] - half * sin)
-        cls_of = self._cls_of_uid
-        cls = tuple([cls_of[u] for u in uid.tolist()])
+        cls = tuple(map(self._cls_of_uid.__getitem__, uid.tolist()))
         front = {}
         for e in self._egos:
             j = _index(ids, e)
@@ -699,6 +699,9 @@ _DEG = math.pi / 180.0
 _CLASSES = tuple(ObjectClass)
 _CLASS_CODE = {c: float(i) for i, c in enumerate(_CLASSES)}
 _VRU_CODES = np.array([_CLASS_CODE[c] for c in _CLASSES if c.is_vru])
+
+
+_chain = chain.from_iterable
 
 
 def _index(ids: list[str], oid: str) -> int | None:

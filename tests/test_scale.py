@@ -167,6 +167,35 @@ def test_vectorised_v2x_is_the_per_station_path(name, loss, tmp_path):
         assert ref.traffic.equals(res.traffic)
 
 
+@pytest.mark.parametrize("receivers", [1, 3])
+@pytest.mark.parametrize("jitter", [0.0, 0.002])
+def test_fleet_draws_are_channel_deliver_message_after_message(receivers, jitter):
+    """`V2xLayer._draw` (scalar draws for one receiver, rows for several) gives the arrivals
+    that `Channel.deliver` gives message after message, and leaves the generator where it
+    leaves it."""
+    from types import SimpleNamespace
+
+    from cosim.v2x_layer import V2xLayer, V2xStats
+    from v2x.channel import Channel, ChannelSettings
+
+    cs = ChannelSettings(range=120.0, loss=0.3, loss_at_range=0.6, latency_jitter=jitter)
+    rng = np.random.default_rng(11)
+    sx, sy = rng.uniform(-150, 150, 40), rng.uniform(-150, 150, 40)
+    egos = {
+        f"e{k}": (float(rng.uniform(-50, 50)), float(rng.uniform(-50, 50)))
+        for k in range(receivers)
+    }
+    layer = SimpleNamespace(channel=Channel(cs, np.random.default_rng(5)), stats=V2xStats())
+    got = V2xLayer._draw(layer, 2.0, sx, sy, egos, list(egos))
+    ref_channel = Channel(cs, np.random.default_rng(5))
+    pts = np.array(list(egos.values()))
+    want = np.array([ref_channel.deliver(2.0, (x, y), pts) for x, y in zip(sx, sy)])
+    assert got.shape == want.shape == (40, receivers)
+    np.testing.assert_array_equal(got, want)  # NaN where lost, bit for bit elsewhere
+    assert np.isfinite(got).any() and np.isnan(got).any()
+    assert layer.channel.rng.bit_generator.state == ref_channel.rng.bit_generator.state
+
+
 def test_near_areas_is_an_exact_prefilter_of_the_occupancy():
     """Observing only the road users the raster keeps records the same intervals as observing
     every road user (random cars, buses and walkers over urban-vru's conflict areas)."""

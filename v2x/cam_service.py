@@ -271,6 +271,23 @@ class CamService:
         )
 
 
+class _Down:
+    """``np.arange(c, -1, -1)`` for each c, made once (`CamFleet.path_offsets`)."""
+
+    def __init__(self) -> None:
+        self._cache: dict[int, np.ndarray] = {}
+
+    def __getitem__(self, c: int) -> np.ndarray:
+        got = self._cache.get(c)
+        if got is None:
+            got = self._cache[c] = np.arange(c, -1, -1)
+            got.flags.writeable = False
+        return got
+
+
+_DOWN = _Down()
+
+
 class CamFleet:
     """The CA basic services of many stations at once: `CamService`'s rules as array operations.
 
@@ -406,16 +423,22 @@ class CamFleet:
     def path_points(self, slot: int, t: float, x: float, y: float) -> tuple[PathPoint, ...]:
         """The path history of station `slot` in a CAM generated at t from (x, y), newest first
         (read before `record` of that time, as `CamService` builds it)."""
-        cfg = self.settings
-        max_age = cfg.path_history_max_age + EPS
+        return tuple(
+            PathPoint(dx=dx, dy=dy, dt=dt) for dx, dy, dt in self.path_offsets(slot, t, x, y)
+        )
+
+    def path_offsets(
+        self, slot: int, t: float, x: float, y: float
+    ) -> list[tuple[float, float, float]]:
+        """`path_points` as (dx, dy, dt) tuples, without the PathPoint objects (the same
+        floats: the ring's rows read in one indexing, the same Python float arithmetic)."""
+        c = int(self.count[slot])
+        if c == 0:
+            return []
         L = self.hist.shape[1]
-        h, c = int(self.head[slot]), int(self.count[slot])
-        out = []
-        for q in range(c - 1, -1, -1):
-            pt, px, py, _ = self.hist[slot, (h + q) % L].tolist()
-            if EPS < t - pt <= max_age:
-                out.append(PathPoint(dx=px - x, dy=py - y, dt=t - pt))
-        return tuple(out)
+        rows = self.hist[slot, (int(self.head[slot]) + _DOWN[c - 1]) % L].tolist()
+        max_age = self.settings.path_history_max_age + EPS
+        return [(px - x, py - y, t - pt) for pt, px, py, _ in rows if EPS < t - pt <= max_age]
 
     def record(self, t: float, slots: np.ndarray, x, y, heading) -> None:
         """Record the path points of time t (after `check` and the CAMs of t)."""

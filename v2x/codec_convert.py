@@ -324,17 +324,22 @@ def cam_from_wire(w: Any) -> Cam:
     )
 
 
-def quantize_cam(m: Cam) -> Cam:
+def quantize_cam(m: Cam, path: list[tuple[float, float, float]] | None = None) -> Cam:
     """``cam_from_wire(cam_to_wire(m, W))`` without the wire structs in between: each element's
     code computed and decoded at once, the path history's running offsets in one loop (the same
     converters in the same order, so the same values bit for bit; the same CodecError for what the
     wire cannot carry). What `v2x.codec.quantize` does to a CAM, for the co-simulator's hot path
-    (`cosim.v2x_layer`)."""
+    (`cosim.v2x_layer`).
+
+    :param path: the low-frequency container's path history as (dx, dy, dt) tuples, newest
+        first, in place of its `path_history` (`CamFleet.path_offsets`: no PathPoint objects
+        in between); None: the container's own
+    """
     t_ms = _TIMESTAMP(m.generation_time)
     latitude = _LAT(m.latitude)
     lf = m.low_frequency
     if lf is not None:
-        points = lf.path_history
+        points = [(p.dx, p.dy, p.dt) for p in lf.path_history] if path is None else path
         if len(points) > 40:
             raise CodecError(f"a PathHistory has at most 40 points, got {len(points)}")
         vehicle_role = _check_ident(lf.vehicle_role, 15, "CamLowFrequency.vehicle_role")
@@ -344,21 +349,24 @@ def quantize_cam(m: Cam) -> Cam:
             k_north, k_east = etsi.path_units(latitude)
             delta_lat, delta_lon, delta_t = _DELTA_LAT, _DELTA_LON, _PATH_DT
             n = e = t = 0
-            for p in points:
-                if p.dx != p.dx or p.dy != p.dy:
+            append, point = out.append, _PathPoint
+            for dx, dy, dt in points:
+                if dx != dx or dy != dy:
                     raise CodecError(
                         "a PathPoint offset is NaN (DeltaLatitude/-Longitude need a value)"
                     )
-                n += delta_lat(p.dy / k_north - n)
-                e += delta_lon(p.dx / k_east - e)
-                t += delta_t(p.dt * 100.0 - t)
-                out.append(_PathPoint(dx=e * k_east, dy=n * k_north, dt=t / 100.0))
+                n += delta_lat(dy / k_north - n)
+                e += delta_lon(dx / k_east - e)
+                t += delta_t(dt * 100.0 - t)
+                append(point(dx=e * k_east, dy=n * k_north, dt=t / 100.0))
         lf = _CamLowFrequency(
             vehicle_role=vehicle_role,
             exterior_lights=lights,
             path_history=tuple(out),
             platoon_role=_check_enum(lf.platoon_role, PlatoonRole, "CamLowFrequency.platoon_role"),
         )
+    elif path is not None:
+        raise ValueError("quantize_cam: a path history for a CAM without a low-frequency container")
     return _Cam(
         station_id=_check_ident(m.station_id, _SID, "Cam.station_id"),
         station_type=_check_enum(m.station_type, StationType, "Cam.station_type"),
