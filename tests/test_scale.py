@@ -142,7 +142,7 @@ def _run(scen, vectorised: bool, tap: bool):
     "name, loss",
     [
         pytest.param("roundabout-platoon", None, marks=pytest.mark.slow),
-        ("roundabout-platoon", 0.4),
+        pytest.param("roundabout-platoon", 0.4, marks=pytest.mark.slow),
         pytest.param("grid", 0.2, marks=pytest.mark.slow),
     ],
 )
