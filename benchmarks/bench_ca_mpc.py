@@ -35,7 +35,9 @@ plan() <= 1.3x the solver, plan() p99 <= 15 ms, solver median <= 5 ms, p99 <= 10
 T-MPC, the cycle a schedule of the measured CPU times gives on idle cores (each process's CPU
 time of its part: this process's prepare, guidance and choice, each local planner's solve in
 its worker; run on the cores as the pool runs them: a free worker takes the next job, the
-processes share the cores evenly; target p99 <= 30 ms on 2 cores).
+processes share the cores evenly; target p99 <= 30 ms on 2 cores). Beside it, the floor those
+CPU times allow (`cycle_floor`: no schedule on that many cores is faster), so that a missed
+cycle target says whether the schedule or the solves miss it.
 
 Issue 22's second round outside the solver (`--baseline-round2`, on with `--baseline`): one more
 paired run of the shipped planner against itself with the `LEGACY` switches of `ROUND2_MODULES`
@@ -102,6 +104,8 @@ solver before it: `prepare`'s projections, radii, obstacle distances, median and
 by one; the zebra rules' polygons built per call and their walkers one at a time; the rollouts
 converted to and from CasADi's DM and the sampler in the virtual machine)."""
 
+TMPC_TARGET_MS = 30.0
+"""Issue 22's T-MPC cycle target on 2 idle cores, p99 [ms]."""
 URBAN = True
 """Plan at the request's target speed, as urban-vru's scenario.toml sets (`v_ref_from_target`;
 Table 1's default is 2.5 m/s): the benchmark measures the shipped EXP1 scenario."""
@@ -310,6 +314,21 @@ def idle_cycle(c: dict, cores: int, workers: int) -> float:
                 waiting += guided  # the guided jobs, in slot order
         running = [j for j in running if j[0] > 1e-12]
     return t + c["choice"]
+
+
+def cycle_floor(c: dict, cores: int) -> float:
+    """A lower bound on the wall clock of one T-MPC cycle on `cores` idle cores from its CPU
+    times (`c` as `idle_cycle` takes it) [s], whatever the schedule: the work shared by all the
+    cores, and the two chains no schedule shortens (prepare, the unguided job, the choice;
+    prepare, guidance, the longest guided job, the choice)."""
+    early = [cpu for cpu, e in zip(c["jobs"], c["early"]) if e]
+    guided = [cpu for cpu, e in zip(c["jobs"], c["early"]) if not e]
+    total = c["prepare"] + c["guidance"] + c["choice"] + sum(c["jobs"])
+    return max(
+        total / cores,
+        c["prepare"] + max(early, default=0.0) + c["choice"],
+        c["prepare"] + c["guidance"] + max(guided, default=0.0) + c["choice"],
+    )
 
 
 def default_solver_name() -> str:
@@ -561,6 +580,7 @@ def main(argv=None) -> int:
             solve = np.array(tm.stats.solve_times)
             tm_out[run] = (tm, n_proc, builds[run], solve, walls, coll, failed, idle)
         for run, (tm, n_proc, build, solve, walls, _, _, idle) in tm_out.items():
+            floor = np.array([cycle_floor(c, args.cores) for c in tm.cycle_cpu])
             _, _, sp99, _ = stats_ms(solve)
             wmed, _, wp99, wmx = stats_ms(walls)
             imed, _, ip99, imx = stats_ms(idle)
@@ -582,6 +602,17 @@ def main(argv=None) -> int:
                 f"{np.median(jobs) * 1e3:.1f} ms; classes executed "
                 f"{dict(tm.stats.chosen.most_common(3))}"
             )
+            fmed, _, fp99, _ = stats_ms(floor)
+            print(
+                f"         the floor these CPU times allow on {args.cores} cores (no schedule is "
+                f"faster): median {fmed:.1f} p99 {fp99:.1f} ms; the schedule's p99 "
+                f"{ip99 / fp99:.2f}x it"
+                + (
+                    f": the {TMPC_TARGET_MS:g} ms target lies below what these solves allow"
+                    if fp99 > TMPC_TARGET_MS
+                    else ""
+                )
+            )
         tm, n_proc, build, solve, walls, coll, failed, idle = tm_out["after"]
         wp99 = stats_ms(walls)[2]
         ip99 = stats_ms(idle)[2]
@@ -589,10 +620,10 @@ def main(argv=None) -> int:
         v.check(
             f"issue 22, T-MPC 4 + 1 ({n_proc} workers): cycle p99 on {args.cores} idle cores "
             "(schedule of the CPU times)",
-            "<= 30 ms",
+            f"<= {TMPC_TARGET_MS:g} ms",
             ip99,
             "ms",
-            ip99 <= 30,
+            ip99 <= TMPC_TARGET_MS,
         )
     return v.finish(args.json)
 

@@ -64,3 +64,48 @@ def test_parts_lines_subtract_the_nested_calls():
     )
     assert "3x the floor = 30.0 us" in lines[0]
     assert math.isclose(sum(got.values()) * per / 1e6, 3.0 - 0.8, rel_tol=1e-3)
+
+
+def _tmpc_cycle(prepare, guidance, choice, early, guided):
+    return {
+        "prepare": prepare,
+        "guidance": guidance,
+        "choice": choice,
+        "jobs": [early, *guided],
+        "early": [True] + [False] * len(guided),
+    }
+
+
+def test_tmpc_cycle_schedule_and_floor_closed_forms():
+    from bench_ca_mpc import cycle_floor, idle_cycle
+
+    # prepare 1; guidance 2 beside the unguided job 4 (two runnable on 2 cores); the guided 3, 3
+    # then take the free worker and the second when the unguided ends: 1 + 2 + 2 + 1 + 2 + choice 1
+    c = _tmpc_cycle(1.0, 2.0, 1.0, 4.0, [3.0, 3.0])
+    assert idle_cycle(c, cores=2, workers=2) == pytest.approx(9.0)
+    # the work on 2 cores: (1 + 2 + 1 + 4 + 3 + 3) / 2 = 7 > the chains 1 + 4 + 1 and 1 + 2 + 3 + 1
+    assert cycle_floor(c, 2) == pytest.approx(7.0)
+    # one core: everything in turn, and the floor is the same sum
+    assert idle_cycle(c, cores=1, workers=2) == pytest.approx(14.0)
+    assert cycle_floor(c, 1) == pytest.approx(14.0)
+    # a long guided job: the chain prepare, guidance, that job, choice bounds it (and is the cycle)
+    c = _tmpc_cycle(1.0, 2.0, 1.0, 1.0, [10.0])
+    assert cycle_floor(c, 2) == pytest.approx(14.0)
+    assert idle_cycle(c, cores=2, workers=2) == pytest.approx(14.0)
+
+
+@given(
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 5.0),
+    st.floats(0.1, 30.0),
+    st.lists(st.floats(0.1, 30.0), max_size=4),
+    st.integers(1, 3),
+)
+def test_tmpc_cycle_floor_never_exceeds_the_schedule(
+    prepare, guidance, choice, early, guided, cores
+):
+    from bench_ca_mpc import cycle_floor, idle_cycle
+
+    c = _tmpc_cycle(prepare, guidance, choice, early, guided)
+    assert cycle_floor(c, cores) <= idle_cycle(c, cores=cores, workers=cores) * (1 + 1e-9) + 1e-12
