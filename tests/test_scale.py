@@ -300,8 +300,15 @@ def test_quantize_cam_is_the_codecs_quantize():
         got = quantize_cam(cam)
         # NaN != NaN: compare the reprs (every float spelled exactly)
         assert repr(got) == repr(want)
+        lf = cam.low_frequency
+        if lf is not None:  # the path history given as (dx, dy, dt) tuples (the fleet's way)
+            bare = dataclasses.replace(cam, low_frequency=dataclasses.replace(lf, path_history=()))
+            path = [(p.dx, p.dy, p.dt) for p in lf.path_history]
+            assert repr(quantize_cam(bare, path)) == repr(want)
         same += 1
     assert same == 3000 and errors == 0
+    with pytest.raises(ValueError, match="without a low-frequency container"):
+        quantize_cam(_random_cam(rng, with_lf=False), [(0.0, 0.0, 0.1)])
     cam = _random_cam(rng, with_lf=True)
     lf = cam.low_frequency
     for bad in (
