@@ -387,25 +387,22 @@ class V2xLayer:
         pts = np.array([ego_xy[e] for e in receivers], dtype=float)
         m = len(sx)
         rand, gamma = ch.rng.random, ch.rng.gamma
+        shape, scale = ch._shape, ch._scale
+        lat = None
         if n == 1:  # scalar draws: the variates of size-1 draws, in their order, without arrays
-            if ch._shape > 0.0:
-                shape, scale = ch._shape, ch._scale
+            if shape > 0.0:
                 ul = np.array([(rand(), gamma(shape, scale)) for _ in range(m)]).reshape(m, 2)
                 u, lat = ul[:, :1], ul[:, 1:]
             else:
                 u = np.array([rand() for _ in range(m)]).reshape(m, 1)
-                lat = np.full((m, n), cs.latency)
-        elif ch._shape > 0.0:
-            u = np.empty((m, n))
-            lat = np.empty((m, n))
-            shape, scale = ch._shape, ch._scale
-            for q in range(m):
-                u[q] = rand(n)
-                lat[q] = gamma(shape, scale, n)
         else:
             u = np.empty((m, n))
+            lat = np.empty((m, n)) if shape > 0.0 else None
             for q in range(m):
                 u[q] = rand(n)
+                if lat is not None:
+                    lat[q] = gamma(shape, scale, n)
+        if lat is None:
             lat = np.full((m, n), cs.latency)
         d = np.hypot(pts[None, :, 0] - sx[:, None], pts[None, :, 1] - sy[:, None])
         in_range = d <= cs.range

@@ -271,23 +271,6 @@ class CamService:
         )
 
 
-class _Down:
-    """``np.arange(c, -1, -1)`` for each c, made once (`CamFleet.path_offsets`)."""
-
-    def __init__(self) -> None:
-        self._cache: dict[int, np.ndarray] = {}
-
-    def __getitem__(self, c: int) -> np.ndarray:
-        got = self._cache.get(c)
-        if got is None:
-            got = self._cache[c] = np.arange(c, -1, -1)
-            got.flags.writeable = False
-        return got
-
-
-_DOWN = _Down()
-
-
 class CamFleet:
     """The CA basic services of many stations at once: `CamService`'s rules as array operations.
 
@@ -436,7 +419,7 @@ class CamFleet:
         if c == 0:
             return []
         L = self.hist.shape[1]
-        rows = self.hist[slot, (int(self.head[slot]) + _DOWN[c - 1]) % L].tolist()
+        rows = self.hist[slot, (int(self.head[slot]) + np.arange(c - 1, -1, -1)) % L].tolist()
         max_age = self.settings.path_history_max_age + EPS
         return [(px - x, py - y, t - pt) for pt, px, py, _ in rows if EPS < t - pt <= max_age]
 
