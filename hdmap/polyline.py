@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from .npfast import clip, diff
+
 
 def closest_on_polyline(xs: np.ndarray, ys: np.ndarray, px: float, py: float):
     """Closest point of the polyline (xs, ys) to (px, py).
@@ -15,9 +17,9 @@ def closest_on_polyline(xs: np.ndarray, ys: np.ndarray, px: float, py: float):
     """
     if xs.size == 1:
         return 0, 0.0, math.hypot(px - xs[0], py - ys[0])
-    dx, dy = np.diff(xs), np.diff(ys)
+    dx, dy = diff(xs), diff(ys)
     seg2 = np.maximum(dx * dx + dy * dy, 1e-12)
-    u = np.clip(((px - xs[:-1]) * dx + (py - ys[:-1]) * dy) / seg2, 0.0, 1.0)
+    u = clip(((px - xs[:-1]) * dx + (py - ys[:-1]) * dy) / seg2, 0.0, 1.0)
     cx, cy = xs[:-1] + u * dx, ys[:-1] + u * dy
     d2 = (px - cx) ** 2 + (py - cy) ** 2
     i = int(np.argmin(d2))
@@ -58,3 +60,81 @@ def project_on_segments(xs, ys, ss, dx, dy, seg2, px, py) -> tuple[np.ndarray, n
     cross = dx[i] * ry[rows, i] - dy[i] * rx[rows, i]
     d = np.sqrt(d2[rows, i]) * np.where(cross >= 0.0, 1.0, -1.0)
     return s, d
+
+
+def project_on_tables(x0, y0, s0, ds, dx, dy, seg2, px, py) -> tuple[np.ndarray, np.ndarray]:
+    """`project_on_segments(xs, ys, ss, dx, dy, seg2, px, py)` of the points (px, py) (Python
+    floats or arrays) with the vertices but the last x0 = xs[:-1], y0 = ys[:-1], their arc
+    lengths s0 = ss[:-1] and steps ds = ss[1:] - ss[:-1]: its expressions, in place where it
+    makes temporaries (the same numbers, NaNs' bits included; ss[i + 1] - ss[i] is ds[i])."""
+    pa = np.array(px, dtype=float).reshape(-1)
+    pb = np.array(py, dtype=float).reshape(-1)
+    rx = np.subtract.outer(pa, x0)
+    ry = np.subtract.outer(pb, y0)
+    u = rx * dx
+    t = ry * dy
+    u += t
+    u /= seg2
+    clip(u, 0.0, 1.0, out=u)
+    ex = np.multiply(u, dx, out=t)
+    np.subtract(rx, ex, out=ex)
+    ey = u * dy
+    np.subtract(ry, ey, out=ey)
+    ex *= ex
+    ey *= ey
+    ex += ey
+    d2 = ex
+    i = d2.argmin(axis=1)
+    flat = i + np.arange(0, pa.size * x0.size, x0.size)
+    ui = u.take(flat)
+    s = s0[i] + ui * ds[i]
+    cross = dx[i] * ry.take(flat) - dy[i] * rx.take(flat)
+    d = np.sqrt(d2.take(flat))
+    d *= np.where(cross >= 0.0, 1.0, -1.0)
+    return s, d
+
+
+class Segments:
+    """One polyline's per-segment terms, computed once, for projecting onto it many times:
+    `project` is `project_on_polyline` (the same numbers, bit for bit) and `point` the same
+    for one point in Python floats, without the arrays' per-row bookkeeping."""
+
+    __slots__ = ("x0", "y0", "s0", "ds", "dx", "dy", "seg2")
+
+    def __init__(self, xs: np.ndarray, ys: np.ndarray, ss: np.ndarray) -> None:
+        xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+        ss = np.asarray(ss, dtype=float)
+        self.x0, self.y0, self.s0 = xs[:-1], ys[:-1], ss[:-1]
+        self.ds = ss[1:] - ss[:-1]
+        self.dx, self.dy = diff(xs), diff(ys)
+        self.seg2 = segment_lengths2(self.dx, self.dy)
+
+    def project(self, px, py) -> tuple[np.ndarray, np.ndarray]:
+        """(s [m], signed lateral offset d [m], positive left), one per point."""
+        return project_on_tables(
+            self.x0, self.y0, self.s0, self.ds, self.dx, self.dy, self.seg2, px, py
+        )
+
+    def point(self, px: float, py: float) -> tuple[float, float]:
+        """(s, d) of one point as Python floats: `project`'s expressions on one row, the
+        selected segment's in float arithmetic (the same IEEE operations)."""
+        dx, dy = self.dx, self.dy
+        rx = px - self.x0
+        ry = py - self.y0
+        u = rx * dx
+        t = ry * dy
+        u += t
+        u /= self.seg2
+        clip(u, 0.0, 1.0, out=u)
+        ex = np.multiply(u, dx, out=t)
+        np.subtract(rx, ex, out=ex)
+        ey = u * dy
+        np.subtract(ry, ey, out=ey)
+        ex *= ex
+        ey *= ey
+        ex += ey
+        i = int(ex.argmin())
+        d2 = float(ex[i])
+        s = float(self.s0[i]) + float(u[i]) * float(self.ds[i])
+        cross = float(dx[i]) * float(ry[i]) - float(dy[i]) * float(rx[i])
+        return s, math.sqrt(d2) * (1.0 if cross >= 0.0 else -1.0)

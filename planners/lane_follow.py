@@ -29,12 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdmap.geometry import smoothstep
-from hdmap.polyline import (
-    closest_on_polyline,
-    project_on_polyline,
-    project_on_segments,
-    segment_lengths2,
-)
+from hdmap.npfast import clip, diff, interp, max_reduce, min_reduce
+from hdmap.polyline import Segments, closest_on_polyline, project_on_polyline
 from v2x.plan import PlanRequest, Trajectory, TrajectoryStatus
 
 from .base import Planner
@@ -88,18 +84,16 @@ def _interp1(x: float, xs: list[float], ys: list[float]) -> float:
 
 class ReferenceProjector:
     """`hdmap.polyline.project_on_polyline` onto one reference window with its per-segment
-    terms (differences, squared lengths) computed once: the same operations in the same order,
-    so the results are bit-identical. `of(ref)` keeps the last window's projector, so that the
-    planners of one cycle (the MPCC and its given trajectory) share it; single points are
-    memoised (the MPCC and lane-follow both project the ego)."""
+    terms computed once (`hdmap.polyline.Segments`: the same numbers, bit for bit). `of(ref)`
+    keeps the last window's projector, so that the planners of one cycle (the MPCC and its
+    given trajectory) share it; single points are memoised (the MPCC and lane-follow both
+    project the ego)."""
 
     _last: ReferenceProjector | None = None
 
     def __init__(self, ref) -> None:
         self.ref = ref
-        self._xs, self._ys, self._ss = ref.x, ref.y, ref.s
-        self._dx, self._dy = np.diff(ref.x), np.diff(ref.y)
-        self._seg2 = segment_lengths2(self._dx, self._dy)
+        self._segments = Segments(ref.x, ref.y, ref.s)
         self._points: dict[tuple[float, float], tuple[float, float]] = {}
 
     @classmethod
@@ -112,17 +106,14 @@ class ReferenceProjector:
 
     def project(self, px, py) -> tuple[np.ndarray, np.ndarray]:
         """(s [m], signed lateral offset d [m], positive left), one per point."""
-        return project_on_segments(
-            self._xs, self._ys, self._ss, self._dx, self._dy, self._seg2, px, py
-        )
+        return self._segments.project(px, py)
 
     def point(self, x: float, y: float) -> tuple[float, float]:
         """(s, d) of one point as Python floats (memoised per window)."""
         key = (float(x), float(y))
         got = self._points.get(key)
         if got is None:
-            (s,), (d,) = self.project([key[0]], [key[1]])
-            got = self._points[key] = (float(s), float(d))
+            got = self._points[key] = self._segments.point(*key)
         return got
 
 
@@ -168,12 +159,12 @@ class LaneFollowPlanner(Planner):
         ts = request.t + cfg.dt * np.arange(n)
         # Past the window's end (the route's end) the path goes on straight.
         beyond = np.maximum(s - ref.s[-1], 0.0)
-        heading_ref = np.interp(s, ref.s, ref.heading)
-        x_ref = np.interp(s, ref.s, ref.x) + beyond * np.cos(heading_ref)
-        y_ref = np.interp(s, ref.s, ref.y) + beyond * np.sin(heading_ref)
-        kappa = np.where(beyond > 0.0, 0.0, np.interp(s, ref.s, ref.curvature))
+        heading_ref = interp(s, ref.s, ref.heading)
+        x_ref = interp(s, ref.s, ref.x) + beyond * np.cos(heading_ref)
+        y_ref = interp(s, ref.s, ref.y) + beyond * np.sin(heading_ref)
+        kappa = np.where(beyond > 0.0, 0.0, interp(s, ref.s, ref.curvature))
         blend = max(cfg.rejoin_time * v[0], cfg.rejoin_min)
-        u = np.clip((s - s_ego) / blend, 0.0, 1.0)
+        u = clip((s - s_ego) / blend, 0.0, 1.0)
         d = d_ego * (1.0 - smoothstep(u))
         dd_ds = -d_ego * 6.0 * u * (1.0 - u) / blend
         nx, ny = -np.sin(heading_ref), np.cos(heading_ref)
@@ -274,12 +265,14 @@ class LaneFollowPlanner(Planner):
         if (
             prev is not None
             and prev.t[0] <= request.t <= prev.t[-1]
-            and np.ptp(prev.x) + np.ptp(prev.y) > 0.5
+            and (max_reduce(prev.x) - min_reduce(prev.x))
+            + (max_reduce(prev.y) - min_reduce(prev.y))
+            > 0.5
         ):
             # spatially: the point of the previous path abeam the ego (a speed-tracking
             # controller lags or leads in time; only the lateral deviation matters here)
             i, u, lateral = closest_on_polyline(prev.x, prev.y, ego.x, ego.y)
-            pv = float(np.interp(request.t, prev.t, prev.speed))
+            pv = float(interp(request.t, prev.t, prev.speed))
             if (
                 abs(lateral) <= cfg.stitch_distance
                 and abs(pv - ego.speed) <= cfg.stitch_speed
@@ -312,7 +305,7 @@ class LaneFollowPlanner(Planner):
         speed sqrt(a_lat_comfort / max|kappa|) over the preview ahead of the sample."""
         cfg, ref = self.settings, request.reference
         look = cfg.curve_preview * request.target_speed + 5.0
-        ds = _median(np.diff(ref.s)) if ref.s.size > 1 else 1.0
+        ds = _median(diff(ref.s)) if ref.s.size > 1 else 1.0
         k_abs = np.abs(ref.curvature)
         # the largest |kappa| over samples i .. i + shifts (clipped at the window's end), as one
         # sliding-window maximum; |kappa| >= 0, so the zero padding changes no maximum
@@ -393,7 +386,7 @@ class LaneFollowPlanner(Planner):
                 continue  # behind the ego and going its way: a follower or an overtaker
             # Gaps are from the ego's front bumper to the object's rear.
             s_in = float(sp[j, k]) - float(half_len[j]) - ego.cog_to_front
-            psi_path = float(np.interp(sp[j, k], ref.s, ref.heading))
+            psi_path = float(interp(sp[j, k], ref.s, ref.heading))
             v_along = max(0.0, float(ov[j] * math.cos(oh[j] - psi_path)))
             if k > 0:
                 t_in, t_out = taus[k], taus[ks[-1]]

@@ -47,6 +47,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
+from hdmap.npfast import all_true, any_true, clip, interp, max_reduce, min_reduce
 from hdmap.polyline import project_on_polyline
 from v2x.plan import ObjectClass, PlanRequest, Trajectory, TrajectoryStatus
 
@@ -541,7 +542,7 @@ class MpccPlanner(Planner):
         w0[:NX] = x0
         w0 = w0 / self._scale
         lbw[:NX] = ubw[:NX] = w0[:NX]
-        w0 = np.clip(w0, lbw, ubw)
+        w0 = clip(w0, lbw, ubw)
         args = dict(
             x0=w0,
             lbx=lbw,
@@ -565,7 +566,8 @@ class MpccPlanner(Planner):
             w_new = sol["x"]
             viol = self._step_violation(w_new, args["p"], sol["g"])
             slack = (
-                float(np.max(w_new[NX + NU : self._stages * stride : stride])) * self._u_scale[NU]
+                float(max_reduce(w_new[NX + NU : self._stages * stride : stride]))
+                * self._u_scale[NU]
             )
             ok = viol <= sset.rti_tolerance and slack <= sset.rti_max_slack
             reject = viol > sset.rti_max_violation or slack > sset.rti_max_slack
@@ -584,7 +586,7 @@ class MpccPlanner(Planner):
             if sset.fallback == "sqp" and not ok:
                 ok = self._step_violation(sol["x"], args["p"], sol["g"]) <= sset.rti_tolerance
         wopt = sol["x"] * self._scale
-        if not np.all(np.isfinite(wopt)):
+        if not all_true(np.isfinite(wopt)):
             self.stats["failures"] += 1
             self._warm = self._lam_g = None
             return self._failed(request, given, t0)
@@ -636,12 +638,12 @@ class MpccPlanner(Planner):
         """The largest constraint violation at the new point (the dynamics rows in state
         units: m, rad, m/s, kN); inf when the step is not finite. `g`: the rows at that
         point when known (sqpmethod returns them: they are evaluated at its last iterate)."""
-        if not np.all(np.isfinite(w_scaled)):
+        if not all_true(np.isfinite(w_scaled)):
             return math.inf
         gv = np.array(self._g_fn(w_scaled, p) if g is None else g).ravel()
-        if not np.all(np.isfinite(gv)):
+        if not all_true(np.isfinite(gv)):
             return math.inf
-        return float(np.max(np.maximum(self._lbg - gv, 0.0) + np.maximum(gv - self._ubg, 0.0)))
+        return float(max_reduce(np.maximum(self._lbg - gv, 0.0) + np.maximum(gv - self._ubg, 0.0)))
 
     # -- pieces -------------------------------------------------------------------------------
     def _obstacles(
@@ -672,7 +674,7 @@ class MpccPlanner(Planner):
             [float(e) for _, _, _, oy in cand for e in (oy[0], oy[-1])],
         )
         d_ends = d_ends.tolist()
-        bl_max, br_max = float(np.max(ref.b_left)), float(np.max(ref.b_right))
+        bl_max, br_max = float(max_reduce(ref.b_left)), float(max_reduce(ref.b_right))
         out = []
         for j, (o, dist, ox, oy) in enumerate(cand):
             d_min, d_end = d_ends[2 * j], d_ends[2 * j + 1]
@@ -694,15 +696,15 @@ class MpccPlanner(Planner):
         s = self.settings
         lim = s.feasible_share * request.friction * G
         k = min(given.t.size, int(s.steps * s.dt / 0.1) + 1)
-        if np.any(np.abs(given.accel[:k]) > lim) or np.any(
+        if any_true(np.abs(given.accel[:k]) > lim) or any_true(
             given.speed[:k] ** 2 * np.abs(given.curvature[:k]) > lim
         ):
             return True
-        gx = np.interp(taus, given.t, given.x)
-        gy = np.interp(taus, given.t, given.y)
+        gx = interp(taus, given.t, given.x)
+        gy = interp(taus, given.t, given.y)
         need = self._r_disc + s.safe_distance
         for ox, oy, R in obstacles:
-            if np.any(np.hypot(gx - ox, gy - oy) - R < need + 0.5 * request.ego.length):
+            if any_true(np.hypot(gx - ox, gy - oy) - R < need + 0.5 * request.ego.length):
                 return True
         return False
 
@@ -753,18 +755,18 @@ class MpccPlanner(Planner):
         ref = request.reference
         N, K = s.steps, s.obstacles
         Pm = np.zeros((self._npk, N))
-        sk = np.clip(theta, ref.s[0], ref.s[-1])
-        hd = np.interp(sk, ref.s, ref.heading)
-        Pm[0] = np.interp(sk, ref.s, ref.x)
-        Pm[1] = np.interp(sk, ref.s, ref.y)
+        sk = clip(theta, ref.s[0], ref.s[-1])
+        hd = interp(sk, ref.s, ref.heading)
+        Pm[0] = interp(sk, ref.s, ref.x)
+        Pm[1] = interp(sk, ref.s, ref.y)
         Pm[2], Pm[3] = np.cos(hd), np.sin(hd)
         Pm[4] = sk
-        Pm[5] = np.interp(sk, ref.s, ref.b_left) + (s.evasion_left if replan else 0.0)
-        Pm[6] = np.interp(sk, ref.s, ref.b_right)
-        Pm[7] = np.interp(taus, given.t, given.x)
-        Pm[8] = np.interp(taus, given.t, given.y)
-        v_target = min(request.target_speed, float(np.min(np.interp(sk, ref.s, ref.speed_limit))))
-        Pm[9] = v_target if replan else np.interp(taus, given.t, given.speed)
+        Pm[5] = interp(sk, ref.s, ref.b_left) + (s.evasion_left if replan else 0.0)
+        Pm[6] = interp(sk, ref.s, ref.b_right)
+        Pm[7] = interp(taus, given.t, given.x)
+        Pm[8] = interp(taus, given.t, given.y)
+        v_target = min(request.target_speed, float(min_reduce(interp(sk, ref.s, ref.speed_limit))))
+        Pm[9] = v_target if replan else interp(taus, given.t, given.speed)
         Pm[10] = 0.0 if replan else 1.0
         for i in range(K):
             if i < len(obstacles):
@@ -807,7 +809,7 @@ class MpccPlanner(Planner):
             y=X[:, 1],
             heading=X[:, 2],
             speed=speed,
-            accel=np.clip(accel, -9.5, 9.5),
+            accel=clip(accel, -9.5, 9.5),
             curvature=curv,
             controls={"steer": X[:, 7], "fx": X[:, 8], "steer_rate": U[:, 0], "fx_rate": U[:, 1]},
             planner_id=self.name,

@@ -21,7 +21,7 @@ from exp1_helpers import (
     request,
 )
 
-from hdmap.polyline import project_on_segments, segment_lengths2
+from hdmap.polyline import project_on_segments, project_on_tables, segment_lengths2
 from planners.ca_mpc import cycle, spline, zebra
 from planners.ca_mpc.keepout import Stale, conflicts
 from planners.ca_mpc.predict import ObstacleTracker, Track, predict
@@ -46,7 +46,7 @@ def _same(a, b) -> bool:
 @pytest.mark.parametrize("seed", range(3))
 def test_projection_in_place_is_project_on_segments(seed):
     """Random polylines (repeated vertices, arc lengths with zero steps), points on vertices,
-    signed zeros and a NaN: `spline._project` gives `project_on_segments`' arrays bit for
+    signed zeros and a NaN: `hdmap.polyline.project_on_tables` (the fast path of `spline.project_on_reference`) gives `project_on_segments`' arrays bit for
     bit."""
     rng = np.random.default_rng(seed)
     for trial in range(400):
@@ -67,7 +67,7 @@ def test_projection_in_place_is_project_on_segments(seed):
         dx, dy = x[1:] - x[:-1], y[1:] - y[:-1]
         seg2 = segment_lengths2(dx, dy)
         want = project_on_segments(x, y, s, dx, dy, seg2, px, py)
-        got = spline._project(x[:-1], y[:-1], s[:-1], s[1:] - s[:-1], dx, dy, seg2, px, py)
+        got = project_on_tables(x[:-1], y[:-1], s[:-1], s[1:] - s[:-1], dx, dy, seg2, px, py)
         assert _same(want[0], got[0]) and _same(want[1], got[1])
     ref = arc_reference(1.0 / rng.uniform(30.0, 80.0))
     px = [0.0, -0.0, 5.0, 5.0, *rng.uniform(-5.0, 60.0, 6)]

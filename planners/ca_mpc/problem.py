@@ -45,6 +45,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from hdmap.npfast import clip as _clip
+
 from .. import nlp_options
 from ..mpcc import _Buffered
 from ..stagewise import StageDerivatives
@@ -86,10 +88,6 @@ outside the solver (`np.clip` / `ndarray.clip`, `np.max`, `np.all`, `np.hstack` 
 `np.concatenate` through numpy's wrappers): the benchmark's baseline, the same numbers (the
 wrappers call the same ufuncs and copies)."""
 
-try:  # the ufuncs np.clip / np.max call for float arrays, without their Python wrappers
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - another numpy layout: np.clip itself
-    _clip = np.clip
 _max_reduce = np.maximum.reduce
 
 

@@ -19,7 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from hdmap.polyline import project_on_segments, segment_lengths2
+from hdmap.polyline import Segments, project_on_segments, segment_lengths2
 
 CHANNELS = ("x", "y", "b_left", "b_right", "v_ref")
 """Channels of a window, in parameter order."""
@@ -243,8 +243,8 @@ class _Projections:
             dx, dy = ref.x[1:] - ref.x[:-1], ref.y[1:] - ref.y[:-1]
         self.seg = (dx, dy, segment_lengths2(dx, dy))
         self.memo: dict = {}
-        self._fast = None
-        """`_project`'s vertex slices and arc-length steps, taken on first use."""
+        self._segments: Segments | None = None
+        """The tables of `Segments.project`, made on first use."""
 
     def project(self, px: list, py: list) -> tuple[np.ndarray, np.ndarray]:
         """`project_on_segments` of the points (px, py) onto this reference (`LEGACY3`: the
@@ -253,10 +253,9 @@ class _Projections:
         dx, dy, seg2 = self.seg
         if LEGACY3:
             return project_on_segments(ref.x, ref.y, ref.s, dx, dy, seg2, px, py)
-        if self._fast is None:
-            ss = np.asarray(ref.s, dtype=float)
-            self._fast = (ref.x[:-1], ref.y[:-1], ss[:-1], ss[1:] - ss[:-1])
-        return _project(*self._fast, dx, dy, seg2, px, py)
+        if self._segments is None:
+            self._segments = Segments(ref.x, ref.y, ref.s)
+        return self._segments.project(px, py)
 
 
 _PROJ = threading.local()
@@ -296,40 +295,3 @@ def project_on_reference(ref, px, py) -> tuple[np.ndarray, np.ndarray]:
 
 
 _NO_PROJECTION = (np.nan, np.nan)
-
-try:  # the ufunc np.clip calls for float arrays, without its Python wrapper
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - another numpy layout: np.clip itself
-    _clip = np.clip
-
-
-def _project(x0, y0, s0, ds, dx, dy, seg2, px, py) -> tuple[np.ndarray, np.ndarray]:
-    """`hdmap.polyline.project_on_segments(xs, ys, ss, dx, dy, seg2, px, py)` of the points
-    (px, py) (Python floats) with the vertices but the last x0 = xs[:-1], y0 = ys[:-1], their
-    arc lengths s0 = ss[:-1] and steps ds = ss[1:] - ss[:-1]: its expressions, in place where
-    it makes temporaries (the same numbers, NaNs' bits included; ss[i + 1] - ss[i] is ds[i])."""
-    pa = np.array(px, dtype=float)
-    pb = np.array(py, dtype=float)
-    rx = np.subtract.outer(pa, x0)
-    ry = np.subtract.outer(pb, y0)
-    u = rx * dx
-    t = ry * dy
-    u += t
-    u /= seg2
-    _clip(u, 0.0, 1.0, out=u)
-    ex = np.multiply(u, dx, out=t)
-    np.subtract(rx, ex, out=ex)
-    ey = u * dy
-    np.subtract(ry, ey, out=ey)
-    ex *= ex
-    ey *= ey
-    ex += ey
-    d2 = ex
-    i = d2.argmin(axis=1)
-    flat = i + np.arange(0, pa.size * x0.size, x0.size)
-    ui = u.take(flat)
-    s = s0[i] + ui * ds[i]
-    cross = dx[i] * ry.take(flat) - dy[i] * rx.take(flat)
-    d = np.sqrt(d2.take(flat))
-    d *= np.where(cross >= 0.0, 1.0, -1.0)
-    return s, d
