@@ -27,7 +27,10 @@ with the time outside the solver (plan - solver wall) and what the slowest 5 % o
 calls have in common (iterations, fallbacks, replanning, solver / outside split). `--replay N`:
 the default's recorded requests planned N times more by both cycles, alternating, the fastest
 CPU time of each call kept (plan() and its solver's t_proc pieces): the before / after of the
-cycle's overhead without the machine's other load.
+cycle's overhead without the machine's other load. The default with the real-time
+iteration's QPs at hpipm's "speed" preset, as before issue #22's change of that preset
+(`rti-qp-speed`), always runs right after the default: the before and after of
+`MpccSolver.rti_hpipm_mode`.
 Usage:
 
     python benchmarks/bench_mpcc.py [--variants 5] [--seed 2026] [--only NAME ...] [--replay 3] [--no-legacy-cycle] [--quick] [--json FILE]
@@ -110,12 +113,17 @@ class TimedPlanner:
         self.inner.reset()
 
 
+QP_BEFORE = "rti-qp-speed"
+"""The default with the real-time iteration's QPs at hpipm's "speed" preset, as before issue
+#22's change of that preset (`MpccSolver.rti_hpipm_mode`)."""
+
 BEFORE_22 = MpccSolver(
     codegen=False,
     rti_line_search=0,
     rti_extra_iterations=0,
     qp_iter_max=30,
     hpipm_mode="speed",
+    rti_hpipm_mode="speed",
 )
 """The default solver as it was before issue #22: CasADi's own derivatives in the virtual
 machine, one full Gauss-Newton step per cycle, hpipm's "speed" preset with at most 30
@@ -123,6 +131,7 @@ iterations per QP."""
 CANDIDATES = {
     "sqp-hpipm-rti": MpccSolver(),
     "rti-before-22": BEFORE_22,
+    QP_BEFORE: MpccSolver(rti_hpipm_mode="speed"),
     "rti-vm": MpccSolver(codegen=False),
     "rti-full-step": MpccSolver(rti_line_search=0, rti_extra_iterations=0),
     "rti-nofallback": MpccSolver(fallback="none"),
@@ -315,6 +324,9 @@ def main(argv=None) -> int:
         if must not in names:
             print(f"{must} is not in --only: added first")
             names = [must, *names]
+    if QP_BEFORE not in names:  # ... and of the RTI's QP preset, right after the default
+        print(f"{QP_BEFORE} is not in --only: added after {DEFAULT}")
+        names.insert(names.index(DEFAULT) + 1, QP_BEFORE)
     load = os.getloadavg()
     rows = []
     for n in names:
@@ -360,6 +372,15 @@ def main(argv=None) -> int:
         f"{rb['cpu_median']:.1f} -> {r0['cpu_median']:.1f} ms (x{rb['cpu_median'] / r0['cpu_median']:.2f}), "
         f"degraded {rb['degraded']:.0%} -> {r0['degraded']:.0%}, fallbacks "
         f"{rb['fallbacks']} -> {r0['fallbacks']} of {r0['calls']} calls"
+    )
+    rq = next(r for r in rows if r["name"] == QP_BEFORE)
+    print(
+        f"before -> after the RTI's QP preset ({QP_BEFORE} -> {DEFAULT}): median "
+        f"{rq['median']:.2f} -> {r0['median']:.2f} ms, p99 {rq['p99']:.2f} -> {r0['p99']:.2f} ms, "
+        f"solver median {rq['solver_median']:.2f} -> {r0['solver_median']:.2f} ms, degraded "
+        f"{rq['degraded']:.1%} -> {r0['degraded']:.1%}, fallbacks {rq['fallbacks']} -> "
+        f"{r0['fallbacks']}, collisions {rq['collisions']} -> {r0['collisions']}, closest VRU "
+        f"{rq['min_vru']:.2f} -> {r0['min_vru']:.2f} m"
     )
     rl = next((r for r in rows if r["name"] == LEGACY), None)
     if rl is not None:

@@ -421,7 +421,9 @@ class MpccPlanner(Planner):
                     "nu": [nu] * (N + 1) + [0],
                     "ng": stage_rows + [0],
                     "hpipm": {
-                        "mode": sol.hpipm_mode,
+                        "mode": sol.hpipm_mode
+                        if sol.sqp_iterations is None
+                        else sol.rti_hpipm_mode,
                         "warm_start": 1,
                         "iter_max": sol.qp_iter_max,
                     },
@@ -468,6 +470,10 @@ class MpccPlanner(Planner):
             for k in ("max_iter_ls", "min_iter", "tol_pr", "tol_du"):
                 fb.pop(k, None)
             fb.update(tolerances)  # the fallback converges to the solver's own tolerances
+            if sol.qpsol == "hpipm":  # ... with the converging SQPs' QP preset
+                qp_fb = dict(fb["qpsol_options"])
+                qp_fb["hpipm"] = dict(qp_fb["hpipm"], mode=sol.hpipm_mode)
+                fb["qpsol_options"] = qp_fb
             self._fallback = ca.nlpsol("mpcc_fallback", "sqpmethod", nlp_main, fb)
         if nlp_main is nlp:
             self._g_fn = ca.Function("mpcc_g", [wv, pv], [nlp["g"]])

@@ -135,10 +135,18 @@ class MpccSolver:
     lateral distance of its centre start at the circle's left edge instead (a guess through
     the centre gives a Newton step no lateral direction) [m]; 0 = off."""
     hpipm_mode: Literal["speed_abs", "speed", "balance", "robust"] = "speed"
-    """hpipm's preset. "speed_abs" was measured (issue #22) 20-30 % faster per cycle in
-    wet-evasion, but its QPs are not accurate enough for an SQP converged to tol_du 1e-4: the
-    line-search fallback and the converged sqpmethod of tests/test_mpcc*.py then return
-    `degraded`."""
+    """hpipm's preset for the SQPs that converge: the "sqp" fallback and `sqp_iterations`
+    None. "speed_abs" was measured (issue #22) 20-30 % faster per cycle in wet-evasion, but
+    its QPs are not accurate enough for an SQP converged to tol_du 1e-4: the line-search
+    fallback and the converged sqpmethod of tests/test_mpcc*.py then return `degraded`."""
+    rti_hpipm_mode: Literal["speed_abs", "speed", "balance", "robust"] = "speed_abs"
+    """hpipm's preset for the real-time iteration's own QPs (`sqp_iterations` set). A
+    real-time step is judged by its constraint rows against `rti_tolerance` (0.05), not by a
+    dual tolerance, so the coarser preset's QPs serve it. Measured on bench_mpcc's 3
+    wet-evasion variants, closed loop, twice each against "speed" (issue #22): solver
+    median 2.40 / 2.57 ms against 3.03 / 3.56, degraded steps 3.0 % against 4.4 %, the same
+    fallback (1 of 135), no collision, the closest VRU 1.39 m against 1.42 m.
+    "speed" gives the real-time iteration of before this setting."""
     qp_iter_max: int = 15
     """hpipm's interior-point iteration cap per QP. 15 (was 30): on the 135 cycles of
     bench_mpcc's 3 wet-evasion variants the steps agree to 4e-9 and the QP takes 30 % less

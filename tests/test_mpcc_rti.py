@@ -154,3 +154,20 @@ def test_the_rti_goes_round_a_pedestrian_standing_on_the_path(rti):
     assert rti.stats["symmetry_breaks"] >= 1
     assert req.ego.x > ped.x + 5.0  # past it
     assert y_max > -1.75 + 1.0
+
+
+@pytest.mark.slow
+def test_the_rti_qp_preset_is_its_own_setting():
+    """`rti_hpipm_mode` sets the real-time iteration's QPs (another preset, another step), and
+    not a converging SQP's (`sqp_iterations` None: the same plan bit for bit). The fallback
+    keeps `hpipm_mode`: test_a_rejected_step_falls_back_and_is_counted[sqp] fails when it
+    takes the real-time preset."""
+    req = request(x=10.0, y=-1.0, v=14.0)
+    a = MpccPlanner(solver=MpccSolver(rti_hpipm_mode="speed_abs")).plan(req)
+    b = MpccPlanner(solver=MpccSolver(rti_hpipm_mode="speed")).plan(req)
+    assert not np.array_equal(a.y, b.y)
+    conv = [
+        MpccPlanner(solver=MpccSolver(sqp_iterations=None, rti_hpipm_mode=m)).plan(req)
+        for m in ("speed_abs", "robust")
+    ]
+    assert np.array_equal(conv[0].y, conv[1].y) and np.array_equal(conv[0].speed, conv[1].speed)
