@@ -62,15 +62,11 @@ def project_on_segments(xs, ys, ss, dx, dy, seg2, px, py) -> tuple[np.ndarray, n
     return s, d
 
 
-def project_on_tables(x0, y0, s0, ds, dx, dy, seg2, px, py) -> tuple[np.ndarray, np.ndarray]:
-    """`project_on_segments(xs, ys, ss, dx, dy, seg2, px, py)` of the points (px, py) (Python
-    floats or arrays) with the vertices but the last x0 = xs[:-1], y0 = ys[:-1], their arc
-    lengths s0 = ss[:-1] and steps ds = ss[1:] - ss[:-1]: its expressions, in place where it
-    makes temporaries (the same numbers, NaNs' bits included; ss[i + 1] - ss[i] is ds[i])."""
-    pa = np.array(px, dtype=float).reshape(-1)
-    pb = np.array(py, dtype=float).reshape(-1)
-    rx = np.subtract.outer(pa, x0)
-    ry = np.subtract.outer(pb, y0)
+def _fractions_and_d2(rx, ry, dx, dy, seg2) -> tuple[np.ndarray, np.ndarray]:
+    """(u, d2) of the offsets (rx, ry) of points from the segments' starts (one row per point,
+    or one point's row): the fraction along each segment of the closest point, clamped to
+    [0, 1], and the squared distance to it. `project_on_segments`' expressions, in place where
+    they make temporaries (`ry`'s product's array is reused)."""
     u = rx * dx
     t = ry * dy
     u += t
@@ -83,7 +79,19 @@ def project_on_tables(x0, y0, s0, ds, dx, dy, seg2, px, py) -> tuple[np.ndarray,
     ex *= ex
     ey *= ey
     ex += ey
-    d2 = ex
+    return u, ex
+
+
+def project_on_tables(x0, y0, s0, ds, dx, dy, seg2, px, py) -> tuple[np.ndarray, np.ndarray]:
+    """`project_on_segments(xs, ys, ss, dx, dy, seg2, px, py)` of the points (px, py) (Python
+    floats or arrays) with the vertices but the last x0 = xs[:-1], y0 = ys[:-1], their arc
+    lengths s0 = ss[:-1] and steps ds = ss[1:] - ss[:-1]: its expressions, in place where it
+    makes temporaries (the same numbers, NaNs' bits included; ss[i + 1] - ss[i] is ds[i])."""
+    pa = np.array(px, dtype=float).reshape(-1)
+    pb = np.array(py, dtype=float).reshape(-1)
+    rx = np.subtract.outer(pa, x0)
+    ry = np.subtract.outer(pb, y0)
+    u, d2 = _fractions_and_d2(rx, ry, dx, dy, seg2)
     i = d2.argmin(axis=1)
     flat = i + np.arange(0, pa.size * x0.size, x0.size)
     ui = u.take(flat)
@@ -121,20 +129,9 @@ class Segments:
         dx, dy = self.dx, self.dy
         rx = px - self.x0
         ry = py - self.y0
-        u = rx * dx
-        t = ry * dy
-        u += t
-        u /= self.seg2
-        clip(u, 0.0, 1.0, out=u)
-        ex = np.multiply(u, dx, out=t)
-        np.subtract(rx, ex, out=ex)
-        ey = u * dy
-        np.subtract(ry, ey, out=ey)
-        ex *= ex
-        ey *= ey
-        ex += ey
-        i = int(ex.argmin())
-        d2 = float(ex[i])
+        u, d2s = _fractions_and_d2(rx, ry, dx, dy, self.seg2)
+        i = int(d2s.argmin())
+        d2 = float(d2s[i])
         s = float(self.s0[i]) + float(u[i]) * float(self.ds[i])
         cross = float(dx[i]) * float(ry[i]) - float(dy[i]) * float(rx[i])
         return s, math.sqrt(d2) * (1.0 if cross >= 0.0 else -1.0)

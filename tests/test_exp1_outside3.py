@@ -21,7 +21,6 @@ from exp1_helpers import (
     request,
 )
 
-from hdmap.polyline import project_on_segments, project_on_tables, segment_lengths2
 from planners.ca_mpc import cycle, spline, zebra
 from planners.ca_mpc.keepout import Stale, conflicts
 from planners.ca_mpc.predict import ObstacleTracker, Track, predict
@@ -45,30 +44,10 @@ def _same(a, b) -> bool:
 
 @pytest.mark.parametrize("seed", range(3))
 def test_projection_in_place_is_project_on_segments(seed):
-    """Random polylines (repeated vertices, arc lengths with zero steps), points on vertices,
-    signed zeros and a NaN: `hdmap.polyline.project_on_tables` (the fast path of `spline.project_on_reference`) gives `project_on_segments`' arrays bit for
-    bit."""
+    """`spline.project_on_reference` gives its `LEGACY3` path's arrays (`project_on_segments`)
+    bit for bit, signed zeros included; `hdmap.polyline.project_on_tables`, its fast path, on
+    random polylines: tests/test_npfast.py."""
     rng = np.random.default_rng(seed)
-    for trial in range(400):
-        n = int(rng.integers(2, 80))
-        s = np.cumsum(rng.uniform(0.0 if trial % 7 == 0 else 0.5, 1.5, n))
-        s -= s[0]
-        x, y = np.cumsum(rng.normal(size=n)), np.cumsum(rng.normal(size=n))
-        if trial % 11 == 0:
-            x[3 % n], y[3 % n] = x[2 % n], y[2 % n]
-        m = int(rng.integers(1, 12))
-        px, py = list(rng.normal(0, 10, m)), list(rng.normal(0, 10, m))
-        if trial % 5 == 0:
-            px[0], py[0] = float(x[1]), float(y[1])
-        if trial % 13 == 0:
-            px[0], py[0] = -0.0, 0.0
-        if trial % 17 == 0:
-            px[-1] = float("nan")
-        dx, dy = x[1:] - x[:-1], y[1:] - y[:-1]
-        seg2 = segment_lengths2(dx, dy)
-        want = project_on_segments(x, y, s, dx, dy, seg2, px, py)
-        got = project_on_tables(x[:-1], y[:-1], s[:-1], s[1:] - s[:-1], dx, dy, seg2, px, py)
-        assert _same(want[0], got[0]) and _same(want[1], got[1])
     ref = arc_reference(1.0 / rng.uniform(30.0, 80.0))
     px = [0.0, -0.0, 5.0, 5.0, *rng.uniform(-5.0, 60.0, 6)]
     py = [-0.0, 0.0, 1.0, 1.0, *rng.uniform(-4.0, 4.0, 6)]

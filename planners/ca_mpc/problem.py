@@ -46,6 +46,7 @@ import casadi as ca
 import numpy as np
 
 from hdmap.npfast import clip as _clip
+from hdmap.npfast import max_reduce as _max_reduce
 
 from .. import nlp_options
 from ..mpcc import _Buffered
@@ -87,8 +88,6 @@ LEGACY3 = False
 outside the solver (`np.clip` / `ndarray.clip`, `np.max`, `np.all`, `np.hstack` and
 `np.concatenate` through numpy's wrappers): the benchmark's baseline, the same numbers (the
 wrappers call the same ufuncs and copies)."""
-
-_max_reduce = np.maximum.reduce
 
 
 def pseudo_huber(r, delta):
