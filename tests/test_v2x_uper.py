@@ -155,6 +155,29 @@ def test_cpm_round_trip(m):
     assert uper.encode(back) == data
 
 
+def _sensor_cpm(heading: float, fov: float) -> Cpm:
+    sensor = SensorInfo(0, SensorType.UNDEFINED, 0.0, 0.0, 100.0, heading, fov)
+    return Cpm(0, StationType.UNKNOWN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (sensor,), ())
+
+
+@pytest.mark.parametrize("heading", [-3.1, -2.0, 0.0, 2.0, 3.14159])
+@pytest.mark.parametrize(
+    "fov", [0.0, 1e-3, 1.0, math.pi, 6.28, 6.28125, 6.282389011963573, 6.2831, 2 * math.pi]
+)
+def test_a_sensor_s_opening_angle_keeps_its_span(heading, fov):
+    """The span is the fov in 0.1 deg, the full circle from 359.9 deg on, and the decoded
+    sensor encodes to the same bytes. (Hypothesis found a fov of 359.96 deg that decoded as 0
+    and one of 359.89 deg that did not encode back the same.)"""
+    data = uper.encode(_sensor_cpm(heading, fov))
+    (s,) = uper.decode(data, Cpm, to_xy=lambda lat, lon: (0.0, 0.0)).sensors
+    if round(math.degrees(fov) * 10.0) >= 3599:
+        assert s.fov == 2 * math.pi
+    else:
+        assert s.fov == pytest.approx(fov, abs=0.05 * DEG + 1e-12)
+        assert fov < 0.1 * DEG or _angle_diff(s.heading, heading) < 0.1 * DEG
+    assert uper.encode(_sensor_cpm(s.heading, s.fov)) == data
+
+
 @pytest.mark.slow
 @slow
 @given(wild_cams)

@@ -602,6 +602,23 @@ def _angle_code(rad: float) -> int:
     return round(math.degrees(rad) % 360.0 * 10.0) % 3600
 
 
+def _opening_angles(heading: float, fov: float) -> tuple[int, int]:
+    """(horizontalOpeningAngleStart, ...End) of a sensor looking along `heading` over `fov`
+    [rad]: the span is the fov in 0.1 deg, rounded once, and the end is the start plus it, so
+    that decoding gives that span and encoding the decoded sensor gives the same codes. A span
+    that rounds to 359.9 deg or more is the full circle (0, 3599): the decoder reads it as
+    2 pi (a fov of 359.96 deg once rounded both ends to 180.0 deg, a span of 0)."""
+    if fov != fov or fov >= 2.0 * math.pi - 1e-9:
+        return 0, 3599
+    start = _angle_code(heading - 0.5 * fov)
+    if start > 3599 or fov < 0.0:  # a heading that is not finite, or no fov: as before
+        return start, _angle_code(heading + 0.5 * fov)
+    span = round(math.degrees(fov) * 10.0)
+    if span >= 3599:
+        return 0, 3599
+    return start, (start + span) % 3600
+
+
 def _angle_si(code: int) -> float:
     if code >= 3600:
         return math.nan
@@ -631,11 +648,7 @@ def cpm_value(m: Cpm) -> dict:
     if m.sensors:
         infos = []
         for s, ws in zip(m.sensors, w.sensors):
-            half = 0.5 * s.fov
-            if s.fov != s.fov or s.fov >= 2.0 * math.pi - 1e-9:
-                start, end = 0, 3599
-            else:
-                start, end = _angle_code(s.heading - half), _angle_code(s.heading + half)
+            start, end = _opening_angles(s.heading, s.fov)
             infos.append(
                 {
                     "sensorId": ws.sensor_id,
