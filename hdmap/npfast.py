@@ -1,8 +1,9 @@
 """numpy's compiled routines without their Python wrappers, for the planners' per-cycle code.
 
-On arrays of tens to hundreds of floats a wrapper costs more than the arithmetic: `np.clip`
-adds about 4 us to its ufunc, `np.interp` 2-3 us, `np.max` / `np.all` 2 us each (measured on
-the project's 2-core machine, numpy 2.4). These are the routines the wrappers call for float
+On arrays of tens to hundreds of floats a wrapper costs as much as the arithmetic or more: on
+140 floats `np.clip` adds 4.1 us to its ufunc's 2.1 us, `np.diff` 3.7 us, `np.max` 2.8 us,
+`np.interp` 1.7 us and `np.all` 1.0 us (the project's 2-core machine, numpy 2.4, fastest of 3
+timeit runs, another job running). These are the routines the wrappers call for float
 inputs, so the numbers are the same, NaNs and signed zeros included; on a numpy whose layout
 differs, the wrappers themselves."""
 
