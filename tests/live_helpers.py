@@ -10,6 +10,12 @@ from collections import Counter
 
 MAX_LOG_TIME = 3_000_000_000
 """The tests' runs are 3 s: no message's log time is later [ns]."""
+DRAIN_S = 1.0
+"""After the run, frames are read until the socket has been quiet this long [s]."""
+UNKNOWN = "Unknown channel ID: "
+"""The start of the status message of a refused subscription (foxglove-sdk)."""
+MAX_RETRIES = 5
+"""Subscriptions again to one channel the server refused as unknown."""
 
 
 def watch_live(ws, sim) -> tuple[dict, Counter, dict]:
@@ -26,28 +32,52 @@ def watch_live(ws, sim) -> tuple[dict, Counter, dict]:
 
     thread = threading.Thread(target=run)
     thread.start()
-    channels, got, channel_of, sub = {}, Counter(), {}, 0
-    while thread.is_alive():
-        try:
-            frame = ws.recv(timeout=1.0)
-        except TimeoutError:
-            continue
+    channels, got, channel_of = {}, Counter(), {}
+
+    retries: Counter = Counter()
+
+    def subscribe(ids) -> None:
+        subs = []
+        for cid in ids:
+            sub = len(channel_of) + 1
+            subs.append({"id": sub, "channelId": cid})
+            channel_of[sub] = cid
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    def take(frame) -> None:
         if isinstance(frame, str):
             msg = json.loads(frame)
             if msg["op"] == "advertise":
-                subs = []
                 for ch in msg["channels"]:
                     channels[ch["id"]] = ch
-                    sub += 1
-                    subs.append({"id": sub, "channelId": ch["id"]})
-                    channel_of[sub] = ch["id"]
-                ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-            continue
+                subscribe([ch["id"] for ch in msg["channels"]])
+            elif msg["op"] == "status" and msg.get("message", "").startswith(UNKNOWN):
+                # the SDK sends an advertisement before it records the channel for the client
+                # (foxglove-sdk's ConnectedClient.advertise_channels): a subscription that
+                # arrives in between is refused (seen once on a loaded machine); subscribe again
+                cid = int(msg["message"][len(UNKNOWN) :])
+                if cid in channels and retries[cid] < MAX_RETRIES:
+                    retries[cid] += 1
+                    subscribe([cid])
+            return
         assert frame[0] == 0x01  # message data: sub id (u32), log time (u64), payload
         sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
         got[sub_id] += 1
         assert log_time <= MAX_LOG_TIME
+
+    while thread.is_alive():
+        try:
+            take(ws.recv(timeout=1.0))
+        except TimeoutError:
+            continue
     thread.join()
+    # what the server sent before the run ended but the socket had not delivered yet (on a
+    # loaded machine the map, sent again on subscribe, can come after the run's last step)
+    while True:
+        try:
+            take(ws.recv(timeout=DRAIN_S))
+        except TimeoutError:
+            break
     if errors:
         raise errors[0]
     return channels, got, channel_of

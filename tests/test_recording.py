@@ -406,6 +406,51 @@ def test_a_recording_that_fails_mid_run_costs_no_run(tmp_path, monkeypatch):
 # -- the live server --------------------------------------------------------------------------
 
 
+class _FakeSocket:
+    """A websocket that replays server frames and records what the client sends."""
+
+    def __init__(self, frames):
+        self.frames, self.sent = list(frames), []
+
+    def recv(self, timeout=None):
+        if not self.frames:
+            raise TimeoutError
+        return self.frames.pop(0)
+
+    def send(self, text):
+        self.sent.append(json.loads(text))
+
+
+class _Done:
+    def run(self):
+        pass
+
+
+def test_the_live_client_subscribes_again_to_a_channel_refused_as_unknown():
+    """foxglove-sdk sends an advertisement before it records the channel for the client, so a
+    quick subscription can be refused as unknown: the tests' client subscribes again (at most
+    `MAX_RETRIES` times) and counts the messages of the new subscription; frames still in the
+    socket after the run are read."""
+    import struct
+
+    import live_helpers
+
+    advertise = {"op": "advertise", "channels": [{"id": 7, "topic": "/scene/road_users"}]}
+    refused = {"op": "status", "level": 2, "message": "Unknown channel ID: 7"}
+    data = b"\x01" + struct.pack("<IQ", 2, 1_000)
+    ws = _FakeSocket([json.dumps(advertise), json.dumps(refused), data, data])
+    channels, got, channel_of = live_helpers.watch_live(ws, _Done())
+    assert [s["subscriptions"] for s in ws.sent] == [
+        [{"id": 1, "channelId": 7}],
+        [{"id": 2, "channelId": 7}],
+    ]
+    assert channel_of == {1: 7, 2: 7} and got == Counter({2: 2}) and 7 in channels
+    many = [json.dumps(advertise)] + [json.dumps(refused)] * 9
+    ws = _FakeSocket(many)
+    live_helpers.watch_live(ws, _Done())
+    assert len(ws.sent) == 1 + live_helpers.MAX_RETRIES
+
+
 @pytest.mark.sumo
 @pytest.mark.slow
 def test_live_server_advertises_the_channels_and_sends_messages():
