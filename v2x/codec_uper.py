@@ -611,7 +611,7 @@ def _opening_angles(heading: float, fov: float) -> tuple[int, int]:
     if fov != fov or fov >= 2.0 * math.pi - 1e-9:
         return 0, 3599
     start = _angle_code(heading - 0.5 * fov)
-    if start > 3599 or fov < 0.0:  # a heading that is not finite, or no fov: as before
+    if start > 3599 or fov < 0.0:  # a heading that is not finite, or a negative fov: as before
         return start, _angle_code(heading + 0.5 * fov)
     span = round(math.degrees(fov) * 10.0)
     if span >= 3599:

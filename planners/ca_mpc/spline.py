@@ -233,26 +233,28 @@ def evaluate_many(knots, coeffs, s, derivatives=(0, 1, 2), extend: str = "hold",
 class _Projections:
     """The projections onto one reference's polyline asked for so far (a cycle asks for the
     ego's and the predictions' several times: the frame, the obstacle choice, the zebra
-    rules), and its segments' differences, computed once."""
+    rules), and its segments' tables, computed once."""
 
     def __init__(self, ref) -> None:
         self.ref = ref
-        if LEGACY2:
-            dx, dy = np.diff(ref.x), np.diff(ref.y)
-        else:  # np.diff's subtraction without its wrapper
-            dx, dy = ref.x[1:] - ref.x[:-1], ref.y[1:] - ref.y[:-1]
-        self.seg = (dx, dy, segment_lengths2(dx, dy))
         self.memo: dict = {}
         self._segments: Segments | None = None
         """The tables of `Segments.project`, made on first use."""
+        self._legacy_seg: tuple | None = None
+        """`LEGACY3`'s (dx, dy, seg2) for `project_on_segments`, made on first use."""
 
     def project(self, px: list, py: list) -> tuple[np.ndarray, np.ndarray]:
         """`project_on_segments` of the points (px, py) onto this reference (`LEGACY3`: the
         function itself)."""
         ref = self.ref
-        dx, dy, seg2 = self.seg
         if LEGACY3:
-            return project_on_segments(ref.x, ref.y, ref.s, dx, dy, seg2, px, py)
+            if self._legacy_seg is None:
+                if LEGACY2:
+                    dx, dy = np.diff(ref.x), np.diff(ref.y)
+                else:  # np.diff's subtraction without its wrapper
+                    dx, dy = ref.x[1:] - ref.x[:-1], ref.y[1:] - ref.y[:-1]
+                self._legacy_seg = (dx, dy, segment_lengths2(dx, dy))
+            return project_on_segments(ref.x, ref.y, ref.s, *self._legacy_seg, px, py)
         if self._segments is None:
             self._segments = Segments(ref.x, ref.y, ref.s)
         return self._segments.project(px, py)
